@@ -1,0 +1,1 @@
+"""Benchmarks: reproducible measurements written to benchmarks/results/."""

@@ -1,0 +1,1 @@
+"""Command-line interface: sub-commands are found through entry points."""

@@ -1,0 +1,28 @@
+"""The coopnav error hierarchy.
+
+Every error a user can cause is a :class:`CoopnavError`; its message names the
+offending value and says how to fix it, in one line. The CLI turns these into a
+one-line message and a non-zero exit code; the library never prints or exits.
+"""
+
+from __future__ import annotations
+
+
+class CoopnavError(Exception):
+    """Base class of every error coopnav raises on purpose."""
+
+
+class ConfigError(CoopnavError, ValueError):
+    """A configuration value (dataclass field, CLI option, TOML key) is invalid."""
+
+
+class MessageError(CoopnavError, ValueError):
+    """A message record holds a value no sensor could produce (NaN, negative range)."""
+
+
+class GeometryError(CoopnavError):
+    """The test-point geometry cannot determine a correction (coincident or collinear TPs)."""
+
+
+class LogFormatError(CoopnavError):
+    """A mission log or data file is malformed or uses an unsupported layout."""

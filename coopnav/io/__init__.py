@@ -1,0 +1,1 @@
+"""Log and result I/O at the edge: atomic writes, and later ROS bags."""

@@ -1,0 +1,225 @@
+"""Typed, immutable message records: coopnav's vocabulary.
+
+Every record is a frozen, slotted dataclass validated on construction, so an
+estimator never sees a NaN position or a negative range. Times are float
+seconds on the log's own time base (nanoseconds appear only at the bag
+boundary). Positions are NED metres, angles radians from north toward east
+(see :mod:`coopnav.frames`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from coopnav.errors import MessageError
+from coopnav.frames import FloatArray
+
+Point2 = tuple[float, float]
+
+
+def _finite(record: str, **fields: float) -> None:
+    for name, value in fields.items():
+        if not math.isfinite(value):
+            raise MessageError(
+                f"{record}.{name}={value!r} is not finite; drop or repair the message"
+            )
+
+
+def _non_negative(record: str, **fields: float) -> None:
+    for name, value in fields.items():
+        if value < 0.0:
+            raise MessageError(f"{record}.{name}={value!r} is negative; it must be >= 0")
+
+
+def _vehicle(record: str, field: str, vehicle: str) -> None:
+    if not vehicle:
+        raise MessageError(f"{record}.{field} is empty; name the vehicle (e.g. 'lv', 'fv')")
+
+
+@dataclass(frozen=True, slots=True)
+class NavSample:
+    """A vehicle's own dead-reckoned navigation solution.
+
+    Attributes:
+        t: Time (s).
+        vehicle: Vehicle name.
+        north: DR north position (m).
+        east: DR east position (m).
+        depth: Depth (m, positive down).
+        heading: Heading (rad from north toward east).
+        speed: Speed through the water (m/s, >= 0).
+    """
+
+    t: float
+    vehicle: str
+    north: float
+    east: float
+    depth: float
+    heading: float
+    speed: float
+
+    def __post_init__(self) -> None:
+        _vehicle("NavSample", "vehicle", self.vehicle)
+        _finite(
+            "NavSample", t=self.t, north=self.north, east=self.east, depth=self.depth,
+            heading=self.heading, speed=self.speed,
+        )  # fmt: skip
+        _non_negative("NavSample", speed=self.speed)
+
+
+@dataclass(frozen=True, slots=True)
+class RangeMeasurement:
+    """An acoustic range between two vehicles, or a vehicle and a fixed beacon.
+
+    Attributes:
+        t: Time the range applies to (s).
+        src: Name of the vehicle that initiated the ranging.
+        dst: Name of the vehicle or beacon ranged to.
+        range_m: Measured slant range (m, >= 0).
+        sigma_m: One-sigma range noise (m, > 0).
+    """
+
+    t: float
+    src: str
+    dst: str
+    range_m: float
+    sigma_m: float
+
+    def __post_init__(self) -> None:
+        _vehicle("RangeMeasurement", "src", self.src)
+        _vehicle("RangeMeasurement", "dst", self.dst)
+        if self.src == self.dst:
+            raise MessageError(
+                f"RangeMeasurement from {self.src!r} to itself; src and dst must differ"
+            )
+        _finite("RangeMeasurement", t=self.t, range_m=self.range_m, sigma_m=self.sigma_m)
+        _non_negative("RangeMeasurement", range_m=self.range_m)
+        if self.sigma_m <= 0.0:
+            raise MessageError(f"RangeMeasurement.sigma_m={self.sigma_m!r} must be > 0")
+
+
+@dataclass(frozen=True, slots=True)
+class StatusReport:
+    """What the leader tells the follower over the modem: its *estimated* state.
+
+    Attributes:
+        t_sent: Time the LV sent the report, on its own clock (s).
+        t_received: Time the FV received it (s, >= t_sent).
+        vehicle: The reporting vehicle.
+        north: Reported (DR) north position (m).
+        east: Reported (DR) east position (m).
+        depth: Reported depth (m).
+        course: Reported course (rad).
+        speed: Reported speed (m/s, >= 0).
+        current_wp: The waypoint the LV is heading to, ``(north, east)``, if any.
+        next_wp: The waypoint after that, if any.
+    """
+
+    t_sent: float
+    t_received: float
+    vehicle: str
+    north: float
+    east: float
+    depth: float
+    course: float
+    speed: float
+    current_wp: Point2 | None = None
+    next_wp: Point2 | None = None
+
+    def __post_init__(self) -> None:
+        _vehicle("StatusReport", "vehicle", self.vehicle)
+        _finite(
+            "StatusReport", t_sent=self.t_sent, t_received=self.t_received, north=self.north,
+            east=self.east, depth=self.depth, course=self.course, speed=self.speed,
+        )  # fmt: skip
+        _non_negative("StatusReport", speed=self.speed)
+        if self.t_received < self.t_sent:
+            raise MessageError(
+                f"StatusReport received at t={self.t_received!r} before it was sent at "
+                f"t={self.t_sent!r}; check the two clocks"
+            )
+        for name, wp in (("current_wp", self.current_wp), ("next_wp", self.next_wp)):
+            if wp is not None:
+                _finite("StatusReport", **{f"{name}.north": wp[0], f"{name}.east": wp[1]})
+
+
+@dataclass(frozen=True, slots=True)
+class GroundTruth:
+    """A vehicle's true pose, present only in simulated or surveyed logs.
+
+    Attributes:
+        t: Time (s).
+        vehicle: Vehicle name.
+        north: True north position (m).
+        east: True east position (m).
+        depth: True depth (m).
+        heading: True heading (rad).
+    """
+
+    t: float
+    vehicle: str
+    north: float
+    east: float
+    depth: float
+    heading: float
+
+    def __post_init__(self) -> None:
+        _vehicle("GroundTruth", "vehicle", self.vehicle)
+        _finite(
+            "GroundTruth", t=self.t, north=self.north, east=self.east, depth=self.depth,
+            heading=self.heading,
+        )  # fmt: skip
+
+
+@dataclass(frozen=True, slots=True)
+class RelativeEstimate:
+    """An estimate of the relative-navigation correction.
+
+    The offset is what the FV adds to the LV's reported position so that the
+    corrected LV position, relative to the FV's own DR, matches the true
+    relative position (the thesis's Eq. 24).
+
+    Attributes:
+        t: Time the estimate applies to (s).
+        offset_north: Correction, north component (m).
+        offset_east: Correction, east component (m).
+        covariance: Row-major 2x2 covariance of the offset (m^2).
+    """
+
+    t: float
+    offset_north: float
+    offset_east: float
+    covariance: tuple[float, float, float, float]
+
+    def __post_init__(self) -> None:
+        _finite(
+            "RelativeEstimate", t=self.t, offset_north=self.offset_north,
+            offset_east=self.offset_east,
+        )  # fmt: skip
+        cov = self.cov
+        if not np.all(np.isfinite(cov)):
+            raise MessageError(f"RelativeEstimate.covariance={self.covariance!r} is not finite")
+        scale = max(1.0, float(np.max(np.abs(cov))))
+        # Symmetry and PSD are checked to the precision a float64 2x2 product keeps.
+        tol = 1e-9 * scale
+        if abs(cov[0, 1] - cov[1, 0]) > tol or float(np.min(np.linalg.eigvalsh(cov))) < -tol:
+            raise MessageError(
+                f"RelativeEstimate.covariance={self.covariance!r} is not symmetric positive "
+                "semi-definite"
+            )
+
+    @property
+    def offset(self) -> FloatArray:
+        """The offset as a ``(north, east)`` array."""
+        return np.array([self.offset_north, self.offset_east])
+
+    @property
+    def cov(self) -> FloatArray:
+        """The covariance as a 2x2 array."""
+        return np.array(self.covariance, dtype=np.float64).reshape(2, 2)
+
+
+Message = NavSample | RangeMeasurement | StatusReport | GroundTruth

@@ -1,0 +1,1 @@
+"""sim: the world coopnav navigates in (vehicle motion, DR error, comms, missions)."""

@@ -1,0 +1,1 @@
+"""The thesis's MATLAB relative-navigation correction study (Ch. V, Appendix B)."""
