@@ -42,9 +42,7 @@ def deg_to_rad(value_deg: float, *, name: str, low: float = -360.0, high: float 
         ConfigError: If the value is not finite or lies outside ``[low, high]``.
     """
     if not math.isfinite(value_deg) or not low <= value_deg <= high:
-        raise ConfigError(
-            f"{name}={value_deg!r} deg is outside [{low:g}, {high:g}]; give an angle in that range"
-        )
+        raise ConfigError(f"{name}={value_deg!r} deg is outside [{low:g}, {high:g}]; give an angle in that range")
     return math.radians(value_deg)
 
 

@@ -23,9 +23,7 @@ Point2 = tuple[float, float]
 def _finite(record: str, **fields: float) -> None:
     for name, value in fields.items():
         if not math.isfinite(value):
-            raise MessageError(
-                f"{record}.{name}={value!r} is not finite; drop or repair the message"
-            )
+            raise MessageError(f"{record}.{name}={value!r} is not finite; drop or repair the message")
 
 
 def _non_negative(record: str, **fields: float) -> None:
@@ -92,9 +90,7 @@ class RangeMeasurement:
         _vehicle("RangeMeasurement", "src", self.src)
         _vehicle("RangeMeasurement", "dst", self.dst)
         if self.src == self.dst:
-            raise MessageError(
-                f"RangeMeasurement from {self.src!r} to itself; src and dst must differ"
-            )
+            raise MessageError(f"RangeMeasurement from {self.src!r} to itself; src and dst must differ")
         _finite("RangeMeasurement", t=self.t, range_m=self.range_m, sigma_m=self.sigma_m)
         _non_negative("RangeMeasurement", range_m=self.range_m)
         if self.sigma_m <= 0.0:
@@ -207,8 +203,7 @@ class RelativeEstimate:
         tol = 1e-9 * scale
         if abs(cov[0, 1] - cov[1, 0]) > tol or float(np.min(np.linalg.eigvalsh(cov))) < -tol:
             raise MessageError(
-                f"RelativeEstimate.covariance={self.covariance!r} is not symmetric positive "
-                "semi-definite"
+                f"RelativeEstimate.covariance={self.covariance!r} is not symmetric positive semi-definite"
             )
 
     @property

@@ -139,9 +139,7 @@ def solve_multi_point(
         trial_cost = np.sum(trial.f**2, axis=-1)
         accept = active & (trial_cost < cost)
         c = np.where(accept[:, None], c + step, c)
-        res = Residuals(
-            *(np.where(_expand(accept, a), t, a) for a, t in zip(res, trial, strict=True))
-        )
+        res = Residuals(*(np.where(_expand(accept, a), t, a) for a, t in zip(res, trial, strict=True)))
         cost = np.where(accept, trial_cost, cost)
         lam = np.where(accept, lam / _LAMBDA_STEP, lam * _LAMBDA_STEP)
         iterations += active
@@ -182,21 +180,14 @@ def multi_point_correction(
     """
     pts = np.atleast_2d(np.asarray(tps, dtype=np.float64))
     rng = np.atleast_1d(np.asarray(ranges_m, dtype=np.float64))
-    dz = (
-        np.zeros(len(rng))
-        if depths_m is None
-        else np.atleast_1d(np.asarray(depths_m, dtype=np.float64))
-    )
+    dz = np.zeros(len(rng)) if depths_m is None else np.atleast_1d(np.asarray(depths_m, dtype=np.float64))
     if pts.shape != (len(rng), 2) or dz.shape != rng.shape:
         raise MessageError(
-            f"{len(pts)} TPs, {len(rng)} ranges and {len(dz)} depths: "
-            "give one range and one depth per TP"
+            f"{len(pts)} TPs, {len(rng)} ranges and {len(dz)} depths: give one range and one depth per TP"
         )
     for i, (p, r, z) in enumerate(zip(pts, rng, dz, strict=True), start=1):
         if not (np.all(np.isfinite(p)) and math.isfinite(r) and math.isfinite(z)) or r < 0.0:
-            raise MessageError(
-                f"TP{i} {tuple(p)!r}, range {r!r} m, depth {z!r} m: all must be finite, range >= 0"
-            )
+            raise MessageError(f"TP{i} {tuple(p)!r}, range {r!r} m, depth {z!r} m: all must be finite, range >= 0")
     sol = solve_multi_point(pts[None], rng[None], dz[None], max_iterations=max_iterations)
     cov = laplace_covariance(sol.final, range_sigma_m)[0]
     return Correction(

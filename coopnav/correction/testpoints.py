@@ -94,9 +94,7 @@ THESIS_LAYOUTS: dict[str, TestPointLayout] = {
 }
 
 
-def place_test_points(
-    layout_ne: ArrayLike, lv_position: ArrayLike, lv_course: ArrayLike
-) -> FloatArray:
+def place_test_points(layout_ne: ArrayLike, lv_position: ArrayLike, lv_course: ArrayLike) -> FloatArray:
     """Rotate and translate LV-frame TPs to the LV's reported pose (Eqs. 12-13).
 
     Args:
@@ -122,9 +120,7 @@ def relative_test_point(fv_estimate: ArrayLike, lv_estimate: ArrayLike) -> Float
     Returns:
         ``fv_estimate - lv_estimate``, broadcast shape.
     """
-    return np.asarray(
-        np.asarray(fv_estimate, dtype=np.float64) - np.asarray(lv_estimate, dtype=np.float64)
-    )
+    return np.asarray(np.asarray(fv_estimate, dtype=np.float64) - np.asarray(lv_estimate, dtype=np.float64))
 
 
 def auto_transit_time(tp_from: ArrayLike, tp_to: ArrayLike, lv_speed_mps: float) -> float:
@@ -146,12 +142,8 @@ def auto_transit_time(tp_from: ArrayLike, tp_to: ArrayLike, lv_speed_mps: float)
         ConfigError: If the speed is not positive.
     """
     if not lv_speed_mps > 0.0:
-        raise ConfigError(
-            f"speed={lv_speed_mps!r} m/s: the automatic TP transit time needs a speed > 0"
-        )
-    l1 = float(
-        np.sum(np.abs(np.asarray(tp_to, dtype=np.float64) - np.asarray(tp_from, dtype=np.float64)))
-    )
+        raise ConfigError(f"speed={lv_speed_mps!r} m/s: the automatic TP transit time needs a speed > 0")
+    l1 = float(np.sum(np.abs(np.asarray(tp_to, dtype=np.float64) - np.asarray(tp_from, dtype=np.float64))))
     return l1 / lv_speed_mps * TURN_MARGIN
 
 
@@ -186,9 +178,7 @@ class ObservabilityReport:
         )
 
 
-def check_observability(
-    tp1: ArrayLike, tp2: ArrayLike, lv: ArrayLike = (0.0, 0.0)
-) -> ObservabilityReport:
+def check_observability(tp1: ArrayLike, tp2: ArrayLike, lv: ArrayLike = (0.0, 0.0)) -> ObservabilityReport:
     """Check the LV's position against the Matos optimal area of a TP baseline.
 
     Logs a warning with the numbers when the LV is outside the optimal area.

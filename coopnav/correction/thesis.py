@@ -77,9 +77,7 @@ def thesis_two_point_correction(
     x = (r2 * r2 + baseline * baseline - r1 * r1) / (2.0 * baseline)  # Eq. 16
     y_sq = r2 * r2 - x * x
     if y_sq < 0.0:
-        raise GeometryError(
-            f"ranges {r1:.3f} m and {r2:.3f} m do not intersect over a {baseline:.3f} m baseline"
-        )
+        raise GeometryError(f"ranges {r1:.3f} m and {r2:.3f} m do not intersect over a {baseline:.3f} m baseline")
     y = math.sqrt(y_sq)  # Eq. 17
     dn, de = tp1 - tp2
     if FIGURE_BRANCH[figure] == "eq19":

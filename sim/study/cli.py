@@ -1,0 +1,224 @@
+"""``coopnav study SWEEP``: the thesis's correction study from the command line."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from coopnav import validate
+from coopnav.correction import TestPointLayout
+from coopnav.errors import ConfigError
+from coopnav.io.atomic import atomic_write_bytes, figure_bytes
+from coopnav.io.tables import Format, render
+from sim.study.config import StudyConfig
+from sim.study.report import run_single, single_run_figure, single_run_summary, sweep_figure
+from sim.study.sweeps import SINGLE_RUN_DEFAULTS, SWEEPS, run_sweep
+
+SINGLE_RUN = "single-run"
+
+
+def _checked(parse: Callable[[str], Any], check: Callable[[str, Any], Any], option: str) -> Callable[[str], Any]:
+    def convert(text: str) -> Any:
+        try:
+            value = parse(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{option}={text!r} is not a valid {parse.__name__}") from None
+        try:
+            return check(option, value)
+        except ConfigError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+
+    return convert
+
+
+def _auto_or(check: Callable[[str, Any], Any]) -> Callable[[str, Any], Any]:
+    def inner(option: str, value: Any) -> Any:
+        return value if value is None else check(option, value)
+
+    return inner
+
+
+def _float_or_auto(text: str) -> float | None:
+    return None if text.strip().lower() == "auto" else float(text)
+
+
+_float_or_auto.__name__ = "number or 'auto'"
+
+
+def _point_list(text: str) -> list[tuple[float, ...]]:
+    points = []
+    for chunk in text.split(";"):
+        values = tuple(float(v) for v in chunk.split(","))
+        if len(values) not in (2, 3):
+            raise ValueError(chunk)
+        points.append(values)
+    return points
+
+
+_point_list.__name__ = "'N,E;N,E[;...]' list"
+
+
+def _tps(option: str, points: list[tuple[float, ...]]) -> TestPointLayout:
+    if len(points) < 2:
+        raise ConfigError(f"{option} gives {len(points)} TP; give 2 (two-point) or more (multi-point)")
+    rows = [(p[0], p[1], p[2] if len(p) == 3 else 0.0) for p in points]
+    return TestPointLayout(tuple(rows), "custom")
+
+
+def _pair(text: str) -> tuple[float, float]:
+    values = tuple(float(v) for v in text.split(","))
+    if len(values) != 2:
+        raise ValueError(text)
+    return values[0], values[1]
+
+
+_pair.__name__ = "'N,E' pair"
+
+
+def _values(text: str) -> list[float]:
+    return [float(v) for v in text.split(",") if v.strip()]
+
+
+_values.__name__ = "'a,b,c' list of numbers"
+
+
+def _finite_pair(option: str, pair: tuple[float, float]) -> tuple[float, float]:
+    for v in pair:
+        validate.finite(option, v, "m")
+    return pair
+
+
+def register(subparsers: argparse._SubParsersAction[Any]) -> None:
+    """Add the ``study`` sub-command.
+
+    Args:
+        subparsers: The ``coopnav`` sub-command group.
+    """
+    sweeps = ", ".join(f"{s.name} ({s.figure})" for s in SWEEPS.values())
+    p = subparsers.add_parser(
+        "study",
+        help="the thesis's MATLAB correction study (Ch. V)",
+        description=f"Reproduce the thesis's correction study. Sweeps: {sweeps}; and {SINGLE_RUN} (Figs. 53-56).",
+    )
+    p.add_argument(
+        "sweep",
+        choices=[*SWEEPS, SINGLE_RUN],
+        metavar="SWEEP",
+        help=f"one of {[*SWEEPS, SINGLE_RUN]}",
+    )
+    fl, flauto = float, _float_or_auto
+
+    def opt(flag: str, parse: Callable[[str], Any], check: Callable[[str, Any], Any], help_: str) -> None:
+        p.add_argument(flag, type=_checked(parse, check, flag), default=argparse.SUPPRESS, help=help_)
+
+    opt("--speed", fl, lambda o, v: validate.positive(o, v, "m/s"), "LV speed, m/s (1.5)")
+    opt(
+        "--heading-deg",
+        fl,
+        lambda o, v: validate.in_range(o, v, -360, 360, "deg"),
+        "LV heading, deg (0)",
+    )
+    bias = _auto_or(lambda o, v: validate.in_range(o, v, -180, 180, "deg"))
+    opt("--lv-bias-deg", flauto, bias, "LV compass bias, deg, or auto: 0..-3 (auto)")
+    opt("--fv-bias-deg", flauto, bias, "FV compass bias, deg, or auto: 0..+3 (auto)")
+    opt(
+        "--dr-time",
+        fl,
+        lambda o, v: validate.non_negative(o, v, "s"),
+        "DR time before the correction, s (1800)",
+    )
+    opt(
+        "--transit-time",
+        flauto,
+        _auto_or(lambda o, v: validate.non_negative(o, v, "s")),
+        "s between TPs or auto",
+    )
+    opt("--delay", fl, lambda o, v: validate.non_negative(o, v, "s"), "comms/ranging delay, s (0)")
+    opt(
+        "--p-spurious",
+        fl,
+        lambda o, v: validate.in_range(o, v, 0, 1),
+        "probability of a spurious range (0)",
+    )
+    opt(
+        "--max-spurious-m",
+        fl,
+        lambda o, v: validate.non_negative(o, v, "m"),
+        "largest spurious range error, m",
+    )
+    opt(
+        "--iterations",
+        int,
+        lambda o, v: validate.int_at_least(o, v, 1),
+        "repetitions of every bias pair (1)",
+    )
+    opt("--tps", _point_list, _tps, "TPs in the LV frame 'N,E[,D];N,E[,D][;...]' (Fig. 46 layout)")
+    opt("--forced-error", _pair, _finite_pair, "forced initial relative error 'N,E', m (0,0)")
+    opt(
+        "--corrections",
+        int,
+        lambda o, v: validate.int_at_least(o, v, 1),
+        "successive corrections (1)",
+    )
+    opt("--seed", int, lambda o, v: validate.int_at_least(o, v, 0), "random seed (0)")
+    opt("--values", _values, lambda o, v: v, "swept x values 'a,b,c' (the figure's range)")
+    p.add_argument(
+        "--repeat-model",
+        choices=["matlab", "continuous"],
+        default=argparse.SUPPRESS,
+        help="error carried by repeats",
+    )
+    p.add_argument("--format", choices=["table", "json", "csv"], default="table", help="output format (table)")
+    p.add_argument("--plot", type=Path, default=None, metavar="PATH", help="write the figure (PNG, SVG, PDF)")
+    p.set_defaults(handler=run)
+
+
+_FIELDS = {
+    "speed": "speed_mps", "heading_deg": "heading_deg", "lv_bias_deg": "lv_bias_deg",
+    "fv_bias_deg": "fv_bias_deg", "dr_time": "dr_time_s", "transit_time": "transit_time_s",
+    "delay": "delay_s", "p_spurious": "p_spurious", "max_spurious_m": "max_spurious_m",
+    "iterations": "iterations", "tps": "test_points", "forced_error": "forced_error_m",
+    "corrections": "corrections", "seed": "seed", "repeat_model": "repeat_model",
+}  # fmt: skip
+
+
+def _config(args: argparse.Namespace, defaults: dict[str, Any]) -> StudyConfig:
+    # Options left out are absent from the namespace (SUPPRESS), so an explicit
+    # "auto" (None) still overrides an experiment's default.
+    given = vars(args)
+    fields = dict(defaults) | {name: given[attr] for attr, name in _FIELDS.items() if attr in given}
+    return StudyConfig(**fields)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``coopnav study``.
+
+    Args:
+        args: Parsed arguments.
+
+    Returns:
+        The exit code.
+    """
+    fmt: Format = args.format
+    values: list[float] | None = getattr(args, "values", None)
+    if args.sweep == SINGLE_RUN:
+        if values is not None:
+            raise ConfigError("--values applies to the sweeps, not to single-run")
+        result = run_single(_config(args, dict(SINGLE_RUN_DEFAULTS)))
+        sys.stdout.write(render(single_run_summary(result), fmt))
+        if args.plot is not None:
+            atomic_write_bytes(args.plot, figure_bytes(single_run_figure(result), args.plot.suffix))
+        return 0
+    sweep = SWEEPS[args.sweep]
+    cfg = _config(args, dict(sweep.defaults))
+    with tqdm(total=len(values or sweep.values), desc=sweep.name, disable=None, file=sys.stderr) as bar:
+        points = run_sweep(sweep, cfg, values, lambda done, total: bar.update(1))
+    sys.stdout.write(render(points, fmt))
+    if args.plot is not None:
+        atomic_write_bytes(args.plot, figure_bytes(sweep_figure(sweep, points), args.plot.suffix))
+    return 0

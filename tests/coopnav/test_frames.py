@@ -1,0 +1,209 @@
+"""Tests for coopnav.frames: angle wrapping, rotation, courses and normals."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from coopnav.errors import ConfigError
+from coopnav.frames import course_of, deg_to_rad, left_normal, rotate, unit_vector, wrap_angle
+
+SETTINGS = settings(max_examples=200, deadline=None, derandomize=True, database=None)
+
+ANGLES = st.floats(-100.0, 100.0, allow_nan=False, allow_infinity=False)
+COORDS = st.floats(-1e4, 1e4, allow_nan=False, allow_infinity=False)
+VECTORS = st.tuples(COORDS, COORDS)
+
+
+def angular_distance(a: float, b: float) -> float:
+    """Smallest absolute difference between two angles, modulo 2 pi."""
+    d = (a - b) % (2.0 * math.pi)
+    return min(d, 2.0 * math.pi - d)
+
+
+# --- wrap_angle -------------------------------------------------------------------
+
+
+@SETTINGS
+@given(ANGLES)
+def test_wrap_angle_range_and_equivalence(theta: float) -> None:
+    w = float(wrap_angle(theta))
+    assert -math.pi <= w < math.pi
+    # Same angle: differs from the input by a whole number of turns.
+    turns = (theta - w) / (2.0 * math.pi)
+    assert turns == pytest.approx(round(turns), abs=1e-12)
+
+
+@SETTINGS
+@given(ANGLES)
+def test_wrap_angle_idempotent(theta: float) -> None:
+    once = float(wrap_angle(theta))
+    twice = float(wrap_angle(once))
+    assert twice == pytest.approx(once, abs=1e-14)
+
+
+@pytest.mark.parametrize(
+    ("theta", "expected"),
+    [
+        (0.0, 0.0),
+        (math.pi / 2, math.pi / 2),
+        (-math.pi / 2, -math.pi / 2),
+        (math.pi, -math.pi),  # half-open: +pi maps to -pi
+        (-math.pi, -math.pi),
+        (3 * math.pi / 2, -math.pi / 2),
+        (-3 * math.pi / 2, math.pi / 2),
+        (2 * math.pi, 0.0),
+        (7.0, 7.0 - 2 * math.pi),
+        (-7.0, -7.0 + 2 * math.pi),
+    ],
+)
+def test_wrap_angle_known_values(theta: float, expected: float) -> None:
+    assert float(wrap_angle(theta)) == pytest.approx(expected, abs=1e-12)
+
+
+def test_wrap_angle_just_below_minus_pi_stays_half_open() -> None:
+    # The largest float below -pi is -pi - 4.4e-16: the same angle as -pi to within
+    # an ulp, so it must wrap to [-pi, pi) and be a fixed point of wrapping.
+    theta = float(np.nextafter(-math.pi, -math.inf))
+    w = float(wrap_angle(theta))
+    assert -math.pi <= w < math.pi, f"wrap_angle({theta!r}) = {w!r} is outside [-pi, pi)"
+    assert float(wrap_angle(w)) == w
+
+
+def test_wrap_angle_keeps_shape() -> None:
+    theta = np.linspace(-20.0, 20.0, 24).reshape(2, 3, 4)
+    w = wrap_angle(theta)
+    assert w.shape == (2, 3, 4)
+    assert w.dtype == np.float64
+    np.testing.assert_allclose(np.cos(w), np.cos(theta), atol=1e-12)
+    np.testing.assert_allclose(np.sin(w), np.sin(theta), atol=1e-12)
+
+
+# --- rotate -----------------------------------------------------------------------
+
+
+def test_rotate_north_by_quarter_turn_is_east() -> None:
+    np.testing.assert_allclose(rotate([1.0, 0.0], math.pi / 2), [0.0, 1.0], atol=1e-15)
+    np.testing.assert_allclose(rotate([0.0, 1.0], math.pi / 2), [-1.0, 0.0], atol=1e-15)
+    np.testing.assert_allclose(rotate([3.0, 4.0], math.pi), [-3.0, -4.0], atol=1e-14)
+    np.testing.assert_allclose(rotate([3.0, 4.0], 0.0), [3.0, 4.0], atol=0.0)
+
+
+@SETTINGS
+@given(VECTORS, ANGLES, ANGLES)
+def test_rotate_composes(v: tuple[float, float], a: float, b: float) -> None:
+    composed = rotate(rotate(v, a), b)
+    direct = rotate(v, a + b)
+    np.testing.assert_allclose(composed, direct, atol=1e-9 * (1.0 + math.hypot(*v)))
+
+
+@SETTINGS
+@given(VECTORS, ANGLES)
+def test_rotate_preserves_length_and_adds_course(v: tuple[float, float], a: float) -> None:
+    out = rotate(v, a)
+    length = math.hypot(*v)
+    assert float(np.hypot(*out)) == pytest.approx(length, rel=1e-12, abs=1e-12)
+    if length > 1e-3:
+        got = float(course_of(out))
+        want = float(course_of(v)) + a
+        assert angular_distance(got, want) < 1e-9
+
+
+def test_rotate_broadcasts_angles_against_vectors() -> None:
+    v = np.array([[1.0, 0.0], [0.0, 2.0], [3.0, 3.0]])
+    theta = np.array([0.1, 0.2, 0.3])
+    out = rotate(v, theta)
+    assert out.shape == (3, 2)
+    for i in range(3):
+        np.testing.assert_allclose(out[i], rotate(v[i], theta[i]), atol=1e-15)
+    # One vector, many angles.
+    fan = rotate([1.0, 0.0], np.array([0.0, math.pi / 2, math.pi]))
+    np.testing.assert_allclose(fan, [[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0]], atol=1e-15)
+
+
+# --- unit_vector and course_of ----------------------------------------------------
+
+
+@SETTINGS
+@given(ANGLES)
+def test_course_of_unit_vector_is_wrapped_angle(theta: float) -> None:
+    u = unit_vector(theta)
+    assert float(np.hypot(*u)) == pytest.approx(1.0, abs=1e-15)
+    course = float(course_of(u))
+    wrapped = float(wrap_angle(theta))
+    assert -math.pi < course <= math.pi
+    assert angular_distance(course, wrapped) < 1e-12
+    # Away from the +-pi seam the two conventions agree numerically, not just modulo 2 pi.
+    if abs(wrapped) < math.pi - 1e-9:
+        assert course == pytest.approx(wrapped, abs=1e-12)
+
+
+def test_unit_vector_and_course_cardinal_points() -> None:
+    np.testing.assert_allclose(unit_vector(0.0), [1.0, 0.0], atol=1e-15)
+    np.testing.assert_allclose(unit_vector(math.pi / 2), [0.0, 1.0], atol=1e-15)
+    np.testing.assert_allclose(unit_vector(-math.pi / 2), [0.0, -1.0], atol=1e-15)
+    assert unit_vector(np.zeros((4, 5))).shape == (4, 5, 2)
+    assert float(course_of([0.0, 1.0])) == pytest.approx(math.pi / 2)  # east
+    assert float(course_of([-1.0, 0.0])) == pytest.approx(math.pi)  # south: +pi, not -pi
+    assert float(course_of([0.0, -1.0])) == pytest.approx(-math.pi / 2)  # west
+    assert float(course_of([1.0, 1.0])) == pytest.approx(math.pi / 4)  # north-east
+
+
+# --- left_normal ------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("heading", "port"),
+    [
+        ((1.0, 0.0), (0.0, -1.0)),  # heading north: port is west
+        ((0.0, 1.0), (1.0, 0.0)),  # heading east: port is north
+        ((-1.0, 0.0), (0.0, 1.0)),  # heading south: port is east
+        ((0.0, -1.0), (-1.0, 0.0)),  # heading west: port is south
+    ],
+)
+def test_left_normal_points_to_port(
+    heading: tuple[float, float], port: tuple[float, float]
+) -> None:
+    np.testing.assert_array_equal(left_normal(heading), port)
+
+
+@SETTINGS
+@given(VECTORS)
+def test_left_normal_is_minus_quarter_turn(v: tuple[float, float]) -> None:
+    n = left_normal(v)
+    np.testing.assert_allclose(n, rotate(v, -math.pi / 2), atol=1e-12 * (1.0 + math.hypot(*v)))
+    assert float(n @ np.asarray(v)) == pytest.approx(0.0, abs=1e-9 * (1.0 + math.hypot(*v)) ** 2)
+    assert float(np.hypot(*n)) == pytest.approx(math.hypot(*v), rel=1e-15)
+
+
+# --- deg_to_rad -------------------------------------------------------------------
+
+
+def test_deg_to_rad_converts() -> None:
+    assert deg_to_rad(90.0, name="course") == pytest.approx(math.pi / 2)
+    assert deg_to_rad(-360.0, name="course") == pytest.approx(-2 * math.pi)
+    assert deg_to_rad(360.0, name="course") == pytest.approx(2 * math.pi)
+    assert deg_to_rad(5.0, name="bias", low=0.0, high=10.0) == pytest.approx(math.radians(5.0))
+
+
+@pytest.mark.parametrize(
+    ("value", "pattern"),
+    [
+        (361.0, r"compass_bias=361\.0 deg is outside \[-360, 360\]"),
+        (-400.0, r"compass_bias=-400\.0 deg is outside \[-360, 360\]"),
+        (math.nan, r"compass_bias=nan deg"),
+        (math.inf, r"compass_bias=inf deg"),
+    ],
+)
+def test_deg_to_rad_rejects_naming_the_option(value: float, pattern: str) -> None:
+    with pytest.raises(ConfigError, match=pattern):
+        deg_to_rad(value, name="compass_bias")
+
+
+def test_deg_to_rad_custom_bounds_in_message() -> None:
+    with pytest.raises(ConfigError, match=r"heading=12\.5 deg is outside \[0, 10\]"):
+        deg_to_rad(12.5, name="heading", low=0.0, high=10.0)
