@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from coopnav.frames import FloatArray
+
 Points = Sequence[Mapping[str, float]]
 
 #: A trend counts as shown when the Spearman rank correlation of the metric
@@ -40,18 +42,31 @@ class Verdict:
     shown: bool
 
 
+def _ranks(values: Sequence[float]) -> FloatArray:
+    v = np.asarray(values, dtype=np.float64)
+    order = np.argsort(v, kind="stable")
+    ranks = np.empty(len(v))
+    ranks[order] = np.arange(len(v), dtype=np.float64)
+    for value in np.unique(v):  # tied values share their mean rank
+        tied = v == value
+        ranks[tied] = ranks[tied].mean()
+    return ranks
+
+
 def spearman(x: Sequence[float], y: Sequence[float]) -> float:
-    """Spearman rank correlation (ties broken by order; the sweeps have none).
+    """Spearman rank correlation, ties given their mean rank.
 
     Args:
         x: First sequence.
         y: Second sequence, same length.
 
     Returns:
-        The correlation in ``[-1, 1]``.
+        The correlation in ``[-1, 1]``; 0 when either sequence is constant
+        (a flat series shows no trend).
     """
-    rx = np.argsort(np.argsort(np.asarray(x))).astype(float)
-    ry = np.argsort(np.argsort(np.asarray(y))).astype(float)
+    rx, ry = _ranks(x), _ranks(y)
+    if np.ptp(rx) == 0.0 or np.ptp(ry) == 0.0:
+        return 0.0
     return float(np.corrcoef(rx, ry)[0, 1])
 
 
@@ -113,7 +128,7 @@ def judge(sweeps: Mapping[str, Points], single: Mapping[str, float], baseline_m:
             f"Begins to degrade again at about {FAR_BASELINE_MULTIPLE:g}x the baseline length",
             f"best at {x[best] / baseline_m:.1f}x the baseline; beyond {FAR_BASELINE_MULTIPLE:g}x it rises to "
             f"{max(far, default=float('nan')):.2f} m",
-            bool(far) and x[best] < FAR_BASELINE_MULTIPLE * baseline_m and far[-1] >= DEGRADE_FACTOR * res[best],
+            bool(far) and x[best] < FAR_BASELINE_MULTIPLE * baseline_m and max(far) >= DEGRADE_FACTOR * res[best],
         )
     )
     out.append(

@@ -149,12 +149,10 @@ def write(results: dict[str, Any], out_dir: Path) -> list[Path]:
         for name, sweep in results["sweeps"].items():
             stem = f"{PREFIX}_{name.replace('-', '_')}"
             (stage / f"{stem}.csv").write_text(format_csv(sweep["points"]))
-            (stage / f"{stem}.png").write_bytes(figure_bytes(sweep_figure(SWEEPS[name], sweep["points"]), ".png"))
+            (stage / f"{stem}.png").write_bytes(figure_bytes(sweep_figure(SWEEPS[name], sweep["points"]), "png"))
             names += [f"{stem}.csv", f"{stem}.png"]
         single_cfg = StudyConfig(**_config_from_dict(results["single_run"]["config"]))
-        (stage / f"{PREFIX}_single_run.png").write_bytes(
-            figure_bytes(single_run_figure(run_single(single_cfg)), ".png")
-        )
+        (stage / f"{PREFIX}_single_run.png").write_bytes(figure_bytes(single_run_figure(run_single(single_cfg)), "png"))
         (stage / f"{PREFIX}.md").write_text(summary_markdown(results))
     return [out_dir / n for n in names]
 

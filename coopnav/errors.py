@@ -24,5 +24,9 @@ class GeometryError(CoopnavError):
     """The test-point geometry cannot determine a correction (coincident or collinear TPs)."""
 
 
+class OutputError(CoopnavError):
+    """An output cannot be written (unwritable path, unsupported file format)."""
+
+
 class LogFormatError(CoopnavError):
     """A mission log or data file is malformed or uses an unsupported layout."""

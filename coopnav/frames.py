@@ -56,7 +56,9 @@ def wrap_angle(theta: ArrayLike) -> FloatArray:
         The wrapped angles, same shape.
     """
     t = np.asarray(theta, dtype=np.float64)
-    return np.asarray((t + math.pi) % (2.0 * math.pi) - math.pi, dtype=np.float64)
+    wrapped = (t + math.pi) % (2.0 * math.pi) - math.pi
+    # Rounding in the modulo can land a value just below -pi on +pi itself.
+    return np.asarray(np.where(wrapped >= math.pi, wrapped - 2.0 * math.pi, wrapped), dtype=np.float64)
 
 
 def unit_vector(theta: ArrayLike) -> FloatArray:

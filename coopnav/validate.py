@@ -114,5 +114,18 @@ def int_at_least(name: str, value: int, low: int) -> int:
     return value
 
 
+def point_text(point: object) -> str:
+    """A point as plain numbers for a message: ``(1.0, -2.5)``, never ``np.float64(1.0)``.
+
+    Args:
+        point: A sequence of numbers.
+
+    Returns:
+        The text.
+    """
+    values = [float(v) for v in point]  # type: ignore[attr-defined]
+    return "(" + ", ".join(repr(v) for v in values) + ")"
+
+
 def _u(unit: str) -> str:
     return f" {unit}" if unit else ""

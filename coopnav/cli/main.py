@@ -21,7 +21,12 @@ from coopnav.errors import CoopnavError
 
 EXIT_ERROR = 1
 EXIT_USAGE = 2
-_REPEATED_NAME = re.compile(r"argument (?P<opt>[-\w/]+): (?P=opt)=")
+# argparse prefixes "argument --x: " to messages that already start with "--x".
+_REPEATED_NAME = re.compile(r"argument (?P<opt>[-\w/]+): (?=(?P=opt)\b)")
+# A value such as "-200,100;-200,-100" (TPs behind the LV) is not an option:
+# argparse only recognises plain negative numbers, so such values are glued to
+# their option ("--tps=-200,...") before parsing.
+_NEGATIVE_VALUE = re.compile(r"^-\.?\d")
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -35,7 +40,7 @@ class OneLineParser(argparse.ArgumentParser):
         Args:
             message: argparse's message.
         """
-        message = _REPEATED_NAME.sub(lambda m: f"{m['opt']}=", message)
+        message = _REPEATED_NAME.sub("", message)
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
 
 
@@ -61,6 +66,25 @@ def _configure_logging(verbose: int, quiet: bool) -> None:
     logging.basicConfig(stream=sys.stderr, level=level, format="coopnav: %(levelname)s: %(message)s")
 
 
+def join_negative_values(argv: Sequence[str]) -> list[str]:
+    """Attach values that start with a minus sign to the long option before them.
+
+    Args:
+        argv: Command-line arguments.
+
+    Returns:
+        The arguments, with ``["--tps", "-200,100"]`` turned into ``["--tps=-200,100"]``.
+    """
+    out: list[str] = []
+    for arg in argv:
+        prev = out[-1] if out else ""
+        if _NEGATIVE_VALUE.match(arg) and prev.startswith("--") and "=" not in prev:
+            out[-1] = f"{prev}={arg}"
+        else:
+            out.append(arg)
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line.
 
@@ -71,7 +95,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         The process exit code.
     """
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(join_negative_values(sys.argv[1:] if argv is None else argv))
     _configure_logging(args.verbose, args.quiet)
     handler: Handler | None = getattr(args, "handler", None)
     if handler is None:

@@ -21,6 +21,7 @@ from coopnav.correction.lsq import Residuals, laplace_covariance, residuals
 from coopnav.correction.result import Correction, cov_tuple
 from coopnav.errors import GeometryError, MessageError
 from coopnav.frames import ArrayLike, BoolArray, FloatArray
+from coopnav.validate import point_text
 
 _EPS = float(np.finfo(np.float64).eps)
 # Collinear to float64 precision: the TP cloud's thin axis is below sqrt(eps)
@@ -187,7 +188,9 @@ def multi_point_correction(
         )
     for i, (p, r, z) in enumerate(zip(pts, rng, dz, strict=True), start=1):
         if not (np.all(np.isfinite(p)) and math.isfinite(r) and math.isfinite(z)) or r < 0.0:
-            raise MessageError(f"TP{i} {tuple(p)!r}, range {r!r} m, depth {z!r} m: all must be finite, range >= 0")
+            raise MessageError(
+                f"TP{i} {point_text(p)}, range {float(r)!r} m, depth {float(z)!r} m: all must be finite, range >= 0"
+            )
     sol = solve_multi_point(pts[None], rng[None], dz[None], max_iterations=max_iterations)
     cov = laplace_covariance(sol.final, range_sigma_m)[0]
     return Correction(

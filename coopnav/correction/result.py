@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 
+from coopnav.correction.testpoints import ObservabilityReport
+from coopnav.errors import GeometryError
 from coopnav.frames import FloatArray
 from coopnav.messages import RelativeEstimate
 
@@ -30,6 +33,8 @@ class Correction:
         alternative: Two-point only: the other circle intersection, on the far
             side of the baseline (``None`` for multi-point or no intersection).
         iterations: Solver iterations (0 for the closed-form two-point).
+        observability: Two-point only: where the LV sits against the TP
+            baseline (the Matos optimal area).
     """
 
     north: float
@@ -41,11 +46,17 @@ class Correction:
     covariance: tuple[float, float, float, float]
     alternative: tuple[float, float] | None = None
     iterations: int = 0
+    observability: ObservabilityReport | None = None
 
     @property
     def vector(self) -> FloatArray:
         """The correction as a ``(north, east)`` array."""
         return np.array([self.north, self.east])
+
+    @property
+    def cov(self) -> FloatArray:
+        """The covariance as a 2x2 array (m^2)."""
+        return np.array(self.covariance, dtype=np.float64).reshape(2, 2)
 
     def as_estimate(self, t: float) -> RelativeEstimate:
         """The correction as a :class:`~coopnav.messages.RelativeEstimate` at time ``t``.
@@ -55,7 +66,15 @@ class Correction:
 
         Returns:
             The relative estimate.
+
+        Raises:
+            GeometryError: If the covariance is unbounded (tangent range circles).
         """
+        if not all(map(math.isfinite, self.covariance)):
+            raise GeometryError(
+                f"the {self.method} correction ({self.north:.3f}, {self.east:.3f}) has an unbounded covariance "
+                "(tangent range circles); take another range before using it"
+            )
         return RelativeEstimate(t, self.north, self.east, self.covariance)
 
 

@@ -24,6 +24,7 @@ import numpy as np
 
 from coopnav.errors import GeometryError
 from coopnav.frames import ArrayLike, FloatArray
+from coopnav.validate import point_text
 
 Branch = Literal["eq19", "eq21"]
 
@@ -73,7 +74,7 @@ def thesis_two_point_correction(
     tp2 = np.asarray(d2, dtype=np.float64)
     baseline = math.hypot(*(tp2 - tp1))  # Eq. 15
     if baseline == 0.0:
-        raise GeometryError(f"TP1 {tuple(tp1)} and TP2 {tuple(tp2)} coincide")
+        raise GeometryError(f"TP1 {point_text(tp1)} and TP2 {point_text(tp2)} coincide")
     x = (r2 * r2 + baseline * baseline - r1 * r1) / (2.0 * baseline)  # Eq. 16
     y_sq = r2 * r2 - x * x
     if y_sq < 0.0:

@@ -24,9 +24,11 @@ import numpy as np
 
 from coopnav.correction.lsq import laplace_covariance, residuals
 from coopnav.correction.result import Correction, cov_tuple
+from coopnav.correction.testpoints import check_observability
 from coopnav.errors import GeometryError, MessageError
 from coopnav.frames import ArrayLike, BoolArray, FloatArray, left_normal
 from coopnav.models import horizontal_range
+from coopnav.validate import point_text
 
 # The law of cosines divides squared ranges (relative error eps) by 2L; below
 # sqrt(eps) of the geometry's scale the quotient keeps no trustworthy digits.
@@ -126,13 +128,13 @@ def solve_two_point(
 def _check_inputs(points: FloatArray, ranges: FloatArray, depths: FloatArray) -> None:
     for i, p in enumerate(points, start=1):
         if not np.all(np.isfinite(p)):
-            raise MessageError(f"TP{i} relative position {tuple(p)!r} is not finite")
+            raise MessageError(f"TP{i} relative position {point_text(p)} is not finite")
     for i, r in enumerate(ranges, start=1):
         if not math.isfinite(r) or r < 0.0:
-            raise MessageError(f"range at TP{i} = {r!r} m: a range must be finite and >= 0")
+            raise MessageError(f"range at TP{i} = {float(r)!r} m: a range must be finite and >= 0")
     for i, z in enumerate(depths, start=1):
         if not math.isfinite(z):
-            raise MessageError(f"depth difference at TP{i} = {z!r} m is not finite")
+            raise MessageError(f"depth difference at TP{i} = {float(z)!r} m is not finite")
 
 
 def two_point_correction(
@@ -147,6 +149,9 @@ def two_point_correction(
     range_sigma_m: float = 1.0,
 ) -> Correction:
     """The two-point correction for one procedure.
+
+    Logs a warning with the numbers when the LV (the origin of the relative
+    frame) lies outside the Matos optimal area of the TP baseline.
 
     Args:
         tp1: FV position relative to the LV at TP1 (Eq. 14), ``(north, east)``.
@@ -183,4 +188,5 @@ def two_point_correction(
         residual_rms_m=float(np.sqrt(np.mean(res.f[0] ** 2))),
         covariance=cov_tuple(cov),
         alternative=alt,
+        observability=check_observability(pts[0], pts[1]),
     )

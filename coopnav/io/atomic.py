@@ -13,18 +13,36 @@ import contextlib
 import io
 import os
 import shutil
+import stat
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Protocol
+
+from matplotlib.backend_bases import FigureCanvasBase
+
+from coopnav.errors import OutputError
 
 
 class _SavesFigures(Protocol):
     def savefig(self, fname: io.BytesIO, *, format: str, dpi: int) -> None: ...
 
 
+def _new_file_mode(dest: Path) -> int:
+    """The mode a plain ``open(dest, "w")`` would leave: the old file's, or 0666 less the umask."""
+    try:
+        return stat.S_IMODE(dest.stat().st_mode)
+    except FileNotFoundError:
+        umask = os.umask(0)
+        os.umask(umask)
+        return 0o666 & ~umask
+
+
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
     """Write ``data`` to ``path`` atomically, creating parent directories.
+
+    The file gets the permissions a plain write would give it (an existing
+    file keeps its mode), not the private mode of a temporary file.
 
     Args:
         path: Destination file.
@@ -32,17 +50,26 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
 
     Returns:
         The destination path.
+
+    Raises:
+        OutputError: If the file cannot be written; the destination is untouched.
     """
     dest = Path(path)
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent)
+    try:
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent)
+    except OSError as exc:
+        raise OutputError(f"cannot write {dest}: {exc.strerror or exc}; choose a writable path") from exc
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
+        os.chmod(tmp, _new_file_mode(dest))
         os.replace(tmp, dest)
-    except BaseException:
+    except BaseException as exc:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
+        if isinstance(exc, OSError):
+            raise OutputError(f"cannot write {dest}: {exc.strerror or exc}; choose a writable path") from exc
         raise
     return dest
 
@@ -60,19 +87,45 @@ def atomic_write_text(path: str | Path, text: str) -> Path:
     return atomic_write_bytes(path, text.encode("utf-8"))
 
 
-def figure_bytes(fig: _SavesFigures, suffix: str, dpi: int = 120) -> bytes:
-    """Render a matplotlib figure to bytes in the format its file suffix names.
+def figure_format(path: str | Path) -> str:
+    """The figure format a path's suffix names, checked before any work is done.
+
+    Args:
+        path: Where a figure will be written.
+
+    Returns:
+        The format (``"png"``, ``"svg"``, ``"pdf"``, ...).
+
+    Raises:
+        OutputError: If matplotlib cannot write that format.
+    """
+    return _checked_format(Path(path).suffix, str(path))
+
+
+def _checked_format(fmt: str, where: str) -> str:
+    name = fmt.lstrip(".").lower()
+    supported = FigureCanvasBase.get_supported_filetypes()
+    if name not in supported:
+        raise OutputError(f"cannot write a figure to {where}: use one of .{', .'.join(sorted(supported))}")
+    return name
+
+
+def figure_bytes(fig: _SavesFigures, fmt: str = "png", dpi: int = 120) -> bytes:
+    """Render a matplotlib figure to bytes.
 
     Args:
         fig: A matplotlib ``Figure``.
-        suffix: File suffix such as ``".png"`` or ``".svg"``.
+        fmt: The format, as a name or a suffix (``"png"``, ``".svg"``).
         dpi: Resolution for raster formats.
 
     Returns:
         The encoded figure.
+
+    Raises:
+        OutputError: If matplotlib cannot write that format.
     """
     buf = io.BytesIO()
-    fig.savefig(buf, format=suffix.lstrip(".") or "png", dpi=dpi)
+    fig.savefig(buf, format=_checked_format(fmt or "png", f"a {fmt!r} file"), dpi=dpi)
     return buf.getvalue()
 
 

@@ -13,7 +13,7 @@ from tqdm import tqdm
 from coopnav import validate
 from coopnav.correction import TestPointLayout
 from coopnav.errors import ConfigError
-from coopnav.io.atomic import atomic_write_bytes, figure_bytes
+from coopnav.io.atomic import atomic_write_bytes, figure_bytes, figure_format
 from coopnav.io.tables import Format, render
 from sim.study.config import StudyConfig
 from sim.study.report import run_single, single_run_figure, single_run_summary, sweep_figure
@@ -205,6 +205,7 @@ def run(args: argparse.Namespace) -> int:
         The exit code.
     """
     fmt: Format = args.format
+    plot_fmt = "png" if args.plot is None else figure_format(args.plot)
     values: list[float] | None = getattr(args, "values", None)
     if args.sweep == SINGLE_RUN:
         if values is not None:
@@ -212,13 +213,17 @@ def run(args: argparse.Namespace) -> int:
         result = run_single(_config(args, dict(SINGLE_RUN_DEFAULTS)))
         sys.stdout.write(render(single_run_summary(result), fmt))
         if args.plot is not None:
-            atomic_write_bytes(args.plot, figure_bytes(single_run_figure(result), args.plot.suffix))
+            atomic_write_bytes(args.plot, figure_bytes(single_run_figure(result), plot_fmt))
         return 0
     sweep = SWEEPS[args.sweep]
+    option = next((opt for opt, name in _FIELDS.items() if name == sweep.swept_field), None)
+    if option is not None and option in vars(args):
+        flag = "--" + option.replace("_", "-")
+        raise ConfigError(f"{flag} is what the {sweep.name} sweep varies; give its values with --values")
     cfg = _config(args, dict(sweep.defaults))
     with tqdm(total=len(values or sweep.values), desc=sweep.name, disable=None, file=sys.stderr) as bar:
         points = run_sweep(sweep, cfg, values, lambda done, total: bar.update(1))
     sys.stdout.write(render(points, fmt))
     if args.plot is not None:
-        atomic_write_bytes(args.plot, figure_bytes(sweep_figure(sweep, points), args.plot.suffix))
+        atomic_write_bytes(args.plot, figure_bytes(sweep_figure(sweep, points), plot_fmt))
     return 0

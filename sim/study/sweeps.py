@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import struct
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -144,6 +145,8 @@ class Sweep:
         values: Default swept values.
         apply: Builds the setting for one swept value.
         defaults: Setting fields the experiment changes from the study defaults.
+        swept_field: The setting field each value replaces (``None`` when the
+            sweep reshapes the TP layout instead, which stays the user's to set).
     """
 
     name: str
@@ -152,6 +155,7 @@ class Sweep:
     values: tuple[float, ...]
     apply: Callable[[StudyConfig, float], StudyConfig]
     defaults: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+    swept_field: str | None = None
 
 
 def _transit(cfg: StudyConfig, x: float) -> StudyConfig:
@@ -165,7 +169,10 @@ def _range_error(cfg: StudyConfig, x: float) -> StudyConfig:
 SWEEPS: dict[str, Sweep] = {
     s.name: s
     for s in (
-        Sweep("transit-time", "Fig. 47", "time between TPs (s)", tuple(range(0, 1001, 100)), _transit),
+        Sweep(
+            "transit-time", "Fig. 47", "time between TPs (s)", tuple(range(0, 1001, 100)), _transit,
+            swept_field="transit_time_s",
+        ),
         Sweep("baseline-length", "Fig. 49", "baseline length (m)", tuple(range(50, 801, 50)), with_baseline_length),
         Sweep(
             "baseline-distance", "Fig. 51", "LV distance from baseline (m)",
@@ -174,7 +181,7 @@ SWEEPS: dict[str, Sweep] = {
         ),
         Sweep(
             "range-errors", "Fig. 52", "maximum ranging error (m)", tuple(range(0, 21, 2)), _range_error,
-            {"p_spurious": 0.4, "iterations": 1000},
+            {"p_spurious": 0.4, "iterations": 1000}, "max_spurious_m",
         ),
     )
 }  # fmt: skip
@@ -187,6 +194,10 @@ SINGLE_RUN_DEFAULTS: Mapping[str, Any] = {
 }
 
 
+def _float_bits(x: float) -> int:
+    return int(struct.unpack("<Q", struct.pack("<d", x))[0])
+
+
 def run_sweep(
     sweep: Sweep,
     base: StudyConfig,
@@ -195,8 +206,9 @@ def run_sweep(
 ) -> list[dict[str, float]]:
     """Run an experiment: one study setting per swept value.
 
-    Each value draws from its own generator spawned from ``base.seed``, so a
-    value's numbers do not depend on which other values are swept.
+    Each value draws from its own generator, seeded by ``base.seed`` and the
+    value's own bits, so a value's numbers do not depend on which other values
+    are swept or in what order.
 
     Args:
         sweep: The experiment.
@@ -213,7 +225,7 @@ def run_sweep(
     out = []
     for i, x in enumerate(xs):
         cfg = sweep.apply(base, float(x))
-        gen = np.random.default_rng([base.seed, i])
+        gen = np.random.default_rng([base.seed, _float_bits(float(x))])
         out.append(run_study(cfg, gen).summary(float(x)))
         if on_point is not None:
             on_point(i + 1, len(xs))

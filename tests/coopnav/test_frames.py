@@ -165,9 +165,7 @@ def test_unit_vector_and_course_cardinal_points() -> None:
         ((0.0, -1.0), (-1.0, 0.0)),  # heading west: port is south
     ],
 )
-def test_left_normal_points_to_port(
-    heading: tuple[float, float], port: tuple[float, float]
-) -> None:
+def test_left_normal_points_to_port(heading: tuple[float, float], port: tuple[float, float]) -> None:
     np.testing.assert_array_equal(left_normal(heading), port)
 
 

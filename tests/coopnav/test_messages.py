@@ -163,9 +163,7 @@ def test_range_to_itself_rejected() -> None:
 
 
 def test_status_received_before_sent_rejected() -> None:
-    with pytest.raises(
-        MessageError, match=r"received at t=2\.5 before it was sent at t=3\.0; check the two clocks"
-    ):
+    with pytest.raises(MessageError, match=r"received at t=2\.5 before it was sent at t=3\.0; check the two clocks"):
         rebuild(STATUS, t_received=2.5)
 
 
@@ -197,9 +195,7 @@ def test_non_psd_covariance_rejected(cov: tuple[float, float, float, float]) -> 
     [(math.nan, 0.0, 0.0, 1.0), (1.0, math.inf, math.inf, 1.0), (1.0, 0.0, 0.0, -math.inf)],
 )
 def test_non_finite_covariance_rejected(cov: tuple[float, float, float, float]) -> None:
-    with pytest.raises(
-        MessageError, match=re.escape(f"RelativeEstimate.covariance={cov!r} is not finite")
-    ):
+    with pytest.raises(MessageError, match=re.escape(f"RelativeEstimate.covariance={cov!r} is not finite")):
         rebuild(EST, covariance=cov)
 
 

@@ -62,9 +62,7 @@ def test_layout_rejects_fewer_than_two_points(points: tuple[tuple[float, float, 
         (((0.0, 0.0, 0.0), (1.0, 1.0, math.nan)), r"TP2=\(1\.0, 1\.0, nan\)"),
     ],
 )
-def test_layout_rejects_non_finite(
-    points: tuple[tuple[float, float, float], ...], pattern: str
-) -> None:
+def test_layout_rejects_non_finite(points: tuple[tuple[float, float, float], ...], pattern: str) -> None:
     with pytest.raises(ConfigError, match=pattern):
         TestPointLayout(points)
 
@@ -130,9 +128,7 @@ def test_place_is_rotate_then_translate(north: float, east: float, course: float
     np.testing.assert_allclose(placed, expected, atol=1e-9)
     # Rigid motion: inter-TP distances are preserved, the LV-frame origin lands on the LV.
     np.testing.assert_allclose(placed[2], [north, east], atol=1e-9)
-    np.testing.assert_allclose(
-        np.hypot(*(placed[0] - placed[1])), np.hypot(*(layout[0] - layout[1])), rtol=1e-12
-    )
+    np.testing.assert_allclose(np.hypot(*(placed[0] - placed[1])), np.hypot(*(layout[0] - layout[1])), rtol=1e-12)
 
 
 def test_place_test_points_batches_over_lv_poses() -> None:
@@ -142,9 +138,7 @@ def test_place_test_points_batches_over_lv_poses() -> None:
     placed = place_test_points(layout, positions, courses)
     assert placed.shape == (3, 2, 2)
     for i in range(3):
-        np.testing.assert_allclose(
-            placed[i], place_test_points(layout, positions[i], courses[i]), atol=1e-12
-        )
+        np.testing.assert_allclose(placed[i], place_test_points(layout, positions[i], courses[i]), atol=1e-12)
 
 
 def test_relative_test_point_is_fv_minus_lv() -> None:
@@ -191,9 +185,7 @@ def test_observability_fig46_is_optimal(caplog: pytest.LogCaptureFixture) -> Non
     assert caplog.records == []
 
 
-@pytest.mark.parametrize(
-    ("distance", "ratio_text"), [(10.0, "ratio 0.05"), (1000.0, "ratio 5.00")]
-)
+@pytest.mark.parametrize(("distance", "ratio_text"), [(10.0, "ratio 0.05"), (1000.0, "ratio 5.00")])
 def test_observability_too_near_or_far_warns(
     caplog: pytest.LogCaptureFixture, distance: float, ratio_text: str
 ) -> None:

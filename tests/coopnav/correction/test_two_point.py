@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import logging
 import math
+import re
 
 import numpy as np
 import pytest
@@ -72,54 +74,55 @@ def test_layouts_keep_lv_well_off_the_baseline(name: str) -> None:
     assert distance_from_line(np.zeros(2), d[0], d[1]) >= 100.0 > MAX_OFFSET_M
 
 
-@pytest.mark.parametrize("name", TWO_POINT_LAYOUTS)
+# Each example checks every layout with the same course and offset.
+
+
 @SETTINGS
 @given(course=COURSES, offset=OFFSETS)
-def test_recovers_constant_offset(name: str, course: float, offset: tuple[float, float]) -> None:
-    d = rotated_layout(name, course)
+def test_recovers_constant_offset(course: float, offset: tuple[float, float]) -> None:
     c = np.array(offset)
-    r = exact_ranges(d, c, np.zeros(2))
-    sol = two_point_correction(d[0], d[1], float(r[0]), float(r[1]))
-    np.testing.assert_allclose(sol.vector, c, rtol=0.0, atol=1e-9)
-    assert sol.method == "two-point"
-    assert sol.consistent
-    assert sol.range_gap_m == 0.0
-    assert sol.residual_rms_m < 1e-9
-    assert sol.iterations == 0
+    for name in TWO_POINT_LAYOUTS:
+        d = rotated_layout(name, course)
+        r = exact_ranges(d, c, np.zeros(2))
+        sol = two_point_correction(d[0], d[1], float(r[0]), float(r[1]))
+        np.testing.assert_allclose(sol.vector, c, rtol=0.0, atol=1e-9, err_msg=name)
+        assert sol.method == "two-point"
+        assert sol.consistent, name
+        assert sol.range_gap_m == 0.0, name
+        assert sol.residual_rms_m < 1e-9, name
+        assert sol.iterations == 0
 
 
-@pytest.mark.parametrize("name", TWO_POINT_LAYOUTS)
 @SETTINGS
 @given(course=COURSES, offset=OFFSETS, dz1=DEPTHS, dz2=DEPTHS)
 def test_recovers_constant_offset_with_depth_differences(
-    name: str, course: float, offset: tuple[float, float], dz1: float, dz2: float
+    course: float, offset: tuple[float, float], dz1: float, dz2: float
 ) -> None:
-    d = rotated_layout(name, course)
     c = np.array(offset)
-    r = exact_ranges(d, c, np.array([dz1, dz2]))
-    sol = two_point_correction(d[0], d[1], float(r[0]), float(r[1]), depth1_m=dz1, depth2_m=dz2)
-    np.testing.assert_allclose(sol.vector, c, rtol=0.0, atol=1e-9)
-    assert sol.consistent
-    assert sol.residual_rms_m < 1e-9
+    for name in TWO_POINT_LAYOUTS:
+        d = rotated_layout(name, course)
+        r = exact_ranges(d, c, np.array([dz1, dz2]))
+        sol = two_point_correction(d[0], d[1], float(r[0]), float(r[1]), depth1_m=dz1, depth2_m=dz2)
+        np.testing.assert_allclose(sol.vector, c, rtol=0.0, atol=1e-9, err_msg=name)
+        assert sol.consistent, name
+        assert sol.residual_rms_m < 1e-9, name
 
 
-@pytest.mark.parametrize("name", TWO_POINT_LAYOUTS)
 @SETTINGS
 @given(course=COURSES, offset=OFFSETS)
-def test_alternative_is_mirror_across_baseline(
-    name: str, course: float, offset: tuple[float, float]
-) -> None:
-    d = rotated_layout(name, course)
+def test_alternative_is_mirror_across_baseline(course: float, offset: tuple[float, float]) -> None:
     c = np.array(offset)
-    r = exact_ranges(d, c, np.zeros(2))
-    sol = two_point_correction(d[0], d[1], float(r[0]), float(r[1]))
-    assert sol.alternative is not None
-    alt = np.array(sol.alternative)
-    np.testing.assert_allclose(alt, mirror(c, d[0], d[1]), atol=1e-9)
-    # The mirror point fits both ranges as well as the true one does.
-    np.testing.assert_allclose(exact_ranges(d, alt, np.zeros(2)), r, atol=1e-9)
-    # ... and lies on the far side of the baseline, at least 2 * (100 - 40) m away.
-    assert float(np.hypot(*(alt - c))) >= 2 * (100.0 - MAX_OFFSET_M) - 1e-9
+    for name in TWO_POINT_LAYOUTS:
+        d = rotated_layout(name, course)
+        r = exact_ranges(d, c, np.zeros(2))
+        sol = two_point_correction(d[0], d[1], float(r[0]), float(r[1]))
+        assert sol.alternative is not None, name
+        alt = np.array(sol.alternative)
+        np.testing.assert_allclose(alt, mirror(c, d[0], d[1]), atol=1e-9, err_msg=name)
+        # The mirror point fits both ranges as well as the true one does ...
+        np.testing.assert_allclose(exact_ranges(d, alt, np.zeros(2)), r, atol=1e-9, err_msg=name)
+        # ... and lies on the far side of the baseline, at least 2 * (100 - 40) m away.
+        assert float(np.hypot(*(alt - c))) >= 2 * (100.0 - MAX_OFFSET_M) - 1e-9, name
 
 
 def test_known_example_fig41() -> None:
@@ -128,6 +131,7 @@ def test_known_example_fig41() -> None:
     c = np.array([10.0, -20.0])
     d = THESIS_LAYOUTS["fig41"].horizontal
     r1, r2 = math.hypot(-210.0, 120.0), math.hypot(-210.0, -80.0)
+    np.testing.assert_allclose(exact_ranges(d, c, np.zeros(2)), [r1, r2], rtol=1e-15)
     sol = two_point_correction(d[0], d[1], r1, r2)
     assert sol.north == pytest.approx(10.0, abs=1e-9)
     assert sol.east == pytest.approx(-20.0, abs=1e-9)
@@ -196,47 +200,44 @@ NON_INTERSECTING_KINDS = ["apart", "tp1_inside", "tp2_inside"]
 
 
 @pytest.mark.parametrize("kind", NON_INTERSECTING_KINDS)
-@pytest.mark.parametrize("name", ["fig37", "fig41", "fig42"])
 @SETTINGS
 @given(course=COURSES, data=st.data())
-def test_non_intersecting_best_fit(name: str, kind: str, course: float, data: st.DataObject) -> None:
-    d = rotated_layout(name, course)
-    length = float(np.hypot(*(d[0] - d[1])))
-    gap = data.draw(st.floats(0.5, 300.0), label="gap")
+def test_non_intersecting_best_fit(kind: str, course: float, data: st.DataObject) -> None:
     small = data.draw(st.floats(0.0, 150.0), label="small")
-    if kind == "apart":
-        r1 = small
-        r2 = data.draw(st.floats(0.0, 1.0), label="share") * (length - gap - small)
-        if r2 < 0.0:
-            r1, r2 = length - gap, 0.0
-            r1 = max(r1, 0.0)
-            gap = length - r1 - r2
-    elif kind == "tp1_inside":
-        r1, r2 = small, small + length + gap
-    else:
-        r1, r2 = small + length + gap, small
-    sol = two_point_correction(d[0], d[1], r1, r2, range_sigma_m=0.5)
-    c = sol.vector
-    assert np.all(np.isfinite(c))
-    assert not sol.consistent
-    assert sol.alternative is None
-    assert sol.range_gap_m == pytest.approx(gap, abs=1e-9)
-    # On the line through the TPs.
-    assert distance_from_line(c, d[0], d[1]) < 1e-9
-    f = exact_ranges(d, c, np.zeros(2)) - np.array([r1, r2])
-    if kind == "apart":
-        # Both ranges predicted too long by half the gap.
-        np.testing.assert_allclose(f, [gap / 2, gap / 2], atol=1e-9)
-    else:
-        # Equal and opposite residuals, each half the gap.
-        assert f[0] == pytest.approx(-f[1], abs=1e-9)
-        assert abs(f[0]) == pytest.approx(gap / 2, abs=1e-9)
-    # gap^2 / 2 is a lower bound of the squared residuals anywhere (triangle
-    # inequality), so reaching it makes this the least-squares solution.
-    assert float(np.sum(f * f)) == pytest.approx(gap * gap / 2, rel=1e-9, abs=1e-9)
-    cov = np.reshape(sol.covariance, (2, 2))
-    assert np.all(np.isfinite(cov))
-    assert float(np.min(np.linalg.eigvalsh(cov))) > 0.0
+    gap = data.draw(st.floats(0.5, 200.0), label="gap")
+    share = data.draw(st.floats(0.0, 1.0), label="share")
+    for name in ("fig37", "fig41", "fig42"):
+        d = rotated_layout(name, course)
+        length = float(np.hypot(*(d[0] - d[1])))
+        if kind == "apart":
+            # r1 + r2 = L - gap: the circles lie apart along the baseline.
+            r1, r2 = share * (length - gap), (1.0 - share) * (length - gap)
+        elif kind == "tp1_inside":
+            r1, r2 = small, small + length + gap
+        else:
+            r1, r2 = small + length + gap, small
+        sol = two_point_correction(d[0], d[1], r1, r2, range_sigma_m=0.5)
+        c = sol.vector
+        assert np.all(np.isfinite(c)), name
+        assert not sol.consistent, name
+        assert sol.alternative is None, name
+        assert sol.range_gap_m == pytest.approx(gap, abs=1e-9), name
+        # On the line through the TPs.
+        assert distance_from_line(c, d[0], d[1]) < 1e-9, name
+        f = exact_ranges(d, c, np.zeros(2)) - np.array([r1, r2])
+        if kind == "apart":
+            # Both ranges predicted too long by half the gap.
+            np.testing.assert_allclose(f, [gap / 2, gap / 2], atol=1e-9, err_msg=name)
+        else:
+            # Equal and opposite residuals, each half the gap.
+            assert f[0] == pytest.approx(-f[1], abs=1e-9), name
+            assert abs(f[0]) == pytest.approx(gap / 2, abs=1e-9), name
+        # gap^2 / 2 is a lower bound of the squared residuals anywhere (triangle
+        # inequality), so reaching it makes this the least-squares solution.
+        assert float(np.sum(f * f)) == pytest.approx(gap * gap / 2, rel=1e-9, abs=1e-9), name
+        cov = np.reshape(sol.covariance, (2, 2))
+        assert np.all(np.isfinite(cov)), name
+        assert float(np.min(np.linalg.eigvalsh(cov))) > 0.0, name
 
 
 def test_spurious_short_slant_range_adds_its_shortfall_to_the_gap() -> None:
@@ -257,8 +258,28 @@ def test_tangent_circles_have_unbounded_covariance() -> None:
     assert (sol.north, sol.east) == pytest.approx((-200.0, 0.0), abs=1e-9)
     assert sol.alternative == pytest.approx((-200.0, 0.0), abs=1e-9)
     assert all(math.isinf(v) for v in sol.covariance)
-    with pytest.raises(MessageError, match="is not finite"):
+    with pytest.raises(GeometryError, match=r"\(-200\.000, 0\.000\) has an unbounded covariance"):
         sol.as_estimate(0.0)
+
+
+def test_reports_observability_of_the_baseline(caplog: pytest.LogCaptureFixture) -> None:
+    caplog.set_level(logging.WARNING, logger="coopnav")
+    d = THESIS_LAYOUTS["fig46"].horizontal
+    r = exact_ranges(d, np.array([1.0, 2.0]), np.zeros(2))
+    good = two_point_correction(d[0], d[1], float(r[0]), float(r[1]))
+    assert good.observability is not None
+    assert good.observability.optimal
+    assert good.observability.distance_ratio == pytest.approx(1.0)
+    assert caplog.records == []
+    # The same baseline 10 m behind the LV: far too close, logged with its numbers.
+    near = np.array([[-10.0, 100.0], [-10.0, -100.0]])
+    r = exact_ranges(near, np.array([1.0, 2.0]), np.zeros(2))
+    bad = two_point_correction(near[0], near[1], float(r[0]), float(r[1]))
+    assert bad.observability is not None
+    assert not bad.observability.optimal
+    assert bad.observability.distance_m == pytest.approx(10.0)
+    np.testing.assert_allclose(bad.vector, [1.0, 2.0], atol=1e-9)
+    assert "LV 10.0 m from a 200.0 m baseline (ratio 0.05" in caplog.text
 
 
 # --- invalid input ----------------------------------------------------------------
@@ -274,26 +295,44 @@ def test_near_zero_length_baseline_raises() -> None:
         two_point_correction((-100.0, 0.0), (-100.0, 1e-9), 100.0, 100.0)
 
 
+def num(x: float) -> str:
+    """A regex for ``repr(x)``, also accepting NumPy 2's ``np.float64(...)`` wrapper."""
+    return r"(?:np\.float64\()?" + re.escape(repr(x)) + r"\)?"
+
+
 @pytest.mark.parametrize(
-    ("r1", "r2", "pattern"),
+    ("r1", "r2", "where", "value"),
     [
-        (-1.0, 100.0, r"range at TP1 = -1\.0 m: a range must be finite and >= 0"),
-        (100.0, -0.5, r"range at TP2 = -0\.5 m: a range must be finite and >= 0"),
-        (math.nan, 100.0, r"range at TP1 = nan m"),
-        (100.0, math.nan, r"range at TP2 = nan m"),
-        (math.inf, 100.0, r"range at TP1 = inf m"),
+        (-1.0, 100.0, "TP1", -1.0),
+        (100.0, -0.5, "TP2", -0.5),
+        (math.nan, 100.0, "TP1", math.nan),
+        (100.0, math.nan, "TP2", math.nan),
+        (math.inf, 100.0, "TP1", math.inf),
     ],
 )
-def test_bad_range_raises_message_error(r1: float, r2: float, pattern: str) -> None:
+def test_bad_range_raises_message_error(r1: float, r2: float, where: str, value: float) -> None:
+    pattern = rf"range at {where} = {num(value)} m: a range must be finite and >= 0"
     with pytest.raises(MessageError, match=pattern):
         two_point_correction(FIG41[0], FIG41[1], r1, r2)
 
 
 def test_non_finite_position_or_depth_raises_message_error() -> None:
-    with pytest.raises(MessageError, match=r"TP2 relative position \(nan, 0\.0\) is not finite"):
+    pattern = rf"TP2 relative position \({num(math.nan)}, {num(0.0)}\) is not finite"
+    with pytest.raises(MessageError, match=pattern):
         two_point_correction((0.0, 0.0), (math.nan, 0.0), 100.0, 100.0)
-    with pytest.raises(MessageError, match=r"depth difference at TP1 = nan m is not finite"):
+    with pytest.raises(MessageError, match=rf"depth difference at TP1 = {num(math.nan)} m is not finite"):
         two_point_correction(FIG41[0], FIG41[1], 250.0, 250.0, depth1_m=math.nan)
+
+
+def test_input_error_messages_show_plain_numbers() -> None:
+    # Messages are shown to users as one line (coopnav.errors); under NumPy 2 a repr of a
+    # NumPy scalar reads "np.float64(-1.0)" rather than the value the user gave, -1.0.
+    with pytest.raises(MessageError) as bad_range:
+        two_point_correction(FIG41[0], FIG41[1], -1.0, 100.0)
+    with pytest.raises(MessageError) as bad_point:
+        two_point_correction((0.0, 0.0), (math.nan, 0.0), 100.0, 100.0)
+    assert str(bad_range.value) == "range at TP1 = -1.0 m: a range must be finite and >= 0"
+    assert str(bad_point.value) == "TP2 relative position (nan, 0.0) is not finite"
 
 
 # --- batch solver -----------------------------------------------------------------

@@ -47,9 +47,7 @@ def test_slant_range_values() -> None:
 
 @SETTINGS
 @given(POINT, POINT, DZ)
-def test_slant_range_matches_formula(
-    a: tuple[float, float], b: tuple[float, float], dz: float
-) -> None:
+def test_slant_range_matches_formula(a: tuple[float, float], b: tuple[float, float], dz: float) -> None:
     r = float(slant_range(a, b, dz).range_m)
     expected = math.sqrt((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 + dz * dz)
     assert r == pytest.approx(expected, rel=1e-14, abs=1e-12)
@@ -140,9 +138,7 @@ def test_horizontal_range_broadcasts_shortfall_shape() -> None:
 
 @SETTINGS
 @given(POINT, POINT, DZ)
-def test_horizontal_range_inverts_slant_range(
-    a: tuple[float, float], b: tuple[float, float], dz: float
-) -> None:
+def test_horizontal_range_inverts_slant_range(a: tuple[float, float], b: tuple[float, float], dz: float) -> None:
     slant = slant_range(a, b, dz).range_m
     h = horizontal_range(slant, dz)
     horiz = math.hypot(a[0] - b[0], a[1] - b[1])

@@ -1,0 +1,230 @@
+"""coopnav.io.atomic: outputs appear whole or not at all."""
+
+from __future__ import annotations
+
+import io
+import os
+import stat
+from pathlib import Path
+from typing import IO, Any
+
+import pytest
+from matplotlib.figure import Figure
+
+from coopnav.errors import OutputError
+from coopnav.io.atomic import atomic_write_bytes, atomic_write_text, figure_bytes, staged_directory
+
+
+def names(directory: Path) -> list[str]:
+    """Every entry of ``directory`` (recursively, relative, sorted), hidden ones included."""
+    return sorted(str(p.relative_to(directory)) for p in directory.rglob("*"))
+
+
+def current_umask() -> int:
+    """The process umask (read without changing it for longer than a moment)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+# --- atomic_write_text / atomic_write_bytes ------------------------------------------------------
+
+
+def test_write_text_writes_the_whole_file_and_no_temp_files(tmp_path: Path) -> None:
+    text = "".join(f"line {i}: ünïcødé\n" for i in range(10_000))
+    dest = tmp_path / "out.txt"
+    assert atomic_write_text(dest, text) == dest
+    assert dest.read_text(encoding="utf-8") == text
+    assert names(tmp_path) == ["out.txt"]
+
+
+def test_write_accepts_str_paths_and_creates_parent_directories(tmp_path: Path) -> None:
+    dest = tmp_path / "a" / "b" / "out.bin"
+    result = atomic_write_bytes(str(dest), b"\x00\x01\xff")
+    assert result == dest
+    assert dest.read_bytes() == b"\x00\x01\xff"
+    assert names(tmp_path) == ["a", "a/b", "a/b/out.bin"]
+
+
+def test_write_replaces_existing_content(tmp_path: Path) -> None:
+    dest = tmp_path / "out.txt"
+    dest.write_text("old content that is longer than the new\n")
+    atomic_write_text(dest, "new\n")
+    assert dest.read_text() == "new\n"
+    assert names(tmp_path) == ["out.txt"]
+
+
+def test_empty_write(tmp_path: Path) -> None:
+    dest = tmp_path / "empty"
+    atomic_write_bytes(dest, b"")
+    assert dest.read_bytes() == b""
+    assert names(tmp_path) == ["empty"]
+
+
+def test_failed_rename_keeps_old_content_and_removes_temp_file(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    dest = tmp_path / "out.txt"
+    dest.write_text("old\n")
+
+    def failing_replace(src: Any, dst: Any) -> None:
+        raise OSError("simulated rename failure")
+
+    monkeypatch.setattr(os, "replace", failing_replace)
+    with pytest.raises(OutputError, match=r"cannot write .*out\.txt: simulated rename failure; choose a writable path"):
+        atomic_write_text(dest, "new\n")
+    assert dest.read_text() == "old\n"
+    assert names(tmp_path) == ["out.txt"]
+
+
+def test_failure_midway_through_writing_keeps_old_content(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    dest = tmp_path / "out.bin"
+    dest.write_bytes(b"old")
+    real_fdopen = os.fdopen
+
+    class HalfWriter:
+        """Writes half of what it is given, then fails like a full disk."""
+
+        def __init__(self, fh: IO[bytes]) -> None:
+            self.fh = fh
+
+        def write(self, data: bytes) -> int:
+            self.fh.write(data[: len(data) // 2])
+            self.fh.flush()
+            raise OSError(28, "No space left on device")
+
+        def __enter__(self) -> HalfWriter:
+            return self
+
+        def __exit__(self, *exc: object) -> None:
+            self.fh.close()
+
+    def fdopen(fd: int, mode: str = "r", *args: Any, **kwargs: Any) -> Any:
+        return HalfWriter(real_fdopen(fd, mode, *args, **kwargs))
+
+    monkeypatch.setattr(os, "fdopen", fdopen)
+    with pytest.raises(OutputError, match="No space left on device; choose a writable path"):
+        atomic_write_bytes(dest, b"new content" * 1000)
+    assert dest.read_bytes() == b"old"
+    assert names(tmp_path) == ["out.bin"]
+
+
+def test_interrupt_during_rename_removes_temp_file(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    dest = tmp_path / "out.txt"
+
+    def interrupted_replace(src: Any, dst: Any) -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(os, "replace", interrupted_replace)
+    with pytest.raises(KeyboardInterrupt):
+        atomic_write_text(dest, "new\n")
+    assert names(tmp_path) == []
+
+
+def test_unencodable_text_leaves_nothing_behind(tmp_path: Path) -> None:
+    dest = tmp_path / "out.txt"
+    dest.write_text("old\n")
+    with pytest.raises(UnicodeEncodeError):
+        atomic_write_text(dest, "lone surrogate \ud800")
+    assert dest.read_text() == "old\n"
+    assert names(tmp_path) == ["out.txt"]
+
+
+def test_new_file_gets_the_usual_umask_permissions(tmp_path: Path) -> None:
+    # A plain open() would create the file with 0o666 & ~umask (0o644 under the
+    # common umask 022); outputs meant to be shared should not become owner-only.
+    dest = atomic_write_text(tmp_path / "out.txt", "x\n")
+    assert stat.S_IMODE(dest.stat().st_mode) == 0o666 & ~current_umask()
+
+
+def test_overwrite_keeps_the_destination_permissions(tmp_path: Path) -> None:
+    dest = tmp_path / "out.txt"
+    dest.write_text("old\n")
+    dest.chmod(0o644)
+    atomic_write_text(dest, "new\n")
+    assert stat.S_IMODE(dest.stat().st_mode) == 0o644
+
+
+# --- figure_bytes --------------------------------------------------------------------------------
+
+
+class FakeFigure:
+    """Records how it was asked to save itself."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple[str, int]] = []
+
+    def savefig(self, fname: io.BytesIO, *, format: str, dpi: int) -> None:
+        self.calls.append((format, dpi))
+        fname.write(f"{format}@{dpi}".encode())
+
+
+@pytest.mark.parametrize(("suffix", "fmt"), [(".png", "png"), (".svg", "svg"), ("pdf", "pdf"), ("", "png")])
+def test_figure_bytes_uses_the_suffix_format(suffix: str, fmt: str) -> None:
+    fig = FakeFigure()
+    assert figure_bytes(fig, suffix, dpi=50) == f"{fmt}@50".encode()
+    assert fig.calls == [(fmt, 50)]
+
+
+def test_figure_bytes_renders_a_real_png() -> None:
+    fig = Figure(figsize=(1, 1))
+    fig.subplots().plot([0, 1], [0, 1])
+    assert figure_bytes(fig, ".png", dpi=20).startswith(b"\x89PNG")
+
+
+# --- staged_directory ----------------------------------------------------------------------------
+
+
+def test_staged_directory_moves_every_file_in_on_success(tmp_path: Path) -> None:
+    dest = tmp_path / "results"
+    dest.mkdir()
+    (dest / "unrelated.txt").write_text("keep me\n")
+    (dest / "replaced.txt").write_text("old\n")
+    with staged_directory(dest) as stage:
+        assert stage.is_dir()
+        assert stage != dest
+        (stage / "a.txt").write_text("a\n")
+        (stage / "replaced.txt").write_text("new\n")
+        (stage / "sub").mkdir()
+        (stage / "sub" / "b.bin").write_bytes(b"b")
+        assert not (dest / "a.txt").exists()  # nothing appears before the block ends
+    assert names(dest) == ["a.txt", "replaced.txt", "sub", "sub/b.bin", "unrelated.txt"]
+    assert (dest / "a.txt").read_text() == "a\n"
+    assert (dest / "replaced.txt").read_text() == "new\n"
+    assert (dest / "sub" / "b.bin").read_bytes() == b"b"
+    assert (dest / "unrelated.txt").read_text() == "keep me\n"
+    assert not stage.exists()
+
+
+def test_staged_directory_moves_nothing_when_the_block_raises(tmp_path: Path) -> None:
+    dest = tmp_path / "results"
+    dest.mkdir()
+    (dest / "unrelated.txt").write_text("keep me\n")
+    (dest / "a.txt").write_text("old a\n")
+    stage_seen: list[Path] = []
+
+    def produce_then_fail() -> None:
+        with staged_directory(dest) as stage:
+            stage_seen.append(stage)
+            (stage / "a.txt").write_text("new a\n")
+            (stage / "b.txt").write_text("b\n")
+            raise RuntimeError("half way")
+
+    with pytest.raises(RuntimeError, match="half way"):
+        produce_then_fail()
+    assert names(dest) == ["a.txt", "unrelated.txt"]
+    assert (dest / "a.txt").read_text() == "old a\n"
+    assert (dest / "unrelated.txt").read_text() == "keep me\n"
+    assert not stage_seen[0].exists()
+
+
+def test_staged_directory_creates_the_destination(tmp_path: Path) -> None:
+    dest = tmp_path / "new" / "results"
+    with staged_directory(dest) as stage:
+        (stage / "x.txt").write_text("x\n")
+    assert names(dest) == ["x.txt"]
+
+
+def test_staged_directory_with_nothing_written_leaves_the_destination_alone(tmp_path: Path) -> None:
+    (tmp_path / "keep.txt").write_text("k\n")
+    with staged_directory(tmp_path):
+        pass
+    assert names(tmp_path) == ["keep.txt"]
