@@ -217,4 +217,93 @@ class RelativeEstimate:
         return np.array(self.covariance, dtype=np.float64).reshape(2, 2)
 
 
-Message = NavSample | RangeMeasurement | StatusReport | GroundTruth
+@dataclass(frozen=True, slots=True)
+class StatusRequest:
+    """A request, over the modem, for a vehicle's status report.
+
+    Attributes:
+        t_sent: Time the requester sent it (s).
+        t_received: Time it arrived (s, >= t_sent).
+        src: The requesting vehicle.
+        dst: The vehicle asked.
+    """
+
+    t_sent: float
+    t_received: float
+    src: str
+    dst: str
+
+    def __post_init__(self) -> None:
+        _vehicle("StatusRequest", "src", self.src)
+        _vehicle("StatusRequest", "dst", self.dst)
+        _finite("StatusRequest", t_sent=self.t_sent, t_received=self.t_received)
+        if self.t_received < self.t_sent:
+            raise MessageError(
+                f"StatusRequest received at t={self.t_received!r} before it was sent at t={self.t_sent!r}"
+            )
+
+
+@dataclass(frozen=True, slots=True)
+class WaypointCommand:
+    """A vehicle's behaviour commanding a new waypoint (logged when it changes).
+
+    Attributes:
+        t: Time (s).
+        vehicle: The vehicle.
+        north: Waypoint north (m).
+        east: Waypoint east (m).
+        speed: Commanded speed (m/s, >= 0).
+        state: The behaviour's state when it commanded it (e.g. ``"transit"``).
+    """
+
+    t: float
+    vehicle: str
+    north: float
+    east: float
+    speed: float
+    state: str = ""
+
+    def __post_init__(self) -> None:
+        _vehicle("WaypointCommand", "vehicle", self.vehicle)
+        _finite("WaypointCommand", t=self.t, north=self.north, east=self.east, speed=self.speed)
+        _non_negative("WaypointCommand", speed=self.speed)
+
+
+@dataclass(frozen=True, slots=True)
+class CommsEvent:
+    """Something that happened on the acoustic channel.
+
+    Attributes:
+        t: Time (s).
+        kind: What happened, e.g. ``"sent"``, ``"delivered"``, ``"lost"``,
+            ``"lost_dead_zone"``, ``"queued"``, ``"dropped_queue_full"``.
+        packet: The packet type: ``"status_request"``, ``"status"`` or ``"range"``.
+        src: Sending vehicle.
+        dst: Addressed vehicle.
+        detail: Free text (e.g. the range at the time).
+    """
+
+    t: float
+    kind: str
+    packet: str
+    src: str
+    dst: str
+    detail: str = ""
+
+    def __post_init__(self) -> None:
+        for name in ("kind", "packet"):
+            if not getattr(self, name):
+                raise MessageError(f"CommsEvent.{name} is empty")
+        _finite("CommsEvent", t=self.t)
+
+
+Message = (
+    NavSample
+    | RangeMeasurement
+    | StatusReport
+    | StatusRequest
+    | GroundTruth
+    | WaypointCommand
+    | CommsEvent
+    | RelativeEstimate
+)

@@ -17,6 +17,7 @@ from typing import NamedTuple
 import numpy as np
 import numpy.typing as npt
 
+from coopnav import validate
 from coopnav.correction.lsq import Residuals, laplace_covariance, residuals
 from coopnav.correction.result import Correction, cov_tuple
 from coopnav.errors import GeometryError, MessageError
@@ -31,6 +32,7 @@ _COLLINEAR_REL = math.sqrt(_EPS)
 _STEP_ULPS = 64.0
 _LAMBDA0 = 1e-3
 _LAMBDA_STEP = 10.0
+_LAMBDA_MAX = 1.0 / _EPS
 
 
 class MultiPointBatch(NamedTuple):
@@ -138,14 +140,21 @@ def solve_multi_point(
         step = -np.linalg.solve(jtj + damp[:, :, None] * np.eye(2), grad[..., None])[..., 0]
         trial = residuals(c + step, pts, depth, rng)
         trial_cost = np.sum(trial.f**2, axis=-1)
-        accept = active & (trial_cost < cost)
+        # Ranges of size `scale` carry rounding of eps * scale, so the cost itself is
+        # only known to about 2 * sqrt(cost * K) * eps * scale; near the minimum a
+        # Gauss-Newton step must not be refused for a "rise" inside that noise.
+        noise = 2.0 * np.sqrt(cost * rng.shape[1]) * _STEP_ULPS * _EPS * scale
+        accept = active & (trial_cost < cost + noise)
         c = np.where(accept[:, None], c + step, c)
         res = Residuals(*(np.where(_expand(accept, a), t, a) for a, t in zip(res, trial, strict=True)))
         cost = np.where(accept, trial_cost, cost)
         lam = np.where(accept, lam / _LAMBDA_STEP, lam * _LAMBDA_STEP)
         iterations += active
+        # Converged when an accepted step no longer moves the solution; a rejected
+        # step is small only because of the damping, so it proves nothing until the
+        # damping has grown past anything float64 can still resolve.
         small = np.hypot(step[:, 0], step[:, 1]) <= step_tol
-        done = done | (active & small)
+        done = done | (active & accept & small) | (active & (lam > _LAMBDA_MAX))
     rms = np.sqrt(np.mean(res.f**2, axis=-1))
     return MultiPointBatch(c, rms, iterations, done, res)
 
@@ -191,6 +200,8 @@ def multi_point_correction(
             raise MessageError(
                 f"TP{i} {point_text(p)}, range {float(r)!r} m, depth {float(z)!r} m: all must be finite, range >= 0"
             )
+    validate.positive("range_sigma_m", range_sigma_m, "m")
+    validate.int_at_least("max_iterations", max_iterations, 0)
     sol = solve_multi_point(pts[None], rng[None], dz[None], max_iterations=max_iterations)
     cov = laplace_covariance(sol.final, range_sigma_m)[0]
     return Correction(

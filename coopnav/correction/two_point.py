@@ -22,6 +22,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from coopnav import validate
 from coopnav.correction.lsq import laplace_covariance, residuals
 from coopnav.correction.result import Correction, cov_tuple
 from coopnav.correction.testpoints import check_observability
@@ -112,9 +113,9 @@ def solve_two_point(
     plus_nearer = np.sum((plus - pri) ** 2, axis=-1) <= np.sum((minus - pri) ** 2, axis=-1)
     kept = np.where(plus_nearer[..., None], plus, minus)
     other = np.where(plus_nearer[..., None], minus, plus)
-    # No intersection: the point on the TP line whose two range residuals are equal
-    # and opposite, which minimises their squares (three cases: circles apart, or
-    # one circle inside the other).
+    # No intersection: the point on the TP line that splits the gap evenly, which
+    # minimises the squared range residuals. Circles apart: both residuals are
+    # +gap/2 (midway between them); one inside the other: they are +-gap/2.
     t_apart = (length + h2 - h1) / 2.0
     t_beyond_tp1 = (h2 + h1 + length) / 2.0
     t_beyond_tp2 = (length - h1 - h2) / 2.0
@@ -173,6 +174,7 @@ def two_point_correction(
     pts = np.array([np.asarray(tp1, dtype=np.float64), np.asarray(tp2, dtype=np.float64)])
     rng = np.array([range1_m, range2_m], dtype=np.float64)
     dz = np.array([depth1_m, depth2_m], dtype=np.float64)
+    validate.positive("range_sigma_m", range_sigma_m, "m")
     _check_inputs(pts, rng, dz)
     sol = solve_two_point(pts[0:1], pts[1:2], rng[0:1], rng[1:2], dz[0], dz[1], prior)
     res = residuals(sol.correction, pts[None], dz[None], rng[None])

@@ -28,7 +28,7 @@ class _SavesFigures(Protocol):
     def savefig(self, fname: io.BytesIO, *, format: str, dpi: int) -> None: ...
 
 
-def _new_file_mode(dest: Path) -> int:
+def new_file_mode(dest: Path) -> int:
     """The mode a plain ``open(dest, "w")`` would leave: the old file's, or 0666 less the umask."""
     try:
         return stat.S_IMODE(dest.stat().st_mode)
@@ -36,6 +36,19 @@ def _new_file_mode(dest: Path) -> int:
         umask = os.umask(0)
         os.umask(umask)
         return 0o666 & ~umask
+
+
+def output_error(dest: Path, exc: OSError) -> OutputError:
+    """The one-line error for an output that cannot be written.
+
+    Args:
+        dest: The destination.
+        exc: The operating system's error.
+
+    Returns:
+        The error to raise.
+    """
+    return OutputError(f"cannot write {dest}: {exc.strerror or exc}; choose a writable path")
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
@@ -59,17 +72,17 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
         dest.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent)
     except OSError as exc:
-        raise OutputError(f"cannot write {dest}: {exc.strerror or exc}; choose a writable path") from exc
+        raise output_error(dest, exc) from exc
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
-        os.chmod(tmp, _new_file_mode(dest))
+        os.chmod(tmp, new_file_mode(dest))
         os.replace(tmp, dest)
     except BaseException as exc:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         if isinstance(exc, OSError):
-            raise OutputError(f"cannot write {dest}: {exc.strerror or exc}; choose a writable path") from exc
+            raise output_error(dest, exc) from exc
         raise
     return dest
 

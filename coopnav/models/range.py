@@ -43,7 +43,8 @@ def slant_range(a: ArrayLike, b: ArrayLike, dz: ArrayLike = 0.0) -> RangePredict
     """
     diff = np.asarray(a, dtype=np.float64) - np.asarray(b, dtype=np.float64)
     dz_arr = np.asarray(dz, dtype=np.float64)
-    r = np.sqrt(np.sum(diff * diff, axis=-1) + dz_arr * dz_arr)
+    # hypot, not sqrt of squares: tiny depth differences must not underflow to zero.
+    r = np.hypot(np.hypot(diff[..., 0], diff[..., 1]), dz_arr)
     safe = np.where(r > 0.0, r, 1.0)
     d_a = np.where((r > 0.0)[..., None], diff / safe[..., None], 0.0)
     return RangePrediction(range_m=np.asarray(r), d_a=d_a, d_b=-d_a)

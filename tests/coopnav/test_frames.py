@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from coopnav.errors import ConfigError
@@ -30,6 +30,9 @@ def angular_distance(a: float, b: float) -> float:
 
 @SETTINGS
 @given(ANGLES)
+@example(float(np.nextafter(-math.pi, -math.inf)))
+@example(float(np.nextafter(math.pi, 0.0)))
+@example(-3 * math.pi)
 def test_wrap_angle_range_and_equivalence(theta: float) -> None:
     w = float(wrap_angle(theta))
     assert -math.pi <= w < math.pi
@@ -40,6 +43,8 @@ def test_wrap_angle_range_and_equivalence(theta: float) -> None:
 
 @SETTINGS
 @given(ANGLES)
+@example(float(np.nextafter(-math.pi, -math.inf)))
+@example(float(np.nextafter(-3 * math.pi, -math.inf)))
 def test_wrap_angle_idempotent(theta: float) -> None:
     once = float(wrap_angle(theta))
     twice = float(wrap_angle(once))

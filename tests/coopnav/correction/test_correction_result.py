@@ -34,6 +34,13 @@ def test_vector() -> None:
     np.testing.assert_array_equal(c.vector, [3.0, -4.0])
     assert c.vector.dtype == np.float64
     assert c.iterations == 0
+    assert c.observability is None
+
+
+def test_cov_is_the_row_major_matrix() -> None:
+    c = make(covariance=(2.0, 0.5, 0.25, 1.0))
+    np.testing.assert_array_equal(c.cov, [[2.0, 0.5], [0.25, 1.0]])
+    assert c.cov.dtype == np.float64
 
 
 def test_as_estimate_carries_offset_and_covariance() -> None:

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from coopnav.correction import THESIS_LAYOUTS, multi_point_correction, place_test_points, solve_multi_point
 from coopnav.correction.lsq import cost_hessian, residuals
-from coopnav.correction.multi_point import check_not_collinear
+from coopnav.correction.multi_point import check_not_collinear, linear_start
 from coopnav.errors import GeometryError, MessageError
 from coopnav.frames import FloatArray, left_normal, rotate
 
@@ -125,6 +125,21 @@ def test_order_of_tps_does_not_matter() -> None:
     np.testing.assert_allclose(a.vector, b.vector, atol=1e-9)
 
 
+@SETTINGS
+@given(d=spread_clouds(), offset=OFFSETS, data=st.data())
+def test_linear_start_is_exact_for_exact_ranges(
+    d: FloatArray, offset: tuple[float, float], data: st.DataObject
+) -> None:
+    # Differences of the squared range equations are linear in c, with dz^2 moved over:
+    # for exact ranges the starting point is already the answer, whatever the depths.
+    depth = np.array(data.draw(st.lists(DEPTH, min_size=len(d), max_size=len(d)), label="dz"))
+    c = np.array(offset)
+    r = exact_ranges(d, c, depth)
+    start = linear_start(d[None], depth[None], r[None])
+    assert start.shape == (1, 2)
+    np.testing.assert_allclose(start[0], c, rtol=0.0, atol=1e-6)
+
+
 # --- noisy ranges -----------------------------------------------------------------
 
 
@@ -231,8 +246,8 @@ def test_fewer_than_three_tps_raise(k: int) -> None:
 
 
 def num(x: float) -> str:
-    """A regex for ``repr(x)``, also accepting NumPy 2's ``np.float64(...)`` wrapper."""
-    return r"(?:np\.float64\()?" + re.escape(repr(x)) + r"\)?"
+    """A regex matching ``repr(x)`` of a plain float (never ``np.float64(...)``)."""
+    return re.escape(repr(x))
 
 
 D3 = three_point_layout("fig46")

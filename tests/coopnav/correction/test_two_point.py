@@ -296,8 +296,8 @@ def test_near_zero_length_baseline_raises() -> None:
 
 
 def num(x: float) -> str:
-    """A regex for ``repr(x)``, also accepting NumPy 2's ``np.float64(...)`` wrapper."""
-    return r"(?:np\.float64\()?" + re.escape(repr(x)) + r"\)?"
+    """A regex matching ``repr(x)`` of a plain float (never ``np.float64(...)``)."""
+    return re.escape(repr(x))
 
 
 @pytest.mark.parametrize(
@@ -361,6 +361,19 @@ def test_batch_matches_single_procedures() -> None:
         )  # fmt: skip
         np.testing.assert_allclose(one.vector, batch.correction[i], atol=1e-12)
         assert one.alternative == pytest.approx(tuple(batch.alternative[i]), abs=1e-12)
+
+
+def test_batch_mixes_intersecting_and_missing_circles() -> None:
+    d1 = np.tile(FIG41[0], (3, 1))
+    d2 = np.tile(FIG41[1], (3, 1))
+    r_exact = exact_ranges(FIG41, np.array([10.0, -20.0]), np.zeros(2))
+    r1 = np.array([r_exact[0], 50.0, 50.0])
+    r2 = np.array([r_exact[1], 60.0, 350.0])
+    batch = solve_two_point(d1, d2, r1, r2)
+    np.testing.assert_array_equal(batch.intersects, [True, False, False])
+    np.testing.assert_allclose(batch.gap_m, [0.0, 90.0, 100.0], atol=1e-9)
+    np.testing.assert_allclose(batch.correction, [[10.0, -20.0], [-200.0, 5.0], [-200.0, 200.0]], atol=1e-9)
+    np.testing.assert_allclose(batch.alternative, [[-410.0, -20.0], [-200.0, 5.0], [-200.0, 200.0]], atol=1e-9)
 
 
 def test_batch_zero_length_names_the_offending_procedure() -> None:

@@ -1,0 +1,131 @@
+"""Configuration files (TOML) turned into validated config dataclasses.
+
+The dataclasses validate their own values in ``__post_init__``; this module
+checks what only the file can get wrong (unknown keys, wrong types, tables
+where numbers belong) and puts the key's path in front of every message, so a
+user reads ``vehicle[1].nav_error: compass_bias_deg=200.0 deg is outside
+[-180, 180]`` and knows where to look.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+import types
+import typing
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, TypeVar
+
+from coopnav.errors import ConfigError
+
+T = TypeVar("T")
+
+
+def load_toml(path: str | Path) -> dict[str, Any]:
+    """Read a TOML file.
+
+    Args:
+        path: The file.
+
+    Returns:
+        Its top-level table.
+
+    Raises:
+        ConfigError: If the file cannot be read or is not valid TOML.
+    """
+    p = Path(path)
+    try:
+        with p.open("rb") as fh:
+            return tomllib.load(fh)
+    except OSError as exc:
+        raise ConfigError(f"cannot read {p}: {exc.strerror or exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{p}: invalid TOML: {exc}") from None
+
+
+def from_mapping(cls: type[T], data: object, where: str) -> T:
+    """Build config dataclass ``cls`` from a TOML table.
+
+    Args:
+        cls: A dataclass whose fields are floats, ints, strings, bools,
+            ``Literal`` choices, tuples, optional values or nested dataclasses.
+        data: The table.
+        where: The table's path in the file, for messages (e.g. ``"vehicle[1]"``).
+
+    Returns:
+        The instance.
+
+    Raises:
+        ConfigError: Naming the key for an unknown key, a wrong type, a missing
+            required key, or a value the dataclass rejects.
+    """
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{where} must be a table of keys, got {type(data).__name__} {data!r}")
+    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        raise ConfigError(f"{where}: unknown key {unknown[0]!r}; allowed keys: {', '.join(sorted(fields))}")
+    missing = [n for n, f in fields.items() if _required(f) and n not in data]
+    if missing:
+        raise ConfigError(f"{where}: missing key {missing[0]!r}")
+    hints = typing.get_type_hints(cls)
+    kwargs = {name: _convert(hints[name], value, f"{where}.{name}") for name, value in data.items()}
+    try:
+        return cls(**kwargs)
+    except ConfigError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
+
+
+def _required(f: dataclasses.Field[Any]) -> bool:
+    return f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+
+
+def _scalar(tp: type[Any], value: Any, where: str) -> Any:
+    if tp is float or tp is int:
+        # TOML integers are numbers too, but a bool is not one.
+        ok = isinstance(value, int | float) if tp is float else isinstance(value, int)
+        if isinstance(value, bool) or not ok:
+            raise ConfigError(f"{where}={value!r} must be {'a number' if tp is float else 'an integer'}")
+        return tp(value)
+    if not isinstance(value, tp):
+        raise ConfigError(f"{where}={value!r} must be a {tp.__name__}")
+    return value
+
+
+def _union(args: tuple[Any, ...], value: Any, where: str) -> Any:
+    first: ConfigError | None = None
+    for option in (a for a in args if a is not type(None)):
+        try:
+            return _convert(option, value, where)
+        except ConfigError as exc:
+            first = first or exc
+    assert first is not None
+    raise first
+
+
+def _tuple(args: tuple[Any, ...], value: Any, where: str) -> tuple[Any, ...]:
+    if not isinstance(value, list | tuple):
+        raise ConfigError(f"{where}={value!r} must be an array")
+    if len(args) == 2 and args[1] is Ellipsis:
+        return tuple(_convert(args[0], v, f"{where}[{i}]") for i, v in enumerate(value))
+    if len(value) != len(args):
+        raise ConfigError(f"{where}={value!r} must have {len(args)} elements")
+    return tuple(_convert(a, v, f"{where}[{i}]") for i, (a, v) in enumerate(zip(args, value, strict=True)))
+
+
+def _convert(tp: Any, value: Any, where: str) -> Any:
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if tp in (float, int, str, bool):
+        return _scalar(tp, value, where)
+    if origin is typing.Literal:
+        if value not in args:
+            raise ConfigError(f"{where}={value!r}: choose one of {', '.join(map(repr, args))}")
+        return value
+    if origin in (typing.Union, types.UnionType):
+        return _union(args, value, where)
+    if origin is tuple:
+        return _tuple(args, value, where)
+    if dataclasses.is_dataclass(tp):
+        return from_mapping(tp, value, where)  # type: ignore[arg-type]
+    raise TypeError(f"{where}: no TOML conversion for field type {tp!r}")  # a programming error, not a user's

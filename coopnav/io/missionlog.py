@@ -1,0 +1,237 @@
+"""The mission log: coopnav's record of a mission, as JSON Lines.
+
+Format (version 1), UTF-8, one JSON object per line:
+
+* line 1, the header: ``{"format": "coopnav-missionlog", "version": 1, "metadata": {...}}``;
+  the metadata is free-form (the simulator stores its scenario, seed and each
+  vehicle's DR error rate there);
+* every further line, one record: ``{"type": "<RecordName>", <its fields>}``, where
+  the name is one of the :mod:`coopnav.messages` classes (``NavSample``,
+  ``GroundTruth``, ``RangeMeasurement``, ``StatusReport``, ``StatusRequest``,
+  ``WaypointCommand``, ``CommsEvent``, ``RelativeEstimate``) and the fields are
+  its attributes (tuples as JSON arrays, times in seconds, NED metres, radians).
+
+Records appear in the order they happened. Floats are written with Python's
+shortest round-trip repr, so equal inputs give byte-identical logs. A log is
+written to a temporary file and renamed into place when complete. (ROS bags
+become the log format of record in a later release; this stays as the simple
+text form.)
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import json
+import os
+import tempfile
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from types import TracebackType
+from typing import IO, Any, TypeVar
+
+from coopnav.errors import CoopnavError, LogFormatError
+from coopnav.io.atomic import new_file_mode, output_error
+from coopnav.messages import (
+    CommsEvent,
+    GroundTruth,
+    Message,
+    NavSample,
+    RangeMeasurement,
+    RelativeEstimate,
+    StatusReport,
+    StatusRequest,
+    WaypointCommand,
+)
+
+FORMAT = "coopnav-missionlog"
+VERSION = 1
+RECORD_TYPES: dict[str, type[Any]] = {
+    cls.__name__: cls
+    for cls in (
+        NavSample,
+        GroundTruth,
+        RangeMeasurement,
+        StatusReport,
+        StatusRequest,
+        WaypointCommand,
+        CommsEvent,
+        RelativeEstimate,
+    )
+}
+T = TypeVar("T")
+
+
+def record_to_json(record: Message) -> str:
+    """One record as its JSON line (without the newline).
+
+    Args:
+        record: A message record.
+
+    Returns:
+        The JSON text.
+    """
+    fields = {f.name: getattr(record, f.name) for f in dataclasses.fields(record)}
+    return json.dumps({"type": type(record).__name__, **fields}, separators=(",", ":"), allow_nan=False)
+
+
+def _tuples(value: Any) -> Any:
+    return tuple(_tuples(v) for v in value) if isinstance(value, list) else value
+
+
+def record_from_json(line: str, where: str) -> Message:
+    """Parse one record line.
+
+    Args:
+        line: The JSON text.
+        where: ``file:line`` for error messages.
+
+    Returns:
+        The record.
+
+    Raises:
+        LogFormatError: If the line is not a valid record.
+    """
+    try:
+        obj = json.loads(line)
+    except json.JSONDecodeError as exc:
+        raise LogFormatError(f"{where}: not JSON ({exc.msg}); the log is corrupt or truncated") from None
+    if not isinstance(obj, dict) or "type" not in obj:
+        raise LogFormatError(f"{where}: a record must be a JSON object with a 'type'")
+    name = obj.pop("type")
+    cls = RECORD_TYPES.get(name)
+    if cls is None:
+        raise LogFormatError(f"{where}: unknown record type {name!r}; known: {sorted(RECORD_TYPES)}")
+    expected = {f.name for f in dataclasses.fields(cls)}
+    required = {f.name for f in dataclasses.fields(cls) if f.default is dataclasses.MISSING}
+    extra, missing = set(obj) - expected, required - set(obj)
+    if extra or missing:
+        raise LogFormatError(f"{where}: {name} has unknown fields {sorted(extra)} / lacks {sorted(missing)}")
+    try:
+        record: Message = cls(**{k: _tuples(v) for k, v in obj.items()})
+    except (CoopnavError, TypeError) as exc:
+        raise LogFormatError(f"{where}: {exc}") from None
+    return record
+
+
+@dataclass(frozen=True, slots=True)
+class MissionLog:
+    """A mission log read into memory.
+
+    Attributes:
+        metadata: The header's metadata.
+        records: Every record, in file order.
+    """
+
+    metadata: Mapping[str, Any]
+    records: tuple[Message, ...]
+
+    def of_type(self, cls: type[T]) -> list[T]:
+        """The records of one type, in file order.
+
+        Args:
+            cls: A record class, e.g. ``RangeMeasurement``.
+
+        Returns:
+            The matching records.
+        """
+        return [r for r in self.records if isinstance(r, cls)]
+
+
+def read_mission_log(path: str | Path) -> MissionLog:
+    """Read a mission log, validating every record.
+
+    Args:
+        path: The ``.jsonl`` file.
+
+    Returns:
+        The log.
+
+    Raises:
+        LogFormatError: If the file is missing, not a mission log, or a record is invalid.
+    """
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise LogFormatError(f"cannot read {p}: {exc.strerror or exc}") from None
+    lines = text.splitlines()
+    if not lines:
+        raise LogFormatError(f"{p}: empty file; a mission log starts with a header line")
+    try:
+        header = json.loads(lines[0])
+    except json.JSONDecodeError:
+        header = None
+    if not isinstance(header, dict) or header.get("format") != FORMAT:
+        raise LogFormatError(f"{p}:1: not a coopnav mission log (no {FORMAT!r} header)")
+    if header.get("version") != VERSION:
+        raise LogFormatError(f"{p}:1: mission log version {header.get('version')!r}; this coopnav reads {VERSION}")
+    records = tuple(record_from_json(line, f"{p}:{i}") for i, line in enumerate(lines[1:], start=2) if line.strip())
+    return MissionLog(dict(header.get("metadata", {})), records)
+
+
+class MissionLogWriter:
+    """Stream records into a mission log that appears only when complete.
+
+    Use as a context manager; the file is renamed into place on a clean exit
+    and discarded if the block raises.
+    """
+
+    def __init__(self, path: str | Path, metadata: Mapping[str, Any]) -> None:
+        """Open a temporary file beside ``path`` and write the header.
+
+        Args:
+            path: The destination ``.jsonl`` file.
+            metadata: JSON-serialisable metadata for the header.
+
+        Raises:
+            OutputError: If the destination directory cannot be written.
+        """
+        self.path = Path(path)
+        self.count = 0
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=self.path.parent)
+        except OSError as exc:
+            raise output_error(self.path, exc) from exc
+        self._tmp = Path(tmp)
+        self._fh: IO[str] = os.fdopen(fd, "w", encoding="utf-8", newline="\n")
+        header = {"format": FORMAT, "version": VERSION, "metadata": dict(metadata)}
+        self._fh.write(json.dumps(header, separators=(",", ":"), allow_nan=False) + "\n")
+
+    def write(self, record: Message) -> None:
+        """Append one record.
+
+        Args:
+            record: The record.
+        """
+        self._fh.write(record_to_json(record) + "\n")
+        self.count += 1
+
+    def __enter__(self) -> MissionLogWriter:
+        return self
+
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        self._fh.close()
+        if exc_type is None:
+            os.chmod(self._tmp, new_file_mode(self.path))
+            os.replace(self._tmp, self.path)
+        else:
+            with contextlib.suppress(FileNotFoundError):
+                self._tmp.unlink()
+
+
+def iter_lines(log: MissionLog) -> Iterator[str]:
+    """The records of a log as JSON lines (for diffing and re-writing).
+
+    Args:
+        log: The log.
+
+    Yields:
+        One JSON line per record.
+    """
+    for record in log.records:
+        yield record_to_json(record)
