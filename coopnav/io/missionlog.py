@@ -20,10 +20,10 @@ text form.)
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
+import io
 import json
-import os
+import shutil
 import tempfile
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
@@ -32,7 +32,7 @@ from types import TracebackType
 from typing import IO, Any, TypeVar
 
 from coopnav.errors import CoopnavError, LogFormatError
-from coopnav.io.atomic import new_file_mode, output_error
+from coopnav.io.atomic import atomic_write_text, output_error
 from coopnav.messages import (
     CommsEvent,
     GroundTruth,
@@ -174,31 +174,39 @@ def read_mission_log(path: str | Path) -> MissionLog:
 class MissionLogWriter:
     """Stream records into a mission log that appears only when complete.
 
-    Use as a context manager; the file is renamed into place on a clean exit
-    and discarded if the block raises.
+    Use as a context manager. Records go to a temporary body file as they come;
+    ``metadata`` may be added to until the end (a simulator knows each vehicle's
+    DR error rate only then). On a clean exit the header and the body are joined
+    into a temporary file beside the destination, which is renamed into place;
+    if the block raises, nothing is left behind.
+
+    Attributes:
+        path: The destination.
+        metadata: The header's metadata (JSON-serialisable), still editable.
+        count: Records written so far.
     """
 
     def __init__(self, path: str | Path, metadata: Mapping[str, Any]) -> None:
-        """Open a temporary file beside ``path`` and write the header.
+        """Open the temporary body file beside ``path``.
 
         Args:
             path: The destination ``.jsonl`` file.
-            metadata: JSON-serialisable metadata for the header.
+            metadata: Initial metadata for the header.
 
         Raises:
             OutputError: If the destination directory cannot be written.
         """
         self.path = Path(path)
+        self.metadata: dict[str, Any] = dict(metadata)
         self.count = 0
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=self.path.parent)
+            # Closed in __exit__: the writer is itself the context manager.
+            self._body: IO[str] = tempfile.TemporaryFile(  # noqa: SIM115
+                "w+", encoding="utf-8", newline="\n", dir=self.path.parent
+            )
         except OSError as exc:
             raise output_error(self.path, exc) from exc
-        self._tmp = Path(tmp)
-        self._fh: IO[str] = os.fdopen(fd, "w", encoding="utf-8", newline="\n")
-        header = {"format": FORMAT, "version": VERSION, "metadata": dict(metadata)}
-        self._fh.write(json.dumps(header, separators=(",", ":"), allow_nan=False) + "\n")
 
     def write(self, record: Message) -> None:
         """Append one record.
@@ -206,7 +214,7 @@ class MissionLogWriter:
         Args:
             record: The record.
         """
-        self._fh.write(record_to_json(record) + "\n")
+        self._body.write(record_to_json(record) + "\n")
         self.count += 1
 
     def __enter__(self) -> MissionLogWriter:
@@ -215,13 +223,16 @@ class MissionLogWriter:
     def __exit__(
         self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
     ) -> None:
-        self._fh.close()
-        if exc_type is None:
-            os.chmod(self._tmp, new_file_mode(self.path))
-            os.replace(self._tmp, self.path)
-        else:
-            with contextlib.suppress(FileNotFoundError):
-                self._tmp.unlink()
+        try:
+            if exc_type is None:
+                header = {"format": FORMAT, "version": VERSION, "metadata": self.metadata}
+                self._body.seek(0)
+                buf = io.StringIO()
+                buf.write(json.dumps(header, separators=(",", ":"), allow_nan=False) + "\n")
+                shutil.copyfileobj(self._body, buf)
+                atomic_write_text(self.path, buf.getvalue())
+        finally:
+            self._body.close()
 
 
 def iter_lines(log: MissionLog) -> Iterator[str]:

@@ -133,11 +133,30 @@ def test_noise_statistics_and_non_negative_speed() -> None:
     assert dr.bias == 0.0  # white noise does not move the bias
 
 
+def test_heading_noise_is_independent_of_the_bias_walk() -> None:
+    config = NavErrorConfig(bias_walk_deg_per_sqrt_h=30.0, heading_noise_deg=1.0, speed_noise_mps=0.1)
+    dr = DeadReckoner(config, 0.0, 0.0, np.random.default_rng(5))
+    noise, increments, speed_noise = [], [], []
+    previous_bias = dr.bias
+    for _ in range(3000):
+        dr.step(0.0, 1.0, DT)  # 1 m/s is 10 sigma from the clamp at 0
+        noise.append(dr.measured_heading - dr.bias)
+        increments.append(dr.bias - previous_bias)
+        speed_noise.append(dr.measured_speed - 1.0)
+        previous_bias = dr.bias
+    assert np.std(noise) == pytest.approx(math.radians(1.0), rel=0.05)
+    assert np.std(speed_noise) == pytest.approx(0.1, rel=0.05)
+    # 3000 independent pairs: a correlation's standard error is 1/sqrt(3000) = 0.018.
+    assert abs(np.corrcoef(noise, increments)[0, 1]) < 0.08
+    assert abs(np.corrcoef(noise, speed_noise)[0, 1]) < 0.08
+    assert abs(np.corrcoef(increments, speed_noise)[0, 1]) < 0.08
+
+
 def test_bias_random_walk_variance_grows_as_sigma_squared_t() -> None:
     config = NavErrorConfig(bias_walk_deg_per_sqrt_h=3.0)
     sigma = math.radians(3.0) / 60.0  # rad/sqrt(s)
     assert config.bias_walk_rad_per_sqrt_s == pytest.approx(sigma)
-    runs, steps, dt = 1000, 100, 1.0
+    runs, steps, dt = 1000, 50, 2.0  # dt != 1 so sqrt(dt) is tested
     biases = np.empty(runs)
     halfway = np.empty(runs)
     for seed in range(runs):

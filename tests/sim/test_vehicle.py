@@ -18,11 +18,12 @@ DT = 0.1
 @given(st.floats(min_value=-1e6, max_value=1e6, allow_nan=False))
 @example(math.pi)
 @example(-math.pi)
-@example(-math.pi - 1e-16)
+@example(math.nextafter(-math.pi, -math.inf))  # the modulo rounds this onto +pi
 @example(3 * math.pi)
 @settings(max_examples=300, deadline=None)
 def test_wrap_heading_is_wrap_angle_on_floats(theta: float) -> None:
     got = wrap_heading(theta)
+    assert got != math.pi
     assert got == float(wrap_angle(theta))
     assert -math.pi <= got < math.pi
 
@@ -46,17 +47,18 @@ def test_speed_converges_to_the_clamped_command(command: float, clamped: float) 
     assert state.speed == pytest.approx(clamped, abs=1e-6)
 
 
-def test_turn_rate_never_exceeds_the_limit_and_is_reached() -> None:
+@pytest.mark.parametrize("target_deg", [170.0, -170.0])
+def test_turn_rate_never_exceeds_the_limit_and_is_reached(target_deg: float) -> None:
     params = VehicleParams(max_turn_rate_dps=12.0, heading_time_constant_s=1.5)
     state = VehicleState.start(params, 0.0, 0.0, 0.0, speed=1.0)
     rates = []
     for _ in range(400):  # ~13 s saturated, then the exponential tail
         before = state.heading
-        step(state, params, math.radians(170.0), 1.0, DT)
+        step(state, params, math.radians(target_deg), 1.0, DT)
         rates.append(math.degrees(wrap_heading(state.heading - before)) / DT)
     assert max(abs(r) for r in rates) <= 12.0 + 1e-9
-    assert rates[0] == pytest.approx(12.0)  # a 170 deg error saturates the limit
-    assert state.heading == pytest.approx(math.radians(170.0), abs=1e-6)
+    assert rates[0] == pytest.approx(math.copysign(12.0, target_deg))  # a 170 deg error saturates the limit
+    assert state.heading == pytest.approx(math.radians(target_deg), abs=1e-6)
 
 
 def test_small_heading_error_decays_with_the_heading_time_constant() -> None:

@@ -1,0 +1,257 @@
+"""Scenarios: a whole simulated mission in one validated TOML file.
+
+```toml
+name = "thesis-correction"
+[simulation]          # SimulationConfig
+duration_s = 3600.0
+[modem]               # sim.acoustics.ModemConfig
+range_sigma_m = 1.0
+[[modem.dead_zones]]  # sim.acoustics.DeadZone
+after_leg = 4
+vehicle = "lv"
+duration_s = 60.0
+[[vehicle]]           # VehicleConfig
+name = "lv"
+role = "leader"
+[vehicle.dynamics]    # sim.vehicle.VehicleParams
+[vehicle.guidance]    # sim.guidance.GuidanceParams
+[vehicle.nav_error]   # sim.navigation.NavErrorConfig
+[vehicle.leader]      # LeaderConfig (role "leader")
+mission = "thesis-raster"
+[[vehicle]]
+name = "fv"
+role = "test-points"
+[vehicle.test_points] # sim.tp_follower.TestPointConfig (role "test-points")
+```
+
+Every key of every table is checked (:mod:`coopnav.io.configfile`): an unknown
+key, a wrong type or a bad value stops the load with the key's path and what
+is allowed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from coopnav import validate
+from coopnav.errors import ConfigError
+from coopnav.io.configfile import from_mapping, load_toml
+from sim.acoustics import ModemConfig
+from sim.guidance import GuidanceParams
+from sim.missions import Mission, load_mission, raster, thesis_raster
+from sim.navigation import NavErrorConfig
+from sim.tp_follower import TestPointConfig
+from sim.vehicle import VehicleParams
+
+SCENARIOS_DIR = Path(__file__).parent / "scenarios"
+Role = Literal["leader", "test-points", "idle"]
+
+
+@dataclass(frozen=True, slots=True)
+class SimulationConfig:
+    """The run itself.
+
+    Attributes:
+        duration_s: Simulated time.
+        dt_s: Fixed integration step.
+        control_period_s: Period of the behaviours' decisions.
+        log_period_s: Period of the truth, DR and report rows in the log.
+        seed: Seed of the one random generator.
+    """
+
+    duration_s: float = 3600.0
+    dt_s: float = 0.1
+    control_period_s: float = 1.0
+    log_period_s: float = 1.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        validate.positive("duration_s", self.duration_s, "s")
+        validate.in_range("dt_s", self.dt_s, 1e-3, 1.0, "s")
+        for name in ("control_period_s", "log_period_s"):
+            period = validate.positive(name, getattr(self, name), "s")
+            if abs(period / self.dt_s - round(period / self.dt_s)) > 1e-9 or period < self.dt_s:
+                raise ConfigError(f"{name}={period!r} s must be a whole multiple of dt_s={self.dt_s!r} s")
+        validate.int_at_least("seed", self.seed, 0)
+
+    def every(self, period_s: float) -> int:
+        """Steps per ``period_s`` (a whole multiple of the step, checked above)."""
+        return round(period_s / self.dt_s)
+
+
+@dataclass(frozen=True, slots=True)
+class RasterConfig:
+    """A lawnmower mission (see :func:`sim.missions.raster`)."""
+
+    line_length_m: float = 200.0
+    line_spacing_m: float = 20.0
+    n_lines: int = 11
+    depth_m: float = 5.0
+    speed_mps: float = 1.5
+    heading_deg: float = 0.0
+    origin: tuple[float, float] = (0.0, 0.0)
+    first_turn: Literal["starboard", "port"] = "starboard"
+
+
+@dataclass(frozen=True, slots=True)
+class LeaderConfig:
+    """The leader's mission and who it reports to.
+
+    Attributes:
+        mission: ``"thesis-raster"``, ``"raster"`` (then the ``raster`` table), or
+            a mission TOML file, relative to the scenario file.
+        raster: The raster, for ``mission = "raster"``.
+        followers: Vehicles sent an unasked status report at every waypoint change.
+    """
+
+    mission: str = "thesis-raster"
+    raster: RasterConfig | None = None
+    followers: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleConfig:
+    """One vehicle.
+
+    Attributes:
+        name: Unique name.
+        role: ``"leader"``, ``"test-points"`` (the scripted FV) or ``"idle"``.
+        start: Start position ``(north, east)``.
+        heading_deg: Start heading.
+        dynamics: Manoeuvring limits.
+        guidance: Waypoint following.
+        nav_error: DR error sources.
+        leader: Settings for role ``"leader"``.
+        test_points: Settings for role ``"test-points"``.
+    """
+
+    name: str
+    role: Role = "idle"
+    start: tuple[float, float] = (0.0, 0.0)
+    heading_deg: float = 0.0
+    dynamics: VehicleParams = field(default_factory=VehicleParams)
+    guidance: GuidanceParams = field(default_factory=GuidanceParams)
+    nav_error: NavErrorConfig = field(default_factory=NavErrorConfig)
+    leader: LeaderConfig | None = None
+    test_points: TestPointConfig | None = None
+
+    def __post_init__(self) -> None:
+        if not self.name:
+            raise ConfigError("name is empty; give every vehicle a unique name")
+        validate.in_range("heading_deg", self.heading_deg, -360.0, 360.0, "deg")
+        for i, v in enumerate(self.start):
+            validate.finite(f"start[{i}]", v, "m")
+        if self.role == "leader" and self.leader is None:
+            object.__setattr__(self, "leader", LeaderConfig())
+        if self.role == "test-points" and self.test_points is None:
+            object.__setattr__(self, "test_points", TestPointConfig())
+
+
+@dataclass(frozen=True, slots=True)
+class Scenario:
+    """A whole simulated mission.
+
+    Attributes:
+        name: Label.
+        simulation: The run.
+        modem: The acoustic channel.
+        vehicle: The vehicles (at least one).
+        base_dir: Directory that relative mission files are resolved against.
+    """
+
+    name: str = "scenario"
+    simulation: SimulationConfig = field(default_factory=SimulationConfig)
+    modem: ModemConfig = field(default_factory=ModemConfig)
+    vehicle: tuple[VehicleConfig, ...] = ()
+    base_dir: str = "."
+
+    def __post_init__(self) -> None:
+        if not self.vehicle:
+            raise ConfigError("no [[vehicle]] tables; a scenario needs at least one vehicle")
+        names = [v.name for v in self.vehicle]
+        dup = next((n for n in names if names.count(n) > 1), None)
+        if dup is not None:
+            raise ConfigError(f"vehicle name {dup!r} is used twice; names must be unique")
+        known = set(names)
+        for v in self.vehicle:
+            refs = (v.leader.followers if v.leader else ()) + ((v.test_points.leader,) if v.test_points else ())
+            for ref in refs:
+                if ref not in known:
+                    raise ConfigError(f"vehicle {v.name!r} refers to unknown vehicle {ref!r}; known: {sorted(known)}")
+        for z in self.modem.dead_zones:
+            if z.after_leg is not None and z.vehicle not in known:
+                raise ConfigError(f"modem.dead_zones: unknown vehicle {z.vehicle!r}; known: {sorted(known)}")
+
+    def mission_of(self, v: VehicleConfig) -> Mission:
+        """The mission a leader flies.
+
+        Args:
+            v: A vehicle with role ``"leader"``.
+
+        Returns:
+            The mission.
+        """
+        assert v.leader is not None
+        lead = v.leader
+        if lead.mission == "thesis-raster":
+            return thesis_raster()
+        if lead.mission == "raster":
+            r = lead.raster or RasterConfig()
+            return raster(**dataclasses.asdict(r))
+        path = Path(lead.mission)
+        return load_mission(path if path.is_absolute() else Path(self.base_dir) / path)
+
+    def with_overrides(self, *, seed: int | None = None, duration_s: float | None = None) -> Scenario:
+        """A copy with the CLI's ``--seed`` / ``--duration`` applied.
+
+        Args:
+            seed: New seed.
+            duration_s: New duration.
+
+        Returns:
+            The scenario.
+        """
+        sim = self.simulation
+        changes: dict[str, Any] = {}
+        if seed is not None:
+            changes["seed"] = seed
+        if duration_s is not None:
+            changes["duration_s"] = duration_s
+        return dataclasses.replace(self, simulation=dataclasses.replace(sim, **changes))
+
+
+def scenario_from_mapping(data: Mapping[str, Any], where: str, base_dir: str = ".") -> Scenario:
+    """Build a scenario from a parsed TOML table.
+
+    Args:
+        data: The table.
+        where: Name for messages (usually the file name).
+        base_dir: Where relative mission files live.
+
+    Returns:
+        The scenario.
+    """
+    if "base_dir" in data:
+        raise ConfigError(f"{where}: unknown key 'base_dir'")
+    return from_mapping(Scenario, {**data, "base_dir": base_dir}, where)
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Load and validate a scenario file.
+
+    Args:
+        path: The TOML file.
+
+    Returns:
+        The scenario.
+    """
+    p = Path(path)
+    scenario = scenario_from_mapping(load_toml(p), p.name, str(p.parent))
+    for v in scenario.vehicle:  # resolve missions now, so a bad mission file fails at load
+        if v.role == "leader":
+            scenario.mission_of(v)
+    return scenario
