@@ -125,6 +125,7 @@ class Simulation:
                 _Vehicle(v, state, dr, _behaviour(v, scenario), _VehicleModem(v.name, self.channel), Command(here, 0.0))
             )
         self.t = 0.0
+        self._by_name = {v.cfg.name: v for v in self.vehicles}
 
     def nav_sample(self, v: _Vehicle) -> NavSample:
         """What vehicle ``v``'s navigation system reports now."""
@@ -211,10 +212,9 @@ class Simulation:
             )
             for v in self.vehicles
         }  # fmt: skip
-        before = len(self.channel.events)
         deliveries = self.channel.advance(self.t, kin)
-        by_name = {v.cfg.name: v for v in self.vehicles}
-        events: list[CommsEvent] = self.channel.events[before:]
+        by_name = self._by_name
+        events: list[CommsEvent] = self.channel.events
         for event in events:
             sink(event)
         for recipient, msg in deliveries:

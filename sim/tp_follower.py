@@ -128,7 +128,8 @@ class TestPointFollower:
     def tp_position(self, k: int, t: float) -> Point:
         """Where TP ``k`` is now, by the last report (Eqs. 12-13)."""
         lv = self.lv_predicted(t)
-        assert self._report is not None and lv is not None
+        assert self._report is not None
+        assert lv is not None
         placed = place_test_points(self.layout.horizontal[k : k + 1], lv, self._report.course)
         return (float(placed[0, 0]), float(placed[0, 1]))
 
