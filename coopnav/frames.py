@@ -23,6 +23,7 @@ from coopnav.errors import ConfigError
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
+_TWO_PI = 2.0 * math.pi
 ArrayLike = npt.ArrayLike
 
 
@@ -59,6 +60,22 @@ def wrap_angle(theta: ArrayLike) -> FloatArray:
     wrapped = (t + math.pi) % (2.0 * math.pi) - math.pi
     # Rounding in the modulo can land a value just below -pi on +pi itself.
     return np.asarray(np.where(wrapped >= math.pi, wrapped - 2.0 * math.pi, wrapped), dtype=np.float64)
+
+
+def wrap_scalar(theta: float) -> float:
+    """Wrap one angle to ``[-pi, pi)``: :func:`wrap_angle` for a Python float.
+
+    The same arithmetic without numpy, for per-step code where an array call's
+    microseconds of overhead matter; the two give identical results.
+
+    Args:
+        theta: Angle in radians.
+
+    Returns:
+        The wrapped angle in radians.
+    """
+    wrapped = (theta + math.pi) % _TWO_PI - math.pi
+    return wrapped - _TWO_PI if wrapped >= math.pi else wrapped
 
 
 def unit_vector(theta: ArrayLike) -> FloatArray:

@@ -22,26 +22,10 @@ from dataclasses import dataclass
 
 from coopnav import validate
 from coopnav.errors import ConfigError
+from coopnav.frames import wrap_scalar
 
-_TWO_PI = 2.0 * math.pi
-
-
-def wrap_heading(theta: float) -> float:
-    """Wrap one angle to ``[-pi, pi)``: the float-only twin of :func:`coopnav.frames.wrap_angle`.
-
-    ``wrap_angle`` works on arrays and costs several microseconds per scalar
-    call; this is the same arithmetic (floor modulo, then the same fix-up of the
-    rounding edge) on a Python float, so both give identical results.
-
-    Args:
-        theta: Angle in radians.
-
-    Returns:
-        The wrapped angle in radians.
-    """
-    wrapped = (theta + math.pi) % _TWO_PI - math.pi
-    # Rounding in the modulo can land a value just below -pi on +pi itself.
-    return wrapped - _TWO_PI if wrapped >= math.pi else wrapped
+# The per-step angle wrap: coopnav's own float version (wrap_angle is for arrays).
+wrap_heading = wrap_scalar
 
 
 @dataclass(frozen=True, slots=True)
