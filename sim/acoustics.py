@@ -240,7 +240,8 @@ class AcousticChannel:
         self.deliveries = []
         while True:
             if self._queue and self._busy_until <= t and (not self._events or self._events[0][0] > self._busy_until):
-                self._start(self._queue.popleft(), max(self._busy_until, self._queue_time()))
+                t_queued = self._queue[0].t_queued
+                self._start(self._queue.popleft(), max(self._busy_until, t_queued))
                 continue
             if self._events and self._events[0][0] <= t:
                 when, _, kind, out, value = heapq.heappop(self._events)
@@ -250,9 +251,6 @@ class AcousticChannel:
         return self.deliveries
 
     # --- internals -------------------------------------------------------------------------
-    def _queue_time(self) -> float:
-        return self._queue[0].t_queued if self._queue else self._now
-
     def _range_at(self, a: str, b: str, t: float) -> float:
         ka, kb = self._kin[a], self._kin[b]
         dt = t - self._now  # event times fall inside the step that ends now: extrapolate back

@@ -235,9 +235,7 @@ def scenario_from_mapping(data: Mapping[str, Any], where: str, base_dir: str = "
     Returns:
         The scenario.
     """
-    if "base_dir" in data:
-        raise ConfigError(f"{where}: unknown key 'base_dir'")
-    return from_mapping(Scenario, {**data, "base_dir": base_dir}, where)
+    return from_mapping(Scenario, data, where, internal={"base_dir": base_dir})
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -251,7 +249,10 @@ def load_scenario(path: str | Path) -> Scenario:
     """
     p = Path(path)
     scenario = scenario_from_mapping(load_toml(p), p.name, str(p.parent))
-    for v in scenario.vehicle:  # resolve missions now, so a bad mission file fails at load
+    for i, v in enumerate(scenario.vehicle):  # resolve missions now, so a bad mission file fails at load
         if v.role == "leader":
-            scenario.mission_of(v)
+            try:
+                scenario.mission_of(v)
+            except ConfigError as exc:
+                raise ConfigError(f"{p.name}: vehicle[{i}].leader.mission: {exc}") from None
     return scenario

@@ -44,7 +44,7 @@ def load_toml(path: str | Path) -> dict[str, Any]:
         raise ConfigError(f"{p}: invalid TOML: {exc}") from None
 
 
-def from_mapping(cls: type[T], data: object, where: str) -> T:
+def from_mapping(cls: type[T], data: object, where: str, internal: Mapping[str, Any] | None = None) -> T:
     """Build config dataclass ``cls`` from a TOML table.
 
     Args:
@@ -52,6 +52,7 @@ def from_mapping(cls: type[T], data: object, where: str) -> T:
             ``Literal`` choices, tuples, optional values or nested dataclasses.
         data: The table.
         where: The table's path in the file, for messages (e.g. ``"vehicle[1]"``).
+        internal: Values of fields the program sets itself (not keys a file may use).
 
     Returns:
         The instance.
@@ -62,7 +63,8 @@ def from_mapping(cls: type[T], data: object, where: str) -> T:
     """
     if not isinstance(data, Mapping):
         raise ConfigError(f"{where} must be a table of keys, got {type(data).__name__} {data!r}")
-    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    extra = dict(internal or {})
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.name not in extra}  # type: ignore[arg-type]
     unknown = sorted(set(data) - set(fields))
     if unknown:
         raise ConfigError(f"{where}: unknown key {unknown[0]!r}; allowed keys: {', '.join(sorted(fields))}")
@@ -70,7 +72,7 @@ def from_mapping(cls: type[T], data: object, where: str) -> T:
     if missing:
         raise ConfigError(f"{where}: missing key {missing[0]!r}")
     hints = typing.get_type_hints(cls)
-    kwargs = {name: _convert(hints[name], value, f"{where}.{name}") for name, value in data.items()}
+    kwargs = {name: _convert(hints[name], value, f"{where}.{name}") for name, value in data.items()} | extra
     try:
         return cls(**kwargs)
     except ConfigError as exc:
@@ -94,6 +96,8 @@ def _scalar(tp: type[Any], value: Any, where: str) -> Any:
 
 
 def _union(args: tuple[Any, ...], value: Any, where: str) -> Any:
+    if value is None and type(None) in args:
+        return None  # JSON's null (TOML has none)
     first: ConfigError | None = None
     for option in (a for a in args if a is not type(None)):
         try:
@@ -119,7 +123,8 @@ def _convert(tp: Any, value: Any, where: str) -> Any:
     if tp in (float, int, str, bool):
         return _scalar(tp, value, where)
     if origin is typing.Literal:
-        if value not in args:
+        # A bool equals 1 and 0, yet is no integer choice: match the type too.
+        if not any(value == a and type(value) is type(a) for a in args):
             raise ConfigError(f"{where}={value!r}: choose one of {', '.join(map(repr, args))}")
         return value
     if origin in (typing.Union, types.UnionType):

@@ -33,6 +33,7 @@ from typing import IO, Any, TypeVar
 
 from coopnav.errors import CoopnavError, LogFormatError
 from coopnav.io.atomic import atomic_write_text, output_error
+from coopnav.io.configfile import from_mapping
 from coopnav.messages import (
     CommsEvent,
     GroundTruth,
@@ -76,10 +77,6 @@ def record_to_json(record: Message) -> str:
     return json.dumps({"type": type(record).__name__, **fields}, separators=(",", ":"), allow_nan=False)
 
 
-def _tuples(value: Any) -> Any:
-    return tuple(_tuples(v) for v in value) if isinstance(value, list) else value
-
-
 def record_from_json(line: str, where: str) -> Message:
     """Parse one record line.
 
@@ -100,17 +97,13 @@ def record_from_json(line: str, where: str) -> Message:
     if not isinstance(obj, dict) or "type" not in obj:
         raise LogFormatError(f"{where}: a record must be a JSON object with a 'type'")
     name = obj.pop("type")
-    cls = RECORD_TYPES.get(name)
+    cls = RECORD_TYPES.get(name) if isinstance(name, str) else None
     if cls is None:
         raise LogFormatError(f"{where}: unknown record type {name!r}; known: {sorted(RECORD_TYPES)}")
-    expected = {f.name for f in dataclasses.fields(cls)}
-    required = {f.name for f in dataclasses.fields(cls) if f.default is dataclasses.MISSING}
-    extra, missing = set(obj) - expected, required - set(obj)
-    if extra or missing:
-        raise LogFormatError(f"{where}: {name} has unknown fields {sorted(extra)} / lacks {sorted(missing)}")
     try:
-        record: Message = cls(**{k: _tuples(v) for k, v in obj.items()})
-    except (CoopnavError, TypeError) as exc:
+        # The same checks as a config table: known fields, right types, valid values.
+        record: Message = from_mapping(cls, obj, name)
+    except CoopnavError as exc:
         raise LogFormatError(f"{where}: {exc}") from None
     return record
 
@@ -168,7 +161,10 @@ def read_mission_log(path: str | Path) -> MissionLog:
     if header.get("version") != VERSION:
         raise LogFormatError(f"{p}:1: mission log version {header.get('version')!r}; this coopnav reads {VERSION}")
     records = tuple(record_from_json(line, f"{p}:{i}") for i, line in enumerate(lines[1:], start=2) if line.strip())
-    return MissionLog(dict(header.get("metadata", {})), records)
+    metadata = header.get("metadata", {})
+    if not isinstance(metadata, dict):
+        raise LogFormatError(f"{p}:1: the header's metadata must be a JSON object, got {type(metadata).__name__}")
+    return MissionLog(metadata, records)
 
 
 class MissionLogWriter:
