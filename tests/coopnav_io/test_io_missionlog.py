@@ -279,7 +279,8 @@ def test_a_record_with_a_missing_field_is_refused(tmp_path: Path) -> None:
 
 def test_a_record_with_an_extra_field_is_refused(tmp_path: Path) -> None:
     path = log_with(tmp_path, range_line(snr_db=12.0))
-    assert refused(path) == f"{path}:2: RangeMeasurement: unknown key 'snr_db'; allowed keys: dst, range_m, sigma_m, src, t"
+    allowed = "dst, range_m, sigma_m, src, t"
+    assert refused(path) == f"{path}:2: RangeMeasurement: unknown key 'snr_db'; allowed keys: {allowed}"
 
 
 def test_a_field_with_a_default_may_be_left_out(tmp_path: Path) -> None:
