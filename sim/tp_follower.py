@@ -57,6 +57,9 @@ class TestPointConfig:
         start_after_s: Hold station on TP1 (uncorrected) until this time, then
             start the first procedure (the thesis's "DR time before correction").
         refresh_s: While holding station, ask for a fresh report this often.
+        range_period_s: Also range to the LV this often, whatever the procedure
+            is doing (0: only at the TPs); a range every modem cycle feeds the
+            EKF and the factor graph.
     """
 
     __test__ = False
@@ -72,6 +75,7 @@ class TestPointConfig:
     range_sigma_m: float = 1.0
     start_after_s: float = 0.0
     refresh_s: float = 60.0
+    range_period_s: float = 0.0
 
     def __post_init__(self) -> None:
         TestPointLayout.from_pairs(self.points)  # validates the TPs
@@ -84,6 +88,7 @@ class TestPointConfig:
         validate.positive("range_sigma_m", self.range_sigma_m, "m")
         validate.non_negative("start_after_s", self.start_after_s, "s")
         validate.positive("refresh_s", self.refresh_s, "s")
+        validate.non_negative("range_period_s", self.range_period_s, "s")
 
 
 class TestPointFollower:
@@ -115,6 +120,7 @@ class TestPointFollower:
         self._history: deque[tuple[float, float, float]] = deque()
         self._done_at = -math.inf
         self.failed_solves = 0
+        self._last_periodic = -math.inf
 
     # --- what the FV believes about the LV -------------------------------------------------
     def lv_predicted(self, t: float) -> Point | None:
@@ -160,6 +166,9 @@ class TestPointFollower:
         """
         cfg = self.config
         self._receive(t, nav, inbox)
+        if cfg.range_period_s > 0.0 and t - self._last_periodic >= cfg.range_period_s:
+            modem.request_range(cfg.leader)
+            self._last_periodic = t
         here = (nav.north, nav.east)
         if self.state in ("request", "station"):
             self._between_procedures(t, modem)
@@ -188,8 +197,11 @@ class TestPointFollower:
         for msg in inbox:
             if isinstance(msg, StatusReport) and msg.vehicle == self.config.leader:
                 self._report = msg
-            elif isinstance(msg, RangeMeasurement) and msg.src == self.name and self.state == "ranging":
-                self._record(msg)
+            elif (
+                isinstance(msg, RangeMeasurement) and msg.src == self.name and self.state == "ranging"
+                and msg.t >= self._since
+            ):  # fmt: skip
+                self._record(msg)  # the first range taken while on station at this TP
 
     def _between_procedures(self, t: float, modem: Modem) -> None:
         """Keep the LV's report fresh, and start a procedure when one is due."""

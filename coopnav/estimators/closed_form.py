@@ -1,0 +1,144 @@
+"""The thesis's closed-form correction as a streaming estimator.
+
+The FV needs TPs: points where it knows its position relative to the LV's
+report (Eq. 14) and has a range. On a stream those are simply the ranges, each
+with its ``d = FV DR - LV DR`` at its time. The estimator keeps the ranges of a
+recent window and, at each new one, solves either the two-point correction
+from the newest range and the window's range whose TP lies farthest from it
+(the longest baseline: the thesis's dynamically determined TPs, Ch. IV.F.3.c),
+or the multi-point correction over the whole window when it is not collinear.
+The correction is a constant: that is the method's own assumption, and the
+reason it suffers from DR error accumulated during the procedure.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from coopnav import validate
+from coopnav.correction import multi_point_correction, two_point_correction
+from coopnav.correction.result import Correction
+from coopnav.errors import CoopnavError
+from coopnav.estimators.base import DriftPrior, Pair, RangeObs, RelativeInputs, prior_estimate
+from coopnav.messages import Message, RangeMeasurement, RelativeEstimate
+
+_LOG = logging.getLogger(__name__)
+Method = Literal["two-point", "multi-point"]
+
+
+@dataclass(frozen=True, slots=True)
+class ClosedFormConfig:
+    """Settings of the streaming closed-form estimator.
+
+    Attributes:
+        pair: The two vehicles.
+        method: ``"two-point"`` or ``"multi-point"``.
+        window_s: Ranges older than this (relative to the newest) are forgotten.
+        min_baseline_m: A two-point solve needs TPs at least this far apart.
+        prior: Used for the covariance before the first correction.
+    """
+
+    pair: Pair = field(default_factory=Pair)
+    method: Method = "two-point"
+    window_s: float = 600.0
+    min_baseline_m: float = 50.0
+    prior: DriftPrior = field(default_factory=DriftPrior)
+
+    def __post_init__(self) -> None:
+        validate.positive("window_s", self.window_s, "s")
+        validate.positive("min_baseline_m", self.min_baseline_m, "m")
+
+
+class ClosedFormEstimator:
+    """Two-point or multi-point corrections over a window of ranges.
+
+    Attributes:
+        config: Its settings.
+        inputs: The message stream, sorted into tracks and ranges.
+        corrections: Every correction computed, with the time of its newest range.
+        failed: Solves refused by the geometry (counted, logged).
+    """
+
+    def __init__(self, config: ClosedFormConfig | None = None) -> None:
+        """Create the estimator.
+
+        Args:
+            config: Settings (defaults if not given).
+        """
+        self.config = config or ClosedFormConfig()
+        self.inputs = RelativeInputs(self.config.pair)
+        self.corrections: list[tuple[float, Correction]] = []
+        self.failed = 0
+        self._window: deque[RangeObs] = deque()
+        self._pending: list[RangeMeasurement] = []
+
+    def add(self, msg: Message) -> None:
+        """Take one message; a range is solved once the FV's DR covers its time.
+
+        Args:
+            msg: Any record of the stream.
+        """
+        if self.inputs.add(msg):
+            assert isinstance(msg, RangeMeasurement)
+            self._pending.append(msg)
+        self._pending.sort(key=lambda r: r.t)
+        while self._pending and self.inputs.ready(self._pending[0]):
+            self._on_range(self.inputs.observation(self._pending.pop(0)))
+
+    def _on_range(self, obs: RangeObs) -> None:
+        self._window.append(obs)
+        while self._window[0].t < obs.t - self.config.window_s:
+            self._window.popleft()
+        prior = self.corrections[-1][1].vector if self.corrections else np.zeros(2)
+        try:
+            solved = self._solve(obs, prior)
+        except CoopnavError as exc:
+            self.failed += 1
+            _LOG.debug("closed form at t=%.1f s refused: %s", obs.t, exc)
+            return
+        if solved is not None:
+            self.corrections.append((obs.t, solved))
+
+    def _solve(self, newest: RangeObs, prior: np.ndarray) -> Correction | None:
+        if self.config.method == "multi-point":
+            if len(self._window) < 3:
+                return None
+            pts = [o.d for o in self._window]
+            return multi_point_correction(
+                pts, [o.range_m for o in self._window], depths_m=[o.dz_m for o in self._window],
+                range_sigma_m=newest.sigma_m,
+            )  # fmt: skip
+        far = max(self._window, key=lambda o: math.dist(o.d, newest.d))
+        if math.dist(far.d, newest.d) < self.config.min_baseline_m:
+            return None
+        # The older range is TP1 and the newest TP2, as in the thesis's procedure.
+        return two_point_correction(
+            far.d, newest.d, far.range_m, newest.range_m, depth1_m=far.dz_m, depth2_m=newest.dz_m,
+            prior=prior, range_sigma_m=newest.sigma_m,
+        )  # fmt: skip
+
+    def estimate(self, t: float | None = None) -> RelativeEstimate:
+        """The latest correction at or before ``t`` (a constant until the next one).
+
+        Args:
+            t: Time (s); default the newest correction's.
+
+        Returns:
+            The estimate; before any correction, zero with the prior's covariance.
+        """
+        usable = [c for c in self.corrections if t is None or c[0] <= t]
+        when = (usable[-1][0] if usable else self.inputs.fv.last_t) if t is None else t
+        if not usable:
+            return prior_estimate(self.inputs, self.config.prior, t)
+        latest = usable[-1][1]
+        if not all(map(math.isfinite, latest.covariance)):
+            # Tangent range circles: keep the number, but say only the prior bounds it.
+            cov = prior_estimate(self.inputs, self.config.prior, when).covariance
+            return RelativeEstimate(when, latest.north, latest.east, cov)
+        return latest.as_estimate(when)

@@ -1,0 +1,155 @@
+"""A vehicle's DR track as the estimators see it: samples in, a pose at any time out.
+
+Samples come from the vehicle's own :class:`~coopnav.messages.NavSample`
+stream, or, for the LV onboard, from its :class:`~coopnav.messages.StatusReport`
+s (its reported DR position, course and speed at the send time). Between
+samples positions are interpolated linearly; after the last one they are
+dead-reckoned forward with its heading and speed, which is exactly what the FV
+does with a status report.
+"""
+
+from __future__ import annotations
+
+import bisect
+import itertools
+import logging
+import math
+from dataclasses import dataclass
+
+from coopnav.frames import wrap_scalar
+
+_LOG = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True, slots=True)
+class DrPose:
+    """A DR pose at one time.
+
+    Attributes:
+        t: Time (s).
+        north: DR north (m).
+        east: DR east (m).
+        heading: DR heading or reported course (rad).
+        speed: Speed (m/s).
+        depth: Depth (m).
+    """
+
+    t: float
+    north: float
+    east: float
+    heading: float
+    speed: float
+    depth: float
+
+
+class DrTrack:
+    """Time-ordered DR poses of one vehicle.
+
+    Attributes:
+        vehicle: The vehicle.
+        out_of_order: Samples that arrived older than the newest one and were
+            inserted in time order (counted, and warned about once).
+        duplicates: Samples repeating an existing time, which replace it.
+    """
+
+    def __init__(self, vehicle: str) -> None:
+        """Start an empty track.
+
+        Args:
+            vehicle: The vehicle.
+        """
+        self.vehicle = vehicle
+        self._t: list[float] = []
+        self._poses: list[DrPose] = []
+        self.out_of_order = 0
+        self.duplicates = 0
+
+    def __len__(self) -> int:
+        return len(self._poses)
+
+    @property
+    def poses(self) -> tuple[DrPose, ...]:
+        """Every pose, in time order."""
+        return tuple(self._poses)
+
+    @property
+    def origin(self) -> DrPose:
+        """The first pose (the DR origin the drift model measures displacements from)."""
+        return self._poses[0]
+
+    @property
+    def last_t(self) -> float:
+        """Time of the newest pose (``-inf`` when empty)."""
+        return self._t[-1] if self._t else -math.inf
+
+    def add(self, pose: DrPose) -> None:
+        """Add a pose, keeping time order (an older one is inserted and counted).
+
+        Args:
+            pose: The pose.
+        """
+        if not self._t or pose.t > self._t[-1]:
+            self._t.append(pose.t)
+            self._poses.append(pose)
+            return
+        i = bisect.bisect_left(self._t, pose.t)
+        if i < len(self._t) and self._t[i] == pose.t:
+            self._poses[i] = pose
+            self.duplicates += 1
+            return
+        if self.out_of_order == 0:
+            _LOG.warning("%s: a DR sample at t=%.3f s arrived after t=%.3f s; sorted into place (counted)",
+                         self.vehicle, pose.t, self._t[-1])  # fmt: skip
+        self.out_of_order += 1
+        self._t.insert(i, pose.t)
+        self._poses.insert(i, pose)
+
+    def at(self, t: float) -> DrPose:
+        """The DR pose at ``t``: interpolated inside the track, dead-reckoned after it.
+
+        Before the first sample the first pose is returned unchanged (there is
+        no DR before the origin).
+
+        Args:
+            t: Time (s).
+
+        Returns:
+            The pose.
+
+        Raises:
+            ValueError: If the track is empty.
+        """
+        if not self._poses:
+            raise ValueError(f"{self.vehicle}: no DR samples yet")
+        i = bisect.bisect_right(self._t, t)
+        if i == 0:
+            return self._poses[0]
+        p0 = self._poses[i - 1]
+        if i == len(self._poses):
+            dt = t - p0.t
+            return DrPose(t, p0.north + p0.speed * dt * math.cos(p0.heading),
+                          p0.east + p0.speed * dt * math.sin(p0.heading), p0.heading, p0.speed, p0.depth)  # fmt: skip
+        p1 = self._poses[i]
+        w = (t - p0.t) / (p1.t - p0.t)
+        heading = p0.heading + w * wrap_scalar(p1.heading - p0.heading)
+        return DrPose(
+            t, p0.north + w * (p1.north - p0.north), p0.east + w * (p1.east - p0.east), wrap_scalar(heading),
+            p0.speed + w * (p1.speed - p0.speed), p0.depth + w * (p1.depth - p0.depth),
+        )  # fmt: skip
+
+    def distance_between(self, t0: float, t1: float) -> float:
+        """DR distance travelled between two times (path length through the samples).
+
+        Args:
+            t0: Start time.
+            t1: End time (>= t0).
+
+        Returns:
+            Metres.
+        """
+        if t1 <= t0:
+            return 0.0
+        lo, hi = bisect.bisect_right(self._t, t0), bisect.bisect_left(self._t, t1)
+        inside = self._poses[lo:hi]
+        points = [self.at(t0), *inside, self.at(t1)]
+        return sum(math.hypot(b.north - a.north, b.east - a.east) for a, b in itertools.pairwise(points))

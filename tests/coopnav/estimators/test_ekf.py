@@ -1,0 +1,348 @@
+"""Tests for coopnav.estimators.ekf: convergence, Jacobians, gating, consistency, prior, status reports.
+
+Every scenario is built here from first principles (no sim/): the LV runs
+east at 1.5 m/s, the FV circles behind it, both start with DR = truth (or, for
+the offset scenario, with a forced FV DR offset). Each vehicle's DR is made
+with a compass bias ``beta`` and a speed scale error ``s`` exactly as
+coopnav.models.drift describes: DR displacement = (1 + s) R(beta) true
+displacement, DR heading = true heading + beta, DR speed = (1 + s) true speed.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+import pytest
+
+from coopnav.errors import ConfigError
+from coopnav.estimators.base import DriftPrior, Pair
+from coopnav.estimators.ekf import EkfConfig, EkfEstimator, chi2_1_quantile
+from coopnav.frames import FloatArray, rotate
+from coopnav.messages import Message, NavSample, RangeMeasurement, StatusReport
+from coopnav.models.drift import drift_matrix, theta_of
+
+LV_SPEED = 1.5
+LV_DEPTH, FV_DEPTH = 10.0, 20.0
+CIRCLE_RADIUS = 40.0
+CIRCLE_PERIOD_S = 300.0
+FV_CENTRE = (-60.0, -100.0)  # circle centre relative to the LV (north, east)
+RANGE_EVERY_S = 10
+REPORT_EVERY_S = 30
+REPORT_DELAY_S = 2.0
+GROSS_M = 30.0
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One synthetic mission: biases, noise and what the FV hears of the LV."""
+
+    duration_s: int = 1800
+    lv_bias_deg: float = 2.0
+    lv_scale: float = 0.01
+    fv_bias_deg: float = -3.0
+    fv_scale: float = -0.02
+    fv_dr_offset: tuple[float, float] = (0.0, 0.0)  # FV DR origin minus its true start
+    sigma_m: float = 1.0  # the sigma each range reports
+    noise_m: float = 0.0
+    gross_fraction: float = 0.0
+    lv_reports: bool = False  # onboard: LV known only from status reports
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class Mission:
+    """A scenario's message stream and its truth."""
+
+    stream: list[Message]
+    times: FloatArray
+    correction: FloatArray  # true c at every whole second, (T, 2)
+    gross_times: frozenset[float]
+
+    def true_c(self, t: float) -> FloatArray:
+        i = int(np.searchsorted(self.times, t))
+        assert self.times[i] == t
+        return self.correction[i]
+
+
+def true_paths(t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """True positions and velocities of the LV (straight east) and the FV (circling behind)."""
+    lv = np.stack([np.zeros_like(t), LV_SPEED * t], axis=-1)
+    lv_vel = np.stack([np.zeros_like(t), np.full_like(t, LV_SPEED)], axis=-1)
+    w = 2.0 * math.pi / CIRCLE_PERIOD_S
+    fv = lv + np.array(FV_CENTRE) + CIRCLE_RADIUS * np.stack([np.cos(w * t), np.sin(w * t)], axis=-1)
+    fv_vel = lv_vel + CIRCLE_RADIUS * w * np.stack([-np.sin(w * t), np.cos(w * t)], axis=-1)
+    return lv, lv_vel, fv, fv_vel
+
+
+def dead_reckon(
+    true: FloatArray, vel: FloatArray, bias_deg: float, scale: float, offset: tuple[float, float]
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """DR positions, headings and speeds of a vehicle with a compass bias and a speed scale error."""
+    beta = math.radians(bias_deg)
+    dr = true[0] + np.array(offset) + (1.0 + scale) * rotate(true - true[0], beta)
+    heading = np.arctan2(vel[:, 1], vel[:, 0]) + beta
+    speed = (1.0 + scale) * np.hypot(vel[:, 0], vel[:, 1])
+    return dr, heading, speed
+
+
+def build(sc: Scenario) -> Mission:
+    """The message stream, in arrival order, and the true correction of a scenario."""
+    rng = np.random.default_rng(sc.seed)
+    t = np.arange(sc.duration_s + 1, dtype=np.float64)
+    lv, lv_vel, fv, fv_vel = true_paths(t)
+    lv_dr, lv_hdg, lv_spd = dead_reckon(lv, lv_vel, sc.lv_bias_deg, sc.lv_scale, (0.0, 0.0))
+    fv_dr, fv_hdg, fv_spd = dead_reckon(fv, fv_vel, sc.fv_bias_deg, sc.fv_scale, sc.fv_dr_offset)
+    correction = (lv - lv_dr) - (fv - fv_dr)
+    slant = np.hypot(np.hypot(*(fv - lv).T), FV_DEPTH - LV_DEPTH)
+    range_idx = np.arange(RANGE_EVERY_S, sc.duration_s + 1, RANGE_EVERY_S)
+    noise = sc.noise_m * rng.standard_normal(range_idx.size)
+    gross = rng.random(range_idx.size) < sc.gross_fraction
+    gross[:3] = False  # not during the gate's warm-up, where nothing is gated
+    noise += np.where(gross, GROSS_M * rng.choice([-1.0, 1.0], range_idx.size), 0.0)
+    events: list[tuple[float, int, Message]] = []
+    for i, ti in enumerate(t):
+        if sc.lv_reports:
+            if i % REPORT_EVERY_S == 0:
+                report = StatusReport(ti, ti + REPORT_DELAY_S, "lv", lv_dr[i, 0], lv_dr[i, 1], LV_DEPTH,
+                                      lv_hdg[i], lv_spd[i])  # fmt: skip
+                events.append((ti + REPORT_DELAY_S, 0, report))
+        else:
+            events.append((ti, 0, NavSample(ti, "lv", lv_dr[i, 0], lv_dr[i, 1], LV_DEPTH, lv_hdg[i], lv_spd[i])))
+        events.append((ti, 1, NavSample(ti, "fv", fv_dr[i, 0], fv_dr[i, 1], FV_DEPTH, fv_hdg[i], fv_spd[i])))
+    for k, i in enumerate(range_idx):
+        r = max(float(slant[i] + noise[k]), 0.0)
+        events.append((t[i], 2, RangeMeasurement(t[i], "fv", "lv", r, sc.sigma_m)))
+    events.sort(key=lambda e: (e[0], e[1]))
+    gross_times = frozenset(float(t[i]) for i in range_idx[gross])
+    return Mission([e[2] for e in events], t, correction, gross_times)
+
+
+def run(sc: Scenario, cfg: EkfConfig | None = None) -> tuple[EkfEstimator, Mission, float]:
+    """Feed a scenario to an EKF; return it, the mission and the final correction error (m)."""
+    mission = build(sc)
+    ekf = EkfEstimator(cfg)
+    for msg in mission.stream:
+        ekf.add(msg)
+    est = ekf.estimate()
+    return ekf, mission, float(np.linalg.norm(est.offset - mission.true_c(est.t)))
+
+
+#: Noiseless ranges are reported with a 5 cm sigma, so the filter weighs them as the good ranges they
+#: are (told 1 m, the drift model is still 9.8 cm off at 1800 s: the prior's and the first linearisations' pull).
+NOISELESS_SIGMA_M = 0.05
+OFFSET_SCENARIO = Scenario(lv_bias_deg=0.0, lv_scale=0.0, fv_bias_deg=0.0, fv_scale=0.0, fv_dr_offset=(3.0, -4.0),
+                           sigma_m=NOISELESS_SIGMA_M)  # fmt: skip
+OFFSET_CONFIG = EkfConfig(model="offset", offset_rate_percent_dt=1e-6, prior=DriftPrior(initial_offset_sigma_m=10.0))
+
+
+# --- the synthetic truth obeys the documented drift model --------------------------------------
+
+
+def test_synthetic_truth_is_the_drift_model() -> None:
+    sc = Scenario(duration_s=600)
+    mission = build(sc)
+    theta = np.array([*theta_of(math.radians(sc.lv_bias_deg), sc.lv_scale),
+                      *theta_of(math.radians(sc.fv_bias_deg), sc.fv_scale)])  # fmt: skip
+    lv_d = np.array([[m.north, m.east] for m in mission.stream if isinstance(m, NavSample) and m.vehicle == "lv"])
+    fv_d = np.array([[m.north, m.east] for m in mission.stream if isinstance(m, NavSample) and m.vehicle == "fv"])
+    m = drift_matrix(lv_d - lv_d[0], fv_d - fv_d[0])
+    np.testing.assert_allclose(np.einsum("tij,j->ti", m, theta), mission.correction, atol=1e-9)
+    assert float(np.max(np.linalg.norm(mission.correction, axis=1))) > 30.0  # a real drift to find
+
+
+# --- 1. convergence with noiseless ranges --------------------------------------------------------
+
+
+def test_drift_model_converges_noiseless() -> None:
+    ekf, _, err = run(Scenario(duration_s=3600, sigma_m=NOISELESS_SIGMA_M))
+    assert err < 0.01, err  # measured 6.4 mm (the correction itself is ~140 m by then)
+    assert ekf.accepted == 360 and ekf.rejected == 0 and ekf.late_ranges == 0
+    assert len(ekf.history) == ekf.accepted
+
+
+def test_offset_model_converges_on_constant_offset() -> None:
+    ekf, mission, err = run(OFFSET_SCENARIO, OFFSET_CONFIG)
+    np.testing.assert_allclose(mission.correction, np.tile([3.0, -4.0], (mission.times.size, 1)), atol=1e-12)
+    assert err < 0.01, err  # measured 4.7 mm
+    assert ekf.rejected == 0
+
+
+# --- 2. the Jacobian the EKF uses is the derivative of the h it uses ---------------------------
+
+
+@pytest.mark.parametrize("model", ["offset", "drift"])
+def test_jacobian_matches_central_difference(model: str) -> None:
+    cfg = EkfConfig(model="offset" if model == "offset" else "drift")
+    ekf = EkfEstimator(cfg)
+    mission = build(Scenario(duration_s=400))
+    for msg in mission.stream:
+        ekf.add(msg)
+    rng = np.random.default_rng(7)
+    scale = 5.0 if model == "offset" else 0.05
+    for r in ekf.inputs.ranges[::8]:
+        hx, jac = ekf.measurement_model(ekf.inputs.observation(r))
+        x = scale * rng.standard_normal(ekf.state.size)
+        step = 1e-6 * max(1.0, scale)
+        numeric = np.array([(hx(x + step * e)[0] - hx(x - step * e)[0]) / (2.0 * step) for e in np.eye(x.size)])
+        analytic = jac(x)
+        assert analytic.shape == (1, x.size) and hx(x).shape == (1,)
+        np.testing.assert_allclose(analytic[0], numeric, rtol=1e-6, atol=1e-6 * float(np.max(np.abs(numeric))))
+
+
+# --- 3. the innovation gate -------------------------------------------------------------------
+
+
+def test_gate_rejects_gross_ranges() -> None:
+    noisy = Scenario(noise_m=1.0, seed=3)
+    _, _, clean_err = run(noisy)
+    gated, mission, gated_err = run(replace(noisy, gross_fraction=0.2))
+    ungated, _, ungated_err = run(replace(noisy, gross_fraction=0.2), EkfConfig(gate_probability=1.0))
+    rejected = {r.t for r in gated.rejected_ranges}
+    logging.getLogger(__name__).info("clean %.3f gated %.3f ungated %.3f m; rejected %d of %d gross",
+                                     clean_err, gated_err, ungated_err, len(rejected), len(mission.gross_times))
+    assert gated.rejected == len(rejected) > 0
+    assert len(rejected - mission.gross_times) <= 1  # at most one good range lost to the 0.1 % gate
+    assert len(mission.gross_times - rejected) <= 1
+    assert gated_err <= 3.0 * clean_err, (gated_err, clean_err)
+    assert ungated.rejected == 0
+    assert ungated_err > 3.0 * gated_err, (ungated_err, gated_err)
+
+
+def test_gate_probability_one_is_no_gate() -> None:
+    assert chi2_1_quantile(1.0) == math.inf
+    assert chi2_1_quantile(0.999) == pytest.approx(10.827566170662733, rel=1e-12)
+    assert chi2_1_quantile(0.95) == pytest.approx(3.841458820694124, rel=1e-12)
+    assert chi2_1_quantile(0.5) == pytest.approx(0.454936423119572, rel=1e-12)
+
+
+# --- 4. consistency ---------------------------------------------------------------------------
+
+
+def test_drift_model_nees_is_consistent() -> None:
+    prior = DriftPrior()
+    rng = np.random.default_rng(2024)
+    runs = 50
+    values = []
+    for k in range(runs):
+        lb, fb = rng.normal(0.0, prior.compass_bias_sigma_deg, 2)
+        ls, fs = rng.normal(0.0, prior.scale_error_sigma, 2)
+        sc = Scenario(duration_s=1200, lv_bias_deg=lb, lv_scale=ls, fv_bias_deg=fb, fv_scale=fs, noise_m=1.0, seed=k)
+        ekf, mission, _ = run(sc, EkfConfig(prior=prior))
+        t = ekf.estimate().t
+        values.append(ekf.nees(t, mission.true_c(t)))
+    mean = float(np.mean(values))
+    logging.getLogger(__name__).info("mean NEES over %d runs: %.3f", runs, mean)
+    # 95 % band of the mean of 50 chi-square(2) draws: chi2(100) quantiles / 50.
+    assert 1.48 <= mean <= 2.59, mean
+
+
+def test_nees_is_the_normalised_error() -> None:
+    ekf, mission, _ = run(Scenario(duration_s=300, noise_m=1.0))
+    est = ekf.estimate()
+    err = est.offset - mission.true_c(est.t)
+    assert ekf.nees(est.t, mission.true_c(est.t)) == pytest.approx(float(err @ np.linalg.inv(est.cov) @ err))
+
+
+# --- 5. no ranges: the prior, never an exception -----------------------------------------------
+
+
+@pytest.mark.parametrize("model", ["offset", "drift"])
+def test_no_ranges_returns_the_prior(model: str) -> None:
+    cfg = EkfConfig(model="offset" if model == "offset" else "drift")
+    ekf = EkfEstimator(cfg)
+    nothing = ekf.estimate()
+    assert nothing.offset_north == nothing.offset_east == 0.0
+    mission = build(Scenario(duration_s=1000))
+    for msg in mission.stream:
+        if not isinstance(msg, RangeMeasurement):
+            ekf.add(msg)
+    est = ekf.estimate()
+    assert est.t == 1000.0
+    assert est.offset_north == est.offset_east == 0.0
+    distance = ekf.inputs.lv.distance_between(0.0, 1000.0)
+    sigma_bias = math.radians(cfg.prior.compass_bias_sigma_deg)
+    assert float(np.trace(est.cov)) > (0.5 * distance * sigma_bias) ** 2
+    assert ekf.accepted == ekf.rejected == 0 and ekf.history == []
+
+
+# --- 6. onboard: the LV known only from status reports --------------------------------------
+
+
+def test_status_report_mode_converges() -> None:
+    onboard, _, err = run(Scenario(lv_reports=True))
+    full, _, full_err = run(Scenario())
+    assert onboard.inputs.lv_source == "report" and full.inputs.lv_source == "nav"
+    assert err < 0.2, err  # measured 9.8 cm with the 1 m sigma the ranges report
+    assert onboard.rejected == 0
+    # Course/speed extrapolation along a straight DR track is exact: the same filter as with the full DR.
+    np.testing.assert_allclose(onboard.estimate().offset, full.estimate().offset, atol=1e-6)
+    assert err == pytest.approx(full_err, abs=1e-6)
+
+
+# --- stream handling ----------------------------------------------------------------------------
+
+
+def test_ranges_wait_for_dr_and_late_ones_are_counted(caplog: pytest.LogCaptureFixture) -> None:
+    mission = build(Scenario(duration_s=100))
+    navs = [m for m in mission.stream if isinstance(m, NavSample)]
+    ranges = [m for m in mission.stream if isinstance(m, RangeMeasurement)]
+    ekf = EkfEstimator()
+    for msg in ranges[2:]:
+        ekf.add(msg)  # before any DR: all pending
+    assert ekf.pending == len(ranges) - 2 and ekf.accepted == 0
+    for msg in navs:
+        ekf.add(msg)
+    assert ekf.pending == 0 and ekf.accepted == len(ranges) - 2
+    with caplog.at_level(logging.WARNING, logger="coopnav.estimators.ekf"):
+        ekf.add(ranges[0])
+        ekf.add(ranges[1])
+    assert ekf.late_ranges == 2 and ekf.accepted == len(ranges)
+    assert sum("used late" in r.message for r in caplog.records) == 1
+    assert [h.t for h in ekf.history][-2:] == [ranges[0].t, ranges[1].t]
+
+
+def test_other_vehicles_are_ignored() -> None:
+    ekf = EkfEstimator()
+    ekf.add(NavSample(0.0, "auv3", 0.0, 0.0, 0.0, 0.0, 1.0))
+    ekf.add(RangeMeasurement(1.0, "auv3", "lv", 100.0, 1.0))
+    assert ekf.pending == 0 and ekf.inputs.ignored["NavSample"] == 1
+    assert ekf.inputs.ignored["RangeMeasurement"] == 1
+
+
+def test_range_sigma_override_is_used() -> None:
+    loose, _, _ = run(Scenario(duration_s=300), EkfConfig(range_sigma_m=20.0))
+    tight, _, _ = run(Scenario(duration_s=300))
+    assert np.trace(loose.estimate().cov) > np.trace(tight.estimate().cov)
+
+
+# --- 7. config validation names the field ------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"model": "kalman"}, "model"),
+        ({"offset_rate_percent_dt": -1.0}, "offset_rate_percent_dt"),
+        ({"offset_rate_percent_dt": math.nan}, "offset_rate_percent_dt"),
+        ({"drift_walk_per_sqrt_s": -1e-6}, "drift_walk_per_sqrt_s"),
+        ({"gate_probability": 0.0}, "gate_probability"),
+        ({"gate_probability": 1.5}, "gate_probability"),
+        ({"gate_warmup": -1}, "gate_warmup"),
+        ({"gate_warmup": 2.5}, "gate_warmup"),
+        ({"range_sigma_m": 0.0}, "range_sigma_m"),
+        ({"range_sigma_m": math.inf}, "range_sigma_m"),
+    ],
+)
+def test_config_validation_names_the_field(kwargs: dict[str, object], field: str) -> None:
+    with pytest.raises(ConfigError, match=field):
+        EkfConfig(**kwargs)  # type: ignore[arg-type]
+
+
+def test_pair_and_prior_validate_themselves() -> None:
+    with pytest.raises(ConfigError, match="fv="):
+        EkfConfig(pair=Pair("lv", "lv"))
+    with pytest.raises(ConfigError, match="initial_offset_sigma_m"):
+        EkfConfig(prior=DriftPrior(initial_offset_sigma_m=0.0))
