@@ -13,6 +13,7 @@ Tichavsky, Muravchik and Nehorai, 1998). Pure math: no I/O, no simulator.
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -135,7 +136,7 @@ def fisher_information(theta_true: ArrayLike, geometry: RangeGeometry, prior: Dr
         Shape ``(4, 4)``.
     """
     g = range_jacobians(theta_true, geometry)
-    weighted = g / geometry.sigma[:, None]
+    weighted = g / np.square(geometry.sigma)[:, None]
     return np.asarray(weighted.T @ g) + prior_information(prior)
 
 
@@ -147,16 +148,17 @@ def bound_from_information(information: ArrayLike, m_query: ArrayLike) -> FloatA
     direction of ``theta``) gives a covariance of ``inf`` everywhere, never NaN.
 
     Args:
-        information: ``J``, shape ``(4, 4)``, symmetric positive semi-definite.
-        m_query: Drift matrix or matrices of the query, ``S + (2, 4)``.
+        information: ``J``, shape ``(n, n)`` (``n = 4`` for ``theta``), symmetric PSD.
+        m_query: Map from the parameters to ``c`` at the query, ``S + (2, n)``.
 
     Returns:
         Shape ``S + (2, 2)``.
     """
     j = np.asarray(information, dtype=np.float64)
     m = np.asarray(m_query, dtype=np.float64)
-    if j.shape != (N_THETA, N_THETA) or m.shape[-2:] != (_N_C, N_THETA):
-        raise ConfigError(f"information {j.shape}, m_query {m.shape}: expected (4, 4) and (..., 2, 4)")
+    n = j.shape[0] if j.ndim == 2 else -1
+    if j.shape != (n, n) or m.shape[-2:] != (_N_C, n):
+        raise ConfigError(f"information {j.shape}, m_query {m.shape}: expected (n, n) and (..., 2, n)")
     infinite = np.full((*m.shape[:-2], _N_C, _N_C), np.inf)
     j = 0.5 * (j + j.T)
     diag = np.diag(j)
@@ -338,3 +340,41 @@ def bound_from_tracks(
     filt = filtering_bound(theta_true, geo, prior, walk_per_sqrt_s)
     filtering = np.stack(filt) if filt else np.zeros((0, _N_C, _N_C))
     return TrackBound(geo, smooth, filtering)
+
+
+def bias_only_bound(
+    lv_bias_rad: float,
+    fv_bias_rad: float,
+    geometry: RangeGeometry,
+    m_query: ArrayLike,
+    bias_sigma_rad: float | None,
+) -> FloatArray:
+    """The smoothing bound when each vehicle's DR error is a compass bias alone.
+
+    With no speed scale error ``theta`` lies on the rotation circle:
+    ``(a, b) = (cos(beta) - 1, -sin(beta))`` for each vehicle, two parameters in
+    all. The information is the four-parameter one mapped through
+    ``G = d theta / d beta``; the bound on ``c`` is ``(M G) J_beta^-1 (M G)^T``.
+    A free ``a`` (the scale) would make the bound looser than any estimator
+    that, like the factor graph, knows the track only turns.
+
+    Args:
+        lv_bias_rad: The LV's true compass bias (measured minus true heading).
+        fv_bias_rad: The FV's.
+        geometry: The ranges.
+        m_query: Drift matrix at the query time, ``(2, 4)`` or ``(Q, 2, 4)``.
+        bias_sigma_rad: One-sigma prior of each bias, or None for no prior.
+
+    Returns:
+        ``(2, 2)`` or ``(Q, 2, 2)`` covariance; ``inf`` where the biases are not determined.
+    """
+    theta = np.array([math.cos(lv_bias_rad) - 1.0, -math.sin(lv_bias_rad),
+                      math.cos(fv_bias_rad) - 1.0, -math.sin(fv_bias_rad)])  # fmt: skip
+    g = np.zeros((N_THETA, 2))
+    g[0:2, 0] = (-math.sin(lv_bias_rad), -math.cos(lv_bias_rad))
+    g[2:4, 1] = (-math.sin(fv_bias_rad), -math.cos(fv_bias_rad))
+    info = g.T @ fisher_information(theta, geometry, None) @ g
+    if bias_sigma_rad is not None:
+        info = info + np.eye(2) / bias_sigma_rad**2
+    m = np.asarray(m_query, dtype=np.float64)
+    return bound_from_information(info, m @ g)

@@ -181,7 +181,7 @@ class DriftPrior:
     """
 
     compass_bias_sigma_deg: float = 3.0
-    scale_error_sigma: float = 0.02
+    scale_error_sigma: float = 0.002
     initial_offset_sigma_m: float = 1.0
 
     def __post_init__(self) -> None:

@@ -10,15 +10,18 @@ Two state models, chosen by :attr:`EkfConfig.model`:
 ``"drift"``
     The state is ``theta = (a_L, b_L, a_F, b_F)`` of :mod:`coopnav.models.drift`
     (each vehicle's compass bias and speed scale error), so ``c(t) = M(t) theta``
-    with ``M`` built from the DR displacements. The DR origins are taken as
-    truth (which is how the simulator starts); a tiny random walk on ``theta``
-    lets slowly varying biases be tracked.
+    with ``M`` built from the DR displacements. The DR origins (each track's
+    first sample or status report) are taken as truth, which is how the
+    simulator starts; a tiny random walk on ``theta`` tracks slowly varying biases.
 
 Each range predicts the slant range with the shared pure functions
 (:func:`~coopnav.models.slant_range`, :func:`~coopnav.models.drift.range_from_theta`)
 and is chi-square gated on its normalised innovation before filterpy's update.
 The filter is causal: a range older than one already used is still used, at
-the current state, and counted in ``late_ranges``.
+the current state, and counted in ``late_ranges``. Like any gated EKF it can
+lock out: ranges claimed far more precise than the linearisation error of a
+still-wrong state make it overconfident, and then every later range is rejected
+(watch ``rejected``).
 """
 
 from __future__ import annotations

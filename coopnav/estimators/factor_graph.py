@@ -49,6 +49,7 @@ _MIN_SIGMA_M = 1e-3
 _MIN_SIGMA_RAD = math.radians(1e-3)
 #: Extra iSAM2 iterations after each new range (Gauss-Newton steps on the affected cliques).
 _EXTRA_ITERATIONS = 1
+_WARMUP_RANGES = 10
 
 
 @dataclass(frozen=True, slots=True)
@@ -71,8 +72,8 @@ class FactorGraphConfig:
     pair: Pair = field(default_factory=Pair)
     mode: Mode = "batch"
     prior: DriftPrior = field(default_factory=DriftPrior)
-    along_sigma_frac: float = 0.01
-    cross_sigma_frac: float = 0.005
+    along_sigma_frac: float = 0.002
+    cross_sigma_frac: float = 0.001
     heading_walk_deg_per_sqrt_h: float = 0.5
     robust: Robust = "huber"
     robust_k: float = 1.345
@@ -256,12 +257,18 @@ class FactorGraphEstimator:
         if self._new_graph.size() == 0:
             return
         if self.config.mode == "fixed-lag":
-            self._smoother.update(self._new_graph, self._new_values, self._new_stamps)
+            # The origins carry each vehicle's heading bias, which every new range informs:
+            # keep them in the window (re-stamped now) and marginalise only the poses between.
+            now = max(self._new_stamps.values(), default=0.0)
+            stamps = self._new_stamps | {c.keys[0]: now for c in self._chains.values() if c.keys}
+            self._smoother.update(self._new_graph, self._new_values, stamps)
         else:
             self._smoother.update(self._new_graph, self._new_values)
-        # A few empty updates let iSAM2 relinearise toward the minimum a new range moved.
-        for _ in range(_EXTRA_ITERATIONS):
-            self._smoother.update()
+        # While the first ranges are still moving the solution far, a few empty updates
+        # let iSAM2 relinearise toward the new minimum; later single updates suffice.
+        if self.ranges_used <= _WARMUP_RANGES:
+            for _ in range(_EXTRA_ITERATIONS):
+                self._smoother.update()
         self._estimate = None  # computed when asked for
         self._new_graph = gtsam.NonlinearFactorGraph()
         self._new_values = gtsam.Values()

@@ -28,12 +28,12 @@ LV_ORIGIN = np.zeros(2)
 
 def rich_tracks(n: int = N_RANGES) -> tuple[FloatArray, FloatArray, FloatArray]:
     """LV straight east; FV zig-zagging north-south behind it, so the bearing swings ~100 deg."""
-    t = 10.0 * np.arange(1, n + 1)
+    t = 10.0 * np.arange(1, n + 1, dtype=np.float64)
     lv = np.stack([np.zeros(n), SPEED * t], axis=-1)
     phase = (t / 400.0) % 1.0
     zigzag = 400.0 * (4.0 * np.abs(phase - 0.5) - 1.0)
     fv = FV_ORIGIN + np.stack([zigzag, SPEED * t], axis=-1)
-    return t, fv, lv
+    return t, np.asarray(fv, dtype=np.float64), np.asarray(lv, dtype=np.float64)
 
 
 def rich_geometry(n: int = N_RANGES, sigma: float = 1.0) -> crlb.RangeGeometry:

@@ -24,6 +24,7 @@ from coopnav.frames import FloatArray, rotate
 from coopnav.messages import Message, NavSample, RangeMeasurement, StatusReport
 from coopnav.models.drift import drift_matrix, theta_of
 
+_LOG = logging.getLogger(__name__)
 LV_SPEED = 1.5
 LV_DEPTH, FV_DEPTH = 10.0, 20.0
 CIRCLE_RADIUS = 40.0
@@ -64,7 +65,7 @@ class Mission:
     def true_c(self, t: float) -> FloatArray:
         i = int(np.searchsorted(self.times, t))
         assert self.times[i] == t
-        return self.correction[i]
+        return np.asarray(self.correction[i], dtype=np.float64)
 
 
 def true_paths(t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
@@ -112,9 +113,9 @@ def build(sc: Scenario) -> Mission:
         else:
             events.append((ti, 0, NavSample(ti, "lv", lv_dr[i, 0], lv_dr[i, 1], LV_DEPTH, lv_hdg[i], lv_spd[i])))
         events.append((ti, 1, NavSample(ti, "fv", fv_dr[i, 0], fv_dr[i, 1], FV_DEPTH, fv_hdg[i], fv_spd[i])))
-    for k, i in enumerate(range_idx):
-        r = max(float(slant[i] + noise[k]), 0.0)
-        events.append((t[i], 2, RangeMeasurement(t[i], "fv", "lv", r, sc.sigma_m)))
+    for k, j in enumerate(range_idx):
+        r = max(float(slant[j] + noise[k]), 0.0)
+        events.append((t[j], 2, RangeMeasurement(t[j], "fv", "lv", r, sc.sigma_m)))
     events.sort(key=lambda e: (e[0], e[1]))
     gross_times = frozenset(float(t[i]) for i in range_idx[gross])
     return Mission([e[2] for e in events], t, correction, gross_times)
@@ -123,7 +124,7 @@ def build(sc: Scenario) -> Mission:
 def run(sc: Scenario, cfg: EkfConfig | None = None) -> tuple[EkfEstimator, Mission, float]:
     """Feed a scenario to an EKF; return it, the mission and the final correction error (m)."""
     mission = build(sc)
-    ekf = EkfEstimator(cfg)
+    ekf = EkfEstimator(cfg or EkfConfig(prior=WIDE))
     for msg in mission.stream:
         ekf.add(msg)
     est = ekf.estimate()
@@ -135,6 +136,9 @@ def run(sc: Scenario, cfg: EkfConfig | None = None) -> tuple[EkfEstimator, Missi
 NOISELESS_SIGMA_M = 0.05
 OFFSET_SCENARIO = Scenario(lv_bias_deg=0.0, lv_scale=0.0, fv_bias_deg=0.0, fv_scale=0.0, fv_dr_offset=(3.0, -4.0),
                            sigma_m=NOISELESS_SIGMA_M)  # fmt: skip
+#: These scenarios give the speed sensors 1-2 % scale errors: a prop-rpm-class prior,
+#: not the default DVL-class 0.2 %.
+WIDE = DriftPrior(scale_error_sigma=0.02)
 OFFSET_CONFIG = EkfConfig(model="offset", offset_rate_percent_dt=1e-6, prior=DriftPrior(initial_offset_sigma_m=10.0))
 
 
@@ -159,7 +163,9 @@ def test_synthetic_truth_is_the_drift_model() -> None:
 def test_drift_model_converges_noiseless() -> None:
     ekf, _, err = run(Scenario(duration_s=3600, sigma_m=NOISELESS_SIGMA_M))
     assert err < 0.01, err  # measured 6.4 mm (the correction itself is ~140 m by then)
-    assert ekf.accepted == 360 and ekf.rejected == 0 and ekf.late_ranges == 0
+    assert ekf.accepted == 360
+    assert ekf.rejected == 0
+    assert ekf.late_ranges == 0
     assert len(ekf.history) == ekf.accepted
 
 
@@ -175,8 +181,8 @@ def test_offset_model_converges_on_constant_offset() -> None:
 
 @pytest.mark.parametrize("model", ["offset", "drift"])
 def test_jacobian_matches_central_difference(model: str) -> None:
-    cfg = EkfConfig(model="offset" if model == "offset" else "drift")
-    ekf = EkfEstimator(cfg)
+    cfg = EkfConfig(prior=WIDE, model="offset" if model == "offset" else "drift")
+    ekf = EkfEstimator(cfg or EkfConfig(prior=WIDE))
     mission = build(Scenario(duration_s=400))
     for msg in mission.stream:
         ekf.add(msg)
@@ -188,7 +194,8 @@ def test_jacobian_matches_central_difference(model: str) -> None:
         step = 1e-6 * max(1.0, scale)
         numeric = np.array([(hx(x + step * e)[0] - hx(x - step * e)[0]) / (2.0 * step) for e in np.eye(x.size)])
         analytic = jac(x)
-        assert analytic.shape == (1, x.size) and hx(x).shape == (1,)
+        assert analytic.shape == (1, x.size)
+        assert hx(x).shape == (1,)
         np.testing.assert_allclose(analytic[0], numeric, rtol=1e-6, atol=1e-6 * float(np.max(np.abs(numeric))))
 
 
@@ -199,10 +206,10 @@ def test_gate_rejects_gross_ranges() -> None:
     noisy = Scenario(noise_m=1.0, seed=3)
     _, _, clean_err = run(noisy)
     gated, mission, gated_err = run(replace(noisy, gross_fraction=0.2))
-    ungated, _, ungated_err = run(replace(noisy, gross_fraction=0.2), EkfConfig(gate_probability=1.0))
+    ungated, _, ungated_err = run(replace(noisy, gross_fraction=0.2), EkfConfig(prior=WIDE, gate_probability=1.0))
     rejected = {r.t for r in gated.rejected_ranges}
-    logging.getLogger(__name__).info("clean %.3f gated %.3f ungated %.3f m; rejected %d of %d gross",
-                                     clean_err, gated_err, ungated_err, len(rejected), len(mission.gross_times))
+    _LOG.info("clean %.3f gated %.3f ungated %.3f m; rejected %d of %d gross",
+              clean_err, gated_err, ungated_err, len(rejected), len(mission.gross_times))  # fmt: skip
     assert gated.rejected == len(rejected) > 0
     assert len(rejected - mission.gross_times) <= 1  # at most one good range lost to the 0.1 % gate
     assert len(mission.gross_times - rejected) <= 1
@@ -222,7 +229,7 @@ def test_gate_probability_one_is_no_gate() -> None:
 
 
 def test_drift_model_nees_is_consistent() -> None:
-    prior = DriftPrior()
+    prior = WIDE
     rng = np.random.default_rng(2024)
     runs = 50
     values = []
@@ -234,7 +241,7 @@ def test_drift_model_nees_is_consistent() -> None:
         t = ekf.estimate().t
         values.append(ekf.nees(t, mission.true_c(t)))
     mean = float(np.mean(values))
-    logging.getLogger(__name__).info("mean NEES over %d runs: %.3f", runs, mean)
+    _LOG.info("mean NEES over %d runs: %.3f", runs, mean)
     # 95 % band of the mean of 50 chi-square(2) draws: chi2(100) quantiles / 50.
     assert 1.48 <= mean <= 2.59, mean
 
@@ -251,8 +258,8 @@ def test_nees_is_the_normalised_error() -> None:
 
 @pytest.mark.parametrize("model", ["offset", "drift"])
 def test_no_ranges_returns_the_prior(model: str) -> None:
-    cfg = EkfConfig(model="offset" if model == "offset" else "drift")
-    ekf = EkfEstimator(cfg)
+    cfg = EkfConfig(prior=WIDE, model="offset" if model == "offset" else "drift")
+    ekf = EkfEstimator(cfg or EkfConfig(prior=WIDE))
     nothing = ekf.estimate()
     assert nothing.offset_north == nothing.offset_east == 0.0
     mission = build(Scenario(duration_s=1000))
@@ -265,7 +272,8 @@ def test_no_ranges_returns_the_prior(model: str) -> None:
     distance = ekf.inputs.lv.distance_between(0.0, 1000.0)
     sigma_bias = math.radians(cfg.prior.compass_bias_sigma_deg)
     assert float(np.trace(est.cov)) > (0.5 * distance * sigma_bias) ** 2
-    assert ekf.accepted == ekf.rejected == 0 and ekf.history == []
+    assert ekf.accepted == ekf.rejected == 0
+    assert ekf.history == []
 
 
 # --- 6. onboard: the LV known only from status reports --------------------------------------
@@ -274,7 +282,8 @@ def test_no_ranges_returns_the_prior(model: str) -> None:
 def test_status_report_mode_converges() -> None:
     onboard, _, err = run(Scenario(lv_reports=True))
     full, _, full_err = run(Scenario())
-    assert onboard.inputs.lv_source == "report" and full.inputs.lv_source == "nav"
+    assert onboard.inputs.lv_source == "report"
+    assert full.inputs.lv_source == "nav"
     assert err < 0.2, err  # measured 9.8 cm with the 1 m sigma the ranges report
     assert onboard.rejected == 0
     # Course/speed extrapolation along a straight DR track is exact: the same filter as with the full DR.
@@ -290,16 +299,19 @@ def test_ranges_wait_for_dr_and_late_ones_are_counted(caplog: pytest.LogCaptureF
     navs = [m for m in mission.stream if isinstance(m, NavSample)]
     ranges = [m for m in mission.stream if isinstance(m, RangeMeasurement)]
     ekf = EkfEstimator()
-    for msg in ranges[2:]:
-        ekf.add(msg)  # before any DR: all pending
-    assert ekf.pending == len(ranges) - 2 and ekf.accepted == 0
+    for rng in ranges[2:]:
+        ekf.add(rng)  # before any DR: all pending
+    assert ekf.pending == len(ranges) - 2
+    assert ekf.accepted == 0
     for msg in navs:
         ekf.add(msg)
-    assert ekf.pending == 0 and ekf.accepted == len(ranges) - 2
+    assert ekf.pending == 0
+    assert ekf.accepted == len(ranges) - 2
     with caplog.at_level(logging.WARNING, logger="coopnav.estimators.ekf"):
         ekf.add(ranges[0])
         ekf.add(ranges[1])
-    assert ekf.late_ranges == 2 and ekf.accepted == len(ranges)
+    assert ekf.late_ranges == 2
+    assert ekf.accepted == len(ranges)
     assert sum("used late" in r.message for r in caplog.records) == 1
     assert [h.t for h in ekf.history][-2:] == [ranges[0].t, ranges[1].t]
 
@@ -308,12 +320,13 @@ def test_other_vehicles_are_ignored() -> None:
     ekf = EkfEstimator()
     ekf.add(NavSample(0.0, "auv3", 0.0, 0.0, 0.0, 0.0, 1.0))
     ekf.add(RangeMeasurement(1.0, "auv3", "lv", 100.0, 1.0))
-    assert ekf.pending == 0 and ekf.inputs.ignored["NavSample"] == 1
+    assert ekf.pending == 0
+    assert ekf.inputs.ignored["NavSample"] == 1
     assert ekf.inputs.ignored["RangeMeasurement"] == 1
 
 
 def test_range_sigma_override_is_used() -> None:
-    loose, _, _ = run(Scenario(duration_s=300), EkfConfig(range_sigma_m=20.0))
+    loose, _, _ = run(Scenario(duration_s=300), EkfConfig(prior=WIDE, range_sigma_m=20.0))
     tight, _, _ = run(Scenario(duration_s=300))
     assert np.trace(loose.estimate().cov) > np.trace(tight.estimate().cov)
 

@@ -1,0 +1,210 @@
+"""``coopnav bench estimators``: every estimator on three scenarios, against truth and the CRLB.
+
+Writes ``estimators.json`` (``{scenario: {estimator: {residual_mean_m,
+residual_p95_m, rmse_m, crlb_rmse_m, converged_fraction, wall_s, ...}}}``),
+``estimators.md`` (the table) and ``estimators.png`` (RMSE per estimator and
+scenario with the bound), all or nothing. Seeds run in a process pool.
+
+A run counts as converged when its final error is within
+``max(CONVERGED_FLOOR_M, CONVERGED_SIGMAS x its CRLB RMSE)``: a wrong minimum
+misses by tens or hundreds of metres, far outside either.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import time
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from benchmarks.estimator_cases import Case, sim_case, sim_scenario, study_cases
+from coopnav.crlb import crlb_rmse_m
+from coopnav.estimators.base import DriftPrior, RelativeEstimator
+from coopnav.estimators.closed_form import ClosedFormEstimator
+from coopnav.estimators.ekf import EkfEstimator
+from coopnav.estimators.factor_graph import FactorGraphConfig, FactorGraphEstimator
+from coopnav.io.atomic import figure_bytes, staged_directory
+from coopnav.io.tables import format_table
+from coopnav.messages import Message, RelativeEstimate, StatusReport
+
+_LOG = logging.getLogger(__name__)
+PRIOR = DriftPrior()
+ESTIMATORS: dict[str, Callable[[], RelativeEstimator]] = {
+    "closed-form": ClosedFormEstimator,
+    "ekf": EkfEstimator,
+    "factor-graph-batch": lambda: FactorGraphEstimator(FactorGraphConfig(mode="batch")),
+    "factor-graph-isam2": lambda: FactorGraphEstimator(FactorGraphConfig(mode="isam2")),
+    "factor-graph-fixed-lag": lambda: FactorGraphEstimator(FactorGraphConfig(mode="fixed-lag")),
+}
+SIM_SEEDS = 100
+CONVERGED_FLOOR_M = 10.0
+CONVERGED_SIGMAS = 5.0
+_P95 = 95.0
+
+
+#: Smoothers are asked after the whole log; the others as the stream passes each score time.
+OFFLINE = frozenset({"factor-graph-batch"})
+
+
+def _clock(msg: Message) -> float:
+    """When a message is in hand: a report's arrival, a sample's or a range's own time."""
+    return msg.t_received if isinstance(msg, StatusReport) else float(getattr(msg, "t", -math.inf))
+
+
+def _run(name: str, est: RelativeEstimator, case: Case) -> list[RelativeEstimate]:
+    if name in OFFLINE:
+        for msg in case.stream:
+            est.add(msg)
+        return [est.estimate(float(t)) for t in case.times]
+    out: list[RelativeEstimate] = []
+    pending = [float(t) for t in case.times]
+    for msg in case.stream:
+        while pending and _clock(msg) > pending[0]:
+            out.append(est.estimate(pending.pop(0)))
+        est.add(msg)
+    return out + [est.estimate(t) for t in pending]
+
+
+def score(case: Case) -> dict[str, dict[str, Any]]:
+    """Run every estimator on one case.
+
+    Args:
+        case: The case.
+
+    Returns:
+        Per estimator: the errors at the score times, its NEES there, its wall time.
+    """
+    out = {}
+    for name, make in ESTIMATORS.items():
+        started = time.perf_counter()
+        estimates = _run(name, make(), case)
+        wall = time.perf_counter() - started
+        err = np.array([e.offset for e in estimates]) - case.truth
+        nees = [float(e_i @ np.linalg.solve(e.cov, e_i)) if np.linalg.det(e.cov) > 0 else math.inf
+                for e, e_i in zip(estimates, err, strict=True)]  # fmt: skip
+        out[name] = {"errors": np.hypot(err[:, 0], err[:, 1]).tolist(), "nees": nees, "wall_s": wall}
+    return out
+
+
+def _sim_seed(args: tuple[bool, int]) -> tuple[dict[str, dict[str, Any]], list[float]]:
+    spurious, seed = args
+    case = sim_case(sim_scenario(spurious), seed, PRIOR)
+    return score(case), crlb_rmse_m(case.crlb).tolist()
+
+
+def summarise(runs: list[tuple[dict[str, dict[str, Any]], list[float]]]) -> dict[str, dict[str, float]]:
+    """The benchmark's numbers for one scenario from its runs.
+
+    Args:
+        runs: Per run: the per-estimator scores and the CRLB RMSE at each score time.
+
+    Returns:
+        Per estimator: ``residual_mean_m``, ``residual_p95_m``, ``rmse_m``,
+        ``crlb_rmse_m``, ``converged_fraction``, ``wall_s``, ``nees_mean``, ``runs``.
+    """
+    out = {}
+    crlb = np.concatenate([np.asarray(c) for _, c in runs])
+    final_crlb = np.array([c[-1] for _, c in runs])
+    for name in ESTIMATORS:
+        errs = np.concatenate([np.asarray(s[name]["errors"]) for s, _ in runs])
+        final = np.array([s[name]["errors"][-1] for s, _ in runs])
+        nees = np.concatenate([np.asarray(s[name]["nees"]) for s, _ in runs])
+        ok = final <= np.maximum(CONVERGED_FLOOR_M, CONVERGED_SIGMAS * final_crlb)
+        out[name] = {
+            "residual_mean_m": float(errs.mean()),
+            "residual_p95_m": float(np.percentile(errs, _P95)),
+            "rmse_m": float(np.sqrt(np.mean(errs**2))),
+            "crlb_rmse_m": float(np.sqrt(np.mean(crlb**2))),
+            "converged_fraction": float(ok.mean()),
+            "wall_s": float(np.mean([s[name]["wall_s"] for s, _ in runs])),
+            "nees_mean": float(np.mean(nees[np.isfinite(nees)])) if np.isfinite(nees).any() else math.inf,
+            "runs": len(runs),
+        }
+    return out
+
+
+def measure(seeds: int = SIM_SEEDS, workers: int | None = None) -> dict[str, Any]:
+    """Run every scenario.
+
+    Args:
+        seeds: Seeds of each simulator scenario.
+        workers: Processes (default: the machine's cores).
+
+    Returns:
+        The results (``estimators.json``'s content plus run details).
+    """
+    started = time.perf_counter()
+    results: dict[str, Any] = {}
+    study = [(score(c), crlb_rmse_m(c.crlb).tolist()) for c in study_cases(PRIOR)]
+    results["thesis-study"] = summarise(study)
+    with ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1) as pool:
+        for name, spurious in (("sim-correction", False), ("sim-correction-spurious", True)):
+            runs = list(pool.map(_sim_seed, [(spurious, s) for s in range(seeds)]))
+            results[name] = summarise(runs)
+            _LOG.info("%s: %d seeds done after %.0f s", name, seeds, time.perf_counter() - started)
+    return {"results": results, "seeds": seeds, "wall_s": time.perf_counter() - started,
+            "converged_rule": f"final error <= max({CONVERGED_FLOOR_M} m, {CONVERGED_SIGMAS} x CRLB RMSE)"}  # fmt: skip
+
+
+def table_rows(results: dict[str, dict[str, dict[str, float]]]) -> list[dict[str, object]]:
+    """The markdown/console table: one row per scenario and estimator."""
+    cols = ("residual_mean_m", "residual_p95_m", "rmse_m", "crlb_rmse_m", "converged_fraction", "nees_mean", "wall_s")
+    return [
+        {"scenario": s, "estimator": e, **{c: v[c] for c in cols}} for s, per in results.items() for e, v in per.items()
+    ]
+
+
+def figure(results: dict[str, dict[str, dict[str, float]]]) -> Figure:
+    """RMSE per estimator in each scenario, with the CRLB."""
+    fig = Figure(figsize=(12, 4.5), layout="constrained")
+    axes = fig.subplots(1, len(results))
+    for ax, (scenario, per) in zip(np.atleast_1d(axes), results.items(), strict=True):
+        names = list(per)
+        ax.bar(range(len(names)), [per[n]["rmse_m"] for n in names], color="tab:blue")
+        ax.axhline(per[names[0]]["crlb_rmse_m"], color="k", ls="--", label="CRLB")
+        ax.set_xticks(range(len(names)), names, rotation=35, ha="right", fontsize="small")
+        ax.set_yscale("log")
+        ax.set_ylabel("RMSE of the correction (m)")
+        ax.set_title(scenario)
+        ax.legend(fontsize="small")
+    return fig
+
+
+def write(measured: dict[str, Any], out_dir: Path) -> None:
+    """Write ``estimators.json``, ``estimators.md`` and ``estimators.png``."""
+    results = measured["results"]
+    with staged_directory(out_dir) as stage:
+        (stage / "estimators.json").write_text(json.dumps(results, indent=2) + "\n")
+        (stage / "estimators_run.json").write_text(
+            json.dumps({k: v for k, v in measured.items() if k != "results"}, indent=2) + "\n"
+        )
+        md = ["# Estimators against truth and the Cramér-Rao bound", "",
+              f"`coopnav bench estimators`: {measured['seeds']} seeds per simulator scenario; converged means "
+              f"{measured['converged_rule']}. Numbers in `estimators.json`.", "", "```",
+              format_table(table_rows(results)).rstrip(), "```", ""]  # fmt: skip
+        (stage / "estimators.md").write_text("\n".join(md))
+        (stage / "estimators.png").write_bytes(figure_bytes(figure(results), "png"))
+
+
+def run(out_dir: Path) -> int:
+    """Measure and write; print the table.
+
+    Args:
+        out_dir: The results directory.
+
+    Returns:
+        0.
+    """
+    measured = measure()
+    write(measured, out_dir)
+    print(format_table(table_rows(measured["results"])), end="")
+    print(f"estimators: {measured['wall_s']:.0f} s; wrote {out_dir}/estimators.json")
+    return 0
