@@ -28,5 +28,9 @@ class OutputError(CoopnavError):
     """An output cannot be written (unwritable path, unsupported file format)."""
 
 
+class EstimatorError(CoopnavError):
+    """An estimator cannot answer the question asked (e.g. a time outside its window)."""
+
+
 class LogFormatError(CoopnavError):
     """A mission log or data file is malformed or uses an unsupported layout."""

@@ -16,6 +16,6 @@ def test_readme_python_blocks_run(capsys: pytest.CaptureFixture[str]) -> None:
     for block in blocks:
         exec(compile(block, str(README), "exec"), {})
     out = capsys.readouterr().out
-    # Two lines, the second from the multi-point solve, both with finite numbers.
-    assert len(out.strip().splitlines()) == 2
+    # Two lines from the corrections, three from the estimators: all finite numbers.
+    assert len(out.strip().splitlines()) == 5
     assert "nan" not in out

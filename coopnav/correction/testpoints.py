@@ -178,7 +178,9 @@ class ObservabilityReport:
         )
 
 
-def check_observability(tp1: ArrayLike, tp2: ArrayLike, lv: ArrayLike = (0.0, 0.0)) -> ObservabilityReport:
+def check_observability(
+    tp1: ArrayLike, tp2: ArrayLike, lv: ArrayLike = (0.0, 0.0), *, warn: bool = True
+) -> ObservabilityReport:
     """Check the LV's position against the Matos optimal area of a TP baseline.
 
     Logs a warning with the numbers when the LV is outside the optimal area.
@@ -187,6 +189,7 @@ def check_observability(tp1: ArrayLike, tp2: ArrayLike, lv: ArrayLike = (0.0, 0.
         tp1: ``(north, east)`` of TP1.
         tp2: ``(north, east)`` of TP2.
         lv: ``(north, east)`` of the LV (the origin of LV-relative TPs).
+        warn: Log the warning (callers that count instead pass False).
 
     Returns:
         The report.
@@ -204,6 +207,6 @@ def check_observability(tp1: ArrayLike, tp2: ArrayLike, lv: ArrayLike = (0.0, 0.
         ratio = dist / length
         optimal = 0.25 <= ratio <= 1.0 and abs(along) <= length / 2.0
         report = ObservabilityReport(length, dist, along, ratio, optimal)
-    if not report.optimal:
+    if warn and not report.optimal:
         _LOG.warning("TP geometry outside the Matos optimal area: %s", report.describe())
     return report

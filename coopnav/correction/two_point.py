@@ -148,11 +148,13 @@ def two_point_correction(
     depth2_m: float = 0.0,
     prior: ArrayLike = (0.0, 0.0),
     range_sigma_m: float = 1.0,
+    warn_geometry: bool = True,
 ) -> Correction:
     """The two-point correction for one procedure.
 
     Logs a warning with the numbers when the LV (the origin of the relative
-    frame) lies outside the Matos optimal area of the TP baseline.
+    frame) lies outside the Matos optimal area of the TP baseline (unless
+    ``warn_geometry`` is False: a streaming caller counts it instead).
 
     Args:
         tp1: FV position relative to the LV at TP1 (Eq. 14), ``(north, east)``.
@@ -163,6 +165,7 @@ def two_point_correction(
         depth2_m: FV depth below the LV at TP2.
         prior: The expected correction; of the two intersections the nearer is kept.
         range_sigma_m: One-sigma range noise, which scales the covariance.
+        warn_geometry: Log a warning when the geometry is outside the optimal area.
 
     Returns:
         The correction; ``consistent`` is False when the circles do not intersect.
@@ -190,5 +193,5 @@ def two_point_correction(
         residual_rms_m=float(np.sqrt(np.mean(res.f[0] ** 2))),
         covariance=cov_tuple(cov),
         alternative=alt,
-        observability=check_observability(pts[0], pts[1]),
+        observability=check_observability(pts[0], pts[1], warn=warn_geometry),
     )

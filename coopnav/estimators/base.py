@@ -118,9 +118,9 @@ class RelativeInputs:
         """
         pair = self.pair
         if isinstance(msg, NavSample) and msg.vehicle in (pair.fv, pair.lv):
+            if msg.vehicle == pair.lv:
+                self._lv_from("nav")  # may replace the status-report track: pick the track after
             track = self.fv if msg.vehicle == pair.fv else self.lv
-            if track is self.lv:
-                self._lv_from("nav")
             track.add(DrPose(msg.t, msg.north, msg.east, msg.heading, msg.speed, msg.depth))
             return False
         if isinstance(msg, StatusReport) and msg.vehicle == pair.lv:

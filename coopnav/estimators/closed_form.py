@@ -63,6 +63,7 @@ class ClosedFormEstimator:
         inputs: The message stream, sorted into tracks and ranges.
         corrections: Every correction computed, with the time of its newest range.
         failed: Solves refused by the geometry (counted, logged).
+        poor_geometry: Two-point solves whose LV lay outside the Matos optimal area.
     """
 
     def __init__(self, config: ClosedFormConfig | None = None) -> None:
@@ -75,6 +76,7 @@ class ClosedFormEstimator:
         self.inputs = RelativeInputs(self.config.pair)
         self.corrections: list[tuple[float, Correction]] = []
         self.failed = 0
+        self.poor_geometry = 0
         self._window: deque[RangeObs] = deque()
         self._pending: list[RangeMeasurement] = []
 
@@ -104,6 +106,8 @@ class ClosedFormEstimator:
             return
         if solved is not None:
             self.corrections.append((obs.t, solved))
+            if solved.observability is not None and not solved.observability.optimal:
+                self.poor_geometry += 1
 
     def _solve(self, newest: RangeObs, prior: np.ndarray) -> Correction | None:
         if self.config.method == "multi-point":
@@ -120,7 +124,7 @@ class ClosedFormEstimator:
         # The older range is TP1 and the newest TP2, as in the thesis's procedure.
         return two_point_correction(
             far.d, newest.d, far.range_m, newest.range_m, depth1_m=far.dz_m, depth2_m=newest.dz_m,
-            prior=prior, range_sigma_m=newest.sigma_m,
+            prior=prior, range_sigma_m=newest.sigma_m, warn_geometry=False,
         )  # fmt: skip
 
     def estimate(self, t: float | None = None) -> RelativeEstimate:

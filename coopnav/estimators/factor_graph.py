@@ -32,7 +32,7 @@ import gtsam
 import numpy as np
 
 from coopnav import validate
-from coopnav.errors import ConfigError
+from coopnav.errors import ConfigError, EstimatorError
 from coopnav.estimators.base import DriftPrior, Pair, RangeObs, RelativeInputs, prior_estimate
 from coopnav.estimators.track import DrPose, DrTrack
 from coopnav.frames import FloatArray
@@ -50,6 +50,9 @@ _MIN_SIGMA_RAD = math.radians(1e-3)
 #: Extra iSAM2 iterations after each new range (Gauss-Newton steps on the affected cliques).
 _EXTRA_ITERATIONS = 1
 _WARMUP_RANGES = 10
+_RELINEARIZE_THRESHOLD = 0.01
+_LM_TOL = 1e-12
+_LM_MAX_ITERATIONS = 100
 
 
 @dataclass(frozen=True, slots=True)
@@ -63,8 +66,8 @@ class FactorGraphConfig:
         along_sigma_frac: White DR error along track per metre travelled.
         cross_sigma_frac: White DR error across track per metre travelled.
         heading_walk_deg_per_sqrt_h: Random walk of the compass bias.
-        robust: Robust kernel on the ranges.
-        robust_k: Kernel width in range sigmas.
+        robust: Robust kernel on the ranges (default chosen by benchmark).
+        robust_k: Kernel width in range sigmas (Cauchy's 95 %-efficiency width).
         range_sigma_m: Range sigma (``None``: each range's own ``sigma_m``).
         lag_s: Window of the fixed-lag smoother.
     """
@@ -75,8 +78,11 @@ class FactorGraphConfig:
     along_sigma_frac: float = 0.002
     cross_sigma_frac: float = 0.001
     heading_walk_deg_per_sqrt_h: float = 0.5
-    robust: Robust = "huber"
-    robust_k: float = 1.345
+    # Chosen by `coopnav bench kernels` (benchmarks/results/kernels.md): Cauchy at its
+    # 95 %-efficiency width kept the clean RMSE and the lowest RMSE with p = 0.4
+    # spurious ranges; Tukey's hard rejection fell into wrong minima.
+    robust: Robust = "cauchy"
+    robust_k: float = 2.3849
     range_sigma_m: float | None = None
     lag_s: float = 600.0
 
@@ -92,6 +98,15 @@ class FactorGraphConfig:
         if self.range_sigma_m is not None:
             validate.positive("range_sigma_m", self.range_sigma_m, "m")
         validate.positive("lag_s", self.lag_s, "s")
+
+
+def _tight_lm() -> Any:
+    """Levenberg-Marquardt run to the minimum, not GTSAM's default 1e-5 relative cost change."""
+    params = gtsam.LevenbergMarquardtParams()
+    params.setRelativeErrorTol(_LM_TOL)
+    params.setAbsoluteErrorTol(_LM_TOL)
+    params.setMaxIterations(_LM_MAX_ITERATIONS)
+    return params
 
 
 def pose_of(p: DrPose) -> gtsam.Pose2:
@@ -162,8 +177,14 @@ class FactorGraphEstimator:
         self._estimate: gtsam.Values | None = None
         self._dirty = False
         params = gtsam.ISAM2Params()
-        # Relinearise every update: range factors are strongly nonlinear while the drift is being found.
+        # Check for relinearisation every update, and relinearise any variable that moved
+        # more than a centimetre / 10 mrad: range factors are strongly nonlinear while
+        # the drift is being found, and robust weights are only refreshed on relinearising.
         params.relinearizeSkip = 1
+        params.setRelinearizeThreshold(_RELINEARIZE_THRESHOLD)
+        # QR, not Cholesky: hours of nearly rigid odometry make the normal equations too
+        # ill-conditioned for Cholesky ("indeterminate system" after ~1000 ranges).
+        params.setFactorization("QR")
         if self.config.mode == "fixed-lag":
             self._smoother: Any = gtsam.IncrementalFixedLagSmoother(self.config.lag_s, params)
         else:
@@ -268,12 +289,35 @@ class FactorGraphEstimator:
         # let iSAM2 relinearise toward the new minimum; later single updates suffice.
         if self.ranges_used <= _WARMUP_RANGES:
             for _ in range(_EXTRA_ITERATIONS):
-                self._smoother.update()
+                self._iterate()
         self._estimate = None  # computed when asked for
         self._new_graph = gtsam.NonlinearFactorGraph()
         self._new_values = gtsam.Values()
         self._new_stamps = {}
         self._dirty = True
+
+    def _iterate(self) -> None:
+        """One more incremental step (iSAM2: relinearising whatever moved past its threshold)."""
+        if self.config.mode == "fixed-lag":
+            self._smoother.update()
+        else:
+            self._smoother.update(gtsam.NonlinearFactorGraph(), gtsam.Values(), force_relinearize=True)
+
+    def finalize(self) -> None:
+        """Polish the incremental estimate to its graph's minimum (for the end of a log).
+
+        Onboard each range gets one incremental step, and iSAM2 relinearises only
+        variables that moved more than its threshold, so a robust kernel's weights
+        can lag. At the end of a log, Levenberg-Marquardt on the solver's own
+        factors (for the fixed-lag smoother: its window with the marginal factors)
+        from the incremental estimate finds the minimum that batch mode returns.
+        """
+        if not self._chains["fv"].keys or self.config.mode == "batch":
+            return
+        graph = self._smoother.getFactors() if self.config.mode == "fixed-lag" else self._smoother.getFactorsUnsafe()
+        start = self._smoother.calculateEstimate()
+        self._estimate = gtsam.LevenbergMarquardtOptimizer(graph, start, _tight_lm()).optimize()
+        self._dirty = False
 
     # --- output ------------------------------------------------------------------------------
     def solution(self) -> gtsam.Values:
@@ -284,8 +328,7 @@ class FactorGraphEstimator:
             return gtsam.Values()
         estimate = self._smoother.calculateEstimate()
         if self.config.mode == "batch":
-            params = gtsam.LevenbergMarquardtParams()
-            estimate = gtsam.LevenbergMarquardtOptimizer(self._graph, estimate, params).optimize()
+            estimate = gtsam.LevenbergMarquardtOptimizer(self._graph, estimate, _tight_lm()).optimize()
         self._estimate, self._dirty = estimate, False
         return self._estimate
 
@@ -323,6 +366,13 @@ class FactorGraphEstimator:
         i = self._node_index(self._chains["fv"].times[-1] if t is None else t)
         when = self._chains["fv"].times[i] if t is None else t
         keys = [self._chains["lv"].keys[i], self._chains["fv"].keys[i]]
+        if not all(values.exists(k) for k in keys):
+            kept = [c for c in self._chains["fv"].keys if values.exists(c)]
+            oldest = self._chains["fv"].times[self._chains["fv"].keys.index(kept[1 if len(kept) > 1 else 0])]
+            raise EstimatorError(
+                f"t={when:.1f} s is older than the fixed-lag window (from t={oldest:.1f} s, lag "
+                f"{self.config.lag_s:g} s); ask within the window or use mode='batch'"
+            )
         jac = np.zeros((2, 6))
         c = np.zeros(2)
         for slot, (name, sign) in enumerate((("lv", 1.0), ("fv", -1.0))):
@@ -341,4 +391,5 @@ class FactorGraphEstimator:
             jac[:, 3 * slot + 2] = sign * (rot @ np.array([-ahead[1], ahead[0]]))
         cov = jac @ self._joint_cov(keys, values) @ jac.T
         cov = (cov + cov.T) / 2.0
-        return RelativeEstimate(when, float(c[0]), float(c[1]), (cov[0, 0], cov[0, 1], cov[1, 0], cov[1, 1]))
+        flat = (float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 0]), float(cov[1, 1]))
+        return RelativeEstimate(float(when), float(c[0]), float(c[1]), flat)

@@ -1,0 +1,532 @@
+"""Tests for coopnav.estimators.factor_graph: the MAP it solves, its modes, kernels, prior and covariance.
+
+Two kinds of data. A parked problem, small enough that its MAP is written
+out here as a weighted least squares over the node positions and solved with
+a few lines of numpy. And a synthetic mission: the LV runs straight east at
+1.5 m/s, the FV circles a point behind it (100-260 m away); each DR is the
+truth turned about its start by the compass bias (the drift model without
+scale error) and, for the FV, shifted by ``fv_dr_shift``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import gtsam
+import numpy as np
+import pytest
+
+from coopnav.errors import ConfigError
+from coopnav.estimators import factor_graph
+from coopnav.estimators.base import DriftPrior, Pair
+from coopnav.estimators.factor_graph import FactorGraphConfig, FactorGraphEstimator, Mode, Robust
+from coopnav.frames import FloatArray, rotate
+from coopnav.messages import Message, NavSample, RangeMeasurement, RelativeEstimate
+
+MODES: list[Mode] = ["batch", "isam2", "fixed-lag"]
+
+# --- a synthetic mission ----------------------------------------------------------------------------
+
+LV_SPEED = 1.5
+LV_DEPTH, FV_DEPTH = 10.0, 20.0
+FV_CENTRE = (-170.0, -60.0)  # the FV's circle centre relative to the LV (north, east)
+FV_RADIUS = 80.0
+FV_PERIOD_S = 400.0
+OUTLIER_M = 80.0
+
+
+@dataclass(frozen=True)
+class Run:
+    """One synthetic mission."""
+
+    duration_s: int = 900
+    lv_bias_deg: float = 0.0
+    fv_bias_deg: float = 0.0
+    fv_dr_shift: tuple[float, float] = (3.0, -4.0)  # FV DR minus FV truth at the start
+    noise_m: float = 0.0
+    sigma_m: float = 0.5
+    range_every_s: int = 10
+    ranges_until_s: float = math.inf
+    nav_every_s: int = 1
+    outlier_at: float | None = None  # time of the one range made OUTLIER_M too long
+    seed: int = 0
+
+
+def mission(run: Run) -> tuple[list[Message], FloatArray]:
+    """The stream in time order (DR before the range at each time) and the true final correction."""
+    t = np.arange(0, run.duration_s + 1, run.nav_every_s, dtype=np.float64)
+    w = 2.0 * math.pi / FV_PERIOD_S
+    lv = np.stack([np.zeros_like(t), LV_SPEED * t], axis=-1)
+    lv_vel = np.stack([np.zeros_like(t), np.full_like(t, LV_SPEED)], axis=-1)
+    ring = np.stack([np.cos(w * t), np.sin(w * t)], axis=-1)
+    fv = lv + np.array(FV_CENTRE) + FV_RADIUS * ring
+    fv_vel = lv_vel + FV_RADIUS * w * np.stack([-ring[:, 1], ring[:, 0]], axis=-1)
+    msgs: list[NavSample | RangeMeasurement] = []
+    errors = []
+    for name, pos, vel, bias_deg, shift, depth in (
+        ("lv", lv, lv_vel, run.lv_bias_deg, (0.0, 0.0), LV_DEPTH),
+        ("fv", fv, fv_vel, run.fv_bias_deg, run.fv_dr_shift, FV_DEPTH),
+    ):
+        beta = math.radians(bias_deg)
+        dr = pos[0] + np.array(shift) + rotate(pos - pos[0], beta)
+        errors.append(pos[-1] - dr[-1])
+        heading = np.arctan2(vel[:, 1], vel[:, 0]) + beta
+        speed = np.hypot(vel[:, 0], vel[:, 1])
+        for ti, p, h, s in zip(t.tolist(), dr.tolist(), heading.tolist(), speed.tolist(), strict=True):
+            msgs.append(NavSample(ti, name, p[0], p[1], depth, h, s))
+    noise = np.random.default_rng(run.seed).standard_normal(t.size) * run.noise_m
+    slant = np.hypot(np.linalg.norm(fv - lv, axis=-1), FV_DEPTH - LV_DEPTH) + noise
+    for ti, r in zip(t.tolist(), slant.tolist(), strict=True):
+        if 0.0 < ti <= run.ranges_until_s and ti % run.range_every_s == 0:
+            msgs.append(RangeMeasurement(ti, "fv", "lv", r + (OUTLIER_M if ti == run.outlier_at else 0.0), run.sigma_m))
+    msgs.sort(key=lambda m: (m.t, isinstance(m, RangeMeasurement)))
+    stream: list[Message] = list(msgs)
+    return stream, np.asarray(errors[0] - errors[1], dtype=np.float64)
+
+
+#: Each kernel at its textbook 95 %-efficiency width, pinned so the measured numbers below do not
+#: move with the library's default kernel.
+KERNEL_K: dict[Robust, float] = {"none": 1.0, "huber": 1.345, "cauchy": 2.3849, "tukey": 4.6851}
+
+
+def kernel(name: Robust) -> dict[str, object]:
+    return {"robust": name, "robust_k": KERNEL_K[name]}
+
+
+def solve(msgs: list[Message], **kwargs: object) -> FactorGraphEstimator:
+    est = FactorGraphEstimator(FactorGraphConfig(**kwargs))  # type: ignore[arg-type]
+    for m in msgs:
+        est.add(m)
+    return est
+
+
+def node_positions(est: FactorGraphEstimator, values: gtsam.Values, name: str) -> FloatArray:
+    return np.array([values.atPose2(k).translation() for k in est._chains[name].keys])
+
+
+def tight_lm(est: FactorGraphEstimator) -> gtsam.Values:
+    """The graph's own minimum, to float precision (LM from the estimator's solution, tolerances at zero)."""
+    params = gtsam.LevenbergMarquardtParams()
+    params.setRelativeErrorTol(1e-15)
+    params.setAbsoluteErrorTol(1e-15)
+    params.setMaxIterations(500)
+    return gtsam.LevenbergMarquardtOptimizer(est.graph(), est.solution(), params).optimize()
+
+
+def test_the_mission_obeys_its_sign_convention() -> None:
+    msgs, c = mission(Run(lv_bias_deg=2.0, fv_bias_deg=-3.0, duration_s=600))
+    ranges = [m for m in msgs if isinstance(m, RangeMeasurement)]
+    assert len(ranges) == 60
+    last = {m.vehicle: m for m in msgs if isinstance(m, NavSample) and m.t == 600.0}
+    d = np.array([last["fv"].north - last["lv"].north, last["fv"].east - last["lv"].east])
+    # c = e_LV - e_FV: the true relative position is d - c.
+    assert ranges[-1].range_m == pytest.approx(math.hypot(float(np.linalg.norm(d - c)), FV_DEPTH - LV_DEPTH))
+    assert float(np.linalg.norm(c)) > 30.0  # the biases make a real correction to find
+
+
+# --- 1. a parked problem whose MAP is written out here -------------------------------------------
+#
+# Both vehicles stay at their DR origins, so every odometry increment is zero: its sigmas are the
+# FG's floor (1 mm in position; the heading walk does not touch positions), isotropic, so in the
+# body frame or not the cost is |p_{i+1} - p_i|^2 / floor^2. Ranges never touch a heading and the
+# position priors are isotropic too, so at the MAP every heading stays at its DR value and the
+# positions solve the least squares below: two origin priors, six zero increments, three ranges.
+
+PARK_LV, PARK_FV = (0.0, 0.0), (80.0, 60.0)  # DR positions: 100 m apart
+PARK_HEADINGS = {"lv": 0.3, "fv": -1.0}
+PARK_DEPTHS = {"lv": 5.0, "fv": 15.0}
+PARK_HORIZONTAL = (97.0, 103.0, 101.0)  # the three horizontal ranges, at t = 10, 20, 30 s
+PARK_SIGMA_M = 1.0
+PARK_PRIOR = DriftPrior(initial_offset_sigma_m=2.0)
+ODOMETRY_FLOOR_M = 1e-3
+
+
+def parked_stream() -> list[Message]:
+    dz = PARK_DEPTHS["fv"] - PARK_DEPTHS["lv"]
+    msgs: list[Message] = []
+    for t in range(31):
+        for name, (n, e) in (("lv", PARK_LV), ("fv", PARK_FV)):
+            msgs.append(NavSample(float(t), name, n, e, PARK_DEPTHS[name], PARK_HEADINGS[name], 0.0))
+        if t and t % 10 == 0:
+            slant = math.hypot(PARK_HORIZONTAL[t // 10 - 1], dz)
+            msgs.append(RangeMeasurement(float(t), "fv", "lv", slant, PARK_SIGMA_M))
+    return msgs
+
+
+def _weight(name: Robust, e: float) -> float:
+    """The M-estimator weight ``rho'(e) / e`` of a whitened residual (GTSAM's definitions)."""
+    k = KERNEL_K[name]
+    if name == "huber":
+        return 1.0 if abs(e) <= k else k / abs(e)
+    if name == "cauchy":
+        return 1.0 / (1.0 + (e / k) ** 2)
+    if name == "tukey":
+        return (1.0 - (e / k) ** 2) ** 2 if abs(e) <= k else 0.0
+    return 1.0
+
+
+def parked_map(name: Robust = "none") -> tuple[FloatArray, FloatArray]:
+    """Gauss-Newton (reweighted for a kernel) over the 4 + 4 node positions: ``(lv, fv)``, ``(4, 2)`` each."""
+    n = len(PARK_HORIZONTAL) + 1
+    x = np.concatenate([np.tile(PARK_LV, n), np.tile(PARK_FV, n)]).astype(np.float64)
+    for _ in range(1000):
+        rows: list[tuple[float, dict[int, float]]] = []
+        for base, dr in ((0, PARK_LV), (2 * n, PARK_FV)):
+            for a in range(2):
+                rows.append(((x[base + a] - dr[a]) / PARK_PRIOR.initial_offset_sigma_m,
+                             {base + a: 1.0 / PARK_PRIOR.initial_offset_sigma_m}))  # fmt: skip
+                for i in range(1, n):
+                    j, h = base + 2 * i + a, base + 2 * (i - 1) + a
+                    w = 1.0 / ODOMETRY_FLOOR_M
+                    rows.append(((x[j] - x[h]) * w, {j: w, h: -w}))
+        for i in range(1, n):
+            lv, fv = x[2 * i : 2 * i + 2], x[2 * n + 2 * i : 2 * n + 2 * i + 2]
+            u = (lv - fv) / np.linalg.norm(lv - fv)
+            e = (float(np.linalg.norm(lv - fv)) - PARK_HORIZONTAL[i - 1]) / PARK_SIGMA_M
+            sw = math.sqrt(_weight(name, e))
+            jac = {2 * i: u[0], 2 * i + 1: u[1], 2 * n + 2 * i: -u[0], 2 * n + 2 * i + 1: -u[1]}
+            rows.append((sw * e, {c: sw * v / PARK_SIGMA_M for c, v in jac.items()}))
+        r = np.array([row[0] for row in rows])
+        jm = np.zeros((len(rows), x.size))
+        for q, (_, entries) in enumerate(rows):
+            for c, v in entries.items():
+                jm[q, c] = v
+        step = np.linalg.lstsq(jm, -r, rcond=None)[0]
+        x = x + step
+        if float(np.max(np.abs(step))) < 1e-12:
+            break
+    else:
+        raise AssertionError("the hand Gauss-Newton did not converge")
+    return x[: 2 * n].reshape(n, 2), x[2 * n :].reshape(n, 2)
+
+
+def parked_correction(lv: FloatArray, fv: FloatArray) -> FloatArray:
+    return np.asarray((lv[-1] - PARK_LV) - (fv[-1] - PARK_FV), dtype=np.float64)
+
+
+def test_the_hand_problem_uses_the_fg_odometry_floor() -> None:
+    assert factor_graph._MIN_SIGMA_M == ODOMETRY_FLOOR_M
+
+
+def test_batch_is_the_hand_least_squares() -> None:
+    lv, fv = parked_map()
+    est = solve(parked_stream(), mode="batch", **kernel("none"), prior=PARK_PRIOR)
+    values = est.solution()
+    assert est.ranges_used == 3
+    assert values.size() == 8
+    np.testing.assert_allclose(node_positions(est, values, "lv"), lv, rtol=0.0, atol=1e-6)
+    np.testing.assert_allclose(node_positions(est, values, "fv"), fv, rtol=0.0, atol=1e-6)
+    for name in ("lv", "fv"):
+        for key in est._chains[name].keys:
+            assert values.atPose2(key).theta() == pytest.approx(PARK_HEADINGS[name], abs=1e-9)
+    c = parked_correction(lv, fv)
+    np.testing.assert_allclose(est.estimate().offset, c, rtol=0.0, atol=1e-6)  # measured 6e-12 m
+    # Not trivially the DR: the ranges (mean 100.3 m against 100 m of DR) pushed the two apart.
+    assert float(np.linalg.norm(c)) > 0.3
+
+
+@pytest.mark.parametrize("name", ["huber", "cauchy", "tukey"])
+def test_the_graph_minimum_is_the_hand_robust_least_squares(name: Robust) -> None:
+    lv, fv = parked_map(name)
+    est = solve(parked_stream(), mode="batch", **kernel(name), prior=PARK_PRIOR)
+    exact = tight_lm(est)
+    np.testing.assert_allclose(node_positions(est, exact, "lv"), lv, rtol=0.0, atol=1e-6)
+    np.testing.assert_allclose(node_positions(est, exact, "fv"), fv, rtol=0.0, atol=1e-6)
+    # The batch mode's own LM stops at GTSAM's default relative cost decrease of 1e-5, which on the
+    # flatter robust cost leaves the correction mm from the minimum (measured: Huber 3.9 mm,
+    # Cauchy 2.2 mm, Tukey 0.34 mm; 6e-12 m without a kernel): a tolerance, not a bug.
+    got = est.estimate().offset
+    assert float(np.linalg.norm(got - parked_correction(lv, fv))) < 0.01
+    # The kernel matters here: the 97 m and 103 m ranges are 3 sigma off (measured 0.57-1.5 m).
+    plain = parked_correction(*parked_map())
+    assert float(np.linalg.norm(got - plain)) > 0.1
+
+
+@pytest.mark.parametrize("mode", ["isam2", "fixed-lag"])
+def test_incremental_modes_reach_the_hand_least_squares(mode: Mode) -> None:
+    lv, fv = parked_map()
+    est = solve(parked_stream(), mode=mode, **kernel("none"), prior=PARK_PRIOR)
+    values = est.solution()
+    np.testing.assert_allclose(node_positions(est, values, "lv"), lv, rtol=0.0, atol=1e-6)
+    np.testing.assert_allclose(node_positions(est, values, "fv"), fv, rtol=0.0, atol=1e-6)
+
+
+@pytest.mark.parametrize("mode", ["isam2", "fixed-lag"])
+@pytest.mark.parametrize("name", ["huber", "cauchy", "tukey"])
+def test_incremental_modes_reach_the_robust_map(mode: Mode, name: Robust) -> None:
+    """With a robust kernel, a finalized incremental estimate is its graph's MAP.
+
+    Each range's kernel weight is refreshed only when iSAM2 relinearises; one step per range
+    (onboard) leaves the estimate short of the MAP (before the fix: Huber 0.92 m, Cauchy 1.10 m,
+    Tukey 3.74 m off on these three ranges). ``finalize()`` iterates to convergence.
+    """
+    lv, fv = parked_map(name)
+    est = solve(parked_stream(), mode=mode, **kernel(name), prior=PARK_PRIOR)
+    est.finalize()
+    got = est.estimate().offset
+    assert float(np.linalg.norm(got - parked_correction(lv, fv))) < 0.01, (got, parked_correction(lv, fv))
+    assert float(np.max(np.abs(node_positions(est, est.solution(), "lv") - lv))) < 0.01
+
+
+# --- 2. iSAM2 against batch on a noisy mission ----------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["none", "huber", "cauchy"])
+def test_isam2_final_estimate_is_the_batch_one(name: Robust) -> None:
+    """After ``finalize()`` iSAM2 sits at the same minimum as batch Levenberg-Marquardt."""
+    msgs, _ = mission(Run(lv_bias_deg=2.0, fv_bias_deg=-3.0, noise_m=0.5, seed=1))
+    batch = solve(msgs, mode="batch", **kernel(name))
+    isam2 = solve(msgs, mode="isam2", **kernel(name))
+    isam2.finalize()
+    vb, vi = batch.solution(), isam2.solution()
+    assert vb.size() == vi.size() == 2 * (90 + 1)
+    keys = vb.keys()
+    worst = max(float(np.linalg.norm(vb.atPose2(k).translation() - vi.atPose2(k).translation())) for k in keys)
+    gap = float(np.linalg.norm(batch.estimate().offset - isam2.estimate().offset))
+    assert worst < 1e-6, worst
+    assert gap < 1e-6, gap
+    # And the batch is the graph's minimum, to GTSAM's default LM tolerance (relative cost decrease
+    # 1e-5): a tight LM from it moves nodes by 42 um at most (Huber 0.69 mm, Cauchy 2.5 mm: flatter costs).
+    exact = tight_lm(batch)
+    assert max(float(np.linalg.norm(vb.atPose2(k).translation() - exact.atPose2(k).translation()))
+               for k in keys) < 5e-3  # fmt: skip
+
+
+# --- 3. fixed-lag memory -------------------------------------------------------------------------
+
+
+def long_run(hours: int) -> list[Message]:
+    # DR every 5 s is enough here (ranges fall on DR samples) and keeps a 3 h stream cheap.
+    return mission(Run(duration_s=3600 * hours, nav_every_s=5))[0]
+
+
+def test_fixed_lag_window_stays_bounded_while_isam2_grows() -> None:
+    sizes = {}
+    for hours in (1, 3):
+        est = solve(long_run(hours), mode="fixed-lag", lag_s=300.0)
+        assert est.ranges_used == 360 * hours
+        sizes[hours] = (len(est._smoother.timestamps()), est._smoother.calculateEstimate().size(), est.graph().size())
+        assert np.isfinite(est.estimate().cov).all()
+    # 300 s of ranges every 10 s is ~31 nodes a vehicle, plus the two origins kept in the window.
+    assert sizes[1][0] == sizes[1][1] <= 2 * (300 // 10 + 3)
+    assert abs(sizes[3][0] - sizes[1][0]) <= 2, sizes  # measured 64 and 64
+    assert sizes[3][1] == sizes[3][0]
+    assert sizes[3][2] > 2.9 * sizes[1][2]  # the full record (graph()) still keeps everything
+    grown = {}
+    for hours in (1, 2):  # not 3: see test_long_missions_do_not_raise
+        est = solve(long_run(hours), mode="isam2")
+        grown[hours] = est._smoother.calculateEstimate().size()
+    assert grown == {1: 2 * (360 + 1), 2: 2 * (720 + 1)}
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_long_missions_do_not_raise(mode: Mode) -> None:
+    """BUG (batch, isam2): a 3 h mission (ranges every 10 s) raises from iSAM2's Cholesky.
+
+    At the 1006th range (t = 10060 s, the LV 15 km from its origin) ``FactorGraphEstimator.add`` ->
+    ``_update`` -> ``ISAM2.update`` raises ``RuntimeError: Indeterminate linear system detected
+    while working near variable ... (Symbol: l1005)``. The graph is not ill-posed: LM with
+    Cholesky solves the whole recorded graph, and iSAM2 with ``setFactorization("QR")`` runs the
+    full 3 h. Batch mode fails too, since it feeds the same iSAM2. Fixed-lag passes (window only).
+    """
+    est = solve(long_run(3), mode=mode, lag_s=300.0)
+    assert est.ranges_used == 1080
+    assert np.isfinite(est.estimate().cov).all()
+
+
+# --- 4. robust kernels against one gross range -----------------------------------------------------
+
+
+@pytest.mark.parametrize("mode", ["batch", "isam2"])
+def test_robust_kernels_shrug_off_one_gross_range(mode: Mode) -> None:
+    run = Run(noise_m=0.5, seed=2)
+    clean, _ = mission(run)
+    spoiled, _ = mission(replace(run, outlier_at=850.0))  # 80 m too long, five ranges before the end
+    shift = {}
+    for name in KERNEL_K:
+        a = solve(clean, mode=mode, **kernel(name)).estimate().offset
+        b = solve(spoiled, mode=mode, **kernel(name)).estimate().offset
+        shift[name] = float(np.linalg.norm(b - a))
+    # Measured (batch / isam2): none 8.51 / 8.51 m, huber 0.056 / 0.047 m, cauchy 0.051 / 0.030 m,
+    # tukey 0.057 / 0.055 m. (Tukey at Huber's 1.345 instead also drops every good range beyond
+    # 1.345 sigma, and its answer jumped 0.24 m: hence the pinned 95 %-efficiency widths.)
+    assert shift["none"] > 5.0, shift
+    for name in ("huber", "cauchy", "tukey"):
+        assert shift[name] < 0.15, shift
+
+
+# --- 5. no ranges: the prior, never an exception ---------------------------------------------------
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_no_ranges_gives_zero_with_a_growing_covariance(mode: Mode) -> None:
+    prior = DriftPrior(initial_offset_sigma_m=1.5)
+    est = FactorGraphEstimator(FactorGraphConfig(mode=mode, prior=prior))
+    assert est.estimate() == RelativeEstimate(0.0, 0.0, 0.0, (4.5, 0.0, 0.0, 4.5))  # 2 * 1.5^2 per axis
+    msgs, _ = mission(Run(duration_s=1200, ranges_until_s=0.0))
+    assert not any(isinstance(m, RangeMeasurement) for m in msgs)
+    for m in msgs:
+        est.add(m)
+    est.add(RangeMeasurement(5000.0, "fv", "lv", 150.0, 0.5))  # beyond the FV's DR: waits, unused
+    assert est.ranges_used == 0
+    assert est.graph().size() == 0
+    assert est.solution().size() == 0
+    per_m2 = math.radians(prior.compass_bias_sigma_deg) ** 2 + prior.scale_error_sigma**2
+    traces = []
+    for t in (None, 600.0, 1200.0):
+        out = est.estimate(t)
+        assert out.t == (1200.0 if t is None else t)
+        assert (out.offset_north, out.offset_east) == (0.0, 0.0)
+        dist2 = 0.0
+        for track in (est.inputs.lv, est.inputs.fv):
+            here, origin = track.at(out.t), track.origin
+            dist2 += (here.north - origin.north) ** 2 + (here.east - origin.east) ** 2
+        var = 2.0 * prior.initial_offset_sigma_m**2 + dist2 * per_m2
+        assert out.covariance == pytest.approx((var, 0.0, 0.0, var), rel=1e-12)
+        traces.append(float(np.trace(out.cov)))
+    assert traces[1] < traces[2] == traces[0]
+    # 1800 m of LV travel under a 3 deg compass prior: tens of metres, i.e. unobservable.
+    assert math.sqrt(traces[0] / 2.0) > 1800.0 * math.radians(3.0)
+
+
+# --- 6. the covariance: mapping Jacobian and marginals ------------------------------------------------
+
+
+def _jacobian_run() -> list[Message]:
+    # Ranges to 600 s, DR to 700 s: estimates at a node, between nodes, ahead of the last node on DR,
+    # and beyond the DR (dead-reckoned): each has a different "ahead" lever for the heading.
+    return mission(Run(duration_s=700, lv_bias_deg=2.0, fv_bias_deg=-3.0, noise_m=0.5, ranges_until_s=600.0))[0]
+
+
+QUERY_TIMES: list[float | None] = [None, 595.0, 650.0, 760.0]
+
+
+@pytest.fixture(scope="module", params=MODES)
+def jacobian_estimator(request: pytest.FixtureRequest) -> FactorGraphEstimator:
+    return solve(_jacobian_run(), mode=request.param)
+
+
+def _keys(est: FactorGraphEstimator, t: float | None) -> list[int]:
+    i = est._node_index(est._chains["fv"].times[-1] if t is None else t)
+    return [est._chains["lv"].keys[i], est._chains["fv"].keys[i]]
+
+
+def _numeric_jacobian(
+    est: FactorGraphEstimator, t: float | None, monkeypatch: pytest.MonkeyPatch, step: float = 1e-5
+) -> FloatArray:
+    """d correction / d (LV pose tangent, FV pose tangent) by central differences through ``estimate``.
+
+    The step balances rounding (positions of ~1 km: 1e-13 / step) against truncation (a 150 m
+    heading lever: 150 step^2 / 6): both ~1e-8 here.
+    """
+    base = est.solution()
+    keys = _keys(est, t)
+    jac = np.zeros((2, 6))
+    for col in range(6):
+        key = keys[col // 3]
+        shifted = []
+        for sign in (1.0, -1.0):
+            values = gtsam.Values(base)
+            delta = np.zeros(3)
+            delta[col % 3] = sign * step
+            values.update(key, base.atPose2(key).retract(delta))
+            with monkeypatch.context() as mp:
+                mp.setattr(est, "solution", lambda v=values: v)
+                mp.setattr(est, "_joint_cov", lambda keys, values: np.eye(6))
+                shifted.append(est.estimate(t).offset)
+        jac[:, col] = (shifted[0] - shifted[1]) / (2.0 * step)
+    return jac
+
+
+@pytest.mark.parametrize("t", QUERY_TIMES)
+def test_covariance_mapping_jacobian_is_the_derivative(
+    jacobian_estimator: FactorGraphEstimator, t: float | None, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    est = jacobian_estimator
+    jac = _numeric_jacobian(est, t, monkeypatch)
+    # At a node the heading moves nothing; away from it the DR ahead of the node turns with it.
+    assert (np.abs(jac[:, [2, 5]]).max() > 1.0) == (t is not None)
+    a = np.random.default_rng(11).standard_normal((6, 6))
+    sigma = a @ a.T + 0.1 * np.eye(6)
+    with monkeypatch.context() as mp:
+        mp.setattr(est, "_joint_cov", lambda keys, values: sigma)
+        reported = est.estimate(t).cov
+    np.testing.assert_allclose(reported, jac @ sigma @ jac.T, rtol=1e-6, atol=1e-9 * float(np.abs(reported).max()))
+
+
+def _marginal_blocks(est: FactorGraphEstimator, keys: list[int]) -> FloatArray:
+    """The 6x6 joint marginal of the two poses, assembled block by block by key (order-proof)."""
+    kv = gtsam.KeyVector(keys)
+    if est.config.mode == "batch":
+        joint = gtsam.Marginals(est.graph(), est.solution()).jointMarginalCovariance(kv)
+    elif est.config.mode == "isam2":
+        joint = est._smoother.jointMarginalCovariance(kv)
+    else:
+        joint = est._smoother.getISAM2().jointMarginalCovariance(kv)
+    return np.block([[joint.at(a, b) for b in keys] for a in keys])
+
+
+@pytest.mark.parametrize("t", QUERY_TIMES)
+def test_reported_covariance_maps_the_pose_marginals(
+    jacobian_estimator: FactorGraphEstimator, t: float | None, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    est = jacobian_estimator
+    jac = _numeric_jacobian(est, t, monkeypatch)
+    sigma = _marginal_blocks(est, _keys(est, t))
+    reported = est.estimate(t).cov
+    np.testing.assert_allclose(reported, jac @ sigma @ jac.T, rtol=1e-5, atol=1e-9 * float(np.abs(reported).max()))
+    assert np.linalg.eigvalsh(reported).min() > 0.0
+
+
+# --- 7. stream handling and settings -----------------------------------------------------------------
+
+
+def test_ranges_wait_for_the_fv_dr() -> None:
+    msgs, _ = mission(Run(duration_s=100))
+    ranges = [m for m in msgs if isinstance(m, RangeMeasurement)]
+    est = FactorGraphEstimator()
+    for r in ranges:
+        est.add(r)
+    assert est.ranges_used == 0
+    for m in msgs:
+        if isinstance(m, NavSample):
+            est.add(m)
+    assert est.ranges_used == len(ranges) == 10
+    assert est._chains["fv"].times == [0.0, *[r.t for r in ranges]]
+
+
+def test_range_sigma_override_is_used() -> None:
+    msgs, _ = mission(Run(duration_s=300))
+    told = solve(msgs).estimate().cov
+    loose = solve(msgs, range_sigma_m=5.0).estimate().cov
+    assert np.trace(loose) > 1.5 * np.trace(told)
+
+
+@pytest.mark.parametrize(
+    ("make", "match"),
+    [
+        (lambda: FactorGraphConfig(mode="kalman"), "mode='kalman'"),  # type: ignore[arg-type]
+        (lambda: FactorGraphConfig(robust="l1"), "robust='l1'"),  # type: ignore[arg-type]
+        (lambda: FactorGraphConfig(along_sigma_frac=0.0), "along_sigma_frac"),
+        (lambda: FactorGraphConfig(along_sigma_frac=math.nan), "along_sigma_frac"),
+        (lambda: FactorGraphConfig(cross_sigma_frac=-0.001), "cross_sigma_frac"),
+        (lambda: FactorGraphConfig(heading_walk_deg_per_sqrt_h=-0.1), "heading_walk_deg_per_sqrt_h"),
+        (lambda: FactorGraphConfig(robust_k=0.0), "robust_k"),
+        (lambda: FactorGraphConfig(range_sigma_m=0.0), "range_sigma_m"),
+        (lambda: FactorGraphConfig(range_sigma_m=math.inf), "range_sigma_m"),
+        (lambda: FactorGraphConfig(lag_s=0.0), "lag_s"),
+        (lambda: FactorGraphConfig(pair=Pair("lv", "lv")), "name two different vehicles"),
+        (lambda: FactorGraphConfig(prior=DriftPrior(initial_offset_sigma_m=0.0)), "initial_offset_sigma_m"),
+        (lambda: FactorGraphConfig(prior=DriftPrior(compass_bias_sigma_deg=0.0)), "compass_bias_sigma_deg"),
+        (lambda: FactorGraphConfig(prior=DriftPrior(scale_error_sigma=0.6)), "scale_error_sigma"),
+    ],
+)
+def test_config_validation(make: Callable[[], object], match: str) -> None:
+    with pytest.raises(ConfigError, match=match):
+        make()
+
+
+def test_zero_heading_walk_is_allowed() -> None:
+    assert FactorGraphConfig(heading_walk_deg_per_sqrt_h=0.0).heading_walk_deg_per_sqrt_h == 0.0
