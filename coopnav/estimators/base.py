@@ -91,6 +91,7 @@ class RelativeInputs:
         lv: The LV's DR track (full DR if any ``NavSample`` of the LV arrives,
             else its status reports).
         ranges: Ranges between the pair, in arrival order.
+        pending: Ranges waiting for the FV's DR to reach their time.
         ignored: Counts of messages not about the pair, by kind.
     """
 
@@ -105,6 +106,7 @@ class RelativeInputs:
         self.lv = DrTrack(pair.lv)
         self.lv_source: str | None = None
         self.ranges: list[RangeMeasurement] = []
+        self.pending: list[RangeMeasurement] = []
         self.ignored: Counter[str] = Counter()
 
     def add(self, msg: Message) -> bool:
@@ -129,6 +131,7 @@ class RelativeInputs:
             return False
         if isinstance(msg, RangeMeasurement) and {msg.src, msg.dst} == {pair.fv, pair.lv}:
             self.ranges.append(msg)
+            self.pending.append(msg)
             return True
         self.ignored[type(msg).__name__] += 1
         return False
@@ -144,6 +147,22 @@ class RelativeInputs:
             self.lv = DrTrack(self.pair.lv)
         self.lv_source = source
         return True
+
+    def take_ready(self) -> list[RangeMeasurement]:
+        """The pending ranges both tracks now cover, in time order (removed from ``pending``).
+
+        A range arrives after its time (the reply's travel), and the FV's DR may lag
+        it: it waits here until the FV's DR reaches its time.
+        """
+        if not self.pending:
+            return []
+        self.pending.sort(key=lambda r: r.t)
+        n = 0
+        # ready() only asks the FV's DR to reach the range's time, so the ready ones are a prefix.
+        while n < len(self.pending) and self.ready(self.pending[n]):
+            n += 1
+        ready, self.pending = self.pending[:n], self.pending[n:]
+        return ready
 
     def ready(self, rng: RangeMeasurement) -> bool:
         """Whether both tracks reach the range's time (the FV's own DR must cover it)."""

@@ -26,7 +26,7 @@ from coopnav.correction import multi_point_correction, two_point_correction
 from coopnav.correction.result import Correction
 from coopnav.errors import CoopnavError
 from coopnav.estimators.base import DriftPrior, Pair, RangeObs, RelativeInputs, prior_estimate
-from coopnav.messages import Message, RangeMeasurement, RelativeEstimate
+from coopnav.messages import Message, RelativeEstimate
 
 _LOG = logging.getLogger(__name__)
 Method = Literal["two-point", "multi-point"]
@@ -78,7 +78,6 @@ class ClosedFormEstimator:
         self.failed = 0
         self.poor_geometry = 0
         self._window: deque[RangeObs] = deque()
-        self._pending: list[RangeMeasurement] = []
 
     def add(self, msg: Message) -> None:
         """Take one message; a range is solved once the FV's DR covers its time.
@@ -86,12 +85,9 @@ class ClosedFormEstimator:
         Args:
             msg: Any record of the stream.
         """
-        if self.inputs.add(msg):
-            assert isinstance(msg, RangeMeasurement)
-            self._pending.append(msg)
-        self._pending.sort(key=lambda r: r.t)
-        while self._pending and self.inputs.ready(self._pending[0]):
-            self._on_range(self.inputs.observation(self._pending.pop(0)))
+        self.inputs.add(msg)
+        for rng in self.inputs.take_ready():
+            self._on_range(self.inputs.observation(rng))
 
     def _on_range(self, obs: RangeObs) -> None:
         self._window.append(obs)

@@ -161,7 +161,6 @@ class EkfEstimator:
         self._ekf.P = self._prior_covariance()
         self._ekf.F = np.eye(n)
         self._gate = chi2_1_quantile(self.config.gate_probability)
-        self._pending: list[RangeMeasurement] = []
         self._t_last: float | None = None
         self.accepted = 0
         self.rejected = 0
@@ -182,7 +181,7 @@ class EkfEstimator:
     @property
     def pending(self) -> int:
         """Ranges waiting for the FV's DR to reach their time."""
-        return len(self._pending)
+        return len(self.inputs.pending)
 
     def _prior_covariance(self) -> FloatArray:
         prior = self.config.prior
@@ -196,14 +195,9 @@ class EkfEstimator:
         Args:
             msg: Any record (those not about the pair are counted in ``inputs.ignored``).
         """
-        if self.inputs.add(msg) and isinstance(msg, RangeMeasurement):
-            self._pending.append(msg)
-        if not self._pending:
-            return
-        self._pending.sort(key=lambda r: r.t)
-        # ready() only asks the FV's DR to reach the range's time, so the ready ones are a prefix.
-        while self._pending and self.inputs.ready(self._pending[0]):
-            self._process(self._pending.pop(0))
+        self.inputs.add(msg)
+        for rng in self.inputs.take_ready():
+            self._process(rng)
 
     def _start_time(self) -> float:
         """When the prior applies: the earliest DR origin (0 before any DR)."""

@@ -36,7 +36,7 @@ from coopnav.errors import ConfigError, EstimatorError
 from coopnav.estimators.base import DriftPrior, Pair, RangeObs, RelativeInputs, prior_estimate
 from coopnav.estimators.track import DrPose, DrTrack
 from coopnav.frames import FloatArray
-from coopnav.messages import Message, RangeMeasurement, RelativeEstimate
+from coopnav.messages import Message, RelativeEstimate
 
 _LOG = logging.getLogger(__name__)
 
@@ -168,7 +168,6 @@ class FactorGraphEstimator:
         self.inputs = RelativeInputs(self.config.pair)
         self.ranges_used = 0
         self._chains = {"lv": _Chain("l"), "fv": _Chain("f")}
-        self._pending: list[RangeMeasurement] = []
         self._graph = gtsam.NonlinearFactorGraph()  # everything (batch solves and tests)
         self._initial = gtsam.Values()
         self._new_graph = gtsam.NonlinearFactorGraph()
@@ -197,18 +196,12 @@ class FactorGraphEstimator:
         Args:
             msg: Any record of the stream.
         """
-        if self.inputs.add(msg):
-            assert isinstance(msg, RangeMeasurement)
-            self._pending.append(msg)
-        if self._pending:
-            self._drain()
-
-    def _drain(self) -> None:
-        self._pending.sort(key=lambda r: r.t)
-        while self._pending and self.inputs.ready(self._pending[0]):
-            rng = self._pending.pop(0)
+        self.inputs.add(msg)
+        ready = self.inputs.take_ready()
+        for rng in ready:
             self._add_range(self.inputs.observation(rng))
-        self._update()
+        if ready:
+            self._update()
 
     def _tracks(self) -> dict[str, DrTrack]:
         return {"lv": self.inputs.lv, "fv": self.inputs.fv}
