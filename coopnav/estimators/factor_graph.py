@@ -26,114 +26,34 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any
 
 import gtsam
 import numpy as np
 
-from coopnav import validate
-from coopnav.errors import ConfigError, EstimatorError
-from coopnav.estimators.base import DriftPrior, Pair, RangeObs, RelativeInputs, prior_estimate
+from coopnav.errors import EstimatorError
+from coopnav.estimators.base import RangeObs, RelativeInputs, prior_estimate
+from coopnav.estimators.graph_parts import (
+    FactorGraphConfig,
+    Mode,
+    Robust,
+    odometry_noise,
+    pose_of,
+    range_noise,
+    tight_lm,
+)
 from coopnav.estimators.track import DrPose, DrTrack
 from coopnav.frames import FloatArray
 from coopnav.messages import Message, RelativeEstimate
 
-_LOG = logging.getLogger(__name__)
+__all__ = ["FactorGraphConfig", "FactorGraphEstimator", "Mode", "Robust"]
 
-Mode = Literal["batch", "isam2", "fixed-lag"]
-Robust = Literal["none", "huber", "cauchy", "tukey"]
-_SECONDS_PER_HOUR = 3600.0
-#: Odometry sigmas never go below a millimetre / a thousandth of a degree, so a
-#: zero-length increment keeps a well-conditioned (not infinite) information.
-_MIN_SIGMA_M = 1e-3
-_MIN_SIGMA_RAD = math.radians(1e-3)
-#: Extra iSAM2 iterations after each new range (Gauss-Newton steps on the affected cliques).
+_LOG = logging.getLogger(__name__)
+#: Extra iSAM2 iterations after each of the first ranges, which move the solution far.
 _EXTRA_ITERATIONS = 1
 _WARMUP_RANGES = 10
+#: iSAM2 relinearises variables that moved more than this (m or rad).
 _RELINEARIZE_THRESHOLD = 0.01
-_LM_TOL = 1e-12
-_LM_MAX_ITERATIONS = 100
-
-
-@dataclass(frozen=True, slots=True)
-class FactorGraphConfig:
-    """Settings of the factor-graph estimator.
-
-    Attributes:
-        pair: The two vehicles.
-        mode: ``"batch"``, ``"isam2"`` or ``"fixed-lag"``.
-        prior: Prior knowledge of each vehicle's DR error (origin position and heading).
-        along_sigma_frac: White DR error along track per metre travelled.
-        cross_sigma_frac: White DR error across track per metre travelled.
-        heading_walk_deg_per_sqrt_h: Random walk of the compass bias.
-        robust: Robust kernel on the ranges (default chosen by benchmark).
-        robust_k: Kernel width in range sigmas (Cauchy's 95 %-efficiency width).
-        range_sigma_m: Range sigma (``None``: each range's own ``sigma_m``).
-        lag_s: Window of the fixed-lag smoother.
-    """
-
-    pair: Pair = field(default_factory=Pair)
-    mode: Mode = "batch"
-    prior: DriftPrior = field(default_factory=DriftPrior)
-    along_sigma_frac: float = 0.002
-    cross_sigma_frac: float = 0.001
-    heading_walk_deg_per_sqrt_h: float = 0.5
-    # Chosen by `coopnav bench kernels` (benchmarks/results/kernels.md): Cauchy at its
-    # 95 %-efficiency width kept the clean RMSE and the lowest RMSE with p = 0.4
-    # spurious ranges; Tukey's hard rejection fell into wrong minima.
-    robust: Robust = "cauchy"
-    robust_k: float = 2.3849
-    range_sigma_m: float | None = None
-    lag_s: float = 600.0
-
-    def __post_init__(self) -> None:
-        if self.mode not in ("batch", "isam2", "fixed-lag"):
-            raise ConfigError(f"mode={self.mode!r}: choose 'batch', 'isam2' or 'fixed-lag'")
-        if self.robust not in ("none", "huber", "cauchy", "tukey"):
-            raise ConfigError(f"robust={self.robust!r}: choose 'none', 'huber', 'cauchy' or 'tukey'")
-        validate.positive("along_sigma_frac", self.along_sigma_frac)
-        validate.positive("cross_sigma_frac", self.cross_sigma_frac)
-        validate.non_negative("heading_walk_deg_per_sqrt_h", self.heading_walk_deg_per_sqrt_h, "deg/sqrt(h)")
-        validate.positive("robust_k", self.robust_k)
-        if self.range_sigma_m is not None:
-            validate.positive("range_sigma_m", self.range_sigma_m, "m")
-        validate.positive("lag_s", self.lag_s, "s")
-
-
-def _tight_lm() -> Any:
-    """Levenberg-Marquardt run to the minimum, not GTSAM's default 1e-5 relative cost change."""
-    params = gtsam.LevenbergMarquardtParams()
-    params.setRelativeErrorTol(_LM_TOL)
-    params.setAbsoluteErrorTol(_LM_TOL)
-    params.setMaxIterations(_LM_MAX_ITERATIONS)
-    return params
-
-
-def pose_of(p: DrPose) -> gtsam.Pose2:
-    """A DR pose as a GTSAM ``Pose2`` (north, east, heading)."""
-    return gtsam.Pose2(p.north, p.east, p.heading)
-
-
-def range_noise(sigma: float, robust: Robust, k: float) -> Any:
-    """The range factor's noise model, robust if asked.
-
-    Args:
-        sigma: One-sigma range noise (m).
-        robust: The kernel.
-        k: Its width in sigmas (the noise model is whitened first).
-
-    Returns:
-        A GTSAM noise model.
-    """
-    base = gtsam.noiseModel.Isotropic.Sigma(1, sigma)
-    kernels: dict[str, Any] = {
-        "huber": gtsam.noiseModel.mEstimator.Huber,
-        "cauchy": gtsam.noiseModel.mEstimator.Cauchy,
-        "tukey": gtsam.noiseModel.mEstimator.Tukey,
-    }
-    if robust == "none":
-        return base
-    return gtsam.noiseModel.Robust.Create(kernels[robust].Create(k), base)
 
 
 @dataclass(slots=True)
@@ -233,17 +153,6 @@ class FactorGraphEstimator:
         self._new_graph.add(factor)
         self._graph.add(factor)
 
-    def _odometry_noise(self, track: DrTrack, t0: float, t1: float) -> Any:
-        cfg = self.config
-        dist = track.distance_between(t0, t1)
-        walk = math.radians(cfg.heading_walk_deg_per_sqrt_h) * math.sqrt(max(t1 - t0, 0.0) / _SECONDS_PER_HOUR)
-        sigmas = np.array([
-            max(_MIN_SIGMA_M, cfg.along_sigma_frac * dist),
-            max(_MIN_SIGMA_M, cfg.cross_sigma_frac * dist),
-            max(_MIN_SIGMA_RAD, walk),
-        ])  # fmt: skip
-        return gtsam.noiseModel.Diagonal.Sigmas(sigmas)
-
     def _add_range(self, obs: RangeObs) -> None:
         self._ensure_origins()
         keys = {}
@@ -259,7 +168,7 @@ class FactorGraphEstimator:
                 else self._smoother.calculateEstimatePose2(prev_key)
             )  # fmt: skip
             key = self._append_node(name, dr, base.compose(between))
-            noise = self._odometry_noise(track, prev_dr.t, dr.t)
+            noise = odometry_noise(self.config, track, prev_dr.t, dr.t)
             self._add_factor(gtsam.BetweenFactorPose2(prev_key, key, between, noise))
             keys[name] = key
         sigma = self.config.range_sigma_m or obs.sigma_m
@@ -309,7 +218,7 @@ class FactorGraphEstimator:
             return
         graph = self._smoother.getFactors() if self.config.mode == "fixed-lag" else self._smoother.getFactorsUnsafe()
         start = self._smoother.calculateEstimate()
-        self._estimate = gtsam.LevenbergMarquardtOptimizer(graph, start, _tight_lm()).optimize()
+        self._estimate = gtsam.LevenbergMarquardtOptimizer(graph, start, tight_lm()).optimize()
         self._dirty = False
 
     # --- output ------------------------------------------------------------------------------
@@ -321,7 +230,7 @@ class FactorGraphEstimator:
             return gtsam.Values()
         estimate = self._smoother.calculateEstimate()
         if self.config.mode == "batch":
-            estimate = gtsam.LevenbergMarquardtOptimizer(self._graph, estimate, _tight_lm()).optimize()
+            estimate = gtsam.LevenbergMarquardtOptimizer(self._graph, estimate, tight_lm()).optimize()
         self._estimate, self._dirty = estimate, False
         return self._estimate
 

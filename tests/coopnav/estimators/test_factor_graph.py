@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from coopnav.errors import ConfigError
-from coopnav.estimators import factor_graph
+from coopnav.estimators import graph_parts
 from coopnav.estimators.base import DriftPrior, Pair
 from coopnav.estimators.factor_graph import FactorGraphConfig, FactorGraphEstimator, Mode, Robust
 from coopnav.frames import FloatArray, rotate
@@ -207,7 +207,7 @@ def parked_correction(lv: FloatArray, fv: FloatArray) -> FloatArray:
 
 
 def test_the_hand_problem_uses_the_fg_odometry_floor() -> None:
-    assert factor_graph._MIN_SIGMA_M == ODOMETRY_FLOOR_M
+    assert graph_parts._MIN_SIGMA_M == ODOMETRY_FLOOR_M
 
 
 def test_batch_is_the_hand_least_squares() -> None:
