@@ -1,0 +1,335 @@
+"""The pure follow-the-leader (FTL) carrot planner of the thesis's Chapter VI.
+
+The follower (FV) steers for a *carrot*: the leader's (LV's) current waypoint
+moved ``d_offset`` astern along the LV's course (Eqs. 26, 29, 30), where
+``d_offset`` grows with the DR error both vehicles have accumulated since the
+last relative-navigation correction (Eq. 27). The FV's speed is chosen so it
+reaches the carrot when the LV reaches its waypoint (Eqs. 31-32), clamped to
+the FV's limits. A safety rule, not in the thesis's equations but implied by
+its ``d_min``, keeps every commanded point at least ``d_min`` (plus a margin)
+from the estimated LV position.
+
+Everything here is a pure function of its arguments: no state, no I/O. Points
+are ``(north, east)`` metres, angles radians from north toward east (see
+:mod:`coopnav.frames`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from coopnav import validate
+from coopnav.errors import ConfigError, MessageError
+from coopnav.frames import unit_vector, wrap_scalar
+from coopnav.messages import Point2, RelativeEstimate, StatusReport
+
+_PERCENT = 100.0
+# Eq. 26: the carrot lies astern of the LV's waypoint, opposite the LV's course.
+_ASTERN_RAD = math.pi
+# Vectors shorter than this carry no usable direction (float noise around a
+# coincident pair of points), so the safety rule falls back to another one.
+_COINCIDENT_M = 1e-9
+# Fallback push direction when the proposed point, the FV and the LV estimate
+# all coincide and no LV course is known: due south (course pi). Any fixed
+# direction works; a fixed one keeps the planner deterministic.
+_FALLBACK_PUSH_COURSE_RAD = math.pi
+
+
+@dataclass(frozen=True, slots=True)
+class FtlConfig:
+    """Settings of the follow-the-leader planner.
+
+    Attributes:
+        d_min_m: Minimum allowed distance between the vehicles, also the
+            carrot's offset when both DR errors are zero (Eq. 27's ``d_min``;
+            the thesis's workbench used 8 m). Must be > 0.
+        lv_error_rate_percent_dt: The LV's DR error rate (% of distance
+            travelled); 3 %DT is the thesis's worst case.
+        fv_error_rate_percent_dt: The FV's DR error rate (% of distance travelled).
+        fv_min_speed_mps: The FV's slowest commandable speed (ARIES: 1 m/s).
+        fv_max_speed_mps: The FV's fastest commandable speed (ARIES: 2 m/s).
+        safety_margin_m: Clearance beyond ``d_min_m`` that the safety rule keeps
+            between a commanded point and the estimated LV position.
+    """
+
+    d_min_m: float = 8.0
+    lv_error_rate_percent_dt: float = 3.0
+    fv_error_rate_percent_dt: float = 3.0
+    fv_min_speed_mps: float = 1.0
+    fv_max_speed_mps: float = 2.0
+    safety_margin_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        validate.positive("d_min_m", self.d_min_m, "m")
+        validate.in_range("lv_error_rate_percent_dt", self.lv_error_rate_percent_dt, 0.0, _PERCENT, "%")
+        validate.in_range("fv_error_rate_percent_dt", self.fv_error_rate_percent_dt, 0.0, _PERCENT, "%")
+        validate.non_negative("fv_min_speed_mps", self.fv_min_speed_mps, "m/s")
+        validate.positive("fv_max_speed_mps", self.fv_max_speed_mps, "m/s")
+        if self.fv_min_speed_mps > self.fv_max_speed_mps:
+            raise ConfigError(
+                f"fv_min_speed_mps={self.fv_min_speed_mps!r} exceeds fv_max_speed_mps="
+                f"{self.fv_max_speed_mps!r}; the minimum speed must be <= the maximum"
+            )
+        validate.non_negative("safety_margin_m", self.safety_margin_m, "m")
+
+    @property
+    def clearance_m(self) -> float:
+        """The distance the safety rule keeps from the LV: ``d_min_m + safety_margin_m``."""
+        return self.d_min_m + self.safety_margin_m
+
+
+@dataclass(frozen=True, slots=True)
+class FtlCommand:
+    """What the FTL planner tells the FV to do.
+
+    Attributes:
+        waypoint: The commanded FV waypoint (the carrot after the safety rule).
+        speed: The commanded FV speed (m/s, within the FV's limits).
+        d_offset_m: The carrot's distance astern of the LV's waypoint (Eq. 27).
+        carrot: The carrot before the safety rule (Eqs. 29-30).
+        lv_estimate: The corrected LV position extrapolated to the plan time.
+        safety_adjusted: Whether the safety rule moved the carrot.
+    """
+
+    waypoint: Point2
+    speed: float
+    d_offset_m: float
+    carrot: Point2
+    lv_estimate: Point2
+    safety_adjusted: bool
+
+
+def offset_distance(
+    cfg: FtlConfig, lv_distance_since_correction_m: float, fv_distance_since_correction_m: float
+) -> float:
+    """The carrot's distance astern of the LV's waypoint (Eq. 27).
+
+    ``d_offset = LV distance x LV rate + FV distance x FV rate + d_min``: the
+    worst-case DR error each vehicle has gathered since the last correction,
+    so that even if both errors point toward each other the vehicles stay
+    ``d_min`` apart.
+
+    Args:
+        cfg: Planner settings (error rates in %DT, ``d_min_m``).
+        lv_distance_since_correction_m: Distance the LV has travelled since the
+            last relative-navigation correction (m, >= 0).
+        fv_distance_since_correction_m: The same for the FV (m, >= 0).
+
+    Returns:
+        ``d_offset`` in metres (>= ``cfg.d_min_m``).
+
+    Raises:
+        ConfigError: If a distance is negative or not finite.
+    """
+    lv_m = validate.non_negative("lv_distance_since_correction_m", lv_distance_since_correction_m, "m")
+    fv_m = validate.non_negative("fv_distance_since_correction_m", fv_distance_since_correction_m, "m")
+    lv_error_m = lv_m * cfg.lv_error_rate_percent_dt / _PERCENT
+    fv_error_m = fv_m * cfg.fv_error_rate_percent_dt / _PERCENT
+    return lv_error_m + fv_error_m + cfg.d_min_m
+
+
+def carrot_waypoint(lv_wp: Point2, lv_course: float, d_offset: float) -> Point2:
+    """The FV's waypoint: the LV's waypoint moved ``d_offset`` astern (Eqs. 26, 29, 30).
+
+    Args:
+        lv_wp: The LV's current waypoint ``(north, east)`` (m).
+        lv_course: The LV's course to that waypoint (rad).
+        d_offset: Distance astern (m, >= 0), normally from :func:`offset_distance`.
+
+    Returns:
+        The carrot ``(north, east)`` (m).
+
+    Raises:
+        ConfigError: If ``d_offset`` is negative or not finite.
+    """
+    d = validate.non_negative("d_offset", d_offset, "m")
+    theta_offset = wrap_scalar(lv_course + _ASTERN_RAD)  # Eq. 26
+    direction = unit_vector(theta_offset)
+    return (float(lv_wp[0] + d * direction[0]), float(lv_wp[1] + d * direction[1]))  # Eqs. 29, 30
+
+
+def fv_speed(
+    cfg: FtlConfig,
+    fv_position: Point2,
+    carrot: Point2,
+    lv_position: Point2,
+    lv_wp: Point2,
+    lv_speed: float,
+    *,
+    lv_course: float | None = None,
+) -> float:
+    """The FV speed that brings it to the carrot as the LV reaches its waypoint (Eqs. 31-32).
+
+    ``speed = |carrot - fv| / (|lv_wp - lv| / lv_speed)``, clamped to
+    ``[fv_min_speed_mps, fv_max_speed_mps]``. The cases where Eq. 31's time is
+    zero or undefined are decided, in this order, without dividing by zero:
+
+    * FV already at the carrot: minimum speed (nowhere to go).
+    * LV at (or, when ``lv_course`` is given, past) its waypoint: maximum
+      speed (the LV has arrived, so the FV is late).
+    * LV stopped short of its waypoint: minimum speed (it will take forever).
+
+    Args:
+        cfg: Planner settings (the speed limits).
+        fv_position: The FV's position (m).
+        carrot: The FV's waypoint (m).
+        lv_position: The (corrected) LV position (m).
+        lv_wp: The (corrected) LV waypoint (m).
+        lv_speed: The LV's planned speed (m/s, >= 0).
+        lv_course: The LV's course (rad). When given, an LV whose waypoint is
+            behind it (negative along-course distance) counts as arrived;
+            without it only the distance is known.
+
+    Returns:
+        The commanded FV speed (m/s).
+
+    Raises:
+        ConfigError: If ``lv_speed`` is negative or not finite.
+    """
+    v_lv = validate.non_negative("lv_speed", lv_speed, "m/s")
+    fv_to_carrot_m = math.hypot(carrot[0] - fv_position[0], carrot[1] - fv_position[1])
+    to_wp = (lv_wp[0] - lv_position[0], lv_wp[1] - lv_position[1])
+    lv_to_wp_m = math.hypot(*to_wp)
+    if lv_course is not None:
+        ahead = unit_vector(lv_course)
+        if to_wp[0] * ahead[0] + to_wp[1] * ahead[1] < 0.0:
+            lv_to_wp_m = 0.0  # past its waypoint: it has arrived as far as timing goes
+    if fv_to_carrot_m == 0.0:
+        return cfg.fv_min_speed_mps
+    if lv_to_wp_m == 0.0:
+        return cfg.fv_max_speed_mps
+    if v_lv == 0.0:
+        return cfg.fv_min_speed_mps
+    # distance * speed / distance rather than distance / time: never inf/inf.
+    required = fv_to_carrot_m * v_lv / lv_to_wp_m
+    return min(cfg.fv_max_speed_mps, max(cfg.fv_min_speed_mps, required))
+
+
+def clamp_speed(cfg: FtlConfig, speed: float) -> float:
+    """Clamp a speed to the FV's limits.
+
+    Args:
+        cfg: Planner settings (the speed limits).
+        speed: The wanted speed (m/s).
+
+    Returns:
+        The speed within ``[fv_min_speed_mps, fv_max_speed_mps]``.
+    """
+    return min(cfg.fv_max_speed_mps, max(cfg.fv_min_speed_mps, float(speed)))
+
+
+def _direction(vector: Point2) -> tuple[float, float] | None:
+    """The unit vector along ``vector``, or ``None`` if it is too short to have a direction."""
+    length = math.hypot(vector[0], vector[1])
+    if length < _COINCIDENT_M:
+        return None
+    return (vector[0] / length, vector[1] / length)
+
+
+def safe_waypoint(
+    cfg: FtlConfig,
+    proposed: Point2,
+    fv_position: Point2,
+    lv_estimate: Point2,
+    *,
+    lv_course: float | None = None,
+) -> tuple[Point2, bool]:
+    """The safety rule: never command a point within ``d_min + margin`` of the LV estimate.
+
+    A point far enough away is returned unchanged. A point too close is moved
+    radially away from the LV estimate to exactly ``cfg.clearance_m``. When
+    the point has no direction from the LV (it coincides with the estimate),
+    the push goes toward the FV's side, along ``fv - lv``; if the FV coincides
+    too, astern of the LV (``lv_course + pi``) or, with no course, due south.
+
+    Args:
+        cfg: Planner settings (``d_min_m``, ``safety_margin_m``).
+        proposed: The proposed FV waypoint (m).
+        fv_position: The FV's position (m).
+        lv_estimate: The estimated LV position (m).
+        lv_course: The LV's course (rad), for the last-resort push direction.
+
+    Returns:
+        The safe point and whether it was moved.
+    """
+    clearance = cfg.clearance_m
+    away = (proposed[0] - lv_estimate[0], proposed[1] - lv_estimate[1])
+    if math.hypot(*away) >= clearance:
+        return (float(proposed[0]), float(proposed[1])), False
+    direction = _direction(away) or _direction((fv_position[0] - lv_estimate[0], fv_position[1] - lv_estimate[1]))
+    if direction is None:
+        push = _FALLBACK_PUSH_COURSE_RAD if lv_course is None else wrap_scalar(lv_course + _ASTERN_RAD)
+        u = unit_vector(push)
+        direction = (float(u[0]), float(u[1]))
+    point = (lv_estimate[0] + clearance * direction[0], lv_estimate[1] + clearance * direction[1])
+    return (float(point[0]), float(point[1])), True
+
+
+def plan(
+    cfg: FtlConfig,
+    report: StatusReport,
+    correction: RelativeEstimate | None,
+    fv_position: Point2,
+    lv_distance_since_correction_m: float,
+    fv_distance_since_correction_m: float,
+    t: float,
+) -> FtlCommand:
+    """One FTL planning step from the LV's latest status report.
+
+    The report's position and waypoint are both in the LV's DR frame, so the
+    correction (Eq. 24) is added to each. The corrected position is
+    extrapolated from ``report.t_sent`` to ``t`` along the reported course and
+    speed. The carrot is ``d_offset`` (Eq. 27) astern of the corrected
+    waypoint, the speed comes from Eqs. 31-32, and the safety rule is applied
+    last against the extrapolated LV estimate.
+
+    A report without a current waypoint puts the carrot directly astern of the
+    extrapolated LV. That carrot moves with the LV and has no arrival time, so
+    the FV is commanded the LV's own speed (clamped): station keeping.
+
+    Args:
+        cfg: Planner settings.
+        report: The LV's latest status report.
+        correction: The relative-navigation correction to add to the LV's
+            reported positions, or ``None`` for no correction yet.
+        fv_position: The FV's own (DR) position (m).
+        lv_distance_since_correction_m: LV distance travelled since the last correction (m).
+        fv_distance_since_correction_m: FV distance travelled since the last correction (m).
+        t: The plan time (s, on the report's time base, >= ``report.t_sent``).
+
+    Returns:
+        The command.
+
+    Raises:
+        MessageError: If ``t`` is not finite or precedes the report's send time.
+        ConfigError: If a distance is negative or not finite.
+    """
+    if not math.isfinite(t) or t < report.t_sent:
+        raise MessageError(
+            f"plan time t={t!r} precedes StatusReport.t_sent={report.t_sent!r}; plan with a report already sent"
+        )
+    cn, ce = (0.0, 0.0) if correction is None else (correction.offset_north, correction.offset_east)
+    travel = report.speed * (t - report.t_sent)
+    ahead = unit_vector(report.course)
+    lv_est = (
+        float(report.north + cn + travel * ahead[0]),
+        float(report.east + ce + travel * ahead[1]),
+    )
+    d_offset = offset_distance(cfg, lv_distance_since_correction_m, fv_distance_since_correction_m)
+    if report.current_wp is None:
+        carrot = carrot_waypoint(lv_est, report.course, d_offset)
+        speed = clamp_speed(cfg, report.speed)
+    else:
+        lv_wp = (report.current_wp[0] + cn, report.current_wp[1] + ce)
+        carrot = carrot_waypoint(lv_wp, report.course, d_offset)
+        speed = fv_speed(cfg, fv_position, carrot, lv_est, lv_wp, report.speed, lv_course=report.course)
+    waypoint, adjusted = safe_waypoint(cfg, carrot, fv_position, lv_est, lv_course=report.course)
+    return FtlCommand(
+        waypoint=waypoint,
+        speed=speed,
+        d_offset_m=d_offset,
+        carrot=carrot,
+        lv_estimate=lv_est,
+        safety_adjusted=adjusted,
+    )

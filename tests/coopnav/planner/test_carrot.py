@@ -1,0 +1,295 @@
+"""Tests for coopnav.planner.carrot: Eqs. 26-32, the safety rule and plan()."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from hypothesis import example, given, settings
+from hypothesis import strategies as st
+
+from coopnav.errors import ConfigError, MessageError
+from coopnav.frames import unit_vector
+from coopnav.messages import Point2, RelativeEstimate, StatusReport
+from coopnav.planner import (
+    FtlConfig,
+    carrot_waypoint,
+    clamp_speed,
+    fv_speed,
+    offset_distance,
+    plan,
+    safe_waypoint,
+)
+
+CFG = FtlConfig()
+TOL = 1e-9
+courses = st.floats(min_value=-math.pi, max_value=math.pi, exclude_max=True, allow_nan=False)
+coords = st.floats(min_value=-1e4, max_value=1e4, allow_nan=False, allow_infinity=False)
+points = st.tuples(coords, coords)
+
+
+def dist(a: Point2, b: Point2) -> float:
+    return math.hypot(a[0] - b[0], a[1] - b[1])
+
+
+# --- configuration -------------------------------------------------------------------------
+
+
+def test_defaults_are_the_thesis_values() -> None:
+    assert (CFG.d_min_m, CFG.lv_error_rate_percent_dt, CFG.fv_error_rate_percent_dt) == (8.0, 3.0, 3.0)
+    assert (CFG.fv_min_speed_mps, CFG.fv_max_speed_mps, CFG.safety_margin_m) == (1.0, 2.0, 0.0)
+    assert FtlConfig(d_min_m=8.0, safety_margin_m=2.5).clearance_m == 10.5
+
+
+@pytest.mark.parametrize(
+    ("changes", "pattern"),
+    [
+        ({"fv_min_speed_mps": 2.5}, r"fv_min_speed_mps=2\.5 exceeds fv_max_speed_mps=2\.0"),
+        ({"d_min_m": -1.0}, r"d_min_m=-1\.0 m must be > 0"),
+        ({"d_min_m": 0.0}, r"d_min_m=0\.0 m must be > 0"),
+        ({"d_min_m": math.nan}, r"d_min_m=nan m is not a finite number"),
+        ({"lv_error_rate_percent_dt": -0.1}, r"lv_error_rate_percent_dt=-0\.1 % is outside \[0, 100\]"),
+        ({"fv_error_rate_percent_dt": 101.0}, r"fv_error_rate_percent_dt=101\.0 % is outside \[0, 100\]"),
+        ({"fv_min_speed_mps": -1.0}, r"fv_min_speed_mps=-1\.0 m/s must be >= 0"),
+        ({"fv_max_speed_mps": 0.0}, r"fv_max_speed_mps=0\.0 m/s must be > 0"),
+        ({"safety_margin_m": -0.5}, r"safety_margin_m=-0\.5 m must be >= 0"),
+    ],
+)
+def test_config_rejects_bad_fields_by_name(changes: dict[str, float], pattern: str) -> None:
+    with pytest.raises(ConfigError, match=pattern):
+        dataclasses.replace(CFG, **changes)
+
+
+def test_config_is_frozen() -> None:
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        CFG.d_min_m = 1.0  # type: ignore[misc]
+
+
+# --- Eq. 27 --------------------------------------------------------------------------------
+
+
+def test_offset_distance_thesis_example() -> None:
+    # 1000 m x 3 % + 500 m x 3 % + 8 m = 30 + 15 + 8.
+    assert offset_distance(CFG, 1000.0, 500.0) == pytest.approx(53.0, abs=1e-12)
+
+
+def test_offset_distance_uses_each_vehicles_own_rate() -> None:
+    cfg = FtlConfig(d_min_m=5.0, lv_error_rate_percent_dt=1.0, fv_error_rate_percent_dt=4.0)
+    assert offset_distance(cfg, 200.0, 100.0) == pytest.approx(2.0 + 4.0 + 5.0, abs=1e-12)
+    assert offset_distance(cfg, 0.0, 0.0) == 5.0
+
+
+def test_offset_distance_rejects_negative_distance() -> None:
+    with pytest.raises(ConfigError, match=r"fv_distance_since_correction_m=-1\.0 m must be >= 0"):
+        offset_distance(CFG, 10.0, -1.0)
+
+
+# --- Eqs. 26, 29, 30 -------------------------------------------------------------------------
+
+
+def test_carrot_explicit_courses() -> None:
+    north_course = carrot_waypoint((100.0, 50.0), 0.0, 20.0)
+    assert north_course == pytest.approx((80.0, 50.0), abs=1e-12)  # south of the waypoint
+    east_course = carrot_waypoint((100.0, 50.0), math.pi / 2, 20.0)
+    assert east_course == pytest.approx((100.0, 30.0), abs=1e-12)  # west of the waypoint
+
+
+@settings(max_examples=200, deadline=None)
+@given(course=courses, wp=points, d=st.floats(min_value=0.1, max_value=500.0))
+@example(course=-math.pi, wp=(0.0, 0.0), d=8.0)
+def test_carrot_is_d_offset_directly_astern(course: float, wp: Point2, d: float) -> None:
+    carrot = carrot_waypoint(wp, course, d)
+    back = np.array([wp[0] - carrot[0], wp[1] - carrot[1]])
+    u = unit_vector(course)
+    assert math.hypot(*back) == pytest.approx(d, rel=1e-12, abs=1e-9)
+    assert float(back @ u) > 0.0
+    # Parallel: no component across the course.
+    assert abs(float(back[0] * u[1] - back[1] * u[0])) <= 1e-9
+    np.testing.assert_allclose(back, d * u, atol=1e-9)
+
+
+def test_carrot_rejects_negative_offset() -> None:
+    with pytest.raises(ConfigError, match="d_offset"):
+        carrot_waypoint((0.0, 0.0), 0.0, -1.0)
+
+
+# --- Eqs. 31-32 ------------------------------------------------------------------------------
+
+
+def test_speed_far_carrot_is_max() -> None:
+    # LV needs 100 s; FV needs 1000 m in that time -> 10 m/s wanted, 2 m/s allowed.
+    assert fv_speed(CFG, (0.0, 0.0), (1000.0, 0.0), (0.0, 50.0), (150.0, 50.0), 1.5) == 2.0
+
+
+def test_speed_near_carrot_is_min() -> None:
+    # 10 m in 100 s -> 0.1 m/s wanted, 1 m/s is the floor.
+    assert fv_speed(CFG, (0.0, 0.0), (10.0, 0.0), (0.0, 50.0), (150.0, 50.0), 1.5) == 1.0
+
+
+def test_speed_in_between_is_eq_31_32() -> None:
+    # Eq. 31: LV 150 m at 1.5 m/s -> 100 s. Eq. 32: FV 3-4-5 triangle, 150 m / 100 s = 1.5 m/s.
+    speed = fv_speed(CFG, (0.0, 0.0), (90.0, 120.0), (0.0, 50.0), (150.0, 50.0), 1.5)
+    assert speed == pytest.approx(1.5, abs=1e-12)
+    speed = fv_speed(CFG, (0.0, 0.0), (0.0, 130.0), (0.0, 50.0), (100.0, 50.0), 1.0)
+    assert speed == pytest.approx(1.3, abs=1e-12)
+
+
+def test_speed_lv_at_waypoint_is_max_without_division() -> None:
+    assert fv_speed(CFG, (0.0, 0.0), (30.0, 0.0), (50.0, 50.0), (50.0, 50.0), 1.5) == 2.0
+    assert fv_speed(CFG, (0.0, 0.0), (30.0, 0.0), (50.0, 50.0), (50.0, 50.0), 0.0) == 2.0
+
+
+def test_speed_lv_stopped_is_min_without_division() -> None:
+    assert fv_speed(CFG, (0.0, 0.0), (30.0, 0.0), (0.0, 50.0), (150.0, 50.0), 0.0) == 1.0
+
+
+def test_speed_fv_at_carrot_is_min() -> None:
+    assert fv_speed(CFG, (30.0, 0.0), (30.0, 0.0), (50.0, 50.0), (50.0, 50.0), 1.5) == 1.0
+
+
+def test_speed_lv_past_its_waypoint_counts_as_arrived() -> None:
+    # Waypoint 10 m behind an LV heading north: without the course Eq. 31 gives 10 / 1.5 s.
+    args = (CFG, (0.0, 0.0), (12.0, 0.0), (60.0, 0.0), (50.0, 0.0), 1.5)
+    assert fv_speed(*args) == pytest.approx(1.8, abs=1e-12)
+    assert fv_speed(*args, lv_course=0.0) == 2.0
+    assert fv_speed(*args, lv_course=math.pi) == pytest.approx(1.8, abs=1e-12)
+
+
+def test_clamp_speed() -> None:
+    assert (clamp_speed(CFG, 0.2), clamp_speed(CFG, 1.4), clamp_speed(CFG, 9.0)) == (1.0, 1.4, 2.0)
+
+
+# --- the safety rule -------------------------------------------------------------------------
+
+
+def test_safe_point_far_enough_is_unchanged() -> None:
+    point, adjusted = safe_waypoint(CFG, (20.0, 0.0), (40.0, 0.0), (0.0, 0.0))
+    assert (point, adjusted) == ((20.0, 0.0), False)
+    point, adjusted = safe_waypoint(CFG, (8.0, 0.0), (40.0, 0.0), (0.0, 0.0))  # exactly d_min
+    assert (point, adjusted) == ((8.0, 0.0), False)
+
+
+def test_safe_point_too_close_moves_radially() -> None:
+    cfg = FtlConfig(safety_margin_m=2.0)
+    point, adjusted = safe_waypoint(cfg, (3.0, 4.0), (40.0, 0.0), (0.0, 0.0))
+    assert adjusted
+    assert point == pytest.approx((6.0, 8.0), abs=1e-12)  # same bearing, 10 m out
+
+
+def test_carrot_on_lv_estimate_goes_to_fv_side() -> None:
+    point, adjusted = safe_waypoint(CFG, (5.0, 5.0), (5.0, -25.0), (5.0, 5.0))
+    assert adjusted
+    assert point == pytest.approx((5.0, -3.0), abs=1e-12)
+
+
+def test_everything_coincident_goes_astern_or_south() -> None:
+    point, adjusted = safe_waypoint(CFG, (1.0, 1.0), (1.0, 1.0), (1.0, 1.0), lv_course=math.pi / 2)
+    assert adjusted
+    assert point == pytest.approx((1.0, -7.0), abs=1e-12)  # astern of an LV heading east
+    point, _ = safe_waypoint(CFG, (1.0, 1.0), (1.0, 1.0), (1.0, 1.0))
+    assert point == pytest.approx((-7.0, 1.0), abs=1e-12)  # documented fallback: due south
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    proposed=points,
+    fv=points,
+    lv=points,
+    margin=st.floats(min_value=0.0, max_value=20.0),
+    course=st.none() | courses,
+    near=st.booleans(),
+)
+def test_safety_rule_holds_for_any_points(
+    proposed: Point2, fv: Point2, lv: Point2, margin: float, course: float | None, near: bool
+) -> None:
+    cfg = FtlConfig(safety_margin_m=margin)
+    if near:  # bias half the cases inside the clearance, where the rule has work to do
+        proposed = (lv[0] + proposed[0] * 1e-3, lv[1] + proposed[1] * 1e-3)
+    point, adjusted = safe_waypoint(cfg, proposed, fv, lv, lv_course=course)
+    assert all(math.isfinite(v) for v in point)
+    assert dist(point, lv) >= cfg.clearance_m - TOL
+    if dist(proposed, lv) >= cfg.clearance_m:
+        assert (point, adjusted) == (proposed, False)
+    else:
+        assert adjusted
+        assert dist(point, lv) == pytest.approx(cfg.clearance_m, abs=TOL)
+
+
+# --- plan() ----------------------------------------------------------------------------------
+
+REPORT = StatusReport(
+    t_sent=10.0,
+    t_received=12.0,
+    vehicle="lv",
+    north=0.0,
+    east=0.0,
+    depth=5.0,
+    course=0.0,
+    speed=1.5,
+    current_wp=(300.0, 0.0),
+)
+CORRECTION = RelativeEstimate(t=9.0, offset_north=4.0, offset_east=-3.0, covariance=(1.0, 0.0, 0.0, 1.0))
+
+
+def test_plan_without_correction() -> None:
+    cmd = plan(CFG, REPORT, None, (-40.0, 0.0), 1000.0, 500.0, t=14.0)
+    assert cmd.d_offset_m == pytest.approx(53.0, abs=1e-12)
+    assert cmd.carrot == pytest.approx((247.0, 0.0), abs=1e-12)
+    assert cmd.waypoint == cmd.carrot
+    assert not cmd.safety_adjusted
+    assert cmd.lv_estimate == pytest.approx((6.0, 0.0), abs=1e-12)  # 4 s at 1.5 m/s north
+    # Eq. 31: 294 m / 1.5 m/s = 196 s; Eq. 32: 287 m / 196 s.
+    assert cmd.speed == pytest.approx(287.0 / 196.0, abs=1e-12)
+
+
+def test_plan_correction_moves_carrot_and_estimate_by_the_correction() -> None:
+    plain = plan(CFG, REPORT, None, (-40.0, 0.0), 1000.0, 500.0, t=14.0)
+    corrected = plan(CFG, REPORT, CORRECTION, (-40.0, 0.0), 1000.0, 500.0, t=14.0)
+    shift = np.array([4.0, -3.0])
+    np.testing.assert_allclose(np.subtract(corrected.carrot, plain.carrot), shift, atol=1e-12)
+    np.testing.assert_allclose(np.subtract(corrected.lv_estimate, plain.lv_estimate), shift, atol=1e-12)
+    assert corrected.carrot == pytest.approx((251.0, -3.0), abs=1e-12)
+
+
+def test_plan_extrapolates_along_reported_course() -> None:
+    report = dataclasses.replace(REPORT, course=math.pi / 2, speed=2.0, current_wp=(0.0, 300.0))
+    cmd = plan(CFG, report, CORRECTION, (0.0, -50.0), 0.0, 0.0, t=20.0)
+    assert cmd.lv_estimate == pytest.approx((4.0, -3.0 + 20.0), abs=1e-12)
+    assert cmd.carrot == pytest.approx((4.0, 297.0 - 8.0), abs=1e-12)  # d_offset = d_min
+
+
+def test_plan_without_current_waypoint_puts_carrot_astern_of_lv() -> None:
+    report = dataclasses.replace(REPORT, current_wp=None, speed=1.2)
+    cmd = plan(CFG, report, CORRECTION, (-40.0, 0.0), 0.0, 0.0, t=15.0)
+    assert cmd.lv_estimate == pytest.approx((4.0 + 6.0, -3.0), abs=1e-12)
+    assert cmd.carrot == pytest.approx((10.0 - 8.0, -3.0), abs=1e-12)
+    assert not cmd.safety_adjusted  # exactly d_min astern is allowed
+    assert cmd.speed == pytest.approx(1.2, abs=1e-12)  # station keeping at the LV's speed
+
+
+def test_plan_lv_reported_on_top_of_fv_stays_clear() -> None:
+    # An adversarial report: the LV sits on the FV and its waypoint is on itself.
+    report = dataclasses.replace(REPORT, north=-40.0, east=0.0, speed=0.0, current_wp=(-40.0, 0.0))
+    cfg = FtlConfig(safety_margin_m=1.0)
+    cmd = plan(cfg, report, None, (-40.0, 0.0), 0.0, 0.0, t=10.0)
+    assert dist(cmd.waypoint, cmd.lv_estimate) >= cfg.clearance_m - TOL
+    assert all(math.isfinite(v) for v in (*cmd.waypoint, cmd.speed))
+    assert cmd.speed == 2.0  # the LV is at its waypoint and the FV is not at the carrot
+
+
+def test_plan_safety_moves_carrot_when_lv_is_past_its_waypoint() -> None:
+    # The LV has run 4 m past its waypoint, so the carrot (8 m astern of the waypoint) is 12 m
+    # behind the LV: fine. With a 10 m margin (18 m clearance) it must be pushed back.
+    report = dataclasses.replace(REPORT, north=4.0, current_wp=(0.0, 0.0))
+    cfg = FtlConfig(safety_margin_m=10.0)
+    cmd = plan(cfg, report, None, (-40.0, 0.0), 0.0, 0.0, t=10.0)
+    assert cmd.safety_adjusted
+    assert cmd.waypoint == pytest.approx((4.0 - 18.0, 0.0), abs=1e-12)
+    assert cmd.speed == 2.0  # past its waypoint counts as arrived
+
+
+def test_plan_rejects_time_before_report() -> None:
+    with pytest.raises(MessageError, match=r"t=9\.0 precedes StatusReport.t_sent=10\.0"):
+        plan(CFG, REPORT, None, (0.0, 0.0), 0.0, 0.0, t=9.0)
