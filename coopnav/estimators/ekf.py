@@ -20,8 +20,9 @@ and is chi-square gated on its normalised innovation before filterpy's update.
 The filter is causal: a range older than one already used is still used, at
 the current state, and counted in ``late_ranges``. Like any gated EKF it can
 lock out: ranges claimed far more precise than the linearisation error of a
-still-wrong state make it overconfident, and then every later range is rejected
-(watch ``rejected``).
+still-wrong state make it overconfident, and then every later range is
+rejected. After ``gate_lockout`` rejections in a row it gives the covariance
+back the prior's uncertainty and gates again (counted in ``reinflated``).
 """
 
 from __future__ import annotations
@@ -100,6 +101,9 @@ class EkfConfig:
         gate_probability: Chi-square(1) gate on the normalised innovation;
             ``1.0`` disables the gate.
         gate_warmup: Ranges processed ungated first (the prior is still wide).
+        gate_lockout: After this many rejections in a row the covariance is
+            re-inflated by the prior's: ten genuine outliers in a row at the
+            thesis's p = 0.4 happen once in 1e4, so the filter is the likelier culprit.
         range_sigma_m: Range sigma (``None``: each range's own ``sigma_m``).
     """
 
@@ -110,6 +114,7 @@ class EkfConfig:
     drift_walk_per_sqrt_s: float = 1e-6
     gate_probability: float = 0.999
     gate_warmup: int = 3
+    gate_lockout: int = 10
     range_sigma_m: float | None = None
 
     def __post_init__(self) -> None:
@@ -121,6 +126,7 @@ class EkfConfig:
         if self.gate_probability <= 0.0:
             raise ConfigError(f"gate_probability={self.gate_probability!r} must be > 0 (1.0 disables the gate)")
         validate.int_at_least("gate_warmup", self.gate_warmup, 0)
+        validate.int_at_least("gate_lockout", self.gate_lockout, 1)
         if self.range_sigma_m is not None:
             validate.positive("range_sigma_m", self.range_sigma_m, "m")
 
@@ -164,6 +170,8 @@ class EkfEstimator:
         self._t_last: float | None = None
         self.accepted = 0
         self.rejected = 0
+        self.reinflated = 0
+        self._consecutive_rejections = 0
         self.rejected_ranges: list[RangeMeasurement] = []
         self.late_ranges = 0
         self.history: list[RelativeEstimate] = []
@@ -276,7 +284,19 @@ class EkfEstimator:
         innovation = obs.range_m - float(hx(x)[0])
         s = float((h @ p @ h.T)[0, 0]) + sigma**2
         nis = innovation * innovation / s
+        if self._consecutive_rejections >= self.config.gate_lockout:
+            # A filter that rejects every range has become overconfident in a wrong state:
+            # give it back the prior's uncertainty and gate again (counted, warned).
+            _LOG.warning("t=%.1f s: %d ranges rejected in a row; re-inflating the covariance",
+                         obs.t, self._consecutive_rejections)  # fmt: skip
+            self._ekf.P = self._ekf.P + self._prior_covariance()
+            self._consecutive_rejections = 0
+            self.reinflated += 1
+            p = self._ekf.P
+            s = float((h @ p @ h.T)[0, 0]) + sigma**2
+            nis = innovation * innovation / s
         if self.accepted + self.rejected >= self.config.gate_warmup and nis > self._gate:
+            self._consecutive_rejections += 1
             self.rejected += 1
             self.rejected_ranges.append(rng)
             _LOG.debug("range at t=%.3f s rejected: innovation %.3f m, NIS %.1f > %.1f",
@@ -284,6 +304,7 @@ class EkfEstimator:
             return
         self._ekf.update(np.array([obs.range_m]), jacobian, hx, R=sigma**2)
         self.accepted += 1
+        self._consecutive_rejections = 0
         self.history.append(self.estimate(obs.t))
 
     def estimate(self, t: float | None = None) -> RelativeEstimate:

@@ -359,3 +359,16 @@ def test_pair_and_prior_validate_themselves() -> None:
         EkfConfig(pair=Pair("lv", "lv"))
     with pytest.raises(ConfigError, match="initial_offset_sigma_m"):
         EkfConfig(prior=DriftPrior(initial_offset_sigma_m=0.0))
+
+
+def test_a_locked_out_gate_reinflates_and_recovers() -> None:
+    # Ranges claimed at 5 cm while the biases sit 2-3 sigma out in the prior: the gate locks out.
+    # Measured: never re-inflated, 172 of 180 rejected and 72-75 m off; re-inflated, 0.05 m.
+    sc = Scenario(lv_bias_deg=6.0, fv_bias_deg=-8.0, sigma_m=0.05)
+    ekf, _, err = run(sc)
+    assert ekf.reinflated >= 1
+    assert ekf.accepted > 5 * ekf.rejected
+    assert err < 0.5, err
+    stuck, _, never = run(sc, EkfConfig(prior=WIDE, gate_lockout=10**6))
+    assert stuck.rejected > 150
+    assert never > 10.0, never
