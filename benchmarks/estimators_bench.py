@@ -189,9 +189,23 @@ def write(measured: dict[str, Any], out_dir: Path) -> None:
         md = ["# Estimators against truth and the Cramér-Rao bound", "",
               f"`coopnav bench estimators`: {measured['seeds']} seeds per simulator scenario; converged means "
               f"{measured['converged_rule']}. Numbers in `estimators.json`.", "", "```",
-              format_table(table_rows(results)).rstrip(), "```", ""]  # fmt: skip
+              format_table(table_rows(results)).rstrip(), "```", "",
+              "The thesis study's ranges are exact (the MATLAB model has no range noise); its bound is "
+              "for the nominal 1 m sigma the estimators are told, so an estimator can beat it there. "
+              "The simulator scenarios' DR error is a compass bias alone, so their bound is "
+              "`coopnav.crlb.bias_only_bound`.", ""]  # fmt: skip
         (stage / "estimators.md").write_text("\n".join(md))
         (stage / "estimators.png").write_bytes(figure_bytes(figure(results), "png"))
+
+
+def rewrite(out_dir: Path) -> None:
+    """Re-render the markdown and the plot from the saved numbers (no new measurement).
+
+    Args:
+        out_dir: The results directory holding ``estimators.json`` and ``estimators_run.json``.
+    """
+    details = json.loads((out_dir / "estimators_run.json").read_text())
+    write({"results": json.loads((out_dir / "estimators.json").read_text()), **details}, out_dir)
 
 
 def run(out_dir: Path) -> int:
