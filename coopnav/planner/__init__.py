@@ -1,4 +1,7 @@
-"""Follow-the-leader planning (thesis Chapter VI and Appendix C): pure functions, no state."""
+"""Follow-the-leader planning (thesis Chapter VI and Appendix C): pure, no I/O.
+
+The carrot, speed, safety and loiter functions, and the FV's Fig. 59 state machine.
+"""
 
 from coopnav.planner.carrot import (
     FtlCommand,
@@ -10,6 +13,7 @@ from coopnav.planner.carrot import (
     plan,
     safe_waypoint,
 )
+from coopnav.planner.ftl_follower import FollowerAction, FollowerConfig, FollowerState, FtlFollower
 from coopnav.planner.loiter import (
     LOITER_HALF_WIDTH_M,
     LOITER_SPEED_MPS,
@@ -21,8 +25,12 @@ from coopnav.planner.loiter import (
 __all__ = [
     "LOITER_HALF_WIDTH_M",
     "LOITER_SPEED_MPS",
+    "FollowerAction",
+    "FollowerConfig",
+    "FollowerState",
     "FtlCommand",
     "FtlConfig",
+    "FtlFollower",
     "LoiterBox",
     "carrot_waypoint",
     "clamp_speed",
