@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import numbers
 import os
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,6 +21,7 @@ import numpy as np
 from coopnav import validate
 from coopnav.errors import ConfigError
 from coopnav.frames import FloatArray, deg_to_rad, left_normal, unit_vector
+from coopnav.io.configfile import load_toml
 
 #: The sample missions shipped with sim (``box.toml``).
 MISSIONS_DIR = Path(__file__).parent / "scenarios" / "missions"
@@ -189,17 +189,7 @@ def load_mission(path: str | os.PathLike[str]) -> Mission:
     Raises:
         ConfigError: If the file cannot be read, is not TOML, or holds a bad value.
     """
-    try:
-        with open(path, "rb") as f:
-            data = tomllib.load(f)
-    except OSError as exc:
-        raise ConfigError(f"cannot read mission file {os.fspath(path)}: {exc.strerror or exc}") from None
-    except UnicodeDecodeError:
-        raise ConfigError(f"mission file {os.fspath(path)} is not UTF-8 text; save it as UTF-8") from None
-    except tomllib.TOMLDecodeError as exc:
-        message = " ".join(str(exc).split())  # the CLI prints errors on one line
-        raise ConfigError(f"mission file {os.fspath(path)} is not valid TOML: {message}") from None
-    return mission_from_mapping(data, os.fspath(path))
+    return mission_from_mapping(load_toml(Path(path), what="mission file"), os.fspath(path))
 
 
 def _toml_string(text: str) -> str:

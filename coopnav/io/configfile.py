@@ -22,26 +22,34 @@ from coopnav.errors import ConfigError
 T = TypeVar("T")
 
 
-def load_toml(path: str | Path) -> dict[str, Any]:
+def load_toml(path: str | Path, what: str = "") -> dict[str, Any]:
     """Read a TOML file.
 
     Args:
         path: The file.
+        what: What the file is, for messages (e.g. ``"mission file"``).
 
     Returns:
         Its top-level table.
 
     Raises:
-        ConfigError: If the file cannot be read or is not valid TOML.
+        ConfigError: If the file cannot be read, is not UTF-8, or is not valid TOML
+            (tomllib's message folded onto one line).
     """
     p = Path(path)
+    named = f"{what} {p}" if what else str(p)
     try:
         with p.open("rb") as fh:
             return tomllib.load(fh)
     except OSError as exc:
-        raise ConfigError(f"cannot read {p}: {exc.strerror or exc}") from None
+        raise ConfigError(f"cannot read {named}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{named} is not UTF-8 text; save it as UTF-8") from None
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{p}: invalid TOML: {exc}") from None
+        message = " ".join(str(exc).split())  # the CLI prints errors on one line
+        raise ConfigError(
+            f"{named} is not valid TOML: {message}" if what else f"{p}: invalid TOML: {message}"
+        ) from None
 
 
 def from_mapping(cls: type[T], data: object, where: str, internal: Mapping[str, Any] | None = None) -> T:
