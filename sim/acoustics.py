@@ -29,6 +29,7 @@ import numpy as np
 
 from coopnav import validate
 from coopnav.errors import ConfigError
+from coopnav.frames import ArrayLike, FloatArray
 from coopnav.messages import CommsEvent, RangeMeasurement, StatusReport, StatusRequest
 
 Packet = Literal["status_request", "status", "range"]
@@ -36,6 +37,29 @@ Delivery = StatusRequest | StatusReport | RangeMeasurement
 #: Steepness of the range-dependent loss curve: with exponent 4 the loss rate
 #: is under 7 % at half the 50 % range and over 99 % at twice it.
 LOSS_EXPONENT = 4.0
+
+
+def spurious_error(u_spurious: ArrayLike, u_size: ArrayLike, u_sign: ArrayLike, p: float, max_m: float) -> FloatArray:
+    """The thesis's spurious range error (``calculateRanges``) from three uniforms per range.
+
+    With probability ``p`` a range gets an error uniform in ``[0, max_m)`` with a
+    random sign. The caller always draws the three uniforms, whatever the outcome,
+    so the random stream does not depend on the geometry. Shared by the MATLAB
+    study model and the acoustic channel.
+
+    Args:
+        u_spurious: Uniform in [0, 1): spurious when above ``1 - p``.
+        u_size: Uniform in [0, 1): the error's size as a fraction of ``max_m``.
+        u_sign: Uniform in [0, 1): positive when above 0.5.
+        p: Probability of a spurious range.
+        max_m: Largest error (m).
+
+    Returns:
+        The errors (m), the broadcast shape of the uniforms.
+    """
+    spurious = np.asarray(u_spurious) > 1.0 - p
+    sign = np.where(np.asarray(u_sign) > 0.5, 1.0, -1.0)
+    return np.asarray(np.where(spurious, sign * np.asarray(u_size) * max_m, 0.0), dtype=np.float64)
 
 
 @dataclass(frozen=True, slots=True)
@@ -332,6 +356,4 @@ class AcousticChannel:
 
     def _spurious(self) -> float:
         u = self._rng.random(3)
-        if u[0] > 1.0 - self.config.p_spurious:
-            return float((1.0 if u[2] > 0.5 else -1.0) * u[1] * self.config.max_spurious_m)
-        return 0.0
+        return float(spurious_error(u[0], u[1], u[2], self.config.p_spurious, self.config.max_spurious_m))

@@ -14,11 +14,8 @@ from __future__ import annotations
 
 import logging
 import math
-from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
-
-import numpy as np
 
 from coopnav import validate
 from coopnav.correction import (
@@ -29,14 +26,14 @@ from coopnav.correction import (
     two_point_correction,
 )
 from coopnav.errors import CoopnavError
+from coopnav.estimators.track import DrPose, DrTrack
 from coopnav.frames import unit_vector
 from coopnav.messages import Message, NavSample, RangeMeasurement, RelativeEstimate, StatusReport
+from coopnav.models.motion import dead_reckon
 from sim.acoustics import Delivery
 from sim.behaviours import Command, Modem, Point, dist
 
 _LOG = logging.getLogger(__name__)
-#: DR history kept to look up the FV's position at a range's time (s).
-_HISTORY_S = 60.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -117,7 +114,8 @@ class TestPointFollower:
         self._since = 0.0
         self._asked = -math.inf
         self._samples: list[tuple[Point, float, float]] = []
-        self._history: deque[tuple[float, float, float]] = deque()
+        # The FV's own DR, to look up its position at a range's time (the same track the estimators keep).
+        self._dr = DrTrack(name)
         self._done_at = -math.inf
         self.failed_solves = 0
         self._last_periodic = -math.inf
@@ -128,8 +126,7 @@ class TestPointFollower:
         r = self._report
         if r is None:
             return None
-        ahead = r.speed * (t - r.t_sent) * unit_vector(r.course)
-        return (r.north + float(ahead[0]), r.east + float(ahead[1]))
+        return dead_reckon(r.north, r.east, r.course, r.speed, t - r.t_sent)
 
     def tp_position(self, k: int, t: float) -> Point:
         """Where TP ``k`` is now, by the last report (Eqs. 12-13)."""
@@ -138,18 +135,6 @@ class TestPointFollower:
         assert lv is not None
         placed = place_test_points(self.layout.horizontal[k : k + 1], lv, self._report.course)
         return (float(placed[0, 0]), float(placed[0, 1]))
-
-    def _dr_at(self, t: float) -> Point:
-        hist = self._history
-        times = [h[0] for h in hist]
-        i = int(np.searchsorted(times, t))
-        if i <= 0:
-            return hist[0][1], hist[0][2]
-        if i >= len(hist):
-            return hist[-1][1], hist[-1][2]
-        (t0, n0, e0), (t1, n1, e1) = hist[i - 1], hist[i]
-        w = (t - t0) / (t1 - t0) if t1 > t0 else 0.0
-        return n0 + w * (n1 - n0), e0 + w * (e1 - e0)
 
     # --- the loop ----------------------------------------------------------------------------
     def update(self, t: float, nav: NavSample, inbox: Sequence[Delivery], modem: Modem) -> Command:
@@ -191,9 +176,7 @@ class TestPointFollower:
         return self._station(0, t, here)
 
     def _receive(self, t: float, nav: NavSample, inbox: Sequence[Delivery]) -> None:
-        self._history.append((t, nav.north, nav.east))
-        while self._history and self._history[0][0] < t - _HISTORY_S:
-            self._history.popleft()
+        self._dr.add(DrPose(t, nav.north, nav.east, nav.heading, nav.speed, nav.depth))
         for msg in inbox:
             if isinstance(msg, StatusReport) and msg.vehicle == self.config.leader:
                 self._report = msg
@@ -238,7 +221,8 @@ class TestPointFollower:
         lv = self.lv_predicted(rng.t)
         assert lv is not None
         assert self._report is not None
-        fv = self._dr_at(rng.t)
+        at = self._dr.at(rng.t)
+        fv = (at.north, at.east)
         d = (fv[0] - lv[0], fv[1] - lv[1])  # Eq. 14
         self._samples.append((d, rng.range_m, self.depth_m - self._report.depth))
         self._tp += 1

@@ -17,6 +17,7 @@ import math
 from dataclasses import dataclass
 
 from coopnav.frames import wrap_scalar
+from coopnav.models.motion import dead_reckon
 
 _LOG = logging.getLogger(__name__)
 
@@ -126,9 +127,8 @@ class DrTrack:
             return self._poses[0]
         p0 = self._poses[i - 1]
         if i == len(self._poses):
-            dt = t - p0.t
-            return DrPose(t, p0.north + p0.speed * dt * math.cos(p0.heading),
-                          p0.east + p0.speed * dt * math.sin(p0.heading), p0.heading, p0.speed, p0.depth)  # fmt: skip
+            north, east = dead_reckon(p0.north, p0.east, p0.heading, p0.speed, t - p0.t)
+            return DrPose(t, north, east, p0.heading, p0.speed, p0.depth)
         p1 = self._poses[i]
         w = (t - p0.t) / (p1.t - p0.t)
         heading = p0.heading + w * wrap_scalar(p1.heading - p0.heading)

@@ -23,6 +23,7 @@ from coopnav import validate
 from coopnav.errors import ConfigError, MessageError
 from coopnav.frames import unit_vector, wrap_scalar
 from coopnav.messages import Point2, RelativeEstimate, StatusReport
+from coopnav.models.motion import dead_reckon
 
 _PERCENT = 100.0
 # Eq. 26: the carrot lies astern of the LV's waypoint, opposite the LV's course.
@@ -310,12 +311,7 @@ def plan(
             f"plan time t={t!r} precedes StatusReport.t_sent={report.t_sent!r}; plan with a report already sent"
         )
     cn, ce = (0.0, 0.0) if correction is None else (correction.offset_north, correction.offset_east)
-    travel = report.speed * (t - report.t_sent)
-    ahead = unit_vector(report.course)
-    lv_est = (
-        float(report.north + cn + travel * ahead[0]),
-        float(report.east + ce + travel * ahead[1]),
-    )
+    lv_est = dead_reckon(report.north + cn, report.east + ce, report.course, report.speed, t - report.t_sent)
     d_offset = offset_distance(cfg, lv_distance_since_correction_m, fv_distance_since_correction_m)
     if report.current_wp is None:
         carrot = carrot_waypoint(lv_est, report.course, d_offset)

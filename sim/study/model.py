@@ -24,6 +24,7 @@ import numpy as np
 from coopnav.correction import solve_multi_point, solve_two_point
 from coopnav.frames import BoolArray, FloatArray, rotate, unit_vector
 from coopnav.models import slant_range
+from sim.acoustics import spurious_error
 from sim.study.config import StudyConfig
 
 _LOG = logging.getLogger(__name__)
@@ -161,9 +162,7 @@ def measure_ranges(
     """
     true = slant_range(fv_true, lv_true, cfg.test_points.depths).range_m
     u = rng.random((3, *true.shape))
-    spurious = u[0] > 1.0 - cfg.p_spurious
-    sign = np.where(u[2] > 0.5, 1.0, -1.0)
-    errors = np.where(spurious, sign * u[1] * cfg.max_spurious_m, 0.0)
+    errors = spurious_error(u[0], u[1], u[2], cfg.p_spurious, cfg.max_spurious_m)
     measured = true + errors
     negative = int(np.count_nonzero(measured < 0.0))
     if negative:
