@@ -19,7 +19,7 @@ from typing import Protocol
 from coopnav.frames import course_of
 from coopnav.messages import Message, NavSample, StatusReport, StatusRequest
 from sim.acoustics import Delivery
-from sim.guidance import reached
+from sim.guidance import GuidanceParams, WaypointFollower
 from sim.missions import Mission
 
 Point = tuple[float, float]
@@ -106,11 +106,20 @@ class LeaderBehaviour:
         self.mission = mission
         self.followers = tuple(followers)
         self.arrival_radius_m = arrival_radius_m
-        self.target = 0
         self.legs_completed = 0
         self.state = "transit"
         self.outputs: list[Message] = []
-        self._prev: Point | None = None
+        # Made at the first update: the first leg starts wherever the LV then is.
+        self._follower: WaypointFollower | None = None
+
+    @property
+    def target(self) -> int:
+        """Index of the mission waypoint being flown to."""
+        return 0 if self._follower is None else self._follower.index
+
+    @property
+    def _prev(self) -> Point | None:
+        return None if self._follower is None else self._follower.prev_wp
 
     def _wp(self, i: int) -> Point | None:
         wps = self.mission.waypoints
@@ -147,18 +156,14 @@ class LeaderBehaviour:
         Returns:
             The command.
         """
-        here = (nav.north, nav.east)
-        if self._prev is None:
-            self._prev = here
-        changed = False
-        while (wp := self._wp(self.target)) is not None and reached(
-            nav.north, nav.east, self._prev, wp, self.arrival_radius_m
-        ):
-            self._prev = wp
-            self.target += 1
-            self.legs_completed = self.target - 1 if self.target > 1 else 0
-            changed = True
-        if self._wp(self.target) is None:
+        if self._follower is None:
+            wps = [(w.north, w.east) for w in self.mission.waypoints]
+            self._follower = WaypointFollower(wps, GuidanceParams(arrival_radius_m=self.arrival_radius_m),
+                                              (nav.north, nav.east))  # fmt: skip
+        changed = self._follower.advance(nav.north, nav.east) > 0
+        # The leg from the start to waypoint 0 is no mission leg; reaching waypoint k >= 1 ends leg k.
+        self.legs_completed = max(self.target - 1, 0)
+        if self._follower.done:
             self.state = "done"
         for msg in inbox:
             if isinstance(msg, StatusRequest) and msg.dst == self.name:
@@ -168,7 +173,7 @@ class LeaderBehaviour:
                 modem.send_status(self.report(nav, t), follower)
         wp = self._wp(self.target)
         if wp is None:
-            last = self._prev
+            last = self._follower.prev_wp
             return Command(last, 0.0, None)
         speed = self.mission.waypoints[self.target].speed
         return Command(wp, speed, self._prev if self._prev != wp else None)

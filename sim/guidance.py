@@ -177,6 +177,28 @@ class WaypointFollower:
         """Whether every waypoint has been reached."""
         return self.index >= len(self._waypoints)
 
+    @property
+    def active(self) -> Waypoint | None:
+        """The waypoint being steered for (``None`` once all are reached)."""
+        return None if self.done else self._waypoints[self.index]
+
+    def advance(self, north: float, east: float) -> int:
+        """Move on past every waypoint now reached.
+
+        Args:
+            north: Vehicle position north, metres.
+            east: Vehicle position east, metres.
+
+        Returns:
+            How many waypoints were passed.
+        """
+        passed = 0
+        while (wp := self.active) is not None and reached(north, east, self.prev_wp, wp, self._radius):
+            self.prev_wp = wp
+            self.index += 1
+            passed += 1
+        return passed
+
     def heading(self, north: float, east: float) -> float | None:
         """Advance past every waypoint now reached, then the LOS command for the active leg.
 
@@ -187,11 +209,6 @@ class WaypointFollower:
         Returns:
             The heading command in radians, or ``None`` once the last waypoint is reached.
         """
-        waypoints = self._waypoints
-        while self.index < len(waypoints):
-            wp = waypoints[self.index]
-            if not reached(north, east, self.prev_wp, wp, self._radius):
-                return los_heading(north, east, self.prev_wp, wp, self._lookahead)
-            self.prev_wp = wp
-            self.index += 1
-        return None
+        self.advance(north, east)
+        wp = self.active
+        return None if wp is None else los_heading(north, east, self.prev_wp, wp, self._lookahead)

@@ -21,7 +21,7 @@ import numpy as np
 
 from coopnav import validate
 from coopnav.errors import ConfigError
-from sim.vehicle import wrap_heading
+from coopnav.frames import wrap_scalar
 
 #: sqrt(seconds per hour): a walk of x deg/sqrt(h) is radians(x) / 60 rad/sqrt(s).
 _SQRT_S_PER_SQRT_H = math.sqrt(3600.0)
@@ -196,7 +196,7 @@ class DeadReckoner:
             heading += self._walk + self._heading_sigma * z_heading
             speed += self._speed_sigma * z_speed
             speed = max(speed, 0.0)
-        self.measured_heading = wrap_heading(heading)
+        self.measured_heading = wrap_scalar(heading)
         self.measured_speed = speed
 
     def step(self, true_heading: float, true_speed: float, dt: float) -> None:
@@ -213,7 +213,7 @@ class DeadReckoner:
         h1 = self.measured_heading
         v1 = self.measured_speed
         if self._warm:
-            mid = h0 + 0.5 * wrap_heading(h1 - h0)
+            mid = h0 + 0.5 * wrap_scalar(h1 - h0)
             distance = 0.5 * (v0 + v1) * dt
         else:
             # No earlier sample to average with: the first step uses its own.

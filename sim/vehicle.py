@@ -24,9 +24,6 @@ from coopnav import validate
 from coopnav.errors import ConfigError
 from coopnav.frames import wrap_scalar
 
-# The per-step angle wrap: coopnav's own float version (wrap_angle is for arrays).
-wrap_heading = wrap_scalar
-
 
 @dataclass(frozen=True, slots=True)
 class VehicleParams:
@@ -114,7 +111,7 @@ class VehicleState:
             t=validate.finite("t", t, "s"),
             north=validate.finite("north", north, "m"),
             east=validate.finite("east", east, "m"),
-            heading=wrap_heading(validate.finite("heading", heading, "rad")),
+            heading=wrap_scalar(validate.finite("heading", heading, "rad")),
             speed=validate.non_negative("speed", speed, "m/s"),
             depth=params.depth_m,
         )
@@ -152,7 +149,7 @@ def step(state: VehicleState, params: VehicleParams, heading_cmd: float, speed_c
     v1 = v0 + (cmd - v0) * (1.0 - math.exp(-dt / params.speed_time_constant_s))
 
     h0 = state.heading
-    error = wrap_heading(heading_cmd - h0)
+    error = wrap_scalar(heading_cmd - h0)
     turn = error * (1.0 - math.exp(-dt / params.heading_time_constant_s))
     max_turn = math.radians(params.max_turn_rate_dps) * dt
     if turn > max_turn:
@@ -164,6 +161,6 @@ def step(state: VehicleState, params: VehicleParams, heading_cmd: float, speed_c
     mid = h0 + 0.5 * turn
     state.north += distance * math.cos(mid)
     state.east += distance * math.sin(mid)
-    state.heading = wrap_heading(h0 + turn)
+    state.heading = wrap_scalar(h0 + turn)
     state.speed = v1
     state.t += dt

@@ -67,20 +67,6 @@ def theta_of(bias_rad: float, scale_error: float) -> tuple[float, float]:
     return k * math.cos(bias_rad) - 1.0, -k * math.sin(bias_rad)
 
 
-def bias_of(a: float, b: float) -> tuple[float, float]:
-    """Invert :func:`theta_of`: the compass bias and speed scale error of ``(a, b)``.
-
-    Args:
-        a: First drift parameter.
-        b: Second drift parameter.
-
-    Returns:
-        ``(bias_rad, scale_error)``.
-    """
-    k = math.hypot(1.0 + a, b)
-    return math.atan2(-b, 1.0 + a), 1.0 / k - 1.0
-
-
 def range_from_theta(theta: ArrayLike, d: ArrayLike, m: ArrayLike, dz: ArrayLike = 0.0) -> RangePrediction:
     """Predicted slant range ``|d - M theta|`` and its Jacobian with respect to ``theta``.
 

@@ -9,8 +9,8 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from coopnav.errors import ConfigError
-from coopnav.frames import wrap_angle
-from sim.vehicle import VehicleParams, VehicleState, step, wrap_heading
+from coopnav.frames import wrap_angle, wrap_scalar
+from sim.vehicle import VehicleParams, VehicleState, step
 
 DT = 0.1
 
@@ -22,7 +22,7 @@ DT = 0.1
 @example(3 * math.pi)
 @settings(max_examples=300, deadline=None)
 def test_wrap_heading_is_wrap_angle_on_floats(theta: float) -> None:
-    got = wrap_heading(theta)
+    got = wrap_scalar(theta)
     assert got != math.pi
     assert got == float(wrap_angle(theta))
     assert -math.pi <= got < math.pi
@@ -55,7 +55,7 @@ def test_turn_rate_never_exceeds_the_limit_and_is_reached(target_deg: float) -> 
     for _ in range(400):  # ~13 s saturated, then the exponential tail
         before = state.heading
         step(state, params, math.radians(target_deg), 1.0, DT)
-        rates.append(math.degrees(wrap_heading(state.heading - before)) / DT)
+        rates.append(math.degrees(wrap_scalar(state.heading - before)) / DT)
     assert max(abs(r) for r in rates) <= 12.0 + 1e-9
     assert rates[0] == pytest.approx(math.copysign(12.0, target_deg))  # a 170 deg error saturates the limit
     assert state.heading == pytest.approx(math.radians(target_deg), abs=1e-6)
