@@ -67,10 +67,7 @@ def positive(name: str, value: float, unit: str = "") -> float:
     Raises:
         ConfigError: If the value is not finite or not positive.
     """
-    v = finite(name, value, unit)
-    if v <= 0.0:
-        raise ConfigError(f"{name}={value!r}{_u(unit)} must be > 0")
-    return v
+    return _above_zero(name, value, unit, strict=True)
 
 
 def non_negative(name: str, value: float, unit: str = "") -> float:
@@ -87,10 +84,7 @@ def non_negative(name: str, value: float, unit: str = "") -> float:
     Raises:
         ConfigError: If the value is not finite or negative.
     """
-    v = finite(name, value, unit)
-    if v < 0.0:
-        raise ConfigError(f"{name}={value!r}{_u(unit)} must be >= 0")
-    return v
+    return _above_zero(name, value, unit, strict=False)
 
 
 def int_at_least(name: str, value: int, low: int) -> int:
@@ -125,6 +119,13 @@ def point_text(point: object) -> str:
     """
     values = [float(v) for v in point]  # type: ignore[attr-defined]
     return "(" + ", ".join(repr(v) for v in values) + ")"
+
+
+def _above_zero(name: str, value: float, unit: str, *, strict: bool) -> float:
+    v = finite(name, value, unit)
+    if v < 0.0 or (strict and v == 0.0):
+        raise ConfigError(f"{name}={value!r}{_u(unit)} must be {'>' if strict else '>='} 0")
+    return v
 
 
 def _u(unit: str) -> str:
