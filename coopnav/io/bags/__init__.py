@@ -1,0 +1,36 @@
+"""Mission logs as ROS bags: ROS1 ``.bag``, ROS2 sqlite3 (``.db3``) and MCAP (``.mcap``).
+
+* :class:`BagWriter` writes coopnav records into a bag atomically, embedding its
+  metadata and the topic map that says how to read it back;
+* :func:`read_bag` reads a bag (coopnav's own or a foreign one with a
+  :class:`TopicMap`) into time-ordered records with a repair report;
+* :func:`read_log` takes any log, bag or JSONL, through one call.
+
+Modules: ``msgdefs`` (the message types), ``stamps`` (times), ``odometry``
+(NED/ENU frames), ``records`` (coopnav's own types and ranges), ``topicmap``,
+``bagfile`` (paths, formats, opening), ``writer``, ``reader``, ``log`` (the
+result types), ``anylog`` and ``suggest`` (a topic map guessed from a bag's topics).
+"""
+
+from __future__ import annotations
+
+from coopnav.io.bags.anylog import read_log
+from coopnav.io.bags.bagfile import BagError
+from coopnav.io.bags.log import BagLog, ReadReport
+from coopnav.io.bags.reader import read_bag
+from coopnav.io.bags.topicmap import RangeTopic, TopicMap, VehicleTopics, load_topic_map, topic_map_from_mapping
+from coopnav.io.bags.writer import BagWriter
+
+__all__ = [
+    "BagError",
+    "BagLog",
+    "BagWriter",
+    "RangeTopic",
+    "ReadReport",
+    "TopicMap",
+    "VehicleTopics",
+    "load_topic_map",
+    "read_bag",
+    "read_log",
+    "topic_map_from_mapping",
+]

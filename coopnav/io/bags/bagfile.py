@@ -1,0 +1,169 @@
+"""Where a bag is on disk, and opening it with one-line errors.
+
+Formats, chosen by the path's suffix:
+
+* ``.bag``: a ROS1 bag, one file;
+* ``.db3``: a ROS2 bag with sqlite3 storage; ``.mcap``: a ROS2 bag with MCAP
+  storage. A ROS2 bag is a directory (the storage file plus ``metadata.yaml``),
+  so the path names the storage *file* and the bag is its stem:
+  ``out/mission.mcap`` is the directory ``out/mission/`` holding
+  ``mission.mcap`` and ``metadata.yaml``, which is what
+  ``ros2 bag record -s mcap -o out/mission`` makes. Readers accept that same
+  path, the directory itself, or the storage file inside it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Collection, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any, Literal
+
+from rosbags.highlevel import AnyReader
+from rosbags.interfaces import Connection
+
+from coopnav.errors import LogFormatError
+from coopnav.io.bags.msgdefs import typestore
+
+BagFormat = Literal["ros1", "sqlite3", "mcap"]
+SUFFIXES: dict[str, BagFormat] = {".bag": "ros1", ".db3": "sqlite3", ".mcap": "mcap"}
+_DETAIL_CHARS = 200  # enough of rosbags' message to say what broke, short enough for one line
+
+
+class BagError(LogFormatError):
+    """A ROS bag is missing, damaged, or does not hold what its topic map says."""
+
+
+def bag_format(path: Path) -> BagFormat | None:
+    """The bag format a path's suffix names.
+
+    Args:
+        path: A path.
+
+    Returns:
+        The format, or ``None`` if the suffix names none.
+    """
+    return SUFFIXES.get(path.suffix.lower())
+
+
+def ros2_directory(path: Path) -> Path:
+    """The directory a ROS2 bag named by its storage file lives in.
+
+    Args:
+        path: ``out/mission.db3`` or ``out/mission.mcap``.
+
+    Returns:
+        ``out/mission``.
+    """
+    return path.with_suffix("")
+
+
+def locate(path: str | Path) -> tuple[Path, bool]:
+    """Find the bag a path names.
+
+    Args:
+        path: A ``.bag`` file, a ROS2 bag directory, its storage file, or the
+            storage-file name the writer was given.
+
+    Returns:
+        ``(what to open, is_ros1)``.
+
+    Raises:
+        BagError: If there is no bag there.
+    """
+    p = Path(path)
+    if p.is_dir():
+        return _ros2(p), False
+    fmt = bag_format(p)
+    if fmt is None:
+        raise BagError(f"{p}: not a bag; coopnav reads .bag (ROS1), .db3 or .mcap (ROS2) and .jsonl logs")
+    if fmt == "ros1":
+        if not p.is_file():
+            raise BagError(f"cannot read {p}: no such file")
+        return p, True
+    if p.is_file():
+        return _ros2(p.parent), False
+    if ros2_directory(p).is_dir():
+        return _ros2(ros2_directory(p)), False
+    raise BagError(f"cannot read {p}: no such bag (neither the file nor the directory {ros2_directory(p)})")
+
+
+def _ros2(directory: Path) -> Path:
+    if not (directory / "metadata.yaml").is_file():
+        raise BagError(
+            f"{directory}: no metadata.yaml, so not a complete ROS2 bag; if its recording was cut short, "
+            f"run 'ros2 bag reindex {directory}'"
+        )
+    return directory
+
+
+def damaged(path: str | Path, exc: BaseException) -> BagError:
+    """The one-line error for a bag rosbags cannot read.
+
+    Args:
+        path: The bag.
+        exc: What rosbags (or its storage library) raised.
+
+    Returns:
+        The error to raise.
+    """
+    detail = " ".join(str(exc).split())[:_DETAIL_CHARS] or type(exc).__name__
+    return BagError(f"{path}: cannot read the bag ({detail}); it is corrupt or truncated: copy or record it again")
+
+
+@contextmanager
+def open_bag(path: str | Path) -> Iterator[AnyReader]:
+    """Open a bag for reading, with coopnav's types as the fallback typestore.
+
+    Args:
+        path: As for :func:`locate`.
+
+    Yields:
+        The open reader.
+
+    Raises:
+        BagError: If the bag is missing or cannot be opened.
+    """
+    where, ros1 = locate(path)
+    reader = AnyReader([where], default_typestore=typestore(ros1))
+    try:
+        reader.open()
+    # rosbags and its storage back ends (sqlite, MCAP, zstd, lz4) raise a dozen
+    # unrelated exception types on a damaged file; each means the same to a user.
+    except Exception as exc:
+        raise damaged(path, exc) from None
+    try:
+        yield reader
+    finally:
+        reader.close()
+
+
+def iter_messages(
+    reader: AnyReader, path: str | Path, connections: Collection[Connection]
+) -> Iterator[tuple[Connection, int, Any]]:
+    """Every message of some connections, deserialised, in bag order.
+
+    Args:
+        reader: An open reader.
+        path: The bag, for messages.
+        connections: The connections to read (none: read nothing).
+
+    Yields:
+        ``(connection, bag time in ns, message)``.
+
+    Raises:
+        BagError: If a message cannot be read or decoded.
+    """
+    if not connections:
+        return
+    it = reader.messages(connections=connections)
+    while True:
+        try:
+            item = next(it, None)
+            if item is None:
+                return
+            conn, ns, raw = item
+            msg = reader.deserialize(raw, conn.msgtype)
+        except Exception as exc:  # as in open_bag: damaged data, whatever the layer that noticed
+            raise damaged(path, exc) from None
+        yield conn, ns, msg

@@ -1,0 +1,197 @@
+"""Read a ROS bag (ROS1 ``.bag``, ROS2 sqlite3 or MCAP) into coopnav records.
+
+Each mapped topic's messages become records (see :mod:`coopnav.io.bags.topicmap`
+for the map, :mod:`coopnav.io.bags.odometry` for frames). A record's time is
+its ``header.stamp`` (the bag time if the stamp is zero). The records are
+sorted by time; ties keep bag order, except in ROS1 bags coopnav wrote, where
+``Header.seq`` restores the writer's order. Nothing is dropped silently: out of
+order stamps, rejected messages and ignored topics are counted in the
+:class:`~coopnav.io.bags.log.ReadReport` and logged as warnings.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import tomllib
+from collections import Counter, defaultdict
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from rosbags.highlevel import AnyReader
+from rosbags.interfaces import Connection
+
+from coopnav.errors import ConfigError, MessageError
+from coopnav.io.bags.bagfile import BagError, iter_messages, open_bag
+from coopnav.io.bags.log import BagLog, ReadReport
+from coopnav.io.bags.odometry import Frame, detect_frame, from_odometry
+from coopnav.io.bags.records import custom_record, range_from, record_time
+from coopnav.io.bags.stamps import from_ns, time_ns
+from coopnav.io.bags.topicmap import Role, TopicMap, topic_map_from_mapping
+from coopnav.io.bags.writer import METADATA_TOPIC, TOPIC_MAP_TOPIC
+from coopnav.messages import Message
+
+logger = logging.getLogger(__name__)
+OWN_TOPICS = (METADATA_TOPIC, TOPIC_MAP_TOPIC)
+
+
+@dataclass(slots=True)
+class _Tally:
+    """Counts gathered while decoding."""
+
+    out_of_order: Counter[str]
+    rejected: defaultdict[str, Counter[str]]
+    frames: defaultdict[str, set[Frame]]
+    unstamped: Counter[str]
+    last_t: dict[str, float]
+
+
+def _last_string(reader: AnyReader, path: Path, conns: list[Connection]) -> str | None:
+    text: str | None = None
+    for _, _, msg in iter_messages(reader, path, conns):
+        text = str(msg.data)
+    return text
+
+
+def _embedded(
+    reader: AnyReader, path: Path, by_topic: dict[str, list[Connection]]
+) -> tuple[TopicMap | None, dict[str, Any]]:
+    metadata: dict[str, Any] = {}
+    meta_text = _last_string(reader, path, by_topic.get(METADATA_TOPIC, []))
+    if meta_text is not None:
+        try:
+            loaded = json.loads(meta_text)
+        except json.JSONDecodeError as exc:
+            raise BagError(f"{path}: {METADATA_TOPIC} is not JSON ({exc.msg}); the bag is damaged") from None
+        if not isinstance(loaded, dict):
+            raise BagError(f"{path}: {METADATA_TOPIC} must hold a JSON object, not {type(loaded).__name__}")
+        metadata = loaded
+    map_text = _last_string(reader, path, by_topic.get(TOPIC_MAP_TOPIC, []))
+    if map_text is None:
+        return None, metadata
+    try:
+        return topic_map_from_mapping(tomllib.loads(map_text), f"{path}: embedded topic map"), metadata
+    except (tomllib.TOMLDecodeError, ConfigError) as exc:
+        message = " ".join(str(exc).split())
+        raise BagError(f"{path}: {TOPIC_MAP_TOPIC} is not a valid topic map ({message}); pass one instead") from None
+
+
+def _check_topics(path: Path, roles: dict[str, Role], topics: dict[str, str]) -> None:
+    listed = ", ".join(f"{t} ({ty})" for t, ty in sorted(topics.items())) or "no topics"
+    for topic, role in roles.items():
+        if topic not in topics:
+            raise BagError(f"{path}: no topic {topic!r} (the map's {role.key}); the bag has: {listed}")
+        if topics[topic] != role.msgtype:
+            raise BagError(f"{path}: {topic} is {topics[topic]}, but the map's {role.key} needs {role.msgtype}")
+
+
+def _decode(tmap: TopicMap, role: Role, conn: Connection, ns: int, msg: Any, tally: _Tally) -> Message | None:
+    topic = conn.topic
+    stamp = time_ns(msg.header.stamp)
+    if stamp == 0 and ns != 0:
+        tally.unstamped[topic] += 1
+        stamp = ns
+    t = from_ns(stamp)
+    try:
+        if role.kind in ("dr", "truth"):
+            assert role.vehicle is not None
+            frame = detect_frame(msg.header.frame_id, tmap.vehicle(role.vehicle).frame)
+            tally.frames[topic].add(frame)
+            return from_odometry(msg, t, role.vehicle, frame, truth=role.kind == "truth")
+        if role.kind == "ranges":
+            entry = tmap.range_topic(topic)
+            got = range_from(msg, t, entry.names, entry.sigma_m, entry.max_range_m)
+            if isinstance(got, str):
+                tally.rejected[topic][got] += 1
+                return None
+            return got
+        return custom_record(conn.msgtype, msg, t)
+    except MessageError as exc:
+        if not tally.rejected[topic]["invalid"]:
+            logger.warning("%s: first invalid message: %s", topic, exc)
+        tally.rejected[topic]["invalid"] += 1
+        return None
+
+
+def _order_key(record: Message, index: int, seq: int | None) -> tuple[float, int]:
+    return record_time(record), index if seq is None else seq
+
+
+def read_bag(path: str | Path, topic_map: TopicMap | None = None) -> BagLog:
+    """Read a bag's mapped topics into time-ordered coopnav records.
+
+    Args:
+        path: A ``.bag`` file, a ROS2 bag directory, its storage file, or the
+            ``.db3`` / ``.mcap`` name coopnav wrote it under.
+        topic_map: Which topics hold what; default: the map a coopnav bag embeds
+            (a map given here wins over it).
+
+    Returns:
+        The log, with its repair and rejection report.
+
+    Raises:
+        BagError: If the bag is missing, damaged or truncated, has no topic map,
+            or lacks (or mistypes) a mapped topic.
+    """
+    p = Path(path)
+    with open_bag(p) as reader:
+        topics = {name: info.msgtype or "?" for name, info in reader.topics.items()}
+        by_topic: dict[str, list[Connection]] = defaultdict(list)
+        for conn in reader.connections:
+            by_topic[conn.topic].append(conn)
+        embedded, metadata = _embedded(reader, p, by_topic)
+        tmap = topic_map or embedded
+        if tmap is None:
+            raise BagError(
+                f"{p}: the bag holds no coopnav topic map; pass one (--topics MAP.toml), "
+                f"'coopnav inspect {p}' suggests one"
+            )
+        roles = tmap.roles()
+        _check_topics(p, roles, topics)
+        wanted = [c for c in reader.connections if c.topic in roles]
+        # Header.seq is the write order only in ROS1 bags coopnav wrote (it carries its map).
+        use_seq = embedded is not None and not reader.is2
+        tally = _Tally(Counter(), defaultdict(Counter), defaultdict(set), Counter(), {})
+        keyed: list[tuple[tuple[float, int], Message]] = []
+        read: Counter[int] = Counter()
+        for index, (conn, ns, msg) in enumerate(iter_messages(reader, p, wanted)):
+            read[conn.id] += 1
+            try:
+                record = _decode(tmap, roles[conn.topic], conn, ns, msg, tally)
+            except AttributeError as exc:
+                raise BagError(
+                    f"{p}: a {conn.msgtype} message on {conn.topic} lacks a field coopnav reads ({exc}); "
+                    "the bag's definition of the type differs from coopnav's"
+                ) from None
+            if record is None:
+                continue
+            t = record_time(record)
+            if t < tally.last_t.get(conn.topic, t):
+                tally.out_of_order[conn.topic] += 1
+            tally.last_t[conn.topic] = max(t, tally.last_t.get(conn.topic, t))
+            keyed.append((_order_key(record, index, int(msg.header.seq) if use_seq else None), record))
+        _check_counts(p, wanted, read)
+        unknown = {t: ty for t, ty in sorted(topics.items()) if t not in roles and t not in OWN_TOPICS}
+    report = ReadReport(
+        out_of_order=dict(tally.out_of_order),
+        rejected={t: dict(sorted(c.items())) for t, c in tally.rejected.items() if c},
+        unknown_topics=unknown,
+        frames={t: "+".join(sorted(f)) for t, f in tally.frames.items()},
+        unstamped=dict(tally.unstamped),
+    )
+    for line in report.lines():
+        (logger.info if line.startswith("ignored") else logger.warning)("%s: %s", p, line)
+    keyed.sort(key=lambda item: item[0])
+    return BagLog(p, metadata, tuple(r for _, r in keyed), tmap, report)
+
+
+def _check_counts(path: Path, conns: Iterable[Connection], read: Counter[int]) -> None:
+    # MCAP chunks that fail to decode are skipped by the reader without an error; the index still counts them.
+    for conn in conns:
+        if read[conn.id] < conn.msgcount:
+            raise BagError(
+                f"{path}: read {read[conn.id]} of the {conn.msgcount} messages the index lists on {conn.topic}; "
+                "the bag is corrupt or truncated: copy or record it again"
+            )

@@ -1,0 +1,320 @@
+"""The topic map: which topics of a bag hold what coopnav needs.
+
+A small TOML file (every key optional except where said)::
+
+    status = ["/fv/lv_status"]            # coopnav_msgs/StatusReport (a string or a list)
+    requests = "/coopnav/status_request"  # also: comms, waypoints, estimates
+
+    [vehicles.lv]                         # one table per vehicle, named as coopnav will name it
+    dr = "/lv/odom"                       # nav_msgs/Odometry: the vehicle's own DR
+    truth = "/lv/ground_truth"            # nav_msgs/Odometry: ground truth
+    frame = "auto"                        # "ned", "enu", or "auto" (from header.frame_id)
+
+    [[ranges]]                            # ros_acomms_msgs/AcousticRange, one table per topic
+    topic = "/fv/acomms/range"
+    sigma_m = 2.0                         # required: the modem's one-sigma range noise (m)
+    max_range_m = 20000.0                 # longer ranges are rejected as absurd
+    modems = {1 = "lv", 2 = "fv"}         # modem id -> vehicle or beacon name
+
+The map is checked on construction (absolute topic names, one role per topic,
+int16 modem ids, a positive noise); errors name the key and the fix. A log
+that coopnav writes carries its own map, so reading it needs none.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+from coopnav.errors import ConfigError
+from coopnav.io.bags import msgdefs
+from coopnav.io.bags.odometry import FrameChoice
+from coopnav.io.configfile import from_mapping, load_toml
+
+# Longer than any acoustic-modem link (low-frequency Micro-Modem links reach
+# about 10-15 km), so only a garbage value exceeds it.
+DEFAULT_MAX_RANGE_M = 20_000.0
+MODEM_ID_MIN, MODEM_ID_MAX = -(2**15), 2**15 - 1  # AcousticRange.src/dest are int16
+RoleKind = Literal["dr", "truth", "ranges", "status", "requests", "comms", "waypoints", "estimates"]
+_LISTS: tuple[RoleKind, ...] = ("status", "requests", "comms", "waypoints", "estimates")
+KEYS = ("vehicles", "ranges", *_LISTS)
+MSGTYPES: dict[RoleKind, str] = {
+    "dr": msgdefs.ODOMETRY,
+    "truth": msgdefs.ODOMETRY,
+    "ranges": msgdefs.ACOUSTIC_RANGE,
+    "status": msgdefs.STATUS_REPORT,
+    "requests": msgdefs.STATUS_REQUEST,
+    "comms": msgdefs.COMMS_EVENT,
+    "waypoints": msgdefs.WAYPOINT_COMMAND,
+    "estimates": msgdefs.RELATIVE_ESTIMATE,
+}
+
+
+def _topic(where: str, topic: str) -> None:
+    if not topic.startswith("/") or len(topic) < 2:
+        fix = f"'/{topic}'" if topic else "e.g. '/lv/odom'"
+        raise ConfigError(f"{where}={topic!r} is not a topic name; bags store absolute names ({fix})")
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleTopics:
+    """One vehicle's navigation topics.
+
+    Attributes:
+        name: The vehicle's coopnav name.
+        dr: Its own DR (``Odometry``), if logged.
+        truth: Its ground truth (``Odometry``), if known.
+        frame: ``"auto"`` (each message's ``header.frame_id`` decides), or
+            ``"ned"`` / ``"enu"`` for every message of both topics.
+    """
+
+    name: str
+    dr: str | None = None
+    truth: str | None = None
+    frame: FrameChoice = "auto"
+
+    def __post_init__(self) -> None:
+        if not self.name:
+            raise ConfigError("vehicles: a vehicle name is empty; name it as the modems table does")
+        if self.dr is None and self.truth is None:
+            raise ConfigError("neither 'dr' nor 'truth' is given; give the vehicle at least one topic")
+        for key in ("dr", "truth"):
+            if (topic := getattr(self, key)) is not None:
+                _topic(key, topic)
+
+
+@dataclass(frozen=True, slots=True)
+class RangeTopic:
+    """A topic of ``AcousticRange`` messages.
+
+    Attributes:
+        topic: The topic.
+        sigma_m: One-sigma range noise (m, > 0): the message has no field for it.
+        modems: ``(modem id, coopnav name)`` pairs.
+        max_range_m: Ranges longer than this are rejected as absurd (m).
+    """
+
+    topic: str
+    sigma_m: float
+    modems: tuple[tuple[int, str], ...] = ()
+    max_range_m: float = DEFAULT_MAX_RANGE_M
+
+    def __post_init__(self) -> None:
+        _topic("topic", self.topic)
+        for key in ("sigma_m", "max_range_m"):
+            value = getattr(self, key)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ConfigError(f"{key}={value!r} must be a number > 0 (m)")
+        if not self.modems:
+            raise ConfigError('no modems; name each modem id: modems = {1 = "lv", 2 = "fv"}')
+        for ident, name in self.modems:
+            if not MODEM_ID_MIN <= ident <= MODEM_ID_MAX:
+                raise ConfigError(f"modems: id {ident} is outside int16 [{MODEM_ID_MIN}, {MODEM_ID_MAX}]")
+            if not name:
+                raise ConfigError(f"modems: id {ident} has an empty name")
+        ids = [i for i, _ in self.modems]
+        if len(set(ids)) != len(ids):
+            raise ConfigError("modems: an id appears twice; give each id one name")
+
+    @property
+    def names(self) -> dict[int, str]:
+        """Modem id to name."""
+        return dict(self.modems)
+
+
+@dataclass(frozen=True, slots=True)
+class Role:
+    """What coopnav reads from one topic.
+
+    Attributes:
+        kind: The role.
+        msgtype: The message type it must have.
+        key: Where the map names it (e.g. ``vehicles.lv.dr``).
+        vehicle: The vehicle, for ``dr`` and ``truth``.
+    """
+
+    kind: RoleKind
+    msgtype: str
+    key: str
+    vehicle: str | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class TopicMap:
+    """Topics to coopnav roles (see the module docstring for the file).
+
+    Attributes:
+        vehicles: Each vehicle's navigation topics.
+        ranges: Range topics.
+        status: ``StatusReport`` topics.
+        requests: ``StatusRequest`` topics.
+        comms: ``CommsEvent`` topics.
+        waypoints: ``WaypointCommand`` topics.
+        estimates: ``RelativeEstimate`` topics.
+    """
+
+    vehicles: tuple[VehicleTopics, ...] = ()
+    ranges: tuple[RangeTopic, ...] = ()
+    status: tuple[str, ...] = ()
+    requests: tuple[str, ...] = ()
+    comms: tuple[str, ...] = ()
+    waypoints: tuple[str, ...] = ()
+    estimates: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        names = [v.name for v in self.vehicles]
+        if len(set(names)) != len(names):
+            raise ConfigError("vehicles: a vehicle is named twice; give each one table")
+        for kind in _LISTS:
+            for i, topic in enumerate(getattr(self, kind)):
+                _topic(f"{kind}[{i}]", topic)
+        self.roles()  # one role per topic
+
+    def roles(self) -> dict[str, Role]:
+        """Every mapped topic and its role.
+
+        Returns:
+            Topic to role, in map order.
+
+        Raises:
+            ConfigError: If a topic has two roles.
+        """
+        out: dict[str, Role] = {}
+
+        def add(topic: str, role: Role) -> None:
+            if topic in out:
+                raise ConfigError(f"{topic!r} is mapped twice ({out[topic].key} and {role.key}); give it one role")
+            out[topic] = role
+
+        for v in self.vehicles:
+            for kind in ("dr", "truth"):
+                if (topic := getattr(v, kind)) is not None:
+                    add(topic, Role(kind, msgdefs.ODOMETRY, f"vehicles.{v.name}.{kind}", v.name))
+        for i, r in enumerate(self.ranges):
+            add(r.topic, Role("ranges", msgdefs.ACOUSTIC_RANGE, f"ranges[{i}]"))
+        for kind in _LISTS:
+            for i, topic in enumerate(getattr(self, kind)):
+                add(topic, Role(kind, MSGTYPES[kind], f"{kind}[{i}]"))
+        return out
+
+    def vehicle(self, name: str) -> VehicleTopics:
+        """One vehicle's topics.
+
+        Args:
+            name: The vehicle.
+
+        Returns:
+            Its entry.
+        """
+        return next(v for v in self.vehicles if v.name == name)
+
+    def range_topic(self, topic: str) -> RangeTopic:
+        """One range topic's entry.
+
+        Args:
+            topic: The topic.
+
+        Returns:
+            Its entry.
+        """
+        return next(r for r in self.ranges if r.topic == topic)
+
+    def to_toml(self) -> str:
+        """The map as TOML that :func:`topic_map_from_mapping` reads back to an equal map.
+
+        Returns:
+            The text.
+        """
+        lines = ["# coopnav topic map: which topics hold what (format: coopnav.io.bags.topicmap)"]
+        lines += [f"{kind} = [{', '.join(map(_str, getattr(self, kind)))}]" for kind in _LISTS if getattr(self, kind)]
+        for v in self.vehicles:
+            lines += ["", f"[vehicles.{_str(v.name)}]"]
+            lines += [f"{key} = {_str(getattr(v, key))}" for key in ("dr", "truth") if getattr(v, key) is not None]
+            lines.append(f"frame = {_str(v.frame)}")
+        for r in self.ranges:
+            modems = ", ".join(f"{i} = {_str(name)}" for i, name in r.modems)
+            lines += ["", "[[ranges]]", f"topic = {_str(r.topic)}", f"sigma_m = {r.sigma_m!r}"]
+            lines += [f"max_range_m = {r.max_range_m!r}", f"modems = {{{modems}}}"]
+        return "\n".join(lines) + "\n"
+
+
+def _str(text: str) -> str:
+    # A JSON string is a TOML basic string, except that TOML also forbids a raw DEL.
+    return json.dumps(text, ensure_ascii=False).replace("\x7f", "\\u007f")
+
+
+def _modems(data: object, where: str) -> tuple[tuple[int, str], ...]:
+    if not isinstance(data, Mapping):
+        raise ConfigError(f'{where} must be a table of modem ids to names, e.g. modems = {{1 = "lv", 2 = "fv"}}')
+    out: list[tuple[int, str]] = []
+    for key, name in data.items():
+        try:
+            ident = int(key)
+        except ValueError:
+            raise ConfigError(f'{where}: key {key!r} is not a modem id; the keys are ids: {{1 = "lv"}}') from None
+        if not isinstance(name, str):
+            raise ConfigError(f"{where}.{key}={name!r} must be a vehicle or beacon name (a string)")
+        out.append((ident, name))
+    return tuple(sorted(out))
+
+
+def topic_map_from_mapping(data: object, where: str = "topic map") -> TopicMap:
+    """Build a topic map from its TOML table.
+
+    Args:
+        data: The table.
+        where: What it is, for messages (e.g. the file name).
+
+    Returns:
+        The map.
+
+    Raises:
+        ConfigError: Naming the key, for an unknown key, a wrong type or a bad value.
+    """
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{where} must be a table, got {type(data).__name__}")
+    unknown = sorted(set(data) - set(KEYS))
+    if unknown:
+        raise ConfigError(f"{where}: unknown key {unknown[0]!r}; allowed keys: {', '.join(sorted(KEYS))}")
+    rest: dict[str, Any] = {k: [v] if isinstance(v, str) else v for k, v in data.items() if k in _LISTS}
+    raw_vehicles = data.get("vehicles", {})
+    if not isinstance(raw_vehicles, Mapping):
+        raise ConfigError(f'{where}: vehicles must be a table of tables: [vehicles.lv] dr = "/lv/odom"')
+    vehicles = tuple(
+        from_mapping(VehicleTopics, table, f"{where}: vehicles.{name}", internal={"name": name})
+        for name, table in raw_vehicles.items()
+    )
+    raw_ranges = data.get("ranges", [])
+    raw_ranges = [raw_ranges] if isinstance(raw_ranges, Mapping) else raw_ranges
+    if not isinstance(raw_ranges, list):
+        raise ConfigError(f'{where}: ranges must be tables: [[ranges]] topic = "/fv/range"')
+    ranges: list[RangeTopic] = []
+    for i, table in enumerate(raw_ranges):
+        at = f"{where}: ranges[{i}]"
+        if not isinstance(table, Mapping):
+            raise ConfigError(f"{at} must be a table with topic, sigma_m and modems")
+        if "modems" not in table:
+            raise ConfigError(f'{at}: missing key \'modems\'; name each modem id: modems = {{1 = "lv", 2 = "fv"}}')
+        fields = {k: v for k, v in table.items() if k != "modems"}
+        modems = _modems(table["modems"], f"{at}.modems")
+        ranges.append(from_mapping(RangeTopic, fields, at, internal={"modems": modems}))
+    return from_mapping(TopicMap, rest, where, internal={"vehicles": vehicles, "ranges": tuple(ranges)})
+
+
+def load_topic_map(path: str | Path) -> TopicMap:
+    """Read a topic map file.
+
+    Args:
+        path: The TOML file.
+
+    Returns:
+        The map.
+
+    Raises:
+        ConfigError: If the file cannot be read or the map is invalid.
+    """
+    return topic_map_from_mapping(load_toml(path, "topic map"), f"topic map {path}")
