@@ -16,8 +16,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
-from coopnav.frames import course_of
 from coopnav.messages import Message, NavSample, StatusReport, StatusRequest
+from coopnav.planner.ftl_leader import FtlLeader, LeaderPlan
 from sim.acoustics import Delivery
 from sim.guidance import GuidanceParams, WaypointFollower
 from sim.missions import Mission
@@ -85,15 +85,22 @@ class Behaviour(Protocol):
 
 
 class LeaderBehaviour:
-    """The LV: flies its mission, answers status requests, reports waypoint changes.
+    """The LV: flies its mission; its modem logic is :class:`coopnav.planner.FtlLeader` (Fig. 60).
 
     Arrival is judged on the LV's own DR position (it does not know better).
-    When it moves on to a new waypoint it sends an unasked status report to
-    each follower, as the thesis's Fig. 60 has it. After the last waypoint it
-    stops there.
+    It answers status requests and, when it moves on to a new waypoint, sends
+    an unasked report to each follower. After the last waypoint it stops there.
     """
 
-    def __init__(self, name: str, mission: Mission, followers: Sequence[str], arrival_radius_m: float) -> None:
+    def __init__(
+        self,
+        name: str,
+        mission: Mission,
+        followers: Sequence[str],
+        arrival_radius_m: float,
+        *,
+        report_on_waypoint_change: bool = True,
+    ) -> None:
         """Create the behaviour.
 
         Args:
@@ -101,11 +108,12 @@ class LeaderBehaviour:
             mission: The mission to fly.
             followers: Vehicles told of every waypoint change.
             arrival_radius_m: Arrival radius for waypoints.
+            report_on_waypoint_change: Send those unasked reports.
         """
         self.name = name
         self.mission = mission
-        self.followers = tuple(followers)
         self.arrival_radius_m = arrival_radius_m
+        self.logic = FtlLeader(name, followers, report_on_waypoint_change=report_on_waypoint_change)
         self.legs_completed = 0
         self.state = "transit"
         self.outputs: list[Message] = []
@@ -117,32 +125,16 @@ class LeaderBehaviour:
         """Index of the mission waypoint being flown to."""
         return 0 if self._follower is None else self._follower.index
 
-    @property
-    def _prev(self) -> Point | None:
-        return None if self._follower is None else self._follower.prev_wp
-
     def _wp(self, i: int) -> Point | None:
         wps = self.mission.waypoints
         return (wps[i].north, wps[i].east) if 0 <= i < len(wps) else None
 
-    def report(self, nav: NavSample, t: float) -> StatusReport:
-        """The status report the LV would send now (its DR state and plan).
-
-        Args:
-            nav: The LV's DR sample.
-            t: Time (s).
-
-        Returns:
-            The report; its course is the course of the track being flown.
-        """
-        wp, nxt = self._wp(self.target), self._wp(self.target + 1)
-        course = nav.heading
-        if wp is not None and self._prev is not None and wp != self._prev:
-            course = float(course_of((wp[0] - self._prev[0], wp[1] - self._prev[1])))
-        speed = self.mission.waypoints[min(self.target, len(self.mission.waypoints) - 1)].speed
-        if self.state == "done":
-            speed = 0.0
-        return StatusReport(t, t, self.name, nav.north, nav.east, nav.depth, course, speed, wp, nxt)
+    def plan(self) -> LeaderPlan:
+        """Where the LV is in its mission."""
+        wps = self.mission.waypoints
+        prev = None if self._follower is None else self._follower.prev_wp
+        speed = wps[min(self.target, len(wps) - 1)].speed
+        return LeaderPlan(prev, self._wp(self.target), self._wp(self.target + 1), speed)
 
     def update(self, t: float, nav: NavSample, inbox: Sequence[Delivery], modem: Modem) -> Command:
         """Advance along the mission and serve the modem.
@@ -160,23 +152,19 @@ class LeaderBehaviour:
             wps = [(w.north, w.east) for w in self.mission.waypoints]
             self._follower = WaypointFollower(wps, GuidanceParams(arrival_radius_m=self.arrival_radius_m),
                                               (nav.north, nav.east))  # fmt: skip
-        changed = self._follower.advance(nav.north, nav.east) > 0
+        self._follower.advance(nav.north, nav.east)
         # The leg from the start to waypoint 0 is no mission leg; reaching waypoint k >= 1 ends leg k.
         self.legs_completed = max(self.target - 1, 0)
-        if self._follower.done:
-            self.state = "done"
-        for msg in inbox:
-            if isinstance(msg, StatusRequest) and msg.dst == self.name:
-                modem.send_status(self.report(nav, t), msg.src)
-        if changed:
-            for follower in self.followers:
-                modem.send_status(self.report(nav, t), follower)
+        requests = [m for m in inbox if isinstance(m, StatusRequest)]
+        action = self.logic.step(t, nav, self.plan(), requests)
+        self.state = action.state
+        for dst, report in action.reports:
+            modem.send_status(report, dst)
         wp = self._wp(self.target)
         if wp is None:
-            last = self._follower.prev_wp
-            return Command(last, 0.0, None)
-        speed = self.mission.waypoints[self.target].speed
-        return Command(wp, speed, self._prev if self._prev != wp else None)
+            return Command(self._follower.prev_wp, 0.0, None)
+        prev = self._follower.prev_wp
+        return Command(wp, self.mission.waypoints[self.target].speed, prev if prev != wp else None)
 
 
 def dist(a: Point, b: Point) -> float:

@@ -19,6 +19,7 @@ import numpy as np
 from coopnav.messages import CommsEvent, GroundTruth, Message, NavSample, StatusReport, WaypointCommand
 from sim.acoustics import AcousticChannel, Delivery, Kinematics, Packet
 from sim.behaviours import Behaviour, Command, LeaderBehaviour
+from sim.ftl_behaviour import FtlFollowerBehaviour
 from sim.guidance import los_heading
 from sim.navigation import DeadReckoner, steady_error_rate_percent_dt
 from sim.scenario import Scenario, VehicleConfig
@@ -96,10 +97,14 @@ class VehicleSummary:
 def _behaviour(v: VehicleConfig, scenario: Scenario) -> Behaviour:
     if v.role == "leader":
         assert v.leader is not None
-        return LeaderBehaviour(v.name, scenario.mission_of(v), v.leader.followers, v.guidance.arrival_radius_m)
+        return LeaderBehaviour(v.name, scenario.mission_of(v), v.leader.followers, v.guidance.arrival_radius_m,
+                               report_on_waypoint_change=v.leader.report_on_waypoint_change)  # fmt: skip
     if v.role == "test-points":
         assert v.test_points is not None
         return TestPointFollower(v.name, v.test_points, v.dynamics.depth_m)
+    if v.role == "ftl":
+        assert v.ftl is not None
+        return FtlFollowerBehaviour(v.name, v.ftl)
     return _IdleBehaviour()
 
 

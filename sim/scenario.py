@@ -41,6 +41,7 @@ from coopnav import validate
 from coopnav.errors import ConfigError
 from coopnav.io.configfile import from_mapping, load_toml
 from sim.acoustics import ModemConfig
+from sim.ftl_behaviour import FtlFollowerConfig
 from sim.guidance import GuidanceParams
 from sim.missions import Mission, load_mission, raster, thesis_raster
 from sim.navigation import NavErrorConfig
@@ -48,7 +49,7 @@ from sim.tp_follower import TestPointConfig
 from sim.vehicle import VehicleParams
 
 SCENARIOS_DIR = Path(__file__).parent / "scenarios"
-Role = Literal["leader", "test-points", "idle"]
+Role = Literal["leader", "test-points", "ftl", "idle"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -106,11 +107,13 @@ class LeaderConfig:
             a mission TOML file, relative to the scenario file.
         raster: The raster, for ``mission = "raster"``.
         followers: Vehicles sent an unasked status report at every waypoint change.
+        report_on_waypoint_change: Send those reports (off: followers must ask).
     """
 
     mission: str = "thesis-raster"
     raster: RasterConfig | None = None
     followers: tuple[str, ...] = ()
+    report_on_waypoint_change: bool = True
 
 
 @dataclass(frozen=True, slots=True)
@@ -119,7 +122,8 @@ class VehicleConfig:
 
     Attributes:
         name: Unique name.
-        role: ``"leader"``, ``"test-points"`` (the scripted FV) or ``"idle"``.
+        role: ``"leader"``, ``"test-points"`` (the scripted FV), ``"ftl"``
+            (the closed-loop follow-the-leader FV) or ``"idle"``.
         start: Start position ``(north, east)``.
         heading_deg: Start heading.
         dynamics: Manoeuvring limits.
@@ -127,6 +131,7 @@ class VehicleConfig:
         nav_error: DR error sources.
         leader: Settings for role ``"leader"``.
         test_points: Settings for role ``"test-points"``.
+        ftl: Settings for role ``"ftl"``.
     """
 
     name: str
@@ -138,6 +143,7 @@ class VehicleConfig:
     nav_error: NavErrorConfig = field(default_factory=NavErrorConfig)
     leader: LeaderConfig | None = None
     test_points: TestPointConfig | None = None
+    ftl: FtlFollowerConfig | None = None
 
     def __post_init__(self) -> None:
         if not self.name:
@@ -149,6 +155,8 @@ class VehicleConfig:
             object.__setattr__(self, "leader", LeaderConfig())
         if self.role == "test-points" and self.test_points is None:
             object.__setattr__(self, "test_points", TestPointConfig())
+        if self.role == "ftl" and self.ftl is None:
+            object.__setattr__(self, "ftl", FtlFollowerConfig())
 
 
 @dataclass(frozen=True, slots=True)
@@ -179,6 +187,7 @@ class Scenario:
         known = set(names)
         for v in self.vehicle:
             refs = (v.leader.followers if v.leader else ()) + ((v.test_points.leader,) if v.test_points else ())
+            refs += (v.ftl.leader,) if v.ftl else ()
             for ref in refs:
                 if ref not in known:
                     raise ConfigError(f"vehicle {v.name!r} refers to unknown vehicle {ref!r}; known: {sorted(known)}")

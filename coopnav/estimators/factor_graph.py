@@ -168,7 +168,8 @@ class FactorGraphEstimator:
                 else self._smoother.calculateEstimatePose2(prev_key)
             )  # fmt: skip
             key = self._append_node(name, dr, base.compose(between))
-            noise = odometry_noise(self.config, track, prev_dr.t, dr.t)
+            extra = self.config.report_sigma_m if name == "lv" and self.inputs.lv_source == "report" else 0.0
+            noise = odometry_noise(self.config, track, prev_dr.t, dr.t, extra)
             self._add_factor(gtsam.BetweenFactorPose2(prev_key, key, between, noise))
             keys[name] = key
         sigma = self.config.range_sigma_m or obs.sigma_m

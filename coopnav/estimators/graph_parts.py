@@ -45,6 +45,10 @@ class FactorGraphConfig:
         robust_k: Kernel width in range sigmas (Cauchy's 95 %-efficiency width).
         range_sigma_m: Range sigma (``None``: each range's own ``sigma_m``).
         lag_s: Window of the fixed-lag smoother.
+        report_sigma_m: Extra one-sigma (m, along and across track) on each
+            increment of an LV track known only from its status reports: between
+            reports its DR is extrapolated along the reported course, which misses
+            the LV's turns and its settling onto each new track line.
     """
 
     pair: Pair = field(default_factory=Pair)
@@ -60,6 +64,9 @@ class FactorGraphConfig:
     robust_k: float = 2.3849
     range_sigma_m: float | None = None
     lag_s: float = 600.0
+    # About the LV's turn radius (1.5 m/s at 12 deg/s: 7 m) over two: how far a turn
+    # between reports takes the LV from its extrapolated straight line, as one sigma.
+    report_sigma_m: float = 1.0
 
     def __post_init__(self) -> None:
         if self.mode not in ("batch", "isam2", "fixed-lag"):
@@ -73,6 +80,7 @@ class FactorGraphConfig:
         if self.range_sigma_m is not None:
             validate.positive("range_sigma_m", self.range_sigma_m, "m")
         validate.positive("lag_s", self.lag_s, "s")
+        validate.non_negative("report_sigma_m", self.report_sigma_m, "m")
 
 
 def tight_lm() -> Any:
@@ -111,7 +119,7 @@ def range_noise(sigma: float, robust: Robust, k: float) -> Any:
     return gtsam.noiseModel.Robust.Create(kernels[robust].Create(k), base)
 
 
-def odometry_noise(cfg: FactorGraphConfig, track: DrTrack, t0: float, t1: float) -> Any:
+def odometry_noise(cfg: FactorGraphConfig, track: DrTrack, t0: float, t1: float, extra_m: float = 0.0) -> Any:
     """The noise of a DR increment between two nodes: grows with distance and, for heading, time.
 
     Args:
@@ -119,6 +127,7 @@ def odometry_noise(cfg: FactorGraphConfig, track: DrTrack, t0: float, t1: float)
         track: The vehicle's DR track.
         t0: The earlier node's time.
         t1: The later node's time.
+        extra_m: Position sigma added in quadrature (m), for tracks not from full DR.
 
     Returns:
         A diagonal GTSAM noise model (along, across, heading) in the body frame.
@@ -126,8 +135,8 @@ def odometry_noise(cfg: FactorGraphConfig, track: DrTrack, t0: float, t1: float)
     dist = track.distance_between(t0, t1)
     walk = math.radians(cfg.heading_walk_deg_per_sqrt_h) * math.sqrt(max(t1 - t0, 0.0) / _SECONDS_PER_HOUR)
     sigmas = np.array([
-        max(_MIN_SIGMA_M, cfg.along_sigma_frac * dist),
-        max(_MIN_SIGMA_M, cfg.cross_sigma_frac * dist),
+        max(_MIN_SIGMA_M, math.hypot(cfg.along_sigma_frac * dist, extra_m)),
+        max(_MIN_SIGMA_M, math.hypot(cfg.cross_sigma_frac * dist, extra_m)),
         max(_MIN_SIGMA_RAD, walk),
     ])  # fmt: skip
     return gtsam.noiseModel.Diagonal.Sigmas(sigmas)

@@ -8,6 +8,7 @@ the LV's last report, and the planner's LV estimate.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 
 def dead_reckon(north: float, east: float, heading: float, speed: float, dt: float) -> tuple[float, float]:
@@ -25,3 +26,49 @@ def dead_reckon(north: float, east: float, heading: float, speed: float, dt: flo
     """
     travel = speed * dt
     return north + travel * math.cos(heading), east + travel * math.sin(heading)
+
+
+def follow_route(
+    north: float,
+    east: float,
+    course: float,
+    speed: float,
+    dt: float,
+    route: Sequence[tuple[float, float]],
+    *,
+    stop_at_end: bool = False,
+) -> tuple[float, float, float, int]:
+    """Where a vehicle flying ``route`` at ``speed`` is ``dt`` seconds on.
+
+    The vehicle goes straight to each route point in turn; past the last one it
+    stops there if ``stop_at_end`` (the route is its whole plan), else carries
+    on along the last leg's course. With an empty route this is
+    :func:`dead_reckon` along ``course``.
+
+    Args:
+        north: Start north (m).
+        east: Start east (m).
+        course: Course now (rad), kept while no route point is left.
+        speed: Speed (m/s, >= 0).
+        dt: Time ahead (s, >= 0).
+        route: The points still to reach, in order.
+        stop_at_end: The vehicle stops at the last route point.
+
+    Returns:
+        ``(north, east, course, passed)``: the position, the course there and how
+        many route points were passed.
+    """
+    left = max(speed * dt, 0.0)
+    passed = 0
+    for wp_north, wp_east in route:
+        leg = math.hypot(wp_north - north, wp_east - east)
+        if leg > 0.0:
+            course = math.atan2(wp_east - east, wp_north - north)
+        if leg > left:
+            north, east = north + left * math.cos(course), east + left * math.sin(course)
+            return north, east, course, passed
+        north, east, left = wp_north, wp_east, left - leg
+        passed += 1
+    if stop_at_end and passed:
+        return north, east, course, passed
+    return north + left * math.cos(course), east + left * math.sin(course), course, passed

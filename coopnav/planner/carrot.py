@@ -52,6 +52,13 @@ class FtlConfig:
         fv_max_speed_mps: The FV's fastest commandable speed (ARIES: 2 m/s).
         safety_margin_m: Clearance beyond ``d_min_m`` that the safety rule keeps
             between a commanded point and the estimated LV position.
+        offset_sigmas: With a running estimator, the carrot is also moved this
+            many one-sigmas of the correction's largest uncertainty astern
+            (0: the thesis's Eq. 27 alone).
+        gap_gain_per_s: The FV never goes faster than the LV's speed plus this
+            gain times its distance to the LV estimate beyond ``d_offset``: Eq. 32
+            alone races the FV into the LV after a short leg, when the LV "has
+            arrived" and the FV counts as late (1/s, >= 0; 0: Eq. 32 alone).
     """
 
     d_min_m: float = 8.0
@@ -60,6 +67,10 @@ class FtlConfig:
     fv_min_speed_mps: float = 1.0
     fv_max_speed_mps: float = 2.0
     safety_margin_m: float = 0.0
+    offset_sigmas: float = 0.0
+    # A 10 s time constant: the LOS lookahead (15 m) at the LV's 1.5 m/s, so the gap
+    # closes no faster than the FV can settle onto the track.
+    gap_gain_per_s: float = 0.1
 
     def __post_init__(self) -> None:
         validate.positive("d_min_m", self.d_min_m, "m")
@@ -73,6 +84,8 @@ class FtlConfig:
                 f"{self.fv_max_speed_mps!r}; the minimum speed must be <= the maximum"
             )
         validate.non_negative("safety_margin_m", self.safety_margin_m, "m")
+        validate.non_negative("offset_sigmas", self.offset_sigmas)
+        validate.non_negative("gap_gain_per_s", self.gap_gain_per_s, "1/s")
 
     @property
     def clearance_m(self) -> float:
@@ -109,7 +122,8 @@ def offset_distance(
     ``d_offset = LV distance x LV rate + FV distance x FV rate + d_min``: the
     worst-case DR error each vehicle has gathered since the last correction,
     so that even if both errors point toward each other the vehicles stay
-    ``d_min`` apart.
+    ``d_min`` apart. (:func:`plan` adds ``offset_sigmas`` of the correction's
+    own uncertainty when an estimator gives one.)
 
     Args:
         cfg: Planner settings (error rates in %DT, ``d_min_m``).
@@ -128,6 +142,20 @@ def offset_distance(
     lv_error_m = lv_m * cfg.lv_error_rate_percent_dt / _PERCENT
     fv_error_m = fv_m * cfg.fv_error_rate_percent_dt / _PERCENT
     return lv_error_m + fv_error_m + cfg.d_min_m
+
+
+def largest_sigma(covariance: tuple[float, float, float, float]) -> float:
+    """The one-sigma along the most uncertain direction of a 2x2 covariance (m).
+
+    Args:
+        covariance: Row-major ``(nn, ne, en, ee)``.
+
+    Returns:
+        The square root of its largest eigenvalue (0 for a zero matrix).
+    """
+    nn, ne, en, ee = covariance
+    mean, half_diff, off = (nn + ee) / 2.0, (nn - ee) / 2.0, (ne + en) / 2.0
+    return math.sqrt(max(mean + math.hypot(half_diff, off), 0.0))
 
 
 def carrot_waypoint(lv_wp: Point2, lv_course: float, d_offset: float) -> Point2:
@@ -218,6 +246,33 @@ def clamp_speed(cfg: FtlConfig, speed: float) -> float:
         The speed within ``[fv_min_speed_mps, fv_max_speed_mps]``.
     """
     return min(cfg.fv_max_speed_mps, max(cfg.fv_min_speed_mps, float(speed)))
+
+
+def gap_limited_speed(
+    cfg: FtlConfig, speed: float, fv_position: Point2, lv_estimate: Point2, lv_speed: float, d_offset: float
+) -> float:
+    """Cap a planned speed so the FV closes on the LV estimate no nearer than ``d_offset + safety_margin_m``.
+
+    ``min(speed, lv_speed + gap_gain_per_s * (|fv - lv| - d_offset - safety_margin_m))``, then
+    clamped to the FV's limits: within ``d_offset`` of the LV the FV slows
+    below the LV's speed and the gap opens again.
+
+    Args:
+        cfg: Planner settings.
+        speed: The planned speed (m/s).
+        fv_position: The FV's position (m).
+        lv_estimate: The (corrected) LV position (m).
+        lv_speed: The LV's speed (m/s).
+        d_offset: The wanted distance (m).
+
+    Returns:
+        The speed to command (m/s).
+    """
+    if cfg.gap_gain_per_s > 0.0:
+        distance = math.hypot(fv_position[0] - lv_estimate[0], fv_position[1] - lv_estimate[1])
+        gap = distance - d_offset - cfg.safety_margin_m
+        speed = min(speed, lv_speed + cfg.gap_gain_per_s * gap)
+    return clamp_speed(cfg, speed)
 
 
 def _direction(vector: Point2) -> tuple[float, float] | None:
@@ -313,6 +368,8 @@ def plan(
     cn, ce = (0.0, 0.0) if correction is None else (correction.offset_north, correction.offset_east)
     lv_est = dead_reckon(report.north + cn, report.east + ce, report.course, report.speed, t - report.t_sent)
     d_offset = offset_distance(cfg, lv_distance_since_correction_m, fv_distance_since_correction_m)
+    if correction is not None and cfg.offset_sigmas > 0.0:
+        d_offset += cfg.offset_sigmas * largest_sigma(correction.covariance)
     if report.current_wp is None:
         carrot = carrot_waypoint(lv_est, report.course, d_offset)
         speed = clamp_speed(cfg, report.speed)
@@ -320,6 +377,7 @@ def plan(
         lv_wp = (report.current_wp[0] + cn, report.current_wp[1] + ce)
         carrot = carrot_waypoint(lv_wp, report.course, d_offset)
         speed = fv_speed(cfg, fv_position, carrot, lv_est, lv_wp, report.speed, lv_course=report.course)
+    speed = gap_limited_speed(cfg, speed, fv_position, lv_est, report.speed, d_offset)
     waypoint, adjusted = safe_waypoint(cfg, carrot, fv_position, lv_est, lv_course=report.course)
     return FtlCommand(
         waypoint=waypoint,

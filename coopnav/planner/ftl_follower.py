@@ -1,107 +1,74 @@
 """The follower's (FV's) follow-the-leader behaviour: thesis Fig. 59 as a state machine.
 
 :class:`FtlFollower` is event driven and pure: each :meth:`FtlFollower.step`
-takes the FV's navigation sample, any newly received LV status report and the
-current relative-navigation correction, and returns a :class:`FollowerAction`
-(waypoint, speed, whether to send a status request or a range request). It
-does no I/O; the caller sends the requests and commands the waypoint.
+takes the FV's navigation sample, any newly received LV status report, any
+newly measured range and the current relative-navigation correction, and
+returns a :class:`FollowerAction`. It does no I/O; the caller sends the
+requests and commands the waypoint.
 
-States and transitions (checked in this order on every step):
+The FV works on one LV leg at a time: the LV waypoint it follows and the
+course into it. Between reports it predicts the LV along the LV's reported
+plan (:mod:`coopnav.planner.lv_belief`). States:
 
-* ``await_status`` -- the start state: hold position and ask for a status
-  report. A request is sent on the first step and again only once
-  ``status_timeout_s`` has passed since the last request (no spamming).
-* Any received report while in ``await_status``, ``follow`` or ``loiter``
-  -> ``follow`` with a fresh :func:`~coopnav.planner.carrot.plan`
-  (leaving ``loiter`` when comms return).
-* In ``complete_track`` a report that answers the outstanding request (sent
-  at or after it) is kept for when the track is done; an *unasked* report
-  (none outstanding, or sent before the request: the LV changed waypoint)
-  -> ``follow`` at once with the new plan.
-* No report for ``status_timeout_s`` (since the last report, or since the
-  first step) in any state but ``loiter`` -> ``loiter``: Appendix C's box
-  around the FV's position at that moment, at ``LOITER_SPEED_MPS``, asking
-  for a status every ``status_timeout_s``.
-* ``follow``: steer for the carrot, re-planned every step. Within
-  ``arrival_radius_m`` of it -> request a status (the thesis asks on
-  waypoint arrival) and go to ``complete_track`` toward the LV's corrected
-  current waypoint (the raster rule: finish the LV's track before turning).
-  A report without a current waypoint has no track: -> ``await_status``.
-* ``complete_track``: within ``arrival_radius_m`` of the LV's waypoint ->
-  ``follow`` with the kept answer if one arrived, else ``await_status``.
+* ``await_status`` (start): hold position, ask for a report (again every
+  ``status_timeout_s``). A report, or a prediction that reaches a new LV
+  waypoint, -> ``follow``.
+* ``follow``: steer for the carrot astern of the leg's waypoint at the
+  speed of Eqs. 31-32, re-planned every step. Reaching it -> ``complete_track``
+  to the LV's waypoint (the raster rule), asking for a report unless the LV
+  has already said it turned (its unasked report on a waypoint change).
+* ``complete_track``: on reaching the LV's waypoint, the next leg is the
+  LV's current waypoint as now known or predicted -> ``follow``; with none
+  (the plan is used up) -> ``await_status``.
+* A report in ``follow`` or ``complete_track`` that names a waypoint outside
+  the plan being followed is a retasking: -> ``follow`` on the new plan at
+  once. A report that only advances along the known plan updates the
+  prediction and leaves the leg alone, so the FV finishes the LV's track.
+* ``test_points``: a range check whose range disagrees with the corrected LV
+  position by more than ``range_check_threshold_m`` flies the correction
+  procedure: each TP (LV frame, moving with the predicted LV) in turn, a range
+  at each; then -> ``follow``.
+* Status timeout (a request unanswered for ``status_timeout_s``; silence without
+  an outstanding request is normal in event-driven comms): ask again; -> ``loiter``
+  (Appendix C's box where the FV is) once the prediction has passed the last
+  LV waypoint known, or the request has waited ``max_prediction_s``. A report
+  -> ``follow``.
 
 The safety rule (:func:`~coopnav.planner.carrot.safe_waypoint`) is applied to
-every commanded waypoint, loiter corners included, against the latest LV
-estimate (frozen at its last value while loitering). With
-``range_check_period_s > 0`` a range request is also raised on the first step
-and every period after. Every status and range request is counted.
+every commanded waypoint against the latest LV estimate. Every status and
+range request is counted: bandwidth is the thesis's first objective.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from dataclasses import dataclass, field
-from typing import Literal
 
-from coopnav import validate
 from coopnav.errors import ConfigError, MessageError
+from coopnav.frames import rotate
 from coopnav.messages import NavSample, Point2, RelativeEstimate, StatusReport
-from coopnav.planner.carrot import FtlCommand, FtlConfig, plan, safe_waypoint
+from coopnav.models import horizontal_range
+from coopnav.planner.carrot import FtlCommand, plan, safe_waypoint
+from coopnav.planner.follower_config import (
+    DEFAULT_ARRIVAL_RADIUS_M,
+    DEFAULT_STATUS_TIMEOUT_S,
+    FollowerAction,
+    FollowerConfig,
+    FollowerState,
+)
 from coopnav.planner.loiter import LOITER_SPEED_MPS, LoiterBox, loiter_box, next_loiter_point
+from coopnav.planner.lv_belief import is_retask, plan_of, predict_report
 
-FollowerState = Literal["await_status", "follow", "complete_track", "loiter"]
+__all__ = [
+    "DEFAULT_ARRIVAL_RADIUS_M",
+    "DEFAULT_STATUS_TIMEOUT_S",
+    "FollowerAction",
+    "FollowerConfig",
+    "FollowerState",
+    "FtlFollower",
+]
 
-#: Default time without a status report after which comms count as lost (s).
-DEFAULT_STATUS_TIMEOUT_S = 60.0
-#: Default distance at which a waypoint counts as reached (m).
-DEFAULT_ARRIVAL_RADIUS_M = 5.0
-
-
-@dataclass(frozen=True, slots=True)
-class FollowerConfig:
-    """Settings of the FV's FTL behaviour.
-
-    Attributes:
-        ftl: The carrot planner's settings.
-        status_timeout_s: No report for this long means comms are lost; also
-            the least time between two status requests (s, > 0).
-        arrival_radius_m: Distance at which a waypoint counts as reached (m, > 0).
-        range_check_period_s: Period of the optional range check (s, >= 0;
-            0 turns it off).
-    """
-
-    ftl: FtlConfig = field(default_factory=FtlConfig)
-    status_timeout_s: float = DEFAULT_STATUS_TIMEOUT_S
-    arrival_radius_m: float = DEFAULT_ARRIVAL_RADIUS_M
-    range_check_period_s: float = 0.0
-
-    def __post_init__(self) -> None:
-        if not isinstance(self.ftl, FtlConfig):
-            raise ConfigError(f"ftl={self.ftl!r} is not an FtlConfig; give FtlConfig(...)")
-        validate.positive("status_timeout_s", self.status_timeout_s, "s")
-        validate.positive("arrival_radius_m", self.arrival_radius_m, "m")
-        validate.non_negative("range_check_period_s", self.range_check_period_s, "s")
-
-
-@dataclass(frozen=True, slots=True)
-class FollowerAction:
-    """What the FV behaviour commands on one step.
-
-    Attributes:
-        waypoint: The commanded waypoint ``(north, east)`` (m), after the safety rule.
-        speed: The commanded speed (m/s).
-        request_status: Send a status request to the LV now.
-        request_range: Send a range request (ping) to the LV now.
-        state: The behaviour's state after this step.
-        reason: A short note for logs on why this was commanded.
-    """
-
-    waypoint: Point2
-    speed: float
-    request_status: bool
-    request_range: bool
-    state: FollowerState
-    reason: str
+Leg = tuple[Point2, float]
 
 
 def _distance(a: Point2, b: Point2) -> float:
@@ -118,6 +85,7 @@ class FtlFollower:
         state: The current state.
         status_requests: Status requests raised so far.
         range_requests: Range requests raised so far.
+        procedures: Correction procedures (TP sequences) started.
     """
 
     def __init__(self, name: str, leader: str, config: FollowerConfig | None = None) -> None:
@@ -141,19 +109,29 @@ class FtlFollower:
         self.state: FollowerState = "await_status"
         self.status_requests = 0
         self.range_requests = 0
+        self.procedures = 0
         self._t: float | None = None
-        self._last_heard = 0.0
-        self._last_request: float | None = None
         self._outstanding: float | None = None
+        self._last_request: float | None = None
         self._last_range: float | None = None
         self._report: StatusReport | None = None
-        self._pending: StatusReport | None = None
+        self._belief: StatusReport | None = None
+        self._leg: Leg | None = None
+        self._done_wp: Point2 | None = None
         self._lv_estimate: Point2 | None = None
         self._hold: Point2 = (0.0, 0.0)
         self._track_speed = 0.0
         self._box: LoiterBox | None = None
         self._box_index = 0
+        self._tp_index = 0
+        self._tp_asked: float | None = None
 
+    @property
+    def lv_estimate(self) -> Point2 | None:
+        """Where the FV last estimated the LV to be (corrected and predicted), in its own DR frame."""
+        return self._lv_estimate
+
+    # --- the step -------------------------------------------------------------------------------
     def step(
         self,
         t: float,
@@ -161,6 +139,7 @@ class FtlFollower:
         report: StatusReport | None,
         correction: RelativeEstimate | None,
         distances_m: tuple[float, float] = (0.0, 0.0),
+        range_m: float | None = None,
     ) -> FollowerAction:
         """Advance the state machine by one event or tick.
 
@@ -169,7 +148,8 @@ class FtlFollower:
             own: The FV's own navigation sample.
             report: A status report received since the last step, or ``None``.
             correction: The current relative-navigation correction, or ``None``.
-            distances_m: ``(lv_m, fv_m)`` travelled since the last correction.
+            distances_m: ``(lv_m, fv_m)`` travelled since the last correction (Eq. 27).
+            range_m: A range to the LV measured since the last step (slant, m), or ``None``.
 
         Returns:
             The action for this step.
@@ -177,136 +157,201 @@ class FtlFollower:
         Raises:
             MessageError: If ``t`` goes backwards, or a record names the wrong vehicle.
         """
-        self._check_inputs(t, own, report)
+        self._check_inputs(t, own, report, range_m)
         own_pos = (own.north, own.east)
-        if self._t is None:  # first step: the timeout clock starts and the FV holds here
-            self._last_heard = t
+        if self._t is None:  # first step: the FV holds here
             self._hold = own_pos
         self._t = t
-        reason = self._on_event(t, own_pos, report)
+        reason = self._on_report(t, own_pos, report)
+        if self._report is not None:
+            self._belief = predict_report(self._report, max(t, self._report.t_sent))
+        reason = self._on_range(t, own, correction, range_m) or reason
+        reason = self._on_silence(t, own_pos) or reason
         waypoint, speed, ask, act_reason = self._act(t, own_pos, correction, distances_m)
-        if self.state in ("await_status", "loiter") and (
-            self._last_request is None or t - self._last_request >= self.config.status_timeout_s
-        ):
+        if (self.state in ("await_status", "loiter") or self._silence(t) > 0.0) and self._may_ask(t):
             ask = True
         if ask:
             self.status_requests += 1
             self._last_request = t
-            self._outstanding = t
-        return FollowerAction(
-            waypoint=waypoint,
-            speed=speed,
-            request_status=ask,
-            request_range=self._range_due(t),
-            state=self.state,
-            reason=reason or act_reason,
-        )
+            if self._outstanding is None:
+                self._outstanding = t
+        return FollowerAction(waypoint, speed, ask, self._range_due(t), self.state, reason or act_reason)
 
-    def _check_inputs(self, t: float, own: NavSample, report: StatusReport | None) -> None:
+    def _check_inputs(self, t: float, own: NavSample, report: StatusReport | None, range_m: float | None) -> None:
         if not math.isfinite(t) or (self._t is not None and t < self._t):
             raise MessageError(f"step time t={t!r} is not finite or precedes the last step t={self._t!r}")
         if own.vehicle != self.name:
             raise MessageError(f"NavSample.vehicle={own.vehicle!r} is not this follower {self.name!r}")
         if report is not None and report.vehicle != self.leader:
             raise MessageError(f"StatusReport.vehicle={report.vehicle!r} is not the leader {self.leader!r}")
+        if range_m is not None and not (math.isfinite(range_m) and range_m >= 0.0):
+            raise MessageError(f"range_m={range_m!r} is not a finite non-negative range; drop it before the step")
 
-    def _on_event(self, t: float, own_pos: Point2, report: StatusReport | None) -> str:
-        """Apply the report and timeout transitions; return the reason, or "" for none."""
-        timeout = self.config.status_timeout_s
-        if report is not None:
-            self._last_heard = t
-            answered = self._outstanding is not None and report.t_sent >= self._outstanding
-            if answered:
-                self._outstanding = None
-            if self.state == "complete_track" and answered:
-                self._pending = report
-                return "answer kept until the LV's track is complete"
-            self._report = report
-            self.state = "follow"
-            return "status report" if answered else "unasked report: new plan"
-        if self.state != "loiter" and t - self._last_heard >= timeout:
-            self.state = "loiter"
-            self._box = loiter_box(own_pos)
-            self._box_index = 0
-            return f"no report for {timeout:g} s: comms lost"
+    def _silence(self, t: float) -> float:
+        """How long past the status timeout the oldest unanswered request is (s; 0 if not timed out)."""
+        if self._outstanding is None:
+            return 0.0
+        return max(t - self._outstanding - self.config.status_timeout_s, 0.0)
+
+    def _may_ask(self, t: float) -> bool:
+        return self._last_request is None or t - self._last_request >= self.config.status_timeout_s
+
+    # --- events ---------------------------------------------------------------------------------
+    def _on_report(self, t: float, own_pos: Point2, report: StatusReport | None) -> str:
+        if report is None:
+            return ""
+        self._outstanding = None
+        known = plan_of(self._report) if self._report is not None else ()
+        if self._leg is not None:
+            known = (self._leg[0], *known)
+        self._report = report
+        self._belief = predict_report(report, max(t, report.t_sent))
+        if self.state in ("await_status", "loiter"):
+            was = self.state
+            self._start_leg(self._belief)
+            return "comms back: following" if was == "loiter" else "status report: following"
+        if self.state in ("follow", "complete_track") and is_retask(report, known):
+            self._start_leg(self._belief)
+            return "LV changed its plan: following the new one"
         return ""
 
+    def _on_range(self, t: float, own: NavSample, correction: RelativeEstimate | None, range_m: float | None) -> str:
+        if range_m is None or self._belief is None:
+            return ""
+        if self.state == "test_points":
+            if self._tp_asked is not None:
+                return self._next_test_point("TP range taken")
+            return ""
+        cfg = self.config
+        if not cfg.test_points or self.state not in ("follow", "complete_track"):
+            return ""
+        lv = self._corrected(self._belief, correction)
+        predicted = _distance((own.north, own.east), lv)
+        measured = float(horizontal_range(range_m, own.depth - self._belief.depth).range_m)
+        if abs(measured - predicted) <= cfg.range_check_threshold_m:
+            return ""
+        self.state, self._tp_index, self._tp_asked = "test_points", 0, None
+        self.procedures += 1
+        return f"range check off by {measured - predicted:+.1f} m: correction procedure"
+
+    def _on_silence(self, t: float, own_pos: Point2) -> str:
+        cfg = self.config
+        if self.state == "loiter" or self._outstanding is None or t - self._outstanding < cfg.status_timeout_s:
+            return ""
+        waited = t - self._outstanding
+        used_up = self._belief is None or self._belief.current_wp is None
+        if cfg.max_prediction_s > 0.0 and not used_up and waited < cfg.max_prediction_s:
+            return ""
+        self.state = "loiter"
+        self._box, self._box_index = loiter_box(own_pos), 0
+        return f"request unanswered for {waited:g} s and no LV plan left to follow: loitering"
+
+    # --- the states' commands -------------------------------------------------------------------
     def _act(
         self, t: float, own_pos: Point2, correction: RelativeEstimate | None, distances_m: tuple[float, float]
     ) -> tuple[Point2, float, bool, str]:
         """The current state's command: waypoint, speed, whether to ask for status, reason."""
+        belief = self._belief
+        if self.state == "await_status" and belief is not None and belief.current_wp not in (None, self._done_wp):
+            self._start_leg(belief)
         if self.state == "follow":
             cmd = self._plan(t, correction, own_pos, distances_m)
-            if _distance(own_pos, cmd.waypoint) > self.config.arrival_radius_m:
+            if self._leg is None or _distance(own_pos, cmd.waypoint) > self.config.arrival_radius_m:
                 return cmd.waypoint, cmd.speed, False, "following the carrot"
-            self._track_speed = cmd.speed
-            if self._lv_wp(correction) is None:
-                self._enter_await(own_pos)
-                hold = self._safe(self._hold, own_pos)
-                return hold, self.config.ftl.fv_min_speed_mps, True, "carrot reached, LV has no waypoint: asking"
-            self.state = "complete_track"
-            waypoint, speed, _ = self._complete_track(t, own_pos, correction, distances_m)
-            return waypoint, speed, True, "carrot reached: asking for status, completing the LV's track"
+            self.state, self._track_speed = "complete_track", cmd.speed
+            # Ask only if no report has yet said where the LV goes after this waypoint.
+            ask = self._report is not None and self._report.current_wp == self._leg[0] and self._may_ask(t)
+            return (*self._complete_track(t, own_pos, correction, distances_m)[:2], ask,
+                    "carrot reached: completing the LV's track")  # fmt: skip
         if self.state == "complete_track":
             waypoint, speed, reason = self._complete_track(t, own_pos, correction, distances_m)
             return waypoint, speed, False, reason
+        if self.state == "test_points":
+            return self._test_point(t, own_pos, correction)
         if self.state == "await_status":
             return self._safe(self._hold, own_pos), self.config.ftl.fv_min_speed_mps, False, "awaiting status"
-        waypoint, speed = self._loiter(own_pos)
-        return waypoint, speed, False, "loitering until comms return"
+        assert self._box is not None
+        self._box_index = next_loiter_point(self._box, own_pos, self.config.arrival_radius_m, self._box_index)
+        return self._safe(self._box[self._box_index], own_pos), LOITER_SPEED_MPS, False, "loitering"
+
+    def _start_leg(self, belief: StatusReport) -> None:
+        self.state = "follow"
+        self._leg = None if belief.current_wp is None else (belief.current_wp, belief.course)
 
     def _plan(
         self, t: float, correction: RelativeEstimate | None, own_pos: Point2, distances_m: tuple[float, float]
     ) -> FtlCommand:
-        assert self._report is not None  # follow and complete_track are entered with a report
-        cmd = plan(self.config.ftl, self._report, correction, own_pos, distances_m[0], distances_m[1], t)
+        assert self._belief is not None  # follow and complete_track are entered with a report
+        leg_report = self._belief
+        if self._leg is not None:
+            leg_report = dataclasses.replace(self._belief, current_wp=self._leg[0], course=self._leg[1])
+        cmd = plan(self.config.ftl, leg_report, correction, own_pos, distances_m[0], distances_m[1], t)
         self._lv_estimate = cmd.lv_estimate
         return cmd
-
-    def _lv_wp(self, correction: RelativeEstimate | None) -> Point2 | None:
-        """The LV's current waypoint from the followed report, corrected (Eq. 24)."""
-        assert self._report is not None
-        wp = self._report.current_wp
-        if wp is None:
-            return None
-        cn, ce = (0.0, 0.0) if correction is None else (correction.offset_north, correction.offset_east)
-        return (wp[0] + cn, wp[1] + ce)
 
     def _complete_track(
         self, t: float, own_pos: Point2, correction: RelativeEstimate | None, distances_m: tuple[float, float]
     ) -> tuple[Point2, float, str]:
         self._plan(t, correction, own_pos, distances_m)  # refreshes the LV estimate
-        target = self._lv_wp(correction)
-        assert target is not None  # complete_track is entered only with an LV waypoint
-        waypoint = self._safe(target, own_pos)
+        assert self._leg is not None
+        assert self._belief is not None
+        waypoint = self._safe(self._corrected_point(self._leg[0], correction), own_pos)
         if _distance(own_pos, waypoint) > self.config.arrival_radius_m:
             return waypoint, self._track_speed, "completing the LV's track"
-        if self._pending is not None:
-            self._report, self._pending = self._pending, None
-            self.state = "follow"
+        self._done_wp = self._leg[0]
+        if self._belief.current_wp not in (None, self._done_wp):
+            self._start_leg(self._belief)
             cmd = self._plan(t, correction, own_pos, distances_m)
-            return cmd.waypoint, cmd.speed, "track complete: following the kept answer"
-        self._enter_await(own_pos)
-        return self._safe(self._hold, own_pos), self.config.ftl.fv_min_speed_mps, "track complete: awaiting status"
+            return cmd.waypoint, cmd.speed, "track complete: next LV leg"
+        self.state, self._hold = "await_status", own_pos
+        return self._safe(own_pos, own_pos), self.config.ftl.fv_min_speed_mps, "track complete: awaiting status"
 
-    def _enter_await(self, own_pos: Point2) -> None:
-        self.state = "await_status"
-        self._hold = own_pos
+    def _test_point(
+        self, t: float, own_pos: Point2, correction: RelativeEstimate | None
+    ) -> tuple[Point2, float, bool, str]:
+        cfg = self.config
+        assert self._belief is not None
+        lv = self._corrected(self._belief, correction)
+        self._lv_estimate = lv
+        offset = rotate(cfg.test_points[self._tp_index], self._belief.course)
+        tp = (lv[0] + float(offset[0]), lv[1] + float(offset[1]))
+        if self._tp_asked is None and _distance(own_pos, tp) <= cfg.arrival_radius_m:
+            self._tp_asked = t
+            self._last_range = None  # range now: the TP is where the range must be taken
+        elif self._tp_asked is not None and t - self._tp_asked >= cfg.test_point_timeout_s:
+            self._next_test_point("no range at the TP")
+        speed = cfg.ftl.fv_max_speed_mps if self._tp_asked is None else min(
+            max(self._belief.speed, cfg.ftl.fv_min_speed_mps), cfg.ftl.fv_max_speed_mps)  # fmt: skip
+        return self._safe(tp, own_pos), speed, False, f"correction procedure: TP{self._tp_index + 1}"
 
-    def _loiter(self, own_pos: Point2) -> tuple[Point2, float]:
-        assert self._box is not None
-        self._box_index = next_loiter_point(self._box, own_pos, self.config.arrival_radius_m, self._box_index)
-        return self._safe(self._box[self._box_index], own_pos), LOITER_SPEED_MPS
+    def _next_test_point(self, why: str) -> str:
+        self._tp_index, self._tp_asked = self._tp_index + 1, None
+        if self._tp_index < len(self.config.test_points):
+            return f"{why}: on to TP{self._tp_index + 1}"
+        assert self._belief is not None
+        self._start_leg(self._belief)
+        return f"{why}: procedure done, following"
+
+    # --- helpers --------------------------------------------------------------------------------
+    @staticmethod
+    def _corrected_point(point: Point2, correction: RelativeEstimate | None) -> Point2:
+        if correction is None:
+            return (float(point[0]), float(point[1]))
+        return (point[0] + correction.offset_north, point[1] + correction.offset_east)
+
+    def _corrected(self, belief: StatusReport, correction: RelativeEstimate | None) -> Point2:
+        return self._corrected_point((belief.north, belief.east), correction)
 
     def _safe(self, point: Point2, own_pos: Point2) -> Point2:
         if self._lv_estimate is None:
             return (float(point[0]), float(point[1]))
-        course = None if self._report is None else self._report.course
+        course = None if self._belief is None else self._belief.course
         return safe_waypoint(self.config.ftl, point, own_pos, self._lv_estimate, lv_course=course)[0]
 
     def _range_due(self, t: float) -> bool:
         period = self.config.range_check_period_s
-        if period <= 0.0 or (self._last_range is not None and t - self._last_range < period):
+        due = self.state == "test_points" and self._tp_asked is not None and self._last_range is None
+        if not due and (period <= 0.0 or (self._last_range is not None and t - self._last_range < period)):
             return False
         self._last_range = t
         self.range_requests += 1

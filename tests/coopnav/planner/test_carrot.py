@@ -23,7 +23,8 @@ from coopnav.planner import (
     safe_waypoint,
 )
 
-CFG = FtlConfig()
+# Eq. 32 alone: the gap limit (tested on its own below) would cap speeds near the LV.
+CFG = FtlConfig(gap_gain_per_s=0.0)
 TOL = 1e-9
 courses = st.floats(min_value=-math.pi, max_value=math.pi, exclude_max=True, allow_nan=False)
 coords = st.floats(min_value=-1e4, max_value=1e4, allow_nan=False, allow_infinity=False)

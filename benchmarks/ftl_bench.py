@@ -1,0 +1,238 @@
+"""``coopnav bench ftl``: follow-the-leader flown in closed loop, against the thesis's Ch. VII numbers.
+
+Runs (each a whole simulated mission, seed 1):
+
+* ``perfect-comms``: the 21-leg raster, perfect navigation and comms (thesis
+  17.7 / 3.8 / 8.3 / 22.8 m);
+* ``dead-zone-60s``: the same with a 60 s dead zone after leg 4, the FV riding
+  through on the LV's known plan (thesis 24 / 15.5 / 8.1 / 87.4 m);
+* ``dead-zone-60s-loiter``: the same with the thesis's plain loiter at the
+  status timeout, for comparison;
+* ``drift-<estimator>``: over 2 h on the same raster geometry with 2-3 %DT
+  drift on both vehicles and lossy, noisy comms, once per onboard estimator.
+
+Separation is the true horizontal distance, sampled every second from the
+start until the LV ends its mission. A collision is an episode of true
+separation below ``d_min / 2``. Messages are every packet put on the channel
+(status requests, reports and ranging pings). For the drift runs the largest
+true error of the FV's idea of where the LV is (relative to itself) is given.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import math
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from coopnav.io.atomic import figure_bytes, staged_directory
+from coopnav.io.tables import format_table
+from coopnav.messages import CommsEvent, Message
+from sim.engine import Simulation
+from sim.ftl_behaviour import EstimatorChoice, FtlFollowerBehaviour
+from sim.scenario import SCENARIOS_DIR, Scenario, load_scenario
+
+_LOG = logging.getLogger(__name__)
+ESTIMATORS: tuple[EstimatorChoice, ...] = ("none", "closed-form", "ekf", "factor-graph")
+THESIS = {
+    "perfect-comms": {"mean_m": 17.7, "sd_m": 3.8, "min_m": 8.3, "max_m": 22.8},
+    "dead-zone-60s": {"mean_m": 24.0, "sd_m": 15.5, "min_m": 8.1, "max_m": 87.4},
+}
+_SECONDS_PER_HOUR = 3600.0
+#: Time series are kept every this many seconds for the plots.
+_SERIES_EVERY_S = 5.0
+#: The closed form's TPs (LV frame: ahead, starboard): astern and to each side of the LV, a 60 m
+#: baseline about 40 m behind it, inside the Matos optimal area (the LV within 4x the baseline).
+_CLOSED_FORM_TPS = ((-40.0, 30.0), (-40.0, -30.0))
+
+
+def _with_ftl(scenario: Scenario, **changes: Any) -> Scenario:
+    """The scenario with the FTL vehicle's settings changed (``follower`` keys go to its FollowerConfig)."""
+    vehicles = []
+    follower_changes = changes.pop("follower", {})
+    for v in scenario.vehicle:
+        if v.role == "ftl" and v.ftl is not None:
+            follower = dataclasses.replace(v.ftl.follower, **follower_changes)
+            vehicles.append(dataclasses.replace(v, ftl=dataclasses.replace(v.ftl, follower=follower, **changes)))
+        else:
+            vehicles.append(v)
+    return dataclasses.replace(scenario, vehicle=tuple(vehicles))
+
+
+def cases(duration_s: float | None = None) -> dict[str, Scenario]:
+    """Every benchmark run by name (``duration_s`` shortens the drift runs, for tests)."""
+    raster = load_scenario(SCENARIOS_DIR / "thesis-raster.toml")
+    dead = load_scenario(SCENARIOS_DIR / "thesis-raster-dead-zone.toml")
+    drift = load_scenario(SCENARIOS_DIR / "ftl-drift.toml").with_overrides(duration_s=duration_s)
+    out = {
+        "perfect-comms": raster,
+        "dead-zone-60s": dead,
+        "dead-zone-60s-loiter": _with_ftl(dead, follower={"max_prediction_s": 0.0}),
+    }
+    for est in ESTIMATORS:
+        tps = {"test_points": _CLOSED_FORM_TPS} if est == "closed-form" else {}
+        out[f"drift-{est}"] = _with_ftl(drift, estimator=est, follower=tps)
+    return out
+
+
+def fly(name: str, scenario: Scenario) -> dict[str, Any]:
+    """Fly one run and measure it.
+
+    Args:
+        name: The run's name.
+        scenario: Its scenario (one leader, one FTL follower).
+
+    Returns:
+        The statistics and the time series.
+    """
+    sim = Simulation(scenario)
+    lv = next(v for v in sim.vehicles if v.cfg.role == "leader")
+    fv = next(v for v in sim.vehicles if v.cfg.role == "ftl")
+    assert isinstance(fv.behaviour, FtlFollowerBehaviour)
+    follower = fv.behaviour.follower
+    rows: list[tuple[float, float, float, float, float, float, float]] = []
+    end: list[float] = []
+    sent = 0
+
+    def sink(msg: Message) -> None:
+        nonlocal sent
+        if isinstance(msg, CommsEvent) and msg.kind == "sent":
+            sent += 1
+
+    def tick(s: Simulation) -> None:
+        if lv.behaviour.state == "done" and not end:
+            end.append(s.t)
+        est = follower.lv_estimate
+        rel_true = (lv.state.north - fv.state.north, lv.state.east - fv.state.east)
+        err = math.nan
+        if est is not None:
+            err = math.hypot(est[0] - fv.dr.north - rel_true[0], est[1] - fv.dr.east - rel_true[1])
+        rows.append((s.t, math.hypot(*rel_true), err, lv.state.north, lv.state.east, fv.state.north, fv.state.east))
+
+    started = time.perf_counter()
+    sim.run(sink, on_log_tick=tick)
+    wall = time.perf_counter() - started
+    t_end = end[0] if end else sim.t
+    a = np.array(rows)
+    mission = a[a[:, 0] <= t_end]
+    sep = mission[:, 1]
+    d_min = fv.behaviour.config.follower.ftl.d_min_m
+    below = sep < d_min / 2.0
+    hours = sim.t / _SECONDS_PER_HOUR
+    stats: dict[str, Any] = {
+        "mean_m": float(sep.mean()), "sd_m": float(sep.std()), "min_m": float(sep.min()), "max_m": float(sep.max()),
+        "collisions": int(np.count_nonzero(below[1:] & ~below[:-1]) + int(below[0])),
+        "messages_per_hour": sent / hours,
+        "status_requests": follower.status_requests, "range_requests": follower.range_requests,
+        "procedures": follower.procedures, "mission_s": float(t_end), "wall_s": wall,
+    }  # fmt: skip
+    if name.startswith("drift-"):
+        errors = mission[:, 2][np.isfinite(mission[:, 2])]
+        stats["max_relative_error_m"] = float(errors.max())
+        stats["mean_relative_error_m"] = float(errors.mean())
+    step = max(1, round(_SERIES_EVERY_S / scenario.simulation.log_period_s))
+    columns = ("t", "sep", "err", "lv_n", "lv_e", "fv_n", "fv_e")
+    series = {k: a[::step, i].round(2).tolist() for i, k in enumerate(columns)}
+    return {"stats": stats, "series": series}
+
+
+def _fly(args: tuple[str, Scenario]) -> tuple[str, dict[str, Any]]:
+    return args[0], fly(*args)
+
+
+def measure(duration_s: float | None = None, workers: int | None = None) -> dict[str, dict[str, Any]]:
+    """Fly every run (in parallel processes).
+
+    Args:
+        duration_s: Shorten the drift runs to this (s; tests).
+        workers: Processes (default: the machine's cores).
+
+    Returns:
+        Run name -> ``{"stats", "series"}``.
+    """
+    todo = list(cases(duration_s).items())
+    with ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1) as pool:
+        return dict(pool.map(_fly, todo))
+
+
+def figure(runs: dict[str, dict[str, Any]]) -> Figure:
+    """Tracks of the thesis runs (Figs. 65, 67) and separation over time for every run."""
+    fig = Figure(figsize=(15, 9), layout="constrained")
+    axes = fig.subplots(2, 3)
+    for ax, name in zip(axes[0], ("perfect-comms", "dead-zone-60s", "drift-factor-graph"), strict=True):
+        s = runs[name]["series"]
+        ax.plot(s["lv_e"], s["lv_n"], lw=0.8, label="LV (true)")
+        ax.plot(s["fv_e"], s["fv_n"], lw=0.8, label="FV (true)")
+        ax.set_aspect("equal")
+        ax.set_title(f"{name}: tracks")
+        ax.set_xlabel("east (m)")
+        ax.set_ylabel("north (m)")
+        ax.legend(fontsize="small")
+    for ax, names in zip(axes[1], (("perfect-comms", "dead-zone-60s", "dead-zone-60s-loiter"),
+                                   tuple(f"drift-{e}" for e in ESTIMATORS)), strict=False):  # fmt: skip
+        for name in names:
+            s = runs[name]["series"]
+            ax.plot(np.array(s["t"]) / 60.0, s["sep"], lw=0.7, label=name)
+        ax.axhline(8.0, color="k", ls="--", lw=0.7, label="d_min")
+        ax.set_yscale("log")
+        ax.set_xlabel("time (min)")
+        ax.set_ylabel("true separation (m)")
+        ax.legend(fontsize="small")
+    ax = axes[1][2]
+    for est in ESTIMATORS:
+        s = runs[f"drift-{est}"]["series"]
+        ax.plot(np.array(s["t"]) / 60.0, s["err"], lw=0.7, label=est)
+    ax.set_yscale("log")
+    ax.set_xlabel("time (min)")
+    ax.set_ylabel("error of the FV's LV estimate (m)")
+    ax.set_title("drift runs")
+    ax.legend(fontsize="small")
+    return fig
+
+
+def table_rows(runs: dict[str, dict[str, Any]]) -> list[dict[str, object]]:
+    """One row per run, with the thesis's numbers where it has them."""
+    rows: list[dict[str, object]] = []
+    for name, run in runs.items():
+        st = run["stats"]
+        thesis = THESIS.get(name, {})
+        quoted = " / ".join(f"{thesis[k]:g}" for k in ("mean_m", "sd_m", "min_m", "max_m")) if thesis else ""
+        rows.append({"run": name, **{k: st[k] for k in ("mean_m", "sd_m", "min_m", "max_m", "collisions")},
+                     "msgs_per_h": st["messages_per_hour"], "max_rel_err_m": st.get("max_relative_error_m", math.nan),
+                     "thesis": quoted})  # fmt: skip
+    return rows
+
+
+def write(runs: dict[str, dict[str, Any]], out_dir: Path) -> None:
+    """Write ``ftl.json`` (statistics), ``ftl_series.json`` (time series), ``ftl.md`` and ``ftl.png``."""
+    stats = {name: run["stats"] for name, run in runs.items()}
+    with staged_directory(out_dir) as stage:
+        (stage / "ftl.json").write_text(json.dumps(stats, indent=2) + "\n")
+        (stage / "ftl_series.json").write_text(json.dumps({n: r["series"] for n, r in runs.items()}) + "\n")
+        md = ["# Follow-the-leader in closed loop", "", (__doc__ or "").split("\n\n", 1)[1].strip(), "",
+              "```", format_table(table_rows(runs)).rstrip(), "```", ""]  # fmt: skip
+        (stage / "ftl.md").write_text("\n".join(md))
+        (stage / "ftl.png").write_bytes(figure_bytes(figure(runs), "png"))
+
+
+def run(out_dir: Path) -> int:
+    """Measure, write and print the table.
+
+    Args:
+        out_dir: The results directory.
+
+    Returns:
+        0.
+    """
+    runs = measure()
+    write(runs, out_dir)
+    print(format_table(table_rows(runs)), end="")
+    return 0

@@ -1,0 +1,96 @@
+"""Settings and per-step output of the FV's follow-the-leader behaviour."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+from coopnav import validate
+from coopnav.errors import ConfigError
+from coopnav.messages import Point2
+from coopnav.planner.carrot import FtlConfig
+
+FollowerState = Literal["await_status", "follow", "complete_track", "test_points", "loiter"]
+
+#: Default time without a status report after which comms count as lost (s).
+DEFAULT_STATUS_TIMEOUT_S = 60.0
+#: Default distance at which a waypoint counts as reached (m).
+DEFAULT_ARRIVAL_RADIUS_M = 5.0
+#: Default longest drop-out ridden through on the LV's known plan (s): three status timeouts.
+DEFAULT_MAX_PREDICTION_S = 3.0 * DEFAULT_STATUS_TIMEOUT_S
+#: Default range-check threshold (m): ten one-metre range sigmas, far outside range noise.
+DEFAULT_RANGE_CHECK_THRESHOLD_M = 10.0
+
+
+@dataclass(frozen=True, slots=True)
+class FollowerConfig:
+    """Settings of the FV's FTL behaviour.
+
+    Attributes:
+        ftl: The carrot planner's settings.
+        status_timeout_s: No report for this long is the "status timeout"
+            event: ask again; also the least time between two requests (s, > 0).
+        max_prediction_s: After a status timeout the FV keeps following its
+            prediction of the LV along the LV's reported waypoints for up to this
+            long since the last report, then loiters; it loiters earlier if the
+            prediction passes the last waypoint it knows. 0 is the thesis's
+            behaviour: loiter at the status timeout (s, >= 0).
+        arrival_radius_m: Distance at which a waypoint counts as reached (m, > 0).
+        range_check_period_s: Period of the range check (s, >= 0; 0 turns it off).
+        range_check_threshold_m: A range check whose horizontal range differs
+            from the one predicted from the corrected LV position by more than
+            this says a new correction is needed (m, > 0).
+        test_points: The correction procedure's TPs in the LV frame
+            (ahead, starboard) in metres, flown when a range check says a new
+            correction is needed (empty: the estimator corrects from the checks
+            alone and no procedure is flown).
+        test_point_timeout_s: Give up waiting for a TP's range after this long (s, > 0).
+    """
+
+    ftl: FtlConfig = field(default_factory=FtlConfig)
+    status_timeout_s: float = DEFAULT_STATUS_TIMEOUT_S
+    max_prediction_s: float = DEFAULT_MAX_PREDICTION_S
+    arrival_radius_m: float = DEFAULT_ARRIVAL_RADIUS_M
+    range_check_period_s: float = 0.0
+    range_check_threshold_m: float = DEFAULT_RANGE_CHECK_THRESHOLD_M
+    test_points: tuple[Point2, ...] = ()
+    test_point_timeout_s: float = DEFAULT_STATUS_TIMEOUT_S
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.ftl, FtlConfig):
+            raise ConfigError(f"ftl={self.ftl!r} is not an FtlConfig; give FtlConfig(...)")
+        validate.positive("status_timeout_s", self.status_timeout_s, "s")
+        validate.non_negative("max_prediction_s", self.max_prediction_s, "s")
+        validate.positive("arrival_radius_m", self.arrival_radius_m, "m")
+        validate.non_negative("range_check_period_s", self.range_check_period_s, "s")
+        validate.positive("range_check_threshold_m", self.range_check_threshold_m, "m")
+        validate.positive("test_point_timeout_s", self.test_point_timeout_s, "s")
+        for i, tp in enumerate(self.test_points):
+            if len(tp) != 2 or not all(math.isfinite(c) for c in tp):
+                raise ConfigError(f"test_points[{i}]={tp!r} is not a finite (ahead, starboard) pair in metres")
+        if len(self.test_points) == 1:
+            raise ConfigError("test_points has one point; a correction needs at least two (or none)")
+        if self.test_points and self.range_check_period_s == 0.0:
+            raise ConfigError("test_points are flown when a range check fails: set range_check_period_s > 0")
+
+
+@dataclass(frozen=True, slots=True)
+class FollowerAction:
+    """What the FV behaviour commands on one step.
+
+    Attributes:
+        waypoint: The commanded waypoint ``(north, east)`` (m), after the safety rule.
+        speed: The commanded speed (m/s).
+        request_status: Send a status request to the LV now.
+        request_range: Send a range request (ping) to the LV now.
+        state: The behaviour's state after this step.
+        reason: A short note for logs on why this was commanded.
+    """
+
+    waypoint: Point2
+    speed: float
+    request_status: bool
+    request_range: bool
+    state: FollowerState
+    reason: str

@@ -1,0 +1,88 @@
+"""What the FV believes the LV is doing: its last report flown forward along the LV's plan.
+
+A status report gives the LV's position at its send time, its course and
+speed, and its current and next waypoints. Between reports the FV predicts
+the LV along that plan: to the current waypoint, then on toward the next.
+Past the next waypoint the plan is used up (the report says nothing of the
+waypoint after it), so the prediction has no current waypoint and the FV
+knows it is guessing. This is what lets the FV ride through a short
+communications drop-out instead of loitering at once.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from coopnav.errors import MessageError
+from coopnav.messages import Point2, StatusReport
+from coopnav.models.motion import follow_route
+
+
+def plan_of(report: StatusReport) -> tuple[Point2, ...]:
+    """The waypoints a report says the LV will still fly to, in order."""
+    return tuple(wp for wp in (report.current_wp, report.next_wp) if wp is not None)
+
+
+def predict_report(report: StatusReport, t: float) -> StatusReport:
+    """The report the LV would send at ``t`` if it flew its reported plan.
+
+    The LV is moved from its reported position at ``report.speed`` for
+    ``t - report.t_sent`` seconds: along its reported course until it reaches
+    its current waypoint, then along the leg to the next one, then straight on
+    (a report without a next waypoint names the LV's last: it stops there).
+    Its course stays the reported one on the first leg (the course of the
+    track it flies, not the bearing to the waypoint from a point slightly off
+    it) and is the leg's course after a waypoint is passed. Waypoints passed
+    drop out of the predicted report.
+
+    Args:
+        report: The latest report received.
+        t: The prediction time (s, not before ``report.t_sent``).
+
+    Returns:
+        A report sent and received at ``t`` with the predicted state.
+
+    Raises:
+        MessageError: If ``t`` is not finite or precedes the report's send time.
+    """
+    if not math.isfinite(t) or t < report.t_sent:
+        raise MessageError(f"prediction time t={t!r} precedes StatusReport.t_sent={report.t_sent!r}")
+    route = plan_of(report)
+    north, east, course, passed = follow_route(
+        report.north, report.east, report.course, report.speed, t - report.t_sent, route,
+        stop_at_end=report.next_wp is None,
+    )  # fmt: skip
+    if passed == 0:
+        course = report.course
+    left = route[passed:]
+    stopped = report.next_wp is None and passed > 0
+    return dataclasses.replace(
+        report,
+        speed=0.0 if stopped else report.speed,
+        t_sent=float(t),
+        t_received=float(t),
+        north=float(north),
+        east=float(east),
+        course=float(course),
+        current_wp=left[0] if left else None,
+        next_wp=left[1] if len(left) > 1 else None,
+    )
+
+
+def is_retask(report: StatusReport, known: tuple[Point2, ...]) -> bool:
+    """Whether a report changes the LV's plan rather than advancing along the one known.
+
+    A report whose current waypoint is one the FV already knew (the current
+    or next of the followed plan) is the LV flying that plan; any other
+    waypoint is a new plan (an obstacle, a retasking), which the FV must act
+    on at once.
+
+    Args:
+        report: The new report.
+        known: The waypoints of the plan being followed (:func:`plan_of` of the last report).
+
+    Returns:
+        True for a new plan.
+    """
+    return report.current_wp is not None and report.current_wp not in known
