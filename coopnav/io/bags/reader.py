@@ -55,9 +55,22 @@ def _last_string(reader: AnyReader, path: Path, conns: list[Connection]) -> str 
     return text
 
 
-def _embedded(
+def read_embedded(
     reader: AnyReader, path: Path, by_topic: dict[str, list[Connection]]
 ) -> tuple[TopicMap | None, dict[str, Any]]:
+    """The topic map and metadata a coopnav bag carries.
+
+    Args:
+        reader: An open reader.
+        path: The bag, for messages.
+        by_topic: The reader's connections by topic.
+
+    Returns:
+        ``(map or None, metadata or {})``.
+
+    Raises:
+        BagError: If either is present but invalid.
+    """
     metadata: dict[str, Any] = {}
     meta_text = _last_string(reader, path, by_topic.get(METADATA_TOPIC, []))
     if meta_text is not None:
@@ -141,7 +154,7 @@ def read_bag(path: str | Path, topic_map: TopicMap | None = None) -> BagLog:
         by_topic: dict[str, list[Connection]] = defaultdict(list)
         for conn in reader.connections:
             by_topic[conn.topic].append(conn)
-        embedded, metadata = _embedded(reader, p, by_topic)
+        embedded, metadata = read_embedded(reader, p, by_topic)
         tmap = topic_map or embedded
         if tmap is None:
             raise BagError(

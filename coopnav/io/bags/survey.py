@@ -1,0 +1,105 @@
+"""What is in a bag: topics, types, counts, time spans, modem ids and frames (for ``coopnav inspect``)."""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+from rosbags.interfaces import Connection
+
+from coopnav.io.bags import msgdefs
+from coopnav.io.bags.bagfile import iter_messages, open_bag
+from coopnav.io.bags.reader import read_embedded
+from coopnav.io.bags.topicmap import TopicMap
+
+
+@dataclass(frozen=True, slots=True)
+class TopicSummary:
+    """One topic of a bag.
+
+    Attributes:
+        topic: The topic.
+        msgtype: Its message type.
+        count: Messages on it.
+        first_ns: Bag time of the first (ns), ``None`` if there are none.
+        last_ns: Bag time of the last (ns).
+    """
+
+    topic: str
+    msgtype: str
+    count: int
+    first_ns: int | None
+    last_ns: int | None
+
+
+@dataclass(frozen=True, slots=True)
+class BagSurvey:
+    """A bag's table of contents.
+
+    Attributes:
+        path: The bag.
+        ros1: ROS1 (``True``) or ROS2.
+        topics: Every topic, by name.
+        embedded_map: The topic map a coopnav bag carries, if any.
+        modem_ids: Range topic to the modem ids seen in its ``src`` and ``dest``.
+        frame_ids: Odometry topic to the ``header.frame_id`` of its first message.
+    """
+
+    path: Path
+    ros1: bool
+    topics: tuple[TopicSummary, ...]
+    embedded_map: TopicMap | None
+    modem_ids: Mapping[str, tuple[int, ...]]
+    frame_ids: Mapping[str, str]
+
+    @property
+    def types(self) -> dict[str, str]:
+        """Topic to message type."""
+        return {s.topic: s.msgtype for s in self.topics}
+
+    @property
+    def span_ns(self) -> tuple[int, int] | None:
+        """First and last bag time over all topics, ``None`` for an empty bag."""
+        firsts = [s.first_ns for s in self.topics if s.first_ns is not None]
+        lasts = [s.last_ns for s in self.topics if s.last_ns is not None]
+        return (min(firsts), max(lasts)) if firsts else None
+
+
+def survey_bag(path: str | Path) -> BagSurvey:
+    """Read a bag's table of contents (every message's time; ranges and one Odometry per topic decoded).
+
+    Args:
+        path: The bag (as :func:`coopnav.io.bags.read_bag` takes it).
+
+    Returns:
+        The survey.
+
+    Raises:
+        BagError: If the bag is missing or damaged.
+    """
+    p = Path(path)
+    with open_bag(p) as reader:
+        by_topic: dict[str, list[Connection]] = defaultdict(list)
+        for conn in reader.connections:
+            by_topic[conn.topic].append(conn)
+        embedded, _ = read_embedded(reader, p, by_topic)
+        times: dict[str, list[int]] = defaultdict(list)
+        for conn, ns, _raw in reader.messages():
+            times[conn.topic].append(ns)
+        ranges = [c for c in reader.connections if c.msgtype == msgdefs.ACOUSTIC_RANGE]
+        ids: dict[str, set[int]] = defaultdict(set)
+        for conn, _, msg in iter_messages(reader, p, ranges):
+            ids[conn.topic] |= {int(msg.src), int(msg.dest)}
+        frames: dict[str, str] = {}
+        for conn in (c for c in reader.connections if c.msgtype == msgdefs.ODOMETRY):
+            for _, _, msg in iter_messages(reader, p, [conn]):
+                frames.setdefault(conn.topic, str(msg.header.frame_id))
+                break
+        summaries = tuple(
+            TopicSummary(name, info.msgtype or "?", len(ts), min(ts, default=None), max(ts, default=None))
+            for name, info in sorted(reader.topics.items())
+            for ts in [times[name]]
+        )
+        return BagSurvey(p, not reader.is2, summaries, embedded, {t: tuple(sorted(v)) for t, v in ids.items()}, frames)
