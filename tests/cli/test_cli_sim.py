@@ -9,25 +9,64 @@ from pathlib import Path
 import pytest
 
 from coopnav.cli.main import main
-from coopnav.io.missionlog import read_mission_log
+from coopnav.io.bags import read_log
 from coopnav.messages import GroundTruth
 
 
-def test_sim_writes_log_reports_and_summary(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_sim_writes_a_bag_reports_and_summary(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "run"
     code = main(["sim", "thesis-correction", "--out", str(out), "--duration", "120", "--seed", "3"])
     assert code == 0
-    assert sorted(p.name for p in out.iterdir()) == ["mission.jsonl", "report_fv.csv", "report_lv.csv", "summary.json"]
+    assert sorted(p.name for p in out.iterdir()) == ["mission.bag", "report_fv.csv", "report_lv.csv", "summary.json"]
     summary = json.loads((out / "summary.json").read_text())
     assert summary["seed"] == 3
     assert summary["sim_seconds"] == 120.0
-    log = read_mission_log(out / "mission.jsonl")
+    log = read_log(out / "mission.bag")
     assert max(r.t for r in log.of_type(GroundTruth)) == pytest.approx(120.0)
     assert log.metadata["scenario"]["simulation"]["seed"] == 3
+    assert len(log.records) == summary["records"]
     rows = list(csv.DictReader((out / "report_lv.csv").open()))
     assert len(rows) == 121  # t = 0..120 s at the 1 s log period
     assert set(rows[0]) >= {"t_s", "north_m", "east_m", "course_deg", "waypoint_north_m", "status", "comms"}
-    assert "records" in capsys.readouterr().out
+    assert capsys.readouterr().out.rstrip().endswith(f"wrote {out / 'mission.bag'}")
+
+
+@pytest.mark.parametrize(("fmt", "log_name"), [("db3", "mission"), ("mcap", "mission"), ("jsonl", "mission.jsonl")])
+def test_every_log_format_holds_the_same_records(
+    fmt: str, log_name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    args = ["sim", "thesis-correction", "--duration", "30", "--seed", "4"]
+    assert main([*args, "--out", str(tmp_path / "bag")]) == 0
+    assert main([*args, "--out", str(tmp_path / fmt), "--format", fmt]) == 0
+    assert capsys.readouterr().out.rstrip().endswith(f"wrote {tmp_path / fmt / log_name}")
+    names = sorted(p.name for p in (tmp_path / fmt).iterdir())
+    assert names == [log_name, "report_fv.csv", "report_lv.csv", "summary.json"]
+    bag, other = read_log(tmp_path / "bag" / "mission.bag"), read_log(tmp_path / fmt / log_name)
+    assert [type(r) for r in other.records] == [type(r) for r in bag.records]
+    assert other.metadata == bag.metadata
+    if fmt != "jsonl":
+        assert other.records == bag.records  # the bag formats store the same values
+
+
+def test_sim_never_overwrites_a_bag(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "run"
+    args = ["sim", "thesis-raster", "--out", str(out), "--duration", "5"]
+    assert main(args) == 0
+    before = (out / "mission.bag").read_bytes()
+    capsys.readouterr()
+    assert main(args) == 1
+    err = capsys.readouterr().err.strip()
+    expected = "exists; coopnav never overwrites a bag: remove it or choose another --out"
+    assert err == f"coopnav sim: error: {out / 'mission.bag'} {expected}"
+    assert (out / "mission.bag").read_bytes() == before
+    assert sorted(p.name for p in out.iterdir()) == ["mission.bag", "report_fv.csv", "report_lv.csv", "summary.json"]
+
+
+def test_an_unknown_format_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["sim", "thesis-raster", "--out", str(tmp_path), "--format", "csv"])
+    assert exc.value.code == 2
+    assert "--format: invalid choice: 'csv'" in capsys.readouterr().err
 
 
 def _bad(tmp_path: Path, text: str, capsys: pytest.CaptureFixture[str]) -> str:
