@@ -9,10 +9,13 @@ Runs (each a whole simulated mission, seed 1):
 * ``dead-zone-60s-loiter``: the same with the thesis's plain loiter at the
   status timeout, for comparison;
 * ``drift-<estimator>``: over 2 h on the same raster geometry with 2-3 %DT
-  drift on both vehicles and lossy, noisy comms, once per onboard estimator.
+  drift on both vehicles and lossy, noisy comms, once per onboard estimator
+  and seed (``DRIFT_SEEDS`` seeds: the comms losses, range noise and DR noise
+  differ; the statistics pool every seed's samples, collisions are summed,
+  the worst relative error is the worst of any seed).
 
 Separation is the true horizontal distance, sampled every second from the
-start until the LV ends its mission. A collision is an episode of true
+start until the LV ends its mission (the FV then loiters by it). A collision is an episode of true
 separation below ``d_min / 2``. Messages are every packet put on the channel
 (status requests, reports and ranging pings). For the drift runs the largest
 true error of the FV's idea of where the LV is (relative to itself) is given.
@@ -26,13 +29,16 @@ import logging
 import math
 import os
 import time
+from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
 
+from coopnav.frames import FloatArray
 from coopnav.io.atomic import figure_bytes, staged_directory
 from coopnav.io.tables import format_table
 from coopnav.messages import CommsEvent, Message
@@ -52,6 +58,8 @@ _SERIES_EVERY_S = 5.0
 #: The closed form's TPs (LV frame: ahead, starboard): astern and to each side of the LV, a 60 m
 #: baseline about 40 m behind it, inside the Matos optimal area (the LV within 4x the baseline).
 _CLOSED_FORM_TPS = ((-40.0, 30.0), (-40.0, -30.0))
+#: Seeds of each drift run.
+DRIFT_SEEDS = (1, 2, 3, 4)
 
 
 def _with_ftl(scenario: Scenario, **changes: Any) -> Scenario:
@@ -67,8 +75,16 @@ def _with_ftl(scenario: Scenario, **changes: Any) -> Scenario:
     return dataclasses.replace(scenario, vehicle=tuple(vehicles))
 
 
-def cases(duration_s: float | None = None) -> dict[str, Scenario]:
-    """Every benchmark run by name (``duration_s`` shortens the drift runs, for tests)."""
+def cases(duration_s: float | None = None, seeds: tuple[int, ...] = DRIFT_SEEDS) -> dict[str, Scenario]:
+    """Every benchmark run by name, drift runs as ``drift-<estimator>/<seed>``.
+
+    Args:
+        duration_s: Shorten the drift runs to this (s; tests).
+        seeds: Seeds of the drift runs.
+
+    Returns:
+        Run name -> scenario.
+    """
     raster = load_scenario(SCENARIOS_DIR / "thesis-raster.toml")
     dead = load_scenario(SCENARIOS_DIR / "thesis-raster-dead-zone.toml")
     drift = load_scenario(SCENARIOS_DIR / "ftl-drift.toml").with_overrides(duration_s=duration_s)
@@ -79,19 +95,48 @@ def cases(duration_s: float | None = None) -> dict[str, Scenario]:
     }
     for est in ESTIMATORS:
         tps = {"test_points": _CLOSED_FORM_TPS} if est == "closed-form" else {}
-        out[f"drift-{est}"] = _with_ftl(drift, estimator=est, follower=tps)
+        for seed in seeds:
+            out[f"drift-{est}/{seed}"] = _with_ftl(drift.with_overrides(seed=seed), estimator=est, follower=tps)
     return out
 
 
-def fly(name: str, scenario: Scenario) -> dict[str, Any]:
-    """Fly one run and measure it.
+@dataclass(frozen=True, slots=True)
+class Flight:
+    """One flown run's raw numbers.
+
+    Attributes:
+        separation_m: True separation every log period until the LV's mission ended.
+        relative_error_m: Error of the FV's LV estimate at the same times (NaN before it has one).
+        messages: Packets put on the channel.
+        hours: Simulated hours.
+        status_requests: The FV's status requests.
+        range_requests: The FV's range requests.
+        procedures: Correction procedures flown.
+        d_min_m: The planner's d_min.
+        wall_s: Wall time of the run.
+        series: Time series for the plots (every ``_SERIES_EVERY_S``).
+    """
+
+    separation_m: FloatArray
+    relative_error_m: FloatArray
+    messages: int
+    hours: float
+    status_requests: int
+    range_requests: int
+    procedures: int
+    d_min_m: float
+    wall_s: float
+    series: dict[str, list[float]]
+
+
+def fly(scenario: Scenario) -> Flight:
+    """Fly one run and record it.
 
     Args:
-        name: The run's name.
-        scenario: Its scenario (one leader, one FTL follower).
+        scenario: A scenario with one leader and one FTL follower.
 
     Returns:
-        The statistics and the time series.
+        The raw numbers.
     """
     sim = Simulation(scenario)
     lv = next(v for v in sim.vehicles if v.cfg.role == "leader")
@@ -119,48 +164,70 @@ def fly(name: str, scenario: Scenario) -> dict[str, Any]:
 
     started = time.perf_counter()
     sim.run(sink, on_log_tick=tick)
-    wall = time.perf_counter() - started
-    t_end = end[0] if end else sim.t
     a = np.array(rows)
-    mission = a[a[:, 0] <= t_end]
-    sep = mission[:, 1]
-    d_min = fv.behaviour.config.follower.ftl.d_min_m
-    below = sep < d_min / 2.0
-    hours = sim.t / _SECONDS_PER_HOUR
-    stats: dict[str, Any] = {
-        "mean_m": float(sep.mean()), "sd_m": float(sep.std()), "min_m": float(sep.min()), "max_m": float(sep.max()),
-        "collisions": int(np.count_nonzero(below[1:] & ~below[:-1]) + int(below[0])),
-        "messages_per_hour": sent / hours,
-        "status_requests": follower.status_requests, "range_requests": follower.range_requests,
-        "procedures": follower.procedures, "mission_s": float(t_end), "wall_s": wall,
-    }  # fmt: skip
-    if name.startswith("drift-"):
-        errors = mission[:, 2][np.isfinite(mission[:, 2])]
-        stats["max_relative_error_m"] = float(errors.max())
-        stats["mean_relative_error_m"] = float(errors.mean())
+    mission = a[a[:, 0] <= (end[0] if end else sim.t)]
     step = max(1, round(_SERIES_EVERY_S / scenario.simulation.log_period_s))
     columns = ("t", "sep", "err", "lv_n", "lv_e", "fv_n", "fv_e")
-    series = {k: a[::step, i].round(2).tolist() for i, k in enumerate(columns)}
-    return {"stats": stats, "series": series}
+    return Flight(
+        separation_m=mission[:, 1], relative_error_m=mission[:, 2], messages=sent,
+        hours=sim.t / _SECONDS_PER_HOUR, status_requests=follower.status_requests,
+        range_requests=follower.range_requests, procedures=follower.procedures,
+        d_min_m=fv.behaviour.config.follower.ftl.d_min_m, wall_s=time.perf_counter() - started,
+        series={k: a[::step, i].round(2).tolist() for i, k in enumerate(columns)},
+    )  # fmt: skip
 
 
-def _fly(args: tuple[str, Scenario]) -> tuple[str, dict[str, Any]]:
-    return args[0], fly(*args)
+def statistics(flights: Sequence[Flight]) -> dict[str, Any]:
+    """The benchmark's numbers for one run, pooled over its flights (seeds).
+
+    Args:
+        flights: The run's flights (one per seed).
+
+    Returns:
+        ``mean_m``, ``sd_m``, ``min_m``, ``max_m`` of the pooled separation samples,
+        ``collisions`` summed (episodes below ``d_min / 2``), ``messages_per_hour``
+        over all flights, request counts, ``seeds``, and where the FV had an LV
+        estimate the worst and the mean relative error.
+    """
+    sep = np.concatenate([f.separation_m for f in flights])
+    collisions = 0
+    for f in flights:
+        below = f.separation_m < f.d_min_m / 2.0
+        collisions += int(np.count_nonzero(below[1:] & ~below[:-1])) + int(below[0])
+    errors = np.concatenate([f.relative_error_m for f in flights])
+    errors = errors[np.isfinite(errors)]
+    hours = sum(f.hours for f in flights)
+    stats: dict[str, Any] = {
+        "mean_m": float(sep.mean()), "sd_m": float(sep.std()), "min_m": float(sep.min()), "max_m": float(sep.max()),
+        "collisions": collisions, "messages_per_hour": sum(f.messages for f in flights) / hours,
+        "status_requests": sum(f.status_requests for f in flights),
+        "range_requests": sum(f.range_requests for f in flights),
+        "procedures": sum(f.procedures for f in flights), "seeds": len(flights),
+        "wall_s": sum(f.wall_s for f in flights),
+    }  # fmt: skip
+    if errors.size:
+        stats["max_relative_error_m"] = float(errors.max())
+        stats["mean_relative_error_m"] = float(errors.mean())
+    return stats
 
 
 def measure(duration_s: float | None = None, workers: int | None = None) -> dict[str, dict[str, Any]]:
-    """Fly every run (in parallel processes).
+    """Fly every run (in parallel processes) and pool each run's seeds.
 
     Args:
         duration_s: Shorten the drift runs to this (s; tests).
         workers: Processes (default: the machine's cores).
 
     Returns:
-        Run name -> ``{"stats", "series"}``.
+        Run name -> ``{"stats", "series"}`` (the series of its first seed).
     """
-    todo = list(cases(duration_s).items())
+    todo = cases(duration_s)
     with ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1) as pool:
-        return dict(pool.map(_fly, todo))
+        flown = dict(zip(todo, pool.map(fly, todo.values()), strict=True))
+    grouped: dict[str, list[Flight]] = {}
+    for name, flight in flown.items():
+        grouped.setdefault(name.split("/")[0], []).append(flight)
+    return {name: {"stats": statistics(fl), "series": fl[0].series} for name, fl in grouped.items()}
 
 
 def figure(runs: dict[str, dict[str, Any]]) -> Figure:

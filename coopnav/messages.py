@@ -141,6 +141,11 @@ class StatusReport:
             if wp is not None:
                 _finite("StatusReport", **{f"{name}.north": wp[0], f"{name}.east": wp[1]})
 
+    @property
+    def plan(self) -> tuple[Point2, ...]:
+        """The waypoints the LV says it will still fly to, in order (current, then next)."""
+        return tuple(wp for wp in (self.current_wp, self.next_wp) if wp is not None)
+
 
 @dataclass(frozen=True, slots=True)
 class GroundTruth:

@@ -4,8 +4,12 @@ Samples come from the vehicle's own :class:`~coopnav.messages.NavSample`
 stream, or, for the LV onboard, from its :class:`~coopnav.messages.StatusReport`
 s (its reported DR position, course and speed at the send time). Between
 samples positions are interpolated linearly; after the last one they are
-dead-reckoned forward with its heading and speed, which is exactly what the FV
-does with a status report.
+dead-reckoned forward with its heading and speed. A pose from a status report
+also carries the LV's plan (its current and next waypoints): after it the LV
+is predicted along that plan (:func:`~coopnav.models.motion.follow_route`), so
+a range taken while the LV turns onto its next leg is not paired with a point
+extrapolated straight past the corner; between it and the next pose the
+prediction is blended into that pose, which is exact at its own time.
 """
 
 from __future__ import annotations
@@ -17,7 +21,7 @@ import math
 from dataclasses import dataclass
 
 from coopnav.frames import wrap_scalar
-from coopnav.models.motion import dead_reckon
+from coopnav.models.motion import dead_reckon, follow_route
 
 _LOG = logging.getLogger(__name__)
 
@@ -33,6 +37,8 @@ class DrPose:
         heading: DR heading or reported course (rad).
         speed: Speed (m/s).
         depth: Depth (m).
+        route: The waypoints the vehicle is known to fly next (a status report's plan).
+        stops: It stops at the last of them (the report named its last waypoint).
     """
 
     t: float
@@ -41,6 +47,20 @@ class DrPose:
     heading: float
     speed: float
     depth: float
+    route: tuple[tuple[float, float], ...] = ()
+    stops: bool = False
+
+    def ahead(self, t: float) -> DrPose:
+        """This pose carried forward to ``t``: along its route if it has one, else straight on."""
+        dt = t - self.t
+        if not self.route:
+            north, east = dead_reckon(self.north, self.east, self.heading, self.speed, dt)
+            return DrPose(t, north, east, self.heading, self.speed, self.depth)
+        north, east, course, passed = follow_route(
+            self.north, self.east, self.heading, self.speed, dt, self.route, stop_at_end=self.stops
+        )
+        # On the first leg the reported course is the track's own, not the bearing from a point beside it.
+        return DrPose(t, north, east, self.heading if passed == 0 else course, self.speed, self.depth)
 
 
 class DrTrack:
@@ -127,10 +147,14 @@ class DrTrack:
             return self._poses[0]
         p0 = self._poses[i - 1]
         if i == len(self._poses):
-            north, east = dead_reckon(p0.north, p0.east, p0.heading, p0.speed, t - p0.t)
-            return DrPose(t, north, east, p0.heading, p0.speed, p0.depth)
+            return p0.ahead(t)
         p1 = self._poses[i]
         w = (t - p0.t) / (p1.t - p0.t)
+        if p0.route:
+            # The plan's prediction, with its miss at the next pose spread linearly over the gap.
+            here, there = p0.ahead(t), p0.ahead(p1.t)
+            return DrPose(t, here.north + w * (p1.north - there.north), here.east + w * (p1.east - there.east),
+                          here.heading, here.speed, p0.depth + w * (p1.depth - p0.depth))  # fmt: skip
         heading = p0.heading + w * wrap_scalar(p1.heading - p0.heading)
         return DrPose(
             t, p0.north + w * (p1.north - p0.north), p0.east + w * (p1.east - p0.east), wrap_scalar(heading),

@@ -35,7 +35,8 @@ class FollowerConfig:
             prediction of the LV along the LV's reported waypoints for up to this
             long since the last report, then loiters; it loiters earlier if the
             prediction passes the last waypoint it knows. 0 is the thesis's
-            behaviour: loiter at the status timeout (s, >= 0).
+            behaviour: no prediction past the LV's current waypoint, and loiter
+            at the status timeout (s, >= 0).
         arrival_radius_m: Distance at which a waypoint counts as reached (m, > 0).
         range_check_period_s: Period of the range check (s, >= 0; 0 turns it off).
         range_check_threshold_m: A range check whose horizontal range differs

@@ -57,7 +57,7 @@ from coopnav.planner.follower_config import (
     FollowerState,
 )
 from coopnav.planner.loiter import LOITER_SPEED_MPS, LoiterBox, loiter_box, next_loiter_point
-from coopnav.planner.lv_belief import is_retask, plan_of, predict_report
+from coopnav.planner.lv_belief import is_retask, predict_report
 
 __all__ = [
     "DEFAULT_ARRIVAL_RADIUS_M",
@@ -164,11 +164,14 @@ class FtlFollower:
         self._t = t
         reason = self._on_report(t, own_pos, report)
         if self._report is not None:
-            self._belief = predict_report(self._report, max(t, self._report.t_sent))
+            self._belief = self._predict(self._report, t)
         reason = self._on_range(t, own, correction, range_m) or reason
         reason = self._on_silence(t, own_pos) or reason
+        reason = self._on_tp_timeout(t) or reason
+        if self._belief is not None:  # every state's safety rule works against the LV as predicted now
+            self._lv_estimate = self._corrected(self._belief, correction)
         waypoint, speed, ask, act_reason = self._act(t, own_pos, correction, distances_m)
-        if (self.state in ("await_status", "loiter") or self._silence(t) > 0.0) and self._may_ask(t):
+        if (self.state in ("await_status", "loiter") or self._timed_out(t)) and self._may_ask(t):
             ask = True
         if ask:
             self.status_requests += 1
@@ -187,11 +190,15 @@ class FtlFollower:
         if range_m is not None and not (math.isfinite(range_m) and range_m >= 0.0):
             raise MessageError(f"range_m={range_m!r} is not a finite non-negative range; drop it before the step")
 
-    def _silence(self, t: float) -> float:
-        """How long past the status timeout the oldest unanswered request is (s; 0 if not timed out)."""
-        if self._outstanding is None:
-            return 0.0
-        return max(t - self._outstanding - self.config.status_timeout_s, 0.0)
+    def _predict(self, report: StatusReport, t: float) -> StatusReport:
+        """The LV as the FV believes it now; the thesis's FV (no prediction) knows only the current leg."""
+        if self.config.max_prediction_s == 0.0:
+            report = dataclasses.replace(report, next_wp=None)
+        return predict_report(report, max(t, report.t_sent))
+
+    def _timed_out(self, t: float) -> bool:
+        """Whether the oldest unanswered request has waited ``status_timeout_s``: the status timeout."""
+        return self._outstanding is not None and t - self._outstanding >= self.config.status_timeout_s
 
     def _may_ask(self, t: float) -> bool:
         return self._last_request is None or t - self._last_request >= self.config.status_timeout_s
@@ -201,11 +208,11 @@ class FtlFollower:
         if report is None:
             return ""
         self._outstanding = None
-        known = plan_of(self._report) if self._report is not None else ()
+        known = self._report.plan if self._report is not None else ()
         if self._leg is not None:
             known = (self._leg[0], *known)
         self._report = report
-        self._belief = predict_report(report, max(t, report.t_sent))
+        self._belief = self._predict(report, t)
         if self.state in ("await_status", "loiter"):
             was = self.state
             self._start_leg(self._belief)
@@ -233,6 +240,12 @@ class FtlFollower:
         self.state, self._tp_index, self._tp_asked = "test_points", 0, None
         self.procedures += 1
         return f"range check off by {measured - predicted:+.1f} m: correction procedure"
+
+    def _on_tp_timeout(self, t: float) -> str:
+        tp_asked = self._tp_asked
+        if self.state != "test_points" or tp_asked is None or t - tp_asked < self.config.test_point_timeout_s:
+            return ""
+        return self._next_test_point("no range at the TP")
 
     def _on_silence(self, t: float, own_pos: Point2) -> str:
         cfg = self.config
@@ -318,8 +331,6 @@ class FtlFollower:
         if self._tp_asked is None and _distance(own_pos, tp) <= cfg.arrival_radius_m:
             self._tp_asked = t
             self._last_range = None  # range now: the TP is where the range must be taken
-        elif self._tp_asked is not None and t - self._tp_asked >= cfg.test_point_timeout_s:
-            self._next_test_point("no range at the TP")
         speed = cfg.ftl.fv_max_speed_mps if self._tp_asked is None else min(
             max(self._belief.speed, cfg.ftl.fv_min_speed_mps), cfg.ftl.fv_max_speed_mps)  # fmt: skip
         return self._safe(tp, own_pos), speed, False, f"correction procedure: TP{self._tp_index + 1}"

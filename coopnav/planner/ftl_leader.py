@@ -6,10 +6,10 @@ is in its plan, and the status requests received, and returns the reports to
 send. Events:
 
 * a status request from a follower -> answer it with a report;
-* a waypoint change (the LV moved on to its next waypoint, or was retasked
-  to a new one) -> an unasked report to every follower, so that no follower
-  needs to poll (``report_on_waypoint_change``; off, the followers learn of a
-  turn only by asking);
+* a waypoint change (the mission's start, the LV moving on to its next
+  waypoint, or a retasking to a new one) -> an unasked report to every
+  follower, so that no follower needs to poll (``report_on_waypoint_change``;
+  off, the followers learn of a turn only by asking);
 * the mission's end -> state ``done``, reports give speed 0 and no waypoint.
 
 A request answered in the same step as a waypoint change is answered once:
@@ -136,7 +136,7 @@ class FtlLeader:
         """
         if nav.vehicle != self.name:
             raise MessageError(f"NavSample.vehicle={nav.vehicle!r} is not this leader {self.name!r}")
-        changed = self._started and plan.current_wp != self._last_wp
+        changed = not self._started or plan.current_wp != self._last_wp
         self._started, self._last_wp = True, plan.current_wp
         self.state = "done" if plan.current_wp is None else "transit"
         out: list[tuple[str, StatusReport]] = []

@@ -19,11 +19,6 @@ from coopnav.messages import Point2, StatusReport
 from coopnav.models.motion import follow_route
 
 
-def plan_of(report: StatusReport) -> tuple[Point2, ...]:
-    """The waypoints a report says the LV will still fly to, in order."""
-    return tuple(wp for wp in (report.current_wp, report.next_wp) if wp is not None)
-
-
 def predict_report(report: StatusReport, t: float) -> StatusReport:
     """The report the LV would send at ``t`` if it flew its reported plan.
 
@@ -48,7 +43,7 @@ def predict_report(report: StatusReport, t: float) -> StatusReport:
     """
     if not math.isfinite(t) or t < report.t_sent:
         raise MessageError(f"prediction time t={t!r} precedes StatusReport.t_sent={report.t_sent!r}")
-    route = plan_of(report)
+    route = report.plan
     north, east, course, passed = follow_route(
         report.north, report.east, report.course, report.speed, t - report.t_sent, route,
         stop_at_end=report.next_wp is None,
@@ -80,7 +75,7 @@ def is_retask(report: StatusReport, known: tuple[Point2, ...]) -> bool:
 
     Args:
         report: The new report.
-        known: The waypoints of the plan being followed (:func:`plan_of` of the last report).
+        known: The waypoints of the plan being followed (the last report's ``plan``).
 
     Returns:
         True for a new plan.

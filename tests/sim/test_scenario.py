@@ -235,7 +235,7 @@ def test_a_negative_max_speed_is_refused_with_the_table_path(tmp_path: Path) -> 
 def test_an_unknown_role_lists_the_choices(tmp_path: Path) -> None:
     message = refused(tmp_path, edited('role = "leader"', 'role = "pilot"'))
     assert "vehicle[0].role='pilot'" in message
-    assert "choose one of 'leader', 'test-points', 'idle'" in message
+    assert "choose one of 'leader', 'test-points', 'ftl', 'idle'" in message
 
 
 def test_duplicate_vehicle_names_are_refused(tmp_path: Path) -> None:
