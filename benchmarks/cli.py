@@ -7,7 +7,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from benchmarks import estimators_bench, ftl_bench, kernels_bench, sim_bench, thesis_study
+from benchmarks import estimators_bench, ftl_bench, kernels_bench, plaza_bench, sim_bench, thesis_study
 from coopnav.errors import ConfigError
 
 #: Benchmark name -> runner(out_dir) returning an exit code.
@@ -16,6 +16,7 @@ BENCHMARKS: dict[str, Callable[[Path], int]] = {
     "sim": sim_bench.run,
     "estimators": estimators_bench.run,
     "kernels": kernels_bench.run,
+    "plaza": plaza_bench.run,
     "ftl": ftl_bench.run,
 }
 

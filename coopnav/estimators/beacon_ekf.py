@@ -1,0 +1,298 @@
+"""An EKF of one vehicle's pose from its DR and ranges to fixed beacons at known positions.
+
+The state is the vehicle's ``(north, east, heading)``, optionally followed by a
+range bias per beacon and a common range scale error. The prediction is the DR
+increment in the body frame between the last state time and the next (a range
+time or a DR sample), with the same distance-growing noise as the factor
+graphs' odometry (:func:`~coopnav.estimators.graph_parts.odometry_noise`). Each
+range updates it through the shared range model
+(:func:`~coopnav.estimators.fleet_parts.range_residual`), after a chi-square
+gate on its normalised innovation like :mod:`coopnav.estimators.ekf`'s. The
+filter is causal: a range waits until the DR covers its time, and is used at
+that time; its estimate is recorded at every DR sample.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+from filterpy.kalman import ExtendedKalmanFilter
+
+from coopnav import validate
+from coopnav.errors import ConfigError, EstimatorError
+from coopnav.estimators.ekf import HxFunction, chi2_1_quantile
+from coopnav.estimators.fleet_parts import Trajectory, range_residual
+from coopnav.estimators.graph_parts import FactorGraphConfig, odometry_noise, pose_of
+from coopnav.estimators.track import DrPose, DrTrack
+from coopnav.frames import FloatArray, wrap_angle
+from coopnav.messages import Message, NavSample, RangeMeasurement
+from coopnav.models import horizontal_range
+
+_LOG = logging.getLogger(__name__)
+_POSE_DIM = 3
+_BEACON_DIMS = (2, 3)
+
+
+@dataclass(frozen=True, slots=True)
+class BeaconEkfConfig:
+    """Settings of the fixed-beacon EKF.
+
+    Attributes:
+        beacons: Name -> ``(north, east)`` or ``(north, east, depth)`` (m).
+        vehicle: The vehicle to track (``None``: the first one whose DR arrives).
+        origin_sigma_m: One-sigma of the start position.
+        origin_heading_sigma_deg: One-sigma of the start heading (the compass bias).
+        along_sigma_frac: DR error along track per metre.
+        cross_sigma_frac: DR error across track per metre.
+        heading_walk_deg_per_sqrt_h: Random walk of the heading error.
+        range_sigma_m: Range sigma (``None``: each range's own).
+        range_bias: Estimate a range bias per beacon.
+        range_bias_sigma_m: Its zero-mean prior one-sigma.
+        range_scale: Estimate a range scale error common to all beacons.
+        range_scale_sigma: Its zero-mean prior one-sigma.
+        gate_probability: Chi-square(1) gate; ``1.0`` disables it.
+        gate_warmup: Ranges used ungated first (the prior is still wide).
+    """
+
+    beacons: Mapping[str, tuple[float, ...]] = field(default_factory=dict)
+    vehicle: str | None = None
+    origin_sigma_m: float = 1.0
+    origin_heading_sigma_deg: float = 3.0
+    along_sigma_frac: float = 0.002
+    cross_sigma_frac: float = 0.001
+    heading_walk_deg_per_sqrt_h: float = 0.5
+    range_sigma_m: float | None = None
+    range_bias: bool = False
+    range_bias_sigma_m: float = 5.0
+    range_scale: bool = False
+    range_scale_sigma: float = 0.1
+    gate_probability: float = 0.999
+    gate_warmup: int = 10
+
+    def __post_init__(self) -> None:
+        if not self.beacons:
+            raise ConfigError("beacons={}: give at least one beacon's known position")
+        for name, where in self.beacons.items():
+            if len(where) not in _BEACON_DIMS:
+                raise ConfigError(f"beacons[{name!r}]={where!r}: give (north, east) or (north, east, depth)")
+            for v in where:
+                validate.finite(f"beacons[{name!r}]", v, "m")
+        validate.positive("origin_sigma_m", self.origin_sigma_m, "m")
+        validate.in_range("origin_heading_sigma_deg", self.origin_heading_sigma_deg, 1e-6, 360.0, "deg")
+        validate.positive("along_sigma_frac", self.along_sigma_frac)
+        validate.positive("cross_sigma_frac", self.cross_sigma_frac)
+        validate.non_negative("heading_walk_deg_per_sqrt_h", self.heading_walk_deg_per_sqrt_h, "deg/sqrt(h)")
+        if self.range_sigma_m is not None:
+            validate.positive("range_sigma_m", self.range_sigma_m, "m")
+        validate.positive("range_bias_sigma_m", self.range_bias_sigma_m, "m")
+        validate.in_range("range_scale_sigma", self.range_scale_sigma, 1e-9, 0.5)
+        validate.in_range("gate_probability", self.gate_probability, 0.0, 1.0)
+        if self.gate_probability <= 0.0:
+            raise ConfigError(f"gate_probability={self.gate_probability!r} must be > 0 (1.0 disables the gate)")
+        validate.int_at_least("gate_warmup", self.gate_warmup, 0)
+
+
+class BeaconEkf:
+    """The fixed-beacon EKF (see the module docstring).
+
+    Attributes:
+        config: Its settings.
+        track: The vehicle's DR track.
+        accepted: Ranges used.
+        rejected: Ranges the gate rejected.
+        early_ranges: Ranges before the first DR sample (dropped).
+        ignored: Messages not used, by kind.
+    """
+
+    def __init__(self, config: BeaconEkfConfig) -> None:
+        """Wait for the first DR sample.
+
+        Args:
+            config: Settings.
+        """
+        self.config = config
+        self._names = sorted(config.beacons)
+        self._slot = {b: _POSE_DIM + i for i, b in enumerate(self._names)} if config.range_bias else {}
+        self._scale_slot = _POSE_DIM + len(self._slot) if config.range_scale else None
+        self._dim = _POSE_DIM + len(self._slot) + int(config.range_scale)
+        self._odometry = FactorGraphConfig(
+            along_sigma_frac=config.along_sigma_frac, cross_sigma_frac=config.cross_sigma_frac,
+            heading_walk_deg_per_sqrt_h=config.heading_walk_deg_per_sqrt_h,
+        )  # fmt: skip
+        self._ekf = ExtendedKalmanFilter(dim_x=self._dim, dim_z=1)
+        self._gate = chi2_1_quantile(config.gate_probability)
+        self.vehicle = config.vehicle
+        self.track: DrTrack | None = None
+        self._at: DrPose | None = None  # the DR pose at the state's time
+        self._pending: list[RangeMeasurement] = []
+        self._history: list[tuple[float, float, float, float]] = []
+        self.accepted = self.rejected = self.early_ranges = 0
+        self.ignored: dict[str, int] = {}
+
+    @property
+    def state(self) -> FloatArray:
+        """A copy of the state."""
+        return np.array(self._ekf.x, dtype=np.float64)
+
+    @property
+    def covariance(self) -> FloatArray:
+        """A copy of the state covariance."""
+        return np.array(self._ekf.P, dtype=np.float64)
+
+    def _ignore(self, kind: str) -> None:
+        self.ignored[kind] = self.ignored.get(kind, 0) + 1
+
+    def add(self, msg: Message) -> None:
+        """Take one message (the vehicle's DR and its ranges to beacons; others are counted).
+
+        Args:
+            msg: Any record.
+        """
+        if isinstance(msg, NavSample):
+            if self.vehicle is None:
+                self.vehicle = msg.vehicle
+            if msg.vehicle != self.vehicle:
+                self._ignore("NavSample (other vehicle)")
+                return
+            self._add_pose(DrPose(msg.t, msg.north, msg.east, msg.heading, msg.speed, msg.depth))
+        elif isinstance(msg, RangeMeasurement) and self._beacon_of(msg) is not None:
+            if self.track is None or msg.t < self.track.origin.t:
+                self.early_ranges += 1
+                return
+            self._pending.append(msg)
+            self._drain(self.track.last_t)
+        else:
+            self._ignore(type(msg).__name__)
+
+    def _beacon_of(self, rng: RangeMeasurement) -> str | None:
+        for end, other in ((rng.src, rng.dst), (rng.dst, rng.src)):
+            if other in self.config.beacons and (self.vehicle is None or end == self.vehicle):
+                return other
+        return None
+
+    def _add_pose(self, pose: DrPose) -> None:
+        if self.track is None:
+            self.track = DrTrack(self.vehicle or "vehicle")
+            self.track.add(pose)
+            self._start(pose)
+        else:
+            self.track.add(pose)
+        self._drain(pose.t)
+        self._predict_to(pose.t)
+        x = self._ekf.x
+        self._history.append((pose.t, float(x[0]), float(x[1]), float(x[2])))
+
+    def _start(self, pose: DrPose) -> None:
+        cfg = self.config
+        self._ekf.x = np.zeros(self._dim)
+        self._ekf.x[:_POSE_DIM] = (pose.north, pose.east, pose.heading)
+        sigmas = [cfg.origin_sigma_m, cfg.origin_sigma_m, math.radians(cfg.origin_heading_sigma_deg)]
+        sigmas += [cfg.range_bias_sigma_m] * len(self._slot) + [cfg.range_scale_sigma] * int(cfg.range_scale)
+        self._ekf.P = np.diag(np.square(sigmas))
+        self._at = pose
+
+    def _drain(self, until: float) -> None:
+        """Use every pending range the DR covers, in time order."""
+        self._pending.sort(key=lambda r: r.t)
+        while self._pending and self._pending[0].t <= until:
+            self._update(self._pending.pop(0))
+
+    def _predict_to(self, t: float) -> None:
+        """Move the state along the DR increment from its time to ``t`` (nothing if not later)."""
+        assert self.track is not None
+        assert self._at is not None
+        if t <= self._at.t:
+            return
+        dr = self.track.at(t)
+        inc = pose_of(self._at).between(pose_of(dr))
+        x = self._ekf.x
+        c, s = math.cos(x[2]), math.sin(x[2])
+        dx, dy = inc.x(), inc.y()
+        f = np.eye(self._dim)
+        f[0, 2], f[1, 2] = -s * dx - c * dy, c * dx - s * dy
+        g = np.zeros((self._dim, _POSE_DIM))
+        g[:2, :2] = [[c, -s], [s, c]]
+        g[2, 2] = 1.0
+        sigmas = np.asarray(odometry_noise(self._odometry, self.track, self._at.t, t).sigmas())
+        x = x.copy()
+        x[0] += c * dx - s * dy
+        x[1] += s * dx + c * dy
+        x[2] += inc.theta()
+        self._ekf.x = x
+        self._ekf.P = f @ self._ekf.P @ f.T + g @ np.diag(sigmas**2) @ g.T
+        self._at = dr
+
+    def measurement_model(self, beacon: str) -> tuple[HxFunction, HxFunction]:
+        """The predicted horizontal range to a beacon ``h(x)`` (shape ``(1,)``) and its Jacobian ``(1, n)``.
+
+        Args:
+            beacon: The beacon.
+
+        Returns:
+            ``(hx, jacobian)``, exactly what filterpy's update is given.
+        """
+        where = np.asarray(self.config.beacons[beacon][:2], dtype=np.float64)
+        slot, scale_slot = self._slot.get(beacon), self._scale_slot
+
+        def parts(x: FloatArray) -> tuple[float, FloatArray, float]:
+            bias = float(x[slot]) if slot is not None else 0.0
+            scale = float(x[scale_slot]) if scale_slot is not None else 0.0
+            pred, d_a, _, r = range_residual(x[:2], where, 0.0, bias, scale)
+            return pred, d_a, r
+
+        def hx(x: FloatArray) -> FloatArray:
+            return np.array([parts(x)[0]])
+
+        def jacobian(x: FloatArray) -> FloatArray:
+            _, d_a, r = parts(x)
+            h = np.zeros((1, self._dim))
+            h[0, :2] = d_a
+            if slot is not None:
+                h[0, slot] = 1.0
+            if scale_slot is not None:
+                h[0, scale_slot] = r
+            return h
+
+        return hx, jacobian
+
+    def _update(self, rng: RangeMeasurement) -> None:
+        assert self.track is not None
+        self._predict_to(rng.t)
+        beacon = self._beacon_of(rng)
+        assert beacon is not None
+        where = self.config.beacons[beacon]
+        dz = self.track.at(rng.t).depth - (where[2] if len(where) > _BEACON_DIMS[0] else 0.0)
+        z = float(horizontal_range(rng.range_m, dz).range_m)
+        sigma = self.config.range_sigma_m if self.config.range_sigma_m is not None else rng.sigma_m
+        hx, jacobian = self.measurement_model(beacon)
+        h = jacobian(self._ekf.x)
+        innovation = z - float(hx(self._ekf.x)[0])
+        s = float((h @ self._ekf.P @ h.T)[0, 0]) + sigma**2
+        if self.accepted + self.rejected >= self.config.gate_warmup and innovation**2 / s > self._gate:
+            self.rejected += 1
+            return
+        self._ekf.update(np.array([z]), jacobian, hx, R=sigma**2)
+        self.accepted += 1
+
+    def trajectory(self) -> Trajectory:
+        """The filtered pose at every DR sample so far.
+
+        Raises:
+            EstimatorError: If no DR has arrived.
+        """
+        if not self._history:
+            raise EstimatorError("no DR yet: the EKF starts at the vehicle's first DR sample")
+        h = np.array(self._history)
+        return Trajectory(self.vehicle or "", h[:, 0], h[:, 1], h[:, 2], wrap_angle(h[:, 3]))
+
+    def biases_m(self) -> dict[str, float]:
+        """The estimated range bias per beacon (empty without ``range_bias``)."""
+        return {b: float(self._ekf.x[i]) for b, i in self._slot.items()}
+
+    def range_scale(self) -> float | None:
+        """The estimated range scale error (``None`` without ``range_scale``)."""
+        return None if self._scale_slot is None else float(self._ekf.x[self._scale_slot])
