@@ -7,6 +7,11 @@ sorted by time; ties keep bag order, except in ROS1 bags coopnav wrote, where
 ``Header.seq`` restores the writer's order. Nothing is dropped silently: out of
 order stamps, rejected messages and ignored topics are counted in the
 :class:`~coopnav.io.bags.log.ReadReport` and logged as warnings.
+
+A bag rosbags cannot open or decode, or one that yields fewer messages on a
+mapped topic than its index lists (an MCAP chunk that no longer parses), is a
+:class:`~coopnav.io.bags.bagfile.BagError`; a bit flip inside one message's
+payload goes unnoticed, as rosbags checks no CRCs.
 """
 
 from __future__ import annotations

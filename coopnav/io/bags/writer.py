@@ -2,20 +2,15 @@
 
 Layout of a bag coopnav writes (NED throughout, every stamp = the bag time):
 
-==============================  ===================================  ==============================
-topic                           type                                 records
-==============================  ===================================  ==============================
-``/coopnav/<vehicle>/dr``       ``nav_msgs/msg/Odometry``            ``NavSample`` (``odom_ned``)
-``/coopnav/<vehicle>/truth``    ``nav_msgs/msg/Odometry``            ``GroundTruth`` (``map_ned``)
-``/coopnav/ranges``             ``ros_acomms_msgs/msg/AcousticRange`` ``RangeMeasurement``
-``/coopnav/status``             ``coopnav_msgs/msg/StatusReport``    ``StatusReport``
-``/coopnav/status_request``     ``coopnav_msgs/msg/StatusRequest``   ``StatusRequest``
-``/coopnav/comms``              ``coopnav_msgs/msg/CommsEvent``      ``CommsEvent``
-``/coopnav/waypoints``          ``coopnav_msgs/msg/WaypointCommand`` ``WaypointCommand``
-``/coopnav/estimate``           ``coopnav_msgs/msg/RelativeEstimate`` ``RelativeEstimate``
-``/coopnav/metadata``           ``std_msgs/msg/String``              the metadata, as JSON
-``/coopnav/topic_map``          ``std_msgs/msg/String``              this table, as a topic map
-==============================  ===================================  ==============================
+* ``/coopnav/<vehicle>/dr``: ``nav_msgs/msg/Odometry``, ``NavSample`` (frame ``odom_ned``);
+* ``/coopnav/<vehicle>/truth``: ``nav_msgs/msg/Odometry``, ``GroundTruth`` (frame ``map_ned``);
+* ``/coopnav/ranges``: ``ros_acomms_msgs/msg/AcousticRange``, ``RangeMeasurement``;
+* ``/coopnav/status``, ``/coopnav/status_request``, ``/coopnav/comms``,
+  ``/coopnav/waypoints``, ``/coopnav/estimate``: the ``coopnav_msgs`` types of
+  ``StatusReport``, ``StatusRequest``, ``CommsEvent``, ``WaypointCommand``,
+  ``RelativeEstimate``;
+* ``/coopnav/metadata``: ``std_msgs/msg/String``, the metadata as JSON;
+* ``/coopnav/topic_map``: ``std_msgs/msg/String``, this layout as a topic map.
 
 Modem ids are given in order of first appearance from 1. Ranges whose noise
 differs from the first range's go to ``/coopnav/ranges_2``, ... (the noise is
