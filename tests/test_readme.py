@@ -16,6 +16,8 @@ def test_readme_python_blocks_run(capsys: pytest.CaptureFixture[str]) -> None:
     for block in blocks:
         exec(compile(block, str(README), "exec"), {})
     out = capsys.readouterr().out
-    # Two lines from the corrections, three from the estimators: all finite numbers.
-    assert len(out.strip().splitlines()) == 5
+    # Two lines from the corrections, three from the estimators, one from the planner.
+    lines = out.strip().splitlines()
+    assert len(lines) == 6
+    assert lines[-1] == "follow (192.0, 0.0) 1.61 False"
     assert "nan" not in out
