@@ -13,11 +13,13 @@ from hypothesis import strategies as st
 from coopnav.errors import ConfigError, MessageError
 from coopnav.frames import unit_vector
 from coopnav.messages import Point2, RelativeEstimate, StatusReport
-from coopnav.planner import (
+from coopnav.planner.carrot import (
     FtlConfig,
     carrot_waypoint,
     clamp_speed,
     fv_speed,
+    gap_limited_speed,
+    largest_sigma,
     offset_distance,
     plan,
     safe_waypoint,
@@ -56,6 +58,10 @@ def test_defaults_are_the_thesis_values() -> None:
         ({"fv_min_speed_mps": -1.0}, r"fv_min_speed_mps=-1\.0 m/s must be >= 0"),
         ({"fv_max_speed_mps": 0.0}, r"fv_max_speed_mps=0\.0 m/s must be > 0"),
         ({"safety_margin_m": -0.5}, r"safety_margin_m=-0\.5 m must be >= 0"),
+        ({"offset_sigmas": -1.0}, r"offset_sigmas=-1\.0 must be >= 0"),
+        ({"offset_sigmas": math.inf}, r"offset_sigmas=inf is not a finite number"),
+        ({"gap_gain_per_s": -0.1}, r"gap_gain_per_s=-0\.1 1/s must be >= 0"),
+        ({"gap_gain_per_s": math.nan}, r"gap_gain_per_s=nan 1/s is not a finite number"),
     ],
 )
 def test_config_rejects_bad_fields_by_name(changes: dict[str, float], pattern: str) -> None:
@@ -273,11 +279,17 @@ def test_plan_without_current_waypoint_puts_carrot_astern_of_lv() -> None:
 def test_plan_lv_reported_on_top_of_fv_stays_clear() -> None:
     # An adversarial report: the LV sits on the FV and its waypoint is on itself.
     report = dataclasses.replace(REPORT, north=-40.0, east=0.0, speed=0.0, current_wp=(-40.0, 0.0))
-    cfg = FtlConfig(safety_margin_m=1.0)
-    cmd = plan(cfg, report, None, (-40.0, 0.0), 0.0, 0.0, t=10.0)
-    assert dist(cmd.waypoint, cmd.lv_estimate) >= cfg.clearance_m - TOL
-    assert all(math.isfinite(v) for v in (*cmd.waypoint, cmd.speed))
-    assert cmd.speed == 2.0  # the LV is at its waypoint and the FV is not at the carrot
+    for cfg in (FtlConfig(safety_margin_m=1.0), dataclasses.replace(CFG, safety_margin_m=1.0)):
+        cmd = plan(cfg, report, None, (-40.0, 0.0), 0.0, 0.0, t=10.0)
+        assert dist(cmd.waypoint, cmd.lv_estimate) >= cfg.clearance_m - TOL
+        assert cmd.waypoint == pytest.approx((-49.0, 0.0), abs=1e-12)  # pushed astern of the LV
+        assert all(math.isfinite(v) for v in (*cmd.waypoint, cmd.speed))
+    # Eq. 32 alone races the FV: the LV is at its waypoint and the FV is not at the carrot.
+    assert (
+        plan(dataclasses.replace(CFG, safety_margin_m=1.0), report, None, (-40.0, 0.0), 0.0, 0.0, t=10.0).speed == 2.0
+    )
+    # The gap limit (default gain): 9 m inside d_offset + margin of a stopped LV -> the minimum speed.
+    assert plan(FtlConfig(safety_margin_m=1.0), report, None, (-40.0, 0.0), 0.0, 0.0, t=10.0).speed == 1.0
 
 
 def test_plan_safety_moves_carrot_when_lv_is_past_its_waypoint() -> None:
@@ -294,3 +306,97 @@ def test_plan_safety_moves_carrot_when_lv_is_past_its_waypoint() -> None:
 def test_plan_rejects_time_before_report() -> None:
     with pytest.raises(MessageError, match=r"t=9\.0 precedes StatusReport.t_sent=10\.0"):
         plan(CFG, REPORT, None, (0.0, 0.0), 0.0, 0.0, t=9.0)
+
+
+def test_plan_gap_limit_caps_eq_32_near_the_lv() -> None:
+    # A short leg: the LV is 10 m from its waypoint, the FV 12 m astern of the LV. Eq. 32 wants
+    # 14 m x 1.5 / 10 m = 2.1 m/s (2 after the clamp); the gap limit 1.5 + 0.1 x (12 - 8) = 1.9.
+    report = dataclasses.replace(REPORT, current_wp=(10.0, 0.0))
+    assert plan(CFG, report, None, (-12.0, 0.0), 0.0, 0.0, t=10.0).speed == 2.0
+    limited = plan(FtlConfig(), report, None, (-12.0, 0.0), 0.0, 0.0, t=10.0)
+    assert limited.speed == pytest.approx(1.9, abs=1e-12)
+    assert limited.carrot == pytest.approx((2.0, 0.0), abs=1e-12)  # the geometry is unchanged
+
+
+def test_plan_adds_offset_sigmas_of_the_correction() -> None:
+    cfg = dataclasses.replace(CFG, offset_sigmas=3.0)
+    correction = dataclasses.replace(CORRECTION, covariance=(4.0, 0.0, 0.0, 1.0))  # largest sigma 2 m
+    cmd = plan(cfg, REPORT, correction, (-40.0, 0.0), 1000.0, 500.0, t=14.0)
+    assert cmd.d_offset_m == pytest.approx(53.0 + 3.0 * 2.0, abs=1e-12)
+    assert cmd.carrot == pytest.approx((304.0 - 59.0, -3.0), abs=1e-12)
+    # No correction: no covariance to add. offset_sigmas = 0: Eq. 27 alone.
+    assert plan(cfg, REPORT, None, (-40.0, 0.0), 1000.0, 500.0, t=14.0).d_offset_m == pytest.approx(53.0)
+    assert plan(CFG, REPORT, correction, (-40.0, 0.0), 1000.0, 500.0, t=14.0).d_offset_m == pytest.approx(53.0)
+
+
+# --- largest_sigma and the gap limit ------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("covariance", "expected"),
+    [
+        ((4.0, 0.0, 0.0, 1.0), 2.0),
+        ((1.0, 0.0, 0.0, 9.0), 3.0),
+        ((2.0, 1.0, 1.0, 2.0), math.sqrt(3.0)),
+        ((0.0, 0.0, 0.0, 0.0), 0.0),
+    ],
+)
+def test_largest_sigma_explicit(covariance: tuple[float, float, float, float], expected: float) -> None:
+    assert largest_sigma(covariance) == pytest.approx(expected, abs=1e-12)
+
+
+def test_largest_sigma_matches_numpy_on_random_spd_matrices() -> None:
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        a = rng.normal(scale=rng.uniform(0.01, 50.0), size=(2, 2))
+        cov = a @ a.T + 1e-6 * np.eye(2)
+        expected = math.sqrt(float(np.linalg.eigvalsh(cov).max()))
+        got = largest_sigma((float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 0]), float(cov[1, 1])))
+        assert got == pytest.approx(expected, rel=1e-9)
+
+
+GAP = FtlConfig()  # gap_gain_per_s = 0.1, d_min 8 m, speeds 1-2 m/s
+
+
+@pytest.mark.parametrize(
+    ("distance_m", "expected"),
+    [
+        (100.0, 1.7),  # far: Eq. 32's 1.7 m/s is kept
+        (10.0, 1.7),  # 1.5 + 0.1 x 2 = 1.7: just binding
+        (9.0, 1.6),  # 1.5 + 0.1 x 1
+        (5.0, 1.2),  # inside d_offset: slower than the LV, the gap opens
+        (0.0, 1.0),  # 1.5 - 0.8 = 0.7, clamped to the minimum
+    ],
+)
+def test_gap_limited_speed(distance_m: float, expected: float) -> None:
+    speed = gap_limited_speed(GAP, 1.7, (0.0, 0.0), (0.0, distance_m), 1.5, 8.0)
+    assert speed == pytest.approx(expected, abs=1e-12)
+
+
+def test_gap_limited_speed_counts_the_safety_margin_and_clamps() -> None:
+    cfg = FtlConfig(safety_margin_m=2.0)
+    # 12 m from the LV with d_offset 8 m and a 2 m margin: 1.5 + 0.1 x 2 = 1.7.
+    assert gap_limited_speed(cfg, 2.0, (0.0, 0.0), (12.0, 0.0), 1.5, 8.0) == pytest.approx(1.7, abs=1e-12)
+    assert gap_limited_speed(cfg, 5.0, (0.0, 0.0), (500.0, 0.0), 1.5, 8.0) == 2.0  # clamped to the maximum
+    assert gap_limited_speed(cfg, 0.1, (0.0, 0.0), (500.0, 0.0), 1.5, 8.0) == 1.0  # and to the minimum
+    # Gain 0: Eq. 32 alone, clamped.
+    assert gap_limited_speed(CFG, 1.7, (0.0, 0.0), (0.0, 0.0), 1.5, 8.0) == 1.7
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    speed=st.floats(min_value=0.0, max_value=5.0),
+    distance=st.floats(min_value=0.0, max_value=500.0),
+    lv_speed=st.floats(min_value=0.0, max_value=3.0),
+    d_offset=st.floats(min_value=8.0, max_value=100.0),
+    gain=st.floats(min_value=0.0, max_value=1.0),
+)
+def test_gap_limit_never_exceeds_eq_32_and_stays_in_limits(
+    speed: float, distance: float, lv_speed: float, d_offset: float, gain: float
+) -> None:
+    cfg = FtlConfig(gap_gain_per_s=gain)
+    got = gap_limited_speed(cfg, speed, (0.0, 0.0), (distance, 0.0), lv_speed, d_offset)
+    assert cfg.fv_min_speed_mps <= got <= cfg.fv_max_speed_mps
+    assert got <= clamp_speed(cfg, speed) + TOL
+    if gain > 0.0 and distance < d_offset:  # inside d_offset: slower than the LV unless at the floor
+        assert got <= max(lv_speed, cfg.fv_min_speed_mps) + TOL

@@ -1,0 +1,116 @@
+"""benchmarks.ftl_bench: the runs, one short flight's statistics and the written results."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from benchmarks import ftl_bench
+from sim.scenario import SCENARIOS_DIR, load_scenario
+
+STAT_KEYS = {"mean_m", "sd_m", "min_m", "max_m", "collisions", "messages_per_hour"}
+
+
+def test_cases_names_and_shortened_drift_runs() -> None:
+    runs = ftl_bench.cases(duration_s=300.0, seeds=(1, 2))
+    drift = [f"drift-{est}/{seed}" for est in ftl_bench.ESTIMATORS for seed in (1, 2)]
+    assert list(runs) == ["perfect-comms", "dead-zone-60s", "dead-zone-60s-loiter", *drift]
+    assert {runs[n].simulation.duration_s for n in drift} == {300.0}
+    assert runs["perfect-comms"].simulation.duration_s == 1800.0  # the thesis runs are not shortened
+    assert [runs[f"drift-ekf/{s}"].simulation.seed for s in (1, 2)] == [1, 2]
+    ftl = {n: next(v.ftl for v in runs[n].vehicle if v.ftl is not None) for n in runs}
+    assert [ftl[f"drift-{est}/1"].estimator for est in ftl_bench.ESTIMATORS] == list(ftl_bench.ESTIMATORS)
+    assert ftl["drift-closed-form/1"].follower.test_points == ((-40.0, 30.0), (-40.0, -30.0))
+    assert ftl["drift-ekf/1"].follower.test_points == ()
+    assert (ftl["dead-zone-60s-loiter"].follower.max_prediction_s, ftl["dead-zone-60s"].follower.max_prediction_s) == (
+        0.0,
+        180.0,
+    )
+
+
+def test_with_ftl_changes_only_the_ftl_vehicle() -> None:
+    base = load_scenario(SCENARIOS_DIR / "ftl-drift.toml")
+    changed = ftl_bench._with_ftl(base, estimator="ekf", follower={"status_timeout_s": 30.0})
+    (lv0, fv0), (lv1, fv1) = base.vehicle, changed.vehicle
+    assert lv1 == lv0
+    assert (changed.simulation, changed.modem, changed.name) == (base.simulation, base.modem, base.name)
+    assert fv0.ftl is not None
+    assert fv1.ftl is not None
+    assert (fv1.ftl.estimator, fv1.ftl.follower.status_timeout_s) == ("ekf", 30.0)
+    assert fv1.ftl.follower.ftl == fv0.ftl.follower.ftl
+    assert fv1.ftl.follower.range_check_period_s == fv0.ftl.follower.range_check_period_s == 30.0
+    assert (fv1.name, fv1.start, fv1.nav_error, fv1.dynamics) == (fv0.name, fv0.start, fv0.nav_error, fv0.dynamics)
+
+
+def test_fly_a_short_run_gives_the_statistics() -> None:
+    scenario = load_scenario(SCENARIOS_DIR / "thesis-raster.toml").with_overrides(duration_s=300.0)
+    flight = ftl_bench.fly(scenario)
+    assert len(flight.separation_m) == 301
+    assert flight.d_min_m == 8.0
+    assert flight.hours == pytest.approx(300.0 / 3600.0)
+    stats = ftl_bench.statistics([flight])
+    assert set(stats) >= STAT_KEYS
+    assert stats["collisions"] == 0
+    assert stats["min_m"] >= 8.0
+    assert stats["min_m"] <= stats["mean_m"] <= stats["max_m"]
+    assert stats["messages_per_hour"] == pytest.approx(flight.messages / flight.hours)
+    assert stats["seeds"] == 1
+    assert set(flight.series) == {"t", "sep", "err", "lv_n", "lv_e", "fv_n", "fv_e"}
+    assert flight.series["t"][:3] == [0.0, 5.0, 10.0]
+
+
+def test_a_short_drift_run_reports_its_relative_error() -> None:
+    runs = ftl_bench.cases(duration_s=120.0, seeds=(1,))
+    stats = ftl_bench.statistics([ftl_bench.fly(runs["drift-factor-graph/1"])])
+    assert set(stats) >= STAT_KEYS | {"max_relative_error_m", "mean_relative_error_m"}
+    assert 0.0 <= stats["mean_relative_error_m"] <= stats["max_relative_error_m"] < 20.0
+
+
+def test_statistics_pool_seeds_and_count_collision_episodes() -> None:
+    def flight(sep: list[float], messages: int) -> ftl_bench.Flight:
+        return ftl_bench.Flight(
+            separation_m=np.array(sep), relative_error_m=np.array([math.nan, 1.0, 3.0]), messages=messages,
+            hours=0.5, status_requests=2, range_requests=3, procedures=1, d_min_m=8.0, wall_s=0.1, series={},
+        )  # fmt: skip
+
+    # Below d_min / 2 = 4 m: one episode in the first flight (two samples), two in the second.
+    stats = ftl_bench.statistics([flight([10.0, 3.0, 3.5, 9.0], 30), flight([2.0, 9.0, 1.0, 12.0], 60)])
+    assert stats["collisions"] == 3
+    assert (stats["min_m"], stats["max_m"]) == (1.0, 12.0)
+    assert stats["mean_m"] == pytest.approx(49.5 / 8.0)
+    assert stats["messages_per_hour"] == pytest.approx(90.0)
+    assert (stats["status_requests"], stats["range_requests"], stats["procedures"], stats["seeds"]) == (4, 6, 2, 2)
+    assert (stats["max_relative_error_m"], stats["mean_relative_error_m"]) == (3.0, 2.0)
+
+
+def fake_runs() -> dict[str, dict[str, Any]]:
+    names = ["perfect-comms", "dead-zone-60s", "dead-zone-60s-loiter", *(f"drift-{e}" for e in ftl_bench.ESTIMATORS)]
+    series = {"t": [0.0, 5.0, 10.0], "sep": [20.0, 15.0, 12.0], "err": [1.0, 2.0, 1.5], "lv_n": [0.0, 7.5, 15.0],
+              "lv_e": [0.0, 0.0, 0.0], "fv_n": [-20.0, -7.5, 3.0], "fv_e": [0.0, 0.0, 0.0]}  # fmt: skip
+    runs: dict[str, dict[str, Any]] = {}
+    for i, name in enumerate(names):
+        stats: dict[str, Any] = {"mean_m": 15.0 + i, "sd_m": 3.0, "min_m": 12.0, "max_m": 20.0, "collisions": 0,
+                                 "messages_per_hour": 100.0}  # fmt: skip
+        if name.startswith("drift-"):
+            stats["max_relative_error_m"] = 2.0
+        runs[name] = {"stats": stats, "series": series}
+    return runs
+
+
+def test_write_produces_the_four_files(tmp_path: Path) -> None:
+    out = tmp_path / "results"
+    runs = fake_runs()
+    ftl_bench.write(runs, out)
+    assert sorted(p.name for p in out.iterdir()) == ["ftl.json", "ftl.md", "ftl.png", "ftl_series.json"]
+    assert json.loads((out / "ftl.json").read_text()) == {n: r["stats"] for n, r in runs.items()}
+    assert json.loads((out / "ftl_series.json").read_text())["perfect-comms"]["sep"] == [20.0, 15.0, 12.0]
+    md = (out / "ftl.md").read_text()
+    assert md.startswith("# Follow-the-leader in closed loop")
+    assert "17.7 / 3.8 / 8.3 / 22.8" in md  # the thesis's perfect-comms numbers in the table
+    assert "drift-factor-graph" in md
+    assert (out / "ftl.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -1,0 +1,150 @@
+"""The closed-loop FTL follower in the simulator: separation, states, messages, the onboard estimators."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+import tomllib
+from collections import Counter
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pytest
+
+from coopnav.errors import ConfigError
+from coopnav.messages import CommsEvent, Message
+from sim.engine import Simulation
+from sim.ftl_behaviour import EstimatorChoice, FtlFollowerBehaviour, FtlFollowerConfig
+from sim.scenario import SCENARIOS_DIR, Scenario, load_scenario, scenario_from_mapping
+
+
+@dataclass(frozen=True, slots=True)
+class Flown:
+    separation_m: np.ndarray[Any, np.dtype[np.float64]]
+    error_m: np.ndarray[Any, np.dtype[np.float64]]
+    states: Counter[str]
+    sent: int
+    behaviour: FtlFollowerBehaviour
+
+
+def fly(scenario: Scenario) -> Flown:
+    """Fly a scenario, sampling the true separation, the FV's LV-estimate error and its state every log tick."""
+    sim = Simulation(scenario)
+    lv = next(v for v in sim.vehicles if v.cfg.role == "leader")
+    fv = next(v for v in sim.vehicles if v.cfg.role == "ftl")
+    behaviour = fv.behaviour
+    assert isinstance(behaviour, FtlFollowerBehaviour)
+    sep: list[float] = []
+    err: list[float] = []
+    states: Counter[str] = Counter()
+    sent = 0
+
+    def sink(msg: Message) -> None:
+        nonlocal sent
+        if isinstance(msg, CommsEvent) and msg.kind == "sent":
+            sent += 1
+
+    def tick(_: Simulation) -> None:
+        rel = (lv.state.north - fv.state.north, lv.state.east - fv.state.east)
+        sep.append(math.hypot(*rel))
+        states[behaviour.state] += 1
+        est = behaviour.follower.lv_estimate
+        if est is not None:
+            err.append(math.hypot(est[0] - fv.dr.north - rel[0], est[1] - fv.dr.east - rel[1]))
+
+    sim.run(sink, on_log_tick=tick)
+    return Flown(np.array(sep), np.array(err), states, sent, behaviour)
+
+
+def with_estimator(scenario: Scenario, estimator: EstimatorChoice) -> Scenario:
+    vehicles = tuple(
+        dataclasses.replace(v, ftl=dataclasses.replace(v.ftl, estimator=estimator)) if v.ftl is not None else v
+        for v in scenario.vehicle
+    )
+    return dataclasses.replace(scenario, vehicle=vehicles)
+
+
+def test_thesis_raster_closed_loop_keeps_clear_and_follows() -> None:
+    scenario = load_scenario(SCENARIOS_DIR / "thesis-raster.toml").with_overrides(duration_s=400.0)
+    run = fly(scenario)
+    assert run.behaviour.config.estimator == "none"
+    assert len(run.separation_m) == 401  # t = 0, 1, ..., 400
+    d_min = run.behaviour.config.follower.ftl.d_min_m
+    assert run.separation_m.min() >= d_min  # measured 11.7 m
+    assert float(run.separation_m.mean()) == pytest.approx(14.7, abs=2.0)
+    following = run.states["follow"] + run.states["complete_track"]
+    assert run.states["follow"] / 401 > 0.6
+    assert following / 401 > 0.9
+    assert run.states["loiter"] == 0
+    # Perfect comms: a handful of requests, the LV's unasked reports do the rest.
+    follower = run.behaviour.follower
+    assert 1 <= follower.status_requests <= 5  # measured 3
+    assert (follower.range_requests, follower.procedures) == (0, 0)
+    assert 5 <= run.sent <= 20  # measured 10 packets in 400 s
+    assert float(run.error_m.mean()) < 4.0  # only the prediction's error: no DR drift (measured 2.2 m)
+
+
+@pytest.fixture(scope="module")
+def drift_errors() -> dict[str, Flown]:
+    drift = load_scenario(SCENARIOS_DIR / "ftl-drift.toml").with_overrides(duration_s=600.0)
+    return {est: fly(with_estimator(drift, est)) for est in ("factor-graph", "ekf", "none")}
+
+
+@pytest.mark.parametrize(
+    ("estimator", "max_error_m", "mean_error_m"), [("factor-graph", 15.0, 6.0), ("ekf", 18.0, 6.0)]
+)
+def test_drift_onboard_estimator_keeps_the_lv_estimate_close(
+    drift_errors: dict[str, Flown], estimator: str, max_error_m: float, mean_error_m: float
+) -> None:
+    run = drift_errors[estimator]
+    # Measured on seed 1 over 600 s: factor graph 9.7 / 3.9 m, EKF 12.1 / 4.0 m (max / mean).
+    assert float(run.error_m.max()) < max_error_m
+    assert float(run.error_m.mean()) < mean_error_m
+    assert run.behaviour.follower.range_requests == 20  # one every 30 s
+    assert run.behaviour.correction is not None
+    assert run.separation_m.min() >= run.behaviour.config.follower.ftl.d_min_m
+
+
+def test_drift_without_an_estimator_is_worse(drift_errors: dict[str, Flown]) -> None:
+    none = float(drift_errors["none"].error_m.mean())  # measured 6.7 m
+    assert drift_errors["none"].behaviour.correction is None
+    for est in ("factor-graph", "ekf"):
+        assert none > 1.4 * float(drift_errors[est].error_m.mean())
+
+
+def raster_table() -> dict[str, Any]:
+    return tomllib.loads((SCENARIOS_DIR / "thesis-raster.toml").read_text())
+
+
+def test_scenario_ftl_table_is_read() -> None:
+    scenario = scenario_from_mapping(raster_table(), "thesis-raster.toml")
+    fv = scenario.vehicle[1]
+    assert fv.role == "ftl"
+    assert fv.ftl is not None
+    assert fv.ftl == FtlFollowerConfig(leader="lv", estimator="none", follower=fv.ftl.follower)
+    assert (fv.ftl.follower.ftl.safety_margin_m, fv.ftl.follower.ftl.lv_error_rate_percent_dt) == (7.2, 0.0)
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "match"),
+    [
+        ("speed", 2.0, r"x\.toml\.vehicle\[1\]\.ftl: unknown key 'speed'; allowed keys: estimator, follower, leader"),
+        ("leader", "auv9", r"x\.toml: vehicle 'fv' refers to unknown vehicle 'auv9'; known: \['fv', 'lv'\]"),
+        ("estimator", "kalman", r"ftl\.estimator='kalman': choose one of 'none', 'closed-form', 'ekf', 'factor-graph'"),
+        ("min_baseline_m", 0.0, r"ftl: min_baseline_m=0\.0 m must be > 0"),
+    ],
+)
+def test_scenario_ftl_errors(key: str, value: object, match: str) -> None:
+    data = copy.deepcopy(raster_table())
+    data["vehicle"][1]["ftl"][key] = value
+    with pytest.raises(ConfigError, match=match):
+        scenario_from_mapping(data, "x.toml")
+
+
+def test_scenario_ftl_follower_errors_name_the_key() -> None:
+    data = copy.deepcopy(raster_table())
+    data["vehicle"][1]["ftl"]["follower"] = {"status_timeout_s": -1.0}
+    with pytest.raises(ConfigError, match=r"vehicle\[1\]\.ftl\.follower: status_timeout_s=-1\.0 s must be > 0"):
+        scenario_from_mapping(data, "x.toml")
