@@ -32,6 +32,7 @@ unknowns stay in the window).
 from __future__ import annotations
 
 import logging
+import math
 from collections import Counter, deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -111,6 +112,7 @@ class FleetGraph:
         self._new_stamps: dict[int, float] = {}
         self._stamp_of: dict[int, float] = {}
         self._window: deque[tuple[float, int]] = deque()
+        self._latest = -math.inf  # the newest time stamped: the fixed-lag smoother's "now"
         self._retired: dict[int, Any] = {}  # fixed-lag: each marginalised node's last estimate
         self._since_update = 0
         self._updates = 0
@@ -210,6 +212,7 @@ class FleetGraph:
 
     # --- construction -----------------------------------------------------------------------
     def _stamp(self, key: int, t: float) -> None:
+        self._latest = max(self._latest, t)
         self._new_stamps[key] = t
         self._stamp_of[key] = t
         self._window.append((t, key))
@@ -330,7 +333,9 @@ class FleetGraph:
         if first and self.config.warmup_ranges:
             values = gtsam.LevenbergMarquardtOptimizer(self._new_graph, values, tight_lm()).optimize()
         if self.config.mode == "fixed-lag":
-            now = max(self._new_stamps.values(), default=0.0)
+            # "now" is the newest stamp ever, not of this update: a range between existing
+            # nodes brings no new stamp.
+            now = self._latest
             keep = [*self._static_keys.values(), *(k for c in self._chains.values() for k in (c.keys[0], c.keys[-1]))]
             for key in keep:
                 self._stamp(key, now)

@@ -1,0 +1,137 @@
+"""Tests for coopnav.estimators.beacon_ekf: convergence, range unknowns, Jacobians, gate, config.
+
+One vehicle circles among three beacons; its DR is the truth turned about the
+start by a compass bias and started 3 m off; ranges are the true ones plus
+seeded Gaussian noise (and a bias or scale where a test says).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from coopnav.errors import ConfigError, EstimatorError
+from coopnav.estimators.beacon_ekf import BeaconEkf, BeaconEkfConfig
+from coopnav.frames import FloatArray, rotate
+from coopnav.messages import Message, NavSample, RangeMeasurement
+
+BEACONS = {"a": (0.0, 0.0), "b": (100.0, 0.0), "c": (50.0, 90.0)}
+CENTRE, RADIUS, PERIOD_S = (50.0, 40.0), 30.0, 300.0
+DURATION_S = 600
+BIAS_DEG = 4.0
+START_OFFSET = (2.0, -2.0)
+NOISE_M = 0.2
+
+
+def scenario(
+    bias: dict[str, float] | None = None, scale: float = 0.0, outlier_at: float | None = None
+) -> tuple[list[Message], FloatArray]:
+    t = np.arange(0, DURATION_S + 1, 1.0)
+    w = 2.0 * math.pi / PERIOD_S
+    ring = np.stack([np.cos(w * t), np.sin(w * t)], axis=-1)
+    pos = np.array(CENTRE) + RADIUS * ring
+    vel = RADIUS * w * np.stack([-ring[:, 1], ring[:, 0]], axis=-1)
+    beta = math.radians(BIAS_DEG)
+    dr = pos[0] + np.array(START_OFFSET) + rotate(pos - pos[0], beta)
+    heading = np.arctan2(vel[:, 1], vel[:, 0]) + beta
+    msgs: list[Message] = [
+        NavSample(ti, "auv", p[0], p[1], 0.0, h, RADIUS * w)
+        for ti, p, h in zip(t.tolist(), dr.tolist(), heading.tolist(), strict=True)
+    ]
+    rng = np.random.default_rng(7)
+    for i, ti in enumerate(t.tolist()):
+        if ti == 0 or int(ti) % 3:
+            continue
+        name = "abc"[(i // 3) % 3]
+        true = float(np.linalg.norm(pos[i] - np.array(BEACONS[name])))
+        z = true * (1.0 + scale) + (bias or {}).get(name, 0.0) + NOISE_M * rng.standard_normal()
+        z += 50.0 if ti == outlier_at else 0.0
+        msgs.append(RangeMeasurement(ti + 0.5, "auv", name, z, NOISE_M))
+    msgs.sort(key=lambda m: m.t)  # type: ignore[union-attr]
+    return msgs, pos
+
+
+def run(msgs: list[Message], **kwargs: object) -> BeaconEkf:
+    cfg = BeaconEkfConfig(beacons=BEACONS, origin_sigma_m=5.0, origin_heading_sigma_deg=10.0, **kwargs)  # type: ignore[arg-type]
+    ekf = BeaconEkf(cfg)
+    for m in msgs:
+        ekf.add(m)
+    return ekf
+
+
+def final_error(ekf: BeaconEkf, pos: FloatArray) -> FloatArray:
+    track = ekf.trajectory()
+    return np.asarray(np.hypot(*(track.positions - pos).T), dtype=np.float64)
+
+
+def test_converges_from_a_wrong_start() -> None:
+    msgs, pos = scenario()
+    ekf = run(msgs)
+    err = final_error(ekf, pos)
+    assert err[0] == pytest.approx(math.hypot(*START_OFFSET))
+    assert float(np.sqrt(np.mean(err[-200:] ** 2))) < 0.5  # from 2.8 m off, 0.2 m range noise
+    assert ekf.accepted == 199  # the last range, at 600.5 s, waits for DR that never comes
+    assert ekf.rejected == 0
+    assert ekf.trajectory().t.size == DURATION_S + 1
+
+
+def test_range_bias_and_scale_recovered() -> None:
+    biases = {"a": 1.0, "b": 2.0, "c": -0.5}
+    msgs, pos = scenario(bias=biases)
+    ekf = run(msgs, range_bias=True)
+    for name, b in ekf.biases_m().items():
+        assert b == pytest.approx(biases[name], abs=0.25)
+    assert float(np.sqrt(np.mean(final_error(ekf, pos)[-200:] ** 2))) < 0.4
+    msgs, pos = scenario(scale=0.05)
+    ekf = run(msgs, range_scale=True)
+    assert ekf.range_scale() == pytest.approx(0.05, abs=0.005)
+    assert ekf.biases_m() == {}
+
+
+def test_gate_rejects_an_outlier() -> None:
+    msgs, pos = scenario(outlier_at=300.0)
+    ekf = run(msgs)
+    assert ekf.rejected == 1
+    assert float(np.max(final_error(ekf, pos)[300:])) < 0.6
+
+
+def test_jacobian_matches_numerical() -> None:
+    ekf = run(scenario()[0][:50], range_bias=True, range_scale=True)
+    x = ekf.state + np.array([1.0, -2.0, 0.1, 0.3, -0.2, 0.1, 0.02])
+    for beacon in BEACONS:
+        hx, jacobian = ekf.measurement_model(beacon)
+        numeric = []
+        for i in range(x.size):
+            dx = np.zeros(x.size)
+            dx[i] = 1e-7
+            numeric.append((hx(x + dx)[0] - hx(x)[0]) / 1e-7)
+        np.testing.assert_allclose(jacobian(x)[0], numeric, atol=1e-5)
+
+
+def test_other_messages_counted_and_early_ranges_dropped() -> None:
+    ekf = BeaconEkf(BeaconEkfConfig(beacons=BEACONS))
+    with pytest.raises(EstimatorError, match="no DR yet"):
+        ekf.trajectory()
+    ekf.add(RangeMeasurement(0.0, "auv", "a", 10.0, 1.0))
+    ekf.add(NavSample(1.0, "auv", 0.0, 0.0, 0.0, 0.0, 1.0))
+    ekf.add(NavSample(1.0, "other", 0.0, 0.0, 0.0, 0.0, 1.0))
+    ekf.add(RangeMeasurement(1.0, "auv", "other", 10.0, 1.0))
+    assert ekf.early_ranges == 1
+    assert ekf.ignored == {"NavSample (other vehicle)": 1, "RangeMeasurement": 1}
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"beacons": {}}, "beacons={}: give at least one"),
+        ({"beacons": {"a": (1.0,)}}, r"beacons\['a'\]=\(1.0,\): give"),
+        ({"gate_probability": 0.0}, "gate_probability=0.0 must be > 0"),
+        ({"along_sigma_frac": -1.0}, "along_sigma_frac=-1.0 must be > 0"),
+        ({"gate_warmup": -1}, "gate_warmup=-1 must be an integer >= 0"),
+    ],
+)
+def test_config_errors(kwargs: dict[str, object], match: str) -> None:
+    with pytest.raises(ConfigError, match=match):
+        BeaconEkfConfig(**{"beacons": BEACONS, **kwargs})  # type: ignore[arg-type]

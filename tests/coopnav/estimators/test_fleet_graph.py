@@ -1,0 +1,241 @@
+"""Tests for coopnav.estimators.fleet_graph: a synthetic fleet of three vehicles and two beacons.
+
+Each vehicle drives a circle at its own rate; its DR is the truth turned about
+its start by a compass bias, so every DR increment in the body frame is exact
+and the bias is each origin's heading error. Ranges are exact (optionally with
+a constant bias on some links or a common scale error). With the origins'
+positions known and ranges to two beacons and between vehicles, the graph's
+minimum is the truth up to the heading prior's small pull.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import gtsam
+import numpy as np
+import pytest
+
+from coopnav.errors import ConfigError, EstimatorError
+from coopnav.estimators.fleet_graph import FleetGraph, FleetGraphConfig
+from coopnav.estimators.fleet_parts import custom_range_factor, link_name, range_residual
+from coopnav.estimators.graph_parts import Mode
+from coopnav.frames import FloatArray, rotate
+from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement
+
+MODES: list[Mode] = ["batch", "isam2", "fixed-lag"]
+BEACONS = {"b0": (0.0, 0.0), "b1": (120.0, 40.0)}
+#: name -> (circle centre, radius, period, compass bias in deg)
+VEHICLES = {
+    "v1": ((20.0, 30.0), 30.0, 240.0, 2.0),
+    "v2": ((80.0, -10.0), 40.0, -300.0, -3.0),
+    "v3": ((60.0, 60.0), 25.0, 200.0, 1.5),
+}
+DURATION_S = 200
+RANGE_EVERY_S = 5
+
+
+@dataclass(frozen=True)
+class Fleet:
+    bias_m: dict[str, float] = field(default_factory=dict)  # link -> constant range bias
+    scale: float = 0.0
+    vehicles: tuple[str, ...] = ("v1", "v2", "v3")
+    beacons: bool = True
+
+
+def truth_of(name: str, t: FloatArray) -> tuple[FloatArray, FloatArray]:
+    centre, radius, period, _ = VEHICLES[name]
+    w = 2.0 * math.pi / period
+    pos = np.array(centre) + radius * np.stack([np.cos(w * t), np.sin(w * t)], axis=-1)
+    vel = radius * w * np.stack([-np.sin(w * t), np.cos(w * t)], axis=-1)
+    return pos, vel
+
+
+def stream(fleet: Fleet) -> tuple[list[Message], dict[str, FloatArray]]:
+    t = np.arange(0, DURATION_S + 1, 1.0)
+    msgs: list[Message] = []
+    truth = {}
+    for name in fleet.vehicles:
+        pos, vel = truth_of(name, t)
+        truth[name] = pos
+        beta = math.radians(VEHICLES[name][3])
+        dr = pos[0] + rotate(pos - pos[0], beta)
+        heading = np.arctan2(vel[:, 1], vel[:, 0]) + beta
+        speed = np.hypot(vel[:, 0], vel[:, 1])
+        for ti, p, h, s, g in zip(t.tolist(), dr.tolist(), heading.tolist(), speed.tolist(), pos.tolist(), strict=True):
+            msgs.append(NavSample(ti, name, p[0], p[1], 0.0, h, s))
+            msgs.append(GroundTruth(ti, name, g[0], g[1], 0.0, h - beta))
+    for i, ti in enumerate(t.tolist()):
+        if ti == 0 or int(ti) % RANGE_EVERY_S:
+            continue
+        pairs = [(v, b, truth[v][i], np.array(BEACONS[b])) for v in fleet.vehicles for b in BEACONS if fleet.beacons]
+        names = fleet.vehicles
+        pairs += [(a, b, truth[a][i], truth[b][i]) for j, a in enumerate(names) for b in names[j + 1 :]]
+        for a, b, pa, pb in pairs:
+            r = float(np.linalg.norm(pa - pb)) * (1.0 + fleet.scale) + fleet.bias_m.get(link_name(a, b), 0.0)
+            msgs.append(RangeMeasurement(ti, a, b, r, 0.1))
+    msgs.sort(key=lambda m: (m.t, isinstance(m, RangeMeasurement)))  # type: ignore[union-attr]
+    return msgs, truth
+
+
+def solve(msgs: list[Message], **kwargs: object) -> FleetGraph:
+    cfg = FleetGraphConfig(beacons=BEACONS, robust="none", origin_sigma_m=0.01, **kwargs)  # type: ignore[arg-type]
+    graph = FleetGraph(cfg)
+    for m in msgs:
+        graph.add(m)
+    graph.finalize()
+    return graph
+
+
+def worst_error(graph: FleetGraph, truth: dict[str, FloatArray]) -> float:
+    t = np.arange(0, DURATION_S + 1, 1.0)
+    return max(float(np.max(np.hypot(*(graph.trajectory(v, t).positions - truth[v]).T))) for v in truth)
+
+
+@pytest.fixture(scope="module")
+def exact() -> tuple[list[Message], dict[str, FloatArray]]:
+    return stream(Fleet())
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_every_mode_recovers_the_truth(mode: Mode, exact: tuple[list[Message], dict[str, FloatArray]]) -> None:
+    msgs, truth = exact
+    graph = solve(msgs, mode=mode, lag_s=60.0)
+    assert worst_error(graph, truth) < 0.02
+    assert graph.ranges_used == (DURATION_S // RANGE_EVERY_S) * (3 * 2 + 3)
+    assert graph.ignored["GroundTruth"] == 3 * (DURATION_S + 1)
+    # The compass bias is found: each keyframe heading is the true one.
+    for v in truth:
+        track = graph.trajectory(v)
+        _, vel = truth_of(v, track.t)
+        err = np.angle(np.exp(1j * (track.heading - np.arctan2(vel[:, 1], vel[:, 0]))))
+        assert float(np.max(np.abs(err))) < math.radians(0.05)
+
+
+def test_batch_equals_isam2(exact: tuple[list[Message], dict[str, FloatArray]]) -> None:
+    msgs, _ = exact
+    batch, isam2 = solve(msgs, mode="batch"), solve(msgs, mode="isam2", update_every=7, warmup_ranges=20)
+    for v in ("v1", "v2", "v3"):
+        a, b = batch.trajectory(v), isam2.trajectory(v)
+        np.testing.assert_allclose(a.positions, b.positions, atol=1e-6)
+        np.testing.assert_allclose(a.heading, b.heading, atol=1e-8)
+
+
+def test_constant_range_biases_recovered() -> None:
+    biases = {link_name("v1", "b0"): 1.5, link_name("v2", "v3"): -0.8}
+    msgs, truth = stream(Fleet(bias_m=biases))
+    graph = solve(msgs, mode="batch", range_bias=True)
+    est = graph.result().biases_m
+    assert len(est) == 6 + 3  # every link
+    for link, b in est.items():
+        assert b == pytest.approx(biases.get(link, 0.0), abs=0.01)
+    assert worst_error(graph, truth) < 0.05
+    sigmas = graph.unknown_sigmas()
+    assert set(sigmas) == set(est)
+    assert all(0.0 < s < 0.1 for s in sigmas.values())
+
+
+def test_range_scale_recovered() -> None:
+    msgs, truth = stream(Fleet(scale=0.05))
+    graph = solve(msgs, mode="isam2", range_scale=True, update_every=10)
+    assert graph.result().range_scale == pytest.approx(0.05, abs=1e-4)
+    assert worst_error(graph, truth) < 0.05
+
+
+def test_two_vehicles_without_beacons_are_a_fleet() -> None:
+    msgs, truth = stream(Fleet(vehicles=("v1", "v2"), beacons=False))
+    graph = solve(msgs, mode="batch")
+    assert graph.vehicles == ("v1", "v2")
+    assert worst_error(graph, truth) < 0.05
+
+
+def test_trajectory_between_keyframes_follows_dr(exact: tuple[list[Message], dict[str, FloatArray]]) -> None:
+    msgs, _ = exact
+    graph = solve(msgs, mode="batch")
+    track = graph.trajectory("v2", [0.0, 2.5, 7.0, 200.0])
+    pos, _ = truth_of("v2", np.array([0.0, 2.5, 7.0, 200.0]))
+    # 2.5 s is interpolated DR (a chord of the circle), so cm-level; the others sit on samples.
+    np.testing.assert_allclose(track.positions[[0, 2, 3]], pos[[0, 2, 3]], atol=0.02)
+    assert float(np.linalg.norm(track.positions[1] - pos[1])) < 0.05
+
+
+def test_covariance_on_request(exact: tuple[list[Message], dict[str, FloatArray]]) -> None:
+    msgs, _ = exact
+    for mode in ("batch", "isam2"):
+        graph = solve(msgs[: len(msgs) // 4], mode=mode)
+        cov = graph.pose_covariance("v1", 50.0)
+        assert cov.shape == (3, 3)
+        assert np.all(np.linalg.eigvalsh(cov) > 0.0)
+        assert float(np.sqrt(cov[0, 0])) < 0.1
+
+
+def test_late_and_early_ranges_counted(exact: tuple[list[Message], dict[str, FloatArray]]) -> None:
+    msgs, _ = exact
+    graph = FleetGraph(FleetGraphConfig(beacons=BEACONS))
+    for m in msgs[:200]:
+        graph.add(m)
+    used = graph.ranges_used
+    graph.add(RangeMeasurement(1.0, "v1", "b0", 30.0, 0.1))  # older than v1's newest node
+    graph.add(RangeMeasurement(-5.0, "v2", "b1", 30.0, 0.1))  # before v2's DR origin
+    assert (graph.late_ranges, graph.early_ranges, graph.ranges_used) == (1, 1, used)
+    graph.add(RangeMeasurement(10.0, "v1", "ghost", 30.0, 0.1))  # a vehicle never seen: waits
+    assert graph.pending == 1
+    with pytest.raises(EstimatorError, match="'b0' is a fixed beacon"):
+        graph.add(NavSample(1.0, "b0", 0.0, 0.0, 0.0, 0.0, 0.0))
+    with pytest.raises(EstimatorError, match="'nobody' has no keyframes"):
+        graph.trajectory("nobody")
+
+
+def test_custom_factor_jacobians_match_numerical() -> None:
+    noise = gtsam.noiseModel.Isotropic.Sigma(1, 1.0)
+    values = gtsam.Values()
+    values.insert(0, gtsam.Pose2(3.0, -4.0, 0.7))
+    values.insert(1, gtsam.Pose2(-20.0, 15.0, -2.0))
+    values.insert(2, np.array([10.0, 12.0]))
+    values.insert(3, 0.4)
+    values.insert(4, 0.03)
+    for b, is_pose in ((1, True), (2, False)):
+        factor = custom_range_factor(noise, 0, b, is_pose, 30.0, 3, 4)
+        jac = factor.linearize(values).jacobian()[0]
+        numeric = []
+        for key, dim in ((0, 3), (b, 3 if is_pose else 2), (3, 1), (4, 1)):
+            for i in range(dim):
+                step = np.zeros(dim)
+                step[i] = 1e-6
+                vv = gtsam.VectorValues()
+                for k, d in ((0, 3), (b, 3 if is_pose else 2), (3, 1), (4, 1)):
+                    vv.insert(k, step if k == key else np.zeros(d))
+                moved = values.retract(vv)
+                numeric.append((factor.unwhitenedError(moved)[0] - factor.unwhitenedError(values)[0]) / 1e-6)
+        np.testing.assert_allclose(jac[0], numeric, atol=1e-4)
+
+
+def test_range_residual_gradients() -> None:
+    a, b = np.array([3.0, 4.0]), np.array([-1.0, 1.0])
+    err, d_a, d_b, r = range_residual(a, b, 4.0, bias_m=0.5, scale=0.1)
+    assert r == pytest.approx(5.0)
+    assert err == pytest.approx(1.1 * 5.0 + 0.5 - 4.0)
+    for i in range(2):
+        da = np.zeros(2)
+        da[i] = 1e-7
+        assert d_a[i] == pytest.approx((range_residual(a + da, b, 4.0, 0.5, 0.1)[0] - err) / 1e-7, abs=1e-5)
+        assert d_b[i] == pytest.approx((range_residual(a, b + da, 4.0, 0.5, 0.1)[0] - err) / 1e-7, abs=1e-5)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"mode": "online"}, "mode='online': choose"),
+        ({"robust": "welsch"}, "robust='welsch': choose"),
+        ({"beacons": {"b": (1.0,)}}, r"beacons\['b'\]=\(1.0,\): give"),
+        ({"beacons": {"b": (1.0, math.nan)}}, r"beacons\['b'\].east=nan m is not a finite"),
+        ({"origin_sigma_m": 0.0}, "origin_sigma_m=0.0 m must be > 0"),
+        ({"range_scale_sigma": 0.9}, r"range_scale_sigma=0.9 is outside \[1e-09, 0.5\]"),
+        ({"update_every": 0}, "update_every=0 must be an integer >= 1"),
+        ({"factorization": "LU"}, "factorization='LU': choose 'QR' or 'CHOLESKY'"),
+    ],
+)
+def test_config_errors(kwargs: dict[str, object], match: str) -> None:
+    with pytest.raises(ConfigError, match=match):
+        FleetGraphConfig(**kwargs)  # type: ignore[arg-type]
