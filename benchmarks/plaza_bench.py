@@ -235,8 +235,10 @@ _NOTES = [
     "",
     "The goal was at most 1.0 m RMSE for the batch graph on both sets. A per-beacon bias cannot reach it on "
     "Plaza1: its ranges span 5-75 m, so a 6.5 % scale error varies by 4.5 m along one beacon's ranges and no "
-    "constant absorbs it (about 1.15 m whatever the odometry, kernel or sigma in the grid tried). The range "
-    "scale does, on both sets.",
+    "constant absorbs it (1.11-1.27 m whatever the odometry, kernel or sigma in the grid tried). The range "
+    "scale does, on both sets, and iSAM2 stays within 1 % of batch in every variant. Plain ranges make "
+    "Plaza1 worse than its DR (whose 2 m error is already below the ranges' 2.8 m bias). The `-scale` batch "
+    "is slow (minutes on Plaza1): Levenberg-Marquardt relinearises every Python range factor each iteration.",
 ]
 
 
