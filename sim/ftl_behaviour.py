@@ -22,10 +22,9 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 from coopnav import validate
+from coopnav.estimators import registry
 from coopnav.estimators.base import Pair, RelativeEstimator
 from coopnav.estimators.closed_form import ClosedFormConfig, ClosedFormEstimator
-from coopnav.estimators.ekf import EkfConfig, EkfEstimator
-from coopnav.estimators.factor_graph import FactorGraphConfig, FactorGraphEstimator
 from coopnav.messages import Message, NavSample, RangeMeasurement, RelativeEstimate, StatusReport
 from coopnav.planner import FollowerConfig, FtlFollower
 from sim.acoustics import Delivery
@@ -68,13 +67,11 @@ def make_estimator(choice: EstimatorChoice, pair: Pair, min_baseline_m: float) -
     Returns:
         A fresh estimator.
     """
+    if choice == "none":
+        return None
     if choice == "closed-form":
         return ClosedFormEstimator(ClosedFormConfig(pair=pair, min_baseline_m=min_baseline_m))
-    if choice == "ekf":
-        return EkfEstimator(EkfConfig(pair=pair))
-    if choice == "factor-graph":
-        return FactorGraphEstimator(FactorGraphConfig(pair=pair, mode="isam2"))
-    return None
+    return registry.make_estimator("ekf" if choice == "ekf" else "fg-isam2", pair)
 
 
 class FtlFollowerBehaviour:

@@ -27,7 +27,13 @@ _LOG = logging.getLogger(__name__)
 
 
 class RelativeEstimator(Protocol):
-    """One estimator of the LV-FV relative navigation error."""
+    """One estimator of the LV-FV relative navigation error.
+
+    Attributes:
+        inputs: The message stream it has taken, sorted into tracks and ranges.
+    """
+
+    inputs: RelativeInputs
 
     def add(self, msg: Message) -> None:
         """Take one message of the stream (others than the estimator uses are counted and ignored)."""
@@ -92,6 +98,7 @@ class RelativeInputs:
             else its status reports).
         ranges: Ranges between the pair, in arrival order.
         pending: Ranges waiting for the FV's DR to reach their time.
+        processed: Ranges handed to the estimator, in the order it took them.
         ignored: Counts of messages not about the pair, by kind.
     """
 
@@ -107,6 +114,7 @@ class RelativeInputs:
         self.lv_source: str | None = None
         self.ranges: list[RangeMeasurement] = []
         self.pending: list[RangeMeasurement] = []
+        self.processed: list[RangeMeasurement] = []
         self.ignored: Counter[str] = Counter()
 
     def add(self, msg: Message) -> bool:
@@ -163,6 +171,7 @@ class RelativeInputs:
         while n < len(self.pending) and self.ready(self.pending[n]):
             n += 1
         ready, self.pending = self.pending[:n], self.pending[n:]
+        self.processed.extend(ready)
         return ready
 
     def ready(self, rng: RangeMeasurement) -> bool:

@@ -94,6 +94,7 @@ class FactorGraphEstimator:
         self._new_values = gtsam.Values()
         self._new_stamps: dict[int, float] = {}
         self._estimate: gtsam.Values | None = None
+        self._marginals: Any = None  # batch mode: kept while the solution stands
         self._dirty = False
         params = gtsam.ISAM2Params()
         # Check for relinearisation every update, and relinearise any variable that moved
@@ -194,6 +195,7 @@ class FactorGraphEstimator:
             for _ in range(_EXTRA_ITERATIONS):
                 self._iterate()
         self._estimate = None  # computed when asked for
+        self._marginals = None
         self._new_graph = gtsam.NonlinearFactorGraph()
         self._new_values = gtsam.Values()
         self._new_stamps = {}
@@ -246,7 +248,9 @@ class FactorGraphEstimator:
     def _joint_cov(self, keys: list[int], values: gtsam.Values) -> FloatArray:
         kv = gtsam.KeyVector(keys)
         if self.config.mode == "batch":
-            return np.asarray(gtsam.Marginals(self._graph, values).jointMarginalCovariance(kv).fullMatrix())
+            if self._marginals is None:
+                self._marginals = gtsam.Marginals(self._graph, values)
+            return np.asarray(self._marginals.jointMarginalCovariance(kv).fullMatrix())
         isam = self._smoother.getISAM2() if self.config.mode == "fixed-lag" else self._smoother
         return np.asarray(isam.jointMarginalCovariance(kv).fullMatrix())
 

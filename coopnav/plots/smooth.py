@@ -1,0 +1,50 @@
+"""Plots of offline smoothing results: functions that draw on a given ``Axes``."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from matplotlib.axes import Axes
+
+from coopnav.pipeline.smooth import SmoothResult
+
+
+def correction_errors(ax: Axes, results: Sequence[SmoothResult]) -> None:
+    """Error of each estimator's correction against truth over time (or the correction itself without truth).
+
+    Args:
+        ax: Where to draw.
+        results: One result per estimator.
+    """
+    for r in results:
+        t = np.array([e.t for e in r.estimates]) / 60.0
+        errors = r.errors_m
+        if errors is not None:
+            ax.plot(t, np.maximum(errors, 1e-3), lw=0.8, label=r.estimator)
+        else:
+            ax.plot(t, np.hypot(*r.lv_track[:, 1:].T - r.lv_track[:1, 1:].T), lw=0.8, label=r.estimator)
+    has_truth = any(r.truth is not None for r in results)
+    ax.set_yscale("log" if has_truth else "linear")
+    ax.set_xlabel("time (min)")
+    ax.set_ylabel("correction error against truth (m)" if has_truth else "LV moved by the correction (m)")
+    ax.legend(fontsize="small")
+
+
+def tracks(ax: Axes, results: Sequence[SmoothResult]) -> None:
+    """The FV's DR and the LV's corrected track in the FV's DR frame, per estimator.
+
+    Args:
+        ax: Where to draw.
+        results: One result per estimator (the FV's DR is drawn once).
+    """
+    if not results:
+        return
+    fv = results[0].fv_track
+    ax.plot(fv[:, 2], fv[:, 1], "k.", ms=2, label="FV DR (the frame)")
+    for r in results:
+        ax.plot(r.lv_track[:, 2], r.lv_track[:, 1], lw=0.8, label=f"LV, {r.estimator}")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("east (m)")
+    ax.set_ylabel("north (m)")
+    ax.legend(fontsize="small")
