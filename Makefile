@@ -13,8 +13,9 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
+# The main job on the embedded sample log: smooth it with every estimator, score against truth.
 demo: $(STAMP)
-	$(BIN)/coopnav study single-run --plot out/demo/single-run.png
+	$(BIN)/coopnav smooth datasets/sample-ftl/mission.bag --estimator all --out out/demo
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
