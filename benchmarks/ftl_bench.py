@@ -91,7 +91,8 @@ def cases(duration_s: float | None = None, seeds: tuple[int, ...] = DRIFT_SEEDS)
     out = {
         "perfect-comms": raster,
         "dead-zone-60s": dead,
-        "dead-zone-60s-loiter": _with_ftl(dead, follower={"max_prediction_s": 0.0}),
+        # The thesis's FV: no prediction past the current waypoint, no early retry.
+        "dead-zone-60s-loiter": _with_ftl(dead, follower={"max_prediction_s": 0.0, "retry_s": 60.0}),
     }
     for est in ESTIMATORS:
         tps = {"test_points": _CLOSED_FORM_TPS} if est == "closed-form" else {}

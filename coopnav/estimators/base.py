@@ -135,8 +135,7 @@ class RelativeInputs:
             return False
         if isinstance(msg, StatusReport) and msg.vehicle == pair.lv:
             if self._lv_from("report"):
-                self.lv.add(DrPose(msg.t_sent, msg.north, msg.east, msg.course, msg.speed, msg.depth,
-                                   msg.plan, stops=msg.next_wp is None))  # fmt: skip
+                self.lv.add(DrPose(msg.t_sent, msg.north, msg.east, msg.course, msg.speed, msg.depth, msg.plan))
             return False
         if isinstance(msg, RangeMeasurement) and {msg.src, msg.dst} == {pair.fv, pair.lv}:
             self.ranges.append(msg)

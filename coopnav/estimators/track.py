@@ -38,7 +38,6 @@ class DrPose:
         speed: Speed (m/s).
         depth: Depth (m).
         route: The waypoints the vehicle is known to fly next (a status report's plan).
-        stops: It stops at the last of them (the report named its last waypoint).
     """
 
     t: float
@@ -48,16 +47,19 @@ class DrPose:
     speed: float
     depth: float
     route: tuple[tuple[float, float], ...] = ()
-    stops: bool = False
 
     def ahead(self, t: float) -> DrPose:
-        """This pose carried forward to ``t``: along its route if it has one, else straight on."""
+        """This pose carried forward to ``t``: along its route if it has one, else straight on.
+
+        A route's vehicle is held at its last point once there: it turns somewhere
+        there onto a leg nobody has reported (see :func:`coopnav.planner.lv_belief.predict_report`).
+        """
         dt = t - self.t
         if not self.route:
             north, east = dead_reckon(self.north, self.east, self.heading, self.speed, dt)
             return DrPose(t, north, east, self.heading, self.speed, self.depth)
         north, east, course, passed = follow_route(
-            self.north, self.east, self.heading, self.speed, dt, self.route, stop_at_end=self.stops
+            self.north, self.east, self.heading, self.speed, dt, self.route, stop_at_end=True
         )
         # On the first leg the reported course is the track's own, not the bearing from a point beside it.
         return DrPose(t, north, east, self.heading if passed == 0 else course, self.speed, self.depth)

@@ -19,6 +19,9 @@ DEFAULT_STATUS_TIMEOUT_S = 60.0
 DEFAULT_ARRIVAL_RADIUS_M = 5.0
 #: Default longest drop-out ridden through on the LV's known plan (s): three status timeouts.
 DEFAULT_MAX_PREDICTION_S = 3.0 * DEFAULT_STATUS_TIMEOUT_S
+#: Default retry of an unanswered request while the FV has nothing to follow (s): about three
+#: round trips of a request and its answer (two 2 s packets, the LV's 1 s control tick, travel).
+DEFAULT_RETRY_S = 15.0
 #: Default range-check threshold (m): ten one-metre range sigmas, far outside range noise.
 DEFAULT_RANGE_CHECK_THRESHOLD_M = 10.0
 
@@ -47,6 +50,8 @@ class FollowerConfig:
             correction is needed (empty: the estimator corrects from the checks
             alone and no procedure is flown).
         test_point_timeout_s: Give up waiting for a TP's range after this long (s, > 0).
+        retry_s: While awaiting status (nothing to follow), ask again this often
+            (s, > 0, at most ``status_timeout_s``).
     """
 
     ftl: FtlConfig = field(default_factory=FtlConfig)
@@ -57,6 +62,7 @@ class FollowerConfig:
     range_check_threshold_m: float = DEFAULT_RANGE_CHECK_THRESHOLD_M
     test_points: tuple[Point2, ...] = ()
     test_point_timeout_s: float = DEFAULT_STATUS_TIMEOUT_S
+    retry_s: float = DEFAULT_RETRY_S
 
     def __post_init__(self) -> None:
         if not isinstance(self.ftl, FtlConfig):
@@ -67,6 +73,12 @@ class FollowerConfig:
         validate.non_negative("range_check_period_s", self.range_check_period_s, "s")
         validate.positive("range_check_threshold_m", self.range_check_threshold_m, "m")
         validate.positive("test_point_timeout_s", self.test_point_timeout_s, "s")
+        validate.positive("retry_s", self.retry_s, "s")
+        if self.retry_s > self.status_timeout_s:
+            raise ConfigError(
+                f"retry_s={self.retry_s!r} s exceeds status_timeout_s={self.status_timeout_s!r} s; "
+                "retry at most as rarely as the timeout"
+            )
         for i, tp in enumerate(self.test_points):
             if len(tp) != 2 or not all(math.isfinite(c) for c in tp):
                 raise ConfigError(f"test_points[{i}]={tp!r} is not a finite (ahead, starboard) pair in metres")

@@ -11,7 +11,7 @@ course into it. Between reports it predicts the LV along the LV's reported
 plan (:mod:`coopnav.planner.lv_belief`). States:
 
 * ``await_status`` (start): hold position, ask for a report (again every
-  ``status_timeout_s``). A report, or a prediction that reaches a new LV
+  ``retry_s``). A report, or a prediction that reaches a new LV
   waypoint, -> ``follow``.
 * ``follow``: steer for the carrot astern of the leg's waypoint at the
   speed of Eqs. 31-32, re-planned every step. Reaching it -> ``complete_track``
@@ -48,7 +48,7 @@ from coopnav.errors import ConfigError, MessageError
 from coopnav.frames import rotate
 from coopnav.messages import NavSample, Point2, RelativeEstimate, StatusReport
 from coopnav.models import horizontal_range
-from coopnav.planner.carrot import FtlCommand, plan, safe_waypoint
+from coopnav.planner.carrot import FtlCommand, gap_limited_speed, plan, safe_waypoint
 from coopnav.planner.follower_config import (
     DEFAULT_ARRIVAL_RADIUS_M,
     DEFAULT_STATUS_TIMEOUT_S,
@@ -201,7 +201,10 @@ class FtlFollower:
         return self._outstanding is not None and t - self._outstanding >= self.config.status_timeout_s
 
     def _may_ask(self, t: float) -> bool:
-        return self._last_request is None or t - self._last_request >= self.config.status_timeout_s
+        # With nothing to follow the FV retries sooner: a lost request or answer would
+        # otherwise leave it holding for a whole status timeout while the LV flies on.
+        every = self.config.retry_s if self.state == "await_status" else self.config.status_timeout_s
+        return self._last_request is None or t - self._last_request >= every
 
     # --- events ---------------------------------------------------------------------------------
     def _on_report(self, t: float, own_pos: Point2, report: StatusReport | None) -> str:
@@ -257,7 +260,8 @@ class FtlFollower:
             return ""
         self.state = "loiter"
         self._box, self._box_index = loiter_box(own_pos), 0
-        return f"request unanswered for {waited:g} s and no LV plan left to follow: loitering"
+        why = "no LV plan left to follow" if used_up or cfg.max_prediction_s == 0.0 else "prediction too old"
+        return f"request unanswered for {waited:g} s and {why}: loitering"
 
     # --- the states' commands -------------------------------------------------------------------
     def _act(
@@ -305,12 +309,15 @@ class FtlFollower:
     def _complete_track(
         self, t: float, own_pos: Point2, correction: RelativeEstimate | None, distances_m: tuple[float, float]
     ) -> tuple[Point2, float, str]:
-        self._plan(t, correction, own_pos, distances_m)  # refreshes the LV estimate
+        cmd = self._plan(t, correction, own_pos, distances_m)  # refreshes the LV estimate
         assert self._leg is not None
         assert self._belief is not None
         waypoint = self._safe(self._corrected_point(self._leg[0], correction), own_pos)
         if _distance(own_pos, waypoint) > self.config.arrival_radius_m:
-            return waypoint, self._track_speed, "completing the LV's track"
+            # The arrival speed, still never closing on the LV inside the carrot's offset.
+            speed = gap_limited_speed(self.config.ftl, self._track_speed, own_pos, cmd.lv_estimate,
+                                      self._belief.speed, cmd.d_offset_m)  # fmt: skip
+            return waypoint, speed, "completing the LV's track"
         self._done_wp = self._leg[0]
         if self._belief.current_wp not in (None, self._done_wp):
             self._start_leg(self._belief)

@@ -24,9 +24,11 @@ def predict_report(report: StatusReport, t: float) -> StatusReport:
 
     The LV is moved from its reported position at ``report.speed`` for
     ``t - report.t_sent`` seconds: along its reported course until it reaches
-    its current waypoint, then along the leg to the next one, then straight on
-    (a report without a next waypoint names the LV's last: it stops there).
-    Its course stays the reported one on the first leg (the course of the
+    its current waypoint, then along the leg to the next one, and no further
+    than its last known waypoint: the LV turns there onto a leg the report does
+    not name, so holding the prediction at that waypoint (speed 0) errs by at
+    most the distance flown since, where carrying straight on errs by up to
+    twice that. Its course stays the reported one on the first leg (the course of the
     track it flies, not the bearing to the waypoint from a point slightly off
     it) and is the leg's course after a waypoint is passed. Waypoints passed
     drop out of the predicted report.
@@ -46,12 +48,12 @@ def predict_report(report: StatusReport, t: float) -> StatusReport:
     route = report.plan
     north, east, course, passed = follow_route(
         report.north, report.east, report.course, report.speed, t - report.t_sent, route,
-        stop_at_end=report.next_wp is None,
+        stop_at_end=True,
     )  # fmt: skip
     if passed == 0:
         course = report.course
     left = route[passed:]
-    stopped = report.next_wp is None and passed > 0
+    stopped = bool(route) and passed == len(route)
     return dataclasses.replace(
         report,
         speed=0.0 if stopped else report.speed,

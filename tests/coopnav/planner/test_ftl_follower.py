@@ -252,7 +252,8 @@ def test_loiter_after_max_prediction_s(max_prediction_s: float, loiter_at: int) 
 
 
 def test_thesis_behaviour_loiters_at_the_first_timeout() -> None:
-    fv = FtlFollower("fv", "lv", FollowerConfig(max_prediction_s=0.0))
+    # The thesis's FV: no prediction and no early retry.
+    fv = FtlFollower("fv", "lv", FollowerConfig(max_prediction_s=0.0, retry_s=60.0))
     assert step(fv, 0.0, (0.0, 0.0)).request_status
     assert step(fv, 59.0, (0.0, 0.0)).state == "await_status"
     act = step(fv, 60.0, (0.0, 0.0))
@@ -343,10 +344,19 @@ def test_periodic_range_check_counts_requests() -> None:
 
 @pytest.mark.parametrize(("timeout_s", "expected"), [(60.0, 10), (45.0, 14), (600.0, 1)])
 def test_status_requests_not_repeated_within_timeout(timeout_s: float, expected: int) -> None:
-    fv = FtlFollower("fv", "lv", FollowerConfig(status_timeout_s=timeout_s))
+    fv = FtlFollower("fv", "lv", FollowerConfig(status_timeout_s=timeout_s, retry_s=timeout_s))
     asked = [step(fv, float(t), (0.0, 0.0)).request_status for t in range(600)]
     assert fv.status_requests == expected == math.ceil(600 / timeout_s) == sum(asked)
     assert fv.range_requests == 0
+
+
+def test_awaiting_status_retries_sooner_then_loiters_and_asks_every_timeout() -> None:
+    fv = FtlFollower("fv", "lv")  # retry 15 s, timeout 60 s
+    asked = [t for t in range(600) if step(fv, float(t), (0.0, 0.0)).request_status]
+    # Retries at 15, 30 and 45 s while awaiting; the t=0 request times out at 60 s -> loiter,
+    # which asks once a timeout after the last request: 105 s, then every 60 s.
+    assert asked == [0, 15, 30, 45, 105, 165, 225, 285, 345, 405, 465, 525, 585]
+    assert fv.state == "loiter"
 
 
 def test_no_requests_while_following_an_answered_plan() -> None:
@@ -381,15 +391,16 @@ def test_safety_when_lv_reported_exactly_at_the_carrot() -> None:
 def test_safety_applies_to_loiter_corners_against_the_predicted_lv() -> None:
     fv = in_track()
     step(fv, 70.0, (98.0, 0.0))
-    # At t=121 the LV is predicted at (100, 71): exactly the NE corner of a box around (90, 61).
-    act = step(fv, 121.0, (90.0, 61.0))
+    # From t=100 the LV is predicted held at its last known waypoint (100, 50): exactly the NE
+    # corner of a box around (90, 40).
+    act = step(fv, 121.0, (90.0, 40.0))
     assert act.state == "loiter"
-    assert fv.lv_estimate == pytest.approx((100.0, 71.0), abs=1e-12)
-    assert dist(act.waypoint, (100.0, 71.0)) == pytest.approx(8.0, abs=1e-9)
+    assert fv.lv_estimate == pytest.approx((100.0, 50.0), abs=1e-12)
+    assert dist(act.waypoint, (100.0, 50.0)) == pytest.approx(8.0, abs=1e-9)
     # Pushed toward the FV: along (-1, -1) / sqrt 2.
-    assert act.waypoint == pytest.approx((100.0 - 8.0 / math.sqrt(2.0), 71.0 - 8.0 / math.sqrt(2.0)), abs=1e-9)
+    assert act.waypoint == pytest.approx((100.0 - 8.0 / math.sqrt(2.0), 50.0 - 8.0 / math.sqrt(2.0)), abs=1e-9)
     for t in range(122, 200):
-        a = step(fv, float(t), (90.0, 61.0))
+        a = step(fv, float(t), (90.0, 40.0))
         predicted = predict_report(R0, float(t))
         assert fv.lv_estimate == pytest.approx((predicted.north, predicted.east), abs=1e-9)
         assert dist(a.waypoint, (predicted.north, predicted.east)) >= 8.0 - 1e-9
@@ -479,6 +490,8 @@ def test_inputs_checked() -> None:
         ({"range_check_period_s": math.nan}, r"range_check_period_s=nan s is not a finite number"),
         ({"range_check_threshold_m": 0.0}, r"range_check_threshold_m=0\.0 m must be > 0"),
         ({"test_point_timeout_s": -2.0}, r"test_point_timeout_s=-2\.0 s must be > 0"),
+        ({"retry_s": 0.0}, r"retry_s=0\.0 s must be > 0"),
+        ({"retry_s": 61.0}, r"retry_s=61\.0 s exceeds status_timeout_s=60\.0 s; retry at most as rarely"),
         ({"test_points": ((1.0, 2.0), (math.nan, 0.0)), "range_check_period_s": 30.0},
          r"test_points\[1\]=\(nan, 0\.0\) is not a finite \(ahead, starboard\) pair"),
         ({"test_points": ((1.0, 2.0, 3.0), (0.0, 0.0)), "range_check_period_s": 30.0},
@@ -503,3 +516,4 @@ def test_config_defaults() -> None:
     )
     assert (cfg.range_check_period_s, cfg.range_check_threshold_m, cfg.test_points) == (0.0, 10.0, ())
     assert cfg.test_point_timeout_s == 60.0
+    assert cfg.retry_s == 15.0

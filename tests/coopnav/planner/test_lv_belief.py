@@ -58,9 +58,9 @@ def test_stops_at_the_last_waypoint_without_a_next_one() -> None:
     assert before.current_wp == (100.0, 0.0)
 
 
-def test_plan_used_up_after_the_next_waypoint_carries_on() -> None:
-    p = predict_report(REPORT, 100.0)  # 180 m: 150 to (100, 50), then 30 straight on
-    assert state(p) == pytest.approx((100.0, 80.0, math.pi / 2, 2.0), abs=1e-12)
+def test_plan_used_up_holds_the_lv_at_its_last_known_waypoint() -> None:
+    p = predict_report(REPORT, 100.0)  # 180 m of flight: 150 to (100, 50), then held there
+    assert state(p) == pytest.approx((100.0, 50.0, math.pi / 2, 0.0), abs=1e-12)
     assert (p.current_wp, p.next_wp) == (None, None)
 
 
