@@ -32,7 +32,7 @@ from tqdm import tqdm
 from coopnav.errors import ConfigError, OutputError
 from coopnav.estimators.base import Pair
 from coopnav.estimators.registry import ESTIMATOR_NAMES
-from coopnav.io.atomic import figure_bytes, staged_directory
+from coopnav.io.atomic import figure_bytes, output_error, staged_directory
 from coopnav.io.bags import BagLog, BagWriter, load_topic_map, read_log
 from coopnav.io.tables import format_csv, format_table
 from coopnav.messages import Message, NavSample, RangeMeasurement, StatusReport
@@ -64,6 +64,9 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
 def find_pair(log: BagLog, lv: str | None, fv: str | None) -> Pair:
     """The two vehicles: as given, else the status reports' sender and the other vehicle with DR.
 
+    A log without status reports names its leader in the simulator's scenario
+    (``metadata["scenario"]["vehicle"]``, role ``"leader"``), if it has one.
+
     Args:
         log: The log.
         lv: The leader, if given.
@@ -78,6 +81,8 @@ def find_pair(log: BagLog, lv: str | None, fv: str | None) -> Pair:
     with_dr = sorted({r.vehicle for r in log.records if isinstance(r, NavSample)})
     if lv is None:
         senders = sorted({r.vehicle for r in log.records if isinstance(r, StatusReport)})
+        if not senders:  # no status reports: the simulator's scenario names its leader
+            senders = _scenario_leaders(log)
         if len(senders) != 1:
             raise ConfigError(f"cannot tell the leader from the log (status reports from {senders}); give --lv NAME")
         lv = senders[0]
@@ -87,6 +92,14 @@ def find_pair(log: BagLog, lv: str | None, fv: str | None) -> Pair:
             raise ConfigError(f"cannot tell the follower from the log (vehicles with DR: {with_dr}); give --fv NAME")
         fv = others[0]
     return Pair(fv=fv, lv=lv)
+
+
+def _scenario_leaders(log: BagLog) -> list[str]:
+    scenario = log.metadata.get("scenario")
+    vehicles = scenario.get("vehicle") if isinstance(scenario, dict) else None
+    if not isinstance(vehicles, list):
+        return []
+    return sorted({str(v["name"]) for v in vehicles if isinstance(v, dict) and v.get("role") == "leader"})
 
 
 def _estimators(chosen: Sequence[str] | None) -> list[str]:
@@ -157,7 +170,7 @@ def write_outputs(out: Path, log: BagLog, results: Sequence[SmoothResult]) -> di
         The summary written to ``smooth.json``.
 
     Raises:
-        OutputError: If an output would replace the log itself.
+        OutputError: If an output would replace the log itself, or cannot be written.
     """
     summary = {"log": str(log.path), "pair": dataclasses.asdict(results[0].pair),
                "read_report": log.report.lines(), "estimators": [r.summary() for r in results]}  # fmt: skip
@@ -166,14 +179,17 @@ def write_outputs(out: Path, log: BagLog, results: Sequence[SmoothResult]) -> di
     source = log.path.resolve()
     if any(p.resolve() == source for p in outputs):
         raise OutputError(f"--out {out} would overwrite the log {log.path}; choose another directory")
-    with staged_directory(out) as stage:
-        for r in results:
-            (stage / r.estimator).mkdir()
-            (stage / r.estimator / "corrections.csv").write_text(format_csv(_correction_rows(r)))
-            (stage / r.estimator / "trajectories.csv").write_text(format_csv(_trajectory_rows(r)))
-            _write_bag(stage / r.estimator / "smoothed.bag", r, log.path)
-        (stage / "smooth.json").write_text(json.dumps(summary, indent=2) + "\n")
-        (stage / "smooth.png").write_bytes(figure_bytes(_figure(results), "png"))
+    try:
+        with staged_directory(out) as stage:
+            for r in results:
+                (stage / r.estimator).mkdir()
+                (stage / r.estimator / "corrections.csv").write_text(format_csv(_correction_rows(r)))
+                (stage / r.estimator / "trajectories.csv").write_text(format_csv(_trajectory_rows(r)))
+                _write_bag(stage / r.estimator / "smoothed.bag", r, log.path)
+            (stage / "smooth.json").write_text(json.dumps(summary, indent=2) + "\n")
+            (stage / "smooth.png").write_bytes(figure_bytes(_figure(results), "png"))
+    except OSError as exc:  # an unwritable --out, or --out naming a file: one line, not a traceback
+        raise output_error(out, exc) from exc
     return summary
 
 

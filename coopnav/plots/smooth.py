@@ -22,12 +22,13 @@ def correction_errors(ax: Axes, results: Sequence[SmoothResult]) -> None:
         errors = r.errors_m
         if errors is not None:
             ax.plot(t, np.maximum(errors, 1e-3), lw=0.8, label=r.estimator)
-        else:
-            ax.plot(t, np.hypot(*r.lv_track[:, 1:].T - r.lv_track[:1, 1:].T), lw=0.8, label=r.estimator)
+        else:  # the correction's size at each estimate (the LV's track has other times)
+            c = np.array([(e.offset_north, e.offset_east) for e in r.estimates]).reshape(-1, 2)
+            ax.plot(t, np.hypot(c[:, 0], c[:, 1]), lw=0.8, label=r.estimator)
     has_truth = any(r.truth is not None for r in results)
     ax.set_yscale("log" if has_truth else "linear")
     ax.set_xlabel("time (min)")
-    ax.set_ylabel("correction error against truth (m)" if has_truth else "LV moved by the correction (m)")
+    ax.set_ylabel("correction error against truth (m)" if has_truth else "size of the correction (m)")
     ax.legend(fontsize="small")
 
 

@@ -1,0 +1,363 @@
+"""``coopnav smooth``: outputs of sim bags and JSONL logs, the pair, protection of the log, one-line errors."""
+
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from coopnav.cli import smooth as smooth_cli
+from coopnav.cli.main import main
+from coopnav.cli.smooth import find_pair, write_outputs
+from coopnav.errors import ConfigError, OutputError
+from coopnav.estimators.base import Pair
+from coopnav.estimators.registry import ESTIMATOR_NAMES
+from coopnav.io.bags import BagLog, BagWriter, ReadReport, read_log
+from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement, RelativeEstimate, StatusReport
+from coopnav.pipeline.smooth import smooth
+from sim.cli import simulate
+from sim.scenario import SCENARIOS_DIR, load_scenario
+
+PER_ESTIMATOR = ["corrections.csv", "smoothed.bag", "trajectories.csv"]
+SCORE_KEYS = {"rmse_m", "median_m", "max_m", "final_m", "track_rmse_m", "track_max_m"}
+
+
+@dataclass(frozen=True)
+class Logs:
+    """The logs every test here reads (never writes)."""
+
+    bag: Path
+    jsonl: Path
+    no_ranges: Path
+
+
+@pytest.fixture(scope="module")
+def logs(tmp_path_factory: pytest.TempPathFactory) -> Logs:
+    root = tmp_path_factory.mktemp("smooth-logs")
+    drift = load_scenario(SCENARIOS_DIR / "ftl-drift.toml").with_overrides(duration_s=600, seed=11)
+    simulate(drift, root / "bag", show_progress=False, log_format="bag")
+    simulate(drift, root / "jsonl", show_progress=False, log_format="jsonl")
+    quiet = load_scenario(SCENARIOS_DIR / "thesis-correction.toml").with_overrides(duration_s=60)
+    simulate(quiet, root / "quiet", show_progress=False, log_format="jsonl")
+    return Logs(root / "bag" / "mission.bag", root / "jsonl" / "mission.jsonl", root / "quiet" / "mission.jsonl")
+
+
+def fingerprint(path: Path) -> tuple[bytes, int]:
+    return path.read_bytes(), path.stat().st_mtime_ns
+
+
+def csv_rows(path: Path) -> list[dict[str, str]]:
+    with path.open(newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def tree(path: Path) -> list[str]:
+    return sorted(str(p.relative_to(path)) for p in path.rglob("*"))
+
+
+def one_error_line(capsys: pytest.CaptureFixture[str]) -> str:
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    assert err[0].startswith("coopnav smooth: error: ")
+    return err[0]
+
+
+# --- end to end ------------------------------------------------------------------------------------
+
+
+def test_every_estimator_on_a_sim_bag(logs: Logs, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    before = fingerprint(logs.bag)
+    out = tmp_path / "out"
+    assert main(["smooth", str(logs.bag), "--estimator", "all", "--out", str(out)]) == 0
+    assert fingerprint(logs.bag) == before
+    stdout = capsys.readouterr().out.splitlines()
+    # A header, one row per estimator, then the "wrote" line.
+    assert len(stdout) == 2 + len(ESTIMATOR_NAMES)
+    assert stdout[0].split()[:4] == ["estimator", "ranges_used", "estimates", "wall_s"]
+    assert [line.split()[0] for line in stdout[1:-1]] == list(ESTIMATOR_NAMES)
+    assert stdout[-1].startswith(f"wrote {out}/")
+    assert tree(out) == sorted(["smooth.json", "smooth.png", *ESTIMATOR_NAMES,
+                                *(f"{n}/{f}" for n in ESTIMATOR_NAMES for f in PER_ESTIMATOR)])  # fmt: skip
+    assert (out / "smooth.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+    summary = json.loads((out / "smooth.json").read_text())
+    assert summary["log"] == str(logs.bag)
+    assert summary["pair"] == {"fv": "fv", "lv": "lv"}
+    assert isinstance(summary["read_report"], list)
+    assert [s["estimator"] for s in summary["estimators"]] == list(ESTIMATOR_NAMES)
+
+    log = read_log(logs.bag)
+    n_ranges = len(log.of_type(RangeMeasurement))
+    assert n_ranges == 16  # seed 11, 600 s
+    for s in summary["estimators"]:
+        name = s["estimator"]
+        assert set(s) == {"estimator", "ranges_used", "estimates", "wall_s"} | SCORE_KEYS
+        r = smooth(log.records, name, Pair())
+        assert s["estimates"] == len(r.estimates)
+        assert s["ranges_used"] == r.ranges_used
+        assert 0 < s["ranges_used"] <= n_ranges
+        assert s["rmse_m"] == pytest.approx(r.summary()["rmse_m"], rel=1e-12)
+
+        corrections = csv_rows(out / name / "corrections.csv")
+        assert len(corrections) == len(r.estimates)
+        assert list(corrections[0]) == ["t", "offset_north_m", "offset_east_m", "cov_nn", "cov_ne", "cov_ee",
+                                        "true_north_m", "true_east_m", "error_m"]  # fmt: skip
+        np.testing.assert_allclose([float(c["offset_east_m"]) for c in corrections],
+                                   [e.offset_east for e in r.estimates], rtol=1e-12)  # fmt: skip
+        assert r.errors_m is not None
+        np.testing.assert_allclose([float(c["error_m"]) for c in corrections], r.errors_m, rtol=1e-12)
+
+        trajectories = csv_rows(out / name / "trajectories.csv")
+        assert len(trajectories) == len(r.lv_track)
+        assert list(trajectories[0]) == ["t", "lv_north_m", "lv_east_m", "fv_north_m", "fv_east_m"]
+        np.testing.assert_allclose([float(row["lv_north_m"]) for row in trajectories], r.lv_track[:, 1], rtol=1e-12)
+
+        bag = read_log(out / name / "smoothed.bag")
+        assert bag.metadata["generator"] == "coopnav smooth"
+        assert bag.metadata["estimator"] == name
+        assert bag.metadata["source"] == str(logs.bag)
+        navs = bag.of_type(NavSample)
+        lv = np.array([(m.t, m.north, m.east) for m in navs if m.vehicle == "lv"])
+        fv = np.array([(m.t, m.north, m.east) for m in navs if m.vehicle == "fv"])
+        assert {m.vehicle for m in navs} == {"lv", "fv"}
+        np.testing.assert_allclose(lv, r.lv_track, atol=1e-9)
+        np.testing.assert_allclose(fv, r.fv_track, atol=1e-9)
+        estimates = bag.of_type(RelativeEstimate)
+        assert len(estimates) == len(r.estimates)
+        np.testing.assert_allclose([e.offset_north for e in estimates], [e.offset_north for e in r.estimates],
+                                   atol=1e-9)  # fmt: skip
+        assert not bag.of_type(RangeMeasurement)
+        assert not bag.of_type(GroundTruth)
+
+
+def test_default_estimator_on_a_jsonl_log(logs: Logs, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    before = fingerprint(logs.jsonl)
+    out = tmp_path / "out"
+    assert main(["smooth", str(logs.jsonl), "--out", str(out)]) == 0
+    assert fingerprint(logs.jsonl) == before
+    stdout = capsys.readouterr().out.splitlines()
+    assert len(stdout) == 3
+    assert stdout[1].split()[0] == "fg-batch"
+    assert tree(out) == sorted(["smooth.json", "smooth.png", "fg-batch", *(f"fg-batch/{f}" for f in PER_ESTIMATOR)])
+    summary = json.loads((out / "smooth.json").read_text())
+    (fg,) = summary["estimators"]
+    assert fg["estimator"] == "fg-batch"
+    assert fg["rmse_m"] < 3.0  # measured 1.40 m on this seed
+    rows = csv_rows(out / "fg-batch" / "corrections.csv")
+    assert len(rows) == fg["estimates"] == 16
+    bag = read_log(out / "fg-batch" / "smoothed.bag")
+    assert {m.vehicle for m in bag.of_type(NavSample)} == {"lv", "fv"}
+    assert len(bag.of_type(RelativeEstimate)) == 16
+
+
+def test_repeated_estimators_run_once(logs: Logs, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "out"
+    assert main(["smooth", str(logs.jsonl), "--estimator", "ekf", "--estimator", "closed-form",
+                 "--estimator", "ekf", "--out", str(out)]) == 0  # fmt: skip
+    summary = json.loads((out / "smooth.json").read_text())
+    assert [s["estimator"] for s in summary["estimators"]] == ["ekf", "closed-form"]
+    assert len(capsys.readouterr().out.splitlines()) == 4
+
+
+def test_default_out_is_beside_the_working_directory(
+    logs: Logs, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert main(["smooth", str(logs.jsonl), "--estimator", "closed-form"]) == 0
+    assert (tmp_path / "smooth-mission" / "closed-form" / "smoothed.bag").is_file()
+    assert capsys.readouterr().out.splitlines()[-1].startswith("wrote smooth-mission/")
+
+
+def test_a_log_without_truth_is_smoothed_unscored(
+    logs: Logs, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    source = read_log(logs.bag)
+    path = tmp_path / "no-truth.bag"
+    with BagWriter(path, dict(source.metadata)) as bag:
+        for rec in source.records:
+            if not isinstance(rec, GroundTruth):
+                bag.write(rec)
+    out = tmp_path / "out"
+    assert main(["smooth", str(path), "--estimator", "fg-batch", "--estimator", "ekf", "--out", str(out)]) == 0
+    summary = json.loads((out / "smooth.json").read_text())
+    for s in summary["estimators"]:
+        assert set(s) == {"estimator", "ranges_used", "estimates", "wall_s"}
+    assert list(csv_rows(out / "ekf" / "corrections.csv")[0]) == ["t", "offset_north_m", "offset_east_m",
+                                                                   "cov_nn", "cov_ne", "cov_ee"]  # fmt: skip
+    assert (out / "smooth.png").stat().st_size > 0
+
+
+def test_out_may_be_the_logs_own_directory(logs: Logs, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    log = tmp_path / "mission.bag"
+    shutil.copy2(logs.bag, log)
+    before = fingerprint(log)
+    assert main(["smooth", str(log), "--out", str(tmp_path)]) == 0
+    assert fingerprint(log) == before
+    assert (tmp_path / "fg-batch" / "smoothed.bag").is_file()
+
+
+def test_out_that_would_overwrite_the_log_is_refused(
+    logs: Logs, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "out"
+    (out / "fg-batch").mkdir(parents=True)
+    log = out / "fg-batch" / "smoothed.bag"  # a log where an output would go
+    shutil.copy2(logs.bag, log)
+    before, files = fingerprint(log), tree(out)
+    assert main(["smooth", str(log), "--out", str(out)]) == 1
+    line = one_error_line(capsys)
+    assert line == f"coopnav smooth: error: --out {out} would overwrite the log {log}; choose another directory"
+    assert fingerprint(log) == before
+    assert tree(out) == files
+    # Another estimator's outputs do not collide with it.
+    assert main(["smooth", str(log), "--estimator", "ekf", "--out", str(out)]) == 0
+    assert fingerprint(log) == before
+    assert (out / "ekf" / "smoothed.bag").is_file()
+
+
+def test_write_outputs_compares_resolved_paths(logs: Logs, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    out = tmp_path / "out"
+    (out / "ekf").mkdir(parents=True)
+    shutil.copy2(logs.jsonl, out / "ekf" / "smoothed.bag")  # any file at an output's path is the log
+    log = read_log(logs.jsonl)
+    result = smooth(log.records, "ekf", Pair())
+    monkeypatch.chdir(out)
+    moved = BagLog(Path("ekf/smoothed.bag"), log.metadata, log.records, None, ReadReport())
+    with pytest.raises(OutputError, match="would overwrite the log"):
+        write_outputs(Path("../out"), moved, [result])
+    assert tree(out) == ["ekf", "ekf/smoothed.bag"]
+
+
+def test_out_naming_a_file_is_a_one_line_error(logs: Logs, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    target = tmp_path / "taken"
+    target.write_text("mine\n")
+    assert main(["smooth", str(logs.jsonl), "--out", str(target)]) == 1
+    expected = f"coopnav smooth: error: cannot write {target}: File exists; choose a writable path"
+    assert one_error_line(capsys) == expected
+    assert target.read_text() == "mine\n"
+
+
+@pytest.mark.parametrize("error", [OSError(28, "No space left on device"), OutputError("cannot write a figure")])
+def test_outputs_are_all_or_nothing(
+    error: Exception, logs: Logs, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "keep.txt").write_text("earlier\n")
+
+    def fail(*_: object, **__: object) -> bytes:
+        raise error
+
+    monkeypatch.setattr(smooth_cli, "figure_bytes", fail)
+    assert main(["smooth", str(logs.jsonl), "--estimator", "all", "--out", str(out)]) == 1
+    line = one_error_line(capsys)
+    assert ("No space left on device" if isinstance(error, OSError) else "cannot write a figure") in line
+    assert tree(out) == ["keep.txt"]  # no estimator's files, no smooth.json, no staging left behind
+    assert capsys.readouterr().out == ""
+
+
+# --- one-line errors -------------------------------------------------------------------------------
+
+
+def test_missing_log(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    for name in ("nope.bag", "nope.jsonl"):
+        assert main(["smooth", str(tmp_path / name), "--out", str(tmp_path / "out")]) == 1
+        assert f"cannot read {tmp_path / name}" in one_error_line(capsys)
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(("name", "text", "expected"), [
+    ("bad.bag", "not a bag at all\n", "cannot read the bag"),
+    ("bad.jsonl", '{"half": \n', "not a coopnav mission log"),
+])  # fmt: skip
+def test_corrupt_log(name: str, text: str, expected: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / name
+    path.write_text(text)
+    assert main(["smooth", str(path), "--out", str(tmp_path / "out")]) == 1
+    assert expected in one_error_line(capsys)
+    assert path.read_text() == text
+    assert not (tmp_path / "out").exists()
+
+
+def test_log_without_ranges(logs: Logs, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert not read_log(logs.no_ranges).of_type(RangeMeasurement)
+    assert main(["smooth", str(logs.no_ranges), "--out", str(tmp_path / "out")]) == 1
+    assert one_error_line(capsys).endswith(f"{logs.no_ranges}: the log has no ranges; nothing to smooth")
+    assert not (tmp_path / "out").exists()
+
+
+def test_no_range_between_the_named_pair(logs: Logs, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["smooth", str(logs.jsonl), "--fv", "ghost", "--out", str(tmp_path / "out")]) == 1
+    assert "no usable range between 'ghost' and 'lv'" in one_error_line(capsys)
+    assert not (tmp_path / "out").exists()
+
+
+def test_unknown_estimator_exits_2_listing_the_choices(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["smooth", str(tmp_path / "x.bag"), "--estimator", "kalman"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "--estimator: invalid choice: 'kalman'" in err
+    assert all(name in err for name in (*ESTIMATOR_NAMES, "all"))
+
+
+# --- the pair --------------------------------------------------------------------------------------
+
+
+def make_log(records: list[Message], metadata: dict[str, object] | None = None) -> BagLog:
+    return BagLog(Path("made.bag"), metadata or {}, tuple(records), None, ReadReport())
+
+
+def nav(vehicle: str) -> NavSample:
+    return NavSample(0.0, vehicle, 0.0, 0.0, 5.0, 0.0, 1.0)
+
+
+def report(vehicle: str) -> StatusReport:
+    return StatusReport(0.0, 1.0, vehicle, 0.0, 0.0, 5.0, 0.0, 1.0)
+
+
+def test_pair_from_the_status_reports() -> None:
+    log = make_log([nav("alpha"), nav("bravo"), report("bravo"), report("bravo")])
+    assert find_pair(log, None, None) == Pair(fv="alpha", lv="bravo")
+
+
+def test_pair_of_a_sim_log(logs: Logs) -> None:
+    assert find_pair(read_log(logs.bag), None, None) == Pair(fv="fv", lv="lv")
+
+
+@pytest.mark.parametrize("reports", [[], ["alpha", "bravo"]])
+def test_ambiguous_leader_asks_for_lv(reports: list[str]) -> None:
+    log = make_log([nav("alpha"), nav("bravo"), *map(report, reports)])
+    with pytest.raises(ConfigError, match=r"cannot tell the leader from the log .*; give --lv NAME"):
+        find_pair(log, None, None)
+
+
+def test_ambiguous_follower_asks_for_fv() -> None:
+    log = make_log([nav("alpha"), nav("bravo"), nav("charlie"), report("alpha")])
+    with pytest.raises(ConfigError, match=r"vehicles with DR: \['alpha', 'bravo', 'charlie'\]\); give --fv NAME"):
+        find_pair(log, None, None)
+    assert find_pair(log, None, "charlie") == Pair(fv="charlie", lv="alpha")
+
+
+def test_flags_override_the_log() -> None:
+    log = make_log([nav("alpha"), nav("bravo"), report("bravo")])
+    assert find_pair(log, "alpha", None) == Pair(fv="bravo", lv="alpha")
+    assert find_pair(log, "alpha", "bravo") == Pair(fv="bravo", lv="alpha")
+    assert find_pair(make_log([]), "x", "y") == Pair(fv="y", lv="x")
+    with pytest.raises(ConfigError, match="name two different vehicles"):
+        find_pair(log, "alpha", "alpha")
+
+
+def test_pair_from_the_scenario_without_status_reports() -> None:
+    scenario = {"vehicle": [{"name": "auv7", "role": "ftl"}, {"name": "auv1", "role": "leader"}]}
+    log = make_log([nav("auv1"), nav("auv7")], {"generator": "coopnav sim", "scenario": scenario})
+    assert find_pair(log, None, None) == Pair(fv="auv7", lv="auv1")
+    # Status reports, where there are any, say it first.
+    assert find_pair(make_log([nav("auv1"), nav("auv7"), report("auv7")], {"scenario": scenario}), None, None) == Pair(
+        fv="auv1", lv="auv7"
+    )
