@@ -1,19 +1,15 @@
 """Follow-the-leader planning (thesis Chapter VI and Appendix C): pure, no I/O.
 
-The carrot, speed, safety and loiter functions, and the FV's Fig. 59 state machine.
+The carrot and speed equations, the safety rules, the loiter box, what the FV
+believes of the LV between reports, and the FV's (Fig. 59) and LV's (Fig. 60)
+state machines.
 """
 
-from coopnav.planner.carrot import (
-    FtlCommand,
-    FtlConfig,
-    carrot_waypoint,
-    clamp_speed,
-    fv_speed,
-    offset_distance,
-    plan,
-    safe_waypoint,
-)
-from coopnav.planner.ftl_follower import FollowerAction, FollowerConfig, FollowerState, FtlFollower
+from coopnav.planner.carrot import FtlCommand, carrot_waypoint, fv_speed, largest_sigma, offset_distance, plan
+from coopnav.planner.follower_config import FollowerAction, FollowerConfig, FollowerState
+from coopnav.planner.ftl_config import FtlConfig
+from coopnav.planner.ftl_follower import FtlFollower
+from coopnav.planner.ftl_leader import FtlLeader, LeaderAction, LeaderPlan
 from coopnav.planner.loiter import (
     LOITER_HALF_WIDTH_M,
     LOITER_SPEED_MPS,
@@ -21,6 +17,8 @@ from coopnav.planner.loiter import (
     loiter_box,
     next_loiter_point,
 )
+from coopnav.planner.lv_belief import is_retask, predict_report
+from coopnav.planner.safety import clamp_speed, gap_limited_speed, safe_waypoint
 
 __all__ = [
     "LOITER_HALF_WIDTH_M",
@@ -31,13 +29,20 @@ __all__ = [
     "FtlCommand",
     "FtlConfig",
     "FtlFollower",
+    "FtlLeader",
+    "LeaderAction",
+    "LeaderPlan",
     "LoiterBox",
     "carrot_waypoint",
     "clamp_speed",
     "fv_speed",
+    "gap_limited_speed",
+    "is_retask",
+    "largest_sigma",
     "loiter_box",
     "next_loiter_point",
     "offset_distance",
     "plan",
+    "predict_report",
     "safe_waypoint",
 ]

@@ -5,9 +5,8 @@ moved ``d_offset`` astern along the LV's course (Eqs. 26, 29, 30), where
 ``d_offset`` grows with the DR error both vehicles have accumulated since the
 last relative-navigation correction (Eq. 27). The FV's speed is chosen so it
 reaches the carrot when the LV reaches its waypoint (Eqs. 31-32), clamped to
-the FV's limits. A safety rule, not in the thesis's equations but implied by
-its ``d_min``, keeps every commanded point at least ``d_min`` (plus a margin)
-from the estimated LV position.
+the FV's limits; :mod:`coopnav.planner.safety` caps it and keeps every
+commanded point clear of the LV. Settings: :mod:`coopnav.planner.ftl_config`.
 
 Everything here is a pure function of its arguments: no state, no I/O. Points
 are ``(north, east)`` metres, angles radians from north toward east (see
@@ -20,77 +19,16 @@ import math
 from dataclasses import dataclass
 
 from coopnav import validate
-from coopnav.errors import ConfigError, MessageError
+from coopnav.errors import MessageError
 from coopnav.frames import unit_vector, wrap_scalar
 from coopnav.messages import Point2, RelativeEstimate, StatusReport
 from coopnav.models.motion import dead_reckon
+from coopnav.planner.ftl_config import FtlConfig
+from coopnav.planner.safety import clamp_speed, gap_limited_speed, safe_waypoint
 
 _PERCENT = 100.0
 # Eq. 26: the carrot lies astern of the LV's waypoint, opposite the LV's course.
 _ASTERN_RAD = math.pi
-# Vectors shorter than this carry no usable direction (float noise around a
-# coincident pair of points), so the safety rule falls back to another one.
-_COINCIDENT_M = 1e-9
-# Fallback push direction when the proposed point, the FV and the LV estimate
-# all coincide and no LV course is known: due south (course pi). Any fixed
-# direction works; a fixed one keeps the planner deterministic.
-_FALLBACK_PUSH_COURSE_RAD = math.pi
-
-
-@dataclass(frozen=True, slots=True)
-class FtlConfig:
-    """Settings of the follow-the-leader planner.
-
-    Attributes:
-        d_min_m: Minimum allowed distance between the vehicles, also the
-            carrot's offset when both DR errors are zero (Eq. 27's ``d_min``;
-            the thesis's workbench used 8 m). Must be > 0.
-        lv_error_rate_percent_dt: The LV's DR error rate (% of distance
-            travelled); 3 %DT is the thesis's worst case.
-        fv_error_rate_percent_dt: The FV's DR error rate (% of distance travelled).
-        fv_min_speed_mps: The FV's slowest commandable speed (ARIES: 1 m/s).
-        fv_max_speed_mps: The FV's fastest commandable speed (ARIES: 2 m/s).
-        safety_margin_m: Clearance beyond ``d_min_m`` that the safety rule keeps
-            between a commanded point and the estimated LV position.
-        offset_sigmas: With a running estimator, the carrot is also moved this
-            many one-sigmas of the correction's largest uncertainty astern
-            (0: the thesis's Eq. 27 alone).
-        gap_gain_per_s: The FV never goes faster than the LV's speed plus this
-            gain times its distance to the LV estimate beyond ``d_offset``: Eq. 32
-            alone races the FV into the LV after a short leg, when the LV "has
-            arrived" and the FV counts as late (1/s, >= 0; 0: Eq. 32 alone).
-    """
-
-    d_min_m: float = 8.0
-    lv_error_rate_percent_dt: float = 3.0
-    fv_error_rate_percent_dt: float = 3.0
-    fv_min_speed_mps: float = 1.0
-    fv_max_speed_mps: float = 2.0
-    safety_margin_m: float = 0.0
-    offset_sigmas: float = 0.0
-    # A 10 s time constant: the LOS lookahead (15 m) at the LV's 1.5 m/s, so the gap
-    # closes no faster than the FV can settle onto the track.
-    gap_gain_per_s: float = 0.1
-
-    def __post_init__(self) -> None:
-        validate.positive("d_min_m", self.d_min_m, "m")
-        validate.in_range("lv_error_rate_percent_dt", self.lv_error_rate_percent_dt, 0.0, _PERCENT, "%")
-        validate.in_range("fv_error_rate_percent_dt", self.fv_error_rate_percent_dt, 0.0, _PERCENT, "%")
-        validate.non_negative("fv_min_speed_mps", self.fv_min_speed_mps, "m/s")
-        validate.positive("fv_max_speed_mps", self.fv_max_speed_mps, "m/s")
-        if self.fv_min_speed_mps > self.fv_max_speed_mps:
-            raise ConfigError(
-                f"fv_min_speed_mps={self.fv_min_speed_mps!r} exceeds fv_max_speed_mps="
-                f"{self.fv_max_speed_mps!r}; the minimum speed must be <= the maximum"
-            )
-        validate.non_negative("safety_margin_m", self.safety_margin_m, "m")
-        validate.non_negative("offset_sigmas", self.offset_sigmas)
-        validate.non_negative("gap_gain_per_s", self.gap_gain_per_s, "1/s")
-
-    @property
-    def clearance_m(self) -> float:
-        """The distance the safety rule keeps from the LV: ``d_min_m + safety_margin_m``."""
-        return self.d_min_m + self.safety_margin_m
 
 
 @dataclass(frozen=True, slots=True)
@@ -233,93 +171,6 @@ def fv_speed(
     # distance * speed / distance rather than distance / time: never inf/inf.
     required = fv_to_carrot_m * v_lv / lv_to_wp_m
     return min(cfg.fv_max_speed_mps, max(cfg.fv_min_speed_mps, required))
-
-
-def clamp_speed(cfg: FtlConfig, speed: float) -> float:
-    """Clamp a speed to the FV's limits.
-
-    Args:
-        cfg: Planner settings (the speed limits).
-        speed: The wanted speed (m/s).
-
-    Returns:
-        The speed within ``[fv_min_speed_mps, fv_max_speed_mps]``.
-    """
-    return min(cfg.fv_max_speed_mps, max(cfg.fv_min_speed_mps, float(speed)))
-
-
-def gap_limited_speed(
-    cfg: FtlConfig, speed: float, fv_position: Point2, lv_estimate: Point2, lv_speed: float, d_offset: float
-) -> float:
-    """Cap a planned speed so the FV closes on the LV estimate no nearer than ``d_offset + safety_margin_m``.
-
-    ``min(speed, lv_speed + gap_gain_per_s * (|fv - lv| - d_offset - safety_margin_m))``, then
-    clamped to the FV's limits: within ``d_offset`` of the LV the FV slows
-    below the LV's speed and the gap opens again.
-
-    Args:
-        cfg: Planner settings.
-        speed: The planned speed (m/s).
-        fv_position: The FV's position (m).
-        lv_estimate: The (corrected) LV position (m).
-        lv_speed: The LV's speed (m/s).
-        d_offset: The wanted distance (m).
-
-    Returns:
-        The speed to command (m/s).
-    """
-    if cfg.gap_gain_per_s > 0.0:
-        distance = math.hypot(fv_position[0] - lv_estimate[0], fv_position[1] - lv_estimate[1])
-        gap = distance - d_offset - cfg.safety_margin_m
-        speed = min(speed, lv_speed + cfg.gap_gain_per_s * gap)
-    return clamp_speed(cfg, speed)
-
-
-def _direction(vector: Point2) -> tuple[float, float] | None:
-    """The unit vector along ``vector``, or ``None`` if it is too short to have a direction."""
-    length = math.hypot(vector[0], vector[1])
-    if length < _COINCIDENT_M:
-        return None
-    return (vector[0] / length, vector[1] / length)
-
-
-def safe_waypoint(
-    cfg: FtlConfig,
-    proposed: Point2,
-    fv_position: Point2,
-    lv_estimate: Point2,
-    *,
-    lv_course: float | None = None,
-) -> tuple[Point2, bool]:
-    """The safety rule: never command a point within ``d_min + margin`` of the LV estimate.
-
-    A point far enough away is returned unchanged. A point too close is moved
-    radially away from the LV estimate to exactly ``cfg.clearance_m``. When
-    the point has no direction from the LV (it coincides with the estimate),
-    the push goes toward the FV's side, along ``fv - lv``; if the FV coincides
-    too, astern of the LV (``lv_course + pi``) or, with no course, due south.
-
-    Args:
-        cfg: Planner settings (``d_min_m``, ``safety_margin_m``).
-        proposed: The proposed FV waypoint (m).
-        fv_position: The FV's position (m).
-        lv_estimate: The estimated LV position (m).
-        lv_course: The LV's course (rad), for the last-resort push direction.
-
-    Returns:
-        The safe point and whether it was moved.
-    """
-    clearance = cfg.clearance_m
-    away = (proposed[0] - lv_estimate[0], proposed[1] - lv_estimate[1])
-    if math.hypot(*away) >= clearance:
-        return (float(proposed[0]), float(proposed[1])), False
-    direction = _direction(away) or _direction((fv_position[0] - lv_estimate[0], fv_position[1] - lv_estimate[1]))
-    if direction is None:
-        push = _FALLBACK_PUSH_COURSE_RAD if lv_course is None else wrap_scalar(lv_course + _ASTERN_RAD)
-        u = unit_vector(push)
-        direction = (float(u[0]), float(u[1]))
-    point = (lv_estimate[0] + clearance * direction[0], lv_estimate[1] + clearance * direction[1])
-    return (float(point[0]), float(point[1])), True
 
 
 def plan(

@@ -9,7 +9,7 @@ from typing import Literal
 from coopnav import validate
 from coopnav.errors import ConfigError
 from coopnav.messages import Point2
-from coopnav.planner.carrot import FtlConfig
+from coopnav.planner.ftl_config import FtlConfig
 
 FollowerState = Literal["await_status", "follow", "complete_track", "test_points", "loiter"]
 

@@ -48,25 +48,17 @@ from coopnav.errors import ConfigError, MessageError
 from coopnav.frames import rotate
 from coopnav.messages import NavSample, Point2, RelativeEstimate, StatusReport
 from coopnav.models import horizontal_range
-from coopnav.planner.carrot import FtlCommand, gap_limited_speed, plan, safe_waypoint
+from coopnav.planner.carrot import FtlCommand, plan
 from coopnav.planner.follower_config import (
-    DEFAULT_ARRIVAL_RADIUS_M,
-    DEFAULT_STATUS_TIMEOUT_S,
     FollowerAction,
     FollowerConfig,
     FollowerState,
 )
 from coopnav.planner.loiter import LOITER_SPEED_MPS, LoiterBox, loiter_box, next_loiter_point
 from coopnav.planner.lv_belief import is_retask, predict_report
+from coopnav.planner.safety import gap_limited_speed, safe_waypoint
 
-__all__ = [
-    "DEFAULT_ARRIVAL_RADIUS_M",
-    "DEFAULT_STATUS_TIMEOUT_S",
-    "FollowerAction",
-    "FollowerConfig",
-    "FollowerState",
-    "FtlFollower",
-]
+__all__ = ["FtlFollower"]
 
 Leg = tuple[Point2, float]
 

@@ -13,17 +13,9 @@ from hypothesis import strategies as st
 from coopnav.errors import ConfigError, MessageError
 from coopnav.frames import unit_vector
 from coopnav.messages import Point2, RelativeEstimate, StatusReport
-from coopnav.planner.carrot import (
-    FtlConfig,
-    carrot_waypoint,
-    clamp_speed,
-    fv_speed,
-    gap_limited_speed,
-    largest_sigma,
-    offset_distance,
-    plan,
-    safe_waypoint,
-)
+from coopnav.planner.carrot import carrot_waypoint, fv_speed, largest_sigma, offset_distance, plan
+from coopnav.planner.ftl_config import FtlConfig
+from coopnav.planner.safety import clamp_speed, gap_limited_speed, safe_waypoint
 
 # Eq. 32 alone: the gap limit (tested on its own below) would cap speeds near the LV.
 CFG = FtlConfig(gap_gain_per_s=0.0)

@@ -10,8 +10,8 @@ import pytest
 
 from coopnav.errors import ConfigError, MessageError
 from coopnav.messages import NavSample, Point2, RelativeEstimate, StatusReport
-from coopnav.planner.carrot import FtlConfig
-from coopnav.planner.ftl_follower import FollowerAction, FollowerConfig, FtlFollower
+from coopnav.planner import FollowerAction, FollowerConfig, FtlFollower
+from coopnav.planner.ftl_config import FtlConfig
 from coopnav.planner.loiter import LOITER_SPEED_MPS
 from coopnav.planner.lv_belief import predict_report
 
