@@ -1,7 +1,7 @@
 """``coopnav bench sim``: speed and memory of the simulator on the 2 h two-vehicle scenario.
 
-The timed run is the whole ``coopnav sim`` job (simulation, mission log and
-reports written to a temporary directory). Peak memory is the maximum resident
+The timed run is the whole ``coopnav sim`` job (simulation, the mission log as
+a ROS1 bag (the command's default) and reports written to a temporary directory). Peak memory is the maximum resident
 set size of a separate process that does the same run, so the number is the
 simulator's, not this process's imports and earlier work.
 """
@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from coopnav.io.atomic import atomic_write_text
-from sim.cli import simulate
+from sim.cli import log_path, simulate
 from sim.scenario import SCENARIOS_DIR, load_scenario
 
 SCENARIO = SCENARIOS_DIR / "long-drift.toml"
@@ -33,9 +33,9 @@ def _timed_run() -> dict[str, Any]:
     scenario = load_scenario(SCENARIO)
     with tempfile.TemporaryDirectory() as tmp:
         started = time.perf_counter()
-        summary = simulate(scenario, Path(tmp), show_progress=False)
+        summary = simulate(scenario, Path(tmp), show_progress=False, log_format="bag")
         wall = time.perf_counter() - started
-        log_mb = (Path(tmp) / "mission.jsonl").stat().st_size / _KIB_PER_MIB**2
+        log_mb = log_path(Path(tmp), "bag").stat().st_size / _KIB_PER_MIB**2
     return {"wall_s": wall, "records": summary["records"], "log_mb": log_mb}
 
 

@@ -98,7 +98,7 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
 
 
 def simulate(
-    scenario: Scenario, out_dir: Path, show_progress: bool = True, log_format: LogFormat = "jsonl"
+    scenario: Scenario, out_dir: Path, show_progress: bool = True, log_format: LogFormat = "bag"
 ) -> dict[str, Any]:
     """Run a scenario and write the mission log, one CSV report per vehicle and ``summary.json``.
 
@@ -106,8 +106,7 @@ def simulate(
         scenario: The scenario (seed and duration applied).
         out_dir: The output directory; its files appear only when all are complete.
         show_progress: Show a progress bar on stderr (when it is a terminal).
-        log_format: The log's format (see :func:`log_path`); the function keeps
-            ``jsonl`` as its default for existing callers, the command line's is ``bag``.
+        log_format: The log's format (see :func:`log_path`), the command line's default.
 
     Returns:
         The summary.

@@ -79,9 +79,9 @@ def test_a_dead_zone_after_leg_4_delivers_nothing() -> None:
 
 def test_same_seed_same_log_bytes_and_different_seed_differs(tmp_path: Path) -> None:
     scenario = load_scenario(SCENARIOS_DIR / "long-drift.toml").with_overrides(duration_s=600.0)
-    simulate(scenario, tmp_path / "a", show_progress=False)
-    simulate(scenario, tmp_path / "b", show_progress=False)
-    simulate(scenario.with_overrides(seed=2), tmp_path / "c", show_progress=False)
+    simulate(scenario, tmp_path / "a", show_progress=False, log_format="jsonl")
+    simulate(scenario, tmp_path / "b", show_progress=False, log_format="jsonl")
+    simulate(scenario.with_overrides(seed=2), tmp_path / "c", show_progress=False, log_format="jsonl")
     a, b, c = ((tmp_path / d / "mission.jsonl").read_bytes() for d in "abc")
     assert a == b
     assert a != c
@@ -95,7 +95,7 @@ def test_the_scripted_follower_estimates_the_relative_error(tmp_path: Path) -> N
         dataclasses.replace(lv, nav_error=NavErrorConfig(compass_bias_deg=-0.5)),
         dataclasses.replace(fv, nav_error=NavErrorConfig(compass_bias_deg=0.5)),
     )
-    simulate(dataclasses.replace(scenario, vehicle=small), tmp_path, show_progress=False)
+    simulate(dataclasses.replace(scenario, vehicle=small), tmp_path, show_progress=False, log_format="jsonl")
     log = read_mission_log(tmp_path / "mission.jsonl")
     truth = {
         v: np.array([(r.t, r.north, r.east) for r in log.of_type(GroundTruth) if r.vehicle == v]) for v in ("lv", "fv")
