@@ -1,4 +1,20 @@
-"""``coopnav bench NAME``: run a benchmark and write its numbers to ``benchmarks/results/``."""
+"""``coopnav bench NAME``: run a benchmark and write its numbers to ``benchmarks/results/``.
+
+Every runner in :data:`BENCHMARKS` has one signature, :data:`Runner`::
+
+    def run(out_dir: Path, options: BenchOptions | None = None) -> int
+
+It writes its results into ``out_dir`` and returns an exit code (0: done and
+every goal met). ``options`` (:class:`benchmarks.options.BenchOptions`) carries
+what the command line says beyond the directory: ``options.parallel`` is where
+independent runs go (``--executor serial|process|ray``, ``--workers N``,
+``--ray-address``); a benchmark that runs seeds, swept values or missions maps
+them with ``options.parallel.map(fn, items)`` (``fn`` at module level, each item
+carrying its own seed), one that has nothing to spread ignores it. ``None``
+means the defaults (a local process pool), so a runner can be called from
+Python as ``run(out_dir)``. A new benchmark takes the same signature and one
+entry below.
+"""
 
 from __future__ import annotations
 
@@ -8,10 +24,15 @@ from pathlib import Path
 from typing import Any
 
 from benchmarks import estimators_bench, ftl_bench, kernels_bench, plaza_bench, sim_bench, thesis_study
+from benchmarks.options import BenchOptions
+from coopnav import parallel
 from coopnav.errors import ConfigError
 
-#: Benchmark name -> runner(out_dir) returning an exit code.
-BENCHMARKS: dict[str, Callable[[Path], int]] = {
+#: ``run(out_dir, options)`` returning an exit code (see the module docstring).
+Runner = Callable[[Path, BenchOptions], int]
+
+#: Benchmark name -> runner.
+BENCHMARKS: dict[str, Runner] = {
     "thesis-study": thesis_study.run,
     "sim": sim_bench.run,
     "estimators": estimators_bench.run,
@@ -30,6 +51,7 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
     p = subparsers.add_parser("bench", help="run benchmarks, write benchmarks/results/")
     p.add_argument("names", nargs="*", metavar="NAME", help=f"any of {list(BENCHMARKS)} (default: all)")
     p.add_argument("--out", type=Path, default=Path("benchmarks/results"), help="results directory")
+    parallel.add_arguments(p)
     p.set_defaults(handler=run)
 
 
@@ -46,8 +68,9 @@ def run(args: argparse.Namespace) -> int:
     unknown = [n for n in names if n not in BENCHMARKS]
     if unknown:
         raise ConfigError(f"unknown benchmark {unknown[0]!r}; choose from {list(BENCHMARKS)}")
+    options = BenchOptions(parallel=parallel.from_args(args))
     for name in names:
-        code = BENCHMARKS[name](args.out)
+        code = BENCHMARKS[name](args.out, options)
         if code:
             return code
     return 0

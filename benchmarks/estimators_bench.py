@@ -3,7 +3,9 @@
 Writes ``estimators.json`` (``{scenario: {estimator: {residual_mean_m,
 residual_p95_m, rmse_m, crlb_rmse_m, converged_fraction, wall_s, ...}}}``),
 ``estimators.md`` (the table) and ``estimators.png`` (RMSE per estimator and
-scenario with the bound), all or nothing. Seeds run in a process pool.
+scenario with the bound), all or nothing. The simulator seeds run on ``coopnav bench``'s
+``--executor`` (a local process pool by default); each seed's numbers come from its seed
+alone, so every executor gives the same numbers (only the wall times differ).
 
 A run counts as converged when its final error is within
 ``max(CONVERGED_FLOOR_M, CONVERGED_SIGMAS x its CRLB RMSE)``: a wrong minimum
@@ -15,10 +17,8 @@ from __future__ import annotations
 import json
 import logging
 import math
-import os
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +26,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from benchmarks.estimator_cases import Case, sim_case, sim_scenario, study_cases
+from benchmarks.options import BenchOptions
 from coopnav.crlb import crlb_rmse_m
 from coopnav.estimators.base import DriftPrior, RelativeEstimator
 from coopnav.estimators.closed_form import ClosedFormEstimator
@@ -34,6 +35,7 @@ from coopnav.estimators.factor_graph import FactorGraphConfig, FactorGraphEstima
 from coopnav.io.atomic import figure_bytes, staged_directory
 from coopnav.io.tables import format_table
 from coopnav.messages import Message, RelativeEstimate, StatusReport
+from coopnav.parallel import ParallelConfig
 
 _LOG = logging.getLogger(__name__)
 PRIOR = DriftPrior()
@@ -94,9 +96,21 @@ def score(case: Case) -> dict[str, dict[str, Any]]:
     return out
 
 
-def _sim_seed(args: tuple[bool, int]) -> tuple[dict[str, dict[str, Any]], list[float]]:
-    spurious, seed = args
-    case = sim_case(sim_scenario(spurious), seed, PRIOR)
+#: One simulator run: spurious ranges or not, the seed, and a shorter duration (s; tests) or None.
+SimSeed = tuple[bool, int, float | None]
+
+
+def sim_seed(job: SimSeed) -> tuple[dict[str, dict[str, Any]], list[float]]:
+    """Simulate and score one seed (module level, so a process pool or Ray can run it).
+
+    Args:
+        job: ``(spurious, seed, duration_s)``; the seed alone decides the run's random numbers.
+
+    Returns:
+        The per-estimator scores and the CRLB RMSE at each score time.
+    """
+    spurious, seed, duration_s = job
+    case = sim_case(sim_scenario(spurious).with_overrides(duration_s=duration_s), seed, PRIOR)
     return score(case), crlb_rmse_m(case.crlb).tolist()
 
 
@@ -131,12 +145,15 @@ def summarise(runs: list[tuple[dict[str, dict[str, Any]], list[float]]]) -> dict
     return out
 
 
-def measure(seeds: int = SIM_SEEDS, workers: int | None = None) -> dict[str, Any]:
+def measure(
+    seeds: int = SIM_SEEDS, parallel: ParallelConfig | None = None, duration_s: float | None = None
+) -> dict[str, Any]:
     """Run every scenario.
 
     Args:
         seeds: Seeds of each simulator scenario.
-        workers: Processes (default: the machine's cores).
+        parallel: Where the seeds run (default: a local process pool).
+        duration_s: Shorten the simulator runs to this (s; tests).
 
     Returns:
         The results (``estimators.json``'s content plus run details).
@@ -145,11 +162,11 @@ def measure(seeds: int = SIM_SEEDS, workers: int | None = None) -> dict[str, Any
     results: dict[str, Any] = {}
     study = [(score(c), crlb_rmse_m(c.crlb).tolist()) for c in study_cases(PRIOR)]
     results["thesis-study"] = summarise(study)
-    with ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1) as pool:
-        for name, spurious in (("sim-correction", False), ("sim-correction-spurious", True)):
-            runs = list(pool.map(_sim_seed, [(spurious, s) for s in range(seeds)]))
-            results[name] = summarise(runs)
-            _LOG.info("%s: %d seeds done after %.0f s", name, seeds, time.perf_counter() - started)
+    where = parallel or ParallelConfig()
+    for name, spurious in (("sim-correction", False), ("sim-correction-spurious", True)):
+        runs = where.map(sim_seed, [(spurious, s, duration_s) for s in range(seeds)])
+        results[name] = summarise(runs)
+        _LOG.info("%s: %d seeds done after %.0f s", name, seeds, time.perf_counter() - started)
     return {"results": results, "seeds": seeds, "wall_s": time.perf_counter() - started,
             "converged_rule": f"final error <= max({CONVERGED_FLOOR_M} m, {CONVERGED_SIGMAS} x CRLB RMSE)"}  # fmt: skip
 
@@ -208,16 +225,17 @@ def rewrite(out_dir: Path) -> None:
     write({"results": json.loads((out_dir / "estimators.json").read_text()), **details}, out_dir)
 
 
-def run(out_dir: Path) -> int:
+def run(out_dir: Path, options: BenchOptions | None = None) -> int:
     """Measure and write; print the table.
 
     Args:
         out_dir: The results directory.
+        options: ``coopnav bench``'s options (default: a local process pool).
 
     Returns:
         0.
     """
-    measured = measure()
+    measured = measure(parallel=(options or BenchOptions()).parallel)
     write(measured, out_dir)
     print(format_table(table_rows(measured["results"])), end="")
     print(f"estimators: {measured['wall_s']:.0f} s; wrote {out_dir}/estimators.json")

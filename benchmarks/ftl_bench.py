@@ -27,10 +27,8 @@ import dataclasses
 import json
 import logging
 import math
-import os
 import time
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -38,10 +36,12 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
+from benchmarks.options import BenchOptions
 from coopnav.frames import FloatArray
 from coopnav.io.atomic import figure_bytes, staged_directory
 from coopnav.io.tables import format_table
 from coopnav.messages import CommsEvent, Message
+from coopnav.parallel import ParallelConfig
 from sim.engine import Simulation
 from sim.ftl_behaviour import EstimatorChoice, FtlFollowerBehaviour
 from sim.scenario import SCENARIOS_DIR, Scenario, load_scenario
@@ -212,19 +212,21 @@ def statistics(flights: Sequence[Flight]) -> dict[str, Any]:
     return stats
 
 
-def measure(duration_s: float | None = None, workers: int | None = None) -> dict[str, dict[str, Any]]:
-    """Fly every run (in parallel processes) and pool each run's seeds.
+def measure(duration_s: float | None = None, parallel: ParallelConfig | None = None) -> dict[str, dict[str, Any]]:
+    """Fly every run (one job each on ``parallel``) and pool each run's seeds.
+
+    Every flight's random numbers come from its scenario's seed alone, so the
+    numbers are the same on every executor (only the wall times differ).
 
     Args:
         duration_s: Shorten the drift runs to this (s; tests).
-        workers: Processes (default: the machine's cores).
+        parallel: Where the flights run (default: a local process pool).
 
     Returns:
         Run name -> ``{"stats", "series"}`` (the series of its first seed).
     """
     todo = cases(duration_s)
-    with ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1) as pool:
-        flown = dict(zip(todo, pool.map(fly, todo.values()), strict=True))
+    flown = dict(zip(todo, (parallel or ParallelConfig()).map(fly, todo.values()), strict=True))
     grouped: dict[str, list[Flight]] = {}
     for name, flight in flown.items():
         grouped.setdefault(name.split("/")[0], []).append(flight)
@@ -291,16 +293,17 @@ def write(runs: dict[str, dict[str, Any]], out_dir: Path) -> None:
         (stage / "ftl.png").write_bytes(figure_bytes(figure(runs), "png"))
 
 
-def run(out_dir: Path) -> int:
+def run(out_dir: Path, options: BenchOptions | None = None) -> int:
     """Measure, write and print the table.
 
     Args:
         out_dir: The results directory.
+        options: ``coopnav bench``'s options (default: a local process pool).
 
     Returns:
         0.
     """
-    runs = measure()
+    runs = measure(parallel=(options or BenchOptions()).parallel)
     write(runs, out_dir)
     print(format_table(table_rows(runs)), end="")
     return 0

@@ -4,15 +4,14 @@ Runs the batch factor graph with no kernel and with Huber, Cauchy and Tukey on
 the estimator benchmark's simulator scenarios, with and without p = 0.4
 spurious ranges of up to 20 m, and writes ``kernels.json`` and ``kernels.md``.
 A good default keeps the spurious-free RMSE (it discards no good ranges) and
-stays close to it with spurious ranges.
+stays close to it with spurious ranges. The seeds run on ``coopnav bench``'s
+``--executor``; each comes from its seed alone, so every executor gives the same numbers.
 """
 
 from __future__ import annotations
 
 import json
-import os
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -20,9 +19,11 @@ import numpy as np
 
 from benchmarks import estimators_bench
 from benchmarks.estimator_cases import sim_case, sim_scenario
+from benchmarks.options import BenchOptions
 from coopnav.estimators.factor_graph import FactorGraphConfig, FactorGraphEstimator
 from coopnav.io.atomic import staged_directory
 from coopnav.io.tables import format_table
+from coopnav.parallel import ParallelConfig
 
 SEEDS = 20
 #: Kernel widths in range sigmas: the usual 95 %-efficiency settings for Gaussian noise.
@@ -34,9 +35,17 @@ KERNELS: dict[str, tuple[str, float]] = {
 }
 
 
-def _seed(args: tuple[bool, int]) -> dict[str, list[float]]:
-    spurious, seed = args
-    case = sim_case(sim_scenario(spurious), seed, estimators_bench.PRIOR)
+def seed_errors(job: estimators_bench.SimSeed) -> dict[str, list[float]]:
+    """Every kernel's errors on one seed (module level, so a process pool or Ray can run it).
+
+    Args:
+        job: ``(spurious, seed, duration_s)`` as in :func:`benchmarks.estimators_bench.sim_seed`.
+
+    Returns:
+        Kernel -> error at each score time (m).
+    """
+    spurious, seed, duration_s = job
+    case = sim_case(sim_scenario(spurious).with_overrides(duration_s=duration_s), seed, estimators_bench.PRIOR)
     out = {}
     for name, (robust, k) in KERNELS.items():
         est = FactorGraphEstimator(FactorGraphConfig(mode="batch", robust=robust, robust_k=k))  # type: ignore[arg-type]
@@ -47,39 +56,44 @@ def _seed(args: tuple[bool, int]) -> dict[str, list[float]]:
     return out
 
 
-def measure(seeds: int = SEEDS) -> dict[str, Any]:
+def measure(
+    seeds: int = SEEDS, parallel: ParallelConfig | None = None, duration_s: float | None = None
+) -> dict[str, Any]:
     """RMSE per kernel, with and without spurious ranges.
 
     Args:
         seeds: Seeds per scenario.
+        parallel: Where the seeds run (default: a local process pool).
+        duration_s: Shorten the simulator runs to this (s; tests).
 
     Returns:
         ``{scenario: {kernel: {"rmse_m", "p95_m"}}}`` plus timing.
     """
     started = time.perf_counter()
     results: dict[str, Any] = {}
-    with ProcessPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
-        for name, spurious in (("sim-correction", False), ("sim-correction-spurious", True)):
-            runs = list(pool.map(_seed, [(spurious, s) for s in range(seeds)]))
-            results[name] = {
-                k: {"rmse_m": float(np.sqrt(np.mean(np.square(np.concatenate([r[k] for r in runs]))))),
-                    "p95_m": float(np.percentile(np.concatenate([r[k] for r in runs]), 95.0))}
-                for k in KERNELS
-            }  # fmt: skip
+    where = parallel or ParallelConfig()
+    for name, spurious in (("sim-correction", False), ("sim-correction-spurious", True)):
+        runs = where.map(seed_errors, [(spurious, s, duration_s) for s in range(seeds)])
+        results[name] = {
+            k: {"rmse_m": float(np.sqrt(np.mean(np.square(np.concatenate([r[k] for r in runs]))))),
+                "p95_m": float(np.percentile(np.concatenate([r[k] for r in runs]), 95.0))}
+            for k in KERNELS
+        }  # fmt: skip
     return {"results": results, "seeds": seeds, "wall_s": time.perf_counter() - started,
             "kernels": {k: {"robust": v[0], "k_sigmas": v[1]} for k, v in KERNELS.items()}}  # fmt: skip
 
 
-def run(out_dir: Path) -> int:
+def run(out_dir: Path, options: BenchOptions | None = None) -> int:
     """Measure and write ``kernels.json`` and ``kernels.md``.
 
     Args:
         out_dir: The results directory.
+        options: ``coopnav bench``'s options (default: a local process pool).
 
     Returns:
         0.
     """
-    measured = measure()
+    measured = measure(parallel=(options or BenchOptions()).parallel)
     rows = [{"scenario": s, "kernel": k, **v} for s, per in measured["results"].items() for k, v in per.items()]
     with staged_directory(out_dir) as stage:
         (stage / "kernels.json").write_text(json.dumps(measured, indent=2) + "\n")

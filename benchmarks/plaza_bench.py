@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
+from benchmarks.options import BenchOptions
 from coopnav.datasets import PlazaData, load_plaza
 from coopnav.estimators.beacon_ekf import BeaconEkf, BeaconEkfConfig
 from coopnav.estimators.fleet_graph import FleetGraph, FleetGraphConfig, Trajectory
@@ -250,11 +251,12 @@ def write(results: dict[str, dict[str, dict[str, float]]], extras: dict[str, Any
         (stage / "plaza.png").write_bytes(figure_bytes(figure(extras), "png"))
 
 
-def run(out_dir: Path) -> int:
+def run(out_dir: Path, options: BenchOptions | None = None) -> int:
     """Run the benchmark and write its results.
 
     Args:
         out_dir: The results directory.
+        options: ``coopnav bench``'s options; unused (two fixed datasets, no seeds).
 
     Returns:
         0.

@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from benchmarks.options import BenchOptions
 from coopnav.io.atomic import atomic_write_text
 from sim.cli import log_path, simulate
 from sim.scenario import SCENARIOS_DIR, load_scenario
@@ -71,11 +72,12 @@ def measure() -> dict[str, Any]:
     }
 
 
-def run(out_dir: Path) -> int:
+def run(out_dir: Path, options: BenchOptions | None = None) -> int:
     """Measure and write ``sim.json``.
 
     Args:
         out_dir: The results directory.
+        options: ``coopnav bench``'s options; unused (one timed run, one measuring process).
 
     Returns:
         0 when the real-time goal is met, 1 otherwise.

@@ -24,9 +24,11 @@ from typing import Any
 import numpy as np
 
 from benchmarks.conclusions import Verdict, judge
+from benchmarks.options import BenchOptions
 from coopnav.correction import TestPointLayout
 from coopnav.io.atomic import figure_bytes, staged_directory
 from coopnav.io.tables import format_csv, format_table
+from coopnav.parallel import ParallelConfig
 from sim.study.config import StudyConfig
 from sim.study.report import run_single, single_run_figure, single_run_summary, sweep_figure
 from sim.study.sweeps import SINGLE_RUN_DEFAULTS, SWEEPS, run_sweep
@@ -41,11 +43,16 @@ def _config_dict(cfg: StudyConfig) -> dict[str, Any]:
     return d
 
 
-def measure(base: StudyConfig | None = None) -> dict[str, Any]:
+def measure(base: StudyConfig | None = None, parallel: ParallelConfig | None = None) -> dict[str, Any]:
     """Run every experiment and judge the conclusions.
+
+    Every sweep's values run on ``parallel``; the numbers are the same on every
+    executor (each value has its own seeded generator, see
+    :func:`~sim.study.sweeps.run_sweep`), only the wall times differ.
 
     Args:
         base: The study defaults (the thesis's, if not given).
+        parallel: Where the swept values run (default: a local process pool).
 
     Returns:
         The JSON-ready results.
@@ -56,7 +63,7 @@ def measure(base: StudyConfig | None = None) -> dict[str, Any]:
     for name, sweep in SWEEPS.items():
         cfg = dataclasses.replace(cfg0, **sweep.defaults)
         t0 = time.perf_counter()
-        points = run_sweep(sweep, cfg)
+        points = run_sweep(sweep, cfg, parallel=parallel or ParallelConfig())
         sweeps[name] = {
             "figure": sweep.figure, "x_label": sweep.x_label, "config": _config_dict(cfg),
             "wall_s": time.perf_counter() - t0, "points": points,
@@ -164,16 +171,17 @@ def _config_from_dict(d: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def run(out_dir: Path) -> int:
+def run(out_dir: Path, options: BenchOptions | None = None) -> int:
     """Measure, write, and log the verdicts.
 
     Args:
         out_dir: The results directory.
+        options: ``coopnav bench``'s options (default: a local process pool).
 
     Returns:
         0 when every conclusion is shown, 1 otherwise.
     """
-    results = measure()
+    results = measure(parallel=(options or BenchOptions()).parallel)
     files = write(results, out_dir)
     verdicts = [Verdict(**v) for v in results["conclusions"]]
     for v in verdicts:

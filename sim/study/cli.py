@@ -10,7 +10,7 @@ from typing import Any
 
 from tqdm import tqdm
 
-from coopnav import validate
+from coopnav import parallel, validate
 from coopnav.correction import TestPointLayout
 from coopnav.errors import ConfigError
 from coopnav.io.atomic import atomic_write_bytes, figure_bytes, figure_format
@@ -175,6 +175,7 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
     )
     p.add_argument("--format", choices=["table", "json", "csv"], default="table", help="output format (table)")
     p.add_argument("--plot", type=Path, default=None, metavar="PATH", help="write the figure (PNG, SVG, PDF)")
+    parallel.add_arguments(p)  # a sweep's values run in parallel; single-run is one run
     p.set_defaults(handler=run)
 
 
@@ -205,6 +206,7 @@ def run(args: argparse.Namespace) -> int:
         The exit code.
     """
     fmt: Format = args.format
+    where = parallel.from_args(args)
     plot_fmt = "png" if args.plot is None else figure_format(args.plot)
     values: list[float] | None = getattr(args, "values", None)
     if args.sweep == SINGLE_RUN:
@@ -222,7 +224,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"{flag} is what the {sweep.name} sweep varies; give its values with --values")
     cfg = _config(args, dict(sweep.defaults))
     with tqdm(total=len(values or sweep.values), desc=sweep.name, disable=None, file=sys.stderr) as bar:
-        points = run_sweep(sweep, cfg, values, lambda done, total: bar.update(1))
+        points = run_sweep(sweep, cfg, values, lambda done, total: bar.update(1), where)
     sys.stdout.write(render(points, fmt))
     if args.plot is not None:
         atomic_write_bytes(args.plot, figure_bytes(sweep_figure(sweep, points), plot_fmt))

@@ -14,6 +14,7 @@ from coopnav import validate
 from coopnav.correction import TestPointLayout
 from coopnav.errors import ConfigError
 from coopnav.frames import FloatArray, left_normal
+from coopnav.parallel import SERIAL, ParallelConfig
 from sim.study.config import StudyConfig
 from sim.study.model import Round, run_rounds
 
@@ -198,35 +199,42 @@ def _float_bits(x: float) -> int:
     return int(struct.unpack("<Q", struct.pack("<d", x))[0])
 
 
+def _point(job: tuple[StudyConfig, float, int]) -> dict[str, float]:
+    """One swept value's summary; a module-level function so a process pool or Ray can run it."""
+    cfg, x, seed = job
+    # The value's own stream, from the base seed and the value's bits alone.
+    gen = np.random.default_rng([seed, _float_bits(x)])
+    return run_study(cfg, gen).summary(x)
+
+
 def run_sweep(
     sweep: Sweep,
     base: StudyConfig,
     values: Sequence[float] | None = None,
     on_point: Callable[[int, int], None] | None = None,
+    parallel: ParallelConfig = SERIAL,
 ) -> list[dict[str, float]]:
     """Run an experiment: one study setting per swept value.
 
     Each value draws from its own generator, seeded by ``base.seed`` and the
     value's own bits, so a value's numbers do not depend on which other values
-    are swept or in what order.
+    are swept, in what order, or on which executor: the values are the units
+    ``parallel`` spreads over its workers, and every executor gives the same
+    numbers.
 
     Args:
         sweep: The experiment.
         base: The setting the sweep varies.
         values: Swept values (default: the experiment's).
         on_point: Called with ``(done, total)`` after each value (for progress bars).
+        parallel: Where the values run (default: in this process).
 
     Returns:
-        One summary per value (see :meth:`StudyResult.summary`).
+        One summary per value (see :meth:`StudyResult.summary`), in the values' order.
     """
-    xs = list(sweep.values if values is None else values)
+    xs = [float(x) for x in (sweep.values if values is None else values)]
     if not xs:
         raise ConfigError(f"the {sweep.name} sweep got no values; give --values 'a,b,...'")
-    out = []
-    for i, x in enumerate(xs):
-        cfg = sweep.apply(base, float(x))
-        gen = np.random.default_rng([base.seed, _float_bits(float(x))])
-        out.append(run_study(cfg, gen).summary(float(x)))
-        if on_point is not None:
-            on_point(i + 1, len(xs))
-    return out
+    # Settings are built (and checked) here, so a bad value fails before any work starts.
+    jobs = [(sweep.apply(base, x), x, base.seed) for x in xs]
+    return parallel.map(_point, jobs, on_point)

@@ -302,7 +302,7 @@ def test_bench_thesis_study_writes_results_and_reports_verdicts(
     for i, c in enumerate(results["conclusions"]):
         c["shown"] = all_shown or i != 0
 
-    def fake_measure(base: object = None) -> dict[str, Any]:
+    def fake_measure(base: object = None, parallel: object = None) -> dict[str, Any]:
         return results
 
     def fake_png(fig: object, suffix: str, dpi: int = 120) -> bytes:
