@@ -22,6 +22,7 @@ from sim.behaviours import Behaviour, Command, LeaderBehaviour
 from sim.ftl_behaviour import FtlFollowerBehaviour
 from sim.guidance import los_heading
 from sim.navigation import DeadReckoner, steady_error_rate_percent_dt
+from sim.ranging import RangingSchedule
 from sim.scenario import Scenario, VehicleConfig
 from sim.tp_follower import TestPointFollower
 from sim.vehicle import VehicleState, step
@@ -131,6 +132,7 @@ class Simulation:
             )
         self.t = 0.0
         self._by_name = {v.cfg.name: v for v in self.vehicles}
+        self.ranging = [(self._by_name[p.vehicle], RangingSchedule(p)) for p in scenario.ranging_plans()]
 
     def nav_sample(self, v: _Vehicle) -> NavSample:
         """What vehicle ``v``'s navigation system reports now."""
@@ -164,6 +166,7 @@ class Simulation:
         control_every, log_every = sim.every(sim.control_period_s), sim.every(sim.log_period_s)
         progress_every = max(1, round(60.0 / dt))
         self._log_tick(sink, on_log_tick)
+        self._ping()  # a ping due at 0 goes at 0: the channel starts it at its queueing time
         for k in range(1, n_steps + 1):
             control = (k - 1) % control_every == 0
             for v in self.vehicles:
@@ -171,6 +174,7 @@ class Simulation:
                     self._decide(v, sink)
                 self._move(v, dt)
             self.t = k * dt
+            self._ping()
             self._communicate(sink)
             if k % log_every == 0:
                 self._log_tick(sink, on_log_tick)
@@ -208,6 +212,13 @@ class Simulation:
         step(state, v.cfg.dynamics, true_heading, true_speed, dt)
         v.odometer_m += math.hypot(state.north - north0, state.east - east0)
         dr.step(state.heading, state.speed, dt)
+
+    def _ping(self) -> None:
+        """Queue the scheduled pings now due (checked every step: slots need not be control ticks)."""
+        for v, schedule in self.ranging:
+            v.modem.now = self.t
+            for dst in schedule.due(self.t):
+                v.modem.request_range(dst)
 
     def _communicate(self, sink: Sink) -> None:
         kin = {

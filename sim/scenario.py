@@ -22,6 +22,8 @@ mission = "thesis-raster"
 name = "fv"
 role = "test-points"
 [vehicle.test_points] # sim.tp_follower.TestPointConfig (role "test-points")
+[[ranging]]           # sim.ranging.RangingConfig: scheduled TWTT pings to any vehicles
+vehicle = "fv"
 ```
 
 Every key of every table is checked (:mod:`coopnav.io.configfile`): an unknown
@@ -32,7 +34,7 @@ is allowed.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -45,6 +47,7 @@ from sim.ftl_behaviour import FtlFollowerConfig
 from sim.guidance import GuidanceParams
 from sim.missions import Mission, load_mission, raster, thesis_raster
 from sim.navigation import NavErrorConfig
+from sim.ranging import RangingConfig, RangingPlan, resolve
 from sim.tp_follower import TestPointConfig
 from sim.vehicle import VehicleParams
 
@@ -168,6 +171,7 @@ class Scenario:
         simulation: The run.
         modem: The acoustic channel.
         vehicle: The vehicles (at least one).
+        ranging: Scheduled ranging between any pairs (:mod:`sim.ranging`).
         base_dir: Directory that relative mission files are resolved against.
     """
 
@@ -175,6 +179,7 @@ class Scenario:
     simulation: SimulationConfig = field(default_factory=SimulationConfig)
     modem: ModemConfig = field(default_factory=ModemConfig)
     vehicle: tuple[VehicleConfig, ...] = ()
+    ranging: tuple[RangingConfig, ...] = ()
     base_dir: str = "."
 
     def __post_init__(self) -> None:
@@ -194,6 +199,11 @@ class Scenario:
         for z in self.modem.dead_zones:
             if z.after_leg is not None and z.vehicle not in known:
                 raise ConfigError(f"modem.dead_zones: unknown vehicle {z.vehicle!r}; known: {sorted(known)}")
+        self.ranging_plans()  # checks the tables against the fleet and the channel
+
+    def ranging_plans(self) -> tuple[RangingPlan, ...]:
+        """The ``[[ranging]]`` tables with their defaults resolved (see :func:`sim.ranging.resolve`)."""
+        return resolve(self.ranging, self.modem, [v.name for v in self.vehicle])
 
     def mission_of(self, v: VehicleConfig) -> Mission:
         """The mission a leader flies.
@@ -213,6 +223,35 @@ class Scenario:
             return raster(**dataclasses.asdict(r))
         path = Path(lead.mission)
         return load_mission(path if path.is_absolute() else Path(self.base_dir) / path)
+
+    def subset(self, names: Sequence[str]) -> Scenario:
+        """The same scenario with only some of its vehicles (and the ranging among them).
+
+        Ranging tables of the vehicles dropped go; explicit target lists keep only
+        the vehicles kept. Defaults (every other vehicle, the TDMA frame) resolve
+        again over the smaller fleet.
+
+        Args:
+            names: The vehicles to keep.
+
+        Returns:
+            The scenario.
+
+        Raises:
+            ConfigError: If a name is unknown, or a kept vehicle refers to one dropped.
+        """
+        known = {v.name for v in self.vehicle}
+        unknown = [n for n in names if n not in known]
+        if unknown:
+            raise ConfigError(f"subset: unknown vehicle {unknown[0]!r}; known: {sorted(known)}")
+        keep = set(names)
+        ranging = tuple(
+            dataclasses.replace(r, targets=tuple(t for t in r.targets if t in keep))
+            for r in self.ranging
+            if r.vehicle in keep and (not r.targets or keep & set(r.targets))
+        )
+        vehicles = tuple(v for v in self.vehicle if v.name in keep)
+        return dataclasses.replace(self, vehicle=vehicles, ranging=ranging)
 
     def with_overrides(self, *, seed: int | None = None, duration_s: float | None = None) -> Scenario:
         """A copy with the CLI's ``--seed`` / ``--duration`` applied.

@@ -135,6 +135,15 @@ class FleetGraph:
         return tuple(self.tracks)
 
     @property
+    def keyframes(self) -> int:
+        """Pose nodes in the graph, every vehicle's."""
+        return sum(len(c.keys) for c in self._chains.values())
+
+    def has_keyframes(self, vehicle: str) -> bool:
+        """Whether the vehicle has a chain of nodes (it took part in a range)."""
+        return vehicle in self._chains
+
+    @property
     def pending(self) -> int:
         """Ranges waiting for DR to reach their time (or for a vehicle never seen)."""
         return len(self._pending)
@@ -443,11 +452,16 @@ class FleetGraph:
         t = np.asarray(times, dtype=np.float64)
         idx = np.maximum(np.searchsorted(np.asarray(chain.times), t, side="right") - 1, 0)
         track = self.tracks[vehicle]
-        out = np.empty((t.size, 3))
-        for j, (when, i) in enumerate(zip(t.tolist(), idx.tolist(), strict=True)):
-            p = poses[i].compose(pose_of(chain.dr[i]).between(pose_of(track.at(when))))
-            out[j] = (p.x(), p.y(), p.theta())
-        return Trajectory(vehicle, t, out[:, 0], out[:, 1], wrap_angle(out[:, 2]))
+        at = np.array([(p.north, p.east, p.heading) for p in map(track.at, t.tolist())]).reshape(-1, 3)
+        key = np.array([(p.x(), p.y(), p.theta()) for p in poses])[idx]
+        key_dr = np.array([(p.north, p.east, p.heading) for p in chain.dr])[idx]
+        # pose_k (+) (dr_k (-) dr(t)) for every time at once (a whole log's DR samples): the DR
+        # step turned into keyframe k's body frame, then out by its smoothed heading.
+        dn, de = at[:, 0] - key_dr[:, 0], at[:, 1] - key_dr[:, 1]
+        turn = key[:, 2] - key_dr[:, 2]
+        c, s = np.cos(turn), np.sin(turn)
+        north, east = key[:, 0] + c * dn - s * de, key[:, 1] + s * dn + c * de
+        return Trajectory(vehicle, t, north, east, wrap_angle(key[:, 2] + at[:, 2] - key_dr[:, 2]))
 
     def result(self) -> FleetSolution:
         """Every vehicle's track at its keyframes and the range unknowns."""

@@ -175,12 +175,12 @@ def test_an_unknown_top_level_key_is_named(tmp_path: Path) -> None:
 def test_the_top_level_allowed_keys_are_the_ones_a_file_may_use(tmp_path: Path) -> None:
     # base_dir is filled in by the loader and refused in a file, so it is not offered either
     message = refused(tmp_path, "colour = 1\n" + GOOD)
-    assert message == "bad.toml: unknown key 'colour'; allowed keys: modem, name, simulation, vehicle"
+    assert message == "bad.toml: unknown key 'colour'; allowed keys: modem, name, ranging, simulation, vehicle"
 
 
 def test_base_dir_is_refused_in_a_file(tmp_path: Path) -> None:
     message = refused(tmp_path, 'base_dir = "/"\n' + GOOD)
-    assert message == "bad.toml: unknown key 'base_dir'; allowed keys: modem, name, simulation, vehicle"
+    assert message == "bad.toml: unknown key 'base_dir'; allowed keys: modem, name, ranging, simulation, vehicle"
     with pytest.raises(ConfigError, match="unknown key 'base_dir'"):
         scenario_from_mapping({"base_dir": "/", "vehicle": [{"name": "a"}]}, "where")
 

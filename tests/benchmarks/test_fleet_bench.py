@@ -1,0 +1,23 @@
+"""benchmarks.fleet_bench: a shortened fleet run gives both cases, every vehicle scored, and the files."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from benchmarks import fleet_bench
+
+
+def test_a_short_fleet_run_scores_both_cases_and_writes_its_files(tmp_path: Path) -> None:
+    results = fleet_bench.measure(duration_s=120.0)
+    fleet, pair = results["cases"]["fleet-8"], results["cases"]["pair"]
+    assert (fleet["vehicles"], pair["vehicles"]) == (8, 2)
+    assert len(fleet["per_vehicle"]) == 8
+    assert set(pair["per_vehicle"]) == set(fleet_bench.PAIR)
+    # 121 DR samples (1 Hz, both ends) per vehicle.
+    assert (fleet["dr_samples"], pair["dr_samples"]) == (8 * 121, 2 * 121)
+    assert fleet["ranges_used"] == fleet["ranges_in_log"] > 20
+    assert fleet["peak_mb"] > 0.0
+    fleet_bench.write(results, tmp_path)
+    assert json.loads((tmp_path / "fleet.json").read_text())["cases"]["pair"]["vehicles"] == 2
+    assert "Eight vehicles:" in (tmp_path / "fleet.md").read_text()
