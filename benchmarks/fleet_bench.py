@@ -34,6 +34,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from benchmarks.options import BenchOptions
 from coopnav.io.atomic import staged_directory
 from coopnav.io.tables import format_table
 from coopnav.messages import Message, RangeMeasurement
@@ -227,11 +228,13 @@ def write(results: dict[str, Any], out_dir: Path) -> None:
         (stage / "fleet.md").write_text(markdown(results))
 
 
-def run(out_dir: Path) -> int:
+def run(out_dir: Path, options: BenchOptions | None = None) -> int:
     """Run the benchmark and write its results.
 
     Args:
         out_dir: The results directory.
+        options: The command line's options (unused: one mission, nothing to spread over workers;
+            the signature every runner of :data:`benchmarks.cli.BENCHMARKS` has).
 
     Returns:
         0 when the 8-vehicle smoothing meets the time goal, 1 otherwise.
