@@ -23,7 +23,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from benchmarks import estimators_bench, ftl_bench, kernels_bench, plaza_bench, sim_bench, thesis_study
+from benchmarks import estimators_bench, fleet_bench, ftl_bench, kernels_bench, plaza_bench, sim_bench, thesis_study
 from benchmarks.options import BenchOptions
 from coopnav import parallel
 from coopnav.errors import ConfigError
@@ -38,6 +38,7 @@ BENCHMARKS: dict[str, Runner] = {
     "estimators": estimators_bench.run,
     "kernels": kernels_bench.run,
     "plaza": plaza_bench.run,
+    "fleet": fleet_bench.run,
     "ftl": ftl_bench.run,
 }
 
