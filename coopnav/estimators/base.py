@@ -128,7 +128,7 @@ class RelativeInputs:
         """
         pair = self.pair
         if isinstance(msg, NavSample) and msg.vehicle in (pair.fv, pair.lv):
-            if msg.vehicle == pair.lv:
+            if msg.vehicle == pair.lv and self.lv_source != "nav":
                 self._lv_from("nav")  # may replace the status-report track: pick the track after
             track = self.fv if msg.vehicle == pair.fv else self.lv
             track.add(DrPose(msg.t, msg.north, msg.east, msg.heading, msg.speed, msg.depth))

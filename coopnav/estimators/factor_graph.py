@@ -15,14 +15,29 @@ The correction at time ``t`` is ``e_LV(t) - e_FV(t)`` with each vehicle's error
 ``e = estimated position - DR position``; after the last node the error is
 carried forward with the estimated heading error.
 
-Modes: ``batch`` (Levenberg-Marquardt over everything, started from the
-incremental solution so a large drift does not send it to a wrong minimum),
-``isam2`` (incremental, onboard) and ``fixed-lag`` (incremental with bounded
-memory: nodes older than the lag are marginalised out).
+Modes: ``batch`` (Levenberg-Marquardt over everything), ``isam2``
+(incremental, onboard) and ``fixed-lag`` (incremental with bounded memory:
+nodes older than the lag are marginalised out; with
+``keep_history=False`` the estimator's own record is bounded too).
+
+Batch mode never runs the incremental solver: an iSAM2 update at every range
+cost 2.7 s of a 6 h log's 3.9 s (``coopnav bench speed``). It still starts
+Levenberg-Marquardt near the minimum, so a large drift does not send it to a
+wrong one: while the graph is built, a cheap Levenberg-Marquardt solve runs
+after each of the first ranges (which move the solution far) and then
+whenever the number of ranges has doubled, and every new node starts from its
+predecessor's latest solution composed with the DR increment. The solves'
+total cost is at most about twice the final one's (a geometric series).
+
+Nodes are keyframes at the range times only, not at every DR sample: the DR
+between two ranges becomes one ``BetweenFactorPose2`` (its noise from the
+distance travelled), which ``coopnav bench speed`` measures to cost no
+accuracy against a node at every sample.
 """
 
 from __future__ import annotations
 
+import bisect
 import logging
 import math
 from dataclasses import dataclass, field
@@ -38,9 +53,9 @@ from coopnav.estimators.graph_parts import (
     Mode,
     Robust,
     odometry_noise,
+    polish,
     pose_of,
     range_noise,
-    tight_lm,
 )
 from coopnav.estimators.track import DrPose, DrTrack
 from coopnav.frames import FloatArray
@@ -54,19 +69,39 @@ _EXTRA_ITERATIONS = 1
 _WARMUP_RANGES = 10
 #: iSAM2 relinearises variables that moved more than this (m or rad).
 _RELINEARIZE_THRESHOLD = 0.01
+#: Batch mode: after the warm-up ranges, solve again whenever the ranges have grown by this factor.
+_BATCH_GROWTH = 2.0
 
 
 @dataclass(slots=True)
 class _Chain:
-    """One vehicle's nodes: keys, times and the DR poses they were made from."""
+    """One vehicle's nodes: keys, times and the DR poses they were made from.
+
+    ``made`` counts every node ever made; with bounded history the lists keep
+    the origin (index 0) and the recent nodes only (:meth:`forget_before`).
+    """
 
     letter: str
     keys: list[int] = field(default_factory=list)
     times: list[float] = field(default_factory=list)
     dr: list[DrPose] = field(default_factory=list)
+    made: int = 0
 
-    def key(self, i: int) -> int:
-        return int(gtsam.symbol(self.letter, i))
+    def new_key(self) -> int:
+        key = int(gtsam.symbol(self.letter, self.made))
+        self.made += 1
+        return key
+
+    @property
+    def pruned(self) -> bool:
+        """Whether nodes between the origin and the oldest kept one were forgotten."""
+        return self.made > len(self.keys)
+
+    def forget_before(self, t: float) -> None:
+        """Drop the nodes (but the origin) older than ``t``."""
+        n = bisect.bisect_left(self.times, t, lo=1)
+        if n > 1:
+            del self.keys[1:n], self.times[1:n], self.dr[1:n]
 
 
 class FactorGraphEstimator:
@@ -88,8 +123,11 @@ class FactorGraphEstimator:
         self.inputs = RelativeInputs(self.config.pair)
         self.ranges_used = 0
         self._chains = {"lv": _Chain("l"), "fv": _Chain("f")}
-        self._graph = gtsam.NonlinearFactorGraph()  # everything (batch solves and tests)
-        self._initial = gtsam.Values()
+        self._batch = self.config.mode == "batch"
+        # Every factor: what batch mode solves, and a record (graph()) in the others if kept.
+        self._graph = gtsam.NonlinearFactorGraph()
+        self._guess = gtsam.Values()  # batch: every node's latest solution (newer nodes: composed DR)
+        self._next_solve = 1  # batch: the range count at which to solve again
         self._new_graph = gtsam.NonlinearFactorGraph()
         self._new_values = gtsam.Values()
         self._new_stamps: dict[int, float] = {}
@@ -105,9 +143,10 @@ class FactorGraphEstimator:
         # QR, not Cholesky: hours of nearly rigid odometry make the normal equations too
         # ill-conditioned for Cholesky ("indeterminate system" after ~1000 ranges).
         params.setFactorization("QR")
+        self._smoother: Any = None
         if self.config.mode == "fixed-lag":
-            self._smoother: Any = gtsam.IncrementalFixedLagSmoother(self.config.lag_s, params)
-        else:
+            self._smoother = gtsam.IncrementalFixedLagSmoother(self.config.lag_s, params)
+        elif self.config.mode == "isam2":
             self._smoother = gtsam.ISAM2(params)
 
     # --- input ------------------------------------------------------------------------------
@@ -117,7 +156,8 @@ class FactorGraphEstimator:
         Args:
             msg: Any record of the stream.
         """
-        self.inputs.add(msg)
+        if not self.inputs.add(msg) and not self.inputs.pending:
+            return  # the common case, a DR sample with no range waiting (a day's log holds ~170 000)
         ready = self.inputs.take_ready()
         for rng in ready:
             self._add_range(self.inputs.observation(rng))
@@ -141,18 +181,22 @@ class FactorGraphEstimator:
 
     def _append_node(self, name: str, dr: DrPose, guess: gtsam.Pose2) -> int:
         chain = self._chains[name]
-        key = chain.key(len(chain.keys))
+        key = chain.new_key()
         chain.keys.append(key)
         chain.times.append(dr.t)
         chain.dr.append(dr)
-        self._new_values.insert(key, guess)
-        self._initial.insert(key, guess)
-        self._new_stamps[key] = dr.t
+        if self._batch:
+            self._guess.insert(key, guess)
+        else:
+            self._new_values.insert(key, guess)
+            self._new_stamps[key] = dr.t
         return key
 
     def _add_factor(self, factor: Any) -> None:
-        self._new_graph.add(factor)
-        self._graph.add(factor)
+        if not self._batch:
+            self._new_graph.add(factor)
+        if self.config.keep_history:
+            self._graph.add(factor)
 
     def _add_range(self, obs: RangeObs) -> None:
         self._ensure_origins()
@@ -164,10 +208,12 @@ class FactorGraphEstimator:
             between = pose_of(prev_dr).between(pose_of(dr))
             # Start the new node from the current estimate of the one before (not raw DR),
             # so the linearisation point stays near the solution as the drift grows.
-            base = (
-                self._new_values.atPose2(prev_key) if self._new_values.exists(prev_key)
-                else self._smoother.calculateEstimatePose2(prev_key)
-            )  # fmt: skip
+            if self._batch:
+                base = self._guess.atPose2(prev_key)
+            elif self._new_values.exists(prev_key):
+                base = self._new_values.atPose2(prev_key)
+            else:
+                base = self._smoother.calculateEstimatePose2(prev_key)
             key = self._append_node(name, dr, base.compose(between))
             extra = self.config.report_sigma_m if name == "lv" and self.inputs.lv_source == "report" else 0.0
             noise = odometry_noise(self.config, track, prev_dr.t, dr.t, extra)
@@ -179,6 +225,9 @@ class FactorGraphEstimator:
         self.ranges_used += 1
 
     def _update(self) -> None:
+        if self._batch:
+            self._update_batch()
+            return
         if self._new_graph.size() == 0:
             return
         if self.config.mode == "fixed-lag":
@@ -200,6 +249,39 @@ class FactorGraphEstimator:
         self._new_values = gtsam.Values()
         self._new_stamps = {}
         self._dirty = True
+        if self.config.mode == "fixed-lag" and not self.config.keep_history:
+            self._forget()
+
+    def _forget(self) -> None:
+        """Bounded history: drop what nothing older than the window can use any more.
+
+        DR samples before the window, and ranges and nodes from before two
+        windows (the nodes between one and two windows back are kept, so asking
+        for those times still says "older than the window" rather than
+        answering from the origin).
+        """
+        cutoff = self._chains["fv"].times[-1] - self.config.lag_s
+        for track in self._tracks().values():
+            track.forget_before(cutoff)
+        for chain in self._chains.values():
+            chain.forget_before(cutoff - self.config.lag_s)
+        inputs = self.inputs
+        inputs.ranges = [r for r in inputs.ranges if r.t >= cutoff - self.config.lag_s]
+        inputs.processed = [r for r in inputs.processed if r.t >= cutoff - self.config.lag_s]
+
+    def _update_batch(self) -> None:
+        """Re-solve the graph at the checkpoints that keep the next nodes' starting guesses good."""
+        self._estimate = None
+        self._marginals = None
+        self._dirty = True
+        if self.ranges_used < self._next_solve:
+            return
+        # GTSAM's default tolerances: these solves only place the next nodes' guesses.
+        self._guess = gtsam.LevenbergMarquardtOptimizer(
+            self._graph, self._guess, gtsam.LevenbergMarquardtParams()
+        ).optimize()
+        n = self.ranges_used
+        self._next_solve = n + 1 if n < _WARMUP_RANGES else math.ceil(n * _BATCH_GROWTH)
 
     def _iterate(self) -> None:
         """One more incremental step (iSAM2: relinearising whatever moved past its threshold)."""
@@ -215,44 +297,57 @@ class FactorGraphEstimator:
         variables that moved more than its threshold, so a robust kernel's weights
         can lag. At the end of a log, Levenberg-Marquardt on the solver's own
         factors (for the fixed-lag smoother: its window with the marginal factors)
-        from the incremental estimate finds the minimum that batch mode returns.
+        from the incremental estimate, polished by Gauss-Newton steps
+        (:func:`~coopnav.estimators.graph_parts.polish`), finds the minimum that
+        batch mode returns.
         """
         if not self._chains["fv"].keys or self.config.mode == "batch":
             return
         graph = self._smoother.getFactors() if self.config.mode == "fixed-lag" else self._smoother.getFactorsUnsafe()
         start = self._smoother.calculateEstimate()
-        self._estimate = gtsam.LevenbergMarquardtOptimizer(graph, start, tight_lm()).optimize()
+        self._estimate = polish(graph, start)
         self._dirty = False
 
     # --- output ------------------------------------------------------------------------------
     def solution(self) -> gtsam.Values:
-        """The current estimate of every node (batch mode: Levenberg-Marquardt from the incremental one)."""
+        """The current estimate of every node (batch mode: a tight Levenberg-Marquardt from the latest guesses)."""
         if not self._dirty and self._estimate is not None:
             return self._estimate
         if not self._chains["fv"].keys:
             return gtsam.Values()
-        estimate = self._smoother.calculateEstimate()
-        if self.config.mode == "batch":
-            estimate = gtsam.LevenbergMarquardtOptimizer(self._graph, estimate, tight_lm()).optimize()
+        if self._batch:
+            estimate = polish(self._graph, self._guess)
+            self._guess = estimate
+        else:
+            estimate = self._smoother.calculateEstimate()
         self._estimate, self._dirty = estimate, False
         return self._estimate
 
     def graph(self) -> gtsam.NonlinearFactorGraph:
-        """Every factor added so far (the fixed-lag smoother itself keeps only its window)."""
+        """Every factor added so far (the fixed-lag smoother itself keeps only its window).
+
+        Raises:
+            EstimatorError: If the estimator was told not to keep its history.
+        """
+        if not self.config.keep_history:
+            raise EstimatorError("graph(): this estimator keeps no record of its factors (keep_history=False)")
         return self._graph
 
     def _node_index(self, t: float) -> int:
-        times = self._chains["fv"].times
-        return max(0, int(np.searchsorted(times, t, side="right")) - 1)
+        # bisect on the list itself: np.searchsorted would copy every node time into an array per call.
+        return max(0, bisect.bisect_right(self._chains["fv"].times, t) - 1)
 
     def _joint_cov(self, keys: list[int], values: gtsam.Values) -> FloatArray:
-        kv = gtsam.KeyVector(keys)
-        if self.config.mode == "batch":
+        if self._batch:
             if self._marginals is None:
-                self._marginals = gtsam.Marginals(self._graph, values)
-            return np.asarray(self._marginals.jointMarginalCovariance(kv).fullMatrix())
+                # What gtsam.Marginals does, but eliminated in a METIS (nested dissection) order: the
+                # graph is a long ladder, and COLAMD's deep Bayes tree made each joint marginal
+                # query walk most of it (24 h: 2.9 ms a query, 5x slower than this).
+                linear = self._graph.linearize(values)
+                self._marginals = linear.eliminateMultifrontal(gtsam.Ordering.OrderingType.METIS)
+            return np.asarray(self._marginals.jointMarginalCovariance(keys).fullMatrix())
         isam = self._smoother.getISAM2() if self.config.mode == "fixed-lag" else self._smoother
-        return np.asarray(isam.jointMarginalCovariance(kv).fullMatrix())
+        return np.asarray(isam.jointMarginalCovariance(gtsam.KeyVector(keys)).fullMatrix())
 
     def estimate(self, t: float | None = None) -> RelativeEstimate:
         """The correction at ``t`` (default: the newest node) with its covariance.
@@ -273,30 +368,34 @@ class FactorGraphEstimator:
         i = self._node_index(self._chains["fv"].times[-1] if t is None else t)
         when = self._chains["fv"].times[i] if t is None else t
         keys = [self._chains["lv"].keys[i], self._chains["fv"].keys[i]]
-        if not all(values.exists(k) for k in keys):
+        forgotten = i == 0 and self._chains["fv"].pruned and when > self._chains["fv"].times[0]
+        if forgotten or not all(values.exists(k) for k in keys):
             kept = [c for c in self._chains["fv"].keys if values.exists(c)]
             oldest = self._chains["fv"].times[self._chains["fv"].keys.index(kept[1 if len(kept) > 1 else 0])]
             raise EstimatorError(
                 f"t={when:.1f} s is older than the fixed-lag window (from t={oldest:.1f} s, lag "
                 f"{self.config.lag_s:g} s); ask within the window or use mode='batch'"
             )
-        jac = np.zeros((2, 6))
-        c = np.zeros(2)
+        # Scalar arithmetic, not 2x2 numpy products: a batch log asks this once per range (24 h: 5760 times).
+        jac_rows: tuple[list[float], list[float]] = ([], [])
+        c_north = c_east = 0.0
+        tracks = self._tracks()
         for slot, (name, sign) in enumerate((("lv", 1.0), ("fv", -1.0))):
-            chain, track = self._chains[name], self._tracks()[name]
             pose = values.atPose2(keys[slot])
-            node_dr, now_dr = chain.dr[i], track.at(when)
-            dtheta = pose.theta() - node_dr.heading
-            ahead = np.array([now_dr.north - node_dr.north, now_dr.east - node_dr.east])
-            rot = np.array([[math.cos(dtheta), -math.sin(dtheta)], [math.sin(dtheta), math.cos(dtheta)]])
-            err = np.array([pose.x() - node_dr.north, pose.y() - node_dr.east]) + (rot - np.eye(2)) @ ahead
-            c += sign * err
+            node_dr, now_dr = self._chains[name].dr[i], tracks[name].at(when)
+            theta = pose.theta()
+            # The DR ahead of the node, turned by the node's heading error (zero at the node itself).
+            cd, sd = math.cos(theta - node_dr.heading), math.sin(theta - node_dr.heading)
+            a_north, a_east = now_dr.north - node_dr.north, now_dr.east - node_dr.east
+            r_north, r_east = cd * a_north - sd * a_east, sd * a_north + cd * a_east
+            c_north += sign * (pose.x() - node_dr.north + r_north - a_north)
+            c_east += sign * (pose.y() - node_dr.east + r_east - a_east)
             # Position perturbations live in the pose's body frame; the heading one turns the carried increment.
-            r_world = np.array([[math.cos(pose.theta()), -math.sin(pose.theta())],
-                                [math.sin(pose.theta()), math.cos(pose.theta())]])  # fmt: skip
-            jac[:, 3 * slot : 3 * slot + 2] = sign * r_world
-            jac[:, 3 * slot + 2] = sign * (rot @ np.array([-ahead[1], ahead[0]]))
+            ct, st = math.cos(theta), math.sin(theta)
+            jac_rows[0].extend((sign * ct, -sign * st, -sign * r_east))
+            jac_rows[1].extend((sign * st, sign * ct, sign * r_north))
+        jac = np.array(jac_rows)
         cov = jac @ self._joint_cov(keys, values) @ jac.T
         cov = (cov + cov.T) / 2.0
         flat = (float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 0]), float(cov[1, 1]))
-        return RelativeEstimate(float(when), float(c[0]), float(c[1]), flat)
+        return RelativeEstimate(float(when), c_north, c_east, flat)

@@ -28,6 +28,10 @@ _MIN_SIGMA_RAD = math.radians(1e-3)
 #: Extra iSAM2 iterations after each new range (Gauss-Newton steps on the affected cliques).
 _LM_TOL = 1e-12
 _LM_MAX_ITERATIONS = 100
+#: Gauss-Newton polish: a few steps, as it converges quadratically from Levenberg-Marquardt's end.
+_GN_MAX_ITERATIONS = 5
+#: Relative cost growth still counted as rounding (the cost is a sum of ~1e4 terms near 1).
+_ROUNDING = 1e-9
 
 
 @dataclass(frozen=True, slots=True)
@@ -49,6 +53,12 @@ class FactorGraphConfig:
             increment of an LV track known only from its status reports: between
             reports its DR is extrapolated along the reported course, which misses
             the LV's turns and its settling onto each new track line.
+        keep_history: Keep every factor (:meth:`FactorGraphEstimator.graph`),
+            every DR sample and every range. ``False`` (incremental modes only)
+            bounds the memory of a long mission onboard: the solver keeps its own
+            factors, and in fixed-lag mode the DR samples, nodes and ranges
+            (``inputs.ranges``, ``inputs.processed``) from before the window are
+            dropped, so nothing can then be asked about times before the window.
     """
 
     pair: Pair = field(default_factory=Pair)
@@ -67,6 +77,7 @@ class FactorGraphConfig:
     # About the LV's turn radius (1.5 m/s at 12 deg/s: 7 m) over two: how far a turn
     # between reports takes the LV from its extrapolated straight line, as one sigma.
     report_sigma_m: float = 1.0
+    keep_history: bool = True
 
     def __post_init__(self) -> None:
         if self.mode not in ("batch", "isam2", "fixed-lag"):
@@ -81,6 +92,9 @@ class FactorGraphConfig:
             validate.positive("range_sigma_m", self.range_sigma_m, "m")
         validate.positive("lag_s", self.lag_s, "s")
         validate.non_negative("report_sigma_m", self.report_sigma_m, "m")
+        if self.mode == "batch" and not self.keep_history:
+            raise ConfigError("keep_history=False with mode='batch': the batch solve needs every factor; "
+                              "use mode='isam2' or 'fixed-lag' for bounded memory")  # fmt: skip
 
 
 def tight_lm() -> Any:
@@ -90,6 +104,34 @@ def tight_lm() -> Any:
     params.setAbsoluteErrorTol(_LM_TOL)
     params.setMaxIterations(_LM_MAX_ITERATIONS)
     return params
+
+
+def polish(graph: gtsam.NonlinearFactorGraph, start: gtsam.Values) -> gtsam.Values:
+    """The graph's minimum from a nearby start: tight Levenberg-Marquardt, then Gauss-Newton steps.
+
+    Near the minimum these graphs are badly conditioned (a common rotation of
+    both tracks is held only by the loose heading priors), and Levenberg-Marquardt
+    stalls there with its damping at the upper bound wherever it happens to
+    arrive: from two starts, micrometres to a tenth of a millimetre apart.
+    Undamped Gauss-Newton steps (QR) from there reach the same minimum from
+    any nearby start (measured within 0.4 um); they are kept only if the cost
+    did not grow beyond rounding.
+
+    Args:
+        graph: The factors.
+        start: A start near the minimum.
+
+    Returns:
+        The minimum.
+    """
+    lm = gtsam.LevenbergMarquardtOptimizer(graph, start, tight_lm()).optimize()
+    params = gtsam.GaussNewtonParams()
+    params.setLinearSolverType("MULTIFRONTAL_QR")
+    params.setRelativeErrorTol(_LM_TOL)
+    params.setAbsoluteErrorTol(_LM_TOL)
+    params.setMaxIterations(_GN_MAX_ITERATIONS)
+    gn = gtsam.GaussNewtonOptimizer(graph, lm, params).optimize()
+    return gn if graph.error(gn) <= graph.error(lm) * (1.0 + _ROUNDING) else lm
 
 
 def pose_of(p: DrPose) -> gtsam.Pose2:

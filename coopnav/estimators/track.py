@@ -73,6 +73,7 @@ class DrTrack:
         out_of_order: Samples that arrived older than the newest one and were
             inserted in time order (counted, and warned about once).
         duplicates: Samples repeating an existing time, which replace it.
+        forgotten: Samples dropped by :meth:`forget_before` (the origin is always kept).
     """
 
     def __init__(self, vehicle: str) -> None:
@@ -84,21 +85,43 @@ class DrTrack:
         self.vehicle = vehicle
         self._t: list[float] = []
         self._poses: list[DrPose] = []
+        self._origin: DrPose | None = None  # set once older samples are forgotten
         self.out_of_order = 0
         self.duplicates = 0
+        self.forgotten = 0
 
     def __len__(self) -> int:
         return len(self._poses)
 
     @property
     def poses(self) -> tuple[DrPose, ...]:
-        """Every pose, in time order."""
+        """Every pose kept, in time order."""
         return tuple(self._poses)
 
     @property
     def origin(self) -> DrPose:
-        """The first pose (the DR origin the drift model measures displacements from)."""
-        return self._poses[0]
+        """The first pose (the DR origin the drift model measures displacements from), even if forgotten."""
+        return self._origin if self._origin is not None else self._poses[0]
+
+    def forget_before(self, t: float) -> None:
+        """Drop the samples no query at or after ``t`` needs (bounded memory on long missions).
+
+        The newest sample at or before ``t`` stays, so :meth:`at` and
+        :meth:`distance_between` are unchanged from ``t`` on; the origin is kept
+        aside for :attr:`origin`. Before ``t`` the track then answers as if it
+        started at its oldest kept sample.
+
+        Args:
+            t: The oldest time still to be asked about.
+        """
+        i = bisect.bisect_right(self._t, t) - 1
+        if i <= 0:
+            return
+        if self._origin is None:
+            self._origin = self._poses[0]
+        del self._t[:i]
+        del self._poses[:i]
+        self.forgotten += i
 
     @property
     def last_t(self) -> float:

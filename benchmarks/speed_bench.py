@@ -1,0 +1,562 @@
+"""``coopnav bench speed``: how fast, and in how much memory, the estimators run on long missions.
+
+Writes ``speed.json`` and ``speed.md``. The logs are synthetic
+(:mod:`benchmarks.speed_logs`): two vehicles, DR at 1 Hz, a range every 15 s,
+missions of 1, 6, 24 and 72 h. Measured:
+
+- ``batch``: the two-vehicle ``fg-batch`` (:class:`FactorGraphEstimator`, mode
+  batch) on each length, each in a fresh child process (peak RSS is then the
+  job's, not this process's): building the graph (every ``add``), the solve,
+  and the smoothed correction with its covariance at every range, with the
+  RMSE of that correction against the truth; the growth exponent is the
+  log-log slope of wall time against poses.
+- ``isam2`` and ``fixed_lag``: the latency of each ``add`` of a range (the
+  incremental update happens there) over the 6 h mission; the fixed-lag
+  smoother's peak memory at 6 h and 24 h in child processes that stream the log
+  without keeping it, with ``keep_history=False`` (bounded) and with the default.
+- ``ekf`` and ``closed_form``: the latency of each ``add`` of a range (6 h).
+- ``python_overhead_fraction``: the share of the batch's time outside GTSAM's
+  solvers (graph building in Python, DR bookkeeping, the covariance mapping).
+- ``keyframing``: the graph's nodes are at range times only; on the 1 h log a
+  graph with a node at every DR sample (same noise models) is solved too, and
+  the RMSEs compared.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import resource
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import gtsam
+import numpy as np
+
+from benchmarks.speed_logs import LogSpec, SyntheticLog, generate, stream_messages
+from coopnav.estimators.base import RelativeEstimator
+from coopnav.estimators.closed_form import ClosedFormEstimator
+from coopnav.estimators.ekf import EkfEstimator
+from coopnav.estimators.factor_graph import FactorGraphConfig, FactorGraphEstimator
+from coopnav.estimators.graph_parts import odometry_noise, polish, pose_of, range_noise
+from coopnav.estimators.track import DrPose, DrTrack
+from coopnav.frames import FloatArray
+from coopnav.io.atomic import atomic_write_text
+from coopnav.io.tables import format_table
+from coopnav.messages import RangeMeasurement
+from coopnav.models import horizontal_range
+
+RESULT_JSON = "speed.json"
+RESULT_MD = "speed.md"
+BATCH_HOURS: tuple[float, ...] = (1.0, 6.0, 24.0, 72.0)
+LATENCY_HOURS = 6.0
+MEMORY_HOURS: tuple[float, ...] = (6.0, 24.0)
+KEYFRAME_HOURS = 1.0
+#: The issue's targets on this 2-core machine.
+TARGET_BATCH_24H_S = 30.0
+TARGET_FIXED_LAG_P99_MS = 5.0
+TARGET_PYTHON_VS_SOLVE = 0.25
+#: Keyframes may cost at most this much RMSE against a node at every DR sample.
+TARGET_KEYFRAME_RMSE_RATIO = 1.05
+#: Fixed-lag memory counts as flat if 4x the mission grows the estimator's share by less than this.
+FLAT_MEMORY_MB = 5.0
+#: fg-batch before the fix (iSAM2 update at every range, then LM), measured once on this machine (load 3-6).
+BEFORE_FIX = {"6h_s": 4.4, "24h_s": 563.0}
+#: The RMSE-growth check shrinks the graph's heading random walk by this factor.
+WALK_FACTOR = 10.0
+#: What each batch row of speed.json holds.
+BATCH_KEYS = ("hours", "poses", "wall_s", "peak_mb", "rmse_m", "build_s", "solve_s", "covariance_s", "gtsam_s",
+              "python_s")  # fmt: skip
+_P50, _P99 = 50.0, 99.0
+_MS_PER_S = 1000.0
+_KIB_PER_MIB = 1024.0
+_PAGE_MB = os.sysconf("SC_PAGE_SIZE") / _KIB_PER_MIB**2
+
+
+def _rss_mb() -> float:
+    """This process's resident set size now (MiB)."""
+    with open("/proc/self/statm", encoding="ascii") as f:
+        return int(f.read().split()[1]) * _PAGE_MB
+
+
+def _peak_mb() -> float:
+    """This process's peak resident set size so far (MiB).
+
+    ``VmHWM`` of ``/proc/self/status``, not ``getrusage``'s ``ru_maxrss``: Linux
+    carries ``ru_maxrss`` across ``exec``, so a child spawned by this (large)
+    process would report the parent's size at the spawn (measured: 197 MB for
+    every child, whatever it did).
+    """
+    with open("/proc/self/status", encoding="ascii") as f:
+        for line in f:
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / _KIB_PER_MIB
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / _KIB_PER_MIB  # no procfs: the rusage figure
+
+
+def rmse(errors: FloatArray) -> float:
+    """Root mean square of the lengths of ``(n, 2)`` error vectors."""
+    return float(np.sqrt(np.mean(np.sum(np.square(errors), axis=1))))
+
+
+def growth_exponent(poses: list[int] | FloatArray, wall_s: list[float] | FloatArray) -> float:
+    """The log-log slope of wall time against poses (1: linear, 2: quadratic).
+
+    Args:
+        poses: Graph sizes.
+        wall_s: Their wall times.
+
+    Returns:
+        The least-squares slope of ``log(wall_s)`` on ``log(poses)``.
+
+    Raises:
+        ValueError: With fewer than two sizes, or non-positive numbers.
+    """
+    x, y = np.asarray(poses, dtype=np.float64), np.asarray(wall_s, dtype=np.float64)
+    if x.size < 2 or x.size != y.size or (x <= 0).any() or (y <= 0).any():
+        raise ValueError(f"need two or more positive (poses, wall_s) pairs; got {x.tolist()}, {y.tolist()}")
+    return float(np.polyfit(np.log(x), np.log(y), 1)[0])
+
+
+def percentiles_ms(samples_s: list[float]) -> dict[str, float]:
+    """p50, p99 and max of latencies given in seconds, in milliseconds."""
+    a = np.asarray(samples_s, dtype=np.float64) * _MS_PER_S
+    return {"p50_ms": float(np.percentile(a, _P50)), "p99_ms": float(np.percentile(a, _P99)), "max_ms": float(a.max())}
+
+
+# --- batch -----------------------------------------------------------------------------------------
+
+
+class _TimedBatch(FactorGraphEstimator):
+    """``fg-batch`` with a clock on the calls that run inside GTSAM (checkpoint solves, marginals)."""
+
+    def __init__(self, config: FactorGraphConfig) -> None:
+        super().__init__(config)
+        self.gtsam_s = 0.0
+
+    def _update_batch(self) -> None:
+        started = time.perf_counter()
+        super()._update_batch()
+        self.gtsam_s += time.perf_counter() - started
+
+    def _joint_cov(self, keys: list[int], values: gtsam.Values) -> FloatArray:
+        started = time.perf_counter()
+        out = super()._joint_cov(keys, values)
+        self.gtsam_s += time.perf_counter() - started
+        return out
+
+
+def batch_run(log: SyntheticLog, config: FactorGraphConfig | None = None) -> dict[str, Any]:
+    """Smooth one log with ``fg-batch``: build, solve, the correction with covariance at every range.
+
+    Args:
+        log: The mission.
+        config: The estimator's settings (default: ``fg-batch``'s).
+
+    Returns:
+        ``poses``, ``wall_s``, ``build_s``, ``solve_s``, ``covariance_s``, ``gtsam_s``,
+        ``python_s`` and ``rmse_m``.
+    """
+    # The log in memory first, as `coopnav smooth` has it: the timing is the estimator's, not the generator's.
+    records = list(log.stream(truth=False))
+    est = _TimedBatch(config or FactorGraphConfig(mode="batch"))
+    started = time.perf_counter()
+    for msg in records:
+        est.add(msg)
+    built = time.perf_counter()
+    est.solution()
+    solved = time.perf_counter()
+    offsets = np.array([est.estimate(float(t)).offset for t in log.range_times])
+    done = time.perf_counter()
+    wall = done - started
+    gtsam_s = est.gtsam_s + (solved - built)
+    poses = sum(len(c.keys) for c in est._chains.values())
+    return {
+        "poses": poses, "wall_s": wall, "build_s": built - started, "solve_s": solved - built,
+        "covariance_s": done - solved, "gtsam_s": gtsam_s, "python_s": wall - gtsam_s,
+        "rmse_m": rmse(offsets - log.true_correction),
+    }  # fmt: skip
+
+
+def batch_child(hours: float) -> None:
+    """Child process entry: one batch run, printed as JSON with the peak RSS."""
+    out = batch_run(generate(LogSpec(hours=hours)))
+    print(json.dumps({"hours": hours, **out, "peak_mb": _peak_mb()}))
+
+
+# --- fixed-lag memory -----------------------------------------------------------------------------
+
+
+def fixed_lag_memory_child(hours: float, keep_history: bool) -> None:
+    """Child process entry: stream a log through ``fg-fixed-lag`` as it is generated; print memory.
+
+    Nothing but the estimator keeps the mission (the generator holds one hour at
+    a time), so the peak RSS is the imports plus the estimator; ``estimator_mb``
+    is the peak minus the RSS just before the estimator was made.
+    """
+    before = _rss_mb()
+    est = FactorGraphEstimator(FactorGraphConfig(mode="fixed-lag", keep_history=keep_history))
+    for msg in stream_messages(LogSpec(hours=hours), truth=False):
+        est.add(msg)
+    est.estimate()
+    peak = _peak_mb()
+    print(json.dumps({"hours": hours, "keep_history": keep_history, "peak_mb": peak,
+                      "estimator_mb": peak - before, "rss_end_mb": _rss_mb() - before}))  # fmt: skip
+
+
+def _child(call: str) -> dict[str, Any]:
+    out = subprocess.run(
+        [sys.executable, "-c", f"from benchmarks.speed_bench import *; {call}"],
+        check=True, capture_output=True, text=True,
+    )  # fmt: skip
+    result: dict[str, Any] = json.loads(out.stdout.strip().splitlines()[-1])
+    return result
+
+
+# --- per-update latency ---------------------------------------------------------------------------
+
+
+def range_latencies(log: SyntheticLog, est: RelativeEstimator) -> list[float]:
+    """Wall time of each ``add`` of a range (where every estimator here does its update).
+
+    Args:
+        log: The mission.
+        est: A fresh estimator.
+
+    Returns:
+        Seconds per range.
+    """
+    out = []
+    for msg in log.stream(truth=False):
+        if isinstance(msg, RangeMeasurement):
+            started = time.perf_counter()
+            est.add(msg)
+            out.append(time.perf_counter() - started)
+        else:
+            est.add(msg)
+    return out
+
+
+# --- keyframing -----------------------------------------------------------------------------------
+
+
+def full_rate_rmse(log: SyntheticLog, keyframed: FactorGraphEstimator) -> float:
+    """The RMSE of the correction from a graph with a node at every DR sample.
+
+    Built here with the estimator's own noise models (origin priors, DR increments
+    between consecutive samples, the same range factors) and solved from the
+    keyframed solution (nodes between keyframes composed from the keyframe
+    before with the DR increments), then polished to its minimum.
+
+    Args:
+        log: The mission.
+        keyframed: The solved ``fg-batch`` estimator on the same log (for its start).
+
+    Returns:
+        RMSE (m) at the range times.
+    """
+    cfg = keyframed.config
+    prior = cfg.prior
+    sigmas = [prior.initial_offset_sigma_m, prior.initial_offset_sigma_m, math.radians(prior.compass_bias_sigma_deg)]
+    prior_noise = gtsam.noiseModel.Diagonal.Sigmas(np.array(sigmas))
+    solved = keyframed.solution()
+    graph, start = gtsam.NonlinearFactorGraph(), gtsam.Values()
+    keys: dict[str, list[int]] = {}
+    drs: dict[str, list[DrPose]] = {}
+    node_at = {float(t): i for i, t in enumerate(log.range_times.tolist())}
+    for letter, v in (("l", log.lv), ("f", log.fv)):
+        track = DrTrack(v.name)
+        poses = [DrPose(float(t), float(ne[0]), float(ne[1]), float(h), float(s), v.depth_m)
+                 for t, ne, h, s in zip(log.t, v.dr_ne, v.dr_heading, v.dr_speed, strict=True)]  # fmt: skip
+        for p in poses:
+            track.add(p)
+        chain = keyframed._chains["lv" if letter == "l" else "fv"]
+        ks = [int(gtsam.symbol(letter, i)) for i in range(len(poses))]
+        graph.add(gtsam.PriorFactorPose2(ks[0], pose_of(poses[0]), prior_noise))
+        guess = solved.atPose2(chain.keys[0])
+        start.insert(ks[0], guess)
+        for i in range(1, len(poses)):
+            between = pose_of(poses[i - 1]).between(pose_of(poses[i]))
+            graph.add(gtsam.BetweenFactorPose2(ks[i - 1], ks[i], between,
+                                               odometry_noise(cfg, track, poses[i - 1].t, poses[i].t)))  # fmt: skip
+            node = node_at.get(poses[i].t)
+            guess = solved.atPose2(chain.keys[node + 1]) if node is not None else guess.compose(between)
+            start.insert(ks[i], guess)
+        keys[letter], drs[letter] = ks, poses
+    sample = {float(t): i for i, t in enumerate(log.t.tolist())}
+    noise = range_noise(log.spec.range_sigma_m, cfg.robust, cfg.robust_k)
+    horizontal = horizontal_range(log.range_m, log.fv.depth_m - log.lv.depth_m).range_m
+    for t, h in zip(log.range_times.tolist(), horizontal.tolist(), strict=True):
+        i = sample[t]
+        graph.add(gtsam.RangeFactorPose2(keys["l"][i], keys["f"][i], h, noise))
+    values = polish(graph, start)
+    errors = []
+    for t in log.range_times.tolist():
+        i = sample[t]
+        e = {}
+        for letter in ("l", "f"):
+            pose, dr = values.atPose2(keys[letter][i]), drs[letter][i]
+            e[letter] = np.array([pose.x() - dr.north, pose.y() - dr.east])
+        errors.append(e["l"] - e["f"])
+    return rmse(np.array(errors) - log.true_correction)
+
+
+def keyframing(hours: float = KEYFRAME_HOURS) -> dict[str, Any]:
+    """Keyframed ``fg-batch`` against a node at every DR sample, on one log.
+
+    Args:
+        hours: Mission length.
+
+    Returns:
+        Both RMSEs, their ratio, node counts and the description.
+    """
+    log = generate(LogSpec(hours=hours))
+    est = FactorGraphEstimator(FactorGraphConfig(mode="batch"))
+    for msg in log.stream(truth=False):
+        est.add(msg)
+    offsets = np.array([est.estimate(float(t)).offset for t in log.range_times])
+    key_rmse = rmse(offsets - log.true_correction)
+    full = full_rate_rmse(log, est)
+    return {
+        "description": "nodes only at range times (every 15 s), not at every 1 Hz DR sample: the DR between "
+                       "two ranges is one BetweenFactorPose2 whose noise grows with the distance travelled",
+        "hours": hours, "keyframe_poses": 2 * (log.range_index.size + 1), "full_rate_poses": 2 * log.t.size,
+        "keyframe_rmse_m": key_rmse, "full_rate_rmse_m": full, "rmse_ratio": key_rmse / full,
+        "target_ratio": TARGET_KEYFRAME_RMSE_RATIO, "met": key_rmse <= TARGET_KEYFRAME_RMSE_RATIO * full,
+    }  # fmt: skip
+
+
+# --- the whole benchmark --------------------------------------------------------------------------
+
+
+def _versions() -> dict[str, str]:
+    out = {"python": platform.python_version(), "machine": platform.machine(), "cpus": str(os.cpu_count())}
+    for pkg in ("gtsam", "numpy", "filterpy"):
+        try:
+            out[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            out[pkg] = "unknown"
+    return out
+
+
+def measure(
+    batch_hours: tuple[float, ...] = BATCH_HOURS,
+    latency_hours: float = LATENCY_HOURS,
+    memory_hours: tuple[float, ...] = MEMORY_HOURS,
+    keyframe_hours: float = KEYFRAME_HOURS,
+) -> dict[str, Any]:
+    """Run every measurement.
+
+    Args:
+        batch_hours: Mission lengths of the batch runs (each in a child process).
+        latency_hours: Mission length of the latency runs.
+        memory_hours: Mission lengths of the fixed-lag memory runs (child processes).
+        keyframe_hours: Mission length of the keyframing comparison.
+
+    Returns:
+        ``speed.json``'s content.
+    """
+    started = time.perf_counter()
+    load_start = os.getloadavg()
+    batch = [_child(f"batch_child({h!r})") for h in batch_hours]
+    log = generate(LogSpec(hours=latency_hours))
+    makers: dict[str, Callable[[], RelativeEstimator]] = {
+        "isam2": lambda: FactorGraphEstimator(FactorGraphConfig(mode="isam2")),
+        "fixed_lag": lambda: FactorGraphEstimator(FactorGraphConfig(mode="fixed-lag", keep_history=False)),
+        "ekf": EkfEstimator,
+        "closed_form": ClosedFormEstimator,
+    }
+    latency = {name: percentiles_ms(range_latencies(log, make())) for name, make in makers.items()}
+    memory = {(h, keep): _child(f"fixed_lag_memory_child({h!r}, {keep!r})")
+              for h in memory_hours for keep in (False, True)}  # fmt: skip
+    key = keyframing(keyframe_hours)
+    # Why the RMSE grows with the mission: the same longest-but-one log with a 10x smaller heading walk.
+    walk_hours = batch_hours[-2] if len(batch_hours) > 1 else batch_hours[-1]
+    walk = FactorGraphConfig().heading_walk_deg_per_sqrt_h / WALK_FACTOR
+    small_walk = batch_run(generate(LogSpec(hours=walk_hours)),
+                           FactorGraphConfig(mode="batch", heading_walk_deg_per_sqrt_h=walk))  # fmt: skip
+    poses = [b["poses"] for b in batch]
+    walls = [b["wall_s"] for b in batch]
+    lo, hi = memory_hours[0], memory_hours[-1]
+    bounded_growth = memory[(hi, False)]["estimator_mb"] - memory[(lo, False)]["estimator_mb"]
+    fixed_lag = {
+        **latency["fixed_lag"],
+        "peak_mb_6h": memory[(lo, False)]["peak_mb"], "peak_mb_24h": memory[(hi, False)]["peak_mb"],
+        "estimator_mb_6h": memory[(lo, False)]["estimator_mb"], "estimator_mb_24h": memory[(hi, False)]["estimator_mb"],
+        "memory_flat": bounded_growth < FLAT_MEMORY_MB,
+        "keep_history_default": {f"estimator_mb_{h:g}h": memory[(h, True)]["estimator_mb"] for h in memory_hours},
+        "memory_hours": [lo, hi],
+        "lag_s": FactorGraphConfig().lag_s,
+        "config": "mode='fixed-lag', keep_history=False",
+    }  # fmt: skip
+    by_hours = {b["hours"]: b for b in batch}
+    batch_24 = by_hours.get(24.0, batch[-1])
+    # The overhead at the length the batch target is set for (every length's is in "python_share_by_hours").
+    python_s, gtsam_s = batch_24["python_s"], batch_24["gtsam_s"]
+    return {
+        "batch": [{k: b[k] for k in BATCH_KEYS} for b in batch],
+        "batch_growth_exponent": growth_exponent(poses, walls),
+        "isam2": latency["isam2"],
+        "fixed_lag": fixed_lag,
+        "ekf": latency["ekf"],
+        "closed_form": latency["closed_form"],
+        "python_overhead_fraction": python_s / (python_s + gtsam_s),
+        "python_vs_gtsam": python_s / gtsam_s,
+        "python_share_by_hours": {f"{b['hours']:g}": b["python_s"] / b["wall_s"] for b in batch},
+        "keyframing": key,
+        "batch_before_fix_s": BEFORE_FIX,
+        "heading_walk_check": {
+            "hours": walk_hours,
+            "heading_walk_deg_per_sqrt_h": walk,
+            "rmse_m": small_walk["rmse_m"],
+            "default_walk_rmse_m": by_hours.get(walk_hours, batch[-1])["rmse_m"],
+        },
+        "targets": {
+            "batch_24h_s": {
+                "target": TARGET_BATCH_24H_S,
+                "measured": batch_24["wall_s"],
+                "met": batch_24["wall_s"] <= TARGET_BATCH_24H_S,
+            },
+            "fixed_lag_p99_ms": {
+                "target": TARGET_FIXED_LAG_P99_MS,
+                "measured": fixed_lag["p99_ms"],
+                "met": fixed_lag["p99_ms"] <= TARGET_FIXED_LAG_P99_MS and fixed_lag["memory_flat"],
+            },
+            "python_vs_solve": {
+                "target": TARGET_PYTHON_VS_SOLVE,
+                "measured": python_s / gtsam_s,
+                "met": python_s / gtsam_s <= TARGET_PYTHON_VS_SOLVE,
+            },
+            "keyframe_rmse_ratio": {
+                "target": TARGET_KEYFRAME_RMSE_RATIO,
+                "measured": key["rmse_ratio"],
+                "met": key["met"],
+            },
+        },
+        "logs": {
+            "generator": "benchmarks.speed_logs (synthetic: rasters, constant compass bias and speed scale, "
+            "white DR noise, 1 m range noise)",
+            "dr_rate_hz": LogSpec(hours=1.0).dr_rate_hz,
+            "range_every_s": LogSpec(hours=1.0).range_every_s,
+            "latency_hours": latency_hours,
+        },
+        "environment": _versions(),
+        "loadavg_start": list(load_start),
+        "loadavg_end": list(os.getloadavg()),
+        "bench_wall_s": time.perf_counter() - started,
+    }
+
+
+def markdown(r: dict[str, Any]) -> str:
+    """``speed.md`` from the numbers."""
+    t = r["targets"]
+    fl = r["fixed_lag"]
+    key = r["keyframing"]
+    lo_h, hi_h = fl["memory_hours"]
+
+    def met(name: str) -> str:
+        return "met" if t[name]["met"] else "**not met**"
+
+    cols = ("hours", "poses", "wall_s", "build_s", "solve_s", "covariance_s", "peak_mb", "rmse_m")
+    batch_rows = [{**{k: b[k] for k in cols}, "python_share": b["python_s"] / b["wall_s"]} for b in r["batch"]]
+    lat_rows = [{"estimator": n, **{k: r[n].get(k, math.nan) for k in ("p50_ms", "p99_ms", "max_ms")}}
+                for n in ("isam2", "fixed_lag", "ekf", "closed_form")]  # fmt: skip
+    env = r["environment"]
+    lines = [
+        "# Speed and memory on long missions", "",
+        f"`coopnav bench speed`; numbers in `speed.json`. Synthetic two-vehicle logs ({r['logs']['generator']}), "
+        f"DR at {r['logs']['dr_rate_hz']:g} Hz, a range every {r['logs']['range_every_s']:g} s. "
+        f"Machine: {env['cpus']} cores ({env['machine']}), Python {env['python']}, GTSAM {env['gtsam']}, "
+        f"numpy {env['numpy']}; load average at start {r['loadavg_start'][0]:.2f}, at end "
+        f"{r['loadavg_end'][0]:.2f} (the cores are shared: above ~1 the wall times are inflated).", "",
+        "## Targets", "",
+        f"- 24 h two-vehicle batch <= {t['batch_24h_s']['target']:g} s: {t['batch_24h_s']['measured']:.1f} s, "
+        f"{met('batch_24h_s')}.",
+        f"- fixed-lag p99 <= {t['fixed_lag_p99_ms']['target']:g} ms with memory flat: p99 "
+        f"{fl['p99_ms']:.2f} ms; estimator memory {fl['estimator_mb_6h']:.1f} MB at {lo_h:g} h, "
+        f"{fl['estimator_mb_24h']:.1f} MB at {hi_h:g} h ({'flat' if fl['memory_flat'] else 'not flat'}): "
+        f"{met('fixed_lag_p99_ms')}.",
+        f"- Python outside GTSAM <= {t['python_vs_solve']['target']:.0%} of the time inside it (24 h batch): "
+        f"{t['python_vs_solve']['measured']:.0%} ({r['python_overhead_fraction']:.0%} of the batch's time), "
+        f"{met('python_vs_solve')}.",
+        f"- Keyframes cost <= {TARGET_KEYFRAME_RMSE_RATIO - 1:.0%} RMSE against full-rate nodes: "
+        f"ratio {key['rmse_ratio']:.3f}, {met('keyframe_rmse_ratio')}.", "",
+        "## Batch (`fg-batch`) against mission length", "",
+        "Each length in a fresh process: build (every `add`, including the checkpoint solves that place new "
+        "nodes), solve (the final tight Levenberg-Marquardt and Gauss-Newton polish), covariance (the smoothed "
+        "correction with its covariance at every range: one METIS elimination, then a joint marginal per range). "
+        f"Growth exponent (log-log slope of wall time on poses): {r['batch_growth_exponent']:.2f}. Peak RSS "
+        "includes the log's records, held in memory as `coopnav smooth` holds them (72 h: ~536 000 messages).", "",
+        "```", format_table(batch_rows).rstrip(), "```", "",
+        "The RMSE grows with the mission: ranges between the two vehicles cannot see a common rotation of both "
+        f"tracks, and the graph's heading random walk ({FactorGraphConfig().heading_walk_deg_per_sqrt_h:g} "
+        "deg/sqrt(h)) lets that rotation wander over the hours, while these logs' compass biases are constant. "
+        f"With a {WALK_FACTOR:g}x smaller walk ({r['heading_walk_check']['heading_walk_deg_per_sqrt_h']:g} "
+        f"deg/sqrt(h)) the {r['heading_walk_check']['hours']:g} h RMSE is {r['heading_walk_check']['rmse_m']:.2f} m "
+        f"instead of {r['heading_walk_check']['default_walk_rmse_m']:.2f} m: a modelling choice for real, slowly "
+        "varying biases, not a solver problem.", "",
+        f"## Per-update latency (a range's `add`, {r['logs']['latency_hours']:g} h mission)", "",
+        "```", format_table(lat_rows).rstrip(), "```", "",
+        f"Fixed-lag: lag {fl['lag_s']:g} s, `{fl['config']}` (the estimator keeps no record of its factors and "
+        "forgets the DR samples, nodes and ranges from before the window). With the default "
+        "`keep_history=True` it keeps every factor "
+        "and DR sample for `graph()` and offline use: estimator memory "
+        + ", ".join(f"{v:.1f} MB at {k.removeprefix('estimator_mb_')}" for k, v in fl["keep_history_default"].items())
+        + f". Peak RSS of the whole process: {fl['peak_mb_6h']:.0f} MB at {lo_h:g} h, {fl['peak_mb_24h']:.0f} MB at "
+        f"{hi_h:g} h (imports included; the log is generated an hour at a time and not kept).", "",
+        "Where the Python time goes (cProfile once, 24 h): the per-message bookkeeping of ~180 000 messages a day "
+        "(`RelativeInputs.add`: ~2 us each), building each range's factors (~60 us: DR interpolation, the odometry "
+        "noise from the path length) and mapping each estimate's covariance (~70 us, a third of it the "
+        "`RelativeEstimate` validation). It is linear in the log, like the solves, so the share stays near a third "
+        "at every length; reaching 25 % of the solve would take a vectorised log path (DR arrays in, not one "
+        "`NavSample` at a time), not a local fix.", "",
+        "## What was fixed", "",
+        f"- Batch mode ran an iSAM2 update at every range before its one Levenberg-Marquardt; measured once before "
+        f"the fix (same log sizes, load average 3-6): 6 h {BEFORE_FIX['6h_s']:g} s, 24 h {BEFORE_FIX['24h_s']:g} s "
+        "(of it 548 s in the per-range iSAM2 updates). Now the graph is built with a few checkpoint solves "
+        "(after each of the first 10 ranges, then each time the ranges double) and one final solve; the final "
+        "Levenberg-Marquardt is polished by Gauss-Newton steps, since it stalls micrometres short of the minimum "
+        "on these ill-conditioned graphs wherever it starts.",
+        "- The batch covariance: one elimination in METIS order instead of `gtsam.Marginals` (COLAMD), whose deep "
+        "Bayes tree made each joint marginal ~5x slower; node lookup by bisect instead of an array copy per query.",
+        "- Fixed-lag memory: with `keep_history=False` the estimator keeps no copy of every factor (nor the unused "
+        "initial values, dropped in every mode), and forgets DR samples, nodes and ranges older than the window. "
+        "What still grows (~0.1 MB/h) is GTSAM's: its iSAM2 keeps an empty slot for every factor it ever held "
+        "(measured: 23 001 slots for 124 live factors at 24 h).", "",
+        "## Keyframing", "",
+        f"{key['description'][0].upper()}{key['description'][1:]}. On the {key['hours']:g} h log: "
+        f"{key['keyframe_poses']} poses, "
+        f"RMSE {key['keyframe_rmse_m']:.3f} m; a node at every DR sample ({key['full_rate_poses']} poses, "
+        f"same noise models): RMSE {key['full_rate_rmse_m']:.3f} m (ratio {key['rmse_ratio']:.3f}). The odometry "
+        "sigma grows linearly with distance, so fifteen 1 s increments are together more confident than one 15 s "
+        "increment: the full-rate graph is the stiffer of the two.", "",
+    ]  # fmt: skip
+    return "\n".join(lines)
+
+
+def run(out_dir: Path) -> int:
+    """Measure and write ``speed.json`` and ``speed.md``.
+
+    Args:
+        out_dir: The results directory.
+
+    Returns:
+        0 (the targets are reported, not enforced: a loaded shared machine would fail them spuriously).
+    """
+    results = measure()
+    atomic_write_text(out_dir / RESULT_JSON, json.dumps(results, indent=2) + "\n")
+    atomic_write_text(out_dir / RESULT_MD, markdown(results))
+    t = results["targets"]
+    print(
+        f"speed: 24 h batch {t['batch_24h_s']['measured']:.1f} s, fixed-lag p99 {t['fixed_lag_p99_ms']['measured']:.2f}"
+        f" ms, python/gtsam {t['python_vs_solve']['measured']:.2f}, keyframe RMSE ratio "
+        f"{t['keyframe_rmse_ratio']['measured']:.3f}; wrote {out_dir / RESULT_JSON}"
+    )
+    return 0

@@ -1,0 +1,156 @@
+"""Tests for benchmarks.speed_bench and benchmarks.speed_logs: structure on tiny logs, no timing assertions."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from benchmarks import speed_bench
+from benchmarks.speed_logs import LogSpec, generate, iter_chunks, stream_messages
+from coopnav.errors import ConfigError, EstimatorError
+from coopnav.estimators.factor_graph import FactorGraphConfig, FactorGraphEstimator
+from coopnav.messages import GroundTruth, NavSample, RangeMeasurement
+
+#: Six minutes: 24 ranges at one every 15 s.
+TINY_H = 0.1
+TINY_RANGES = 24
+
+
+def test_the_log_has_its_rates_and_sign_convention() -> None:
+    spec = LogSpec(hours=TINY_H, range_sigma_m=1e-6)
+    log = generate(spec)
+    assert log.t.size == 361
+    assert log.range_index.tolist() == list(range(15, 361, 15))
+    assert log.true_correction.shape == (TINY_RANGES, 2)
+    msgs = list(log.stream())
+    assert sum(isinstance(m, NavSample) for m in msgs) == sum(isinstance(m, GroundTruth) for m in msgs) == 2 * 361
+    ranges = [m for m in msgs if isinstance(m, RangeMeasurement)]
+    assert len(ranges) == TINY_RANGES
+    # Each range follows both DR samples of its time (an estimator can use it at once).
+    first = msgs.index(ranges[0])
+    assert [(type(m).__name__, getattr(m, "t", None)) for m in msgs[first - 4 : first]] == [
+        ("NavSample", 15.0), ("NavSample", 15.0), ("GroundTruth", 15.0), ("GroundTruth", 15.0),
+    ]  # fmt: skip
+    # c = e_LV - e_FV, so the true LV-minus-FV position is (LV DR - FV DR) + c.
+    i = log.range_index
+    truth = (log.lv.dr_ne[i] - log.fv.dr_ne[i]) + log.true_correction
+    slant = np.hypot(np.hypot(truth[:, 0], truth[:, 1]), spec.fv_depth_m - spec.lv_depth_m)
+    np.testing.assert_allclose(log.range_m, slant, atol=1e-4)
+    # The DR drifts from the truth (bias and scale): a correction to find.
+    assert float(np.linalg.norm(log.true_correction[-1])) > 1.0
+
+
+def test_the_lazy_stream_is_the_whole_log_across_chunks() -> None:
+    spec = LogSpec(hours=1.5, seed=3)  # two chunks: DR integrates across the boundary
+    assert len(list(iter_chunks(spec))) == 2
+    whole = list(generate(spec).stream(truth=False))
+    assert list(stream_messages(spec, truth=False)) == whole
+    dr = generate(spec).lv.dr_ne
+    steps = np.hypot(*np.diff(dr, axis=0).T)
+    assert steps.max() < 2.0 * spec.speed_mps  # no jump at the chunk boundary
+
+
+def test_growth_exponent_fits_the_log_log_slope() -> None:
+    poses = np.array([500, 3000, 12000, 36000])
+    assert speed_bench.growth_exponent(poses, 1e-4 * poses**1.5) == pytest.approx(1.5)
+    assert speed_bench.growth_exponent([100, 200], [1.0, 2.0]) == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="two or more positive"):
+        speed_bench.growth_exponent([100], [1.0])
+    with pytest.raises(ValueError, match="two or more positive"):
+        speed_bench.growth_exponent([100, 200], [0.0, 1.0])
+
+
+def test_percentiles_are_in_milliseconds() -> None:
+    out = speed_bench.percentiles_ms([0.001] * 99 + [0.010])
+    assert out["p50_ms"] == pytest.approx(1.0)
+    assert out["max_ms"] == pytest.approx(10.0)
+    assert 1.0 <= out["p99_ms"] <= 10.0
+
+
+def test_batch_run_reports_its_parts() -> None:
+    out = speed_bench.batch_run(generate(LogSpec(hours=TINY_H)))
+    assert out["poses"] == 2 * (TINY_RANGES + 1)
+    assert out["wall_s"] == pytest.approx(out["build_s"] + out["solve_s"] + out["covariance_s"], rel=1e-6)
+    assert out["wall_s"] == pytest.approx(out["gtsam_s"] + out["python_s"])
+    assert 0.0 < out["gtsam_s"] < out["wall_s"]
+    assert 0.0 < out["rmse_m"] < 10.0
+
+
+def test_keyframing_compares_against_a_node_at_every_sample() -> None:
+    out = speed_bench.keyframing(hours=TINY_H)
+    assert out["keyframe_poses"] == 2 * (TINY_RANGES + 1)
+    assert out["full_rate_poses"] == 2 * 361
+    assert out["rmse_ratio"] == pytest.approx(out["keyframe_rmse_m"] / out["full_rate_rmse_m"])
+    assert math.isfinite(out["rmse_ratio"])
+    assert out["met"] == (out["rmse_ratio"] <= speed_bench.TARGET_KEYFRAME_RMSE_RATIO)
+
+
+@pytest.fixture(scope="module")
+def tiny_results() -> dict[str, Any]:
+    return speed_bench.measure(batch_hours=(0.05, TINY_H), latency_hours=TINY_H, memory_hours=(0.05, TINY_H),
+                               keyframe_hours=0.05)  # fmt: skip
+
+
+def test_speed_json_has_the_issue_format(tiny_results: dict[str, Any]) -> None:
+    r = tiny_results
+    assert [set(speed_bench.BATCH_KEYS) <= set(b) for b in r["batch"]] == [True, True]
+    assert {"hours", "poses", "wall_s", "peak_mb", "rmse_m"} <= set(r["batch"][0])
+    assert {"p50_ms", "p99_ms", "max_ms"} <= set(r["isam2"])
+    assert {"p50_ms", "p99_ms", "max_ms", "peak_mb_6h", "peak_mb_24h"} <= set(r["fixed_lag"])
+    assert "p50_ms" in r["ekf"]
+    assert "p50_ms" in r["closed_form"]
+    assert 0.0 < r["python_overhead_fraction"] < 1.0
+    assert math.isfinite(r["batch_growth_exponent"])
+    assert len(r["loadavg_start"]) == len(r["loadavg_end"]) == 3
+    assert set(r["targets"]) == {"batch_24h_s", "fixed_lag_p99_ms", "python_vs_solve", "keyframe_rmse_ratio"}
+    json.dumps(r)  # all plain JSON
+
+
+def test_run_writes_json_and_markdown(
+    tiny_results: dict[str, Any], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(speed_bench, "measure", lambda: tiny_results)
+    assert speed_bench.run(tmp_path) == 0
+    assert json.loads((tmp_path / "speed.json").read_text()) == tiny_results
+    md = (tmp_path / "speed.md").read_text()
+    assert md.startswith("# Speed and memory on long missions")
+    assert "Keyframing" in md
+    assert "load average" in md
+
+
+# --- the estimator's bounded history (what the fixed-lag memory measurement relies on) -------------
+
+
+def _fixed_lag(keep_history: bool, hours: float) -> FactorGraphEstimator:
+    est = FactorGraphEstimator(FactorGraphConfig(mode="fixed-lag", lag_s=300.0, keep_history=keep_history))
+    for msg in stream_messages(LogSpec(hours=hours), truth=False):
+        est.add(msg)
+    return est
+
+
+def test_bounded_history_changes_no_estimate_and_keeps_only_the_window() -> None:
+    kept, bounded = _fixed_lag(True, 0.5), _fixed_lag(False, 0.5)
+    assert bounded.ranges_used == kept.ranges_used == 120
+    for t in (None, 1790.0):
+        a, b = kept.estimate(t), bounded.estimate(t)
+        assert a.offset == pytest.approx(b.offset, abs=1e-9)
+        assert a.covariance == pytest.approx(b.covariance, rel=1e-9)
+    # 300 s at 1 Hz, plus the sample before the window; the origin is still known.
+    assert len(bounded.inputs.fv) <= 302 < len(kept.inputs.fv)
+    assert bounded.inputs.fv.origin == kept.inputs.fv.origin
+    assert len(bounded._chains["fv"].keys) <= 1 + 2 * 300 // 15 + 1
+    assert len(bounded.inputs.processed) <= 2 * 300 // 15 + 1
+    with pytest.raises(EstimatorError, match="older than the fixed-lag window"):
+        bounded.estimate(600.0)
+    with pytest.raises(EstimatorError, match="keep_history=False"):
+        bounded.graph()
+
+
+def test_batch_mode_needs_its_history() -> None:
+    with pytest.raises(ConfigError, match="keep_history=False with mode='batch'"):
+        FactorGraphConfig(mode="batch", keep_history=False)
