@@ -23,7 +23,16 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from benchmarks import estimators_bench, fleet_bench, ftl_bench, kernels_bench, plaza_bench, sim_bench, thesis_study
+from benchmarks import (
+    estimators_bench,
+    fleet_bench,
+    ftl_bench,
+    kernels_bench,
+    plaza_bench,
+    sim_bench,
+    speed_bench,
+    thesis_study,
+)
 from benchmarks.options import BenchOptions
 from coopnav import parallel
 from coopnav.errors import ConfigError
@@ -39,6 +48,7 @@ BENCHMARKS: dict[str, Runner] = {
     "kernels": kernels_bench.run,
     "plaza": plaza_bench.run,
     "fleet": fleet_bench.run,
+    "speed": speed_bench.run,
     "ftl": ftl_bench.run,
 }
 

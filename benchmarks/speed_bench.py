@@ -40,6 +40,7 @@ from typing import Any
 import gtsam
 import numpy as np
 
+from benchmarks.options import BenchOptions
 from benchmarks.speed_logs import LogSpec, SyntheticLog, generate, stream_messages
 from coopnav.estimators.base import RelativeEstimator
 from coopnav.estimators.closed_form import ClosedFormEstimator
@@ -541,11 +542,13 @@ def markdown(r: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def run(out_dir: Path) -> int:
+def run(out_dir: Path, options: BenchOptions | None = None) -> int:
     """Measure and write ``speed.json`` and ``speed.md``.
 
     Args:
         out_dir: The results directory.
+        options: Ignored: the measurements run one at a time on purpose, since
+            parallel workers on the same cores would inflate every wall time.
 
     Returns:
         0 (the targets are reported, not enforced: a loaded shared machine would fail them spuriously).

@@ -178,6 +178,7 @@ def smooth(records: Sequence[Message], estimator: str, pair: Pair, progress: Pro
     filtered: list[RelativeEstimate] = []
     times: list[float] = []
     step = max(1, len(records) // 100)
+    est_is_batch = isinstance(est, FactorGraphEstimator) and est.config.mode == "batch"
     for i, rec in enumerate(records):
         done = len(est.inputs.processed)
         est.add(rec)
@@ -185,7 +186,8 @@ def smooth(records: Sequence[Message], estimator: str, pair: Pair, progress: Pro
             t = max(r.t for r in est.inputs.processed[done:])
             if not times or t > times[-1]:
                 times.append(t)
-                filtered.append(est.estimate(t))
+                if not est_is_batch:  # a batch estimate is a whole solve: ask once, at the end
+                    filtered.append(est.estimate(t))
         if progress is not None and (i + 1) % step == 0:
             progress(i + 1)
     if not times:
@@ -193,7 +195,6 @@ def smooth(records: Sequence[Message], estimator: str, pair: Pair, progress: Pro
             f"no usable range between {pair.fv!r} and {pair.lv!r} in the log; check the vehicle names (--fv, --lv)"
         )
     estimates = filtered
-    est_is_batch = isinstance(est, FactorGraphEstimator) and est.config.mode == "batch"
     if isinstance(est, FactorGraphEstimator):
         est.finalize()
         if est_is_batch:  # smoothed: every range informs every time
