@@ -25,15 +25,13 @@ import math
 import os
 import pickle
 import platform
-import resource
-import subprocess
-import sys
 import tempfile
 import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from benchmarks.memory import peak_rss_mb, run_child
 from benchmarks.options import BenchOptions
 from coopnav.io.atomic import staged_directory
 from coopnav.io.tables import format_table
@@ -47,7 +45,6 @@ SCENARIO = SCENARIOS_DIR / "fleet-8.toml"
 PAIR = ("auv1", "auv5")
 #: The issue's goal for the 8-vehicle, 6 h batch smoothing (s).
 GOAL_S = 60.0
-_KIB_PER_MIB = 1024.0
 
 
 def simulate(scenario: Scenario) -> list[Message]:
@@ -88,9 +85,9 @@ def child(path: str) -> None:
     """
     with Path(path).open("rb") as f:
         records = pickle.load(f)  # our own file, written a moment ago
-    loaded = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / _KIB_PER_MIB
+    loaded = peak_rss_mb()
     result = smooth_fleet(records, fleet_config())
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / _KIB_PER_MIB
+    peak = peak_rss_mb()
     print(json.dumps({"peak_mb": peak, "log_loaded_mb": loaded, "wall_s": result.wall_s}))
 
 
@@ -99,12 +96,7 @@ def _peak_memory(records: Sequence[Message]) -> dict[str, float]:
         path = Path(tmp) / "records.pickle"
         with path.open("wb") as f:
             pickle.dump(list(records), f)
-        out = subprocess.run(
-            [sys.executable, "-c", f"from benchmarks.fleet_bench import child; child({str(path)!r})"],
-            check=True, capture_output=True, text=True,
-        )  # fmt: skip
-    numbers: dict[str, float] = json.loads(out.stdout.strip().splitlines()[-1])
-    return numbers
+        return run_child(f"from benchmarks.fleet_bench import child; child({str(path)!r})")
 
 
 def measure(duration_s: float | None = None) -> dict[str, Any]:

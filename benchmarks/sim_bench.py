@@ -10,14 +10,12 @@ from __future__ import annotations
 
 import json
 import platform
-import resource
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
+from benchmarks.memory import peak_rss_mb, run_child
 from benchmarks.options import BenchOptions
 from coopnav.io.atomic import atomic_write_text
 from sim.cli import log_path, simulate
@@ -43,7 +41,7 @@ def _timed_run() -> dict[str, Any]:
 def child() -> None:
     """Entry point of the memory-measuring process: run once, print the peak RSS (MiB)."""
     _timed_run()
-    print(json.dumps({"peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / _KIB_PER_MIB}))
+    print(json.dumps({"peak_mb": peak_rss_mb()}))
 
 
 def measure() -> dict[str, Any]:
@@ -54,11 +52,7 @@ def measure() -> dict[str, Any]:
     """
     sim_seconds = load_scenario(SCENARIO).simulation.duration_s
     timed = _timed_run()
-    out = subprocess.run(
-        [sys.executable, "-c", "from benchmarks.sim_bench import child; child()"],
-        check=True, capture_output=True, text=True,
-    )  # fmt: skip
-    peak = json.loads(out.stdout.strip().splitlines()[-1])["peak_mb"]
+    peak = run_child("from benchmarks.sim_bench import child; child()")["peak_mb"]
     return {
         "realtime_factor": sim_seconds / timed["wall_s"],
         "peak_mb": peak,

@@ -28,9 +28,6 @@ import json
 import math
 import os
 import platform
-import resource
-import subprocess
-import sys
 import time
 from collections.abc import Callable
 from importlib import metadata
@@ -40,6 +37,7 @@ from typing import Any
 import gtsam
 import numpy as np
 
+from benchmarks.memory import peak_rss_mb, run_child
 from benchmarks.options import BenchOptions
 from benchmarks.speed_logs import LogSpec, SyntheticLog, generate, stream_messages
 from coopnav.estimators.base import RelativeEstimator
@@ -85,21 +83,6 @@ def _rss_mb() -> float:
     """This process's resident set size now (MiB)."""
     with open("/proc/self/statm", encoding="ascii") as f:
         return int(f.read().split()[1]) * _PAGE_MB
-
-
-def _peak_mb() -> float:
-    """This process's peak resident set size so far (MiB).
-
-    ``VmHWM`` of ``/proc/self/status``, not ``getrusage``'s ``ru_maxrss``: Linux
-    carries ``ru_maxrss`` across ``exec``, so a child spawned by this (large)
-    process would report the parent's size at the spawn (measured: 197 MB for
-    every child, whatever it did).
-    """
-    with open("/proc/self/status", encoding="ascii") as f:
-        for line in f:
-            if line.startswith("VmHWM:"):
-                return int(line.split()[1]) / _KIB_PER_MIB
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / _KIB_PER_MIB  # no procfs: the rusage figure
 
 
 def rmse(errors: FloatArray) -> float:
@@ -189,7 +172,7 @@ def batch_run(log: SyntheticLog, config: FactorGraphConfig | None = None) -> dic
 def batch_child(hours: float) -> None:
     """Child process entry: one batch run, printed as JSON with the peak RSS."""
     out = batch_run(generate(LogSpec(hours=hours)))
-    print(json.dumps({"hours": hours, **out, "peak_mb": _peak_mb()}))
+    print(json.dumps({"hours": hours, **out, "peak_mb": peak_rss_mb()}))
 
 
 # --- fixed-lag memory -----------------------------------------------------------------------------
@@ -207,18 +190,13 @@ def fixed_lag_memory_child(hours: float, keep_history: bool) -> None:
     for msg in stream_messages(LogSpec(hours=hours), truth=False):
         est.add(msg)
     est.estimate()
-    peak = _peak_mb()
+    peak = peak_rss_mb()
     print(json.dumps({"hours": hours, "keep_history": keep_history, "peak_mb": peak,
                       "estimator_mb": peak - before, "rss_end_mb": _rss_mb() - before}))  # fmt: skip
 
 
 def _child(call: str) -> dict[str, Any]:
-    out = subprocess.run(
-        [sys.executable, "-c", f"from benchmarks.speed_bench import *; {call}"],
-        check=True, capture_output=True, text=True,
-    )  # fmt: skip
-    result: dict[str, Any] = json.loads(out.stdout.strip().splitlines()[-1])
-    return result
+    return run_child(f"from benchmarks.speed_bench import *; {call}")
 
 
 # --- per-update latency ---------------------------------------------------------------------------
