@@ -52,6 +52,7 @@ from coopnav.estimators.graph_parts import (
     FactorGraphConfig,
     Mode,
     Robust,
+    incremental_smoother,
     odometry_noise,
     polish,
     pose_of,
@@ -67,8 +68,6 @@ _LOG = logging.getLogger(__name__)
 #: Extra iSAM2 iterations after each of the first ranges, which move the solution far.
 _EXTRA_ITERATIONS = 1
 _WARMUP_RANGES = 10
-#: iSAM2 relinearises variables that moved more than this (m or rad).
-_RELINEARIZE_THRESHOLD = 0.01
 #: Batch mode: after the warm-up ranges, solve again whenever the ranges have grown by this factor.
 _BATCH_GROWTH = 2.0
 
@@ -134,20 +133,11 @@ class FactorGraphEstimator:
         self._estimate: gtsam.Values | None = None
         self._marginals: Any = None  # batch mode: kept while the solution stands
         self._dirty = False
-        params = gtsam.ISAM2Params()
-        # Check for relinearisation every update, and relinearise any variable that moved
-        # more than a centimetre / 10 mrad: range factors are strongly nonlinear while
-        # the drift is being found, and robust weights are only refreshed on relinearising.
-        params.relinearizeSkip = 1
-        params.setRelinearizeThreshold(_RELINEARIZE_THRESHOLD)
-        # QR, not Cholesky: hours of nearly rigid odometry make the normal equations too
-        # ill-conditioned for Cholesky ("indeterminate system" after ~1000 ranges).
-        params.setFactorization("QR")
         self._smoother: Any = None
-        if self.config.mode == "fixed-lag":
-            self._smoother = gtsam.IncrementalFixedLagSmoother(self.config.lag_s, params)
-        elif self.config.mode == "isam2":
-            self._smoother = gtsam.ISAM2(params)
+        if self.config.mode in ("fixed-lag", "isam2"):
+            # QR, not Cholesky: hours of nearly rigid odometry make the normal equations too
+            # ill-conditioned for Cholesky ("indeterminate system" after ~1000 ranges).
+            self._smoother = incremental_smoother(self.config.mode, "QR", self.config.lag_s)
 
     # --- input ------------------------------------------------------------------------------
     def add(self, msg: Message) -> None:

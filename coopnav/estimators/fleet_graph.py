@@ -49,7 +49,7 @@ from coopnav.estimators.fleet_parts import (
     custom_range_factor,
     link_name,
 )
-from coopnav.estimators.graph_parts import odometry_noise, pose_of, range_noise, tight_lm
+from coopnav.estimators.graph_parts import incremental_smoother, odometry_noise, pose_of, range_noise, tight_lm
 from coopnav.estimators.track import DrPose, DrTrack
 from coopnav.frames import FloatArray, wrap_angle
 from coopnav.messages import Message, NavSample, RangeMeasurement
@@ -60,8 +60,6 @@ __all__ = ["FleetGraph", "FleetGraphConfig", "FleetSolution", "Trajectory"]
 _LOG = logging.getLogger(__name__)
 #: Node keys: the vehicle's index in the high bits of the symbol index, the node's in the low 32.
 _NODE_BITS = 32
-#: iSAM2 relinearises variables that moved more than this (m or rad).
-_RELINEARIZE_THRESHOLD = 0.01
 #: The first updates move the solution far: each gets this many extra relinearising steps.
 _WARMUP_UPDATES = 10
 _EXTRA_ITERATIONS = 1
@@ -117,16 +115,7 @@ class FleetGraph:
         self._since_update = 0
         self._updates = 0
         self._estimate: gtsam.Values | None = None
-        params = gtsam.ISAM2Params()
-        # As the two-vehicle graph: check relinearisation every update (robust weights are only
-        # refreshed on relinearising).
-        params.relinearizeSkip = 1
-        params.setRelinearizeThreshold(_RELINEARIZE_THRESHOLD)
-        params.setFactorization(self.config.factorization)
-        self._smoother: Any = (
-            gtsam.IncrementalFixedLagSmoother(self.config.lag_s, params) if self.config.mode == "fixed-lag"
-            else gtsam.ISAM2(params)
-        )  # fmt: skip
+        self._smoother: Any = incremental_smoother(self.config.mode, self.config.factorization, self.config.lag_s)
 
     # --- input ------------------------------------------------------------------------------
     @property

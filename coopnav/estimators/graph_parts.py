@@ -182,3 +182,32 @@ def odometry_noise(cfg: FactorGraphConfig, track: DrTrack, t0: float, t1: float,
         max(_MIN_SIGMA_RAD, walk),
     ])  # fmt: skip
     return gtsam.noiseModel.Diagonal.Sigmas(sigmas)
+
+
+#: iSAM2 relinearises variables that moved more than this (m or rad).
+RELINEARIZE_THRESHOLD = 0.01
+
+
+def incremental_smoother(mode: str, factorization: str, lag_s: float) -> Any:
+    """The incremental solver of a graph: iSAM2, or iSAM2 in a fixed-lag window.
+
+    Relinearisation is checked at every update, and any variable that moved more
+    than a centimetre / 10 mrad is relinearised: range factors are strongly
+    nonlinear while the drift is being found, and robust weights are refreshed
+    only on relinearising.
+
+    Args:
+        mode: ``"fixed-lag"`` for ``IncrementalFixedLagSmoother``, anything else for ``ISAM2``.
+        factorization: ``"QR"`` or ``"CHOLESKY"``.
+        lag_s: The fixed-lag window (s).
+
+    Returns:
+        The GTSAM solver.
+    """
+    params = gtsam.ISAM2Params()
+    params.relinearizeSkip = 1
+    params.setRelinearizeThreshold(RELINEARIZE_THRESHOLD)
+    params.setFactorization(factorization)
+    if mode == "fixed-lag":
+        return gtsam.IncrementalFixedLagSmoother(lag_s, params)
+    return gtsam.ISAM2(params)
