@@ -26,7 +26,7 @@ from coopnav import validate
 from coopnav.errors import ConfigError, EstimatorError
 from coopnav.estimators.ekf import HxFunction, chi2_1_quantile
 from coopnav.estimators.fleet_parts import Trajectory, range_residual
-from coopnav.estimators.graph_parts import FactorGraphConfig, odometry_noise, pose_of
+from coopnav.estimators.graph_parts import odometry_noise, pose_of
 from coopnav.estimators.track import DrPose, DrTrack
 from coopnav.frames import FloatArray, wrap_angle
 from coopnav.messages import Message, NavSample, RangeMeasurement
@@ -119,10 +119,6 @@ class BeaconEkf:
         self._slot = {b: _POSE_DIM + i for i, b in enumerate(self._names)} if config.range_bias else {}
         self._scale_slot = _POSE_DIM + len(self._slot) if config.range_scale else None
         self._dim = _POSE_DIM + len(self._slot) + int(config.range_scale)
-        self._odometry = FactorGraphConfig(
-            along_sigma_frac=config.along_sigma_frac, cross_sigma_frac=config.cross_sigma_frac,
-            heading_walk_deg_per_sqrt_h=config.heading_walk_deg_per_sqrt_h,
-        )  # fmt: skip
         self._ekf = ExtendedKalmanFilter(dim_x=self._dim, dim_z=1)
         self._gate = chi2_1_quantile(config.gate_probability)
         self.vehicle = config.vehicle
@@ -217,7 +213,7 @@ class BeaconEkf:
         g = np.zeros((self._dim, _POSE_DIM))
         g[:2, :2] = [[c, -s], [s, c]]
         g[2, 2] = 1.0
-        sigmas = np.asarray(odometry_noise(self._odometry, self.track, self._at.t, t).sigmas())
+        sigmas = np.asarray(odometry_noise(self.config, self.track, self._at.t, t).sigmas())
         x = x.copy()
         x[0] += c * dx - s * dy
         x[1] += s * dx + c * dy

@@ -97,7 +97,6 @@ class FleetGraph:
             config: Settings (defaults if not given).
         """
         self.config = config or FleetGraphConfig()
-        self._odometry = self.config.odometry()
         self.tracks: dict[str, DrTrack] = {}
         self.ranges_used = self.late_ranges = self.early_ranges = 0
         self.ignored: Counter[str] = Counter()
@@ -260,7 +259,7 @@ class FleetGraph:
         chain.keys.append(key)
         chain.times.append(t)
         chain.dr.append(dr)
-        noise = odometry_noise(self._odometry, track, prev_dr.t, t)
+        noise = odometry_noise(self.config, track, prev_dr.t, t)
         self._add_factor(gtsam.BetweenFactorPose2(prev_key, key, between, noise))
         return key
 

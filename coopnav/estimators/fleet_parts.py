@@ -17,7 +17,7 @@ import numpy as np
 
 from coopnav import validate
 from coopnav.errors import ConfigError
-from coopnav.estimators.graph_parts import FactorGraphConfig, Mode, Robust
+from coopnav.estimators.graph_parts import Mode, Robust
 from coopnav.frames import FloatArray
 from coopnav.models import slant_range
 
@@ -110,13 +110,6 @@ class FleetGraphConfig:
         validate.positive("lag_s", self.lag_s, "s")
         if self.factorization not in ("QR", "CHOLESKY"):
             raise ConfigError(f"factorization={self.factorization!r}: choose 'QR' or 'CHOLESKY'")
-
-    def odometry(self) -> FactorGraphConfig:
-        """The DR-noise settings in the form :func:`graph_parts.odometry_noise` reads."""
-        return FactorGraphConfig(
-            along_sigma_frac=self.along_sigma_frac, cross_sigma_frac=self.cross_sigma_frac,
-            heading_walk_deg_per_sqrt_h=self.heading_walk_deg_per_sqrt_h,
-        )  # fmt: skip
 
     def origin_sigmas(self) -> FloatArray:
         """``(north, east, heading)`` one-sigmas of each DR origin's prior."""

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, Literal, Protocol
 
 import gtsam
 import numpy as np
@@ -161,11 +161,30 @@ def range_noise(sigma: float, robust: Robust, k: float) -> Any:
     return gtsam.noiseModel.Robust.Create(kernels[robust].Create(k), base)
 
 
-def odometry_noise(cfg: FactorGraphConfig, track: DrTrack, t0: float, t1: float, extra_m: float = 0.0) -> Any:
+class OdometrySigmas(Protocol):
+    """The DR-noise settings every graph and filter config carries (read by :func:`odometry_noise`)."""
+
+    @property
+    def along_sigma_frac(self) -> float:
+        """White DR error along track per metre travelled."""
+        ...
+
+    @property
+    def cross_sigma_frac(self) -> float:
+        """White DR error across track per metre travelled."""
+        ...
+
+    @property
+    def heading_walk_deg_per_sqrt_h(self) -> float:
+        """Random walk of the compass bias (deg/sqrt(h))."""
+        ...
+
+
+def odometry_noise(cfg: OdometrySigmas, track: DrTrack, t0: float, t1: float, extra_m: float = 0.0) -> Any:
     """The noise of a DR increment between two nodes: grows with distance and, for heading, time.
 
     Args:
-        cfg: The estimator's settings.
+        cfg: The estimator's DR-noise settings.
         track: The vehicle's DR track.
         t0: The earlier node's time.
         t1: The later node's time.
