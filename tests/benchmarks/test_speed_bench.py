@@ -1,4 +1,4 @@
-"""Tests for benchmarks.speed_bench and benchmarks.speed_logs: structure on tiny logs, no timing assertions."""
+"""Tests for benchmarks.speed_bench, speed_parts and speed_logs: structure on tiny logs, no timing assertions."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from benchmarks import speed_bench
+from benchmarks import speed_bench, speed_parts
 from benchmarks.speed_logs import LogSpec, generate, iter_chunks, stream_messages
 from coopnav.errors import ConfigError, EstimatorError
 from coopnav.estimators.factor_graph import FactorGraphConfig, FactorGraphEstimator
@@ -57,23 +57,23 @@ def test_the_lazy_stream_is_the_whole_log_across_chunks() -> None:
 
 def test_growth_exponent_fits_the_log_log_slope() -> None:
     poses = np.array([500, 3000, 12000, 36000])
-    assert speed_bench.growth_exponent(poses, 1e-4 * poses**1.5) == pytest.approx(1.5)
-    assert speed_bench.growth_exponent([100, 200], [1.0, 2.0]) == pytest.approx(1.0)
+    assert speed_parts.growth_exponent(poses, 1e-4 * poses**1.5) == pytest.approx(1.5)
+    assert speed_parts.growth_exponent([100, 200], [1.0, 2.0]) == pytest.approx(1.0)
     with pytest.raises(ValueError, match="two or more positive"):
-        speed_bench.growth_exponent([100], [1.0])
+        speed_parts.growth_exponent([100], [1.0])
     with pytest.raises(ValueError, match="two or more positive"):
-        speed_bench.growth_exponent([100, 200], [0.0, 1.0])
+        speed_parts.growth_exponent([100, 200], [0.0, 1.0])
 
 
 def test_percentiles_are_in_milliseconds() -> None:
-    out = speed_bench.percentiles_ms([0.001] * 99 + [0.010])
+    out = speed_parts.percentiles_ms([0.001] * 99 + [0.010])
     assert out["p50_ms"] == pytest.approx(1.0)
     assert out["max_ms"] == pytest.approx(10.0)
     assert 1.0 <= out["p99_ms"] <= 10.0
 
 
 def test_batch_run_reports_its_parts() -> None:
-    out = speed_bench.batch_run(generate(LogSpec(hours=TINY_H)))
+    out = speed_parts.batch_run(generate(LogSpec(hours=TINY_H)))
     assert out["poses"] == 2 * (TINY_RANGES + 1)
     assert out["wall_s"] == pytest.approx(out["build_s"] + out["solve_s"] + out["covariance_s"], rel=1e-6)
     assert out["wall_s"] == pytest.approx(out["gtsam_s"] + out["python_s"])
@@ -82,12 +82,12 @@ def test_batch_run_reports_its_parts() -> None:
 
 
 def test_keyframing_compares_against_a_node_at_every_sample() -> None:
-    out = speed_bench.keyframing(hours=TINY_H)
+    out = speed_parts.keyframing(hours=TINY_H)
     assert out["keyframe_poses"] == 2 * (TINY_RANGES + 1)
     assert out["full_rate_poses"] == 2 * 361
     assert out["rmse_ratio"] == pytest.approx(out["keyframe_rmse_m"] / out["full_rate_rmse_m"])
     assert math.isfinite(out["rmse_ratio"])
-    assert out["met"] == (out["rmse_ratio"] <= speed_bench.TARGET_KEYFRAME_RMSE_RATIO)
+    assert out["met"] == (out["rmse_ratio"] <= speed_parts.TARGET_KEYFRAME_RMSE_RATIO)
 
 
 @pytest.fixture(scope="module")
