@@ -59,7 +59,7 @@ from pathlib import Path
 from typing import Literal, NamedTuple
 
 import numpy as np
-import scipy.io  # type: ignore[import-untyped]
+import scipy.io
 
 from coopnav.errors import LogFormatError
 from coopnav.frames import FloatArray, wrap_angle

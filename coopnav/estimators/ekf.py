@@ -35,6 +35,7 @@ from typing import Literal
 
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
+from scipy.special import erfcinv
 
 from coopnav import validate
 from coopnav.errors import ConfigError
@@ -50,20 +51,16 @@ _LOG = logging.getLogger(__name__)
 Model = Literal["offset", "drift"]
 _STATE_DIM: dict[str, int] = {"offset": 2, "drift": 4}
 _PERCENT = 100.0
-#: For p < 1 the tail 1 - p is at least 2**-53 (1.1e-16) and erfc(10) is 2e-45: [0, 10] brackets the root.
-_ERFC_BRACKET = 10.0
-#: Bisection halvings: 10 / 2**80 is far below float64 resolution near the root.
-_BISECTIONS = 80
 
 HxFunction = Callable[[FloatArray], FloatArray]
 
 
 def chi2_1_quantile(probability: float) -> float:
-    """The chi-square quantile with one degree of freedom, without scipy.
+    """The chi-square quantile with one degree of freedom.
 
     ``chi2_1`` is the square of a standard normal, so the quantile ``q`` solves
-    ``erf(sqrt(q / 2)) = p``, i.e. ``q = 2 erfinv(p)^2``. The root is found by
-    bisection on ``erfc`` (accurate in the tail, where gates live).
+    ``erfc(sqrt(q / 2)) = 1 - p``: ``q = 2 erfcinv(1 - p)^2`` (``erfcinv`` keeps
+    the digits of a small tail, where gates live).
 
     Args:
         probability: ``p`` in ``(0, 1]``; ``1`` gives ``inf`` (no gate).
@@ -73,14 +70,7 @@ def chi2_1_quantile(probability: float) -> float:
     """
     if probability >= 1.0:
         return math.inf
-    tail = 1.0 - probability
-    lo, hi = 0.0, _ERFC_BRACKET
-    for _ in range(_BISECTIONS):
-        mid = 0.5 * (lo + hi)
-        # erf keeps the digits of a small p, erfc those of a small tail.
-        below = math.erf(mid) < probability if probability < 0.5 else math.erfc(mid) > tail
-        lo, hi = (mid, hi) if below else (lo, mid)
-    x = 0.5 * (lo + hi)
+    x = float(erfcinv(1.0 - probability))
     return 2.0 * x * x
 
 

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-import scipy.io  # type: ignore[import-untyped]
+import scipy.io
 
 from coopnav.datasets import PlazaData, load_plaza, plaza_from_arrays
 from coopnav.datasets.plaza import data_dir, integrate_dr
