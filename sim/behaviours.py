@@ -11,7 +11,6 @@ below are the leader and the thesis's scripted test-point follower
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
@@ -165,8 +164,3 @@ class LeaderBehaviour:
             return Command(self._follower.prev_wp, 0.0, None)
         prev = self._follower.prev_wp
         return Command(wp, self.mission.waypoints[self.target].speed, prev if prev != wp else None)
-
-
-def dist(a: Point, b: Point) -> float:
-    """Horizontal distance between two points (m)."""
-    return math.hypot(a[0] - b[0], a[1] - b[1])

@@ -31,7 +31,7 @@ from coopnav.frames import unit_vector
 from coopnav.messages import Message, NavSample, RangeMeasurement, RelativeEstimate, StatusReport
 from coopnav.models.motion import dead_reckon
 from sim.acoustics import Delivery
-from sim.behaviours import Command, Modem, Point, dist
+from sim.behaviours import Command, Modem, Point
 
 _LOG = logging.getLogger(__name__)
 
@@ -159,7 +159,7 @@ class TestPointFollower:
             self._between_procedures(t, modem)
         if self.state == "transit":
             target = self.tp_position(self._tp, t)
-            if dist(here, target) <= cfg.tp_radius_m:
+            if math.dist(here, target) <= cfg.tp_radius_m:
                 self.state, self._since = "settle", t
                 modem.request_status(cfg.leader)
             return Command(target, cfg.max_speed_mps)

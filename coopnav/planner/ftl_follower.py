@@ -63,10 +63,6 @@ __all__ = ["FtlFollower"]
 Leg = tuple[Point2, float]
 
 
-def _distance(a: Point2, b: Point2) -> float:
-    return math.hypot(a[0] - b[0], a[1] - b[1])
-
-
 class FtlFollower:
     """The FV's event-driven FTL state machine (see the module docstring).
 
@@ -228,7 +224,7 @@ class FtlFollower:
         if not cfg.test_points or self.state not in ("follow", "complete_track"):
             return ""
         lv = self._corrected(self._belief, correction)
-        predicted = _distance((own.north, own.east), lv)
+        predicted = math.dist((own.north, own.east), lv)
         measured = float(horizontal_range(range_m, own.depth - self._belief.depth).range_m)
         if abs(measured - predicted) <= cfg.range_check_threshold_m:
             return ""
@@ -265,7 +261,7 @@ class FtlFollower:
             self._start_leg(belief)
         if self.state == "follow":
             cmd = self._plan(t, correction, own_pos, distances_m)
-            if self._leg is None or _distance(own_pos, cmd.waypoint) > self.config.arrival_radius_m:
+            if self._leg is None or math.dist(own_pos, cmd.waypoint) > self.config.arrival_radius_m:
                 return cmd.waypoint, cmd.speed, False, "following the carrot"
             self.state, self._track_speed = "complete_track", cmd.speed
             # Ask only if no report has yet said where the LV goes after this waypoint.
@@ -305,7 +301,7 @@ class FtlFollower:
         assert self._leg is not None
         assert self._belief is not None
         waypoint = self._safe(self._corrected_point(self._leg[0], correction), own_pos)
-        if _distance(own_pos, waypoint) > self.config.arrival_radius_m:
+        if math.dist(own_pos, waypoint) > self.config.arrival_radius_m:
             # The arrival speed, still never closing on the LV inside the carrot's offset.
             speed = gap_limited_speed(self.config.ftl, self._track_speed, own_pos, cmd.lv_estimate,
                                       self._belief.speed, cmd.d_offset_m)  # fmt: skip
@@ -327,7 +323,7 @@ class FtlFollower:
         self._lv_estimate = lv
         offset = rotate(cfg.test_points[self._tp_index], self._belief.course)
         tp = (lv[0] + float(offset[0]), lv[1] + float(offset[1]))
-        if self._tp_asked is None and _distance(own_pos, tp) <= cfg.arrival_radius_m:
+        if self._tp_asked is None and math.dist(own_pos, tp) <= cfg.arrival_radius_m:
             self._tp_asked = t
             self._last_range = None  # range now: the TP is where the range must be taken
         speed = cfg.ftl.fv_max_speed_mps if self._tp_asked is None else min(
