@@ -21,7 +21,7 @@ import math
 from dataclasses import dataclass
 
 from coopnav.frames import wrap_scalar
-from coopnav.models.motion import dead_reckon, follow_route
+from coopnav.models.motion import dead_reckon, fly_reported_plan
 
 _LOG = logging.getLogger(__name__)
 
@@ -51,18 +51,14 @@ class DrPose:
     def ahead(self, t: float) -> DrPose:
         """This pose carried forward to ``t``: along its route if it has one, else straight on.
 
-        A route's vehicle is held at its last point once there: it turns somewhere
-        there onto a leg nobody has reported (see :func:`coopnav.planner.lv_belief.predict_report`).
+        Along a route as :func:`~coopnav.models.motion.fly_reported_plan` has it.
         """
         dt = t - self.t
         if not self.route:
             north, east = dead_reckon(self.north, self.east, self.heading, self.speed, dt)
             return DrPose(t, north, east, self.heading, self.speed, self.depth)
-        north, east, course, passed = follow_route(
-            self.north, self.east, self.heading, self.speed, dt, self.route, stop_at_end=True
-        )
-        # On the first leg the reported course is the track's own, not the bearing from a point beside it.
-        return DrPose(t, north, east, self.heading if passed == 0 else course, self.speed, self.depth)
+        north, east, course, _ = fly_reported_plan(self.north, self.east, self.heading, self.speed, dt, self.route)
+        return DrPose(t, north, east, course, self.speed, self.depth)
 
 
 class DrTrack:

@@ -72,3 +72,29 @@ def follow_route(
     if stop_at_end and passed:
         return north, east, course, passed
     return north + left * math.cos(course), east + left * math.sin(course), course, passed
+
+
+def fly_reported_plan(
+    north: float, east: float, course: float, speed: float, dt: float, route: Sequence[tuple[float, float]]
+) -> tuple[float, float, float, int]:
+    """Where a vehicle that reported a plan is ``dt`` seconds on: :func:`follow_route`, two rules added.
+
+    The course stays the reported one on the first leg (the course of the
+    track it flies, not the bearing to the waypoint from a point slightly off
+    it), and the vehicle is held at its last known waypoint: it turns there onto
+    a leg nobody has reported, so holding it errs by at most the distance flown
+    since, where carrying straight on errs by up to twice that.
+
+    Args:
+        north: Reported north (m).
+        east: Reported east (m).
+        course: Reported course (rad).
+        speed: Reported speed (m/s).
+        dt: Time since the report (s, >= 0).
+        route: The waypoints it reported still to fly to.
+
+    Returns:
+        ``(north, east, course, passed)`` as :func:`follow_route`.
+    """
+    north, east, leg_course, passed = follow_route(north, east, course, speed, dt, route, stop_at_end=True)
+    return north, east, course if passed == 0 else leg_course, passed

@@ -16,22 +16,16 @@ import math
 
 from coopnav.errors import MessageError
 from coopnav.messages import Point2, StatusReport
-from coopnav.models.motion import follow_route
+from coopnav.models.motion import fly_reported_plan
 
 
 def predict_report(report: StatusReport, t: float) -> StatusReport:
     """The report the LV would send at ``t`` if it flew its reported plan.
 
     The LV is moved from its reported position at ``report.speed`` for
-    ``t - report.t_sent`` seconds: along its reported course until it reaches
-    its current waypoint, then along the leg to the next one, and no further
-    than its last known waypoint: the LV turns there onto a leg the report does
-    not name, so holding the prediction at that waypoint (speed 0) errs by at
-    most the distance flown since, where carrying straight on errs by up to
-    twice that. Its course stays the reported one on the first leg (the course of the
-    track it flies, not the bearing to the waypoint from a point slightly off
-    it) and is the leg's course after a waypoint is passed. Waypoints passed
-    drop out of the predicted report.
+    ``t - report.t_sent`` seconds along its current and next waypoints, and held
+    (speed 0) at the last (:func:`~coopnav.models.motion.fly_reported_plan`).
+    Waypoints passed drop out of the predicted report.
 
     Args:
         report: The latest report received.
@@ -46,12 +40,9 @@ def predict_report(report: StatusReport, t: float) -> StatusReport:
     if not math.isfinite(t) or t < report.t_sent:
         raise MessageError(f"prediction time t={t!r} precedes StatusReport.t_sent={report.t_sent!r}")
     route = report.plan
-    north, east, course, passed = follow_route(
-        report.north, report.east, report.course, report.speed, t - report.t_sent, route,
-        stop_at_end=True,
-    )  # fmt: skip
-    if passed == 0:
-        course = report.course
+    north, east, course, passed = fly_reported_plan(
+        report.north, report.east, report.course, report.speed, t - report.t_sent, route
+    )
     left = route[passed:]
     stopped = bool(route) and passed == len(route)
     return dataclasses.replace(
