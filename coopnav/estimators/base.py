@@ -31,9 +31,15 @@ class RelativeEstimator(Protocol):
 
     Attributes:
         inputs: The message stream it has taken, sorted into tracks and ranges.
+        ranges_used: Ranges that informed the estimate.
     """
 
     inputs: RelativeInputs
+
+    @property
+    def ranges_used(self) -> int:
+        """Ranges that informed the estimate (gated or refused ones excluded)."""
+        ...
 
     def add(self, msg: Message) -> None:
         """Take one message of the stream (others than the estimator uses are counted and ignored)."""

@@ -79,6 +79,11 @@ class ClosedFormEstimator:
         self.poor_geometry = 0
         self._window: deque[RangeObs] = deque()
 
+    @property
+    def ranges_used(self) -> int:
+        """Ranges taken into the window (each can serve as a TP)."""
+        return len(self.inputs.processed)
+
     def add(self, msg: Message) -> None:
         """Take one message; a range is solved once the FV's DR covers its time.
 

@@ -177,6 +177,11 @@ class EkfEstimator:
         return np.array(self._ekf.P, dtype=np.float64)
 
     @property
+    def ranges_used(self) -> int:
+        """Ranges used in an update (those the gate let through)."""
+        return self.accepted
+
+    @property
     def pending(self) -> int:
         """Ranges waiting for the FV's DR to reach their time."""
         return len(self.inputs.pending)

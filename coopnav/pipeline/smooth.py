@@ -25,7 +25,6 @@ import numpy as np
 
 from coopnav.errors import CoopnavError
 from coopnav.estimators.base import Pair, RelativeInputs
-from coopnav.estimators.ekf import EkfEstimator
 from coopnav.estimators.factor_graph import FactorGraphEstimator
 from coopnav.estimators.registry import make_estimator
 from coopnav.estimators.track import DrPose, DrTrack
@@ -201,9 +200,6 @@ def smooth(records: Sequence[Message], estimator: str, pair: Pair, progress: Pro
             estimates = [est.estimate(t) for t in times]
     t_arr = np.array(times)
     lv_track, fv_track = _tracks(est.inputs, t_arr, estimates, smoothed=est_is_batch)
-    # The EKF gates ranges out: it used those it accepted, not every range it was handed.
-    default_used = est.accepted if isinstance(est, EkfEstimator) else len(est.inputs.processed)
-    ranges_used = int(getattr(est, "ranges_used", default_used))
     return SmoothResult(estimator, pair, tuple(estimates), lv_track, fv_track,
                         true_correction(t_arr, records, pair), true_relative(lv_track[:, 0], records, pair),
-                        ranges_used, time.perf_counter() - started)  # fmt: skip
+                        est.ranges_used, time.perf_counter() - started)  # fmt: skip
