@@ -87,29 +87,42 @@ class SmoothResult:
         return out
 
 
-def _truth_tracks(records: Sequence[Message], pair: Pair) -> dict[str, DrTrack] | None:
-    tracks = {name: DrTrack(name) for name in (pair.lv, pair.fv)}
+Tracks = dict[str, DrTrack]
+
+
+def _pair_tracks(records: Sequence[Message], pair: Pair) -> tuple[Tracks | None, Tracks | None]:
+    """Both vehicles' ground truth and DR, in one pass (``None`` where either vehicle has none)."""
+    truth = {name: DrTrack(name) for name in (pair.lv, pair.fv)}
+    dr = {name: DrTrack(name) for name in (pair.lv, pair.fv)}
     for r in records:
-        if isinstance(r, GroundTruth) and r.vehicle in tracks:
-            tracks[r.vehicle].add(DrPose(r.t, r.north, r.east, r.heading, 0.0, r.depth))
-    return tracks if all(len(t) for t in tracks.values()) else None
+        if isinstance(r, GroundTruth) and r.vehicle in truth:
+            truth[r.vehicle].add(DrPose(r.t, r.north, r.east, r.heading, 0.0, r.depth))
+        elif isinstance(r, NavSample) and r.vehicle in dr:
+            dr[r.vehicle].add(DrPose(r.t, r.north, r.east, r.heading, r.speed, r.depth))
+    complete = [tracks if all(len(t) for t in tracks.values()) else None for tracks in (truth, dr)]
+    return complete[0], complete[1]
 
 
-def _dr_tracks(records: Sequence[Message], pair: Pair) -> dict[str, DrTrack]:
-    tracks = {name: DrTrack(name) for name in (pair.lv, pair.fv)}
-    for r in records:
-        if isinstance(r, NavSample) and r.vehicle in tracks:
-            tracks[r.vehicle].add(DrPose(r.t, r.north, r.east, r.heading, r.speed, r.depth))
-    return tracks
-
-
-def true_relative(times: FloatArray, records: Sequence[Message], pair: Pair) -> FloatArray | None:
-    """The true LV-minus-FV position at ``times`` (``(n, 2)``), or ``None`` without ground truth."""
-    truth = _truth_tracks(records, pair)
+def _relative_at(times: FloatArray, truth: Tracks | None, pair: Pair) -> FloatArray | None:
     if truth is None:
         return None
     rows = [((lv := truth[pair.lv].at(t)).north - (fv := truth[pair.fv].at(t)).north, lv.east - fv.east) for t in times]
     return np.array(rows, dtype=np.float64).reshape(-1, 2)
+
+
+def _correction_at(times: FloatArray, truth: Tracks | None, dr: Tracks | None, pair: Pair) -> FloatArray | None:
+    if truth is None or dr is None:
+        return None
+    rows = []
+    for t in times:
+        (lt, ft), (ld, fd) = (truth[pair.lv].at(t), truth[pair.fv].at(t)), (dr[pair.lv].at(t), dr[pair.fv].at(t))
+        rows.append(((lt.north - ld.north) - (ft.north - fd.north), (lt.east - ld.east) - (ft.east - fd.east)))
+    return np.array(rows, dtype=np.float64).reshape(-1, 2)
+
+
+def true_relative(times: FloatArray, records: Sequence[Message], pair: Pair) -> FloatArray | None:
+    """The true LV-minus-FV position at ``times`` (``(n, 2)``), or ``None`` without ground truth."""
+    return _relative_at(times, _pair_tracks(records, pair)[0], pair)
 
 
 def true_correction(times: FloatArray, records: Sequence[Message], pair: Pair) -> FloatArray | None:
@@ -124,15 +137,7 @@ def true_correction(times: FloatArray, records: Sequence[Message], pair: Pair) -
         ``(n, 2)`` corrections (north, east), or ``None`` if the log lacks truth or
         either vehicle's DR.
     """
-    truth = _truth_tracks(records, pair)
-    dr = _dr_tracks(records, pair)
-    if truth is None or not all(len(t) for t in dr.values()):
-        return None
-    rows = []
-    for t in times:
-        (lt, ft), (ld, fd) = (truth[pair.lv].at(t), truth[pair.fv].at(t)), (dr[pair.lv].at(t), dr[pair.fv].at(t))
-        rows.append(((lt.north - ld.north) - (ft.north - fd.north), (lt.east - ld.east) - (ft.east - fd.east)))
-    return np.array(rows, dtype=np.float64).reshape(-1, 2)
+    return _correction_at(times, *_pair_tracks(records, pair), pair)
 
 
 def _tracks(
@@ -200,6 +205,7 @@ def smooth(records: Sequence[Message], estimator: str, pair: Pair, progress: Pro
             estimates = [est.estimate(t) for t in times]
     t_arr = np.array(times)
     lv_track, fv_track = _tracks(est.inputs, t_arr, estimates, smoothed=est_is_batch)
+    truth, dr = _pair_tracks(records, pair)
     return SmoothResult(estimator, pair, tuple(estimates), lv_track, fv_track,
-                        true_correction(t_arr, records, pair), true_relative(lv_track[:, 0], records, pair),
+                        _correction_at(t_arr, truth, dr, pair), _relative_at(lv_track[:, 0], truth, pair),
                         est.ranges_used, time.perf_counter() - started)  # fmt: skip
