@@ -26,7 +26,7 @@ from coopnav import validate
 from coopnav.errors import ConfigError, EstimatorError
 from coopnav.estimators.ekf import HxFunction, chi2_1_quantile
 from coopnav.estimators.fleet_parts import Trajectory, range_residual
-from coopnav.estimators.graph_parts import odometry_noise, pose_of
+from coopnav.estimators.graph_parts import check_odometry_sigmas, odometry_noise, pose_of
 from coopnav.estimators.track import DrPose, DrTrack
 from coopnav.frames import FloatArray, wrap_angle
 from coopnav.messages import Message, NavSample, RangeMeasurement
@@ -83,9 +83,7 @@ class BeaconEkfConfig:
                 validate.finite(f"beacons[{name!r}]", v, "m")
         validate.positive("origin_sigma_m", self.origin_sigma_m, "m")
         validate.in_range("origin_heading_sigma_deg", self.origin_heading_sigma_deg, 1e-6, 360.0, "deg")
-        validate.positive("along_sigma_frac", self.along_sigma_frac)
-        validate.positive("cross_sigma_frac", self.cross_sigma_frac)
-        validate.non_negative("heading_walk_deg_per_sqrt_h", self.heading_walk_deg_per_sqrt_h, "deg/sqrt(h)")
+        check_odometry_sigmas(self)
         if self.range_sigma_m is not None:
             validate.positive("range_sigma_m", self.range_sigma_m, "m")
         validate.positive("range_bias_sigma_m", self.range_bias_sigma_m, "m")

@@ -17,7 +17,7 @@ import numpy as np
 
 from coopnav import validate
 from coopnav.errors import ConfigError
-from coopnav.estimators.graph_parts import Mode, Robust
+from coopnav.estimators.graph_parts import Mode, Robust, check_odometry_sigmas
 from coopnav.frames import FloatArray
 from coopnav.models import slant_range
 
@@ -97,9 +97,7 @@ class FleetGraphConfig:
         validate.positive("beacon_sigma_m", self.beacon_sigma_m, "m")
         validate.positive("origin_sigma_m", self.origin_sigma_m, "m")
         validate.in_range("origin_heading_sigma_deg", self.origin_heading_sigma_deg, 1e-6, 360.0, "deg")
-        validate.positive("along_sigma_frac", self.along_sigma_frac)
-        validate.positive("cross_sigma_frac", self.cross_sigma_frac)
-        validate.non_negative("heading_walk_deg_per_sqrt_h", self.heading_walk_deg_per_sqrt_h, "deg/sqrt(h)")
+        check_odometry_sigmas(self)
         if self.range_sigma_m is not None:
             validate.positive("range_sigma_m", self.range_sigma_m, "m")
         validate.positive("robust_k", self.robust_k)

@@ -84,9 +84,7 @@ class FactorGraphConfig:
             raise ConfigError(f"mode={self.mode!r}: choose 'batch', 'isam2' or 'fixed-lag'")
         if self.robust not in ("none", "huber", "cauchy", "tukey"):
             raise ConfigError(f"robust={self.robust!r}: choose 'none', 'huber', 'cauchy' or 'tukey'")
-        validate.positive("along_sigma_frac", self.along_sigma_frac)
-        validate.positive("cross_sigma_frac", self.cross_sigma_frac)
-        validate.non_negative("heading_walk_deg_per_sqrt_h", self.heading_walk_deg_per_sqrt_h, "deg/sqrt(h)")
+        check_odometry_sigmas(self)
         validate.positive("robust_k", self.robust_k)
         if self.range_sigma_m is not None:
             validate.positive("range_sigma_m", self.range_sigma_m, "m")
@@ -178,6 +176,20 @@ class OdometrySigmas(Protocol):
     def heading_walk_deg_per_sqrt_h(self) -> float:
         """Random walk of the compass bias (deg/sqrt(h))."""
         ...
+
+
+def check_odometry_sigmas(cfg: OdometrySigmas) -> None:
+    """Validate the three DR-noise settings every graph and filter config carries.
+
+    Args:
+        cfg: The config.
+
+    Raises:
+        ConfigError: Naming the bad value.
+    """
+    validate.positive("along_sigma_frac", cfg.along_sigma_frac)
+    validate.positive("cross_sigma_frac", cfg.cross_sigma_frac)
+    validate.non_negative("heading_walk_deg_per_sqrt_h", cfg.heading_walk_deg_per_sqrt_h, "deg/sqrt(h)")
 
 
 def odometry_noise(cfg: OdometrySigmas, track: DrTrack, t0: float, t1: float, extra_m: float = 0.0) -> Any:
