@@ -137,7 +137,7 @@ class RelativeInputs:
             if msg.vehicle == pair.lv and self.lv_source != "nav":
                 self._lv_from("nav")  # may replace the status-report track: pick the track after
             track = self.fv if msg.vehicle == pair.fv else self.lv
-            track.add(DrPose(msg.t, msg.north, msg.east, msg.heading, msg.speed, msg.depth))
+            track.add(DrPose.of(msg))
             return False
         if isinstance(msg, StatusReport) and msg.vehicle == pair.lv:
             if self._lv_from("report"):

@@ -152,7 +152,7 @@ class BeaconEkf:
             if msg.vehicle != self.vehicle:
                 self._ignore("NavSample (other vehicle)")
                 return
-            self._add_pose(DrPose(msg.t, msg.north, msg.east, msg.heading, msg.speed, msg.depth))
+            self._add_pose(DrPose.of(msg))
         elif isinstance(msg, RangeMeasurement) and self._beacon_of(msg) is not None:
             if self.track is None or msg.t < self.track.origin.t:
                 self.early_ranges += 1

@@ -143,7 +143,7 @@ class FleetGraph:
             msg: Any record of the stream.
         """
         if isinstance(msg, NavSample):
-            self.add_pose(msg.vehicle, DrPose(msg.t, msg.north, msg.east, msg.heading, msg.speed, msg.depth))
+            self.add_pose(msg.vehicle, DrPose.of(msg))
         elif isinstance(msg, RangeMeasurement):
             self.add_range(msg)
         else:

@@ -21,6 +21,7 @@ import math
 from dataclasses import dataclass
 
 from coopnav.frames import wrap_scalar
+from coopnav.messages import NavSample
 from coopnav.models.motion import dead_reckon, fly_reported_plan
 
 _LOG = logging.getLogger(__name__)
@@ -47,6 +48,11 @@ class DrPose:
     speed: float
     depth: float
     route: tuple[tuple[float, float], ...] = ()
+
+    @classmethod
+    def of(cls, sample: NavSample) -> DrPose:
+        """A vehicle's own DR sample as a pose."""
+        return cls(sample.t, sample.north, sample.east, sample.heading, sample.speed, sample.depth)
 
     def ahead(self, t: float) -> DrPose:
         """This pose carried forward to ``t``: along its route if it has one, else straight on.

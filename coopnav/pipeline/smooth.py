@@ -98,7 +98,7 @@ def _pair_tracks(records: Sequence[Message], pair: Pair) -> tuple[Tracks | None,
         if isinstance(r, GroundTruth) and r.vehicle in truth:
             truth[r.vehicle].add(DrPose(r.t, r.north, r.east, r.heading, 0.0, r.depth))
         elif isinstance(r, NavSample) and r.vehicle in dr:
-            dr[r.vehicle].add(DrPose(r.t, r.north, r.east, r.heading, r.speed, r.depth))
+            dr[r.vehicle].add(DrPose.of(r))
     complete = [tracks if all(len(t) for t in tracks.values()) else None for tracks in (truth, dr)]
     return complete[0], complete[1]
 
