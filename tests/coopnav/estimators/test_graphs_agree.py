@@ -20,6 +20,7 @@ correction's own one sigma.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -39,7 +40,7 @@ PAIR = Pair(fv="fv", lv="lv")
 REL_TOL = 1e-12
 
 
-def synthetic(seed: int, lv_bias_deg: float, fv_bias_deg: float, outlier: bool) -> list[Message]:
+def synthetic(seed: int, lv_bias_deg: float, fv_bias_deg: float, outlier: bool) -> list[NavSample | RangeMeasurement]:
     """LV straight east at 1.5 m/s, FV circling behind it; DR turned by compass biases; noisy ranges."""
     t = np.arange(0.0, 901.0)
     w = 2.0 * math.pi / 400.0
@@ -47,7 +48,7 @@ def synthetic(seed: int, lv_bias_deg: float, fv_bias_deg: float, outlier: bool) 
     ring = np.stack([np.cos(w * t), np.sin(w * t)], axis=-1)
     fv = lv + np.array([-170.0, -60.0]) + 80.0 * ring
     rng = np.random.default_rng(seed)
-    msgs: list[Message] = []
+    msgs: list[NavSample | RangeMeasurement] = []
     for name, pos, bias_deg in (("lv", lv, lv_bias_deg), ("fv", fv, fv_bias_deg)):
         beta = math.radians(bias_deg)
         dr = pos[0] + rotate(pos - pos[0], beta)
@@ -61,10 +62,10 @@ def synthetic(seed: int, lv_bias_deg: float, fv_bias_deg: float, outlier: bool) 
         if outlier and i == 300:
             r += 80.0
         msgs.append(RangeMeasurement(float(t[i]), "fv", "lv", r, 0.5))
-    return sorted(msgs, key=lambda m: (m.t, isinstance(m, RangeMeasurement)))
+    return sorted(msgs, key=lambda m: (m.t, isinstance(m, RangeMeasurement)))  # DR first at each time
 
 
-def dr_at(records: list[Message], vehicle: str, times: list[float]) -> FloatArray:
+def dr_at(records: Sequence[Message], vehicle: str, times: list[float]) -> FloatArray:
     track = DrTrack(vehicle)
     for r in records:
         if isinstance(r, NavSample) and r.vehicle == vehicle:
@@ -72,7 +73,7 @@ def dr_at(records: list[Message], vehicle: str, times: list[float]) -> FloatArra
     return np.array([(p.north, p.east) for p in map(track.at, times)])
 
 
-def compare(records: list[Message], mode: Mode) -> tuple[float, float]:
+def compare(records: Sequence[Message], mode: Mode) -> tuple[float, float]:
     """Largest correction difference between the two graphs and the tolerance it must meet (m)."""
     pair = FactorGraphEstimator(FactorGraphConfig(pair=PAIR, mode=mode))
     fleet = FleetGraph(FleetGraphConfig(mode=mode))
