@@ -22,10 +22,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from coopnav.crlb import bias_only_bound, geometry_from_tracks
-from coopnav.estimators.base import DriftPrior
 from coopnav.frames import FloatArray
 from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement, RelativeEstimate, StatusReport
-from coopnav.models.drift import drift_matrix
+from coopnav.models.drift import DriftPrior, drift_matrix
 from sim.engine import Simulation
 from sim.scenario import SCENARIOS_DIR, Scenario, load_scenario
 from sim.study.config import StudyConfig

@@ -28,13 +28,14 @@ from matplotlib.figure import Figure
 from benchmarks.estimator_cases import Case, sim_case, sim_scenario, study_cases
 from benchmarks.options import BenchOptions
 from coopnav.crlb import crlb_rmse_m
-from coopnav.estimators.base import DriftPrior, RelativeEstimator
+from coopnav.estimators.base import RelativeEstimator
 from coopnav.estimators.closed_form import ClosedFormEstimator
 from coopnav.estimators.ekf import EkfEstimator
 from coopnav.estimators.factor_graph import FactorGraphConfig, FactorGraphEstimator
 from coopnav.io.atomic import figure_bytes, staged_directory
 from coopnav.io.tables import format_table
 from coopnav.messages import Message, RelativeEstimate, StatusReport
+from coopnav.models.drift import DriftPrior
 from coopnav.parallel import ParallelConfig
 
 _LOG = logging.getLogger(__name__)

@@ -155,7 +155,7 @@ def full_rate_rmse(log: SyntheticLog, keyframed: FactorGraphEstimator) -> float:
     """
     cfg = keyframed.config
     prior = cfg.prior
-    sigmas = [prior.initial_offset_sigma_m, prior.initial_offset_sigma_m, math.radians(prior.compass_bias_sigma_deg)]
+    sigmas = [prior.origin_sigma_m, prior.origin_sigma_m, math.radians(prior.compass_bias_sigma_deg)]
     prior_noise = gtsam.noiseModel.Diagonal.Sigmas(np.array(sigmas))
     solved = keyframed.solution()
     graph, start = gtsam.NonlinearFactorGraph(), gtsam.Values()

@@ -20,9 +20,8 @@ import numpy as np
 
 from coopnav import validate
 from coopnav.errors import ConfigError
-from coopnav.estimators.base import DriftPrior
 from coopnav.frames import ArrayLike, FloatArray
-from coopnav.models.drift import drift_matrix, range_from_theta
+from coopnav.models.drift import DriftPrior, drift_matrix, range_from_theta
 
 _LOG = logging.getLogger(__name__)
 
@@ -96,7 +95,7 @@ def _theta(theta_true: ArrayLike) -> FloatArray:
 def prior_information(prior: DriftPrior | None) -> FloatArray:
     """The prior's information on ``theta``: ``diag(1 / theta_sigma^2)``, zero without a prior.
 
-    The prior's ``initial_offset_sigma_m`` is not used: ``theta`` has no offset
+    The prior's ``origin_sigma_m`` is not used: ``theta`` has no offset
     state (the relative position at the DR origins is taken as known).
 
     Args:

@@ -17,11 +17,11 @@ from collections import Counter
 from dataclasses import dataclass
 from typing import NamedTuple, Protocol
 
-from coopnav import validate
 from coopnav.errors import ConfigError
 from coopnav.estimators.track import DrPose, DrTrack
 from coopnav.messages import Message, NavSample, RangeMeasurement, RelativeEstimate, StatusReport
 from coopnav.models import horizontal_range
+from coopnav.models.drift import DriftPrior
 
 _LOG = logging.getLogger(__name__)
 
@@ -204,33 +204,6 @@ class RelativeInputs:
         return (lv.north - lo.north, lv.east - lo.east), (fv.north - fo.north, fv.east - fo.east)
 
 
-@dataclass(frozen=True, slots=True)
-class DriftPrior:
-    """What is known of each vehicle's DR error before any range: the drift model's prior.
-
-    Attributes:
-        compass_bias_sigma_deg: One-sigma compass bias of each vehicle.
-        scale_error_sigma: One-sigma speed scale error of each vehicle.
-        initial_offset_sigma_m: One-sigma relative error at the DR origins.
-    """
-
-    compass_bias_sigma_deg: float = 3.0
-    scale_error_sigma: float = 0.002
-    initial_offset_sigma_m: float = 1.0
-
-    def __post_init__(self) -> None:
-        validate.in_range("compass_bias_sigma_deg", self.compass_bias_sigma_deg, 1e-6, 90.0, "deg")
-        validate.in_range("scale_error_sigma", self.scale_error_sigma, 1e-9, 0.5)
-        validate.positive("initial_offset_sigma_m", self.initial_offset_sigma_m, "m")
-
-    @property
-    def theta_sigma(self) -> tuple[float, float, float, float]:
-        """One-sigma of ``(a_L, b_L, a_F, b_F)`` (small-angle: ``a`` from the scale, ``b`` from the bias)."""
-        b = math.radians(self.compass_bias_sigma_deg)
-        a = self.scale_error_sigma
-        return (a, b, a, b)
-
-
 def prior_estimate(inputs: RelativeInputs, prior: DriftPrior, t: float | None = None) -> RelativeEstimate:
     """The estimate before (or without) any usable range: zero, with what the prior alone allows.
 
@@ -246,7 +219,7 @@ def prior_estimate(inputs: RelativeInputs, prior: DriftPrior, t: float | None = 
     Returns:
         The estimate.
     """
-    var = 2.0 * prior.initial_offset_sigma_m**2
+    var = 2.0 * prior.origin_sigma_m**2
     when = 0.0 if t is None else t
     if len(inputs.fv) and len(inputs.lv):
         when = inputs.fv.last_t if t is None else t

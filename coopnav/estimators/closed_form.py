@@ -25,8 +25,9 @@ from coopnav import validate
 from coopnav.correction import multi_point_correction, two_point_correction
 from coopnav.correction.result import Correction
 from coopnav.errors import CoopnavError
-from coopnav.estimators.base import DriftPrior, Pair, RangeObs, RelativeInputs, prior_estimate
+from coopnav.estimators.base import Pair, RangeObs, RelativeInputs, prior_estimate
 from coopnav.messages import Message, RelativeEstimate
+from coopnav.models.drift import DriftPrior
 
 _LOG = logging.getLogger(__name__)
 Method = Literal["two-point", "multi-point"]

@@ -39,12 +39,12 @@ from scipy.special import erfcinv
 
 from coopnav import validate
 from coopnav.errors import ConfigError
-from coopnav.estimators.base import DriftPrior, Pair, RangeObs, RelativeInputs
+from coopnav.estimators.base import Pair, RangeObs, RelativeInputs
 from coopnav.estimators.track import DrTrack
 from coopnav.frames import FloatArray
 from coopnav.messages import Message, RangeMeasurement, RelativeEstimate
 from coopnav.models import slant_range
-from coopnav.models.drift import drift_matrix, range_from_theta
+from coopnav.models.drift import DriftPrior, drift_matrix, range_from_theta
 
 _LOG = logging.getLogger(__name__)
 
@@ -81,7 +81,7 @@ class EkfConfig:
     Attributes:
         pair: The two vehicles.
         model: ``"offset"`` (state ``c``) or ``"drift"`` (state ``theta``).
-        prior: Prior DR error: ``initial_offset_sigma_m`` for the offset model,
+        prior: Prior DR error: ``origin_sigma_m`` for the offset model,
             ``theta_sigma`` for the drift model.
         offset_rate_percent_dt: Offset model: growth of the correction's one-sigma
             per axis, in percent of the DR distance both vehicles travel between
@@ -189,7 +189,7 @@ class EkfEstimator:
     def _prior_covariance(self) -> FloatArray:
         prior = self.config.prior
         if self.config.model == "offset":
-            return np.eye(2) * prior.initial_offset_sigma_m**2
+            return np.eye(2) * prior.origin_sigma_m**2
         return np.diag(np.square(prior.theta_sigma))
 
     def add(self, msg: Message) -> None:

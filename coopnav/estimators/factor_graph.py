@@ -161,7 +161,7 @@ class FactorGraphEstimator:
         if self._chains["fv"].keys:
             return
         prior = self.config.prior
-        sigmas = np.array([prior.initial_offset_sigma_m, prior.initial_offset_sigma_m,
+        sigmas = np.array([prior.origin_sigma_m, prior.origin_sigma_m,
                            math.radians(prior.compass_bias_sigma_deg)])  # fmt: skip
         for name, track in self._tracks().items():
             origin = track.origin

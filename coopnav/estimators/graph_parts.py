@@ -15,8 +15,9 @@ import numpy as np
 
 from coopnav import validate
 from coopnav.errors import ConfigError
-from coopnav.estimators.base import DriftPrior, Pair
+from coopnav.estimators.base import Pair
 from coopnav.estimators.track import DrPose, DrTrack
+from coopnav.models.drift import DriftPrior
 
 Mode = Literal["batch", "isam2", "fixed-lag"]
 Robust = Literal["none", "huber", "cauchy", "tukey"]

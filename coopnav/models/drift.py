@@ -19,9 +19,11 @@ models the same physics with poses and a loose initial heading per vehicle.)
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
+from coopnav import validate
 from coopnav.frames import ArrayLike, FloatArray
 from coopnav.models.range import RangePrediction, slant_range
 
@@ -86,3 +88,30 @@ def range_from_theta(theta: ArrayLike, d: ArrayLike, m: ArrayLike, dz: ArrayLike
     pred = slant_range(d, c, dz)
     d_theta = np.einsum("...i,...ij->...j", pred.d_b, mm)
     return RangePrediction(pred.range_m, d_theta, pred.d_a)
+
+
+@dataclass(frozen=True, slots=True)
+class DriftPrior:
+    """What is known of each vehicle's DR error before any range: the drift model's prior.
+
+    Attributes:
+        compass_bias_sigma_deg: One-sigma compass bias of each vehicle.
+        scale_error_sigma: One-sigma speed scale error of each vehicle.
+        origin_sigma_m: One-sigma relative error at the DR origins.
+    """
+
+    compass_bias_sigma_deg: float = 3.0
+    scale_error_sigma: float = 0.002
+    origin_sigma_m: float = 1.0
+
+    def __post_init__(self) -> None:
+        validate.in_range("compass_bias_sigma_deg", self.compass_bias_sigma_deg, 1e-6, 90.0, "deg")
+        validate.in_range("scale_error_sigma", self.scale_error_sigma, 1e-9, 0.5)
+        validate.positive("origin_sigma_m", self.origin_sigma_m, "m")
+
+    @property
+    def theta_sigma(self) -> tuple[float, float, float, float]:
+        """One-sigma of ``(a_L, b_L, a_F, b_F)`` (small-angle: ``a`` from the scale, ``b`` from the bias)."""
+        b = math.radians(self.compass_bias_sigma_deg)
+        a = self.scale_error_sigma
+        return (a, b, a, b)

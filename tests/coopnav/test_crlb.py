@@ -12,9 +12,8 @@ from hypothesis import strategies as st
 
 from coopnav import crlb
 from coopnav.errors import ConfigError
-from coopnav.estimators.base import DriftPrior
 from coopnav.frames import FloatArray
-from coopnav.models.drift import drift_matrix, range_from_theta, theta_of
+from coopnav.models.drift import DriftPrior, drift_matrix, range_from_theta, theta_of
 
 SETTINGS = settings(max_examples=100, deadline=None, derandomize=True, database=None)
 

@@ -18,11 +18,11 @@ import numpy as np
 import pytest
 
 from coopnav.errors import ConfigError
-from coopnav.estimators.base import DriftPrior, Pair
+from coopnav.estimators.base import Pair
 from coopnav.estimators.ekf import EkfConfig, EkfEstimator, chi2_1_quantile
 from coopnav.frames import FloatArray, rotate
 from coopnav.messages import Message, NavSample, RangeMeasurement, StatusReport
-from coopnav.models.drift import drift_matrix, theta_of
+from coopnav.models.drift import DriftPrior, drift_matrix, theta_of
 
 _LOG = logging.getLogger(__name__)
 LV_SPEED = 1.5
@@ -139,7 +139,7 @@ OFFSET_SCENARIO = Scenario(lv_bias_deg=0.0, lv_scale=0.0, fv_bias_deg=0.0, fv_sc
 #: These scenarios give the speed sensors 1-2 % scale errors: a prop-rpm-class prior,
 #: not the default DVL-class 0.2 %.
 WIDE = DriftPrior(scale_error_sigma=0.02)
-OFFSET_CONFIG = EkfConfig(model="offset", offset_rate_percent_dt=1e-6, prior=DriftPrior(initial_offset_sigma_m=10.0))
+OFFSET_CONFIG = EkfConfig(model="offset", offset_rate_percent_dt=1e-6, prior=DriftPrior(origin_sigma_m=10.0))
 
 
 # --- the synthetic truth obeys the documented drift model --------------------------------------
@@ -357,8 +357,8 @@ def test_config_validation_names_the_field(kwargs: dict[str, object], field: str
 def test_pair_and_prior_validate_themselves() -> None:
     with pytest.raises(ConfigError, match="fv="):
         EkfConfig(pair=Pair("lv", "lv"))
-    with pytest.raises(ConfigError, match="initial_offset_sigma_m"):
-        EkfConfig(prior=DriftPrior(initial_offset_sigma_m=0.0))
+    with pytest.raises(ConfigError, match="origin_sigma_m"):
+        EkfConfig(prior=DriftPrior(origin_sigma_m=0.0))
 
 
 def test_a_locked_out_gate_reinflates_and_recovers() -> None:

@@ -18,12 +18,13 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from coopnav.estimators.base import DriftPrior, RelativeEstimator
+from coopnav.estimators.base import RelativeEstimator
 from coopnav.estimators.closed_form import ClosedFormConfig, ClosedFormEstimator
 from coopnav.estimators.ekf import EkfConfig, EkfEstimator
 from coopnav.estimators.factor_graph import FactorGraphConfig, FactorGraphEstimator, Mode
 from coopnav.frames import FloatArray, rotate
 from coopnav.messages import Message, NavSample, RangeMeasurement
+from coopnav.models.drift import DriftPrior
 
 LV_SPEED = 1.5
 LV_DEPTH, FV_DEPTH = 10.0, 20.0
@@ -90,8 +91,8 @@ def test_the_stream_holds_the_stated_correction() -> None:
 #: solution by 3.4 mrad, 37 cm at the final 108 m separation (see the test below). This scenario
 #: has no compass bias, so the graph is told so; then its rotation is pinned like the EKF's offset
 #: model and the closed form, which have no rotation at all.
-EXACT_COMPASS = DriftPrior(initial_offset_sigma_m=10.0, compass_bias_sigma_deg=1e-3)
-FG_PRIOR = DriftPrior(initial_offset_sigma_m=10.0)
+EXACT_COMPASS = DriftPrior(origin_sigma_m=10.0, compass_bias_sigma_deg=1e-3)
+FG_PRIOR = DriftPrior(origin_sigma_m=10.0)
 
 
 def _fg(mode: Mode, prior: DriftPrior) -> Callable[[], RelativeEstimator]:
@@ -99,7 +100,7 @@ def _fg(mode: Mode, prior: DriftPrior) -> Callable[[], RelativeEstimator]:
 
 
 EKF_CONFIG = EkfConfig(model="offset", offset_rate_percent_dt=1e-6, gate_probability=1.0,
-                       prior=DriftPrior(initial_offset_sigma_m=10.0))  # fmt: skip
+                       prior=DriftPrior(origin_sigma_m=10.0))  # fmt: skip
 
 ESTIMATORS: dict[str, Callable[[], RelativeEstimator]] = {
     "closed-form two-point": lambda: ClosedFormEstimator(ClosedFormConfig(method="two-point")),

@@ -20,10 +20,11 @@ import pytest
 
 from coopnav.errors import ConfigError
 from coopnav.estimators import graph_parts
-from coopnav.estimators.base import DriftPrior, Pair
+from coopnav.estimators.base import Pair
 from coopnav.estimators.factor_graph import FactorGraphConfig, FactorGraphEstimator, Mode, Robust
 from coopnav.frames import FloatArray, rotate
 from coopnav.messages import Message, NavSample, RangeMeasurement, RelativeEstimate
+from coopnav.models.drift import DriftPrior
 
 MODES: list[Mode] = ["batch", "isam2", "fixed-lag"]
 
@@ -139,7 +140,7 @@ PARK_HEADINGS = {"lv": 0.3, "fv": -1.0}
 PARK_DEPTHS = {"lv": 5.0, "fv": 15.0}
 PARK_HORIZONTAL = (97.0, 103.0, 101.0)  # the three horizontal ranges, at t = 10, 20, 30 s
 PARK_SIGMA_M = 1.0
-PARK_PRIOR = DriftPrior(initial_offset_sigma_m=2.0)
+PARK_PRIOR = DriftPrior(origin_sigma_m=2.0)
 ODOMETRY_FLOOR_M = 1e-3
 
 
@@ -175,8 +176,8 @@ def parked_map(name: Robust = "none") -> tuple[FloatArray, FloatArray]:
         rows: list[tuple[float, dict[int, float]]] = []
         for base, dr in ((0, PARK_LV), (2 * n, PARK_FV)):
             for a in range(2):
-                rows.append(((x[base + a] - dr[a]) / PARK_PRIOR.initial_offset_sigma_m,
-                             {base + a: 1.0 / PARK_PRIOR.initial_offset_sigma_m}))  # fmt: skip
+                rows.append(((x[base + a] - dr[a]) / PARK_PRIOR.origin_sigma_m,
+                             {base + a: 1.0 / PARK_PRIOR.origin_sigma_m}))  # fmt: skip
                 for i in range(1, n):
                     j, h = base + 2 * i + a, base + 2 * (i - 1) + a
                     w = 1.0 / ODOMETRY_FLOOR_M
@@ -362,7 +363,7 @@ def test_robust_kernels_shrug_off_one_gross_range(mode: Mode) -> None:
 
 @pytest.mark.parametrize("mode", MODES)
 def test_no_ranges_gives_zero_with_a_growing_covariance(mode: Mode) -> None:
-    prior = DriftPrior(initial_offset_sigma_m=1.5)
+    prior = DriftPrior(origin_sigma_m=1.5)
     est = FactorGraphEstimator(FactorGraphConfig(mode=mode, prior=prior))
     assert est.estimate() == RelativeEstimate(0.0, 0.0, 0.0, (4.5, 0.0, 0.0, 4.5))  # 2 * 1.5^2 per axis
     msgs, _ = mission(Run(duration_s=1200, ranges_until_s=0.0))
@@ -383,7 +384,7 @@ def test_no_ranges_gives_zero_with_a_growing_covariance(mode: Mode) -> None:
         for track in (est.inputs.lv, est.inputs.fv):
             here, origin = track.at(out.t), track.origin
             dist2 += (here.north - origin.north) ** 2 + (here.east - origin.east) ** 2
-        var = 2.0 * prior.initial_offset_sigma_m**2 + dist2 * per_m2
+        var = 2.0 * prior.origin_sigma_m**2 + dist2 * per_m2
         assert out.covariance == pytest.approx((var, 0.0, 0.0, var), rel=1e-12)
         traces.append(float(np.trace(out.cov)))
     assert traces[1] < traces[2] == traces[0]
@@ -518,7 +519,7 @@ def test_range_sigma_override_is_used() -> None:
         (lambda: FactorGraphConfig(range_sigma_m=math.inf), "range_sigma_m"),
         (lambda: FactorGraphConfig(lag_s=0.0), "lag_s"),
         (lambda: FactorGraphConfig(pair=Pair("lv", "lv")), "name two different vehicles"),
-        (lambda: FactorGraphConfig(prior=DriftPrior(initial_offset_sigma_m=0.0)), "initial_offset_sigma_m"),
+        (lambda: FactorGraphConfig(prior=DriftPrior(origin_sigma_m=0.0)), "origin_sigma_m"),
         (lambda: FactorGraphConfig(prior=DriftPrior(compass_bias_sigma_deg=0.0)), "compass_bias_sigma_deg"),
         (lambda: FactorGraphConfig(prior=DriftPrior(scale_error_sigma=0.6)), "scale_error_sigma"),
     ],
