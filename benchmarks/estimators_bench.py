@@ -28,10 +28,10 @@ from matplotlib.figure import Figure
 from benchmarks.estimator_cases import Case, sim_case, sim_scenario, study_cases
 from benchmarks.options import BenchOptions
 from coopnav.crlb import crlb_rmse_m
-from coopnav.estimators.base import RelativeEstimator
 from coopnav.estimators.closed_form import ClosedFormEstimator
 from coopnav.estimators.ekf import EkfEstimator
 from coopnav.estimators.factor_graph import FactorGraphConfig, FactorGraphEstimator
+from coopnav.estimators.protocol import Estimator
 from coopnav.io.atomic import figure_bytes, staged_directory
 from coopnav.io.tables import format_table
 from coopnav.messages import Message, RelativeEstimate, StatusReport
@@ -40,7 +40,7 @@ from coopnav.parallel import ParallelConfig
 
 _LOG = logging.getLogger(__name__)
 PRIOR = DriftPrior()
-ESTIMATORS: dict[str, Callable[[], RelativeEstimator]] = {
+ESTIMATORS: dict[str, Callable[[], Estimator]] = {
     "closed-form": ClosedFormEstimator,
     "ekf": EkfEstimator,
     "factor-graph-batch": lambda: FactorGraphEstimator(FactorGraphConfig(mode="batch")),
@@ -62,7 +62,7 @@ def _clock(msg: Message) -> float:
     return msg.t_received if isinstance(msg, StatusReport) else float(getattr(msg, "t", -math.inf))
 
 
-def _run(name: str, est: RelativeEstimator, case: Case) -> list[RelativeEstimate]:
+def _run(name: str, est: Estimator, case: Case) -> list[RelativeEstimate]:
     if name in OFFLINE:
         for msg in case.stream:
             est.add(msg)

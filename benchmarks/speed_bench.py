@@ -46,10 +46,10 @@ from benchmarks.speed_parts import (
     percentiles_ms,
     range_latencies,
 )
-from coopnav.estimators.base import RelativeEstimator
 from coopnav.estimators.closed_form import ClosedFormEstimator
 from coopnav.estimators.ekf import EkfEstimator
 from coopnav.estimators.factor_graph import FactorGraphConfig, FactorGraphEstimator
+from coopnav.estimators.protocol import Estimator
 from coopnav.io.atomic import atomic_write_text
 from coopnav.io.tables import format_table
 
@@ -146,7 +146,7 @@ def measure(
     load_start = os.getloadavg()
     batch = [_child(f"batch_child({h!r})") for h in batch_hours]
     log = generate(LogSpec(hours=latency_hours))
-    makers: dict[str, Callable[[], RelativeEstimator]] = {
+    makers: dict[str, Callable[[], Estimator]] = {
         "isam2": lambda: FactorGraphEstimator(FactorGraphConfig(mode="isam2")),
         "fixed_lag": lambda: FactorGraphEstimator(FactorGraphConfig(mode="fixed-lag", keep_history=False)),
         "ekf": EkfEstimator,

@@ -14,9 +14,9 @@ import gtsam
 import numpy as np
 
 from benchmarks.speed_logs import LogSpec, SyntheticLog, generate
-from coopnav.estimators.base import RelativeEstimator
 from coopnav.estimators.factor_graph import FactorGraphConfig, FactorGraphEstimator
 from coopnav.estimators.graph_parts import odometry_noise, polish, pose_of, range_noise
+from coopnav.estimators.protocol import Estimator
 from coopnav.estimators.track import DrPose, DrTrack
 from coopnav.frames import FloatArray
 from coopnav.messages import RangeMeasurement
@@ -114,7 +114,7 @@ def batch_run(log: SyntheticLog, config: FactorGraphConfig | None = None) -> dic
     }  # fmt: skip
 
 
-def range_latencies(log: SyntheticLog, est: RelativeEstimator) -> list[float]:
+def range_latencies(log: SyntheticLog, est: Estimator) -> list[float]:
     """Wall time of each ``add`` of a range (where every estimator here does its update).
 
     Args:

@@ -23,8 +23,8 @@ from typing import Literal
 
 from coopnav import validate
 from coopnav.estimators import registry
-from coopnav.estimators.base import Pair, RelativeEstimator
 from coopnav.estimators.closed_form import ClosedFormConfig, ClosedFormEstimator
+from coopnav.estimators.protocol import Estimator, Pair
 from coopnav.messages import Message, NavSample, RangeMeasurement, RelativeEstimate, StatusReport
 from coopnav.planner import FollowerConfig, FtlFollower
 from sim.acoustics import Delivery
@@ -56,7 +56,7 @@ class FtlFollowerConfig:
         validate.positive("min_baseline_m", self.min_baseline_m, "m")
 
 
-def make_estimator(choice: EstimatorChoice, pair: Pair, min_baseline_m: float) -> RelativeEstimator | None:
+def make_estimator(choice: EstimatorChoice, pair: Pair, min_baseline_m: float) -> Estimator | None:
     """The onboard estimator for a choice (``None`` for ``"none"``).
 
     Args:

@@ -30,8 +30,8 @@ from matplotlib.figure import Figure
 from tqdm import tqdm
 
 from coopnav.errors import ConfigError, OutputError
-from coopnav.estimators.base import Pair
-from coopnav.estimators.registry import ESTIMATOR_NAMES
+from coopnav.estimators import registry
+from coopnav.estimators.protocol import Pair
 from coopnav.io.atomic import figure_bytes, output_error, staged_directory
 from coopnav.io.bags import BagLog, BagWriter, load_topic_map, read_log
 from coopnav.io.tables import format_csv, format_table
@@ -52,8 +52,8 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
     p = subparsers.add_parser("smooth", help="smooth a whole mission log offline, score it against truth",
                               description=__doc__.splitlines()[0] if __doc__ else None)  # fmt: skip
     p.add_argument("log", type=Path, metavar="LOG", help="a .bag, .db3, .mcap, ROS2 bag directory or .jsonl log")
-    p.add_argument("--estimator", action="append", choices=[*ESTIMATOR_NAMES, "all"], metavar="NAME",
-                   help=f"one of {', '.join(ESTIMATOR_NAMES)} or 'all' (repeatable; default fg-batch)")  # fmt: skip
+    p.add_argument("--estimator", action="append", choices=[*registry.names(), "all"], metavar="NAME",
+                   help=f"one of {', '.join(registry.names())} or 'all' (repeatable; default fg-batch)")  # fmt: skip
     p.add_argument("--topics", type=Path, metavar="MAP.toml", help="topic map for a bag coopnav did not write")
     p.add_argument("--out", type=Path, metavar="DIR", help="output directory (default: smooth-<log name>)")
     p.add_argument("--lv", help="the leader's vehicle name (default: found from the log)")
@@ -105,7 +105,7 @@ def _scenario_leaders(log: BagLog) -> list[str]:
 def _estimators(chosen: Sequence[str] | None) -> list[str]:
     if not chosen:
         return ["fg-batch"]
-    return list(ESTIMATOR_NAMES) if "all" in chosen else list(dict.fromkeys(chosen))
+    return list(registry.names()) if "all" in chosen else list(dict.fromkeys(chosen))
 
 
 def _run_one(records: Sequence[Message], name: str, pair: Pair) -> SmoothResult:

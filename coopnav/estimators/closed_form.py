@@ -25,7 +25,8 @@ from coopnav import validate
 from coopnav.correction import multi_point_correction, two_point_correction
 from coopnav.correction.result import Correction
 from coopnav.errors import CoopnavError
-from coopnav.estimators.base import Pair, RangeObs, RelativeInputs, prior_estimate
+from coopnav.estimators.inputs import RangeObs, RelativeInputs, prior_estimate
+from coopnav.estimators.protocol import Pair
 from coopnav.messages import Message, RelativeEstimate
 from coopnav.models.drift import DriftPrior
 
@@ -74,6 +75,7 @@ class ClosedFormEstimator:
             config: Settings (defaults if not given).
         """
         self.config = config or ClosedFormConfig()
+        self.smoothed = False
         self.inputs = RelativeInputs(self.config.pair)
         self.corrections: list[tuple[float, Correction]] = []
         self.failed = 0
@@ -85,15 +87,22 @@ class ClosedFormEstimator:
         """Ranges taken into the window (each can serve as a TP)."""
         return len(self.inputs.processed)
 
-    def add(self, msg: Message) -> None:
+    def add(self, msg: Message) -> bool:
         """Take one message; a range is solved once the FV's DR covers its time.
 
         Args:
             msg: Any record of the stream.
+
+        Returns:
+            Whether it is used.
         """
-        self.inputs.add(msg)
+        used = self.inputs.add(msg)
         for rng in self.inputs.take_ready():
             self._on_range(self.inputs.observation(rng))
+        return used
+
+    def finalize(self) -> None:
+        """Nothing to do: each correction is final when solved."""
 
     def _on_range(self, obs: RangeObs) -> None:
         self._window.append(obs)

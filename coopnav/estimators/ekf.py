@@ -39,7 +39,8 @@ from scipy.special import erfcinv
 
 from coopnav import validate
 from coopnav.errors import ConfigError
-from coopnav.estimators.base import Pair, RangeObs, RelativeInputs
+from coopnav.estimators.inputs import RangeObs, RelativeInputs
+from coopnav.estimators.protocol import Pair
 from coopnav.estimators.track import DrTrack
 from coopnav.frames import FloatArray
 from coopnav.messages import Message, RangeMeasurement, RelativeEstimate
@@ -130,7 +131,7 @@ def _displacement(track: DrTrack, t: float) -> tuple[float, float]:
 
 
 class EkfEstimator:
-    """The EKF relative estimator (a :class:`~coopnav.estimators.base.RelativeEstimator`).
+    """The EKF relative estimator (a :class:`~coopnav.estimators.inputs.Estimator`).
 
     Attributes:
         config: Its settings.
@@ -149,6 +150,7 @@ class EkfEstimator:
             config: Settings (defaults if omitted).
         """
         self.config = config if config is not None else EkfConfig()
+        self.smoothed = False
         self.inputs = RelativeInputs(self.config.pair)
         n = _STATE_DIM[self.config.model]
         self._ekf = ExtendedKalmanFilter(dim_x=n, dim_z=1)
@@ -192,15 +194,22 @@ class EkfEstimator:
             return np.eye(2) * prior.origin_sigma_m**2
         return np.diag(np.square(prior.theta_sigma))
 
-    def add(self, msg: Message) -> None:
+    def add(self, msg: Message) -> bool:
         """Take one message; process every range the FV's DR now covers, in time order.
 
         Args:
             msg: Any record (those not about the pair are counted in ``inputs.ignored``).
+
+        Returns:
+            Whether it is used.
         """
-        self.inputs.add(msg)
+        used = self.inputs.add(msg)
         for rng in self.inputs.take_ready():
             self._process(rng)
+        return used
+
+    def finalize(self) -> None:
+        """Nothing to do: a filter's estimate is final at each range."""
 
     def _start_time(self) -> float:
         """When the prior applies: the earliest DR origin (0 before any DR)."""

@@ -47,7 +47,6 @@ import gtsam
 import numpy as np
 
 from coopnav.errors import EstimatorError
-from coopnav.estimators.base import RangeObs, RelativeInputs, prior_estimate
 from coopnav.estimators.graph_parts import (
     FactorGraphConfig,
     Mode,
@@ -58,6 +57,7 @@ from coopnav.estimators.graph_parts import (
     pose_of,
     range_noise,
 )
+from coopnav.estimators.inputs import RangeObs, RelativeInputs, prior_estimate
 from coopnav.estimators.track import DrPose, DrTrack
 from coopnav.frames import FloatArray
 from coopnav.messages import Message, RelativeEstimate
@@ -119,6 +119,7 @@ class FactorGraphEstimator:
             config: Settings (defaults if not given).
         """
         self.config = config or FactorGraphConfig()
+        self.smoothed = self.config.mode == "batch"
         self.inputs = RelativeInputs(self.config.pair)
         self.ranges_used = 0
         self._chains = {"lv": _Chain("l"), "fv": _Chain("f")}
@@ -140,19 +141,24 @@ class FactorGraphEstimator:
             self._smoother = incremental_smoother(self.config.mode, "QR", self.config.lag_s)
 
     # --- input ------------------------------------------------------------------------------
-    def add(self, msg: Message) -> None:
+    def add(self, msg: Message) -> bool:
         """Take one message; ranges join the graph once the FV's DR covers their time.
 
         Args:
             msg: Any record of the stream.
+
+        Returns:
+            Whether it is used (counted in ``inputs.ignored`` by kind if not).
         """
-        if not self.inputs.add(msg) and not self.inputs.pending:
-            return  # the common case, a DR sample with no range waiting (a day's log holds ~170 000)
+        used = self.inputs.add(msg)
+        if not self.inputs.pending:
+            return used  # the common case, a DR sample with no range waiting (a day's log holds ~170 000)
         ready = self.inputs.take_ready()
         for rng in ready:
             self._add_range(self.inputs.observation(rng))
         if ready:
             self._update()
+        return used
 
     def _tracks(self) -> dict[str, DrTrack]:
         return {"lv": self.inputs.lv, "fv": self.inputs.fv}

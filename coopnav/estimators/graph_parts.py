@@ -15,7 +15,7 @@ import numpy as np
 
 from coopnav import validate
 from coopnav.errors import ConfigError
-from coopnav.estimators.base import Pair
+from coopnav.estimators.protocol import Pair
 from coopnav.estimators.track import DrPose, DrTrack
 from coopnav.models.drift import DriftPrior
 

@@ -24,8 +24,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from coopnav.errors import CoopnavError
-from coopnav.estimators.base import Pair, RelativeInputs
-from coopnav.estimators.factor_graph import FactorGraphEstimator
+from coopnav.estimators.inputs import RelativeInputs
+from coopnav.estimators.protocol import Pair
 from coopnav.estimators.registry import make_estimator
 from coopnav.estimators.track import DrPose, DrTrack
 from coopnav.frames import FloatArray
@@ -167,7 +167,7 @@ def smooth(records: Sequence[Message], estimator: str, pair: Pair, progress: Pro
 
     Args:
         records: The log's records, in time order.
-        estimator: An estimator name (:data:`coopnav.estimators.registry.ESTIMATOR_NAMES`).
+        estimator: An estimator name (:func:`coopnav.estimators.registry.names`).
         pair: The two vehicles.
         progress: Called with the number of records done, every few thousand.
 
@@ -179,32 +179,31 @@ def smooth(records: Sequence[Message], estimator: str, pair: Pair, progress: Pro
     """
     started = time.perf_counter()
     est = make_estimator(estimator, pair)
+    # The pipeline's own view of the pair's tracks and ranges: when each range becomes
+    # usable (the FV's DR reaches its time) is when a filtered estimate is asked for it.
+    view = RelativeInputs(pair)
     filtered: list[RelativeEstimate] = []
     times: list[float] = []
     step = max(1, len(records) // 100)
-    est_is_batch = isinstance(est, FactorGraphEstimator) and est.config.mode == "batch"
     for i, rec in enumerate(records):
-        done = len(est.inputs.processed)
         est.add(rec)
-        if len(est.inputs.processed) > done:
-            t = max(r.t for r in est.inputs.processed[done:])
-            if not times or t > times[-1]:
-                times.append(t)
-                if not est_is_batch:  # a batch estimate is a whole solve: ask once, at the end
-                    filtered.append(est.estimate(t))
+        view.add(rec)
+        ready = view.take_ready() if view.pending else []
+        if ready and (not times or ready[-1].t > times[-1]):
+            times.append(ready[-1].t)
+            if not est.smoothed:  # a smoothed estimate is a whole solve: ask once, at the end
+                filtered.append(est.estimate(ready[-1].t))
         if progress is not None and (i + 1) % step == 0:
             progress(i + 1)
     if not times:
         raise CoopnavError(
             f"no usable range between {pair.fv!r} and {pair.lv!r} in the log; check the vehicle names (--fv, --lv)"
         )
-    estimates = filtered
-    if isinstance(est, FactorGraphEstimator):
-        est.finalize()
-        if est_is_batch:  # smoothed: every range informs every time
-            estimates = [est.estimate(t) for t in times]
+    est.finalize()
+    # Smoothed: every range informs every time, so every estimate is asked after the last range.
+    estimates = [est.estimate(t) for t in times] if est.smoothed else filtered
     t_arr = np.array(times)
-    lv_track, fv_track = _tracks(est.inputs, t_arr, estimates, smoothed=est_is_batch)
+    lv_track, fv_track = _tracks(view, t_arr, estimates, smoothed=est.smoothed)
     truth, dr = _pair_tracks(records, pair)
     return SmoothResult(estimator, pair, tuple(estimates), lv_track, fv_track,
                         _correction_at(t_arr, truth, dr, pair), _relative_at(lv_track[:, 0], truth, pair),

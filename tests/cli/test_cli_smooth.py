@@ -15,8 +15,8 @@ from coopnav.cli import smooth as smooth_cli
 from coopnav.cli.main import main
 from coopnav.cli.smooth import find_pair, write_outputs
 from coopnav.errors import ConfigError, OutputError
-from coopnav.estimators.base import Pair
-from coopnav.estimators.registry import ESTIMATOR_NAMES
+from coopnav.estimators import registry
+from coopnav.estimators.protocol import Pair
 from coopnav.io.bags import BagLog, BagWriter, ReadReport, read_log
 from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement, RelativeEstimate, StatusReport
 from coopnav.pipeline.smooth import smooth
@@ -77,19 +77,19 @@ def test_every_estimator_on_a_sim_bag(logs: Logs, tmp_path: Path, capsys: pytest
     assert fingerprint(logs.bag) == before
     stdout = capsys.readouterr().out.splitlines()
     # A header, one row per estimator, then the "wrote" line.
-    assert len(stdout) == 2 + len(ESTIMATOR_NAMES)
+    assert len(stdout) == 2 + len(registry.names())
     assert stdout[0].split()[:4] == ["estimator", "ranges_used", "estimates", "wall_s"]
-    assert [line.split()[0] for line in stdout[1:-1]] == list(ESTIMATOR_NAMES)
+    assert [line.split()[0] for line in stdout[1:-1]] == list(registry.names())
     assert stdout[-1].startswith(f"wrote {out}/")
-    assert tree(out) == sorted(["smooth.json", "smooth.png", *ESTIMATOR_NAMES,
-                                *(f"{n}/{f}" for n in ESTIMATOR_NAMES for f in PER_ESTIMATOR)])  # fmt: skip
+    assert tree(out) == sorted(["smooth.json", "smooth.png", *registry.names(),
+                                *(f"{n}/{f}" for n in registry.names() for f in PER_ESTIMATOR)])  # fmt: skip
     assert (out / "smooth.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
     summary = json.loads((out / "smooth.json").read_text())
     assert summary["log"] == str(logs.bag)
     assert summary["pair"] == {"fv": "fv", "lv": "lv"}
     assert isinstance(summary["read_report"], list)
-    assert [s["estimator"] for s in summary["estimators"]] == list(ESTIMATOR_NAMES)
+    assert [s["estimator"] for s in summary["estimators"]] == list(registry.names())
 
     log = read_log(logs.bag)
     n_ranges = len(log.of_type(RangeMeasurement))
@@ -303,7 +303,7 @@ def test_unknown_estimator_exits_2_listing_the_choices(tmp_path: Path, capsys: p
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert "--estimator: invalid choice: 'kalman'" in err
-    assert all(name in err for name in (*ESTIMATOR_NAMES, "all"))
+    assert all(name in err for name in (*registry.names(), "all"))
 
 
 # --- the pair --------------------------------------------------------------------------------------

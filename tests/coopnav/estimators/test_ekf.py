@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 
 from coopnav.errors import ConfigError
-from coopnav.estimators.base import Pair
 from coopnav.estimators.ekf import EkfConfig, EkfEstimator, chi2_1_quantile
+from coopnav.estimators.protocol import Pair
 from coopnav.frames import FloatArray, rotate
 from coopnav.messages import Message, NavSample, RangeMeasurement, StatusReport
 from coopnav.models.drift import DriftPrior, drift_matrix, theta_of

@@ -18,10 +18,10 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from coopnav.estimators.base import RelativeEstimator
 from coopnav.estimators.closed_form import ClosedFormConfig, ClosedFormEstimator
 from coopnav.estimators.ekf import EkfConfig, EkfEstimator
 from coopnav.estimators.factor_graph import FactorGraphConfig, FactorGraphEstimator, Mode
+from coopnav.estimators.protocol import Estimator
 from coopnav.frames import FloatArray, rotate
 from coopnav.messages import Message, NavSample, RangeMeasurement
 from coopnav.models.drift import DriftPrior
@@ -95,14 +95,14 @@ EXACT_COMPASS = DriftPrior(origin_sigma_m=10.0, compass_bias_sigma_deg=1e-3)
 FG_PRIOR = DriftPrior(origin_sigma_m=10.0)
 
 
-def _fg(mode: Mode, prior: DriftPrior) -> Callable[[], RelativeEstimator]:
+def _fg(mode: Mode, prior: DriftPrior) -> Callable[[], Estimator]:
     return lambda: FactorGraphEstimator(FactorGraphConfig(mode=mode, prior=prior))
 
 
 EKF_CONFIG = EkfConfig(model="offset", offset_rate_percent_dt=1e-6, gate_probability=1.0,
                        prior=DriftPrior(origin_sigma_m=10.0))  # fmt: skip
 
-ESTIMATORS: dict[str, Callable[[], RelativeEstimator]] = {
+ESTIMATORS: dict[str, Callable[[], Estimator]] = {
     "closed-form two-point": lambda: ClosedFormEstimator(ClosedFormConfig(method="two-point")),
     "closed-form multi-point": lambda: ClosedFormEstimator(ClosedFormConfig(method="multi-point")),
     # gate_probability=1.0: with the default 0.999 gate and 1 cm ranges the EKF locks out (its module

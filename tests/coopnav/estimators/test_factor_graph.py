@@ -20,8 +20,8 @@ import pytest
 
 from coopnav.errors import ConfigError
 from coopnav.estimators import graph_parts
-from coopnav.estimators.base import Pair
 from coopnav.estimators.factor_graph import FactorGraphConfig, FactorGraphEstimator, Mode, Robust
+from coopnav.estimators.protocol import Pair
 from coopnav.frames import FloatArray, rotate
 from coopnav.messages import Message, NavSample, RangeMeasurement, RelativeEstimate
 from coopnav.models.drift import DriftPrior

@@ -26,9 +26,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from coopnav.estimators.base import Pair
 from coopnav.estimators.factor_graph import FactorGraphConfig, FactorGraphEstimator, Mode
 from coopnav.estimators.fleet_graph import FleetGraph, FleetGraphConfig
+from coopnav.estimators.protocol import Pair
 from coopnav.estimators.track import DrPose, DrTrack
 from coopnav.frames import FloatArray, rotate
 from coopnav.io.bags.anylog import read_log

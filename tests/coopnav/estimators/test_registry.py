@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
 from coopnav.errors import ConfigError
-from coopnav.estimators.base import Pair, RelativeEstimator
-from coopnav.estimators.closed_form import ClosedFormConfig, ClosedFormEstimator
-from coopnav.estimators.ekf import EkfConfig, EkfEstimator
-from coopnav.estimators.factor_graph import FactorGraphEstimator
+from coopnav.estimators import registry
 from coopnav.estimators.graph_parts import FactorGraphConfig, Mode
-from coopnav.estimators.registry import ESTIMATOR_NAMES, make_estimator
+from coopnav.estimators.protocol import Estimator, Pair
+from coopnav.estimators.registry import make_estimator
 from coopnav.messages import NavSample, RangeMeasurement
 
 PAIR = Pair(fv="auv2", lv="auv1")
@@ -18,45 +18,58 @@ FG_MODES: dict[str, Mode] = {"fg-batch": "batch", "fg-isam2": "isam2", "fg-fixed
 
 
 def test_the_names() -> None:
-    assert ESTIMATOR_NAMES == ("closed-form", "ekf", "fg-batch", "fg-isam2", "fg-fixed-lag")
+    assert registry.names() == ("closed-form", "ekf", "fg-batch", "fg-isam2", "fg-fixed-lag")
 
 
-@pytest.mark.parametrize("name", ESTIMATOR_NAMES)
-def test_every_name_builds_for_the_pair(name: str) -> None:
-    est = make_estimator(name, PAIR)
-    assert est.inputs.pair == PAIR
-    assert est.inputs.processed == []
-    if name == "closed-form":
-        assert isinstance(est, ClosedFormEstimator)
-        assert est.config == ClosedFormConfig(pair=PAIR)
-    elif name == "ekf":
-        assert isinstance(est, EkfEstimator)
-        assert est.config == EkfConfig(pair=PAIR)
-        assert est.config.model == "drift"
-    else:
-        assert isinstance(est, FactorGraphEstimator)
-        assert est.config == FactorGraphConfig(pair=PAIR, mode=FG_MODES[name])
-        assert est.config.mode == FG_MODES[name]
+@pytest.mark.parametrize("name", registry.names())
+def test_every_name_builds_its_default_config(name: str) -> None:
+    spec = registry.spec(name)
+    config = spec.default_config(PAIR)
+    assert config.pair == PAIR
+    assert config == spec.config_type(pair=PAIR, **spec.fixed)
+    if name in FG_MODES:
+        assert config == FactorGraphConfig(pair=PAIR, mode=FG_MODES[name])
+    assert spec.make(PAIR).smoothed is (name == "fg-batch")
 
 
-@pytest.mark.parametrize("name", ESTIMATOR_NAMES)
+def test_a_config_keeps_its_settings_but_the_name_fixes_its_own() -> None:
+    est = make_estimator("fg-isam2", PAIR, FactorGraphConfig(mode="batch", lag_s=30.0))
+    assert est.smoothed is False  # the name says isam2
+    with pytest.raises(ConfigError, match=r"^estimator 'ekf' takes a EkfConfig, got a FactorGraphConfig$"):
+        make_estimator("ekf", PAIR, FactorGraphConfig())
+
+
+@pytest.mark.parametrize("name", registry.names())
 def test_every_estimator_takes_a_stream(name: str) -> None:
-    est: RelativeEstimator = make_estimator(name, PAIR)
+    est: Estimator = make_estimator(name, PAIR)
     for t in range(0, 31):
-        est.add(NavSample(float(t), "auv1", 0.0, 1.5 * t, 10.0, 1.5708, 1.5))
-        est.add(NavSample(float(t), "auv2", -50.0, 1.5 * t, 20.0, 1.5708, 1.5))
-    est.add(RangeMeasurement(30.0, "auv2", "auv1", 51.0, 1.0))
-    assert len(est.inputs.processed) == 1
+        assert est.add(NavSample(float(t), "auv1", 0.0, 1.5 * t, 10.0, 1.5708, 1.5))
+        assert est.add(NavSample(float(t), "auv2", -50.0, 1.5 * t, 20.0, 1.5708, 1.5))
+    assert not est.add(NavSample(0.0, "other", 0.0, 0.0, 0.0, 0.0, 0.0))
+    assert est.ranges_used == 0
+    assert est.add(RangeMeasurement(30.0, "auv2", "auv1", 51.0, 1.0))
+    assert est.ranges_used == 1
+    est.finalize()
     e = est.estimate(30.0)
     assert e.t == 30.0
     assert e.covariance[1] == e.covariance[2]  # symmetric
 
 
 def test_every_call_is_a_fresh_estimator() -> None:
-    for name in ESTIMATOR_NAMES:
+    for name in registry.names():
         a, b = make_estimator(name, PAIR), make_estimator(name, PAIR)
+        a.add(NavSample(0.0, "auv1", 0.0, 0.0, 0.0, 0.0, 0.0))
+        a.add(NavSample(0.0, "auv2", 0.0, 0.0, 0.0, 0.0, 0.0))
+        a.add(RangeMeasurement(0.0, "auv2", "auv1", 1.0, 1.0))
         assert a is not b
-        assert a.inputs is not b.inputs
+        assert b.ranges_used == 0
+
+
+def test_register_refuses_a_taken_or_reserved_name() -> None:
+    spec = registry.spec("ekf")
+    for name in ("ekf", "all", ""):
+        with pytest.raises(ConfigError, match="empty, reserved or taken; choose another"):
+            registry.register(dataclasses.replace(spec, name=name))
 
 
 def test_unknown_name_lists_the_choices() -> None:

@@ -1,4 +1,4 @@
-"""Tests for coopnav.estimators.track (DrTrack) and coopnav.estimators.base (RelativeInputs, Pair).
+"""Tests for coopnav.estimators.track (DrTrack) and coopnav.estimators.inputs (RelativeInputs, Pair).
 
 Every pose and message is written out by hand, so each expected number can be
 checked with a pencil.
@@ -12,7 +12,8 @@ import math
 import pytest
 
 from coopnav.errors import ConfigError
-from coopnav.estimators.base import Pair, RelativeInputs
+from coopnav.estimators.inputs import RelativeInputs
+from coopnav.estimators.protocol import Pair
 from coopnav.estimators.track import DrPose, DrTrack
 from coopnav.messages import (
     CommsEvent,
@@ -193,7 +194,7 @@ def test_lv_nav_replaces_an_earlier_report_track(caplog: pytest.LogCaptureFixtur
     inputs = RelativeInputs(Pair())
     inputs.add(report(0.0, 50.0, 50.0))
     inputs.add(report(30.0, 60.0, 60.0))
-    with caplog.at_level(logging.INFO, logger="coopnav.estimators.base"):
+    with caplog.at_level(logging.INFO, logger="coopnav.estimators.inputs"):
         inputs.add(nav(5.0, "lv", 1.0, 2.0))
     inputs.add(nav(6.0, "lv", 1.0, 3.0))
     inputs.add(report(60.0, 70.0, 70.0))

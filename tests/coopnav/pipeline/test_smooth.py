@@ -22,8 +22,8 @@ import numpy as np
 import pytest
 
 from coopnav.errors import ConfigError, CoopnavError
-from coopnav.estimators.base import Pair
-from coopnav.estimators.registry import ESTIMATOR_NAMES
+from coopnav.estimators import registry
+from coopnav.estimators.protocol import Pair
 from coopnav.frames import FloatArray
 from coopnav.io.bags.records import record_time
 from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement
@@ -135,7 +135,7 @@ def test_true_correction_needs_both_vehicles_dr() -> None:
 # --- every estimator on the noiseless stream -------------------------------------------------------
 
 
-@pytest.mark.parametrize("name", ESTIMATOR_NAMES)
+@pytest.mark.parametrize("name", registry.names())
 def test_every_estimator_gives_one_estimate_per_range_and_scores(name: str) -> None:
     r = result(name)
     assert r.estimator == name

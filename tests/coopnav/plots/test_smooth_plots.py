@@ -9,7 +9,7 @@ import pytest
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from coopnav.estimators.base import Pair
+from coopnav.estimators.protocol import Pair
 from coopnav.frames import FloatArray
 from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement
 from coopnav.pipeline.smooth import SmoothResult, smooth

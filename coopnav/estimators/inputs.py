@@ -1,12 +1,10 @@
-"""What every relative estimator shares: its protocol and its inputs.
+"""What every relative estimator of a pair takes in: two DR tracks and the ranges between them.
 
-An estimator consumes the FV's view of a mission as a message stream and
-returns :class:`~coopnav.messages.RelativeEstimate` s: the correction to add to
-the LV's reported position. The stream holds the FV's own DR
-(:class:`~coopnav.messages.NavSample`), the LV's position either as status
-reports (onboard) or as its full DR (when smoothing a recovered log), and the
-ranges between the two. :class:`RelativeInputs` sorts those into two DR tracks
-and a range list, counting (never silently dropping) what it cannot use.
+The stream holds the FV's own DR (:class:`~coopnav.messages.NavSample`), the
+LV's position either as status reports (onboard) or as its full DR (when
+smoothing a recovered log), and the ranges between the two.
+:class:`RelativeInputs` sorts those into two DR tracks and a range list,
+counting (never silently dropping) what it cannot use.
 """
 
 from __future__ import annotations
@@ -14,57 +12,15 @@ from __future__ import annotations
 import logging
 import math
 from collections import Counter
-from dataclasses import dataclass
-from typing import NamedTuple, Protocol
+from typing import NamedTuple
 
-from coopnav.errors import ConfigError
+from coopnav.estimators.protocol import Pair
 from coopnav.estimators.track import DrPose, DrTrack
 from coopnav.messages import Message, NavSample, RangeMeasurement, RelativeEstimate, StatusReport
 from coopnav.models import horizontal_range
 from coopnav.models.drift import DriftPrior
 
 _LOG = logging.getLogger(__name__)
-
-
-class RelativeEstimator(Protocol):
-    """One estimator of the LV-FV relative navigation error.
-
-    Attributes:
-        inputs: The message stream it has taken, sorted into tracks and ranges.
-        ranges_used: Ranges that informed the estimate.
-    """
-
-    inputs: RelativeInputs
-
-    @property
-    def ranges_used(self) -> int:
-        """Ranges that informed the estimate (gated or refused ones excluded)."""
-        ...
-
-    def add(self, msg: Message) -> None:
-        """Take one message of the stream (others than the estimator uses are counted and ignored)."""
-        ...
-
-    def estimate(self, t: float | None = None) -> RelativeEstimate:
-        """The correction at ``t`` (default: the newest data's time)."""
-        ...
-
-
-@dataclass(frozen=True, slots=True)
-class Pair:
-    """Which two vehicles an estimator relates.
-
-    Attributes:
-        fv: The follower (whose own DR the estimator runs on).
-        lv: The leader (whose reported or logged DR is corrected).
-    """
-
-    fv: str = "fv"
-    lv: str = "lv"
-
-    def __post_init__(self) -> None:
-        if not self.fv or not self.lv or self.fv == self.lv:
-            raise ConfigError(f"fv={self.fv!r}, lv={self.lv!r}: name two different vehicles")
 
 
 class RangeObs(NamedTuple):
@@ -130,7 +86,9 @@ class RelativeInputs:
             msg: Any record.
 
         Returns:
-            True if the message was a range between the pair (the estimators' cue to update).
+            Whether it is used: the pair's DR, the LV's status reports while its
+            full DR is not logged, and ranges between the pair. Anything else is
+            counted in ``ignored`` by kind.
         """
         pair = self.pair
         if isinstance(msg, NavSample) and msg.vehicle in (pair.fv, pair.lv):
@@ -138,11 +96,12 @@ class RelativeInputs:
                 self._lv_from("nav")  # may replace the status-report track: pick the track after
             track = self.fv if msg.vehicle == pair.fv else self.lv
             track.add(DrPose.of(msg))
-            return False
+            return True
         if isinstance(msg, StatusReport) and msg.vehicle == pair.lv:
-            if self._lv_from("report"):
-                self.lv.add(DrPose(msg.t_sent, msg.north, msg.east, msg.course, msg.speed, msg.depth, msg.plan))
-            return False
+            if not self._lv_from("report"):
+                return False
+            self.lv.add(DrPose(msg.t_sent, msg.north, msg.east, msg.course, msg.speed, msg.depth, msg.plan))
+            return True
         if isinstance(msg, RangeMeasurement) and {msg.src, msg.dst} == {pair.fv, pair.lv}:
             self.ranges.append(msg)
             self.pending.append(msg)

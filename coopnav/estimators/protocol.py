@@ -1,0 +1,65 @@
+"""The one interface every estimator satisfies, and the pair of vehicles a relative one relates.
+
+Pair graph, fleet graph, pair EKF, beacon EKF and closed form all satisfy
+:class:`Estimator`: callers (the log pipeline, the onboard controller, the
+simulator, the benchmarks) feed it messages and ask for estimates, and look
+estimators up by name in :mod:`coopnav.estimators.registry`, never by class.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+from coopnav.errors import ConfigError
+from coopnav.messages import Message, RelativeEstimate
+
+
+class Estimator(Protocol):
+    """An estimator of a relative (or beacon-referenced) navigation correction.
+
+    Attributes:
+        smoothed: Whether :meth:`estimate` is smoothed (every range informs
+            every time: batch solvers) or filtered (what the vehicle had then).
+    """
+
+    smoothed: bool
+
+    @property
+    def ranges_used(self) -> int:
+        """Ranges that informed the estimate (gated, refused or waiting ones excluded)."""
+        ...
+
+    def add(self, msg: Message) -> bool:
+        """Take one message of the stream.
+
+        Returns:
+            Whether it is used (a range waiting for DR to reach its time counts);
+            the reason for any that is not is counted by the estimator.
+        """
+        ...
+
+    def estimate(self, t: float | None = None) -> RelativeEstimate:
+        """The correction at ``t`` (default: the newest data's time), with its covariance."""
+        ...
+
+    def finalize(self) -> None:
+        """Offline, at the end of a log: bring the result to its minimum (a no-op for filters)."""
+        ...
+
+
+@dataclass(frozen=True, slots=True)
+class Pair:
+    """Which two vehicles an estimator relates.
+
+    Attributes:
+        fv: The follower (whose own DR the estimator runs on).
+        lv: The leader (whose reported or logged DR is corrected).
+    """
+
+    fv: str = "fv"
+    lv: str = "lv"
+
+    def __post_init__(self) -> None:
+        if not self.fv or not self.lv or self.fv == self.lv:
+            raise ConfigError(f"fv={self.fv!r}, lv={self.lv!r}: name two different vehicles")
