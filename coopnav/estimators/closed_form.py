@@ -81,11 +81,12 @@ class ClosedFormEstimator:
         self.failed = 0
         self.poor_geometry = 0
         self._window: deque[RangeObs] = deque()
+        self._solved_with: set[float] = set()  # times of the ranges in a solved correction
 
     @property
     def ranges_used(self) -> int:
-        """Ranges taken into the window (each can serve as a TP)."""
-        return len(self.inputs.processed)
+        """Ranges that took part in a solved correction (a range only waiting in the window informs nothing)."""
+        return len(self._solved_with)
 
     def add(self, msg: Message) -> bool:
         """Take one message; a range is solved once the FV's DR covers its time.
@@ -116,24 +117,29 @@ class ClosedFormEstimator:
             _LOG.debug("closed form at t=%.1f s refused: %s", obs.t, exc)
             return
         if solved is not None:
-            self.corrections.append((obs.t, solved))
-            if solved.observability is not None and not solved.observability.optimal:
+            used, correction = solved
+            self._solved_with.update(used)
+            self.corrections.append((obs.t, correction))
+            if correction.observability is not None and not correction.observability.optimal:
                 self.poor_geometry += 1
 
-    def _solve(self, newest: RangeObs, prior: np.ndarray) -> Correction | None:
+    def _solve(self, newest: RangeObs, prior: np.ndarray) -> tuple[tuple[float, ...], Correction] | None:
+        """The correction from the window and the times of the ranges it used (``None``: too few TPs)."""
         if self.config.method == "multi-point":
             if len(self._window) < 3:
                 return None
             pts = [o.d for o in self._window]
-            return multi_point_correction(
+            used = tuple(o.t for o in self._window)
+            return used, multi_point_correction(
                 pts, [o.range_m for o in self._window], depths_m=[o.dz_m for o in self._window],
                 range_sigma_m=newest.sigma_m,
             )  # fmt: skip
         far = max(self._window, key=lambda o: math.dist(o.d, newest.d))
         if math.dist(far.d, newest.d) < self.config.min_baseline_m:
             return None
+        used = (far.t, newest.t)
         # The older range is TP1 and the newest TP2, as in the thesis's procedure.
-        return two_point_correction(
+        return used, two_point_correction(
             far.d, newest.d, far.range_m, newest.range_m, depth1_m=far.dz_m, depth2_m=newest.dz_m,
             prior=prior, range_sigma_m=newest.sigma_m, warn_geometry=False,
         )  # fmt: skip

@@ -35,6 +35,11 @@ class EstimatorSpec:
         fixed: Config fields the name itself sets (top-level field -> value).
         offline_only: Whether it only makes sense over a whole log (a batch solve per
             estimate): the onboard controller refuses it.
+        drift_in_covariance: Whether its covariance grows with the distance travelled
+            since the last range (it propagates the DR drift). If not (the closed form
+            holds its last fix's covariance), a planner must add Eq. 27's allowance for
+            the drift since :attr:`~coopnav.estimators.protocol.Estimator.ranges_used`
+            last grew.
     """
 
     name: str
@@ -43,6 +48,7 @@ class EstimatorSpec:
     build: Callable[[Any], Estimator]
     fixed: Mapping[str, Any] = field(default_factory=dict)
     offline_only: bool = False
+    drift_in_covariance: bool = True
 
     def default_config(self, pair: Pair) -> Any:
         """Its config for a pair with every other field at its default."""
@@ -118,7 +124,7 @@ def make_estimator(name: str, pair: Pair, config: Any = None) -> Estimator:
 
 
 register(EstimatorSpec("closed-form", "the thesis's two-point triangulation over a window of ranges (filtered)",
-                       ClosedFormConfig, ClosedFormEstimator))  # fmt: skip
+                       ClosedFormConfig, ClosedFormEstimator, drift_in_covariance=False))  # fmt: skip
 register(EstimatorSpec("ekf", "extended Kalman filter of the compass-bias and scale drift (filtered)",
                        EkfConfig, EkfEstimator))  # fmt: skip
 register(EstimatorSpec("fg-batch", "factor graph, batch Levenberg-Marquardt over the whole log (smoothed)",
