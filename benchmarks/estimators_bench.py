@@ -18,7 +18,6 @@ import json
 import logging
 import math
 import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -28,10 +27,8 @@ from matplotlib.figure import Figure
 from benchmarks.estimator_cases import Case, sim_case, sim_scenario, study_cases
 from benchmarks.options import BenchOptions
 from coopnav.crlb import crlb_rmse_m
-from coopnav.estimators.closed_form import ClosedFormEstimator
-from coopnav.estimators.ekf import EkfEstimator
-from coopnav.estimators.factor_graph import FactorGraphConfig, FactorGraphEstimator
-from coopnav.estimators.protocol import Estimator
+from coopnav.estimators import registry
+from coopnav.estimators.protocol import Estimator, Pair
 from coopnav.io.atomic import figure_bytes, staged_directory
 from coopnav.io.tables import format_table
 from coopnav.messages import Message, RelativeEstimate, StatusReport
@@ -40,21 +37,12 @@ from coopnav.parallel import ParallelConfig
 
 _LOG = logging.getLogger(__name__)
 PRIOR = DriftPrior()
-ESTIMATORS: dict[str, Callable[[], Estimator]] = {
-    "closed-form": ClosedFormEstimator,
-    "ekf": EkfEstimator,
-    "factor-graph-batch": lambda: FactorGraphEstimator(FactorGraphConfig(mode="batch")),
-    "factor-graph-isam2": lambda: FactorGraphEstimator(FactorGraphConfig(mode="isam2")),
-    "factor-graph-fixed-lag": lambda: FactorGraphEstimator(FactorGraphConfig(mode="fixed-lag")),
-}
+#: The registry's estimators, made for the simulator's pair.
+PAIR = Pair(fv="fv", lv="lv")
 SIM_SEEDS = 100
 CONVERGED_FLOOR_M = 10.0
 CONVERGED_SIGMAS = 5.0
 _P95 = 95.0
-
-
-#: Smoothers are asked after the whole log; the others as the stream passes each score time.
-OFFLINE = frozenset({"factor-graph-batch"})
 
 
 def _clock(msg: Message) -> float:
@@ -62,10 +50,12 @@ def _clock(msg: Message) -> float:
     return msg.t_received if isinstance(msg, StatusReport) else float(getattr(msg, "t", -math.inf))
 
 
-def _run(name: str, est: Estimator, case: Case) -> list[RelativeEstimate]:
-    if name in OFFLINE:
+def _run(est: Estimator, case: Case) -> list[RelativeEstimate]:
+    """Smoothed estimators are asked after the whole log; the others as the stream passes each score time."""
+    if est.smoothed:
         for msg in case.stream:
             est.add(msg)
+        est.finalize()
         return [est.estimate(float(t)) for t in case.times]
     out: list[RelativeEstimate] = []
     pending = [float(t) for t in case.times]
@@ -86,9 +76,9 @@ def score(case: Case) -> dict[str, dict[str, Any]]:
         Per estimator: the errors at the score times, its NEES there, its wall time.
     """
     out = {}
-    for name, make in ESTIMATORS.items():
+    for name in registry.names():
         started = time.perf_counter()
-        estimates = _run(name, make(), case)
+        estimates = _run(registry.make_estimator(name, PAIR), case)
         wall = time.perf_counter() - started
         err = np.array([e.offset for e in estimates]) - case.truth
         nees = [float(e_i @ np.linalg.solve(e.cov, e_i)) if np.linalg.det(e.cov) > 0 else math.inf
@@ -128,7 +118,7 @@ def summarise(runs: list[tuple[dict[str, dict[str, Any]], list[float]]]) -> dict
     out = {}
     crlb = np.concatenate([np.asarray(c) for _, c in runs])
     final_crlb = np.array([c[-1] for _, c in runs])
-    for name in ESTIMATORS:
+    for name in registry.names():
         errs = np.concatenate([np.asarray(s[name]["errors"]) for s, _ in runs])
         final = np.array([s[name]["errors"][-1] for s, _ in runs])
         nees = np.concatenate([np.asarray(s[name]["nees"]) for s, _ in runs])

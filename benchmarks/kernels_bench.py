@@ -20,14 +20,16 @@ import numpy as np
 from benchmarks import estimators_bench
 from benchmarks.estimator_cases import sim_case, sim_scenario
 from benchmarks.options import BenchOptions
-from coopnav.estimators.factor_graph import FactorGraphConfig, FactorGraphEstimator
+from coopnav.estimators import registry
+from coopnav.estimators.graph import GraphConfig
+from coopnav.estimators.parts import Kernel, RobustKernel
 from coopnav.io.atomic import staged_directory
 from coopnav.io.tables import format_table
 from coopnav.parallel import ParallelConfig
 
 SEEDS = 20
 #: Kernel widths in range sigmas: the usual 95 %-efficiency settings for Gaussian noise.
-KERNELS: dict[str, tuple[str, float]] = {
+KERNELS: dict[str, tuple[Kernel, float]] = {
     "none": ("none", 1.0),
     "huber": ("huber", 1.345),
     "cauchy": ("cauchy", 2.3849),
@@ -48,7 +50,7 @@ def seed_errors(job: estimators_bench.SimSeed) -> dict[str, list[float]]:
     case = sim_case(sim_scenario(spurious).with_overrides(duration_s=duration_s), seed, estimators_bench.PRIOR)
     out = {}
     for name, (robust, k) in KERNELS.items():
-        est = FactorGraphEstimator(FactorGraphConfig(mode="batch", robust=robust, robust_k=k))  # type: ignore[arg-type]
+        est = registry.make_estimator("fg-batch", estimators_bench.PAIR, GraphConfig(robust=RobustKernel(robust, k)))
         for msg in case.stream:
             est.add(msg)
         err = np.array([est.estimate(float(t)).offset for t in case.times]) - case.truth

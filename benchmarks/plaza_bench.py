@@ -27,10 +27,12 @@ from matplotlib.figure import Figure
 from benchmarks.options import BenchOptions
 from coopnav.datasets import PlazaData, load_plaza
 from coopnav.estimators.beacon_ekf import BeaconEkf, BeaconEkfConfig
-from coopnav.estimators.fleet_graph import FleetGraph, FleetGraphConfig, Trajectory
-from coopnav.estimators.graph_parts import Mode, Robust
+from coopnav.estimators.graph import FleetGraph, GraphConfig
+from coopnav.estimators.parts import Kernel, Mode, OdometryNoise, RangeModel, RobustKernel, SolverConfig
 from coopnav.io.atomic import figure_bytes, staged_directory
 from coopnav.io.tables import format_table
+from coopnav.models.drift import DriftPrior
+from coopnav.trajectory import Trajectory
 
 _LOG = logging.getLogger(__name__)
 DATASETS = ("plaza1", "plaza2")
@@ -50,36 +52,38 @@ ORIGIN_HEADING_SIGMA_DEG = 5.0
 RANGE_SIGMA_M: dict[str, float] = {"plain": 3.0, "bias": 2.0, "scale": 0.5}
 #: Huber at its 95 %-efficiency width: quadratic inside 1.345 sigma, linear outside, so it never
 #: discards a range (no range here is a gross outlier: none is 7 m off GT) but tempers the long tail.
-ROBUST: Robust = "huber"
+ROBUST: Kernel = "huber"
 ROBUST_K = 1.345
 #: Bias prior: the per-beacon medians are 1.9-3.7 m, so a zero-mean 5 m sigma does not pull them.
 BIAS_SIGMA_M = 5.0
 #: Incremental updates every 25 ranges, GTSAM's Plaza example's; its 150-range batch start too.
 UPDATE_EVERY = 25
-WARMUP_RANGES = 150
+START_RANGES = 150
 
 
-def graph_config(data: PlazaData, mode: Mode, variant: str) -> FleetGraphConfig:
+def _parts(variant: str) -> tuple[DriftPrior, OdometryNoise, RangeModel]:
+    """The prior, DR noise and range model both estimators share for one range model."""
+    prior = DriftPrior(origin_sigma_m=ORIGIN_SIGMA_M, compass_bias_sigma_deg=ORIGIN_HEADING_SIGMA_DEG)
+    odometry = OdometryNoise(along_sigma_frac=ALONG_SIGMA_FRAC, cross_sigma_frac=CROSS_SIGMA_FRAC,
+                             heading_walk_deg_per_sqrt_h=HEADING_WALK_DEG_PER_SQRT_H)  # fmt: skip
+    ranges = RangeModel(sigma_m=RANGE_SIGMA_M[variant], bias=variant == "bias", bias_sigma_m=BIAS_SIGMA_M,
+                        scale=variant == "scale")  # fmt: skip
+    return prior, odometry, ranges
+
+
+def graph_config(data: PlazaData, mode: Mode, variant: str) -> GraphConfig:
     """The fleet graph's settings for one mode and range model (``plain``, ``bias``, ``scale``)."""
-    return FleetGraphConfig(
-        mode=mode, beacons=dict(data.beacons), update_every=UPDATE_EVERY, warmup_ranges=WARMUP_RANGES,
-        factorization="CHOLESKY", along_sigma_frac=ALONG_SIGMA_FRAC, cross_sigma_frac=CROSS_SIGMA_FRAC,
-        heading_walk_deg_per_sqrt_h=HEADING_WALK_DEG_PER_SQRT_H, origin_sigma_m=ORIGIN_SIGMA_M,
-        origin_heading_sigma_deg=ORIGIN_HEADING_SIGMA_DEG, robust=ROBUST, robust_k=ROBUST_K,
-        range_bias=variant == "bias", range_scale=variant == "scale", range_bias_sigma_m=BIAS_SIGMA_M,
-        range_sigma_m=RANGE_SIGMA_M[variant],
-    )  # fmt: skip
+    prior, odometry, ranges = _parts(variant)
+    solver = SolverConfig(mode=mode, update_every=UPDATE_EVERY, start_ranges=START_RANGES, factorization="CHOLESKY")
+    return GraphConfig(solver=solver, prior=prior, odometry=odometry, ranges=ranges,
+                       robust=RobustKernel(ROBUST, ROBUST_K), beacons=dict(data.beacons))  # fmt: skip
 
 
 def ekf_config(data: PlazaData, variant: str) -> BeaconEkfConfig:
     """The EKF's settings for one range model (the same DR and range noise as the graph's)."""
-    return BeaconEkfConfig(
-        beacons=dict(data.beacons), vehicle=data.vehicle, along_sigma_frac=ALONG_SIGMA_FRAC,
-        cross_sigma_frac=CROSS_SIGMA_FRAC, heading_walk_deg_per_sqrt_h=HEADING_WALK_DEG_PER_SQRT_H,
-        origin_sigma_m=ORIGIN_SIGMA_M, origin_heading_sigma_deg=ORIGIN_HEADING_SIGMA_DEG,
-        range_bias=variant == "bias", range_scale=variant == "scale", range_bias_sigma_m=BIAS_SIGMA_M,
-        range_sigma_m=RANGE_SIGMA_M[variant],
-    )  # fmt: skip
+    prior, odometry, ranges = _parts(variant)
+    return BeaconEkfConfig(beacons=dict(data.beacons), vehicle=data.vehicle, prior=prior, odometry=odometry,
+                           ranges=ranges)  # fmt: skip
 
 
 def run_dr(data: PlazaData) -> Trajectory:

@@ -46,13 +46,14 @@ from benchmarks.speed_parts import (
     percentiles_ms,
     range_latencies,
 )
-from coopnav.estimators.closed_form import ClosedFormEstimator
-from coopnav.estimators.ekf import EkfEstimator
-from coopnav.estimators.factor_graph import FactorGraphConfig, FactorGraphEstimator
-from coopnav.estimators.protocol import Estimator
+from coopnav.estimators import registry
+from coopnav.estimators.graph import GraphConfig, PairGraph
+from coopnav.estimators.parts import OdometryNoise, SolverConfig
+from coopnav.estimators.protocol import Estimator, Pair
 from coopnav.io.atomic import atomic_write_text
 from coopnav.io.tables import format_table
 
+PAIR = Pair(fv="fv", lv="lv")
 RESULT_JSON = "speed.json"
 RESULT_MD = "speed.md"
 BATCH_HOURS: tuple[float, ...] = (1.0, 6.0, 24.0, 72.0)
@@ -99,7 +100,7 @@ def fixed_lag_memory_child(hours: float, keep_history: bool) -> None:
     is the peak minus the RSS just before the estimator was made.
     """
     before = _rss_mb()
-    est = FactorGraphEstimator(FactorGraphConfig(mode="fixed-lag", keep_history=keep_history))
+    est = PairGraph(GraphConfig(solver=SolverConfig(mode="fixed-lag", keep_history=keep_history)))
     for msg in stream_messages(LogSpec(hours=hours), truth=False):
         est.add(msg)
     est.estimate()
@@ -146,11 +147,12 @@ def measure(
     load_start = os.getloadavg()
     batch = [_child(f"batch_child({h!r})") for h in batch_hours]
     log = generate(LogSpec(hours=latency_hours))
+    bounded = GraphConfig(solver=SolverConfig(mode="fixed-lag", keep_history=False))
     makers: dict[str, Callable[[], Estimator]] = {
-        "isam2": lambda: FactorGraphEstimator(FactorGraphConfig(mode="isam2")),
-        "fixed_lag": lambda: FactorGraphEstimator(FactorGraphConfig(mode="fixed-lag", keep_history=False)),
-        "ekf": EkfEstimator,
-        "closed_form": ClosedFormEstimator,
+        "isam2": lambda: registry.make_estimator("fg-isam2", PAIR),
+        "fixed_lag": lambda: registry.make_estimator("fg-fixed-lag", PAIR, bounded),
+        "ekf": lambda: registry.make_estimator("ekf", PAIR),
+        "closed_form": lambda: registry.make_estimator("closed-form", PAIR),
     }
     latency = {name: percentiles_ms(range_latencies(log, make())) for name, make in makers.items()}
     memory = {(h, keep): _child(f"fixed_lag_memory_child({h!r}, {keep!r})")
@@ -158,9 +160,9 @@ def measure(
     key = keyframing(keyframe_hours)
     # Why the RMSE grows with the mission: the same longest-but-one log with a 10x smaller heading walk.
     walk_hours = batch_hours[-2] if len(batch_hours) > 1 else batch_hours[-1]
-    walk = FactorGraphConfig().heading_walk_deg_per_sqrt_h / WALK_FACTOR
+    walk = OdometryNoise().heading_walk_deg_per_sqrt_h / WALK_FACTOR
     small_walk = batch_run(generate(LogSpec(hours=walk_hours)),
-                           FactorGraphConfig(mode="batch", heading_walk_deg_per_sqrt_h=walk))  # fmt: skip
+                           GraphConfig(odometry=OdometryNoise(heading_walk_deg_per_sqrt_h=walk)))  # fmt: skip
     poses = [b["poses"] for b in batch]
     walls = [b["wall_s"] for b in batch]
     lo, hi = memory_hours[0], memory_hours[-1]
@@ -172,7 +174,7 @@ def measure(
         "memory_flat": bounded_growth < FLAT_MEMORY_MB,
         "keep_history_default": {f"estimator_mb_{h:g}h": memory[(h, True)]["estimator_mb"] for h in memory_hours},
         "memory_hours": [lo, hi],
-        "lag_s": FactorGraphConfig().lag_s,
+        "lag_s": SolverConfig().lag_s,
         "config": "mode='fixed-lag', keep_history=False",
     }  # fmt: skip
     by_hours = {b["hours"]: b for b in batch}
@@ -275,7 +277,7 @@ def markdown(r: dict[str, Any]) -> str:
         "includes the log's records, held in memory as `coopnav smooth` holds them (72 h: ~536 000 messages).", "",
         "```", format_table(batch_rows).rstrip(), "```", "",
         "The RMSE grows with the mission: ranges between the two vehicles cannot see a common rotation of both "
-        f"tracks, and the graph's heading random walk ({FactorGraphConfig().heading_walk_deg_per_sqrt_h:g} "
+        f"tracks, and the graph's heading random walk ({OdometryNoise().heading_walk_deg_per_sqrt_h:g} "
         "deg/sqrt(h)) lets that rotation wander over the hours, while these logs' compass biases are constant. "
         f"With a {WALK_FACTOR:g}x smaller walk ({r['heading_walk_check']['heading_walk_deg_per_sqrt_h']:g} "
         f"deg/sqrt(h)) the {r['heading_walk_check']['hours']:g} h RMSE is {r['heading_walk_check']['rmse_m']:.2f} m "

@@ -6,16 +6,18 @@ processes), checks the targets and writes the results.
 
 from __future__ import annotations
 
-import math
 import time
+from collections.abc import Sequence
 from typing import Any
 
 import gtsam
 import numpy as np
 
 from benchmarks.speed_logs import LogSpec, SyntheticLog, generate
-from coopnav.estimators.factor_graph import FactorGraphConfig, FactorGraphEstimator
-from coopnav.estimators.graph_parts import odometry_noise, polish, pose_of, range_noise
+from coopnav.estimators.graph import FleetGraph, GraphConfig, PairGraph
+from coopnav.estimators.graph.factors import odometry_noise, pose_of, range_noise
+from coopnav.estimators.graph.solvers import BatchSolver, polish
+from coopnav.estimators.parts import SolverConfig
 from coopnav.estimators.protocol import Estimator
 from coopnav.estimators.track import DrPose, DrTrack
 from coopnav.frames import FloatArray
@@ -63,26 +65,26 @@ def percentiles_ms(samples_s: list[float]) -> dict[str, float]:
 # --- batch -----------------------------------------------------------------------------------------
 
 
-class _TimedBatch(FactorGraphEstimator):
-    """``fg-batch`` with a clock on the calls that run inside GTSAM (checkpoint solves, marginals)."""
+class _TimedBatch(BatchSolver):
+    """``fg-batch``'s solver with a clock on the calls that run inside GTSAM (checkpoint solves, marginals)."""
 
-    def __init__(self, config: FactorGraphConfig) -> None:
+    def __init__(self, config: SolverConfig) -> None:
         super().__init__(config)
         self.gtsam_s = 0.0
 
-    def _update_batch(self) -> None:
+    def add(self, factors: gtsam.NonlinearFactorGraph, values: gtsam.Values, ranges: int, **kw: Any) -> None:
         started = time.perf_counter()
-        super()._update_batch()
+        super().add(factors, values, ranges, **kw)
         self.gtsam_s += time.perf_counter() - started
 
-    def _joint_cov(self, keys: list[int], values: gtsam.Values) -> FloatArray:
+    def joint_covariance(self, keys: Sequence[int]) -> FloatArray:
         started = time.perf_counter()
-        out = super()._joint_cov(keys, values)
+        out = super().joint_covariance(keys)
         self.gtsam_s += time.perf_counter() - started
         return out
 
 
-def batch_run(log: SyntheticLog, config: FactorGraphConfig | None = None) -> dict[str, Any]:
+def batch_run(log: SyntheticLog, config: GraphConfig | None = None) -> dict[str, Any]:
     """Smooth one log with ``fg-batch``: build, solve, the correction with covariance at every range.
 
     Args:
@@ -95,18 +97,20 @@ def batch_run(log: SyntheticLog, config: FactorGraphConfig | None = None) -> dic
     """
     # The log in memory first, as `coopnav smooth` has it: the timing is the estimator's, not the generator's.
     records = list(log.stream(truth=False))
-    est = _TimedBatch(config or FactorGraphConfig(mode="batch"))
+    cfg = config or GraphConfig()
+    solver = _TimedBatch(cfg.solver)
+    est = PairGraph(cfg, solver)
     started = time.perf_counter()
     for msg in records:
         est.add(msg)
     built = time.perf_counter()
-    est.solution()
+    est.finalize()
     solved = time.perf_counter()
     offsets = np.array([est.estimate(float(t)).offset for t in log.range_times])
     done = time.perf_counter()
     wall = done - started
-    gtsam_s = est.gtsam_s + (solved - built)
-    poses = sum(len(c.keys) for c in est._chains.values())
+    gtsam_s = solver.gtsam_s + (solved - built)
+    poses = est.keyframes
     return {
         "poses": poses, "wall_s": wall, "build_s": built - started, "solve_s": solved - built,
         "covariance_s": done - solved, "gtsam_s": gtsam_s, "python_s": wall - gtsam_s,
@@ -138,51 +142,48 @@ def range_latencies(log: SyntheticLog, est: Estimator) -> list[float]:
 # --- keyframing -----------------------------------------------------------------------------------
 
 
-def full_rate_rmse(log: SyntheticLog, keyframed: FactorGraphEstimator) -> float:
+def full_rate_rmse(log: SyntheticLog, cfg: GraphConfig) -> float:
     """The RMSE of the correction from a graph with a node at every DR sample.
 
     Built here with the estimator's own noise models (origin priors, DR increments
     between consecutive samples, the same range factors) and solved from the
-    keyframed solution (nodes between keyframes composed from the keyframe
-    before with the DR increments), then polished to its minimum.
+    keyframed solution at every sample (the keyframed fleet graph's tracks:
+    each keyframe composed with the DR increments after it), then polished to
+    its minimum.
 
     Args:
         log: The mission.
-        keyframed: The solved ``fg-batch`` estimator on the same log (for its start).
+        cfg: The keyframed graph's settings.
 
     Returns:
         RMSE (m) at the range times.
     """
-    cfg = keyframed.config
-    prior = cfg.prior
-    sigmas = [prior.origin_sigma_m, prior.origin_sigma_m, math.radians(prior.compass_bias_sigma_deg)]
-    prior_noise = gtsam.noiseModel.Diagonal.Sigmas(np.array(sigmas))
-    solved = keyframed.solution()
+    keyframed = FleetGraph(cfg)
+    for msg in log.stream(truth=False):
+        keyframed.add(msg)
+    keyframed.finalize()
+    prior_noise = gtsam.noiseModel.Diagonal.Sigmas(np.array(cfg.prior.origin_sigmas()))
     graph, start = gtsam.NonlinearFactorGraph(), gtsam.Values()
     keys: dict[str, list[int]] = {}
     drs: dict[str, list[DrPose]] = {}
-    node_at = {float(t): i for i, t in enumerate(log.range_times.tolist())}
     for letter, v in (("l", log.lv), ("f", log.fv)):
         track = DrTrack(v.name)
         poses = [DrPose(float(t), float(ne[0]), float(ne[1]), float(h), float(s), v.depth_m)
                  for t, ne, h, s in zip(log.t, v.dr_ne, v.dr_heading, v.dr_speed, strict=True)]  # fmt: skip
         for p in poses:
             track.add(p)
-        chain = keyframed._chains["lv" if letter == "l" else "fv"]
         ks = [int(gtsam.symbol(letter, i)) for i in range(len(poses))]
         graph.add(gtsam.PriorFactorPose2(ks[0], pose_of(poses[0]), prior_noise))
-        guess = solved.atPose2(chain.keys[0])
-        start.insert(ks[0], guess)
+        smoothed = keyframed.trajectory(v.name, log.t)
+        for i, (n, e, h) in enumerate(zip(smoothed.north, smoothed.east, smoothed.heading, strict=True)):
+            start.insert(ks[i], gtsam.Pose2(float(n), float(e), float(h)))
         for i in range(1, len(poses)):
             between = pose_of(poses[i - 1]).between(pose_of(poses[i]))
-            graph.add(gtsam.BetweenFactorPose2(ks[i - 1], ks[i], between,
-                                               odometry_noise(cfg, track, poses[i - 1].t, poses[i].t)))  # fmt: skip
-            node = node_at.get(poses[i].t)
-            guess = solved.atPose2(chain.keys[node + 1]) if node is not None else guess.compose(between)
-            start.insert(ks[i], guess)
+            noise = odometry_noise(cfg.odometry, track, poses[i - 1].t, poses[i].t)
+            graph.add(gtsam.BetweenFactorPose2(ks[i - 1], ks[i], between, noise))
         keys[letter], drs[letter] = ks, poses
     sample = {float(t): i for i, t in enumerate(log.t.tolist())}
-    noise = range_noise(log.spec.range_sigma_m, cfg.robust, cfg.robust_k)
+    noise = range_noise(log.spec.range_sigma_m, cfg.robust)
     horizontal = horizontal_range(log.range_m, log.fv.depth_m - log.lv.depth_m).range_m
     for t, h in zip(log.range_times.tolist(), horizontal.tolist(), strict=True):
         i = sample[t]
@@ -209,12 +210,14 @@ def keyframing(hours: float = KEYFRAME_HOURS) -> dict[str, Any]:
         Both RMSEs, their ratio, node counts and the description.
     """
     log = generate(LogSpec(hours=hours))
-    est = FactorGraphEstimator(FactorGraphConfig(mode="batch"))
+    cfg = GraphConfig()
+    est = PairGraph(cfg)
     for msg in log.stream(truth=False):
         est.add(msg)
+    est.finalize()
     offsets = np.array([est.estimate(float(t)).offset for t in log.range_times])
     key_rmse = rmse(offsets - log.true_correction)
-    full = full_rate_rmse(log, est)
+    full = full_rate_rmse(log, cfg)
     return {
         "description": "nodes only at range times (every 15 s), not at every 1 Hz DR sample: the DR between "
                        "two ranges is one BetweenFactorPose2 whose noise grows with the distance travelled",

@@ -4,9 +4,9 @@ The state is the vehicle's ``(north, east, heading)``, optionally followed by a
 range bias per beacon and a common range scale error. The prediction is the DR
 increment in the body frame between the last state time and the next (a range
 time or a DR sample), with the same distance-growing noise as the factor
-graphs' odometry (:func:`~coopnav.estimators.graph_parts.odometry_noise`). Each
+graphs' odometry (:func:`~coopnav.estimators.graph.factors.odometry_noise`). Each
 range updates it through the shared range model
-(:func:`~coopnav.estimators.fleet_parts.range_residual`), after a chi-square
+(:func:`~coopnav.models.range.range_residual`), after a chi-square
 gate on its normalised innovation like :mod:`coopnav.estimators.ekf`'s. The
 filter is causal: a range waits until the DR covers its time, and is used at
 that time; its estimate is recorded at every DR sample.
@@ -14,6 +14,7 @@ that time; its estimate is recorded at every DR sample.
 
 from __future__ import annotations
 
+import bisect
 import logging
 import math
 from collections.abc import Mapping
@@ -25,12 +26,15 @@ from filterpy.kalman import ExtendedKalmanFilter
 from coopnav import validate
 from coopnav.errors import ConfigError, EstimatorError
 from coopnav.estimators.ekf import HxFunction, chi2_1_quantile
-from coopnav.estimators.fleet_parts import Trajectory, range_residual
-from coopnav.estimators.graph_parts import check_odometry_sigmas, odometry_noise, pose_of
+from coopnav.estimators.graph.factors import odometry_noise, pose_of
+from coopnav.estimators.parts import Gate, OdometryNoise, RangeModel
 from coopnav.estimators.track import DrPose, DrTrack
 from coopnav.frames import FloatArray, wrap_angle
-from coopnav.messages import Message, NavSample, RangeMeasurement
+from coopnav.messages import Message, NavSample, RangeMeasurement, RelativeEstimate
 from coopnav.models import horizontal_range
+from coopnav.models.drift import DriftPrior
+from coopnav.models.range import range_residual
+from coopnav.trajectory import Trajectory
 
 _LOG = logging.getLogger(__name__)
 _POSE_DIM = 3
@@ -44,34 +48,19 @@ class BeaconEkfConfig:
     Attributes:
         beacons: Name -> ``(north, east)`` or ``(north, east, depth)`` (m).
         vehicle: The vehicle to track (``None``: the first one whose DR arrives).
-        origin_sigma_m: One-sigma of the start position.
-        origin_heading_sigma_deg: One-sigma of the start heading (the compass bias).
-        along_sigma_frac: DR error along track per metre.
-        cross_sigma_frac: DR error across track per metre.
-        heading_walk_deg_per_sqrt_h: Random walk of the heading error.
-        range_sigma_m: Range sigma (``None``: each range's own).
-        range_bias: Estimate a range bias per beacon.
-        range_bias_sigma_m: Its zero-mean prior one-sigma.
-        range_scale: Estimate a range scale error common to all beacons.
-        range_scale_sigma: Its zero-mean prior one-sigma.
-        gate_probability: Chi-square(1) gate; ``1.0`` disables it.
-        gate_warmup: Ranges used ungated first (the prior is still wide).
+        prior: The start pose's prior (``origin_sigma_m``, ``compass_bias_sigma_deg``).
+        odometry: DR noise (as the graphs').
+        ranges: Range noise and the optional per-beacon bias and common scale states.
+        gate: The innovation gate (more ranges ungated than the pair EKF's: a fix from
+            ranges alone needs several beacons' ranges before the state is near).
     """
 
     beacons: Mapping[str, tuple[float, ...]] = field(default_factory=dict)
     vehicle: str | None = None
-    origin_sigma_m: float = 1.0
-    origin_heading_sigma_deg: float = 3.0
-    along_sigma_frac: float = 0.002
-    cross_sigma_frac: float = 0.001
-    heading_walk_deg_per_sqrt_h: float = 0.5
-    range_sigma_m: float | None = None
-    range_bias: bool = False
-    range_bias_sigma_m: float = 5.0
-    range_scale: bool = False
-    range_scale_sigma: float = 0.1
-    gate_probability: float = 0.999
-    gate_warmup: int = 10
+    prior: DriftPrior = field(default_factory=DriftPrior)
+    odometry: OdometryNoise = field(default_factory=OdometryNoise)
+    ranges: RangeModel = field(default_factory=RangeModel)
+    gate: Gate = field(default_factory=lambda: Gate(ungated_ranges=10))
 
     def __post_init__(self) -> None:
         if not self.beacons:
@@ -81,17 +70,6 @@ class BeaconEkfConfig:
                 raise ConfigError(f"beacons[{name!r}]={where!r}: give (north, east) or (north, east, depth)")
             for v in where:
                 validate.finite(f"beacons[{name!r}]", v, "m")
-        validate.positive("origin_sigma_m", self.origin_sigma_m, "m")
-        validate.in_range("origin_heading_sigma_deg", self.origin_heading_sigma_deg, 1e-6, 360.0, "deg")
-        check_odometry_sigmas(self)
-        if self.range_sigma_m is not None:
-            validate.positive("range_sigma_m", self.range_sigma_m, "m")
-        validate.positive("range_bias_sigma_m", self.range_bias_sigma_m, "m")
-        validate.in_range("range_scale_sigma", self.range_scale_sigma, 1e-9, 0.5)
-        validate.in_range("gate_probability", self.gate_probability, 0.0, 1.0)
-        if self.gate_probability <= 0.0:
-            raise ConfigError(f"gate_probability={self.gate_probability!r} must be > 0 (1.0 disables the gate)")
-        validate.int_at_least("gate_warmup", self.gate_warmup, 0)
 
 
 class BeaconEkf:
@@ -114,11 +92,12 @@ class BeaconEkf:
         """
         self.config = config
         self._names = sorted(config.beacons)
-        self._slot = {b: _POSE_DIM + i for i, b in enumerate(self._names)} if config.range_bias else {}
-        self._scale_slot = _POSE_DIM + len(self._slot) if config.range_scale else None
-        self._dim = _POSE_DIM + len(self._slot) + int(config.range_scale)
+        self._slot = {b: _POSE_DIM + i for i, b in enumerate(self._names)} if config.ranges.bias else {}
+        self._scale_slot = _POSE_DIM + len(self._slot) if config.ranges.scale else None
+        self._dim = _POSE_DIM + len(self._slot) + int(config.ranges.scale)
         self._ekf = ExtendedKalmanFilter(dim_x=self._dim, dim_z=1)
-        self._gate = chi2_1_quantile(config.gate_probability)
+        self._gate = chi2_1_quantile(config.gate.probability)
+        self.smoothed = False
         self.vehicle = config.vehicle
         self.track: DrTrack | None = None
         self._at: DrPose | None = None  # the DR pose at the state's time
@@ -140,27 +119,59 @@ class BeaconEkf:
     def _ignore(self, kind: str) -> None:
         self.ignored[kind] = self.ignored.get(kind, 0) + 1
 
-    def add(self, msg: Message) -> None:
+    @property
+    def ranges_used(self) -> int:
+        """Ranges used in an update (those the gate let through)."""
+        return self.accepted
+
+    def add(self, msg: Message) -> bool:
         """Take one message (the vehicle's DR and its ranges to beacons; others are counted).
 
         Args:
             msg: Any record.
+
+        Returns:
+            Whether it is used (a range waiting for DR counts).
         """
         if isinstance(msg, NavSample):
             if self.vehicle is None:
                 self.vehicle = msg.vehicle
             if msg.vehicle != self.vehicle:
                 self._ignore("NavSample (other vehicle)")
-                return
+                return False
             self._add_pose(DrPose.of(msg))
-        elif isinstance(msg, RangeMeasurement) and self._beacon_of(msg) is not None:
+            return True
+        if isinstance(msg, RangeMeasurement) and self._beacon_of(msg) is not None:
             if self.track is None or msg.t < self.track.origin.t:
                 self.early_ranges += 1
-                return
+                return False
             self._pending.append(msg)
             self._drain(self.track.last_t)
-        else:
-            self._ignore(type(msg).__name__)
+            return True
+        self._ignore(type(msg).__name__)
+        return False
+
+    def finalize(self) -> None:
+        """Nothing to do: a filter's estimate is final at each step."""
+
+    def estimate(self, t: float | None = None) -> RelativeEstimate:
+        """The correction to add to the vehicle's DR position at ``t`` (default: its newest DR time).
+
+        The filtered position recorded at the DR sample at or before ``t``, minus the
+        DR there; the covariance is the current position covariance.
+
+        Raises:
+            EstimatorError: If no DR has arrived.
+        """
+        if not self._history or self.track is None:
+            raise EstimatorError("no DR yet: the EKF starts at the vehicle's first DR sample")
+        times = [h[0] for h in self._history]
+        i = max(0, bisect.bisect_right(times, self._history[-1][0] if t is None else t) - 1)
+        when, north, east, _ = self._history[i]
+        dr = self.track.at(when)
+        p = self._ekf.P
+        cov = (float(p[0, 0]), float(p[0, 1]), float(p[1, 0]), float(p[1, 1]))
+        return RelativeEstimate(float(when if t is None else t), north - dr.north, east - dr.east, cov)
 
     def _beacon_of(self, rng: RangeMeasurement) -> str | None:
         for end, other in ((rng.src, rng.dst), (rng.dst, rng.src)):
@@ -184,8 +195,8 @@ class BeaconEkf:
         cfg = self.config
         self._ekf.x = np.zeros(self._dim)
         self._ekf.x[:_POSE_DIM] = (pose.north, pose.east, pose.heading)
-        sigmas = [cfg.origin_sigma_m, cfg.origin_sigma_m, math.radians(cfg.origin_heading_sigma_deg)]
-        sigmas += [cfg.range_bias_sigma_m] * len(self._slot) + [cfg.range_scale_sigma] * int(cfg.range_scale)
+        sigmas = [*cfg.prior.origin_sigmas()]
+        sigmas += [cfg.ranges.bias_sigma_m] * len(self._slot) + [cfg.ranges.scale_sigma] * int(cfg.ranges.scale)
         self._ekf.P = np.diag(np.square(sigmas))
         self._at = pose
 
@@ -211,7 +222,7 @@ class BeaconEkf:
         g = np.zeros((self._dim, _POSE_DIM))
         g[:2, :2] = [[c, -s], [s, c]]
         g[2, 2] = 1.0
-        sigmas = np.asarray(odometry_noise(self.config, self.track, self._at.t, t).sigmas())
+        sigmas = np.asarray(odometry_noise(self.config.odometry, self.track, self._at.t, t).sigmas())
         x = x.copy()
         x[0] += c * dx - s * dy
         x[1] += s * dx + c * dy
@@ -261,12 +272,12 @@ class BeaconEkf:
         where = self.config.beacons[beacon]
         dz = self.track.at(rng.t).depth - (where[2] if len(where) > _BEACON_DIMS[0] else 0.0)
         z = float(horizontal_range(rng.range_m, dz).range_m)
-        sigma = self.config.range_sigma_m if self.config.range_sigma_m is not None else rng.sigma_m
+        sigma = self.config.ranges.sigma(rng.sigma_m)
         hx, jacobian = self.measurement_model(beacon)
         h = jacobian(self._ekf.x)
         innovation = z - float(hx(self._ekf.x)[0])
         s = float((h @ self._ekf.P @ h.T)[0, 0]) + sigma**2
-        if self.accepted + self.rejected >= self.config.gate_warmup and innovation**2 / s > self._gate:
+        if self.accepted + self.rejected >= self.config.gate.ungated_ranges and innovation**2 / s > self._gate:
             self.rejected += 1
             return
         self._ekf.update(np.array([z]), jacobian, hx, R=sigma**2)
@@ -284,9 +295,9 @@ class BeaconEkf:
         return Trajectory(self.vehicle or "", h[:, 0], h[:, 1], h[:, 2], wrap_angle(h[:, 3]))
 
     def biases_m(self) -> dict[str, float]:
-        """The estimated range bias per beacon (empty without ``range_bias``)."""
+        """The estimated range bias per beacon (empty without ``ranges.bias``)."""
         return {b: float(self._ekf.x[i]) for b, i in self._slot.items()}
 
     def range_scale(self) -> float | None:
-        """The estimated range scale error (``None`` without ``range_scale``)."""
+        """The estimated range scale error (``None`` without ``ranges.scale``)."""
         return None if self._scale_slot is None else float(self._ekf.x[self._scale_slot])

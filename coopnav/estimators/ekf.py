@@ -21,7 +21,7 @@ The filter is causal: a range older than one already used is still used, at
 the current state, and counted in ``late_ranges``. Like any gated EKF it can
 lock out: ranges claimed far more precise than the linearisation error of a
 still-wrong state make it overconfident, and then every later range is
-rejected. After ``gate_lockout`` rejections in a row it gives the covariance
+rejected. After ``gate.lockout`` rejections in a row it gives the covariance
 back the prior's uncertainty and gates again (counted in ``reinflated``).
 """
 
@@ -40,6 +40,7 @@ from scipy.special import erfcinv
 from coopnav import validate
 from coopnav.errors import ConfigError
 from coopnav.estimators.inputs import RangeObs, RelativeInputs
+from coopnav.estimators.parts import Gate, RangeModel
 from coopnav.estimators.protocol import Pair
 from coopnav.estimators.track import DrTrack
 from coopnav.frames import FloatArray
@@ -84,42 +85,31 @@ class EkfConfig:
         model: ``"offset"`` (state ``c``) or ``"drift"`` (state ``theta``).
         prior: Prior DR error: ``origin_sigma_m`` for the offset model,
             ``theta_sigma`` for the drift model.
+        ranges: The range model (its ``sigma_m``; this filter has no bias or scale state).
+        gate: The innovation gate.
         offset_rate_percent_dt: Offset model: growth of the correction's one-sigma
             per axis, in percent of the DR distance both vehicles travel between
             updates (variance increment ``(rate / 100 * distance)^2``).
         drift_walk_per_sqrt_s: Drift model: random walk of each ``theta``
             component (variance increment ``walk^2 * dt``).
-        gate_probability: Chi-square(1) gate on the normalised innovation;
-            ``1.0`` disables the gate.
-        gate_warmup: Ranges processed ungated first (the prior is still wide).
-        gate_lockout: After this many rejections in a row the covariance is
-            re-inflated by the prior's: ten genuine outliers in a row at the
-            thesis's p = 0.4 happen once in 1e4, so the filter is the likelier culprit.
-        range_sigma_m: Range sigma (``None``: each range's own ``sigma_m``).
     """
 
     pair: Pair = field(default_factory=Pair)
     model: Model = "drift"
     prior: DriftPrior = field(default_factory=DriftPrior)
+    ranges: RangeModel = field(default_factory=RangeModel)
+    gate: Gate = field(default_factory=Gate)
     offset_rate_percent_dt: float = 3.0
     drift_walk_per_sqrt_s: float = 1e-6
-    gate_probability: float = 0.999
-    gate_warmup: int = 3
-    gate_lockout: int = 10
-    range_sigma_m: float | None = None
 
     def __post_init__(self) -> None:
         if self.model not in _STATE_DIM:
             raise ConfigError(f"model={self.model!r}: choose 'offset' or 'drift'")
+        if self.ranges.bias or self.ranges.scale:
+            raise ConfigError("ranges.bias/ranges.scale: the pair EKF has no range bias or scale state; "
+                              "use a factor graph (fg-*) for them")  # fmt: skip
         validate.non_negative("offset_rate_percent_dt", self.offset_rate_percent_dt, "%")
         validate.non_negative("drift_walk_per_sqrt_s", self.drift_walk_per_sqrt_s, "1/sqrt(s)")
-        validate.in_range("gate_probability", self.gate_probability, 0.0, 1.0)
-        if self.gate_probability <= 0.0:
-            raise ConfigError(f"gate_probability={self.gate_probability!r} must be > 0 (1.0 disables the gate)")
-        validate.int_at_least("gate_warmup", self.gate_warmup, 0)
-        validate.int_at_least("gate_lockout", self.gate_lockout, 1)
-        if self.range_sigma_m is not None:
-            validate.positive("range_sigma_m", self.range_sigma_m, "m")
 
 
 def _displacement(track: DrTrack, t: float) -> tuple[float, float]:
@@ -158,7 +148,7 @@ class EkfEstimator:
         self._ekf.x = np.zeros(n)
         self._ekf.P = self._prior_covariance()
         self._ekf.F = np.eye(n)
-        self._gate = chi2_1_quantile(self.config.gate_probability)
+        self._gate = chi2_1_quantile(self.config.gate.probability)
         self._t_last: float | None = None
         self.accepted = 0
         self.rejected = 0
@@ -282,13 +272,13 @@ class EkfEstimator:
                 self._ekf.predict()
             self._t_last = obs.t
         hx, jacobian = self.measurement_model(obs)
-        sigma = self.config.range_sigma_m if self.config.range_sigma_m is not None else rng.sigma_m
+        sigma = self.config.ranges.sigma(rng.sigma_m)
         x, p = self._ekf.x, self._ekf.P
         h = jacobian(x)
         innovation = obs.range_m - float(hx(x)[0])
         s = float((h @ p @ h.T)[0, 0]) + sigma**2
         nis = innovation * innovation / s
-        if self._consecutive_rejections >= self.config.gate_lockout:
+        if self._consecutive_rejections >= self.config.gate.lockout:
             # A filter that rejects every range has become overconfident in a wrong state:
             # give it back the prior's uncertainty and gate again (counted, warned).
             _LOG.warning("t=%.1f s: %d ranges rejected in a row; re-inflating the covariance",
@@ -299,7 +289,7 @@ class EkfEstimator:
             p = self._ekf.P
             s = float((h @ p @ h.T)[0, 0]) + sigma**2
             nis = innovation * innovation / s
-        if self.accepted + self.rejected >= self.config.gate_warmup and nis > self._gate:
+        if self.accepted + self.rejected >= self.config.gate.ungated_ranges and nis > self._gate:
             self._consecutive_rejections += 1
             self.rejected += 1
             self.rejected_ranges.append(rng)

@@ -19,7 +19,7 @@ from typing import Any
 from coopnav.errors import ConfigError
 from coopnav.estimators.closed_form import ClosedFormConfig, ClosedFormEstimator
 from coopnav.estimators.ekf import EkfConfig, EkfEstimator
-from coopnav.estimators.factor_graph import FactorGraphConfig, FactorGraphEstimator
+from coopnav.estimators.graph import GraphConfig, PairGraph
 from coopnav.estimators.protocol import Estimator, Pair
 
 
@@ -32,7 +32,7 @@ class EstimatorSpec:
         summary: One line for listings.
         config_type: Its config dataclass (must have a ``pair`` field).
         build: Makes a fresh estimator from a config.
-        fixed: Config fields the name itself sets (top-level field -> value).
+        fixed: Config fields the name itself sets (dotted path, e.g. ``"solver.mode"`` -> value).
         offline_only: Whether it only makes sense over a whole log (a batch solve per
             estimate): the onboard controller refuses it.
         drift_in_covariance: Whether its covariance grows with the distance travelled
@@ -52,7 +52,12 @@ class EstimatorSpec:
 
     def default_config(self, pair: Pair) -> Any:
         """Its config for a pair with every other field at its default."""
-        return self.config_type(pair=pair, **self.fixed)
+        return self._fix(self.config_type(pair=pair))
+
+    def _fix(self, config: Any) -> Any:
+        for path, value in self.fixed.items():
+            config = _replace_path(config, path.split("."), value)
+        return config
 
     def make(self, pair: Pair, config: Any = None) -> Estimator:
         """A fresh estimator for a pair (default settings unless a config is given).
@@ -74,7 +79,14 @@ class EstimatorSpec:
             raise ConfigError(
                 f"estimator {self.name!r} takes a {self.config_type.__name__}, got a {type(config).__name__}"
             )
-        return self.build(dataclasses.replace(config, pair=pair, **self.fixed))
+        return self.build(self._fix(dataclasses.replace(config, pair=pair)))
+
+
+def _replace_path(config: Any, path: list[str], value: Any) -> Any:
+    """``config`` with the field at a dotted path replaced (nested frozen dataclasses rebuilt)."""
+    head, rest = path[0], path[1:]
+    inner = value if not rest else _replace_path(getattr(config, head), rest, value)
+    return dataclasses.replace(config, **{head: inner})
 
 
 _SPECS: dict[str, EstimatorSpec] = {}
@@ -128,8 +140,8 @@ register(EstimatorSpec("closed-form", "the thesis's two-point triangulation over
 register(EstimatorSpec("ekf", "extended Kalman filter of the compass-bias and scale drift (filtered)",
                        EkfConfig, EkfEstimator))  # fmt: skip
 register(EstimatorSpec("fg-batch", "factor graph, batch Levenberg-Marquardt over the whole log (smoothed)",
-                       FactorGraphConfig, FactorGraphEstimator, {"mode": "batch"}, offline_only=True))  # fmt: skip
+                       GraphConfig, PairGraph, {"solver.mode": "batch"}, offline_only=True))  # fmt: skip
 register(EstimatorSpec("fg-isam2", "factor graph, incremental iSAM2 (filtered, onboard)",
-                       FactorGraphConfig, FactorGraphEstimator, {"mode": "isam2"}))  # fmt: skip
+                       GraphConfig, PairGraph, {"solver.mode": "isam2"}))  # fmt: skip
 register(EstimatorSpec("fg-fixed-lag", "factor graph, iSAM2 in a fixed-lag window (filtered, bounded memory)",
-                       FactorGraphConfig, FactorGraphEstimator, {"mode": "fixed-lag"}))  # fmt: skip
+                       GraphConfig, PairGraph, {"solver.mode": "fixed-lag"}))  # fmt: skip

@@ -97,7 +97,7 @@ class DriftPrior:
     Attributes:
         compass_bias_sigma_deg: One-sigma compass bias of each vehicle.
         scale_error_sigma: One-sigma speed scale error of each vehicle.
-        origin_sigma_m: One-sigma relative error at the DR origins.
+        origin_sigma_m: One-sigma of each vehicle's DR origin position (m) in the common frame.
     """
 
     compass_bias_sigma_deg: float = 3.0
@@ -105,9 +105,14 @@ class DriftPrior:
     origin_sigma_m: float = 1.0
 
     def __post_init__(self) -> None:
-        validate.in_range("compass_bias_sigma_deg", self.compass_bias_sigma_deg, 1e-6, 90.0, "deg")
+        validate.in_range("compass_bias_sigma_deg", self.compass_bias_sigma_deg, 1e-6, 180.0, "deg")
         validate.in_range("scale_error_sigma", self.scale_error_sigma, 1e-9, 0.5)
         validate.positive("origin_sigma_m", self.origin_sigma_m, "m")
+
+    def origin_sigmas(self) -> tuple[float, float, float]:
+        """``(north, east, heading)`` one-sigmas of each vehicle's DR origin (m, m, rad)."""
+        s = self.origin_sigma_m
+        return (s, s, math.radians(self.compass_bias_sigma_deg))
 
     @property
     def theta_sigma(self) -> tuple[float, float, float, float]:

@@ -83,3 +83,28 @@ def horizontal_range(slant_m: ArrayLike, dz: ArrayLike = 0.0) -> HorizontalRange
     h = np.sqrt(np.maximum(h2, 0.0))
     shortfall = np.maximum(dz_arr - r, 0.0)
     return HorizontalRange(range_m=np.asarray(h), shortfall_m=np.asarray(shortfall + 0.0 * h))
+
+
+def range_residual(
+    a: FloatArray, b: FloatArray, measured_m: float, bias_m: float = 0.0, scale: float = 0.0
+) -> tuple[float, FloatArray, FloatArray, float]:
+    """The range factor's error ``(1 + s) |a - b| + bias - z`` and its Jacobians.
+
+    Written on :func:`slant_range` (with the depth already projected out), so the
+    beacon EKF and the graph's custom factor share one model.
+
+    Args:
+        a: ``(north, east)`` of one end.
+        b: ``(north, east)`` of the other.
+        measured_m: Measured (horizontal) range ``z``.
+        bias_m: Range bias.
+        scale: Range scale error ``s``.
+
+    Returns:
+        ``(error, d_a, d_b, r)``: the error, its gradients with respect to ``a``
+        and ``b`` (shape ``(2,)``), and the geometric range (the gradient with
+        respect to ``s``; the one with respect to the bias is 1).
+    """
+    pred = slant_range(a, b)
+    r = float(pred.range_m)
+    return (1.0 + scale) * r + bias_m - measured_m, (1.0 + scale) * pred.d_a, (1.0 + scale) * pred.d_b, r

@@ -1,6 +1,6 @@
 """Offline smoothing of a whole fleet's log: every vehicle's DR and every range, in one factor graph.
 
-Any number of vehicles, ranges between any pairs (:class:`~coopnav.estimators.fleet_graph.FleetGraph`
+Any number of vehicles, ranges between any pairs (:class:`~coopnav.estimators.graph.FleetGraph`
 in batch mode: every range informs every time). Each vehicle's smoothed track is
 given at each of its DR samples and, where the log has ground truth, scored
 against it beside its raw DR.
@@ -15,37 +15,24 @@ transform of the whole fleet that best fits the truth
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from coopnav.errors import CoopnavError
-from coopnav.estimators.fleet_graph import FleetGraph, FleetGraphConfig, Trajectory
+from coopnav.estimators.graph import FleetGraph, GraphConfig
 from coopnav.estimators.track import DrTrack
 from coopnav.frames import FloatArray
 from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement
 from coopnav.pipeline.align import Se2, fit_se2
-
-#: Batch Levenberg-Marquardt starts from the incremental solution; iSAM2 updates every this many
-#: ranges build it: one update per range costs a relinearisation each, and the start only needs
-#: to follow the drift, which moves a few metres over a hundred ranges.
-UPDATE_EVERY = 100
+from coopnav.trajectory import Trajectory
 
 
-def fleet_config(**overrides: Any) -> FleetGraphConfig:
-    """The fleet graph's settings for smoothing a log (batch; override any field).
-
-    Args:
-        **overrides: :class:`FleetGraphConfig` fields.
-
-    Returns:
-        The settings.
-    """
-    return dataclasses.replace(FleetGraphConfig(mode="batch", update_every=UPDATE_EVERY), **overrides)
+def fleet_config() -> GraphConfig:
+    """The fleet graph's settings for smoothing a log: batch, every other part at its default."""
+    return GraphConfig()
 
 
 @dataclass(frozen=True, slots=True)
@@ -156,7 +143,7 @@ def score_fleet(
 
 
 def smooth_fleet(
-    records: Sequence[Message], config: FleetGraphConfig | None = None, vehicles: Collection[str] | None = None
+    records: Sequence[Message], config: GraphConfig | None = None, vehicles: Collection[str] | None = None
 ) -> FleetResult:
     """Smooth every vehicle of a log together (batch) and score them against its ground truth.
 

@@ -1,0 +1,300 @@
+"""The one pose-graph core: a chain of keyframes per vehicle, beacons, ranges and range unknowns.
+
+Each vehicle has ``Pose2`` nodes (``x = north, y = east, theta = heading``),
+keyed with GTSAM's multi-robot ``LabeledSymbol`` (``x``, the vehicle's label,
+the node's index): a node at its DR origin, with a loose prior (position, and
+heading, which carries a constant compass bias: it only turns the whole DR
+track about its origin), and one at the time of every range it takes part in
+(ranges at one time share it), and nowhere else, so the graph grows with the
+ranges, not with the DR rate. Consecutive nodes are tied by
+``BetweenFactorPose2`` from the DR increment in the body frame, with noise
+that grows with the distance (and, for heading, with time); a slowly varying
+compass bias becomes a small heading random walk. Beacons are ``Point2``
+variables pinned by a tight prior; link biases and the common range scale are
+``double`` variables with zero-mean priors.
+
+The views decide which messages make which factors:
+:class:`~coopnav.estimators.graph.pair.PairGraph` (two vehicles, a correction
+out) and :class:`~coopnav.estimators.graph.fleet.FleetGraph` (any number of
+vehicles and beacons, tracks out). Both use this core and its solvers
+(:mod:`coopnav.estimators.graph.solvers`), so each mode is the same algorithm
+in both.
+
+Gauge: ranges see neither a common translation nor a common rotation of the
+vehicles; the origin priors (or beacons) hold them.
+"""
+
+from __future__ import annotations
+
+import bisect
+import logging
+import string
+from dataclasses import dataclass, field
+from typing import Any
+
+import gtsam
+import numpy as np
+
+from coopnav.errors import EstimatorError
+from coopnav.estimators.graph.config import GraphConfig
+from coopnav.estimators.graph.factors import link_name, odometry_noise, pose_of, range_factor, range_noise
+from coopnav.estimators.graph.solvers import FixedLagSolver, Solver, make_solver
+from coopnav.estimators.track import DrPose, DrTrack
+
+_LOG = logging.getLogger(__name__)
+#: One ``LabeledSymbol`` label per vehicle.
+_LABELS = string.ascii_lowercase + string.ascii_uppercase
+SCALE = "range_scale"
+
+
+@dataclass(slots=True)
+class Chain:
+    """One vehicle's keyframes: keys, times and the DR poses they were made from.
+
+    ``made`` counts every node ever made; with bounded history the lists keep
+    the origin (index 0) and the recent nodes only (:meth:`forget_before`).
+    """
+
+    label: str
+    keys: list[int] = field(default_factory=list)
+    times: list[float] = field(default_factory=list)
+    dr: list[DrPose] = field(default_factory=list)
+    made: int = 0
+
+    def append(self, dr: DrPose) -> int:
+        """Make the next node from a DR pose; its key."""
+        key = int(gtsam.LabeledSymbol(ord("x"), ord(self.label), self.made).key())
+        self.made += 1
+        self.keys.append(key)
+        self.times.append(dr.t)
+        self.dr.append(dr)
+        return key
+
+    @property
+    def pruned(self) -> bool:
+        """Whether nodes between the origin and the oldest kept one were forgotten."""
+        return self.made > len(self.keys)
+
+    def index(self, t: float) -> int:
+        """The index of the newest node at or before ``t`` (the origin for earlier times)."""
+        return max(0, bisect.bisect_right(self.times, t) - 1)
+
+    def forget_before(self, t: float) -> None:
+        """Drop the nodes (but the origin) older than ``t``."""
+        n = bisect.bisect_left(self.times, t, lo=1)
+        if n > 1:
+            del self.keys[1:n], self.times[1:n], self.dr[1:n]
+
+
+class PoseGraph:
+    """The core (see the module docstring).
+
+    Attributes:
+        config: Its settings.
+        chains: Each vehicle's keyframes, in order of their first range.
+        ranges_used: Range factors added.
+    """
+
+    def __init__(self, config: GraphConfig, solver: Solver | None = None) -> None:
+        """Create an empty graph.
+
+        Args:
+            config: Settings.
+            solver: The solver (default: the mode's; a benchmark passes an instrumented one).
+        """
+        self.config = config
+        self.solver: Solver = solver if solver is not None else make_solver(config.solver)
+        self.chains: dict[str, Chain] = {}
+        self.ranges_used = 0
+        self._static: dict[str, int] = {}  # beacons, link biases, the scale: name -> key
+        self._record = gtsam.NonlinearFactorGraph()  # incremental modes: every factor, if kept
+        self._new_graph = gtsam.NonlinearFactorGraph()
+        self._new_values = gtsam.Values()
+        self._new_stamps: dict[int, float] = {}
+        self._gathered = 0
+
+    # --- construction -----------------------------------------------------------------------
+    def _insert(self, key: int, value: Any, t: float) -> None:
+        self._new_values.insert(key, value)
+        self._new_stamps[key] = t
+
+    def _add_factor(self, factor: Any) -> None:
+        self._new_graph.add(factor)
+        if self.config.solver.mode != "batch" and self.config.solver.keep_history:
+            self._record.add(factor)
+
+    def _current(self, key: int) -> Any:
+        """A pose's newest value: not yet handed to the solver, or the solver's."""
+        if self._new_values.exists(key):
+            return self._new_values.atPose2(key)
+        return self.solver.current(key)
+
+    def refusal(self, vehicle: str, track: DrTrack, t: float) -> str | None:
+        """Why a range at ``t`` cannot join the vehicle's chain (``None`` if it can).
+
+        ``"before DR origin"``: older than the vehicle's first DR sample.
+        ``"older than a node"``: a later range already made a node (keyframes are made in
+        time order: the DR between them is already an odometry factor).
+        """
+        if t < track.origin.t:
+            return "before DR origin"
+        chain = self.chains.get(vehicle)
+        if chain is not None and t < chain.times[-1]:
+            return "older than a node"
+        return None
+
+    def node(self, vehicle: str, track: DrTrack, t: float, extra_m: float = 0.0) -> int:
+        """The key of the vehicle's keyframe at ``t``, made with its odometry factor if new.
+
+        Args:
+            vehicle: The vehicle.
+            track: Its DR track.
+            t: The time (not older than its newest node: see :meth:`refusal`).
+            extra_m: Extra odometry position sigma (a track from status reports).
+
+        Returns:
+            The key.
+        """
+        chain = self.chains.get(vehicle)
+        if chain is None:
+            chain = self._new_chain(vehicle, track)
+        if t == chain.times[-1]:
+            return chain.keys[-1]
+        prev_dr, prev_key = chain.dr[-1], chain.keys[-1]
+        dr = track.at(t)
+        between = pose_of(prev_dr).between(pose_of(dr))
+        key = chain.append(dr)
+        # Start from the current estimate of the node before (not raw DR), so the
+        # linearisation point follows the solution as the drift grows.
+        self._insert(key, self._current(prev_key).compose(between), t)
+        noise = odometry_noise(self.config.odometry, track, prev_dr.t, t, extra_m)
+        self._add_factor(gtsam.BetweenFactorPose2(prev_key, key, between, noise))
+        return key
+
+    def _new_chain(self, vehicle: str, track: DrTrack) -> Chain:
+        if len(self.chains) == len(_LABELS):
+            raise EstimatorError(f"{vehicle!r}: the graph holds at most {len(_LABELS)} vehicles")
+        chain = self.chains[vehicle] = Chain(_LABELS[len(self.chains)])
+        origin = track.origin
+        key = chain.append(origin)
+        self._insert(key, pose_of(origin), origin.t)
+        noise = gtsam.noiseModel.Diagonal.Sigmas(np.array(self.config.prior.origin_sigmas()))
+        self._add_factor(gtsam.PriorFactorPose2(key, pose_of(origin), noise))
+        return chain
+
+    def static(self, name: str, t: float) -> int:
+        """The key of a beacon, a link's bias or the scale (made, with its prior, if new)."""
+        if name in self._static:
+            return self._static[name]
+        key = int(gtsam.symbol("s", len(self._static)))
+        self._static[name] = key
+        cfg = self.config
+        if name in cfg.beacons:
+            where = np.array(cfg.beacons[name][:2], dtype=np.float64)  # a Point2
+            self._insert(key, where, t)
+            noise = gtsam.noiseModel.Isotropic.Sigma(2, cfg.beacon_sigma_m)
+            self._add_factor(gtsam.PriorFactorPoint2(key, where, noise))
+        else:
+            sigma = cfg.ranges.scale_sigma if name == SCALE else cfg.ranges.bias_sigma_m
+            self._insert(key, 0.0, t)
+            self._add_factor(gtsam.PriorFactorDouble(key, 0.0, gtsam.noiseModel.Isotropic.Sigma(1, sigma)))
+        return key
+
+    def add_range(
+        self, ends: tuple[str, str], keys: tuple[int, int], t: float, horizontal_m: float, sigma_m: float
+    ) -> None:
+        """A range factor between a vehicle's node and another vehicle's node or a beacon.
+
+        Args:
+            ends: The two ends' names (the first a vehicle).
+            keys: Their keys (from :meth:`node`, or :meth:`static` for a beacon).
+            t: The range's time.
+            horizontal_m: The range projected to the horizontal.
+            sigma_m: The range's own one-sigma (the config's ``ranges.sigma_m`` wins).
+        """
+        cfg = self.config
+        noise = range_noise(cfg.ranges.sigma(sigma_m), cfg.robust)
+        bias = self.static(link_name(*ends), t) if cfg.ranges.bias else None
+        scale = self.static(SCALE, t) if cfg.ranges.scale else None
+        b_is_pose = ends[1] not in cfg.beacons
+        self._add_factor(range_factor(noise, keys[0], keys[1], b_is_pose, horizontal_m, bias, scale))
+        self.ranges_used += 1
+        self._gathered += 1
+
+    # --- solving ----------------------------------------------------------------------------
+    def flush(self, *, force: bool = False) -> None:
+        """Hand what was gathered to the solver (incremental: once ``update_every`` ranges are in).
+
+        Args:
+            force: Hand it over whatever was gathered (the start batch too).
+        """
+        solver_cfg = self.config.solver
+        if self._new_graph.size() == 0:
+            return
+        if not force and solver_cfg.mode != "batch":
+            first = self.ranges_used == self._gathered
+            wanted = solver_cfg.start_ranges if first and solver_cfg.start_ranges else solver_cfg.update_every
+            if self._gathered < wanted:
+                return
+        keep = [*self._static.values(), *(k for c in self.chains.values() for k in (c.keys[0], c.keys[-1]))]
+        self.solver.add(self._new_graph, self._new_values, self._gathered, stamps=self._new_stamps, keep=keep)
+        self._new_graph = gtsam.NonlinearFactorGraph()
+        self._new_values = gtsam.Values()
+        self._new_stamps = {}
+        self._gathered = 0
+
+    def solution(self) -> gtsam.Values:
+        """The current estimate of every variable in the solver (everything gathered handed over first)."""
+        self.flush(force=True)
+        return self.solver.solution()
+
+    def finalize(self) -> None:
+        """Bring the solution to its graph's minimum (the end of a log)."""
+        self.flush(force=True)
+        self.solver.finalize()
+
+    def factors(self) -> gtsam.NonlinearFactorGraph:
+        """Every factor added (the fixed-lag solver itself keeps only its window).
+
+        Raises:
+            EstimatorError: If the incremental graph keeps no record (``keep_history=False``).
+        """
+        self.flush(force=True)
+        if self.config.solver.mode == "batch":
+            return self.solver.factors()
+        if not self.config.solver.keep_history:
+            raise EstimatorError("factors(): this graph keeps no record of its factors (keep_history=False)")
+        return self._record
+
+    def pose(self, values: gtsam.Values, key: int) -> Any:
+        """A node's pose in a solution, or its last estimate if the window marginalised it."""
+        if values.exists(key):
+            return values.atPose2(key)
+        if isinstance(self.solver, FixedLagSolver) and key in self.solver.retired:
+            return self.solver.retired[key]
+        raise EstimatorError(f"node {gtsam.DefaultKeyFormatter(key)} has no estimate; ask after a range")
+
+    def static_values(self) -> dict[str, tuple[int, float | None]]:
+        """Each range unknown's key and value (``None`` if it left the window)."""
+        values = self.solution()
+        return {n: (k, values.atDouble(k) if values.exists(k) else None)
+                for n, k in self._static.items() if n not in self.config.beacons}  # fmt: skip
+
+    def forget(self, tracks: dict[str, DrTrack]) -> None:
+        """Bounded history: drop what no later factor or query can use.
+
+        DR samples older than each vehicle's newest node (the factors hold them);
+        in fixed-lag mode, DR samples before the window and nodes from before two
+        windows (those between one and two windows back stay, so asking for those
+        times still says "older than the window" rather than answering from the origin).
+        """
+        lag = self.config.solver.lag_s
+        newest = max((c.times[-1] for c in self.chains.values()), default=None)
+        if newest is None:
+            return
+        for vehicle, chain in self.chains.items():
+            cutoff = chain.times[-1]
+            if self.config.solver.mode == "fixed-lag":
+                cutoff = min(cutoff, newest - lag)
+                chain.forget_before(newest - 2.0 * lag)
+            tracks[vehicle].forget_before(cutoff)

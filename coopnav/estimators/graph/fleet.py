@@ -1,0 +1,329 @@
+"""Any number of vehicles, fixed beacons and the ranges between them: the core with every chain.
+
+Vehicles are known by name, never by role: every vehicle whose DR
+(:class:`~coopnav.messages.NavSample`, or its status reports while none of
+its DR is logged) arrives gets a track, and a chain once it takes part in a
+range. A range joins a vehicle's node to a beacon, or two vehicles' nodes at
+its time, projected to the horizontal with the known depth difference. With
+a bias or scale unknown the projection is applied to the measured range,
+which is exact only with no depth difference.
+
+As an :class:`~coopnav.estimators.protocol.Estimator` it gives the
+correction of ``config.pair`` (the LV's error minus the FV's); its own
+outputs are every vehicle's track (:meth:`FleetGraph.trajectory`) and the
+range unknowns (:meth:`FleetGraph.result`).
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import gtsam
+import numpy as np
+
+from coopnav.errors import EstimatorError
+from coopnav.estimators.graph.config import GraphConfig
+from coopnav.estimators.graph.core import SCALE, PoseGraph
+from coopnav.estimators.graph.relative import relative_estimate
+from coopnav.estimators.track import DrPose, DrTrack
+from coopnav.frames import FloatArray, wrap_angle
+from coopnav.messages import Message, NavSample, RangeMeasurement, RelativeEstimate, StatusReport
+from coopnav.models import horizontal_range
+from coopnav.trajectory import Trajectory
+
+
+@dataclass(frozen=True, slots=True)
+class FleetSolution:
+    """The fleet graph's estimate.
+
+    Attributes:
+        trajectories: Vehicle -> its track at its keyframes.
+        biases_m: Link (``"a~b"``, names sorted) -> estimated range bias (m; empty without ``ranges.bias``).
+        range_scale: The estimated common range scale error (``None`` without ``ranges.scale``).
+    """
+
+    trajectories: Mapping[str, Trajectory]
+    biases_m: Mapping[str, float]
+    range_scale: float | None
+
+
+class FleetGraph:
+    """The fleet factor graph (see the module docstring).
+
+    Attributes:
+        config: Its settings.
+        tracks: Each vehicle's DR track.
+        unused: Messages and ranges not used, by reason.
+    """
+
+    def __init__(self, config: GraphConfig | None = None) -> None:
+        """Create an empty graph.
+
+        Args:
+            config: Settings (defaults if not given).
+        """
+        self.config = config or GraphConfig()
+        self.smoothed = self.config.solver.mode == "batch"
+        self.tracks: dict[str, DrTrack] = {}
+        self.unused: Counter[str] = Counter()
+        self._from_reports: set[str] = set()
+        self._pending: list[RangeMeasurement] = []
+        self._core = PoseGraph(self.config)
+
+    # --- input ------------------------------------------------------------------------------
+    @property
+    def ranges_used(self) -> int:
+        """Ranges in the graph."""
+        return self._core.ranges_used
+
+    @property
+    def vehicles(self) -> tuple[str, ...]:
+        """Vehicles with DR, in order of arrival."""
+        return tuple(self.tracks)
+
+    @property
+    def keyframes(self) -> int:
+        """Pose nodes in the graph, every vehicle's."""
+        return sum(len(c.keys) for c in self._core.chains.values())
+
+    def has_keyframes(self, vehicle: str) -> bool:
+        """Whether the vehicle has a chain of nodes (it took part in a range)."""
+        return vehicle in self._core.chains
+
+    @property
+    def pending(self) -> int:
+        """Ranges waiting for DR to reach their time (or for a vehicle never seen)."""
+        return len(self._pending)
+
+    def add(self, msg: Message) -> bool:
+        """Take one message: DR samples, status reports (as DR where none is logged) and ranges.
+
+        Args:
+            msg: Any record of the stream.
+
+        Returns:
+            Whether it is used (a range waiting for DR counts); others are counted in ``unused``.
+        """
+        if isinstance(msg, NavSample):
+            return self.add_pose(msg.vehicle, DrPose.of(msg))
+        if isinstance(msg, StatusReport):
+            return self._add_report(msg)
+        if isinstance(msg, RangeMeasurement):
+            return self.add_range(msg)
+        self.unused[type(msg).__name__] += 1
+        return False
+
+    def _add_report(self, msg: StatusReport) -> bool:
+        """A status report is a vehicle's DR only while none of its own DR has arrived."""
+        if msg.vehicle in self.tracks and msg.vehicle not in self._from_reports:
+            self.unused["StatusReport (DR logged)"] += 1
+            return False
+        self._from_reports.add(msg.vehicle)
+        pose = DrPose(msg.t_sent, msg.north, msg.east, msg.course, msg.speed, msg.depth, msg.plan)
+        return self.add_pose(msg.vehicle, pose)
+
+    def add_pose(self, vehicle: str, pose: DrPose) -> bool:
+        """Add one DR pose of a vehicle.
+
+        Args:
+            vehicle: The vehicle.
+            pose: Its DR pose.
+
+        Returns:
+            True (the pose is used).
+
+        Raises:
+            EstimatorError: If the name is a beacon's.
+        """
+        if vehicle in self.config.beacons:
+            raise EstimatorError(f"{vehicle!r} is a fixed beacon and cannot have DR; rename one of them")
+        if vehicle in self._from_reports and pose.route == () and vehicle in self.tracks:
+            # Its own DR arrived after reports: the reports only approximated it.
+            self._from_reports.discard(vehicle)
+            self.tracks[vehicle] = DrTrack(vehicle)
+        self.tracks.setdefault(vehicle, DrTrack(vehicle)).add(pose)
+        if self._pending:
+            self._take_ready()
+        return True
+
+    def add_range(self, rng: RangeMeasurement) -> bool:
+        """Add a range; it joins the graph once every vehicle end's DR covers its time.
+
+        Args:
+            rng: A range between two vehicles or a vehicle and a beacon.
+
+        Returns:
+            Whether it is kept (used now or once DR covers it).
+        """
+        if rng.src in self.config.beacons and rng.dst in self.config.beacons:
+            self.unused["range beacon to beacon"] += 1
+            return False
+        self._pending.append(rng)
+        self._take_ready()
+        return True
+
+    def _state(self, rng: RangeMeasurement) -> str:
+        """``ready``, ``wait`` (a vehicle's DR has not reached it) or ``unknown`` (a vehicle without DR)."""
+        state = "ready"
+        for end in (rng.src, rng.dst):
+            if end in self.config.beacons:
+                continue
+            track = self.tracks.get(end)
+            if track is None:
+                state = "unknown"
+            elif track.last_t < rng.t:
+                return "wait"
+        return state
+
+    def _take_ready(self) -> None:
+        """Add the pending ranges whose ends are covered, in time order, stopping at one that waits."""
+        self._pending.sort(key=lambda r: r.t)
+        keep: list[RangeMeasurement] = []
+        added = False
+        for i, rng in enumerate(self._pending):
+            state = self._state(rng)
+            if state == "wait":
+                keep.extend(self._pending[i:])
+                break
+            if state == "unknown":
+                keep.append(rng)
+                continue
+            added |= self._add_range_factor(rng)
+        self._pending = keep
+        if added:
+            self._core.flush()
+            if not self.config.solver.keep_history:
+                self._core.forget(self.tracks)
+
+    def _add_range_factor(self, rng: RangeMeasurement) -> bool:
+        cfg, core = self.config, self._core
+        a, b = (rng.dst, rng.src) if rng.src in cfg.beacons else (rng.src, rng.dst)
+        ends = [a] if b in cfg.beacons else [a, b]
+        for v in ends:
+            reason = core.refusal(v, self.tracks[v], rng.t)
+            if reason is not None:
+                self.unused[f"range {reason}"] += 1
+                return False
+        extra = cfg.odometry.report_sigma_m
+        key_a = core.node(a, self.tracks[a], rng.t, extra if a in self._from_reports else 0.0)
+        depth_a = self.tracks[a].at(rng.t).depth
+        if b in cfg.beacons:
+            key_b, dz = core.static(b, rng.t), depth_a - cfg.beacon_depth(b)
+        else:
+            key_b = core.node(b, self.tracks[b], rng.t, extra if b in self._from_reports else 0.0)
+            dz = depth_a - self.tracks[b].at(rng.t).depth
+        z = float(horizontal_range(rng.range_m, dz).range_m)
+        core.add_range((a, b), (key_a, key_b), rng.t, z, rng.sigma_m)
+        return True
+
+    # --- solving ----------------------------------------------------------------------------
+    def flush(self) -> None:
+        """Hand everything gathered to the solver now (the start batch too, if not yet full)."""
+        self._core.flush(force=True)
+
+    def finalize(self) -> None:
+        """Bring the solution to its graph's minimum (the end of a log)."""
+        if self._core.chains:
+            self._core.finalize()
+
+    def solution(self) -> gtsam.Values:
+        """The current estimate of every variable in the solver."""
+        return self._core.solution()
+
+    def graph(self) -> gtsam.NonlinearFactorGraph:
+        """Every factor added so far (see :meth:`PoseGraph.factors`)."""
+        return self._core.factors()
+
+    # --- output -----------------------------------------------------------------------------
+    def _chain(self, vehicle: str) -> tuple[gtsam.Values, list[object]]:
+        values = self.solution()
+        chain = self._core.chains.get(vehicle)
+        if chain is None or values.size() == 0:
+            raise EstimatorError(f"{vehicle!r} has no keyframes yet; it needs DR and a range first")
+        return values, [self._core.pose(values, k) for k in chain.keys]
+
+    def trajectory(self, vehicle: str, times: Sequence[float] | FloatArray | None = None) -> Trajectory:
+        """A vehicle's smoothed track, at its keyframes or at any times.
+
+        Between keyframes (and after the last) the estimate is carried by the DR
+        increment from the keyframe before: ``pose_k (+) (dr_k (-) dr(t))``; before
+        the first range, that keyframe is the origin.
+
+        Args:
+            vehicle: The vehicle.
+            times: Times (s); default: its keyframe times.
+
+        Returns:
+            The track.
+
+        Raises:
+            EstimatorError: If the vehicle has no keyframes yet.
+        """
+        _, poses = self._chain(vehicle)
+        chain = self._core.chains[vehicle]
+        key = np.array([(p.x(), p.y(), p.theta()) for p in poses])  # type: ignore[attr-defined]
+        if times is None:
+            return Trajectory(vehicle, np.asarray(chain.times), key[:, 0], key[:, 1], wrap_angle(key[:, 2]))
+        t = np.asarray(times, dtype=np.float64)
+        idx = np.maximum(np.searchsorted(np.asarray(chain.times), t, side="right") - 1, 0)
+        track = self.tracks[vehicle]
+        at = np.array([(p.north, p.east, p.heading) for p in map(track.at, t.tolist())]).reshape(-1, 3)
+        key, key_dr = key[idx], np.array([(p.north, p.east, p.heading) for p in chain.dr])[idx]
+        # pose_k (+) (dr_k (-) dr(t)) for every time at once (a whole log's DR samples): the DR
+        # step turned into keyframe k's body frame, then out by its smoothed heading.
+        dn, de = at[:, 0] - key_dr[:, 0], at[:, 1] - key_dr[:, 1]
+        turn = key[:, 2] - key_dr[:, 2]
+        c, s = np.cos(turn), np.sin(turn)
+        north, east = key[:, 0] + c * dn - s * de, key[:, 1] + s * dn + c * de
+        return Trajectory(vehicle, t, north, east, wrap_angle(key[:, 2] + at[:, 2] - key_dr[:, 2]))
+
+    def result(self) -> FleetSolution:
+        """Every vehicle's track at its keyframes and the range unknowns."""
+        trajectories = {v: self.trajectory(v) for v in self._core.chains}
+        unknowns = self._core.static_values()
+        biases = {n: v for n, (_, v) in unknowns.items() if n != SCALE and v is not None}
+        return FleetSolution(trajectories, biases, unknowns[SCALE][1] if SCALE in unknowns else None)
+
+    def pose_covariance(self, vehicle: str, t: float) -> FloatArray:
+        """Marginal covariance of the vehicle's keyframe at or before ``t`` (on request: it costs).
+
+        Args:
+            vehicle: The vehicle.
+            t: Time (s).
+
+        Returns:
+            3x3, in GTSAM's ``Pose2`` tangent: body-frame position (m), heading (rad).
+        """
+        self._chain(vehicle)
+        chain = self._core.chains[vehicle]
+        return self._core.solver.joint_covariance([chain.keys[chain.index(t)]])
+
+    def unknown_sigmas(self) -> dict[str, float]:
+        """One-sigma of each range unknown: link biases (m) and ``"range_scale"``."""
+        unknowns = self._core.static_values()
+        cov = self._core.solver.joint_covariance
+        return {n: float(np.sqrt(cov([k])[0, 0])) for n, (k, _) in unknowns.items()}
+
+    def estimate(self, t: float | None = None) -> RelativeEstimate:
+        """The correction of ``config.pair`` at ``t``: the LV's track error minus the FV's.
+
+        As :func:`~coopnav.estimators.graph.relative.relative_estimate` gives it.
+
+        Args:
+            t: Time (default: the FV's newest keyframe).
+
+        Returns:
+            The estimate.
+
+        Raises:
+            EstimatorError: If either vehicle of the pair has no keyframes yet.
+        """
+        pair = self.config.pair
+        values = self.solution()
+        for vehicle in (pair.lv, pair.fv):
+            self._chain(vehicle)
+        when = self._core.chains[pair.fv].times[-1] if t is None else t
+        ends = ((pair.lv, self.tracks[pair.lv]), (pair.fv, self.tracks[pair.fv]))
+        return relative_estimate(self._core, values, ends, when)

@@ -1,0 +1,145 @@
+"""The two-vehicle relative estimator: a view of the pose-graph core with the pair's two chains.
+
+The LV's track is its full DR if any arrives, else its status reports
+(:class:`~coopnav.estimators.inputs.RelativeInputs`); a status-report track's
+odometry gets ``odometry.report_sigma_m`` of extra noise. Every range between
+the pair, once the FV's DR covers its time, makes a node on each chain and a
+``RangeFactorPose2`` between them.
+
+Its correction and covariance are :func:`~coopnav.estimators.graph.relative.relative_estimate`'s.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+
+from coopnav.errors import EstimatorError
+from coopnav.estimators.graph.config import GraphConfig
+from coopnav.estimators.graph.core import PoseGraph
+from coopnav.estimators.graph.relative import relative_estimate
+from coopnav.estimators.graph.solvers import Solver
+from coopnav.estimators.inputs import RangeObs, RelativeInputs, prior_estimate
+from coopnav.estimators.track import DrTrack
+from coopnav.messages import Message, RelativeEstimate
+
+
+class PairGraph:
+    """The factor-graph relative estimator of one pair (see the module docstring).
+
+    Attributes:
+        config: Its settings.
+        smoothed: Whether estimates are smoothed (batch mode).
+        unused: Ranges refused by the graph, by reason.
+    """
+
+    def __init__(self, config: GraphConfig | None = None, solver: Solver | None = None) -> None:
+        """Create an empty graph.
+
+        Args:
+            config: Settings (defaults if not given).
+            solver: The solver (default: the mode's; a benchmark passes an instrumented one).
+        """
+        self.config = config or GraphConfig()
+        self.smoothed = self.config.solver.mode == "batch"
+        self._inputs = RelativeInputs(self.config.pair)
+        self._core = PoseGraph(self.config, solver)
+        self.unused: Counter[str] = Counter()
+
+    @property
+    def ranges_used(self) -> int:
+        """Ranges in the graph."""
+        return self._core.ranges_used
+
+    @property
+    def keyframes(self) -> int:
+        """Pose nodes in the graph, both chains'."""
+        return sum(len(c.keys) for c in self._core.chains.values())
+
+    @property
+    def ignored(self) -> Counter[str]:
+        """Messages not about the pair, by kind."""
+        return self._inputs.ignored
+
+    def add(self, msg: Message) -> bool:
+        """Take one message; ranges join the graph once the FV's DR covers their time.
+
+        Args:
+            msg: Any record of the stream.
+
+        Returns:
+            Whether it is used.
+        """
+        used = self._inputs.add(msg)
+        if not self._inputs.pending:
+            return used  # the common case, a DR sample with no range waiting (a day's log holds ~170 000)
+        ready = self._inputs.take_ready()
+        for rng in ready:
+            self._add_range(self._inputs.observation(rng))
+        if ready:
+            self._core.flush()
+            if not self.config.solver.keep_history:
+                self._core.forget(self._tracks())
+        return used
+
+    def _tracks(self) -> dict[str, DrTrack]:
+        return {self.config.pair.lv: self._inputs.lv, self.config.pair.fv: self._inputs.fv}
+
+    def _add_range(self, obs: RangeObs) -> None:
+        pair, core = self.config.pair, self._core
+        tracks = self._tracks()
+        for name, track in tracks.items():
+            reason = core.refusal(name, track, obs.t)
+            if reason is not None:
+                self.unused[f"range {reason}"] += 1
+                return
+        report = self._inputs.lv_source == "report"
+        extra = self.config.odometry.report_sigma_m if report else 0.0
+        # The LV's chain first, as the pair's keys have always been made.
+        key_lv = core.node(pair.lv, tracks[pair.lv], obs.t, extra)
+        key_fv = core.node(pair.fv, tracks[pair.fv], obs.t)
+        core.add_range((pair.lv, pair.fv), (key_lv, key_fv), obs.t, obs.horizontal_m, obs.sigma_m)
+
+    def finalize(self) -> None:
+        """Bring the estimate to its graph's minimum (the end of a log)."""
+        if self._core.chains:
+            self._core.finalize()
+
+    def factors(self) -> object:
+        """Every factor added so far (see :meth:`PoseGraph.factors`)."""
+        return self._core.factors()
+
+    def estimate(self, t: float | None = None) -> RelativeEstimate:
+        """The correction at ``t`` (default: the newest node) with its covariance.
+
+        With no range yet, the correction is zero and its covariance what the
+        prior alone allows after the distance travelled: the graph says the
+        relative position is (nearly) unobservable.
+
+        Args:
+            t: Time (s).
+
+        Returns:
+            The estimate.
+
+        Raises:
+            EstimatorError: For a time older than the fixed-lag window.
+        """
+        pair, core = self.config.pair, self._core
+        chains = core.chains
+        if pair.fv not in chains:
+            return prior_estimate(self._inputs, self.config.prior, t)
+        values = core.solution()
+        fv_chain = chains[pair.fv]
+        i = fv_chain.index(fv_chain.times[-1] if t is None else t)
+        when = fv_chain.times[i] if t is None else t
+        keys = [chains[pair.lv].keys[i], fv_chain.keys[i]]
+        forgotten = i == 0 and fv_chain.pruned and when > fv_chain.times[0]
+        if forgotten or not all(values.exists(k) for k in keys):
+            kept = [k for k in fv_chain.keys if values.exists(k)]
+            oldest = fv_chain.times[fv_chain.keys.index(kept[1 if len(kept) > 1 else 0])]
+            raise EstimatorError(
+                f"t={when:.1f} s is older than the fixed-lag window (from t={oldest:.1f} s, lag "
+                f"{self.config.solver.lag_s:g} s); ask within the window or use mode='batch'"
+            )
+        tracks = self._tracks()
+        return relative_estimate(core, values, ((pair.lv, tracks[pair.lv]), (pair.fv, tracks[pair.fv])), when)

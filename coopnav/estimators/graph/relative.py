@@ -1,0 +1,61 @@
+"""The relative correction of two chains at any time, and its covariance: what the views report.
+
+The correction at ``t`` is ``e_LV(t) - e_FV(t)`` with each vehicle's error
+``e = estimated position - DR position``. At a keyframe it is the node's
+position minus the DR it was made from; after the keyframe at or before ``t``
+the DR increment is turned by the node's estimated heading error. The
+covariance maps the two nodes' joint marginal through that function's Jacobian.
+"""
+
+from __future__ import annotations
+
+import math
+
+import gtsam
+import numpy as np
+
+from coopnav.estimators.graph.core import PoseGraph
+from coopnav.estimators.track import DrTrack
+from coopnav.messages import RelativeEstimate
+
+
+def relative_estimate(
+    core: PoseGraph, values: gtsam.Values, ends: tuple[tuple[str, DrTrack], tuple[str, DrTrack]], when: float
+) -> RelativeEstimate:
+    """The correction of ``ends`` (LV first, FV second) at ``when``.
+
+    Args:
+        core: The graph.
+        values: Its solution.
+        ends: ``(name, DR track)`` of the LV and of the FV; both must have chains.
+        when: Time (s).
+
+    Returns:
+        The estimate.
+    """
+    keys: list[int] = []
+    # Scalar arithmetic, not 2x2 numpy products: a batch log asks this once per range (24 h: 5760 times).
+    jac_rows: tuple[list[float], list[float]] = ([], [])
+    c_north = c_east = 0.0
+    for (name, track), sign in zip(ends, (1.0, -1.0), strict=True):
+        chain = core.chains[name]
+        i = chain.index(when)
+        keys.append(chain.keys[i])
+        pose = core.pose(values, chain.keys[i])
+        node_dr, now_dr = chain.dr[i], track.at(when)
+        theta = pose.theta()
+        # The DR ahead of the node, turned by the node's heading error (zero at the node itself).
+        cd, sd = math.cos(theta - node_dr.heading), math.sin(theta - node_dr.heading)
+        a_north, a_east = now_dr.north - node_dr.north, now_dr.east - node_dr.east
+        r_north, r_east = cd * a_north - sd * a_east, sd * a_north + cd * a_east
+        c_north += sign * (pose.x() - node_dr.north + r_north - a_north)
+        c_east += sign * (pose.y() - node_dr.east + r_east - a_east)
+        # Position perturbations live in the pose's body frame; the heading one turns the carried increment.
+        ct, st = math.cos(theta), math.sin(theta)
+        jac_rows[0].extend((sign * ct, -sign * st, -sign * r_east))
+        jac_rows[1].extend((sign * st, sign * ct, sign * r_north))
+    jac = np.array(jac_rows)
+    cov = jac @ core.solver.joint_covariance(keys) @ jac.T
+    cov = (cov + cov.T) / 2.0
+    flat = (float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 0]), float(cov[1, 1]))
+    return RelativeEstimate(float(when), c_north, c_east, flat)

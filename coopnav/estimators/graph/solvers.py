@@ -1,0 +1,309 @@
+"""One solver per mode name, each exactly one algorithm.
+
+* :class:`BatchSolver` (``batch``): Levenberg-Marquardt over every factor. While
+  the graph is built it re-solves after each of the first ranges (which move
+  the solution far) and then whenever the ranges have doubled, so every new
+  node starts from its predecessor's latest solution and a large drift does
+  not send the final solve to a wrong minimum; the solves' total cost is at
+  most about twice the final one's (a geometric series). An iSAM2 update per
+  range instead cost 2.7 s of a 6 h log's 3.9 s (``coopnav bench speed``).
+* :class:`Isam2Solver` (``isam2``): one iSAM2 update per batch of ranges.
+* :class:`FixedLagSolver` (``fixed-lag``): iSAM2 in a window; older nodes are
+  marginalised, and the keys the graph names "kept" (origins, chain ends,
+  beacons, range unknowns) are re-stamped to stay in it.
+
+Every mode ends (:meth:`finalize`, or any solution the batch gives) with
+:func:`polish`: tight Levenberg-Marquardt, then Gauss-Newton steps.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import gtsam
+import numpy as np
+
+from coopnav.errors import EstimatorError
+from coopnav.estimators.parts import SolverConfig
+from coopnav.frames import FloatArray
+
+_LM_TOL = 1e-12
+_LM_MAX_ITERATIONS = 100
+#: Gauss-Newton polish: a few steps, as it converges quadratically from Levenberg-Marquardt's end.
+_GN_MAX_ITERATIONS = 5
+#: Relative cost growth still counted as rounding (the cost is a sum of ~1e4 terms near 1).
+_ROUNDING = 1e-9
+#: The first this many ranges (batch) or updates (incremental) move the solution far: the batch
+#: solves after each, iSAM2 relinearises once more after each.
+EARLY = 10
+#: Batch: after the early ranges, solve again whenever the ranges have grown by this factor.
+_BATCH_GROWTH = 2.0
+#: iSAM2 relinearises variables that moved more than this (m or rad): range factors are
+#: strongly nonlinear while the drift is being found, and robust weights refresh only then.
+RELINEARIZE_THRESHOLD = 0.01
+
+
+def tight_lm() -> Any:
+    """Levenberg-Marquardt run to the minimum, not GTSAM's default 1e-5 relative cost change."""
+    params = gtsam.LevenbergMarquardtParams()
+    params.setRelativeErrorTol(_LM_TOL)
+    params.setAbsoluteErrorTol(_LM_TOL)
+    params.setMaxIterations(_LM_MAX_ITERATIONS)
+    return params
+
+
+def polish(graph: gtsam.NonlinearFactorGraph, start: gtsam.Values) -> gtsam.Values:
+    """The graph's minimum from a nearby start: tight Levenberg-Marquardt, then Gauss-Newton steps.
+
+    Near the minimum these graphs are badly conditioned (a common rotation of
+    both tracks is held only by the loose heading priors), and Levenberg-Marquardt
+    stalls there with its damping at the upper bound wherever it happens to
+    arrive: from two starts, micrometres to a tenth of a millimetre apart.
+    Undamped Gauss-Newton steps (QR) from there reach the same minimum from
+    any nearby start (measured within 0.4 um); they are kept only if the cost
+    did not grow beyond rounding.
+
+    Args:
+        graph: The factors.
+        start: A start near the minimum.
+
+    Returns:
+        The minimum.
+    """
+    lm = gtsam.LevenbergMarquardtOptimizer(graph, start, tight_lm()).optimize()
+    params = gtsam.GaussNewtonParams()
+    params.setLinearSolverType("MULTIFRONTAL_QR")
+    params.setRelativeErrorTol(_LM_TOL)
+    params.setAbsoluteErrorTol(_LM_TOL)
+    params.setMaxIterations(_GN_MAX_ITERATIONS)
+    gn = gtsam.GaussNewtonOptimizer(graph, lm, params).optimize()
+    return gn if graph.error(gn) <= graph.error(lm) * (1.0 + _ROUNDING) else lm
+
+
+class BatchSolver:
+    """``batch``: checkpointed Levenberg-Marquardt while building, polished when asked (module docstring)."""
+
+    smoothed = True
+
+    def __init__(self, config: SolverConfig) -> None:
+        """Start empty.
+
+        Args:
+            config: The solver settings.
+        """
+        self.config = config
+        self.graph = gtsam.NonlinearFactorGraph()
+        self._guess = gtsam.Values()
+        self._ranges = 0
+        self._next_solve = 1
+        self._solution: gtsam.Values | None = None
+        self._marginals: Any = None
+
+    def add(self, factors: gtsam.NonlinearFactorGraph, values: gtsam.Values, ranges: int, **_: Any) -> None:
+        """Take new factors and the new variables' starting values, re-solving at the checkpoints.
+
+        Args:
+            factors: New factors.
+            values: Starting values of the new variables.
+            ranges: How many ranges the new factors hold.
+        """
+        self.graph.push_back(factors)
+        self._guess.insert(values)
+        self._solution = self._marginals = None
+        self._ranges += ranges
+        if self._ranges < self._next_solve:
+            return
+        # GTSAM's default tolerances: these solves only place the next nodes' guesses.
+        self._guess = gtsam.LevenbergMarquardtOptimizer(self.graph, self._guess).optimize()
+        n = self._ranges
+        self._next_solve = n + 1 if n < EARLY else math.ceil(n * _BATCH_GROWTH)
+
+    def current(self, key: int) -> Any:
+        """A node's newest value (the starting guess of the next node along its chain)."""
+        return self._guess.atPose2(key)
+
+    def solution(self) -> gtsam.Values:
+        """The minimum over every factor (cached while no factor is added)."""
+        if self._solution is None:
+            self._solution = polish(self.graph, self._guess) if self.graph.size() else gtsam.Values()
+            self._guess = self._solution
+        return self._solution
+
+    def finalize(self) -> None:
+        """Solve now (every solution of the batch is already the polished minimum)."""
+        self.solution()
+
+    def joint_covariance(self, keys: Sequence[int]) -> FloatArray:
+        """The joint marginal covariance of some variables at the minimum.
+
+        What ``gtsam.Marginals`` does, but eliminated in a METIS (nested dissection)
+        order: the graph is a long ladder, and COLAMD's deep Bayes tree made each
+        joint query walk most of it (24 h: 2.9 ms a query, 5x slower than this).
+        """
+        values = self.solution()
+        if self._marginals is None:
+            linear = self.graph.linearize(values)
+            self._marginals = linear.eliminateMultifrontal(gtsam.Ordering.OrderingType.METIS)
+        return np.asarray(self._marginals.jointMarginalCovariance(list(keys)).fullMatrix())
+
+    def factors(self) -> gtsam.NonlinearFactorGraph:
+        """Every factor."""
+        return self.graph
+
+
+class Isam2Solver:
+    """``isam2``: one iSAM2 update per batch of ranges, after an optional Levenberg-Marquardt start."""
+
+    smoothed = False
+
+    def __init__(self, config: SolverConfig) -> None:
+        """Create the solver.
+
+        Args:
+            config: The solver settings.
+        """
+        self.config = config
+        params = gtsam.ISAM2Params()
+        params.relinearizeSkip = 1
+        params.setRelinearizeThreshold(RELINEARIZE_THRESHOLD)
+        params.setFactorization(config.factorization)
+        self._isam = self._make(params)
+        self._updates = 0
+        self._solution: gtsam.Values | None = None
+
+    def _make(self, params: Any) -> Any:
+        return gtsam.ISAM2(params)
+
+    def _isam2(self) -> Any:
+        return self._isam
+
+    def add(self, factors: gtsam.NonlinearFactorGraph, values: gtsam.Values, ranges: int, **kw: Any) -> None:
+        """One incremental update (the first from a Levenberg-Marquardt solve if ``start_ranges``)."""
+        del ranges
+        if self._updates == 0 and self.config.start_ranges:
+            values = gtsam.LevenbergMarquardtOptimizer(factors, values, tight_lm()).optimize()
+        self._update(factors, values, **kw)
+        self._updates += 1
+        # While the first ranges still move the solution far, one more relinearising step
+        # lets iSAM2 follow toward the new minimum; later single updates suffice.
+        if self._updates <= EARLY:
+            self._iterate()
+        self._solution = None
+
+    def _update(self, factors: gtsam.NonlinearFactorGraph, values: gtsam.Values, **_: Any) -> None:
+        self._isam.update(factors, values)
+
+    def _iterate(self) -> None:
+        self._isam.update(gtsam.NonlinearFactorGraph(), gtsam.Values(), force_relinearize=True)
+
+    def current(self, key: int) -> Any:
+        """A node's current estimate."""
+        return self._isam.calculateEstimatePose2(key)
+
+    def solution(self) -> gtsam.Values:
+        """The current estimate (after :meth:`finalize`: the polished minimum of the solver's factors)."""
+        if self._solution is None:
+            self._solution = self._isam.calculateEstimate() if self._updates else gtsam.Values()
+        return self._solution
+
+    def finalize(self) -> None:
+        """Polish the incremental estimate to its graph's minimum (for the end of a log).
+
+        Onboard each update gets one incremental step, and iSAM2 relinearises only
+        variables that moved past its threshold, so a robust kernel's weights can
+        lag. :func:`polish` on the solver's own factors (for the fixed-lag smoother:
+        its window with the marginal factors) finds the minimum batch mode returns.
+        """
+        if self._updates:
+            self._solution = polish(self.factors(), self._isam.calculateEstimate())
+
+    def joint_covariance(self, keys: Sequence[int]) -> FloatArray:
+        """The joint marginal covariance of some variables, from the Bayes tree."""
+        return np.asarray(self._isam2().jointMarginalCovariance(gtsam.KeyVector(list(keys))).fullMatrix())
+
+    def factors(self) -> gtsam.NonlinearFactorGraph:
+        """The solver's own factors."""
+        factors: gtsam.NonlinearFactorGraph = self._isam.getFactorsUnsafe()
+        return factors
+
+
+class FixedLagSolver(Isam2Solver):
+    """``fixed-lag``: iSAM2 in a window of ``lag_s``; keeps the last estimate of what it marginalises."""
+
+    def __init__(self, config: SolverConfig) -> None:
+        """Create the solver.
+
+        Args:
+            config: The solver settings.
+        """
+        self._window: deque[tuple[float, int]] = deque()
+        self._stamp_of: dict[int, float] = {}
+        self._now = -math.inf
+        self.retired: dict[int, Any] = {}
+        super().__init__(config)
+
+    def _make(self, params: Any) -> Any:
+        return gtsam.IncrementalFixedLagSmoother(self.config.lag_s, params)
+
+    def _isam2(self) -> Any:
+        return self._isam.getISAM2()
+
+    def _update(
+        self, factors: gtsam.NonlinearFactorGraph, values: gtsam.Values, *,
+        stamps: dict[int, float] | None = None, keep: Iterable[int] = (), **_: Any,
+    ) -> None:  # fmt: skip
+        # "now" is the newest stamp ever, not this update's: a range between existing nodes brings none.
+        stamped = dict(stamps or {})
+        self._now = max(self._now, *stamped.values()) if stamped else self._now
+        stamped |= dict.fromkeys(keep, self._now)
+        for key, t in stamped.items():
+            self._stamp_of[key] = t
+            self._window.append((t, key))
+        self._retire(self._now - self.config.lag_s, values)
+        self._isam.update(factors, values, stamped)
+
+    def _retire(self, oldest: float, new: gtsam.Values) -> None:
+        """Keep the last estimate of every node the smoother is about to marginalise."""
+        leaving = []
+        while self._window and self._window[0][0] < oldest:
+            stamp, key = self._window.popleft()
+            # Only a key's newest stamp counts: kept keys are re-stamped every update.
+            if self._stamp_of.get(key) == stamp and not new.exists(key):
+                leaving.append(key)
+        if leaving and self._updates:
+            values = self._isam.calculateEstimate()
+            self.retired.update((k, values.atPose2(k)) for k in leaving if values.exists(k))
+
+    def _iterate(self) -> None:
+        self._isam.update()
+
+    def current(self, key: int) -> Any:
+        """A node's current estimate, or its last one if marginalised."""
+        if key in self.retired:
+            return self.retired[key]
+        return super().current(key)
+
+    def factors(self) -> gtsam.NonlinearFactorGraph:
+        """The window's factors with the marginal factors on its oldest variables."""
+        factors: gtsam.NonlinearFactorGraph = self._isam.getFactors()
+        return factors
+
+    def joint_covariance(self, keys: Sequence[int]) -> FloatArray:
+        """As :class:`Isam2Solver`'s, refused for a variable that left the window."""
+        solution = self.solution()
+        gone = [k for k in keys if not solution.exists(k)]
+        if gone:
+            raise EstimatorError(f"{gtsam.DefaultKeyFormatter(gone[0])} left the fixed-lag window; use mode='batch'")
+        return super().joint_covariance(keys)
+
+
+Solver = BatchSolver | Isam2Solver | FixedLagSolver
+
+
+def make_solver(config: SolverConfig) -> Solver:
+    """The solver of a mode."""
+    kinds: dict[str, type[Solver]] = {"batch": BatchSolver, "isam2": Isam2Solver, "fixed-lag": FixedLagSolver}
+    return kinds[config.mode](config)

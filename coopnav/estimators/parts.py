@@ -1,0 +1,173 @@
+"""The parts every estimator config is built from, with one name per quantity everywhere.
+
+* :class:`~coopnav.models.drift.DriftPrior` (``prior``): what is known of each
+  vehicle's DR error before any range: its origin, compass bias and scale.
+* :class:`OdometryNoise` (``odometry``): the white DR error that grows with distance and time.
+* :class:`RangeModel` (``ranges``): the range's noise and optional bias and scale unknowns.
+* :class:`RobustKernel` (``robust``): the graphs' M-estimator on ranges.
+* :class:`Gate` (``gate``): the filters' innovation gate.
+* :class:`SolverConfig` (``solver``): which algorithm solves a graph.
+
+Each part validates itself on construction and raises a
+:class:`~coopnav.errors.ConfigError` naming the bad value and the fix. A TOML
+``[estimator]`` table nests them the same way (``[estimator.odometry]``, ...).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from coopnav import validate
+from coopnav.errors import ConfigError
+
+Mode = Literal["batch", "isam2", "fixed-lag"]
+Kernel = Literal["none", "huber", "cauchy", "tukey"]
+Factorization = Literal["QR", "CHOLESKY"]
+MODES: tuple[Mode, ...] = ("batch", "isam2", "fixed-lag")
+KERNELS: tuple[Kernel, ...] = ("none", "huber", "cauchy", "tukey")
+
+
+def _choice(name: str, value: object, allowed: tuple[str, ...]) -> None:
+    if value not in allowed:
+        raise ConfigError(f"{name}={value!r}: choose one of {', '.join(map(repr, allowed))}")
+
+
+@dataclass(frozen=True, slots=True)
+class OdometryNoise:
+    """White DR error between two keyframes or filter steps.
+
+    Attributes:
+        along_sigma_frac: Error along track per metre travelled.
+        cross_sigma_frac: Error across track per metre travelled.
+        heading_walk_deg_per_sqrt_h: Random walk of the heading (compass or gyro) bias.
+        report_sigma_m: Extra one-sigma (m, along and across track) on each increment of a
+            track known only from status reports: between reports it is predicted along the
+            reported plan, which misses the vehicle's turns and its settling onto each new
+            track line. About the LV's turn radius (1.5 m/s at 12 deg/s: 7 m) over two, as
+            one sigma.
+    """
+
+    along_sigma_frac: float = 0.002
+    cross_sigma_frac: float = 0.001
+    heading_walk_deg_per_sqrt_h: float = 0.5
+    report_sigma_m: float = 1.0
+
+    def __post_init__(self) -> None:
+        validate.positive("along_sigma_frac", self.along_sigma_frac)
+        validate.positive("cross_sigma_frac", self.cross_sigma_frac)
+        validate.non_negative("heading_walk_deg_per_sqrt_h", self.heading_walk_deg_per_sqrt_h, "deg/sqrt(h)")
+        validate.non_negative("report_sigma_m", self.report_sigma_m, "m")
+
+
+@dataclass(frozen=True, slots=True)
+class RangeModel:
+    """What a range measures: the true range, with noise and optional systematic errors.
+
+    Attributes:
+        sigma_m: One-sigma range noise (``None``: each range's own ``sigma_m``).
+        bias: Estimate an additive bias per link (a transponder delay).
+        bias_sigma_m: Zero-mean prior one-sigma of each link's bias.
+        scale: Estimate one scale error ``s`` common to every link (measured ``(1 + s)``
+            times the true range: a sound-speed or radio time-base error).
+        scale_sigma: Zero-mean prior one-sigma of ``s``.
+    """
+
+    sigma_m: float | None = None
+    bias: bool = False
+    bias_sigma_m: float = 5.0
+    scale: bool = False
+    scale_sigma: float = 0.1
+
+    def __post_init__(self) -> None:
+        if self.sigma_m is not None:
+            validate.positive("sigma_m", self.sigma_m, "m")
+        validate.positive("bias_sigma_m", self.bias_sigma_m, "m")
+        validate.in_range("scale_sigma", self.scale_sigma, 1e-9, 0.5)
+
+    def sigma(self, measured_sigma_m: float) -> float:
+        """The sigma to use for a range that reports its own."""
+        return self.sigma_m if self.sigma_m is not None else measured_sigma_m
+
+
+@dataclass(frozen=True, slots=True)
+class RobustKernel:
+    """The M-estimator on a graph's range factors.
+
+    Attributes:
+        kind: ``"none"``, ``"huber"``, ``"cauchy"`` or ``"tukey"``. Cauchy by benchmark
+            (``coopnav bench kernels``): it kept the clean RMSE and had the lowest RMSE
+            with p = 0.4 spurious ranges; Tukey's hard rejection fell into wrong minima.
+        k: Its width in range sigmas (Cauchy's 95 %-efficiency width).
+    """
+
+    kind: Kernel = "cauchy"
+    k: float = 2.3849
+
+    def __post_init__(self) -> None:
+        _choice("kind", self.kind, KERNELS)
+        validate.positive("k", self.k)
+
+
+@dataclass(frozen=True, slots=True)
+class Gate:
+    """A filter's chi-square(1) gate on each range's normalised innovation.
+
+    Attributes:
+        probability: Gate probability; ``1.0`` disables it.
+        ungated_ranges: Ranges taken ungated first, while the prior is still wide.
+        lockout: After this many rejections in a row the covariance is re-inflated by the
+            prior's: ten genuine outliers in a row at the thesis's p = 0.4 happen once in
+            1e4, so the filter is the likelier culprit.
+    """
+
+    probability: float = 0.999
+    ungated_ranges: int = 3
+    lockout: int = 10
+
+    def __post_init__(self) -> None:
+        validate.in_range("probability", self.probability, 0.0, 1.0)
+        if self.probability <= 0.0:
+            raise ConfigError(f"probability={self.probability!r} must be > 0 (1.0 disables the gate)")
+        validate.int_at_least("ungated_ranges", self.ungated_ranges, 0)
+        validate.int_at_least("lockout", self.lockout, 1)
+
+
+@dataclass(frozen=True, slots=True)
+class SolverConfig:
+    """Which algorithm solves a factor graph, each mode exactly one.
+
+    Attributes:
+        mode: ``"batch"``: Levenberg-Marquardt over every factor, re-solved at
+            checkpoints while the graph is built (so new nodes start near the
+            solution) and polished at the end; smoothed. ``"isam2"``: one iSAM2 update
+            per range batch; filtered. ``"fixed-lag"``: iSAM2 in a window of ``lag_s``,
+            older nodes marginalised; filtered.
+        lag_s: The fixed-lag window (s).
+        keep_history: Keep every DR sample, node and factor. ``False`` bounds memory on a
+            long mission: DR samples folded into odometry factors are dropped (nothing
+            between old keyframes can then be asked), in fixed-lag mode so are the nodes
+            and ranges from before two windows, and the incremental modes keep no record
+            of their factors beside the solver's own.
+        factorization: iSAM2's: ``"QR"`` (robust to the ill-conditioning of hours of nearly
+            rigid odometry without absolute anchors) or ``"CHOLESKY"`` (faster; fine when
+            beacons anchor the graph).
+        start_ranges: Incremental modes: the first this many ranges are solved with
+            Levenberg-Marquardt before iSAM2 takes over (range-only starts are strongly
+            nonlinear; GTSAM's Plaza example uses 150). 0: iSAM2 from the first range.
+        update_every: Incremental modes: ranges gathered per solver update.
+    """
+
+    mode: Mode = "batch"
+    lag_s: float = 600.0
+    keep_history: bool = True
+    factorization: Factorization = "QR"
+    start_ranges: int = 0
+    update_every: int = 1
+
+    def __post_init__(self) -> None:
+        _choice("mode", self.mode, MODES)
+        validate.positive("lag_s", self.lag_s, "s")
+        _choice("factorization", self.factorization, ("QR", "CHOLESKY"))
+        validate.int_at_least("start_ranges", self.start_ranges, 0)
+        validate.int_at_least("update_every", self.update_every, 1)
