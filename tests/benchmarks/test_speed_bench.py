@@ -12,8 +12,9 @@ import pytest
 
 from benchmarks import speed_bench, speed_parts
 from benchmarks.speed_logs import LogSpec, generate, iter_chunks, stream_messages
-from coopnav.errors import ConfigError, EstimatorError
-from coopnav.estimators.factor_graph import FactorGraphConfig, FactorGraphEstimator
+from coopnav.errors import EstimatorError
+from coopnav.estimators.graph import GraphConfig, PairGraph
+from coopnav.estimators.parts import SolverConfig
 from coopnav.messages import GroundTruth, NavSample, RangeMeasurement
 
 #: Six minutes: 24 ranges at one every 15 s.
@@ -126,8 +127,8 @@ def test_run_writes_json_and_markdown(
 # --- the estimator's bounded history (what the fixed-lag memory measurement relies on) -------------
 
 
-def _fixed_lag(keep_history: bool, hours: float) -> FactorGraphEstimator:
-    est = FactorGraphEstimator(FactorGraphConfig(mode="fixed-lag", lag_s=300.0, keep_history=keep_history))
+def _fixed_lag(keep_history: bool, hours: float) -> PairGraph:
+    est = PairGraph(GraphConfig(solver=SolverConfig(mode="fixed-lag", lag_s=300.0, keep_history=keep_history)))
     for msg in stream_messages(LogSpec(hours=hours), truth=False):
         est.add(msg)
     return est
@@ -140,17 +141,23 @@ def test_bounded_history_changes_no_estimate_and_keeps_only_the_window() -> None
         a, b = kept.estimate(t), bounded.estimate(t)
         assert a.offset == pytest.approx(b.offset, abs=1e-9)
         assert a.covariance == pytest.approx(b.covariance, rel=1e-9)
-    # 300 s at 1 Hz, plus the sample before the window; the origin is still known.
-    assert len(bounded.inputs.fv) <= 302 < len(kept.inputs.fv)
-    assert bounded.inputs.fv.origin == kept.inputs.fv.origin
-    assert len(bounded._chains["fv"].keys) <= 1 + 2 * 300 // 15 + 1
-    assert len(bounded.inputs.processed) <= 2 * 300 // 15 + 1
+    # 300 s at 1 Hz per vehicle, plus the sample before the window.
+    assert bounded.dr_samples <= 2 * 302 < kept.dr_samples
+    # Both chains: the origin and the nodes of two windows (a range every 15 s).
+    assert bounded.keyframes <= 2 * (1 + 2 * 300 // 15 + 1) < kept.keyframes
     with pytest.raises(EstimatorError, match="older than the fixed-lag window"):
         bounded.estimate(600.0)
     with pytest.raises(EstimatorError, match="keep_history=False"):
-        bounded.graph()
+        bounded.factors()
 
 
-def test_batch_mode_needs_its_history() -> None:
-    with pytest.raises(ConfigError, match="keep_history=False with mode='batch'"):
-        FactorGraphConfig(mode="batch", keep_history=False)
+def test_bounded_batch_keeps_only_the_dr_since_the_newest_node() -> None:
+    cfg = GraphConfig(solver=SolverConfig(keep_history=False))
+    bounded, kept = PairGraph(cfg), PairGraph()
+    for msg in stream_messages(LogSpec(hours=0.25), truth=False):
+        bounded.add(msg)
+        kept.add(msg)
+    a, b = kept.estimate(), bounded.estimate()
+    assert a.offset == pytest.approx(b.offset, abs=1e-9)
+    # A range every 15 s at 1 Hz DR: each track keeps at most the samples since its newest node.
+    assert bounded.dr_samples <= 2 * 16 < kept.dr_samples

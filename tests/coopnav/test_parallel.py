@@ -21,6 +21,7 @@ from benchmarks import estimators_bench
 from benchmarks.options import BenchOptions
 from coopnav.cli.main import EXIT_ERROR, EXIT_USAGE, main
 from coopnav.errors import ConfigError
+from coopnav.estimators import registry
 from coopnav.parallel import EXECUTORS, SERIAL, Executor, ParallelConfig, map_seeds
 from sim.study.config import StudyConfig
 from sim.study.sweeps import SWEEPS, run_sweep
@@ -144,7 +145,7 @@ def test_estimator_seeds_are_the_same_on_every_executor(executor: Executor, seri
     jobs = [(False, 0, SHORT_S), (True, 1, SHORT_S)]
     runs = map_seeds(estimators_bench.sim_seed, jobs, executor, workers=2)
     assert [without_wall_times(r) for r in runs] == serial_seeds
-    assert set(serial_seeds[0][0]) == set(estimators_bench.ESTIMATORS)
+    assert set(serial_seeds[0][0]) == set(registry.names())
 
 
 def test_estimator_measure_takes_the_executor(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -161,8 +161,7 @@ class FleetGraph:
             self.unused["range beacon to beacon"] += 1
             return False
         self._pending.append(rng)
-        self._take_ready()
-        return True
+        return rng not in self._take_ready()
 
     def _state(self, rng: RangeMeasurement) -> str:
         """``ready``, ``wait`` (a vehicle's DR has not reached it) or ``unknown`` (a vehicle without DR)."""
@@ -177,10 +176,15 @@ class FleetGraph:
                 return "wait"
         return state
 
-    def _take_ready(self) -> None:
-        """Add the pending ranges whose ends are covered, in time order, stopping at one that waits."""
+    def _take_ready(self) -> list[RangeMeasurement]:
+        """Add the pending ranges whose ends are covered, in time order, stopping at one that waits.
+
+        Returns:
+            The ranges the graph refused (counted in ``unused``).
+        """
         self._pending.sort(key=lambda r: r.t)
         keep: list[RangeMeasurement] = []
+        refused: list[RangeMeasurement] = []
         added = False
         for i, rng in enumerate(self._pending):
             state = self._state(rng)
@@ -190,12 +194,16 @@ class FleetGraph:
             if state == "unknown":
                 keep.append(rng)
                 continue
-            added |= self._add_range_factor(rng)
+            if self._add_range_factor(rng):
+                added = True
+            else:
+                refused.append(rng)
         self._pending = keep
         if added:
             self._core.flush()
             if not self.config.solver.keep_history:
                 self._core.forget(self.tracks)
+        return refused
 
     def _add_range_factor(self, rng: RangeMeasurement) -> bool:
         cfg, core = self.config, self._core

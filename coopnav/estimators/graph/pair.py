@@ -56,6 +56,11 @@ class PairGraph:
         return sum(len(c.keys) for c in self._core.chains.values())
 
     @property
+    def dr_samples(self) -> int:
+        """DR samples held, both tracks' (what bounded history keeps small)."""
+        return len(self._inputs.lv) + len(self._inputs.fv)
+
+    @property
     def ignored(self) -> Counter[str]:
         """Messages not about the pair, by kind."""
         return self._inputs.ignored
@@ -74,7 +79,8 @@ class PairGraph:
             return used  # the common case, a DR sample with no range waiting (a day's log holds ~170 000)
         ready = self._inputs.take_ready()
         for rng in ready:
-            self._add_range(self._inputs.observation(rng))
+            if not self._add_range(self._inputs.observation(rng)) and rng is msg:
+                used = False  # refused at once: not used after all
         if ready:
             self._core.flush()
             if not self.config.solver.keep_history:
@@ -84,20 +90,21 @@ class PairGraph:
     def _tracks(self) -> dict[str, DrTrack]:
         return {self.config.pair.lv: self._inputs.lv, self.config.pair.fv: self._inputs.fv}
 
-    def _add_range(self, obs: RangeObs) -> None:
+    def _add_range(self, obs: RangeObs) -> bool:
         pair, core = self.config.pair, self._core
         tracks = self._tracks()
         for name, track in tracks.items():
             reason = core.refusal(name, track, obs.t)
             if reason is not None:
                 self.unused[f"range {reason}"] += 1
-                return
+                return False
         report = self._inputs.lv_source == "report"
         extra = self.config.odometry.report_sigma_m if report else 0.0
         # The LV's chain first, as the pair's keys have always been made.
         key_lv = core.node(pair.lv, tracks[pair.lv], obs.t, extra)
         key_fv = core.node(pair.fv, tracks[pair.fv], obs.t)
         core.add_range((pair.lv, pair.fv), (key_lv, key_fv), obs.t, obs.horizontal_m, obs.sigma_m)
+        return True
 
     def finalize(self) -> None:
         """Bring the estimate to its graph's minimum (the end of a log)."""

@@ -14,8 +14,10 @@ import pytest
 
 from coopnav.errors import ConfigError, EstimatorError
 from coopnav.estimators.beacon_ekf import BeaconEkf, BeaconEkfConfig
+from coopnav.estimators.parts import RangeModel
 from coopnav.frames import FloatArray, rotate
 from coopnav.messages import Message, NavSample, RangeMeasurement
+from coopnav.models.drift import DriftPrior
 
 BEACONS = {"a": (0.0, 0.0), "b": (100.0, 0.0), "c": (50.0, 90.0)}
 CENTRE, RADIUS, PERIOD_S = (50.0, 40.0), 30.0, 300.0
@@ -54,7 +56,7 @@ def scenario(
 
 
 def run(msgs: list[Message], **kwargs: object) -> BeaconEkf:
-    cfg = BeaconEkfConfig(beacons=BEACONS, origin_sigma_m=5.0, origin_heading_sigma_deg=10.0, **kwargs)  # type: ignore[arg-type]
+    cfg = BeaconEkfConfig(beacons=BEACONS, prior=DriftPrior(origin_sigma_m=5.0, compass_bias_sigma_deg=10.0), **kwargs)  # type: ignore[arg-type]
     ekf = BeaconEkf(cfg)
     for m in msgs:
         ekf.add(m)
@@ -80,12 +82,12 @@ def test_converges_from_a_wrong_start() -> None:
 def test_range_bias_and_scale_recovered() -> None:
     biases = {"a": 1.0, "b": 2.0, "c": -0.5}
     msgs, pos = scenario(bias=biases)
-    ekf = run(msgs, range_bias=True)
+    ekf = run(msgs, ranges=RangeModel(bias=True))
     for name, b in ekf.biases_m().items():
         assert b == pytest.approx(biases[name], abs=0.25)
     assert float(np.sqrt(np.mean(final_error(ekf, pos)[-200:] ** 2))) < 0.4
     msgs, pos = scenario(scale=0.05)
-    ekf = run(msgs, range_scale=True)
+    ekf = run(msgs, ranges=RangeModel(scale=True))
     assert ekf.range_scale() == pytest.approx(0.05, abs=0.005)
     assert ekf.biases_m() == {}
 
@@ -98,7 +100,7 @@ def test_gate_rejects_an_outlier() -> None:
 
 
 def test_jacobian_matches_numerical() -> None:
-    ekf = run(scenario()[0][:50], range_bias=True, range_scale=True)
+    ekf = run(scenario()[0][:50], ranges=RangeModel(bias=True, scale=True))
     x = ekf.state + np.array([1.0, -2.0, 0.1, 0.3, -0.2, 0.1, 0.02])
     for beacon in BEACONS:
         hx, jacobian = ekf.measurement_model(beacon)
@@ -127,9 +129,6 @@ def test_other_messages_counted_and_early_ranges_dropped() -> None:
     [
         ({"beacons": {}}, "beacons={}: give at least one"),
         ({"beacons": {"a": (1.0,)}}, r"beacons\['a'\]=\(1.0,\): give"),
-        ({"gate_probability": 0.0}, "gate_probability=0.0 must be > 0"),
-        ({"along_sigma_frac": -1.0}, "along_sigma_frac=-1.0 must be > 0"),
-        ({"gate_warmup": -1}, "gate_warmup=-1 must be an integer >= 0"),
     ],
 )
 def test_config_errors(kwargs: dict[str, object], match: str) -> None:

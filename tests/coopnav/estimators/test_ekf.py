@@ -19,6 +19,7 @@ import pytest
 
 from coopnav.errors import ConfigError
 from coopnav.estimators.ekf import EkfConfig, EkfEstimator, chi2_1_quantile
+from coopnav.estimators.parts import Gate, RangeModel
 from coopnav.estimators.protocol import Pair
 from coopnav.frames import FloatArray, rotate
 from coopnav.messages import Message, NavSample, RangeMeasurement, StatusReport
@@ -206,7 +207,7 @@ def test_gate_rejects_gross_ranges() -> None:
     noisy = Scenario(noise_m=1.0, seed=3)
     _, _, clean_err = run(noisy)
     gated, mission, gated_err = run(replace(noisy, gross_fraction=0.2))
-    ungated, _, ungated_err = run(replace(noisy, gross_fraction=0.2), EkfConfig(prior=WIDE, gate_probability=1.0))
+    ungated, _, ungated_err = run(replace(noisy, gross_fraction=0.2), EkfConfig(prior=WIDE, gate=Gate(probability=1.0)))
     rejected = {r.t for r in gated.rejected_ranges}
     _LOG.info("clean %.3f gated %.3f ungated %.3f m; rejected %d of %d gross",
               clean_err, gated_err, ungated_err, len(rejected), len(mission.gross_times))  # fmt: skip
@@ -326,7 +327,7 @@ def test_other_vehicles_are_ignored() -> None:
 
 
 def test_range_sigma_override_is_used() -> None:
-    loose, _, _ = run(Scenario(duration_s=300), EkfConfig(prior=WIDE, range_sigma_m=20.0))
+    loose, _, _ = run(Scenario(duration_s=300), EkfConfig(prior=WIDE, ranges=RangeModel(sigma_m=20.0)))
     tight, _, _ = run(Scenario(duration_s=300))
     assert np.trace(loose.estimate().cov) > np.trace(tight.estimate().cov)
 
@@ -341,12 +342,7 @@ def test_range_sigma_override_is_used() -> None:
         ({"offset_rate_percent_dt": -1.0}, "offset_rate_percent_dt"),
         ({"offset_rate_percent_dt": math.nan}, "offset_rate_percent_dt"),
         ({"drift_walk_per_sqrt_s": -1e-6}, "drift_walk_per_sqrt_s"),
-        ({"gate_probability": 0.0}, "gate_probability"),
-        ({"gate_probability": 1.5}, "gate_probability"),
-        ({"gate_warmup": -1}, "gate_warmup"),
-        ({"gate_warmup": 2.5}, "gate_warmup"),
-        ({"range_sigma_m": 0.0}, "range_sigma_m"),
-        ({"range_sigma_m": math.inf}, "range_sigma_m"),
+        ({"ranges": RangeModel(bias=True)}, "no range bias or scale state"),
     ],
 )
 def test_config_validation_names_the_field(kwargs: dict[str, object], field: str) -> None:
@@ -369,6 +365,6 @@ def test_a_locked_out_gate_reinflates_and_recovers() -> None:
     assert ekf.reinflated >= 1
     assert ekf.accepted > 5 * ekf.rejected
     assert err < 0.5, err
-    stuck, _, never = run(sc, EkfConfig(prior=WIDE, gate_lockout=10**6))
+    stuck, _, never = run(sc, EkfConfig(prior=WIDE, gate=Gate(lockout=10**6)))
     assert stuck.rejected > 150
     assert never > 10.0, never

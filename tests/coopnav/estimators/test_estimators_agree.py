@@ -20,7 +20,8 @@ import pytest
 
 from coopnav.estimators.closed_form import ClosedFormConfig, ClosedFormEstimator
 from coopnav.estimators.ekf import EkfConfig, EkfEstimator
-from coopnav.estimators.factor_graph import FactorGraphConfig, FactorGraphEstimator, Mode
+from coopnav.estimators.graph import FleetGraph, GraphConfig, PairGraph
+from coopnav.estimators.parts import Gate, Mode, SolverConfig
 from coopnav.estimators.protocol import Estimator
 from coopnav.frames import FloatArray, rotate
 from coopnav.messages import Message, NavSample, RangeMeasurement
@@ -96,10 +97,10 @@ FG_PRIOR = DriftPrior(origin_sigma_m=10.0)
 
 
 def _fg(mode: Mode, prior: DriftPrior) -> Callable[[], Estimator]:
-    return lambda: FactorGraphEstimator(FactorGraphConfig(mode=mode, prior=prior))
+    return lambda: PairGraph(GraphConfig(solver=SolverConfig(mode=mode), prior=prior))
 
 
-EKF_CONFIG = EkfConfig(model="offset", offset_rate_percent_dt=1e-6, gate_probability=1.0,
+EKF_CONFIG = EkfConfig(model="offset", offset_rate_percent_dt=1e-6, gate=Gate(probability=1.0),
                        prior=DriftPrior(origin_sigma_m=10.0))  # fmt: skip
 
 ESTIMATORS: dict[str, Callable[[], Estimator]] = {
@@ -138,22 +139,23 @@ def test_every_estimator_finds_the_constant_correction(name: str, stream: list[M
 @pytest.mark.parametrize("mode", ["batch", "isam2", "fixed-lag"])
 def test_factor_graph_default_compass_prior_turns_the_whole_solution(mode: Mode, stream: list[Message]) -> None:
     """With a 3 deg compass prior the FG's error is the unobservable common rotation, nothing else."""
-    est = FactorGraphEstimator(FactorGraphConfig(mode=mode, prior=FG_PRIOR))
+    # The fleet view of the same graph shows each vehicle's smoothed track.
+    est = FleetGraph(GraphConfig(solver=SolverConfig(mode=mode), prior=FG_PRIOR))
     for msg in stream:
         est.add(msg)
+    est.finalize()
     out = est.estimate()
-    values = est.solution()
     turns = []
     for name in ("lv", "fv"):
-        chain = est._chains[name]
-        turns.append(values.atPose2(chain.keys[-1]).theta() - chain.dr[-1].heading)
+        track = est.trajectory(name)
+        turns.append(float(track.heading[-1]) - est.tracks[name].at(float(track.t[-1])).heading)
     # Both tracks turned by the same angle (measured 3.431 mrad, equal to 1e-8 rad)...
     assert abs(turns[0] - turns[1]) < 1e-6, turns
     assert 1e-3 < turns[0] < 5e-3, turns
     raw = float(np.linalg.norm(out.offset - TRUE_C))
     assert 0.2 < raw < 0.6, raw  # measured 0.371 m
     # ...and undoing that turn about the FV (c = estimated LV - FV relative position + d) leaves nothing.
-    fv, lv = est.inputs.fv.at(out.t), est.inputs.lv.at(out.t)
+    fv, lv = est.tracks["fv"].at(out.t), est.tracks["lv"].at(out.t)
     d = np.array([fv.north - lv.north, fv.east - lv.east])
     untangled = rotate(out.offset - d, -turns[0]) + d
     assert float(np.linalg.norm(untangled - TRUE_C)) < 1e-3  # measured 4 um

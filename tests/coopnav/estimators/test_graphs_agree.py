@@ -26,8 +26,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from coopnav.estimators.factor_graph import FactorGraphConfig, FactorGraphEstimator, Mode
-from coopnav.estimators.fleet_graph import FleetGraph, FleetGraphConfig
+from coopnav.estimators.graph import FleetGraph, GraphConfig, PairGraph
+from coopnav.estimators.parts import Mode, SolverConfig
 from coopnav.estimators.protocol import Pair
 from coopnav.estimators.track import DrPose, DrTrack
 from coopnav.frames import FloatArray, rotate
@@ -75,16 +75,16 @@ def dr_at(records: Sequence[Message], vehicle: str, times: list[float]) -> Float
 
 def compare(records: Sequence[Message], mode: Mode) -> tuple[float, float]:
     """Largest correction difference between the two graphs and the tolerance it must meet (m)."""
-    pair = FactorGraphEstimator(FactorGraphConfig(pair=PAIR, mode=mode))
-    fleet = FleetGraph(FleetGraphConfig(mode=mode))
+    config = GraphConfig(pair=PAIR, solver=SolverConfig(mode=mode))
+    pair, fleet = PairGraph(config), FleetGraph(config)
     for r in records:
         pair.add(r)
         fleet.add(r)
     pair.finalize()
     fleet.finalize()
-    times = [r.t for r in pair.inputs.processed]
+    times = sorted({r.t for r in records if isinstance(r, RangeMeasurement)})
     if mode == "fixed-lag":  # only the window is still in the solver
-        times = [t for t in times if t >= times[-1] - FactorGraphConfig().lag_s / 2]
+        times = [t for t in times if t >= times[-1] - SolverConfig().lag_s / 2]
     estimates = [pair.estimate(t) for t in times]
     c_pair = np.array([(e.offset_north, e.offset_east) for e in estimates])
     c_fleet = (fleet.trajectory("lv", times).positions - dr_at(records, "lv", times)) - (

@@ -8,7 +8,8 @@ import pytest
 
 from coopnav.errors import ConfigError
 from coopnav.estimators import registry
-from coopnav.estimators.graph_parts import FactorGraphConfig, Mode
+from coopnav.estimators.graph import GraphConfig
+from coopnav.estimators.parts import Mode, SolverConfig
 from coopnav.estimators.protocol import Estimator, Pair
 from coopnav.estimators.registry import make_estimator
 from coopnav.messages import NavSample, RangeMeasurement
@@ -26,17 +27,17 @@ def test_every_name_builds_its_default_config(name: str) -> None:
     spec = registry.spec(name)
     config = spec.default_config(PAIR)
     assert config.pair == PAIR
-    assert config == spec.config_type(pair=PAIR, **spec.fixed)
+    assert all(getattr(config.solver, path.split(".")[1]) == v for path, v in spec.fixed.items())
     if name in FG_MODES:
-        assert config == FactorGraphConfig(pair=PAIR, mode=FG_MODES[name])
+        assert config == GraphConfig(pair=PAIR, solver=SolverConfig(mode=FG_MODES[name]))
     assert spec.make(PAIR).smoothed is (name == "fg-batch")
 
 
 def test_a_config_keeps_its_settings_but_the_name_fixes_its_own() -> None:
-    est = make_estimator("fg-isam2", PAIR, FactorGraphConfig(mode="batch", lag_s=30.0))
+    est = make_estimator("fg-isam2", PAIR, GraphConfig(solver=SolverConfig(mode="batch", lag_s=30.0)))
     assert est.smoothed is False  # the name says isam2
-    with pytest.raises(ConfigError, match=r"^estimator 'ekf' takes a EkfConfig, got a FactorGraphConfig$"):
-        make_estimator("ekf", PAIR, FactorGraphConfig())
+    with pytest.raises(ConfigError, match=r"^estimator 'ekf' takes a EkfConfig, got a GraphConfig$"):
+        make_estimator("ekf", PAIR, GraphConfig())
 
 
 @pytest.mark.parametrize("name", registry.names())

@@ -159,8 +159,8 @@ def report(t: float, north: float, east: float, course: float = 0.0, speed: floa
 
 def test_status_reports_make_the_lv_track_without_nav() -> None:
     inputs = RelativeInputs(Pair())
-    assert inputs.add(report(0.0, 0.0, 0.0, course=math.pi / 2)) is False
-    assert inputs.add(report(30.0, 1.0, 45.0, course=math.pi / 2)) is False
+    assert inputs.add(report(0.0, 0.0, 0.0, course=math.pi / 2)) is True
+    assert inputs.add(report(30.0, 1.0, 45.0, course=math.pi / 2)) is True
     assert inputs.lv_source == "report"
     assert [(p.t, p.north, p.east, p.heading, p.speed, p.depth) for p in inputs.lv.poses] == [
         (0.0, 0.0, 0.0, math.pi / 2, 1.5, 8.0),

@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from coopnav.frames import FloatArray
 from coopnav.models import horizontal_range, slant_range
+from coopnav.models.range import range_residual
 
 SETTINGS = settings(max_examples=200, deadline=None, derandomize=True, database=None)
 
@@ -146,3 +147,18 @@ def test_horizontal_range_inverts_slant_range(a: tuple[float, float], b: tuple[f
     assert float(h.range_m) ** 2 == pytest.approx(horiz**2, abs=1e-9 * (1.0 + dz * dz))
     # Zero up to underflow: squares of |dz| < 1e-154 flush to zero.
     assert float(h.shortfall_m) == pytest.approx(0.0, abs=1e-12)
+
+
+# --- range_residual ---------------------------------------------------------------
+
+
+def test_range_residual_gradients() -> None:
+    a, b = np.array([3.0, 4.0]), np.array([-1.0, 1.0])
+    err, d_a, d_b, r = range_residual(a, b, 4.0, bias_m=0.5, scale=0.1)
+    assert r == pytest.approx(5.0)
+    assert err == pytest.approx(1.1 * 5.0 + 0.5 - 4.0)
+    for i in range(2):
+        da = np.zeros(2)
+        da[i] = 1e-7
+        assert d_a[i] == pytest.approx((range_residual(a + da, b, 4.0, 0.5, 0.1)[0] - err) / 1e-7, abs=1e-5)
+        assert d_b[i] == pytest.approx((range_residual(a, b + da, 4.0, 0.5, 0.1)[0] - err) / 1e-7, abs=1e-5)

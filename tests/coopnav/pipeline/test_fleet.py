@@ -2,15 +2,17 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
 from coopnav.errors import CoopnavError
-from coopnav.estimators.fleet_graph import Trajectory
+from coopnav.estimators.parts import RobustKernel
 from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement
 from coopnav.pipeline.fleet import fleet_config, score_fleet, smooth_fleet
+from coopnav.trajectory import Trajectory
 from sim.engine import Simulation
 from sim.scenario import SCENARIOS_DIR, load_scenario
 
@@ -52,7 +54,7 @@ def _synthetic() -> list[Message]:
 
 
 def test_a_noiseless_three_vehicle_log_gives_back_the_truth() -> None:
-    result = smooth_fleet(_synthetic(), fleet_config(robust="none"))
+    result = smooth_fleet(_synthetic(), dataclasses.replace(fleet_config(), robust=RobustKernel("none")))
     assert set(result.scores) == set(FLEET)
     assert result.ranges_used == result.ranges_in_log == DURATION_S // RANGE_EVERY_S
     for s in result.scores.values():

@@ -1,4 +1,4 @@
-"""Tests for coopnav.estimators.fleet_graph: a synthetic fleet of three vehicles and two beacons.
+"""Tests for coopnav.estimators.graph.fleet: a synthetic fleet of three vehicles and two beacons.
 
 Each vehicle drives a circle at its own rate; its DR is the truth turned about
 its start by a compass bias, so every DR increment in the body frame is exact
@@ -18,11 +18,12 @@ import numpy as np
 import pytest
 
 from coopnav.errors import ConfigError, EstimatorError
-from coopnav.estimators.fleet_graph import FleetGraph, FleetGraphConfig
-from coopnav.estimators.fleet_parts import custom_range_factor, link_name, range_residual
-from coopnav.estimators.graph_parts import Mode
+from coopnav.estimators.graph import FleetGraph, GraphConfig
+from coopnav.estimators.graph.factors import custom_range_factor, link_name
+from coopnav.estimators.parts import Mode, RangeModel, RobustKernel, SolverConfig
 from coopnav.frames import FloatArray, rotate
 from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement
+from coopnav.models.drift import DriftPrior
 
 MODES: list[Mode] = ["batch", "isam2", "fixed-lag"]
 BEACONS = {"b0": (0.0, 0.0), "b1": (120.0, 40.0)}
@@ -79,8 +80,14 @@ def stream(fleet: Fleet) -> tuple[list[Message], dict[str, FloatArray]]:
     return msgs, truth
 
 
-def solve(msgs: list[Message], **kwargs: object) -> FleetGraph:
-    cfg = FleetGraphConfig(beacons=BEACONS, robust="none", origin_sigma_m=0.01, **kwargs)  # type: ignore[arg-type]
+def solve(msgs: list[Message], solver: SolverConfig, ranges: RangeModel | None = None) -> FleetGraph:
+    cfg = GraphConfig(
+        solver=solver,
+        beacons=BEACONS,
+        robust=RobustKernel("none"),
+        prior=DriftPrior(origin_sigma_m=0.01),
+        ranges=ranges or RangeModel(),
+    )
     graph = FleetGraph(cfg)
     for m in msgs:
         graph.add(m)
@@ -101,10 +108,10 @@ def exact() -> tuple[list[Message], dict[str, FloatArray]]:
 @pytest.mark.parametrize("mode", MODES)
 def test_every_mode_recovers_the_truth(mode: Mode, exact: tuple[list[Message], dict[str, FloatArray]]) -> None:
     msgs, truth = exact
-    graph = solve(msgs, mode=mode, lag_s=60.0)
+    graph = solve(msgs, SolverConfig(mode=mode, lag_s=60.0))
     assert worst_error(graph, truth) < 0.02
     assert graph.ranges_used == (DURATION_S // RANGE_EVERY_S) * (3 * 2 + 3)
-    assert graph.ignored["GroundTruth"] == 3 * (DURATION_S + 1)
+    assert graph.unused == {"GroundTruth": 3 * (DURATION_S + 1)}
     # The compass bias is found: each keyframe heading is the true one.
     for v in truth:
         track = graph.trajectory(v)
@@ -115,7 +122,8 @@ def test_every_mode_recovers_the_truth(mode: Mode, exact: tuple[list[Message], d
 
 def test_batch_equals_isam2(exact: tuple[list[Message], dict[str, FloatArray]]) -> None:
     msgs, _ = exact
-    batch, isam2 = solve(msgs, mode="batch"), solve(msgs, mode="isam2", update_every=7, warmup_ranges=20)
+    batch = solve(msgs, SolverConfig(mode="batch"))
+    isam2 = solve(msgs, SolverConfig(mode="isam2", update_every=7, start_ranges=20))
     for v in ("v1", "v2", "v3"):
         a, b = batch.trajectory(v), isam2.trajectory(v)
         np.testing.assert_allclose(a.positions, b.positions, atol=1e-6)
@@ -125,7 +133,7 @@ def test_batch_equals_isam2(exact: tuple[list[Message], dict[str, FloatArray]]) 
 def test_constant_range_biases_recovered() -> None:
     biases = {link_name("v1", "b0"): 1.5, link_name("v2", "v3"): -0.8}
     msgs, truth = stream(Fleet(bias_m=biases))
-    graph = solve(msgs, mode="batch", range_bias=True)
+    graph = solve(msgs, SolverConfig(mode="batch"), RangeModel(bias=True))
     est = graph.result().biases_m
     assert len(est) == 6 + 3  # every link
     for link, b in est.items():
@@ -138,21 +146,21 @@ def test_constant_range_biases_recovered() -> None:
 
 def test_range_scale_recovered() -> None:
     msgs, truth = stream(Fleet(scale=0.05))
-    graph = solve(msgs, mode="isam2", range_scale=True, update_every=10)
+    graph = solve(msgs, SolverConfig(mode="isam2", update_every=10), RangeModel(scale=True))
     assert graph.result().range_scale == pytest.approx(0.05, abs=1e-4)
     assert worst_error(graph, truth) < 0.05
 
 
 def test_two_vehicles_without_beacons_are_a_fleet() -> None:
     msgs, truth = stream(Fleet(vehicles=("v1", "v2"), beacons=False))
-    graph = solve(msgs, mode="batch")
+    graph = solve(msgs, SolverConfig(mode="batch"))
     assert graph.vehicles == ("v1", "v2")
     assert worst_error(graph, truth) < 0.05
 
 
 def test_trajectory_between_keyframes_follows_dr(exact: tuple[list[Message], dict[str, FloatArray]]) -> None:
     msgs, _ = exact
-    graph = solve(msgs, mode="batch")
+    graph = solve(msgs, SolverConfig(mode="batch"))
     track = graph.trajectory("v2", [0.0, 2.5, 7.0, 200.0])
     pos, _ = truth_of("v2", np.array([0.0, 2.5, 7.0, 200.0]))
     # 2.5 s is interpolated DR (a chord of the circle), so cm-level; the others sit on samples.
@@ -162,8 +170,9 @@ def test_trajectory_between_keyframes_follows_dr(exact: tuple[list[Message], dic
 
 def test_covariance_on_request(exact: tuple[list[Message], dict[str, FloatArray]]) -> None:
     msgs, _ = exact
-    for mode in ("batch", "isam2"):
-        graph = solve(msgs[: len(msgs) // 4], mode=mode)
+    modes: tuple[Mode, ...] = ("batch", "isam2")
+    for mode in modes:
+        graph = solve(msgs[: len(msgs) // 4], SolverConfig(mode=mode))
         cov = graph.pose_covariance("v1", 50.0)
         assert cov.shape == (3, 3)
         assert np.all(np.linalg.eigvalsh(cov) > 0.0)
@@ -172,19 +181,29 @@ def test_covariance_on_request(exact: tuple[list[Message], dict[str, FloatArray]
 
 def test_late_and_early_ranges_counted(exact: tuple[list[Message], dict[str, FloatArray]]) -> None:
     msgs, _ = exact
-    graph = FleetGraph(FleetGraphConfig(beacons=BEACONS))
+    graph = FleetGraph(GraphConfig(beacons=BEACONS))
     for m in msgs[:200]:
         graph.add(m)
     used = graph.ranges_used
     graph.add(RangeMeasurement(1.0, "v1", "b0", 30.0, 0.1))  # older than v1's newest node
     graph.add(RangeMeasurement(-5.0, "v2", "b1", 30.0, 0.1))  # before v2's DR origin
-    assert (graph.late_ranges, graph.early_ranges, graph.ranges_used) == (1, 1, used)
-    graph.add(RangeMeasurement(10.0, "v1", "ghost", 30.0, 0.1))  # a vehicle never seen: waits
+    late, early = graph.unused["range older than a node"], graph.unused["range before DR origin"]
+    assert (late, early, graph.ranges_used) == (1, 1, used)
+    assert graph.add(RangeMeasurement(10.0, "v1", "ghost", 30.0, 0.1))  # a vehicle never seen: waits
     assert graph.pending == 1
     with pytest.raises(EstimatorError, match="'b0' is a fixed beacon"):
         graph.add(NavSample(1.0, "b0", 0.0, 0.0, 0.0, 0.0, 0.0))
     with pytest.raises(EstimatorError, match="'nobody' has no keyframes"):
         graph.trajectory("nobody")
+
+
+def test_add_says_a_refused_range_is_not_used(exact: tuple[list[Message], dict[str, FloatArray]]) -> None:
+    msgs, _ = exact
+    graph = FleetGraph(GraphConfig(beacons=BEACONS))
+    for m in msgs[:200]:
+        graph.add(m)
+    assert not graph.add(RangeMeasurement(1.0, "v1", "b0", 30.0, 0.1))  # older than v1's newest node
+    assert not graph.add(RangeMeasurement(-5.0, "v2", "b1", 30.0, 0.1))  # before v2's DR origin
 
 
 def test_custom_factor_jacobians_match_numerical() -> None:
@@ -211,31 +230,13 @@ def test_custom_factor_jacobians_match_numerical() -> None:
         np.testing.assert_allclose(jac[0], numeric, atol=1e-4)
 
 
-def test_range_residual_gradients() -> None:
-    a, b = np.array([3.0, 4.0]), np.array([-1.0, 1.0])
-    err, d_a, d_b, r = range_residual(a, b, 4.0, bias_m=0.5, scale=0.1)
-    assert r == pytest.approx(5.0)
-    assert err == pytest.approx(1.1 * 5.0 + 0.5 - 4.0)
-    for i in range(2):
-        da = np.zeros(2)
-        da[i] = 1e-7
-        assert d_a[i] == pytest.approx((range_residual(a + da, b, 4.0, 0.5, 0.1)[0] - err) / 1e-7, abs=1e-5)
-        assert d_b[i] == pytest.approx((range_residual(a, b + da, 4.0, 0.5, 0.1)[0] - err) / 1e-7, abs=1e-5)
-
-
 @pytest.mark.parametrize(
-    ("kwargs", "match"),
+    ("beacons", "match"),
     [
-        ({"mode": "online"}, "mode='online': choose"),
-        ({"robust": "welsch"}, "robust='welsch': choose"),
-        ({"beacons": {"b": (1.0,)}}, r"beacons\['b'\]=\(1.0,\): give"),
-        ({"beacons": {"b": (1.0, math.nan)}}, r"beacons\['b'\].east=nan m is not a finite"),
-        ({"origin_sigma_m": 0.0}, "origin_sigma_m=0.0 m must be > 0"),
-        ({"range_scale_sigma": 0.9}, r"range_scale_sigma=0.9 is outside \[1e-09, 0.5\]"),
-        ({"update_every": 0}, "update_every=0 must be an integer >= 1"),
-        ({"factorization": "LU"}, "factorization='LU': choose 'QR' or 'CHOLESKY'"),
+        ({"b": (1.0,)}, r"beacons\['b'\]=\(1.0,\): give"),
+        ({"b": (1.0, math.nan)}, r"beacons\['b'\].east=nan m is not a finite"),
     ],
 )
-def test_config_errors(kwargs: dict[str, object], match: str) -> None:
+def test_config_errors(beacons: dict[str, tuple[float, ...]], match: str) -> None:
     with pytest.raises(ConfigError, match=match):
-        FleetGraphConfig(**kwargs)  # type: ignore[arg-type]
+        GraphConfig(beacons=beacons)
