@@ -43,3 +43,7 @@ def test_each_part_names_the_bad_value(make: Callable[[], object], match: str) -
 def test_range_model_sigma_prefers_the_config() -> None:
     assert RangeModel().sigma(0.7) == 0.7
     assert RangeModel(sigma_m=2.0).sigma(0.7) == 2.0
+
+
+def test_zero_heading_walk_and_zero_report_sigma_are_allowed() -> None:
+    assert OdometryNoise(heading_walk_deg_per_sqrt_h=0.0, report_sigma_m=0.0).heading_walk_deg_per_sqrt_h == 0.0

@@ -1,4 +1,4 @@
-"""Tests for coopnav.estimators.factor_graph: the MAP it solves, its modes, kernels, prior and covariance.
+"""Tests for coopnav.estimators.graph.PairGraph: the MAP it solves, its modes, kernels, prior and covariance.
 
 Two kinds of data. A parked problem, small enough that its MAP is written
 out here as a weighted least squares over the node positions and solved with
@@ -6,6 +6,13 @@ a few lines of numpy. And a synthetic mission: the LV runs straight east at
 1.5 m/s, the FV circles a point behind it (100-260 m away); each DR is the
 truth turned about its start by the compass bias (the drift model without
 scale error) and, for the FV, shifted by ``fv_dr_shift``.
+
+The pair view reports only the correction; where a test needs node-level values
+(node positions, the graph itself, the covariance-mapping Jacobian) it builds
+the same graph through the public core (:func:`build`: a :class:`PoseGraph`
+fed from the same :class:`RelativeInputs`, one node per chain and one range
+factor per range, as the pair view makes them) and checks that the two give
+the same correction.
 """
 
 from __future__ import annotations
@@ -19,14 +26,22 @@ import numpy as np
 import pytest
 
 from coopnav.errors import ConfigError
-from coopnav.estimators import graph_parts
-from coopnav.estimators.factor_graph import FactorGraphConfig, FactorGraphEstimator, Mode, Robust
+from coopnav.estimators.graph import GraphConfig, PairGraph
+from coopnav.estimators.graph.core import PoseGraph
+from coopnav.estimators.graph.factors import MIN_SIGMA_M
+from coopnav.estimators.graph.relative import relative_estimate
+from coopnav.estimators.graph.solvers import tight_lm as polish_lm_params
+from coopnav.estimators.inputs import RelativeInputs
+from coopnav.estimators.parts import Kernel, Mode, RangeModel, RobustKernel, SolverConfig
 from coopnav.estimators.protocol import Pair
+from coopnav.estimators.track import DrPose, DrTrack
 from coopnav.frames import FloatArray, rotate
 from coopnav.messages import Message, NavSample, RangeMeasurement, RelativeEstimate
 from coopnav.models.drift import DriftPrior
 
 MODES: list[Mode] = ["batch", "isam2", "fixed-lag"]
+#: The relative cost-decrease stopping rule of every mode's final solve (``solvers.polish``).
+REL_TOL: float = polish_lm_params().getRelativeErrorTol()
 
 # --- a synthetic mission ----------------------------------------------------------------------------
 
@@ -89,31 +104,94 @@ def mission(run: Run) -> tuple[list[Message], FloatArray]:
 
 #: Each kernel at its textbook 95 %-efficiency width, pinned so the measured numbers below do not
 #: move with the library's default kernel.
-KERNEL_K: dict[Robust, float] = {"none": 1.0, "huber": 1.345, "cauchy": 2.3849, "tukey": 4.6851}
+KERNEL_K: dict[Kernel, float] = {"none": 1.0, "huber": 1.345, "cauchy": 2.3849, "tukey": 4.6851}
 
 
-def kernel(name: Robust) -> dict[str, object]:
-    return {"robust": name, "robust_k": KERNEL_K[name]}
+def config(
+    mode: Mode = "batch",
+    kernel: Kernel | None = None,
+    *,
+    prior: DriftPrior | None = None,
+    range_sigma_m: float | None = None,
+    lag_s: float | None = None,
+) -> GraphConfig:
+    """A graph config; ``None`` leaves the library's default (kernel, prior, range sigma, lag)."""
+    solver = SolverConfig(mode=mode) if lag_s is None else SolverConfig(mode=mode, lag_s=lag_s)
+    return GraphConfig(
+        solver=solver,
+        robust=RobustKernel() if kernel is None else RobustKernel(kernel, KERNEL_K[kernel]),
+        ranges=RangeModel(sigma_m=range_sigma_m),
+        prior=DriftPrior() if prior is None else prior,
+    )
 
 
-def solve(msgs: list[Message], **kwargs: object) -> FactorGraphEstimator:
-    est = FactorGraphEstimator(FactorGraphConfig(**kwargs))  # type: ignore[arg-type]
+def solve(msgs: list[Message], cfg: GraphConfig) -> PairGraph:
+    est = PairGraph(cfg)
     for m in msgs:
         est.add(m)
     return est
 
 
-def node_positions(est: FactorGraphEstimator, values: gtsam.Values, name: str) -> FloatArray:
-    return np.array([values.atPose2(k).translation() for k in est._chains[name].keys])
+@dataclass
+class Built:
+    """A pair graph and the same graph built through the public core."""
+
+    pair: PairGraph
+    core: PoseGraph
+    inputs: RelativeInputs
+
+    def ends(self) -> tuple[tuple[str, DrTrack], tuple[str, DrTrack]]:
+        return (("lv", self.inputs.lv), ("fv", self.inputs.fv))
+
+    def when(self, t: float | None) -> float:
+        return self.core.chains["fv"].times[-1] if t is None else t
+
+    def keys(self, t: float | None) -> list[int]:
+        """The LV's and the FV's node at or before ``t`` (default: the newest), as the correction uses them."""
+        when = self.when(t)
+        return [self.core.chains[v].keys[self.core.chains[v].index(when)] for v in ("lv", "fv")]
+
+    def positions(self, values: gtsam.Values, name: str) -> FloatArray:
+        return np.array([values.atPose2(k).translation() for k in self.core.chains[name].keys])
+
+    def correction(self, values: gtsam.Values, t: float | None = None) -> RelativeEstimate:
+        return relative_estimate(self.core, values, self.ends(), self.when(t))
+
+    def finalize(self) -> None:
+        self.pair.finalize()
+        self.core.finalize()
 
 
-def tight_lm(est: FactorGraphEstimator) -> gtsam.Values:
-    """The graph's own minimum, to float precision (LM from the estimator's solution, tolerances at zero)."""
+def build(msgs: list[Message], cfg: GraphConfig) -> Built:
+    """Feed one stream to a :class:`PairGraph` and to a :class:`PoseGraph` built as the pair view builds it."""
+    pair, core, inputs = PairGraph(cfg), PoseGraph(cfg), RelativeInputs(cfg.pair)
+    for m in msgs:
+        pair.add(m)
+        inputs.add(m)
+        ready = inputs.take_ready()
+        for rng in ready:
+            obs = inputs.observation(rng)
+            assert core.refusal("lv", inputs.lv, obs.t) is None
+            assert core.refusal("fv", inputs.fv, obs.t) is None
+            keys = (core.node("lv", inputs.lv, obs.t), core.node("fv", inputs.fv, obs.t))
+            core.add_range(("lv", "fv"), keys, obs.t, obs.horizontal_m, obs.sigma_m)
+        if ready:
+            core.flush()
+    built = Built(pair, core, inputs)
+    assert built.pair.ranges_used == core.ranges_used
+    if core.ranges_used:
+        # The same graph: the same correction, to rounding (same factors, same order, same solver).
+        np.testing.assert_allclose(built.correction(core.solution()).offset, pair.estimate().offset, atol=1e-9)
+    return built
+
+
+def tight_lm(b: Built) -> gtsam.Values:
+    """The graph's own minimum, to float precision (LM from the core's solution, tolerances at zero)."""
     params = gtsam.LevenbergMarquardtParams()
     params.setRelativeErrorTol(1e-15)
     params.setAbsoluteErrorTol(1e-15)
     params.setMaxIterations(500)
-    return gtsam.LevenbergMarquardtOptimizer(est.graph(), est.solution(), params).optimize()
+    return gtsam.LevenbergMarquardtOptimizer(b.core.factors(), b.core.solution(), params).optimize()
 
 
 def test_the_mission_obeys_its_sign_convention() -> None:
@@ -156,7 +234,7 @@ def parked_stream() -> list[Message]:
     return msgs
 
 
-def _weight(name: Robust, e: float) -> float:
+def _weight(name: Kernel, e: float) -> float:
     """The M-estimator weight ``rho'(e) / e`` of a whitened residual (GTSAM's definitions)."""
     k = KERNEL_K[name]
     if name == "huber":
@@ -168,7 +246,7 @@ def _weight(name: Robust, e: float) -> float:
     return 1.0
 
 
-def parked_map(name: Robust = "none") -> tuple[FloatArray, FloatArray]:
+def parked_map(name: Kernel = "none") -> tuple[FloatArray, FloatArray]:
     """Gauss-Newton (reweighted for a kernel) over the 4 + 4 node positions: ``(lv, fv)``, ``(4, 2)`` each."""
     n = len(PARK_HORIZONTAL) + 1
     x = np.concatenate([np.tile(PARK_LV, n), np.tile(PARK_FV, n)]).astype(np.float64)
@@ -208,37 +286,37 @@ def parked_correction(lv: FloatArray, fv: FloatArray) -> FloatArray:
 
 
 def test_the_hand_problem_uses_the_fg_odometry_floor() -> None:
-    assert graph_parts._MIN_SIGMA_M == ODOMETRY_FLOOR_M
+    assert MIN_SIGMA_M == ODOMETRY_FLOOR_M
 
 
 def test_batch_is_the_hand_least_squares() -> None:
     lv, fv = parked_map()
-    est = solve(parked_stream(), mode="batch", **kernel("none"), prior=PARK_PRIOR)
-    values = est.solution()
-    assert est.ranges_used == 3
-    assert values.size() == 8
-    np.testing.assert_allclose(node_positions(est, values, "lv"), lv, rtol=0.0, atol=1e-6)
-    np.testing.assert_allclose(node_positions(est, values, "fv"), fv, rtol=0.0, atol=1e-6)
+    b = build(parked_stream(), config("batch", "none", prior=PARK_PRIOR))
+    values = b.core.solution()
+    assert b.pair.ranges_used == 3
+    assert b.pair.keyframes == values.size() == 8
+    np.testing.assert_allclose(b.positions(values, "lv"), lv, rtol=0.0, atol=1e-6)
+    np.testing.assert_allclose(b.positions(values, "fv"), fv, rtol=0.0, atol=1e-6)
     for name in ("lv", "fv"):
-        for key in est._chains[name].keys:
+        for key in b.core.chains[name].keys:
             assert values.atPose2(key).theta() == pytest.approx(PARK_HEADINGS[name], abs=1e-9)
     c = parked_correction(lv, fv)
-    np.testing.assert_allclose(est.estimate().offset, c, rtol=0.0, atol=1e-6)  # measured 6e-12 m
+    np.testing.assert_allclose(b.pair.estimate().offset, c, rtol=0.0, atol=1e-6)  # measured 6e-12 m
     # Not trivially the DR: the ranges (mean 100.3 m against 100 m of DR) pushed the two apart.
     assert float(np.linalg.norm(c)) > 0.3
 
 
 @pytest.mark.parametrize("name", ["huber", "cauchy", "tukey"])
-def test_the_graph_minimum_is_the_hand_robust_least_squares(name: Robust) -> None:
+def test_the_graph_minimum_is_the_hand_robust_least_squares(name: Kernel) -> None:
     lv, fv = parked_map(name)
-    est = solve(parked_stream(), mode="batch", **kernel(name), prior=PARK_PRIOR)
-    exact = tight_lm(est)
-    np.testing.assert_allclose(node_positions(est, exact, "lv"), lv, rtol=0.0, atol=1e-6)
-    np.testing.assert_allclose(node_positions(est, exact, "fv"), fv, rtol=0.0, atol=1e-6)
-    # The batch mode's own LM stops at GTSAM's default relative cost decrease of 1e-5, which on the
-    # flatter robust cost leaves the correction mm from the minimum (measured: Huber 3.9 mm,
-    # Cauchy 2.2 mm, Tukey 0.34 mm; 6e-12 m without a kernel): a tolerance, not a bug.
-    got = est.estimate().offset
+    b = build(parked_stream(), config("batch", name, prior=PARK_PRIOR))
+    exact = tight_lm(b)
+    np.testing.assert_allclose(b.positions(exact, "lv"), lv, rtol=0.0, atol=1e-6)
+    np.testing.assert_allclose(b.positions(exact, "fv"), fv, rtol=0.0, atol=1e-6)
+    # The batch solution is polished (tight LM, then Gauss-Newton) before it is reported; the bound
+    # is the one the old estimator's default-tolerance LM needed on the flatter robust costs (it left
+    # Huber 3.9 mm, Cauchy 2.2 mm, Tukey 0.34 mm from the minimum).
+    got = b.pair.estimate().offset
     assert float(np.linalg.norm(got - parked_correction(lv, fv))) < 0.01
     # The kernel matters here: the 97 m and 103 m ranges are 3 sigma off (measured 0.57-1.5 m).
     plain = parked_correction(*parked_map())
@@ -248,15 +326,16 @@ def test_the_graph_minimum_is_the_hand_robust_least_squares(name: Robust) -> Non
 @pytest.mark.parametrize("mode", ["isam2", "fixed-lag"])
 def test_incremental_modes_reach_the_hand_least_squares(mode: Mode) -> None:
     lv, fv = parked_map()
-    est = solve(parked_stream(), mode=mode, **kernel("none"), prior=PARK_PRIOR)
-    values = est.solution()
-    np.testing.assert_allclose(node_positions(est, values, "lv"), lv, rtol=0.0, atol=1e-6)
-    np.testing.assert_allclose(node_positions(est, values, "fv"), fv, rtol=0.0, atol=1e-6)
+    b = build(parked_stream(), config(mode, "none", prior=PARK_PRIOR))
+    values = b.core.solution()
+    np.testing.assert_allclose(b.positions(values, "lv"), lv, rtol=0.0, atol=1e-6)
+    np.testing.assert_allclose(b.positions(values, "fv"), fv, rtol=0.0, atol=1e-6)
+    np.testing.assert_allclose(b.pair.estimate().offset, parked_correction(lv, fv), rtol=0.0, atol=1e-6)
 
 
 @pytest.mark.parametrize("mode", ["isam2", "fixed-lag"])
 @pytest.mark.parametrize("name", ["huber", "cauchy", "tukey"])
-def test_incremental_modes_reach_the_robust_map(mode: Mode, name: Robust) -> None:
+def test_incremental_modes_reach_the_robust_map(mode: Mode, name: Kernel) -> None:
     """With a robust kernel, a finalized incremental estimate is its graph's MAP.
 
     Each range's kernel weight is refreshed only when iSAM2 relinearises; one step per range
@@ -264,32 +343,43 @@ def test_incremental_modes_reach_the_robust_map(mode: Mode, name: Robust) -> Non
     Tukey 3.74 m off on these three ranges). ``finalize()`` iterates to convergence.
     """
     lv, fv = parked_map(name)
-    est = solve(parked_stream(), mode=mode, **kernel(name), prior=PARK_PRIOR)
-    est.finalize()
-    got = est.estimate().offset
+    b = build(parked_stream(), config(mode, name, prior=PARK_PRIOR))
+    b.finalize()
+    got = b.pair.estimate().offset
     assert float(np.linalg.norm(got - parked_correction(lv, fv))) < 0.01, (got, parked_correction(lv, fv))
-    assert float(np.max(np.abs(node_positions(est, est.solution(), "lv") - lv))) < 0.01
+    assert float(np.max(np.abs(b.positions(b.core.solution(), "lv") - lv))) < 0.01
 
 
 # --- 2. iSAM2 against batch on a noisy mission ----------------------------------------------------
 
 
 @pytest.mark.parametrize("name", ["none", "huber", "cauchy"])
-def test_isam2_final_estimate_is_the_batch_one(name: Robust) -> None:
+def test_isam2_final_estimate_is_the_batch_one(name: Kernel) -> None:
     """After ``finalize()`` iSAM2 sits at the same minimum as batch Levenberg-Marquardt."""
     msgs, _ = mission(Run(lv_bias_deg=2.0, fv_bias_deg=-3.0, noise_m=0.5, seed=1))
-    batch = solve(msgs, mode="batch", **kernel(name))
-    isam2 = solve(msgs, mode="isam2", **kernel(name))
+    batch = build(msgs, config("batch", name))
+    isam2 = build(msgs, config("isam2", name))
     isam2.finalize()
-    vb, vi = batch.solution(), isam2.solution()
+    vb, vi = batch.core.solution(), isam2.core.solution()
     assert vb.size() == vi.size() == 2 * (90 + 1)
     keys = vb.keys()
     worst = max(float(np.linalg.norm(vb.atPose2(k).translation() - vi.atPose2(k).translation())) for k in keys)
-    gap = float(np.linalg.norm(batch.estimate().offset - isam2.estimate().offset))
-    assert worst < 1e-6, worst
-    assert gap < 1e-6, gap
-    # And the batch is the graph's minimum, to GTSAM's default LM tolerance (relative cost decrease
-    # 1e-5): a tight LM from it moves nodes by 42 um at most (Huber 0.69 mm, Cauchy 2.5 mm: flatter costs).
+    gap = float(np.linalg.norm(batch.pair.estimate().offset - isam2.pair.estimate().offset))
+    # Tolerance. Both end in ``polish``, stopping at a relative cost decrease of REL_TOL (1e-12): the
+    # cost is then within REL_TOL * J of the minimum, so any linear function of the state (a node's
+    # position, the correction) is within sqrt(2 REL_TOL J) of its own sigma from the minimum, and
+    # two such points within twice that. Here J ~ 50 and the sigmas are the graph's: a node's
+    # position ~18 m (the common translation the origin priors hold), the correction ~2.2 m, so
+    # ~0.35 mm and ~45 um. Measured: nodes 0.28 / 0.21 / 1.4 um, correction 44 / 49 / 530 nm (none /
+    # huber / cauchy; an AMD CPU gave 1.6e-6 m against the old, underived 1e-6 m bound).
+    spread = 2.0 * math.sqrt(2.0 * REL_TOL * batch.core.factors().error(vb))
+    node_sigma = max(math.sqrt(float(np.linalg.eigvalsh(batch.core.solver.joint_covariance([k])[:2, :2]).max()))
+                     for k in keys)  # fmt: skip
+    correction_sigma = math.sqrt(float(np.linalg.eigvalsh(batch.pair.estimate().cov).max()))
+    assert worst <= spread * node_sigma, (worst, spread * node_sigma)
+    assert gap <= spread * correction_sigma, (gap, spread * correction_sigma)
+    # And the batch is the graph's minimum: a tight LM from it moves nodes by less than 5 mm (the
+    # bound the old default-tolerance LM needed: 42 um at most, Huber 0.69 mm, Cauchy 2.5 mm).
     exact = tight_lm(batch)
     assert max(float(np.linalg.norm(vb.atPose2(k).translation() - exact.atPose2(k).translation()))
                for k in keys) < 5e-3  # fmt: skip
@@ -306,33 +396,30 @@ def long_run(hours: int) -> list[Message]:
 def test_fixed_lag_window_stays_bounded_while_isam2_grows() -> None:
     sizes = {}
     for hours in (1, 3):
-        est = solve(long_run(hours), mode="fixed-lag", lag_s=300.0)
-        assert est.ranges_used == 360 * hours
-        sizes[hours] = (len(est._smoother.timestamps()), est._smoother.calculateEstimate().size(), est.graph().size())
-        assert np.isfinite(est.estimate().cov).all()
+        b = build(long_run(hours), config("fixed-lag", lag_s=300.0))
+        assert b.pair.ranges_used == 360 * hours
+        sizes[hours] = (b.core.solution().size(), b.core.factors().size())
+        assert np.isfinite(b.pair.estimate().cov).all()
     # 300 s of ranges every 10 s is ~31 nodes a vehicle, plus the two origins kept in the window.
-    assert sizes[1][0] == sizes[1][1] <= 2 * (300 // 10 + 3)
+    assert sizes[1][0] <= 2 * (300 // 10 + 3)
     assert abs(sizes[3][0] - sizes[1][0]) <= 2, sizes  # measured 64 and 64
-    assert sizes[3][1] == sizes[3][0]
-    assert sizes[3][2] > 2.9 * sizes[1][2]  # the full record (graph()) still keeps everything
+    assert sizes[3][1] > 2.9 * sizes[1][1]  # the full record (factors()) still keeps everything
     grown = {}
     for hours in (1, 2):  # not 3: see test_long_missions_do_not_raise
-        est = solve(long_run(hours), mode="isam2")
-        grown[hours] = est._smoother.calculateEstimate().size()
+        b = build(long_run(hours), config("isam2"))
+        grown[hours] = b.core.solution().size()
     assert grown == {1: 2 * (360 + 1), 2: 2 * (720 + 1)}
 
 
 @pytest.mark.parametrize("mode", MODES)
 def test_long_missions_do_not_raise(mode: Mode) -> None:
-    """BUG (batch, isam2): a 3 h mission (ranges every 10 s) raises from iSAM2's Cholesky.
+    """A 3 h mission (ranges every 10 s) runs in every mode.
 
-    At the 1006th range (t = 10060 s, the LV 15 km from its origin) ``FactorGraphEstimator.add`` ->
-    ``_update`` -> ``ISAM2.update`` raises ``RuntimeError: Indeterminate linear system detected
-    while working near variable ... (Symbol: l1005)``. The graph is not ill-posed: LM with
-    Cholesky solves the whole recorded graph, and iSAM2 with ``setFactorization("QR")`` runs the
-    full 3 h. Batch mode fails too, since it feeds the same iSAM2. Fixed-lag passes (window only).
+    Was a bug (batch, isam2): at the 1006th range (t = 10060 s, the LV 15 km from its origin)
+    iSAM2's Cholesky raised ``RuntimeError: Indeterminate linear system detected ... (l1005)``;
+    the graph is not ill-posed (iSAM2 with QR factorization, now the default, runs the full 3 h).
     """
-    est = solve(long_run(3), mode=mode, lag_s=300.0)
+    est = solve(long_run(3), config(mode, lag_s=300.0))
     assert est.ranges_used == 1080
     assert np.isfinite(est.estimate().cov).all()
 
@@ -347,8 +434,8 @@ def test_robust_kernels_shrug_off_one_gross_range(mode: Mode) -> None:
     spoiled, _ = mission(replace(run, outlier_at=850.0))  # 80 m too long, five ranges before the end
     shift = {}
     for name in KERNEL_K:
-        a = solve(clean, mode=mode, **kernel(name)).estimate().offset
-        b = solve(spoiled, mode=mode, **kernel(name)).estimate().offset
+        a = solve(clean, config(mode, name)).estimate().offset
+        b = solve(spoiled, config(mode, name)).estimate().offset
         shift[name] = float(np.linalg.norm(b - a))
     # Measured (batch / isam2): none 8.51 / 8.51 m, huber 0.056 / 0.047 m, cauchy 0.051 / 0.030 m,
     # tukey 0.057 / 0.055 m. (Tukey at Huber's 1.345 instead also drops every good range beyond
@@ -361,10 +448,18 @@ def test_robust_kernels_shrug_off_one_gross_range(mode: Mode) -> None:
 # --- 5. no ranges: the prior, never an exception ---------------------------------------------------
 
 
+def dr_track(msgs: list[Message], vehicle: str) -> DrTrack:
+    track = DrTrack(vehicle)
+    for m in msgs:
+        if isinstance(m, NavSample) and m.vehicle == vehicle:
+            track.add(DrPose.of(m))
+    return track
+
+
 @pytest.mark.parametrize("mode", MODES)
 def test_no_ranges_gives_zero_with_a_growing_covariance(mode: Mode) -> None:
     prior = DriftPrior(origin_sigma_m=1.5)
-    est = FactorGraphEstimator(FactorGraphConfig(mode=mode, prior=prior))
+    est = PairGraph(config(mode, prior=prior))
     assert est.estimate() == RelativeEstimate(0.0, 0.0, 0.0, (4.5, 0.0, 0.0, 4.5))  # 2 * 1.5^2 per axis
     msgs, _ = mission(Run(duration_s=1200, ranges_until_s=0.0))
     assert not any(isinstance(m, RangeMeasurement) for m in msgs)
@@ -372,16 +467,19 @@ def test_no_ranges_gives_zero_with_a_growing_covariance(mode: Mode) -> None:
         est.add(m)
     est.add(RangeMeasurement(5000.0, "fv", "lv", 150.0, 0.5))  # beyond the FV's DR: waits, unused
     assert est.ranges_used == 0
-    assert est.graph().size() == 0
-    assert est.solution().size() == 0
+    assert est.keyframes == 0
+    factors = est.factors()
+    assert isinstance(factors, gtsam.NonlinearFactorGraph)
+    assert factors.size() == 0
     per_m2 = math.radians(prior.compass_bias_sigma_deg) ** 2 + prior.scale_error_sigma**2
+    tracks = (dr_track(msgs, "lv"), dr_track(msgs, "fv"))
     traces = []
     for t in (None, 600.0, 1200.0):
         out = est.estimate(t)
         assert out.t == (1200.0 if t is None else t)
         assert (out.offset_north, out.offset_east) == (0.0, 0.0)
         dist2 = 0.0
-        for track in (est.inputs.lv, est.inputs.fv):
+        for track in tracks:
             here, origin = track.at(out.t), track.origin
             dist2 += (here.north - origin.north) ** 2 + (here.east - origin.east) ** 2
         var = 2.0 * prior.origin_sigma_m**2 + dist2 * per_m2
@@ -405,78 +503,78 @@ QUERY_TIMES: list[float | None] = [None, 595.0, 650.0, 760.0]
 
 
 @pytest.fixture(scope="module", params=MODES)
-def jacobian_estimator(request: pytest.FixtureRequest) -> FactorGraphEstimator:
-    return solve(_jacobian_run(), mode=request.param)
+def jacobian_graph(request: pytest.FixtureRequest) -> Built:
+    mode: Mode = request.param
+    return build(_jacobian_run(), config(mode))
 
 
-def _keys(est: FactorGraphEstimator, t: float | None) -> list[int]:
-    i = est._node_index(est._chains["fv"].times[-1] if t is None else t)
-    return [est._chains["lv"].keys[i], est._chains["fv"].keys[i]]
-
-
-def _numeric_jacobian(
-    est: FactorGraphEstimator, t: float | None, monkeypatch: pytest.MonkeyPatch, step: float = 1e-5
-) -> FloatArray:
-    """d correction / d (LV pose tangent, FV pose tangent) by central differences through ``estimate``.
+def _numeric_jacobian(b: Built, t: float | None, monkeypatch: pytest.MonkeyPatch, step: float = 1e-5) -> FloatArray:
+    """d correction / d (LV pose tangent, FV pose tangent) by central differences through the correction.
 
     The step balances rounding (positions of ~1 km: 1e-13 / step) against truncation (a 150 m
     heading lever: 150 step^2 / 6): both ~1e-8 here.
     """
-    base = est.solution()
-    keys = _keys(est, t)
+    base = b.core.solution()
+    keys = b.keys(t)
     jac = np.zeros((2, 6))
-    for col in range(6):
-        key = keys[col // 3]
-        shifted = []
-        for sign in (1.0, -1.0):
-            values = gtsam.Values(base)
-            delta = np.zeros(3)
-            delta[col % 3] = sign * step
-            values.update(key, base.atPose2(key).retract(delta))
-            with monkeypatch.context() as mp:
-                mp.setattr(est, "solution", lambda v=values: v)
-                mp.setattr(est, "_joint_cov", lambda keys, values: np.eye(6))
-                shifted.append(est.estimate(t).offset)
-        jac[:, col] = (shifted[0] - shifted[1]) / (2.0 * step)
+    with monkeypatch.context() as mp:
+        mp.setattr(b.core.solver, "joint_covariance", lambda keys: np.eye(6))
+        for col in range(6):
+            key = keys[col // 3]
+            shifted = []
+            for sign in (1.0, -1.0):
+                values = gtsam.Values(base)
+                delta = np.zeros(3)
+                delta[col % 3] = sign * step
+                values.update(key, base.atPose2(key).retract(delta))
+                shifted.append(b.correction(values, t).offset)
+            jac[:, col] = (shifted[0] - shifted[1]) / (2.0 * step)
     return jac
 
 
 @pytest.mark.parametrize("t", QUERY_TIMES)
 def test_covariance_mapping_jacobian_is_the_derivative(
-    jacobian_estimator: FactorGraphEstimator, t: float | None, monkeypatch: pytest.MonkeyPatch
+    jacobian_graph: Built, t: float | None, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    est = jacobian_estimator
-    jac = _numeric_jacobian(est, t, monkeypatch)
+    b = jacobian_graph
+    jac = _numeric_jacobian(b, t, monkeypatch)
     # At a node the heading moves nothing; away from it the DR ahead of the node turns with it.
     assert (np.abs(jac[:, [2, 5]]).max() > 1.0) == (t is not None)
     a = np.random.default_rng(11).standard_normal((6, 6))
     sigma = a @ a.T + 0.1 * np.eye(6)
     with monkeypatch.context() as mp:
-        mp.setattr(est, "_joint_cov", lambda keys, values: sigma)
-        reported = est.estimate(t).cov
+        mp.setattr(b.core.solver, "joint_covariance", lambda keys: sigma)
+        reported = b.correction(b.core.solution(), t).cov
     np.testing.assert_allclose(reported, jac @ sigma @ jac.T, rtol=1e-6, atol=1e-9 * float(np.abs(reported).max()))
 
 
-def _marginal_blocks(est: FactorGraphEstimator, keys: list[int]) -> FloatArray:
-    """The 6x6 joint marginal of the two poses, assembled block by block by key (order-proof)."""
-    kv = gtsam.KeyVector(keys)
-    if est.config.mode == "batch":
-        joint = gtsam.Marginals(est.graph(), est.solution()).jointMarginalCovariance(kv)
-    elif est.config.mode == "isam2":
-        joint = est._smoother.jointMarginalCovariance(kv)
-    else:
-        joint = est._smoother.getISAM2().jointMarginalCovariance(kv)
-    return np.block([[joint.at(a, b) for b in keys] for a in keys])
+def _marginal_blocks(b: Built, keys: list[int]) -> FloatArray:
+    """The 6x6 joint marginal of the two poses, assembled block by block by key (order-proof).
+
+    Batch: from ``gtsam.Marginals`` on every factor at the solution, independent of the solver's
+    own (METIS) elimination. Incremental: iSAM2's marginal is its Bayes tree's, linearised where
+    each variable was last relinearised (up to the relinearise threshold from the estimate;
+    ``Marginals`` at the estimate differs by ~1 % here), so it is the solver's own, checked for
+    order against each pose's own marginal.
+    """
+    if b.core.config.solver.mode == "batch":
+        joint = gtsam.Marginals(b.core.factors(), b.core.solution()).jointMarginalCovariance(gtsam.KeyVector(keys))
+        return np.block([[joint.at(r, c) for c in keys] for r in keys])
+    full = b.core.solver.joint_covariance(keys)
+    for i, key in enumerate(keys):
+        block = full[3 * i : 3 * i + 3, 3 * i : 3 * i + 3]
+        np.testing.assert_allclose(block, b.core.solver.joint_covariance([key]), rtol=1e-9, atol=0.0)
+    return full
 
 
 @pytest.mark.parametrize("t", QUERY_TIMES)
 def test_reported_covariance_maps_the_pose_marginals(
-    jacobian_estimator: FactorGraphEstimator, t: float | None, monkeypatch: pytest.MonkeyPatch
+    jacobian_graph: Built, t: float | None, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    est = jacobian_estimator
-    jac = _numeric_jacobian(est, t, monkeypatch)
-    sigma = _marginal_blocks(est, _keys(est, t))
-    reported = est.estimate(t).cov
+    b = jacobian_graph
+    jac = _numeric_jacobian(b, t, monkeypatch)
+    sigma = _marginal_blocks(b, b.keys(t))
+    reported = b.pair.estimate(t).cov
     np.testing.assert_allclose(reported, jac @ sigma @ jac.T, rtol=1e-5, atol=1e-9 * float(np.abs(reported).max()))
     assert np.linalg.eigvalsh(reported).min() > 0.0
 
@@ -487,47 +585,38 @@ def test_reported_covariance_maps_the_pose_marginals(
 def test_ranges_wait_for_the_fv_dr() -> None:
     msgs, _ = mission(Run(duration_s=100))
     ranges = [m for m in msgs if isinstance(m, RangeMeasurement)]
-    est = FactorGraphEstimator()
+    navs = [m for m in msgs if isinstance(m, NavSample)]
+    b = build([*ranges, *navs], config())
+    est = PairGraph()
     for r in ranges:
         est.add(r)
     assert est.ranges_used == 0
-    for m in msgs:
-        if isinstance(m, NavSample):
-            est.add(m)
+    for m in navs:
+        est.add(m)
     assert est.ranges_used == len(ranges) == 10
-    assert est._chains["fv"].times == [0.0, *[r.t for r in ranges]]
+    assert not est.unused
+    assert est.keyframes == 2 * (len(ranges) + 1)
+    assert b.core.chains["fv"].times == [0.0, *[r.t for r in ranges]]
 
 
 def test_range_sigma_override_is_used() -> None:
     msgs, _ = mission(Run(duration_s=300))
-    told = solve(msgs).estimate().cov
-    loose = solve(msgs, range_sigma_m=5.0).estimate().cov
+    told = solve(msgs, config()).estimate().cov
+    loose = solve(msgs, config(range_sigma_m=5.0)).estimate().cov
     assert np.trace(loose) > 1.5 * np.trace(told)
 
 
+# Each part validates itself (tests/coopnav/estimators/test_parts.py); these are GraphConfig's own.
 @pytest.mark.parametrize(
     ("make", "match"),
     [
-        (lambda: FactorGraphConfig(mode="kalman"), "mode='kalman'"),  # type: ignore[arg-type]
-        (lambda: FactorGraphConfig(robust="l1"), "robust='l1'"),  # type: ignore[arg-type]
-        (lambda: FactorGraphConfig(along_sigma_frac=0.0), "along_sigma_frac"),
-        (lambda: FactorGraphConfig(along_sigma_frac=math.nan), "along_sigma_frac"),
-        (lambda: FactorGraphConfig(cross_sigma_frac=-0.001), "cross_sigma_frac"),
-        (lambda: FactorGraphConfig(heading_walk_deg_per_sqrt_h=-0.1), "heading_walk_deg_per_sqrt_h"),
-        (lambda: FactorGraphConfig(robust_k=0.0), "robust_k"),
-        (lambda: FactorGraphConfig(range_sigma_m=0.0), "range_sigma_m"),
-        (lambda: FactorGraphConfig(range_sigma_m=math.inf), "range_sigma_m"),
-        (lambda: FactorGraphConfig(lag_s=0.0), "lag_s"),
-        (lambda: FactorGraphConfig(pair=Pair("lv", "lv")), "name two different vehicles"),
-        (lambda: FactorGraphConfig(prior=DriftPrior(origin_sigma_m=0.0)), "origin_sigma_m"),
-        (lambda: FactorGraphConfig(prior=DriftPrior(compass_bias_sigma_deg=0.0)), "compass_bias_sigma_deg"),
-        (lambda: FactorGraphConfig(prior=DriftPrior(scale_error_sigma=0.6)), "scale_error_sigma"),
+        (lambda: GraphConfig(pair=Pair("lv", "lv")), "name two different vehicles"),
+        (lambda: GraphConfig(beacons={"b1": (1.0,)}), "beacons"),
+        (lambda: GraphConfig(beacons={"": (1.0, 2.0)}), "beacons"),
+        (lambda: GraphConfig(beacons={"b1": (1.0, math.nan)}), "east"),
+        (lambda: GraphConfig(beacon_sigma_m=0.0), "beacon_sigma_m"),
     ],
 )
 def test_config_validation(make: Callable[[], object], match: str) -> None:
     with pytest.raises(ConfigError, match=match):
         make()
-
-
-def test_zero_heading_walk_is_allowed() -> None:
-    assert FactorGraphConfig(heading_walk_deg_per_sqrt_h=0.0).heading_walk_deg_per_sqrt_h == 0.0
