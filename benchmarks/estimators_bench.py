@@ -32,11 +32,12 @@ from coopnav.estimators.base import RelativeEstimator
 from coopnav.estimators.closed_form import ClosedFormEstimator
 from coopnav.estimators.ekf import EkfEstimator
 from coopnav.estimators.factor_graph import FactorGraphConfig, FactorGraphEstimator
-from coopnav.io.atomic import figure_bytes, staged_directory
+from coopnav.io.atomic import staged_directory
 from coopnav.io.tables import format_table
 from coopnav.messages import Message, RelativeEstimate, StatusReport
 from coopnav.models.drift import DriftPrior
 from coopnav.parallel import ParallelConfig
+from coopnav.plots.render import figure_bytes
 
 _LOG = logging.getLogger(__name__)
 PRIOR = DriftPrior()

@@ -38,10 +38,11 @@ from matplotlib.figure import Figure
 
 from benchmarks.options import BenchOptions
 from coopnav.frames import FloatArray
-from coopnav.io.atomic import figure_bytes, staged_directory
+from coopnav.io.atomic import staged_directory
 from coopnav.io.tables import format_table
 from coopnav.messages import CommsEvent, Message
 from coopnav.parallel import ParallelConfig
+from coopnav.plots.render import figure_bytes
 from sim.engine import Simulation
 from sim.ftl_behaviour import EstimatorChoice, FtlFollowerBehaviour
 from sim.scenario import SCENARIOS_DIR, Scenario, load_scenario

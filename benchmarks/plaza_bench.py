@@ -29,8 +29,9 @@ from coopnav.datasets import PlazaData, load_plaza
 from coopnav.estimators.beacon_ekf import BeaconEkf, BeaconEkfConfig
 from coopnav.estimators.fleet_graph import FleetGraph, FleetGraphConfig, Trajectory
 from coopnav.estimators.graph_parts import Mode, Robust
-from coopnav.io.atomic import figure_bytes, staged_directory
+from coopnav.io.atomic import staged_directory
 from coopnav.io.tables import format_table
+from coopnav.plots.render import figure_bytes
 
 _LOG = logging.getLogger(__name__)
 DATASETS = ("plaza1", "plaza2")

@@ -26,9 +26,10 @@ import numpy as np
 from benchmarks.conclusions import Verdict, judge
 from benchmarks.options import BenchOptions
 from coopnav.correction import TestPointLayout
-from coopnav.io.atomic import figure_bytes, staged_directory
+from coopnav.io.atomic import staged_directory
 from coopnav.io.tables import format_csv, format_table
 from coopnav.parallel import ParallelConfig
+from coopnav.plots.render import figure_bytes
 from sim.study.config import StudyConfig
 from sim.study.report import run_single, single_run_figure, single_run_summary, sweep_figure
 from sim.study.sweeps import SINGLE_RUN_DEFAULTS, SWEEPS, run_sweep

@@ -26,18 +26,18 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from matplotlib.figure import Figure
 from tqdm import tqdm
 
 from coopnav.errors import ConfigError, OutputError
 from coopnav.estimators.base import Pair
 from coopnav.estimators.registry import ESTIMATOR_NAMES
-from coopnav.io.atomic import figure_bytes, output_error, staged_directory
+from coopnav.io.atomic import output_error, staged_directory
 from coopnav.io.bags import BagLog, BagWriter, load_topic_map, read_log
 from coopnav.io.tables import format_csv, format_table
 from coopnav.messages import Message, NavSample, RangeMeasurement, StatusReport
 from coopnav.pipeline.smooth import SmoothResult, smooth
-from coopnav.plots.smooth import correction_errors, tracks
+from coopnav.plots.render import figure_bytes
+from coopnav.plots.smooth import smooth_figure
 
 #: Show a progress bar for logs with more records than this (a few seconds of work).
 _PROGRESS_RECORDS = 20_000
@@ -150,14 +150,6 @@ def _write_bag(path: Path, r: SmoothResult, source: Path) -> None:
                 bag.write(e)
 
 
-def _figure(results: Sequence[SmoothResult]) -> Figure:
-    fig = Figure(figsize=(13, 5), layout="constrained")
-    left, right = fig.subplots(1, 2)
-    correction_errors(left, results)
-    tracks(right, results)
-    return fig
-
-
 def write_outputs(out: Path, log: BagLog, results: Sequence[SmoothResult]) -> dict[str, Any]:
     """Write every output into ``out`` at once (staged, then moved in).
 
@@ -187,7 +179,7 @@ def write_outputs(out: Path, log: BagLog, results: Sequence[SmoothResult]) -> di
                 (stage / r.estimator / "trajectories.csv").write_text(format_csv(_trajectory_rows(r)))
                 _write_bag(stage / r.estimator / "smoothed.bag", r, log.path)
             (stage / "smooth.json").write_text(json.dumps(summary, indent=2) + "\n")
-            (stage / "smooth.png").write_bytes(figure_bytes(_figure(results), "png"))
+            (stage / "smooth.png").write_bytes(figure_bytes(smooth_figure(results), "png"))
     except OSError as exc:  # an unwritable --out, or --out naming a file: one line, not a traceback
         raise output_error(out, exc) from exc
     return summary

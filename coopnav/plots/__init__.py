@@ -1,1 +1,6 @@
-"""Plots: functions that draw results on a given matplotlib ``Axes`` (no files, no figures)."""
+"""Plots, the only part of coopnav that imports matplotlib.
+
+Functions draw on a given ``Axes``, a few assemble them into a ``Figure``, and
+:mod:`coopnav.plots.render` turns a figure into bytes; writing those bytes to a
+file is :mod:`coopnav.io.atomic`'s job.
+"""

@@ -1,4 +1,4 @@
-"""Plots of offline smoothing results: functions that draw on a given ``Axes``."""
+"""Plots of offline smoothing results: functions that draw on a given ``Axes``, and the figure of both."""
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 
 from coopnav.pipeline.smooth import SmoothResult
 
@@ -49,3 +50,19 @@ def tracks(ax: Axes, results: Sequence[SmoothResult]) -> None:
     ax.set_xlabel("east (m)")
     ax.set_ylabel("north (m)")
     ax.legend(fontsize="small")
+
+
+def smooth_figure(results: Sequence[SmoothResult]) -> Figure:
+    """The figure ``coopnav smooth`` writes: the correction errors beside the tracks.
+
+    Args:
+        results: One result per estimator.
+
+    Returns:
+        The figure (not attached to pyplot, so nothing needs closing).
+    """
+    fig = Figure(figsize=(13, 5), layout="constrained")
+    left, right = fig.subplots(1, 2)
+    correction_errors(left, results)
+    tracks(right, results)
+    return fig

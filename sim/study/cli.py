@@ -13,8 +13,9 @@ from tqdm import tqdm
 from coopnav import parallel, validate
 from coopnav.correction import TestPointLayout
 from coopnav.errors import ConfigError
-from coopnav.io.atomic import atomic_write_bytes, figure_bytes, figure_format
+from coopnav.io.atomic import atomic_write_bytes
 from coopnav.io.tables import Format, render
+from coopnav.plots.render import figure_bytes, figure_format
 from sim.study.config import StudyConfig
 from sim.study.report import run_single, single_run_figure, single_run_summary, sweep_figure
 from sim.study.sweeps import SINGLE_RUN_DEFAULTS, SWEEPS, run_sweep

@@ -2,17 +2,15 @@
 
 from __future__ import annotations
 
-import io
 import os
 import stat
 from pathlib import Path
 from typing import IO, Any
 
 import pytest
-from matplotlib.figure import Figure
 
 from coopnav.errors import OutputError
-from coopnav.io.atomic import atomic_write_bytes, atomic_write_text, figure_bytes, staged_directory
+from coopnav.io.atomic import atomic_write_bytes, atomic_write_text, staged_directory
 
 
 def names(directory: Path) -> list[str]:
@@ -141,33 +139,6 @@ def test_overwrite_keeps_the_destination_permissions(tmp_path: Path) -> None:
     dest.chmod(0o644)
     atomic_write_text(dest, "new\n")
     assert stat.S_IMODE(dest.stat().st_mode) == 0o644
-
-
-# --- figure_bytes --------------------------------------------------------------------------------
-
-
-class FakeFigure:
-    """Records how it was asked to save itself."""
-
-    def __init__(self) -> None:
-        self.calls: list[tuple[str, int]] = []
-
-    def savefig(self, fname: io.BytesIO, *, format: str, dpi: int) -> None:
-        self.calls.append((format, dpi))
-        fname.write(f"{format}@{dpi}".encode())
-
-
-@pytest.mark.parametrize(("suffix", "fmt"), [(".png", "png"), (".svg", "svg"), ("pdf", "pdf"), ("", "png")])
-def test_figure_bytes_uses_the_suffix_format(suffix: str, fmt: str) -> None:
-    fig = FakeFigure()
-    assert figure_bytes(fig, suffix, dpi=50) == f"{fmt}@50".encode()
-    assert fig.calls == [(fmt, 50)]
-
-
-def test_figure_bytes_renders_a_real_png() -> None:
-    fig = Figure(figsize=(1, 1))
-    fig.subplots().plot([0, 1], [0, 1])
-    assert figure_bytes(fig, ".png", dpi=20).startswith(b"\x89PNG")
 
 
 # --- staged_directory ----------------------------------------------------------------------------

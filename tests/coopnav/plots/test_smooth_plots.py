@@ -13,7 +13,7 @@ from coopnav.estimators.base import Pair
 from coopnav.frames import FloatArray
 from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement
 from coopnav.pipeline.smooth import SmoothResult, smooth
-from coopnav.plots.smooth import correction_errors, tracks
+from coopnav.plots.smooth import correction_errors, smooth_figure, tracks
 
 NAMES = ("closed-form", "fg-batch")
 
@@ -115,3 +115,10 @@ def test_both_panels_render(scored: list[SmoothResult], unscored: list[SmoothRes
         correction_errors(left, results)
         tracks(right, results)
         fig.canvas.draw()
+
+
+def test_the_smooth_figure_has_the_two_panels(scored: list[SmoothResult]) -> None:
+    fig = smooth_figure(scored)
+    left, right = fig.axes
+    assert left.get_yscale() == "log"
+    assert (right.get_xlabel(), right.get_ylabel()) == ("east (m)", "north (m)")
