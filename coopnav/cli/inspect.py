@@ -16,14 +16,13 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from coopnav.io.bags import TopicMap, load_topic_map, read_bag, read_log
-from coopnav.io.bags.anylog import JSONL_SUFFIX
+from coopnav.io.bags import TopicMap, load_topic_map, read_bag
 from coopnav.io.bags.reader import OWN_TOPICS
-from coopnav.io.bags.records import record_time
 from coopnav.io.bags.stamps import from_ns
 from coopnav.io.bags.suggest import suggest_topic_map
 from coopnav.io.bags.survey import BagSurvey, survey_bag
 from coopnav.io.bags.topicmap import Role
+from coopnav.io.log import JSONL_SUFFIX, read_log, record_time
 
 
 def register(subparsers: argparse._SubParsersAction[Any]) -> None:

@@ -32,7 +32,8 @@ from coopnav.errors import ConfigError, OutputError
 from coopnav.estimators.base import Pair
 from coopnav.estimators.registry import ESTIMATOR_NAMES
 from coopnav.io.atomic import output_error, staged_directory
-from coopnav.io.bags import BagLog, BagWriter, load_topic_map, read_log
+from coopnav.io.bags import BagWriter, load_topic_map
+from coopnav.io.log import MissionLog, read_log
 from coopnav.io.tables import format_csv, format_table
 from coopnav.messages import Message, NavSample, RangeMeasurement, StatusReport
 from coopnav.pipeline.smooth import SmoothResult, smooth
@@ -61,7 +62,7 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
     p.set_defaults(handler=run)
 
 
-def find_pair(log: BagLog, lv: str | None, fv: str | None) -> Pair:
+def find_pair(log: MissionLog, lv: str | None, fv: str | None) -> Pair:
     """The two vehicles: as given, else the status reports' sender and the other vehicle with DR.
 
     A log without status reports names its leader in the simulator's scenario
@@ -94,7 +95,7 @@ def find_pair(log: BagLog, lv: str | None, fv: str | None) -> Pair:
     return Pair(fv=fv, lv=lv)
 
 
-def _scenario_leaders(log: BagLog) -> list[str]:
+def _scenario_leaders(log: MissionLog) -> list[str]:
     scenario = log.metadata.get("scenario")
     vehicles = scenario.get("vehicle") if isinstance(scenario, dict) else None
     if not isinstance(vehicles, list):
@@ -150,7 +151,7 @@ def _write_bag(path: Path, r: SmoothResult, source: Path) -> None:
                 bag.write(e)
 
 
-def write_outputs(out: Path, log: BagLog, results: Sequence[SmoothResult]) -> dict[str, Any]:
+def write_outputs(out: Path, log: MissionLog, results: Sequence[SmoothResult]) -> dict[str, Any]:
     """Write every output into ``out`` at once (staged, then moved in).
 
     Args:

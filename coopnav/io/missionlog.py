@@ -109,8 +109,8 @@ def record_from_json(line: str, where: str) -> Message:
 
 
 @dataclass(frozen=True, slots=True)
-class MissionLog:
-    """A mission log read into memory.
+class JsonlLog:
+    """A JSONL mission log read into memory, in file order (:func:`coopnav.io.log.read_log` sorts it).
 
     Attributes:
         metadata: The header's metadata.
@@ -132,7 +132,7 @@ class MissionLog:
         return [r for r in self.records if isinstance(r, cls)]
 
 
-def read_mission_log(path: str | Path) -> MissionLog:
+def read_mission_log(path: str | Path) -> JsonlLog:
     """Read a mission log, validating every record.
 
     Args:
@@ -164,7 +164,7 @@ def read_mission_log(path: str | Path) -> MissionLog:
     metadata = header.get("metadata", {})
     if not isinstance(metadata, dict):
         raise LogFormatError(f"{p}:1: the header's metadata must be a JSON object, got {type(metadata).__name__}")
-    return MissionLog(metadata, records)
+    return JsonlLog(metadata, records)
 
 
 class MissionLogWriter:
@@ -231,7 +231,7 @@ class MissionLogWriter:
             self._body.close()
 
 
-def iter_lines(log: MissionLog) -> Iterator[str]:
+def iter_lines(log: JsonlLog) -> Iterator[str]:
     """The records of a log as JSON lines (for diffing and re-writing).
 
     Args:

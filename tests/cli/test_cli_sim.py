@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from coopnav.cli.main import main
-from coopnav.io.bags import read_log
+from coopnav.io.log import read_log
 from coopnav.messages import GroundTruth
 
 

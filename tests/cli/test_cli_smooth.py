@@ -17,7 +17,8 @@ from coopnav.cli.smooth import find_pair, write_outputs
 from coopnav.errors import ConfigError, OutputError
 from coopnav.estimators.base import Pair
 from coopnav.estimators.registry import ESTIMATOR_NAMES
-from coopnav.io.bags import BagLog, BagWriter, ReadReport, read_log
+from coopnav.io.bags import BagWriter
+from coopnav.io.log import MissionLog, ReadReport, read_log
 from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement, RelativeEstimate, StatusReport
 from coopnav.pipeline.smooth import smooth
 from sim.cli import simulate
@@ -227,7 +228,7 @@ def test_write_outputs_compares_resolved_paths(logs: Logs, tmp_path: Path, monke
     log = read_log(logs.jsonl)
     result = smooth(log.records, "ekf", Pair())
     monkeypatch.chdir(out)
-    moved = BagLog(Path("ekf/smoothed.bag"), log.metadata, log.records, None, ReadReport())
+    moved = MissionLog(Path("ekf/smoothed.bag"), log.metadata, log.records, None, ReadReport())
     with pytest.raises(OutputError, match="would overwrite the log"):
         write_outputs(Path("../out"), moved, [result])
     assert tree(out) == ["ekf", "ekf/smoothed.bag"]
@@ -309,8 +310,8 @@ def test_unknown_estimator_exits_2_listing_the_choices(tmp_path: Path, capsys: p
 # --- the pair --------------------------------------------------------------------------------------
 
 
-def make_log(records: list[Message], metadata: dict[str, object] | None = None) -> BagLog:
-    return BagLog(Path("made.bag"), metadata or {}, tuple(records), None, ReadReport())
+def make_log(records: list[Message], metadata: dict[str, object] | None = None) -> MissionLog:
+    return MissionLog(Path("made.bag"), metadata or {}, tuple(records), None, ReadReport())
 
 
 def nav(vehicle: str) -> NavSample:

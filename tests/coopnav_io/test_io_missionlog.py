@@ -16,7 +16,7 @@ from coopnav.io.missionlog import (
     FORMAT,
     RECORD_TYPES,
     VERSION,
-    MissionLog,
+    JsonlLog,
     MissionLogWriter,
     iter_lines,
     read_mission_log,
@@ -102,7 +102,7 @@ def test_records_of_every_type_round_trip(tmp_path: Path) -> None:
     path = tmp_path / "log.jsonl"
     write_log(path)
     log = read_mission_log(path)
-    assert isinstance(log, MissionLog)
+    assert isinstance(log, JsonlLog)
     assert log.records == tuple(RECORDS)
     assert [type(r) for r in log.records] == [type(r) for r in RECORDS]
     assert log.metadata == METADATA
@@ -158,7 +158,7 @@ def test_a_log_without_records_reads_back_empty(tmp_path: Path) -> None:
     path = tmp_path / "empty.jsonl"
     write_log(path, records=[], metadata={})
     log = read_mission_log(path)
-    assert log == MissionLog({}, ())
+    assert log == JsonlLog({}, ())
     assert log.of_type(NavSample) == []
 
 

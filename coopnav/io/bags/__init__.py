@@ -4,33 +4,30 @@
   metadata and the topic map that says how to read it back;
 * :func:`read_bag` reads a bag (coopnav's own or a foreign one with a
   :class:`TopicMap`) into time-ordered records with a repair report;
-* :func:`read_log` takes any log, bag or JSONL, through one call.
+* :func:`coopnav.io.log.read_log` (not here: above this package) takes any
+  log, bag or JSONL, through one call and gives the result types this package
+  fills in (:class:`coopnav.io.log.MissionLog`, :class:`coopnav.io.log.ReadReport`).
 
 Modules: ``msgdefs`` (the message types), ``stamps`` (times), ``odometry``
 (NED/ENU frames), ``records`` (coopnav's own types and ranges), ``topicmap``,
-``bagfile`` (paths, formats, opening), ``writer``, ``reader``, ``log`` (the
-result types), ``anylog`` and ``suggest`` (a topic map guessed from a bag's topics).
+``bagfile`` (paths, formats, opening), ``writer``, ``reader``, ``survey`` and
+``suggest`` (a topic map guessed from a bag's topics).
 """
 
 from __future__ import annotations
 
-from coopnav.io.bags.anylog import read_log
 from coopnav.io.bags.bagfile import BagError
-from coopnav.io.bags.log import BagLog, ReadReport
 from coopnav.io.bags.reader import read_bag
 from coopnav.io.bags.topicmap import RangeTopic, TopicMap, VehicleTopics, load_topic_map, topic_map_from_mapping
 from coopnav.io.bags.writer import BagWriter
 
 __all__ = [
     "BagError",
-    "BagLog",
     "BagWriter",
     "RangeTopic",
-    "ReadReport",
     "TopicMap",
     "VehicleTopics",
     "load_topic_map",
     "read_bag",
-    "read_log",
     "topic_map_from_mapping",
 ]

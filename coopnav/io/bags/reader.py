@@ -6,7 +6,7 @@ its ``header.stamp`` (the bag time if the stamp is zero). The records are
 sorted by time; ties keep bag order, except in ROS1 bags coopnav wrote, where
 ``Header.seq`` restores the writer's order. Nothing is dropped silently: out of
 order stamps, rejected messages and ignored topics are counted in the
-:class:`~coopnav.io.bags.log.ReadReport` and logged as warnings.
+:class:`~coopnav.io.log.ReadReport` and logged as warnings.
 
 A bag rosbags cannot open or decode, or one that yields fewer messages on a
 mapped topic than its index lists (an MCAP chunk that no longer parses), is a
@@ -30,12 +30,12 @@ from rosbags.interfaces import Connection
 
 from coopnav.errors import ConfigError, MessageError
 from coopnav.io.bags.bagfile import BagError, iter_messages, open_bag
-from coopnav.io.bags.log import BagLog, ReadReport
 from coopnav.io.bags.odometry import Frame, detect_frame, from_odometry
-from coopnav.io.bags.records import custom_record, range_from, record_time
+from coopnav.io.bags.records import custom_record, range_from
 from coopnav.io.bags.stamps import from_ns, time_ns
 from coopnav.io.bags.topicmap import Role, TopicMap, topic_map_from_mapping
 from coopnav.io.bags.writer import METADATA_TOPIC, TOPIC_MAP_TOPIC
+from coopnav.io.log import MissionLog, ReadReport, record_time
 from coopnav.messages import Message
 
 logger = logging.getLogger(__name__)
@@ -137,7 +137,7 @@ def _order_key(record: Message, index: int, seq: int | None) -> tuple[float, int
     return record_time(record), index if seq is None else seq
 
 
-def read_bag(path: str | Path, topic_map: TopicMap | None = None) -> BagLog:
+def read_bag(path: str | Path, topic_map: TopicMap | None = None) -> MissionLog:
     """Read a bag's mapped topics into time-ordered coopnav records.
 
     Args:
@@ -202,7 +202,7 @@ def read_bag(path: str | Path, topic_map: TopicMap | None = None) -> BagLog:
     for line in report.lines():
         (logger.info if line.startswith("ignored") else logger.warning)("%s: %s", p, line)
     keyed.sort(key=lambda item: item[0])
-    return BagLog(p, metadata, tuple(r for _, r in keyed), tmap, report)
+    return MissionLog(p, metadata, tuple(r for _, r in keyed), tmap, report)
 
 
 def _check_counts(path: Path, conns: Iterable[Connection], read: Counter[int]) -> None:

@@ -25,9 +25,9 @@ import numpy as np
 
 from coopnav.io.bags import msgdefs
 from coopnav.io.bags.stamps import from_ns, header, ros_time, time_ns, to_ns
+from coopnav.io.log import record_time
 from coopnav.messages import (
     CommsEvent,
-    Message,
     RangeMeasurement,
     RelativeEstimate,
     StatusReport,
@@ -44,20 +44,6 @@ _PACKET_TYPE_UNKNOWN = -1  # CST.packet_type
 
 RangeRejection = Literal["not_finite", "negative", "absurd", "unknown_modem", "self_range"]
 CustomRecord = StatusReport | StatusRequest | CommsEvent | WaypointCommand | RelativeEstimate
-
-
-def record_time(record: Message) -> float:
-    """The time a record entered the log (its bag time).
-
-    Args:
-        record: A coopnav record.
-
-    Returns:
-        ``t_received`` for status reports and requests, ``t`` otherwise.
-    """
-    if isinstance(record, StatusReport | StatusRequest):
-        return record.t_received
-    return record.t
 
 
 def _wp(has: bool, north: float, east: float) -> tuple[float, float] | None:

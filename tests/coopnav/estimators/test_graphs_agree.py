@@ -31,7 +31,7 @@ from coopnav.estimators.factor_graph import FactorGraphConfig, FactorGraphEstima
 from coopnav.estimators.fleet_graph import FleetGraph, FleetGraphConfig
 from coopnav.estimators.track import DrPose, DrTrack
 from coopnav.frames import FloatArray, rotate
-from coopnav.io.bags.anylog import read_log
+from coopnav.io.log import read_log
 from coopnav.messages import Message, NavSample, RangeMeasurement
 
 SAMPLE = Path(__file__).parents[3] / "datasets" / "sample-ftl" / "mission.bag"

@@ -25,7 +25,7 @@ from coopnav.errors import ConfigError, CoopnavError
 from coopnav.estimators.base import Pair
 from coopnav.estimators.registry import ESTIMATOR_NAMES
 from coopnav.frames import FloatArray
-from coopnav.io.bags.records import record_time
+from coopnav.io.log import record_time
 from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement
 from coopnav.pipeline.smooth import SmoothResult, smooth, true_correction, true_relative
 

@@ -9,8 +9,9 @@ import pytest
 from conftest import ForeignBag
 
 from coopnav.cli.main import main
-from coopnav.io.bags import load_topic_map, read_bag, read_log
+from coopnav.io.bags import load_topic_map, read_bag
 from coopnav.io.bags.suggest import is_truth_topic, suggest_topic_map, vehicle_of
+from coopnav.io.log import read_log
 from coopnav.messages import GroundTruth, NavSample, RangeMeasurement
 
 Make = Callable[[str], ForeignBag]

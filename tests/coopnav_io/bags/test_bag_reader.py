@@ -15,9 +15,9 @@ from rosbags.rosbag1 import Writer as Writer1
 from rosbags.rosbag2 import Writer as Writer2
 
 from coopnav.errors import LogFormatError
-from coopnav.io.bags import BagError, BagWriter, TopicMap, VehicleTopics, load_topic_map, read_bag, read_log
+from coopnav.io.bags import BagError, BagWriter, TopicMap, VehicleTopics, load_topic_map, read_bag
 from coopnav.io.bags.msgdefs import STATUS_REQUEST, typestore
-from coopnav.io.bags.records import record_time
+from coopnav.io.log import read_log, record_time
 from coopnav.io.missionlog import MissionLogWriter
 from coopnav.messages import GroundTruth, NavSample, RangeMeasurement, StatusReport, WaypointCommand
 

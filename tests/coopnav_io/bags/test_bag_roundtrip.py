@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 from coopnav.errors import LogFormatError, OutputError
-from coopnav.io.bags import BagWriter, read_bag, read_log
+from coopnav.io.bags import BagWriter, read_bag
 from coopnav.io.bags.stamps import from_ns, to_ns
+from coopnav.io.log import read_log
 from coopnav.io.missionlog import RECORD_TYPES
 from coopnav.messages import (
     CommsEvent,

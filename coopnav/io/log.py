@@ -1,16 +1,44 @@
-"""What reading a log gives: the records, time-ordered, and what was repaired or rejected."""
+"""Any mission log, read into one format-neutral record: a ROS bag or coopnav's JSONL log.
+
+:func:`read_log` picks the reader from the path and returns a :class:`MissionLog`
+(time-ordered records, metadata and a :class:`ReadReport` of what was repaired
+or rejected) whatever the format. The format packages sit below this module:
+:mod:`coopnav.io.bags` builds these types, and this module dispatches to it and
+to :mod:`coopnav.io.missionlog`.
+"""
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
-from coopnav.io.bags.topicmap import TopicMap
-from coopnav.messages import Message
+from coopnav.io.missionlog import read_mission_log
+from coopnav.messages import Message, StatusReport, StatusRequest
+
+if TYPE_CHECKING:
+    from coopnav.io.bags.topicmap import TopicMap
 
 T = TypeVar("T")
+
+#: The suffix of coopnav's JSONL mission log; any other path is read as a bag.
+JSONL_SUFFIX = ".jsonl"
+
+
+def record_time(record: Message) -> float:
+    """The time a record entered the log (its bag time), by which every log is sorted.
+
+    Args:
+        record: A coopnav record.
+
+    Returns:
+        ``t_received`` for status reports and requests, ``t`` otherwise.
+    """
+    if isinstance(record, StatusReport | StatusRequest):
+        return record.t_received
+    return record.t
 
 
 @dataclass(frozen=True, slots=True)
@@ -72,7 +100,7 @@ class ReadReport:
 
 
 @dataclass(frozen=True, slots=True)
-class BagLog:
+class MissionLog:
     """A mission log read into memory, from any of the formats :func:`read_log` takes.
 
     Attributes:
@@ -101,3 +129,44 @@ class BagLog:
             The matching records.
         """
         return [r for r in self.records if isinstance(r, cls)]
+
+
+def read_log(path: str | Path, topic_map: TopicMap | None = None) -> MissionLog:
+    """Read any mission log: a ROS bag or a coopnav JSONL mission log.
+
+    A ``.jsonl`` file is read with :func:`coopnav.io.missionlog.read_mission_log`
+    and sorted by time like a bag (the report counts what was out of order,
+    under the record type); anything else is a bag
+    (:func:`coopnav.io.bags.read_bag`).
+
+    Args:
+        path: The log.
+        topic_map: For a bag without an embedded map; refused for a JSONL log.
+
+    Returns:
+        The log.
+
+    Raises:
+        LogFormatError: If the log cannot be read (a ``BagError`` for bags).
+    """
+    # Imported here: coopnav.io.bags builds this module's types, so a top-level import would be circular.
+    from coopnav.io.bags.bagfile import BagError, bag_format  # noqa: PLC0415
+    from coopnav.io.bags.reader import read_bag  # noqa: PLC0415
+
+    p = Path(path)
+    if p.suffix.lower() != JSONL_SUFFIX:
+        if bag_format(p) is None and not p.is_dir():
+            raise BagError(f"{p}: not a log coopnav reads; use a .bag, .db3, .mcap, ROS2 bag directory or .jsonl")
+        return read_bag(p, topic_map)
+    if topic_map is not None:
+        raise BagError(f"{p}: a JSONL mission log names its records itself; a topic map applies only to bags")
+    log = read_mission_log(p)
+    late: Counter[str] = Counter()
+    last: dict[str, float] = {}
+    for record in log.records:
+        name, t = type(record).__name__, record_time(record)
+        if t < last.get(name, t):
+            late[name] += 1
+        last[name] = max(t, last.get(name, t))
+    records = sorted(log.records, key=record_time)  # stable: ties keep file order
+    return MissionLog(p, log.metadata, tuple(records), None, ReadReport(out_of_order=dict(late)))
