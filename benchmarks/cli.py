@@ -12,27 +12,18 @@ independent runs go (``--executor serial|process|ray``, ``--workers N``,
 them with ``options.parallel.map(fn, items)`` (``fn`` at module level, each item
 carrying its own seed), one that has nothing to spread ignores it. ``None``
 means the defaults (a local process pool), so a runner can be called from
-Python as ``run(out_dir)``. A new benchmark takes the same signature and one
-entry below.
+Python as ``run(out_dir)``. A new benchmark is a module with that ``run`` and
+one entry in :data:`BENCHMARKS`.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from benchmarks import (
-    estimators_bench,
-    fleet_bench,
-    ftl_bench,
-    kernels_bench,
-    plaza_bench,
-    sim_bench,
-    speed_bench,
-    thesis_study,
-)
 from benchmarks.options import BenchOptions
 from coopnav import parallel
 from coopnav.errors import ConfigError
@@ -40,17 +31,31 @@ from coopnav.errors import ConfigError
 #: ``run(out_dir, options)`` returning an exit code (see the module docstring).
 Runner = Callable[[Path, BenchOptions], int]
 
-#: Benchmark name -> runner.
-BENCHMARKS: dict[str, Runner] = {
-    "thesis-study": thesis_study.run,
-    "sim": sim_bench.run,
-    "estimators": estimators_bench.run,
-    "kernels": kernels_bench.run,
-    "plaza": plaza_bench.run,
-    "fleet": fleet_bench.run,
-    "speed": speed_bench.run,
-    "ftl": ftl_bench.run,
+#: Benchmark name -> the module whose ``run`` is its runner, in the order ``coopnav bench`` runs them.
+#: Modules, not functions: a benchmark's code is imported only when it runs.
+BENCHMARKS: dict[str, str] = {
+    "thesis-study": "benchmarks.thesis_study",
+    "sim": "benchmarks.sim_bench",
+    "estimators": "benchmarks.estimators_bench",
+    "kernels": "benchmarks.kernels_bench",
+    "plaza": "benchmarks.plaza_bench",
+    "fleet": "benchmarks.fleet_bench",
+    "speed": "benchmarks.speed_bench",
+    "ftl": "benchmarks.ftl_bench",
 }
+
+
+def load_runner(name: str) -> Runner:
+    """Import a benchmark and return its runner.
+
+    Args:
+        name: A key of :data:`BENCHMARKS`.
+
+    Returns:
+        Its module's ``run``.
+    """
+    runner: Runner = importlib.import_module(BENCHMARKS[name]).run
+    return runner
 
 
 def register(subparsers: argparse._SubParsersAction[Any]) -> None:
@@ -81,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"unknown benchmark {unknown[0]!r}; choose from {list(BENCHMARKS)}")
     options = BenchOptions(parallel=parallel.from_args(args))
     for name in names:
-        code = BENCHMARKS[name](args.out, options)
+        code = load_runner(name)(args.out, options)
         if code:
             return code
     return 0

@@ -18,7 +18,7 @@ from typing import Any
 from benchmarks.memory import peak_rss_mb, run_child
 from benchmarks.options import BenchOptions
 from coopnav.io.atomic import atomic_write_text
-from sim.cli import log_path, simulate
+from sim.cli_run import log_path, simulate
 from sim.scenario import SCENARIOS_DIR, load_scenario
 
 SCENARIO = SCENARIOS_DIR / "long-drift.toml"

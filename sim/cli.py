@@ -12,52 +12,24 @@ fresh ``--out`` (the JSONL log, as before, is replaced).
 from __future__ import annotations
 
 import argparse
-import dataclasses
-import json
-import sys
-import time
 from pathlib import Path
 from typing import Any, Literal, get_args
 
-from tqdm import tqdm
-
 from coopnav import validate
-from coopnav.errors import ConfigError, OutputError
-from coopnav.io.atomic import staged_directory
-from coopnav.io.bags import BagWriter
-from coopnav.io.bags.bagfile import ros2_directory
-from coopnav.io.missionlog import MissionLogWriter
-from coopnav.io.tables import format_csv, format_table
-from sim.engine import Simulation
-from sim.report import ReportCollector
-from sim.scenario import SCENARIOS_DIR, Scenario, load_scenario
+from coopnav.errors import ConfigError
+from sim import paths
 
-LOG_STEM = "mission"
 LogFormat = Literal["bag", "db3", "mcap", "jsonl"]
 LOG_FORMATS: tuple[LogFormat, ...] = get_args(LogFormat)
 DEFAULT_FORMAT: LogFormat = "bag"
 
 
-def log_path(out_dir: Path, log_format: LogFormat) -> Path:
-    """What the log becomes in the output directory.
-
-    Args:
-        out_dir: The output directory.
-        log_format: The format.
-
-    Returns:
-        ``DIR/mission.bag`` or ``DIR/mission.jsonl``, or the ROS2 bag directory ``DIR/mission``.
-    """
-    name = out_dir / f"{LOG_STEM}.{log_format}"
-    return ros2_directory(name) if log_format in ("db3", "mcap") else name
-
-
 def _scenario_path(text: str) -> Path:
     p = Path(text)
-    if not p.exists() and (SCENARIOS_DIR / text).exists():
-        return SCENARIOS_DIR / text  # a bundled scenario by name
-    if not p.exists() and (SCENARIOS_DIR / f"{text}.toml").exists():
-        return SCENARIOS_DIR / f"{text}.toml"
+    if not p.exists() and (paths.SCENARIOS_DIR / text).exists():
+        return paths.SCENARIOS_DIR / text  # a bundled scenario by name
+    if not p.exists() and (paths.SCENARIOS_DIR / f"{text}.toml").exists():
+        return paths.SCENARIOS_DIR / f"{text}.toml"
     return p
 
 
@@ -67,7 +39,7 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
     Args:
         subparsers: The ``coopnav`` sub-command group.
     """
-    bundled = ", ".join(sorted(p.stem for p in SCENARIOS_DIR.glob("*.toml")))
+    bundled = ", ".join(sorted(p.stem for p in paths.SCENARIOS_DIR.glob("*.toml")))
     p = subparsers.add_parser(
         "sim",
         help="simulate a scenario: vehicles, DR error, acoustic channel; write a mission log",
@@ -97,54 +69,6 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
     p.set_defaults(handler=run)
 
 
-def simulate(
-    scenario: Scenario, out_dir: Path, show_progress: bool = True, log_format: LogFormat = "bag"
-) -> dict[str, Any]:
-    """Run a scenario and write the mission log, one CSV report per vehicle and ``summary.json``.
-
-    Args:
-        scenario: The scenario (seed and duration applied).
-        out_dir: The output directory; its files appear only when all are complete.
-        show_progress: Show a progress bar on stderr (when it is a terminal).
-        log_format: The log's format (see :func:`log_path`), the command line's default.
-
-    Returns:
-        The summary.
-
-    Raises:
-        OutputError: If a bag log already exists there (checked before simulating).
-    """
-    sim = Simulation(scenario)
-    reports = ReportCollector()
-    scen = dataclasses.asdict(scenario)
-    meta: dict[str, Any] = {"generator": "coopnav sim", "scenario": scen, "seed": scenario.simulation.seed}
-    final = log_path(out_dir, log_format)
-    if log_format != "jsonl" and final.exists():
-        raise OutputError(f"{final} exists; coopnav never overwrites a bag: remove it or choose another --out")
-    started = time.perf_counter()
-    name = f"{LOG_STEM}.{log_format}"
-    with staged_directory(out_dir) as stage, _writer(stage / name, log_format, meta) as log:
-        total = scenario.simulation.duration_s
-        with tqdm(total=round(total), unit="sim s", disable=None if show_progress else True, file=sys.stderr) as bar:
-            summaries = sim.run(log.write, lambda t: bar.update(round(t) - bar.n), reports.tick)
-        wall = time.perf_counter() - started
-        vehicles = {s.name: dataclasses.asdict(s) for s in summaries}
-        log.metadata["vehicles"] = vehicles
-        summary = {
-            "scenario": scenario.name, "seed": scenario.simulation.seed, "sim_seconds": total, "wall_s": wall,
-            "realtime_factor": total / wall if wall > 0 else float("inf"), "records": log.count,
-            "comms": dict(sorted(sim.channel.counts.items())), "vehicles": vehicles,
-        }  # fmt: skip
-        for name, rows in reports.rows.items():
-            (stage / f"report_{name}.csv").write_text(format_csv(rows))
-        (stage / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    return summary
-
-
-def _writer(path: Path, log_format: LogFormat, meta: dict[str, Any]) -> MissionLogWriter | BagWriter:
-    return MissionLogWriter(path, meta) if log_format == "jsonl" else BagWriter(path, meta)
-
-
 def run(args: argparse.Namespace) -> int:
     """Run ``coopnav sim``.
 
@@ -154,16 +78,7 @@ def run(args: argparse.Namespace) -> int:
     Returns:
         The exit code.
     """
-    scenario = load_scenario(args.scenario).with_overrides(seed=args.seed, duration_s=args.duration)
-    summary = simulate(scenario, args.out, log_format=args.log_format)
-    rows = [
-        {"vehicle": name, "distance_m": v["distance_m"], "dr_error_m": v["dr_error_m"],
-         "rate_percent_dt": v["error_rate_percent_dt"], "configured_percent_dt": v["configured_rate_percent_dt"]}
-        for name, v in summary["vehicles"].items()
-    ]  # fmt: skip
-    sys.stdout.write(format_table(rows))
-    sys.stdout.write(
-        f"{summary['records']} records, {summary['sim_seconds']:.0f} s simulated in {summary['wall_s']:.2f} s "
-        f"({summary['realtime_factor']:.0f}x real time); wrote {log_path(args.out, args.log_format)}\n"
-    )
-    return 0
+    # The simulator and the bag writer: imported only when the command runs, not for --help.
+    from sim.cli_run import run as run_sim  # noqa: PLC0415
+
+    return run_sim(args)

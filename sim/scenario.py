@@ -42,6 +42,7 @@ from typing import Any, Literal
 from coopnav import validate
 from coopnav.errors import ConfigError
 from coopnav.io.configfile import from_mapping, load_toml
+from sim import paths
 from sim.acoustics import ModemConfig
 from sim.ftl_behaviour import FtlFollowerConfig
 from sim.guidance import GuidanceParams
@@ -51,7 +52,7 @@ from sim.ranging import RangingConfig, RangingPlan, resolve
 from sim.tp_follower import TestPointConfig
 from sim.vehicle import VehicleParams
 
-SCENARIOS_DIR = Path(__file__).parent / "scenarios"
+SCENARIOS_DIR = paths.SCENARIOS_DIR
 Role = Literal["leader", "test-points", "ftl", "idle"]
 
 

@@ -10,19 +10,8 @@ the records by type.
 from __future__ import annotations
 
 import argparse
-import sys
-from collections import Counter
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
-
-from coopnav.io.bags import TopicMap, load_topic_map, read_bag
-from coopnav.io.bags.reader import OWN_TOPICS
-from coopnav.io.bags.stamps import from_ns
-from coopnav.io.bags.suggest import suggest_topic_map
-from coopnav.io.bags.survey import BagSurvey, survey_bag
-from coopnav.io.bags.topicmap import Role
-from coopnav.io.log import JSONL_SUFFIX, read_log, record_time
 
 
 def register(subparsers: argparse._SubParsersAction[Any]) -> None:
@@ -41,58 +30,6 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
     p.set_defaults(handler=run)
 
 
-def _columns(rows: Sequence[Sequence[str]]) -> list[str]:
-    widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
-    return ["  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=True)).rstrip() for row in rows]
-
-
-def _seconds(ns: int | None) -> str:
-    return "-" if ns is None else f"{from_ns(ns):.3f}"
-
-
-def _describe(role: Role | None, topic: str) -> str:
-    if topic in OWN_TOPICS:
-        return "coopnav's own (metadata / topic map)"
-    if role is None:
-        return "ignored"
-    return f"{role.kind} of {role.vehicle}" if role.vehicle else role.kind
-
-
-def _bag_lines(survey: BagSurvey, tmap: TopicMap | None, source: str) -> list[str]:
-    kind = "ROS1 bag" if survey.ros1 else "ROS2 bag"
-    span = survey.span_ns
-    count = sum(s.count for s in survey.topics)
-    when = f"{_seconds(span[0])} .. {_seconds(span[1])} s" if span else "no messages"
-    out = [f"{survey.path}: {kind}, {len(survey.topics)} topics, {count} messages, {when}", ""]
-    roles = tmap.roles() if tmap is not None else {}
-    rows = [("topic", "type", "count", "first_s", "last_s", f"use ({source})")]
-    for s in survey.topics:
-        use = _describe(roles.get(s.topic), s.topic)
-        rows.append((s.topic, s.msgtype, str(s.count), _seconds(s.first_ns), _seconds(s.last_ns), use))
-    out += _columns(rows)
-    used = [s.topic for s in survey.topics if s.topic in roles]
-    ignored = [s.topic for s in survey.topics if s.topic not in roles and s.topic not in OWN_TOPICS]
-    out += ["", f"coopnav can use {len(used)} topics: {', '.join(used) or 'none'}"]
-    out.append(f"coopnav ignores {len(ignored)} topics: {', '.join(ignored) or 'none'}")
-    for topic, frame_id in survey.frame_ids.items():
-        out.append(f"{topic}: header.frame_id {frame_id!r}")
-    missing = [t for t in roles if t not in survey.types]
-    if missing:
-        out.append(f"missing from the bag: {', '.join(missing)}")
-    return out
-
-
-def _jsonl_lines(path: Path) -> list[str]:
-    log = read_log(path)
-    counts = Counter(type(r).__name__ for r in log.records)
-    times = [record_time(r) for r in log.records]
-    when = f"{min(times):.3f} .. {max(times):.3f} s" if times else "no records"
-    out = [f"{path}: coopnav JSONL mission log, {len(log.records)} records, {when}", ""]
-    out += _columns([("record", "count"), *((name, str(n)) for name, n in sorted(counts.items()))])
-    out += ["", *log.report.lines()]
-    return out
-
-
 def run(args: argparse.Namespace) -> int:
     """Run ``coopnav inspect``.
 
@@ -102,26 +39,7 @@ def run(args: argparse.Namespace) -> int:
     Returns:
         The exit code.
     """
-    path: Path = args.log
-    if path.suffix.lower() == JSONL_SUFFIX:
-        sys.stdout.write("\n".join(_jsonl_lines(path)).rstrip("\n") + "\n")
-        return 0
-    given = load_topic_map(args.topics) if args.topics is not None else None
-    survey = survey_bag(path)
-    tmap, source = (given, str(args.topics)) if given is not None else (survey.embedded_map, "embedded map")
-    suggestion = None
-    if tmap is None:
-        suggestion = suggest_topic_map(survey.types, survey.modem_ids)
-        tmap, source = suggestion.topic_map, "guessed"
-    lines = _bag_lines(survey, tmap, source)
-    if suggestion is not None:
-        text = suggestion.to_toml()
-        lines += ["", "No topic map: here is a guess. Save it, check it, then pass --topics MAP.toml", ""]
-        lines += text.splitlines() if text else ["(no topic has a type coopnav reads)"]
-    elif tmap is not None and not [t for t in tmap.roles() if t not in survey.types]:
-        log = read_bag(path, given)
-        counts = Counter(type(r).__name__ for r in log.records)
-        lines += ["", f"read {len(log.records)} records: " + ", ".join(f"{n} {k}" for k, n in sorted(counts.items()))]
-        lines += log.report.lines() or ["nothing sorted, rejected or ignored"]
-    sys.stdout.write("\n".join(lines) + "\n")
-    return 0
+    # The bag readers load rosbags: imported only when the command runs, not for --help.
+    from coopnav.cli.inspect_run import run as run_inspect  # noqa: PLC0415
+
+    return run_inspect(args)

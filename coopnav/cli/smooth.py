@@ -19,29 +19,10 @@ the status reports, or the simulator's scenario) unless ``--lv``/``--fv`` say.
 from __future__ import annotations
 
 import argparse
-import dataclasses
-import json
-import sys
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from tqdm import tqdm
-
-from coopnav.errors import ConfigError, OutputError
-from coopnav.estimators.base import Pair
 from coopnav.estimators.registry import ESTIMATOR_NAMES
-from coopnav.io.atomic import output_error, staged_directory
-from coopnav.io.bags import BagWriter, load_topic_map
-from coopnav.io.log import MissionLog, read_log
-from coopnav.io.tables import format_csv, format_table
-from coopnav.messages import Message, NavSample, RangeMeasurement, StatusReport
-from coopnav.pipeline.smooth import SmoothResult, smooth
-from coopnav.plots.render import figure_bytes
-from coopnav.plots.smooth import smooth_figure
-
-#: Show a progress bar for logs with more records than this (a few seconds of work).
-_PROGRESS_RECORDS = 20_000
 
 
 def register(subparsers: argparse._SubParsersAction[Any]) -> None:
@@ -62,130 +43,6 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
     p.set_defaults(handler=run)
 
 
-def find_pair(log: MissionLog, lv: str | None, fv: str | None) -> Pair:
-    """The two vehicles: as given, else the status reports' sender and the other vehicle with DR.
-
-    A log without status reports names its leader in the simulator's scenario
-    (``metadata["scenario"]["vehicle"]``, role ``"leader"``), if it has one.
-
-    Args:
-        log: The log.
-        lv: The leader, if given.
-        fv: The follower, if given.
-
-    Returns:
-        The pair.
-
-    Raises:
-        ConfigError: If the log does not say and the flags are missing.
-    """
-    with_dr = sorted({r.vehicle for r in log.records if isinstance(r, NavSample)})
-    if lv is None:
-        senders = sorted({r.vehicle for r in log.records if isinstance(r, StatusReport)})
-        if not senders:  # no status reports: the simulator's scenario names its leader
-            senders = _scenario_leaders(log)
-        if len(senders) != 1:
-            raise ConfigError(f"cannot tell the leader from the log (status reports from {senders}); give --lv NAME")
-        lv = senders[0]
-    if fv is None:
-        others = [v for v in with_dr if v != lv]
-        if len(others) != 1:
-            raise ConfigError(f"cannot tell the follower from the log (vehicles with DR: {with_dr}); give --fv NAME")
-        fv = others[0]
-    return Pair(fv=fv, lv=lv)
-
-
-def _scenario_leaders(log: MissionLog) -> list[str]:
-    scenario = log.metadata.get("scenario")
-    vehicles = scenario.get("vehicle") if isinstance(scenario, dict) else None
-    if not isinstance(vehicles, list):
-        return []
-    return sorted({str(v["name"]) for v in vehicles if isinstance(v, dict) and v.get("role") == "leader"})
-
-
-def _estimators(chosen: Sequence[str] | None) -> list[str]:
-    if not chosen:
-        return ["fg-batch"]
-    return list(ESTIMATOR_NAMES) if "all" in chosen else list(dict.fromkeys(chosen))
-
-
-def _run_one(records: Sequence[Message], name: str, pair: Pair) -> SmoothResult:
-    show = len(records) > _PROGRESS_RECORDS
-    with tqdm(total=len(records), unit="rec", desc=name, disable=None if show else True, file=sys.stderr) as bar:
-        return smooth(records, name, pair, progress=lambda n: bar.update(n - bar.n))
-
-
-def _correction_rows(r: SmoothResult) -> list[dict[str, object]]:
-    errors = r.errors_m
-    rows: list[dict[str, object]] = []
-    for i, e in enumerate(r.estimates):
-        nn, ne, _, ee = e.covariance
-        row: dict[str, object] = {"t": e.t, "offset_north_m": e.offset_north, "offset_east_m": e.offset_east,
-                                  "cov_nn": nn, "cov_ne": ne, "cov_ee": ee}  # fmt: skip
-        if r.truth is not None and errors is not None:
-            row |= {"true_north_m": r.truth[i, 0], "true_east_m": r.truth[i, 1], "error_m": errors[i]}
-        rows.append(row)
-    return rows
-
-
-def _trajectory_rows(r: SmoothResult) -> list[dict[str, object]]:
-    return [{"t": lv[0], "lv_north_m": lv[1], "lv_east_m": lv[2], "fv_north_m": fv[1], "fv_east_m": fv[2]}
-            for lv, fv in zip(r.lv_track, r.fv_track, strict=True)]  # fmt: skip
-
-
-def _write_bag(path: Path, r: SmoothResult, source: Path) -> None:
-    meta = {"generator": "coopnav smooth", "source": str(source), "estimator": r.estimator,
-            "frame": f"the DR frame of {r.pair.fv!r}"}  # fmt: skip
-    estimates = iter(r.estimates)
-    pending = next(estimates, None)
-    with BagWriter(path, meta) as bag:
-        for lv, fv in zip(r.lv_track, r.fv_track, strict=True):
-            while pending is not None and pending.t <= lv[0]:
-                bag.write(pending)
-                pending = next(estimates, None)
-            heading = speed = 0.0  # positions only: the smoother gives no velocity
-            bag.write(NavSample(float(lv[0]), r.pair.lv, float(lv[1]), float(lv[2]), 0.0, heading, speed))
-            bag.write(NavSample(float(fv[0]), r.pair.fv, float(fv[1]), float(fv[2]), 0.0, heading, speed))
-        for e in [pending, *estimates]:
-            if e is not None:
-                bag.write(e)
-
-
-def write_outputs(out: Path, log: MissionLog, results: Sequence[SmoothResult]) -> dict[str, Any]:
-    """Write every output into ``out`` at once (staged, then moved in).
-
-    Args:
-        out: The output directory.
-        log: The log that was smoothed.
-        results: One result per estimator.
-
-    Returns:
-        The summary written to ``smooth.json``.
-
-    Raises:
-        OutputError: If an output would replace the log itself, or cannot be written.
-    """
-    summary = {"log": str(log.path), "pair": dataclasses.asdict(results[0].pair),
-               "read_report": log.report.lines(), "estimators": [r.summary() for r in results]}  # fmt: skip
-    outputs = [out / "smooth.json", out / "smooth.png"]
-    outputs += [out / r.estimator / n for r in results for n in ("corrections.csv", "trajectories.csv", "smoothed.bag")]
-    source = log.path.resolve()
-    if any(p.resolve() == source for p in outputs):
-        raise OutputError(f"--out {out} would overwrite the log {log.path}; choose another directory")
-    try:
-        with staged_directory(out) as stage:
-            for r in results:
-                (stage / r.estimator).mkdir()
-                (stage / r.estimator / "corrections.csv").write_text(format_csv(_correction_rows(r)))
-                (stage / r.estimator / "trajectories.csv").write_text(format_csv(_trajectory_rows(r)))
-                _write_bag(stage / r.estimator / "smoothed.bag", r, log.path)
-            (stage / "smooth.json").write_text(json.dumps(summary, indent=2) + "\n")
-            (stage / "smooth.png").write_bytes(figure_bytes(smooth_figure(results), "png"))
-    except OSError as exc:  # an unwritable --out, or --out naming a file: one line, not a traceback
-        raise output_error(out, exc) from exc
-    return summary
-
-
 def run(args: argparse.Namespace) -> int:
     """Smooth the log with each chosen estimator, write the outputs, print the comparison.
 
@@ -195,15 +52,7 @@ def run(args: argparse.Namespace) -> int:
     Returns:
         0.
     """
-    log = read_log(args.log, load_topic_map(args.topics) if args.topics else None)
-    for line in log.report.lines():
-        print(f"coopnav smooth: {line}", file=sys.stderr)
-    pair = find_pair(log, args.lv, args.fv)
-    if not any(isinstance(r, RangeMeasurement) for r in log.records):
-        raise ConfigError(f"{args.log}: the log has no ranges; nothing to smooth")
-    results = [_run_one(log.records, name, pair) for name in _estimators(args.estimator)]
-    out = args.out or Path(f"smooth-{args.log.stem}")
-    summary = write_outputs(out, log, results)
-    print(format_table(summary["estimators"]), end="")
-    print(f"wrote {out}/ (smooth.json, smooth.png, and per estimator corrections.csv, trajectories.csv, smoothed.bag)")
-    return 0
+    # The readers, the pipeline and matplotlib: imported only when the command runs, not for --help.
+    from coopnav.cli.smooth_run import run as run_smooth  # noqa: PLC0415
+
+    return run_smooth(args)

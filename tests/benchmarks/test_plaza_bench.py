@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from benchmarks import plaza_bench
-from benchmarks.cli import BENCHMARKS
+from benchmarks.cli import load_runner
 
 ROWS = 1500  # Plaza1's first 300 s, Plaza2's first 150 s: over the 150-range warm-up on both
 ONLY = ("dr", "ekf-bias", "fg-batch-bias", "fg-isam2-bias")
@@ -42,5 +42,5 @@ def test_write(measured: tuple[dict[str, dict[str, dict[str, float]]], dict[str,
 
 
 def test_registered() -> None:
-    assert BENCHMARKS["plaza"] is plaza_bench.run
+    assert load_runner("plaza") is plaza_bench.run
     assert set(plaza_bench.estimators()) >= {"dr", "ekf", "fg-batch", "fg-isam2", "fg-batch-bias", "fg-isam2-bias"}

@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from coopnav.cli import smooth as smooth_cli
+from coopnav.cli import smooth_run as smooth_cli
 from coopnav.cli.main import main
-from coopnav.cli.smooth import find_pair, write_outputs
+from coopnav.cli.smooth_run import find_pair, write_outputs
 from coopnav.errors import ConfigError, OutputError
 from coopnav.estimators.base import Pair
 from coopnav.estimators.registry import ESTIMATOR_NAMES
@@ -21,7 +21,7 @@ from coopnav.io.bags import BagWriter
 from coopnav.io.log import MissionLog, ReadReport, read_log
 from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement, RelativeEstimate, StatusReport
 from coopnav.pipeline.smooth import smooth
-from sim.cli import simulate
+from sim.cli_run import simulate
 from sim.scenario import SCENARIOS_DIR, load_scenario
 
 PER_ESTIMATOR = ["corrections.csv", "smoothed.bag", "trajectories.csv"]

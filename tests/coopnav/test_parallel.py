@@ -223,13 +223,15 @@ def test_study_cli_without_ray_names_the_extra(
 
 def test_bench_passes_the_options_to_every_runner(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     seen: list[tuple[str, Path, BenchOptions]] = []
+    runners: dict[str, bench_cli.Runner] = {}
     for name in ("thesis-study", "kernels"):
 
         def runner(out_dir: Path, options: BenchOptions, name: str = name) -> int:
             seen.append((name, out_dir, options))
             return 0
 
-        monkeypatch.setitem(bench_cli.BENCHMARKS, name, runner)
+        runners[name] = runner
+    monkeypatch.setattr(bench_cli, "load_runner", runners.__getitem__)
     code = main(["bench", "thesis-study", "kernels", "--out", str(tmp_path), "--executor", "serial", "--workers", "3"])
     assert code == 0
     expected = BenchOptions(ParallelConfig("serial", 3))
@@ -243,7 +245,7 @@ def test_bench_defaults_to_a_local_process_pool(monkeypatch: pytest.MonkeyPatch,
         seen.append(options)
         return 0
 
-    monkeypatch.setitem(bench_cli.BENCHMARKS, "ftl", runner)
+    monkeypatch.setattr(bench_cli, "load_runner", {"ftl": runner}.__getitem__)
     assert main(["bench", "ftl", "--out", str(tmp_path)]) == 0
     assert seen == [BenchOptions()]
     assert seen[0].parallel == ParallelConfig("process", None, None)

@@ -12,7 +12,7 @@ import pytest
 from coopnav.io.missionlog import read_mission_log
 from coopnav.messages import CommsEvent, GroundTruth, Message, NavSample, RangeMeasurement, RelativeEstimate
 from sim.acoustics import DeadZone, ModemConfig
-from sim.cli import simulate
+from sim.cli_run import simulate
 from sim.engine import Simulation
 from sim.navigation import NavErrorConfig
 from sim.scenario import SCENARIOS_DIR, LeaderConfig, Scenario, SimulationConfig, VehicleConfig, load_scenario
