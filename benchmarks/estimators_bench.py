@@ -29,11 +29,12 @@ from benchmarks.options import BenchOptions
 from coopnav.crlb import crlb_rmse_m
 from coopnav.estimators import registry
 from coopnav.estimators.protocol import Estimator, Pair
-from coopnav.io.atomic import figure_bytes, staged_directory
+from coopnav.io.atomic import staged_directory
 from coopnav.io.tables import format_table
 from coopnav.messages import Message, RelativeEstimate, StatusReport
 from coopnav.models.drift import DriftPrior
 from coopnav.parallel import ParallelConfig
+from coopnav.plots.render import figure_bytes
 
 _LOG = logging.getLogger(__name__)
 PRIOR = DriftPrior()

@@ -29,9 +29,10 @@ from coopnav.datasets import PlazaData, load_plaza
 from coopnav.estimators.beacon_ekf import BeaconEkf, BeaconEkfConfig
 from coopnav.estimators.graph import FleetGraph, GraphConfig
 from coopnav.estimators.parts import Kernel, Mode, OdometryNoise, RangeModel, RobustKernel, SolverConfig
-from coopnav.io.atomic import figure_bytes, staged_directory
+from coopnav.io.atomic import staged_directory
 from coopnav.io.tables import format_table
 from coopnav.models.drift import DriftPrior
+from coopnav.plots.render import figure_bytes
 from coopnav.trajectory import Trajectory
 
 _LOG = logging.getLogger(__name__)
