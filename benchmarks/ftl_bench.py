@@ -37,17 +37,19 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from benchmarks.options import BenchOptions
+from coopnav.estimators.closed_form import ClosedFormConfig
 from coopnav.frames import FloatArray
 from coopnav.io.atomic import figure_bytes, staged_directory
 from coopnav.io.tables import format_table
 from coopnav.messages import CommsEvent, Message
 from coopnav.parallel import ParallelConfig
 from sim.engine import Simulation
-from sim.ftl_behaviour import EstimatorChoice, FtlFollowerBehaviour
+from sim.ftl_behaviour import FtlFollowerBehaviour
 from sim.scenario import SCENARIOS_DIR, Scenario, load_scenario
 
 _LOG = logging.getLogger(__name__)
-ESTIMATORS: tuple[EstimatorChoice, ...] = ("none", "closed-form", "ekf", "factor-graph")
+#: The onboard estimators flown on the drift runs: registry names, and ``"none"``.
+ESTIMATORS = ("none", "closed-form", "ekf", "fg-isam2")
 THESIS = {
     "perfect-comms": {"mean_m": 17.7, "sd_m": 3.8, "min_m": 8.3, "max_m": 22.8},
     "dead-zone-60s": {"mean_m": 24.0, "sd_m": 15.5, "min_m": 8.1, "max_m": 87.4},
@@ -58,12 +60,15 @@ _SERIES_EVERY_S = 5.0
 #: The closed form's TPs (LV frame: ahead, starboard): astern and to each side of the LV, a 60 m
 #: baseline about 40 m behind it, inside the Matos optimal area (the LV within 4x the baseline).
 _CLOSED_FORM_TPS = ((-40.0, 30.0), (-40.0, -30.0))
+#: The closed form's settings onboard: a 20 m least TP baseline, as the simulated FV has always
+#: flown it (the registry's default is 50 m).
+_CLOSED_FORM = ClosedFormConfig(min_baseline_m=20.0)
 #: Seeds of each drift run.
 DRIFT_SEEDS = (1, 2, 3, 4)
 
 
 def _with_ftl(scenario: Scenario, **changes: Any) -> Scenario:
-    """The scenario with the FTL vehicle's settings changed (``follower`` keys go to its FollowerConfig)."""
+    """The scenario with the FTL vehicle's settings changed (``follower`` keys go to its FtlFollowerConfig)."""
     vehicles = []
     follower_changes = changes.pop("follower", {})
     for v in scenario.vehicle:
@@ -95,9 +100,11 @@ def cases(duration_s: float | None = None, seeds: tuple[int, ...] = DRIFT_SEEDS)
         "dead-zone-60s-loiter": _with_ftl(dead, follower={"max_prediction_s": 0.0, "retry_s": 60.0}),
     }
     for est in ESTIMATORS:
-        tps = {"test_points": _CLOSED_FORM_TPS} if est == "closed-form" else {}
+        closed_form = est == "closed-form"
+        settings: dict[str, Any] = {"estimator": est, "estimator_config": _CLOSED_FORM if closed_form else None,
+                                    "follower": {"test_points": _CLOSED_FORM_TPS} if closed_form else {}}  # fmt: skip
         for seed in seeds:
-            out[f"drift-{est}/{seed}"] = _with_ftl(drift.with_overrides(seed=seed), estimator=est, follower=tps)
+            out[f"drift-{est}/{seed}"] = _with_ftl(drift.with_overrides(seed=seed), **settings)
     return out
 
 
@@ -143,7 +150,7 @@ def fly(scenario: Scenario) -> Flight:
     lv = next(v for v in sim.vehicles if v.cfg.role == "leader")
     fv = next(v for v in sim.vehicles if v.cfg.role == "ftl")
     assert isinstance(fv.behaviour, FtlFollowerBehaviour)
-    follower = fv.behaviour.follower
+    follower = fv.behaviour.controller.follower
     rows: list[tuple[float, float, float, float, float, float, float]] = []
     end: list[float] = []
     sent = 0
@@ -237,7 +244,7 @@ def figure(runs: dict[str, dict[str, Any]]) -> Figure:
     """Tracks of the thesis runs (Figs. 65, 67) and separation over time for every run."""
     fig = Figure(figsize=(15, 9), layout="constrained")
     axes = fig.subplots(2, 3)
-    for ax, name in zip(axes[0], ("perfect-comms", "dead-zone-60s", "drift-factor-graph"), strict=True):
+    for ax, name in zip(axes[0], ("perfect-comms", "dead-zone-60s", "drift-fg-isam2"), strict=True):
         s = runs[name]["series"]
         ax.plot(s["lv_e"], s["lv_n"], lw=0.8, label="LV (true)")
         ax.plot(s["fv_e"], s["fv_n"], lw=0.8, label="FV (true)")

@@ -1,93 +1,125 @@
-"""The FV flying follow-the-leader in closed loop on its own relative estimate.
+"""The FV flying follow-the-leader in closed loop: :class:`coopnav.onboard.OnboardController` in the simulator.
 
-The behaviour hands the onboard code exactly what a real FV would have: its
-own DR, the LV's status reports that made it through the channel, and its own
-range results. It feeds them to the chosen estimator, asks it for the
-correction to add to the LV's reported position, and lets
-:class:`coopnav.planner.FtlFollower` (Fig. 59) decide. Estimators:
-
-* ``none``: no correction; the carrot's offset grows by Eq. 27 from the start;
-* ``closed-form``: the thesis's two-point correction from ranges at TPs,
-  flown when a range check fails; Eq. 27 from the last correction;
-* ``ekf`` and ``factor-graph`` (iSAM2, the default): every range check is a
-  correction, and the carrot's offset carries the estimate's own uncertainty
-  (``offset_sigmas``) instead of Eq. 27's worst case.
+The controller gets exactly what a real FV would have: its own DR, the LV's
+status reports that made it through the channel, and its own range results.
+This module only adapts the simulated vehicle to it: the ``[vehicle.ftl]``
+table of a scenario, the channel's deliveries in, the action's requests out
+through the vehicle's modem and its waypoint and speed to the guidance.
+Estimators are registry names (:mod:`coopnav.estimators.registry`), or
+``"none"`` (the carrot's offset grows by Eq. 27 from the start).
 """
 
 from __future__ import annotations
 
-import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any
 
-from coopnav import validate
+from coopnav.errors import ConfigError
 from coopnav.estimators import registry
-from coopnav.estimators.closed_form import ClosedFormConfig, ClosedFormEstimator
-from coopnav.estimators.protocol import Estimator, Pair
-from coopnav.messages import Message, NavSample, RangeMeasurement, RelativeEstimate, StatusReport
-from coopnav.planner import FollowerConfig, FtlFollower
+from coopnav.estimators.protocol import Pair
+from coopnav.io.configfile import from_mapping
+from coopnav.messages import Message, NavSample
+from coopnav.onboard import OnboardConfig, OnboardController, check_estimator
+from coopnav.planner import FtlFollowerConfig
 from sim.acoustics import Delivery
 from sim.behaviours import Command, Modem
 
-EstimatorChoice = Literal["none", "closed-form", "ekf", "factor-graph"]
-#: The estimate is refreshed at least this often between ranges (s): it moves only as DR carries
-#: the estimated heading error forward, far slower than the control period.
-_REFRESH_S = 10.0
+#: How a scenario file says "no estimator" (TOML has no null).
+NO_ESTIMATOR = "none"
 
 
 @dataclass(frozen=True, slots=True)
-class FtlFollowerConfig:
-    """Settings of the closed-loop FTL follower.
+class FtlBehaviourConfig:
+    """The ``[vehicle.ftl]`` table: an :class:`~coopnav.onboard.OnboardConfig` as a scenario file spells it.
+
+    The FV's own name is the vehicle's, and ``"none"`` stands for no estimator.
 
     Attributes:
         leader: The LV's name.
-        estimator: Which onboard estimator corrects the LV's reports.
+        estimator: An onboard estimator's registry name, or ``"none"``.
+        estimator_config: Its config (``[vehicle.ftl.estimator_config]``: the keys of
+            the estimator's config class, see :func:`estimator_config_from_table`),
+            or ``None`` for the registry's defaults.
         follower: The FV's FTL state machine and planner settings.
-        min_baseline_m: Closed form: TPs at least this far apart make a correction.
     """
 
     leader: str = "lv"
-    estimator: EstimatorChoice = "factor-graph"
-    follower: FollowerConfig = field(default_factory=FollowerConfig)
-    min_baseline_m: float = 20.0
+    estimator: str = "fg-isam2"
+    estimator_config: Any = None
+    follower: FtlFollowerConfig = field(default_factory=FtlFollowerConfig)
 
     def __post_init__(self) -> None:
-        validate.positive("min_baseline_m", self.min_baseline_m, "m")
+        check_estimator(self._estimator_name(), self.estimator_config)
+
+    def _estimator_name(self) -> str | None:
+        return None if self.estimator == NO_ESTIMATOR else self.estimator
+
+    def onboard(self, vehicle: str) -> OnboardConfig:
+        """The controller's settings for the FV called ``vehicle``."""
+        return OnboardConfig(vehicle=vehicle, leader=self.leader, estimator=self._estimator_name(),
+                             estimator_config=self.estimator_config, follower=self.follower)  # fmt: skip
 
 
-def make_estimator(choice: EstimatorChoice, pair: Pair, min_baseline_m: float) -> Estimator | None:
-    """The onboard estimator for a choice (``None`` for ``"none"``).
+def pop_estimator_configs(data: Mapping[str, Any]) -> tuple[Mapping[str, Any], dict[int, object]]:
+    """Take the ``[vehicle.ftl.estimator_config]`` tables out of a scenario's table.
+
+    Which class such a table fills depends on the estimator named beside it, so
+    it is read after the scenario is (:func:`estimator_config_from_table`).
 
     Args:
-        choice: The estimator.
-        pair: The FV and the LV.
-        min_baseline_m: The closed form's least TP baseline.
+        data: A scenario's top-level table.
 
     Returns:
-        A fresh estimator.
+        The table without them, and vehicle index -> its estimator config table.
     """
-    if choice == "none":
-        return None
-    if choice == "closed-form":
-        return ClosedFormEstimator(ClosedFormConfig(pair=pair, min_baseline_m=min_baseline_m))
-    return registry.make_estimator("ekf" if choice == "ekf" else "fg-isam2", pair)
+    vehicles = data.get("vehicle")
+    if not isinstance(vehicles, list):
+        return data, {}
+    taken: dict[int, object] = {}
+    kept: list[object] = []
+    for i, vehicle in enumerate(vehicles):
+        ftl = vehicle.get("ftl") if isinstance(vehicle, Mapping) else None
+        if isinstance(ftl, Mapping) and "estimator_config" in ftl:
+            taken[i] = ftl["estimator_config"]
+            vehicle = {**vehicle, "ftl": {k: v for k, v in ftl.items() if k != "estimator_config"}}  # noqa: PLW2901
+        kept.append(vehicle)
+    return {**data, "vehicle": kept}, taken
+
+
+def estimator_config_from_table(estimator: str, table: object, where: str) -> Any:
+    """The named estimator's config from a scenario table of its keys.
+
+    Args:
+        estimator: The registry name beside the table.
+        table: The table.
+        where: Its path in the file, for messages.
+
+    Returns:
+        An instance of the estimator's config class; its ``pair`` and the fields
+        the name fixes are not keys of the table (the registry sets them).
+
+    Raises:
+        ConfigError: With ``estimator = "none"``, or naming the key the class rejects.
+    """
+    if estimator == NO_ESTIMATOR:
+        raise ConfigError(f"{where}: estimator is 'none'; name an estimator or drop the table")
+    spec = registry.spec(estimator)
+    return from_mapping(spec.config_type, table, where, internal={"pair": Pair(), **spec.fixed})
 
 
 class FtlFollowerBehaviour:
-    """The FV's FTL behaviour with its onboard estimator (see the module docstring).
+    """The FV's FTL behaviour: the onboard controller on the simulated vehicle.
 
     Attributes:
         name: The FV's name.
-        config: Its settings.
-        follower: The state machine.
-        estimator: The onboard estimator (``None`` for ``"none"``).
-        state: The state machine's state.
-        outputs: Estimates for the mission log.
-        correction: The correction in use.
+        config: Its ``[vehicle.ftl]`` settings.
+        controller: The onboard controller (its follower, estimator and correction).
+        state: The follower's state.
+        outputs: Estimates for the mission log (one per refresh).
     """
 
-    def __init__(self, name: str, config: FtlFollowerConfig) -> None:
+    def __init__(self, name: str, config: FtlBehaviourConfig) -> None:
         """Create the behaviour.
 
         Args:
@@ -96,19 +128,12 @@ class FtlFollowerBehaviour:
         """
         self.name = name
         self.config = config
-        self.follower = FtlFollower(name, config.leader, config.follower)
-        self.estimator = make_estimator(config.estimator, Pair(fv=name, lv=config.leader), config.min_baseline_m)
-        self.state: str = self.follower.state
+        self.controller = OnboardController(config.onboard(name))
+        self.state: str = self.controller.state
         self.outputs: list[Message] = []
-        self.correction: RelativeEstimate | None = None
-        self._refreshed = -math.inf
-        self._odometer = {"lv": 0.0, "fv": 0.0}
-        self._at_correction = {"lv": 0.0, "fv": 0.0}
-        self._last: dict[str, tuple[float, float]] = {}
-        self._corrections_seen = 0
 
     def update(self, t: float, nav: NavSample, inbox: Sequence[Delivery], modem: Modem) -> Command:
-        """One control tick: feed the estimator, refresh the correction, step the state machine.
+        """One control tick of the controller on what the channel delivered.
 
         Args:
             t: Time (s).
@@ -119,54 +144,13 @@ class FtlFollowerBehaviour:
         Returns:
             The command.
         """
-        report, range_m = self._receive(nav, inbox)
-        self._refresh(t, range_m is not None)
-        action = self.follower.step(t, nav, report, self.correction, self._distances(), range_m)
+        ctl = self.controller
+        action = ctl.step(t, nav, inbox)
+        if ctl.refreshed and ctl.correction is not None:
+            self.outputs.append(ctl.correction)
         if action.request_status:
             modem.request_status(self.config.leader)
         if action.request_range:
             modem.request_range(self.config.leader)
         self.state = action.state
         return Command(action.waypoint, action.speed)
-
-    def _receive(self, nav: NavSample, inbox: Sequence[Delivery]) -> tuple[StatusReport | None, float | None]:
-        est = self.estimator
-        if est is not None:
-            est.add(nav)
-        self._travel("fv", nav.north, nav.east)
-        report: StatusReport | None = None
-        range_m: float | None = None
-        for msg in inbox:
-            if isinstance(msg, StatusReport) and msg.vehicle == self.config.leader:
-                report = msg if report is None or msg.t_sent >= report.t_sent else report
-                self._travel("lv", msg.north, msg.east)
-            elif isinstance(msg, RangeMeasurement) and self.name in (msg.src, msg.dst):
-                range_m = msg.range_m
-            else:
-                continue
-            if est is not None:
-                est.add(msg)
-        return report, range_m
-
-    def _travel(self, who: str, north: float, east: float) -> None:
-        last = self._last.get(who)
-        if last is not None:
-            self._odometer[who] += math.hypot(north - last[0], east - last[1])
-        self._last[who] = (north, east)
-
-    def _refresh(self, t: float, ranged: bool) -> None:
-        est = self.estimator
-        if est is None or (not ranged and t - self._refreshed < _REFRESH_S):
-            return
-        self.correction = est.estimate(t)
-        self._refreshed = t
-        self.outputs.append(self.correction)
-        if isinstance(est, ClosedFormEstimator) and len(est.corrections) > self._corrections_seen:
-            self._corrections_seen = len(est.corrections)
-            self._at_correction = dict(self._odometer)
-
-    def _distances(self) -> tuple[float, float]:
-        """Distances since the last correction for Eq. 27 (0 when every range corrects)."""
-        if self.config.estimator in ("ekf", "factor-graph"):
-            return (0.0, 0.0)
-        return (self._odometer["lv"] - self._at_correction["lv"], self._odometer["fv"] - self._at_correction["fv"])

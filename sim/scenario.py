@@ -43,7 +43,7 @@ from coopnav import validate
 from coopnav.errors import ConfigError
 from coopnav.io.configfile import from_mapping, load_toml
 from sim.acoustics import ModemConfig
-from sim.ftl_behaviour import FtlFollowerConfig
+from sim.ftl_behaviour import FtlBehaviourConfig, estimator_config_from_table, pop_estimator_configs
 from sim.guidance import GuidanceParams
 from sim.missions import Mission, load_mission, raster, thesis_raster
 from sim.navigation import NavErrorConfig
@@ -146,7 +146,7 @@ class VehicleConfig:
     nav_error: NavErrorConfig = field(default_factory=NavErrorConfig)
     leader: LeaderConfig | None = None
     test_points: TestPointConfig | None = None
-    ftl: FtlFollowerConfig | None = None
+    ftl: FtlBehaviourConfig | None = None
 
     def __post_init__(self) -> None:
         if not self.name:
@@ -159,7 +159,7 @@ class VehicleConfig:
         if self.role == "test-points" and self.test_points is None:
             object.__setattr__(self, "test_points", TestPointConfig())
         if self.role == "ftl" and self.ftl is None:
-            object.__setattr__(self, "ftl", FtlFollowerConfig())
+            object.__setattr__(self, "ftl", FtlBehaviourConfig())
 
 
 @dataclass(frozen=True, slots=True)
@@ -283,7 +283,17 @@ def scenario_from_mapping(data: Mapping[str, Any], where: str, base_dir: str = "
     Returns:
         The scenario.
     """
-    return from_mapping(Scenario, data, where, internal={"base_dir": base_dir})
+    data, estimator_tables = pop_estimator_configs(data)
+    scenario = from_mapping(Scenario, data, where, internal={"base_dir": base_dir})
+    if not estimator_tables:
+        return scenario
+    vehicles = list(scenario.vehicle)
+    for i, table in estimator_tables.items():
+        ftl = vehicles[i].ftl
+        assert ftl is not None  # its [vehicle.ftl] table held the estimator's
+        config = estimator_config_from_table(ftl.estimator, table, f"{where}.vehicle[{i}].ftl.estimator_config")
+        vehicles[i] = dataclasses.replace(vehicles[i], ftl=dataclasses.replace(ftl, estimator_config=config))
+    return dataclasses.replace(scenario, vehicle=tuple(vehicles))
 
 
 def load_scenario(path: str | Path) -> Scenario:

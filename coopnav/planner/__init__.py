@@ -6,9 +6,9 @@ state machines.
 """
 
 from coopnav.planner.carrot import FtlCommand, carrot_waypoint, fv_speed, largest_sigma, offset_distance, plan
-from coopnav.planner.follower_config import FollowerAction, FollowerConfig, FollowerState
 from coopnav.planner.ftl_config import FtlConfig
 from coopnav.planner.ftl_follower import FtlFollower
+from coopnav.planner.ftl_follower_config import FollowerAction, FollowerState, FtlFollowerConfig
 from coopnav.planner.ftl_leader import FtlLeader, LeaderAction, LeaderPlan
 from coopnav.planner.loiter import (
     LOITER_HALF_WIDTH_M,
@@ -24,11 +24,11 @@ __all__ = [
     "LOITER_HALF_WIDTH_M",
     "LOITER_SPEED_MPS",
     "FollowerAction",
-    "FollowerConfig",
     "FollowerState",
     "FtlCommand",
     "FtlConfig",
     "FtlFollower",
+    "FtlFollowerConfig",
     "FtlLeader",
     "LeaderAction",
     "LeaderPlan",

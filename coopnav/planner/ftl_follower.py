@@ -49,10 +49,10 @@ from coopnav.frames import rotate
 from coopnav.messages import NavSample, Point2, RelativeEstimate, StatusReport
 from coopnav.models import horizontal_range
 from coopnav.planner.carrot import FtlCommand, plan
-from coopnav.planner.follower_config import (
+from coopnav.planner.ftl_follower_config import (
     FollowerAction,
-    FollowerConfig,
     FollowerState,
+    FtlFollowerConfig,
 )
 from coopnav.planner.loiter import LOITER_SPEED_MPS, LoiterBox, loiter_box, next_loiter_point
 from coopnav.planner.lv_belief import is_retask, predict_report
@@ -76,7 +76,7 @@ class FtlFollower:
         procedures: Correction procedures (TP sequences) started.
     """
 
-    def __init__(self, name: str, leader: str, config: FollowerConfig | None = None) -> None:
+    def __init__(self, name: str, leader: str, config: FtlFollowerConfig | None = None) -> None:
         """Start in ``await_status``.
 
         Args:
@@ -93,7 +93,7 @@ class FtlFollower:
             raise ConfigError(f"name={name!r} equals leader; the FV cannot follow itself")
         self.name = name
         self.leader = leader
-        self.config = FollowerConfig() if config is None else config
+        self.config = FtlFollowerConfig() if config is None else config
         self.state: FollowerState = "await_status"
         self.status_requests = 0
         self.range_requests = 0

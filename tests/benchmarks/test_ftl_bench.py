@@ -11,6 +11,8 @@ import numpy as np
 import pytest
 
 from benchmarks import ftl_bench
+from coopnav.estimators import registry
+from coopnav.estimators.closed_form import ClosedFormConfig
 from sim.scenario import SCENARIOS_DIR, load_scenario
 
 STAT_KEYS = {"mean_m", "sd_m", "min_m", "max_m", "collisions", "messages_per_hour"}
@@ -27,6 +29,11 @@ def test_cases_names_and_shortened_drift_runs() -> None:
     assert [ftl[f"drift-{est}/1"].estimator for est in ftl_bench.ESTIMATORS] == list(ftl_bench.ESTIMATORS)
     assert ftl["drift-closed-form/1"].follower.test_points == ((-40.0, 30.0), (-40.0, -30.0))
     assert ftl["drift-ekf/1"].follower.test_points == ()
+    # Registry names (and "none"); the closed form's onboard baseline is its own config, not a special case.
+    assert ftl_bench.ESTIMATORS == ("none", "closed-form", "ekf", "fg-isam2")
+    assert set(ftl_bench.ESTIMATORS) - {"none"} <= set(registry.names())
+    assert ftl["drift-closed-form/1"].estimator_config == ClosedFormConfig(min_baseline_m=20.0)
+    assert {ftl[f"drift-{est}/1"].estimator_config for est in ("none", "ekf", "fg-isam2")} == {None}
     assert (ftl["dead-zone-60s-loiter"].follower.max_prediction_s, ftl["dead-zone-60s"].follower.max_prediction_s) == (
         0.0,
         180.0,
@@ -66,7 +73,7 @@ def test_fly_a_short_run_gives_the_statistics() -> None:
 
 def test_a_short_drift_run_reports_its_relative_error() -> None:
     runs = ftl_bench.cases(duration_s=120.0, seeds=(1,))
-    stats = ftl_bench.statistics([ftl_bench.fly(runs["drift-factor-graph/1"])])
+    stats = ftl_bench.statistics([ftl_bench.fly(runs["drift-fg-isam2/1"])])
     assert set(stats) >= STAT_KEYS | {"max_relative_error_m", "mean_relative_error_m"}
     assert 0.0 <= stats["mean_relative_error_m"] <= stats["max_relative_error_m"] < 20.0
 
@@ -112,5 +119,5 @@ def test_write_produces_the_four_files(tmp_path: Path) -> None:
     md = (out / "ftl.md").read_text()
     assert md.startswith("# Follow-the-leader in closed loop")
     assert "17.7 / 3.8 / 8.3 / 22.8" in md  # the thesis's perfect-comms numbers in the table
-    assert "drift-factor-graph" in md
+    assert "drift-fg-isam2" in md
     assert (out / "ftl.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -14,9 +14,10 @@ import numpy as np
 import pytest
 
 from coopnav.errors import ConfigError
+from coopnav.estimators.closed_form import ClosedFormConfig
 from coopnav.messages import CommsEvent, Message
 from sim.engine import Simulation
-from sim.ftl_behaviour import EstimatorChoice, FtlFollowerBehaviour, FtlFollowerConfig
+from sim.ftl_behaviour import FtlBehaviourConfig, FtlFollowerBehaviour
 from sim.scenario import SCENARIOS_DIR, Scenario, load_scenario, scenario_from_mapping
 
 
@@ -50,7 +51,7 @@ def fly(scenario: Scenario) -> Flown:
         rel = (lv.state.north - fv.state.north, lv.state.east - fv.state.east)
         sep.append(math.hypot(*rel))
         states[behaviour.state] += 1
-        est = behaviour.follower.lv_estimate
+        est = behaviour.controller.follower.lv_estimate
         if est is not None:
             err.append(math.hypot(est[0] - fv.dr.north - rel[0], est[1] - fv.dr.east - rel[1]))
 
@@ -58,7 +59,7 @@ def fly(scenario: Scenario) -> Flown:
     return Flown(np.array(sep), np.array(err), states, sent, behaviour)
 
 
-def with_estimator(scenario: Scenario, estimator: EstimatorChoice) -> Scenario:
+def with_estimator(scenario: Scenario, estimator: str) -> Scenario:
     vehicles = tuple(
         dataclasses.replace(v, ftl=dataclasses.replace(v.ftl, estimator=estimator)) if v.ftl is not None else v
         for v in scenario.vehicle
@@ -79,7 +80,7 @@ def test_thesis_raster_closed_loop_keeps_clear_and_follows() -> None:
     assert following / 401 > 0.9
     assert run.states["loiter"] == 0
     # Perfect comms: a handful of requests, the LV's unasked reports do the rest.
-    follower = run.behaviour.follower
+    follower = run.behaviour.controller.follower
     assert 1 <= follower.status_requests <= 5  # measured 3
     assert (follower.range_requests, follower.procedures) == (0, 0)
     assert 5 <= run.sent <= 20  # measured 10 packets in 400 s
@@ -89,12 +90,10 @@ def test_thesis_raster_closed_loop_keeps_clear_and_follows() -> None:
 @pytest.fixture(scope="module")
 def drift_errors() -> dict[str, Flown]:
     drift = load_scenario(SCENARIOS_DIR / "ftl-drift.toml").with_overrides(duration_s=600.0)
-    return {est: fly(with_estimator(drift, est)) for est in ("factor-graph", "ekf", "none")}
+    return {est: fly(with_estimator(drift, est)) for est in ("fg-isam2", "ekf", "none")}
 
 
-@pytest.mark.parametrize(
-    ("estimator", "max_error_m", "mean_error_m"), [("factor-graph", 15.0, 6.0), ("ekf", 18.0, 6.0)]
-)
+@pytest.mark.parametrize(("estimator", "max_error_m", "mean_error_m"), [("fg-isam2", 15.0, 6.0), ("ekf", 18.0, 6.0)])
 def test_drift_onboard_estimator_keeps_the_lv_estimate_close(
     drift_errors: dict[str, Flown], estimator: str, max_error_m: float, mean_error_m: float
 ) -> None:
@@ -102,15 +101,15 @@ def test_drift_onboard_estimator_keeps_the_lv_estimate_close(
     # Measured on seed 1 over 600 s: factor graph 9.7 / 3.9 m, EKF 12.1 / 4.0 m (max / mean).
     assert float(run.error_m.max()) < max_error_m
     assert float(run.error_m.mean()) < mean_error_m
-    assert run.behaviour.follower.range_requests == 20  # one every 30 s
-    assert run.behaviour.correction is not None
+    assert run.behaviour.controller.follower.range_requests == 20  # one every 30 s
+    assert run.behaviour.controller.correction is not None
     assert run.separation_m.min() >= run.behaviour.config.follower.ftl.d_min_m
 
 
 def test_drift_without_an_estimator_is_worse(drift_errors: dict[str, Flown]) -> None:
     none = float(drift_errors["none"].error_m.mean())  # measured 6.7 m
-    assert drift_errors["none"].behaviour.correction is None
-    for est in ("factor-graph", "ekf"):
+    assert drift_errors["none"].behaviour.controller.correction is None
+    for est in ("fg-isam2", "ekf"):
         assert none > 1.4 * float(drift_errors[est].error_m.mean())
 
 
@@ -123,17 +122,23 @@ def test_scenario_ftl_table_is_read() -> None:
     fv = scenario.vehicle[1]
     assert fv.role == "ftl"
     assert fv.ftl is not None
-    assert fv.ftl == FtlFollowerConfig(leader="lv", estimator="none", follower=fv.ftl.follower)
+    assert fv.ftl == FtlBehaviourConfig(leader="lv", estimator="none", follower=fv.ftl.follower)
     assert (fv.ftl.follower.ftl.safety_margin_m, fv.ftl.follower.ftl.lv_error_rate_percent_dt) == (7.2, 0.0)
 
 
 @pytest.mark.parametrize(
     ("key", "value", "match"),
     [
-        ("speed", 2.0, r"x\.toml\.vehicle\[1\]\.ftl: unknown key 'speed'; allowed keys: estimator, follower, leader"),
+        ("speed", 2.0, r"\.vehicle\[1\]\.ftl: unknown key 'speed'; allowed keys: estimator, estimator_config, fol"),
         ("leader", "auv9", r"x\.toml: vehicle 'fv' refers to unknown vehicle 'auv9'; known: \['fv', 'lv'\]"),
-        ("estimator", "kalman", r"ftl\.estimator='kalman': choose one of 'none', 'closed-form', 'ekf', 'factor-graph'"),
-        ("min_baseline_m", 0.0, r"ftl: min_baseline_m=0\.0 m must be > 0"),
+        (
+            "estimator",
+            "kalman",
+            r"ftl: estimator='kalman' is unknown; choose one of 'closed-form', 'ekf', 'fg-isam2', "
+            r"'fg-fixed-lag', or none$",
+        ),
+        ("estimator", "fg-batch", r"ftl: estimator='fg-batch' only runs offline \(a batch solve per estimate\); ch"),
+        ("estimator_config", {"min_baseline_m": 20.0}, r"ftl\.estimator_config: estimator is 'none'; name an est"),
     ],
 )
 def test_scenario_ftl_errors(key: str, value: object, match: str) -> None:
@@ -147,4 +152,29 @@ def test_scenario_ftl_follower_errors_name_the_key() -> None:
     data = copy.deepcopy(raster_table())
     data["vehicle"][1]["ftl"]["follower"] = {"status_timeout_s": -1.0}
     with pytest.raises(ConfigError, match=r"vehicle\[1\]\.ftl\.follower: status_timeout_s=-1\.0 s must be > 0"):
+        scenario_from_mapping(data, "x.toml")
+
+
+def test_scenario_estimator_config_table_is_the_estimators_config() -> None:
+    data = copy.deepcopy(raster_table())
+    data["vehicle"][1]["ftl"] |= {"estimator": "closed-form", "estimator_config": {"min_baseline_m": 20.0}}
+    ftl = scenario_from_mapping(data, "x.toml").vehicle[1].ftl
+    assert ftl is not None
+    assert ftl.estimator_config == ClosedFormConfig(min_baseline_m=20.0)
+    behaviour = FtlFollowerBehaviour("fv", ftl)
+    assert behaviour.controller.config.estimator_config == ClosedFormConfig(min_baseline_m=20.0)
+
+
+@pytest.mark.parametrize(
+    ("estimator", "table", "match"),
+    [
+        ("closed-form", {"min_baseline_m": -1.0}, r"ftl\.estimator_config: min_baseline_m=-1\.0 m must be > 0"),
+        ("closed-form", {"pair": {}}, r"ftl\.estimator_config: unknown key 'pair'; allowed keys: method, min_bas"),
+        ("fg-isam2", {"mode": "batch"}, r"ftl\.estimator_config: unknown key 'mode'"),  # the name fixes the mode
+    ],
+)
+def test_scenario_estimator_config_errors_name_the_key(estimator: str, table: dict[str, Any], match: str) -> None:
+    data = copy.deepcopy(raster_table())
+    data["vehicle"][1]["ftl"] |= {"estimator": estimator, "estimator_config": table}
+    with pytest.raises(ConfigError, match=match):
         scenario_from_mapping(data, "x.toml")

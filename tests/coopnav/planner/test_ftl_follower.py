@@ -10,7 +10,7 @@ import pytest
 
 from coopnav.errors import ConfigError, MessageError
 from coopnav.messages import NavSample, Point2, RelativeEstimate, StatusReport
-from coopnav.planner import FollowerAction, FollowerConfig, FtlFollower
+from coopnav.planner import FollowerAction, FtlFollower, FtlFollowerConfig
 from coopnav.planner.ftl_config import FtlConfig
 from coopnav.planner.loiter import LOITER_SPEED_MPS
 from coopnav.planner.lv_belief import predict_report
@@ -58,7 +58,7 @@ def step(
     return fv.step(t, nav(t, *pos), rep, correction, (0.0, 0.0), range_m)
 
 
-def following(first: StatusReport = R0, config: FollowerConfig | None = None) -> FtlFollower:
+def following(first: StatusReport = R0, config: FtlFollowerConfig | None = None) -> FtlFollower:
     """A follower that asked at t=0 (from (0, 0)) and got ``first`` at t=1."""
     fv = FtlFollower("fv", "lv", config)
     step(fv, 0.0, (0.0, 0.0))
@@ -243,7 +243,7 @@ def test_status_timeout_loiters_at_once_when_the_prediction_is_used_up() -> None
 
 @pytest.mark.parametrize(("max_prediction_s", "loiter_at"), [(0.0, 130), (60.0, 130), (100.0, 170), (180.0, 250)])
 def test_loiter_after_max_prediction_s(max_prediction_s: float, loiter_at: int) -> None:
-    fv = following(LONG, FollowerConfig(max_prediction_s=max_prediction_s))
+    fv = following(LONG, FtlFollowerConfig(max_prediction_s=max_prediction_s))
     step(fv, 70.0, (290.0, 0.0))
     states = {t: step(fv, float(t), (295.0, -20.0)).state for t in range(71, 260)}
     first = min(t for t, s in states.items() if s == "loiter")
@@ -253,7 +253,7 @@ def test_loiter_after_max_prediction_s(max_prediction_s: float, loiter_at: int) 
 
 def test_thesis_behaviour_loiters_at_the_first_timeout() -> None:
     # The thesis's FV: no prediction and no early retry.
-    fv = FtlFollower("fv", "lv", FollowerConfig(max_prediction_s=0.0, retry_s=60.0))
+    fv = FtlFollower("fv", "lv", FtlFollowerConfig(max_prediction_s=0.0, retry_s=60.0))
     assert step(fv, 0.0, (0.0, 0.0)).request_status
     assert step(fv, 59.0, (0.0, 0.0)).state == "await_status"
     act = step(fv, 60.0, (0.0, 0.0))
@@ -279,7 +279,7 @@ def test_loiter_entered_in_a_dead_zone_and_left_when_comms_return() -> None:
 
 
 def tp_follower(**changes: float) -> FtlFollower:
-    cfg = FollowerConfig(range_check_period_s=30.0, test_points=TPS, **changes)  # type: ignore[arg-type]
+    cfg = FtlFollowerConfig(range_check_period_s=30.0, test_points=TPS, **changes)  # type: ignore[arg-type]
     fv = FtlFollower("fv", "lv", cfg)
     assert step(fv, 0.0, (0.0, 0.0)).request_range  # the first range check
     step(fv, 1.0, (0.0, 0.0), LONG)
@@ -330,7 +330,7 @@ def test_test_point_timeout_moves_on_and_ends_the_procedure() -> None:
 
 
 def test_periodic_range_check_counts_requests() -> None:
-    fv = FtlFollower("fv", "lv", FollowerConfig(range_check_period_s=100.0))
+    fv = FtlFollower("fv", "lv", FtlFollowerConfig(range_check_period_s=100.0))
     ranged = [float(t) for t in range(600) if step(fv, float(t), (0.0, 0.0)).request_range]
     assert ranged == [0.0, 100.0, 200.0, 300.0, 400.0, 500.0]
     assert fv.range_requests == 6
@@ -344,7 +344,7 @@ def test_periodic_range_check_counts_requests() -> None:
 
 @pytest.mark.parametrize(("timeout_s", "expected"), [(60.0, 10), (45.0, 14), (600.0, 1)])
 def test_status_requests_not_repeated_within_timeout(timeout_s: float, expected: int) -> None:
-    fv = FtlFollower("fv", "lv", FollowerConfig(status_timeout_s=timeout_s, retry_s=timeout_s))
+    fv = FtlFollower("fv", "lv", FtlFollowerConfig(status_timeout_s=timeout_s, retry_s=timeout_s))
     asked = [step(fv, float(t), (0.0, 0.0)).request_status for t in range(600)]
     assert fv.status_requests == expected == math.ceil(600 / timeout_s) == sum(asked)
     assert fv.range_requests == 0
@@ -372,7 +372,7 @@ def test_no_requests_while_following_an_answered_plan() -> None:
 
 @pytest.mark.parametrize("margin_m", [0.0, 2.0])
 def test_safety_when_lv_reported_on_top_of_fv(margin_m: float) -> None:
-    cfg = FollowerConfig(ftl=FtlConfig(safety_margin_m=margin_m))
+    cfg = FtlFollowerConfig(ftl=FtlConfig(safety_margin_m=margin_m))
     fv = FtlFollower("fv", "lv", cfg)
     act = step(fv, 0.0, (0.0, 0.0), report(0.0, 0.0, 0.0, 0.0, (5.0, 0.0), speed=0.0))
     # The raw carrot (-3, 0) is 3 m from the LV; it is pushed radially to the clearance.
@@ -408,7 +408,7 @@ def test_safety_applies_to_loiter_corners_against_the_predicted_lv() -> None:
 
 def test_safety_rule_holds_against_adversarial_reports() -> None:
     rng = np.random.default_rng(3)
-    cfg = FollowerConfig(
+    cfg = FtlFollowerConfig(
         ftl=FtlConfig(safety_margin_m=1.5), status_timeout_s=20.0, range_check_period_s=15.0, test_points=TPS,
     )  # fmt: skip
     fv = FtlFollower("fv", "lv", cfg)
@@ -503,11 +503,11 @@ def test_inputs_checked() -> None:
 )  # fmt: skip
 def test_config_validation(kwargs: dict[str, object], match: str) -> None:
     with pytest.raises(ConfigError, match=match):
-        FollowerConfig(**kwargs)  # type: ignore[arg-type]
+        FtlFollowerConfig(**kwargs)  # type: ignore[arg-type]
 
 
 def test_config_defaults() -> None:
-    cfg = FollowerConfig()
+    cfg = FtlFollowerConfig()
     assert (cfg.ftl, cfg.status_timeout_s, cfg.max_prediction_s, cfg.arrival_radius_m) == (
         FtlConfig(),
         60.0,

@@ -27,7 +27,7 @@ DEFAULT_RANGE_CHECK_THRESHOLD_M = 10.0
 
 
 @dataclass(frozen=True, slots=True)
-class FollowerConfig:
+class FtlFollowerConfig:
     """Settings of the FV's FTL behaviour.
 
     Attributes:
