@@ -2,10 +2,11 @@
 
 One call per control tick hands the controller what a real FV has: its own DR
 (:class:`~coopnav.messages.NavSample`) and whatever the modem delivered since
-the last tick (the LV's status reports, its own ranges to the LV; anything else is ignored). The
-controller feeds the estimator, refreshes the correction it adds to the LV's
-reports, and steps :class:`~coopnav.planner.FtlFollower` (thesis Fig. 59); the
-caller flies the waypoint and speed and sends the requests the action asks for::
+the last tick (the LV's status reports, its own ranges to the LV; anything else
+is ignored). The controller feeds the estimator, refreshes the correction it
+adds to the LV's reports, and steps :class:`~coopnav.planner.FtlFollower`
+(thesis Fig. 59); the caller flies the waypoint and speed and sends the
+requests the action asks for::
 
     ctl = OnboardController(OnboardConfig(vehicle="fv", leader="lv", estimator="ekf"))
     action = ctl.step(t, nav, inbox)

@@ -16,8 +16,11 @@ def test_readme_python_blocks_run(capsys: pytest.CaptureFixture[str]) -> None:
     for block in blocks:
         exec(compile(block, str(README), "exec"), {})
     out = capsys.readouterr().out
-    # Two lines from the corrections, three from the estimators, one from the planner.
+    # Two lines from the corrections, three from the estimators, one from the planner, one onboard.
     lines = out.strip().splitlines()
-    assert len(lines) == 6
-    assert lines[-1] == "follow (192.0, 0.0) 1.61 False"
+    assert len(lines) == 7
+    assert lines[-2] == "follow (192.0, 0.0) 1.61 False"
+    # The carrot d_min = 8 m astern of the LV's waypoint: the EKF's covariance carries the drift, so
+    # Eq. 27 adds nothing (and offset_sigmas is 0); both ranges used.
+    assert lines[-1] == "follow (292.0, 0.0) 1.59 2"
     assert "nan" not in out
