@@ -82,8 +82,9 @@ def pop_estimator_configs(data: Mapping[str, Any]) -> tuple[Mapping[str, Any], d
         ftl = vehicle.get("ftl") if isinstance(vehicle, Mapping) else None
         if isinstance(ftl, Mapping) and "estimator_config" in ftl:
             taken[i] = ftl["estimator_config"]
-            vehicle = {**vehicle, "ftl": {k: v for k, v in ftl.items() if k != "estimator_config"}}  # noqa: PLW2901
-        kept.append(vehicle)
+            kept.append({**vehicle, "ftl": {k: v for k, v in ftl.items() if k != "estimator_config"}})
+        else:
+            kept.append(vehicle)
     return {**data, "vehicle": kept}, taken
 
 
