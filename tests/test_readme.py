@@ -7,6 +7,8 @@ from pathlib import Path
 
 import pytest
 
+from coopnav.estimators import registry
+
 README = Path(__file__).resolve().parents[1] / "README.md"
 
 
@@ -16,9 +18,10 @@ def test_readme_python_blocks_run(capsys: pytest.CaptureFixture[str]) -> None:
     for block in blocks:
         exec(compile(block, str(README), "exec"), {})
     out = capsys.readouterr().out
-    # Two lines from the corrections, three from the estimators, one from the planner, one onboard.
+    # Two lines from the corrections, one per registered estimator, one from the planner, one onboard.
     lines = out.strip().splitlines()
-    assert len(lines) == 7
+    assert len(lines) == 9
+    assert lines[2:7] == [f"{name} {name == 'fg-batch'} [0. 0.]" for name in registry.names()]
     assert lines[-2] == "follow (192.0, 0.0) 1.61 False"
     # The carrot d_min = 8 m astern of the LV's waypoint: the EKF's covariance carries the drift, so
     # Eq. 27 adds nothing (and offset_sigmas is 0); both ranges used.
