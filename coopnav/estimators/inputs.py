@@ -12,7 +12,8 @@ from __future__ import annotations
 import logging
 import math
 from collections import Counter
-from typing import NamedTuple
+from collections.abc import Iterable, Iterator, Mapping
+from typing import Literal, NamedTuple
 
 from coopnav.estimators.protocol import Pair
 from coopnav.estimators.track import DrPose, DrTrack
@@ -21,6 +22,65 @@ from coopnav.models import horizontal_range
 from coopnav.models.drift import DriftPrior
 
 _LOG = logging.getLogger(__name__)
+Source = Literal["nav", "report"]
+
+
+class VehicleTracks(Mapping[str, DrTrack]):
+    """Each vehicle's DR track: its own DR samples, or its status reports while none of its DR is in.
+
+    A status report carries the sender's *estimated* DR position, course and
+    speed (and its plan): onboard that is all the FV knows of the LV. When a
+    vehicle's own DR arrives (a recovered log), the report track is replaced,
+    and later reports only duplicate it.
+    """
+
+    def __init__(self, vehicles: Iterable[str] = ()) -> None:
+        """Start with empty tracks for ``vehicles`` (others get one at their first sample).
+
+        Args:
+            vehicles: Vehicles whose (possibly empty) track is asked for before any sample.
+        """
+        self._tracks = {v: DrTrack(v) for v in vehicles}
+        self._source: dict[str, Source] = {}
+
+    def __getitem__(self, vehicle: str) -> DrTrack:
+        return self._tracks[vehicle]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._tracks)
+
+    def __len__(self) -> int:
+        return len(self._tracks)
+
+    def source(self, vehicle: str) -> Source | None:
+        """Where a vehicle's track comes from (``None`` before any sample)."""
+        return self._source.get(vehicle)
+
+    def add_nav(self, sample: NavSample) -> None:
+        """Add a vehicle's own DR sample (replacing a track made from its reports)."""
+        v = sample.vehicle
+        if self._source.get(v) != "nav":
+            if self._source.get(v) == "report":
+                _LOG.info("%s: full DR arrived; replacing the status-report track", v)
+            if self._source.get(v) == "report" or v not in self._tracks:
+                self._tracks[v] = DrTrack(v)
+            self._source[v] = "nav"
+        self._tracks[v].add(DrPose.of(sample))
+
+    def add_report(self, report: StatusReport) -> bool:
+        """Add a status report as its sender's DR, unless the sender's own DR is in.
+
+        Returns:
+            Whether it was used.
+        """
+        v = report.vehicle
+        if self._source.get(v) == "nav":
+            return False
+        if v not in self._tracks:
+            self._tracks[v] = DrTrack(v)
+        self._source[v] = "report"
+        self._tracks[v].add(DrPose.from_report(report))
+        return True
 
 
 class RangeObs(NamedTuple):
@@ -55,12 +115,8 @@ class RelativeInputs:
 
     Attributes:
         pair: The two vehicles.
-        fv: The FV's DR track.
-        lv: The LV's DR track (full DR if any ``NavSample`` of the LV arrives,
-            else its status reports).
         ranges: Ranges between the pair, in arrival order.
         pending: Ranges waiting for the FV's DR to reach their time.
-        processed: Ranges handed to the estimator, in the order it took them.
         ignored: Counts of messages not about the pair, by kind.
     """
 
@@ -71,13 +127,25 @@ class RelativeInputs:
             pair: The two vehicles.
         """
         self.pair = pair
-        self.fv = DrTrack(pair.fv)
-        self.lv = DrTrack(pair.lv)
-        self.lv_source: str | None = None
+        self.tracks = VehicleTracks((pair.fv, pair.lv))
         self.ranges: list[RangeMeasurement] = []
         self.pending: list[RangeMeasurement] = []
-        self.processed: list[RangeMeasurement] = []
         self.ignored: Counter[str] = Counter()
+
+    @property
+    def fv(self) -> DrTrack:
+        """The FV's DR track."""
+        return self.tracks[self.pair.fv]
+
+    @property
+    def lv(self) -> DrTrack:
+        """The LV's DR track (its full DR if any ``NavSample`` of it arrives, else its status reports)."""
+        return self.tracks[self.pair.lv]
+
+    @property
+    def lv_source(self) -> Source | None:
+        """Where the LV's track comes from: ``"nav"``, ``"report"``, or ``None`` yet."""
+        return self.tracks.source(self.pair.lv)
 
     def add(self, msg: Message) -> bool:
         """File one message.
@@ -92,34 +160,19 @@ class RelativeInputs:
         """
         pair = self.pair
         if isinstance(msg, NavSample) and msg.vehicle in (pair.fv, pair.lv):
-            if msg.vehicle == pair.lv and self.lv_source != "nav":
-                self._lv_from("nav")  # may replace the status-report track: pick the track after
-            track = self.fv if msg.vehicle == pair.fv else self.lv
-            track.add(DrPose.of(msg))
+            self.tracks.add_nav(msg)
             return True
         if isinstance(msg, StatusReport) and msg.vehicle == pair.lv:
-            if not self._lv_from("report"):
-                return False
-            self.lv.add(DrPose(msg.t_sent, msg.north, msg.east, msg.course, msg.speed, msg.depth, msg.plan))
-            return True
+            if self.tracks.add_report(msg):
+                return True
+            self.ignored["StatusReport (LV DR logged)"] += 1
+            return False
         if isinstance(msg, RangeMeasurement) and {msg.src, msg.dst} == {pair.fv, pair.lv}:
             self.ranges.append(msg)
             self.pending.append(msg)
             return True
         self.ignored[type(msg).__name__] += 1
         return False
-
-    def _lv_from(self, source: str) -> bool:
-        """Use the LV's full DR once any arrives; then its status reports only duplicate it."""
-        if self.lv_source == "nav":
-            if source == "report":
-                self.ignored["StatusReport (LV DR logged)"] += 1
-            return source == "nav"
-        if source == "nav" and self.lv_source == "report":
-            _LOG.info("%s: full DR arrived; replacing the status-report track", self.pair.lv)
-            self.lv = DrTrack(self.pair.lv)
-        self.lv_source = source
-        return True
 
     def take_ready(self) -> list[RangeMeasurement]:
         """The pending ranges both tracks now cover, in time order (removed from ``pending``).
@@ -135,8 +188,11 @@ class RelativeInputs:
         while n < len(self.pending) and self.ready(self.pending[n]):
             n += 1
         ready, self.pending = self.pending[:n], self.pending[n:]
-        self.processed.extend(ready)
         return ready
+
+    def forget_ranges_before(self, t: float) -> None:
+        """Drop the record of ranges older than ``t`` (bounded memory on a long mission)."""
+        self.ranges = [r for r in self.ranges if r.t >= t]
 
     def ready(self, rng: RangeMeasurement) -> bool:
         """Whether both tracks reach the range's time (the FV's own DR must cover it)."""

@@ -21,7 +21,7 @@ import math
 from dataclasses import dataclass
 
 from coopnav.frames import wrap_scalar
-from coopnav.messages import NavSample
+from coopnav.messages import NavSample, StatusReport
 from coopnav.models.motion import dead_reckon, fly_reported_plan
 
 _LOG = logging.getLogger(__name__)
@@ -53,6 +53,11 @@ class DrPose:
     def of(cls, sample: NavSample) -> DrPose:
         """A vehicle's own DR sample as a pose."""
         return cls(sample.t, sample.north, sample.east, sample.heading, sample.speed, sample.depth)
+
+    @classmethod
+    def from_report(cls, report: StatusReport) -> DrPose:
+        """A status report as its sender's DR pose at the send time, with its plan."""
+        return cls(report.t_sent, report.north, report.east, report.course, report.speed, report.depth, report.plan)
 
     def ahead(self, t: float) -> DrPose:
         """This pose carried forward to ``t``: along its route if it has one, else straight on.

@@ -29,6 +29,7 @@ from __future__ import annotations
 import bisect
 import logging
 import string
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -38,7 +39,7 @@ import numpy as np
 from coopnav.errors import EstimatorError
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.factors import link_name, odometry_noise, pose_of, range_factor, range_noise
-from coopnav.estimators.graph.solvers import FixedLagSolver, Solver, make_solver
+from coopnav.estimators.graph.solvers import Solver, make_solver
 from coopnav.estimators.track import DrPose, DrTrack
 
 _LOG = logging.getLogger(__name__)
@@ -270,8 +271,9 @@ class PoseGraph:
         """A node's pose in a solution, or its last estimate if the window marginalised it."""
         if values.exists(key):
             return values.atPose2(key)
-        if isinstance(self.solver, FixedLagSolver) and key in self.solver.retired:
-            return self.solver.retired[key]
+        last = self.solver.marginalised(key)
+        if last is not None:
+            return last
         raise EstimatorError(f"node {gtsam.DefaultKeyFormatter(key)} has no estimate; ask after a range")
 
     def static_values(self) -> dict[str, tuple[int, float | None]]:
@@ -280,7 +282,7 @@ class PoseGraph:
         return {n: (k, values.atDouble(k) if values.exists(k) else None)
                 for n, k in self._static.items() if n not in self.config.beacons}  # fmt: skip
 
-    def forget(self, tracks: dict[str, DrTrack]) -> None:
+    def forget(self, tracks: Mapping[str, DrTrack]) -> None:
         """Bounded history: drop what no later factor or query can use.
 
         DR samples older than each vehicle's newest node (the factors hold them);

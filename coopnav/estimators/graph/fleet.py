@@ -25,9 +25,9 @@ import numpy as np
 
 from coopnav.errors import EstimatorError
 from coopnav.estimators.graph.config import GraphConfig
-from coopnav.estimators.graph.core import SCALE, PoseGraph
+from coopnav.estimators.graph.core import SCALE, Chain, PoseGraph
 from coopnav.estimators.graph.relative import relative_estimate
-from coopnav.estimators.track import DrPose, DrTrack
+from coopnav.estimators.inputs import VehicleTracks
 from coopnav.frames import FloatArray, wrap_angle
 from coopnav.messages import Message, NavSample, RangeMeasurement, RelativeEstimate, StatusReport
 from coopnav.models import horizontal_range
@@ -65,12 +65,11 @@ class FleetGraph:
             config: Settings (defaults if not given).
         """
         self.config = config or GraphConfig()
-        self.smoothed = self.config.solver.mode == "batch"
-        self.tracks: dict[str, DrTrack] = {}
+        self.tracks = VehicleTracks()
         self.unused: Counter[str] = Counter()
-        self._from_reports: set[str] = set()
         self._pending: list[RangeMeasurement] = []
         self._core = PoseGraph(self.config)
+        self.smoothed = self._core.solver.smoothed
 
     # --- input ------------------------------------------------------------------------------
     @property
@@ -105,45 +104,22 @@ class FleetGraph:
 
         Returns:
             Whether it is used (a range waiting for DR counts); others are counted in ``unused``.
-        """
-        if isinstance(msg, NavSample):
-            return self.add_pose(msg.vehicle, DrPose.of(msg))
-        if isinstance(msg, StatusReport):
-            return self._add_report(msg)
-        if isinstance(msg, RangeMeasurement):
-            return self.add_range(msg)
-        self.unused[type(msg).__name__] += 1
-        return False
-
-    def _add_report(self, msg: StatusReport) -> bool:
-        """A status report is a vehicle's DR only while none of its own DR has arrived."""
-        if msg.vehicle in self.tracks and msg.vehicle not in self._from_reports:
-            self.unused["StatusReport (DR logged)"] += 1
-            return False
-        self._from_reports.add(msg.vehicle)
-        pose = DrPose(msg.t_sent, msg.north, msg.east, msg.course, msg.speed, msg.depth, msg.plan)
-        return self.add_pose(msg.vehicle, pose)
-
-    def add_pose(self, vehicle: str, pose: DrPose) -> bool:
-        """Add one DR pose of a vehicle.
-
-        Args:
-            vehicle: The vehicle.
-            pose: Its DR pose.
-
-        Returns:
-            True (the pose is used).
 
         Raises:
-            EstimatorError: If the name is a beacon's.
+            EstimatorError: If a beacon's name has DR.
         """
-        if vehicle in self.config.beacons:
-            raise EstimatorError(f"{vehicle!r} is a fixed beacon and cannot have DR; rename one of them")
-        if vehicle in self._from_reports and pose.route == () and vehicle in self.tracks:
-            # Its own DR arrived after reports: the reports only approximated it.
-            self._from_reports.discard(vehicle)
-            self.tracks[vehicle] = DrTrack(vehicle)
-        self.tracks.setdefault(vehicle, DrTrack(vehicle)).add(pose)
+        if isinstance(msg, RangeMeasurement):
+            return self.add_range(msg)
+        if not isinstance(msg, NavSample | StatusReport):
+            self.unused[type(msg).__name__] += 1
+            return False
+        if msg.vehicle in self.config.beacons:
+            raise EstimatorError(f"{msg.vehicle!r} is a fixed beacon and cannot have DR; rename one of them")
+        if isinstance(msg, NavSample):
+            self.tracks.add_nav(msg)
+        elif not self.tracks.add_report(msg):
+            self.unused["StatusReport (DR logged)"] += 1
+            return False
         if self._pending:
             self._take_ready()
         return True
@@ -214,17 +190,20 @@ class FleetGraph:
             if reason is not None:
                 self.unused[f"range {reason}"] += 1
                 return False
-        extra = cfg.odometry.report_sigma_m
-        key_a = core.node(a, self.tracks[a], rng.t, extra if a in self._from_reports else 0.0)
+        key_a = core.node(a, self.tracks[a], rng.t, self._extra_sigma(a))
         depth_a = self.tracks[a].at(rng.t).depth
         if b in cfg.beacons:
             key_b, dz = core.static(b, rng.t), depth_a - cfg.beacon_depth(b)
         else:
-            key_b = core.node(b, self.tracks[b], rng.t, extra if b in self._from_reports else 0.0)
+            key_b = core.node(b, self.tracks[b], rng.t, self._extra_sigma(b))
             dz = depth_a - self.tracks[b].at(rng.t).depth
         z = float(horizontal_range(rng.range_m, dz).range_m)
         core.add_range((a, b), (key_a, key_b), rng.t, z, rng.sigma_m)
         return True
+
+    def _extra_sigma(self, vehicle: str) -> float:
+        """Odometry's extra sigma for a track known only from status reports."""
+        return self.config.odometry.report_sigma_m if self.tracks.source(vehicle) == "report" else 0.0
 
     # --- solving ----------------------------------------------------------------------------
     def flush(self) -> None:
@@ -245,12 +224,16 @@ class FleetGraph:
         return self._core.factors()
 
     # --- output -----------------------------------------------------------------------------
-    def _chain(self, vehicle: str) -> tuple[gtsam.Values, list[object]]:
-        values = self.solution()
+    def _chain(self, vehicle: str) -> Chain:
+        """The vehicle's keyframes, with the graph solved.
+
+        Raises:
+            EstimatorError: If the vehicle has no keyframes yet.
+        """
         chain = self._core.chains.get(vehicle)
-        if chain is None or values.size() == 0:
+        if chain is None or self.solution().size() == 0:
             raise EstimatorError(f"{vehicle!r} has no keyframes yet; it needs DR and a range first")
-        return values, [self._core.pose(values, k) for k in chain.keys]
+        return chain
 
     def trajectory(self, vehicle: str, times: Sequence[float] | FloatArray | None = None) -> Trajectory:
         """A vehicle's smoothed track, at its keyframes or at any times.
@@ -269,9 +252,9 @@ class FleetGraph:
         Raises:
             EstimatorError: If the vehicle has no keyframes yet.
         """
-        _, poses = self._chain(vehicle)
-        chain = self._core.chains[vehicle]
-        key = np.array([(p.x(), p.y(), p.theta()) for p in poses])  # type: ignore[attr-defined]
+        chain, values = self._chain(vehicle), self.solution()
+        poses = [self._core.pose(values, k) for k in chain.keys]
+        key = np.array([(p.x(), p.y(), p.theta()) for p in poses])
         if times is None:
             return Trajectory(vehicle, np.asarray(chain.times), key[:, 0], key[:, 1], wrap_angle(key[:, 2]))
         t = np.asarray(times, dtype=np.float64)
@@ -304,8 +287,7 @@ class FleetGraph:
         Returns:
             3x3, in GTSAM's ``Pose2`` tangent: body-frame position (m), heading (rad).
         """
-        self._chain(vehicle)
-        chain = self._core.chains[vehicle]
+        chain = self._chain(vehicle)
         return self._core.solver.joint_covariance([chain.keys[chain.index(t)]])
 
     def unknown_sigmas(self) -> dict[str, float]:
@@ -329,9 +311,7 @@ class FleetGraph:
             EstimatorError: If either vehicle of the pair has no keyframes yet.
         """
         pair = self.config.pair
-        values = self.solution()
-        for vehicle in (pair.lv, pair.fv):
-            self._chain(vehicle)
-        when = self._core.chains[pair.fv].times[-1] if t is None else t
+        self._chain(pair.lv)
+        when = self._chain(pair.fv).times[-1] if t is None else t
         ends = ((pair.lv, self.tracks[pair.lv]), (pair.fv, self.tracks[pair.fv]))
-        return relative_estimate(self._core, values, ends, when)
+        return relative_estimate(self._core, self.solution(), ends, when)

@@ -13,6 +13,8 @@ from __future__ import annotations
 
 from collections import Counter
 
+import gtsam
+
 from coopnav.errors import EstimatorError
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.core import PoseGraph
@@ -40,9 +42,9 @@ class PairGraph:
             solver: The solver (default: the mode's; a benchmark passes an instrumented one).
         """
         self.config = config or GraphConfig()
-        self.smoothed = self.config.solver.mode == "batch"
         self._inputs = RelativeInputs(self.config.pair)
         self._core = PoseGraph(self.config, solver)
+        self.smoothed = self._core.solver.smoothed
         self.unused: Counter[str] = Counter()
 
     @property
@@ -84,7 +86,10 @@ class PairGraph:
         if ready:
             self._core.flush()
             if not self.config.solver.keep_history:
-                self._core.forget(self._tracks())
+                self._core.forget(self._inputs.tracks)
+                if self.config.solver.mode == "fixed-lag":
+                    # Ranges from before two windows go with the nodes (PoseGraph.forget).
+                    self._inputs.forget_ranges_before(ready[-1].t - 2.0 * self.config.solver.lag_s)
         return used
 
     def _tracks(self) -> dict[str, DrTrack]:
@@ -111,7 +116,7 @@ class PairGraph:
         if self._core.chains:
             self._core.finalize()
 
-    def factors(self) -> object:
+    def factors(self) -> gtsam.NonlinearFactorGraph:
         """Every factor added so far (see :meth:`PoseGraph.factors`)."""
         return self._core.factors()
 

@@ -125,6 +125,10 @@ class BatchSolver:
         """A node's newest value (the starting guess of the next node along its chain)."""
         return self._guess.atPose2(key)
 
+    def marginalised(self, key: int) -> Any:
+        """The last estimate of a node no longer in the solution (``None``: the batch keeps every node)."""
+        del key
+
     def solution(self) -> gtsam.Values:
         """The minimum over every factor (cached while no factor is added)."""
         if self._solution is None:
@@ -202,6 +206,10 @@ class Isam2Solver:
     def current(self, key: int) -> Any:
         """A node's current estimate."""
         return self._isam.calculateEstimatePose2(key)
+
+    def marginalised(self, key: int) -> Any:
+        """The last estimate of a node no longer in the solution (``None``: iSAM2 keeps every node)."""
+        del key
 
     def solution(self) -> gtsam.Values:
         """The current estimate (after :meth:`finalize`: the polished minimum of the solver's factors)."""
@@ -285,6 +293,10 @@ class FixedLagSolver(Isam2Solver):
         if key in self.retired:
             return self.retired[key]
         return super().current(key)
+
+    def marginalised(self, key: int) -> Any:
+        """A marginalised node's last estimate (``None`` if it was never marginalised)."""
+        return self.retired.get(key)
 
     def factors(self) -> gtsam.NonlinearFactorGraph:
         """The window's factors with the marginal factors on its oldest variables."""

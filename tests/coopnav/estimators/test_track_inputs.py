@@ -12,7 +12,7 @@ import math
 import pytest
 
 from coopnav.errors import ConfigError
-from coopnav.estimators.inputs import RelativeInputs
+from coopnav.estimators.inputs import RelativeInputs, VehicleTracks
 from coopnav.estimators.protocol import Pair
 from coopnav.estimators.track import DrPose, DrTrack
 from coopnav.messages import (
@@ -289,3 +289,15 @@ def test_displacements_from_each_origin() -> None:
     lv, fv = inputs.displacements(7.0)
     assert lv == pytest.approx((0.0, 14.0), abs=1e-12)
     assert fv == pytest.approx((10.0, 0.0), abs=1e-12)
+
+
+def test_vehicle_tracks_keep_reports_without_a_plan_until_own_dr_arrives() -> None:
+    # A report with no waypoints is still a report: it must not pass for the vehicle's own DR.
+    tracks = VehicleTracks()
+    assert tracks.add_report(report(0.0, 0.0, 0.0)) is True
+    assert tracks.add_report(report(30.0, 45.0, 0.0)) is True
+    assert (len(tracks["lv"]), tracks.source("lv")) == (2, "report")
+    tracks.add_nav(nav(31.0, "lv", 1.0, 2.0))
+    assert (len(tracks["lv"]), tracks.source("lv")) == (1, "nav")
+    assert tracks.add_report(report(60.0, 90.0, 0.0)) is False
+    assert list(tracks) == ["lv"]

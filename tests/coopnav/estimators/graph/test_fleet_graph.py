@@ -22,7 +22,7 @@ from coopnav.estimators.graph import FleetGraph, GraphConfig
 from coopnav.estimators.graph.factors import custom_range_factor, link_name
 from coopnav.estimators.parts import Mode, RangeModel, RobustKernel, SolverConfig
 from coopnav.frames import FloatArray, rotate
-from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement
+from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement, StatusReport
 from coopnav.models.drift import DriftPrior
 
 MODES: list[Mode] = ["batch", "isam2", "fixed-lag"]
@@ -240,3 +240,10 @@ def test_custom_factor_jacobians_match_numerical() -> None:
 def test_config_errors(beacons: dict[str, tuple[float, ...]], match: str) -> None:
     with pytest.raises(ConfigError, match=match):
         GraphConfig(beacons=beacons)
+
+
+def test_status_reports_without_a_plan_make_one_track() -> None:
+    graph = FleetGraph()
+    for t in range(0, 60, 10):
+        assert graph.add(StatusReport(float(t), t + 1.0, "lv", 0.0, 1.5 * t, 5.0, math.pi / 2, 1.5))
+    assert len(graph.tracks["lv"]) == 6
