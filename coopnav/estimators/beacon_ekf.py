@@ -103,6 +103,7 @@ class BeaconEkf:
         self._at: DrPose | None = None  # the DR pose at the state's time
         self._pending: list[RangeMeasurement] = []
         self._history: list[tuple[float, float, float, float]] = []
+        self._history_t: list[float] = []  # the history's times, for bisecting without a copy per query
         self.accepted = self.rejected = self.early_ranges = 0
         self.ignored: dict[str, int] = {}
 
@@ -165,8 +166,7 @@ class BeaconEkf:
         """
         if not self._history or self.track is None:
             raise EstimatorError("no DR yet: the EKF starts at the vehicle's first DR sample")
-        times = [h[0] for h in self._history]
-        i = max(0, bisect.bisect_right(times, self._history[-1][0] if t is None else t) - 1)
+        i = max(0, bisect.bisect_right(self._history_t, self._history_t[-1] if t is None else t) - 1)
         when, north, east, _ = self._history[i]
         dr = self.track.at(when)
         p = self._ekf.P
@@ -190,6 +190,7 @@ class BeaconEkf:
         self._predict_to(pose.t)
         x = self._ekf.x
         self._history.append((pose.t, float(x[0]), float(x[1]), float(x[2])))
+        self._history_t.append(pose.t)
 
     def _start(self, pose: DrPose) -> None:
         cfg = self.config
