@@ -16,9 +16,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from coopnav.errors import ConfigError
-from coopnav.estimators import registry
-from coopnav.estimators.protocol import Pair
-from coopnav.io.configfile import from_mapping
+from coopnav.io.estimatorfile import estimator_config_from_table
 from coopnav.messages import Message, NavSample
 from coopnav.onboard import OnboardConfig, OnboardController, check_estimator
 from coopnav.planner import FtlFollowerConfig
@@ -39,7 +37,7 @@ class FtlBehaviourConfig:
         leader: The LV's name.
         estimator: An onboard estimator's registry name, or ``"none"``.
         estimator_config: Its config (``[vehicle.ftl.estimator_config]``: the keys of
-            the estimator's config class, see :func:`estimator_config_from_table`),
+            the estimator's config class, see :func:`ftl_estimator_config`),
             or ``None`` for the registry's defaults.
         follower: The FV's FTL state machine and planner settings.
     """
@@ -65,7 +63,7 @@ def pop_estimator_configs(data: Mapping[str, Any]) -> tuple[Mapping[str, Any], d
     """Take the ``[vehicle.ftl.estimator_config]`` tables out of a scenario's table.
 
     Which class such a table fills depends on the estimator named beside it, so
-    it is read after the scenario is (:func:`estimator_config_from_table`).
+    it is read after the scenario is (:func:`ftl_estimator_config`).
 
     Args:
         data: A scenario's top-level table.
@@ -88,8 +86,8 @@ def pop_estimator_configs(data: Mapping[str, Any]) -> tuple[Mapping[str, Any], d
     return {**data, "vehicle": kept}, taken
 
 
-def estimator_config_from_table(estimator: str, table: object, where: str) -> Any:
-    """The named estimator's config from a scenario table of its keys.
+def ftl_estimator_config(estimator: str, table: object, where: str) -> Any:
+    """The named estimator's config from its ``[vehicle.ftl.estimator_config]`` table.
 
     Args:
         estimator: The registry name beside the table.
@@ -97,16 +95,15 @@ def estimator_config_from_table(estimator: str, table: object, where: str) -> An
         where: Its path in the file, for messages.
 
     Returns:
-        An instance of the estimator's config class; its ``pair`` and the fields
-        the name fixes are not keys of the table (the registry sets them).
+        An instance of the estimator's config class
+        (:func:`coopnav.io.estimatorfile.estimator_config_from_table`).
 
     Raises:
         ConfigError: With ``estimator = "none"``, or naming the key the class rejects.
     """
     if estimator == NO_ESTIMATOR:
         raise ConfigError(f"{where}: estimator is 'none'; name an estimator or drop the table")
-    spec = registry.spec(estimator)
-    return from_mapping(spec.config_type, table, where, internal={"pair": Pair(), **spec.fixed})
+    return estimator_config_from_table(estimator, table, where)
 
 
 class FtlFollowerBehaviour:

@@ -44,7 +44,7 @@ from coopnav.errors import ConfigError
 from coopnav.io.configfile import from_mapping, load_toml
 from sim import paths
 from sim.acoustics import ModemConfig
-from sim.ftl_behaviour import FtlBehaviourConfig, estimator_config_from_table, pop_estimator_configs
+from sim.ftl_behaviour import FtlBehaviourConfig, ftl_estimator_config, pop_estimator_configs
 from sim.guidance import GuidanceParams
 from sim.missions import Mission, load_mission, raster, thesis_raster
 from sim.navigation import NavErrorConfig
@@ -292,7 +292,7 @@ def scenario_from_mapping(data: Mapping[str, Any], where: str, base_dir: str = "
     for i, table in estimator_tables.items():
         ftl = vehicles[i].ftl
         assert ftl is not None  # its [vehicle.ftl] table held the estimator's
-        config = estimator_config_from_table(ftl.estimator, table, f"{where}.vehicle[{i}].ftl.estimator_config")
+        config = ftl_estimator_config(ftl.estimator, table, f"{where}.vehicle[{i}].ftl.estimator_config")
         vehicles[i] = dataclasses.replace(vehicles[i], ftl=dataclasses.replace(ftl, estimator_config=config))
     return dataclasses.replace(scenario, vehicle=tuple(vehicles))
 

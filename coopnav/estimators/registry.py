@@ -73,13 +73,21 @@ class EstimatorSpec:
         Raises:
             ConfigError: If the config is of another estimator's type.
         """
+        return self.build(self.resolve(pair, config))
+
+    def resolve(self, pair: Pair, config: Any = None) -> Any:
+        """The config :meth:`make` builds from: ``config`` (or the defaults) with the pair and the fixed fields set.
+
+        Raises:
+            ConfigError: If the config is of another estimator's type.
+        """
         if config is None:
-            return self.build(self.default_config(pair))
+            return self.default_config(pair)
         if not isinstance(config, self.config_type):
             raise ConfigError(
                 f"estimator {self.name!r} takes a {self.config_type.__name__}, got a {type(config).__name__}"
             )
-        return self.build(self._fix(dataclasses.replace(config, pair=pair)))
+        return self._fix(dataclasses.replace(config, pair=pair))
 
 
 def _replace_path(config: Any, path: list[str], value: Any) -> Any:

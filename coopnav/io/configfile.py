@@ -139,6 +139,10 @@ def _convert(tp: Any, value: Any, where: str) -> Any:
         return _union(args, value, where)
     if origin is tuple:
         return _tuple(args, value, where)
+    if origin in (Mapping, dict):
+        if not isinstance(value, Mapping):
+            raise ConfigError(f"{where}={value!r} must be a table")
+        return {_scalar(str, k, f"{where} key"): _convert(args[1], v, f"{where}.{k}") for k, v in value.items()}
     if dataclasses.is_dataclass(tp):
         return from_mapping(tp, value, where)  # type: ignore[arg-type]
     raise TypeError(f"{where}: no TOML conversion for field type {tp!r}")  # a programming error, not a user's
