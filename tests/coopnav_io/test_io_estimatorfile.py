@@ -35,7 +35,7 @@ def test_a_nested_table_builds_the_named_estimators_config() -> None:
             {"solver": {"mode": "isam2"}},
             r"^estimator\.fg-batch\.solver\.mode: set by the estimator's name "
             r"'fg-batch'; remove the key$",
-        ),  # fmt: skip
+        ),
         (
             "ekf",
             {"pair": {"fv": "x"}},
