@@ -42,6 +42,7 @@ BENCHMARKS: dict[str, str] = {
     "fleet": "benchmarks.fleet_bench",
     "speed": "benchmarks.speed_bench",
     "ftl": "benchmarks.ftl_bench",
+    "foreign": "benchmarks.foreign_bench",
 }
 
 
