@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, field
 
 import pytest
+from toy_estimator import BUILT, OFFSET, ToyConfig, build
 
 from coopnav.errors import ConfigError, MessageError
 from coopnav.estimators import registry
@@ -16,50 +16,6 @@ from coopnav.estimators.registry import EstimatorSpec
 from coopnav.messages import Message, NavSample, RangeMeasurement, RelativeEstimate, StatusReport, StatusRequest
 from coopnav.onboard import OnboardConfig, OnboardController, onboard_estimators
 from coopnav.planner import FtlConfig, FtlFollowerConfig
-
-#: The toy's constant correction (m): the LV is 2 m north and 3 m west of where it reports.
-OFFSET = (2.0, -3.0)
-
-
-@dataclass(frozen=True, slots=True)
-class ToyConfig:
-    pair: Pair = field(default_factory=Pair)
-
-
-class ToyEstimator:
-    """Every range of its pair counts as used; the correction is the constant :data:`OFFSET`."""
-
-    def __init__(self, config: ToyConfig) -> None:
-        self.config = config
-        self.smoothed = False
-        self.added: list[Message] = []
-        self.asked: list[float | None] = []
-        self._ranges = 0
-
-    @property
-    def ranges_used(self) -> int:
-        return self._ranges
-
-    def add(self, msg: Message) -> bool:
-        self.added.append(msg)
-        self._ranges += isinstance(msg, RangeMeasurement)
-        return True
-
-    def estimate(self, t: float | None = None) -> RelativeEstimate:
-        self.asked.append(t)
-        return RelativeEstimate(0.0 if t is None else t, *OFFSET, (0.0, 0.0, 0.0, 0.0))
-
-    def finalize(self) -> None:
-        """Nothing to bring to a minimum."""
-
-
-#: Every toy the registry built, newest last (the controller's estimator, without naming its class).
-BUILT: list[ToyEstimator] = []
-
-
-def build(config: ToyConfig) -> ToyEstimator:
-    BUILT.append(ToyEstimator(config))
-    return BUILT[-1]
 
 
 @pytest.fixture
