@@ -34,3 +34,7 @@ class EstimatorError(CoopnavError):
 
 class LogFormatError(CoopnavError):
     """A mission log or data file is malformed or uses an unsupported layout."""
+
+
+class TrajectoryError(CoopnavError, ValueError):
+    """A track's arrays do not fit together, or a track cannot be scored against another."""

@@ -36,7 +36,7 @@ from coopnav.io.atomic import figure_bytes, output_error, staged_directory
 from coopnav.io.bags import BagLog, BagWriter, load_topic_map, read_log
 from coopnav.io.tables import format_csv, format_table
 from coopnav.messages import Message, NavSample, RangeMeasurement, StatusReport
-from coopnav.pipeline.smooth import SmoothResult, smooth
+from coopnav.pipeline.replay import LogResult, replay_log
 from coopnav.plots.smooth import correction_errors, tracks
 
 #: Show a progress bar for logs with more records than this (a few seconds of work).
@@ -108,49 +108,57 @@ def _estimators(chosen: Sequence[str] | None) -> list[str]:
     return list(registry.names()) if "all" in chosen else list(dict.fromkeys(chosen))
 
 
-def _run_one(records: Sequence[Message], name: str, pair: Pair) -> SmoothResult:
+def _run_one(records: Sequence[Message], name: str, pair: Pair) -> LogResult:
     show = len(records) > _PROGRESS_RECORDS
     with tqdm(total=len(records), unit="rec", desc=name, disable=None if show else True, file=sys.stderr) as bar:
-        return smooth(records, name, pair, progress=lambda n: bar.update(n - bar.n))
+        return replay_log(records, name, pair, progress=lambda n: bar.update(n - bar.n))
 
 
-def _correction_rows(r: SmoothResult) -> list[dict[str, object]]:
-    errors = r.errors_m
+def _correction_rows(r: LogResult) -> list[dict[str, object]]:
+    scored = r.correction
     rows: list[dict[str, object]] = []
+    k = 0  # index into the scored estimates (those the truth covers)
     for i, e in enumerate(r.estimates):
         nn, ne, _, ee = e.covariance
         row: dict[str, object] = {"t": e.t, "offset_north_m": e.offset_north, "offset_east_m": e.offset_east,
                                   "cov_nn": nn, "cov_ne": ne, "cov_ee": ee}  # fmt: skip
-        if r.truth is not None and errors is not None:
-            row |= {"true_north_m": r.truth[i, 0], "true_east_m": r.truth[i, 1], "error_m": errors[i]}
+        if scored is not None:
+            # Every row has the truth columns (a CSV has one header); empty where truth does not cover it.
+            inside = bool(scored.scored[i])
+            row |= {"true_north_m": scored.truth[k, 0] if inside else "",
+                    "true_east_m": scored.truth[k, 1] if inside else "",
+                    "error_m": scored.errors[k] if inside else ""}  # fmt: skip
+            k += inside
         rows.append(row)
     return rows
 
 
-def _trajectory_rows(r: SmoothResult) -> list[dict[str, object]]:
-    return [{"t": lv[0], "lv_north_m": lv[1], "lv_east_m": lv[2], "fv_north_m": fv[1], "fv_east_m": fv[2]}
-            for lv, fv in zip(r.lv_track, r.fv_track, strict=True)]  # fmt: skip
+def _trajectory_rows(r: LogResult) -> list[dict[str, object]]:
+    lv, fv = r.lv_track, r.fv_track
+    return [{"t": t, "lv_north_m": ln, "lv_east_m": le, "fv_north_m": fn, "fv_east_m": fe}
+            for t, ln, le, fn, fe in zip(lv.t, lv.north, lv.east, fv.north, fv.east, strict=True)]  # fmt: skip
 
 
-def _write_bag(path: Path, r: SmoothResult, source: Path) -> None:
+def _write_bag(path: Path, r: LogResult, source: Path) -> None:
     meta = {"generator": "coopnav smooth", "source": str(source), "estimator": r.estimator,
             "frame": f"the DR frame of {r.pair.fv!r}"}  # fmt: skip
     estimates = iter(r.estimates)
     pending = next(estimates, None)
+    lv, fv = r.lv_track, r.fv_track
     with BagWriter(path, meta) as bag:
-        for lv, fv in zip(r.lv_track, r.fv_track, strict=True):
-            while pending is not None and pending.t <= lv[0]:
+        for t, ln, le, fn, fe in zip(lv.t, lv.north, lv.east, fv.north, fv.east, strict=True):
+            while pending is not None and pending.t <= t:
                 bag.write(pending)
                 pending = next(estimates, None)
             heading = speed = 0.0  # positions only: the smoother gives no velocity
-            bag.write(NavSample(float(lv[0]), r.pair.lv, float(lv[1]), float(lv[2]), 0.0, heading, speed))
-            bag.write(NavSample(float(fv[0]), r.pair.fv, float(fv[1]), float(fv[2]), 0.0, heading, speed))
+            bag.write(NavSample(float(t), r.pair.lv, float(ln), float(le), 0.0, heading, speed))
+            bag.write(NavSample(float(t), r.pair.fv, float(fn), float(fe), 0.0, heading, speed))
         for e in [pending, *estimates]:
             if e is not None:
                 bag.write(e)
 
 
-def _figure(results: Sequence[SmoothResult]) -> Figure:
+def _figure(results: Sequence[LogResult]) -> Figure:
     fig = Figure(figsize=(13, 5), layout="constrained")
     left, right = fig.subplots(1, 2)
     correction_errors(left, results)
@@ -158,7 +166,7 @@ def _figure(results: Sequence[SmoothResult]) -> Figure:
     return fig
 
 
-def write_outputs(out: Path, log: BagLog, results: Sequence[SmoothResult]) -> dict[str, Any]:
+def write_outputs(out: Path, log: BagLog, results: Sequence[LogResult]) -> dict[str, Any]:
     """Write every output into ``out`` at once (staged, then moved in).
 
     Args:

@@ -25,12 +25,13 @@ from filterpy.kalman import ExtendedKalmanFilter
 from coopnav import validate
 from coopnav.errors import ConfigError, EstimatorError
 from coopnav.estimators.ekf import HxFunction, chi2_1_quantile
-from coopnav.estimators.fleet_parts import Trajectory, range_residual
+from coopnav.estimators.fleet_parts import range_residual
 from coopnav.estimators.graph_parts import check_odometry_sigmas, odometry_noise, pose_of
 from coopnav.estimators.track import DrPose, DrTrack
 from coopnav.frames import FloatArray, wrap_angle
 from coopnav.messages import Message, NavSample, RangeMeasurement
 from coopnav.models import horizontal_range
+from coopnav.trajectory import Trajectory
 
 _LOG = logging.getLogger(__name__)
 _POSE_DIM = 3

@@ -20,6 +20,7 @@ from coopnav.errors import ConfigError
 from coopnav.estimators.graph_parts import Mode, Robust, check_odometry_sigmas
 from coopnav.frames import FloatArray
 from coopnav.models import slant_range
+from coopnav.trajectory import Trajectory as Trajectory  # noqa: PLC0414 - re-exported: fleet_graph imports it here
 
 Factorization = Literal["QR", "CHOLESKY"]
 _MODES = ("batch", "isam2", "fixed-lag")
@@ -118,43 +119,6 @@ class FleetGraphConfig:
         """A beacon's depth (0 when only its horizontal position is given)."""
         where = self.beacons[name]
         return float(where[2]) if len(where) > _BEACON_DIMS[0] else 0.0
-
-
-def _frozen(a: FloatArray) -> FloatArray:
-    out = np.array(a, dtype=np.float64)
-    out.flags.writeable = False
-    return out
-
-
-@dataclass(frozen=True, slots=True)
-class Trajectory:
-    """One vehicle's smoothed track.
-
-    Attributes:
-        vehicle: The vehicle.
-        t: Times (s), increasing.
-        north: North (m).
-        east: East (m).
-        heading: Heading (rad, wrapped to ``[-pi, pi)``).
-    """
-
-    vehicle: str
-    t: FloatArray
-    north: FloatArray
-    east: FloatArray
-    heading: FloatArray
-
-    def __post_init__(self) -> None:
-        sizes = {a.shape for a in (self.t, self.north, self.east, self.heading)}
-        if len(sizes) != 1 or len(next(iter(sizes))) != 1:
-            raise ValueError(f"{self.vehicle}: t, north, east, heading must be 1-D of one length; got {sizes}")
-        for name in ("t", "north", "east", "heading"):
-            object.__setattr__(self, name, _frozen(getattr(self, name)))
-
-    @property
-    def positions(self) -> FloatArray:
-        """``(n, 2)`` north, east."""
-        return np.column_stack([self.north, self.east])
 
 
 @dataclass(frozen=True, slots=True)

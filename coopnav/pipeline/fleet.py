@@ -3,14 +3,15 @@
 Any number of vehicles, ranges between any pairs (:class:`~coopnav.estimators.fleet_graph.FleetGraph`
 in batch mode: every range informs every time). Each vehicle's smoothed track is
 given at each of its DR samples and, where the log has ground truth, scored
-against it beside its raw DR.
+against it beside its raw DR (:mod:`coopnav.eval`: only inside the vehicle's
+truth span; truth is not held past its ends).
 
 The gauge: ranges between vehicles see only the fleet's shape, never a common
 translation or rotation of all of it. Those are held by each vehicle's origin
 prior (its DR start, which in the simulator is its true start). So every track
 is scored twice: raw, in the frame the priors give, and after the one SE(2)
 transform of the whole fleet that best fits the truth
-(:func:`coopnav.pipeline.align.fit_se2`), which leaves only the shape error.
+(:func:`coopnav.eval.score_aligned`), which leaves only the shape error.
 """
 
 from __future__ import annotations
@@ -21,14 +22,12 @@ from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
+from coopnav.align import Se2
 from coopnav.errors import CoopnavError
-from coopnav.estimators.fleet_graph import FleetGraph, FleetGraphConfig, Trajectory
-from coopnav.estimators.track import DrTrack
-from coopnav.frames import FloatArray
-from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement
-from coopnav.pipeline.align import Se2, fit_se2
+from coopnav.estimators.fleet_graph import FleetGraph, FleetGraphConfig
+from coopnav.eval import ErrorStats, Truth, score_aligned, score_position
+from coopnav.messages import Message, NavSample, RangeMeasurement
+from coopnav.trajectory import Trajectory
 
 #: Batch Levenberg-Marquardt starts from the incremental solution; iSAM2 updates every this many
 #: ranges build it: one update per range costs a relinearisation each, and the start only needs
@@ -50,27 +49,31 @@ def fleet_config(**overrides: Any) -> FleetGraphConfig:
 
 @dataclass(frozen=True, slots=True)
 class VehicleScore:
-    """One vehicle's position errors against ground truth at its DR samples (m).
+    """One vehicle's position errors against ground truth at its DR samples inside its truth's span (m).
 
     Attributes:
         vehicle: The vehicle.
         samples: DR samples scored.
-        dr_rmse_m: RMSE of its raw DR.
-        dr_max_m: Largest DR error.
-        raw_rmse_m: RMSE of the smoothed track, in the frame the origin priors give.
-        raw_max_m: Its largest error.
-        aligned_rmse_m: RMSE of the smoothed track after the fleet's SE(2) alignment.
-        aligned_max_m: Its largest error.
+        unscored: DR samples outside its truth's time span, left out.
+        dr: Its raw DR's errors.
+        raw: The smoothed track's, in the frame the origin priors give.
+        aligned: The smoothed track's after the fleet's SE(2) alignment.
     """
 
     vehicle: str
     samples: int
-    dr_rmse_m: float
-    dr_max_m: float
-    raw_rmse_m: float
-    raw_max_m: float
-    aligned_rmse_m: float
-    aligned_max_m: float
+    unscored: int
+    dr: ErrorStats
+    raw: ErrorStats
+    aligned: ErrorStats
+
+    def as_dict(self) -> dict[str, float | int | str]:
+        """Flat result-file fields: the counts, then ``dr_``, ``raw_`` and ``aligned_`` statistics (``*_m``)."""
+        out: dict[str, float | int | str] = {"vehicle": self.vehicle, "samples": self.samples,
+                                             "unscored": self.unscored}  # fmt: skip
+        for prefix, stats in (("dr_", self.dr), ("raw_", self.raw), ("aligned_", self.aligned)):
+            out |= stats.as_dict(prefix)
+        return out
 
 
 @dataclass(frozen=True, slots=True)
@@ -100,58 +103,28 @@ class FleetResult:
     wall_s: float
 
 
-def _rms(e: FloatArray) -> float:
-    return float(np.sqrt(np.mean(e**2)))
-
-
-def _truth(records: Sequence[Message], vehicles: Collection[str]) -> dict[str, FloatArray]:
-    rows: dict[str, list[tuple[float, float, float]]] = {}
-    for r in records:
-        if isinstance(r, GroundTruth) and r.vehicle in vehicles:
-            rows.setdefault(r.vehicle, []).append((r.t, r.north, r.east))
-    out = {}
-    for v, x in rows.items():
-        a = np.array(sorted(x), dtype=np.float64)
-        # Interpolation needs increasing times: a repeated time keeps its first row.
-        out[v] = a[np.unique(a[:, 0], return_index=True)[1]]
-    return out
-
-
-def _dr(track: DrTrack) -> FloatArray:
-    return np.array([(p.t, p.north, p.east) for p in track.poses], dtype=np.float64).reshape(-1, 3)
-
-
-def _at(track: FloatArray, t: FloatArray) -> FloatArray:
-    """``(n, 2)`` north, east of a ``(t, north, east)`` track at ``t``, linearly interpolated (held at its ends)."""
-    return np.column_stack([np.interp(t, track[:, 0], track[:, 1]), np.interp(t, track[:, 0], track[:, 2])])
-
-
-def score_fleet(
-    trajectories: Mapping[str, Trajectory], dr: Mapping[str, FloatArray], truth: Mapping[str, FloatArray]
-) -> tuple[dict[str, VehicleScore], Se2 | None]:
+def score_fleet(trajectories: Mapping[str, Trajectory], truth: Truth) -> tuple[dict[str, VehicleScore], Se2 | None]:
     """Score every vehicle's smoothed track and DR against the truth, raw and after one fleet alignment.
 
+    Only samples inside a vehicle's truth span are scored (and the alignment fitted on them);
+    the rest are counted in :attr:`VehicleScore.unscored`.
+
     Args:
-        trajectories: Vehicle -> smoothed track.
-        dr: Vehicle -> its DR, ``(t, north, east)`` rows in time order.
-        truth: Vehicle -> its true track, the same form (interpolated to the track's times).
+        trajectories: Vehicle -> smoothed track, at times inside its DR track's span.
+        truth: The log's truth and DR.
 
     Returns:
-        ``(scores, alignment)``; empty and ``None`` when no vehicle has truth.
+        ``(scores, alignment)``: the vehicles with truth and DR and at least one sample in
+        their truth's span; empty and ``None`` when there is none.
     """
-    names = [v for v in trajectories if v in truth and len(truth[v]) and v in dr and len(dr[v])]
-    if not names:
-        return {}, None
-    est = {v: trajectories[v].positions for v in names}
-    true = {v: _at(truth[v], trajectories[v].t) for v in names}
-    fit = fit_se2(np.vstack([est[v] for v in names]), np.vstack([true[v] for v in names]))
+    tracks = {v: tr for v, tr in trajectories.items() if v in truth.dr}
+    aligned, fit = score_aligned(tracks, truth)
     scores = {}
-    for v in names:
-        e_dr = np.hypot(*(_at(dr[v], trajectories[v].t) - true[v]).T)
-        e_raw = np.hypot(*(est[v] - true[v]).T)
-        e_al = np.hypot(*(fit.apply(est[v]) - true[v]).T)
-        scores[v] = VehicleScore(v, int(e_raw.size), _rms(e_dr), float(e_dr.max()), _rms(e_raw), float(e_raw.max()),
-                                 _rms(e_al), float(e_al.max()))  # fmt: skip
+    for v, al in aligned.items():
+        raw, dr = score_position(tracks[v], truth), score_position(truth.dr[v].at(tracks[v].t), truth)
+        if raw is None or dr is None or raw.stats is None or dr.stats is None or al.stats is None:
+            continue  # nothing of this vehicle inside its truth
+        scores[v] = VehicleScore(v, raw.stats.n, raw.unscored, dr.stats, raw.stats, al.stats)
     return scores, fit
 
 
@@ -192,8 +165,7 @@ def smooth_fleet(
     graph.solution()
     solved = time.perf_counter()
     ranged = [v for v in graph.vehicles if graph.has_keyframes(v)]
-    dr = {v: _dr(graph.tracks[v]) for v in ranged}
-    trajectories = {v: graph.trajectory(v, dr[v][:, 0]) for v in ranged}
-    scores, fit = score_fleet(trajectories, dr, _truth(records, trajectories))
+    trajectories = {v: graph.trajectory(v, [p.t for p in graph.tracks[v].poses]) for v in ranged}
+    scores, fit = score_fleet(trajectories, Truth.from_records(records))
     return FleetResult(trajectories, scores, fit, ranges, graph.ranges_used, graph.keyframes, built - started,
                        solved - built, time.perf_counter() - started)  # fmt: skip

@@ -7,10 +7,10 @@ from collections.abc import Sequence
 import numpy as np
 from matplotlib.axes import Axes
 
-from coopnav.pipeline.smooth import SmoothResult
+from coopnav.pipeline.replay import LogResult
 
 
-def correction_errors(ax: Axes, results: Sequence[SmoothResult]) -> None:
+def correction_errors(ax: Axes, results: Sequence[LogResult]) -> None:
     """Error of each estimator's correction against truth over time (or the correction itself without truth).
 
     Args:
@@ -18,21 +18,20 @@ def correction_errors(ax: Axes, results: Sequence[SmoothResult]) -> None:
         results: One result per estimator.
     """
     for r in results:
-        t = np.array([e.t for e in r.estimates]) / 60.0
-        errors = r.errors_m
-        if errors is not None:
-            ax.plot(t, np.maximum(errors, 1e-3), lw=0.8, label=r.estimator)
+        if r.correction is not None:  # at the estimates the truth covers
+            ax.plot(r.correction.t / 60.0, np.maximum(r.correction.errors, 1e-3), lw=0.8, label=r.estimator)
         else:  # the correction's size at each estimate (the LV's track has other times)
+            t = np.array([e.t for e in r.estimates]) / 60.0
             c = np.array([(e.offset_north, e.offset_east) for e in r.estimates]).reshape(-1, 2)
             ax.plot(t, np.hypot(c[:, 0], c[:, 1]), lw=0.8, label=r.estimator)
-    has_truth = any(r.truth is not None for r in results)
+    has_truth = any(r.correction is not None for r in results)
     ax.set_yscale("log" if has_truth else "linear")
     ax.set_xlabel("time (min)")
     ax.set_ylabel("correction error against truth (m)" if has_truth else "size of the correction (m)")
     ax.legend(fontsize="small")
 
 
-def tracks(ax: Axes, results: Sequence[SmoothResult]) -> None:
+def tracks(ax: Axes, results: Sequence[LogResult]) -> None:
     """The FV's DR and the LV's corrected track in the FV's DR frame, per estimator.
 
     Args:
@@ -42,9 +41,9 @@ def tracks(ax: Axes, results: Sequence[SmoothResult]) -> None:
     if not results:
         return
     fv = results[0].fv_track
-    ax.plot(fv[:, 2], fv[:, 1], "k.", ms=2, label="FV DR (the frame)")
+    ax.plot(fv.east, fv.north, "k.", ms=2, label="FV DR (the frame)")
     for r in results:
-        ax.plot(r.lv_track[:, 2], r.lv_track[:, 1], lw=0.8, label=f"LV, {r.estimator}")
+        ax.plot(r.lv_track.east, r.lv_track.north, lw=0.8, label=f"LV, {r.estimator}")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("east (m)")
     ax.set_ylabel("north (m)")

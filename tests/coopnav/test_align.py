@@ -1,4 +1,4 @@
-"""coopnav.pipeline.align: the rigid 2-D fit recovers a known transform exactly."""
+"""coopnav.align: the rigid 2-D fit recovers a known transform exactly."""
 
 from __future__ import annotations
 
@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from coopnav.pipeline.align import Se2, fit_se2
+from coopnav.errors import TrajectoryError
+from coopnav.align import Se2, fit_se2
 
 
 def test_a_known_rotation_and_translation_is_recovered_exactly() -> None:
@@ -52,5 +53,5 @@ def test_noise_leaves_the_least_squares_fit_and_a_mirror_image_is_no_rotation() 
     ],
 )
 def test_bad_inputs_are_refused(a: np.ndarray, b: np.ndarray, match: str) -> None:
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(TrajectoryError, match=match):
         fit_se2(a, b)

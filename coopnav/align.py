@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from coopnav.errors import TrajectoryError
 from coopnav.frames import ArrayLike, FloatArray
 
 #: Fewer points cannot fix a rotation.
@@ -68,14 +69,14 @@ def fit_se2(source: ArrayLike, target: ArrayLike) -> Se2:
         The transform minimising ``sum |R source_i + t - target_i|^2``.
 
     Raises:
-        ValueError: If the shapes differ or there are fewer than two points.
+        TrajectoryError: If the shapes differ or there are fewer than two points.
     """
     a = np.asarray(source, dtype=np.float64)
     b = np.asarray(target, dtype=np.float64)
     if a.shape != b.shape or a.ndim != 2 or a.shape[1] != _DIMS:
-        raise ValueError(f"source and target must both be (n, 2); got {a.shape} and {b.shape}")
+        raise TrajectoryError(f"source and target must both be (n, 2); got {a.shape} and {b.shape}; pair each point")
     if a.shape[0] < _MIN_POINTS:
-        raise ValueError(f"need at least {_MIN_POINTS} points to fit a rotation; got {a.shape[0]}")
+        raise TrajectoryError(f"need at least {_MIN_POINTS} points to fit a rotation; got {a.shape[0]}; score more samples")
     ca, cb = a.mean(axis=0), b.mean(axis=0)
     h = (a - ca).T @ (b - cb)
     # sum b_i' R a_i = trace(R H) = cos(theta) (h00 + h11) + sin(theta) (h01 - h10): its maximum

@@ -1,0 +1,166 @@
+"""Replaying a whole mission log: every record through one estimator (filter or smoother), then the results.
+
+Ranges between the two vehicles see their relative position only: a common
+translation or rotation of both tracks is invisible to them (the gauge). So
+the results live in the FV's DR frame, as onboard: the correction ``c(t)``
+(added to the LV's DR position, Eq. 24) with its covariance at every range
+used, and the LV's track in that frame, ``LV DR + c``. The FV's own DR is the
+frame. Where the log has ground truth, the true correction at the same times
+is ``(LV true - LV DR) - (FV true - FV DR)`` and each estimate is scored
+against it, and the LV's track against the true relative position
+(:mod:`coopnav.eval`: only where the truth covers the time).
+
+The batch factor graph's estimates are smoothed (every range informs every
+time); the EKF's, the closed form's and the incremental graphs' are what the
+FV had onboard at each range's time (filtered), which is the honest number
+for those estimators.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from coopnav.errors import CoopnavError
+from coopnav.estimators.inputs import RelativeInputs
+from coopnav.estimators.protocol import Pair
+from coopnav.estimators.registry import make_estimator
+from coopnav.eval import Score, Truth, score
+from coopnav.frames import FloatArray
+from coopnav.messages import Message, RelativeEstimate
+from coopnav.trajectory import Trajectory
+
+Progress = Callable[[int], None]
+
+
+@dataclass(frozen=True, slots=True)
+class LogResult:
+    """What replaying one log through one estimator gives.
+
+    Attributes:
+        estimator: The estimator's name.
+        pair: The two vehicles.
+        estimates: The correction at every range used (time order).
+        lv_track: The LV in the FV's DR frame (``LV DR + c``) at every FV DR sample up
+            to the last range (heading: the LV's DR heading; ``c`` is a translation).
+        fv_track: The FV's DR at the same times.
+        correction: The estimates against the true correction, where the log's truth and
+            DR cover their times (``None`` without either vehicle's truth or DR).
+        relative: ``lv_track - fv_track`` against the true LV-minus-FV position, where
+            both truths cover the time (``None`` without either vehicle's truth).
+        ranges_used: Ranges the estimator used.
+        wall_s: Time spent (s).
+    """
+
+    estimator: str
+    pair: Pair
+    estimates: tuple[RelativeEstimate, ...]
+    lv_track: Trajectory
+    fv_track: Trajectory
+    correction: Score | None
+    relative: Score | None
+    ranges_used: int
+    wall_s: float
+
+    def summary(self) -> dict[str, float | int | str]:
+        """Counts, time and, with truth, the correction error's RMSE, median, maximum and final value (m).
+
+        The ``track_`` figures score the LV's track in the FV's frame at every FV DR
+        sample against the true relative position (between ranges too). Samples the
+        truth does not cover are left out; their counts appear (``unscored_estimates``,
+        ``unscored_track``) only when there are any.
+        """
+        out: dict[str, float | int | str] = {"estimator": self.estimator, "ranges_used": self.ranges_used,
+                                             "estimates": len(self.estimates), "wall_s": self.wall_s}  # fmt: skip
+        for key, prefix, names, got in (("unscored_estimates", "", _CORRECTION_STATS, self.correction),
+                                        ("unscored_track", "track_", _TRACK_STATS, self.relative)):  # fmt: skip
+            if got is not None and got.stats is not None:
+                out |= got.stats.as_dict(prefix, names)
+            if got is not None and got.unscored:
+                out[key] = got.unscored
+        return out
+
+
+#: The statistics the summary gives (the result files' and the demo table's columns).
+_CORRECTION_STATS = ("rmse", "median", "max", "final")
+_TRACK_STATS = ("rmse", "max")
+
+
+def _tracks(
+    inputs: RelativeInputs, times: FloatArray, estimates: Sequence[RelativeEstimate], *, smoothed: bool
+) -> tuple[Trajectory, Trajectory]:
+    """Both tracks at every FV DR sample: the FV's DR, and the LV's DR plus the correction then.
+
+    A smoothed correction is interpolated between the ranges' times; a filtered one
+    is held from each range to the next (what the FV had), zero before the first.
+    """
+    grid = np.array([p.t for p in inputs.fv.poses if p.t <= times[-1]])
+    c = np.array([(e.offset_north, e.offset_east) for e in estimates])
+    if smoothed:
+        cn, ce = np.interp(grid, times, c[:, 0]), np.interp(grid, times, c[:, 1])
+    else:
+        i = np.searchsorted(times, grid, side="right") - 1
+        cn, ce = (np.where(i >= 0, c[np.maximum(i, 0), k], 0.0) for k in (0, 1))
+    lv = [inputs.lv.at(float(t)) for t in grid]
+    fv = [inputs.fv.at(float(t)) for t in grid]
+    lv_track = Trajectory(inputs.pair.lv, grid, np.array([p.north for p in lv]) + cn,
+                          np.array([p.east for p in lv]) + ce, np.array([p.heading for p in lv]))  # fmt: skip
+    fv_track = Trajectory(inputs.pair.fv, grid, np.array([p.north for p in fv]), np.array([p.east for p in fv]),
+                          np.array([p.heading for p in fv]))  # fmt: skip
+    return lv_track, fv_track
+
+
+def replay_log(
+    records: Sequence[Message], estimator: str, pair: Pair, progress: Progress | None = None
+) -> LogResult:
+    """Run one estimator over a whole log, as the FV would have (filters) or after it (smoothers).
+
+    Args:
+        records: The log's records, in time order.
+        estimator: An estimator name (:func:`coopnav.estimators.registry.names`).
+        pair: The two vehicles.
+        progress: Called with the number of records done, every few thousand.
+
+    Returns:
+        The result.
+
+    Raises:
+        CoopnavError: If the log has no usable range between the pair.
+    """
+    started = time.perf_counter()
+    est = make_estimator(estimator, pair)
+    # The pipeline's own view of the pair's tracks and ranges: when each range becomes
+    # usable (the FV's DR reaches its time) is when a filtered estimate is asked for it.
+    view = RelativeInputs(pair)
+    filtered: list[RelativeEstimate] = []
+    times: list[float] = []
+    step = max(1, len(records) // 100)
+    for i, rec in enumerate(records):
+        est.add(rec)
+        view.add(rec)
+        ready = view.take_ready() if view.pending else []
+        if ready and (not times or ready[-1].t > times[-1]):
+            times.append(ready[-1].t)
+            if not est.smoothed:  # a smoothed estimate is a whole solve: ask once, at the end
+                filtered.append(est.estimate(ready[-1].t))
+        if progress is not None and (i + 1) % step == 0:
+            progress(i + 1)
+    if not times:
+        raise CoopnavError(
+            f"no usable range between {pair.fv!r} and {pair.lv!r} in the log; check the vehicle names (--fv, --lv)"
+        )
+    est.finalize()
+    # Smoothed: every range informs every time, so every estimate is asked after the last range.
+    estimates = [est.estimate(t) for t in times] if est.smoothed else filtered
+    t_arr = np.array(times)
+    lv_track, fv_track = _tracks(view, t_arr, estimates, smoothed=est.smoothed)
+    truth = Truth.from_records(records)
+    offsets = np.array([(e.offset_north, e.offset_east) for e in estimates])
+    return LogResult(estimator, pair, tuple(estimates), lv_track, fv_track,
+                     score(t_arr, offsets, truth.correction(pair.lv, pair.fv, t_arr)),
+                     score(lv_track.t, lv_track.positions - fv_track.positions,
+                           truth.relative(pair.lv, pair.fv, lv_track.t)),
+                     est.ranges_used, time.perf_counter() - started)  # fmt: skip
