@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 from coopnav.errors import CoopnavError
-from coopnav.estimators.fleet_graph import Trajectory
+from coopnav.eval import Truth
 from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement
 from coopnav.pipeline.fleet import fleet_config, score_fleet, smooth_fleet
+from coopnav.trajectory import Trajectory
 from sim.engine import Simulation
 from sim.scenario import SCENARIOS_DIR, load_scenario
 
@@ -57,9 +58,9 @@ def test_a_noiseless_three_vehicle_log_gives_back_the_truth() -> None:
     assert result.ranges_used == result.ranges_in_log == DURATION_S // RANGE_EVERY_S
     for s in result.scores.values():
         # DR is up to 2.6 %DT off (900 m travelled); the graph puts every vehicle back to a millimetre.
-        assert s.dr_max_m > 5.0
-        assert s.raw_max_m < 2e-3
-        assert s.aligned_rmse_m < 1e-3
+        assert s.dr.max > 5.0
+        assert s.raw.max < 2e-3
+        assert s.aligned.rmse < 1e-3
     assert result.alignment is not None
     assert abs(result.alignment.theta) < 1e-5
 
@@ -73,9 +74,9 @@ def test_a_short_noisy_simulated_fleet_smooths_better_than_its_dr() -> None:
     # Four pingers in 3.57 s slots: 1200 / 3.57 = 336 pings, less the lost (5 % a leg, and with range).
     assert result.ranges_used == result.ranges_in_log
     assert 280 < result.ranges_used <= 337
-    dr = np.array([s.dr_rmse_m for s in result.scores.values()])
-    raw = np.array([s.raw_rmse_m for s in result.scores.values()])
-    aligned = np.array([s.aligned_rmse_m for s in result.scores.values()])
+    dr = np.array([s.dr.rmse for s in result.scores.values()])
+    raw = np.array([s.raw.rmse for s in result.scores.values()])
+    aligned = np.array([s.aligned.rmse for s in result.scores.values()])
     # DR is 4-10 m RMSE after 20 min; the graph 1-1.6 m, about the range noise and the spurious ranges.
     assert np.all(raw < 0.5 * dr)
     assert np.all(raw < 2.0)
@@ -92,10 +93,38 @@ def test_a_log_without_ranges_between_the_vehicles_is_refused() -> None:
 
 def test_scores_interpolate_the_truth_and_are_empty_without_it() -> None:
     traj = Trajectory("a", np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.array([0.0, 0.0]), np.zeros(2))
-    dr = {"a": np.array([[0.0, 0.0, 0.0], [1.0, 4.0, 0.0]])}
-    assert score_fleet({"a": traj}, dr, {}) == ({}, None)
+    dr = Trajectory.from_rows("a", [[0.0, 0.0, 0.0], [1.0, 4.0, 0.0]])
+    assert score_fleet({"a": traj}, Truth({}, {"a": dr})) == ({}, None)
     # Truth at 0 s and 2 s: (0, 0) and (2, 0), so (1, 0) at 1 s: the track is exact, DR 3 m off there.
-    scores, _ = score_fleet({"a": traj}, dr, {"a": np.array([[0.0, 0.0, 0.0], [2.0, 2.0, 0.0]])})
-    assert scores["a"].raw_max_m == pytest.approx(0.0, abs=1e-12)
-    assert scores["a"].dr_max_m == pytest.approx(3.0)
-    assert scores["a"].dr_rmse_m == pytest.approx(math.sqrt(9.0 / 2.0))
+    truth = Truth({"a": Trajectory.from_rows("a", [[0.0, 0.0, 0.0], [2.0, 2.0, 0.0]])}, {"a": dr})
+    scores, _ = score_fleet({"a": traj}, truth)
+    assert scores["a"].raw.max == pytest.approx(0.0, abs=1e-12)
+    assert scores["a"].dr.max == pytest.approx(3.0)
+    assert scores["a"].dr.rmse == pytest.approx(math.sqrt(9.0 / 2.0))
+    assert (scores["a"].samples, scores["a"].unscored) == (2, 0)
+
+
+def test_a_vehicle_whose_truth_stops_early_is_scored_only_inside_it() -> None:
+    """Truth held past its end would score the drifted tail against a stale point; it is left out, counted."""
+    records = _synthetic()
+    cut = [r for r in records if not (isinstance(r, GroundTruth) and r.vehicle == "b" and r.t > 400.0)]
+    result = smooth_fleet(cut, fleet_config(robust="none"))
+    full = smooth_fleet(records, fleet_config(robust="none"))
+    b, b_full = result.scores["b"], full.scores["b"]
+    # 1 Hz DR from 0 s to 600 s: 401 samples in [0, 400] s, 200 after.
+    assert (b.samples, b.unscored) == (401, 200)
+    assert (full.scores["b"].samples, full.scores["b"].unscored) == (601, 0)
+    assert (result.scores["a"].samples, result.scores["a"].unscored) == (601, 0)
+    # The graph's tracks are the same (truth is no input); only b's scoring window shrank.
+    np.testing.assert_array_equal(result.trajectories["b"].positions, full.trajectories["b"].positions)
+    # DR error grows with distance, so b's DR RMSE over the first 400 s is well below the whole run's.
+    assert b.dr.rmse < 0.8 * b_full.dr.rmse
+    assert b.dr.final < b_full.dr.final
+    # Held truth would have scored the tail against b's position at 400 s: hundreds of metres off.
+    assert b.raw.max < 2e-3
+
+
+def test_score_fleet_needs_the_vehicle_s_dr() -> None:
+    traj = Trajectory("a", np.array([0.0, 1.0]), np.zeros(2), np.zeros(2), np.zeros(2))
+    truth = Truth({"a": Trajectory.from_rows("a", [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])}, {})
+    assert score_fleet({"a": traj}, truth) == ({}, None)

@@ -1,4 +1,4 @@
-"""Tests for coopnav.pipeline.smooth: noiseless recovery of a known DR offset, truth, errors, progress.
+"""Tests for coopnav.pipeline.replay: noiseless recovery of a known DR offset, truth, errors, progress.
 
 The stream is built here by hand: the LV runs east at 1.5 m/s; the FV starts
 beneath it (10 m deeper) and circles behind it. The FV's DR is its truth; the
@@ -27,7 +27,8 @@ from coopnav.estimators.protocol import Pair
 from coopnav.frames import FloatArray
 from coopnav.io.bags.records import record_time
 from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement
-from coopnav.pipeline.smooth import SmoothResult, smooth, true_correction, true_relative
+from coopnav.eval import Truth
+from coopnav.pipeline.replay import LogResult, replay_log
 
 DURATION_S = 600
 RANGE_EVERY_S = 10
@@ -71,21 +72,21 @@ def build_stream(*, truth: bool = True, ranges: bool = True, fv_name: str = "fv"
 
 
 STREAM = build_stream()
-_RESULTS: dict[str, SmoothResult] = {}
+_RESULTS: dict[str, LogResult] = {}
 
 
-def result(name: str) -> SmoothResult:
+def result(name: str) -> LogResult:
     """Smooth the stream with one estimator (once per test session)."""
     if name not in _RESULTS:
-        _RESULTS[name] = smooth(STREAM, name, PAIR)
+        _RESULTS[name] = replay_log(STREAM, name, PAIR)
     return _RESULTS[name]
 
 
-def offsets(r: SmoothResult) -> FloatArray:
+def offsets(r: LogResult) -> FloatArray:
     return np.array([(e.offset_north, e.offset_east) for e in r.estimates])
 
 
-def errors(r: SmoothResult) -> FloatArray:
+def errors(r: LogResult) -> FloatArray:
     return np.asarray(np.hypot(*(offsets(r) - C_TRUE).T))
 
 
@@ -94,42 +95,63 @@ def errors(r: SmoothResult) -> FloatArray:
 
 def test_true_correction_is_the_dr_offset_exactly() -> None:
     times = np.arange(0.0, DURATION_S + 1.0, 7.5)  # between samples too
-    c = true_correction(times, STREAM, PAIR)
+    c = Truth.from_records(STREAM).correction(PAIR.lv, PAIR.fv, times)
     assert c is not None
+    assert c.inside.all()
     # Every value is a multiple of 0.5 m or cancels exactly, so the difference is exact.
-    np.testing.assert_array_equal(c, np.tile(C_TRUE, (times.size, 1)))
+    np.testing.assert_array_equal(c.values, np.tile(C_TRUE, (times.size, 1)))
 
 
 def test_true_relative_is_lv_minus_fv_truth() -> None:
     t, lv, fv = true_paths()
-    rel = true_relative(t[::5], STREAM, PAIR)
+    rel = Truth.from_records(STREAM).relative(PAIR.lv, PAIR.fv, t[::5])
     assert rel is not None
-    assert rel.shape == (t[::5].size, 2)
-    np.testing.assert_allclose(rel, (lv - fv)[::5], atol=1e-12)
+    assert rel.values.shape == (t[::5].size, 2)
+    np.testing.assert_allclose(rel.values, (lv - fv)[::5], atol=1e-12)
 
 
 def test_without_ground_truth_there_is_no_truth_and_no_score() -> None:
     stream = build_stream(truth=False)
     times = np.array([10.0, 20.0])
-    assert true_correction(times, stream, PAIR) is None
-    assert true_relative(times, stream, PAIR) is None
-    r = smooth(stream, "closed-form", PAIR)
-    assert r.truth is None
-    assert r.true_relative is None
-    assert r.errors_m is None
+    truth = Truth.from_records(stream)
+    assert truth.correction(PAIR.lv, PAIR.fv, times) is None
+    assert truth.relative(PAIR.lv, PAIR.fv, times) is None
+    r = replay_log(stream, "closed-form", PAIR)
+    assert r.correction is None
+    assert r.relative is None
     assert set(r.summary()) == COUNT_KEYS
 
 
 def test_truth_of_one_vehicle_only_is_no_truth() -> None:
-    stream = [m for m in STREAM if not (isinstance(m, GroundTruth) and m.vehicle == "fv")]
-    assert true_correction(np.array([10.0]), stream, PAIR) is None
-    assert true_relative(np.array([10.0]), stream, PAIR) is None
+    truth = Truth.from_records([m for m in STREAM if not (isinstance(m, GroundTruth) and m.vehicle == "fv")])
+    assert truth.correction(PAIR.lv, PAIR.fv, np.array([10.0])) is None
+    assert truth.relative(PAIR.lv, PAIR.fv, np.array([10.0])) is None
 
 
 def test_true_correction_needs_both_vehicles_dr() -> None:
-    stream = [m for m in STREAM if not (isinstance(m, NavSample) and m.vehicle == "lv")]
-    assert true_correction(np.array([10.0]), stream, PAIR) is None
-    assert true_relative(np.array([10.0]), stream, PAIR) is not None  # truth alone suffices
+    truth = Truth.from_records([m for m in STREAM if not (isinstance(m, NavSample) and m.vehicle == "lv")])
+    assert truth.correction(PAIR.lv, PAIR.fv, np.array([10.0])) is None
+    assert truth.relative(PAIR.lv, PAIR.fv, np.array([10.0])) is not None  # truth alone suffices
+
+
+def test_samples_after_the_truth_ends_are_not_scored_and_are_counted() -> None:
+    """The LV's truth stops at 400 s: estimates and track samples after it are left out, not held."""
+    stream = [m for m in STREAM if not (isinstance(m, GroundTruth) and m.vehicle == "lv" and m.t > 400.0)]
+    r = replay_log(stream, "closed-form", PAIR)
+    assert r.correction is not None
+    assert r.relative is not None
+    # Ranges every 10 s from 10 s: 40 inside [0, 400] s, 20 after. Track samples: 401 inside, 200 after.
+    assert (r.correction.scored.sum(), r.correction.unscored) == (40, 20)
+    assert (r.relative.scored.sum(), r.relative.unscored) == (401, 200)
+    assert r.correction.t[-1] == 400.0
+    full = result("closed-form")
+    assert full.correction is not None
+    assert full.correction.stats is not None
+    np.testing.assert_array_equal(r.correction.errors, full.correction.errors[:40])
+    summary = r.summary()
+    assert (summary["unscored_estimates"], summary["unscored_track"]) == (20, 200)
+    assert summary["final_m"] == pytest.approx(float(full.correction.errors[39]), abs=1e-12)
+    assert "unscored_estimates" not in full.summary()
 
 
 # --- every estimator on the noiseless stream -------------------------------------------------------
@@ -143,25 +165,25 @@ def test_every_estimator_gives_one_estimate_per_range_and_scores(name: str) -> N
     assert len(r.estimates) == N_RANGES
     assert [e.t for e in r.estimates] == [float(RANGE_EVERY_S * k) for k in range(1, N_RANGES + 1)]
     assert np.isfinite(np.array([e.covariance for e in r.estimates])).all()
-    assert r.truth is not None
-    np.testing.assert_array_equal(r.truth, np.tile(C_TRUE, (N_RANGES, 1)))
+    assert r.correction is not None
+    assert r.correction.unscored == 0
+    np.testing.assert_array_equal(r.correction.truth, np.tile(C_TRUE, (N_RANGES, 1)))
     # The tracks: every FV DR sample up to the last range, the FV's DR being the frame.
     _, lv, fv = true_paths()
-    assert r.lv_track.shape == r.fv_track.shape == (DURATION_S + 1, 3)
-    np.testing.assert_array_equal(r.lv_track[:, 0], np.arange(DURATION_S + 1.0))
-    np.testing.assert_array_equal(r.fv_track[:, 1:], fv)
+    assert len(r.lv_track) == len(r.fv_track) == DURATION_S + 1
+    np.testing.assert_array_equal(r.lv_track.t, np.arange(DURATION_S + 1.0))
+    np.testing.assert_array_equal(r.fv_track.positions, fv)
     summary = r.summary()
     assert set(summary) == COUNT_KEYS | SCORE_KEYS
     assert summary["estimator"] == name
     assert summary["estimates"] == N_RANGES
-    errs = r.errors_m
-    assert errs is not None
+    errs = r.correction.errors
     np.testing.assert_allclose(errs, errors(r), atol=1e-12)
     assert summary["rmse_m"] == pytest.approx(float(np.sqrt(np.mean(errs**2))))
     assert summary["median_m"] == pytest.approx(float(np.median(errs)))
     assert summary["max_m"] == pytest.approx(float(errs.max()))
     assert summary["final_m"] == pytest.approx(float(errs[-1]))
-    track = np.hypot(*((r.lv_track[:, 1:] - r.fv_track[:, 1:]) - (lv - fv)).T)
+    track = np.hypot(*((r.lv_track.positions - r.fv_track.positions) - (lv - fv)).T)
     assert summary["track_rmse_m"] == pytest.approx(float(np.sqrt(np.mean(track**2))))
     assert summary["track_max_m"] == pytest.approx(float(track.max()))
 
@@ -175,7 +197,7 @@ def test_fg_batch_recovers_the_offset() -> None:
     assert err[-1] < 1e-4  # measured 1.6 um
     # Smoothed: the LV's track in the FV's frame (here the true frame) is its truth, between ranges too.
     _, lv, _ = true_paths()
-    track = np.hypot(*(r.lv_track[:, 1:] - lv).T)
+    track = np.hypot(*(r.lv_track.positions - lv).T)
     assert float(np.sqrt(np.mean(track**2))) < 0.05  # measured 31 mm
     assert track.max() < 0.2  # measured 0.116 m
     # Each estimate's covariance covers its error (within 3 sigma of the larger axis).
@@ -221,7 +243,7 @@ def test_filtered_corrections_are_held_between_ranges() -> None:
     r = result("fg-isam2")
     t, lv, _ = true_paths()
     lv_dr = lv + np.array(LV_DR_OFFSET)
-    applied = r.lv_track[:, 1:] - lv_dr  # the correction the track used at each second
+    applied = r.lv_track.positions - lv_dr  # the correction the track used at each second
     np.testing.assert_allclose(applied[:RANGE_EVERY_S], 0.0, atol=1e-12)  # nothing before the first range
     est = offsets(r)
     for k in range(N_RANGES):
@@ -232,7 +254,7 @@ def test_filtered_corrections_are_held_between_ranges() -> None:
 def test_smoothed_corrections_are_interpolated_between_ranges() -> None:
     r = result("fg-batch")
     t, lv, _ = true_paths()
-    applied = r.lv_track[:, 1:] - (lv + np.array(LV_DR_OFFSET))
+    applied = r.lv_track.positions - (lv + np.array(LV_DR_OFFSET))
     est, times = offsets(r), np.array([e.t for e in r.estimates])
     for k in range(2):
         np.testing.assert_allclose(applied[:, k], np.interp(t, times, est[:, k]), atol=1e-9)
@@ -243,14 +265,14 @@ def test_smoothed_corrections_are_interpolated_between_ranges() -> None:
 
 def test_no_range_between_the_pair_names_the_vehicles() -> None:
     with pytest.raises(CoopnavError, match=r"no usable range between 'fv' and 'lv' in the log.*--fv, --lv"):
-        smooth(build_stream(ranges=False), "fg-batch", PAIR)
+        replay_log(build_stream(ranges=False), "fg-batch", PAIR)
     stream = build_stream(fv_name="auv2", lv_name="auv1")
     with pytest.raises(CoopnavError, match=r"between 'ghost' and 'auv1'"):
-        smooth(stream, "ekf", Pair(fv="ghost", lv="auv1"))
+        replay_log(stream, "ekf", Pair(fv="ghost", lv="auv1"))
 
 
 def test_a_named_pair_other_than_fv_and_lv_works() -> None:
-    r = smooth(build_stream(fv_name="auv2", lv_name="auv1"), "closed-form", Pair(fv="auv2", lv="auv1"))
+    r = replay_log(build_stream(fv_name="auv2", lv_name="auv1"), "closed-form", Pair(fv="auv2", lv="auv1"))
     assert len(r.estimates) == N_RANGES
     np.testing.assert_allclose(offsets(r)[-1], C_TRUE, atol=1e-9)
 
@@ -258,7 +280,7 @@ def test_a_named_pair_other_than_fv_and_lv_works() -> None:
 def test_unknown_estimator_lists_the_choices() -> None:
     with pytest.raises(ConfigError, match=r"estimator 'kalman' is unknown; choose from closed-form, ekf, fg-batch, "
                                           r"fg-isam2, fg-fixed-lag"):  # fmt: skip
-        smooth(STREAM, "kalman", PAIR)
+        replay_log(STREAM, "kalman", PAIR)
 
 
 # --- progress --------------------------------------------------------------------------------------
@@ -266,7 +288,7 @@ def test_unknown_estimator_lists_the_choices() -> None:
 
 def test_progress_counts_increase_and_stay_within_the_log() -> None:
     calls: list[int] = []
-    smooth(STREAM, "closed-form", PAIR, progress=calls.append)
+    replay_log(STREAM, "closed-form", PAIR, progress=calls.append)
     n = len(STREAM)
     assert n == 2464
     assert len(calls) >= 100  # about every 1 %
@@ -279,5 +301,5 @@ def test_progress_counts_increase_and_stay_within_the_log() -> None:
 def test_progress_on_a_short_log_reaches_every_record() -> None:
     stream = [m for m in STREAM if record_time(m) <= 20.0]
     calls: list[int] = []
-    smooth(stream, "fg-batch", PAIR, progress=calls.append)
+    replay_log(stream, "fg-batch", PAIR, progress=calls.append)
     assert calls == list(range(1, len(stream) + 1))
