@@ -32,6 +32,7 @@ from coopnav.estimators.closed_form import ClosedFormEstimator
 from coopnav.estimators.ekf import EkfEstimator
 from coopnav.estimators.factor_graph import FactorGraphConfig, FactorGraphEstimator
 from coopnav.estimators.protocol import Estimator
+from coopnav.eval import ErrorStats, distances
 from coopnav.io.atomic import figure_bytes, staged_directory
 from coopnav.io.tables import format_table
 from coopnav.messages import Message, RelativeEstimate, StatusReport
@@ -90,10 +91,11 @@ def score(case: Case) -> dict[str, dict[str, Any]]:
         started = time.perf_counter()
         estimates = _run(name, make(), case)
         wall = time.perf_counter() - started
-        err = np.array([e.offset for e in estimates]) - case.truth
+        offsets = np.array([e.offset for e in estimates])
+        err = offsets - case.truth
         nees = [float(e_i @ np.linalg.solve(e.cov, e_i)) if np.linalg.det(e.cov) > 0 else math.inf
                 for e, e_i in zip(estimates, err, strict=True)]  # fmt: skip
-        out[name] = {"errors": np.hypot(err[:, 0], err[:, 1]).tolist(), "nees": nees, "wall_s": wall}
+        out[name] = {"errors": distances(offsets, case.truth).tolist(), "nees": nees, "wall_s": wall}
     return out
 
 
@@ -126,18 +128,19 @@ def summarise(runs: list[tuple[dict[str, dict[str, Any]], list[float]]]) -> dict
         ``crlb_rmse_m``, ``converged_fraction``, ``wall_s``, ``nees_mean``, ``runs``.
     """
     out = {}
-    crlb = np.concatenate([np.asarray(c) for _, c in runs])
+    crlb = ErrorStats.of(np.concatenate([np.asarray(c) for _, c in runs]))
     final_crlb = np.array([c[-1] for _, c in runs])
     for name in ESTIMATORS:
         errs = np.concatenate([np.asarray(s[name]["errors"]) for s, _ in runs])
+        stats = ErrorStats.of(errs)
         final = np.array([s[name]["errors"][-1] for s, _ in runs])
         nees = np.concatenate([np.asarray(s[name]["nees"]) for s, _ in runs])
         ok = final <= np.maximum(CONVERGED_FLOOR_M, CONVERGED_SIGMAS * final_crlb)
         out[name] = {
-            "residual_mean_m": float(errs.mean()),
+            "residual_mean_m": stats.mean,
             "residual_p95_m": float(np.percentile(errs, _P95)),
-            "rmse_m": float(np.sqrt(np.mean(errs**2))),
-            "crlb_rmse_m": float(np.sqrt(np.mean(crlb**2))),
+            "rmse_m": stats.rmse,
+            "crlb_rmse_m": crlb.rmse,
             "converged_fraction": float(ok.mean()),
             "wall_s": float(np.mean([s[name]["wall_s"] for s, _ in runs])),
             "nees_mean": float(np.mean(nees[np.isfinite(nees)])) if np.isfinite(nees).any() else math.inf,

@@ -11,7 +11,9 @@ Timed (the goal: 60 s or less for the 8-vehicle 6 h smoothing): reading the log
 into the graph, its batch solve, and every vehicle's track at each of its DR
 samples. Peak memory is the maximum resident set size of a fresh process that
 loads the pickled records and smooths them (so not this process's simulation).
-Scored per vehicle against ground truth at every DR sample: DR, the smoothed
+Scored per vehicle against ground truth at every DR sample inside its truth's
+time span (:mod:`coopnav.eval`; samples after a vehicle's truth ends are not
+scored, and are counted as ``unscored``): DR, the smoothed
 track raw, and after one SE(2) alignment of the whole fleet (the gauge: ranges
 between vehicles do not see a common rotation or translation; the origin
 priors fix them). Writes ``fleet.json`` and ``fleet.md`` together.
@@ -73,7 +75,7 @@ def _case(scenario: Scenario, records: Sequence[Message], result: FleetResult) -
         "alignment": None if align is None else {
             "theta_deg": math.degrees(align.theta), "t_north_m": align.t_north, "t_east_m": align.t_east,
         },
-        "per_vehicle": {v: dataclasses.asdict(s) for v, s in result.scores.items()},
+        "per_vehicle": {v: s.as_dict() for v, s in result.scores.items()},
     }  # fmt: skip
 
 
@@ -134,11 +136,8 @@ def measure(duration_s: float | None = None) -> dict[str, Any]:
 
 
 def _rows(case: dict[str, Any]) -> list[dict[str, Any]]:
-    return [
-        {"vehicle": v, "dr_rmse_m": s["dr_rmse_m"], "dr_max_m": s["dr_max_m"], "raw_rmse_m": s["raw_rmse_m"],
-         "raw_max_m": s["raw_max_m"], "aligned_rmse_m": s["aligned_rmse_m"], "aligned_max_m": s["aligned_max_m"]}
-        for v, s in case["per_vehicle"].items()
-    ]  # fmt: skip
+    cols = ("unscored", "dr_rmse_m", "dr_max_m", "raw_rmse_m", "raw_max_m", "aligned_rmse_m", "aligned_max_m")
+    return [{"vehicle": v, **{c: s[c] for c in cols}} for v, s in case["per_vehicle"].items()]
 
 
 def markdown(results: dict[str, Any]) -> str:
@@ -166,8 +165,9 @@ def markdown(results: dict[str, Any]) -> str:
         "",
         "```", format_table(summary).rstrip(), "```",
         "",
-        "## Per vehicle: position error against ground truth at every DR sample (m)",
+        "## Per vehicle: position error against ground truth at every DR sample inside its truth's span (m)",
         "",
+        "`unscored`: DR samples after the vehicle's truth ends, left out (truth is not held past its end). "
         "`raw`: in the frame the origin priors give; `aligned`: after the one SE(2) transform of the whole "
         "fleet that fits the truth best (rotation "
         f"{fleet['alignment']['theta_deg']:.3f} deg, shift ({fleet['alignment']['t_north_m']:.2f}, "

@@ -21,6 +21,7 @@ from benchmarks import estimators_bench
 from benchmarks.estimator_cases import sim_case, sim_scenario
 from benchmarks.options import BenchOptions
 from coopnav.estimators.factor_graph import FactorGraphConfig, FactorGraphEstimator
+from coopnav.eval import ErrorStats, distances
 from coopnav.io.atomic import staged_directory
 from coopnav.io.tables import format_table
 from coopnav.parallel import ParallelConfig
@@ -51,8 +52,8 @@ def seed_errors(job: estimators_bench.SimSeed) -> dict[str, list[float]]:
         est = FactorGraphEstimator(FactorGraphConfig(mode="batch", robust=robust, robust_k=k))  # type: ignore[arg-type]
         for msg in case.stream:
             est.add(msg)
-        err = np.array([est.estimate(float(t)).offset for t in case.times]) - case.truth
-        out[name] = np.hypot(err[:, 0], err[:, 1]).tolist()
+        offsets = np.array([est.estimate(float(t)).offset for t in case.times])
+        out[name] = distances(offsets, case.truth).tolist()
     return out
 
 
@@ -74,11 +75,10 @@ def measure(
     where = parallel or ParallelConfig()
     for name, spurious in (("sim-correction", False), ("sim-correction-spurious", True)):
         runs = where.map(seed_errors, [(spurious, s, duration_s) for s in range(seeds)])
-        results[name] = {
-            k: {"rmse_m": float(np.sqrt(np.mean(np.square(np.concatenate([r[k] for r in runs]))))),
-                "p95_m": float(np.percentile(np.concatenate([r[k] for r in runs]), 95.0))}
-            for k in KERNELS
-        }  # fmt: skip
+        pooled = {k: np.concatenate([r[k] for r in runs]) for k in KERNELS}
+        # p95 is not one of eval's fixed statistics: the tail is what separates the kernels.
+        results[name] = {k: {"rmse_m": ErrorStats.of(e).rmse, "p95_m": float(np.percentile(e, 95.0))}
+                         for k, e in pooled.items()}  # fmt: skip
     return {"results": results, "seeds": seeds, "wall_s": time.perf_counter() - started,
             "kernels": {k: {"robust": v[0], "k_sigmas": v[1]} for k, v in KERNELS.items()}}  # fmt: skip
 

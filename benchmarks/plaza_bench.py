@@ -26,11 +26,14 @@ from matplotlib.figure import Figure
 
 from benchmarks.options import BenchOptions
 from coopnav.datasets import PlazaData, load_plaza
+from coopnav.errors import TrajectoryError
 from coopnav.estimators.beacon_ekf import BeaconEkf, BeaconEkfConfig
-from coopnav.estimators.fleet_graph import FleetGraph, FleetGraphConfig, Trajectory
+from coopnav.estimators.fleet_graph import FleetGraph, FleetGraphConfig
 from coopnav.estimators.graph_parts import Mode, Robust
+from coopnav.eval import Truth, score_position
 from coopnav.io.atomic import figure_bytes, staged_directory
 from coopnav.io.tables import format_table
+from coopnav.trajectory import Trajectory
 
 _LOG = logging.getLogger(__name__)
 DATASETS = ("plaza1", "plaza2")
@@ -84,8 +87,7 @@ def ekf_config(data: PlazaData, variant: str) -> BeaconEkfConfig:
 
 def run_dr(data: PlazaData) -> Trajectory:
     """DR itself: the loader's integration of the increments from the GT start pose."""
-    dr = data.dr
-    return Trajectory(data.vehicle, dr[:, 0], dr[:, 1], dr[:, 2], dr[:, 3])
+    return data.dr
 
 
 def run_ekf(data: PlazaData, variant: str) -> Trajectory:
@@ -106,7 +108,7 @@ def run_graph(data: PlazaData, mode: Mode, variant: str) -> Trajectory:
     graph = FleetGraph(graph_config(data, mode, variant))
     for msg in data.messages:
         graph.add(msg)
-    return graph.trajectory(data.vehicle, data.truth[:, 0])
+    return graph.trajectory(data.vehicle, data.truth.t)
 
 
 def estimators() -> dict[str, Callable[[PlazaData], Trajectory]]:
@@ -121,12 +123,11 @@ def estimators() -> dict[str, Callable[[PlazaData], Trajectory]]:
 
 
 def score(track: Trajectory, data: PlazaData) -> dict[str, float]:
-    """RMSE and max of the position error against GT at the GT times (the track must have them)."""
-    truth = data.truth
-    if not np.array_equal(track.t, truth[:, 0]):
-        raise ValueError(f"{track.vehicle}: track times differ from GT's; evaluate it at the GT times")
-    err = np.hypot(track.north - truth[:, 1], track.east - truth[:, 2])
-    return {"rmse_m": float(np.sqrt(np.mean(err**2))), "max_m": float(np.max(err))}
+    """RMSE and max of the position error against GT at the track's times (every one inside GT's span)."""
+    got = score_position(track, Truth({data.vehicle: data.truth}, {data.vehicle: data.dr}))
+    if got is None or got.stats is None or got.unscored:
+        raise TrajectoryError(f"{track.vehicle}: track times lie outside GT's span; evaluate it at the GT times")
+    return got.stats.as_dict(names=("rmse", "max"))
 
 
 def measure(
@@ -162,8 +163,8 @@ def measure(
         best = min(graphs, key=lambda k: per[k]["rmse_m"]) if graphs else None
         extras[name] = {
             "quirks": data.quirks,
-            "truth": data.truth[:, 1:3].tolist(),
-            "dr": data.dr[:, 1:3].tolist(),
+            "truth": data.truth.positions.tolist(),
+            "dr": data.dr.positions.tolist(),
             "best": best,
             "best_track": tracks[best].positions.tolist() if best else None,
             "beacons": dict(data.beacons),

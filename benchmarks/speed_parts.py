@@ -18,6 +18,7 @@ from coopnav.estimators.factor_graph import FactorGraphConfig, FactorGraphEstima
 from coopnav.estimators.graph_parts import odometry_noise, polish, pose_of, range_noise
 from coopnav.estimators.protocol import Estimator
 from coopnav.estimators.track import DrPose, DrTrack
+from coopnav.eval import ErrorStats, distances
 from coopnav.frames import FloatArray
 from coopnav.messages import RangeMeasurement
 from coopnav.models import horizontal_range
@@ -28,11 +29,6 @@ _MS_PER_S = 1000.0
 _P50, _P99 = 50.0, 99.0
 #: Keyframes may cost at most this much RMSE against a node at every DR sample.
 TARGET_KEYFRAME_RMSE_RATIO = 1.05
-
-
-def rmse(errors: FloatArray) -> float:
-    """Root mean square of the lengths of ``(n, 2)`` error vectors."""
-    return float(np.sqrt(np.mean(np.sum(np.square(errors), axis=1))))
 
 
 def growth_exponent(poses: list[int] | FloatArray, wall_s: list[float] | FloatArray) -> float:
@@ -110,7 +106,7 @@ def batch_run(log: SyntheticLog, config: FactorGraphConfig | None = None) -> dic
     return {
         "poses": poses, "wall_s": wall, "build_s": built - started, "solve_s": solved - built,
         "covariance_s": done - solved, "gtsam_s": gtsam_s, "python_s": wall - gtsam_s,
-        "rmse_m": rmse(offsets - log.true_correction),
+        "rmse_m": ErrorStats.of(distances(offsets, log.true_correction)).rmse,
     }  # fmt: skip
 
 
@@ -196,7 +192,7 @@ def full_rate_rmse(log: SyntheticLog, keyframed: FactorGraphEstimator) -> float:
             pose, dr = values.atPose2(keys[letter][i]), drs[letter][i]
             e[letter] = np.array([pose.x() - dr.north, pose.y() - dr.east])
         errors.append(e["l"] - e["f"])
-    return rmse(np.array(errors) - log.true_correction)
+    return ErrorStats.of(distances(np.array(errors), log.true_correction)).rmse
 
 
 def keyframing(hours: float = KEYFRAME_HOURS) -> dict[str, Any]:
@@ -213,7 +209,7 @@ def keyframing(hours: float = KEYFRAME_HOURS) -> dict[str, Any]:
     for msg in log.stream(truth=False):
         est.add(msg)
     offsets = np.array([est.estimate(float(t)).offset for t in log.range_times])
-    key_rmse = rmse(offsets - log.true_correction)
+    key_rmse = ErrorStats.of(distances(offsets, log.true_correction)).rmse
     full = full_rate_rmse(log, est)
     return {
         "description": "nodes only at range times (every 15 s), not at every 1 Hz DR sample: the DR between "

@@ -76,7 +76,7 @@ def fit_se2(source: ArrayLike, target: ArrayLike) -> Se2:
     if a.shape != b.shape or a.ndim != 2 or a.shape[1] != _DIMS:
         raise TrajectoryError(f"source and target must both be (n, 2); got {a.shape} and {b.shape}; pair each point")
     if a.shape[0] < _MIN_POINTS:
-        raise TrajectoryError(f"need at least {_MIN_POINTS} points to fit a rotation; got {a.shape[0]}; score more samples")
+        raise TrajectoryError(f"need at least {_MIN_POINTS} points to fit a rotation; got {a.shape[0]}; give more")
     ca, cb = a.mean(axis=0), b.mean(axis=0)
     h = (a - ca).T @ (b - cb)
     # sum b_i' R a_i = trace(R H) = cos(theta) (h00 + h11) + sin(theta) (h01 - h10): its maximum

@@ -36,6 +36,8 @@ from coopnav.frames import ArrayLike, BoolArray, FloatArray
 from coopnav.messages import GroundTruth, Message, NavSample
 from coopnav.trajectory import Trajectory
 
+#: Coordinates per point: (north, east).
+_DIMS = 2
 #: Fewer scored points cannot fix the alignment's rotation.
 _MIN_ALIGN_POINTS = 2
 
@@ -125,7 +127,7 @@ def distances(estimate: ArrayLike, truth: ArrayLike) -> FloatArray:
         TrajectoryError: If the shapes differ.
     """
     a, b = np.asarray(estimate, dtype=np.float64), np.asarray(truth, dtype=np.float64)
-    if a.shape != b.shape or a.ndim != 2 or a.shape[1] != 2:  # noqa: PLR2004 - (north, east)
+    if a.shape != b.shape or a.ndim != 2 or a.shape[1] != _DIMS:
         raise TrajectoryError(f"estimate {a.shape} and truth {b.shape} must both be (n, 2); pair each point")
     d = a - b
     return np.asarray(np.hypot(d[:, 0], d[:, 1]))

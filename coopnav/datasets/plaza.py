@@ -64,6 +64,7 @@ import scipy.io
 from coopnav.errors import LogFormatError
 from coopnav.frames import FloatArray, wrap_angle
 from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement
+from coopnav.trajectory import Trajectory
 
 _LOG = logging.getLogger(__name__)
 
@@ -148,9 +149,9 @@ class PlazaData:
         messages: ``NavSample`` (DR), ``GroundTruth`` and ``RangeMeasurement`` records in
             time order (at one time: DR, then truth, then ranges).
         beacons: Beacon name -> known ``(north, east)`` position (m), from ``TL``.
-        dr: The DR track, shape ``(n, 4)``: ``t, north, east, heading`` (the NavSamples).
-        truth: Ground truth at the same times, shape ``(n, 4)``: ``t, north, east, heading``
-            (heading in the DR's frame; not truth when ``quirks.gt_heading_is_truth`` is False).
+        dr: The DR track (the NavSamples).
+        truth: Ground truth at the same times (heading in the DR's frame; not truth when
+            ``quirks.gt_heading_is_truth`` is False).
         quirks: The quirks report.
     """
 
@@ -158,8 +159,8 @@ class PlazaData:
     vehicle: str
     messages: tuple[Message, ...]
     beacons: Mapping[str, tuple[float, float]]
-    dr: FloatArray
-    truth: FloatArray
+    dr: Trajectory
+    truth: Trajectory
     quirks: PlazaQuirks
 
 
@@ -341,7 +342,8 @@ def plaza_from_arrays(
     )  # fmt: skip
     for line in notes:
         _LOG.info("%s: %s", name, line)
-    return PlazaData(name, VEHICLE, tuple(m for _, _, m in msgs), beacons, dr_track, truth, quirks)
+    return PlazaData(name, VEHICLE, tuple(m for _, _, m in msgs), beacons, Trajectory.from_rows(VEHICLE, dr_track),
+                     Trajectory.from_rows(VEHICLE, truth), quirks)  # fmt: skip
 
 
 def _check_shapes(name: str, dr: FloatArray, td: FloatArray, gt: FloatArray, drp: FloatArray, tl: FloatArray) -> None:

@@ -113,9 +113,7 @@ def _tracks(
     return lv_track, fv_track
 
 
-def replay_log(
-    records: Sequence[Message], estimator: str, pair: Pair, progress: Progress | None = None
-) -> LogResult:
+def replay_log(records: Sequence[Message], estimator: str, pair: Pair, progress: Progress | None = None) -> LogResult:
     """Run one estimator over a whole log, as the FV would have (filters) or after it (smoothers).
 
     Args:

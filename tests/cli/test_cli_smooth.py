@@ -19,7 +19,7 @@ from coopnav.estimators import registry
 from coopnav.estimators.protocol import Pair
 from coopnav.io.bags import BagLog, BagWriter, ReadReport, read_log
 from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement, RelativeEstimate, StatusReport
-from coopnav.pipeline.smooth import smooth
+from coopnav.pipeline.replay import replay_log
 from sim.cli import simulate
 from sim.scenario import SCENARIOS_DIR, load_scenario
 
@@ -97,7 +97,7 @@ def test_every_estimator_on_a_sim_bag(logs: Logs, tmp_path: Path, capsys: pytest
     for s in summary["estimators"]:
         name = s["estimator"]
         assert set(s) == {"estimator", "ranges_used", "estimates", "wall_s"} | SCORE_KEYS
-        r = smooth(log.records, name, Pair())
+        r = replay_log(log.records, name, Pair())
         assert s["estimates"] == len(r.estimates)
         assert s["ranges_used"] == r.ranges_used
         assert 0 < s["ranges_used"] <= n_ranges
@@ -109,13 +109,14 @@ def test_every_estimator_on_a_sim_bag(logs: Logs, tmp_path: Path, capsys: pytest
                                         "true_north_m", "true_east_m", "error_m"]  # fmt: skip
         np.testing.assert_allclose([float(c["offset_east_m"]) for c in corrections],
                                    [e.offset_east for e in r.estimates], rtol=1e-12)  # fmt: skip
-        assert r.errors_m is not None
-        np.testing.assert_allclose([float(c["error_m"]) for c in corrections], r.errors_m, rtol=1e-12)
+        assert r.correction is not None
+        assert r.correction.unscored == 0
+        np.testing.assert_allclose([float(c["error_m"]) for c in corrections], r.correction.errors, rtol=1e-12)
 
         trajectories = csv_rows(out / name / "trajectories.csv")
         assert len(trajectories) == len(r.lv_track)
         assert list(trajectories[0]) == ["t", "lv_north_m", "lv_east_m", "fv_north_m", "fv_east_m"]
-        np.testing.assert_allclose([float(row["lv_north_m"]) for row in trajectories], r.lv_track[:, 1], rtol=1e-12)
+        np.testing.assert_allclose([float(row["lv_north_m"]) for row in trajectories], r.lv_track.north, rtol=1e-12)
 
         bag = read_log(out / name / "smoothed.bag")
         assert bag.metadata["generator"] == "coopnav smooth"
@@ -125,8 +126,8 @@ def test_every_estimator_on_a_sim_bag(logs: Logs, tmp_path: Path, capsys: pytest
         lv = np.array([(m.t, m.north, m.east) for m in navs if m.vehicle == "lv"])
         fv = np.array([(m.t, m.north, m.east) for m in navs if m.vehicle == "fv"])
         assert {m.vehicle for m in navs} == {"lv", "fv"}
-        np.testing.assert_allclose(lv, r.lv_track, atol=1e-9)
-        np.testing.assert_allclose(fv, r.fv_track, atol=1e-9)
+        for got, track in ((lv, r.lv_track), (fv, r.fv_track)):
+            np.testing.assert_allclose(got, np.column_stack([track.t, track.positions]), atol=1e-9)
         estimates = bag.of_type(RelativeEstimate)
         assert len(estimates) == len(r.estimates)
         np.testing.assert_allclose([e.offset_north for e in estimates], [e.offset_north for e in r.estimates],
@@ -225,7 +226,7 @@ def test_write_outputs_compares_resolved_paths(logs: Logs, tmp_path: Path, monke
     (out / "ekf").mkdir(parents=True)
     shutil.copy2(logs.jsonl, out / "ekf" / "smoothed.bag")  # any file at an output's path is the log
     log = read_log(logs.jsonl)
-    result = smooth(log.records, "ekf", Pair())
+    result = replay_log(log.records, "ekf", Pair())
     monkeypatch.chdir(out)
     moved = BagLog(Path("ekf/smoothed.bag"), log.metadata, log.records, None, ReadReport())
     with pytest.raises(OutputError, match="would overwrite the log"):

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from coopnav.errors import TrajectoryError
 from coopnav.align import Se2, fit_se2
+from coopnav.errors import TrajectoryError
 
 
 def test_a_known_rotation_and_translation_is_recovered_exactly() -> None:

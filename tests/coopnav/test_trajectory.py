@@ -37,7 +37,7 @@ def test_arrays_are_frozen_and_positions_stacked() -> None:
 def test_bad_arrays_are_refused(kwargs: dict[str, np.ndarray], match: str) -> None:
     base = {"t": np.arange(3.0), "north": np.zeros(3), "east": np.zeros(3), "heading": np.zeros(3)}
     with pytest.raises(TrajectoryError, match=match):
-        Trajectory("v", **(base | kwargs))  # type: ignore[arg-type]
+        Trajectory("v", **(base | kwargs))
 
 
 def test_from_rows_reads_both_layouts_and_refuses_others() -> None:

@@ -43,7 +43,7 @@ def kinds(data: PlazaData, kind: type) -> list[Any]:
 
 def test_row_counts_and_stream(plaza1: PlazaData, plaza2: PlazaData) -> None:
     for data, dr_rows, td_rows in ((plaza1, 9657, 3529), (plaza2, 4090, 1816)):
-        assert data.dr.shape == (dr_rows + 1, 4)  # the GT start pose, then one sample per increment
+        assert len(data.dr) == len(data.truth) == dr_rows + 1  # the GT start pose, then one sample per increment
         assert data.quirks.td_rows == td_rows
         assert len(kinds(data, NavSample)) == dr_rows + 1
         assert len(kinds(data, GroundTruth)) == dr_rows + 1
@@ -81,7 +81,7 @@ def test_quirk3_dr_recomputed_not_drp(plaza1: PlazaData, plaza2: PlazaData) -> N
     assert plaza2.quirks.drp_consistent
     # DR starts at the GT start pose.
     for data in (plaza1, plaza2):
-        np.testing.assert_allclose(data.dr[0, 1:3], data.truth[0, 1:3])
+        np.testing.assert_allclose(data.dr.positions[0], data.truth.positions[0])
 
 
 def test_quirk4_plaza2_start_heading_offset_by_pi(plaza1: PlazaData, plaza2: PlazaData) -> None:
@@ -94,7 +94,7 @@ def test_quirk4_plaza2_start_heading_offset_by_pi(plaza1: PlazaData, plaza2: Pla
         q = data.quirks
         assert abs(float(wrap_angle(q.start_heading_fit_rad - q.start_heading_rad))) < 0.2
     # Plaza2's GT headings, turned into the DR frame, equal the DR heading at t0.
-    assert plaza2.truth[0, 3] == pytest.approx(float(wrap_angle(plaza2.dr[0, 3])))
+    assert plaza2.truth.heading[0] == pytest.approx(float(wrap_angle(plaza2.dr.heading[0])))
 
 
 def test_quirk5_ranges_long(plaza1: PlazaData, plaza2: PlazaData) -> None:
@@ -117,20 +117,20 @@ def test_quirk6_plaza2_range_before_first_increment_kept(plaza1: PlazaData, plaz
     assert plaza2.quirks.ranges_dropped_outside_dr == 0
     assert plaza1.quirks.ranges_before_first_increment == 0
     first = kinds(plaza2, RangeMeasurement)[0]
-    assert plaza2.dr[0, 0] <= first.t < plaza2.dr[1, 0]
+    assert plaza2.dr.t[0] <= first.t < plaza2.dr.t[1]
 
 
 def test_dr_reproduces_the_datasets_integration(plaza1: PlazaData, plaza2: PlazaData) -> None:
     for data, stem in ((plaza1, "Plaza1"), (plaza2, "Plaza2")):
         drp = raw(stem)["DRp"]
         # The heading is DRp's to float precision (its own integration).
-        assert float(np.max(np.abs(wrap_angle(data.dr[:, 3] - drp[:, 3])))) < 1e-9
+        assert float(np.max(np.abs(wrap_angle(data.dr.heading - drp[:, 3])))) < 1e-9
     # A plain loop of x += d cos th; y += d sin th; th += dth gives the same track.
     r = raw("Plaza2")
     x, y, th = r["GT"][0, 1], r["GT"][0, 2], math.pi + r["GT"][0, 3]
     for _, d, dth in r["dr"][:200]:
         x, y, th = x + d * math.cos(th), y + d * math.sin(th), th + dth
-    np.testing.assert_allclose(plaza2.dr[200, 1:3], [x, y], atol=1e-9)
+    np.testing.assert_allclose(plaza2.dr.positions[200], [x, y], atol=1e-9)
     end = integrate_dr((0.0, 0.0, 0.0), np.array([[1.0, math.pi / 2], [1.0, 0.0]]))[-1]
     assert end == pytest.approx([1, 1, math.pi / 2])
 
@@ -157,8 +157,8 @@ def test_bad_ranges_rejected_and_counted() -> None:
 
 def test_truncated_load_and_errors() -> None:
     short = load_plaza("plaza1", max_rows=100)
-    assert short.dr.shape == (101, 4)
-    assert all(m.t <= short.dr[-1, 0] for m in short.messages)  # type: ignore[union-attr]
+    assert len(short.dr) == 101
+    assert all(m.t <= short.dr.t[-1] for m in short.messages)  # type: ignore[union-attr]
     with pytest.raises(LogFormatError, match="unknown Plaza dataset 'plaza3'"):
         load_plaza("plaza3")  # type: ignore[arg-type]
     with pytest.raises(LogFormatError, match="max_rows=0"):

@@ -24,10 +24,10 @@ import pytest
 from coopnav.errors import ConfigError, CoopnavError
 from coopnav.estimators import registry
 from coopnav.estimators.protocol import Pair
+from coopnav.eval import Truth
 from coopnav.frames import FloatArray
 from coopnav.io.bags.records import record_time
 from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement
-from coopnav.eval import Truth
 from coopnav.pipeline.replay import LogResult, replay_log
 
 DURATION_S = 600

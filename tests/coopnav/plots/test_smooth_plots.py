@@ -12,7 +12,7 @@ from matplotlib.lines import Line2D
 from coopnav.estimators.protocol import Pair
 from coopnav.frames import FloatArray
 from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement
-from coopnav.pipeline.smooth import SmoothResult, smooth
+from coopnav.pipeline.replay import LogResult, replay_log
 from coopnav.plots.smooth import correction_errors, tracks
 
 NAMES = ("closed-form", "fg-batch")
@@ -39,25 +39,26 @@ def xy(line: Line2D) -> tuple[FloatArray, FloatArray]:
 
 
 @pytest.fixture(scope="module")
-def scored() -> list[SmoothResult]:
+def scored() -> list[LogResult]:
     records = stream(truth=True)
-    return [smooth(records, name, Pair()) for name in NAMES]
+    return [replay_log(records, name, Pair()) for name in NAMES]
 
 
 @pytest.fixture(scope="module")
-def unscored() -> list[SmoothResult]:
+def unscored() -> list[LogResult]:
     records = stream(truth=False)
-    return [smooth(records, name, Pair()) for name in NAMES]
+    return [replay_log(records, name, Pair()) for name in NAMES]
 
 
-def test_correction_errors_with_truth(scored: list[SmoothResult]) -> None:
+def test_correction_errors_with_truth(scored: list[LogResult]) -> None:
     ax = Figure().subplots()
     correction_errors(ax, scored)
     lines = ax.get_lines()
     assert [line.get_label() for line in lines] == list(NAMES)
     for line, r in zip(lines, scored, strict=True):
-        errors = r.errors_m
-        assert errors is not None
+        assert r.correction is not None
+        assert r.correction.unscored == 0
+        errors = r.correction.errors
         x, y = xy(line)
         np.testing.assert_allclose(x, np.array([e.t for e in r.estimates]) / 60.0)
         np.testing.assert_allclose(y, np.maximum(errors, 1e-3))  # an exact 0 stays on a log axis
@@ -67,13 +68,13 @@ def test_correction_errors_with_truth(scored: list[SmoothResult]) -> None:
     assert ax.get_legend() is not None
 
 
-def test_correction_errors_without_truth_draw_the_correction(unscored: list[SmoothResult]) -> None:
+def test_correction_errors_without_truth_draw_the_correction(unscored: list[LogResult]) -> None:
     ax = Figure().subplots()
     correction_errors(ax, unscored)
     lines = ax.get_lines()
     assert len(lines) == len(NAMES)
     for line, r in zip(lines, unscored, strict=True):
-        assert r.truth is None
+        assert r.correction is None
         c = np.array([(e.offset_north, e.offset_east) for e in r.estimates])
         x, y = xy(line)
         assert len(x) == len(r.estimates)
@@ -85,19 +86,19 @@ def test_correction_errors_without_truth_draw_the_correction(unscored: list[Smoo
 
 @pytest.mark.parametrize("with_truth", [True, False])
 def test_tracks_draw_the_frame_once_and_each_lv_track(
-    with_truth: bool, scored: list[SmoothResult], unscored: list[SmoothResult]
+    with_truth: bool, scored: list[LogResult], unscored: list[LogResult]
 ) -> None:
     results = scored if with_truth else unscored
     ax = Figure().subplots()
     tracks(ax, results)
     frame, *lv_lines = ax.get_lines()
     assert frame.get_label() == "FV DR (the frame)"
-    np.testing.assert_array_equal(xy(frame)[0], results[0].fv_track[:, 2])
-    np.testing.assert_array_equal(xy(frame)[1], results[0].fv_track[:, 1])
+    np.testing.assert_array_equal(xy(frame)[0], results[0].fv_track.east)
+    np.testing.assert_array_equal(xy(frame)[1], results[0].fv_track.north)
     assert [line.get_label() for line in lv_lines] == [f"LV, {n}" for n in NAMES]
     for line, r in zip(lv_lines, results, strict=True):
-        np.testing.assert_array_equal(xy(line)[0], r.lv_track[:, 2])  # east across
-        np.testing.assert_array_equal(xy(line)[1], r.lv_track[:, 1])  # north up
+        np.testing.assert_array_equal(xy(line)[0], r.lv_track.east)  # east across
+        np.testing.assert_array_equal(xy(line)[1], r.lv_track.north)  # north up
     assert ax.get_aspect() == 1.0
     assert (ax.get_xlabel(), ax.get_ylabel()) == ("east (m)", "north (m)")
 
@@ -108,7 +109,7 @@ def test_tracks_of_nothing_draw_nothing() -> None:
     assert ax.get_lines() == []
 
 
-def test_both_panels_render(scored: list[SmoothResult], unscored: list[SmoothResult]) -> None:
+def test_both_panels_render(scored: list[LogResult], unscored: list[LogResult]) -> None:
     for results in (scored, unscored):
         fig = Figure()
         left, right = fig.subplots(1, 2)
