@@ -362,3 +362,21 @@ def test_pair_from_the_scenario_without_status_reports() -> None:
     assert find_pair(make_log([nav("auv1"), nav("auv7"), report("auv7")], {"scenario": scenario}), None, None) == Pair(
         fv="auv1", lv="auv7"
     )
+
+
+def test_estimates_after_the_truth_ends_have_empty_truth_cells(logs: Logs, tmp_path: Path) -> None:
+    """The LV's truth cut at 300 s: later corrections are written, their truth and error left empty."""
+    log = read_log(logs.jsonl)
+    kept = tuple(r for r in log.records if not (isinstance(r, GroundTruth) and r.vehicle == "lv" and r.t > 300.0))
+    cut = BagLog(log.path, log.metadata, kept, None, ReadReport())
+    result = replay_log(cut.records, "closed-form", Pair())
+    assert result.correction is not None
+    late = sum(e.t > 300.0 for e in result.estimates)
+    assert late > 0
+    assert result.correction.unscored == late
+    summary = write_outputs(tmp_path / "out", cut, [result])
+    assert summary["estimators"][0]["unscored_estimates"] == late
+    rows = csv_rows(tmp_path / "out" / "closed-form" / "corrections.csv")
+    assert [row["error_m"] == "" for row in rows] == [e.t > 300.0 for e in result.estimates]
+    scored = [float(row["error_m"]) for row in rows if row["error_m"]]
+    np.testing.assert_array_equal(scored, result.correction.errors)
