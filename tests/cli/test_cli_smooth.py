@@ -11,16 +11,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from coopnav.cli import smooth as smooth_cli
+from coopnav.cli import smooth_run as smooth_cli
 from coopnav.cli.main import main
-from coopnav.cli.smooth import find_pair, write_outputs
+from coopnav.cli.smooth_run import find_pair, write_outputs
 from coopnav.errors import ConfigError, OutputError
 from coopnav.estimators import registry
 from coopnav.estimators.protocol import Pair
-from coopnav.io.bags import BagLog, BagWriter, ReadReport, read_log
+from coopnav.io.bags import BagWriter
+from coopnav.io.log import MissionLog, ReadReport, read_log
 from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement, RelativeEstimate, StatusReport
 from coopnav.pipeline.replay import replay_log
-from sim.cli import simulate
+from sim.cli_run import simulate
 from sim.scenario import SCENARIOS_DIR, load_scenario
 
 PER_ESTIMATOR = ["corrections.csv", "smoothed.bag", "trajectories.csv"]
@@ -228,7 +229,7 @@ def test_write_outputs_compares_resolved_paths(logs: Logs, tmp_path: Path, monke
     log = read_log(logs.jsonl)
     result = replay_log(log.records, "ekf", Pair())
     monkeypatch.chdir(out)
-    moved = BagLog(Path("ekf/smoothed.bag"), log.metadata, log.records, None, ReadReport())
+    moved = MissionLog(Path("ekf/smoothed.bag"), log.metadata, log.records, None, ReadReport())
     with pytest.raises(OutputError, match="would overwrite the log"):
         write_outputs(Path("../out"), moved, [result])
     assert tree(out) == ["ekf", "ekf/smoothed.bag"]
@@ -310,8 +311,8 @@ def test_unknown_estimator_exits_2_listing_the_choices(tmp_path: Path, capsys: p
 # --- the pair --------------------------------------------------------------------------------------
 
 
-def make_log(records: list[Message], metadata: dict[str, object] | None = None) -> BagLog:
-    return BagLog(Path("made.bag"), metadata or {}, tuple(records), None, ReadReport())
+def make_log(records: list[Message], metadata: dict[str, object] | None = None) -> MissionLog:
+    return MissionLog(Path("made.bag"), metadata or {}, tuple(records), None, ReadReport())
 
 
 def nav(vehicle: str) -> NavSample:
@@ -368,7 +369,7 @@ def test_estimates_after_the_truth_ends_have_empty_truth_cells(logs: Logs, tmp_p
     """The LV's truth cut at 300 s: later corrections are written, their truth and error left empty."""
     log = read_log(logs.jsonl)
     kept = tuple(r for r in log.records if not (isinstance(r, GroundTruth) and r.vehicle == "lv" and r.t > 300.0))
-    cut = BagLog(log.path, log.metadata, kept, None, ReadReport())
+    cut = MissionLog(log.path, log.metadata, kept, None, ReadReport())
     result = replay_log(cut.records, "closed-form", Pair())
     assert result.correction is not None
     late = sum(e.t > 300.0 for e in result.estimates)

@@ -21,6 +21,7 @@ from benchmarks import estimators_bench
 from benchmarks.options import BenchOptions
 from coopnav.cli.main import EXIT_ERROR, EXIT_USAGE, main
 from coopnav.errors import ConfigError
+from coopnav.estimators import registry
 from coopnav.parallel import EXECUTORS, SERIAL, Executor, ParallelConfig, map_seeds
 from sim.study.config import StudyConfig
 from sim.study.sweeps import SWEEPS, run_sweep
@@ -144,7 +145,7 @@ def test_estimator_seeds_are_the_same_on_every_executor(executor: Executor, seri
     jobs = [(False, 0, SHORT_S), (True, 1, SHORT_S)]
     runs = map_seeds(estimators_bench.sim_seed, jobs, executor, workers=2)
     assert [without_wall_times(r) for r in runs] == serial_seeds
-    assert set(serial_seeds[0][0]) == set(estimators_bench.ESTIMATORS)
+    assert set(serial_seeds[0][0]) == set(registry.names())
 
 
 def test_estimator_measure_takes_the_executor(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -223,13 +224,15 @@ def test_study_cli_without_ray_names_the_extra(
 
 def test_bench_passes_the_options_to_every_runner(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     seen: list[tuple[str, Path, BenchOptions]] = []
+    runners: dict[str, bench_cli.Runner] = {}
     for name in ("thesis-study", "kernels"):
 
         def runner(out_dir: Path, options: BenchOptions, name: str = name) -> int:
             seen.append((name, out_dir, options))
             return 0
 
-        monkeypatch.setitem(bench_cli.BENCHMARKS, name, runner)
+        runners[name] = runner
+    monkeypatch.setattr(bench_cli, "load_runner", runners.__getitem__)
     code = main(["bench", "thesis-study", "kernels", "--out", str(tmp_path), "--executor", "serial", "--workers", "3"])
     assert code == 0
     expected = BenchOptions(ParallelConfig("serial", 3))
@@ -243,7 +246,7 @@ def test_bench_defaults_to_a_local_process_pool(monkeypatch: pytest.MonkeyPatch,
         seen.append(options)
         return 0
 
-    monkeypatch.setitem(bench_cli.BENCHMARKS, "ftl", runner)
+    monkeypatch.setattr(bench_cli, "load_runner", {"ftl": runner}.__getitem__)
     assert main(["bench", "ftl", "--out", str(tmp_path)]) == 0
     assert seen == [BenchOptions()]
     assert seen[0].parallel == ParallelConfig("process", None, None)

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
 from coopnav.errors import CoopnavError
+from coopnav.estimators.parts import RobustKernel
 from coopnav.eval import Truth
 from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement
 from coopnav.pipeline.fleet import fleet_config, score_fleet, smooth_fleet
@@ -53,7 +55,7 @@ def _synthetic() -> list[Message]:
 
 
 def test_a_noiseless_three_vehicle_log_gives_back_the_truth() -> None:
-    result = smooth_fleet(_synthetic(), fleet_config(robust="none"))
+    result = smooth_fleet(_synthetic(), dataclasses.replace(fleet_config(), robust=RobustKernel("none")))
     assert set(result.scores) == set(FLEET)
     assert result.ranges_used == result.ranges_in_log == DURATION_S // RANGE_EVERY_S
     for s in result.scores.values():
@@ -108,8 +110,8 @@ def test_a_vehicle_whose_truth_stops_early_is_scored_only_inside_it() -> None:
     """Truth held past its end would score the drifted tail against a stale point; it is left out, counted."""
     records = _synthetic()
     cut = [r for r in records if not (isinstance(r, GroundTruth) and r.vehicle == "b" and r.t > 400.0)]
-    result = smooth_fleet(cut, fleet_config(robust="none"))
-    full = smooth_fleet(records, fleet_config(robust="none"))
+    result = smooth_fleet(cut, dataclasses.replace(fleet_config(), robust=RobustKernel("none")))
+    full = smooth_fleet(records, dataclasses.replace(fleet_config(), robust=RobustKernel("none")))
     b, b_full = result.scores["b"], full.scores["b"]
     # 1 Hz DR from 0 s to 600 s: 401 samples in [0, 400] s, 200 after.
     assert (b.samples, b.unscored) == (401, 200)

@@ -26,7 +26,7 @@ from coopnav.estimators import registry
 from coopnav.estimators.protocol import Pair
 from coopnav.eval import Truth
 from coopnav.frames import FloatArray
-from coopnav.io.bags.records import record_time
+from coopnav.io.log import record_time
 from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement
 from coopnav.pipeline.replay import LogResult, replay_log
 

@@ -13,7 +13,7 @@ from coopnav.estimators.protocol import Pair
 from coopnav.frames import FloatArray
 from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement
 from coopnav.pipeline.replay import LogResult, replay_log
-from coopnav.plots.smooth import correction_errors, tracks
+from coopnav.plots.smooth import correction_errors, smooth_figure, tracks
 
 NAMES = ("closed-form", "fg-batch")
 
@@ -116,3 +116,10 @@ def test_both_panels_render(scored: list[LogResult], unscored: list[LogResult]) 
         correction_errors(left, results)
         tracks(right, results)
         fig.canvas.draw()
+
+
+def test_the_smooth_figure_has_the_two_panels(scored: list[LogResult]) -> None:
+    fig = smooth_figure(scored)
+    left, right = fig.axes
+    assert left.get_yscale() == "log"
+    assert (right.get_xlabel(), right.get_ylabel()) == ("east (m)", "north (m)")
