@@ -189,8 +189,15 @@ class BeaconEkf:
         self._drain(pose.t)
         self._predict_to(pose.t)
         x = self._ekf.x
-        self._history.append((pose.t, float(x[0]), float(x[1]), float(x[2])))
-        self._history_t.append(pose.t)
+        entry = (pose.t, float(x[0]), float(x[1]), float(x[2]))
+        # One entry per DR time, in time order (a track's times increase strictly): a repeated
+        # time takes the newest state; an older sample, sorted into the DR track, adds none
+        # (the state has moved past it).
+        if not self._history_t or pose.t > self._history_t[-1]:
+            self._history.append(entry)
+            self._history_t.append(pose.t)
+        elif pose.t == self._history_t[-1]:
+            self._history[-1] = entry
 
     def _start(self, pose: DrPose) -> None:
         cfg = self.config

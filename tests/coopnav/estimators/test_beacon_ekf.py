@@ -112,6 +112,22 @@ def test_jacobian_matches_numerical() -> None:
         np.testing.assert_allclose(jacobian(x)[0], numeric, atol=1e-5)
 
 
+def test_a_repeated_or_late_dr_sample_keeps_the_track_in_time_order() -> None:
+    """One filtered pose per DR time, increasing: a repeat takes the newest state, a late sample adds none."""
+    msgs, _ = scenario()
+    navs = [m for m in msgs if isinstance(m, NavSample)]
+    ekf = run([*msgs[:40], navs[5], navs[12], *msgs[40:]])  # a stale copy of a sample, then an older one
+    ref = run(msgs)
+    track, expected = ekf.trajectory(), ref.trajectory()
+    np.testing.assert_array_equal(track.t, expected.t)
+    np.testing.assert_array_equal(track.positions, expected.positions)
+    last = max(m.t for m in msgs[:40] if isinstance(m, NavSample))
+    repeat = next(m for m in msgs[:40] if isinstance(m, NavSample) and m.t == last)
+    again = run([*msgs[:40], repeat, *msgs[40:]])
+    np.testing.assert_array_equal(again.trajectory().t, expected.t)
+    assert again.estimate(last) == ref.estimate(last)
+
+
 def test_other_messages_counted_and_early_ranges_dropped() -> None:
     ekf = BeaconEkf(BeaconEkfConfig(beacons=BEACONS))
     with pytest.raises(EstimatorError, match="no DR yet"):
