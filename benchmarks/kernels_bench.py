@@ -23,6 +23,7 @@ from benchmarks.options import BenchOptions
 from coopnav.estimators import registry
 from coopnav.estimators.graph import GraphConfig
 from coopnav.estimators.parts import Kernel, RobustKernel
+from coopnav.eval import ErrorStats, distances
 from coopnav.io.atomic import staged_directory
 from coopnav.io.tables import format_table
 from coopnav.parallel import ParallelConfig
@@ -53,8 +54,8 @@ def seed_errors(job: estimators_bench.SimSeed) -> dict[str, list[float]]:
         est = registry.make_estimator("fg-batch", estimators_bench.PAIR, GraphConfig(robust=RobustKernel(robust, k)))
         for msg in case.stream:
             est.add(msg)
-        err = np.array([est.estimate(float(t)).offset for t in case.times]) - case.truth
-        out[name] = np.hypot(err[:, 0], err[:, 1]).tolist()
+        offsets = np.array([est.estimate(float(t)).offset for t in case.times])
+        out[name] = distances(offsets, case.truth).tolist()
     return out
 
 
@@ -76,11 +77,10 @@ def measure(
     where = parallel or ParallelConfig()
     for name, spurious in (("sim-correction", False), ("sim-correction-spurious", True)):
         runs = where.map(seed_errors, [(spurious, s, duration_s) for s in range(seeds)])
-        results[name] = {
-            k: {"rmse_m": float(np.sqrt(np.mean(np.square(np.concatenate([r[k] for r in runs]))))),
-                "p95_m": float(np.percentile(np.concatenate([r[k] for r in runs]), 95.0))}
-            for k in KERNELS
-        }  # fmt: skip
+        pooled = {k: np.concatenate([r[k] for r in runs]) for k in KERNELS}
+        # p95 is not one of eval's fixed statistics: the tail is what separates the kernels.
+        results[name] = {k: {"rmse_m": ErrorStats.of(e).rmse, "p95_m": float(np.percentile(e, 95.0))}
+                         for k, e in pooled.items()}  # fmt: skip
     return {"results": results, "seeds": seeds, "wall_s": time.perf_counter() - started,
             "kernels": {k: {"robust": v[0], "k_sigmas": v[1]} for k, v in KERNELS.items()}}  # fmt: skip
 

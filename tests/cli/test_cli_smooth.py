@@ -20,7 +20,7 @@ from coopnav.estimators.protocol import Pair
 from coopnav.io.bags import BagWriter
 from coopnav.io.log import MissionLog, ReadReport, read_log
 from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement, RelativeEstimate, StatusReport
-from coopnav.pipeline.smooth import smooth
+from coopnav.pipeline.replay import replay_log
 from sim.cli_run import simulate
 from sim.scenario import SCENARIOS_DIR, load_scenario
 
@@ -98,7 +98,7 @@ def test_every_estimator_on_a_sim_bag(logs: Logs, tmp_path: Path, capsys: pytest
     for s in summary["estimators"]:
         name = s["estimator"]
         assert set(s) == {"estimator", "ranges_used", "estimates", "wall_s"} | SCORE_KEYS
-        r = smooth(log.records, name, Pair())
+        r = replay_log(log.records, name, Pair())
         assert s["estimates"] == len(r.estimates)
         assert s["ranges_used"] == r.ranges_used
         assert 0 < s["ranges_used"] <= n_ranges
@@ -110,13 +110,14 @@ def test_every_estimator_on_a_sim_bag(logs: Logs, tmp_path: Path, capsys: pytest
                                         "true_north_m", "true_east_m", "error_m"]  # fmt: skip
         np.testing.assert_allclose([float(c["offset_east_m"]) for c in corrections],
                                    [e.offset_east for e in r.estimates], rtol=1e-12)  # fmt: skip
-        assert r.errors_m is not None
-        np.testing.assert_allclose([float(c["error_m"]) for c in corrections], r.errors_m, rtol=1e-12)
+        assert r.correction is not None
+        assert r.correction.unscored == 0
+        np.testing.assert_allclose([float(c["error_m"]) for c in corrections], r.correction.errors, rtol=1e-12)
 
         trajectories = csv_rows(out / name / "trajectories.csv")
         assert len(trajectories) == len(r.lv_track)
         assert list(trajectories[0]) == ["t", "lv_north_m", "lv_east_m", "fv_north_m", "fv_east_m"]
-        np.testing.assert_allclose([float(row["lv_north_m"]) for row in trajectories], r.lv_track[:, 1], rtol=1e-12)
+        np.testing.assert_allclose([float(row["lv_north_m"]) for row in trajectories], r.lv_track.north, rtol=1e-12)
 
         bag = read_log(out / name / "smoothed.bag")
         assert bag.metadata["generator"] == "coopnav smooth"
@@ -126,8 +127,8 @@ def test_every_estimator_on_a_sim_bag(logs: Logs, tmp_path: Path, capsys: pytest
         lv = np.array([(m.t, m.north, m.east) for m in navs if m.vehicle == "lv"])
         fv = np.array([(m.t, m.north, m.east) for m in navs if m.vehicle == "fv"])
         assert {m.vehicle for m in navs} == {"lv", "fv"}
-        np.testing.assert_allclose(lv, r.lv_track, atol=1e-9)
-        np.testing.assert_allclose(fv, r.fv_track, atol=1e-9)
+        for got, track in ((lv, r.lv_track), (fv, r.fv_track)):
+            np.testing.assert_allclose(got, np.column_stack([track.t, track.positions]), atol=1e-9)
         estimates = bag.of_type(RelativeEstimate)
         assert len(estimates) == len(r.estimates)
         np.testing.assert_allclose([e.offset_north for e in estimates], [e.offset_north for e in r.estimates],
@@ -226,7 +227,7 @@ def test_write_outputs_compares_resolved_paths(logs: Logs, tmp_path: Path, monke
     (out / "ekf").mkdir(parents=True)
     shutil.copy2(logs.jsonl, out / "ekf" / "smoothed.bag")  # any file at an output's path is the log
     log = read_log(logs.jsonl)
-    result = smooth(log.records, "ekf", Pair())
+    result = replay_log(log.records, "ekf", Pair())
     monkeypatch.chdir(out)
     moved = MissionLog(Path("ekf/smoothed.bag"), log.metadata, log.records, None, ReadReport())
     with pytest.raises(OutputError, match="would overwrite the log"):
@@ -362,3 +363,21 @@ def test_pair_from_the_scenario_without_status_reports() -> None:
     assert find_pair(make_log([nav("auv1"), nav("auv7"), report("auv7")], {"scenario": scenario}), None, None) == Pair(
         fv="auv1", lv="auv7"
     )
+
+
+def test_estimates_after_the_truth_ends_have_empty_truth_cells(logs: Logs, tmp_path: Path) -> None:
+    """The LV's truth cut at 300 s: later corrections are written, their truth and error left empty."""
+    log = read_log(logs.jsonl)
+    kept = tuple(r for r in log.records if not (isinstance(r, GroundTruth) and r.vehicle == "lv" and r.t > 300.0))
+    cut = MissionLog(log.path, log.metadata, kept, None, ReadReport())
+    result = replay_log(cut.records, "closed-form", Pair())
+    assert result.correction is not None
+    late = sum(e.t > 300.0 for e in result.estimates)
+    assert late > 0
+    assert result.correction.unscored == late
+    summary = write_outputs(tmp_path / "out", cut, [result])
+    assert summary["estimators"][0]["unscored_estimates"] == late
+    rows = csv_rows(tmp_path / "out" / "closed-form" / "corrections.csv")
+    assert [row["error_m"] == "" for row in rows] == [e.t > 300.0 for e in result.estimates]
+    scored = [float(row["error_m"]) for row in rows if row["error_m"]]
+    np.testing.assert_array_equal(scored, result.correction.errors)
