@@ -36,6 +36,9 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
     p.add_argument("log", type=Path, metavar="LOG", help="a .bag, .db3, .mcap, ROS2 bag directory or .jsonl log")
     p.add_argument("--estimator", action="append", choices=[*registry.names(), "all"], metavar="NAME",
                    help=f"one of {', '.join(registry.names())} or 'all' (repeatable; default fg-batch)")  # fmt: skip
+    p.add_argument("--config", type=Path, metavar="FILE.toml",
+                   help="estimator settings: [estimator.NAME] tables of each estimator's config; "
+                        "without --estimator, the estimators it names run")  # fmt: skip
     p.add_argument("--topics", type=Path, metavar="MAP.toml", help="topic map for a bag coopnav did not write")
     p.add_argument("--out", type=Path, metavar="DIR", help="output directory (default: smooth-<log name>)")
     p.add_argument("--lv", help="the leader's vehicle name (default: found from the log)")

@@ -6,7 +6,7 @@ import argparse
 import dataclasses
 import json
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +17,7 @@ from coopnav.estimators import registry
 from coopnav.estimators.protocol import Pair
 from coopnav.io.atomic import output_error, staged_directory
 from coopnav.io.bags import BagWriter, load_topic_map
+from coopnav.io.estimatorfile import estimator_configs_from_file
 from coopnav.io.log import MissionLog, read_log
 from coopnav.io.tables import format_csv, format_table
 from coopnav.messages import Message, NavSample, RangeMeasurement, StatusReport
@@ -69,16 +70,26 @@ def _scenario_leaders(log: MissionLog) -> list[str]:
     return sorted({str(v["name"]) for v in vehicles if isinstance(v, dict) and v.get("role") == "leader"})
 
 
-def _estimators(chosen: Sequence[str] | None) -> list[str]:
+def _estimators(chosen: Sequence[str] | None, configs: Mapping[str, Any], config_path: Path | None) -> list[str]:
+    """The estimators to run: as chosen, else those the config file sets, else ``fg-batch``.
+
+    Raises:
+        ConfigError: If the config file sets an estimator that is not run.
+    """
     if not chosen:
-        return ["fg-batch"]
-    return list(registry.names()) if "all" in chosen else list(dict.fromkeys(chosen))
+        return list(configs) or ["fg-batch"]
+    names = list(registry.names()) if "all" in chosen else list(dict.fromkeys(chosen))
+    idle = [n for n in configs if n not in names]
+    if idle:
+        raise ConfigError(f"--config {config_path} sets [estimator.{idle[0]}], which --estimator does not run; "
+                          f"add --estimator {idle[0]} or remove the table")  # fmt: skip
+    return names
 
 
-def _run_one(records: Sequence[Message], name: str, pair: Pair) -> LogResult:
+def _run_one(records: Sequence[Message], name: str, pair: Pair, config: Any) -> LogResult:
     show = len(records) > _PROGRESS_RECORDS
     with tqdm(total=len(records), unit="rec", desc=name, disable=None if show else True, file=sys.stderr) as bar:
-        return replay_log(records, name, pair, progress=lambda n: bar.update(n - bar.n))
+        return replay_log(records, name, pair, config, progress=lambda n: bar.update(n - bar.n))
 
 
 def _correction_rows(r: LogResult) -> list[dict[str, object]]:
@@ -140,7 +151,8 @@ def write_outputs(out: Path, log: MissionLog, results: Sequence[LogResult]) -> d
         OutputError: If an output would replace the log itself, or cannot be written.
     """
     summary = {"log": str(log.path), "pair": dataclasses.asdict(results[0].pair),
-               "read_report": log.report.lines(), "estimators": [r.summary() for r in results]}  # fmt: skip
+               "read_report": log.report.lines(), "estimators": [r.summary() for r in results],
+               "configs": {r.estimator: dataclasses.asdict(r.config) for r in results}}  # fmt: skip
     outputs = [out / "smooth.json", out / "smooth.png"]
     outputs += [out / r.estimator / n for r in results for n in ("corrections.csv", "trajectories.csv", "smoothed.bag")]
     source = log.path.resolve()
@@ -175,7 +187,9 @@ def run(args: argparse.Namespace) -> int:
     pair = find_pair(log, args.lv, args.fv)
     if not any(isinstance(r, RangeMeasurement) for r in log.records):
         raise ConfigError(f"{args.log}: the log has no ranges; nothing to smooth")
-    results = [_run_one(log.records, name, pair) for name in _estimators(args.estimator)]
+    configs = estimator_configs_from_file(args.config) if args.config else {}
+    names = _estimators(args.estimator, configs, args.config)
+    results = [_run_one(log.records, name, pair, configs.get(name)) for name in names]
     out = args.out or Path(f"smooth-{args.log.stem}")
     summary = write_outputs(out, log, results)
     print(format_table(summary["estimators"]), end="")

@@ -21,10 +21,12 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from coopnav.errors import CoopnavError
+from coopnav.estimators import registry
 from coopnav.estimators.inputs import RelativeInputs
 from coopnav.estimators.protocol import Pair
 from coopnav.estimators.registry import make_estimator
@@ -53,6 +55,7 @@ class LogResult:
             both truths cover the time (``None`` without either vehicle's truth).
         ranges_used: Ranges the estimator used.
         wall_s: Time spent (s).
+        config: The estimator's config as it ran (its registered config class, resolved).
     """
 
     estimator: str
@@ -64,6 +67,7 @@ class LogResult:
     relative: Score | None
     ranges_used: int
     wall_s: float
+    config: Any
 
     def summary(self) -> dict[str, float | int | str]:
         """Counts, time and, with truth, the correction error's RMSE, median, maximum and final value (m).
@@ -113,23 +117,28 @@ def _tracks(
     return lv_track, fv_track
 
 
-def replay_log(records: Sequence[Message], estimator: str, pair: Pair, progress: Progress | None = None) -> LogResult:
+def replay_log(
+    records: Sequence[Message], estimator: str, pair: Pair, config: Any = None, progress: Progress | None = None
+) -> LogResult:
     """Run one estimator over a whole log, as the FV would have (filters) or after it (smoothers).
 
     Args:
         records: The log's records, in time order.
         estimator: An estimator name (:func:`coopnav.estimators.registry.names`).
         pair: The two vehicles.
+        config: The estimator's settings (its registered config class; default: the registry's).
         progress: Called with the number of records done, every few thousand.
 
     Returns:
         The result.
 
     Raises:
-        CoopnavError: If the log has no usable range between the pair.
+        CoopnavError: If the log has no usable range between the pair, or the config is
+            not the estimator's.
     """
     started = time.perf_counter()
-    est = make_estimator(estimator, pair)
+    resolved = registry.spec(estimator).resolve(pair, config)
+    est = make_estimator(estimator, pair, resolved)
     # The pipeline's own view of the pair's tracks and ranges: when each range becomes
     # usable (the FV's DR reaches its time) is when a filtered estimate is asked for it.
     view = RelativeInputs(pair)
@@ -161,4 +170,4 @@ def replay_log(records: Sequence[Message], estimator: str, pair: Pair, progress:
                      score(t_arr, offsets, truth.correction(pair.lv, pair.fv, t_arr)),
                      score(lv_track.t, lv_track.positions - fv_track.positions,
                            truth.relative(pair.lv, pair.fv, lv_track.t)),
-                     est.ranges_used, time.perf_counter() - started)  # fmt: skip
+                     est.ranges_used, time.perf_counter() - started, resolved)  # fmt: skip

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
@@ -381,3 +382,40 @@ def test_estimates_after_the_truth_ends_have_empty_truth_cells(logs: Logs, tmp_p
     assert [row["error_m"] == "" for row in rows] == [e.t > 300.0 for e in result.estimates]
     scored = [float(row["error_m"]) for row in rows if row["error_m"]]
     np.testing.assert_array_equal(scored, result.correction.errors)
+
+
+def test_config_file_sets_and_records_each_estimators_settings(
+    logs: Logs, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    config = tmp_path / "est.toml"
+    config.write_text("[estimator.fg-batch.prior]\norigin_sigma_m = 50.0\n\n[estimator.ekf.gate]\nprobability = 0.99\n")
+    out = tmp_path / "out"
+    # Without --estimator, the estimators the file sets run.
+    assert main(["smooth", str(logs.jsonl), "--config", str(config), "--out", str(out)]) == 0
+    summary = json.loads((out / "smooth.json").read_text())
+    assert [s["estimator"] for s in summary["estimators"]] == ["fg-batch", "ekf"]
+    assert summary["configs"]["fg-batch"]["prior"]["origin_sigma_m"] == 50.0
+    assert summary["configs"]["fg-batch"]["solver"]["mode"] == "batch"  # resolved: the name's own setting
+    assert summary["configs"]["ekf"]["gate"]["probability"] == 0.99
+    assert summary["configs"]["ekf"]["pair"] == summary["pair"]
+
+
+@pytest.mark.parametrize(
+    ("text", "flags", "match"),
+    [
+        ("[estimator.ekf.gate]\nprobability = 0.99\n", ["--estimator", "fg-batch"],
+         r"sets \[estimator\.ekf\], which --estimator does not run; add --estimator ekf or remove the table"),
+        ("[estimator.fg-isam2.solver]\nmode = 'batch'\n", [],
+         r"estimator\.fg-isam2\.solver\.mode: set by the estimator's name 'fg-isam2'; remove the key"),
+        ("[estimator.ekf]\nwarmup = 3\n", [], r"estimator\.ekf: unknown key 'warmup'; allowed keys: drift_walk"),
+    ],
+)  # fmt: skip
+def test_config_file_errors_are_one_line(
+    logs: Logs, tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, flags: list[str], match: str
+) -> None:
+    config = tmp_path / "est.toml"
+    config.write_text(text)
+    out = tmp_path / "out"
+    assert main(["smooth", str(logs.jsonl), "--config", str(config), *flags, "--out", str(out)]) == 1
+    assert re.search(match, one_error_line(capsys))
+    assert not out.exists()

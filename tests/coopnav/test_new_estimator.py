@@ -17,8 +17,10 @@ from toy_estimator import BUILT, OFFSET, ToyConfig, build
 from benchmarks.estimator_cases import Case
 from benchmarks.estimators_bench import score
 from coopnav.estimators import registry
+from coopnav.estimators.protocol import Pair
 from coopnav.estimators.registry import EstimatorSpec
 from coopnav.messages import Message, NavSample, RangeMeasurement
+from coopnav.pipeline.replay import replay_log
 
 TIMES = np.arange(10.0, 61.0, 10.0)
 
@@ -49,3 +51,12 @@ def test_the_estimator_benchmark_scores_a_registered_toy(toy: None) -> None:
     assert scores["toy"]["errors"] == pytest.approx([float(np.hypot(*OFFSET))] * TIMES.size, abs=1e-12)
     # Filtered: asked as the stream passes each score time, after it took every message before.
     assert BUILT[-1].asked == TIMES.tolist()
+
+
+def test_the_log_pipeline_replays_a_registered_toy(toy: None) -> None:
+    result = replay_log(stream(), "toy", Pair(fv="fv", lv="lv"))
+    assert [e.t for e in result.estimates] == TIMES.tolist()
+    assert {(e.offset_north, e.offset_east) for e in result.estimates} == {OFFSET}
+    assert result.config == ToyConfig(pair=Pair(fv="fv", lv="lv"))
+    # Filtered, so held from each range: the LV in the FV frame is its DR plus the offset from t = 10 s.
+    assert result.lv_track.north[10] == pytest.approx(OFFSET[0], abs=1e-12)
