@@ -79,15 +79,13 @@ def run(args: argparse.Namespace) -> int:
         args: Parsed arguments.
 
     Returns:
-        The first non-zero exit code, or 0.
+        The first non-zero exit code once all have run, or 0.
     """
     names = args.names or list(BENCHMARKS)
     unknown = [n for n in names if n not in BENCHMARKS]
     if unknown:
         raise ConfigError(f"unknown benchmark {unknown[0]!r}; choose from {list(BENCHMARKS)}")
     options = BenchOptions(parallel=parallel.from_args(args))
-    for name in names:
-        code = load_runner(name)(args.out, options)
-        if code:
-            return code
-    return 0
+    # Every benchmark runs: one that misses a goal must not leave the others' results stale.
+    codes = [load_runner(name)(args.out, options) for name in names]
+    return next((c for c in codes if c), 0)
