@@ -239,6 +239,22 @@ def test_bench_passes_the_options_to_every_runner(monkeypatch: pytest.MonkeyPatc
     assert seen == [("thesis-study", tmp_path, expected), ("kernels", tmp_path, expected)]
 
 
+def test_bench_runs_every_benchmark_when_one_misses_its_goal(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    ran: list[str] = []
+    codes = {"sim": 1, "estimators": 0, "ftl": 2}
+
+    def runner_of(name: str) -> bench_cli.Runner:
+        def runner(out_dir: Path, options: BenchOptions) -> int:
+            ran.append(name)
+            return codes[name]
+
+        return runner
+
+    monkeypatch.setattr(bench_cli, "load_runner", runner_of)
+    assert main(["bench", "sim", "estimators", "ftl", "--out", str(tmp_path)]) == 1  # the first miss
+    assert ran == ["sim", "estimators", "ftl"]
+
+
 def test_bench_defaults_to_a_local_process_pool(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     seen: list[BenchOptions] = []
 
