@@ -29,7 +29,7 @@ from benchmarks.options import BenchOptions
 from coopnav.crlb import crlb_rmse_m
 from coopnav.estimators import registry
 from coopnav.estimators.protocol import Estimator, Pair
-from coopnav.eval import ErrorStats, distances
+from coopnav.eval import ErrorStats, distances, nees
 from coopnav.io.atomic import staged_directory
 from coopnav.io.tables import format_table
 from coopnav.messages import Message, RelativeEstimate, StatusReport
@@ -83,10 +83,8 @@ def score(case: Case) -> dict[str, dict[str, Any]]:
         estimates = _run(registry.make_estimator(name, PAIR), case)
         wall = time.perf_counter() - started
         offsets = np.array([e.offset for e in estimates])
-        err = offsets - case.truth
-        nees = [float(e_i @ np.linalg.solve(e.cov, e_i)) if np.linalg.det(e.cov) > 0 else math.inf
-                for e, e_i in zip(estimates, err, strict=True)]  # fmt: skip
-        out[name] = {"errors": distances(offsets, case.truth).tolist(), "nees": nees, "wall_s": wall}
+        nees_values = [nees(e, c) for e, c in zip(estimates, case.truth, strict=True)]
+        out[name] = {"errors": distances(offsets, case.truth).tolist(), "nees": nees_values, "wall_s": wall}
     return out
 
 

@@ -35,6 +35,7 @@ from benchmarks.estimator_cases import Case
 from benchmarks.estimators_bench import score
 from benchmarks.options import BenchOptions
 from coopnav.estimators import registry
+from coopnav.eval import ErrorStats, distances
 from coopnav.frames import FloatArray
 from coopnav.io.atomic import staged_directory
 from coopnav.io.tables import format_table
@@ -126,14 +127,15 @@ def measure() -> dict[str, Any]:
     results: dict[str, Any] = {}
     for name in LOGS:
         c = case(name)
-        dr = np.hypot(*c.truth.T)
-        row: dict[str, Any] = {"dr_rmse_m": float(np.sqrt(np.mean(dr**2))), "ranges": int(c.times.size)}
+        # No correction at all is DR's error: the truth's own length.
+        dr = ErrorStats.of(distances(np.zeros_like(c.truth), c.truth))
+        row: dict[str, Any] = {"dr_rmse_m": dr.rmse, "ranges": int(c.times.size)}
         for est, s in score(c).items():
-            err, nees = np.asarray(s["errors"]), np.asarray(s["nees"])
+            nees = np.asarray(s["nees"])
             finite = nees[np.isfinite(nees)]
-            row[est] = {"rmse_m": float(np.sqrt(np.mean(err**2))), "final_m": float(err[-1]),
-                        "max_m": float(err.max()), "nees_mean": float(finite.mean()) if finite.size else None,
-                        "wall_s": s["wall_s"]}  # fmt: skip
+            stats = ErrorStats.of(s["errors"])
+            row[est] = {**stats.as_dict(names=("rmse", "final", "max")),
+                        "nees_mean": float(finite.mean()) if finite.size else None, "wall_s": s["wall_s"]}  # fmt: skip
         results[name] = row
     logs = {n: {"stated_sigma_m": v[0], "true_sigma_m": v[1], "range_every_s": v[2]} for n, v in LOGS.items()}
     return {"seed": SEED, "logs": logs, "results": results, "wall_s": time.perf_counter() - started}

@@ -16,7 +16,8 @@ import numpy as np
 from benchmarks.speed_logs import LogSpec, SyntheticLog, generate
 from coopnav.estimators.graph import FleetGraph, GraphConfig, PairGraph
 from coopnav.estimators.graph.factors import odometry_noise, pose_of, range_noise
-from coopnav.estimators.graph.solvers import BatchSolver, polish
+from coopnav.estimators.graph.polish import polish
+from coopnav.estimators.graph.solvers import BatchSolver
 from coopnav.estimators.parts import SolverConfig
 from coopnav.estimators.protocol import Estimator
 from coopnav.estimators.track import DrPose, DrTrack

@@ -25,7 +25,7 @@ from filterpy.kalman import ExtendedKalmanFilter
 
 from coopnav import validate
 from coopnav.errors import ConfigError, EstimatorError
-from coopnav.estimators.ekf import HxFunction, chi2_1_quantile
+from coopnav.estimators.ekf import HxFunction
 from coopnav.estimators.graph.factors import odometry_noise, pose_of
 from coopnav.estimators.parts import Gate, OdometryNoise, RangeModel
 from coopnav.estimators.track import DrPose, DrTrack
@@ -96,7 +96,7 @@ class BeaconEkf:
         self._scale_slot = _POSE_DIM + len(self._slot) if config.ranges.scale else None
         self._dim = _POSE_DIM + len(self._slot) + int(config.ranges.scale)
         self._ekf = ExtendedKalmanFilter(dim_x=self._dim, dim_z=1)
-        self._gate = chi2_1_quantile(config.gate.probability)
+        self._gate = config.gate.threshold
         self.smoothed = False
         self.vehicle = config.vehicle
         self.track: DrTrack | None = None

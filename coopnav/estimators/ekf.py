@@ -28,14 +28,12 @@ back the prior's uncertainty and gates again (counted in ``reinflated``).
 from __future__ import annotations
 
 import logging
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
-from scipy.special import erfcinv
 
 from coopnav import validate
 from coopnav.errors import ConfigError
@@ -55,25 +53,6 @@ _STATE_DIM: dict[str, int] = {"offset": 2, "drift": 4}
 _PERCENT = 100.0
 
 HxFunction = Callable[[FloatArray], FloatArray]
-
-
-def chi2_1_quantile(probability: float) -> float:
-    """The chi-square quantile with one degree of freedom.
-
-    ``chi2_1`` is the square of a standard normal, so the quantile ``q`` solves
-    ``erfc(sqrt(q / 2)) = 1 - p``: ``q = 2 erfcinv(1 - p)^2`` (``erfcinv`` keeps
-    the digits of a small tail, where gates live).
-
-    Args:
-        probability: ``p`` in ``(0, 1]``; ``1`` gives ``inf`` (no gate).
-
-    Returns:
-        The quantile.
-    """
-    if probability >= 1.0:
-        return math.inf
-    x = float(erfcinv(1.0 - probability))
-    return 2.0 * x * x
 
 
 @dataclass(frozen=True, slots=True)
@@ -148,7 +127,7 @@ class EkfEstimator:
         self._ekf.x = np.zeros(n)
         self._ekf.P = self._prior_covariance()
         self._ekf.F = np.eye(n)
-        self._gate = chi2_1_quantile(self.config.gate.probability)
+        self._gate = self.config.gate.threshold
         self._t_last: float | None = None
         self.accepted = 0
         self.rejected = 0
@@ -328,23 +307,3 @@ class EkfEstimator:
             float(t), float(c[0]), float(c[1]),
             (float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 0]), float(cov[1, 1])),
         )  # fmt: skip
-
-    def nees(self, t: float, true_correction: tuple[float, float] | FloatArray) -> float:
-        """Normalised estimation error squared of the correction at ``t`` against a known truth.
-
-        Args:
-            t: Time.
-            true_correction: The true ``c`` (north, east).
-
-        Returns:
-            ``(c_hat - c)^T C^-1 (c_hat - c)`` (chi-square with 2 degrees of freedom if consistent).
-
-        Raises:
-            ValueError: If the covariance at ``t`` is singular (e.g. at the DR origins).
-        """
-        est = self.estimate(t)
-        err = est.offset - np.asarray(true_correction, dtype=np.float64)
-        try:
-            return float(err @ np.linalg.solve(est.cov, err))
-        except np.linalg.LinAlgError as exc:
-            raise ValueError(f"covariance at t={t!r} is singular; NEES is undefined there") from exc

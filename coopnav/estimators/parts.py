@@ -15,8 +15,11 @@ Each part validates itself on construction and raises a
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
+
+from scipy.special import erfcinv
 
 from coopnav import validate
 from coopnav.errors import ConfigError
@@ -109,6 +112,25 @@ class RobustKernel:
         validate.positive("k", self.k)
 
 
+def chi2_1_quantile(probability: float) -> float:
+    """The chi-square quantile with one degree of freedom.
+
+    ``chi2_1`` is the square of a standard normal, so the quantile ``q`` solves
+    ``erfc(sqrt(q / 2)) = 1 - p``: ``q = 2 erfcinv(1 - p)^2`` (``erfcinv`` keeps
+    the digits of a small tail, where gates live).
+
+    Args:
+        probability: ``p`` in ``(0, 1]``; ``1`` gives ``inf`` (no gate).
+
+    Returns:
+        The quantile.
+    """
+    if probability >= 1.0:
+        return math.inf
+    x = float(erfcinv(1.0 - probability))
+    return 2.0 * x * x
+
+
 @dataclass(frozen=True, slots=True)
 class Gate:
     """A filter's chi-square(1) gate on each range's normalised innovation.
@@ -131,6 +153,11 @@ class Gate:
             raise ConfigError(f"probability={self.probability!r} must be > 0 (1.0 disables the gate)")
         validate.int_at_least("ungated_ranges", self.ungated_ranges, 0)
         validate.int_at_least("lockout", self.lockout, 1)
+
+    @property
+    def threshold(self) -> float:
+        """The largest normalised innovation squared the gate lets through (chi-square(1) quantile)."""
+        return chi2_1_quantile(self.probability)
 
 
 @dataclass(frozen=True, slots=True)

@@ -27,15 +27,10 @@ import gtsam
 import numpy as np
 
 from coopnav.errors import EstimatorError
+from coopnav.estimators.graph.polish import polish, tight_lm
 from coopnav.estimators.parts import SolverConfig
 from coopnav.frames import FloatArray
 
-_LM_TOL = 1e-12
-_LM_MAX_ITERATIONS = 100
-#: Gauss-Newton polish: a few steps, as it converges quadratically from Levenberg-Marquardt's end.
-_GN_MAX_ITERATIONS = 5
-#: Relative cost growth still counted as rounding (the cost is a sum of ~1e4 terms near 1).
-_ROUNDING = 1e-9
 #: The first this many ranges (batch) or updates (incremental) move the solution far: the batch
 #: solves after each, iSAM2 relinearises once more after each.
 EARLY = 10
@@ -44,43 +39,6 @@ _BATCH_GROWTH = 2.0
 #: iSAM2 relinearises variables that moved more than this (m or rad): range factors are
 #: strongly nonlinear while the drift is being found, and robust weights refresh only then.
 RELINEARIZE_THRESHOLD = 0.01
-
-
-def tight_lm() -> Any:
-    """Levenberg-Marquardt run to the minimum, not GTSAM's default 1e-5 relative cost change."""
-    params = gtsam.LevenbergMarquardtParams()
-    params.setRelativeErrorTol(_LM_TOL)
-    params.setAbsoluteErrorTol(_LM_TOL)
-    params.setMaxIterations(_LM_MAX_ITERATIONS)
-    return params
-
-
-def polish(graph: gtsam.NonlinearFactorGraph, start: gtsam.Values) -> gtsam.Values:
-    """The graph's minimum from a nearby start: tight Levenberg-Marquardt, then Gauss-Newton steps.
-
-    Near the minimum these graphs are badly conditioned (a common rotation of
-    both tracks is held only by the loose heading priors), and Levenberg-Marquardt
-    stalls there with its damping at the upper bound wherever it happens to
-    arrive: from two starts, micrometres to a tenth of a millimetre apart.
-    Undamped Gauss-Newton steps (QR) from there reach the same minimum from
-    any nearby start (measured within 0.4 um); they are kept only if the cost
-    did not grow beyond rounding.
-
-    Args:
-        graph: The factors.
-        start: A start near the minimum.
-
-    Returns:
-        The minimum.
-    """
-    lm = gtsam.LevenbergMarquardtOptimizer(graph, start, tight_lm()).optimize()
-    params = gtsam.GaussNewtonParams()
-    params.setLinearSolverType("MULTIFRONTAL_QR")
-    params.setRelativeErrorTol(_LM_TOL)
-    params.setAbsoluteErrorTol(_LM_TOL)
-    params.setMaxIterations(_GN_MAX_ITERATIONS)
-    gn = gtsam.GaussNewtonOptimizer(graph, lm, params).optimize()
-    return gn if graph.error(gn) <= graph.error(lm) * (1.0 + _ROUNDING) else lm
 
 
 class BatchSolver:

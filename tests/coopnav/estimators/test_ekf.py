@@ -18,9 +18,10 @@ import numpy as np
 import pytest
 
 from coopnav.errors import ConfigError
-from coopnav.estimators.ekf import EkfConfig, EkfEstimator, chi2_1_quantile
-from coopnav.estimators.parts import Gate, RangeModel
+from coopnav.estimators.ekf import EkfConfig, EkfEstimator
+from coopnav.estimators.parts import Gate, RangeModel, chi2_1_quantile
 from coopnav.estimators.protocol import Pair
+from coopnav.eval import nees
 from coopnav.frames import FloatArray, rotate
 from coopnav.messages import Message, NavSample, RangeMeasurement, StatusReport
 from coopnav.models.drift import DriftPrior, drift_matrix, theta_of
@@ -240,7 +241,7 @@ def test_drift_model_nees_is_consistent() -> None:
         sc = Scenario(duration_s=1200, lv_bias_deg=lb, lv_scale=ls, fv_bias_deg=fb, fv_scale=fs, noise_m=1.0, seed=k)
         ekf, mission, _ = run(sc, EkfConfig(prior=prior))
         t = ekf.estimate().t
-        values.append(ekf.nees(t, mission.true_c(t)))
+        values.append(nees(ekf.estimate(t), mission.true_c(t)))
     mean = float(np.mean(values))
     _LOG.info("mean NEES over %d runs: %.3f", runs, mean)
     # 95 % band of the mean of 50 chi-square(2) draws: chi2(100) quantiles / 50.
@@ -251,7 +252,7 @@ def test_nees_is_the_normalised_error() -> None:
     ekf, mission, _ = run(Scenario(duration_s=300, noise_m=1.0))
     est = ekf.estimate()
     err = est.offset - mission.true_c(est.t)
-    assert ekf.nees(est.t, mission.true_c(est.t)) == pytest.approx(float(err @ np.linalg.inv(est.cov) @ err))
+    assert nees(ekf.estimate(est.t), mission.true_c(est.t)) == pytest.approx(float(err @ np.linalg.inv(est.cov) @ err))
 
 
 # --- 5. no ranges: the prior, never an exception -----------------------------------------------

@@ -8,7 +8,7 @@ graph gives each vehicle's smoothed position, from which the correction is
 ``(LV smoothed - LV DR) - (FV smoothed - FV DR)``.
 
 Tolerance. Both end with Levenberg-Marquardt run to a relative cost decrease
-of ``rel_tol`` (1e-12, :func:`coopnav.estimators.graph.solvers.tight_lm`); at
+of ``rel_tol`` (1e-12, :func:`coopnav.estimators.graph.polish.tight_lm`); at
 such a point the cost is within ``rel_tol * J`` of the minimum, so any
 direction is within ``sqrt(2 rel_tol J)`` standard deviations of it, the
 correction's sigma coming from the graph. Fixed-lag smoothers are not exact:

@@ -29,8 +29,8 @@ from coopnav.errors import ConfigError
 from coopnav.estimators.graph import GraphConfig, PairGraph
 from coopnav.estimators.graph.core import PoseGraph
 from coopnav.estimators.graph.factors import MIN_SIGMA_M
+from coopnav.estimators.graph.polish import tight_lm as polish_lm_params
 from coopnav.estimators.graph.relative import relative_estimate
-from coopnav.estimators.graph.solvers import tight_lm as polish_lm_params
 from coopnav.estimators.inputs import RelativeInputs
 from coopnav.estimators.parts import Kernel, Mode, RangeModel, RobustKernel, SolverConfig
 from coopnav.estimators.protocol import Pair

@@ -1,0 +1,56 @@
+"""A graph's minimum from a nearby start: the final solve every mode ends with.
+
+Levenberg-Marquardt run to a 1e-12 relative cost change (not GTSAM's default
+1e-5), then a few undamped Gauss-Newton steps: see :func:`polish` for why.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gtsam
+
+#: The final solves' stopping rule: relative and absolute cost decrease.
+LM_TOL = 1e-12
+_LM_MAX_ITERATIONS = 100
+#: Gauss-Newton polish: a few steps, as it converges quadratically from Levenberg-Marquardt's end.
+_GN_MAX_ITERATIONS = 5
+#: Relative cost growth still counted as rounding (the cost is a sum of ~1e4 terms near 1).
+_ROUNDING = 1e-9
+
+
+def tight_lm() -> Any:
+    """Levenberg-Marquardt run to the minimum, not GTSAM's default 1e-5 relative cost change."""
+    params = gtsam.LevenbergMarquardtParams()
+    params.setRelativeErrorTol(LM_TOL)
+    params.setAbsoluteErrorTol(LM_TOL)
+    params.setMaxIterations(_LM_MAX_ITERATIONS)
+    return params
+
+
+def polish(graph: gtsam.NonlinearFactorGraph, start: gtsam.Values) -> gtsam.Values:
+    """The graph's minimum from a nearby start: tight Levenberg-Marquardt, then Gauss-Newton steps.
+
+    Near the minimum these graphs are badly conditioned (a common rotation of
+    both tracks is held only by the loose heading priors), and Levenberg-Marquardt
+    stalls there with its damping at the upper bound wherever it happens to
+    arrive: from two starts, micrometres to a tenth of a millimetre apart.
+    Undamped Gauss-Newton steps (QR) from there reach the same minimum from
+    any nearby start (measured within 0.4 um); they are kept only if the cost
+    did not grow beyond rounding.
+
+    Args:
+        graph: The factors.
+        start: A start near the minimum.
+
+    Returns:
+        The minimum.
+    """
+    lm = gtsam.LevenbergMarquardtOptimizer(graph, start, tight_lm()).optimize()
+    params = gtsam.GaussNewtonParams()
+    params.setLinearSolverType("MULTIFRONTAL_QR")
+    params.setRelativeErrorTol(LM_TOL)
+    params.setAbsoluteErrorTol(LM_TOL)
+    params.setMaxIterations(_GN_MAX_ITERATIONS)
+    gn = gtsam.GaussNewtonOptimizer(graph, lm, params).optimize()
+    return gn if graph.error(gn) <= graph.error(lm) * (1.0 + _ROUNDING) else lm
