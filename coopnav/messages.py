@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
@@ -175,6 +176,10 @@ class GroundTruth:
         )  # fmt: skip
 
 
+EstimateStatus = Literal["ok", "prior", "ambiguous", "inconsistent"]
+ESTIMATE_STATUSES: tuple[EstimateStatus, ...] = ("ok", "prior", "ambiguous", "inconsistent")
+
+
 @dataclass(frozen=True, slots=True)
 class RelativeEstimate:
     """An estimate of the relative-navigation correction.
@@ -188,18 +193,26 @@ class RelativeEstimate:
         offset_north: Correction, north component (m).
         offset_east: Correction, east component (m).
         covariance: Row-major 2x2 covariance of the offset (m^2).
+        status: How far to trust it (:data:`ESTIMATE_STATUSES`): ``"ok"``; ``"prior"`` (no
+            range has constrained it yet: the covariance is the prior's); ``"ambiguous"``
+            (the ranges fit another, distinct correction about as well, such as a straight
+            run's mirror image: the covariance spans the alternatives); ``"inconsistent"``
+            (the ranges do not fit the estimate within their noise).
     """
 
     t: float
     offset_north: float
     offset_east: float
     covariance: tuple[float, float, float, float]
+    status: EstimateStatus = "ok"
 
     def __post_init__(self) -> None:
         _finite(
             "RelativeEstimate", t=self.t, offset_north=self.offset_north,
             offset_east=self.offset_east,
         )  # fmt: skip
+        if self.status not in ESTIMATE_STATUSES:
+            raise MessageError(f"RelativeEstimate.status={self.status!r}: choose one of {', '.join(ESTIMATE_STATUSES)}")
         cov = self.cov
         if not np.all(np.isfinite(cov)):
             raise MessageError(f"RelativeEstimate.covariance={self.covariance!r} is not finite")

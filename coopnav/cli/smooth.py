@@ -4,7 +4,8 @@ Writes into ``--out`` (default ``smooth-<log name>`` beside the working
 directory), all at once when everything has been computed:
 
 * ``<estimator>/corrections.csv``: the correction at every range used, its
-  covariance and, with ground truth, the true correction and the error;
+  covariance, its status (ok, prior, ambiguous, inconsistent) and, with
+  ground truth, the true correction and the error;
 * ``<estimator>/trajectories.csv`` and ``<estimator>/smoothed.bag``: the LV's
   track in the FV's DR frame (``LV DR + c``) and the FV's DR, as CSV and as a
   ROS1 bag (vehicles ``<lv>`` and ``<fv>``, with the estimates);

@@ -99,7 +99,7 @@ def _correction_rows(r: LogResult) -> list[dict[str, object]]:
     for i, e in enumerate(r.estimates):
         nn, ne, _, ee = e.covariance
         row: dict[str, object] = {"t": e.t, "offset_north_m": e.offset_north, "offset_east_m": e.offset_east,
-                                  "cov_nn": nn, "cov_ne": ne, "cov_ee": ee}  # fmt: skip
+                                  "cov_nn": nn, "cov_ne": ne, "cov_ee": ee, "status": e.status}  # fmt: skip
         if scored is not None:
             # Every row has the truth columns (a CSV has one header); empty where truth does not cover it.
             inside = bool(scored.scored[i])

@@ -20,7 +20,15 @@ from coopnav.estimators import registry
 from coopnav.estimators.protocol import Pair
 from coopnav.io.bags import BagWriter
 from coopnav.io.log import MissionLog, ReadReport, read_log
-from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement, RelativeEstimate, StatusReport
+from coopnav.messages import (
+    ESTIMATE_STATUSES,
+    GroundTruth,
+    Message,
+    NavSample,
+    RangeMeasurement,
+    RelativeEstimate,
+    StatusReport,
+)
 from coopnav.pipeline.replay import replay_log
 from sim.cli_run import simulate
 from sim.scenario import SCENARIOS_DIR, load_scenario
@@ -108,7 +116,8 @@ def test_every_estimator_on_a_sim_bag(logs: Logs, tmp_path: Path, capsys: pytest
         corrections = csv_rows(out / name / "corrections.csv")
         assert len(corrections) == len(r.estimates)
         assert list(corrections[0]) == ["t", "offset_north_m", "offset_east_m", "cov_nn", "cov_ne", "cov_ee",
-                                        "true_north_m", "true_east_m", "error_m"]  # fmt: skip
+                                        "status", "true_north_m", "true_east_m", "error_m"]  # fmt: skip
+        assert {c["status"] for c in corrections} <= set(ESTIMATE_STATUSES)
         np.testing.assert_allclose([float(c["offset_east_m"]) for c in corrections],
                                    [e.offset_east for e in r.estimates], rtol=1e-12)  # fmt: skip
         assert r.correction is not None
@@ -191,7 +200,7 @@ def test_a_log_without_truth_is_smoothed_unscored(
     for s in summary["estimators"]:
         assert set(s) == {"estimator", "ranges_used", "estimates", "wall_s"}
     assert list(csv_rows(out / "ekf" / "corrections.csv")[0]) == ["t", "offset_north_m", "offset_east_m",
-                                                                   "cov_nn", "cov_ne", "cov_ee"]  # fmt: skip
+                                                                   "cov_nn", "cov_ne", "cov_ee", "status"]  # fmt: skip
     assert (out / "smooth.png").stat().st_size > 0
 
 
