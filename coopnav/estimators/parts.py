@@ -94,6 +94,37 @@ class RangeModel:
 
 
 @dataclass(frozen=True, slots=True)
+class InitConfig:
+    """Global initialisation and its re-checks (:mod:`coopnav.estimators.hypotheses`).
+
+    Attributes:
+        min_ranges: Ranges gathered before the first placement of the LV's track: twice the
+            three unknowns (shift, rotation), so one bad range cannot decide it.
+        ambiguity_probability: A distinct placement more probable than this (posterior, from
+            the cost difference) makes the estimate ``"ambiguous"``.
+        recheck_every: Incremental estimators re-run the global search after this many ranges.
+        window_ranges: The newest ranges each re-check uses (short enough that drift within it
+            is small against the range noise, long enough to see the geometry).
+        heading_step_deg: The rotation grid's step: within it Gauss-Newton reaches the minimum
+            (the cost's basin in rotation is about a radian wide for ranges near the
+            track's span; 5 deg is a tenth of that).
+    """
+
+    min_ranges: int = 6
+    ambiguity_probability: float = 0.01
+    recheck_every: int = 20
+    window_ranges: int = 40
+    heading_step_deg: float = 5.0
+
+    def __post_init__(self) -> None:
+        validate.int_at_least("min_ranges", self.min_ranges, 3)
+        validate.in_range("ambiguity_probability", self.ambiguity_probability, 1e-12, 0.5)
+        validate.int_at_least("recheck_every", self.recheck_every, 1)
+        validate.int_at_least("window_ranges", self.window_ranges, self.min_ranges)
+        validate.in_range("heading_step_deg", self.heading_step_deg, 0.01, 90.0, "deg")
+
+
+@dataclass(frozen=True, slots=True)
 class RobustKernel:
     """The M-estimator on a graph's range factors.
 

@@ -97,17 +97,34 @@ class DriftPrior:
     Attributes:
         compass_bias_sigma_deg: One-sigma compass bias of each vehicle.
         scale_error_sigma: One-sigma speed scale error of each vehicle.
-        origin_sigma_m: One-sigma of each vehicle's DR origin position (m) in the common frame.
+        origin_sigma_m: One-sigma of the gauge vehicle's DR origin position (m): the FV's,
+            whose DR frame the correction is expressed in.
+        offset_sigma_m: One-sigma (m, each axis) of every other vehicle's DR origin relative
+            to the gauge's: the unknown initial offset. Vehicles that dive or are
+            deployed apart start with DR origins tens of metres off; 100 m covers a
+            dive start. Set it near ``origin_sigma_m`` only when the starts are surveyed.
     """
 
     compass_bias_sigma_deg: float = 3.0
     scale_error_sigma: float = 0.002
     origin_sigma_m: float = 1.0
+    offset_sigma_m: float = 100.0
 
     def __post_init__(self) -> None:
         validate.in_range("compass_bias_sigma_deg", self.compass_bias_sigma_deg, 1e-6, 180.0, "deg")
         validate.in_range("scale_error_sigma", self.scale_error_sigma, 1e-9, 0.5)
         validate.positive("origin_sigma_m", self.origin_sigma_m, "m")
+        validate.positive("offset_sigma_m", self.offset_sigma_m, "m")
+
+    @property
+    def heading_offset_sigma(self) -> float:
+        """One-sigma of one vehicle's DR heading relative to another's (rad): two compass biases."""
+        return math.sqrt(2.0) * math.radians(self.compass_bias_sigma_deg)
+
+    def offset_origin_sigmas(self) -> tuple[float, float, float]:
+        """``(north, east, heading)`` one-sigmas of a non-gauge vehicle's DR origin (m, m, rad)."""
+        s = math.hypot(self.origin_sigma_m, self.offset_sigma_m)
+        return (s, s, math.radians(self.compass_bias_sigma_deg))
 
     def origin_sigmas(self) -> tuple[float, float, float]:
         """``(north, east, heading)`` one-sigmas of each vehicle's DR origin (m, m, rad)."""
