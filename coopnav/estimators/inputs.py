@@ -222,9 +222,10 @@ class RelativeInputs:
 def prior_estimate(inputs: RelativeInputs, prior: DriftPrior, t: float | None = None) -> RelativeEstimate:
     """The estimate before (or without) any usable range: zero, with what the prior alone allows.
 
-    The variance is the origins' offset plus each vehicle's bias and scale
-    uncertainty times its distance from its DR origin: it grows without bound,
-    which is how an estimate says "unobservable".
+    The variance is the origins' offset (the gauge's origin and the unknown
+    initial offset) plus each vehicle's bias and scale uncertainty times its
+    distance from its DR origin: it grows without bound, which is how an
+    estimate says "unobservable". Its status is ``"prior"``.
 
     Args:
         inputs: The tracks so far.
@@ -234,7 +235,7 @@ def prior_estimate(inputs: RelativeInputs, prior: DriftPrior, t: float | None = 
     Returns:
         The estimate.
     """
-    var = 2.0 * prior.origin_sigma_m**2
+    var = 2.0 * prior.origin_sigma_m**2 + prior.offset_sigma_m**2
     when = 0.0 if t is None else t
     if len(inputs.fv) and len(inputs.lv):
         when = inputs.fv.last_t if t is None else t
@@ -243,4 +244,4 @@ def prior_estimate(inputs: RelativeInputs, prior: DriftPrior, t: float | None = 
             here, origin = track.at(when), track.origin
             dist = math.hypot(here.north - origin.north, here.east - origin.east)
             var += dist**2 * (bias_sigma**2 + scale_sigma**2)
-    return RelativeEstimate(when, 0.0, 0.0, (var, 0.0, 0.0, var))
+    return RelativeEstimate(when, 0.0, 0.0, (var, 0.0, 0.0, var), status="prior")

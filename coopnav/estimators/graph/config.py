@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 from coopnav import validate
 from coopnav.errors import ConfigError
-from coopnav.estimators.parts import OdometryNoise, RangeModel, RobustKernel, SolverConfig
+from coopnav.estimators.parts import InitConfig, OdometryNoise, RangeModel, RobustKernel, SolverConfig
 from coopnav.estimators.protocol import Pair
 from coopnav.models.drift import DriftPrior
 
@@ -22,12 +22,15 @@ class GraphConfig:
         pair: The two vehicles whose relative correction :meth:`estimate` gives (the
             two-vehicle view takes only their messages; the fleet takes every vehicle's).
         solver: The algorithm.
-        prior: Each vehicle's origin prior: position, and heading (the compass bias).
+        prior: Each vehicle's origin prior: the gauge's (the FV's) position and every other
+            vehicle's unknown initial offset, and heading (the compass bias).
         odometry: DR noise between keyframes.
         ranges: Range noise and optional bias and scale unknowns.
         robust: The robust kernel on ranges.
         beacons: Fixed nodes: name -> ``(north, east)`` or ``(north, east, depth)`` (m).
         beacon_sigma_m: One-sigma of the beacons' known positions (their tight prior).
+        init: The pair view's global initialisation and re-checks
+            (:mod:`coopnav.estimators.graph.branches`).
     """
 
     pair: Pair = field(default_factory=Pair)
@@ -38,6 +41,7 @@ class GraphConfig:
     robust: RobustKernel = field(default_factory=RobustKernel)
     beacons: Mapping[str, tuple[float, ...]] = field(default_factory=dict)
     beacon_sigma_m: float = 1e-3
+    init: InitConfig = field(default_factory=InitConfig)
 
     def __post_init__(self) -> None:
         for name, where in self.beacons.items():

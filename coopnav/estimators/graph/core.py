@@ -39,7 +39,7 @@ import numpy as np
 from coopnav.errors import EstimatorError
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.factors import link_name, odometry_noise, pose_of, range_factor, range_noise
-from coopnav.estimators.graph.solvers import Solver, make_solver
+from coopnav.estimators.graph.solvers import BatchSolver, Solver, make_solver
 from coopnav.estimators.track import DrPose, DrTrack
 
 _LOG = logging.getLogger(__name__)
@@ -94,6 +94,10 @@ class PoseGraph:
         config: Its settings.
         chains: Each vehicle's keyframes, in order of their first range.
         ranges_used: Range factors added.
+        gauge: The vehicle whose DR origin fixes the frame when no beacon does (the pair's FV,
+            or the fleet's first vehicle without it): its origin has ``prior.origin_sigma_m``,
+            every other ``prior.offset_origin_sigmas()``.
+        reseeded: Times the solver was restarted on another branch.
     """
 
     def __init__(self, config: GraphConfig, solver: Solver | None = None) -> None:
@@ -112,12 +116,17 @@ class PoseGraph:
         self._new_graph = gtsam.NonlinearFactorGraph()
         self._new_values = gtsam.Values()
         self._new_stamps: dict[int, float] = {}
+        self._stamps: dict[int, float] = {}  # every variable's, with keep_history (a rebuilt fixed-lag window)
         self._gathered = 0
+        self.reseeded = 0
+        self.gauge = config.pair.fv
 
     # --- construction -----------------------------------------------------------------------
     def _insert(self, key: int, value: Any, t: float) -> None:
         self._new_values.insert(key, value)
         self._new_stamps[key] = t
+        if self.config.solver.keep_history:
+            self._stamps[key] = t
 
     def _add_factor(self, factor: Any) -> None:
         self._new_graph.add(factor)
@@ -179,7 +188,11 @@ class PoseGraph:
         origin = track.origin
         key = chain.append(origin)
         self._insert(key, pose_of(origin), origin.t)
-        noise = gtsam.noiseModel.Diagonal.Sigmas(np.array(self.config.prior.origin_sigmas()))
+        prior = self.config.prior
+        # The gauge is pinned; every other origin is unknown by the initial offset.
+        gauge = vehicle == self.gauge and not self.config.beacons
+        sigmas = prior.origin_sigmas() if gauge else prior.offset_origin_sigmas()
+        noise = gtsam.noiseModel.Diagonal.Sigmas(np.array(sigmas))
         self._add_factor(gtsam.PriorFactorPose2(key, pose_of(origin), noise))
         return chain
 
@@ -281,6 +294,89 @@ class PoseGraph:
         values = self.solution()
         return {n: (k, values.atDouble(k) if values.exists(k) else None)
                 for n, k in self._static.items() if n not in self.config.beacons}  # fmt: skip
+
+    # --- other branches ------------------------------------------------------------------------
+    @property
+    def held(self) -> gtsam.Values:
+        """The starting values not yet handed to the solver (the delayed start edits them)."""
+        return self._new_values
+
+    def current_values(self) -> gtsam.Values:
+        """Every variable's current value without a new solve: the batch's last checkpoint guess.
+
+        With a fixed-lag window the marginalised nodes' last estimates are added, so the
+        values cover the whole record.
+        """
+        self.flush(force=True)
+        values = gtsam.Values(self.solver.guess())
+        for key, pose in self.solver.retired_poses().items():
+            if not values.exists(key):
+                values.insert(key, pose)
+        return values
+
+    def error(self, values: gtsam.Values) -> float:
+        """The graph's error at ``values`` (half the robust chi-square).
+
+        Batch and iSAM2: every factor ever added. Fixed-lag: the window's own factors, not
+        the marginals of what left it (those are linear at the old branch, so they
+        would hold any other branch off). Without a record only the solver's own factors count.
+        """
+        mode = self.config.solver.mode
+        if mode == "fixed-lag":
+            window = gtsam.NonlinearFactorGraph()
+            factors = self.solver.factors()
+            for i in range(factors.size()):
+                f = factors.at(i)
+                if f is not None and not isinstance(f, gtsam.LinearContainerFactor):
+                    window.add(f)
+            return float(window.error(values))
+        if mode == "batch" or not self.config.solver.keep_history:
+            return float(self.solver.factors().error(values))
+        return float(self._record.error(values))
+
+    def _recorded(self, values: gtsam.Values) -> gtsam.NonlinearFactorGraph:
+        """The record's factors on variables ``values`` holds (a fixed-lag window forgets some for good)."""
+        out = gtsam.NonlinearFactorGraph()
+        for i in range(self._record.size()):
+            f = self._record.at(i)
+            if all(values.exists(k) for k in f.keys()):
+                out.add(f)
+        return out
+
+    def turned(self, values: gtsam.Values, vehicle: str, move: Any) -> gtsam.Values:
+        """A copy of ``values`` with every pose of the vehicle's chain moved rigidly by ``move`` (a Pose2)."""
+        out = gtsam.Values(values)
+        for key in self.chains[vehicle].keys:
+            if out.exists(key):
+                out.update(key, move.compose(out.atPose2(key)))
+        return out
+
+    @property
+    def can_reseed(self) -> bool:
+        """Whether :meth:`reseed` can restart the solver (incremental modes need the record)."""
+        return self.config.solver.mode == "batch" or self.config.solver.keep_history
+
+    def reseed(self, values: gtsam.Values) -> None:
+        """Restart the solver from other values of every variable (another branch).
+
+        The batch takes them as its guess; an incremental solver is rebuilt from the
+        record of every factor (a fixed-lag window marginalises the old part again).
+
+        Raises:
+            EstimatorError: For an incremental graph that keeps no record.
+        """
+        self.flush(force=True)
+        if not self.can_reseed:
+            raise EstimatorError("reseed: this graph keeps no record of its factors (keep_history=False)")
+        if isinstance(self.solver, BatchSolver):
+            self.solver.reseed(values)
+        else:
+            self.solver = make_solver(self.config.solver)
+            keep = [*self._static.values(), *(k for c in self.chains.values() for k in (c.keys[0], c.keys[-1]))]
+            factors = self._recorded(values)
+            stamps = {k: t for k, t in self._stamps.items() if values.exists(k)}
+            self.solver.add(factors, values, self.ranges_used, stamps=stamps, keep=keep)
+        self.reseeded += 1
 
     def forget(self, tracks: Mapping[str, DrTrack]) -> None:
         """Bounded history: drop what no later factor or query can use.

@@ -190,6 +190,8 @@ class FleetGraph:
             if reason is not None:
                 self.unused[f"range {reason}"] += 1
                 return False
+        if not core.chains and cfg.pair.fv not in self.tracks:
+            core.gauge = a  # no FV here: the first vehicle's start is the frame
         key_a = core.node(a, self.tracks[a], rng.t, self._extra_sigma(a))
         depth_a = self.tracks[a].at(rng.t).depth
         if b in cfg.beacons:

@@ -6,23 +6,32 @@ odometry gets ``odometry.report_sigma_m`` of extra noise. Every range between
 the pair, once the FV's DR covers its time, makes a node on each chain and a
 ``RangeFactorPose2`` between them.
 
-Its correction and covariance are :func:`~coopnav.estimators.graph.relative.relative_estimate`'s.
+Its correction and covariance are :func:`~coopnav.estimators.graph.relative.relative_estimate`'s,
+kept honest by :class:`~coopnav.estimators.graph.branches.BranchGuard`: the
+first ranges are held back until a global search has placed the LV's track,
+later searches can move the solution to a better branch, and an estimate
+says when another branch remains plausible (``"ambiguous"``) or the ranges
+do not fit (``"inconsistent"``).
 """
 
 from __future__ import annotations
 
+import logging
 from collections import Counter
 
 import gtsam
 
 from coopnav.errors import EstimatorError
+from coopnav.estimators.graph.branches import BranchGuard
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.core import PoseGraph
-from coopnav.estimators.graph.relative import relative_estimate
+from coopnav.estimators.graph.relative import estimated_position, relative_estimate
 from coopnav.estimators.graph.solvers import Solver
 from coopnav.estimators.inputs import RangeObs, RelativeInputs, prior_estimate
 from coopnav.estimators.track import DrTrack
 from coopnav.messages import Message, RelativeEstimate
+
+_LOG = logging.getLogger(__name__)
 
 
 class PairGraph:
@@ -46,6 +55,17 @@ class PairGraph:
         self._core = PoseGraph(self.config, solver)
         self.smoothed = self._core.solver.smoothed
         self.unused: Counter[str] = Counter()
+        self.branches = BranchGuard(self.config)
+
+    @property
+    def core(self) -> PoseGraph:
+        """The pose-graph core (node-level values, factors)."""
+        return self._core
+
+    @property
+    def inputs(self) -> RelativeInputs:
+        """The DR tracks and ranges received."""
+        return self._inputs
 
     @property
     def ranges_used(self) -> int:
@@ -84,13 +104,43 @@ class PairGraph:
             if not self._add_range(self._inputs.observation(rng)) and rng is msg:
                 used = False  # refused at once: not used after all
         if ready:
-            self._core.flush()
+            self._advance()
             if not self.config.solver.keep_history:
                 self._core.forget(self._inputs.tracks)
                 if self.config.solver.mode == "fixed-lag":
                     # Ranges from before two windows go with the nodes (PoseGraph.forget).
                     self._inputs.forget_ranges_before(ready[-1].t - 2.0 * self.config.solver.lag_s)
         return used
+
+    def _advance(self) -> None:
+        """Hand new ranges to the solver: after the delayed start, and re-check the branch when due."""
+        guard = self.branches
+        if not guard.placed:
+            if not guard.ready:
+                return  # held back until the global search can place the LV's track
+            guard.place(self._core, self.config.pair.lv, self._lv_origin())
+            self._core.flush(force=True)
+            return
+        self._core.flush()
+        if guard.due:
+            self._recheck(resolve=False)
+
+    def _lv_origin(self) -> tuple[float, float]:
+        origin = self._core.chains[self.config.pair.lv].dr[0]
+        return (origin.north, origin.east)
+
+    def _recheck(self, *, resolve: bool) -> None:
+        core = self._core
+        better = self.branches.check(core, self.config.pair.lv, core.current_values(), resolve=resolve)
+        if better is None:
+            return
+        if not core.can_reseed:
+            _LOG.warning("a better branch fits the newest ranges, but this graph keeps no record to restart from "
+                         "(keep_history=False); estimates are flagged inconsistent")  # fmt: skip
+            self.branches.variance_factor = max(self.branches.variance_factor, 1e6)
+            return
+        _LOG.warning("the ranges fit another placement of the LV's track better; the solution moved to it")
+        core.reseed(better)
 
     def _tracks(self) -> dict[str, DrTrack]:
         return {self.config.pair.lv: self._inputs.lv, self.config.pair.fv: self._inputs.fv}
@@ -109,12 +159,26 @@ class PairGraph:
         key_lv = core.node(pair.lv, tracks[pair.lv], obs.t, extra)
         key_fv = core.node(pair.fv, tracks[pair.fv], obs.t)
         core.add_range((pair.lv, pair.fv), (key_lv, key_fv), obs.t, obs.horizontal_m, obs.sigma_m)
+        self.branches.record(obs, key_lv, key_fv, self.config.ranges.sigma(obs.sigma_m))
         return True
 
     def finalize(self) -> None:
-        """Bring the estimate to its graph's minimum (the end of a log)."""
-        if self._core.chains:
-            self._core.finalize()
+        """Bring the estimate to its graph's minimum (the end of a log), checking the branch once more.
+
+        A log shorter than the delayed start is placed from the ranges it has (three or
+        more); with fewer the graph starts from dead reckoning.
+        """
+        if not self._core.chains:
+            return
+        guard = self.branches
+        if not guard.placed and len(guard.samples) >= 3:
+            guard.place(self._core, self.config.pair.lv, self._lv_origin())
+        self._core.finalize()
+        if guard.placed:
+            before = self._core.reseeded
+            self._recheck(resolve=True)
+            if self._core.reseeded > before:
+                self._core.finalize()
 
     def factors(self) -> gtsam.NonlinearFactorGraph:
         """Every factor added so far (see :meth:`PoseGraph.factors`)."""
@@ -138,7 +202,7 @@ class PairGraph:
         """
         pair, core = self.config.pair, self._core
         chains = core.chains
-        if pair.fv not in chains:
+        if pair.fv not in chains or not self.branches.placed:
             return prior_estimate(self._inputs, self.config.prior, t)
         values = core.solution()
         fv_chain = chains[pair.fv]
@@ -154,4 +218,11 @@ class PairGraph:
                 f"{self.config.solver.lag_s:g} s); ask within the window or use mode='batch'"
             )
         tracks = self._tracks()
-        return relative_estimate(core, values, ((pair.lv, tracks[pair.lv]), (pair.fv, tracks[pair.fv])), when)
+        est = relative_estimate(core, values, ((pair.lv, tracks[pair.lv]), (pair.fv, tracks[pair.fv])), when)
+        if not self.branches.alternatives and not self.branches.inconsistent:
+            return est
+        lv_position = estimated_position(core, values, pair.lv, tracks[pair.lv], when)
+        cov, status = self.branches.widen(est.cov, lv_position)
+        cov = (cov + cov.T) / 2.0
+        flat = (float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 0]), float(cov[1, 1]))
+        return RelativeEstimate(est.t, est.offset_north, est.offset_east, flat, status=status)

@@ -16,7 +16,35 @@ import numpy as np
 
 from coopnav.estimators.graph.core import PoseGraph
 from coopnav.estimators.track import DrTrack
+from coopnav.frames import FloatArray
 from coopnav.messages import RelativeEstimate
+
+
+def _error(
+    core: PoseGraph, values: gtsam.Values, name: str, track: DrTrack, when: float
+) -> tuple[float, float, int, tuple[float, float, float], tuple[float, float, float]]:
+    """One vehicle's DR error at ``when``, its node's key and the error's Jacobian rows in that node."""
+    chain = core.chains[name]
+    i = chain.index(when)
+    pose = core.pose(values, chain.keys[i])
+    node_dr, now_dr = chain.dr[i], track.at(when)
+    theta = pose.theta()
+    # The DR ahead of the node, turned by the node's heading error (zero at the node itself).
+    cd, sd = math.cos(theta - node_dr.heading), math.sin(theta - node_dr.heading)
+    a_north, a_east = now_dr.north - node_dr.north, now_dr.east - node_dr.east
+    r_north, r_east = cd * a_north - sd * a_east, sd * a_north + cd * a_east
+    e_north = pose.x() - node_dr.north + r_north - a_north
+    e_east = pose.y() - node_dr.east + r_east - a_east
+    # Position perturbations live in the pose's body frame; the heading one turns the carried increment.
+    ct, st = math.cos(theta), math.sin(theta)
+    return e_north, e_east, chain.keys[i], (ct, -st, -r_east), (st, ct, r_north)
+
+
+def estimated_position(core: PoseGraph, values: gtsam.Values, name: str, track: DrTrack, when: float) -> FloatArray:
+    """A vehicle's estimated position at ``when``: its DR plus its estimated DR error."""
+    e_north, e_east, *_ = _error(core, values, name, track, when)
+    here = track.at(when)
+    return np.array([here.north + e_north, here.east + e_east])
 
 
 def relative_estimate(
@@ -38,22 +66,12 @@ def relative_estimate(
     jac_rows: tuple[list[float], list[float]] = ([], [])
     c_north = c_east = 0.0
     for (name, track), sign in zip(ends, (1.0, -1.0), strict=True):
-        chain = core.chains[name]
-        i = chain.index(when)
-        keys.append(chain.keys[i])
-        pose = core.pose(values, chain.keys[i])
-        node_dr, now_dr = chain.dr[i], track.at(when)
-        theta = pose.theta()
-        # The DR ahead of the node, turned by the node's heading error (zero at the node itself).
-        cd, sd = math.cos(theta - node_dr.heading), math.sin(theta - node_dr.heading)
-        a_north, a_east = now_dr.north - node_dr.north, now_dr.east - node_dr.east
-        r_north, r_east = cd * a_north - sd * a_east, sd * a_north + cd * a_east
-        c_north += sign * (pose.x() - node_dr.north + r_north - a_north)
-        c_east += sign * (pose.y() - node_dr.east + r_east - a_east)
-        # Position perturbations live in the pose's body frame; the heading one turns the carried increment.
-        ct, st = math.cos(theta), math.sin(theta)
-        jac_rows[0].extend((sign * ct, -sign * st, -sign * r_east))
-        jac_rows[1].extend((sign * st, sign * ct, sign * r_north))
+        e_north, e_east, key, row_n, row_e = _error(core, values, name, track, when)
+        keys.append(key)
+        c_north += sign * e_north
+        c_east += sign * e_east
+        jac_rows[0].extend(sign * v for v in row_n)
+        jac_rows[1].extend(sign * v for v in row_e)
     jac = np.array(jac_rows)
     cov = jac @ core.solver.joint_covariance(keys) @ jac.T
     cov = (cov + cov.T) / 2.0

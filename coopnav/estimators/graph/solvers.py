@@ -83,6 +83,19 @@ class BatchSolver:
         """A node's newest value (the starting guess of the next node along its chain)."""
         return self._guess.atPose2(key)
 
+    def guess(self) -> gtsam.Values:
+        """Every variable's value as of the last checkpoint solve (no new solve)."""
+        return self._solution if self._solution is not None else self._guess
+
+    def retired_poses(self) -> dict[int, Any]:
+        """Nodes that left the solver with their last estimate (none: the batch keeps every node)."""
+        return {}
+
+    def reseed(self, values: gtsam.Values) -> None:
+        """Start the next solve from ``values`` (every variable)."""
+        self._guess = gtsam.Values(values)
+        self._solution = self._marginals = None
+
     def marginalised(self, key: int) -> Any:
         """The last estimate of a node no longer in the solution (``None``: the batch keeps every node)."""
         del key
@@ -164,6 +177,14 @@ class Isam2Solver:
     def current(self, key: int) -> Any:
         """A node's current estimate."""
         return self._isam.calculateEstimatePose2(key)
+
+    def guess(self) -> gtsam.Values:
+        """Every variable's current estimate."""
+        return self.solution()
+
+    def retired_poses(self) -> dict[int, Any]:
+        """Nodes that left the solver with their last estimate (none: iSAM2 keeps every node)."""
+        return {}
 
     def marginalised(self, key: int) -> Any:
         """The last estimate of a node no longer in the solution (``None``: iSAM2 keeps every node)."""
@@ -255,6 +276,10 @@ class FixedLagSolver(Isam2Solver):
     def marginalised(self, key: int) -> Any:
         """A marginalised node's last estimate (``None`` if it was never marginalised)."""
         return self.retired.get(key)
+
+    def retired_poses(self) -> dict[int, Any]:
+        """Every marginalised node's last estimate."""
+        return dict(self.retired)
 
     def factors(self) -> gtsam.NonlinearFactorGraph:
         """The window's factors with the marginal factors on its oldest variables."""

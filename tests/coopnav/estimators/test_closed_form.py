@@ -26,7 +26,7 @@ LV_DEPTH, FV_DEPTH = 5.0, 15.0
 DZ = FV_DEPTH - LV_DEPTH
 TRUE_C = (2.0, -3.0)  # e_LV - e_FV: what the estimators must find
 SIGMA_M = 0.5
-PRIOR = DriftPrior(origin_sigma_m=2.0)
+PRIOR = DriftPrior(origin_sigma_m=2.0, offset_sigma_m=2.0)
 
 
 def fv_at(corners: list[tuple[float, float, float]], t: float) -> tuple[float, float]:
@@ -166,12 +166,12 @@ def test_collinear_tps_are_counted_not_raised(caplog: pytest.LogCaptureFixture) 
 def prior_variance(fv_distance_m: float, lv_distance_m: float = 0.0) -> float:
     """``prior_estimate``'s per-axis variance written out: origins plus bias and scale times distance."""
     per_m2 = math.radians(PRIOR.compass_bias_sigma_deg) ** 2 + PRIOR.scale_error_sigma**2
-    return 2.0 * PRIOR.origin_sigma_m**2 + (fv_distance_m**2 + lv_distance_m**2) * per_m2
+    return 2.0 * PRIOR.origin_sigma_m**2 + PRIOR.offset_sigma_m**2 + (fv_distance_m**2 + lv_distance_m**2) * per_m2
 
 
 def test_estimate_before_any_correction_is_zero_with_the_prior() -> None:
     est = ClosedFormEstimator(ClosedFormConfig(prior=PRIOR))
-    assert est.estimate() == RelativeEstimate(0.0, 0.0, 0.0, (8.0, 0.0, 0.0, 8.0))
+    assert est.estimate() == RelativeEstimate(0.0, 0.0, 0.0, (12.0, 0.0, 0.0, 12.0), status="prior")
     feed(est, EAST_LEG, [0.0, 30.0])  # baseline 30 m < 50 m: no correction yet
     assert est.corrections == []
     now = est.estimate()

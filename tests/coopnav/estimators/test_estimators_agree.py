@@ -149,15 +149,15 @@ def test_factor_graph_default_compass_prior_turns_the_whole_solution(mode: Mode,
     for name in ("lv", "fv"):
         track = est.trajectory(name)
         turns.append(float(track.heading[-1]) - est.tracks[name].at(float(track.t[-1])).heading)
-    # Both tracks turned by the same angle (measured 3.431 mrad, equal to 1e-8 rad)...
+    # Both tracks turned by the same angle (measured 0.073 mrad, equal to 1e-8 rad; 3.4 mrad while
+    # the LV's origin was pinned as tightly as the FV's, before the unknown initial offset)...
     assert abs(turns[0] - turns[1]) < 1e-6, turns
-    assert 1e-3 < turns[0] < 5e-3, turns
+    assert abs(turns[0]) < math.radians(FG_PRIOR.compass_bias_sigma_deg), turns
     raw = float(np.linalg.norm(out.offset - TRUE_C))
-    assert 0.2 < raw < 0.6, raw  # measured 0.371 m
     # ...and undoing that turn about the FV (c = estimated LV - FV relative position + d) leaves nothing.
     fv, lv = est.tracks["fv"].at(out.t), est.tracks["lv"].at(out.t)
     d = np.array([fv.north - lv.north, fv.east - lv.east])
     untangled = rotate(out.offset - d, -turns[0]) + d
     assert float(np.linalg.norm(untangled - TRUE_C)) < 1e-3  # measured 4 um
-    # The 37 cm are well inside what the FG reports (trace 15 m^2): the rotation is a 3 deg prior's to pick.
+    # The raw error is well inside what the FG reports: the rotation is a 3 deg prior's to pick.
     assert raw**2 < float(np.trace(out.cov))

@@ -85,7 +85,7 @@ def solve(msgs: list[Message], solver: SolverConfig, ranges: RangeModel | None =
         solver=solver,
         beacons=BEACONS,
         robust=RobustKernel("none"),
-        prior=DriftPrior(origin_sigma_m=0.01),
+        prior=DriftPrior(origin_sigma_m=0.01, offset_sigma_m=0.01),  # surveyed starts
         ranges=ranges or RangeModel(),
     )
     graph = FleetGraph(cfg)

@@ -8,11 +8,8 @@ truth turned about its start by the compass bias (the drift model without
 scale error) and, for the FV, shifted by ``fv_dr_shift``.
 
 The pair view reports only the correction; where a test needs node-level values
-(node positions, the graph itself, the covariance-mapping Jacobian) it builds
-the same graph through the public core (:func:`build`: a :class:`PoseGraph`
-fed from the same :class:`RelativeInputs`, one node per chain and one range
-factor per range, as the pair view makes them) and checks that the two give
-the same correction.
+(node positions, the graph itself, the covariance-mapping Jacobian) it reads
+the view's core (:func:`build`).
 """
 
 from __future__ import annotations
@@ -32,7 +29,7 @@ from coopnav.estimators.graph.factors import MIN_SIGMA_M
 from coopnav.estimators.graph.polish import tight_lm as polish_lm_params
 from coopnav.estimators.graph.relative import relative_estimate
 from coopnav.estimators.inputs import RelativeInputs
-from coopnav.estimators.parts import Kernel, Mode, RangeModel, RobustKernel, SolverConfig
+from coopnav.estimators.parts import InitConfig, Kernel, Mode, RangeModel, RobustKernel, SolverConfig
 from coopnav.estimators.protocol import Pair
 from coopnav.estimators.track import DrPose, DrTrack
 from coopnav.frames import FloatArray, rotate
@@ -118,6 +115,8 @@ def config(
     """A graph config; ``None`` leaves the library's default (kernel, prior, range sigma, lag)."""
     solver = SolverConfig(mode=mode) if lag_s is None else SolverConfig(mode=mode, lag_s=lag_s)
     return GraphConfig(
+        # The parked problem has three ranges: place the LV's track from them.
+        init=InitConfig(min_ranges=3),
         solver=solver,
         robust=RobustKernel() if kernel is None else RobustKernel(kernel, KERNEL_K[kernel]),
         ranges=RangeModel(sigma_m=range_sigma_m),
@@ -134,7 +133,7 @@ def solve(msgs: list[Message], cfg: GraphConfig) -> PairGraph:
 
 @dataclass
 class Built:
-    """A pair graph and the same graph built through the public core."""
+    """A pair graph with its core and inputs."""
 
     pair: PairGraph
     core: PoseGraph
@@ -163,26 +162,11 @@ class Built:
 
 
 def build(msgs: list[Message], cfg: GraphConfig) -> Built:
-    """Feed one stream to a :class:`PairGraph` and to a :class:`PoseGraph` built as the pair view builds it."""
-    pair, core, inputs = PairGraph(cfg), PoseGraph(cfg), RelativeInputs(cfg.pair)
+    """Feed one stream to a :class:`PairGraph`; its core and inputs give the node-level view."""
+    pair = PairGraph(cfg)
     for m in msgs:
         pair.add(m)
-        inputs.add(m)
-        ready = inputs.take_ready()
-        for rng in ready:
-            obs = inputs.observation(rng)
-            assert core.refusal("lv", inputs.lv, obs.t) is None
-            assert core.refusal("fv", inputs.fv, obs.t) is None
-            keys = (core.node("lv", inputs.lv, obs.t), core.node("fv", inputs.fv, obs.t))
-            core.add_range(("lv", "fv"), keys, obs.t, obs.horizontal_m, obs.sigma_m)
-        if ready:
-            core.flush()
-    built = Built(pair, core, inputs)
-    assert built.pair.ranges_used == core.ranges_used
-    if core.ranges_used:
-        # The same graph: the same correction, to rounding (same factors, same order, same solver).
-        np.testing.assert_allclose(built.correction(core.solution()).offset, pair.estimate().offset, atol=1e-9)
-    return built
+    return Built(pair, pair.core, pair.inputs)
 
 
 def tight_lm(b: Built) -> gtsam.Values:
@@ -218,7 +202,9 @@ PARK_HEADINGS = {"lv": 0.3, "fv": -1.0}
 PARK_DEPTHS = {"lv": 5.0, "fv": 15.0}
 PARK_HORIZONTAL = (97.0, 103.0, 101.0)  # the three horizontal ranges, at t = 10, 20, 30 s
 PARK_SIGMA_M = 1.0
-PARK_PRIOR = DriftPrior(origin_sigma_m=2.0)
+PARK_PRIOR = DriftPrior(origin_sigma_m=2.0, offset_sigma_m=2.0)
+#: The LV's origin prior: the gauge's sigma and the initial offset's in quadrature.
+PARK_LV_SIGMA_M = PARK_PRIOR.offset_origin_sigmas()[0]
 ODOMETRY_FLOOR_M = 1e-3
 
 
@@ -252,10 +238,9 @@ def parked_map(name: Kernel = "none") -> tuple[FloatArray, FloatArray]:
     x = np.concatenate([np.tile(PARK_LV, n), np.tile(PARK_FV, n)]).astype(np.float64)
     for _ in range(1000):
         rows: list[tuple[float, dict[int, float]]] = []
-        for base, dr in ((0, PARK_LV), (2 * n, PARK_FV)):
+        for base, dr, sigma in ((0, PARK_LV, PARK_LV_SIGMA_M), (2 * n, PARK_FV, PARK_PRIOR.origin_sigma_m)):
             for a in range(2):
-                rows.append(((x[base + a] - dr[a]) / PARK_PRIOR.origin_sigma_m,
-                             {base + a: 1.0 / PARK_PRIOR.origin_sigma_m}))  # fmt: skip
+                rows.append(((x[base + a] - dr[a]) / sigma, {base + a: 1.0 / sigma}))
                 for i in range(1, n):
                     j, h = base + 2 * i + a, base + 2 * (i - 1) + a
                     w = 1.0 / ODOMETRY_FLOOR_M
@@ -458,9 +443,10 @@ def dr_track(msgs: list[Message], vehicle: str) -> DrTrack:
 
 @pytest.mark.parametrize("mode", MODES)
 def test_no_ranges_gives_zero_with_a_growing_covariance(mode: Mode) -> None:
-    prior = DriftPrior(origin_sigma_m=1.5)
+    prior = DriftPrior(origin_sigma_m=1.5, offset_sigma_m=3.0)
     est = PairGraph(config(mode, prior=prior))
-    assert est.estimate() == RelativeEstimate(0.0, 0.0, 0.0, (4.5, 0.0, 0.0, 4.5))  # 2 * 1.5^2 per axis
+    # Per axis: the FV's origin (1.5^2) and the LV's, which adds the initial offset (1.5^2 + 3^2).
+    assert est.estimate() == RelativeEstimate(0.0, 0.0, 0.0, (13.5, 0.0, 0.0, 13.5), status="prior")
     msgs, _ = mission(Run(duration_s=1200, ranges_until_s=0.0))
     assert not any(isinstance(m, RangeMeasurement) for m in msgs)
     for m in msgs:
@@ -482,7 +468,7 @@ def test_no_ranges_gives_zero_with_a_growing_covariance(mode: Mode) -> None:
         for track in tracks:
             here, origin = track.at(out.t), track.origin
             dist2 += (here.north - origin.north) ** 2 + (here.east - origin.east) ** 2
-        var = 2.0 * prior.origin_sigma_m**2 + dist2 * per_m2
+        var = 2.0 * prior.origin_sigma_m**2 + prior.offset_sigma_m**2 + dist2 * per_m2
         assert out.covariance == pytest.approx((var, 0.0, 0.0, var), rel=1e-12)
         traces.append(float(np.trace(out.cov)))
     assert traces[1] < traces[2] == traces[0]
@@ -601,8 +587,10 @@ def test_ranges_wait_for_the_fv_dr() -> None:
 
 def test_range_sigma_override_is_used() -> None:
     msgs, _ = mission(Run(duration_s=300))
-    told = solve(msgs, config()).estimate().cov
-    loose = solve(msgs, config(range_sigma_m=5.0)).estimate().cov
+    # A known start, so the ranges' noise (not the unknown initial offset) sets the covariance.
+    known = DriftPrior(offset_sigma_m=1.0)
+    told = solve(msgs, config(prior=known)).estimate().cov
+    loose = solve(msgs, config(range_sigma_m=5.0, prior=known)).estimate().cov
     assert np.trace(loose) > 1.5 * np.trace(told)
 
 

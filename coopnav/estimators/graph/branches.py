@@ -1,0 +1,239 @@
+"""Which branch of the pair's multi-modal problem the graph is on, and whether another fits as well.
+
+A range graph started from dead reckoning can settle in a wrong minimum: a
+start tens of metres off, a straight run's mirror image, a ring of placements
+from a few ranges. :class:`BranchGuard` keeps it honest with the global search
+of :mod:`coopnav.estimators.hypotheses`:
+
+* **Delayed start.** The pair's first ``init.min_ranges`` ranges are held
+  back from the solver; the best rigid placement of the LV's DR track then
+  seeds the LV's chain (:meth:`BranchGuard.place`).
+* **Re-checks.** Every ``init.recheck_every`` ranges and at the end, the
+  newest ``init.window_ranges`` ranges are searched again around the current
+  solution: each distinct placement moves the LV's whole chain rigidly onto
+  it, and the whole graph's error there is compared with the current one's.
+  A placement better by more than the threshold below replaces the solution
+  (the solver is reseeded; counted in ``switched``); one within it stays as a
+  plausible alternative.
+* **What the estimate says.** Plausible alternatives make the estimate
+  ``"ambiguous"``, their spread added to its covariance; a window whose ranges
+  fit worse than their noise (its variance factor beyond the chi-square 99 %
+  bound) makes it ``"inconsistent"``, its covariance scaled by that factor.
+
+The threshold: a placement whose chi-square is ``delta`` above another's has
+posterior odds ``exp(-delta / (2 f))`` against it (``f``: the window's variance
+factor), so it is implausible once ``delta > 2 f ln(1 / p)`` with
+``p = init.ambiguity_probability``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import gtsam
+import numpy as np
+from scipy.stats import chi2
+
+from coopnav.estimators.graph.config import GraphConfig
+from coopnav.estimators.graph.core import PoseGraph
+from coopnav.estimators.graph.polish import polish
+from coopnav.estimators.hypotheses import Initialisation, RangeWindow, initialise
+from coopnav.estimators.inputs import RangeObs
+from coopnav.frames import FloatArray
+from coopnav.messages import EstimateStatus
+
+#: An alternative counts as another branch when it moves the relative track by more than this many
+#: of the window's position sigmas somewhere in the window.
+_DISTINCT_SIGMAS = 3.0
+#: The variance factor's bound for "inconsistent": the chi-square 99 % point over its redundancy.
+_CONSISTENT = 0.99
+
+
+def rigid_fit(src: FloatArray, dst: FloatArray) -> Any:
+    """The ``Pose2`` ``T`` minimising ``sum |T(src_k) - dst_k|^2`` (2-D Kabsch; both ``(n, 2)``)."""
+    cs, cd = src.mean(0), dst.mean(0)
+    a, b = src - cs, dst - cd
+    angle = math.atan2(float(np.sum(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])), float(np.sum(a * b)))
+    c, s = math.cos(angle), math.sin(angle)
+    t = cd - np.array([c * cs[0] - s * cs[1], s * cs[0] + c * cs[1]])
+    return gtsam.Pose2(float(t[0]), float(t[1]), angle)
+
+
+def _positions(values: gtsam.Values, keys: list[int]) -> FloatArray:
+    return np.array([[values.atPose2(k).x(), values.atPose2(k).y()] for k in keys], dtype=np.float64).reshape(-1, 2)
+
+
+@dataclass(frozen=True, slots=True)
+class Alternative:
+    """A plausible other branch: the rigid move of the LV's chain onto it, and its probability."""
+
+    move: Any
+    weight: float
+
+
+@dataclass(slots=True)
+class _Sample:
+    lv_key: int
+    fv_key: int
+    lv_dr: tuple[float, float]
+    fv_dr: tuple[float, float]
+    range_m: float
+    sigma_m: float
+
+
+@dataclass(slots=True)
+class BranchGuard:
+    """The pair graph's branch keeper (module docstring).
+
+    Attributes:
+        config: The graph's settings.
+        samples: Every range in the graph with its nodes and DR positions.
+        placed: Whether the delayed start has seeded the LV's chain.
+        alternatives: The plausible other branches after the last check.
+        variance_factor: The last window's.
+        switched: Times a re-check moved the solution to a better branch.
+        checks: Searches run.
+    """
+
+    config: GraphConfig
+    samples: list[_Sample] = field(default_factory=list)
+    placed: bool = False
+    alternatives: tuple[Alternative, ...] = ()
+    variance_factor: float = 1.0
+    switched: int = 0
+    checks: int = 0
+    _since_check: int = 0
+
+    def record(self, obs: RangeObs, lv_key: int, fv_key: int, sigma_m: float) -> None:
+        """Note a range that joined the graph."""
+        self.samples.append(_Sample(lv_key, fv_key, (obs.lv.north, obs.lv.east), (obs.fv.north, obs.fv.east),
+                                    obs.horizontal_m, sigma_m))  # fmt: skip
+        self._since_check += 1
+
+    @property
+    def ready(self) -> bool:
+        """Whether enough ranges are in for the delayed start."""
+        return len(self.samples) >= self.config.init.min_ranges
+
+    @property
+    def due(self) -> bool:
+        """Whether a re-check is due."""
+        return self.placed and self._since_check >= self.config.init.recheck_every
+
+    @property
+    def _threshold(self) -> float:
+        return 2.0 * self.variance_factor * math.log(1.0 / self.config.init.ambiguity_probability)
+
+    @property
+    def inconsistent(self) -> bool:
+        """Whether the last window's ranges fit worse than their noise allows."""
+        n = min(len(self.samples), self.config.init.window_ranges)
+        dof = max(n - 3, 1)
+        return self.variance_factor > float(chi2.ppf(_CONSISTENT, dof)) / dof
+
+    def _search(self, fv: FloatArray, lv: FloatArray, origin: FloatArray, chosen: list[_Sample]) -> Initialisation:
+        window = RangeWindow(fv, lv, origin, np.array([s.range_m for s in chosen]),
+                             np.array([s.sigma_m for s in chosen]))  # fmt: skip
+        self.checks += 1
+        self._since_check = 0
+        init = initialise(window, self.config.prior, self.config.init, self.config.robust.k)
+        self.variance_factor = init.variance_factor
+        return init
+
+    def place(self, core: PoseGraph, lv: str, lv_origin: tuple[float, float]) -> None:
+        """The delayed start: move the held LV chain onto the best placement of the first ranges."""
+        chosen = self.samples[: self.config.init.window_ranges]
+        fv = np.array([s.fv_dr for s in chosen])
+        lv_dr = np.array([s.lv_dr for s in chosen])
+        init = self._search(fv, lv_dr, np.array(lv_origin), chosen)
+        best = np.array([init.best.correction(p) + p for p in lv_dr])
+        move = rigid_fit(lv_dr, best)
+        held = core.held
+        for key in core.chains[lv].keys:
+            if held.exists(key):
+                held.update(key, move.compose(held.atPose2(key)))
+        alts = []
+        for h, w in zip(init.hypotheses[1:], init.weights[1:], strict=True):
+            if w > self.config.init.ambiguity_probability:
+                alts.append(Alternative(rigid_fit(best, np.array([h.correction(p) + p for p in lv_dr])), w))
+        self.alternatives = tuple(alts)
+        self.placed = True
+
+    def check(self, core: PoseGraph, lv: str, values: gtsam.Values, *, resolve: bool = False) -> gtsam.Values | None:
+        """Search the newest window around ``values``; the better branch's values if one wins.
+
+        Args:
+            core: The graph.
+            lv: The LV's name (its chain is the one moved).
+            values: The current values of every variable.
+            resolve: Minimise the graph from each competitive alternative before comparing
+                (the end of a log), rather than compare the moved values as they are.
+
+        Returns:
+            The values of a branch better than the current one by more than the threshold, or ``None``.
+        """
+        chosen = self.samples[-self.config.init.window_ranges :]
+        chosen = [s for s in chosen if values.exists(s.lv_key) and values.exists(s.fv_key)]
+        if len(chosen) < self.config.init.min_ranges:
+            return None
+        l_sol = _positions(values, [s.lv_key for s in chosen])
+        f_sol = _positions(values, [s.fv_key for s in chosen])
+        fv = np.array([s.fv_dr for s in chosen])
+        # Search around the current solution: its relative track, placed on the FV's DR.
+        lv_now = fv + (l_sol - f_sol)
+        init = self._search(fv, lv_now, lv_now[0].copy(), chosen)
+        base = core.error(values)
+        spread = self._distinct_m(init, chosen)
+        found: list[tuple[float, Any, gtsam.Values]] = []
+        for h in init.hypotheses:
+            placed = np.array([h.correction(p) + p for p in lv_now])
+            if float(np.max(np.hypot(*(placed - lv_now).T))) < spread:
+                continue  # the current branch itself
+            move = rigid_fit(l_sol, f_sol + (placed - fv))
+            moved = core.turned(values, lv, move)
+            if resolve and 2.0 * (core.error(moved) - base) < 10.0 * self._threshold:
+                moved = polish(core.solver.factors(), moved) if core.config.solver.mode == "batch" else moved
+            found.append((2.0 * (core.error(moved) - base), move, moved))
+        found.sort(key=lambda f: f[0])
+        if found and found[0][0] < -self._threshold:
+            self.switched += 1
+            self.alternatives = ()
+            return found[0][2]
+        odds = [(math.exp(-max(d, 0.0) / (2.0 * self.variance_factor)), m) for d, m, _ in found]
+        total = 1.0 + sum(o for o, _ in odds)
+        p = self.config.init.ambiguity_probability
+        self.alternatives = tuple(Alternative(m, o / total) for o, m in odds if o / total > p)
+        return None
+
+    def _distinct_m(self, init: Initialisation, chosen: list[_Sample]) -> float:
+        """How far a placement must move the relative track to be another branch (m)."""
+        sigma = float(np.median([s.sigma_m for s in chosen]))
+        shift_sd = math.sqrt(max(float(np.max(np.linalg.eigvalsh(init.best.covariance[:2, :2]))), 0.0))
+        return _DISTINCT_SIGMAS * math.hypot(sigma, shift_sd)
+
+    def widen(self, cov: FloatArray, lv_position: FloatArray) -> tuple[FloatArray, EstimateStatus]:
+        """The estimate's covariance and status given the branches (module docstring).
+
+        Args:
+            cov: The graph's 2x2 covariance of the correction.
+            lv_position: The LV's estimated position then (what an alternative moves).
+
+        Returns:
+            ``(covariance, status)``.
+        """
+        status: EstimateStatus = "ok"
+        out = np.array(cov, dtype=np.float64)
+        if self.inconsistent:
+            out = out * self.variance_factor
+            status = "inconsistent"
+        if self.alternatives:
+            kept = 1.0 - sum(a.weight for a in self.alternatives)
+            out = out * kept
+            for a in self.alternatives:
+                moved = a.move.transformFrom(np.asarray(lv_position, dtype=np.float64))
+                d = np.asarray(moved, dtype=np.float64) - lv_position
+                out = out + a.weight * (np.asarray(cov) + np.outer(d, d))
+            status = "ambiguous"
+        return out, status
