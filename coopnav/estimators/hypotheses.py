@@ -119,9 +119,9 @@ class Hypothesis:
     origin: FloatArray
 
     def correction(self, lv: FloatArray) -> FloatArray:
-        """The correction to the LV's DR position ``lv`` (m): ``L - l``."""
+        """The correction to the LV's DR position ``lv`` (m): ``L - l`` (``lv`` of shape ``(2,)`` or ``(n, 2)``)."""
         d = np.asarray(lv, dtype=np.float64) - self.origin
-        return np.asarray(self.shift + (_rot(self.rotation) - np.eye(2)) @ d)
+        return np.asarray(self.shift + d @ (_rot(self.rotation) - np.eye(2)).T)
 
     def correction_covariance(self, lv: FloatArray) -> FloatArray:
         """The 2x2 covariance of :meth:`correction` at ``lv``."""
@@ -172,6 +172,26 @@ class Initialisation:
         return out
 
 
+def range_cost(window: RangeWindow, corrections: FloatArray, k: float = CAUCHY_K) -> float:
+    """The robust range cost (no prior) of given corrections to the window's LV positions.
+
+    The same Cauchy cost :func:`initialise` minimises, so a state's cost on a window
+    (an estimator's corrections there) compares with a hypothesis's
+    (``hypothesis.correction(window.lv)``).
+
+    Args:
+        window: The ranges.
+        corrections: The correction at each range, ``(n, 2)``.
+        k: The Cauchy width in sigmas.
+
+    Returns:
+        The cost, in chi-square units.
+    """
+    rel = window.lv + np.asarray(corrections, dtype=np.float64) - window.fv
+    x = (window.range_m - np.hypot(rel[:, 0], rel[:, 1])) / window.sigma_m
+    return float(np.sum(_cauchy(x, k)[0]))
+
+
 def _residuals(window: RangeWindow, p: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Whitened range residuals and their Jacobian ``(n, 3)`` at ``p = (u_n, u_e, phi)``."""
     rot = _rot(float(p[2]))
@@ -198,7 +218,9 @@ def _prior_terms(p: FloatArray, prior: DriftPrior) -> tuple[FloatArray, FloatArr
 
 
 def _cost(window: RangeWindow, p: FloatArray, prior: DriftPrior, k: float) -> float:
-    x, _ = _residuals(window, p)
+    rot = _rot(float(p[2]))
+    rel = window.origin + p[:2] + (window.lv - window.origin) @ rot.T - window.fv
+    x = (window.range_m - np.maximum(np.hypot(rel[:, 0], rel[:, 1]), 1e-9)) / window.sigma_m
     px, _ = _prior_terms(p, prior)
     return float(np.sum(_cauchy(x, k)[0]) + px @ px)
 

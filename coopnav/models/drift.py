@@ -14,6 +14,14 @@ with ``a = k cos(beta) - 1``, ``b = -k sin(beta)`` and ``S(D) = [[D_n, -D_e],
 and ``M(t) = [S(D_LV(t)), -S(D_FV(t))]``: linear in four constants, which is
 what the EKF's bias state and the Cramer-Rao bound use. (The factor graph
 models the same physics with poses and a loose initial heading per vehicle.)
+
+The DR origins need not be truth: ``c(t) = o + M(t) theta`` with ``o`` the
+correction at the origins (the unknown initial offset) is still linear, in the
+six constants ``x = (o, theta)`` of :func:`offset_drift_matrix`. A rigid rotation
+``phi`` of the LV's track about its origin is ``a_L = cos(phi) - 1``,
+``b_L = sin(phi)`` exactly, so a global placement of the LV's track
+(:mod:`coopnav.estimators.hypotheses`) is a point of this state
+(:func:`compose_rigid`).
 """
 
 from __future__ import annotations
@@ -55,6 +63,98 @@ def drift_matrix(lv_displacement: ArrayLike, fv_displacement: ArrayLike) -> Floa
     return np.concatenate([similarity(lv_displacement), -similarity(fv_displacement)], axis=-1)
 
 
+def offset_drift_matrix(lv_displacement: ArrayLike, fv_displacement: ArrayLike) -> FloatArray:
+    """``G(t) = [I, M(t)]``, so that ``c(t) = G(t) x`` for ``x = (o_n, o_e, a_L, b_L, a_F, b_F)``.
+
+    ``o`` is the correction at the DR origins: the unknown initial offset of the
+    LV's DR origin relative to the FV's (:attr:`DriftPrior.offset_sigma_m`).
+
+    Args:
+        lv_displacement: The LV's DR displacement from its DR origin, ``S + (2,)``.
+        fv_displacement: The FV's, same shape.
+
+    Returns:
+        Shape ``S + (2, 6)``.
+    """
+    m = drift_matrix(lv_displacement, fv_displacement)
+    eye = np.broadcast_to(np.eye(2), (*m.shape[:-2], 2, 2))
+    return np.concatenate([eye, m], axis=-1)
+
+
+def compose_rigid(
+    x: ArrayLike, shift: ArrayLike, rotation: float, pivot: ArrayLike, lv_origin: ArrayLike
+) -> FloatArray:
+    """The offset-drift state after moving the corrected LV track rigidly: exact, not linearised.
+
+    With the corrected LV position ``q(t) = l(t) + c(t)`` (``c = G x``), the moved
+    track is ``pivot + shift + R(rotation) (q(t) - pivot)``. In complex numbers
+    (``[[a, -b], [b, a]]`` is multiplication by ``a + ib``) that is again
+    ``o' + S(D_LV) theta_L' - S(D_FV) theta_F'`` with ``theta_L' = e^{i phi}(1 + theta_L) - 1``,
+    ``theta_F' = e^{i phi} theta_F`` and ``o' = pivot + shift + R (o_LV + o - pivot) - o_LV``.
+
+    Args:
+        x: ``(o_n, o_e, a_L, b_L, a_F, b_F)``.
+        shift: ``(north, east)`` (m).
+        rotation: ``phi`` (rad).
+        pivot: The rotation's pivot ``(north, east)``.
+        lv_origin: The LV's DR origin ``o_LV``.
+
+    Returns:
+        The new state, shape ``(6,)``.
+    """
+    xs = np.asarray(x, dtype=np.float64)
+    turn = complex(math.cos(rotation), math.sin(rotation))
+    p = complex(*np.asarray(pivot, dtype=np.float64))
+    o_lv = complex(*np.asarray(lv_origin, dtype=np.float64))
+    o = p + complex(*np.asarray(shift, dtype=np.float64)) + turn * (o_lv + complex(xs[0], xs[1]) - p) - o_lv
+    lv = turn * (1.0 + complex(xs[2], xs[3])) - 1.0
+    fv = turn * complex(xs[4], xs[5])
+    return np.array([o.real, o.imag, lv.real, lv.imag, fv.real, fv.imag])
+
+
+def gauge_direction(x: ArrayLike, lv_origin: ArrayLike, fv_origin: ArrayLike) -> FloatArray:
+    """The state's one direction the ranges cannot see: both tracks turned together about the FV's origin.
+
+    Ranges are unchanged when both true tracks turn by ``psi`` about the FV's DR
+    origin (the frame's gauge); in the state that is ``o' = o_FV + e^{i psi}(o_LV + o
+    - o_FV) - o_LV`` and ``theta' = e^{i psi}(1 + theta) - 1`` for both vehicles. Only the
+    compass-bias prior decides it. This is its derivative at ``psi = 0``.
+
+    Args:
+        x: ``(o_n, o_e, a_L, b_L, a_F, b_F)``.
+        lv_origin: The LV's DR origin.
+        fv_origin: The FV's DR origin.
+
+    Returns:
+        Shape ``(6,)``.
+    """
+    xs = np.asarray(x, dtype=np.float64)
+    z = np.asarray(lv_origin, dtype=np.float64) + xs[:2] - np.asarray(fv_origin, dtype=np.float64)
+    return np.array([-z[1], z[0], -xs[3], 1.0 + xs[2], -xs[5], 1.0 + xs[4]])
+
+
+def turn_gauge(x: ArrayLike, psi: float, lv_origin: ArrayLike, fv_origin: ArrayLike) -> FloatArray:
+    """The state with both tracks turned by ``psi`` about the FV's DR origin (:func:`gauge_direction`).
+
+    Args:
+        x: ``(o_n, o_e, a_L, b_L, a_F, b_F)``.
+        psi: The turn (rad).
+        lv_origin: The LV's DR origin.
+        fv_origin: The FV's DR origin.
+
+    Returns:
+        Shape ``(6,)``.
+    """
+    xs = np.asarray(x, dtype=np.float64)
+    turn = complex(math.cos(psi), math.sin(psi))
+    o_lv = complex(*np.asarray(lv_origin, dtype=np.float64))
+    o_fv = complex(*np.asarray(fv_origin, dtype=np.float64))
+    o = o_fv + turn * (o_lv + complex(xs[0], xs[1]) - o_fv) - o_lv
+    lv = turn * (1.0 + complex(xs[2], xs[3])) - 1.0
+    fv = turn * (1.0 + complex(xs[4], xs[5])) - 1.0
+    return np.array([o.real, o.imag, lv.real, lv.imag, fv.real, fv.imag])
+
+
 def theta_of(bias_rad: float, scale_error: float) -> tuple[float, float]:
     """A vehicle's ``(a, b)`` from its compass bias and speed scale error.
 
@@ -72,14 +172,17 @@ def theta_of(bias_rad: float, scale_error: float) -> tuple[float, float]:
 def range_from_theta(theta: ArrayLike, d: ArrayLike, m: ArrayLike, dz: ArrayLike = 0.0) -> RangePrediction:
     """Predicted slant range ``|d - M theta|`` and its Jacobian with respect to ``theta``.
 
+    Any linear correction model: ``theta`` of :func:`drift_matrix` (4 components) or
+    the offset-drift state of :func:`offset_drift_matrix` (6).
+
     Args:
-        theta: Drift parameters, shape ``(4,)`` (or ``S + (4,)``).
+        theta: Drift parameters, shape ``(n,)`` (or ``S + (n,)``).
         d: FV minus LV DR position at the range time, ``S + (2,)``.
-        m: The drift matrix at the range time, ``S + (2, 4)``.
+        m: The correction map at the range time, ``S + (2, n)``.
         dz: Depth difference, broadcastable to ``S``.
 
     Returns:
-        A :class:`RangePrediction` whose ``d_a`` is ``d range / d theta`` (``S + (4,)``)
+        A :class:`RangePrediction` whose ``d_a`` is ``d range / d theta`` (``S + (n,)``)
         and ``d_b`` the Jacobian with respect to ``d`` (``S + (2,)``).
     """
     th = np.asarray(theta, dtype=np.float64)
