@@ -511,7 +511,7 @@ class EkfEstimator:
                 break
         w = 1.0 / (1.0 + (res / k) ** 2)
         info = (jac * w[:, None]).T @ jac + info0
-        return x, np.linalg.inv(info), res
+        return x, np.asarray(np.linalg.inv(info), dtype=np.float64), res
 
     def _restart(self, x: FloatArray, items: Sequence[_Seen], *, initial: bool) -> None:
         """Start the filter at the window's MAP from ``x``; each range in it is accepted by the gate or not.

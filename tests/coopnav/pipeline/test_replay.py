@@ -227,16 +227,16 @@ def test_incremental_graphs_converge_to_the_offset(name: str) -> None:
     assert err[-1] < 1e-4  # measured 19 um
 
 
-def test_drift_ekf_cannot_represent_a_constant_offset() -> None:
-    """The default EKF's state is the drift model's theta: its correction is zero at the DR origins.
+def test_drift_ekf_finds_the_constant_offset() -> None:
+    """The EKF's state carries the unknown offset at the DR origins and starts from the placement search.
 
-    A 5 m offset there is outside its model; its gate then rejects most ranges
-    (measured: 4 accepted, 56 rejected) and ``ranges_used`` says so.
+    Before: its state assumed the DR origins true, and its gate rejected 56 of the 60 ranges.
     """
     r = result("ekf")
-    assert r.ranges_used == 4
-    assert r.summary()["ranges_used"] == 4
-    assert len(r.estimates) == N_RANGES  # an estimate at every range handed to it, accepted or not
+    assert r.ranges_used == N_RANGES
+    assert r.summary()["ranges_used"] == N_RANGES
+    assert len(r.estimates) == N_RANGES  # an estimate at every range handed to it
+    assert errors(r)[-1] < 0.5  # a 0.1 m sigma; the gauge is the compass prior's
 
 
 def test_filtered_corrections_are_held_between_ranges() -> None:
