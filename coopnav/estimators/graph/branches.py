@@ -16,7 +16,9 @@ of :mod:`coopnav.estimators.hypotheses`:
   (the solver is reseeded; counted in ``switched``); one within it stays as a
   plausible alternative.
 * **What the estimate says.** Plausible alternatives make the estimate
-  ``"ambiguous"``, their spread added to its covariance; a window whose ranges
+  ``"ambiguous"``, their spread added to its covariance, and so does a
+  covariance too long for the range ring it lies on
+  (:func:`~coopnav.estimators.ring.ring_widened`); a window whose ranges
   fit worse than their noise (its variance factor beyond the chi-square 99 %
   bound) makes it ``"inconsistent"``, its covariance scaled by that factor.
 
@@ -28,6 +30,7 @@ factor), so it is implausible once ``delta > 2 f ln(1 / p)`` with
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -41,6 +44,7 @@ from coopnav.estimators.graph.core import PoseGraph
 from coopnav.estimators.graph.polish import polish
 from coopnav.estimators.hypotheses import Initialisation, RangeWindow, initialise
 from coopnav.estimators.inputs import RangeObs
+from coopnav.estimators.ring import ring_widened
 from coopnav.frames import FloatArray
 from coopnav.messages import EstimateStatus
 
@@ -105,11 +109,13 @@ class BranchGuard:
     switched: int = 0
     checks: int = 0
     _since_check: int = 0
+    _times: list[float] = field(default_factory=list)
 
     def record(self, obs: RangeObs, lv_key: int, fv_key: int, sigma_m: float) -> None:
         """Note a range that joined the graph."""
         self.samples.append(_Sample(lv_key, fv_key, (obs.lv.north, obs.lv.east), (obs.fv.north, obs.fv.east),
                                     obs.horizontal_m, sigma_m))  # fmt: skip
+        self._times.append(obs.t)
         self._since_check += 1
 
     @property
@@ -213,27 +219,36 @@ class BranchGuard:
         shift_sd = math.sqrt(max(float(np.max(np.linalg.eigvalsh(init.best.covariance[:2, :2]))), 0.0))
         return _DISTINCT_SIGMAS * math.hypot(sigma, shift_sd)
 
-    def widen(self, cov: FloatArray, lv_position: FloatArray) -> tuple[FloatArray, EstimateStatus]:
-        """The estimate's covariance and status given the branches (module docstring).
+    def range_near(self, t: float) -> float:
+        """The horizontal range of the newest sample at or before ``t`` (the first one before any)."""
+        i = bisect.bisect_right(self._times, t) - 1
+        return self.samples[max(i, 0)].range_m
+
+    def widen(self, cov: FloatArray, lv_position: FloatArray, t: float) -> tuple[FloatArray, EstimateStatus]:
+        """The estimate's covariance and status given the branches and the ring (module docstring).
 
         Args:
             cov: The graph's 2x2 covariance of the correction.
             lv_position: The LV's estimated position then (what an alternative moves).
+            t: Its time (the ring's radius is the range then).
 
         Returns:
             ``(covariance, status)``.
         """
         status: EstimateStatus = "ok"
-        out = np.array(cov, dtype=np.float64)
+        out, bent = ring_widened(cov, self.range_near(t))
+        if bent:
+            status = "ambiguous"
         if self.inconsistent:
             out = out * self.variance_factor
             status = "inconsistent"
         if self.alternatives:
             kept = 1.0 - sum(a.weight for a in self.alternatives)
             out = out * kept
+            own = out.copy()
             for a in self.alternatives:
                 moved = a.move.transformFrom(np.asarray(lv_position, dtype=np.float64))
                 d = np.asarray(moved, dtype=np.float64) - lv_position
-                out = out + a.weight * (np.asarray(cov) + np.outer(d, d))
+                out = out + a.weight * (own + np.outer(d, d))
             status = "ambiguous"
         return out, status

@@ -339,7 +339,7 @@ class PoseGraph:
         out = gtsam.NonlinearFactorGraph()
         for i in range(self._record.size()):
             f = self._record.at(i)
-            if all(values.exists(k) for k in f.keys()):
+            if all(values.exists(k) for k in f.keys()):  # noqa: SIM118 (a gtsam factor, not a dict)
                 out.add(f)
         return out
 

@@ -219,10 +219,10 @@ class PairGraph:
             )
         tracks = self._tracks()
         est = relative_estimate(core, values, ((pair.lv, tracks[pair.lv]), (pair.fv, tracks[pair.fv])), when)
-        if not self.branches.alternatives and not self.branches.inconsistent:
-            return est
         lv_position = estimated_position(core, values, pair.lv, tracks[pair.lv], when)
-        cov, status = self.branches.widen(est.cov, lv_position)
+        cov, status = self.branches.widen(est.cov, lv_position, when)
+        if status == "ok":
+            return est
         cov = (cov + cov.T) / 2.0
         flat = (float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 0]), float(cov[1, 1]))
         return RelativeEstimate(est.t, est.offset_north, est.offset_east, flat, status=status)
