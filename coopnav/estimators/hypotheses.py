@@ -138,7 +138,8 @@ class Initialisation:
     Attributes:
         hypotheses: The distinct minima by cost.
         weights: Their posterior probabilities (sum 1).
-        variance_factor: The best fit's robust residual variance over its redundancy (at least 1).
+        variance_factor: The best fit's residual variance (robust: from the median absolute
+            residual), corrected for the three fitted unknowns; at least 1.
         ranges: How many ranges decided it.
     """
 
@@ -335,10 +336,11 @@ def initialise(window: RangeWindow, prior: DriftPrior, config: InitConfig, k: fl
             found.append((p, cost, info))
     found.sort(key=lambda f: f[1])
     best_x, _ = _residuals(window, found[0][0])
-    _, best_w = _cauchy(best_x, k)
-    redundancy = max(len(window) - 3, 1)
+    n = len(window)
     # A fit worse than its noise (noise understated, or drift within the window) widens everything.
-    factor = max(1.0, float(np.sum(best_w * best_x**2)) / redundancy)
+    # The scale is the residuals' MAD, not the kernel-weighted sum: Cauchy weights shrink a
+    # tenfold-understated noise to a factor of about 5 instead of 100, and the MAD ignores outliers.
+    factor = max(1.0, (_MAD_TO_SIGMA * float(np.median(np.abs(best_x)))) ** 2 * n / max(n - 3, 1))
     costs = np.array([c for _, c, _ in found])
     logw = -(costs - costs[0]) / (2.0 * factor)
     weights = np.exp(logw) / np.exp(logw).sum()

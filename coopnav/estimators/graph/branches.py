@@ -42,7 +42,7 @@ from scipy.stats import chi2
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.core import PoseGraph
 from coopnav.estimators.graph.polish import polish
-from coopnav.estimators.hypotheses import Initialisation, RangeWindow, initialise
+from coopnav.estimators.hypotheses import Initialisation, RangeWindow, initialise, range_cost
 from coopnav.estimators.inputs import RangeObs
 from coopnav.estimators.ring import ring_widened
 from coopnav.frames import FloatArray
@@ -99,6 +99,7 @@ class BranchGuard:
         variance_factor: The last window's.
         switched: Times a re-check moved the solution to a better branch.
         checks: Searches run.
+        fits: Whether the current solution fitted the last re-check's window.
     """
 
     config: GraphConfig
@@ -108,6 +109,7 @@ class BranchGuard:
     variance_factor: float = 1.0
     switched: int = 0
     checks: int = 0
+    fits: bool = True
     _since_check: int = 0
     _times: list[float] = field(default_factory=list)
 
@@ -139,21 +141,23 @@ class BranchGuard:
         dof = max(n - 3, 1)
         return self.variance_factor > float(chi2.ppf(_CONSISTENT, dof)) / dof
 
-    def _search(self, fv: FloatArray, lv: FloatArray, origin: FloatArray, chosen: list[_Sample]) -> Initialisation:
+    def _search(
+        self, fv: FloatArray, lv: FloatArray, origin: FloatArray, chosen: list[_Sample]
+    ) -> tuple[Initialisation, RangeWindow]:
         window = RangeWindow(fv, lv, origin, np.array([s.range_m for s in chosen]),
                              np.array([s.sigma_m for s in chosen]))  # fmt: skip
         self.checks += 1
         self._since_check = 0
         init = initialise(window, self.config.prior, self.config.init, self.config.robust.k)
         self.variance_factor = init.variance_factor
-        return init
+        return init, window
 
     def place(self, core: PoseGraph, lv: str, lv_origin: tuple[float, float]) -> None:
         """The delayed start: move the held LV chain onto the best placement of the first ranges."""
         chosen = self.samples[: self.config.init.window_ranges]
         fv = np.array([s.fv_dr for s in chosen])
         lv_dr = np.array([s.lv_dr for s in chosen])
-        init = self._search(fv, lv_dr, np.array(lv_origin), chosen)
+        init, _ = self._search(fv, lv_dr, np.array(lv_origin), chosen)
         best = np.array([init.best.correction(p) + p for p in lv_dr])
         move = rigid_fit(lv_dr, best)
         held = core.held
@@ -189,7 +193,14 @@ class BranchGuard:
         fv = np.array([s.fv_dr for s in chosen])
         # Search around the current solution: its relative track, placed on the FV's DR.
         lv_now = fv + (l_sol - f_sol)
-        init = self._search(fv, lv_now, lv_now[0].copy(), chosen)
+        init, window = self._search(fv, lv_now, lv_now[0].copy(), chosen)
+        # Move only a solution the window's ranges reject: one that fits them (a point on a
+        # straight run's ring, say) is a branch as good as any the window can offer.
+        n = len(chosen)
+        fits = range_cost(window, np.zeros((n, 2)), self.config.robust.k) <= (
+            self.variance_factor * float(chi2.ppf(_CONSISTENT, n))
+        )
+        self.fits = fits
         base = core.error(values)
         spread = self._distinct_m(init, chosen)
         found: list[tuple[float, Any, gtsam.Values]] = []
@@ -203,7 +214,7 @@ class BranchGuard:
                 moved = polish(core.solver.factors(), moved) if core.config.solver.mode == "batch" else moved
             found.append((2.0 * (core.error(moved) - base), move, moved))
         found.sort(key=lambda f: f[0])
-        if found and found[0][0] < -self._threshold:
+        if found and found[0][0] < -self._threshold and not fits:
             self.switched += 1
             self.alternatives = ()
             return found[0][2]

@@ -39,7 +39,7 @@ import numpy as np
 from coopnav.errors import EstimatorError
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.factors import link_name, odometry_noise, pose_of, range_factor, range_noise
-from coopnav.estimators.graph.solvers import BatchSolver, Solver, make_solver
+from coopnav.estimators.graph.solvers import BatchSolver, FixedLagSolver, Solver, make_solver
 from coopnav.estimators.track import DrPose, DrTrack
 
 _LOG = logging.getLogger(__name__)
@@ -376,6 +376,13 @@ class PoseGraph:
             factors = self._recorded(values)
             stamps = {k: t for k, t in self._stamps.items() if values.exists(k)}
             self.solver.add(factors, values, self.ranges_used, stamps=stamps, keep=keep)
+            if isinstance(self.solver, FixedLagSolver):
+                # What the new window marginalised at once keeps the reseeded value as its last estimate.
+                window = self.solver.solution()
+                for chain in self.chains.values():
+                    for key in chain.keys:
+                        if not window.exists(key) and values.exists(key):
+                            self.solver.retired[key] = values.atPose2(key)
         self.reseeded += 1
 
     def forget(self, tracks: Mapping[str, DrTrack]) -> None:

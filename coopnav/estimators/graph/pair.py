@@ -25,6 +25,7 @@ from coopnav.errors import EstimatorError
 from coopnav.estimators.graph.branches import BranchGuard
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.core import PoseGraph
+from coopnav.estimators.graph.polish import polish
 from coopnav.estimators.graph.relative import estimated_position, relative_estimate
 from coopnav.estimators.graph.solvers import Solver
 from coopnav.estimators.inputs import RangeObs, RelativeInputs, prior_estimate
@@ -131,7 +132,20 @@ class PairGraph:
 
     def _recheck(self, *, resolve: bool) -> None:
         core = self._core
-        better = self.branches.check(core, self.config.pair.lv, core.current_values(), resolve=resolve)
+        current = core.current_values()
+        better = self.branches.check(core, self.config.pair.lv, current, resolve=resolve)
+        if better is None and not self.branches.fits and core.can_reseed and not self.smoothed:
+            # No other branch, but the incremental solution has fallen behind its own ranges
+            # (iSAM2 relinearises lazily; a range ring's valley bends away from the tangent):
+            # restart it from its graph's minimum.
+            _LOG.info("the incremental solution no longer fits the newest ranges; restarting it from its minimum")
+            polished = polish(core.solver.factors(), core.solver.solution())
+            for chain in core.chains.values():  # what left a fixed-lag window keeps its last estimate
+                for key in chain.keys:
+                    if not polished.exists(key) and current.exists(key):
+                        polished.insert(key, current.atPose2(key))
+            core.reseed(polished)
+            return
         if better is None:
             return
         if not core.can_reseed:
