@@ -11,7 +11,15 @@ directory), all at once when everything has been computed:
   ROS1 bag (vehicles ``<lv>`` and ``<fv>``, with the estimates);
 * ``smooth.json``: per estimator the counts, wall time and, with truth, the
   error's RMSE, median, maximum and final value, plus what reading the log
-  repaired or rejected; ``smooth.png``: errors over time and the tracks.
+  repaired or rejected, and the calibrated noise models with their standard
+  errors; ``smooth.png``: errors over time and the tracks;
+* ``<estimator>/calibrated.toml`` (a calibrated batch graph): its calibrated
+  config for ``fg-batch``, ``fg-isam2`` and ``fg-fixed-lag``, to reuse with
+  ``--config`` on another log of the same vehicles.
+
+With ``--calibrate auto`` (the graphs' default) the batch graph estimates its
+noise models (odometry per vehicle, odometry scale per vehicle, range sigma per
+link) from the log's own residuals before smoothing; ``off`` uses the config's.
 
 The log is only read. Which vehicle leads is found from the log (the sender of
 the status reports, or the simulator's scenario) unless ``--lv``/``--fv`` say.
@@ -42,6 +50,8 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
                         "without --estimator, the estimators it names run")  # fmt: skip
     p.add_argument("--topics", type=Path, metavar="MAP.toml", help="topic map for a bag coopnav did not write")
     p.add_argument("--out", type=Path, metavar="DIR", help="output directory (default: smooth-<log name>)")
+    p.add_argument("--calibrate", choices=("auto", "off"),
+                   help="fg-batch: calibrate the noise models on the log (default: the config's, auto)")  # fmt: skip
     p.add_argument("--lv", help="the leader's vehicle name (default: found from the log)")
     p.add_argument("--fv", help="the follower's vehicle name (default: found from the log)")
     p.set_defaults(handler=run)

@@ -17,7 +17,8 @@ from coopnav.estimators import registry
 from coopnav.estimators.protocol import Pair
 from coopnav.io.atomic import output_error, staged_directory
 from coopnav.io.bags import BagWriter, load_topic_map
-from coopnav.io.estimatorfile import estimator_configs_from_file
+from coopnav.estimators.graph.config import Calibrate
+from coopnav.io.estimatorfile import estimator_configs_from_file, estimator_configs_to_toml
 from coopnav.io.log import MissionLog, read_log
 from coopnav.io.tables import format_csv, format_table
 from coopnav.messages import Message, NavSample, RangeMeasurement, StatusReport
@@ -86,10 +87,14 @@ def _estimators(chosen: Sequence[str] | None, configs: Mapping[str, Any], config
     return names
 
 
-def _run_one(records: Sequence[Message], name: str, pair: Pair, config: Any) -> LogResult:
+def _run_one(records: Sequence[Message], name: str, pair: Pair, config: Any, calibrate: Calibrate | None) -> LogResult:
     show = len(records) > _PROGRESS_RECORDS
     with tqdm(total=len(records), unit="rec", desc=name, disable=None if show else True, file=sys.stderr) as bar:
-        return replay_log(records, name, pair, config, progress=lambda n: bar.update(n - bar.n))
+        return replay_log(records, name, pair, config, progress=lambda n: bar.update(n - bar.n), calibrate=calibrate)
+
+
+#: The estimators a calibrated batch graph's config is written for (``calibrated.toml``).
+_CALIBRATED_FOR = ("fg-batch", "fg-isam2", "fg-fixed-lag")
 
 
 def _correction_rows(r: LogResult) -> list[dict[str, object]]:
@@ -152,8 +157,10 @@ def write_outputs(out: Path, log: MissionLog, results: Sequence[LogResult]) -> d
     """
     summary = {"log": str(log.path), "pair": dataclasses.asdict(results[0].pair),
                "read_report": log.report.lines(), "estimators": [r.summary() for r in results],
-               "configs": {r.estimator: dataclasses.asdict(r.config) for r in results}}  # fmt: skip
+               "configs": {r.estimator: dataclasses.asdict(r.config) for r in results},
+               "calibration": {r.estimator: r.calibration.as_dict() for r in results if r.calibration}}  # fmt: skip
     outputs = [out / "smooth.json", out / "smooth.png"]
+    outputs += [out / r.estimator / "calibrated.toml" for r in results if r.calibration]
     outputs += [out / r.estimator / n for r in results for n in ("corrections.csv", "trajectories.csv", "smoothed.bag")]
     source = log.path.resolve()
     if any(p.resolve() == source for p in outputs):
@@ -165,6 +172,9 @@ def write_outputs(out: Path, log: MissionLog, results: Sequence[LogResult]) -> d
                 (stage / r.estimator / "corrections.csv").write_text(format_csv(_correction_rows(r)))
                 (stage / r.estimator / "trajectories.csv").write_text(format_csv(_trajectory_rows(r)))
                 _write_bag(stage / r.estimator / "smoothed.bag", r, log.path)
+                if r.calibration is not None:
+                    tables = estimator_configs_to_toml(dict.fromkeys(_CALIBRATED_FOR, r.calibration.config))
+                    (stage / r.estimator / "calibrated.toml").write_text(tables)
             (stage / "smooth.json").write_text(json.dumps(summary, indent=2) + "\n")
             (stage / "smooth.png").write_bytes(figure_bytes(smooth_figure(results), "png"))
     except OSError as exc:  # an unwritable --out, or --out naming a file: one line, not a traceback
@@ -189,7 +199,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"{args.log}: the log has no ranges; nothing to smooth")
     configs = estimator_configs_from_file(args.config) if args.config else {}
     names = _estimators(args.estimator, configs, args.config)
-    results = [_run_one(log.records, name, pair, configs.get(name)) for name in names]
+    results = [_run_one(log.records, name, pair, configs.get(name), args.calibrate) for name in names]
     out = args.out or Path(f"smooth-{args.log.stem}")
     summary = write_outputs(out, log, results)
     print(format_table(summary["estimators"]), end="")

@@ -17,6 +17,10 @@ line naming the key and the fix.
 
 from __future__ import annotations
 
+import dataclasses
+import json
+import math
+import re
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -73,3 +77,58 @@ def estimator_configs_from_file(path: str | Path) -> dict[str, Any]:
     if not isinstance(tables, Mapping) or not tables:
         raise ConfigError(f"{path}: no [estimator.NAME] table; add one, e.g. [estimator.fg-batch.prior]")
     return {name: estimator_config_from_table(name, table, f"estimator.{name}") for name, table in tables.items()}
+
+
+_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
+
+
+def _key(name: str) -> str:
+    # TOML's bare keys are letters, digits, '_' and '-'; a link "a~b" needs quotes (JSON's are TOML's).
+    return name if _BARE_KEY.fullmatch(name) else json.dumps(name)
+
+
+def _value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float) and not math.isfinite(v):
+        return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf")
+    if isinstance(v, int | float):
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    return "[" + ", ".join(_value(x) for x in v) + "]"
+
+
+def _table(lines: list[str], path: str, data: Mapping[str, Any]) -> None:
+    """One table's keys, then its sub-tables (``None`` and empty tables are left out: their defaults)."""
+    scalars = {k: v for k, v in data.items() if v is not None and not isinstance(v, Mapping)}
+    if scalars:
+        lines += ["", f"[{path}]", *(f"{_key(k)} = {_value(v)}" for k, v in scalars.items())]
+    for k, v in data.items():
+        if isinstance(v, Mapping) and v:
+            _table(lines, f"{path}.{_key(k)}", v)
+
+
+def estimator_configs_to_toml(configs: Mapping[str, Any]) -> str:
+    """Configs as the ``[estimator.NAME]`` tables :func:`estimator_configs_from_file` reads back.
+
+    The pair and the fields each name fixes are left out (the file may not set them).
+
+    Args:
+        configs: Estimator name -> its config.
+
+    Returns:
+        The TOML text.
+    """
+    lines: list[str] = []
+    for name, config in configs.items():
+        data = dataclasses.asdict(config)
+        data.pop("pair", None)
+        for path in registry.spec(name).fixed:
+            *parents, last = path.split(".")
+            node = data
+            for part in parents:
+                node = node[part]
+            node.pop(last, None)
+        _table(lines, f"estimator.{name}", data)
+    return "\n".join(lines).lstrip("\n") + "\n"

@@ -18,6 +18,7 @@ for those estimators.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -27,6 +28,9 @@ import numpy as np
 
 from coopnav.errors import CoopnavError
 from coopnav.estimators import registry
+from coopnav.estimators.graph import GraphConfig
+from coopnav.estimators.graph.calibrate import Calibration, calibrate_log
+from coopnav.estimators.graph.config import Calibrate
 from coopnav.estimators.inputs import RelativeInputs
 from coopnav.estimators.protocol import Pair
 from coopnav.estimators.registry import make_estimator
@@ -55,7 +59,9 @@ class LogResult:
             both truths cover the time (``None`` without either vehicle's truth).
         ranges_used: Ranges the estimator used.
         wall_s: Time spent (s).
-        config: The estimator's config as it ran (its registered config class, resolved).
+        config: The estimator's config as it ran (its registered config class, resolved;
+            calibrated, if it was).
+        calibration: The noise models calibrated from the log (``None``: not calibrated).
     """
 
     estimator: str
@@ -68,6 +74,7 @@ class LogResult:
     ranges_used: int
     wall_s: float
     config: Any
+    calibration: Calibration | None = None
 
     def summary(self) -> dict[str, float | int | str]:
         """Counts, time and, with truth, the correction error's RMSE, median, maximum and final value (m).
@@ -117,9 +124,22 @@ def _tracks(
     return lv_track, fv_track
 
 
+def _calibrated(records: Sequence[Message], config: Any, calibrate: Calibrate | None) -> tuple[Any, Calibration | None]:
+    """The config to run: calibrated on the log first if it is a batch graph's asking for it."""
+    if not isinstance(config, GraphConfig):
+        return config, None
+    if calibrate is not None:
+        config = dataclasses.replace(config, calibrate=calibrate)
+    if config.calibrate != "auto" or config.solver.mode != "batch":
+        return config, None
+    calibration = calibrate_log(records, config)
+    return calibration.config, calibration
+
+
 def replay_log(
-    records: Sequence[Message], estimator: str, pair: Pair, config: Any = None, progress: Progress | None = None
-) -> LogResult:
+    records: Sequence[Message], estimator: str, pair: Pair, config: Any = None, progress: Progress | None = None,
+    calibrate: Calibrate | None = None,
+) -> LogResult:  # fmt: skip
     """Run one estimator over a whole log, as the FV would have (filters) or after it (smoothers).
 
     Args:
@@ -128,6 +148,10 @@ def replay_log(
         pair: The two vehicles.
         config: The estimator's settings (its registered config class; default: the registry's).
         progress: Called with the number of records done, every few thousand.
+        calibrate: Overrides a graph config's ``calibrate``. With ``"auto"`` a batch graph
+            calibrates its noise models on the log first
+            (:func:`~coopnav.estimators.graph.calibrate.calibrate_log`) and then runs with
+            them; other estimators ignore it.
 
     Returns:
         The result.
@@ -137,7 +161,7 @@ def replay_log(
             not the estimator's.
     """
     started = time.perf_counter()
-    resolved = registry.spec(estimator).resolve(pair, config)
+    resolved, calibration = _calibrated(records, registry.spec(estimator).resolve(pair, config), calibrate)
     est = make_estimator(estimator, pair, resolved)
     # The pipeline's own view of the pair's tracks and ranges: when each range becomes
     # usable (the FV's DR reaches its time) is when a filtered estimate is asked for it.
@@ -170,4 +194,4 @@ def replay_log(
                      score(t_arr, offsets, truth.correction(pair.lv, pair.fv, t_arr)),
                      score(lv_track.t, lv_track.positions - fv_track.positions,
                            truth.relative(pair.lv, pair.fv, lv_track.t)),
-                     est.ranges_used, time.perf_counter() - started, resolved)  # fmt: skip
+                     est.ranges_used, time.perf_counter() - started, resolved, calibration)  # fmt: skip

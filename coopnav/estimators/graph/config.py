@@ -4,14 +4,20 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Literal
 
 from coopnav import validate
 from coopnav.errors import ConfigError
+from coopnav.estimators.graph.factors import link_name
 from coopnav.estimators.parts import OdometryNoise, RangeModel, RobustKernel, SolverConfig
 from coopnav.estimators.protocol import Pair
 from coopnav.models.drift import DriftPrior
 
 _BEACON_DIMS = (2, 3)  # (north, east) or (north, east, depth)
+Calibrate = Literal["auto", "off"]
+#: An odometry scale error ``s`` must leave the DR distance positive and plausible: half or
+#: one and a half times the true distance is far beyond any working odometer.
+MAX_ODOMETRY_SCALE = 0.5
 
 
 @dataclass(frozen=True, slots=True)
@@ -28,6 +34,18 @@ class GraphConfig:
         robust: The robust kernel on ranges.
         beacons: Fixed nodes: name -> ``(north, east)`` or ``(north, east, depth)`` (m).
         beacon_sigma_m: One-sigma of the beacons' known positions (their tight prior).
+        odometry_by_vehicle: A vehicle's own DR noise (vehicle name -> noise); others take
+            ``odometry``.
+        odometry_scale: A vehicle's odometry scale error ``s`` (its DR distance reads
+            ``(1 + s)`` times the true one); the odometry factors divide its DR increments by
+            ``1 + s``. Vehicles not named have none.
+        range_sigma_by_link: One-sigma range noise of a link (``"a~b"``, names sorted, as
+            :func:`~coopnav.estimators.graph.factors.link_name` spells it), before
+            ``ranges.sigma_m`` and each range's own.
+        calibrate: ``"auto"``: the offline batch smoother estimates the noise models above
+            from the log itself (:mod:`coopnav.estimators.graph.calibrate`, run by the
+            pipeline); ``"off"``: the values given are used as they are. The incremental
+            modes never calibrate: they take values calibrated on an earlier log.
     """
 
     pair: Pair = field(default_factory=Pair)
@@ -38,6 +56,10 @@ class GraphConfig:
     robust: RobustKernel = field(default_factory=RobustKernel)
     beacons: Mapping[str, tuple[float, ...]] = field(default_factory=dict)
     beacon_sigma_m: float = 1e-3
+    odometry_by_vehicle: Mapping[str, OdometryNoise] = field(default_factory=dict)
+    odometry_scale: Mapping[str, float] = field(default_factory=dict)
+    range_sigma_by_link: Mapping[str, float] = field(default_factory=dict)
+    calibrate: Calibrate = "auto"
 
     def __post_init__(self) -> None:
         for name, where in self.beacons.items():
@@ -46,6 +68,32 @@ class GraphConfig:
             for axis, v in zip(("north", "east", "depth"), where, strict=False):
                 validate.finite(f"beacons[{name!r}].{axis}", v, "m")
         validate.positive("beacon_sigma_m", self.beacon_sigma_m, "m")
+        for vehicle, noise in self.odometry_by_vehicle.items():
+            if not vehicle or not isinstance(noise, OdometryNoise):
+                raise ConfigError(f"odometry_by_vehicle[{vehicle!r}]={noise!r}: give a vehicle name and its OdometryNoise")
+        for vehicle, s in self.odometry_scale.items():
+            validate.in_range(f"odometry_scale[{vehicle!r}]", s, -MAX_ODOMETRY_SCALE, MAX_ODOMETRY_SCALE)
+        for link, sigma in self.range_sigma_by_link.items():
+            ends = link.split("~")
+            if len(ends) != 2 or not all(ends) or link_name(*ends) != link:
+                fix = f"{link_name(*ends)!r}" if len(ends) == 2 and all(ends) else "'a~b' (two names, sorted)"
+                raise ConfigError(f"range_sigma_by_link[{link!r}]: name the link {fix}")
+            validate.positive(f"range_sigma_by_link[{link!r}]", sigma, "m")
+        if self.calibrate not in ("auto", "off"):
+            raise ConfigError(f"calibrate={self.calibrate!r}: choose one of 'auto', 'off'")
+
+    def odometry_of(self, vehicle: str) -> OdometryNoise:
+        """A vehicle's DR noise: its own if given, else ``odometry``."""
+        return self.odometry_by_vehicle.get(vehicle, self.odometry)
+
+    def scale_of(self, vehicle: str) -> float:
+        """A vehicle's odometry scale error ``s`` (0 if not given)."""
+        return float(self.odometry_scale.get(vehicle, 0.0))
+
+    def range_sigma(self, ends: tuple[str, str], measured_sigma_m: float) -> float:
+        """The sigma of a range between two ends: the link's, else ``ranges.sigma_m``, else its own."""
+        link = self.range_sigma_by_link.get(link_name(*ends))
+        return float(link) if link is not None else self.ranges.sigma(measured_sigma_m)
 
     def beacon_depth(self, name: str) -> float:
         """A beacon's depth (0 when only its horizontal position is given)."""

@@ -164,11 +164,14 @@ class PoseGraph:
         prev_dr, prev_key = chain.dr[-1], chain.keys[-1]
         dr = track.at(t)
         between = pose_of(prev_dr).between(pose_of(dr))
+        scale = 1.0 + self.config.scale_of(vehicle)
+        if scale != 1.0:  # the DR distance reads (1 + s) times the true one
+            between = gtsam.Pose2(between.x() / scale, between.y() / scale, between.theta())
         key = chain.append(dr)
         # Start from the current estimate of the node before (not raw DR), so the
         # linearisation point follows the solution as the drift grows.
         self._insert(key, self._current(prev_key).compose(between), t)
-        noise = odometry_noise(self.config.odometry, track, prev_dr.t, t, extra_m)
+        noise = odometry_noise(self.config.odometry_of(vehicle), track, prev_dr.t, t, extra_m)
         self._add_factor(gtsam.BetweenFactorPose2(prev_key, key, between, noise))
         return key
 
@@ -211,10 +214,11 @@ class PoseGraph:
             keys: Their keys (from :meth:`node`, or :meth:`static` for a beacon).
             t: The range's time.
             horizontal_m: The range projected to the horizontal.
-            sigma_m: The range's own one-sigma (the config's ``ranges.sigma_m`` wins).
+            sigma_m: The range's own one-sigma (the link's ``range_sigma_by_link``, then
+                ``ranges.sigma_m``, win).
         """
         cfg = self.config
-        noise = range_noise(cfg.ranges.sigma(sigma_m), cfg.robust)
+        noise = range_noise(cfg.range_sigma(ends, sigma_m), cfg.robust)
         bias = self.static(link_name(*ends), t) if cfg.ranges.bias else None
         scale = self.static(SCALE, t) if cfg.ranges.scale else None
         b_is_pose = ends[1] not in cfg.beacons

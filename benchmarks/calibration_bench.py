@@ -1,0 +1,270 @@
+"""``coopnav bench calibration``: the batch graph's self-calibrated noise models against the truth.
+
+Three classes of log whose true noise differs from the graph's AUV defaults
+(0.2 % / 0.1 % of distance, 0.5 deg/sqrt(h), each range's stated sigma of 0.5 m)
+by ten times either way, on :mod:`benchmarks.foreign_bench`'s tracks:
+
+* ``ground-robot``: the 40 m yard, 15 min; 2 % / 1 % odometry noise, a 5 % odometry
+  scale error, a 10 deg/sqrt(h) heading walk, 0.05 m ranges every 2 s (stated 0.5 m);
+* ``auv``: the 1 h, 1.5 m/s transit; noise 1.2 times the defaults, 0.5 % scale, 0.5 m ranges;
+* ``sloppy-modem``: the same transit at the default odometry noise, 5 m ranges (stated 0.5 m).
+
+DR is generated the way the graph models it, so the true values are the graph's
+own parameters: between two range times (the keyframes) the vehicle carries one
+along/cross error per DR metre and one heading offset (the compass bias plus a
+random walk stepped at each range), its DR is ``(1 + s)`` times the truth's, and its
+logged heading is the true course plus the heading offset.
+
+Each log is smoothed three ways: told the true noise, with the defaults, and
+calibrated (:func:`coopnav.estimators.graph.calibrate.calibrate_log`, from the
+defaults); scores are the correction errors at the range times with their NEES.
+Goals (issue 12): every calibrated value within 30 % of the truth (a scale: within
+30 % of its size), the calibrated RMSE within 10 % of the true-noise one. Plaza1
+and Plaza2 run the fleet graph with its defaults (only the beacons given) and
+calibration, against the committed best (0.246 / 0.205 m): goal within 10 %.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from benchmarks.estimator_cases import Case
+from benchmarks.foreign_bench import _tracks
+from benchmarks.options import BenchOptions
+from coopnav.estimators.graph import GraphConfig, PairGraph
+from coopnav.estimators.graph.calibrate import Calibration, calibrate_log
+from coopnav.estimators.parts import OdometryNoise
+from coopnav.estimators.protocol import Pair
+from coopnav.eval import ErrorStats, distances, nees
+from coopnav.frames import FloatArray
+from coopnav.io.atomic import staged_directory
+from coopnav.io.tables import format_table
+from coopnav.messages import Message, NavSample, RangeMeasurement
+
+RESULT_JSON = "calibration.json"
+RESULT_MD = "calibration.md"
+SEED = 12
+PAIR = Pair(fv="fv", lv="lv")
+#: Every log states the AUV modem's 0.5 m sigma on its ranges, whatever their true noise.
+STATED_SIGMA_M = 0.5
+#: Goals (issue 12): calibrated values within 30 % of the truth, RMSE within 10 % of the true-noise smoother's.
+VALUE_GOAL = 0.30
+RMSE_GOAL = 0.10
+
+
+@dataclass(frozen=True, slots=True)
+class LogClass:
+    """One class of log: its tracks and true noise.
+
+    Attributes:
+        tracks: Which :func:`benchmarks.foreign_bench._tracks` log's true tracks.
+        every_s: Seconds between ranges (and so between keyframes).
+        odometry: The true DR noise (both vehicles).
+        scales: The true ``(LV, FV)`` odometry scale errors.
+        biases_deg: The ``(LV, FV)`` compass biases.
+        range_sigma_m: The true range noise.
+    """
+
+    tracks: str
+    every_s: int
+    odometry: OdometryNoise
+    scales: tuple[float, float]
+    biases_deg: tuple[float, float]
+    range_sigma_m: float
+
+
+CLASSES: dict[str, LogClass] = {
+    "ground-robot": LogClass("ugv-low-noise", 2, OdometryNoise(0.02, 0.01, 10.0), (0.05, -0.05), (2.0, -1.5), 0.05),
+    "auv": LogClass("noise-x10", 10, OdometryNoise(0.0024, 0.0012, 0.6), (0.005, -0.004), (-3.0, 3.0), 0.5),
+    "sloppy-modem": LogClass("noise-x10", 10, OdometryNoise(), (0.003, -0.003), (-2.0, 2.0), 5.0),
+}
+
+
+def held_dr(
+    truth: FloatArray, keyframes: FloatArray, cls: LogClass, scale: float, bias_deg: float,
+    rng: np.random.Generator,
+) -> tuple[FloatArray, FloatArray]:  # fmt: skip
+    """DR at 1 Hz with the graph's noise model, and its logged heading.
+
+    Between keyframes (samples ``keyframes``) one along/cross error per DR metre,
+    drawn in the frame of the interval's first step, and one heading offset, which
+    walks at each keyframe; the DR step is ``(1 + s)`` times the true one.
+
+    Args:
+        truth: True positions ``(n, 2)`` at 1 Hz.
+        keyframes: Sample indices of the ranges.
+        cls: The log's noise.
+        scale: This vehicle's scale error.
+        bias_deg: Its compass bias.
+        rng: Random numbers.
+
+    Returns:
+        ``(positions, headings)``.
+    """
+    v = np.diff(truth, axis=0)
+    course = np.arctan2(v[:, 1], v[:, 0])
+    interval = np.searchsorted(keyframes, np.arange(v.shape[0]), side="right")
+    count = int(keyframes.size) + 1
+    walk = math.radians(cls.odometry.heading_walk_deg_per_sqrt_h) * math.sqrt(cls.every_s / 3600.0)
+    offset = math.radians(bias_deg) + np.concatenate([[0.0], np.cumsum(walk * rng.standard_normal(count - 1))])
+    errors = rng.standard_normal((count, 2)) * [cls.odometry.along_sigma_frac, cls.odometry.cross_sigma_frac]
+    first = np.concatenate([[0], keyframes])[interval]  # each step's interval's first step
+    c0, s0 = np.cos(course[first]), np.sin(course[first])
+    e = errors[interval]
+    length = np.hypot(v[:, 0], v[:, 1]) * (1.0 + scale)  # DR metres
+    err = np.stack([c0 * e[:, 0] - s0 * e[:, 1], s0 * e[:, 0] + c0 * e[:, 1]], -1) * length[:, None]
+    # The factor divides the DR step by (1 + s), leaving the error per DR metre the graph models.
+    step = (1.0 + scale) * (v + err)
+    b = offset[interval]
+    cb, sb = np.cos(b), np.sin(b)
+    turned = np.stack([cb * step[:, 0] - sb * step[:, 1], sb * step[:, 0] + cb * step[:, 1]], -1)
+    positions = np.vstack([truth[0], truth[0] + np.cumsum(turned, axis=0)])
+    headings = np.concatenate([course + b, [course[-1] + b[-1]]])
+    return positions, headings
+
+
+def case(name: str, seed: int = SEED) -> Case:
+    """One log of a class, as a scored case (truth: the correction at each range).
+
+    Args:
+        name: A key of :data:`CLASSES`.
+        seed: The random numbers' seed.
+
+    Returns:
+        The case (no Cramér-Rao bound).
+    """
+    cls = CLASSES[name]
+    rng = np.random.default_rng(seed)
+    t, lv, fv = _tracks(cls.tracks)
+    idx = np.arange(cls.every_s, t.size - 1, cls.every_s)
+    drs = [held_dr(x, idx, cls, sc, bi, rng) for x, sc, bi in zip((lv, fv), cls.scales, cls.biases_deg, strict=True)]
+    msgs: list[Message] = []
+    for vehicle, (d, heading) in zip(("lv", "fv"), drs, strict=True):
+        speed = np.concatenate([np.hypot(*np.diff(d, axis=0).T), [0.0]])
+        msgs += [NavSample(float(ti), vehicle, float(p[0]), float(p[1]), 0.0, float(h), float(s))
+                 for ti, p, h, s in zip(t, d, heading, speed, strict=True)]  # fmt: skip
+    measured = np.linalg.norm(lv[idx] - fv[idx], axis=-1) + cls.range_sigma_m * rng.standard_normal(idx.size)
+    times = t[idx] + 1e-3  # just after the DR sample, as a modem reply is stamped
+    msgs += [RangeMeasurement(float(ti), "fv", "lv", float(max(r, 0.01)), STATED_SIGMA_M)
+             for ti, r in zip(times, measured, strict=True)]  # fmt: skip
+    msgs.sort(key=lambda m: float(getattr(m, "t", 0.0)))
+    truth = (lv[idx] - drs[0][0][idx]) - (fv[idx] - drs[1][0][idx])
+    return Case(tuple(msgs), times, truth, np.full((idx.size, 2, 2), np.nan))
+
+
+def true_config(name: str) -> GraphConfig:
+    """The graph told the log's true noise."""
+    cls = CLASSES[name]
+    return GraphConfig(pair=PAIR, odometry=cls.odometry, odometry_scale=dict(zip(("lv", "fv"), cls.scales, strict=True)),
+                       range_sigma_by_link={"fv~lv": cls.range_sigma_m}, calibrate="off")  # fmt: skip
+
+
+def smooth(c: Case, config: GraphConfig) -> dict[str, Any]:
+    """The batch graph over a case: RMSE, final and max error (m) and mean NEES at the range times."""
+    graph = PairGraph(config)
+    for msg in c.stream:
+        graph.add(msg)
+    graph.finalize()
+    estimates = [graph.estimate(float(t)) for t in c.times]
+    errors = distances(np.array([e.offset for e in estimates]), c.truth)
+    stats = ErrorStats.of(errors).as_dict(names=("rmse", "final", "max"))
+    return {**stats, "nees_mean": float(np.mean([nees(e, x) for e, x in zip(estimates, c.truth, strict=True)]))}
+
+
+def _truth_values(name: str) -> dict[str, float]:
+    cls = CLASSES[name]
+    out = {"range_sigma.fv~lv": cls.range_sigma_m}
+    for vehicle, s in zip(("lv", "fv"), cls.scales, strict=True):
+        out[f"odometry_scale.{vehicle}"] = s
+        for kind, value in (("along", cls.odometry.along_sigma_frac), ("cross", cls.odometry.cross_sigma_frac),
+                            ("heading", cls.odometry.heading_walk_deg_per_sqrt_h)):  # fmt: skip
+            out[f"odometry.{vehicle}.{kind}"] = value
+    return out
+
+
+def compare(cal: Calibration, truth: dict[str, float]) -> dict[str, dict[str, Any]]:
+    """Each calibrated value beside the truth: its relative error and its error in standard errors."""
+    out: dict[str, dict[str, Any]] = {}
+    for key, est in cal.estimates.items():
+        true = truth[key]
+        rel = abs(est.value - true) / abs(true) if true else math.inf
+        out[key] = {"true": true, "calibrated": est.value, "sigma": est.sigma, "redundancy": est.redundancy,
+                    "calibrated_group": est.calibrated, "rel_error": rel,
+                    "z": (est.value - true) / est.sigma if est.sigma > 0 else math.inf}  # fmt: skip
+    return out
+
+
+def measure_class(name: str, seed: int = SEED, max_iterations: int | None = None) -> dict[str, Any]:
+    """One class: the calibration against the truth, and the three smoothers' scores."""
+    c = case(name, seed)
+    started = time.perf_counter()
+    kw = {} if max_iterations is None else {"max_iterations": max_iterations}
+    cal = calibrate_log(c.stream, GraphConfig(pair=PAIR), **kw)
+    wall = time.perf_counter() - started
+    return {"values": compare(cal, _truth_values(name)), "iterations": cal.iterations, "converged": cal.converged,
+            "method": cal.method, "calibration_wall_s": wall,
+            "smoothers": {"true-noise": smooth(c, true_config(name)), "defaults": smooth(c, GraphConfig(pair=PAIR)),
+                          "calibrated": smooth(c, cal.config)}}  # fmt: skip
+
+
+def goals(row: dict[str, Any]) -> list[str]:
+    """The goals a class misses (empty: all met)."""
+    missed = [f"{k}: {v['rel_error']:.0%} off" for k, v in row["values"].items()
+              if v["calibrated_group"] and v["rel_error"] > VALUE_GOAL]  # fmt: skip
+    sm = row["smoothers"]
+    if sm["calibrated"]["rmse_m"] > (1.0 + RMSE_GOAL) * sm["true-noise"]["rmse_m"]:
+        missed.append(f"RMSE {sm['calibrated']['rmse_m']:.3f} m vs true-noise {sm['true-noise']['rmse_m']:.3f} m")
+    return missed
+
+
+def table_rows(results: dict[str, Any]) -> tuple[list[dict[str, object]], list[dict[str, object]]]:
+    """The values table and the smoothers table."""
+    values = [{"log": log, "value": k, "true": v["true"], "calibrated": v["calibrated"], "sigma": v["sigma"],
+               "rel_error": v["rel_error"], "redundancy": v["redundancy"]}
+              for log, row in results.items() for k, v in row["values"].items()]  # fmt: skip
+    smoothers = [{"log": log, "smoother": s, "rmse_m": r["rmse_m"], "final_m": r["final_m"], "max_m": r["max_m"],
+                  "nees_mean": r["nees_mean"]}
+                 for log, row in results.items() for s, r in row["smoothers"].items()]  # fmt: skip
+    return values, smoothers
+
+
+def measure(names: Sequence[str] = tuple(CLASSES)) -> dict[str, Any]:
+    """Every class."""
+    started = time.perf_counter()
+    results = {n: measure_class(n) for n in names}
+    return {"seed": SEED, "results": results, "wall_s": time.perf_counter() - started}
+
+
+def run(out_dir: Path, options: BenchOptions | None = None) -> int:
+    """Measure, write ``calibration.json`` and ``calibration.md``, print the tables.
+
+    Args:
+        out_dir: The results directory.
+        options: Unused (three logs, one process).
+
+    Returns:
+        0 if every goal is met, else 1.
+    """
+    del options
+    measured = measure()
+    values, smoothers = table_rows(measured["results"])
+    missed = {log: goals(row) for log, row in measured["results"].items()}
+    text = format_table(values) + "\n" + format_table(smoothers)
+    lines = [f"- {log}: " + ("all goals met" if not m else "; ".join(m)) for log, m in missed.items()]
+    md = ("# Self-calibrated noise models\n\nSee benchmarks/calibration_bench.py.\n\n```\n" + text + "```\n\n"
+          + "\n".join(lines) + "\n")  # fmt: skip
+    with staged_directory(out_dir) as stage:
+        (stage / RESULT_JSON).write_text(json.dumps(measured, indent=1) + "\n")
+        (stage / RESULT_MD).write_text(md)
+    print(text, end="")
+    print("\n".join(lines))
+    print(f"calibration: {measured['wall_s']:.0f} s; wrote {out_dir}/{RESULT_JSON}")
+    return 0 if not any(missed.values()) else 1
