@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from benchmarks.estimator_cases import Case
 from benchmarks.foreign_bench import _tracks
@@ -89,7 +90,7 @@ CLASSES: dict[str, LogClass] = {
 
 
 def held_dr(
-    truth: FloatArray, keyframes: FloatArray, cls: LogClass, scale: float, bias_deg: float,
+    truth: FloatArray, keyframes: npt.NDArray[np.int64], cls: LogClass, scale: float, bias_deg: float,
     rng: np.random.Generator,
 ) -> tuple[FloatArray, FloatArray]:  # fmt: skip
     """DR at 1 Hz with the graph's noise model, and its logged heading.
@@ -163,7 +164,8 @@ def case(name: str, seed: int = SEED) -> Case:
 def true_config(name: str) -> GraphConfig:
     """The graph told the log's true noise."""
     cls = CLASSES[name]
-    return GraphConfig(pair=PAIR, odometry=cls.odometry, odometry_scale=dict(zip(("lv", "fv"), cls.scales, strict=True)),
+    scales = dict(zip(("lv", "fv"), cls.scales, strict=True))
+    return GraphConfig(pair=PAIR, odometry=cls.odometry, odometry_scale=scales,
                        range_sigma_by_link={"fv~lv": cls.range_sigma_m}, calibrate="off")  # fmt: skip
 
 

@@ -14,10 +14,10 @@ from tqdm import tqdm
 
 from coopnav.errors import ConfigError, OutputError
 from coopnav.estimators import registry
+from coopnav.estimators.graph.config import Calibrate
 from coopnav.estimators.protocol import Pair
 from coopnav.io.atomic import output_error, staged_directory
 from coopnav.io.bags import BagWriter, load_topic_map
-from coopnav.estimators.graph.config import Calibrate
 from coopnav.io.estimatorfile import estimator_configs_from_file, estimator_configs_to_toml
 from coopnav.io.log import MissionLog, read_log
 from coopnav.io.tables import format_csv, format_table

@@ -74,3 +74,17 @@ def test_file_errors_are_one_line(tmp_path: Path, text: str, match: str) -> None
     with pytest.raises(ConfigError, match=match) as err:
         estimator_configs_from_file(path)
     assert "\n" not in str(err.value)
+
+
+def test_a_calibrated_graph_config_round_trips_through_its_toml(tmp_path: Path) -> None:
+    from coopnav.estimators.graph import GraphConfig  # noqa: PLC0415
+    from coopnav.estimators.parts import OdometryNoise  # noqa: PLC0415
+    from coopnav.io.estimatorfile import estimator_configs_to_toml  # noqa: PLC0415
+
+    cfg = GraphConfig(odometry_by_vehicle={"lv": OdometryNoise(0.02, 0.01, 10.0)}, odometry_scale={"lv": 0.05},
+                      range_sigma_by_link={"fv~lv": 0.07}, calibrate="off")  # fmt: skip
+    path = tmp_path / "calibrated.toml"
+    path.write_text(estimator_configs_to_toml({"fg-batch": cfg, "fg-isam2": cfg}))
+    back = estimator_configs_from_file(path)
+    assert back["fg-batch"] == cfg
+    assert back["fg-isam2"] == cfg  # solver.mode is the name's: not written, so its default comes back

@@ -309,9 +309,7 @@ def row_groups(core: PoseGraph, graph: gtsam.NonlinearFactorGraph, starts: Seque
     return {g: np.asarray(r, dtype=int) for g, r in rows.items()}
 
 
-def variance_components(
-    core: PoseGraph, values: gtsam.Values, kappa: float = 1.0, seed: int = 0
-) -> Components:
+def variance_components(core: PoseGraph, values: gtsam.Values, kappa: float = 1.0, seed: int = 0) -> Components:
     """One Förstner step at a solution: each group's redundancy and variance factor.
 
     Args:
@@ -492,7 +490,8 @@ def calibrate(
         comps = variance_components(core, values, kappa, seed)
         steps = scale_steps(core, values, comps)
         cfg, links, converged = _updated(cfg, comps, steps, links)
-    assert comps is not None and links is not None
+    if comps is None or links is None:  # max_iterations < 1
+        raise EstimatorError(f"max_iterations={max_iterations}: calibration needs at least 1")
     return Calibration(cfg, _estimates(cfg, comps, steps, links, start), iterations, converged,
                        int(comps.redundancy.size), comps.unknowns, float(comps.redundancy.sum()),
                        comps.method)  # fmt: skip

@@ -70,7 +70,7 @@ class GraphConfig:
         validate.positive("beacon_sigma_m", self.beacon_sigma_m, "m")
         for vehicle, noise in self.odometry_by_vehicle.items():
             if not vehicle or not isinstance(noise, OdometryNoise):
-                raise ConfigError(f"odometry_by_vehicle[{vehicle!r}]={noise!r}: give a vehicle name and its OdometryNoise")
+                raise ConfigError(f"odometry_by_vehicle[{vehicle!r}]={noise!r}: give a vehicle and its OdometryNoise")
         for vehicle, s in self.odometry_scale.items():
             validate.in_range(f"odometry_scale[{vehicle!r}]", s, -MAX_ODOMETRY_SCALE, MAX_ODOMETRY_SCALE)
         for link, sigma in self.range_sigma_by_link.items():
