@@ -19,6 +19,7 @@ from coopnav.errors import ConfigError, OutputError
 from coopnav.estimators import registry
 from coopnav.estimators.protocol import Pair
 from coopnav.io.bags import BagWriter
+from coopnav.io.estimatorfile import estimator_configs_from_file
 from coopnav.io.log import MissionLog, ReadReport, read_log
 from coopnav.messages import (
     ESTIMATE_STATUSES,
@@ -91,13 +92,17 @@ def test_every_estimator_on_a_sim_bag(logs: Logs, tmp_path: Path, capsys: pytest
     assert stdout[0].split()[:4] == ["estimator", "ranges_used", "estimates", "wall_s"]
     assert [line.split()[0] for line in stdout[1:-1]] == list(registry.names())
     assert stdout[-1].startswith(f"wrote {out}/")
-    assert tree(out) == sorted(["smooth.json", "smooth.png", *registry.names(),
+    # fg-batch calibrates by default and writes its calibrated config too.
+    assert tree(out) == sorted(["smooth.json", "smooth.png", *registry.names(), "fg-batch/calibrated.toml",
                                 *(f"{n}/{f}" for n in registry.names() for f in PER_ESTIMATOR)])  # fmt: skip
+    assert estimator_configs_from_file(out / "fg-batch" / "calibrated.toml")["fg-isam2"].calibrate == "off"
     assert (out / "smooth.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
     summary = json.loads((out / "smooth.json").read_text())
     assert summary["log"] == str(logs.bag)
     assert summary["pair"] == {"fv": "fv", "lv": "lv"}
+    assert list(summary["calibration"]) == ["fg-batch"]
+    assert "range_sigma.fv~lv" in summary["calibration"]["fg-batch"]["estimates"]
     assert isinstance(summary["read_report"], list)
     assert [s["estimator"] for s in summary["estimators"]] == list(registry.names())
 
@@ -155,7 +160,8 @@ def test_default_estimator_on_a_jsonl_log(logs: Logs, tmp_path: Path, capsys: py
     stdout = capsys.readouterr().out.splitlines()
     assert len(stdout) == 3
     assert stdout[1].split()[0] == "fg-batch"
-    assert tree(out) == sorted(["smooth.json", "smooth.png", "fg-batch", *(f"fg-batch/{f}" for f in PER_ESTIMATOR)])
+    expected = ["smooth.json", "smooth.png", "fg-batch", "fg-batch/calibrated.toml"]
+    assert tree(out) == sorted([*expected, *(f"fg-batch/{f}" for f in PER_ESTIMATOR)])
     summary = json.loads((out / "smooth.json").read_text())
     (fg,) = summary["estimators"]
     assert fg["estimator"] == "fg-batch"

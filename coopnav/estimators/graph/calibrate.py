@@ -481,6 +481,8 @@ def calibrate(
     while not converged and iterations < max_iterations:
         iterations += 1
         core = build(cfg)
+        if not core.chains:  # no range: nothing to calibrate (the caller reports the log's problem)
+            return Calibration(cfg, {}, iterations, True, 0, 0, 0.0, "exact")
         values = core.solution()
         if links is None:
             links = _range_sigmas(core)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any
 
 import gtsam
 import numpy as np
@@ -152,8 +153,8 @@ def test_an_odometry_scale_divides_the_dr_increments() -> None:
     plain = _solved(msgs, GraphConfig(pair=PAIR))
     scaled = _solved(msgs, dataclasses.replace(GraphConfig(pair=PAIR), odometry_scale={"lv": 0.25}))
     for core, factor in ((plain, 1.0), (scaled, 1.25)):
-        f = next(core.factors().at(i) for i in range(core.factors().size())
-                 if isinstance(core.factors().at(i), gtsam.BetweenFactorPose2))  # fmt: skip
+        f: Any = next(core.factors().at(i) for i in range(core.factors().size())
+                      if isinstance(core.factors().at(i), gtsam.BetweenFactorPose2))  # fmt: skip
         chain = core.chains["lv"]
         dr = math.hypot(chain.dr[1].north - chain.dr[0].north, chain.dr[1].east - chain.dr[0].east)
         assert math.hypot(f.measured().x(), f.measured().y()) * factor == pytest.approx(dr)
