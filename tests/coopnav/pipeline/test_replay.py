@@ -78,7 +78,9 @@ _RESULTS: dict[str, LogResult] = {}
 def result(name: str) -> LogResult:
     """Smooth the stream with one estimator (once per test session)."""
     if name not in _RESULTS:
-        _RESULTS[name] = replay_log(STREAM, name, PAIR)
+        # The estimators' own solutions on an exact log: calibration is off (an exact log drives the
+        # calibrated sigmas to their floors; see tests/coopnav/estimators/graph/test_calibrate.py).
+        _RESULTS[name] = replay_log(STREAM, name, PAIR, calibrate="off")
     return _RESULTS[name]
 
 
