@@ -204,15 +204,23 @@ class BranchGuard:
         base = core.error(values)
         spread = self._distinct_m(init, chosen)
         found: list[tuple[float, Any, gtsam.Values]] = []
-        for h in init.hypotheses:
+        p_min = self.config.init.ambiguity_probability
+        for h, w in zip(init.hypotheses, init.weights, strict=True):
+            if fits and w <= p_min:
+                # The window already rules it out, and a solution that fits its window cannot
+                # be moved: skip the whole-graph evaluation (each one copies every variable).
+                continue
             placed = np.array([h.correction(p) + p for p in lv_now])
             if float(np.max(np.hypot(*(placed - lv_now).T))) < spread:
                 continue  # the current branch itself
             move = rigid_fit(l_sol, f_sol + (placed - fv))
             moved = core.turned(values, lv, move)
-            if resolve and 2.0 * (core.error(moved) - base) < 10.0 * self._threshold:
-                moved = polish(core.solver.factors(), moved) if core.config.solver.mode == "batch" else moved
-            found.append((2.0 * (core.error(moved) - base), move, moved))
+            delta = 2.0 * (core.error(moved) - base)
+            if resolve and delta < 10.0 * self._threshold and core.config.solver.mode == "batch":
+                # The end of a log: let a competitive branch reach its own minimum before comparing.
+                moved = polish(core.solver.factors(), moved)
+                delta = 2.0 * (core.error(moved) - base)
+            found.append((delta, move, moved))
         found.sort(key=lambda f: f[0])
         if found and found[0][0] < -self._threshold and not fits:
             self.switched += 1
