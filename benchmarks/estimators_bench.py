@@ -26,10 +26,11 @@ from matplotlib.figure import Figure
 
 from benchmarks.estimator_cases import Case, sim_case, sim_scenario, study_cases
 from benchmarks.options import BenchOptions
+from coopnav.consistency import Consistency, ellipse_coverage, nees
 from coopnav.crlb import crlb_rmse_m
 from coopnav.estimators import registry
 from coopnav.estimators.protocol import Estimator, Pair
-from coopnav.eval import ErrorStats, distances, nees
+from coopnav.eval import ErrorStats, distances
 from coopnav.io.atomic import staged_directory
 from coopnav.io.tables import format_table
 from coopnav.messages import Message, RelativeEstimate, StatusReport
@@ -106,7 +107,7 @@ def sim_seed(job: SimSeed) -> tuple[dict[str, dict[str, Any]], list[float]]:
     return score(case), crlb_rmse_m(case.crlb).tolist()
 
 
-def summarise(runs: list[tuple[dict[str, dict[str, Any]], list[float]]]) -> dict[str, dict[str, float]]:
+def summarise(runs: list[tuple[dict[str, dict[str, Any]], list[float]]]) -> dict[str, dict[str, Any]]:
     """The benchmark's numbers for one scenario from its runs.
 
     Args:
@@ -114,7 +115,11 @@ def summarise(runs: list[tuple[dict[str, dict[str, Any]], list[float]]]) -> dict
 
     Returns:
         Per estimator: ``residual_mean_m``, ``residual_p95_m``, ``rmse_m``,
-        ``crlb_rmse_m``, ``converged_fraction``, ``wall_s``, ``nees_mean``, ``runs``.
+        ``crlb_rmse_m``, ``converged_fraction``, ``wall_s``, ``nees_mean``, ``runs``, and the
+        consistency numbers (:mod:`coopnav.consistency`): ``coverage_95`` (every estimate inside
+        its 95 % ellipse, over all runs) and, over the runs' final estimates (one per run, so
+        independent), ``final_nees_mean`` with its chi-square 95 % interval
+        ``final_nees_interval`` and whether it lies inside (``final_consistent``).
     """
     out = {}
     crlb = ErrorStats.of(np.concatenate([np.asarray(c) for _, c in runs]))
@@ -123,7 +128,7 @@ def summarise(runs: list[tuple[dict[str, dict[str, Any]], list[float]]]) -> dict
         errs = np.concatenate([np.asarray(s[name]["errors"]) for s, _ in runs])
         stats = ErrorStats.of(errs)
         final = np.array([s[name]["errors"][-1] for s, _ in runs])
-        nees = np.concatenate([np.asarray(s[name]["nees"]) for s, _ in runs])
+        nees_all = np.concatenate([np.asarray(s[name]["nees"]) for s, _ in runs])
         ok = final <= np.maximum(CONVERGED_FLOOR_M, CONVERGED_SIGMAS * final_crlb)
         out[name] = {
             "residual_mean_m": stats.mean,
@@ -132,8 +137,11 @@ def summarise(runs: list[tuple[dict[str, dict[str, Any]], list[float]]]) -> dict
             "crlb_rmse_m": crlb.rmse,
             "converged_fraction": float(ok.mean()),
             "wall_s": float(np.mean([s[name]["wall_s"] for s, _ in runs])),
-            "nees_mean": float(np.mean(nees[np.isfinite(nees)])) if np.isfinite(nees).any() else math.inf,
+            "nees_mean": float(np.mean(nees_all[np.isfinite(nees_all)])) if np.isfinite(nees_all).any() else math.inf,
             "runs": len(runs),
+            "coverage_95": ellipse_coverage(nees_all),
+            # The estimates of one run share its errors: only the runs' last ones are independent.
+            **Consistency.of([s[name]["nees"][-1] for s, _ in runs]).as_dict("final_"),
         }
     return out
 
@@ -164,15 +172,23 @@ def measure(
             "converged_rule": f"final error <= max({CONVERGED_FLOOR_M} m, {CONVERGED_SIGMAS} x CRLB RMSE)"}  # fmt: skip
 
 
-def table_rows(results: dict[str, dict[str, dict[str, float]]]) -> list[dict[str, object]]:
+def table_rows(results: dict[str, dict[str, dict[str, Any]]]) -> list[dict[str, object]]:
     """The markdown/console table: one row per scenario and estimator."""
-    cols = ("residual_mean_m", "residual_p95_m", "rmse_m", "crlb_rmse_m", "converged_fraction", "nees_mean", "wall_s")
+    cols = ("residual_mean_m", "residual_p95_m", "rmse_m", "crlb_rmse_m", "converged_fraction", "nees_mean",
+            "coverage_95", "final_nees_mean")  # fmt: skip
     return [
-        {"scenario": s, "estimator": e, **{c: v[c] for c in cols}} for s, per in results.items() for e, v in per.items()
-    ]
+        {"scenario": s, "estimator": e, **{c: v.get(c, math.nan) for c in cols},
+         "final_nees_95": _interval(v.get("final_nees_interval")), "wall_s": v["wall_s"]}
+        for s, per in results.items() for e, v in per.items()
+    ]  # fmt: skip
 
 
-def figure(results: dict[str, dict[str, dict[str, float]]]) -> Figure:
+def _interval(bounds: list[float] | None) -> str:
+    """A chi-square interval as a table cell (``-`` in results saved before it was measured)."""
+    return "-" if bounds is None else f"[{bounds[0]:.2f}, {bounds[1]:.2f}]"
+
+
+def figure(results: dict[str, dict[str, dict[str, Any]]]) -> Figure:
     """RMSE per estimator in each scenario, with the CRLB."""
     fig = Figure(figsize=(12, 4.5), layout="constrained")
     axes = fig.subplots(1, len(results))
@@ -203,7 +219,12 @@ def write(measured: dict[str, Any], out_dir: Path) -> None:
               "The thesis study's ranges are exact (the MATLAB model has no range noise); its bound is "
               "for the nominal 1 m sigma the estimators are told, so an estimator can beat it there. "
               "The simulator scenarios' DR error is a compass bias alone, so their bound is "
-              "`coopnav.crlb.bias_only_bound`.", ""]  # fmt: skip
+              "`coopnav.crlb.bias_only_bound`.", "",
+              "Consistency (`coopnav.consistency`): `nees_mean` averages every estimate's NEES (2 if honest), "
+              "`coverage_95` is the fraction of estimates inside their covariance's 95 % ellipse (0.95 if "
+              "honest); `final_nees_mean` averages the runs' final estimates, which are independent, and "
+              "`final_nees_95` is the chi-square 95 % interval an honest estimator's such mean lies in.",
+              ""]  # fmt: skip
         (stage / "estimators.md").write_text("\n".join(md))
         (stage / "estimators.png").write_bytes(figure_bytes(figure(results), "png"))
 

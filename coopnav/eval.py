@@ -31,9 +31,12 @@ from typing import ClassVar
 import numpy as np
 
 from coopnav.align import Se2, fit_se2
+
+# NEES lives with the other consistency numbers; re-exported because callers score with it from here.
+from coopnav.consistency import nees  # noqa: F401
 from coopnav.errors import TrajectoryError
 from coopnav.frames import ArrayLike, BoolArray, FloatArray
-from coopnav.messages import GroundTruth, Message, NavSample, RelativeEstimate
+from coopnav.messages import GroundTruth, Message, NavSample
 from coopnav.trajectory import Trajectory
 
 #: Coordinates per point: (north, east).
@@ -111,26 +114,6 @@ def error_stats(errors: ArrayLike) -> ErrorStats | None:
         The statistics, or ``None``.
     """
     return ErrorStats.of(errors) if np.size(errors) else None
-
-
-def nees(estimate: RelativeEstimate, truth: ArrayLike) -> float:
-    """Normalised estimation error squared of an estimate against the truth (2 on average if honest).
-
-    ``(c_hat - c)^T C^-1 (c_hat - c)``: chi-square with 2 degrees of freedom for a
-    consistent estimator, so a mean far above 2 says its covariance is too small.
-
-    Args:
-        estimate: The estimate, with its covariance.
-        truth: The true ``(north, east)``.
-
-    Returns:
-        The NEES, ``inf`` where the covariance is singular (it claims exactness).
-    """
-    err = estimate.offset - np.asarray(truth, dtype=np.float64)
-    cov = estimate.cov
-    if np.linalg.det(cov) <= 0.0:
-        return float("inf")
-    return float(err @ np.linalg.solve(cov, err))
 
 
 def distances(estimate: ArrayLike, truth: ArrayLike) -> FloatArray:
