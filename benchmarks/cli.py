@@ -43,6 +43,7 @@ BENCHMARKS: dict[str, str] = {
     "speed": "benchmarks.speed_bench",
     "ftl": "benchmarks.ftl_bench",
     "foreign": "benchmarks.foreign_bench",
+    "robustness": "benchmarks.robustness_bench",
 }
 
 

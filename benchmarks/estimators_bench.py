@@ -76,7 +76,7 @@ def score(case: Case) -> dict[str, dict[str, Any]]:
         case: The case.
 
     Returns:
-        Per estimator: the errors at the score times, its NEES there, its wall time.
+        Per estimator: the errors at the score times, its NEES and estimates' statuses there, its wall time.
     """
     out = {}
     for name in registry.names():
@@ -85,7 +85,8 @@ def score(case: Case) -> dict[str, dict[str, Any]]:
         wall = time.perf_counter() - started
         offsets = np.array([e.offset for e in estimates])
         nees_values = [nees(e, c) for e, c in zip(estimates, case.truth, strict=True)]
-        out[name] = {"errors": distances(offsets, case.truth).tolist(), "nees": nees_values, "wall_s": wall}
+        out[name] = {"errors": distances(offsets, case.truth).tolist(), "nees": nees_values,
+                     "status": [e.status for e in estimates], "wall_s": wall}  # fmt: skip
     return out
 
 

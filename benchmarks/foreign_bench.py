@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from benchmarks.estimator_cases import Case
 from benchmarks.estimators_bench import score
@@ -48,7 +49,7 @@ SEED = 7
 WALK_DEG_PER_SQRT_S = 0.002
 
 
-def _dr(truth: FloatArray, scale: float, bias_deg: float, rng: np.random.Generator) -> FloatArray:
+def integrate_dr(truth: FloatArray, scale: float, bias_deg: float, rng: np.random.Generator) -> FloatArray:
     """DR at 1 Hz from the true velocity with a speed scale error, compass bias and heading walk."""
     v = np.diff(truth, axis=0)
     walk = np.cumsum(rng.standard_normal(len(v))) * math.radians(WALK_DEG_PER_SQRT_S)
@@ -84,8 +85,40 @@ LOGS: dict[str, tuple[float, float, int, tuple[float, float], tuple[float, float
     "straight-run": (0.5, 0.5, 10, (0.003, -0.003), (-2.0, 2.0)),
     "start-apart": (0.5, 0.5, 10, (0.003, -0.003), (-2.0, 2.0)),
 }
+#: A range's stamp after the DR sample of its time (s).
+RANGE_STAMP_S = 1e-3
 #: ``start-apart``: the LV's DR origin minus its true start (40 m).
 START_OFFSET_M = (32.0, -24.0)
+
+
+def stream(
+    t: FloatArray, lv_dr: FloatArray, fv_dr: FloatArray, idx: npt.NDArray[np.intp], measured: FloatArray, sigma: float
+) -> tuple[Message, ...]:
+    """What the FV has, in time order: both DRs at 1 Hz and a range at each of the samples ``idx``.
+
+    Args:
+        t: Sample times (s), ``(n,)``.
+        lv_dr: The LV's DR positions there, ``(n, 2)``.
+        fv_dr: The FV's, ``(n, 2)``.
+        idx: The samples a range is taken at, ``(k,)``.
+        measured: The measured ranges (m), ``(k,)``; clipped at 1 cm (a modem reports no negative range).
+        sigma: The ranges' stated sigma (m).
+
+    Returns:
+        The messages; each range is stamped just after the DR sample of its time.
+    """
+    msgs: list[Message] = []
+    for vehicle, d in (("lv", lv_dr), ("fv", fv_dr)):
+        step = np.gradient(d, axis=0)
+        heading, speed = np.arctan2(step[:, 1], step[:, 0]), np.hypot(step[:, 0], step[:, 1])
+        msgs += [NavSample(float(ti), vehicle, float(p[0]), float(p[1]), 0.0, float(h), float(s))
+                 for ti, p, h, s in zip(t, d, heading, speed, strict=True)]  # fmt: skip
+    # A range is stamped just after the DR sample of its time, as a modem reply is.
+    times = t[idx] + RANGE_STAMP_S
+    msgs += [RangeMeasurement(float(ti), "fv", "lv", float(max(r, 0.01)), sigma)
+             for ti, r in zip(times, measured, strict=True)]  # fmt: skip
+    msgs.sort(key=lambda m: float(getattr(m, "t", 0.0)))
+    return tuple(msgs)
 
 
 def case(name: str, seed: int = SEED) -> Case:
@@ -101,24 +134,14 @@ def case(name: str, seed: int = SEED) -> Case:
     sigma, true_sigma, every, scales, biases = LOGS[name]
     rng = np.random.default_rng(seed)
     t, lv, fv = _tracks(name)
-    drs = [_dr(x, sc, bi, rng) for x, sc, bi in zip((lv, fv), scales, biases, strict=True)]
+    drs = [integrate_dr(x, sc, bi, rng) for x, sc, bi in zip((lv, fv), scales, biases, strict=True)]
     if name == "start-apart":
         drs[0] = drs[0] + np.array(START_OFFSET_M)
-    msgs: list[Message] = []
-    for vehicle, d in (("lv", drs[0]), ("fv", drs[1])):
-        step = np.gradient(d, axis=0)
-        heading, speed = np.arctan2(step[:, 1], step[:, 0]), np.hypot(step[:, 0], step[:, 1])
-        msgs += [NavSample(float(ti), vehicle, float(p[0]), float(p[1]), 0.0, float(h), float(s))
-                 for ti, p, h, s in zip(t, d, heading, speed, strict=True)]  # fmt: skip
     idx = np.arange(every, t.size, every)
     measured = np.linalg.norm(lv[idx] - fv[idx], axis=-1) + true_sigma * rng.standard_normal(idx.size)
-    # A range is stamped just after the DR sample of its time, as a modem reply is.
-    times = t[idx] + 1e-3
-    msgs += [RangeMeasurement(float(ti), "fv", "lv", float(max(r, 0.01)), sigma)
-             for ti, r in zip(times, measured, strict=True)]  # fmt: skip
-    msgs.sort(key=lambda m: float(getattr(m, "t", 0.0)))
+    msgs = stream(t, drs[0], drs[1], idx, measured, sigma)
     truth = (lv[idx] - drs[0][idx]) - (fv[idx] - drs[1][idx])
-    return Case(tuple(msgs), times, truth, np.full((idx.size, 2, 2), np.nan))
+    return Case(msgs, t[idx] + RANGE_STAMP_S, truth, np.full((idx.size, 2, 2), np.nan))
 
 
 def measure() -> dict[str, Any]:
