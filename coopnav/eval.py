@@ -31,13 +31,16 @@ from typing import ClassVar
 import numpy as np
 
 from coopnav.align import Se2, fit_se2
-
-# NEES lives with the other consistency numbers; re-exported because callers score with it from here.
-from coopnav.consistency import nees  # noqa: F401
+from coopnav.consistency import nees
 from coopnav.errors import TrajectoryError
 from coopnav.frames import ArrayLike, BoolArray, FloatArray
 from coopnav.messages import GroundTruth, Message, NavSample
 from coopnav.trajectory import Trajectory
+
+# nees lives with the other consistency numbers (coopnav.consistency); it is exported here too
+# because callers score with it beside the error statistics.
+__all__ = ["ErrorStats", "Reference", "Score", "Truth", "distances", "error_stats", "nees", "score",
+           "score_aligned", "score_position"]  # fmt: skip
 
 #: Coordinates per point: (north, east).
 _DIMS = 2

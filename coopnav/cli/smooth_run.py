@@ -92,6 +92,25 @@ def _run_one(records: Sequence[Message], name: str, pair: Pair, config: Any) -> 
         return replay_log(records, name, pair, config, progress=lambda n: bar.update(n - bar.n))
 
 
+def table_rows(summaries: Sequence[Mapping[str, object]]) -> list[dict[str, object]]:
+    """The comparison table's rows: every summary's fields, ``-`` where one has none.
+
+    A no-op's summary has no error statistics and a ``reason``; the others have no
+    ``reason``. The columns are every field in order of first appearance, with the
+    reason last (it is the longest).
+
+    Args:
+        summaries: :meth:`~coopnav.pipeline.replay.LogResult.summary` of each estimator.
+
+    Returns:
+        Rows with the same keys.
+    """
+    cols = list(dict.fromkeys(k for s in summaries for k in s if k != "reason"))
+    if any("reason" in s for s in summaries):
+        cols.append("reason")
+    return [{c: s.get(c, "-") for c in cols} for s in summaries]
+
+
 def _correction_rows(r: LogResult) -> list[dict[str, object]]:
     scored = r.correction
     rows: list[dict[str, object]] = []
@@ -192,6 +211,6 @@ def run(args: argparse.Namespace) -> int:
     results = [_run_one(log.records, name, pair, configs.get(name)) for name in names]
     out = args.out or Path(f"smooth-{args.log.stem}")
     summary = write_outputs(out, log, results)
-    print(format_table(summary["estimators"]), end="")
+    print(format_table(table_rows(summary["estimators"])), end="")
     print(f"wrote {out}/ (smooth.json, smooth.png, and per estimator corrections.csv, trajectories.csv, smoothed.bag)")
     return 0

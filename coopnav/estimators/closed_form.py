@@ -31,6 +31,8 @@ from coopnav.messages import Message, RelativeEstimate
 from coopnav.models.drift import DriftPrior
 
 _LOG = logging.getLogger(__name__)
+#: The multi-point correction needs this many TPs.
+_MULTI_POINT_MIN = 3
 Method = Literal["two-point", "multi-point"]
 
 
@@ -82,6 +84,10 @@ class ClosedFormEstimator:
         self.poor_geometry = 0
         self._window: deque[RangeObs] = deque()
         self._solved_with: set[float] = set()  # times of the ranges in a solved correction
+        # What the geometry offered, so that an estimator that never solved can say why.
+        self._ranges_seen = 0
+        self._longest_baseline_m = 0.0
+        self._fullest_window = 0
 
     @property
     def ranges_used(self) -> int:
@@ -105,10 +111,32 @@ class ClosedFormEstimator:
     def finalize(self) -> None:
         """Nothing to do: each correction is final when solved."""
 
+    def idle_reason(self) -> str | None:
+        """Why no correction has been solved yet (``None`` once one has).
+
+        Returns:
+            One line: no range, the baseline or window that never sufficed, or the solves refused.
+        """
+        if self.corrections:
+            return None
+        if not self._ranges_seen:
+            return "no range between the pair was ready (the FV's DR never reached a range's time)"
+        cfg = self.config
+        if cfg.method == "multi-point" and self._fullest_window < _MULTI_POINT_MIN:
+            held = self._fullest_window
+            return f"the {cfg.window_s:g} s window never held {_MULTI_POINT_MIN} ranges (at most {held})"
+        if cfg.method == "two-point" and self._longest_baseline_m < cfg.min_baseline_m:
+            return (f"the baseline never reached min_baseline_m={cfg.min_baseline_m:g} m "
+                    f"(longest {self._longest_baseline_m:.1f} m)")  # fmt: skip
+        # Enough ranges, so each solve was tried: the geometry (collinear or tangent TPs) refused them all.
+        return f"the geometry refused every one of its {self.failed} solves (collinear or tangent TPs)"
+
     def _on_range(self, obs: RangeObs) -> None:
+        self._ranges_seen += 1
         self._window.append(obs)
         while self._window[0].t < obs.t - self.config.window_s:
             self._window.popleft()
+        self._fullest_window = max(self._fullest_window, len(self._window))
         prior = self.corrections[-1][1].vector if self.corrections else np.zeros(2)
         try:
             solved = self._solve(obs, prior)
@@ -126,7 +154,7 @@ class ClosedFormEstimator:
     def _solve(self, newest: RangeObs, prior: np.ndarray) -> tuple[tuple[float, ...], Correction] | None:
         """The correction from the window and the times of the ranges it used (``None``: too few TPs)."""
         if self.config.method == "multi-point":
-            if len(self._window) < 3:
+            if len(self._window) < _MULTI_POINT_MIN:
                 return None
             pts = [o.d for o in self._window]
             used = tuple(o.t for o in self._window)
@@ -135,7 +163,9 @@ class ClosedFormEstimator:
                 range_sigma_m=newest.sigma_m,
             )  # fmt: skip
         far = max(self._window, key=lambda o: math.dist(o.d, newest.d))
-        if math.dist(far.d, newest.d) < self.config.min_baseline_m:
+        baseline = math.dist(far.d, newest.d)
+        self._longest_baseline_m = max(self._longest_baseline_m, baseline)
+        if baseline < self.config.min_baseline_m:
             return None
         used = (far.t, newest.t)
         # The older range is TP1 and the newest TP2, as in the thesis's procedure.
@@ -151,7 +181,7 @@ class ClosedFormEstimator:
             t: Time (s); default the newest correction's.
 
         Returns:
-            The estimate; before any correction, zero with the prior's covariance.
+            The estimate; before any correction, zero with the prior's covariance and ``status="prior"``.
         """
         usable = [c for c in self.corrections if t is None or c[0] <= t]
         when = (usable[-1][0] if usable else self.inputs.fv.last_t) if t is None else t

@@ -224,7 +224,8 @@ def prior_estimate(inputs: RelativeInputs, prior: DriftPrior, t: float | None = 
 
     The variance is the origins' offset plus each vehicle's bias and scale
     uncertainty times its distance from its DR origin: it grows without bound,
-    which is how an estimate says "unobservable".
+    which is how an estimate says "unobservable". Its status is ``"prior"``: no
+    range has constrained it, so it is no correction.
 
     Args:
         inputs: The tracks so far.
@@ -243,4 +244,4 @@ def prior_estimate(inputs: RelativeInputs, prior: DriftPrior, t: float | None = 
             here, origin = track.at(when), track.origin
             dist = math.hypot(here.north - origin.north, here.east - origin.east)
             var += dist**2 * (bias_sigma**2 + scale_sigma**2)
-    return RelativeEstimate(when, 0.0, 0.0, (var, 0.0, 0.0, var))
+    return RelativeEstimate(when, 0.0, 0.0, (var, 0.0, 0.0, var), status="prior")

@@ -4,12 +4,19 @@ Pair graph, fleet graph, pair EKF, beacon EKF and closed form all satisfy
 :class:`Estimator`: callers (the log pipeline, the onboard controller, the
 simulator, the benchmarks) feed it messages and ask for estimates, and look
 estimators up by name in :mod:`coopnav.estimators.registry`, never by class.
+
+An estimate no range has constrained (before the first correction, or from an
+estimator whose geometry never allowed one) carries ``status="prior"``: zero
+with the prior's covariance. Callers count corrections as the estimates whose
+status is not ``"prior"``, never the estimates themselves, so a no-op scores
+as one. An estimator may say why it made none (:class:`ExplainsIdle`);
+:func:`idle_reason` gives its reason, or a generic one.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 from coopnav.errors import ConfigError
 from coopnav.messages import Message, RelativeEstimate
@@ -46,6 +53,32 @@ class Estimator(Protocol):
     def finalize(self) -> None:
         """Offline, at the end of a log: bring the result to its minimum (a no-op for filters)."""
         ...
+
+
+@runtime_checkable
+class ExplainsIdle(Protocol):
+    """An estimator that can say why it has made no correction (optional beside :class:`Estimator`)."""
+
+    def idle_reason(self) -> str | None:
+        """Why no estimate so far is a correction, in a line (``None`` once one is)."""
+        ...
+
+
+#: The reason given for an estimator that made no correction and does not say why.
+GENERIC_IDLE_REASON = "no range constrained any estimate (every estimate is the prior's)"
+
+
+def idle_reason(estimator: Estimator) -> str:
+    """Why an estimator made no correction: its own reason if it gives one, else :data:`GENERIC_IDLE_REASON`.
+
+    Args:
+        estimator: An estimator whose estimates are all ``status="prior"``.
+
+    Returns:
+        One line.
+    """
+    own = estimator.idle_reason() if isinstance(estimator, ExplainsIdle) else None
+    return own or GENERIC_IDLE_REASON
 
 
 @dataclass(frozen=True, slots=True)

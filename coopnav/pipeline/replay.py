@@ -14,10 +14,18 @@ The batch factor graph's estimates are smoothed (every range informs every
 time); the EKF's, the closed form's and the incremental graphs' are what the
 FV had onboard at each range's time (filtered), which is the honest number
 for those estimators.
+
+An estimate no range constrained (``status="prior"``: zero, the prior's
+covariance) is no correction. A result counts its corrections; one with none is
+a no-op and says so: a warning with the estimator's reason
+(:func:`coopnav.estimators.protocol.idle_reason`), and a summary with
+``corrections: 0`` and that ``reason`` instead of error statistics, since those
+would be dead reckoning's error scored as the estimator's.
 """
 
 from __future__ import annotations
 
+import logging
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -28,13 +36,14 @@ import numpy as np
 from coopnav.errors import CoopnavError
 from coopnav.estimators import registry
 from coopnav.estimators.inputs import RelativeInputs
-from coopnav.estimators.protocol import Pair
+from coopnav.estimators.protocol import Pair, idle_reason
 from coopnav.estimators.registry import make_estimator
 from coopnav.eval import Score, Truth, score
 from coopnav.frames import FloatArray
 from coopnav.messages import Message, RelativeEstimate
 from coopnav.trajectory import Trajectory
 
+_LOG = logging.getLogger(__name__)
 Progress = Callable[[int], None]
 
 
@@ -56,6 +65,8 @@ class LogResult:
         ranges_used: Ranges the estimator used.
         wall_s: Time spent (s).
         config: The estimator's config as it ran (its registered config class, resolved).
+        corrections: Estimates a range constrained (status other than ``"prior"``).
+        reason: Why there is no correction, when there is none (else ``None``).
     """
 
     estimator: str
@@ -68,6 +79,8 @@ class LogResult:
     ranges_used: int
     wall_s: float
     config: Any
+    corrections: int
+    reason: str | None = None
 
     def summary(self) -> dict[str, float | int | str]:
         """Counts, time and, with truth, the correction error's RMSE, median, maximum and final value (m).
@@ -75,10 +88,15 @@ class LogResult:
         The ``track_`` figures score the LV's track in the FV's frame at every FV DR
         sample against the true relative position (between ranges too). Samples the
         truth does not cover are left out; their counts appear (``unscored_estimates``,
-        ``unscored_track``) only when there are any.
+        ``unscored_track``) only when there are any. Without a correction there are no
+        statistics but a ``reason``: the estimates are the prior's zero, so their errors
+        would be dead reckoning's.
         """
         out: dict[str, float | int | str] = {"estimator": self.estimator, "ranges_used": self.ranges_used,
-                                             "estimates": len(self.estimates), "wall_s": self.wall_s}  # fmt: skip
+                                             "estimates": len(self.estimates), "corrections": self.corrections,
+                                             "wall_s": self.wall_s}  # fmt: skip
+        if not self.corrections:
+            return out | {"reason": self.reason or "no correction"}
         for key, prefix, names, got in (("unscored_estimates", "", _CORRECTION_STATS, self.correction),
                                         ("unscored_track", "track_", _TRACK_STATS, self.relative)):  # fmt: skip
             if got is not None and got.stats is not None:
@@ -166,8 +184,12 @@ def replay_log(
     lv_track, fv_track = _tracks(view, t_arr, estimates, smoothed=est.smoothed)
     truth = Truth.from_records(records)
     offsets = np.array([(e.offset_north, e.offset_east) for e in estimates])
+    corrections = sum(e.status != "prior" for e in estimates)
+    reason = None if corrections else idle_reason(est)
+    if reason is not None:
+        _LOG.warning("%s made no correction in %d estimates: %s", estimator, len(estimates), reason)
     return LogResult(estimator, pair, tuple(estimates), lv_track, fv_track,
                      score(t_arr, offsets, truth.correction(pair.lv, pair.fv, t_arr)),
                      score(lv_track.t, lv_track.positions - fv_track.positions,
                            truth.relative(pair.lv, pair.fv, lv_track.t)),
-                     est.ranges_used, time.perf_counter() - started, resolved)  # fmt: skip
+                     est.ranges_used, time.perf_counter() - started, resolved, corrections, reason)  # fmt: skip

@@ -88,7 +88,7 @@ def test_every_estimator_on_a_sim_bag(logs: Logs, tmp_path: Path, capsys: pytest
     stdout = capsys.readouterr().out.splitlines()
     # A header, one row per estimator, then the "wrote" line.
     assert len(stdout) == 2 + len(registry.names())
-    assert stdout[0].split()[:4] == ["estimator", "ranges_used", "estimates", "wall_s"]
+    assert stdout[0].split()[:5] == ["estimator", "ranges_used", "estimates", "corrections", "wall_s"]
     assert [line.split()[0] for line in stdout[1:-1]] == list(registry.names())
     assert stdout[-1].startswith(f"wrote {out}/")
     assert tree(out) == sorted(["smooth.json", "smooth.png", *registry.names(),
@@ -106,7 +106,7 @@ def test_every_estimator_on_a_sim_bag(logs: Logs, tmp_path: Path, capsys: pytest
     assert n_ranges == 16  # seed 11, 600 s
     for s in summary["estimators"]:
         name = s["estimator"]
-        assert set(s) == {"estimator", "ranges_used", "estimates", "wall_s"} | SCORE_KEYS
+        assert set(s) == {"estimator", "ranges_used", "estimates", "corrections", "wall_s"} | SCORE_KEYS
         r = replay_log(log.records, name, Pair())
         assert s["estimates"] == len(r.estimates)
         assert s["ranges_used"] == r.ranges_used
@@ -198,7 +198,7 @@ def test_a_log_without_truth_is_smoothed_unscored(
     assert main(["smooth", str(path), "--estimator", "fg-batch", "--estimator", "ekf", "--out", str(out)]) == 0
     summary = json.loads((out / "smooth.json").read_text())
     for s in summary["estimators"]:
-        assert set(s) == {"estimator", "ranges_used", "estimates", "wall_s"}
+        assert set(s) == {"estimator", "ranges_used", "estimates", "corrections", "wall_s"}
     assert list(csv_rows(out / "ekf" / "corrections.csv")[0]) == ["t", "offset_north_m", "offset_east_m",
                                                                    "cov_nn", "cov_ne", "cov_ee", "status"]  # fmt: skip
     assert (out / "smooth.png").stat().st_size > 0

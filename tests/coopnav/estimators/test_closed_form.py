@@ -104,6 +104,20 @@ def test_min_baseline_is_honoured(min_baseline_m: float, solved_at: list[float])
     assert est.failed == 0
     for _, c in est.corrections:
         assert c.vector == pytest.approx(TRUE_C, abs=1e-9)
+    # Idle only while the baseline is short: then it says how short (the TPs reach 100 m apart).
+    expected = None if solved_at else "the baseline never reached min_baseline_m=101 m (longest 100.0 m)"
+    assert est.idle_reason() == expected
+
+
+def test_idle_reasons_name_what_the_geometry_lacked() -> None:
+    est = ClosedFormEstimator(ClosedFormConfig(prior=PRIOR))
+    assert est.idle_reason() == "no range between the pair was ready (the FV's DR never reached a range's time)"
+    multi = ClosedFormEstimator(ClosedFormConfig(method="multi-point", window_s=50.0, prior=PRIOR))
+    feed(multi, L_PATH, [0.0, 100.0, 200.0])  # 100 s apart: a 50 s window holds one at a time
+    assert multi.idle_reason() == "the 50 s window never held 3 ranges (at most 1)"
+    collinear = ClosedFormEstimator(ClosedFormConfig(method="multi-point", prior=PRIOR))
+    feed(collinear, EAST_LEG, [0.0, 30.0, 60.0, 90.0])
+    assert collinear.idle_reason() == "the geometry refused every one of its 2 solves (collinear or tangent TPs)"
 
 
 @pytest.mark.parametrize(("window_s", "tp1_time"), [(600.0, 0.0), (70.0, 40.0), (60.0, 40.0), (50.0, None)])
@@ -171,12 +185,12 @@ def prior_variance(fv_distance_m: float, lv_distance_m: float = 0.0) -> float:
 
 def test_estimate_before_any_correction_is_zero_with_the_prior() -> None:
     est = ClosedFormEstimator(ClosedFormConfig(prior=PRIOR))
-    assert est.estimate() == RelativeEstimate(0.0, 0.0, 0.0, (8.0, 0.0, 0.0, 8.0))
+    assert est.estimate() == RelativeEstimate(0.0, 0.0, 0.0, (8.0, 0.0, 0.0, 8.0), status="prior")
     feed(est, EAST_LEG, [0.0, 30.0])  # baseline 30 m < 50 m: no correction yet
     assert est.corrections == []
     now = est.estimate()
     assert now.t == 200.0  # the FV's newest DR
-    assert (now.offset_north, now.offset_east) == (0.0, 0.0)
+    assert (now.offset_north, now.offset_east, now.status) == (0.0, 0.0, "prior")
     var = prior_variance(200.0)
     assert now.covariance == pytest.approx((var, 0.0, 0.0, var), rel=1e-12)
     then = est.estimate(50.0)

@@ -42,7 +42,7 @@ PAIR = Pair()
 C_TRUE = np.array([-LV_DR_OFFSET[0], -LV_DR_OFFSET[1]])
 N_RANGES = DURATION_S // RANGE_EVERY_S
 SCORE_KEYS = {"rmse_m", "median_m", "max_m", "final_m", "track_rmse_m", "track_max_m"}
-COUNT_KEYS = {"estimator", "ranges_used", "estimates", "wall_s"}
+COUNT_KEYS = {"estimator", "ranges_used", "estimates", "corrections", "wall_s"}
 
 
 def true_paths() -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -213,6 +213,9 @@ def test_closed_form_is_exact_once_it_has_a_baseline() -> None:
     first = int(np.argmax(err < 1e-9))
     assert first == 7  # measured: the 8th range (t = 80 s)
     np.testing.assert_array_equal(offsets(r)[:first], np.zeros((first, 2)))
+    # Those first 7 are the prior's zero, no correction; the summary counts the rest.
+    assert [e.status for e in r.estimates[: first + 1]] == ["prior"] * first + ["ok"]
+    assert (r.corrections, r.reason, r.summary()["corrections"]) == (N_RANGES - first, None, N_RANGES - first)
     assert err[first:].max() < 1e-9  # measured 1e-13 m: exact ranges give the exact answer
 
 
