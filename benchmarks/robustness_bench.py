@@ -154,6 +154,7 @@ def goal_rows(groups: dict[str, dict[str, Any]]) -> list[dict[str, object]]:
             lo, hi = v["final_nees_interval"]
             row: dict[str, object] = {"group": group, "estimator": name, "cases": v["cases"],
                                       "final_med_m": v["final_median_m"], "final_max_m": v["final_max_m"],
+                                      "rmse_med_m": v["rmse_median_m"],
                                       "dr_final_m": v["dr_final_median_m"], "crlb_m": v["crlb_final_median_m"],
                                       "nees_final": v["final_nees_mean"], "nees_95": f"[{lo:.2f}, {hi:.2f}]",
                                       "coverage_95": v["coverage_95"],
@@ -190,8 +191,10 @@ def markdown(measured: dict[str, Any]) -> str:
         "the bound with the offset unknown, plus the heading walk's DR error); `dr` never ends or averages beyond "
         "DR's error; `honest` (straight run) flags the end `ambiguous` or covers its error (NEES inside the "
         f"{s['honest_p']:.4f} ellipse); `consistent`: the mean final NEES lies in its chi-square 95 % interval. "
-        "Errors are final errors of the correction (m), medians over the group's cases; `coverage_95` and "
-        "`ambiguous` are fractions of all estimates.", "",
+        "Errors are the correction's final errors and RMSE (m), medians (and the largest) over the group's "
+        "cases; `nees_final` is the mean NEES of the cases' final estimates with its 95 % interval `nees_95`; "
+        "`coverage_95` (inside the 95 % ellipse) and `ambiguous` (flagged so) are fractions of all estimates.",
+        "",
         "```", format_table(goal_rows(measured["groups"])).rstrip(), "```", "",
         "Median final error (m) over the bearings, by offset of the LV's DR origin:", "",
         "```", format_table(offset_rows(measured["cases"])).rstrip(), "```", "",
@@ -203,6 +206,15 @@ def write(measured: dict[str, Any], out_dir: Path) -> None:
     with staged_directory(out_dir) as stage:
         (stage / RESULT_JSON).write_text(json.dumps(measured, indent=1) + "\n")
         (stage / RESULT_MD).write_text(markdown(measured))
+
+
+def rewrite(out_dir: Path) -> None:
+    """Re-render ``robustness.md`` (and re-save the JSON) from the saved numbers, measuring nothing.
+
+    Args:
+        out_dir: The results directory holding ``robustness.json``.
+    """
+    write(json.loads((out_dir / RESULT_JSON).read_text()), out_dir)
 
 
 def missed(groups: dict[str, dict[str, Any]]) -> list[str]:

@@ -109,4 +109,7 @@ def test_a_tiny_run_writes_both_files_with_every_group_estimator_and_goal(tmp_pa
     md = (tmp_path / robustness_bench.RESULT_MD).read_text()
     assert "spurious-20pct" in md
     assert "Median final error" in md
+    (tmp_path / robustness_bench.RESULT_MD).unlink()
+    robustness_bench.rewrite(tmp_path)
+    assert (tmp_path / robustness_bench.RESULT_MD).read_text() == md
     assert cli.BENCHMARKS["robustness"] == "benchmarks.robustness_bench"
