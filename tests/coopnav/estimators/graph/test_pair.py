@@ -460,7 +460,8 @@ def dr_track(msgs: list[Message], vehicle: str) -> DrTrack:
 def test_no_ranges_gives_zero_with_a_growing_covariance(mode: Mode) -> None:
     prior = DriftPrior(origin_sigma_m=1.5)
     est = PairGraph(config(mode, prior=prior))
-    assert est.estimate() == RelativeEstimate(0.0, 0.0, 0.0, (4.5, 0.0, 0.0, 4.5))  # 2 * 1.5^2 per axis
+    # No range yet: the prior itself, so status "prior" (no correction).
+    assert est.estimate() == RelativeEstimate(0.0, 0.0, 0.0, (4.5, 0.0, 0.0, 4.5), status="prior")  # 2 * 1.5^2 per axis
     msgs, _ = mission(Run(duration_s=1200, ranges_until_s=0.0))
     assert not any(isinstance(m, RangeMeasurement) for m in msgs)
     for m in msgs:
