@@ -44,6 +44,7 @@ BENCHMARKS: dict[str, str] = {
     "ftl": "benchmarks.ftl_bench",
     "foreign": "benchmarks.foreign_bench",
     "calibration": "benchmarks.calibration_bench",
+    "robustness": "benchmarks.robustness_bench",
 }
 
 

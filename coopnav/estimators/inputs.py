@@ -225,7 +225,8 @@ def prior_estimate(inputs: RelativeInputs, prior: DriftPrior, t: float | None = 
     The variance is the origins' offset (the gauge's origin and the unknown
     initial offset) plus each vehicle's bias and scale uncertainty times its
     distance from its DR origin: it grows without bound, which is how an
-    estimate says "unobservable". Its status is ``"prior"``.
+    estimate says "unobservable". Its status is ``"prior"``: no range has
+    constrained it, so it is no correction.
 
     Args:
         inputs: The tracks so far.

@@ -79,10 +79,13 @@ def test_a_short_noisy_simulated_fleet_smooths_better_than_its_dr() -> None:
     dr = np.array([s.dr.rmse for s in result.scores.values()])
     raw = np.array([s.raw.rmse for s in result.scores.values()])
     aligned = np.array([s.aligned.rmse for s in result.scores.values()])
-    # DR is 4-10 m RMSE after 20 min; the graph 1-1.6 m, about the range noise and the spurious ranges.
+    # DR is 4-10 m RMSE after 20 min. Only the first vehicle's DR origin pins the frame (the
+    # others' are unknown by the initial offset), so the raw tracks keep the frame's rotation
+    # (1.2-2.2 m measured); aligned, the graph is at about the range noise and the spurious ranges.
     assert np.all(raw < 0.5 * dr)
-    assert np.all(raw < 2.0)
-    assert np.all(aligned <= raw)
+    assert np.all(aligned < 2.0)
+    # One alignment for the whole fleet, the least squares over every vehicle's samples (as many each).
+    assert float(np.sum(aligned**2)) <= float(np.sum(raw**2))
     # Every track is given at each DR sample of its vehicle (1 Hz).
     assert all(len(tr.t) == 1201 for tr in result.trajectories.values())
 

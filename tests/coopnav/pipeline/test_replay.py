@@ -23,6 +23,7 @@ import pytest
 
 from coopnav.errors import ConfigError, CoopnavError
 from coopnav.estimators import registry
+from coopnav.estimators.parts import InitConfig
 from coopnav.estimators.protocol import Pair
 from coopnav.eval import Truth
 from coopnav.frames import FloatArray
@@ -42,7 +43,7 @@ PAIR = Pair()
 C_TRUE = np.array([-LV_DR_OFFSET[0], -LV_DR_OFFSET[1]])
 N_RANGES = DURATION_S // RANGE_EVERY_S
 SCORE_KEYS = {"rmse_m", "median_m", "max_m", "final_m", "track_rmse_m", "track_max_m"}
-COUNT_KEYS = {"estimator", "ranges_used", "estimates", "wall_s"}
+COUNT_KEYS = {"estimator", "ranges_used", "estimates", "corrections", "wall_s"}
 
 
 def true_paths() -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -215,6 +216,9 @@ def test_closed_form_is_exact_once_it_has_a_baseline() -> None:
     first = int(np.argmax(err < 1e-9))
     assert first == 7  # measured: the 8th range (t = 80 s)
     np.testing.assert_array_equal(offsets(r)[:first], np.zeros((first, 2)))
+    # Those first 7 are the prior's zero, no correction; the summary counts the rest.
+    assert [e.status for e in r.estimates[: first + 1]] == ["prior"] * first + ["ok"]
+    assert (r.corrections, r.reason, r.summary()["corrections"]) == (N_RANGES - first, None, N_RANGES - first)
     assert err[first:].max() < 1e-9  # measured 1e-13 m: exact ranges give the exact answer
 
 
@@ -223,8 +227,11 @@ def test_incremental_graphs_converge_to_the_offset(name: str) -> None:
     r = result(name)
     err = errors(r)
     assert r.ranges_used == N_RANGES
-    assert err[0] < 2.5  # measured 2.30 m: one range, the rest is prior
-    assert err[1:].max() < 0.5  # measured 0.32 m
+    # The delayed start: until its ranges are in, the estimate is the prior's, no correction.
+    held = InitConfig().min_ranges - 1
+    assert [e.status for e in r.estimates[:held]] == ["prior"] * held
+    np.testing.assert_allclose(err[:held], np.linalg.norm(C_TRUE))
+    assert err[held:].max() < 0.5
     assert float(np.median(err)) < 0.05  # measured 27 mm
     assert err[-1] < 1e-4  # measured 19 um
 
