@@ -49,8 +49,9 @@ def test_every_estimator_takes_a_stream(name: str) -> None:
     assert not est.add(NavSample(0.0, "other", 0.0, 0.0, 0.0, 0.0, 0.0))
     assert est.ranges_used == 0
     assert est.add(RangeMeasurement(30.0, "auv2", "auv1", 51.0, 1.0))
-    # One range makes no two-point fix: the closed form has used none yet.
-    assert est.ranges_used == (0 if name == "closed-form" else 1)
+    # One range makes no two-point fix (the closed form) and no placement (the EKF waits for
+    # init.min_ranges before its global start): those have used none yet.
+    assert est.ranges_used == (0 if name in ("closed-form", "ekf") else 1)
     est.finalize()
     e = est.estimate(30.0)
     assert e.t == 30.0

@@ -1,0 +1,74 @@
+"""The EKF's settings and the prior covariance of its state."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from coopnav import validate
+from coopnav.errors import ConfigError
+from coopnav.estimators.parts import Gate, InitConfig, RangeModel
+from coopnav.estimators.protocol import Pair
+from coopnav.frames import FloatArray
+from coopnav.models.drift import DriftPrior
+
+Model = Literal["offset", "drift"]
+#: The state's dimension per model.
+STATE_DIM: dict[str, int] = {"offset": 2, "drift": 6}
+
+HxFunction = Callable[[FloatArray], FloatArray]
+
+
+@dataclass(frozen=True, slots=True)
+class EkfConfig:
+    """Settings of the EKF.
+
+    Attributes:
+        pair: The two vehicles.
+        model: ``"offset"`` (state ``c``) or ``"drift"`` (state ``(o, theta)``).
+        prior: Prior DR error: ``origin_sigma_m`` and ``offset_sigma_m`` (combined) for the
+            correction at the origins, ``theta_sigma`` for the drift model's biases.
+        ranges: The range model (its ``sigma_m``; this filter has no bias or scale state).
+        gate: The innovation gate (``ungated_ranges`` is not used: the global start replaces a warm-up).
+        init: The global initialisation, its re-checks and the ambiguity threshold.
+        offset_rate_percent_dt: Offset model: growth of the correction's one-sigma
+            per axis, in percent of the DR distance both vehicles travel between
+            updates (variance increment ``(rate / 100 * distance)^2``).
+        drift_walk_per_sqrt_s: Drift model: random walk of each ``theta``
+            component (variance increment ``walk^2 * dt``).
+    """
+
+    pair: Pair = field(default_factory=Pair)
+    model: Model = "drift"
+    prior: DriftPrior = field(default_factory=DriftPrior)
+    ranges: RangeModel = field(default_factory=RangeModel)
+    gate: Gate = field(default_factory=Gate)
+    init: InitConfig = field(default_factory=InitConfig)
+    offset_rate_percent_dt: float = 3.0
+    drift_walk_per_sqrt_s: float = 1e-6
+
+    def __post_init__(self) -> None:
+        if self.model not in STATE_DIM:
+            raise ConfigError(f"model={self.model!r}: choose 'offset' or 'drift'")
+        if self.ranges.bias or self.ranges.scale:
+            raise ConfigError("ranges.bias/ranges.scale: the pair EKF has no range bias or scale state; "
+                              "use a factor graph (fg-*) for them")  # fmt: skip
+        validate.non_negative("offset_rate_percent_dt", self.offset_rate_percent_dt, "%")
+        validate.non_negative("drift_walk_per_sqrt_s", self.drift_walk_per_sqrt_s, "1/sqrt(s)")
+
+    @property
+    def state_dim(self) -> int:
+        """The state's dimension."""
+        return STATE_DIM[self.model]
+
+
+def prior_covariance(config: EkfConfig) -> FloatArray:
+    """The state's prior covariance: the origins' and the offset's variance, then ``theta``'s."""
+    prior = config.prior
+    origin_var = prior.origin_sigma_m**2 + prior.offset_sigma_m**2
+    if config.model == "offset":
+        return np.eye(2) * origin_var
+    return np.diag([origin_var, origin_var, *np.square(prior.theta_sigma)])

@@ -1,0 +1,354 @@
+"""The pair EKF itself: the stream, the gated update, (re)starts and the estimate.
+
+Each range predicts the slant range (:mod:`.model`) and is chi-square gated on
+its normalised innovation before filterpy's update (every range, from the
+first: the global start of :mod:`.window` makes the linearisation sound). The
+filter is causal: a range older than one already used is still used, at the
+current state, and counted in ``late_ranges``. A NaN or infinity never enters
+the state: such an update is undone and counted in ``nonfinite``.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections import deque
+from collections.abc import Sequence
+
+import numpy as np
+from filterpy.kalman import ExtendedKalmanFilter
+from scipy.special import chdtri
+
+from coopnav.estimators.ekf import model
+from coopnav.estimators.ekf.config import EkfConfig, HxFunction, prior_covariance
+from coopnav.estimators.ekf.consistency import NisMonitor
+from coopnav.estimators.ekf.window import (
+    PLACEMENT_DOF,
+    Check,
+    Seen,
+    fit_window,
+    moved_state,
+    placement_spread,
+    window_of,
+)
+from coopnav.estimators.hypotheses import initialise, range_cost
+from coopnav.estimators.inputs import RangeObs, RelativeInputs
+from coopnav.frames import FloatArray
+from coopnav.messages import EstimateStatus, Message, RangeMeasurement, RelativeEstimate
+from coopnav.models.drift import gauge_direction
+
+# The package's name: its users (and their log filters) know the filter as ``coopnav.estimators.ekf``.
+_LOG = logging.getLogger("coopnav.estimators.ekf")
+
+
+class EkfEstimator:
+    """The EKF relative estimator (a :class:`~coopnav.estimators.inputs.Estimator`).
+
+    Attributes:
+        config: Its settings.
+        inputs: The DR tracks and ranges received.
+        accepted: Ranges used in an update (as of their newest replay).
+        rejected: Ranges the innovation gate rejected.
+        rejected_ranges: Those ranges, in processing order.
+        late_ranges: Ranges older than one already processed (used late, at the current state).
+        reinitialised: Restarts from a better placement found by a re-check.
+        reinflated: Lock-outs with no better placement: restarts from the own state with the prior's covariance.
+        rechecks: Global searches after the first.
+        nonfinite: Updates undone because they would have put a NaN or infinity in the state.
+        history: The estimate after each accepted range, at its time.
+    """
+
+    def __init__(self, config: EkfConfig | None = None) -> None:
+        """Start at the prior.
+
+        Args:
+            config: Settings (defaults if omitted).
+        """
+        self.config = config if config is not None else EkfConfig()
+        self.smoothed = False
+        self.inputs = RelativeInputs(self.config.pair)
+        n = self.config.state_dim
+        self._ekf = ExtendedKalmanFilter(dim_x=n, dim_z=1)
+        # A 1-D state: filterpy's K @ y then stays (n,) instead of broadcasting to (n, n).
+        self._ekf.x = np.zeros(n)
+        self._ekf.P = prior_covariance(self.config)
+        self._ekf.F = np.eye(n)
+        self._gate = self.config.gate.threshold
+        self._t_last: float | None = None
+        self._seen: deque[Seen] = deque(maxlen=self.config.init.window_ranges)
+        self._nis = NisMonitor()
+        self._check: Check | None = None
+        self._gauge: FloatArray | None = None  # the drift model's unobservable direction, fixed at each start
+        self._since_check = 0
+        self.accepted = self.rejected = self.reinflated = self.reinitialised = 0
+        self.rechecks = self.nonfinite = self.late_ranges = 0
+        self._consecutive_rejections = 0
+        self.rejected_ranges: list[RangeMeasurement] = []
+        self.history: list[RelativeEstimate] = []
+
+    @property
+    def state(self) -> FloatArray:
+        """A copy of the filter state (``c`` or ``(o, theta)``)."""
+        return np.array(self._ekf.x, dtype=np.float64)
+
+    @property
+    def state_covariance(self) -> FloatArray:
+        """A copy of the state covariance, as of the last processed range."""
+        return np.array(self._ekf.P, dtype=np.float64)
+
+    @property
+    def ranges_used(self) -> int:
+        """Ranges used in an update (those the gate let through)."""
+        return self.accepted
+
+    @property
+    def pending(self) -> int:
+        """Ranges waiting for the FV's DR to reach their time."""
+        return len(self.inputs.pending)
+
+    @property
+    def initialised(self) -> bool:
+        """Whether the global search has placed the LV's track (``init.min_ranges`` ranges in)."""
+        return self._check is not None
+
+    @property
+    def ambiguous(self) -> bool:
+        """Whether the newest global search left another placement plausible."""
+        p = self.config.init.ambiguity_probability
+        return self._check is not None and bool(self._check.found.alternatives(p))
+
+    def add(self, msg: Message) -> bool:
+        """Take one message; process every range the FV's DR now covers, in time order.
+
+        Args:
+            msg: Any record (those not about the pair are counted in ``inputs.ignored``).
+
+        Returns:
+            Whether it is used.
+        """
+        used = self.inputs.add(msg)
+        for rng in self.inputs.take_ready():
+            self._process(rng)
+        return used
+
+    def finalize(self) -> None:
+        """Nothing to do: a filter's estimate is final at each range."""
+
+    def _correction_map(self, t: float) -> FloatArray:
+        return model.correction_map(self.config, self.inputs, t)
+
+    def measurement_model(self, obs: RangeObs) -> tuple[HxFunction, HxFunction]:
+        """The range function ``h(x)`` (shape ``(1,)``) and its Jacobian (``(1, n)``) for one range.
+
+        These are exactly the functions handed to filterpy's update.
+
+        Args:
+            obs: The range with both DR poses at its time.
+
+        Returns:
+            ``(hx, jacobian)``.
+        """
+        return model.measurement_model(self.config, self._correction_map(obs.t), obs)
+
+    # --- the stream ---------------------------------------------------------------------------
+
+    def _process(self, rng: RangeMeasurement) -> None:
+        """Buffer a range until the first placement; afterwards gate and use it, then re-check if due."""
+        obs = self.inputs.observation(rng)
+        seen = Seen(rng, obs, self._correction_map(obs.t), self.config.ranges.sigma(rng.sigma_m))
+        self._seen.append(seen)
+        if self._check is None:
+            if len(self._seen) >= self.config.init.min_ranges:
+                self._search(first=True)
+            return
+        self._step(seen, replay=False)
+        self._since_check += 1
+        locked = self._consecutive_rejections >= self.config.gate.lockout
+        if locked or self._since_check >= self.config.init.recheck_every:
+            self._search(first=False, locked=locked)
+
+    def _step(self, seen: Seen, *, replay: bool) -> None:
+        """Predict to the range's time, gate it, and update with it."""
+        obs = seen.obs
+        if self._t_last is not None and obs.t < self._t_last:
+            if not replay:
+                if self.late_ranges == 0:
+                    _LOG.warning("range at t=%.3f s arrived after one at t=%.3f s was used; used late (counted)",
+                                 obs.t, self._t_last)  # fmt: skip
+                self.late_ranges += 1
+        else:
+            t0 = model.start_time(self.inputs) if self._t_last is None else self._t_last
+            if obs.t > t0:
+                self._ekf.Q = model.process_noise(self.config, self.inputs, t0, obs.t)
+                self._ekf.predict()
+            self._t_last = obs.t
+        hx, jacobian = self.measurement_model(obs)
+        x, p = self._ekf.x.copy(), self._ekf.P.copy()
+        h = jacobian(x)
+        innovation = obs.range_m - float(hx(x)[0])
+        s = float((h @ p @ h.T)[0, 0]) + seen.sigma**2
+        nis = innovation * innovation / s
+        self._nis.add(nis)
+        if not nis <= self._gate:  # also a NaN
+            self._reject(seen, f"innovation {innovation:.3f} m, NIS {nis:.1f} > {self._gate:.1f}")
+            return
+        if self._gauge is not None:
+            # Observability-constrained: the update never moves the state along the gauge it cannot see
+            # (linearised at changing states, the EKF would otherwise gain information there).
+            h_oc = h - np.outer(h @ self._gauge, self._gauge)
+
+            def jacobian_oc(xx: FloatArray) -> FloatArray:
+                return h_oc
+
+            self._ekf.update(np.array([obs.range_m]), jacobian_oc, hx, R=seen.sigma**2)
+        else:
+            self._ekf.update(np.array([obs.range_m]), jacobian, hx, R=seen.sigma**2)
+        if not (np.all(np.isfinite(self._ekf.x)) and np.all(np.isfinite(self._ekf.P))):
+            self._ekf.x, self._ekf.P = x, p
+            self.nonfinite += 1
+            _LOG.warning("range at t=%.3f s would have made the state non-finite; undone (counted)", obs.t)
+            self._reject(seen, "non-finite update")
+            return
+        seen.accepted = True
+        self.accepted += 1
+        self._consecutive_rejections = 0
+        self.history.append(self.estimate(obs.t))
+
+    def _reject(self, seen: Seen, why: str) -> None:
+        seen.accepted = False
+        self._consecutive_rejections += 1
+        self.rejected += 1
+        self.rejected_ranges.append(seen.rng)
+        _LOG.debug("range at t=%.3f s rejected: %s", seen.obs.t, why)
+
+    # --- the global search and (re)starts --------------------------------------------------------
+
+    def _lv_origin(self) -> FloatArray:
+        o = self.inputs.lv.origin
+        return np.array([o.north, o.east])
+
+    def _search(self, *, first: bool, locked: bool = False) -> None:
+        """Run the global search on the kept ranges; start, restart or keep the filter by its verdict."""
+        cfg = self.config
+        items = list(self._seen)
+        x = self.state
+        if not first:
+            self.rechecks += 1
+        window = window_of(items, x, self._lv_origin() if first else None)
+        found = initialise(window, cfg.prior, cfg.init)
+        self._since_check = 0
+        self._check = Check(found, x)
+        moved = moved_state(cfg.model == "drift", x, found, items, self._lv_origin())
+        if first:
+            self._restart(moved, items, initial=True)
+            return
+        gain = range_cost(window, np.zeros_like(window.lv)) - range_cost(window, found.best.correction(window.lv))
+        threshold = float(chdtri(PLACEMENT_DOF, cfg.init.ambiguity_probability)) * found.variance_factor
+        if gain > threshold:
+            _LOG.warning("t=%.1f s: a placement fits the newest %d ranges better than the filter's state by %.1f "
+                         "(> %.1f): re-initialising from it", items[-1].obs.t, len(items), gain, threshold)  # fmt: skip
+            self.reinitialised += 1
+            self._restart(moved, items, initial=False)
+        elif locked:
+            _LOG.warning("t=%.1f s: %d ranges rejected in a row and no better placement: restarting from the "
+                         "state with the prior's covariance over the newest %d ranges",
+                         items[-1].obs.t, self._consecutive_rejections, len(items))  # fmt: skip
+            self.reinflated += 1
+            self._restart(x, items, initial=False)
+        self._consecutive_rejections = 0
+
+    def _restart(self, x: FloatArray, items: Sequence[Seen], *, initial: bool) -> None:
+        """Start the filter at the window's MAP from ``x``; each range in it is accepted by the gate or not.
+
+        The state and covariance are the batch fit of the prior and the window's
+        ranges (each used once; an EKF replay from the prior's covariance would
+        wander along the ranges' poorly seen directions). A range whose residual
+        there fails the gate counts as rejected.
+        """
+        if not np.all(np.isfinite(x)):
+            self.nonfinite += 1
+            _LOG.warning("the placement gave a non-finite state; keeping the filter as it is (counted)")
+            return
+        fitted, cov, res = fit_window(np.array(x, dtype=np.float64), items, self.measurement_model,
+                                      prior_covariance(self.config))  # fmt: skip
+        if not (np.all(np.isfinite(fitted)) and np.all(np.isfinite(cov))):
+            self.nonfinite += 1
+            _LOG.warning("the window's fit is not finite; keeping the filter as it is (counted)")
+            return
+        used = [s for s in items if s.accepted]
+        self.accepted -= len(used)
+        if used:
+            del self.history[-len(used) :]
+        dropped = {id(s.rng) for s in items if not s.accepted} if not initial else set()
+        self.rejected -= len(dropped)
+        self.rejected_ranges = [r for r in self.rejected_ranges if id(r) not in dropped]
+        self._ekf.x, self._ekf.P = fitted, 0.5 * (cov + cov.T)
+        self._t_last = max(s.obs.t for s in items)
+        self._consecutive_rejections = 0
+        self._nis.clear()
+        if self.config.model == "drift":
+            fo = self.inputs.fv.origin
+            n = gauge_direction(fitted, self._lv_origin(), np.array([fo.north, fo.east]))
+            self._gauge = n / float(np.linalg.norm(n))
+        for s, r in zip(items, res, strict=True):
+            self._nis.add(float(r * r))
+            if r * r <= self._gate:
+                s.accepted = True
+                self.accepted += 1
+                self._consecutive_rejections = 0
+                self.history.append(self.estimate(s.obs.t))
+            else:
+                self._reject(s, f"residual {r:.1f} sigma at the window's fit")
+
+    # --- the estimate -----------------------------------------------------------------------------
+
+    def _status(self) -> tuple[EstimateStatus, float]:
+        """The estimate's status and the factor its covariance is scaled by."""
+        if self._check is None:
+            return "prior", 1.0
+        scale = self._nis.inconsistent_scale()
+        if scale is not None:
+            return "inconsistent", scale
+        return ("ambiguous" if self.ambiguous else "ok"), 1.0
+
+    def _spread(self, t: float) -> FloatArray:
+        """The plausible placements' spread about the best's at ``t`` (2x2; zero before any)."""
+        check = self._check
+        if check is None or not len(self.inputs.lv):
+            return np.zeros((2, 2))
+        lv = self.inputs.lv.at(t)
+        q = np.array([lv.north, lv.east]) + self._correction_map(t) @ check.x
+        return placement_spread(check, q, self.config.init.ambiguity_probability)
+
+    def estimate(self, t: float | None = None) -> RelativeEstimate:
+        """The correction at ``t``, ``c = G x`` with covariance ``G P G^T``, and how far to trust it.
+
+        The state is propagated forward from the last processed range (its
+        process noise added) but never smoothed back: asked for an earlier
+        time, the drift model maps its current state through ``G(t)`` and
+        the offset model returns its current ``c``. Before the first placement
+        this is the prior (``status="prior"``): ``c = 0`` and a covariance that
+        grows with the distance. While the placement is ambiguous the spread of
+        the plausible ones is added; when the innovations are inconsistent the
+        covariance is scaled by the noise they show (:mod:`.consistency`).
+
+        Args:
+            t: Time (default: the last processed range's, else the newest FV DR time).
+
+        Returns:
+            The estimate.
+        """
+        t_ref = self._t_last if self._t_last is not None else model.start_time(self.inputs)
+        if t is None:
+            t = self._t_last if self._t_last is not None else (self.inputs.fv.last_t if len(self.inputs.fv) else t_ref)
+        g = self._correction_map(t)
+        p = self._ekf.P + model.process_noise(self.config, self.inputs, t_ref, t)
+        c = g @ self._ekf.x
+        status, scale = self._status()
+        cov = scale * (g @ p @ g.T)
+        if status == "ambiguous":
+            cov = cov + self._spread(t)
+        cov = 0.5 * (cov + cov.T)
+        return RelativeEstimate(
+            float(t), float(c[0]), float(c[1]),
+            (float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 0]), float(cov[1, 1])), status,
+        )  # fmt: skip

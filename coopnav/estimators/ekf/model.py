@@ -1,0 +1,91 @@
+"""What the EKF's state means: the correction map, the process noise and the range function.
+
+Pure functions of the settings and the DR tracks received: ``c(t) = G(t) x``
+(:func:`correction_map`), the process noise between two times
+(:func:`process_noise`), and for one range ``h(x)`` with its Jacobian
+(:func:`measurement_model`), predicted with the shared
+:func:`~coopnav.models.slant_range` and :func:`~coopnav.models.drift.range_from_theta`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from coopnav.estimators.ekf.config import EkfConfig, HxFunction
+from coopnav.estimators.inputs import RangeObs, RelativeInputs
+from coopnav.estimators.track import DrTrack
+from coopnav.frames import FloatArray
+from coopnav.models import slant_range
+from coopnav.models.drift import offset_drift_matrix, range_from_theta
+
+_PERCENT = 100.0
+
+
+def _displacement(track: DrTrack, t: float) -> tuple[float, float]:
+    """A track's DR displacement from its origin at ``t`` (zero for an empty track: no DR yet)."""
+    if not len(track):
+        return (0.0, 0.0)
+    p, o = track.at(t), track.origin
+    return (p.north - o.north, p.east - o.east)
+
+
+def start_time(inputs: RelativeInputs) -> float:
+    """When the prior applies: the earliest DR origin (0 before any DR)."""
+    origins = [tr.origin.t for tr in (inputs.fv, inputs.lv) if len(tr)]
+    return min(origins) if origins else 0.0
+
+
+def correction_map(config: EkfConfig, inputs: RelativeInputs, t: float) -> FloatArray:
+    """``G(t)`` with ``c(t) = G(t) x``: the identity, or ``[I, M(t)]``."""
+    if config.model == "offset":
+        return np.eye(2)
+    if len(inputs.lv) and len(inputs.fv):
+        lv, fv = inputs.displacements(t)
+    else:
+        lv, fv = _displacement(inputs.lv, t), _displacement(inputs.fv, t)
+    return offset_drift_matrix(lv, fv)
+
+
+def process_noise(config: EkfConfig, inputs: RelativeInputs, t0: float, t1: float) -> FloatArray:
+    """The state's process noise accumulated between two times (zero if ``t1 <= t0``).
+
+    Drift model: ``theta`` walks by ``d theta`` and ``o`` by ``-M(t0) d theta``, so the
+    correction at ``t0`` is unchanged and only the displacement after it is turned.
+    """
+    if config.model == "offset":
+        distance = sum(tr.distance_between(t0, t1) for tr in (inputs.fv, inputs.lv) if len(tr))
+        return np.eye(2) * (config.offset_rate_percent_dt / _PERCENT * distance) ** 2
+    b = np.vstack([-correction_map(config, inputs, t0)[:, 2:], np.eye(4)])
+    return np.asarray(b @ b.T) * config.drift_walk_per_sqrt_s**2 * max(t1 - t0, 0.0)
+
+
+def measurement_model(config: EkfConfig, m: FloatArray, obs: RangeObs) -> tuple[HxFunction, HxFunction]:
+    """The range function ``h(x)`` (shape ``(1,)``) and its Jacobian (``(1, n)``) for one range.
+
+    Args:
+        config: The settings (the model).
+        m: ``G`` at the range's time (:func:`correction_map`; unused by the offset model).
+        obs: The range with both DR poses at its time.
+
+    Returns:
+        ``(hx, jacobian)``.
+    """
+    d = np.asarray(obs.d, dtype=np.float64)
+    dz = obs.dz_m
+    if config.model == "offset":
+
+        def hx(x: FloatArray) -> FloatArray:
+            return np.atleast_1d(slant_range(d, x, dz).range_m)
+
+        def jacobian(x: FloatArray) -> FloatArray:
+            return slant_range(d, x, dz).d_b.reshape(1, -1)
+
+        return hx, jacobian
+
+    def hx_drift(x: FloatArray) -> FloatArray:
+        return np.atleast_1d(range_from_theta(x, d, m, dz).range_m)
+
+    def jacobian_drift(x: FloatArray) -> FloatArray:
+        return range_from_theta(x, d, m, dz).d_a.reshape(1, -1)
+
+    return hx_drift, jacobian_drift

@@ -1,0 +1,164 @@
+"""The EKF's global start and re-checks: the ranges kept, the placement search's verdict, the window fit.
+
+The filter starts from the global method, not from a guess
+(:mod:`coopnav.estimators.hypotheses`):
+
+* **Delayed initialisation.** Until ``init.min_ranges`` ranges are in, they are
+  buffered and the estimate is the prior (``status="prior"``). Then every rigid
+  placement of the LV's track the buffered ranges allow is searched; the
+  filter starts at the window's MAP fit from the best one (:func:`fit_window`).
+* **Ambiguity.** While another placement stays more probable than
+  ``init.ambiguity_probability`` (a straight run's mirror image), the estimate
+  says ``"ambiguous"`` and its covariance adds the spread of the plausible
+  placements about the best (:func:`placement_spread`).
+* **Re-checks.** Every ``init.recheck_every`` ranges, and whenever
+  ``gate.lockout`` ranges in a row were rejected, the search runs again on the
+  newest ``init.window_ranges`` ranges, about the current state. If its best
+  placement beats the current state's cost on the window by more than the
+  chi-square(3) quantile at ``1 - ambiguity_probability`` (times the window's
+  variance factor), the filter restarts from it over the window. A lock-out
+  with no better placement is an overconfident covariance in the right basin:
+  the filter restarts from its own state with the prior's covariance over the
+  window.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from coopnav.estimators.ekf.config import HxFunction
+from coopnav.estimators.hypotheses import CAUCHY_K, Initialisation, RangeWindow
+from coopnav.estimators.inputs import RangeObs
+from coopnav.frames import FloatArray
+from coopnav.messages import RangeMeasurement
+from coopnav.models.drift import compose_rigid
+
+#: Unknowns of a rigid placement (shift, rotation): the re-check's chi-square degrees of freedom.
+PLACEMENT_DOF = 3
+#: Gauss-Newton steps of a window's fit, and the damping beyond which no step lowers its cost.
+_FIT_STEPS = 30
+_MAX_DAMPING = 1e8
+
+#: One range's ``(hx, jacobian)``.
+ModelOf = Callable[[RangeObs], tuple[HxFunction, HxFunction]]
+
+
+@dataclass(slots=True)
+class Seen:
+    """A processed range, kept for the global search and for replays."""
+
+    rng: RangeMeasurement
+    obs: RangeObs
+    g: FloatArray  # c = g @ x at its time
+    sigma: float
+    accepted: bool = False
+
+
+@dataclass(frozen=True, slots=True)
+class Check:
+    """The newest global search: its placements are rigid motions of the track corrected by ``x``."""
+
+    found: Initialisation
+    x: FloatArray
+
+
+def window_of(items: Sequence[Seen], x: FloatArray, pivot: FloatArray | None) -> RangeWindow:
+    """The ranges with the LV's DR corrected by the state ``x`` (the pivot: their mean, if not given)."""
+    lv = np.array([[s.obs.lv.north, s.obs.lv.east] for s in items]) + np.array([s.g @ x for s in items])
+    fv = np.array([[s.obs.fv.north, s.obs.fv.east] for s in items])
+    r = np.array([s.obs.horizontal_m for s in items])
+    sig = np.array([s.sigma for s in items])
+    return RangeWindow(fv, lv, lv.mean(axis=0) if pivot is None else pivot, r, sig)
+
+
+def moved_state(
+    drift: bool, x: FloatArray, found: Initialisation, items: Sequence[Seen], lv_origin: FloatArray
+) -> FloatArray:
+    """The state with the corrected LV track moved by the best placement.
+
+    Args:
+        drift: Whether the state is the drift model's ``(o, theta)`` (else the offset ``c``).
+        x: The state the window was corrected by.
+        found: The search's result.
+        items: The window's ranges.
+        lv_origin: The LV's DR origin.
+    """
+    best = found.best
+    if drift:
+        return compose_rigid(x, best.shift, best.rotation, best.origin, lv_origin)
+    first = items[0]
+    lv = np.array([first.obs.lv.north, first.obs.lv.east])
+    return np.asarray(x + best.correction(lv + first.g @ x))
+
+
+def fit_window(
+    x: FloatArray, items: Sequence[Seen], model_of: ModelOf, prior_cov: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The window's MAP state from ``x``: damped Gauss-Newton on the Cauchy range cost and the prior.
+
+    The prior is the filter's own (zero mean, ``prior_cov``), so a start anywhere on
+    a placement's orbit of the unobservable gauge ends at the prior's most probable
+    orientation.
+
+    Returns:
+        The state, its covariance (the inverse information, Cauchy-weighted) and each
+        range's whitened residual.
+    """
+    info0 = np.diag(1.0 / np.diag(prior_cov))
+    sig = np.array([s.sigma for s in items])
+    z = np.array([s.obs.range_m for s in items])
+    models = [model_of(s.obs) for s in items]
+    k = CAUCHY_K
+
+    def parts(xx: FloatArray) -> tuple[FloatArray, FloatArray]:
+        pred = np.array([hx(xx)[0] for hx, _ in models])
+        jac = np.vstack([j(xx) for _, j in models])
+        return (z - pred) / sig, jac / sig[:, None]
+
+    def cost(res: FloatArray, xx: FloatArray) -> float:
+        return float(np.sum(k * k * np.log1p((res / k) ** 2)) + xx @ info0 @ xx)
+
+    res, jac = parts(x)
+    c, lam = cost(res, x), 1e-3
+    for _ in range(_FIT_STEPS):
+        w = 1.0 / (1.0 + (res / k) ** 2)
+        info = (jac * w[:, None]).T @ jac + info0
+        grad = (jac * w[:, None]).T @ res - info0 @ x
+        while lam < _MAX_DAMPING:
+            trial = x + np.linalg.solve(info + lam * np.diag(np.diag(info)), grad)
+            t_res, t_jac = parts(trial)
+            t_c = cost(t_res, trial)
+            if np.isfinite(t_c) and t_c <= c:
+                break
+            lam *= 10.0
+        else:
+            break
+        done = c - t_c <= 1e-9 * max(c, 1.0)
+        x, res, jac, c, lam = trial, t_res, t_jac, t_c, max(lam / 10.0, 1e-9)
+        if done:
+            break
+    w = 1.0 / (1.0 + (res / k) ** 2)
+    info = (jac * w[:, None]).T @ jac + info0
+    return x, np.asarray(np.linalg.inv(info), dtype=np.float64), res
+
+
+def placement_spread(check: Check, q: FloatArray, probability: float) -> FloatArray:
+    """The second moment of the plausible placements' corrections about the best's at the LV position ``q`` (2x2).
+
+    Args:
+        check: The newest search.
+        q: The LV's DR position corrected by the state the search was made about.
+        probability: Placements more probable than this (and the best) count.
+    """
+    found = check.found
+    kept = [(h, w) for h, w in zip(found.hypotheses, found.weights, strict=True) if w > probability or h is found.best]
+    best = found.best.correction(q)
+    total = sum(w for _, w in kept)
+    out = np.zeros((2, 2))
+    for h, w in kept:
+        d = h.correction(q) - best
+        out += (w / total) * np.outer(d, d)
+    return out
