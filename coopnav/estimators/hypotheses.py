@@ -18,8 +18,10 @@ have a ring. So the search is global:
    ``g_k = f_k - o - R(phi)(l_k - o)``, minus its mean, is linear in ``u``
    (the thesis's multi-point triangulation), reweighted for outliers;
 3. the mirror image of each shift across the principal line of the ``g_k``;
-4. each candidate refined by Gauss-Newton on the robust (Cauchy) cost with
-   the prior, and the distinct minima ranked by cost.
+4. every candidate refined at once (one Levenberg-Marquardt per start, the
+   starts stacked in arrays) on the robust (Cauchy) cost with the prior; a
+   start that reaches the basin of a cheaper one stops early, and the
+   distinct minima are ranked by cost.
 
 The result says when the data cannot decide: a runner-up whose posterior
 probability (from the cost difference, scaled by the variance factor the
@@ -49,6 +51,8 @@ _IRLS_PASSES = 4
 _COST_TOL = 1e-10
 #: Damping beyond which no step lowers the cost: the start is at a minimum.
 _MAX_DAMPING = 1e8
+#: The refinement steps after which starts that reached a cheaper one's basin stop (early merge).
+_MERGE_AT = frozenset({0, 1, 2, 4, 8, 16})
 #: Chi-square(3) at 0.99: two minima closer than this in Mahalanobis distance are one.
 _SAME_MINIMUM = 11.34
 #: MAD to sigma for a normal distribution.
@@ -192,102 +196,179 @@ def range_cost(window: RangeWindow, corrections: FloatArray, k: float = CAUCHY_K
     return float(np.sum(_cauchy(x, k)[0]))
 
 
-def _residuals(window: RangeWindow, p: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Whitened range residuals and their Jacobian ``(n, 3)`` at ``p = (u_n, u_e, phi)``."""
-    rot = _rot(float(p[2]))
-    d = window.lv - window.origin
-    rel = window.origin + p[:2] + d @ rot.T - window.fv
-    rho = np.maximum(np.hypot(rel[:, 0], rel[:, 1]), 1e-9)
-    unit = rel / rho[:, None]
-    turned = np.stack([-d[:, 1], d[:, 0]], axis=-1) @ rot.T
-    jac = np.column_stack([unit, np.einsum("ij,ij->i", unit, turned)])
-    s = window.sigma_m
-    return (window.range_m - rho) / s, -jac / s[:, None]
-
-
 def _cauchy(x: FloatArray, k: float) -> tuple[FloatArray, FloatArray]:
     """Cauchy cost ``k^2 log(1 + (x/k)^2)`` per residual and its IRLS weight."""
     q = 1.0 + (x / k) ** 2
     return k * k * np.log(q), 1.0 / q
 
 
-def _prior_terms(p: FloatArray, prior: DriftPrior) -> tuple[FloatArray, FloatArray]:
-    """Whitened prior residuals and Jacobian: zero shift and zero rotation, with their sigmas."""
-    sig = np.array([prior.offset_sigma_m, prior.offset_sigma_m, prior.heading_offset_sigma])
-    return -p / sig, np.diag(1.0 / sig)
+def _prior_sigmas(prior: DriftPrior) -> FloatArray:
+    """The prior's one-sigmas of ``(u_n, u_e, phi)``: zero shift and zero rotation expected."""
+    return np.array([prior.offset_sigma_m, prior.offset_sigma_m, prior.heading_offset_sigma])
 
 
-def _cost(window: RangeWindow, p: FloatArray, prior: DriftPrior, k: float) -> float:
-    rot = _rot(float(p[2]))
-    rel = window.origin + p[:2] + (window.lv - window.origin) @ rot.T - window.fv
-    x = (window.range_m - np.maximum(np.hypot(rel[:, 0], rel[:, 1]), 1e-9)) / window.sigma_m
-    px, _ = _prior_terms(p, prior)
-    return float(np.sum(_cauchy(x, k)[0]) + px @ px)
+def _residuals(window: RangeWindow, p: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Whitened range residuals ``(m, n)`` and their Jacobian ``(m, n, 3)`` at ``m`` points ``p = (u_n, u_e, phi)``."""
+    c, s = np.cos(p[:, 2])[:, None], np.sin(p[:, 2])[:, None]
+    d = window.lv - window.origin
+    dn, de = d[:, 0][None, :], d[:, 1][None, :]
+    rel_n = window.origin[0] + p[:, 0][:, None] + dn * c - de * s - window.fv[:, 0]
+    rel_e = window.origin[1] + p[:, 1][:, None] + dn * s + de * c - window.fv[:, 1]
+    rho = np.maximum(np.hypot(rel_n, rel_e), 1e-9)
+    un, ue = rel_n / rho, rel_e / rho
+    # d rel / d phi: the displacement turned by phi + 90 deg.
+    along = un * (-dn * s - de * c) + ue * (dn * c - de * s)
+    sig = window.sigma_m[None, :]
+    jac = -np.stack([un, ue, along], axis=-1) / sig[..., None]
+    return (window.range_m - rho) / sig, jac
 
 
-def _refine(window: RangeWindow, p0: FloatArray, prior: DriftPrior, k: float) -> tuple[FloatArray, float, FloatArray]:
-    """Levenberg-Marquardt with Cauchy reweighting from ``p0``; the minimum, its cost and its information.
+def _costs(window: RangeWindow, p: FloatArray, sig: FloatArray, k: float) -> FloatArray:
+    """The robust cost with the prior at each of ``m`` points ``(m, 3)``."""
+    c, s = np.cos(p[:, 2])[:, None], np.sin(p[:, 2])[:, None]
+    d = window.lv - window.origin
+    rel_n = (window.origin[0] - window.fv[:, 0]) + p[:, 0][:, None] + d[:, 0] * c - d[:, 1] * s
+    rel_e = (window.origin[1] - window.fv[:, 1]) + p[:, 1][:, None] + d[:, 0] * s + d[:, 1] * c
+    x = (window.range_m - np.maximum(np.hypot(rel_n, rel_e), 1e-9)) / window.sigma_m
+    return np.asarray(k * k * np.log1p((x / k) ** 2).sum(axis=1) + ((p / sig) ** 2).sum(axis=1))
 
-    Damped, with a step kept only if it lowers the cost: undamped Gauss-Newton on a
-    window of a few ranges overshoots along the poorly determined direction.
-    """
-    p = p0.copy()
-    cost = _cost(window, p, prior, k)
-    lam = 1e-3
-    info = np.eye(3)
-    for _ in range(_GN_STEPS):
-        x, jac = _residuals(window, p)
-        _, w = _cauchy(x, k)
-        px, pj = _prior_terms(p, prior)
-        info = (jac * w[:, None]).T @ jac + pj.T @ pj
-        grad = (jac * w[:, None]).T @ x + pj.T @ px
-        while lam < _MAX_DAMPING:
-            step = -np.linalg.solve(info + lam * np.diag(np.diag(info)), grad)
-            trial = p + step
-            trial[2] = math.remainder(float(trial[2]), math.tau)
-            trial_cost = _cost(window, trial, prior, k)
-            if trial_cost <= cost:
-                break
-            lam *= 10.0
-        else:
-            break  # no step lowers the cost: a minimum
-        converged = cost - trial_cost <= _COST_TOL * max(cost, 1.0)
-        p, cost, lam = trial, trial_cost, max(lam / 10.0, 1e-9)
-        if converged:
-            break
+
+def _information(window: RangeWindow, p: FloatArray, sig: FloatArray, k: float) -> tuple[FloatArray, FloatArray]:
+    """The Cauchy-weighted information ``(m, 3, 3)`` and the gradient step's right side ``(m, 3)``."""
     x, jac = _residuals(window, p)
     _, w = _cauchy(x, k)
-    _, pj = _prior_terms(p, prior)
-    info = (jac * w[:, None]).T @ jac + pj.T @ pj
-    return p, cost, info
+    wj = jac * w[..., None]
+    info = np.einsum("mni,mnj->mij", wj, jac) + np.diag(1.0 / sig**2)
+    grad = np.einsum("mni,mn->mi", wj, x) + p / sig**2
+    return info, grad
 
 
-def _closed_form_shifts(window: RangeWindow, phi: float, k: float) -> list[FloatArray]:
-    """The shift(s) for one rotation from the squared ranges, and their mirror images."""
-    g = window.fv - window.origin - (window.lv - window.origin) @ _rot(phi).T
+def _refine(
+    window: RangeWindow, starts: FloatArray, prior: DriftPrior, k: float
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Levenberg-Marquardt with Cauchy reweighting from every start at once: minima, costs, information.
+
+    Damped, with a step kept only if it lowers the cost: undamped Gauss-Newton on a
+    window of a few ranges overshoots along the poorly determined direction. Each
+    start runs its own damping and stops on its own; they only share the arrays.
+    """
+    sig = _prior_sigmas(prior)
+    p = starts.copy()
+    cost = _costs(window, p, sig, k)
+    lam = np.full(len(p), 1e-3)
+    active = np.ones(len(p), dtype=bool)
+    alive = np.all(np.isfinite(p), axis=1)
+    active &= alive
+    for step_no in range(_GN_STEPS):
+        idx = np.flatnonzero(active)
+        if not idx.size:
+            break
+        info, grad = _information(window, p[idx], sig, k)
+        # The quadratic model's best decrease g^T H^-1 g: once below the tolerance no step can
+        # lower the cost by more, and the damping need not climb to its limit to find that out.
+        predicted = np.einsum("mi,mi->m", grad, np.linalg.solve(info, grad[..., None])[..., 0])
+        flat = ~(predicted > _COST_TOL * np.maximum(cost[idx], 1.0))
+        active[idx[flat]] = False
+        idx, info, grad = idx[~flat], info[~flat], grad[~flat]
+        if not idx.size:
+            break
+        base, base_cost, lam_i = p[idx], cost[idx], lam[idx]
+        trial, trial_cost = base.copy(), np.full(idx.size, np.inf)
+        pending = np.ones(idx.size, dtype=bool)
+        while True:
+            todo = np.flatnonzero(pending & (lam_i < _MAX_DAMPING))
+            if not todo.size:
+                break
+            a = info[todo] + lam_i[todo, None, None] * (
+                np.eye(3) * np.diagonal(info[todo], axis1=1, axis2=2)[:, None, :]
+            )
+            step = -np.linalg.solve(a, grad[todo][..., None])[..., 0]
+            t = base[todo] + step
+            t[:, 2] -= math.tau * np.round(t[:, 2] / math.tau)
+            tc = _costs(window, t, sig, k)
+            ok = tc <= base_cost[todo]
+            trial[todo[ok]], trial_cost[todo[ok]] = t[ok], tc[ok]
+            pending[todo[ok]] = False
+            lam_i[todo[~ok]] *= 10.0
+        moved = ~pending  # the others found no step lowering the cost: at a minimum
+        converged = base_cost - trial_cost <= _COST_TOL * np.maximum(base_cost, 1.0)
+        p[idx[moved]], cost[idx[moved]] = trial[moved], trial_cost[moved]
+        lam[idx[moved]] = np.maximum(lam_i[moved] / 10.0, 1e-9)
+        active[idx[pending | (moved & converged)]] = False
+        if step_no in _MERGE_AT:
+            _merge_early(window, p, cost, active, alive, sig, k)
+    info, _ = _information(window, p, sig, k)
+    return p[alive], cost[alive], info[alive]
+
+
+def _merge_early(
+    window: RangeWindow, p: FloatArray, cost: FloatArray, active: FloatArray, alive: FloatArray, sig: FloatArray,
+    k: float,
+) -> None:  # fmt: skip
+    """Stop every start that has come within one minimum's reach of a cheaper one (``alive``/``active`` in place).
+
+    Two starts closer than :data:`_SAME_MINIMUM` are in one basin: the final merge
+    would keep the cheaper, so the dearer one need not be refined further.
+    """
+    idx = np.flatnonzero(alive)
+    if idx.size < 2 or not active[idx].any():
+        return
+    covs = np.linalg.inv(_information(window, p[idx], sig, k)[0])
+    order = idx[np.argsort(cost[idx], kind="stable")]
+    pos = {int(j): i for i, j in enumerate(idx)}
+    kept: list[int] = []
+    for j in order:
+        if kept and active[j]:
+            diff = p[j] - p[kept]
+            diff[:, 2] -= math.tau * np.round(diff[:, 2] / math.tau)
+            both = covs[pos[int(j)]] + covs[[pos[i] for i in kept]]
+            dist = np.einsum("mi,mi->m", diff, np.linalg.solve(both, diff[..., None])[..., 0])
+            if np.any(dist < _SAME_MINIMUM):
+                alive[j] = active[j] = False
+                continue
+        kept.append(int(j))
+
+
+def _closed_form_starts(window: RangeWindow, phis: FloatArray, k: float) -> FloatArray:
+    """For every rotation the shift from the squared ranges and its two mirror images: ``(3 len(phis), 3)``.
+
+    All rotations at once; the least squares is the minimum-norm one (a straight run's
+    rank-one system gives the foot on its line).
+    """
+    c, s = np.cos(phis)[:, None], np.sin(phis)[:, None]
+    d = window.lv - window.origin
+    g = np.stack([window.fv[:, 0] - window.origin[0] - (d[:, 0] * c - d[:, 1] * s),
+                  window.fv[:, 1] - window.origin[1] - (d[:, 0] * s + d[:, 1] * c)], axis=-1)  # fmt: skip
     r2 = window.range_m**2
-    w = 1.0 / window.sigma_m**2
-    u = np.zeros(2)
+    inv_var = 1.0 / window.sigma_m**2
+    w = np.broadcast_to(inv_var, phis.shape + inv_var.shape).copy()
+    gg = np.sum(g * g, axis=-1)
+    u = np.zeros((len(phis), 2))
+    floor = float(np.min(window.sigma_m))
     for _ in range(_IRLS_PASSES):
-        gm = (w[:, None] * g).sum(0) / w.sum()
-        a = -2.0 * (g - gm)
-        b = r2 - np.sum(w * r2) / w.sum() - (np.sum(g * g, 1) - np.sum(w * np.sum(g * g, 1)) / w.sum())
+        ws = w.sum(axis=1, keepdims=True)
+        gm = np.einsum("pn,pni->pi", w, g) / ws
+        a = -2.0 * (g - gm[:, None, :])
+        b = r2 - np.sum(w * r2, axis=1, keepdims=True) / ws - (gg - np.sum(w * gg, axis=1, keepdims=True) / ws)
         sw = np.sqrt(w)
-        u = np.linalg.lstsq(a * sw[:, None], b * sw, rcond=None)[0]
-        res = window.range_m - np.hypot(*(u - g).T)
-        scale = max(_MAD_TO_SIGMA * float(np.median(np.abs(res))), float(np.min(window.sigma_m)))
-        w = _cauchy(res / scale, k)[1] / window.sigma_m**2
+        u = np.einsum("pin,pn->pi", np.linalg.pinv(a * sw[..., None]), b * sw)
+        res = window.range_m - np.hypot(u[:, None, 0] - g[..., 0], u[:, None, 1] - g[..., 1])
+        scale = np.maximum(_MAD_TO_SIGMA * np.median(np.abs(res), axis=1), floor)
+        w = _cauchy(res / scale[:, None], k)[1] * inv_var
     # The principal line of the g_k: along a straight relative run the shift is only known up to
     # its mirror image across it (and the linear solve gave the foot on the line, or one side).
-    gm = (w[:, None] * g).sum(0) / w.sum()
-    cov = ((g - gm) * w[:, None]).T @ (g - gm) / w.sum()
-    axis = np.linalg.eigh(cov)[1][:, -1]
-    along = gm + axis * float((u - gm) @ axis)
-    normal = np.array([-axis[1], axis[0]])
-    side = float((u - gm) @ normal)
-    off_line = np.sqrt(np.maximum(r2 - np.sum((along - g) ** 2, 1), 0.0))
-    height = max(abs(side), float(np.sum(w * off_line) / w.sum()))
-    return [u, along + normal * height, along - normal * height]
+    ws = w.sum(axis=1, keepdims=True)
+    gm = np.einsum("pn,pni->pi", w, g) / ws
+    dg = g - gm[:, None, :]
+    cov = np.einsum("pn,pni,pnj->pij", w, dg, dg) / ws[..., None]
+    axis = np.linalg.eigh(cov)[1][..., -1]
+    along = gm + axis * np.einsum("pi,pi->p", u - gm, axis)[:, None]
+    normal = np.stack([-axis[:, 1], axis[:, 0]], axis=-1)
+    side = np.einsum("pi,pi->p", u - gm, normal)
+    off_line = np.sqrt(np.maximum(r2 - np.sum((along[:, None, :] - g) ** 2, axis=-1), 0.0))
+    height = np.maximum(np.abs(side), np.sum(w * off_line, axis=1) / ws[:, 0])
+    shifts = np.stack([u, along + normal * height[:, None], along - normal * height[:, None]], axis=1)
+    return np.concatenate([shifts, np.repeat(phis[:, None, None], 3, axis=1)], axis=-1).reshape(-1, 3)
 
 
 def _headings(prior: DriftPrior, step: float) -> FloatArray:
@@ -316,25 +397,32 @@ def initialise(window: RangeWindow, prior: DriftPrior, config: InitConfig, k: fl
     """
     if len(window) < 3:
         raise EstimatorError(f"initialise: {len(window)} ranges cannot place a track (3 unknowns); wait for more")
+    starts = np.vstack(
+        [np.zeros(3), _closed_form_starts(window, _headings(prior, math.radians(config.heading_step_deg)), k)]
+    )
+    # A closed-form shift already off the principal line is its own mirror image: refine each start once.
+    _, first = np.unique(starts, axis=0, return_index=True)
+    minima, costs, infos = _refine(window, starts[np.sort(first)], prior, k)
+    finite = np.all(np.isfinite(minima), axis=1) & np.all(np.isfinite(infos), axis=(1, 2))
+    minima, costs, infos = minima[finite], costs[finite], infos[finite]
+    covs = np.linalg.inv(infos)
     found: list[tuple[FloatArray, float, FloatArray]] = []
-    starts = [np.zeros(3)]
-    for phi in _headings(prior, math.radians(config.heading_step_deg)):
-        starts += [np.array([u[0], u[1], phi]) for u in _closed_form_shifts(window, float(phi), k)]
-    for p0 in starts:
-        p, cost, info = _refine(window, p0, prior, k)
-        if not np.all(np.isfinite(p)):
-            continue
-        for i, (q, c, qi) in enumerate(found):
-            diff = p - q
-            diff[2] = math.remainder(float(diff[2]), math.tau)
-            if float(diff @ np.linalg.solve(np.linalg.inv(info) + np.linalg.inv(qi), diff)) < _SAME_MINIMUM:
-                if cost < c:
-                    found[i] = (p, cost, info)
-                break
-        else:
-            found.append((p, cost, info))
+    kept: list[int] = []  # the index of each found minimum's current representative
+    for j in range(len(minima)):
+        if kept:
+            diff = minima[j] - minima[kept]
+            diff[:, 2] -= math.tau * np.round(diff[:, 2] / math.tau)
+            dist = np.einsum("mi,mi->m", diff, np.linalg.solve(covs[j] + covs[kept], diff[..., None])[..., 0])
+            same = np.flatnonzero(dist < _SAME_MINIMUM)
+            if same.size:
+                i = int(same[0])
+                if costs[j] < found[i][1]:
+                    found[i], kept[i] = (minima[j], float(costs[j]), infos[j]), j
+                continue
+        found.append((minima[j], float(costs[j]), infos[j]))
+        kept.append(j)
     found.sort(key=lambda f: f[1])
-    best_x, _ = _residuals(window, found[0][0])
+    best_x = _residuals(window, found[0][0][None, :])[0][0]
     _, best_w = _cauchy(best_x, k)
     redundancy = max(len(window) - 3, 1)
     # A fit worse than its noise (noise understated, or drift within the window) widens everything.
