@@ -10,6 +10,15 @@ range updates it through the shared range model
 gate on its normalised innovation like :mod:`coopnav.estimators.ekf`'s. The
 filter is causal: a range waits until the DR covers its time, and is used at
 that time; its estimate is recorded at every DR sample.
+
+**Lock-out recovery.** After ``gate.lockout`` gated rejections in a row (a DR
+jump, a start far off: the covariance no longer admits the truth), the
+position is placed again by a robust least-squares fix on exactly those
+ranges, taken along the DR over their stretch
+(:func:`~coopnav.estimators.beacon_fix.robust_fix`); the position's
+covariance becomes the fix's. Each recovery is warned and counted in
+``reinitialised``; a run with no usable fix keeps the filter as it is, and the
+next rejections try again.
 """
 
 from __future__ import annotations
@@ -17,6 +26,7 @@ from __future__ import annotations
 import bisect
 import logging
 import math
+from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -25,6 +35,7 @@ from filterpy.kalman import ExtendedKalmanFilter
 
 from coopnav import validate
 from coopnav.errors import ConfigError, EstimatorError
+from coopnav.estimators.beacon_fix import robust_fix
 from coopnav.estimators.ekf import HxFunction
 from coopnav.estimators.graph.factors import odometry_noise, pose_of
 from coopnav.estimators.parts import Gate, OdometryNoise, RangeModel
@@ -81,6 +92,7 @@ class BeaconEkf:
         accepted: Ranges used.
         rejected: Ranges the gate rejected.
         early_ranges: Ranges before the first DR sample (dropped).
+        reinitialised: Lock-outs recovered by a robust fix on the rejected ranges.
         ignored: Messages not used, by kind.
     """
 
@@ -104,8 +116,10 @@ class BeaconEkf:
         self._pending: list[RangeMeasurement] = []
         self._history: list[tuple[float, float, float, float]] = []
         self._history_t: list[float] = []  # the history's times, for bisecting without a copy per query
-        self.accepted = self.rejected = self.early_ranges = 0
+        self.accepted = self.rejected = self.early_ranges = self.reinitialised = 0
         self.ignored: dict[str, int] = {}
+        # The gated rejections in a row: beacon, horizontal range, sigma and the DR pose at each.
+        self._locked: deque[tuple[str, float, float, DrPose]] = deque(maxlen=config.gate.lockout)
 
     @property
     def state(self) -> FloatArray:
@@ -285,11 +299,42 @@ class BeaconEkf:
         h = jacobian(self._ekf.x)
         innovation = z - float(hx(self._ekf.x)[0])
         s = float((h @ self._ekf.P @ h.T)[0, 0]) + sigma**2
-        if self.accepted + self.rejected >= self.config.gate.ungated_ranges and innovation**2 / s > self._gate:
+        if self.accepted + self.rejected >= self.config.gate.ungated_ranges and not innovation**2 / s <= self._gate:
             self.rejected += 1
+            self._locked.append((beacon, z, sigma, self.track.at(rng.t)))
+            if len(self._locked) >= self.config.gate.lockout:
+                self._recover()
             return
         self._ekf.update(np.array([z]), jacobian, hx, R=sigma**2)
         self.accepted += 1
+        self._locked.clear()
+
+    def _recover(self) -> None:
+        """Place the position again from the rejected run of ranges (module docstring)."""
+        assert self._at is not None
+        now = self._at
+        turn = float(self._ekf.x[2]) - now.heading  # the filter's heading correction to the DR's
+        c, s = math.cos(turn), math.sin(turn)
+        run = list(self._locked)
+        d = np.array([[pose.north - now.north, pose.east - now.east] for *_, pose in run])
+        offsets = d @ np.array([[c, -s], [s, c]]).T
+        beacons = np.array([self.config.beacons[b][:2] for b, *_ in run], dtype=np.float64)
+        fix = robust_fix(beacons, offsets, np.array([r[1] for r in run]), np.array([r[2] for r in run]))
+        if fix is None or 2 * fix.inliers < len(run):
+            _LOG.warning("t=%.1f s: %d ranges rejected in a row and no robust fix from them; keeping the state",
+                         now.t, len(run))  # fmt: skip
+            return
+        x, p = self._ekf.x.copy(), self._ekf.P.copy()
+        jump = float(np.hypot(*(fix.position - x[:2])))
+        x[:2] = fix.position
+        p[:2, :] = 0.0
+        p[:, :2] = 0.0
+        p[:2, :2] = fix.covariance
+        self._ekf.x, self._ekf.P = x, p
+        self.reinitialised += 1
+        self._locked.clear()
+        _LOG.warning("t=%.1f s: %d ranges rejected in a row; position re-initialised %.1f m away by a robust fix "
+                     "on them (%d inliers)", now.t, len(run), jump, fix.inliers)  # fmt: skip
 
     def trajectory(self) -> Trajectory:
         """The filtered pose at every DR sample so far.

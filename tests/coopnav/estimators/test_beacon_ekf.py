@@ -7,6 +7,7 @@ seeded Gaussian noise (and a bias or scale where a test says).
 
 from __future__ import annotations
 
+import logging
 import math
 
 import numpy as np
@@ -28,7 +29,10 @@ NOISE_M = 0.2
 
 
 def scenario(
-    bias: dict[str, float] | None = None, scale: float = 0.0, outlier_at: float | None = None
+    bias: dict[str, float] | None = None,
+    scale: float = 0.0,
+    outlier_at: float | None = None,
+    dr_jump: tuple[float, float, float] | None = None,
 ) -> tuple[list[Message], FloatArray]:
     t = np.arange(0, DURATION_S + 1, 1.0)
     w = 2.0 * math.pi / PERIOD_S
@@ -37,6 +41,8 @@ def scenario(
     vel = RADIUS * w * np.stack([-ring[:, 1], ring[:, 0]], axis=-1)
     beta = math.radians(BIAS_DEG)
     dr = pos[0] + np.array(START_OFFSET) + rotate(pos - pos[0], beta)
+    if dr_jump is not None:  # (time, north, east): the DR jumps there and carries on from the new place
+        dr[t >= dr_jump[0]] += np.array(dr_jump[1:])
     heading = np.arctan2(vel[:, 1], vel[:, 0]) + beta
     msgs: list[Message] = [
         NavSample(ti, "auv", p[0], p[1], 0.0, h, RADIUS * w)
@@ -97,6 +103,28 @@ def test_gate_rejects_an_outlier() -> None:
     ekf = run(msgs)
     assert ekf.rejected == 1
     assert float(np.max(final_error(ekf, pos)[300:])) < 0.6
+
+
+def test_a_lock_out_after_a_dr_jump_recovers(caplog: pytest.LogCaptureFixture) -> None:
+    # The DR jumps 100 m mid-log: the filter follows it, and the gate rejects every range from then
+    # on. After gate.lockout of them in a row, a robust fix on those ranges places it again.
+    msgs, pos = scenario(dr_jump=(300.0, 80.0, -60.0))
+    with caplog.at_level(logging.WARNING, logger="coopnav.estimators.beacon_ekf"):
+        ekf = run(msgs)
+    lockout = ekf.config.gate.lockout
+    assert ekf.reinitialised == 1
+    recovered = [r for r in caplog.records if "re-initialised" in r.message]
+    assert len(recovered) == 1
+    t_fix = float(recovered[0].message.split(" s:")[0].removeprefix("t="))
+    # Every range after the recovery is used: the filter up to it rejected as many as the whole log.
+    before = run([m for m in msgs if m.t <= t_fix + 1.0])  # type: ignore[union-attr]
+    assert before.reinitialised == 1
+    assert ekf.rejected == before.rejected >= lockout
+    assert ekf.accepted + ekf.rejected == 199
+    err = final_error(ekf, pos)
+    assert float(np.min(err[300 : int(t_fix)])) > 50.0  # locked out, 100 m off, until the fix
+    assert float(np.max(err[int(t_fix) + 1 :])) < 1.0
+    assert float(np.sqrt(np.mean(err[-200:] ** 2))) < 0.5
 
 
 def test_jacobian_matches_numerical() -> None:
