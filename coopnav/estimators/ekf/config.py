@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Literal
@@ -10,7 +11,7 @@ import numpy as np
 
 from coopnav import validate
 from coopnav.errors import ConfigError
-from coopnav.estimators.parts import Gate, InitConfig, RangeModel
+from coopnav.estimators.parts import Gate, InitConfig, OdometryNoise, RangeModel
 from coopnav.estimators.protocol import Pair
 from coopnav.frames import FloatArray
 from coopnav.models.drift import DriftPrior
@@ -20,6 +21,7 @@ Model = Literal["offset", "drift"]
 STATE_DIM: dict[str, int] = {"offset": 2, "drift": 6}
 
 HxFunction = Callable[[FloatArray], FloatArray]
+_SECONDS_PER_HOUR = 3600.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -37,8 +39,13 @@ class EkfConfig:
         offset_rate_percent_dt: Offset model: growth of the correction's one-sigma
             per axis, in percent of the DR distance both vehicles travel between
             updates (variance increment ``(rate / 100 * distance)^2``).
-        drift_walk_per_sqrt_s: Drift model: random walk of each ``theta``
-            component (variance increment ``walk^2 * dt``).
+        odometry: The DR noise; the drift model takes its compass-bias walk from
+            ``heading_walk_deg_per_sqrt_h`` unless ``drift_walk_per_sqrt_s`` is given.
+        drift_walk_per_sqrt_s: Drift model: random walk of each compass-bias component
+            ``b`` of ``theta`` (variance increment ``walk^2 * dt``; ``b = -sin(beta)``, so a
+            heading walk in rad/sqrt(s)). ``None``: ``odometry.heading_walk_deg_per_sqrt_h``
+            (0.5 deg/sqrt(h) is 1.45e-4 rad/sqrt(s)).
+        scale_walk_per_sqrt_s: Drift model: random walk of each speed-scale component ``a``.
     """
 
     pair: Pair = field(default_factory=Pair)
@@ -48,7 +55,9 @@ class EkfConfig:
     gate: Gate = field(default_factory=Gate)
     init: InitConfig = field(default_factory=InitConfig)
     offset_rate_percent_dt: float = 3.0
-    drift_walk_per_sqrt_s: float = 1e-6
+    odometry: OdometryNoise = field(default_factory=OdometryNoise)
+    drift_walk_per_sqrt_s: float | None = None
+    scale_walk_per_sqrt_s: float = 1e-6
 
     def __post_init__(self) -> None:
         if self.model not in STATE_DIM:
@@ -57,12 +66,23 @@ class EkfConfig:
             raise ConfigError("ranges.bias/ranges.scale: the pair EKF has no range bias or scale state; "
                               "use a factor graph (fg-*) for them")  # fmt: skip
         validate.non_negative("offset_rate_percent_dt", self.offset_rate_percent_dt, "%")
-        validate.non_negative("drift_walk_per_sqrt_s", self.drift_walk_per_sqrt_s, "1/sqrt(s)")
+        if self.drift_walk_per_sqrt_s is not None:
+            validate.non_negative("drift_walk_per_sqrt_s", self.drift_walk_per_sqrt_s, "1/sqrt(s)")
+        validate.non_negative("scale_walk_per_sqrt_s", self.scale_walk_per_sqrt_s, "1/sqrt(s)")
 
     @property
     def state_dim(self) -> int:
         """The state's dimension."""
         return STATE_DIM[self.model]
+
+    @property
+    def theta_walk(self) -> FloatArray:
+        """The random walk of ``(a_L, b_L, a_F, b_F)`` per sqrt(s)."""
+        b = self.drift_walk_per_sqrt_s
+        if b is None:
+            b = math.radians(self.odometry.heading_walk_deg_per_sqrt_h) / math.sqrt(_SECONDS_PER_HOUR)
+        a = self.scale_walk_per_sqrt_s
+        return np.array([a, b, a, b])
 
 
 def prior_covariance(config: EkfConfig) -> FloatArray:

@@ -1,8 +1,10 @@
 """The pair EKF itself: the stream, the gated update, (re)starts and the estimate.
 
 Each range predicts the slant range (:mod:`.model`) and is chi-square gated on
-its normalised innovation before filterpy's update (every range, from the
-first: the global start of :mod:`.window` makes the linearisation sound). The
+its normalised innovation before an iterated EKF update
+(:func:`~coopnav.estimators.ekf.model.iterated_update`; every range, from the
+first: the global start of :mod:`.window` makes the linearisation sound).
+filterpy's filter holds the state and predicts it. The
 filter is causal: a range older than one already used is still used, at the
 current state, and counted in ``late_ranges``. A NaN or infinity never enters
 the state: such an update is undone and counted in ``nonfinite``.
@@ -20,18 +22,22 @@ from scipy.special import chdtri
 
 from coopnav.estimators.ekf import model
 from coopnav.estimators.ekf.config import EkfConfig, HxFunction, prior_covariance
-from coopnav.estimators.ekf.consistency import NisMonitor
+from coopnav.estimators.ekf.consistency import NisMonitor, RingRadii
 from coopnav.estimators.ekf.window import (
     PLACEMENT_DOF,
     Check,
     Seen,
+    distinct,
     fit_window,
+    fits,
     moved_state,
     placement_spread,
+    reweighed,
     window_of,
 )
 from coopnav.estimators.hypotheses import initialise, range_cost
 from coopnav.estimators.inputs import RangeObs, RelativeInputs
+from coopnav.estimators.ring import ring_widened
 from coopnav.frames import FloatArray
 from coopnav.messages import EstimateStatus, Message, RangeMeasurement, RelativeEstimate
 from coopnav.models.drift import gauge_direction
@@ -53,6 +59,7 @@ class EkfEstimator:
         reinitialised: Restarts from a better placement found by a re-check.
         reinflated: Lock-outs with no better placement: restarts from the own state with the prior's covariance.
         rechecks: Global searches after the first.
+        checks_passed: Re-checks that found the state fitting the window, so searched nothing.
         nonfinite: Updates undone because they would have put a NaN or infinity in the state.
         history: The estimate after each accepted range, at its time.
     """
@@ -76,11 +83,12 @@ class EkfEstimator:
         self._t_last: float | None = None
         self._seen: deque[Seen] = deque(maxlen=self.config.init.window_ranges)
         self._nis = NisMonitor()
+        self._radii = RingRadii()
         self._check: Check | None = None
         self._gauge: FloatArray | None = None  # the drift model's unobservable direction, fixed at each start
         self._since_check = 0
         self.accepted = self.rejected = self.reinflated = self.reinitialised = 0
-        self.rechecks = self.nonfinite = self.late_ranges = 0
+        self.rechecks = self.checks_passed = self.nonfinite = self.late_ranges = 0
         self._consecutive_rejections = 0
         self.rejected_ranges: list[RangeMeasurement] = []
         self.history: list[RelativeEstimate] = []
@@ -156,15 +164,16 @@ class EkfEstimator:
         obs = self.inputs.observation(rng)
         seen = Seen(rng, obs, self._correction_map(obs.t), self.config.ranges.sigma(rng.sigma_m))
         self._seen.append(seen)
+        self._radii.add(obs.t, obs.horizontal_m)
         if self._check is None:
             if len(self._seen) >= self.config.init.min_ranges:
-                self._search(first=True)
+                self._start()
             return
         self._step(seen, replay=False)
         self._since_check += 1
         locked = self._consecutive_rejections >= self.config.gate.lockout
         if locked or self._since_check >= self.config.init.recheck_every:
-            self._search(first=False, locked=locked)
+            self._recheck(locked=locked)
 
     def _step(self, seen: Seen, *, replay: bool) -> None:
         """Predict to the range's time, gate it, and update with it."""
@@ -191,17 +200,9 @@ class EkfEstimator:
         if not nis <= self._gate:  # also a NaN
             self._reject(seen, f"innovation {innovation:.3f} m, NIS {nis:.1f} > {self._gate:.1f}")
             return
-        if self._gauge is not None:
-            # Observability-constrained: the update never moves the state along the gauge it cannot see
-            # (linearised at changing states, the EKF would otherwise gain information there).
-            h_oc = h - np.outer(h @ self._gauge, self._gauge)
-
-            def jacobian_oc(xx: FloatArray) -> FloatArray:
-                return h_oc
-
-            self._ekf.update(np.array([obs.range_m]), jacobian_oc, hx, R=seen.sigma**2)
-        else:
-            self._ekf.update(np.array([obs.range_m]), jacobian, hx, R=seen.sigma**2)
+        # Iterated, and observability-constrained: the update never moves the state along the gauge it
+        # cannot see (linearised at changing states, the EKF would otherwise gain information there).
+        self._ekf.x, self._ekf.P = model.iterated_update(x, p, obs.range_m, seen.sigma**2, hx, jacobian, self._gauge)
         if not (np.all(np.isfinite(self._ekf.x)) and np.all(np.isfinite(self._ekf.P))):
             self._ekf.x, self._ekf.P = x, p
             self.nonfinite += 1
@@ -226,28 +227,38 @@ class EkfEstimator:
         o = self.inputs.lv.origin
         return np.array([o.north, o.east])
 
-    def _search(self, *, first: bool, locked: bool = False) -> None:
-        """Run the global search on the kept ranges; start, restart or keep the filter by its verdict."""
-        cfg = self.config
-        items = list(self._seen)
-        x = self.state
-        if not first:
-            self.rechecks += 1
-        window = window_of(items, x, self._lv_origin() if first else None)
-        found = initialise(window, cfg.prior, cfg.init)
+    def _start(self) -> None:
+        """The delayed start: the best placement of the buffered ranges about the LV's DR origin."""
+        items, x = list(self._seen), self.state
+        found = initialise(window_of(items, x, self._lv_origin()), self.config.prior, self.config.init)
         self._since_check = 0
         self._check = Check(found, x)
-        moved = moved_state(cfg.model == "drift", x, found, items, self._lv_origin())
-        if first:
-            self._restart(moved, items, initial=True)
+        self._restart(moved_state(self.config.model == "drift", x, found, items, self._lv_origin()), items,
+                      initial=True)  # fmt: skip
+
+    def _recheck(self, *, locked: bool) -> None:
+        """Look at the newest ranges again; search, restart or keep the filter by the verdict (:mod:`.window`)."""
+        cfg, p = self.config, self.config.init.ambiguity_probability
+        items, x = list(self._seen), self.state
+        window = window_of(items, x, None)
+        self._since_check = 0
+        fit = fits(window, p)
+        if fit and not locked:
+            self.checks_passed += 1
+            if self._check is not None and self._check.found.alternatives(p):
+                self._check = reweighed(self._check, items)
             return
+        self.rechecks += 1
+        found = initialise(window, cfg.prior, cfg.init)
+        self._check = Check(found, x)
         gain = range_cost(window, np.zeros_like(window.lv)) - range_cost(window, found.best.correction(window.lv))
-        threshold = float(chdtri(PLACEMENT_DOF, cfg.init.ambiguity_probability)) * found.variance_factor
-        if gain > threshold:
+        threshold = float(chdtri(PLACEMENT_DOF, p)) * found.variance_factor
+        g = self._correction_map(items[-1].obs.t)
+        if not fit and gain > threshold and distinct(found, window, g @ self._ekf.P @ g.T, p):
             _LOG.warning("t=%.1f s: a placement fits the newest %d ranges better than the filter's state by %.1f "
                          "(> %.1f): re-initialising from it", items[-1].obs.t, len(items), gain, threshold)  # fmt: skip
             self.reinitialised += 1
-            self._restart(moved, items, initial=False)
+            self._restart(moved_state(cfg.model == "drift", x, found, items, self._lv_origin()), items, initial=False)
         elif locked:
             _LOG.warning("t=%.1f s: %d ranges rejected in a row and no better placement: restarting from the "
                          "state with the prior's covariance over the newest %d ranges",
@@ -329,7 +340,9 @@ class EkfEstimator:
         this is the prior (``status="prior"``): ``c = 0`` and a covariance that
         grows with the distance. While the placement is ambiguous the spread of
         the plausible ones is added; when the innovations are inconsistent the
-        covariance is scaled by the noise they show (:mod:`.consistency`).
+        covariance is scaled by the noise they show; a covariance too long for
+        the range ring is widened across it and the estimate is ambiguous
+        (:mod:`.consistency`).
 
         Args:
             t: Time (default: the last processed range's, else the newest FV DR time).
@@ -347,6 +360,9 @@ class EkfEstimator:
         cov = scale * (g @ p @ g.T)
         if status == "ambiguous":
             cov = cov + self._spread(t)
+        if status != "prior":
+            cov, bent = ring_widened(cov, self._radii.at(t))
+            status = "ambiguous" if bent and status == "ok" else status
         cov = 0.5 * (cov + cov.T)
         return RelativeEstimate(
             float(t), float(c[0]), float(c[1]),

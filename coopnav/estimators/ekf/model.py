@@ -19,6 +19,9 @@ from coopnav.models import slant_range
 from coopnav.models.drift import offset_drift_matrix, range_from_theta
 
 _PERCENT = 100.0
+#: Relinearisations of one range's iterated update, and the halvings of a step that raises its cost.
+_IEKF_STEPS = 8
+_IEKF_HALVINGS = 12
 
 
 def _displacement(track: DrTrack, t: float) -> tuple[float, float]:
@@ -55,8 +58,8 @@ def process_noise(config: EkfConfig, inputs: RelativeInputs, t0: float, t1: floa
     if config.model == "offset":
         distance = sum(tr.distance_between(t0, t1) for tr in (inputs.fv, inputs.lv) if len(tr))
         return np.eye(2) * (config.offset_rate_percent_dt / _PERCENT * distance) ** 2
-    b = np.vstack([-correction_map(config, inputs, t0)[:, 2:], np.eye(4)])
-    return np.asarray(b @ b.T) * config.drift_walk_per_sqrt_s**2 * max(t1 - t0, 0.0)
+    b = np.vstack([-correction_map(config, inputs, t0)[:, 2:], np.eye(4)]) * config.theta_walk
+    return np.asarray(b @ b.T) * max(t1 - t0, 0.0)
 
 
 def measurement_model(config: EkfConfig, m: FloatArray, obs: RangeObs) -> tuple[HxFunction, HxFunction]:
@@ -89,3 +92,52 @@ def measurement_model(config: EkfConfig, m: FloatArray, obs: RangeObs) -> tuple[
         return range_from_theta(x, d, m, dz).d_a.reshape(1, -1)
 
     return hx_drift, jacobian_drift
+
+
+def iterated_update(
+    x0: FloatArray, p0: FloatArray, z: float, r: float, hx: HxFunction, jacobian: HxFunction,
+    gauge: FloatArray | None,
+) -> tuple[FloatArray, FloatArray]:  # fmt: skip
+    """One range's iterated EKF update: Gauss-Newton on the prior-plus-range MAP, each step lowering it.
+
+    A plain EKF update moves the state by ``K y`` along the tangent of the range
+    circle; with a covariance long along that circle (a straight run, an early
+    start) that lands hundreds of metres off the circle. Relinearising at the
+    new state (at most :data:`_IEKF_STEPS` times, halving a step that raises
+    ``|x - x0|^2_P + (z - h(x))^2 / r``) keeps the state on it. The covariance is
+    the Joseph form at the final linearisation. With a ``gauge`` direction the
+    Jacobian is projected off it (the update never moves the state along the
+    direction the ranges cannot see).
+
+    Returns:
+        The state and its covariance.
+    """
+
+    def cost(x: FloatArray) -> float:
+        d = x - x0
+        return float(d @ np.linalg.solve(p0, d) + (z - float(hx(x)[0])) ** 2 / r)
+
+    def gain(x: FloatArray) -> tuple[FloatArray, FloatArray]:
+        h = jacobian(x).reshape(1, -1)
+        if gauge is not None:
+            h = h - np.outer(h @ gauge, gauge)
+        return h, (p0 @ h.T) / (float((h @ p0 @ h.T)[0, 0]) + r)
+
+    x, c = x0.copy(), cost(x0)
+    for _ in range(_IEKF_STEPS):
+        h, k = gain(x)
+        target = x0 + k[:, 0] * (z - float(hx(x)[0]) - float((h @ (x0 - x))[0]))
+        step = target - x
+        for _halving in range(_IEKF_HALVINGS):
+            t_c = cost(x + step)
+            if t_c <= c:
+                break
+            step = step / 2.0
+        else:
+            break
+        x, c = x + step, t_c
+        if float(np.max(np.abs(step))) <= 1e-9 * max(1.0, float(np.max(np.abs(x)))):
+            break
+    h, k = gain(x)
+    a = np.eye(x0.size) - k @ h
+    return x, np.asarray(a @ p0 @ a.T + r * (k @ k.T), dtype=np.float64)

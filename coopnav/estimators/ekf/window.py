@@ -12,11 +12,18 @@ The filter starts from the global method, not from a guess
   says ``"ambiguous"`` and its covariance adds the spread of the plausible
   placements about the best (:func:`placement_spread`).
 * **Re-checks.** Every ``init.recheck_every`` ranges, and whenever
-  ``gate.lockout`` ranges in a row were rejected, the search runs again on the
-  newest ``init.window_ranges`` ranges, about the current state. If its best
-  placement beats the current state's cost on the window by more than the
-  chi-square(3) quantile at ``1 - ambiguity_probability`` (times the window's
-  variance factor), the filter restarts from it over the window. A lock-out
+  ``gate.lockout`` ranges in a row were rejected, the newest
+  ``init.window_ranges`` ranges are looked at again. A state whose robust cost
+  on them is within the chi-square(n) bound at ``1 - ambiguity_probability``
+  fits them: no search (:func:`fits`), the plausible placements of the last
+  search are only re-weighed on the new ranges (:func:`reweighed`). Otherwise
+  the search runs again about the current state, and the filter restarts from
+  its best placement over the window only if that placement is better against
+  everything the filter knows: it beats the state's cost on the window by more
+  than the chi-square(3) quantile (times the window's variance factor), *and*
+  it moves the correction by more than the state's covariance and its own
+  allow (:func:`distinct`; a placement inside the state's uncertainty is the
+  same branch, and a restart would only throw the history away). A lock-out
   with no better placement is an overconfident covariance in the right basin:
   the filter restarts from its own state with the prior's covariance over the
   window.
@@ -24,13 +31,15 @@ The filter starts from the global method, not from a guess
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.special import chdtri
 
 from coopnav.estimators.ekf.config import HxFunction
-from coopnav.estimators.hypotheses import CAUCHY_K, Initialisation, RangeWindow
+from coopnav.estimators.hypotheses import CAUCHY_K, Initialisation, RangeWindow, range_cost
 from coopnav.estimators.inputs import RangeObs
 from coopnav.frames import FloatArray
 from coopnav.messages import RangeMeasurement
@@ -162,3 +171,40 @@ def placement_spread(check: Check, q: FloatArray, probability: float) -> FloatAr
         d = h.correction(q) - best
         out += (w / total) * np.outer(d, d)
     return out
+
+
+def fits(window: RangeWindow, probability: float) -> bool:
+    """Whether the state the window is corrected by fits its ranges.
+
+    Its robust cost (no prior) is within the chi-square quantile at ``1 - probability``
+    with one degree of freedom per range (the Cauchy cost never exceeds the squared one).
+    """
+    return range_cost(window, np.zeros_like(window.lv)) <= float(chdtri(len(window), probability))
+
+
+def reweighed(check: Check, items: Sequence[Seen]) -> Check:
+    """The last search's placements re-weighed by their robust cost on the newest ranges (no search).
+
+    Each placement moves the track corrected by the state the search was made about,
+    so the window is corrected by that state; weights follow the cost differences
+    scaled by the search's variance factor, as :func:`~coopnav.estimators.hypotheses.initialise`'s.
+    """
+    window = window_of(items, check.x, None)
+    found = check.found
+    costs = np.array([range_cost(window, h.correction(window.lv)) for h in found.hypotheses])
+    logw = -(costs - float(np.min(costs))) / (2.0 * found.variance_factor)
+    weights = np.exp(logw) / float(np.sum(np.exp(logw)))
+    return Check(dataclasses.replace(found, weights=tuple(float(w) for w in weights)), check.x)
+
+
+def distinct(found: Initialisation, window: RangeWindow, correction_cov: FloatArray, probability: float) -> bool:
+    """Whether the best placement moves the newest range's correction beyond both uncertainties.
+
+    The move at the window's newest LV position, against the state's correction
+    covariance there plus the placement's own: beyond the chi-square(2) quantile at
+    ``1 - probability`` it is another branch, within it the state's own.
+    """
+    lv = window.lv[-1]
+    move = found.best.correction(lv)
+    both = np.asarray(correction_cov, dtype=np.float64) + found.best.correction_covariance(lv)
+    return float(move @ np.linalg.solve(both, move)) > float(chdtri(2, probability))

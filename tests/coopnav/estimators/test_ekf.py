@@ -20,7 +20,7 @@ import pytest
 
 from coopnav.errors import ConfigError
 from coopnav.estimators.ekf import EkfConfig, EkfEstimator
-from coopnav.estimators.parts import Gate, InitConfig, RangeModel, chi2_1_quantile
+from coopnav.estimators.parts import Gate, InitConfig, OdometryNoise, RangeModel, chi2_1_quantile
 from coopnav.estimators.protocol import Pair
 from coopnav.eval import nees
 from coopnav.frames import FloatArray, rotate
@@ -288,11 +288,14 @@ def test_no_ranges_returns_the_prior(model: str) -> None:
 
 
 def test_status_report_mode_converges() -> None:
-    onboard, _, err = run(Scenario(lv_reports=True), EkfConfig(prior=SURVEYED))
-    full, _, full_err = run(Scenario(), EkfConfig(prior=SURVEYED))
+    # The scenario's biases are constant: told so (no compass-bias walk), the filter pins them down
+    # (with the default 0.5 deg/sqrt(h) walk it is 0.21 m off, its covariance 2.9 m wide).
+    cfg = EkfConfig(prior=SURVEYED, drift_walk_per_sqrt_s=1e-6)
+    onboard, _, err = run(Scenario(lv_reports=True), cfg)
+    full, _, full_err = run(Scenario(), cfg)
     assert onboard.inputs.lv_source == "report"
     assert full.inputs.lv_source == "nav"
-    assert err < 0.2, err  # measured 5.9 mm with the 1 m sigma the ranges report
+    assert err < 0.2, err  # measured 12.6 mm with the 1 m sigma the ranges report
     assert onboard.rejected == 0
     # Course/speed extrapolation along a straight DR track is exact: the same filter as with the full DR.
     np.testing.assert_allclose(onboard.estimate().offset, full.estimate().offset, atol=1e-6)
@@ -479,3 +482,23 @@ def test_a_straight_parallel_run_is_ambiguous_and_covered() -> None:
 def test_bad_init_config_names_the_field(make: Callable[[], object], match: str) -> None:
     with pytest.raises(ConfigError, match=match):
         make()
+
+
+def test_a_state_that_fits_its_window_is_not_searched_again() -> None:
+    # Re-checks are cheap when the filter already fits the newest ranges: no search, no restart.
+    stream, c_true = offset_stream((30.0, -40.0), duration_s=1800)
+    ekf = EkfEstimator()
+    for msg in stream:
+        ekf.add(msg)
+    assert ekf.checks_passed >= 5
+    assert ekf.rechecks == ekf.reinitialised == ekf.reinflated == 0
+    assert nees(ekf.estimate(), c_true) < CHI2_2_999
+
+
+def test_the_compass_bias_walk_comes_from_the_odometry_noise() -> None:
+    walk = EkfConfig().theta_walk
+    assert walk[1] == walk[3] == pytest.approx(math.radians(0.5) / 60.0)  # 0.5 deg/sqrt(h) in rad/sqrt(s)
+    assert EkfConfig(odometry=OdometryNoise(heading_walk_deg_per_sqrt_h=2.0)).theta_walk[1] == pytest.approx(
+        math.radians(2.0) / 60.0
+    )
+    assert EkfConfig(drift_walk_per_sqrt_s=1e-5).theta_walk[3] == 1e-5
