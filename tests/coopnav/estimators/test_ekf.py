@@ -288,9 +288,9 @@ def test_no_ranges_returns_the_prior(model: str) -> None:
 
 
 def test_status_report_mode_converges() -> None:
-    # The scenario's biases are constant: told so, the filter pins them down (with the default
-    # 0.1 deg/sqrt(h) walk it is a few cm off, with 0.5 deg/sqrt(h) 0.21 m, its covariance 2.9 m wide).
-    cfg = EkfConfig(prior=SURVEYED, drift_walk_per_sqrt_s=1e-6)
+    # The scenario's biases are constant, as the default walk says (told of a 0.5 deg/sqrt(h) walk,
+    # drift_walk_per_sqrt_s=None, the filter is 0.21 m off, its covariance 2.9 m wide).
+    cfg = EkfConfig(prior=SURVEYED)
     onboard, _, err = run(Scenario(lv_reports=True), cfg)
     full, _, full_err = run(Scenario(), cfg)
     assert onboard.inputs.lv_source == "report"
@@ -500,5 +500,5 @@ def test_the_compass_bias_walk_comes_from_the_odometry_noise() -> None:
     assert walk[1] == walk[3] == pytest.approx(math.radians(0.5) / 60.0)  # 0.5 deg/sqrt(h) in rad/sqrt(s)
     derived = EkfConfig(odometry=OdometryNoise(heading_walk_deg_per_sqrt_h=2.0), drift_walk_per_sqrt_s=None)
     assert derived.theta_walk[1] == pytest.approx(math.radians(2.0) / 60.0)
-    assert EkfConfig().theta_walk[1] == 3e-5  # the default, 0.1 deg/sqrt(h) (EkfConfig docstring)
+    assert EkfConfig().theta_walk[1] == 1e-6  # the default: a constant bias (EkfConfig docstring)
     assert EkfConfig(drift_walk_per_sqrt_s=1e-5).theta_walk[3] == 1e-5
