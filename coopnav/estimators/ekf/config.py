@@ -1,0 +1,97 @@
+"""The EKF's settings and the prior covariance of its state."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from coopnav import validate
+from coopnav.errors import ConfigError
+from coopnav.estimators.parts import Gate, InitConfig, OdometryNoise, RangeModel
+from coopnav.estimators.protocol import Pair
+from coopnav.frames import FloatArray
+from coopnav.models.drift import DriftPrior
+
+Model = Literal["offset", "drift"]
+#: The state's dimension per model.
+STATE_DIM: dict[str, int] = {"offset": 2, "drift": 6}
+
+HxFunction = Callable[[FloatArray], FloatArray]
+_SECONDS_PER_HOUR = 3600.0
+
+
+@dataclass(frozen=True, slots=True)
+class EkfConfig:
+    """Settings of the EKF.
+
+    Attributes:
+        pair: The two vehicles.
+        model: ``"offset"`` (state ``c``) or ``"drift"`` (state ``(o, theta)``).
+        prior: Prior DR error: ``origin_sigma_m`` and ``offset_sigma_m`` (combined) for the
+            correction at the origins, ``theta_sigma`` for the drift model's biases.
+        ranges: The range model (its ``sigma_m``; this filter has no bias or scale state).
+        gate: The innovation gate (``ungated_ranges`` is not used: the global start replaces a warm-up).
+        init: The global initialisation, its re-checks and the ambiguity threshold.
+        offset_rate_percent_dt: Offset model: growth of the correction's one-sigma
+            per axis, in percent of the DR distance both vehicles travel between
+            updates (variance increment ``(rate / 100 * distance)^2``).
+        odometry: The DR noise; the drift model takes its compass-bias walk from
+            ``heading_walk_deg_per_sqrt_h`` unless ``drift_walk_per_sqrt_s`` is given.
+        drift_walk_per_sqrt_s: Drift model: random walk of each compass-bias component
+            ``b`` of ``theta`` (variance increment ``walk^2 * dt``; ``b = -sin(beta)``, so a
+            heading walk in rad/sqrt(s)). ``None``: ``odometry.heading_walk_deg_per_sqrt_h``
+            (0.5 deg/sqrt(h) is 1.45e-4 rad/sqrt(s)). The default, 1e-6 (a constant bias), is
+            by benchmark: over sim-correction's seeds 0-11 (constant compass biases) the EKF
+            scored 2.3 m RMSE with it, 4.1 m with 3e-5 (0.1 deg/sqrt(h)) and 6.4 m with the
+            derived 0.5 deg/sqrt(h).
+        scale_walk_per_sqrt_s: Drift model: random walk of each speed-scale component ``a``.
+    """
+
+    pair: Pair = field(default_factory=Pair)
+    model: Model = "drift"
+    prior: DriftPrior = field(default_factory=DriftPrior)
+    ranges: RangeModel = field(default_factory=RangeModel)
+    gate: Gate = field(default_factory=Gate)
+    init: InitConfig = field(default_factory=InitConfig)
+    offset_rate_percent_dt: float = 3.0
+    odometry: OdometryNoise = field(default_factory=OdometryNoise)
+    drift_walk_per_sqrt_s: float | None = 1e-6
+    scale_walk_per_sqrt_s: float = 1e-6
+
+    def __post_init__(self) -> None:
+        if self.model not in STATE_DIM:
+            raise ConfigError(f"model={self.model!r}: choose 'offset' or 'drift'")
+        if self.ranges.bias or self.ranges.scale:
+            raise ConfigError("ranges.bias/ranges.scale: the pair EKF has no range bias or scale state; "
+                              "use a factor graph (fg-*) for them")  # fmt: skip
+        validate.non_negative("offset_rate_percent_dt", self.offset_rate_percent_dt, "%")
+        if self.drift_walk_per_sqrt_s is not None:
+            validate.non_negative("drift_walk_per_sqrt_s", self.drift_walk_per_sqrt_s, "1/sqrt(s)")
+        validate.non_negative("scale_walk_per_sqrt_s", self.scale_walk_per_sqrt_s, "1/sqrt(s)")
+
+    @property
+    def state_dim(self) -> int:
+        """The state's dimension."""
+        return STATE_DIM[self.model]
+
+    @property
+    def theta_walk(self) -> FloatArray:
+        """The random walk of ``(a_L, b_L, a_F, b_F)`` per sqrt(s)."""
+        b = self.drift_walk_per_sqrt_s
+        if b is None:
+            b = math.radians(self.odometry.heading_walk_deg_per_sqrt_h) / math.sqrt(_SECONDS_PER_HOUR)
+        a = self.scale_walk_per_sqrt_s
+        return np.array([a, b, a, b])
+
+
+def prior_covariance(config: EkfConfig) -> FloatArray:
+    """The state's prior covariance: the origins' and the offset's variance, then ``theta``'s."""
+    prior = config.prior
+    origin_var = prior.origin_sigma_m**2 + prior.offset_sigma_m**2
+    if config.model == "offset":
+        return np.eye(2) * origin_var
+    return np.diag([origin_var, origin_var, *np.square(prior.theta_sigma)])
