@@ -96,7 +96,9 @@ class PoseGraph:
         ranges_used: Range factors added.
         gauge: The vehicle whose DR origin fixes the frame when no beacon does (the pair's FV,
             or the fleet's first vehicle without it): its origin has ``prior.origin_sigma_m``,
-            every other ``prior.offset_origin_sigmas()``.
+            every other ``prior.offset_origin_sigmas()``. With beacons every origin has
+            ``prior.origin_sigma_m``: the beacons' survey frame is the one the vehicles'
+            surface fixes (their DR origins) are in.
         reseeded: Times the solver was restarted on another branch.
     """
 
@@ -192,9 +194,10 @@ class PoseGraph:
         key = chain.append(origin)
         self._insert(key, pose_of(origin), origin.t)
         prior = self.config.prior
-        # The gauge is pinned; every other origin is unknown by the initial offset.
-        gauge = vehicle == self.gauge and not self.config.beacons
-        sigmas = prior.origin_sigmas() if gauge else prior.offset_origin_sigmas()
+        # The gauge is pinned; every other origin is unknown by the initial offset. With beacons
+        # the frame is their survey's, where each DR origin is a surface fix: all are pinned alike.
+        pinned = vehicle == self.gauge or bool(self.config.beacons)
+        sigmas = prior.origin_sigmas() if pinned else prior.offset_origin_sigmas()
         noise = gtsam.noiseModel.Diagonal.Sigmas(np.array(sigmas))
         self._add_factor(gtsam.PriorFactorPose2(key, pose_of(origin), noise))
         return chain
