@@ -24,6 +24,6 @@ def test_readme_python_blocks_run(capsys: pytest.CaptureFixture[str]) -> None:
     assert lines[2:7] == [f"{name} {name == 'fg-batch'} [0. 0.]" for name in registry.names()]
     assert lines[-2] == "follow (192.0, 0.0) 1.61 False"
     # The carrot d_min = 8 m astern of the LV's waypoint: the EKF's covariance carries the drift, so
-    # Eq. 27 adds nothing (and offset_sigmas is 0); both ranges used.
+    # Eq. 27 adds nothing (and offset_sigmas is 0).
     assert lines[-1] == "follow (292.0, 0.0) 1.59 0"  # two ranges: too few for the EKF's global start
     assert "nan" not in out
