@@ -162,7 +162,10 @@ def replay_log(
     """
     started = time.perf_counter()
     resolved, calibration = _calibrated(records, registry.spec(estimator).resolve(pair, config), calibrate)
-    est = make_estimator(estimator, pair, resolved)
+    # A calibrated graph is already solved under its calibrated noise: it is the estimator, fed no record again.
+    graph = calibration.graph if calibration is not None else None
+    prebuilt = graph is not None
+    est = graph if graph is not None else make_estimator(estimator, pair, resolved)
     # The pipeline's own view of the pair's tracks and ranges: when each range becomes
     # usable (the FV's DR reaches its time) is when a filtered estimate is asked for it.
     view = RelativeInputs(pair)
@@ -170,7 +173,8 @@ def replay_log(
     times: list[float] = []
     step = max(1, len(records) // 100)
     for i, rec in enumerate(records):
-        est.add(rec)
+        if not prebuilt:
+            est.add(rec)
         view.add(rec)
         ready = view.take_ready() if view.pending else []
         if ready and (not times or ready[-1].t > times[-1]):
@@ -183,7 +187,8 @@ def replay_log(
         raise CoopnavError(
             f"no usable range between {pair.fv!r} and {pair.lv!r} in the log; check the vehicle names (--fv, --lv)"
         )
-    est.finalize()
+    if not prebuilt:
+        est.finalize()
     # Smoothed: every range informs every time, so every estimate is asked after the last range.
     estimates = [est.estimate(t) for t in times] if est.smoothed else filtered
     t_arr = np.array(times)

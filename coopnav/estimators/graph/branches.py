@@ -85,6 +85,7 @@ class _Sample:
     fv_dr: tuple[float, float]
     range_m: float
     sigma_m: float
+    stated_m: float
 
 
 @dataclass(slots=True)
@@ -113,12 +114,21 @@ class BranchGuard:
     _since_check: int = 0
     _times: list[float] = field(default_factory=list)
 
-    def record(self, obs: RangeObs, lv_key: int, fv_key: int, sigma_m: float) -> None:
+    def record(self, obs: RangeObs, lv_key: int, fv_key: int) -> None:
         """Note a range that joined the graph."""
+        pair = self.config.pair
+        sigma = self.config.range_sigma((pair.lv, pair.fv), obs.sigma_m)
         self.samples.append(_Sample(lv_key, fv_key, (obs.lv.north, obs.lv.east), (obs.fv.north, obs.fv.east),
-                                    obs.horizontal_m, sigma_m))  # fmt: skip
+                                    obs.horizontal_m, sigma, obs.sigma_m))  # fmt: skip
         self._times.append(obs.t)
         self._since_check += 1
+
+    def renoise(self, config: GraphConfig) -> None:
+        """Take another config's range sigmas (a calibrated one) for every sample."""
+        self.config = config
+        pair = config.pair
+        for s in self.samples:
+            s.sigma_m = config.range_sigma((pair.lv, pair.fv), s.stated_m)
 
     @property
     def ready(self) -> bool:

@@ -38,8 +38,9 @@ import numpy as np
 
 from coopnav.errors import EstimatorError
 from coopnav.estimators.graph.config import GraphConfig
-from coopnav.estimators.graph.factors import link_name, odometry_noise, pose_of, range_factor, range_noise
+from coopnav.estimators.graph.factors import link_name, pose_of
 from coopnav.estimators.graph.solvers import BatchSolver, FixedLagSolver, Solver, make_solver
+from coopnav.estimators.graph.terms import OdometryTerm, RangeTerm, Term, remade
 from coopnav.estimators.track import DrPose, DrTrack
 
 _LOG = logging.getLogger(__name__)
@@ -98,6 +99,7 @@ class PoseGraph:
             or the fleet's first vehicle without it): its origin has ``prior.origin_sigma_m``,
             every other ``prior.offset_origin_sigmas()``.
         reseeded: Times the solver was restarted on another branch.
+        terms: Batch: what each factor was made from, in the solver's order (:meth:`renoise`).
     """
 
     def __init__(self, config: GraphConfig, solver: Solver | None = None) -> None:
@@ -120,6 +122,7 @@ class PoseGraph:
         self._gathered = 0
         self.reseeded = 0
         self.gauge = config.pair.fv
+        self.terms: list[Term] = []
 
     # --- construction -----------------------------------------------------------------------
     def _insert(self, key: int, value: Any, t: float) -> None:
@@ -128,8 +131,10 @@ class PoseGraph:
         if self.config.solver.keep_history:
             self._stamps[key] = t
 
-    def _add_factor(self, factor: Any) -> None:
+    def _add_factor(self, factor: Any, term: Term | None = None) -> None:
         self._new_graph.add(factor)
+        if self.config.solver.mode == "batch":
+            self.terms.append(factor if term is None else term)
         if self.config.solver.mode != "batch" and self.config.solver.keep_history:
             self._record.add(factor)
 
@@ -172,16 +177,16 @@ class PoseGraph:
             return chain.keys[-1]
         prev_dr, prev_key = chain.dr[-1], chain.keys[-1]
         dr = track.at(t)
-        between = pose_of(prev_dr).between(pose_of(dr))
-        scale = 1.0 + self.config.scale_of(vehicle)
-        if scale != 1.0:  # the DR distance reads (1 + s) times the true one
-            between = gtsam.Pose2(between.x() / scale, between.y() / scale, between.theta())
+        dr_between = pose_of(prev_dr).between(pose_of(dr))
+        scale = 1.0 + self.config.scale_of(vehicle)  # the DR distance reads (1 + s) times the true one
+        between = gtsam.Pose2(dr_between.x() / scale, dr_between.y() / scale, dr_between.theta())
         key = chain.append(dr)
         # Start from the current estimate of the node before (not raw DR), so the
         # linearisation point follows the solution as the drift grows.
         self._insert(key, self._current(prev_key).compose(between), t)
-        noise = odometry_noise(self.config.odometry_of(vehicle), track, prev_dr.t, t, extra_m)
-        self._add_factor(gtsam.BetweenFactorPose2(prev_key, key, between, noise))
+        term = OdometryTerm(vehicle, (prev_key, key), (dr_between.x(), dr_between.y(), dr_between.theta()),
+                            track.distance_between(prev_dr.t, t), t - prev_dr.t, extra_m)  # fmt: skip
+        self._add_factor(term.factor(self.config), term)
         return key
 
     def _new_chain(self, vehicle: str, track: DrTrack) -> Chain:
@@ -231,11 +236,10 @@ class PoseGraph:
                 ``ranges.sigma_m``, win).
         """
         cfg = self.config
-        noise = range_noise(cfg.range_sigma(ends, sigma_m), cfg.robust)
         bias = self.static(link_name(*ends), t) if cfg.ranges.bias else None
         scale = self.static(SCALE, t) if cfg.ranges.scale else None
-        b_is_pose = ends[1] not in cfg.beacons
-        self._add_factor(range_factor(noise, keys[0], keys[1], b_is_pose, horizontal_m, bias, scale))
+        term = RangeTerm(ends, keys, ends[1] not in cfg.beacons, horizontal_m, sigma_m, bias, scale)
+        self._add_factor(term.factor(cfg), term)
         self.ranges_used += 1
         self._gathered += 1
 
@@ -388,6 +392,24 @@ class PoseGraph:
                         if not window.exists(key) and values.exists(key):
                             self.solver.retired[key] = values.atPose2(key)
         self.reseeded += 1
+
+    def renoise(self, config: GraphConfig) -> None:
+        """Batch: make every odometry and range factor again under ``config`` (its noise and scales).
+
+        The factors are remade from :attr:`terms` (priors kept as they are); the next
+        solution starts from the current one (a warm start: no checkpoint solves, no
+        branch search).
+
+        Raises:
+            EstimatorError: For an incremental solver (it keeps no terms).
+        """
+        self.flush(force=True)
+        if not isinstance(self.solver, BatchSolver):
+            raise EstimatorError(f"renoise: only the batch graph can be re-noised, not mode={self.config.solver.mode!r}")
+        values = self.solver.guess()
+        self.config = config
+        self.solver.graph = remade(self.terms, config)
+        self.solver.reseed(values)
 
     def forget(self, tracks: Mapping[str, DrTrack]) -> None:
         """Bounded history: drop what no later factor or query can use.

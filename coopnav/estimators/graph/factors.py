@@ -52,6 +52,26 @@ def range_noise(sigma: float, robust: RobustKernel) -> Any:
     return gtsam.noiseModel.Robust.Create(_KERNELS[robust.kind].Create(robust.k), base)
 
 
+def odometry_sigmas(odometry: OdometryNoise, distance_m: float, dt_s: float, extra_m: float = 0.0) -> FloatArray:
+    """The (along, across, heading) sigmas of a DR increment over a distance and a time.
+
+    Args:
+        odometry: The DR-noise settings.
+        distance_m: The DR distance travelled.
+        dt_s: The time it took.
+        extra_m: Position sigma added in quadrature (m), for tracks not from full DR.
+
+    Returns:
+        The three sigmas (m, m, rad), each at least its floor.
+    """
+    walk = math.radians(odometry.heading_walk_deg_per_sqrt_h) * math.sqrt(max(dt_s, 0.0) / _SECONDS_PER_HOUR)
+    return np.array([
+        max(MIN_SIGMA_M, math.hypot(odometry.along_sigma_frac * distance_m, extra_m)),
+        max(MIN_SIGMA_M, math.hypot(odometry.cross_sigma_frac * distance_m, extra_m)),
+        max(MIN_SIGMA_RAD, walk),
+    ])  # fmt: skip
+
+
 def odometry_noise(odometry: OdometryNoise, track: DrTrack, t0: float, t1: float, extra_m: float = 0.0) -> Any:
     """The noise of a DR increment between two times: grows with distance and, for heading, time.
 
@@ -63,15 +83,10 @@ def odometry_noise(odometry: OdometryNoise, track: DrTrack, t0: float, t1: float
         extra_m: Position sigma added in quadrature (m), for tracks not from full DR.
 
     Returns:
-        A diagonal GTSAM noise model (along, across, heading) in the body frame.
+        A diagonal GTSAM noise model (along, across, heading) in the body frame
+        (:func:`odometry_sigmas`).
     """
-    dist = track.distance_between(t0, t1)
-    walk = math.radians(odometry.heading_walk_deg_per_sqrt_h) * math.sqrt(max(t1 - t0, 0.0) / _SECONDS_PER_HOUR)
-    sigmas = np.array([
-        max(MIN_SIGMA_M, math.hypot(odometry.along_sigma_frac * dist, extra_m)),
-        max(MIN_SIGMA_M, math.hypot(odometry.cross_sigma_frac * dist, extra_m)),
-        max(MIN_SIGMA_RAD, walk),
-    ])  # fmt: skip
+    sigmas = odometry_sigmas(odometry, track.distance_between(t0, t1), t1 - t0, extra_m)
     return gtsam.noiseModel.Diagonal.Sigmas(sigmas)
 
 

@@ -173,7 +173,7 @@ class PairGraph:
         key_lv = core.node(pair.lv, tracks[pair.lv], obs.t, extra)
         key_fv = core.node(pair.fv, tracks[pair.fv], obs.t)
         core.add_range((pair.lv, pair.fv), (key_lv, key_fv), obs.t, obs.horizontal_m, obs.sigma_m)
-        self.branches.record(obs, key_lv, key_fv, self.config.ranges.sigma(obs.sigma_m))
+        self.branches.record(obs, key_lv, key_fv)
         return True
 
     def finalize(self) -> None:
@@ -193,6 +193,17 @@ class PairGraph:
             self._recheck(resolve=True)
             if self._core.reseeded > before:
                 self._core.finalize()
+
+    def renoise(self, config: GraphConfig) -> None:
+        """Batch: take another config's noise models and scales (a calibrated one) without re-reading the log.
+
+        Every odometry and range factor is made again (:meth:`PoseGraph.renoise`) and the
+        branch samples take the new range sigmas; the next solution starts from the
+        current one. Call :meth:`finalize` to solve and check the branch again.
+        """
+        self.config = config
+        self.branches.renoise(config)
+        self._core.renoise(config)
 
     def factors(self) -> gtsam.NonlinearFactorGraph:
         """Every factor added so far (see :meth:`PoseGraph.factors`)."""
