@@ -15,13 +15,16 @@ along/cross error per DR metre and one heading offset (the compass bias plus a
 random walk stepped at each range), its DR is ``(1 + s)`` times the truth's, and its
 logged heading is the true course plus the heading offset.
 
-Each log is smoothed three ways: told the true noise, with the defaults, and
-calibrated (:func:`coopnav.estimators.graph.calibrate.calibrate_log`, from the
-defaults); scores are the correction errors at the range times with their NEES.
-Goals (issue 12): every calibrated value within 30 % of the truth (a scale: within
-30 % of its size), the calibrated RMSE within 10 % of the true-noise one. Plaza1
-and Plaza2 run the fleet graph with its defaults (only the beacons given) and
-calibration, against the committed best (0.246 / 0.205 m): goal within 10 %.
+Each log is smoothed four ways: ``true-noise`` (told the true noise and its own
+odometry scales calibrated, :func:`~coopnav.estimators.graph.calibrate.calibrate_log`
+with ``noise=False``: the fair reference, as no log tells its scales),
+``true-all`` (told the true noise and the true scales too), ``defaults``, and
+``calibrated`` (noise and scales calibrated from the defaults); scores are the
+correction errors at the range times with their NEES, and the wall times of the
+defaults and the calibrated smoother (reading the log, solving, calibrating and
+the estimates) give the cost of calibrating. Goals (issue 12): every calibrated
+value within 30 % of the truth (a scale: within 30 % of its size), the calibrated
+RMSE within 10 % of the true-noise one. Plaza1/2: :mod:`benchmarks.plaza_bench`.
 """
 
 from __future__ import annotations
@@ -161,24 +164,39 @@ def case(name: str, seed: int = SEED) -> Case:
     return Case(tuple(msgs), times, truth, np.full((idx.size, 2, 2), np.nan))
 
 
-def true_config(name: str) -> GraphConfig:
-    """The graph told the log's true noise."""
+def true_config(name: str, *, scales: bool = True) -> GraphConfig:
+    """The graph told the log's true noise (and its true odometry scales, if ``scales``)."""
     cls = CLASSES[name]
-    scales = dict(zip(("lv", "fv"), cls.scales, strict=True))
-    return GraphConfig(pair=PAIR, odometry=cls.odometry, odometry_scale=scales,
+    told = dict(zip(("lv", "fv"), cls.scales, strict=True)) if scales else {}
+    return GraphConfig(pair=PAIR, odometry=cls.odometry, odometry_scale=told,
                        range_sigma_by_link={"fv~lv": cls.range_sigma_m}, calibrate="off")  # fmt: skip
 
 
+def scored(c: Case, graph: PairGraph, started: float) -> dict[str, Any]:
+    """A solved graph's RMSE, final and max error (m), mean NEES at the range times, and wall time."""
+    estimates = [graph.estimate(float(t)) for t in c.times]
+    wall = time.perf_counter() - started
+    errors = distances(np.array([e.offset for e in estimates]), c.truth)
+    stats = ErrorStats.of(errors).as_dict(names=("rmse", "final", "max"))
+    return {**stats, "nees_mean": float(np.mean([nees(e, x) for e, x in zip(estimates, c.truth, strict=True)])),
+            "wall_s": wall}
+
+
 def smooth(c: Case, config: GraphConfig) -> dict[str, Any]:
-    """The batch graph over a case: RMSE, final and max error (m) and mean NEES at the range times."""
+    """The batch graph over a case, as given (:func:`scored`)."""
+    started = time.perf_counter()
     graph = PairGraph(config)
     for msg in c.stream:
         graph.add(msg)
     graph.finalize()
-    estimates = [graph.estimate(float(t)) for t in c.times]
-    errors = distances(np.array([e.offset for e in estimates]), c.truth)
-    stats = ErrorStats.of(errors).as_dict(names=("rmse", "final", "max"))
-    return {**stats, "nees_mean": float(np.mean([nees(e, x) for e, x in zip(estimates, c.truth, strict=True)]))}
+    return scored(c, graph, started)
+
+
+def calibrated(c: Case, config: GraphConfig, *, noise: bool = True, **kw: Any) -> tuple[Calibration, dict[str, Any]]:
+    """The calibrated batch graph over a case: the calibration and its smoother's scores."""
+    started = time.perf_counter()
+    cal = calibrate_log(c.stream, config, noise=noise, **kw)
+    return cal, scored(c, cal.graph, started)
 
 
 def _truth_values(name: str) -> dict[str, float]:
@@ -199,7 +217,7 @@ def compare(cal: Calibration, truth: dict[str, float]) -> dict[str, dict[str, An
         true = truth[key]
         rel = abs(est.value - true) / abs(true) if true else math.inf
         out[key] = {"true": true, "calibrated": est.value, "sigma": est.sigma, "redundancy": est.redundancy,
-                    "calibrated_group": est.calibrated, "rel_error": rel,
+                    "calibrated_group": est.calibrated, "pool": est.pool, "bounded": est.bounded, "rel_error": rel,
                     "z": (est.value - true) / est.sigma if est.sigma > 0 else math.inf}  # fmt: skip
     return out
 
@@ -207,14 +225,14 @@ def compare(cal: Calibration, truth: dict[str, float]) -> dict[str, dict[str, An
 def measure_class(name: str, seed: int = SEED, max_iterations: int | None = None) -> dict[str, Any]:
     """One class: the calibration against the truth, and the three smoothers' scores."""
     c = case(name, seed)
-    started = time.perf_counter()
     kw = {} if max_iterations is None else {"max_iterations": max_iterations}
-    cal = calibrate_log(c.stream, GraphConfig(pair=PAIR), **kw)
-    wall = time.perf_counter() - started
+    defaults = smooth(c, GraphConfig(pair=PAIR))
+    cal, scores = calibrated(c, GraphConfig(pair=PAIR), **kw)
+    _, fair = calibrated(c, true_config(name, scales=False), noise=False, **kw)
     return {"values": compare(cal, _truth_values(name)), "iterations": cal.iterations, "converged": cal.converged,
-            "method": cal.method, "calibration_wall_s": wall,
-            "smoothers": {"true-noise": smooth(c, true_config(name)), "defaults": smooth(c, GraphConfig(pair=PAIR)),
-                          "calibrated": smooth(c, cal.config)}}  # fmt: skip
+            "method": cal.method, "speed_ratio": scores["wall_s"] / defaults["wall_s"],
+            "smoothers": {"true-noise": fair, "true-all": smooth(c, true_config(name)), "defaults": defaults,
+                          "calibrated": scores}}  # fmt: skip
 
 
 def goals(row: dict[str, Any]) -> list[str]:
@@ -230,10 +248,10 @@ def goals(row: dict[str, Any]) -> list[str]:
 def table_rows(results: dict[str, Any]) -> tuple[list[dict[str, object]], list[dict[str, object]]]:
     """The values table and the smoothers table."""
     values = [{"log": log, "value": k, "true": v["true"], "calibrated": v["calibrated"], "sigma": v["sigma"],
-               "rel_error": v["rel_error"], "redundancy": v["redundancy"]}
+               "rel_error": v["rel_error"], "redundancy": v["redundancy"], "pool": v["pool"]}
               for log, row in results.items() for k, v in row["values"].items()]  # fmt: skip
     smoothers = [{"log": log, "smoother": s, "rmse_m": r["rmse_m"], "final_m": r["final_m"], "max_m": r["max_m"],
-                  "nees_mean": r["nees_mean"]}
+                  "nees_mean": r["nees_mean"], "wall_s": r["wall_s"]}
                  for log, row in results.items() for s, r in row["smoothers"].items()]  # fmt: skip
     return values, smoothers
 
@@ -260,9 +278,16 @@ def run(out_dir: Path, options: BenchOptions | None = None) -> int:
     values, smoothers = table_rows(measured["results"])
     missed = {log: goals(row) for log, row in measured["results"].items()}
     text = format_table(values) + "\n" + format_table(smoothers)
-    lines = [f"- {log}: " + ("all goals met" if not m else "; ".join(m)) for log, m in missed.items()]
-    md = ("# Self-calibrated noise models\n\nSee benchmarks/calibration_bench.py.\n\n```\n" + text + "```\n\n"
-          + "\n".join(lines) + "\n")  # fmt: skip
+    lines = [f"- {log}: " + ("all goals met" if not m else "; ".join(m))
+             + f" (calibrated / defaults wall time: {measured['results'][log]['speed_ratio']:.1f}x)"
+             for log, m in missed.items()]  # fmt: skip
+    pooled = [f"- {log}: " + ", ".join(f"{k} -> {v['pool']}" for k, v in row["values"].items()
+                                       if v["pool"] not in (k, k.replace("range_sigma.", "range.")))
+              for log, row in measured["results"].items()]  # fmt: skip
+    md = ("# Self-calibrated noise models\n\nSee benchmarks/calibration_bench.py (and the module docstring of "
+          "coopnav/estimators/graph/calibrate/pooling.py for the pooling rule).\n\n```\n" + text + "```\n\n"
+          + "\n".join(lines) + "\n\nGroups too weak alone (r < 8), and the pool whose factor they took:\n\n"
+          + "\n".join(pooled) + "\n")  # fmt: skip
     with staged_directory(out_dir) as stage:
         (stage / RESULT_JSON).write_text(json.dumps(measured, indent=1) + "\n")
         (stage / RESULT_MD).write_text(md)

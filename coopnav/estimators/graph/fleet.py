@@ -71,6 +71,16 @@ class FleetGraph:
         self._core = PoseGraph(self.config)
         self.smoothed = self._core.solver.smoothed
 
+    @property
+    def core(self) -> PoseGraph:
+        """The pose-graph core (node-level values, factors; what calibration re-noises)."""
+        return self._core
+
+    def renoise(self, config: GraphConfig) -> None:
+        """Batch: take another config's noise models and scales (a calibrated one) without re-reading the log."""
+        self.config = config
+        self._core.renoise(config)
+
     # --- input ------------------------------------------------------------------------------
     @property
     def ranges_used(self) -> int:

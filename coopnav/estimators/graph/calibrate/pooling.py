@@ -20,8 +20,10 @@ The last pool has no coarser one to fall back on. Short of the bound it still st
 when its factor rejects the current value (``|f - 1| > 2 sqrt(2 / r)``, the data's
 two-sigma verdict): at defaults ten times too small the odometry's share of the
 redundancy is tiny (0.8 of 450 on the ground-robot log) and grows only once its
-sigmas do, so waiting for the bound would leave it at the defaults for good. It is
-reported calibrated only once it reaches the bound. Range links pool the same way:
+sigmas do, so waiting for the bound would leave it at the defaults for good. Once
+stepped it steps on (``engaged``): a rejection that a later step explains away (an
+odometry scale found, say) must be able to take its factor back. It is reported
+calibrated only once it reaches the bound. Range links pool the same way:
 each strong link alone, the weak ones together.
 
 Bounds. One step moves a variance by at most :data:`MAX_STEP` either way (one bad
@@ -36,7 +38,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -91,12 +93,12 @@ class Pool:
         return self.redundancy >= MIN_REDUNDANCY
 
 
-def _pool(comps: Components, name: str, members: list[str], last: bool) -> Pool:
+def _pool(comps: Components, name: str, members: list[str], last: bool, engaged: Collection[str] = ()) -> Pool:
     r = sum(comps.group_redundancy[g] for g in members)
     f = sum(comps.sums[g] for g in members) / r if r > 0 else 1.0
     strong = r >= MIN_REDUNDANCY
     rejects = r > 0 and abs(f - 1.0) > REJECT_SE * math.sqrt(2.0 / r)
-    return Pool(name, tuple(members), r, f, strong or (last and rejects))
+    return Pool(name, tuple(members), r, f, strong or (last and (rejects or name in engaged)))
 
 
 def _vehicle_pools(comps: Components, vehicle: str, groups: list[str]) -> tuple[list[Pool], list[str]]:
@@ -113,8 +115,16 @@ def _vehicle_pools(comps: Components, vehicle: str, groups: list[str]) -> tuple[
     return out, weak
 
 
-def pools(comps: Components) -> list[Pool]:
-    """Every group in one pool (module docstring)."""
+def pools(comps: Components, engaged: Collection[str] = ()) -> list[Pool]:
+    """Every group in one pool (module docstring).
+
+    Args:
+        comps: The components at the current solution.
+        engaged: Last pools stepped before: they step on (the loop's memory).
+
+    Returns:
+        The pools.
+    """
     r = comps.group_redundancy
     by_vehicle: dict[str, list[str]] = {}
     links: list[str] = []
@@ -130,11 +140,11 @@ def pools(comps: Components) -> list[Pool]:
         out += own
         weak += left
     if weak:
-        out.append(_pool(comps, "odometry", weak, last=True))
+        out.append(_pool(comps, "odometry", weak, last=True, engaged=engaged))
     strong_links = [g for g in links if r[g] >= MIN_REDUNDANCY]
     out += [_pool(comps, g, [g], last=False) for g in strong_links]
     if len(strong_links) < len(links):
-        out.append(_pool(comps, "range", [g for g in links if g not in strong_links], last=True))
+        out.append(_pool(comps, "range", [g for g in links if g not in strong_links], last=True, engaged=engaged))
     return out
 
 

@@ -138,12 +138,14 @@ def calibrate(
     converged = False
     iterations = 0
     pooled: list[Pool] = []
+    engaged: set[str] = set()
     while not converged and iterations < max_iterations:
         iterations += 1
         comps = variance_components(core, values, kappa, seed)
         start = {g: start.get(g, group_value(cfg, g)) for g in comps.groups}
         steps = scale_steps(core, values, comps)
-        pooled = pools(comps) if noise else []
+        pooled = pools(comps, engaged) if noise else []
+        engaged |= {p.name for p in pooled if p.stepped}
         cfg, converged = stepped(cfg, start, pooled, steps)
         core.renoise(cfg)
         values = core.solution()
