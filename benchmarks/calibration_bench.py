@@ -178,8 +178,11 @@ def scored(c: Case, graph: PairGraph, started: float) -> dict[str, Any]:
     wall = time.perf_counter() - started
     errors = distances(np.array([e.offset for e in estimates]), c.truth)
     stats = ErrorStats.of(errors).as_dict(names=("rmse", "final", "max"))
-    return {**stats, "nees_mean": float(np.mean([nees(e, x) for e, x in zip(estimates, c.truth, strict=True)])),
-            "wall_s": wall}
+    return {
+        **stats,
+        "nees_mean": float(np.mean([nees(e, x) for e, x in zip(estimates, c.truth, strict=True)])),
+        "wall_s": wall,
+    }
 
 
 def smooth(c: Case, config: GraphConfig) -> dict[str, Any]:
@@ -225,7 +228,7 @@ def compare(cal: Calibration, truth: dict[str, float]) -> dict[str, dict[str, An
 def measure_class(name: str, seed: int = SEED, max_iterations: int | None = None) -> dict[str, Any]:
     """One class: the calibration against the truth, and the three smoothers' scores."""
     c = case(name, seed)
-    kw = {} if max_iterations is None else {"max_iterations": max_iterations}
+    kw: dict[str, Any] = {} if max_iterations is None else {"max_iterations": max_iterations}
     defaults = smooth(c, GraphConfig(pair=PAIR))
     cal, scores = calibrated(c, GraphConfig(pair=PAIR), **kw)
     _, fair = calibrated(c, true_config(name, scales=False), noise=False, **kw)

@@ -405,7 +405,9 @@ class PoseGraph:
         """
         self.flush(force=True)
         if not isinstance(self.solver, BatchSolver):
-            raise EstimatorError(f"renoise: only the batch graph can be re-noised, not mode={self.config.solver.mode!r}")
+            raise EstimatorError(
+                f"renoise: only the batch graph can be re-noised, not mode={self.config.solver.mode!r}"
+            )
         values = self.solver.guess()
         self.config = config
         self.solver.graph = remade(self.terms, config)

@@ -78,8 +78,8 @@ _RESULTS: dict[str, LogResult] = {}
 def result(name: str) -> LogResult:
     """Smooth the stream with one estimator (once per test session)."""
     if name not in _RESULTS:
-        # The estimators' own solutions on an exact log: calibration is off (an exact log drives the
-        # calibrated sigmas to their floors; see tests/coopnav/estimators/graph/test_calibrate.py).
+        # The estimators' own solutions on an exact log, with the configured noise (calibrated: see
+        # test_calibrated_fg_batch_on_the_exact_log_keeps_the_offset_with_a_small_nonzero_covariance).
         _RESULTS[name] = replay_log(STREAM, name, PAIR, calibrate="off")
     return _RESULTS[name]
 
@@ -205,6 +205,21 @@ def test_fg_batch_recovers_the_offset() -> None:
     # Each estimate's covariance covers its error (within 3 sigma of the larger axis).
     for e, d in zip(r.estimates, err, strict=True):
         assert d < 3.0 * math.sqrt(max(np.linalg.eigvalsh(np.reshape(e.covariance, (2, 2))))), e
+
+
+def test_calibrated_fg_batch_on_the_exact_log_keeps_the_offset_with_a_small_nonzero_covariance() -> None:
+    r = replay_log(STREAM, "fg-batch", PAIR, calibrate="auto")
+    assert r.calibration is not None
+    assert r.calibration.converged
+    err = errors(r)
+    assert err.max() < 1e-3  # measured 33 nm: exact ranges and DR, whatever the sigmas
+    # The sigmas end at their bounds (a hundredth of the stated ones), not at zero: every
+    # estimate keeps a covariance, at least the bounded range sigma over sqrt(ranges).
+    floor = SIGMA_M / 100.0 / math.sqrt(N_RANGES)
+    for e, d in zip(r.estimates, err, strict=True):
+        sd = math.sqrt(max(np.linalg.eigvalsh(np.reshape(e.covariance, (2, 2)))))
+        assert floor < sd
+        assert d < 3.0 * sd
 
 
 def test_closed_form_is_exact_once_it_has_a_baseline() -> None:

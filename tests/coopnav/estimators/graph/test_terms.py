@@ -73,7 +73,9 @@ def test_an_odometry_scale_divides_the_dr_increments() -> None:
     scaled = _graph(GraphConfig(pair=PAIR, odometry_scale={"lv": 0.25}))
     for graph, factor in ((plain, 1.0), (scaled, 1.25)):
         factors = graph.core.factors()
-        f: Any = next(factors.at(i) for i in range(factors.size()) if isinstance(factors.at(i), gtsam.BetweenFactorPose2))
+        f: Any = next(
+            factors.at(i) for i in range(factors.size()) if isinstance(factors.at(i), gtsam.BetweenFactorPose2)
+        )
         chain = graph.core.chains["lv"]
         dr = math.hypot(chain.dr[1].north - chain.dr[0].north, chain.dr[1].east - chain.dr[0].east)
         assert math.hypot(f.measured().x(), f.measured().y()) * factor == pytest.approx(dr)

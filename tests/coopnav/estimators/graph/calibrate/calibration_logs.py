@@ -42,7 +42,6 @@ def log(range_sigma: float, along: float = 0.0, scale_lv: float = 0.0, seed: int
     return msgs
 
 
-
 def solved(msgs: list[Message], config: GraphConfig) -> PairGraph:
     """The pair graph over a log, finalised."""
     graph = PairGraph(config)

@@ -31,7 +31,7 @@ def _by_name(pools: list[pooling.Pool]) -> dict[str, tuple[str, ...]]:
 
 
 def test_the_bound_is_a_sigma_known_to_a_quarter() -> None:
-    assert pooling.MIN_REDUNDANCY == pytest.approx(8.0)
+    assert pytest.approx(8.0) == pooling.MIN_REDUNDANCY
     # A factor's SE sqrt(2 / r), a sigma's half of it.
     assert math.sqrt(2.0 / pooling.MIN_REDUNDANCY) / 2.0 == pytest.approx(pooling.SIGMA_ACCURACY)
 
@@ -71,9 +71,14 @@ def test_the_last_pool_short_of_the_bound_steps_only_when_it_rejects_the_value_o
 
 def test_a_step_is_bounded_to_100_and_a_calibration_to_1e4_in_variance() -> None:
     assert pooling.bounded(1.0, 4.0, 1.0) == (2.0, False)
-    assert pooling.bounded(1.0, 1e6, 1.0) == (pytest.approx(10.0), False)  # one step: at most 100 in variance
-    assert pooling.bounded(50.0, 1e2, 1.0) == (pytest.approx(100.0), True)  # the whole: at most 1e4
-    assert pooling.bounded(0.02, 0.0, 1.0) == (pytest.approx(0.01), True)  # an exact log's zero factor
+    for (value, factor, start), (want, at_bound) in {
+        (1.0, 1e6, 1.0): (10.0, False),  # one step: at most 100 in variance
+        (50.0, 1e2, 1.0): (100.0, True),  # the whole calibration: at most 1e4
+        (0.02, 0.0, 1.0): (0.01, True),  # an exact log's zero factor
+    }.items():
+        got, bound = pooling.bounded(value, factor, start)
+        assert got == pytest.approx(want)
+        assert bound == at_bound
 
 
 def test_stepping_scales_each_member_and_converges_at_a_bound() -> None:

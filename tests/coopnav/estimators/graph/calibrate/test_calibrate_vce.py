@@ -13,7 +13,7 @@ from coopnav.errors import EstimatorError
 from coopnav.estimators.graph import GraphConfig
 from coopnav.estimators.graph import calibrate as cal
 from coopnav.estimators.graph.calibrate import pooling
-from coopnav.estimators.parts import OdometryNoise, RobustKernel, SolverConfig
+from coopnav.estimators.parts import RobustKernel, SolverConfig
 
 
 def test_ranges_ten_times_noisier_than_stated_are_calibrated_within_four_standard_errors() -> None:
