@@ -266,18 +266,8 @@ def measure(names: Sequence[str] = tuple(CLASSES)) -> dict[str, Any]:
     return {"seed": SEED, "results": results, "wall_s": time.perf_counter() - started}
 
 
-def run(out_dir: Path, options: BenchOptions | None = None) -> int:
-    """Measure, write ``calibration.json`` and ``calibration.md``, print the tables.
-
-    Args:
-        out_dir: The results directory.
-        options: Unused (three logs, one process).
-
-    Returns:
-        0 if every goal is met, else 1.
-    """
-    del options
-    measured = measure()
+def markdown(measured: dict[str, Any]) -> tuple[str, str]:
+    """``calibration.md`` from the measured results, and the summary printed."""
     values, smoothers = table_rows(measured["results"])
     missed = {log: goals(row) for log, row in measured["results"].items()}
     text = format_table(values) + "\n" + format_table(smoothers)
@@ -290,11 +280,75 @@ def run(out_dir: Path, options: BenchOptions | None = None) -> int:
     md = ("# Self-calibrated noise models\n\nSee benchmarks/calibration_bench.py (and the module docstring of "
           "coopnav/estimators/graph/calibrate/pooling.py for the pooling rule).\n\n```\n" + text + "```\n\n"
           + "\n".join(lines) + "\n\nGroups too weak alone (r < 8), and the pool whose factor they took:\n\n"
-          + "\n".join(pooled) + "\n")  # fmt: skip
+          + "\n".join(pooled) + "\n\n" + "\n".join(NOTES) + "\n")  # fmt: skip
+    return md, text + "\n".join(lines)
+
+
+NOTES = [
+    "## Reading the tables",
+    "",
+    "- `true-noise` is the fair reference: told the true noise, its odometry scales calibrated (no log "
+    "tells them). `true-all` is also told the true scales (the first cut's reference). One seed per class: "
+    "the RMSEs move by some 20 % between seeds, so a calibrated RMSE below `true-all` is luck, not skill.",
+    "- `sigma` and `redundancy` are those of the pool whose factor the value took; a value pooled with "
+    "others keeps the defaults' ratio to them (ground robot: its cross track and the FV's heading share the "
+    "all-odometry factor, so the FV heading, 20 times its default where cross track is 10, reads 41 % low).",
+    "- The odometry scales of the sloppy-modem log (0.3 %) are a third of their standard error (0.9 %): "
+    "5 m ranges cannot see them, and the 30 % goal on them is out of reach of any estimator.",
+    "- `wall_s` and the ratio: the whole smoother (reading the log, the global start and branch checks, "
+    "solving, calibrating, the estimates). The calibrated one builds the graph once and then re-noises its "
+    "factors in place (coopnav/estimators/graph/terms.py) and solves from the previous solution; the branch "
+    "is searched once in the build and checked once more at the end. Measured with other jobs on the "
+    "machine, so the seconds are loose; the first cut rebuilt the graph every iteration (20-40x).",
+    "",
+    "## Bounds and the exact log",
+    "",
+    "Every variance moves at most 100x per step and 1e4x per calibration from its start (a sigma 100 times "
+    "up or down). tests/coopnav/pipeline/test_replay.py's exact log (the first cut's 15 m bug no longer "
+    "happens on this main: 62 nm before, 33 nm now) ends with every sigma at a hundredth of its start and a "
+    "smallest correction sd of 1.2 mm, not zero.",
+    "",
+    "## Plaza1 / Plaza2",
+    "",
+    "The fleet graph takes the calibration (its core is the same PoseGraph; FleetGraph.renoise). With no "
+    "per-dataset settings (the defaults, only the beacons given), batch, calibrated (measured by hand with "
+    "calibrate() on FleetGraph.core, not yet a bench variant):",
+    "",
+    "```",
+    "dataset  model   uncalibrated  calibrated  best committed  wall (uncal -> cal)",
+    "plaza1   plain      2.757 m      3.434 m      0.246 m       25 s -> 378 s (11 iterations)",
+    "plaza2   plain     16.177 m      2.169 m      0.205 m       24 s -> 336 s (18 iterations)",
+    "```",
+    "",
+    "Far from the 10 % goal, for two reasons. (1) The model: the committed best needs the range scale "
+    "unknown (the ranges read 6.5 % long). Without it the calibration turns the misfit into an odometry "
+    "scale of -6.2 % / -6.6 % and per-beacon sigmas of 0.6 to 3.8 m (their biases). With `ranges.scale` "
+    "the ranges are Python CustomFactors, and each calibration re-solve is a minutes-long "
+    "Levenberg-Marquardt: the uncalibrated Plaza2 run with the defaults had not finished after 25 min. That "
+    "needs a C++ range factor with a scale before calibration can run there. (2) The bound: Plaza2's gyro "
+    "walks about 120x the default heading walk (60 deg/sqrt(h) tuned), past the 100x bound, and it ends "
+    "at the bound (50 deg/sqrt(h)). The 11-18 iterations of 20-30 s each are the exact hat diagonal over "
+    "some 4,000 factors and the solve; the bench does not run these yet.",
+]
+
+
+def run(out_dir: Path, options: BenchOptions | None = None) -> int:
+    """Measure, write ``calibration.json`` and ``calibration.md``, print the tables.
+
+    Args:
+        out_dir: The results directory.
+        options: Unused (three logs, one process).
+
+    Returns:
+        0 if every goal is met, else 1.
+    """
+    del options
+    measured = measure()
+    md, summary = markdown(measured)
     with staged_directory(out_dir) as stage:
         (stage / RESULT_JSON).write_text(json.dumps(measured, indent=1) + "\n")
         (stage / RESULT_MD).write_text(md)
-    print(text, end="")
-    print("\n".join(lines))
+    print(summary)
     print(f"calibration: {measured['wall_s']:.0f} s; wrote {out_dir}/{RESULT_JSON}")
-    return 0 if not any(missed.values()) else 1
+    missed = [goals(row) for row in measured["results"].values()]
+    return 0 if not any(missed) else 1
