@@ -364,8 +364,13 @@ class PoseGraph:
 
     @property
     def can_reseed(self) -> bool:
-        """Whether :meth:`reseed` can restart the solver (incremental modes need the record)."""
-        return self.config.solver.mode == "batch" or self.config.solver.keep_history
+        """Whether :meth:`reseed` can restart the solver (iSAM2 needs the record).
+
+        Not the fixed-lag smoother: rebuilt from the record its window went wrong (the sample
+        log's final error 313 m), so a better branch there is flagged, not taken.
+        """
+        mode = self.config.solver.mode
+        return mode == "batch" or (mode == "isam2" and self.config.solver.keep_history)
 
     def reseed(self, values: gtsam.Values) -> None:
         """Restart the solver from other values of every variable (another branch).
@@ -378,7 +383,7 @@ class PoseGraph:
         """
         self.flush(force=True)
         if not self.can_reseed:
-            raise EstimatorError("reseed: this graph keeps no record of its factors (keep_history=False)")
+            raise EstimatorError("reseed: only batch and iSAM2 with keep_history=True can restart on another branch")
         if isinstance(self.solver, BatchSolver):
             self.solver.reseed(values)
         else:

@@ -149,8 +149,8 @@ class PairGraph:
         if better is None:
             return
         if not core.can_reseed:
-            _LOG.warning("a better branch fits the newest ranges, but this graph keeps no record to restart from "
-                         "(keep_history=False); estimates are flagged inconsistent")  # fmt: skip
+            _LOG.warning("a better branch fits the newest ranges, but this graph cannot restart on it "
+                         "(fixed-lag, or keep_history=False); estimates are flagged inconsistent")  # fmt: skip
             self.branches.variance_factor = max(self.branches.variance_factor, 1e6)
             return
         _LOG.warning("the ranges fit another placement of the LV's track better; the solution moved to it")

@@ -15,6 +15,7 @@ import gtsam
 import numpy as np
 import pytest
 
+from coopnav.errors import EstimatorError
 from coopnav.estimators.graph import GraphConfig, PairGraph
 from coopnav.estimators.graph.branches import rigid_fit
 from coopnav.estimators.parts import InitConfig, Mode, SolverConfig
@@ -117,7 +118,7 @@ def test_a_straight_run_is_flagged_and_covered() -> None:
     assert nees(err, est.cov) < NEES_999  # ...and the covariance says so
 
 
-@pytest.mark.parametrize("mode", ["batch", "isam2", "fixed-lag"])
+@pytest.mark.parametrize("mode", ["batch", "isam2"])
 def test_a_wrong_branch_is_left(mode: Mode) -> None:
     """Put the solution on a wrong branch mid-run: the LV's chain shifted to the far side of the FV.
 
@@ -140,6 +141,15 @@ def test_a_wrong_branch_is_left(mode: Mode) -> None:
     err = graph.estimate().offset + np.array((40.0, 30.0))
     assert graph.branches.switched >= 1
     assert float(np.linalg.norm(err)) < SIGMA_M
+
+
+def test_fixed_lag_does_not_restart() -> None:
+    graph = PairGraph(GraphConfig(solver=SolverConfig(mode="fixed-lag")))
+    for m in stream((50.0, 0.0)):
+        graph.add(m)
+    assert not graph.core.can_reseed
+    with pytest.raises(EstimatorError, match="only batch and iSAM2"):
+        graph.core.reseed(graph.core.current_values())
 
 
 def test_bounded_history_checks_without_reseeding() -> None:
