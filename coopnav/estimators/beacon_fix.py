@@ -22,9 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from coopnav.frames import FloatArray
+from coopnav.models.robust import cauchy
 
-#: Cauchy's 95 %-efficiency width (in sigmas).
-_CAUCHY_K = 2.3849
 _GN_STEPS = 20
 _MIN_RANGES = 3
 
@@ -53,14 +52,14 @@ def _parts(p: FloatArray, q: FloatArray, z: FloatArray, sigma: FloatArray) -> tu
 
 
 def _cost(res: FloatArray) -> float:
-    return float(np.sum(_CAUCHY_K**2 * np.log1p((res / _CAUCHY_K) ** 2)))
+    return float(np.sum(cauchy(res)[0]))
 
 
 def _refine(p: FloatArray, q: FloatArray, z: FloatArray, sigma: FloatArray) -> tuple[FloatArray, float]:
     res, jac = _parts(p, q, z, sigma)
     cost = _cost(res)
     for _ in range(_GN_STEPS):
-        w = 1.0 / (1.0 + (res / _CAUCHY_K) ** 2)
+        w = cauchy(res)[1]
         info = (jac * w[:, None]).T @ jac + 1e-9 * np.eye(2)
         step = -np.linalg.solve(info, (jac * w[:, None]).T @ res)
         for _half in range(10):  # halve a step that does not lower the cost
@@ -115,7 +114,7 @@ def robust_fix(beacons: FloatArray, offsets: FloatArray, range_m: FloatArray, si
         return None
     p, cost = best
     res, jac = _parts(p, q, z, sigma)
-    wts = 1.0 / (1.0 + (res / _CAUCHY_K) ** 2)
+    wts = cauchy(res)[1]
     info = (jac * wts[:, None]).T @ jac
     if not np.all(np.isfinite(info)) or np.linalg.cond(info) > 1e12:
         return None

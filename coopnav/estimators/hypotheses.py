@@ -40,9 +40,8 @@ from coopnav.errors import EstimatorError
 from coopnav.estimators.parts import InitConfig
 from coopnav.frames import FloatArray
 from coopnav.models.drift import DriftPrior
+from coopnav.models.robust import CAUCHY_K, cauchy
 
-#: Cauchy's 95 %-efficiency width (in sigmas), as the graphs' default kernel.
-CAUCHY_K = 2.3849
 #: Levenberg-Marquardt steps per candidate: the cost is three-dimensional and each start is near its minimum.
 _GN_STEPS = 30
 #: Reweighting passes of the closed-form shift (each halves an outlier's pull, at least).
@@ -194,13 +193,7 @@ def range_cost(window: RangeWindow, corrections: FloatArray, k: float = CAUCHY_K
     """
     rel = window.lv + np.asarray(corrections, dtype=np.float64) - window.fv
     x = (window.range_m - np.hypot(rel[:, 0], rel[:, 1])) / window.sigma_m
-    return float(np.sum(_cauchy(x, k)[0]))
-
-
-def _cauchy(x: FloatArray, k: float) -> tuple[FloatArray, FloatArray]:
-    """Cauchy cost ``k^2 log(1 + (x/k)^2)`` per residual and its IRLS weight."""
-    q = 1.0 + (x / k) ** 2
-    return k * k * np.log(q), 1.0 / q
+    return float(np.sum(cauchy(x, k)[0]))
 
 
 def _prior_sigmas(prior: DriftPrior) -> FloatArray:
@@ -231,13 +224,13 @@ def _costs(window: RangeWindow, p: FloatArray, sig: FloatArray, k: float) -> Flo
     rel_n = (window.origin[0] - window.fv[:, 0]) + p[:, 0][:, None] + d[:, 0] * c - d[:, 1] * s
     rel_e = (window.origin[1] - window.fv[:, 1]) + p[:, 1][:, None] + d[:, 0] * s + d[:, 1] * c
     x = (window.range_m - np.maximum(np.hypot(rel_n, rel_e), 1e-9)) / window.sigma_m
-    return np.asarray(k * k * np.log1p((x / k) ** 2).sum(axis=1) + ((p / sig) ** 2).sum(axis=1))
+    return np.asarray(cauchy(x, k)[0].sum(axis=1) + ((p / sig) ** 2).sum(axis=1))
 
 
 def _information(window: RangeWindow, p: FloatArray, sig: FloatArray, k: float) -> tuple[FloatArray, FloatArray]:
     """The Cauchy-weighted information ``(m, 3, 3)`` and the gradient step's right side ``(m, 3)``."""
     x, jac = _residuals(window, p)
-    _, w = _cauchy(x, k)
+    _, w = cauchy(x, k)
     wj = jac * w[..., None]
     info = np.einsum("mni,mnj->mij", wj, jac) + np.diag(1.0 / sig**2)
     grad = np.einsum("mni,mn->mi", wj, x) + p / sig**2
@@ -355,7 +348,7 @@ def _closed_form_starts(window: RangeWindow, phis: FloatArray, k: float) -> Floa
         u = np.einsum("pin,pn->pi", np.linalg.pinv(a * sw[..., None]), b * sw)
         res = window.range_m - np.hypot(u[:, None, 0] - g[..., 0], u[:, None, 1] - g[..., 1])
         scale = np.maximum(_MAD_TO_SIGMA * np.median(np.abs(res), axis=1), floor)
-        w = _cauchy(res / scale[:, None], k)[1] * inv_var
+        w = cauchy(res / scale[:, None], k)[1] * inv_var
     # The principal line of the g_k: along a straight relative run the shift is only known up to
     # its mirror image across it (and the linear solve gave the foot on the line, or one side).
     ws = w.sum(axis=1, keepdims=True)

@@ -23,6 +23,7 @@ from scipy.special import erfcinv
 
 from coopnav import validate
 from coopnav.errors import ConfigError
+from coopnav.models.robust import CAUCHY_K
 
 Mode = Literal["batch", "isam2", "fixed-lag"]
 Kernel = Literal["none", "huber", "cauchy", "tukey"]
@@ -136,7 +137,7 @@ class RobustKernel:
     """
 
     kind: Kernel = "cauchy"
-    k: float = 2.3849
+    k: float = CAUCHY_K
 
     def __post_init__(self) -> None:
         _choice("kind", self.kind, KERNELS)

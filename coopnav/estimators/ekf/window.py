@@ -39,11 +39,12 @@ import numpy as np
 from scipy.special import chdtri
 
 from coopnav.estimators.ekf.config import HxFunction
-from coopnav.estimators.hypotheses import CAUCHY_K, Initialisation, RangeWindow, range_cost
+from coopnav.estimators.hypotheses import Initialisation, RangeWindow, range_cost
 from coopnav.estimators.inputs import RangeObs
 from coopnav.frames import FloatArray
 from coopnav.messages import RangeMeasurement
 from coopnav.models.drift import compose_rigid
+from coopnav.models.robust import CAUCHY_K, cauchy
 
 #: Unknowns of a rigid placement (shift, rotation): the re-check's chi-square degrees of freedom.
 PLACEMENT_DOF = 3
@@ -128,12 +129,12 @@ def fit_window(
         return (z - pred) / sig, jac / sig[:, None]
 
     def cost(res: FloatArray, xx: FloatArray) -> float:
-        return float(np.sum(k * k * np.log1p((res / k) ** 2)) + xx @ info0 @ xx)
+        return float(np.sum(cauchy(res, k)[0]) + xx @ info0 @ xx)
 
     res, jac = parts(x)
     c, lam = cost(res, x), 1e-3
     for _ in range(_FIT_STEPS):
-        w = 1.0 / (1.0 + (res / k) ** 2)
+        w = cauchy(res, k)[1]
         info = (jac * w[:, None]).T @ jac + info0
         grad = (jac * w[:, None]).T @ res - info0 @ x
         while lam < _MAX_DAMPING:
@@ -149,7 +150,7 @@ def fit_window(
         x, res, jac, c, lam = trial, t_res, t_jac, t_c, max(lam / 10.0, 1e-9)
         if done:
             break
-    w = 1.0 / (1.0 + (res / k) ** 2)
+    w = cauchy(res, k)[1]
     info = (jac * w[:, None]).T @ jac + info0
     return x, np.asarray(np.linalg.inv(info), dtype=np.float64), res
 
