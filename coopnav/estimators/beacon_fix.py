@@ -9,9 +9,7 @@ filter's heading correction), so every range constrains the one unknown ``p``:
 
 1. the squared ranges minus their mean are linear in ``p`` (multilateration);
    when the beacons seen from the stretch are collinear that only gives the
-   foot on their line, and the two mirror images across it are candidates too
-   (the placement search's :func:`~coopnav.estimators.hypotheses.closed_form_placements`
-   at zero rotation);
+   foot on their line, and the two mirror images across it are candidates too;
 2. each candidate is refined by Gauss-Newton on the Cauchy cost, and the
    cheapest wins. Its covariance is the inverse Cauchy-weighted information,
    scaled by the fit's variance factor when the residuals exceed their noise.
@@ -23,7 +21,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from coopnav.estimators.hypotheses import RangeWindow, closed_form_placements
 from coopnav.frames import FloatArray
 from coopnav.models.robust import cauchy
 
@@ -95,14 +92,21 @@ def robust_fix(beacons: FloatArray, offsets: FloatArray, range_m: FloatArray, si
     """
     if len(range_m) < _MIN_RANGES:
         return None
-    b = np.asarray(beacons, dtype=np.float64)
-    d = np.asarray(offsets, dtype=np.float64)
-    q = b - d
+    q = np.asarray(beacons, dtype=np.float64) - np.asarray(offsets, dtype=np.float64)
     z, sigma = np.asarray(range_m, dtype=np.float64), np.asarray(sigma_m, dtype=np.float64)
-    # |p + d_k - b_k| = z_k is the placement search's |u + l_k - f_k| at zero rotation.
-    window = RangeWindow(b, d, np.zeros(2), z, sigma)
+    w = 1.0 / sigma**2
+    qm = (w[:, None] * q).sum(0) / w.sum()
+    qq, z2 = np.sum(q * q, axis=1), z * z
+    a = -2.0 * (q - qm)
+    b = z2 - np.sum(w * z2) / w.sum() - (qq - np.sum(w * qq) / w.sum())
+    foot = qm + np.linalg.lstsq(a * np.sqrt(w)[:, None], b * np.sqrt(w), rcond=None)[0]
+    spread = ((q - qm) * w[:, None]).T @ (q - qm) / w.sum()
+    axis = np.linalg.eigh(spread)[1][:, -1]
+    normal = np.array([-axis[1], axis[0]])
+    along = qm + axis * float((foot - qm) @ axis)
+    height = float(np.median(np.sqrt(np.maximum(z2 - np.sum((along - q) ** 2, axis=1), 0.0))))
     best: tuple[FloatArray, float] | None = None
-    for start in closed_form_placements(window, np.zeros(1))[:, :2]:
+    for start in (foot, along + normal * height, along - normal * height):
         p, cost = _refine(np.asarray(start, dtype=np.float64), q, z, sigma)
         if np.all(np.isfinite(p)) and np.isfinite(cost) and (best is None or cost < best[1]):
             best = (p, cost)

@@ -323,12 +323,8 @@ def _merge_early(
         kept.append(int(j))
 
 
-def closed_form_placements(window: RangeWindow, phis: FloatArray, k: float = CAUCHY_K) -> FloatArray:
+def _closed_form_starts(window: RangeWindow, phis: FloatArray, k: float) -> FloatArray:
     """For every rotation the shift from the squared ranges and its two mirror images: ``(3 len(phis), 3)``.
-
-    Rows are ``(u_n, u_e, phi)``, three per rotation: the least-squares shift, then the two
-    mirror images across the principal line of the ``g_k`` (multilateration with its
-    ambiguity). :mod:`coopnav.estimators.beacon_fix` uses it at zero rotation.
 
     All rotations at once; the least squares is the minimum-norm one (a straight run's
     rank-one system gives the foot on its line).
@@ -396,7 +392,7 @@ def initialise(window: RangeWindow, prior: DriftPrior, config: InitConfig, k: fl
     if len(window) < 3:
         raise EstimatorError(f"initialise: {len(window)} ranges cannot place a track (3 unknowns); wait for more")
     starts = np.vstack(
-        [np.zeros(3), closed_form_placements(window, _headings(prior, math.radians(config.heading_step_deg)), k)]
+        [np.zeros(3), _closed_form_starts(window, _headings(prior, math.radians(config.heading_step_deg)), k)]
     )
     # A closed-form shift already off the principal line is its own mirror image: refine each start once.
     _, first = np.unique(starts, axis=0, return_index=True)
