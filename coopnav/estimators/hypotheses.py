@@ -35,6 +35,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.special import chdtri
 
 from coopnav.errors import EstimatorError
 from coopnav.estimators.parts import InitConfig
@@ -160,11 +161,13 @@ class Initialisation:
         """The placements other than the best whose probability exceeds ``probability``."""
         return tuple(h for h, w in zip(self.hypotheses[1:], self.weights[1:], strict=True) if w > probability)
 
-    def spread(self, lv: FloatArray, probability: float) -> FloatArray:
+    def spread(self, lv: FloatArray, probability: float, *, own: bool = True) -> FloatArray:
         """The second moment about the best's correction at ``lv`` of every plausible placement (2x2).
 
         What an honest covariance for the best's correction is when others remain
         plausible: each one's own covariance plus its squared distance, weighted.
+        ``own=False`` leaves the placements' own covariances out (a filter adds the
+        spread to its own covariance).
         """
         best_c = self.best.correction(lv)
         kept = [(h, w) for h, w in zip(self.hypotheses, self.weights, strict=True) if w > probability or h is self.best]
@@ -172,8 +175,27 @@ class Initialisation:
         out = np.zeros((2, 2))
         for h, w in kept:
             d = h.correction(lv) - best_c
-            out += (w / total) * (h.correction_covariance(lv) + np.outer(d, d))
+            out += (w / total) * ((h.correction_covariance(lv) if own else 0.0) + np.outer(d, d))
         return out
+
+
+def posterior_weights(costs: FloatArray, variance_factor: float) -> tuple[float, ...]:
+    """Placements' posterior probabilities from their costs: ``exp(-cost / (2 f))``, normalised."""
+    c = np.asarray(costs, dtype=np.float64)
+    logw = -(c - float(np.min(c))) / (2.0 * variance_factor)
+    w = np.exp(logw)
+    return tuple(float(x) for x in w / w.sum())
+
+
+def fits(window: RangeWindow, probability: float, variance_factor: float = 1.0, k: float = CAUCHY_K) -> bool:
+    """Whether the LV positions as the window holds them fit its ranges.
+
+    Their robust cost (no prior) is within the chi-square quantile at ``1 - probability``
+    with one degree of freedom per range, times the variance factor (the Cauchy cost
+    never exceeds the squared one).
+    """
+    bound = variance_factor * float(chdtri(len(window), probability))
+    return range_cost(window, np.zeros_like(window.lv), k) <= bound
 
 
 def range_cost(window: RangeWindow, corrections: FloatArray, k: float = CAUCHY_K) -> float:
@@ -422,11 +444,9 @@ def initialise(window: RangeWindow, prior: DriftPrior, config: InitConfig, k: fl
     # The scale is the residuals' MAD, not the kernel-weighted sum: Cauchy weights shrink a
     # tenfold-understated noise to a factor of about 5 instead of 100, and the MAD ignores outliers.
     factor = max(1.0, (_MAD_TO_SIGMA * float(np.median(np.abs(best_x)))) ** 2 * n / max(n - 3, 1))
-    costs = np.array([c for _, c, _ in found])
-    logw = -(costs - costs[0]) / (2.0 * factor)
-    weights = np.exp(logw) / np.exp(logw).sum()
+    weights = posterior_weights(np.array([c for _, c, _ in found]), factor)
     hyps = tuple(
         Hypothesis(p[:2].copy(), float(p[2]), c, np.asarray(np.linalg.inv(info) * factor), window.origin.copy())
         for p, c, info in found
     )  # fmt: skip
-    return Initialisation(hyps, tuple(float(w) for w in weights), factor, len(window))
+    return Initialisation(hyps, weights, factor, len(window))

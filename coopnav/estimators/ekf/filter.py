@@ -29,13 +29,11 @@ from coopnav.estimators.ekf.window import (
     Seen,
     distinct,
     fit_window,
-    fits,
     moved_state,
-    placement_spread,
     reweighed,
     window_of,
 )
-from coopnav.estimators.hypotheses import initialise, range_cost
+from coopnav.estimators.hypotheses import fits, initialise, range_cost
 from coopnav.estimators.inputs import RangeObs, RelativeInputs
 from coopnav.estimators.ring import ring_widened
 from coopnav.frames import FloatArray
@@ -328,7 +326,7 @@ class EkfEstimator:
             return np.zeros((2, 2))
         lv = self.inputs.lv.at(t)
         q = np.array([lv.north, lv.east]) + self._correction_map(t) @ check.x
-        return placement_spread(check, q, self.config.init.ambiguity_probability)
+        return check.found.spread(q, self.config.init.ambiguity_probability, own=False)
 
     def estimate(self, t: float | None = None) -> RelativeEstimate:
         """The correction at ``t``, ``c = G x`` with covariance ``G P G^T``, and how far to trust it.

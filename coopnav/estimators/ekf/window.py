@@ -10,12 +10,12 @@ The filter starts from the global method, not from a guess
 * **Ambiguity.** While another placement stays more probable than
   ``init.ambiguity_probability`` (a straight run's mirror image), the estimate
   says ``"ambiguous"`` and its covariance adds the spread of the plausible
-  placements about the best (:func:`placement_spread`).
+  placements about the best (:meth:`~coopnav.estimators.hypotheses.Initialisation.spread`).
 * **Re-checks.** Every ``init.recheck_every`` ranges, and whenever
   ``gate.lockout`` ranges in a row were rejected, the newest
   ``init.window_ranges`` ranges are looked at again. A state whose robust cost
   on them is within the chi-square(n) bound at ``1 - ambiguity_probability``
-  fits them: no search (:func:`fits`), the plausible placements of the last
+  fits them: no search (:func:`~coopnav.estimators.hypotheses.fits`), the plausible placements of the last
   search are only re-weighed on the new ranges (:func:`reweighed`). Otherwise
   the search runs again about the current state, and the filter restarts from
   its best placement over the window only if that placement is better against
@@ -39,7 +39,7 @@ import numpy as np
 from scipy.special import chdtri
 
 from coopnav.estimators.ekf.config import HxFunction
-from coopnav.estimators.hypotheses import Initialisation, RangeWindow, range_cost
+from coopnav.estimators.hypotheses import Initialisation, RangeWindow, posterior_weights, range_cost
 from coopnav.estimators.inputs import RangeObs
 from coopnav.frames import FloatArray
 from coopnav.messages import RangeMeasurement
@@ -155,34 +155,6 @@ def fit_window(
     return x, np.asarray(np.linalg.inv(info), dtype=np.float64), res
 
 
-def placement_spread(check: Check, q: FloatArray, probability: float) -> FloatArray:
-    """The second moment of the plausible placements' corrections about the best's at the LV position ``q`` (2x2).
-
-    Args:
-        check: The newest search.
-        q: The LV's DR position corrected by the state the search was made about.
-        probability: Placements more probable than this (and the best) count.
-    """
-    found = check.found
-    kept = [(h, w) for h, w in zip(found.hypotheses, found.weights, strict=True) if w > probability or h is found.best]
-    best = found.best.correction(q)
-    total = sum(w for _, w in kept)
-    out = np.zeros((2, 2))
-    for h, w in kept:
-        d = h.correction(q) - best
-        out += (w / total) * np.outer(d, d)
-    return out
-
-
-def fits(window: RangeWindow, probability: float) -> bool:
-    """Whether the state the window is corrected by fits its ranges.
-
-    Its robust cost (no prior) is within the chi-square quantile at ``1 - probability``
-    with one degree of freedom per range (the Cauchy cost never exceeds the squared one).
-    """
-    return range_cost(window, np.zeros_like(window.lv)) <= float(chdtri(len(window), probability))
-
-
 def reweighed(check: Check, items: Sequence[Seen]) -> Check:
     """The last search's placements re-weighed by their robust cost on the newest ranges (no search).
 
@@ -193,9 +165,7 @@ def reweighed(check: Check, items: Sequence[Seen]) -> Check:
     window = window_of(items, check.x, None)
     found = check.found
     costs = np.array([range_cost(window, h.correction(window.lv)) for h in found.hypotheses])
-    logw = -(costs - float(np.min(costs))) / (2.0 * found.variance_factor)
-    weights = np.exp(logw) / float(np.sum(np.exp(logw)))
-    return Check(dataclasses.replace(found, weights=tuple(float(w) for w in weights)), check.x)
+    return Check(dataclasses.replace(found, weights=posterior_weights(costs, found.variance_factor)), check.x)
 
 
 def distinct(found: Initialisation, window: RangeWindow, correction_cov: FloatArray, probability: float) -> bool:

@@ -42,7 +42,8 @@ from scipy.stats import chi2
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.core import PoseGraph
 from coopnav.estimators.graph.polish import polish
-from coopnav.estimators.hypotheses import Initialisation, RangeWindow, initialise, range_cost
+from coopnav.estimators.hypotheses import Initialisation, RangeWindow, initialise
+from coopnav.estimators.hypotheses import fits as window_fits
 from coopnav.estimators.inputs import RangeObs
 from coopnav.estimators.ring import ring_widened
 from coopnav.frames import FloatArray
@@ -206,10 +207,7 @@ class BranchGuard:
         init, window = self._search(fv, lv_now, lv_now[0].copy(), chosen)
         # Move only a solution the window's ranges reject: one that fits them (a point on a
         # straight run's ring, say) is a branch as good as any the window can offer.
-        n = len(chosen)
-        fits = range_cost(window, np.zeros((n, 2)), self.config.robust.k) <= (
-            self.variance_factor * float(chi2.ppf(_CONSISTENT, n))
-        )
+        fits = window_fits(window, 1.0 - _CONSISTENT, self.variance_factor, self.config.robust.k)
         self.fits = fits
         base = core.error(values)
         spread = self._distinct_m(init, chosen)
