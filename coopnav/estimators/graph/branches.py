@@ -209,7 +209,8 @@ class BranchGuard:
         # straight run's ring, say) is a branch as good as any the window can offer.
         fits = window_fits(window, 1.0 - _CONSISTENT, self.variance_factor, self.config.robust.k)
         self.fits = fits
-        base = core.error(values)
+        graph = core.comparable()  # built once: a fixed-lag window's is filtered from its factors
+        base = float(graph.error(values))
         spread = self._distinct_m(init, chosen)
         found: list[tuple[float, Any, gtsam.Values]] = []
         p_min = self.config.init.ambiguity_probability
@@ -223,11 +224,11 @@ class BranchGuard:
                 continue  # the current branch itself
             move = rigid_fit(l_sol, f_sol + (placed - fv))
             moved = core.turned(values, lv, move)
-            delta = 2.0 * (core.error(moved) - base)
+            delta = 2.0 * (float(graph.error(moved)) - base)
             if resolve and delta < 10.0 * self._threshold and core.config.solver.mode == "batch":
                 # The end of a log: let a competitive branch reach its own minimum before comparing.
                 moved = polish(core.solver.factors(), moved)
-                delta = 2.0 * (core.error(moved) - base)
+                delta = 2.0 * (float(graph.error(moved)) - base)
             found.append((delta, move, moved))
         found.sort(key=lambda f: f[0])
         if found and found[0][0] < -self._threshold and not fits:

@@ -39,7 +39,7 @@ import numpy as np
 from coopnav.errors import EstimatorError
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.factors import link_name, pose_of
-from coopnav.estimators.graph.solvers import BatchSolver, FixedLagSolver, Solver, make_solver
+from coopnav.estimators.graph.solvers import BatchSolver, Solver, make_solver
 from coopnav.estimators.graph.terms import OdometryTerm, RangeTerm, Term, remade
 from coopnav.estimators.track import DrPose, DrTrack
 
@@ -120,7 +120,6 @@ class PoseGraph:
         self._new_graph = gtsam.NonlinearFactorGraph()
         self._new_values = gtsam.Values()
         self._new_stamps: dict[int, float] = {}
-        self._stamps: dict[int, float] = {}  # every variable's, with keep_history (a rebuilt fixed-lag window)
         self._gathered = 0
         self.reseeded = 0
         self.gauge = config.pair.fv
@@ -130,8 +129,6 @@ class PoseGraph:
     def _insert(self, key: int, value: Any, t: float) -> None:
         self._new_values.insert(key, value)
         self._new_stamps[key] = t
-        if self.config.solver.keep_history:
-            self._stamps[key] = t
 
     def _add_factor(self, factor: Any, term: Term | None = None) -> None:
         self._new_graph.add(factor)
@@ -325,12 +322,12 @@ class PoseGraph:
                 values.insert(key, pose)
         return values
 
-    def error(self, values: gtsam.Values) -> float:
-        """The graph's error at ``values`` (half the robust chi-square).
+    def comparable(self) -> gtsam.NonlinearFactorGraph:
+        """The factors two branches' values are compared on (their ``error`` is half the robust chi-square).
 
         Batch and iSAM2: every factor ever added. Fixed-lag: the window's own factors, not
         the marginals of what left it (those are linear at the old branch, so they
-        would hold any other branch off). Without a record only the solver's own factors count.
+        would hold any other branch off). Without a record, the solver's own factors.
         """
         mode = self.config.solver.mode
         if mode == "fixed-lag":
@@ -340,19 +337,10 @@ class PoseGraph:
                 f = factors.at(i)
                 if f is not None and not isinstance(f, gtsam.LinearContainerFactor):
                     window.add(f)
-            return float(window.error(values))
+            return window
         if mode == "batch" or not self.config.solver.keep_history:
-            return float(self.solver.factors().error(values))
-        return float(self._record.error(values))
-
-    def _recorded(self, values: gtsam.Values) -> gtsam.NonlinearFactorGraph:
-        """The record's factors on variables ``values`` holds (a fixed-lag window forgets some for good)."""
-        out = gtsam.NonlinearFactorGraph()
-        for i in range(self._record.size()):
-            f = self._record.at(i)
-            if all(values.exists(k) for k in f.keys()):  # noqa: SIM118 (a gtsam factor, not a dict)
-                out.add(f)
-        return out
+            return self.solver.factors()
+        return self._record
 
     def turned(self, values: gtsam.Values, vehicle: str, move: Any) -> gtsam.Values:
         """A copy of ``values`` with every pose of the vehicle's chain moved rigidly by ``move`` (a Pose2)."""
@@ -375,11 +363,10 @@ class PoseGraph:
     def reseed(self, values: gtsam.Values) -> None:
         """Restart the solver from other values of every variable (another branch).
 
-        The batch takes them as its guess; an incremental solver is rebuilt from the
-        record of every factor (a fixed-lag window marginalises the old part again).
+        The batch takes them as its guess; iSAM2 is rebuilt from the record of every factor.
 
         Raises:
-            EstimatorError: For an incremental graph that keeps no record.
+            EstimatorError: For a graph that cannot restart (:attr:`can_reseed`).
         """
         self.flush(force=True)
         if not self.can_reseed:
@@ -388,17 +375,7 @@ class PoseGraph:
             self.solver.reseed(values)
         else:
             self.solver = make_solver(self.config.solver)
-            keep = [*self._static.values(), *(k for c in self.chains.values() for k in (c.keys[0], c.keys[-1]))]
-            factors = self._recorded(values)
-            stamps = {k: t for k, t in self._stamps.items() if values.exists(k)}
-            self.solver.add(factors, values, self.ranges_used, stamps=stamps, keep=keep)
-            if isinstance(self.solver, FixedLagSolver):
-                # What the new window marginalised at once keeps the reseeded value as its last estimate.
-                window = self.solver.solution()
-                for chain in self.chains.values():
-                    for key in chain.keys:
-                        if not window.exists(key) and values.exists(key):
-                            self.solver.retired[key] = values.atPose2(key)
+            self.solver.add(self._record, values, self.ranges_used)
         self.reseeded += 1
 
     def renoise(self, config: GraphConfig) -> None:

@@ -139,12 +139,7 @@ class PairGraph:
             # (iSAM2 relinearises lazily; a range ring's valley bends away from the tangent):
             # restart it from its graph's minimum.
             _LOG.info("the incremental solution no longer fits the newest ranges; restarting it from its minimum")
-            polished = polish(core.solver.factors(), core.solver.solution())
-            for chain in core.chains.values():  # what left a fixed-lag window keeps its last estimate
-                for key in chain.keys:
-                    if not polished.exists(key) and current.exists(key):
-                        polished.insert(key, current.atPose2(key))
-            core.reseed(polished)
+            core.reseed(polish(core.solver.factors(), core.solver.solution()))
             return
         if better is None:
             return
