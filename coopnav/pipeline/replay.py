@@ -25,7 +25,6 @@ would be dead reckoning's error scored as the estimator's.
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import time
 from collections.abc import Callable, Sequence
@@ -36,8 +35,7 @@ import numpy as np
 
 from coopnav.errors import CoopnavError
 from coopnav.estimators import registry
-from coopnav.estimators.graph import GraphConfig
-from coopnav.estimators.graph.calibrate import Calibration, calibrate_log
+from coopnav.estimators.graph.calibrate import Calibration, calibrated_if_asked
 from coopnav.estimators.graph.config import Calibrate
 from coopnav.estimators.inputs import RelativeInputs
 from coopnav.estimators.protocol import Pair, idle_reason
@@ -142,18 +140,6 @@ def _tracks(
     return lv_track, fv_track
 
 
-def _calibrated(records: Sequence[Message], config: Any, calibrate: Calibrate | None) -> tuple[Any, Calibration | None]:
-    """The config to run: calibrated on the log first if it is a batch graph's asking for it."""
-    if not isinstance(config, GraphConfig):
-        return config, None
-    if calibrate is not None:
-        config = dataclasses.replace(config, calibrate=calibrate)
-    if config.calibrate != "auto" or config.solver.mode != "batch":
-        return config, None
-    calibration = calibrate_log(records, config)
-    return calibration.config, calibration
-
-
 def replay_log(
     records: Sequence[Message], estimator: str, pair: Pair, config: Any = None, progress: Progress | None = None,
     calibrate: Calibrate | None = None,
@@ -179,11 +165,10 @@ def replay_log(
             not the estimator's.
     """
     started = time.perf_counter()
-    resolved, calibration = _calibrated(records, registry.spec(estimator).resolve(pair, config), calibrate)
+    resolved, calibration = calibrated_if_asked(records, registry.spec(estimator).resolve(pair, config), calibrate)
     # A calibrated graph is already solved under its calibrated noise: it is the estimator, fed no record again.
-    graph = calibration.graph if calibration is not None else None
-    prebuilt = graph is not None
-    est = graph if graph is not None else make_estimator(estimator, pair, resolved)
+    prebuilt = calibration is not None
+    est = calibration.graph if calibration is not None else make_estimator(estimator, pair, resolved)
     # The pipeline's own view of the pair's tracks and ranges: when each range becomes
     # usable (the FV's DR reaches its time) is when a filtered estimate is asked for it.
     view = RelativeInputs(pair)

@@ -20,7 +20,7 @@ from coopnav.estimators.graph.calibrate.redundancy import (
     variance_components,
 )
 from coopnav.estimators.graph.calibrate.scale import scale_steps
-from coopnav.estimators.graph.calibrate.vce import Calibration, Estimate, calibrate, calibrate_log
+from coopnav.estimators.graph.calibrate.vce import Calibration, Estimate, calibrate, calibrate_log, calibrated_if_asked
 
 __all__ = [
     "MIN_REDUNDANCY",
@@ -30,6 +30,7 @@ __all__ = [
     "Pool",
     "calibrate",
     "calibrate_log",
+    "calibrated_if_asked",
     "hat_diagonal",
     "kernel_consistency",
     "pools",

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -28,7 +28,7 @@ from coopnav.errors import EstimatorError
 from coopnav.estimators.graph.calibrate.pooling import Pool, group_value, pools, stepped, with_values
 from coopnav.estimators.graph.calibrate.redundancy import Components, Method, kernel_consistency, variance_components
 from coopnav.estimators.graph.calibrate.scale import scale_steps
-from coopnav.estimators.graph.config import GraphConfig
+from coopnav.estimators.graph.config import Calibrate, GraphConfig
 from coopnav.estimators.graph.core import PoseGraph
 from coopnav.estimators.graph.factors import link_name
 from coopnav.estimators.graph.pair import PairGraph
@@ -206,3 +206,31 @@ def calibrate_log(records: Iterable[Message], config: GraphConfig, **kw: Any) ->
     graph.renoise(got.config)
     graph.finalize()
     return dataclasses.replace(got, graph=graph)
+
+
+def calibrated_if_asked(
+    records: Sequence[Message], config: object, calibrate: Calibrate | None = None
+) -> tuple[object, Calibration | None]:
+    """An estimator's config as it should run on a log: calibrated there first if it asks.
+
+    Only a batch graph's config calibrates (with ``calibrate`` overriding its own
+    ``calibrate``); every other config, and a graph's that is off or incremental,
+    comes back as it is.
+
+    Args:
+        records: The log's records, in time order.
+        config: Any registered estimator's resolved config.
+        calibrate: ``"auto"`` or ``"off"`` over the config's own, or ``None``.
+
+    Returns:
+        ``(config, calibration)``: the calibrated config and its calibration, or the config
+        unchanged and ``None``.
+    """
+    if not isinstance(config, GraphConfig):
+        return config, None
+    if calibrate is not None:
+        config = dataclasses.replace(config, calibrate=calibrate)
+    if config.calibrate != "auto" or config.solver.mode != "batch":
+        return config, None
+    calibration = calibrate_log(records, config)
+    return calibration.config, calibration
