@@ -26,7 +26,7 @@ from coopnav.estimators.graph.branches import BranchGuard
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.core import PoseGraph
 from coopnav.estimators.graph.polish import polish
-from coopnav.estimators.graph.relative import estimated_position, relative_estimate
+from coopnav.estimators.graph.relative import relative_estimate_and_lv
 from coopnav.estimators.graph.solvers import Solver
 from coopnav.estimators.inputs import RangeObs, RelativeInputs, prior_estimate
 from coopnav.estimators.track import DrTrack
@@ -238,8 +238,8 @@ class PairGraph:
                 f"{self.config.solver.lag_s:g} s); ask within the window or use mode='batch'"
             )
         tracks = self._tracks()
-        est = relative_estimate(core, values, ((pair.lv, tracks[pair.lv]), (pair.fv, tracks[pair.fv])), when)
-        lv_position = estimated_position(core, values, pair.lv, tracks[pair.lv], when)
+        ends = ((pair.lv, tracks[pair.lv]), (pair.fv, tracks[pair.fv]))
+        est, lv_position = relative_estimate_and_lv(core, values, ends, when)
         cov, status = self.branches.widen(est.cov, lv_position, when)
         if status == "ok":
             return est

@@ -40,13 +40,6 @@ def _error(
     return e_north, e_east, chain.keys[i], (ct, -st, -r_east), (st, ct, r_north)
 
 
-def estimated_position(core: PoseGraph, values: gtsam.Values, name: str, track: DrTrack, when: float) -> FloatArray:
-    """A vehicle's estimated position at ``when``: its DR plus its estimated DR error."""
-    e_north, e_east, *_ = _error(core, values, name, track, when)
-    here = track.at(when)
-    return np.array([here.north + e_north, here.east + e_east])
-
-
 def relative_estimate(
     core: PoseGraph, values: gtsam.Values, ends: tuple[tuple[str, DrTrack], tuple[str, DrTrack]], when: float
 ) -> RelativeEstimate:
@@ -61,12 +54,23 @@ def relative_estimate(
     Returns:
         The estimate.
     """
+    return relative_estimate_and_lv(core, values, ends, when)[0]
+
+
+def relative_estimate_and_lv(
+    core: PoseGraph, values: gtsam.Values, ends: tuple[tuple[str, DrTrack], tuple[str, DrTrack]], when: float
+) -> tuple[RelativeEstimate, FloatArray]:
+    """:func:`relative_estimate`, and the LV's estimated position then (its DR plus its estimated error)."""
     keys: list[int] = []
+    lv_position = np.zeros(2)
     # Scalar arithmetic, not 2x2 numpy products: a batch log asks this once per range (24 h: 5760 times).
     jac_rows: tuple[list[float], list[float]] = ([], [])
     c_north = c_east = 0.0
     for (name, track), sign in zip(ends, (1.0, -1.0), strict=True):
         e_north, e_east, key, row_n, row_e = _error(core, values, name, track, when)
+        if not keys:
+            here = track.at(when)
+            lv_position = np.array([here.north + e_north, here.east + e_east])
         keys.append(key)
         c_north += sign * e_north
         c_east += sign * e_east
@@ -76,4 +80,4 @@ def relative_estimate(
     cov = jac @ core.solver.joint_covariance(keys) @ jac.T
     cov = (cov + cov.T) / 2.0
     flat = (float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 0]), float(cov[1, 1]))
-    return RelativeEstimate(float(when), c_north, c_east, flat)
+    return RelativeEstimate(float(when), c_north, c_east, flat), lv_position
