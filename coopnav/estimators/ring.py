@@ -14,6 +14,8 @@ probability lies, and the estimate is then flagged ``"ambiguous"``.
 
 from __future__ import annotations
 
+import bisect
+
 import numpy as np
 
 from coopnav.frames import FloatArray
@@ -40,3 +42,24 @@ def ring_widened(cov: FloatArray, horizontal_range_m: float) -> tuple[FloatArray
     # The bend of a sqrt(2)-sigma arc: (2 major) / (2 r), added as a variance across the ring.
     bend = major / horizontal_range_m
     return c + bend * bend * np.outer(v[:, 0], v[:, 0]), True
+
+
+class RingRadii:
+    """The horizontal range of every processed range, by time."""
+
+    def __init__(self) -> None:
+        """Start with none."""
+        self._t: list[float] = []
+        self._r: list[float] = []
+
+    def add(self, t: float, horizontal_m: float) -> None:
+        """Note a range (kept in time order: a late one is sorted in)."""
+        i = bisect.bisect_right(self._t, t)
+        self._t.insert(i, t)
+        self._r.insert(i, horizontal_m)
+
+    def at(self, t: float) -> float:
+        """The newest range's at or before ``t`` (the first one's before any; 0 with none: no ring)."""
+        if not self._r:
+            return 0.0
+        return self._r[max(bisect.bisect_right(self._t, t) - 1, 0)]

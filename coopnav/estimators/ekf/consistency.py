@@ -8,13 +8,12 @@ covariance is scaled by the window's median NIS over chi-square(1)'s median
 
 **The ring.** A covariance too long for the range circle it lies on (a
 straight parallel run) is widened across it and flagged ``"ambiguous"``
-(:func:`~coopnav.estimators.ring.ring_widened`); :class:`RingRadii` keeps the
+(:func:`~coopnav.estimators.ring.ring_widened`); :class:`~coopnav.estimators.ring.RingRadii` keeps the
 horizontal range of each processed range, the radius at a time.
 """
 
 from __future__ import annotations
 
-import bisect
 import math
 from collections import deque
 
@@ -55,24 +54,3 @@ class NisMonitor:
         if above > 0 and float(bdtrc(above - 1, nis.size, _P_NIS_ABOVE_1)) < _INCONSISTENT_P:
             return max(1.0, float(np.median(nis)) / _CHI2_1_MEDIAN)
         return None
-
-
-class RingRadii:
-    """The horizontal range of every processed range, by time."""
-
-    def __init__(self) -> None:
-        """Start with none."""
-        self._t: list[float] = []
-        self._r: list[float] = []
-
-    def add(self, t: float, horizontal_m: float) -> None:
-        """Note a range (kept in time order: a late one is sorted in)."""
-        i = bisect.bisect_right(self._t, t)
-        self._t.insert(i, t)
-        self._r.insert(i, horizontal_m)
-
-    def at(self, t: float) -> float:
-        """The newest range's at or before ``t`` (the first one's before any; 0 with none: no ring)."""
-        if not self._r:
-            return 0.0
-        return self._r[max(bisect.bisect_right(self._t, t) - 1, 0)]

@@ -22,7 +22,7 @@ from scipy.special import chdtri
 
 from coopnav.estimators.ekf import model
 from coopnav.estimators.ekf.config import EkfConfig, HxFunction, prior_covariance
-from coopnav.estimators.ekf.consistency import NisMonitor, RingRadii
+from coopnav.estimators.ekf.consistency import NisMonitor
 from coopnav.estimators.ekf.window import (
     PLACEMENT_DOF,
     Check,
@@ -35,7 +35,7 @@ from coopnav.estimators.ekf.window import (
 )
 from coopnav.estimators.hypotheses import fits, initialise, range_cost
 from coopnav.estimators.inputs import RangeObs, RelativeInputs
-from coopnav.estimators.ring import ring_widened
+from coopnav.estimators.ring import RingRadii, ring_widened
 from coopnav.frames import FloatArray
 from coopnav.messages import EstimateStatus, Message, RangeMeasurement, RelativeEstimate
 from coopnav.models.drift import gauge_direction

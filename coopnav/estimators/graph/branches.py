@@ -30,7 +30,6 @@ factor), so it is implausible once ``delta > 2 f ln(1 / p)`` with
 
 from __future__ import annotations
 
-import bisect
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -45,7 +44,7 @@ from coopnav.estimators.graph.polish import polish
 from coopnav.estimators.hypotheses import Initialisation, RangeWindow, initialise
 from coopnav.estimators.hypotheses import fits as window_fits
 from coopnav.estimators.inputs import RangeObs
-from coopnav.estimators.ring import ring_widened
+from coopnav.estimators.ring import RingRadii, ring_widened
 from coopnav.frames import FloatArray
 from coopnav.messages import EstimateStatus
 
@@ -113,7 +112,7 @@ class BranchGuard:
     checks: int = 0
     fits: bool = True
     _since_check: int = 0
-    _times: list[float] = field(default_factory=list)
+    radii: RingRadii = field(default_factory=RingRadii)
 
     def record(self, obs: RangeObs, lv_key: int, fv_key: int) -> None:
         """Note a range that joined the graph."""
@@ -121,7 +120,7 @@ class BranchGuard:
         sigma = self.config.range_sigma((pair.lv, pair.fv), obs.sigma_m)
         self.samples.append(_Sample(lv_key, fv_key, (obs.lv.north, obs.lv.east), (obs.fv.north, obs.fv.east),
                                     obs.horizontal_m, sigma, obs.sigma_m))  # fmt: skip
-        self._times.append(obs.t)
+        self.radii.add(obs.t, obs.horizontal_m)
         self._since_check += 1
 
     def renoise(self, config: GraphConfig) -> None:
@@ -247,11 +246,6 @@ class BranchGuard:
         shift_sd = math.sqrt(max(float(np.max(np.linalg.eigvalsh(init.best.covariance[:2, :2]))), 0.0))
         return _DISTINCT_SIGMAS * math.hypot(sigma, shift_sd)
 
-    def range_near(self, t: float) -> float:
-        """The horizontal range of the newest sample at or before ``t`` (the first one before any)."""
-        i = bisect.bisect_right(self._times, t) - 1
-        return self.samples[max(i, 0)].range_m
-
     def widen(self, cov: FloatArray, lv_position: FloatArray, t: float) -> tuple[FloatArray, EstimateStatus]:
         """The estimate's covariance and status given the branches and the ring (module docstring).
 
@@ -264,7 +258,7 @@ class BranchGuard:
             ``(covariance, status)``.
         """
         status: EstimateStatus = "ok"
-        out, bent = ring_widened(cov, self.range_near(t))
+        out, bent = ring_widened(cov, self.radii.at(t))
         if bent:
             status = "ambiguous"
         if self.inconsistent:

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from coopnav.estimators.ring import ring_widened
+from coopnav.estimators.ring import RingRadii, ring_widened
 from coopnav.frames import FloatArray
 
 
@@ -61,3 +61,11 @@ def test_no_ring_without_a_positive_range(r: float) -> None:
     out, bent = ring_widened(cov, r)
     assert not bent
     np.testing.assert_array_equal(out, cov)
+
+
+def test_the_ring_radius_is_the_newest_range_at_or_before_a_time() -> None:
+    radii = RingRadii()
+    assert radii.at(5.0) == 0.0  # no range: no ring
+    for t, r in ((10.0, 100.0), (30.0, 120.0), (20.0, 110.0)):  # a late range is sorted in
+        radii.add(t, r)
+    assert [radii.at(t) for t in (0.0, 10.0, 25.0, 30.0, 99.0)] == [100.0, 100.0, 110.0, 120.0, 120.0]
