@@ -10,6 +10,7 @@ user reads ``vehicle[1].nav_error: compass_bias_deg=200.0 deg is outside
 from __future__ import annotations
 
 import dataclasses
+import json
 import tomllib
 import types
 import typing
@@ -146,3 +147,11 @@ def _convert(tp: Any, value: Any, where: str) -> Any:
     if dataclasses.is_dataclass(tp):
         return from_mapping(tp, value, where)  # type: ignore[arg-type]
     raise TypeError(f"{where}: no TOML conversion for field type {tp!r}")  # a programming error, not a user's
+
+
+def toml_string(text: str) -> str:
+    """``text`` as a TOML basic string (what every writer of a file coopnav reads back uses).
+
+    A JSON string is a TOML basic string, except that TOML also forbids a raw DEL.
+    """
+    return json.dumps(text, ensure_ascii=False).replace("\x7f", "\\u007f")

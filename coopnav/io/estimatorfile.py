@@ -18,7 +18,6 @@ line naming the key and the fix.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import re
 from collections.abc import Mapping
@@ -28,7 +27,7 @@ from typing import Any
 from coopnav.errors import ConfigError
 from coopnav.estimators import registry
 from coopnav.estimators.protocol import Pair
-from coopnav.io.configfile import from_mapping, load_toml
+from coopnav.io.configfile import from_mapping, load_toml, toml_string
 
 
 def estimator_config_from_table(name: str, table: object, where: str) -> Any:
@@ -84,7 +83,7 @@ _BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
 
 def _key(name: str) -> str:
     # TOML's bare keys are letters, digits, '_' and '-'; a link "a~b" needs quotes (JSON's are TOML's).
-    return name if _BARE_KEY.fullmatch(name) else json.dumps(name)
+    return name if _BARE_KEY.fullmatch(name) else toml_string(name)
 
 
 def _value(v: Any) -> str:
@@ -95,7 +94,7 @@ def _value(v: Any) -> str:
     if isinstance(v, int | float):
         return repr(v)
     if isinstance(v, str):
-        return json.dumps(v)
+        return toml_string(v)
     return "[" + ", ".join(_value(x) for x in v) + "]"
 
 

@@ -23,7 +23,6 @@ that coopnav writes carries its own map, so reading it needs none.
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -33,7 +32,7 @@ from typing import Any, Literal
 from coopnav.errors import ConfigError
 from coopnav.io.bags import msgdefs
 from coopnav.io.bags.odometry import FrameChoice
-from coopnav.io.configfile import from_mapping, load_toml
+from coopnav.io.configfile import from_mapping, load_toml, toml_string
 
 # Longer than any acoustic-modem link (low-frequency Micro-Modem links reach
 # about 10-15 km), so only a garbage value exceeds it.
@@ -230,21 +229,20 @@ class TopicMap:
             The text.
         """
         lines = ["# coopnav topic map: which topics hold what (format: coopnav.io.bags.topicmap)"]
-        lines += [f"{kind} = [{', '.join(map(_str, getattr(self, kind)))}]" for kind in _LISTS if getattr(self, kind)]
+        lines += [
+            f"{kind} = [{', '.join(map(toml_string, getattr(self, kind)))}]" for kind in _LISTS if getattr(self, kind)
+        ]
         for v in self.vehicles:
-            lines += ["", f"[vehicles.{_str(v.name)}]"]
-            lines += [f"{key} = {_str(getattr(v, key))}" for key in ("dr", "truth") if getattr(v, key) is not None]
-            lines.append(f"frame = {_str(v.frame)}")
+            lines += ["", f"[vehicles.{toml_string(v.name)}]"]
+            lines += [
+                f"{key} = {toml_string(getattr(v, key))}" for key in ("dr", "truth") if getattr(v, key) is not None
+            ]
+            lines.append(f"frame = {toml_string(v.frame)}")
         for r in self.ranges:
-            modems = ", ".join(f"{i} = {_str(name)}" for i, name in r.modems)
-            lines += ["", "[[ranges]]", f"topic = {_str(r.topic)}", f"sigma_m = {r.sigma_m!r}"]
+            modems = ", ".join(f"{i} = {toml_string(name)}" for i, name in r.modems)
+            lines += ["", "[[ranges]]", f"topic = {toml_string(r.topic)}", f"sigma_m = {r.sigma_m!r}"]
             lines += [f"max_range_m = {r.max_range_m!r}", f"modems = {{{modems}}}"]
         return "\n".join(lines) + "\n"
-
-
-def _str(text: str) -> str:
-    # A JSON string is a TOML basic string, except that TOML also forbids a raw DEL.
-    return json.dumps(text, ensure_ascii=False).replace("\x7f", "\\u007f")
 
 
 def _modems(data: object, where: str) -> tuple[tuple[int, str], ...]:
