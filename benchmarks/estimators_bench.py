@@ -53,7 +53,7 @@ def _clock(msg: Message) -> float:
     return msg.t_received if isinstance(msg, StatusReport) else float(getattr(msg, "t", -math.inf))
 
 
-def _run(est: Estimator, case: Case) -> list[RelativeEstimate]:
+def run_estimator(est: Estimator, case: Case) -> list[RelativeEstimate]:
     """Smoothed estimators are asked after the whole log; the others as the stream passes each score time."""
     if est.smoothed:
         for msg in case.stream:
@@ -81,7 +81,7 @@ def score(case: Case) -> dict[str, dict[str, Any]]:
     out = {}
     for name in registry.names():
         started = time.perf_counter()
-        estimates = _run(registry.make_estimator(name, PAIR), case)
+        estimates = run_estimator(registry.make_estimator(name, PAIR), case)
         wall = time.perf_counter() - started
         offsets = np.array([e.offset for e in estimates])
         nees_values = [nees(e, c) for e, c in zip(estimates, case.truth, strict=True)]

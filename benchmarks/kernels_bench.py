@@ -52,9 +52,7 @@ def seed_errors(job: estimators_bench.SimSeed) -> dict[str, list[float]]:
     out = {}
     for name, (robust, k) in KERNELS.items():
         est = registry.make_estimator("fg-batch", estimators_bench.PAIR, GraphConfig(robust=RobustKernel(robust, k)))
-        for msg in case.stream:
-            est.add(msg)
-        offsets = np.array([est.estimate(float(t)).offset for t in case.times])
+        offsets = np.array([e.offset for e in estimators_bench.run_estimator(est, case)])
         out[name] = distances(offsets, case.truth).tolist()
     return out
 

@@ -30,7 +30,7 @@ import bisect
 import logging
 import string
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import gtsam
@@ -39,8 +39,10 @@ import numpy as np
 from coopnav.errors import EstimatorError
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.factors import link_name, pose_of
+from coopnav.estimators.graph.polish import polish
 from coopnav.estimators.graph.solvers import BatchSolver, Solver, make_solver
 from coopnav.estimators.graph.terms import OdometryTerm, RangeTerm, Term, remade
+from coopnav.estimators.parts import RobustKernel
 from coopnav.estimators.track import DrPose, DrTrack
 
 _LOG = logging.getLogger(__name__)
@@ -273,6 +275,12 @@ class PoseGraph:
     def finalize(self) -> None:
         """Bring the solution to its graph's minimum (the end of a log)."""
         self.flush(force=True)
+        if isinstance(self.solver, BatchSolver) and self.config.robust.kind == "tukey" and not self.solver.settled:
+            # Tukey's weight is zero beyond its width, so ranges on nodes still at dead reckoning
+            # from the last checkpoint would pull them nowhere (the kernels bench: 511 m off).
+            # Start from the Cauchy minimum instead, whose influence never vanishes.
+            cauchy = replace(self.config, robust=RobustKernel())
+            self.solver.reseed(polish(remade(self.terms, cauchy), self.solver.guess()))
         self.solver.finalize()
 
     def factors(self) -> gtsam.NonlinearFactorGraph:

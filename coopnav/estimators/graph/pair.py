@@ -123,7 +123,11 @@ class PairGraph:
             self._core.flush(force=True)
             return
         self._core.flush()
-        if guard.due:
+        # The batch re-checks only where it has just solved: between its checkpoints the newest
+        # nodes are dead reckoning from the last solve, which no window of ranges fits, and a
+        # placement compared with them wins for the wrong reason (a Cauchy graph moved that way
+        # stayed 20 m off).
+        if guard.due and self._core.solver.settled:
             self._recheck(resolve=False)
 
     def _lv_origin(self) -> tuple[float, float]:

@@ -47,7 +47,7 @@ class BatchSolver:
     smoothed = True
 
     def __init__(self, config: SolverConfig) -> None:
-        """Start empty.
+        """Start empty (:attr:`settled`: whether the guess is the last add's solve, not DR-propagated).
 
         Args:
             config: The solver settings.
@@ -59,6 +59,7 @@ class BatchSolver:
         self._next_solve = 1
         self._solution: gtsam.Values | None = None
         self._marginals: Any = None
+        self.settled = True
 
     def add(self, factors: gtsam.NonlinearFactorGraph, values: gtsam.Values, ranges: int, **_: Any) -> None:
         """Take new factors and the new variables' starting values, re-solving at the checkpoints.
@@ -72,7 +73,8 @@ class BatchSolver:
         self._guess.insert(values)
         self._solution = self._marginals = None
         self._ranges += ranges
-        if self._ranges < self._next_solve:
+        self.settled = self._ranges >= self._next_solve
+        if not self.settled:
             return
         # GTSAM's default tolerances: these solves only place the next nodes' guesses.
         self._guess = gtsam.LevenbergMarquardtOptimizer(self.graph, self._guess).optimize()
@@ -95,6 +97,7 @@ class BatchSolver:
         """Start the next solve from ``values`` (every variable)."""
         self._guess = gtsam.Values(values)
         self._solution = self._marginals = None
+        self.settled = False
 
     def marginalised(self, key: int) -> Any:
         """The last estimate of a node no longer in the solution (``None``: the batch keeps every node)."""
@@ -105,6 +108,7 @@ class BatchSolver:
         if self._solution is None:
             self._solution = polish(self.graph, self._guess) if self.graph.size() else gtsam.Values()
             self._guess = self._solution
+            self.settled = True
         return self._solution
 
     def finalize(self) -> None:
@@ -133,6 +137,8 @@ class Isam2Solver:
     """``isam2``: one iSAM2 update per batch of ranges, after an optional Levenberg-Marquardt start."""
 
     smoothed = False
+    #: Every update leaves the incremental estimate at its (lazily relinearised) solution.
+    settled = True
 
     def __init__(self, config: SolverConfig) -> None:
         """Create the solver.

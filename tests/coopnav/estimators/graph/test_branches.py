@@ -10,6 +10,7 @@ on offsets of 50 and 112 m (issue 12), further than no correction at all.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import gtsam
 import numpy as np
@@ -17,7 +18,8 @@ import pytest
 
 from coopnav.errors import EstimatorError
 from coopnav.estimators.graph import GraphConfig, PairGraph
-from coopnav.estimators.graph.branches import rigid_fit
+from coopnav.estimators.graph.branches import BranchGuard, rigid_fit
+from coopnav.estimators.graph.core import PoseGraph
 from coopnav.estimators.parts import InitConfig, Mode, SolverConfig
 from coopnav.frames import FloatArray
 from coopnav.messages import Message, NavSample, RangeMeasurement
@@ -159,3 +161,18 @@ def test_bounded_history_checks_without_reseeding() -> None:
     assert not graph.core.can_reseed
     err = graph.estimate().offset + np.array((50.0, 0.0))
     assert float(np.linalg.norm(err)) < SIGMA_M
+
+
+def test_the_batch_checks_only_solved_states(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Between its checkpoints the batch's newest nodes are dead reckoning; no check may see them."""
+    seen: list[bool] = []
+    check = BranchGuard.check
+
+    def spy(self: BranchGuard, core: PoseGraph, *args: Any, **kwargs: Any) -> gtsam.Values | None:
+        seen.append(core.solver.settled)
+        return check(self, core, *args, **kwargs)
+
+    monkeypatch.setattr(BranchGuard, "check", spy)
+    run(stream((50.0, 0.0)))
+    assert len(seen) >= 2
+    assert all(seen)
