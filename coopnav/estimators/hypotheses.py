@@ -35,7 +35,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.special import chdtri
+from scipy.special import chdtri, ndtri
+from scipy.stats import beta
 
 from coopnav.errors import EstimatorError
 from coopnav.estimators.parts import InitConfig
@@ -185,6 +186,34 @@ def posterior_weights(costs: FloatArray, variance_factor: float) -> tuple[float,
     logw = -(c - float(np.min(c))) / (2.0 * variance_factor)
     w = np.exp(logw)
     return tuple(float(x) for x in w / w.sum())
+
+
+def _mad_factor(median_abs: float, n: int) -> float:
+    """The variance factor from the median absolute normalised residual of ``n``, three unknowns fitted."""
+    return (_MAD_TO_SIGMA * median_abs) ** 2 * n / max(n - 3, 1)
+
+
+def variance_factor_bound(n: int, probability: float) -> float:
+    """A bound on the ``probability`` quantile of the MAD variance factor when the noise is as stated.
+
+    Not the chi-square's: the MAD is a third as efficient, so over 40 ranges its 99 % point
+    is 2.3 (this bound: 2.4), not 1.6 (a calibrated log's last window, 1.62, was called
+    inconsistent). The
+    median of ``n`` absolute normalised residuals is at most their order statistic
+    ``k = n // 2 + 1``; that of ``n`` uniforms is ``Beta(k, n - k + 1)``, and ``|x|`` of a
+    standard normal is ``u`` at ``ndtri((1 + u) / 2)``. So the bound is conservative:
+    simulated, it is exceeded 0.6 % of the time over 40 ranges and 0.2 % over 6.
+
+    Args:
+        n: Ranges in the window.
+        probability: The quantile, e.g. 0.99.
+
+    Returns:
+        The bound (at least 1, as the factor is).
+    """
+    k = n // 2 + 1
+    u = float(beta.ppf(probability, k, n - k + 1))
+    return max(1.0, _mad_factor(float(ndtri((1.0 + u) / 2.0)), n))
 
 
 def fits(window: RangeWindow, probability: float, variance_factor: float = 1.0, k: float = CAUCHY_K) -> bool:
@@ -443,7 +472,7 @@ def initialise(window: RangeWindow, prior: DriftPrior, config: InitConfig, k: fl
     # A fit worse than its noise (noise understated, or drift within the window) widens everything.
     # The scale is the residuals' MAD, not the kernel-weighted sum: Cauchy weights shrink a
     # tenfold-understated noise to a factor of about 5 instead of 100, and the MAD ignores outliers.
-    factor = max(1.0, (_MAD_TO_SIGMA * float(np.median(np.abs(best_x)))) ** 2 * n / max(n - 3, 1))
+    factor = max(1.0, _mad_factor(float(np.median(np.abs(best_x))), n))
     weights = posterior_weights(np.array([c for _, c, _ in found]), factor)
     hyps = tuple(
         Hypothesis(p[:2].copy(), float(p[2]), c, np.asarray(np.linalg.inv(info) * factor), window.origin.copy())

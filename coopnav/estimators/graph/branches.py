@@ -19,8 +19,9 @@ of :mod:`coopnav.estimators.hypotheses`:
   ``"ambiguous"``, their spread added to its covariance, and so does a
   covariance too long for the range ring it lies on
   (:func:`~coopnav.estimators.ring.ring_widened`); a window whose ranges
-  fit worse than their noise (its variance factor beyond the chi-square 99 %
-  bound) makes it ``"inconsistent"``, its covariance scaled by that factor.
+  fit worse than their noise (its variance factor beyond its 99 % point,
+  :func:`~coopnav.estimators.hypotheses.variance_factor_bound`) makes it
+  ``"inconsistent"``, its covariance scaled by that factor.
 
 The threshold: a placement whose chi-square is ``delta`` above another's has
 posterior odds ``exp(-delta / (2 f))`` against it (``f``: the window's variance
@@ -36,12 +37,11 @@ from typing import Any
 
 import gtsam
 import numpy as np
-from scipy.stats import chi2
 
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.core import PoseGraph
 from coopnav.estimators.graph.polish import polish
-from coopnav.estimators.hypotheses import Initialisation, RangeWindow, initialise
+from coopnav.estimators.hypotheses import Initialisation, RangeWindow, initialise, variance_factor_bound
 from coopnav.estimators.hypotheses import fits as window_fits
 from coopnav.estimators.inputs import RangeObs
 from coopnav.estimators.ring import RingRadii, ring_widened
@@ -51,7 +51,7 @@ from coopnav.messages import EstimateStatus
 #: An alternative counts as another branch when it moves the relative track by more than this many
 #: of the window's position sigmas somewhere in the window.
 _DISTINCT_SIGMAS = 3.0
-#: The variance factor's bound for "inconsistent": the chi-square 99 % point over its redundancy.
+#: The variance factor's bound for "inconsistent": its 99 % point under the stated noise.
 _CONSISTENT = 0.99
 
 
@@ -148,8 +148,7 @@ class BranchGuard:
     def inconsistent(self) -> bool:
         """Whether the last window's ranges fit worse than their noise allows."""
         n = min(len(self.samples), self.config.init.window_ranges)
-        dof = max(n - 3, 1)
-        return self.variance_factor > float(chi2.ppf(_CONSISTENT, dof)) / dof
+        return self.variance_factor > variance_factor_bound(n, _CONSISTENT)
 
     def _search(
         self, fv: FloatArray, lv: FloatArray, origin: FloatArray, chosen: list[_Sample]
