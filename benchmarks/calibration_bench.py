@@ -16,7 +16,7 @@ random walk stepped at each range), its DR is ``(1 + s)`` times the truth's, and
 logged heading is the true course plus the heading offset.
 
 Each log is smoothed four ways: ``true-noise`` (told the true noise and its own
-odometry scales calibrated, :func:`~coopnav.estimators.graph.calibrate.calibrate_log`
+odometry scales calibrated, :func:`~coopnav.estimators.graph.pair.calibrate_log`
 with ``noise=False``: the fair reference, as no log tells its scales),
 ``true-all`` (told the true noise and the true scales too), ``defaults``, and
 ``calibrated`` (noise and scales calibrated from the defaults); scores are the
@@ -44,7 +44,8 @@ from benchmarks.estimator_cases import Case
 from benchmarks.foreign_bench import _tracks
 from benchmarks.options import BenchOptions
 from coopnav.estimators.graph import GraphConfig, PairGraph
-from coopnav.estimators.graph.calibrate import Calibration, calibrate_log
+from coopnav.estimators.graph.calibrate import Calibration
+from coopnav.estimators.graph.pair import calibrate_log
 from coopnav.estimators.parts import OdometryNoise
 from coopnav.estimators.protocol import Pair
 from coopnav.eval import ErrorStats, distances, nees
@@ -229,7 +230,7 @@ def measure_class(name: str, seed: int = SEED, max_iterations: int | None = None
     """One class: the calibration against the truth, and the three smoothers' scores."""
     c = case(name, seed)
     kw: dict[str, Any] = {} if max_iterations is None else {"max_iterations": max_iterations}
-    defaults = smooth(c, GraphConfig(pair=PAIR))
+    defaults = smooth(c, GraphConfig(pair=PAIR, calibrate="off"))
     cal, scores = calibrated(c, GraphConfig(pair=PAIR), **kw)
     _, fair = calibrated(c, true_config(name, scales=False), noise=False, **kw)
     return {"values": compare(cal, _truth_values(name)), "iterations": cal.iterations, "converged": cal.converged,

@@ -162,7 +162,8 @@ def measure(
     walk_hours = batch_hours[-2] if len(batch_hours) > 1 else batch_hours[-1]
     walk = OdometryNoise().heading_walk_deg_per_sqrt_h / WALK_FACTOR
     small_walk = batch_run(generate(LogSpec(hours=walk_hours)),
-                           GraphConfig(odometry=OdometryNoise(heading_walk_deg_per_sqrt_h=walk)))  # fmt: skip
+                           GraphConfig(odometry=OdometryNoise(heading_walk_deg_per_sqrt_h=walk),
+                                       calibrate="off"))  # fmt: skip
     poses = [b["poses"] for b in batch]
     walls = [b["wall_s"] for b in batch]
     lo, hi = memory_hours[0], memory_hours[-1]

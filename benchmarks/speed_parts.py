@@ -86,7 +86,7 @@ def batch_run(log: SyntheticLog, config: GraphConfig | None = None) -> dict[str,
 
     Args:
         log: The mission.
-        config: The estimator's settings (default: ``fg-batch``'s).
+        config: The estimator's settings (default: ``fg-batch``'s, not calibrated).
 
     Returns:
         ``poses``, ``wall_s``, ``build_s``, ``solve_s``, ``covariance_s``, ``gtsam_s``,
@@ -94,7 +94,8 @@ def batch_run(log: SyntheticLog, config: GraphConfig | None = None) -> dict[str,
     """
     # The log in memory first, as `coopnav smooth` has it: the timing is the estimator's, not the generator's.
     records = list(log.stream(truth=False))
-    cfg = config or GraphConfig()
+    # The graph as given, as the plain GTSAM script solves it: no calibration passes.
+    cfg = config or GraphConfig(calibrate="off")
     solver = _TimedBatch(cfg.solver)
     est = PairGraph(cfg, solver)
     started = time.perf_counter()
@@ -207,7 +208,7 @@ def keyframing(hours: float = KEYFRAME_HOURS) -> dict[str, Any]:
         Both RMSEs, their ratio, node counts and the description.
     """
     log = generate(LogSpec(hours=hours))
-    cfg = GraphConfig()
+    cfg = GraphConfig(calibrate="off")
     est = PairGraph(cfg)
     for msg in log.stream(truth=False):
         est.add(msg)

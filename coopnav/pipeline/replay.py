@@ -35,8 +35,9 @@ import numpy as np
 
 from coopnav.errors import CoopnavError
 from coopnav.estimators import registry
-from coopnav.estimators.graph.calibrate import Calibration, calibrated_if_asked
+from coopnav.estimators.graph.calibrate import Calibration, with_calibrate
 from coopnav.estimators.graph.config import Calibrate
+from coopnav.estimators.graph.pair import calibration_of
 from coopnav.estimators.inputs import RelativeInputs
 from coopnav.estimators.protocol import Pair, idle_reason
 from coopnav.estimators.registry import make_estimator
@@ -153,9 +154,9 @@ def replay_log(
         config: The estimator's settings (its registered config class; default: the registry's).
         progress: Called with the number of records done, every few thousand.
         calibrate: Overrides a graph config's ``calibrate``. With ``"auto"`` a batch graph
-            calibrates its noise models on the log first
-            (:func:`~coopnav.estimators.graph.calibrate.calibrate_log`) and then runs with
-            them; other estimators ignore it.
+            calibrates its noise models on the log at its end
+            (:meth:`~coopnav.estimators.graph.pair.PairGraph.calibrate`) and gives its
+            estimates under them; other estimators ignore it.
 
     Returns:
         The result.
@@ -165,10 +166,8 @@ def replay_log(
             not the estimator's.
     """
     started = time.perf_counter()
-    resolved, calibration = calibrated_if_asked(records, registry.spec(estimator).resolve(pair, config), calibrate)
-    # A calibrated graph is already solved under its calibrated noise: it is the estimator, fed no record again.
-    prebuilt = calibration is not None
-    est = calibration.graph if calibration is not None else make_estimator(estimator, pair, resolved)
+    resolved = with_calibrate(registry.spec(estimator).resolve(pair, config), calibrate)
+    est = make_estimator(estimator, pair, resolved)
     # The pipeline's own view of the pair's tracks and ranges: when each range becomes
     # usable (the FV's DR reaches its time) is when a filtered estimate is asked for it.
     view = RelativeInputs(pair)
@@ -176,8 +175,7 @@ def replay_log(
     times: list[float] = []
     step = max(1, len(records) // 100)
     for i, rec in enumerate(records):
-        if not prebuilt:
-            est.add(rec)
+        est.add(rec)
         view.add(rec)
         ready = view.take_ready() if view.pending else []
         if ready and (not times or ready[-1].t > times[-1]):
@@ -190,8 +188,10 @@ def replay_log(
         raise CoopnavError(
             f"no usable range between {pair.fv!r} and {pair.lv!r} in the log; check the vehicle names (--fv, --lv)"
         )
-    if not prebuilt:
-        est.finalize()
+    est.finalize()  # a batch graph asked to calibrate does it here
+    calibration = calibration_of(est)
+    if calibration is not None:
+        resolved = calibration.config
     # Smoothed: every range informs every time, so every estimate is asked after the last range.
     estimates = [est.estimate(t) for t in times] if est.smoothed else filtered
     t_arr = np.array(times)

@@ -46,9 +46,9 @@ class GraphConfig:
             :func:`~coopnav.estimators.graph.factors.link_name` spells it), before
             ``ranges.sigma_m`` and each range's own.
         calibrate: ``"auto"``: the offline batch smoother estimates the noise models above
-            from the log itself (:mod:`coopnav.estimators.graph.calibrate`, run by the
-            pipeline); ``"off"``: the values given are used as they are. The incremental
-            modes never calibrate: they take values calibrated on an earlier log.
+            from the log itself (:mod:`coopnav.estimators.graph.calibrate`, run when the
+            pair graph is finalised); ``"off"``: the values given are used as they are. The
+            incremental modes never calibrate: they take values calibrated on an earlier log.
     """
 
     pair: Pair = field(default_factory=Pair)

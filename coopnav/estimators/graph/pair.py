@@ -16,13 +16,17 @@ do not fit (``"inconsistent"``).
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from collections import Counter
+from collections.abc import Iterable
+from typing import Any
 
 import gtsam
 
 from coopnav.errors import EstimatorError
 from coopnav.estimators.graph.branches import BranchGuard
+from coopnav.estimators.graph.calibrate import Calibration, calibrate
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.core import PoseGraph
 from coopnav.estimators.graph.polish import polish
@@ -42,6 +46,7 @@ class PairGraph:
         config: Its settings.
         smoothed: Whether estimates are smoothed (batch mode).
         unused: Ranges refused by the graph, by reason.
+        calibration: The noise models calibrated on the log (:meth:`calibrate`), if they were.
     """
 
     def __init__(self, config: GraphConfig | None = None, solver: Solver | None = None) -> None:
@@ -57,6 +62,7 @@ class PairGraph:
         self.smoothed = self._core.solver.smoothed
         self.unused: Counter[str] = Counter()
         self.branches = BranchGuard(self.config)
+        self.calibration: Calibration | None = None
 
     @property
     def core(self) -> PoseGraph:
@@ -179,8 +185,15 @@ class PairGraph:
         """Bring the estimate to its graph's minimum (the end of a log), checking the branch once more.
 
         A log shorter than the delayed start is placed from the ranges it has (three or
-        more); with fewer the graph starts from dead reckoning.
+        more); with fewer the graph starts from dead reckoning. A batch graph whose config
+        says ``calibrate="auto"`` then calibrates its noise models on the log
+        (:meth:`calibrate`), once: the calibrated config says ``"off"``.
         """
+        self._finalize_once()
+        if self.config.calibrate == "auto" and self.smoothed and self._core.ranges_used:
+            self.calibrate()
+
+    def _finalize_once(self) -> None:
         if not self._core.chains:
             return
         guard = self.branches
@@ -192,6 +205,25 @@ class PairGraph:
             self._recheck(resolve=True)
             if self._core.reseeded > before:
                 self._core.finalize()
+
+    def calibrate(self, **kw: Any) -> Calibration:
+        """Batch: calibrate the noise models on the graph as built, re-noise it, and finalise it again.
+
+        Args:
+            **kw: :func:`~coopnav.estimators.graph.calibrate.calibrate`'s options.
+
+        Returns:
+            The calibration (also kept as :attr:`calibration`), with this graph as its ``graph``.
+
+        Raises:
+            EstimatorError: For an incremental graph or one without ranges.
+        """
+        self._finalize_once()
+        got = calibrate(self._core, **kw)
+        self.renoise(got.config)
+        self._finalize_once()
+        self.calibration = dataclasses.replace(got, graph=self)
+        return self.calibration
 
     def renoise(self, config: GraphConfig) -> None:
         """Batch: take another config's noise models and scales (a calibrated one) without re-reading the log.
@@ -250,3 +282,33 @@ class PairGraph:
         cov = (cov + cov.T) / 2.0
         flat = (float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 0]), float(cov[1, 1]))
         return RelativeEstimate(est.t, est.offset_north, est.offset_east, flat, status=status)
+
+
+def calibrate_log(records: Iterable[Message], config: GraphConfig, **kw: Any) -> Calibration:
+    """Calibrate a two-vehicle batch graph on a whole log with options (:meth:`PairGraph.calibrate`).
+
+    The pair graph is built and solved once with ``config`` (the delayed start's global
+    search and the branch re-checks run there), calibrated in place, and finalised once
+    more under the calibrated noise (its branch checked again). A log without a range
+    gives an empty calibration of the config as it is.
+
+    Args:
+        records: The log's records, in time order.
+        config: The starting config (``config.pair`` names the vehicles).
+        **kw: :func:`~coopnav.estimators.graph.calibrate.calibrate`'s options.
+
+    Returns:
+        The calibration, with the calibrated pair graph as its ``graph``.
+    """
+    graph = PairGraph(dataclasses.replace(config, calibrate="off"))
+    for msg in records:
+        graph.add(msg)
+    if not graph.ranges_used:  # nothing to calibrate (the caller reports the log's problem)
+        graph.finalize()
+        return Calibration(graph.config, {}, 0, True, 0, 0, 0.0, "exact", graph)
+    return graph.calibrate(**kw)
+
+
+def calibration_of(estimator: object) -> Calibration | None:
+    """What an estimator calibrated on its log: a pair graph's :attr:`PairGraph.calibration`, else ``None``."""
+    return estimator.calibration if isinstance(estimator, PairGraph) else None

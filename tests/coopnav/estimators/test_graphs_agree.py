@@ -75,7 +75,8 @@ def dr_at(records: Sequence[Message], vehicle: str, times: list[float]) -> Float
 
 def compare(records: Sequence[Message], mode: Mode) -> tuple[float, float]:
     """Largest correction difference between the two graphs and the tolerance it must meet (m)."""
-    config = GraphConfig(pair=PAIR, solver=SolverConfig(mode=mode))
+    # The same noise in both: the fleet view does not calibrate (the pair's is tested in graph/calibrate).
+    config = GraphConfig(pair=PAIR, solver=SolverConfig(mode=mode), calibrate="off")
     pair, fleet = PairGraph(config), FleetGraph(config)
     for r in records:
         pair.add(r)

@@ -8,8 +8,8 @@ vehicle's odometry scale is a further unknown. The modules, one concept each:
 * :mod:`.redundancy`: the hat matrix's diagonal, each group's redundancy and Förstner factor;
 * :mod:`.pooling`: weak groups pooled into one factor, every step bounded;
 * :mod:`.scale`: the joint Gauss-Newton step of the odometry scales;
-* :mod:`.vce`: the loop, re-noising the solved graph in place (:func:`calibrate`,
-  :func:`calibrate_log`).
+* :mod:`.vce`: the loop, re-noising the solved graph in place (:func:`calibrate`;
+  the pair graph runs it at its end, :meth:`~coopnav.estimators.graph.pair.PairGraph.finalize`).
 """
 
 from coopnav.estimators.graph.calibrate.pooling import MIN_REDUNDANCY, Pool, pools
@@ -20,7 +20,7 @@ from coopnav.estimators.graph.calibrate.redundancy import (
     variance_components,
 )
 from coopnav.estimators.graph.calibrate.scale import scale_steps
-from coopnav.estimators.graph.calibrate.vce import Calibration, Estimate, calibrate, calibrate_log, calibrated_if_asked
+from coopnav.estimators.graph.calibrate.vce import Calibration, Estimate, calibrate, with_calibrate
 
 __all__ = [
     "MIN_REDUNDANCY",
@@ -29,11 +29,10 @@ __all__ = [
     "Estimate",
     "Pool",
     "calibrate",
-    "calibrate_log",
-    "calibrated_if_asked",
     "hat_diagonal",
     "kernel_consistency",
     "pools",
     "scale_steps",
     "variance_components",
+    "with_calibrate",
 ]

@@ -25,6 +25,8 @@ from coopnav.frames import FloatArray
 #: The step of the central difference in the odometry multiplier c (near 1): about the cube
 #: root of the float epsilon, where truncation and rounding errors balance.
 _DC = 1e-5
+#: A multiplier's sigma at which the log says nothing about it (``c`` could as well be 0 or 2).
+_UNSEEN_SIGMA = 1.0
 
 
 def scale_steps(core: PoseGraph, values: gtsam.Values, comps: Components) -> dict[str, tuple[float, float, float]]:
@@ -39,7 +41,8 @@ def scale_steps(core: PoseGraph, values: gtsam.Values, comps: Components) -> dic
         comps: The components at that solution.
 
     Returns:
-        Vehicle -> ``(dc, sigma_c, the whole step's length in standard errors)``.
+        Vehicle -> ``(dc, sigma_c, the whole step's length in standard errors)``, for the
+        vehicles whose scale the log sees (``sigma_c`` below 1; the others keep theirs).
     """
     graph = core.factors()
     poses, _ = names(core)
@@ -61,14 +64,24 @@ def scale_steps(core: PoseGraph, values: gtsam.Values, comps: Components) -> dic
             for k in (1.0 + _DC / c, 1.0 - _DC / c)
         ]  # fmt: skip
         u[starts[i] : starts[i] + 3] = (e[0] - e[1]) / (2.0 * _DC)
-    if not columns:
-        return {}
     a, b = comps.jacobian, comps.residuals
-    u = np.stack(list(columns.values()), axis=1)
-    projected = u - a @ comps.solve(np.asarray(a.T @ u))  # (I - H) U
-    info = u.T @ projected
-    cov = np.linalg.inv(info)
-    dc = cov @ (projected.T @ b)
-    # The step's length in its own standard errors (Mahalanobis): the convergence test.
-    length = math.sqrt(max(float(dc @ info @ dc), 0.0))
-    return {v: (float(dc[i]), math.sqrt(float(cov[i, i])), length) for i, v in enumerate(columns)}
+    kept = list(columns)
+    while kept:
+        u = np.stack([columns[v] for v in kept], axis=1)
+        projected = u - a @ comps.solve(np.asarray(a.T @ u))  # (I - H) U
+        info = u.T @ projected
+        diag = np.diag(info)
+        if float(np.min(np.linalg.eigvalsh(info))) <= 0.0:
+            kept.pop(int(np.argmin(diag)))  # a scale the log cannot see at all (a few ranges)
+            continue
+        cov = np.linalg.inv(info)
+        sigmas = np.sqrt(np.diag(cov))
+        # A multiplier known no better than +-1 (c near 1) could be 0 or 2: the log does not see it.
+        weak = [v for v, sd in zip(kept, sigmas, strict=True) if not sd < _UNSEEN_SIGMA]
+        if not weak:
+            dc = cov @ (projected.T @ b)
+            # The step's length in its own standard errors (Mahalanobis): the convergence test.
+            length = math.sqrt(max(float(dc @ info @ dc), 0.0))
+            return {v: (float(dc[i]), float(sigmas[i]), length) for i, v in enumerate(kept)}
+        kept = [v for v in kept if v not in weak]
+    return {}

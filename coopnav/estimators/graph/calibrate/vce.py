@@ -8,7 +8,9 @@ factors in place (:meth:`~coopnav.estimators.graph.core.PoseGraph.renoise`: the
 factors made again from their stored terms) and solves it from the previous
 solution. The log is read, the checkpoints solved and the branches searched
 once, in the first build; the branch found there is kept by the warm starts,
-and :func:`calibrate_log` checks it once more under the calibrated noise.
+and the pair graph (:meth:`~coopnav.estimators.graph.pair.PairGraph.finalize`,
+which runs this loop when its config says ``calibrate="auto"``) checks it once
+more under the calibrated noise.
 The loop stops once every stepped factor moves by less than
 :data:`~.pooling.TOLERANCE_SE` of its own standard error and every scale step
 is as short.
@@ -18,7 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -31,9 +33,7 @@ from coopnav.estimators.graph.calibrate.scale import scale_steps
 from coopnav.estimators.graph.config import Calibrate, GraphConfig
 from coopnav.estimators.graph.core import PoseGraph
 from coopnav.estimators.graph.factors import link_name
-from coopnav.estimators.graph.pair import PairGraph
 from coopnav.estimators.graph.terms import RangeTerm
-from coopnav.messages import Message
 
 #: The fixed point is linear; the factors come within 0.1 SE in 5-10 iterations on the benchmark logs.
 MAX_ITERATIONS = 20
@@ -78,8 +78,8 @@ class Calibration:
         unknowns: ``n``.
         redundancy: Sum of every row's redundancy (``m - n`` when exact).
         method: How the hat matrix's diagonal was found.
-        graph: The solved graph under the calibrated config (:func:`calibrate_log`: the pair
-            graph, ready to give estimates), if kept.
+        graph: The solved graph under the calibrated config
+            (:func:`~coopnav.estimators.graph.pair.calibrate_log`: the pair graph), if kept.
     """
 
     config: GraphConfig
@@ -181,56 +181,16 @@ def _estimates(
     return out
 
 
-def calibrate_log(records: Iterable[Message], config: GraphConfig, **kw: Any) -> Calibration:
-    """Calibrate a two-vehicle batch graph on a whole log: one build, then :func:`calibrate`.
-
-    The pair graph is built and solved once with ``config`` (the delayed start's global
-    search and the branch re-checks run there), calibrated in place, and finalised
-    once more under the calibrated noise (its branch checked again).
+def with_calibrate(config: object, calibrate: Calibrate | None) -> object:
+    """An estimator's config with ``calibrate`` over its own (only a graph's config has one).
 
     Args:
-        records: The log's records, in time order.
-        config: The starting config (``config.pair`` names the vehicles).
-        **kw: :func:`calibrate`'s options.
-
-    Returns:
-        The calibration, with the calibrated pair graph as its ``graph``.
-    """
-    graph = PairGraph(config)
-    for msg in records:
-        graph.add(msg)
-    graph.finalize()
-    if not graph.core.chains:  # no range: nothing to calibrate (the caller reports the log's problem)
-        return Calibration(dataclasses.replace(config, calibrate="off"), {}, 0, True, 0, 0, 0.0, "exact", graph)
-    got = calibrate(graph.core, **kw)
-    graph.renoise(got.config)
-    graph.finalize()
-    return dataclasses.replace(got, graph=graph)
-
-
-def calibrated_if_asked(
-    records: Sequence[Message], config: object, calibrate: Calibrate | None = None
-) -> tuple[object, Calibration | None]:
-    """An estimator's config as it should run on a log: calibrated there first if it asks.
-
-    Only a batch graph's config calibrates (with ``calibrate`` overriding its own
-    ``calibrate``); every other config, and a graph's that is off or incremental,
-    comes back as it is.
-
-    Args:
-        records: The log's records, in time order.
         config: Any registered estimator's resolved config.
-        calibrate: ``"auto"`` or ``"off"`` over the config's own, or ``None``.
+        calibrate: ``"auto"`` or ``"off"``, or ``None`` to keep the config's own.
 
     Returns:
-        ``(config, calibration)``: the calibrated config and its calibration, or the config
-        unchanged and ``None``.
+        The config to run with.
     """
-    if not isinstance(config, GraphConfig):
-        return config, None
-    if calibrate is not None:
-        config = dataclasses.replace(config, calibrate=calibrate)
-    if config.calibrate != "auto" or config.solver.mode != "batch":
-        return config, None
-    calibration = calibrate_log(records, config)
-    return calibration.config, calibration
+    if calibrate is None or not isinstance(config, GraphConfig):
+        return config
+    return dataclasses.replace(config, calibrate=calibrate)

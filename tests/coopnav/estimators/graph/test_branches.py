@@ -47,7 +47,8 @@ def stream(offset: tuple[float, float], *, circling: bool = True, duration_s: in
 
 
 def run(msgs: list[Message], mode: Mode = "batch", init: InitConfig | None = None) -> PairGraph:
-    graph = PairGraph(GraphConfig(solver=SolverConfig(mode=mode), init=init or InitConfig()))
+    # Exact ranges: nothing to calibrate (every factor would go to its bound).
+    graph = PairGraph(GraphConfig(solver=SolverConfig(mode=mode), init=init or InitConfig(), calibrate="off"))
     for m in msgs:
         graph.add(m)
     graph.finalize()

@@ -69,8 +69,8 @@ def test_renoise_keeps_the_solution_a_warm_start_from_the_same_noise() -> None:
 
 
 def test_an_odometry_scale_divides_the_dr_increments() -> None:
-    plain = _graph(GraphConfig(pair=PAIR))
-    scaled = _graph(GraphConfig(pair=PAIR, odometry_scale={"lv": 0.25}))
+    plain = _graph(GraphConfig(pair=PAIR, calibrate="off"))
+    scaled = _graph(GraphConfig(pair=PAIR, odometry_scale={"lv": 0.25}, calibrate="off"))
     for graph, factor in ((plain, 1.0), (scaled, 1.25)):
         factors = graph.core.factors()
         f: Any = next(

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from coopnav.estimators.graph import GraphConfig, PairGraph
@@ -43,8 +45,8 @@ def log(range_sigma: float, along: float = 0.0, scale_lv: float = 0.0, seed: int
 
 
 def solved(msgs: list[Message], config: GraphConfig) -> PairGraph:
-    """The pair graph over a log, finalised."""
-    graph = PairGraph(config)
+    """The pair graph over a log, finalised under ``config``'s noise as given (not calibrated)."""
+    graph = PairGraph(dataclasses.replace(config, calibrate="off"))
     for m in msgs:
         graph.add(m)
     graph.finalize()

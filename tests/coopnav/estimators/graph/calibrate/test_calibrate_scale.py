@@ -6,10 +6,11 @@ from calibration_logs import PAIR, log, solved_core
 
 from coopnav.estimators.graph import GraphConfig
 from coopnav.estimators.graph import calibrate as cal
+from coopnav.estimators.graph.pair import calibrate_log
 
 
 def test_an_lv_odometry_scale_error_is_found_within_four_standard_errors() -> None:
-    got = cal.calibrate_log(log(0.05, along=0.002, scale_lv=0.04), GraphConfig(pair=PAIR))
+    got = calibrate_log(log(0.05, along=0.002, scale_lv=0.04), GraphConfig(pair=PAIR))
     est = got.estimates["odometry_scale.lv"]
     assert abs(est.value - 0.04) <= 4.0 * est.sigma
     assert got.config.scale_of("lv") == est.value

@@ -13,12 +13,13 @@ from coopnav.errors import EstimatorError
 from coopnav.estimators.graph import GraphConfig
 from coopnav.estimators.graph import calibrate as cal
 from coopnav.estimators.graph.calibrate import pooling
+from coopnav.estimators.graph.pair import calibrate_log
 from coopnav.estimators.parts import RobustKernel, SolverConfig
 
 
 def test_ranges_ten_times_noisier_than_stated_are_calibrated_within_four_standard_errors() -> None:
     true_sigma = 10 * STATED
-    got = cal.calibrate_log(log(true_sigma, along=0.002), GraphConfig(pair=PAIR))
+    got = calibrate_log(log(true_sigma, along=0.002), GraphConfig(pair=PAIR))
     est = got.estimates["range_sigma.fv~lv"]
     assert est.calibrated
     assert est.pool == "range.fv~lv"
@@ -30,7 +31,7 @@ def test_ranges_ten_times_noisier_than_stated_are_calibrated_within_four_standar
 
 def test_odometry_ten_times_noisier_than_the_default_is_calibrated_through_its_pool() -> None:
     # Along-track DR error 2 % per metre, ten times the default; no cross-track or heading error.
-    got = cal.calibrate_log(log(0.05, along=0.02), GraphConfig(pair=PAIR))
+    got = calibrate_log(log(0.05, along=0.02), GraphConfig(pair=PAIR))
     along = {v: got.estimates[f"odometry.{v}.along"] for v in ("lv", "fv")}
     for est in along.values():
         # Whichever pool carried it: calibrated. A pool mixes its members' true factors
@@ -46,7 +47,7 @@ def test_odometry_ten_times_noisier_than_the_default_is_calibrated_through_its_p
 def test_an_exact_log_keeps_its_answer_with_an_honest_covariance_at_the_bounds() -> None:
     msgs = log(0.0)
     cfg = GraphConfig(pair=PAIR, robust=RobustKernel("none"))
-    got = cal.calibrate_log(msgs, cfg)
+    got = calibrate_log(msgs, cfg)
     est = got.estimates["range_sigma.fv~lv"]
     # Residuals of rounding and the 1 ms stamp only: the range sigma ends at its bound, 100 times
     # below the stated 0.5 m, not at zero.
@@ -65,7 +66,7 @@ def test_an_exact_log_keeps_its_answer_with_an_honest_covariance_at_the_bounds()
 
 def test_the_calibrated_config_reproduces_the_calibrated_solution() -> None:
     msgs = log(2.0, along=0.004, scale_lv=0.03)
-    got = cal.calibrate_log(msgs, GraphConfig(pair=PAIR))
+    got = calibrate_log(msgs, GraphConfig(pair=PAIR))
     again = solved(msgs, got.config)
     for t in (150.0, 450.0):
         a, b = got.graph.estimate(t), again.estimate(t)
@@ -76,7 +77,7 @@ def test_the_calibrated_config_reproduces_the_calibrated_solution() -> None:
 
 def test_only_the_scales_move_when_noise_is_off() -> None:
     cfg = GraphConfig(pair=PAIR)
-    got = cal.calibrate_log(log(0.05, along=0.002, scale_lv=0.04), cfg, noise=False)
+    got = calibrate_log(log(0.05, along=0.002, scale_lv=0.04), cfg, noise=False)
     assert got.config.odometry_by_vehicle == {}
     assert got.config.scale_of("lv") != 0.0
 
@@ -91,5 +92,5 @@ def test_calibration_needs_the_batch_mode_and_an_iteration() -> None:
 
 def test_a_log_without_ranges_is_left_as_it_is() -> None:
     msgs = [m for m in log(0.5) if type(m).__name__ != "RangeMeasurement"]
-    got = cal.calibrate_log(msgs, GraphConfig(pair=PAIR))
+    got = calibrate_log(msgs, GraphConfig(pair=PAIR))
     assert (got.estimates, got.iterations, got.config.calibrate) == ({}, 0, "off")
