@@ -217,6 +217,55 @@ def row_groups(core: PoseGraph, graph: gtsam.NonlinearFactorGraph, starts: Seque
     return {g: np.asarray(r, dtype=int) for g, r in rows.items()}
 
 
+#: MAD to sigma for a normal distribution (1 / the standard normal's 75 % point).
+_MAD_TO_SIGMA = 1.4826
+#: The robust range scale keeps rows within this many of its sigmas (a spurious range is far beyond).
+_CLIP_SIGMAS = 3.0
+#: A standard normal's variance inside +-c: ``1 - 2 c phi(c) / (2 Phi(c) - 1)``.
+_CLIPPED_VARIANCE = 1.0 - 2.0 * _CLIP_SIGMAS * math.exp(-(_CLIP_SIGMAS**2) / 2.0) / math.sqrt(2.0 * math.pi) / math.erf(
+    _CLIP_SIGMAS / math.sqrt(2.0)
+)
+#: Re-estimates from the clipped rows: each moves a MAD start most of the way to the inliers' scale.
+_CLIP_PASSES = 5
+
+
+def _raw_range_residuals(
+    graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, starts: Sequence[int], rows: int
+) -> FloatArray:
+    """Each range row's error whitened by its Gaussian sigma alone, without the kernel's weight."""
+    out = np.zeros(rows)
+    for i in range(graph.size()):
+        f = graph.at(i)
+        if isinstance(f, RANGE_TYPES):
+            model = f.noiseModel()
+            base = model.noise() if isinstance(model, gtsam.noiseModel.Robust) else model
+            out[starts[i]] = float(np.asarray(base.whiten(np.asarray(f.unwhitenedError(values))))[0])
+    return out
+
+
+def _mad_factor(residuals: FloatArray, redundancy: FloatArray) -> float:
+    """A range group's variance factor from its standardised residuals, robustly (a clipped MAD start).
+
+    A row's residual has variance ``f r_i`` under the model, so ``v_i / sqrt(r_i)`` has
+    ``f``; its MAD ignores the spurious ranges a robust kernel is there for, which the
+    weighted square sum counts (20 % spurious ranges of up to 100 m drove it from 0.9 to
+    18 m of range sigma and the graph to an indeterminate system).
+    """
+    usable = redundancy > 1e-6  # a row the fit reproduces exactly says nothing about its noise
+    if not np.any(usable):
+        return 1.0
+    x = residuals[usable] / np.sqrt(redundancy[usable])
+    scale = _MAD_TO_SIGMA * float(np.median(np.abs(x)))
+    # The MAD alone still counts the spurious fifth as the upper tail (0.5 m read as 0.8 m):
+    # re-estimate from the rows inside the clip, corrected for the truncated tails.
+    for _ in range(_CLIP_PASSES):
+        inside = np.abs(x) < _CLIP_SIGMAS * scale
+        if not np.any(inside) or scale <= 0.0:
+            break
+        scale = math.sqrt(float(np.mean(x[inside] ** 2)) / _CLIPPED_VARIANCE)
+    return scale * scale
+
+
 def variance_components(core: PoseGraph, values: gtsam.Values, kappa: float = 1.0, seed: int = 0) -> Components:
     """One Förstner step at a solution: each group's redundancy and weighted square sum.
 
@@ -242,4 +291,9 @@ def variance_components(core: PoseGraph, values: gtsam.Values, kappa: float = 1.
     redundancy, squares = 1.0 - h, b * b
     sums = {g: float(squares[rows].sum()) / (kappa if g.startswith("range.") else 1.0) for g, rows in groups.items()}
     group_r = {g: float(redundancy[rows].sum()) for g, rows in groups.items()}
+    if core.config.robust.kind != "none":
+        raw = _raw_range_residuals(graph, values, starts, b.size)
+        for g, rows in groups.items():
+            if g.startswith("range."):
+                sums[g] = _mad_factor(raw[rows], redundancy[rows]) * group_r[g]
     return Components(redundancy, squares, groups, sums, group_r, a.shape[1], method, solve, a, b)

@@ -15,6 +15,7 @@ from coopnav.estimators.graph import calibrate as cal
 from coopnav.estimators.graph.calibrate import pooling
 from coopnav.estimators.graph.pair import calibrate_log
 from coopnav.estimators.parts import RobustKernel, SolverConfig
+from coopnav.messages import RangeMeasurement
 
 
 def test_ranges_ten_times_noisier_than_stated_are_calibrated_within_four_standard_errors() -> None:
@@ -94,3 +95,22 @@ def test_a_log_without_ranges_is_left_as_it_is() -> None:
     msgs = [m for m in log(0.5) if type(m).__name__ != "RangeMeasurement"]
     got = calibrate_log(msgs, GraphConfig(pair=PAIR))
     assert (got.estimates, got.iterations, got.config.calibrate) == ({}, 0, "off")
+
+
+def test_spurious_ranges_do_not_inflate_the_calibrated_range_sigma() -> None:
+    """A fifth of the ranges 5-50 m long: the robust graph's MAD keeps the true 0.5 m within 30 %.
+
+    The weighted square sum counts every spurious range as noise; with it the range sigma of
+    a simulator log with 20 % spurious ranges climbed from 0.9 to 18 m and the graph became
+    indeterminate.
+    """
+    msgs = log(STATED, along=0.002)
+    rng = np.random.default_rng(11)
+    spoiled = [
+        dataclasses.replace(m, range_m=m.range_m + float(rng.uniform(5.0, 50.0)))
+        if isinstance(m, RangeMeasurement) and rng.random() < 0.2
+        else m
+        for m in msgs
+    ]
+    got = calibrate_log(spoiled, GraphConfig(pair=PAIR))
+    assert abs(got.estimates["range_sigma.fv~lv"].value - STATED) < 0.3 * STATED
