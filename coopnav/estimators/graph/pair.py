@@ -189,9 +189,10 @@ class PairGraph:
         says ``calibrate="auto"`` then calibrates its noise models on the log
         (:meth:`calibrate`), once: the calibrated config says ``"off"``.
         """
-        self._finalize_once()
         if self.config.calibrate == "auto" and self.smoothed and self._core.ranges_used:
-            self.calibrate()
+            self.calibrate()  # finalised before and after
+        else:
+            self._finalize_once()
 
     def _finalize_once(self) -> None:
         if not self._core.chains:
