@@ -158,6 +158,22 @@ class Initialisation:
         """The lowest-cost placement."""
         return self.hypotheses[0]
 
+    def unmoved(self) -> int | None:
+        """The index of the minimum that is the window's own placement (no shift, no turn), if one is.
+
+        The nearest minimum to the identity in its own Mahalanobis distance, if within
+        the distance two minima are merged at; every other minimum survived that merge,
+        so it is another branch, however long the ring's tangent makes the covariances.
+        """
+        if not self.hypotheses:
+            return None
+        dist = []
+        for h in self.hypotheses:
+            x = np.array([h.shift[0], h.shift[1], math.remainder(h.rotation, math.tau)])
+            dist.append(float(x @ np.linalg.solve(h.covariance, x)))
+        i = int(np.argmin(dist))
+        return i if dist[i] < _SAME_MINIMUM else None
+
     def alternatives(self, probability: float) -> tuple[Hypothesis, ...]:
         """The placements other than the best whose probability exceeds ``probability``."""
         return tuple(h for h, w in zip(self.hypotheses[1:], self.weights[1:], strict=True) if w > probability)

@@ -10,11 +10,12 @@ from typing import Any
 import numpy as np
 import pytest
 
-from benchmarks import cli, robustness_bench, robustness_cases
+from benchmarks import cli, estimators_bench, robustness_bench, robustness_cases
 from benchmarks.foreign_bench import WALK_DEG_PER_SQRT_S
 from benchmarks.options import BenchOptions
 from coopnav.crlb import crlb_rmse_m
 from coopnav.estimators import registry
+from coopnav.estimators.graph import PairGraph
 from coopnav.messages import RangeMeasurement
 from coopnav.models.drift import DriftPrior
 from coopnav.parallel import ParallelConfig
@@ -113,3 +114,19 @@ def test_a_tiny_run_writes_both_files_with_every_group_estimator_and_goal(tmp_pa
     robustness_bench.rewrite(tmp_path)
     assert (tmp_path / robustness_bench.RESULT_MD).read_text() == md
     assert cli.BENCHMARKS["robustness"] == "benchmarks.robustness_bench"
+
+
+def test_isam2_compares_branches_only_at_its_minimum_on_a_straight_run() -> None:
+    """The straight run at a 50 m offset due east: iSAM2 lagging its ranges once moved to another branch.
+
+    Against its lagging values (every window check found them unfit) a placement won, and it
+    ended 228 m off where DR is 174 m off. Restarted at its minimum before each comparison, its
+    solution fits every window and no placement beats it.
+    """
+    spec = next(s for s in robustness_cases.specs() if s.group == "straight" and s.offset_m == 50.0
+                and s.bearing_deg == 90.0)  # fmt: skip
+    est = registry.make_estimator("fg-isam2", estimators_bench.PAIR)
+    estimators_bench.run_estimator(est, robustness_cases.build(spec).case)
+    assert isinstance(est, PairGraph)
+    assert est.branches.switched == 0
+    assert est.branches.fits

@@ -48,9 +48,6 @@ from coopnav.estimators.ring import RingRadii, ring_widened
 from coopnav.frames import FloatArray
 from coopnav.messages import EstimateStatus
 
-#: An alternative counts as another branch when it moves the relative track by more than this many
-#: of the window's position sigmas somewhere in the window.
-_DISTINCT_SIGMAS = 3.0
 #: The variance factor's bound for "inconsistent": its 99 % point under the stated noise.
 _CONSISTENT = 0.99
 
@@ -180,6 +177,26 @@ class BranchGuard:
         self.alternatives = tuple(alts)
         self.placed = True
 
+    def _newest(self, values: gtsam.Values) -> tuple[list[_Sample], FloatArray, FloatArray] | None:
+        """The newest window's samples with both nodes in ``values``, and their LV and FV positions."""
+        chosen = self.samples[-self.config.init.window_ranges :]
+        chosen = [s for s in chosen if values.exists(s.lv_key) and values.exists(s.fv_key)]
+        if len(chosen) < self.config.init.min_ranges:
+            return None
+        return chosen, _positions(values, [s.lv_key for s in chosen]), _positions(values, [s.fv_key for s in chosen])
+
+    def fit_now(self, values: gtsam.Values) -> bool:
+        """Whether ``values`` fit the newest window's ranges at the last search's variance factor (no search)."""
+        newest = self._newest(values)
+        if newest is None:
+            return True
+        chosen, l_sol, f_sol = newest
+        fv = np.array([s.fv_dr for s in chosen])
+        lv_now = fv + (l_sol - f_sol)
+        window = RangeWindow(fv, lv_now, lv_now[0].copy(), np.array([s.range_m for s in chosen]),
+                             np.array([s.sigma_m for s in chosen]))  # fmt: skip
+        return window_fits(window, 1.0 - _CONSISTENT, self.variance_factor, self.config.robust.k)
+
     def check(self, core: PoseGraph, lv: str, values: gtsam.Values, *, resolve: bool = False) -> gtsam.Values | None:
         """Search the newest window around ``values``; the better branch's values if one wins.
 
@@ -193,12 +210,10 @@ class BranchGuard:
         Returns:
             The values of a branch better than the current one by more than the threshold, or ``None``.
         """
-        chosen = self.samples[-self.config.init.window_ranges :]
-        chosen = [s for s in chosen if values.exists(s.lv_key) and values.exists(s.fv_key)]
-        if len(chosen) < self.config.init.min_ranges:
+        newest = self._newest(values)
+        if newest is None:
             return None
-        l_sol = _positions(values, [s.lv_key for s in chosen])
-        f_sol = _positions(values, [s.fv_key for s in chosen])
+        chosen, l_sol, f_sol = newest
         fv = np.array([s.fv_dr for s in chosen])
         # Search around the current solution: its relative track, placed on the FV's DR.
         lv_now = fv + (l_sol - f_sol)
@@ -209,17 +224,16 @@ class BranchGuard:
         self.fits = fits
         graph = core.comparable()  # built once: a fixed-lag window's is filtered from its factors
         base = float(graph.error(values))
-        spread = self._distinct_m(init, chosen)
+        current = init.unmoved()
         found: list[tuple[float, Any, gtsam.Values]] = []
         p_min = self.config.init.ambiguity_probability
-        for h, w in zip(init.hypotheses, init.weights, strict=True):
-            if fits and w <= p_min:
-                # The window already rules it out, and a solution that fits its window cannot
-                # be moved: skip the whole-graph evaluation (each one copies every variable).
+        for i, (h, w) in enumerate(zip(init.hypotheses, init.weights, strict=True)):
+            if i == current or (fits and w <= p_min):
+                # The current branch itself; or one the window already rules out, while a
+                # solution that fits its window cannot be moved: skip the whole-graph
+                # evaluation (each one copies every variable).
                 continue
             placed = np.array([h.correction(p) + p for p in lv_now])
-            if float(np.max(np.hypot(*(placed - lv_now).T))) < spread:
-                continue  # the current branch itself
             move = rigid_fit(l_sol, f_sol + (placed - fv))
             moved = core.turned(values, lv, move)
             delta = 2.0 * (float(graph.error(moved)) - base)
@@ -238,12 +252,6 @@ class BranchGuard:
         p = self.config.init.ambiguity_probability
         self.alternatives = tuple(Alternative(m, o / total) for o, m in odds if o / total > p)
         return None
-
-    def _distinct_m(self, init: Initialisation, chosen: list[_Sample]) -> float:
-        """How far a placement must move the relative track to be another branch (m)."""
-        sigma = float(np.median([s.sigma_m for s in chosen]))
-        shift_sd = math.sqrt(max(float(np.max(np.linalg.eigvalsh(init.best.covariance[:2, :2]))), 0.0))
-        return _DISTINCT_SIGMAS * math.hypot(sigma, shift_sd)
 
     def widen(self, cov: FloatArray, lv_position: FloatArray, t: float) -> tuple[FloatArray, EstimateStatus]:
         """The estimate's covariance and status given the branches and the ring (module docstring).

@@ -143,14 +143,15 @@ class PairGraph:
     def _recheck(self, *, resolve: bool) -> None:
         core = self._core
         current = core.current_values()
-        better = self.branches.check(core, self.config.pair.lv, current, resolve=resolve)
-        if better is None and not self.branches.fits and core.can_reseed and not self.smoothed:
-            # No other branch, but the incremental solution has fallen behind its own ranges
-            # (iSAM2 relinearises lazily; a range ring's valley bends away from the tangent):
-            # restart it from its graph's minimum.
+        if core.can_reseed and not self.smoothed and not self.branches.fit_now(current):
+            # The incremental solution has fallen behind its own ranges (iSAM2 relinearises
+            # lazily; a range ring's valley bends away from the tangent). Restart it from its
+            # graph's minimum, and compare branches only there: against the lagging values any
+            # placement won (a straight run moved to its mirror, 228 m off, DR 174 m).
             _LOG.info("the incremental solution no longer fits the newest ranges; restarting it from its minimum")
-            core.reseed(polish(core.solver.factors(), core.solver.solution()))
-            return
+            current = polish(core.solver.factors(), core.solver.solution())
+            core.reseed(current)
+        better = self.branches.check(core, self.config.pair.lv, current, resolve=resolve)
         if better is None:
             return
         if not core.can_reseed:

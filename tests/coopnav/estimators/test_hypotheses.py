@@ -148,3 +148,11 @@ def test_the_variance_factor_bound_holds_under_the_stated_noise(n: int) -> None:
     assert exceeded < 0.01 + four_sigma
     if n % 2:
         assert exceeded > 0.01 - four_sigma
+
+
+def test_the_unmoved_minimum_is_the_windows_own_placement_only() -> None:
+    at_truth = initialise(circling_window(np.zeros(2), 0.0), PRIOR, CONFIG)
+    assert at_truth.unmoved() == 0
+    # 50 m away: no minimum is the window's own placement, so every one is another branch.
+    shifted = initialise(circling_window(np.array([50.0, 0.0]), 0.0), PRIOR, CONFIG)
+    assert shifted.unmoved() is None
