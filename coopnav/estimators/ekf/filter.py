@@ -33,8 +33,9 @@ from coopnav.estimators.ekf.window import (
     reweighed,
     window_of,
 )
-from coopnav.estimators.hypotheses import fits, initialise, range_cost
+from coopnav.estimators.hypotheses import initialise
 from coopnav.estimators.inputs import RangeObs, RelativeInputs
+from coopnav.estimators.placement import fits, range_cost
 from coopnav.estimators.ring import RingRadii, ring_widened
 from coopnav.frames import FloatArray
 from coopnav.messages import EstimateStatus, Message, RangeMeasurement, RelativeEstimate

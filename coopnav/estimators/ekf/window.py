@@ -10,12 +10,12 @@ The filter starts from the global method, not from a guess
 * **Ambiguity.** While another placement stays more probable than
   ``init.ambiguity_probability`` (a straight run's mirror image), the estimate
   says ``"ambiguous"`` and its covariance adds the spread of the plausible
-  placements about the best (:meth:`~coopnav.estimators.hypotheses.Initialisation.spread`).
+  placements about the best (:meth:`~coopnav.estimators.placement.Initialisation.spread`).
 * **Re-checks.** Every ``init.recheck_every`` ranges, and whenever
   ``gate.lockout`` ranges in a row were rejected, the newest
   ``init.window_ranges`` ranges are looked at again. A state whose robust cost
   on them is within the chi-square(n) bound at ``1 - ambiguity_probability``
-  fits them: no search (:func:`~coopnav.estimators.hypotheses.fits`), the plausible placements of the last
+  fits them: no search (:func:`~coopnav.estimators.placement.fits`), the plausible placements of the last
   search are only re-weighed on the new ranges (:func:`reweighed`). Otherwise
   the search runs again about the current state, and the filter restarts from
   its best placement over the window only if that placement is better against
@@ -39,8 +39,8 @@ import numpy as np
 from scipy.special import chdtri
 
 from coopnav.estimators.ekf.config import HxFunction
-from coopnav.estimators.hypotheses import Initialisation, RangeWindow, posterior_weights, range_cost
 from coopnav.estimators.inputs import RangeObs
+from coopnav.estimators.placement import Initialisation, RangeWindow, posterior_weights, range_cost
 from coopnav.frames import FloatArray
 from coopnav.messages import RangeMeasurement
 from coopnav.models.drift import compose_rigid

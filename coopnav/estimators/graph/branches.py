@@ -20,7 +20,7 @@ of :mod:`coopnav.estimators.hypotheses`:
   covariance too long for the range ring it lies on
   (:func:`~coopnav.estimators.ring.ring_widened`); a window whose ranges
   fit worse than their noise (its variance factor beyond its 99 % point,
-  :func:`~coopnav.estimators.hypotheses.variance_factor_bound`) makes it
+  :func:`~coopnav.estimators.placement.variance_factor_bound`) makes it
   ``"inconsistent"``, its covariance scaled by that factor.
 
 The threshold: a placement whose chi-square is ``delta`` above another's has
@@ -41,9 +41,10 @@ import numpy as np
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.core import PoseGraph
 from coopnav.estimators.graph.polish import polish
-from coopnav.estimators.hypotheses import Initialisation, RangeWindow, initialise, variance_factor_bound
-from coopnav.estimators.hypotheses import fits as window_fits
+from coopnav.estimators.hypotheses import initialise
 from coopnav.estimators.inputs import RangeObs
+from coopnav.estimators.placement import Initialisation, RangeWindow, variance_factor_bound
+from coopnav.estimators.placement import fits as window_fits
 from coopnav.estimators.ring import RingRadii, ring_widened
 from coopnav.frames import FloatArray
 from coopnav.messages import EstimateStatus
