@@ -188,11 +188,22 @@ class PairGraph:
         A log shorter than the delayed start is placed from the ranges it has (three or
         more); with fewer the graph starts from dead reckoning. A batch graph whose config
         says ``calibrate="auto"`` then calibrates its noise models on the log
-        (:meth:`calibrate`), once: the calibrated config says ``"off"``.
+        (:meth:`calibrate`), once: the calibrated config says ``"off"``. If the calibration
+        fails (GTSAM finds a step's system indeterminate), a warning says so and the
+        graph goes back to the stated noise and its solution under it.
         """
-        if self.config.calibrate == "auto" and self.smoothed and self._core.ranges_used:
-            self.calibrate()  # finalised before and after
-        else:
+        if not (self.config.calibrate == "auto" and self.smoothed and self._core.ranges_used):
+            self._finalize_once()
+            return
+        self._finalize_once()
+        stated, solved = self.config, gtsam.Values(self._core.solution())
+        try:
+            self._calibrate_finalised()
+        except RuntimeError as err:  # GTSAM's indeterminate system: a calibration step went too far
+            _LOG.warning("calibration failed on this log (%s); the estimates use the stated noise",
+                         str(err).strip().splitlines()[0])  # fmt: skip
+            self.renoise(dataclasses.replace(stated, calibrate="off"))
+            self._core.reseed(solved)
             self._finalize_once()
 
     def _finalize_once(self) -> None:
@@ -221,6 +232,9 @@ class PairGraph:
             EstimatorError: For an incremental graph or one without ranges.
         """
         self._finalize_once()
+        return self._calibrate_finalised(**kw)
+
+    def _calibrate_finalised(self, **kw: Any) -> Calibration:
         got = calibrate(self._core, **kw)
         self.renoise(got.config)
         self._finalize_once()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -12,8 +13,9 @@ from calibration_logs import PAIR, STATED, log, solved, solved_core
 from coopnav.errors import EstimatorError
 from coopnav.estimators.graph import GraphConfig
 from coopnav.estimators.graph import calibrate as cal
+from coopnav.estimators.graph import pair as pair_module
 from coopnav.estimators.graph.calibrate import pooling
-from coopnav.estimators.graph.pair import calibrate_log
+from coopnav.estimators.graph.pair import PairGraph, calibrate_log
 from coopnav.estimators.parts import RobustKernel, SolverConfig
 from coopnav.messages import RangeMeasurement
 
@@ -114,3 +116,32 @@ def test_spurious_ranges_do_not_inflate_the_calibrated_range_sigma() -> None:
     ]
     got = calibrate_log(spoiled, GraphConfig(pair=PAIR))
     assert abs(got.estimates["range_sigma.fv~lv"].value - STATED) < 0.3 * STATED
+
+
+def test_a_failed_calibration_falls_back_to_the_stated_noise(
+    monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
+) -> None:
+    """GTSAM's indeterminate system mid-calibration: a warning, and the stated noise's answer."""
+    msgs = log(0.05, along=0.002)
+    stated = solved(msgs, GraphConfig(pair=PAIR))
+    calls = {"n": 0}
+
+    def failing(*args: Any, **kwargs: Any) -> Any:
+        calls["n"] += 1
+        cal.calibrate(*args, **kwargs)  # it re-noises the graph as it goes, then
+        raise RuntimeError("\nIndeterminate linear system detected while working near variable 1")
+
+    monkeypatch.setattr(pair_module, "calibrate", failing)
+    graph = PairGraph(GraphConfig(pair=PAIR))
+    for m in msgs:
+        graph.add(m)
+    with caplog.at_level("WARNING"):
+        graph.finalize()
+    assert calls["n"] == 1
+    assert "calibration failed on this log (Indeterminate linear system" in caplog.text
+    assert graph.calibration is None
+    assert graph.config.calibrate == "off"
+    # The stated noise's minimum, to its solver's stopping rule: a relative cost change of
+    # polish.LM_TOL = 1e-12 on a chi-square of a few hundred leaves sqrt(2 * 1e-12 * 300) = 2.4e-5
+    # sigmas (the sigmas here are at most a metre); 1e-4 m is four times that.
+    np.testing.assert_allclose(graph.estimate().offset, stated.estimate().offset, atol=1e-4)
