@@ -131,8 +131,10 @@ class RobustKernel:
 
     Attributes:
         kind: ``"none"``, ``"huber"``, ``"cauchy"`` or ``"tukey"``. Cauchy by benchmark
-            (``coopnav bench kernels``): it kept the clean RMSE and had the lowest RMSE
-            with p = 0.4 spurious ranges; Tukey's hard rejection fell into wrong minima.
+            (``coopnav bench kernels``): the lowest clean RMSE, and within 7 % of Tukey's
+            with p = 0.4 spurious ranges. Tukey's weight vanishes beyond its width, so it
+            needs a start near the answer (a batch Tukey graph finishes from the Cauchy
+            minimum).
         k: Its width in range sigmas (Cauchy's 95 %-efficiency width).
     """
 
