@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import gtsam
 import numpy as np
@@ -84,6 +84,24 @@ class _Sample:
     range_m: float
     sigma_m: float
     stated_m: float
+
+
+class _Newest(NamedTuple):
+    """The newest window under some values.
+
+    Its samples, their LV and FV node positions, the FV's DR positions, and the LV positions
+    the values imply on the FV's DR (``fv + l_sol - f_sol``).
+    """
+
+    chosen: list[_Sample]
+    l_sol: FloatArray
+    f_sol: FloatArray
+    fv: FloatArray
+    lv_now: FloatArray
+
+
+def _window(fv: FloatArray, lv: FloatArray, origin: FloatArray, chosen: list[_Sample]) -> RangeWindow:
+    return RangeWindow(fv, lv, origin, np.array([s.range_m for s in chosen]), np.array([s.sigma_m for s in chosen]))
 
 
 @dataclass(slots=True)
@@ -151,8 +169,7 @@ class BranchGuard:
     def _search(
         self, fv: FloatArray, lv: FloatArray, origin: FloatArray, chosen: list[_Sample]
     ) -> tuple[Initialisation, RangeWindow]:
-        window = RangeWindow(fv, lv, origin, np.array([s.range_m for s in chosen]),
-                             np.array([s.sigma_m for s in chosen]))  # fmt: skip
+        window = _window(fv, lv, origin, chosen)
         self.checks += 1
         self._since_check = 0
         init = initialise(window, self.config.prior, self.config.init, self.config.robust.k)
@@ -178,24 +195,24 @@ class BranchGuard:
         self.alternatives = tuple(alts)
         self.placed = True
 
-    def _newest(self, values: gtsam.Values) -> tuple[list[_Sample], FloatArray, FloatArray] | None:
-        """The newest window's samples with both nodes in ``values``, and their LV and FV positions."""
+    def _newest(self, values: gtsam.Values) -> _Newest | None:
+        """The newest window's samples with both nodes in ``values``, and where ``values`` put them."""
         chosen = self.samples[-self.config.init.window_ranges :]
         chosen = [s for s in chosen if values.exists(s.lv_key) and values.exists(s.fv_key)]
         if len(chosen) < self.config.init.min_ranges:
             return None
-        return chosen, _positions(values, [s.lv_key for s in chosen]), _positions(values, [s.fv_key for s in chosen])
+        l_sol = _positions(values, [s.lv_key for s in chosen])
+        f_sol = _positions(values, [s.fv_key for s in chosen])
+        fv = np.array([s.fv_dr for s in chosen])
+        # The current solution as a placement: its relative track, placed on the FV's DR.
+        return _Newest(chosen, l_sol, f_sol, fv, fv + (l_sol - f_sol))
 
     def fit_now(self, values: gtsam.Values) -> bool:
         """Whether ``values`` fit the newest window's ranges at the last search's variance factor (no search)."""
-        newest = self._newest(values)
-        if newest is None:
+        n = self._newest(values)
+        if n is None:
             return True
-        chosen, l_sol, f_sol = newest
-        fv = np.array([s.fv_dr for s in chosen])
-        lv_now = fv + (l_sol - f_sol)
-        window = RangeWindow(fv, lv_now, lv_now[0].copy(), np.array([s.range_m for s in chosen]),
-                             np.array([s.sigma_m for s in chosen]))  # fmt: skip
+        window = _window(n.fv, n.lv_now, n.lv_now[0].copy(), n.chosen)
         return window_fits(window, 1.0 - _CONSISTENT, self.variance_factor, self.config.robust.k)
 
     def check(self, core: PoseGraph, lv: str, values: gtsam.Values, *, resolve: bool = False) -> gtsam.Values | None:
@@ -214,10 +231,8 @@ class BranchGuard:
         newest = self._newest(values)
         if newest is None:
             return None
-        chosen, l_sol, f_sol = newest
-        fv = np.array([s.fv_dr for s in chosen])
-        # Search around the current solution: its relative track, placed on the FV's DR.
-        lv_now = fv + (l_sol - f_sol)
+        chosen, l_sol, f_sol, fv, lv_now = newest
+        # Search around the current solution.
         init, window = self._search(fv, lv_now, lv_now[0].copy(), chosen)
         # Move only a solution the window's ranges reject: one that fits them (a point on a
         # straight run's ring, say) is a branch as good as any the window can offer.
