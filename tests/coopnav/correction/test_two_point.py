@@ -204,11 +204,15 @@ NON_INTERSECTING_KINDS = ["apart", "tp1_inside", "tp2_inside"]
 @given(course=COURSES, data=st.data())
 def test_non_intersecting_best_fit(kind: str, course: float, data: st.DataObject) -> None:
     small = data.draw(st.floats(0.0, 150.0), label="small")
-    gap = data.draw(st.floats(0.5, 200.0), label="gap")
+    inside_gap = data.draw(st.floats(0.5, 200.0), label="gap")
+    # Apart, the gap is a share of the baseline: an absolute one as long as the baseline gave a
+    # range of -3e-14 m on a turned layout (its length one rounding short of 200 m).
+    apart_gap = data.draw(st.floats(0.0025, 0.9975), label="apart_gap")
     share = data.draw(st.floats(0.0, 1.0), label="share")
     for name in ("fig37", "fig41", "fig42"):
         d = rotated_layout(name, course)
         length = float(np.hypot(*(d[0] - d[1])))
+        gap = apart_gap * length if kind == "apart" else inside_gap
         if kind == "apart":
             # r1 + r2 = L - gap: the circles lie apart along the baseline.
             r1, r2 = share * (length - gap), (1.0 - share) * (length - gap)
