@@ -39,7 +39,6 @@ import numpy as np
 from coopnav.errors import EstimatorError
 from coopnav.estimators.parts import InitConfig
 from coopnav.estimators.placement import (
-    MAD_TO_SIGMA,
     SAME_MINIMUM,
     Hypothesis,
     Initialisation,
@@ -49,7 +48,7 @@ from coopnav.estimators.placement import (
 )
 from coopnav.frames import FloatArray
 from coopnav.models.drift import DriftPrior
-from coopnav.models.robust import CAUCHY_K, cauchy
+from coopnav.models.robust import CAUCHY_K, MAD_TO_SIGMA, cauchy
 
 #: Levenberg-Marquardt steps per candidate: the cost is three-dimensional and each start is near its minimum.
 _GN_STEPS = 30

@@ -17,12 +17,10 @@ from scipy.stats import beta
 
 from coopnav.errors import EstimatorError
 from coopnav.frames import FloatArray
-from coopnav.models.robust import CAUCHY_K, cauchy
+from coopnav.models.robust import CAUCHY_K, MAD_TO_SIGMA, cauchy
 
 #: Chi-square(3) at 0.99: two minima closer than this in Mahalanobis distance are one.
 SAME_MINIMUM = 11.34
-#: MAD to sigma for a normal distribution.
-MAD_TO_SIGMA = 1.4826
 
 
 @dataclass(frozen=True, slots=True)

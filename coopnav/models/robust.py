@@ -12,6 +12,9 @@ import numpy as np
 
 from coopnav.frames import ArrayLike, FloatArray
 
+#: A normal sample's median absolute deviation times this is its sigma (1 / the 75 % point).
+MAD_TO_SIGMA = 1.4826
+
 #: Cauchy's width (in sigmas) for 95 % asymptotic efficiency on Gaussian residuals.
 CAUCHY_K = 2.3849
 

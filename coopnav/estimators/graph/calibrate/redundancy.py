@@ -39,6 +39,7 @@ from coopnav.estimators.graph.core import PoseGraph
 from coopnav.estimators.graph.factors import link_name
 from coopnav.estimators.parts import RobustKernel
 from coopnav.frames import FloatArray
+from coopnav.models.robust import MAD_TO_SIGMA
 
 Method = Literal["exact", "hutchinson"]
 #: Exact hat diagonals up to this many factors: one Bayes-tree query each, about 1 ms (a
@@ -217,8 +218,6 @@ def row_groups(core: PoseGraph, graph: gtsam.NonlinearFactorGraph, starts: Seque
     return {g: np.asarray(r, dtype=int) for g, r in rows.items()}
 
 
-#: MAD to sigma for a normal distribution (1 / the standard normal's 75 % point).
-_MAD_TO_SIGMA = 1.4826
 #: The robust range scale keeps rows within this many of its sigmas (a spurious range is far beyond).
 _CLIP_SIGMAS = 3.0
 #: A standard normal's variance inside +-c: ``1 - 2 c phi(c) / (2 Phi(c) - 1)``.
@@ -255,7 +254,7 @@ def _mad_factor(residuals: FloatArray, redundancy: FloatArray) -> float:
     if not np.any(usable):
         return 1.0
     x = residuals[usable] / np.sqrt(redundancy[usable])
-    scale = _MAD_TO_SIGMA * float(np.median(np.abs(x)))
+    scale = MAD_TO_SIGMA * float(np.median(np.abs(x)))
     # The MAD alone still counts the spurious fifth as the upper tail (0.5 m read as 0.8 m):
     # re-estimate from the rows inside the clip, corrected for the truncated tails.
     for _ in range(_CLIP_PASSES):
