@@ -142,14 +142,14 @@ def calibrate(
     iterations = 0
     pooled: list[Pool] = []
     engaged: set[str] = set()
-    dropped: dict[str, tuple[float, float, float]] = {}  # scales the log does not tell from none
-    limit = max_iterations
+    fixed: set[str] = set()  # vehicles whose scale the log does not tell from none
+    dropped: dict[str, tuple[float, float, float]] = {}
     while True:
-        while not converged and iterations < limit:
+        while not converged and iterations < max_iterations:
             iterations += 1
             comps = variance_components(core, values, kappa, seed)
             start = {g: start.get(g, group_value(cfg, g)) for g in comps.groups}
-            steps = {v: st for v, st in scale_steps(core, values, comps).items() if v not in dropped}
+            steps = {v: st for v, st in scale_steps(core, values, comps).items() if v not in fixed}
             pooled = pools(comps, engaged) if noise else []
             engaged |= {p.name for p in pooled if p.stepped}
             cfg, converged = stepped(cfg, start, pooled, steps)
@@ -162,11 +162,12 @@ def calibrate(
         if not unseen:
             break
         dropped |= {v: steps[v] for v in unseen}
-        cfg = dataclasses.replace(cfg, odometry_scale={v: x for v, x in cfg.odometry_scale.items() if v not in dropped})
+        fixed |= unseen
+        cfg = dataclasses.replace(cfg, odometry_scale={v: x for v, x in cfg.odometry_scale.items() if v not in fixed})
         core.renoise(cfg)
         values = core.solution()
         converged = False
-        limit = max(limit, iterations + 1)  # at least one more pass under the change
+        iterations = min(iterations, max_iterations - 1)  # at least one more pass under the change
     estimates = _estimates(cfg, comps, pooled, {**dropped, **steps}, start, set(dropped))
     return Calibration(cfg, estimates, iterations, converged, int(comps.redundancy.size), comps.unknowns,
                        float(comps.redundancy.sum()), comps.method)  # fmt: skip
