@@ -35,8 +35,6 @@ from coopnav.estimators.graph.core import PoseGraph
 from coopnav.estimators.graph.factors import link_name
 from coopnav.estimators.graph.terms import RangeTerm
 
-#: A scale is kept only where the log tells it from none at 99 % (two-sided normal quantile).
-_SCALE_SIGNIFICANT = 2.576
 #: The fixed point is linear; the factors come within 0.1 SE in 5-10 iterations on the benchmark logs.
 MAX_ITERATIONS = 20
 
@@ -119,8 +117,7 @@ def calibrate(
         core: The solved batch graph (every record in, finalised); re-noised in place.
         noise: Calibrate the noise models (``False``: only the odometry scales, the noise
             held as configured).
-        max_iterations: Most solutions made (one more after dropping a scale the log does not
-            tell from none).
+        max_iterations: Most solutions made.
         seed: The Hutchinson probes' seed.
 
     Returns:
@@ -142,40 +139,24 @@ def calibrate(
     iterations = 0
     pooled: list[Pool] = []
     engaged: set[str] = set()
-    fixed: set[str] = set()  # vehicles whose scale the log does not tell from none
-    dropped: dict[str, tuple[float, float, float]] = {}
-    while True:
-        while not converged and iterations < max_iterations:
-            iterations += 1
-            comps = variance_components(core, values, kappa, seed)
-            start = {g: start.get(g, group_value(cfg, g)) for g in comps.groups}
-            steps = {v: st for v, st in scale_steps(core, values, comps).items() if v not in fixed}
-            pooled = pools(comps, engaged) if noise else []
-            engaged |= {p.name for p in pooled if p.stepped}
-            cfg, converged = stepped(cfg, start, pooled, steps)
-            core.renoise(cfg)
-            values = core.solution()
-        # A scale within its noise of zero is a fitted nuisance: on logs with none it moved
-        # the sim benchmark's RMSE from 1.35 to 2.23 m. Drop it and converge the noise again.
-        unseen = {v for v, (_, sigma_c, _) in steps.items()
-                  if abs(cfg.scale_of(v)) < _SCALE_SIGNIFICANT * sigma_c * (1.0 + cfg.scale_of(v)) ** 2}  # fmt: skip
-        if not unseen:
-            break
-        dropped |= {v: steps[v] for v in unseen}
-        fixed |= unseen
-        cfg = dataclasses.replace(cfg, odometry_scale={v: x for v, x in cfg.odometry_scale.items() if v not in fixed})
+    while not converged and iterations < max_iterations:
+        iterations += 1
+        comps = variance_components(core, values, kappa, seed)
+        start = {g: start.get(g, group_value(cfg, g)) for g in comps.groups}
+        steps = scale_steps(core, values, comps)
+        pooled = pools(comps, engaged) if noise else []
+        engaged |= {p.name for p in pooled if p.stepped}
+        cfg, converged = stepped(cfg, start, pooled, steps)
         core.renoise(cfg)
         values = core.solution()
-        converged = False
-        iterations = min(iterations, max_iterations - 1)  # at least one more pass under the change
-    estimates = _estimates(cfg, comps, pooled, {**dropped, **steps}, start, set(dropped))
+    estimates = _estimates(cfg, comps, pooled, steps, start)
     return Calibration(cfg, estimates, iterations, converged, int(comps.redundancy.size), comps.unknowns,
                        float(comps.redundancy.sum()), comps.method)  # fmt: skip
 
 
 def _estimates(
     cfg: GraphConfig, comps: Components, pooled: list[Pool], steps: Mapping[str, tuple[float, float, float]],
-    start: Mapping[str, float], dropped: set[str],
+    start: Mapping[str, float],
 ) -> dict[str, Estimate]:  # fmt: skip
     out: dict[str, Estimate] = {}
     pool_of = {g: p for p in pooled for g in p.members}
@@ -195,9 +176,8 @@ def _estimates(
     for vehicle, (_, sigma_c, _) in steps.items():
         s = cfg.scale_of(vehicle)
         # s = 1/c - 1: ds = dc / c^2 = dc (1 + s)^2.
-        # A dropped scale is reported at zero, not calibrated, with the sigma it was judged by.
-        out[f"odometry_scale.{vehicle}"] = Estimate(s, sigma_c * (1.0 + s) ** 2, 1.0, 0.0, math.nan,
-                                                    vehicle not in dropped, f"odometry_scale.{vehicle}")  # fmt: skip
+        out[f"odometry_scale.{vehicle}"] = Estimate(s, sigma_c * (1.0 + s) ** 2, 1.0, 0.0, math.nan, True,
+                                                    f"odometry_scale.{vehicle}")  # fmt: skip
     return out
 
 

@@ -26,14 +26,3 @@ def test_one_step_from_no_scale_points_at_the_true_one() -> None:
     # c = 1 / (1 + s): the true multiplier is 1 / 1.04, 0.038 below 1.
     assert abs(dc - (1.0 / 1.04 - 1.0)) <= 4.0 * sigma_c + 0.5 * abs(1.0 / 1.04 - 1.0)
     assert dc < 0.0
-
-
-def test_a_scale_the_log_cannot_tell_from_none_is_dropped() -> None:
-    """No scale error in the log: both scales come back at zero, not calibrated, and the config has none."""
-    got = calibrate_log(log(0.05, along=0.002), GraphConfig(pair=PAIR))
-    for vehicle in ("lv", "fv"):
-        est = got.estimates[f"odometry_scale.{vehicle}"]
-        assert est.value == 0.0
-        assert not est.calibrated
-        assert est.sigma > 0.0
-    assert dict(got.config.odometry_scale) == {}
