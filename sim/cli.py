@@ -12,6 +12,7 @@ fresh ``--out`` (the JSONL log, as before, is replaced).
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 from typing import Any, Literal, get_args
 
@@ -26,10 +27,13 @@ DEFAULT_FORMAT: LogFormat = "bag"
 
 def _scenario_path(text: str) -> Path:
     p = Path(text)
-    if not p.exists() and (paths.SCENARIOS_DIR / text).exists():
-        return paths.SCENARIOS_DIR / text  # a bundled scenario by name
-    if not p.exists() and (paths.SCENARIOS_DIR / f"{text}.toml").exists():
-        return paths.SCENARIOS_DIR / f"{text}.toml"
+    # os.path's tests answer False on any error (a name too long, a NUL byte) instead of raising inside
+    # argparse; whatever is wrong with the path is then reported by the loader's input checks.
+    if os.path.lexists(p):
+        return p
+    for bundled in (paths.SCENARIOS_DIR / text, paths.SCENARIOS_DIR / f"{text}.toml"):
+        if os.path.isfile(bundled):
+            return bundled  # a bundled scenario by name
     return p
 
 

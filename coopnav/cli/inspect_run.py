@@ -58,8 +58,8 @@ def _bag_lines(survey: BagSurvey, tmap: TopicMap | None, source: str) -> list[st
     return out
 
 
-def _jsonl_lines(path: Path) -> list[str]:
-    log = read_log(path)
+def _jsonl_lines(path: Path, given: TopicMap | None) -> list[str]:
+    log = read_log(path, given)  # which refuses a map: a JSONL log names its record types itself
     counts = Counter(type(r).__name__ for r in log.records)
     times = [record_time(r) for r in log.records]
     when = f"{min(times):.3f} .. {max(times):.3f} s" if times else "no records"
@@ -79,10 +79,11 @@ def run(args: argparse.Namespace) -> int:
         The exit code.
     """
     path: Path = args.log
-    if path.suffix.lower() == JSONL_SUFFIX:
-        sys.stdout.write("\n".join(_jsonl_lines(path)).rstrip("\n") + "\n")
-        return 0
+    # Read (and so checked) whatever the log: a bad --topics is reported, never silently ignored.
     given = load_topic_map(args.topics) if args.topics is not None else None
+    if path.suffix.lower() == JSONL_SUFFIX:
+        sys.stdout.write("\n".join(_jsonl_lines(path, given)).rstrip("\n") + "\n")
+        return 0
     survey = survey_bag(path)
     tmap, source = (given, str(args.topics)) if given is not None else (survey.embedded_map, "embedded map")
     suggestion = None

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import tomllib
 import types
 import typing
 from collections.abc import Mapping
@@ -19,12 +18,17 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from coopnav.errors import ConfigError
+from coopnav.io.inputs import read_input_text
+from coopnav.io.parsing import MAX_CHARS, parse_toml
 
 T = TypeVar("T")
+#: The largest configuration file read (bytes): as large as the parser takes, UTF-8 being at
+#: least a byte a character (see :data:`coopnav.io.parsing.MAX_CHARS`).
+MAX_CONFIG_BYTES = MAX_CHARS
 
 
 def load_toml(path: str | Path, what: str = "") -> dict[str, Any]:
-    """Read a TOML file.
+    """Read a TOML file, through coopnav's one door for inputs and its one parser.
 
     Args:
         path: The file.
@@ -34,23 +38,14 @@ def load_toml(path: str | Path, what: str = "") -> dict[str, Any]:
         Its top-level table.
 
     Raises:
-        ConfigError: If the file cannot be read, is not UTF-8, or is not valid TOML
-            (tomllib's message folded onto one line).
+        ConfigError: If the path is not a readable regular file (checked before
+            opening, so a FIFO is refused, not waited on), the file is larger than
+            :data:`MAX_CONFIG_BYTES` or not UTF-8, or the text is not valid TOML
+            (see :func:`coopnav.io.parsing.parse_toml`).
     """
     p = Path(path)
-    named = f"{what} {p}" if what else str(p)
-    try:
-        with p.open("rb") as fh:
-            return tomllib.load(fh)
-    except OSError as exc:
-        raise ConfigError(f"cannot read {named}: {exc.strerror or exc}") from None
-    except UnicodeDecodeError:
-        raise ConfigError(f"{named} is not UTF-8 text; save it as UTF-8") from None
-    except tomllib.TOMLDecodeError as exc:
-        message = " ".join(str(exc).split())  # the CLI prints errors on one line
-        raise ConfigError(
-            f"{named} is not valid TOML: {message}" if what else f"{p}: invalid TOML: {message}"
-        ) from None
+    text = read_input_text(p, what, ConfigError, MAX_CONFIG_BYTES)
+    return parse_toml(text, f"{what} {p}" if what else str(p))
 
 
 def from_mapping(cls: type[T], data: object, where: str, internal: Mapping[str, Any] | None = None) -> T:

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeVar
 
+from coopnav.io.inputs import is_directory
 from coopnav.io.missionlog import read_mission_log
 from coopnav.messages import Message, StatusReport, StatusRequest
 
@@ -155,11 +156,14 @@ def read_log(path: str | Path, topic_map: TopicMap | None = None) -> MissionLog:
 
     p = Path(path)
     if p.suffix.lower() != JSONL_SUFFIX:
-        if bag_format(p) is None and not p.is_dir():
+        if bag_format(p) is None and not is_directory(p, BagError):
             raise BagError(f"{p}: not a log coopnav reads; use a .bag, .db3, .mcap, ROS2 bag directory or .jsonl")
         return read_bag(p, topic_map)
     if topic_map is not None:
-        raise BagError(f"{p}: a JSONL mission log names its records itself; a topic map applies only to bags")
+        raise BagError(
+            f"{p}: a JSONL mission log carries its own record types, so no topic map applies; "
+            "give a topic map only with a bag"
+        )
     log = read_mission_log(p)
     late: Counter[str] = Counter()
     last: dict[str, float] = {}

@@ -34,6 +34,8 @@ from typing import IO, Any, TypeVar
 from coopnav.errors import CoopnavError, LogFormatError
 from coopnav.io.atomic import atomic_write_text, output_error
 from coopnav.io.configfile import from_mapping
+from coopnav.io.inputs import read_input_text
+from coopnav.io.parsing import parse_json
 from coopnav.messages import (
     CommsEvent,
     GroundTruth,
@@ -90,10 +92,7 @@ def record_from_json(line: str, where: str) -> Message:
     Raises:
         LogFormatError: If the line is not a valid record.
     """
-    try:
-        obj = json.loads(line)
-    except json.JSONDecodeError as exc:
-        raise LogFormatError(f"{where}: not JSON ({exc.msg}); the log is corrupt or truncated") from None
+    obj = parse_json(line, where)
     if not isinstance(obj, dict) or "type" not in obj:
         raise LogFormatError(f"{where}: a record must be a JSON object with a 'type'")
     name = obj.pop("type")
@@ -142,19 +141,19 @@ def read_mission_log(path: str | Path) -> JsonlLog:
         The log.
 
     Raises:
-        LogFormatError: If the file is missing, not a mission log, or a record is invalid.
+        LogFormatError: If the path is not a readable regular file (see
+            :mod:`coopnav.io.inputs`), the file is not UTF-8 (a leading byte-order
+            mark is dropped) or not a mission log, or a record is invalid.
     """
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise LogFormatError(f"cannot read {p}: {exc.strerror or exc}") from None
-    lines = text.splitlines()
+    lines = read_input_text(p, "", LogFormatError).splitlines()
     if not lines:
         raise LogFormatError(f"{p}: empty file; a mission log starts with a header line")
     try:
-        header = json.loads(lines[0])
-    except json.JSONDecodeError:
+        header = parse_json(lines[0], f"{p}:1")
+    except LogFormatError:
+        if FORMAT in lines[0]:
+            raise  # a damaged mission log, not some other file: say what is wrong with it
         header = None
     if not isinstance(header, dict) or header.get("format") != FORMAT:
         raise LogFormatError(f"{p}:1: not a coopnav mission log (no {FORMAT!r} header)")

@@ -14,6 +14,8 @@ Formats, chosen by the path's suffix:
 
 from __future__ import annotations
 
+import os
+import stat
 from collections.abc import Collection, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -24,6 +26,7 @@ from rosbags.interfaces import Connection
 
 from coopnav.errors import LogFormatError
 from coopnav.io.bags.msgdefs import typestore
+from coopnav.io.inputs import check_input, os_error_message, stat_input
 
 BagFormat = Literal["ros1", "sqlite3", "mcap"]
 SUFFIXES: dict[str, BagFormat] = {".bag": "ros1", ".db3": "sqlite3", ".mcap": "mcap"}
@@ -58,8 +61,13 @@ def ros2_directory(path: Path) -> Path:
     return path.with_suffix("")
 
 
+def _status(path: Path) -> os.stat_result | None:
+    # Through coopnav's one door for inputs: a FIFO, a device or a symlink loop is refused here.
+    return stat_input(path, "", BagError, directory=True, missing_ok=True)
+
+
 def locate(path: str | Path) -> tuple[Path, bool]:
-    """Find the bag a path names.
+    """Find the bag a path names, refusing anything that is not a regular file or a bag directory.
 
     Args:
         path: A ``.bag`` file, a ROS2 bag directory, its storage file, or the
@@ -69,31 +77,42 @@ def locate(path: str | Path) -> tuple[Path, bool]:
         ``(what to open, is_ros1)``.
 
     Raises:
-        BagError: If there is no bag there.
+        BagError: If there is no bag there, or the path (or a file of a ROS2 bag)
+            is a FIFO, a device, a symlink loop or otherwise unreadable.
     """
     p = Path(path)
-    if p.is_dir():
+    st = _status(p)
+    if st is not None and stat.S_ISDIR(st.st_mode):
         return _ros2(p), False
     fmt = bag_format(p)
     if fmt is None:
         raise BagError(f"{p}: not a bag; coopnav reads .bag (ROS1), .db3 or .mcap (ROS2) and .jsonl logs")
     if fmt == "ros1":
-        if not p.is_file():
+        if st is None:
             raise BagError(f"cannot read {p}: no such file")
         return p, True
-    if p.is_file():
+    if st is not None:
         return _ros2(p.parent), False
-    if ros2_directory(p).is_dir():
-        return _ros2(ros2_directory(p)), False
-    raise BagError(f"cannot read {p}: no such bag (neither the file nor the directory {ros2_directory(p)})")
+    directory = ros2_directory(p)
+    dst = _status(directory)
+    if dst is not None and stat.S_ISDIR(dst.st_mode):
+        return _ros2(directory), False
+    raise BagError(f"cannot read {p}: no such bag (neither the file nor the directory {directory})")
 
 
 def _ros2(directory: Path) -> Path:
-    if not (directory / "metadata.yaml").is_file():
+    if _status(directory / "metadata.yaml") is None:
         raise BagError(
             f"{directory}: no metadata.yaml, so not a complete ROS2 bag; if its recording was cut short, "
             f"run 'ros2 bag reindex {directory}'"
         )
+    try:
+        entries = sorted(directory.iterdir())
+    except OSError as exc:
+        raise BagError(os_error_message(directory, "", exc)) from None
+    for entry in entries:  # the storage files rosbags will open: none may be a FIFO
+        if bag_format(entry) is not None or entry.suffix == ".yaml":
+            check_input(entry, "", BagError)
     return directory
 
 
@@ -125,17 +144,44 @@ def open_bag(path: str | Path) -> Iterator[AnyReader]:
         BagError: If the bag is missing or cannot be opened.
     """
     where, ros1 = locate(path)
-    reader = AnyReader([where], default_typestore=typestore(ros1))
-    try:
-        reader.open()
     # rosbags and its storage back ends (sqlite, MCAP, zstd, lz4) raise a dozen
     # unrelated exception types on a damaged file; each means the same to a user.
+    try:
+        reader = AnyReader([where], default_typestore=typestore(ros1))
+        reader.open()
     except Exception as exc:
         raise damaged(path, exc) from None
     try:
         yield reader
     finally:
         reader.close()
+
+
+def iter_raw(
+    reader: AnyReader, path: str | Path, connections: Collection[Connection] | None = None
+) -> Iterator[tuple[Connection, int, bytes]]:
+    """Every raw (serialised) message of some connections, in bag order: the one guarded loop over a bag.
+
+    Every read of a bag's messages goes through here, so a damaged bag is the
+    same one-line :class:`BagError` whichever command reads it.
+
+    Args:
+        reader: An open reader.
+        path: The bag, for messages.
+        connections: The connections to read (``None``: all of them).
+
+    Yields:
+        ``(connection, bag time in ns, raw bytes)``.
+
+    Raises:
+        BagError: If the bag's data cannot be read.
+    """
+    try:
+        it = reader.messages() if connections is None else reader.messages(connections=connections)
+        while (item := next(it, None)) is not None:
+            yield item
+    except Exception as exc:  # as in open_bag: damaged data, whatever the layer that noticed
+        raise damaged(path, exc) from None
 
 
 def iter_messages(
@@ -156,14 +202,9 @@ def iter_messages(
     """
     if not connections:
         return
-    it = reader.messages(connections=connections)
-    while True:
+    for conn, ns, raw in iter_raw(reader, path, connections):
         try:
-            item = next(it, None)
-            if item is None:
-                return
-            conn, ns, raw = item
             msg = reader.deserialize(raw, conn.msgtype)
-        except Exception as exc:  # as in open_bag: damaged data, whatever the layer that noticed
+        except Exception as exc:  # as in open_bag
             raise damaged(path, exc) from None
         yield conn, ns, msg

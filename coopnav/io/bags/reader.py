@@ -16,9 +16,7 @@ payload goes unnoticed, as rosbags checks no CRCs.
 
 from __future__ import annotations
 
-import json
 import logging
-import tomllib
 from collections import Counter, defaultdict
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -36,6 +34,7 @@ from coopnav.io.bags.stamps import from_ns, time_ns
 from coopnav.io.bags.topicmap import Role, TopicMap, topic_map_from_mapping
 from coopnav.io.bags.writer import METADATA_TOPIC, TOPIC_MAP_TOPIC
 from coopnav.io.log import MissionLog, ReadReport, record_time
+from coopnav.io.parsing import parse_json, parse_toml
 from coopnav.messages import Message
 
 logger = logging.getLogger(__name__)
@@ -79,10 +78,7 @@ def read_embedded(
     metadata: dict[str, Any] = {}
     meta_text = _last_string(reader, path, by_topic.get(METADATA_TOPIC, []))
     if meta_text is not None:
-        try:
-            loaded = json.loads(meta_text)
-        except json.JSONDecodeError as exc:
-            raise BagError(f"{path}: {METADATA_TOPIC} is not JSON ({exc.msg}); the bag is damaged") from None
+        loaded = parse_json(meta_text, f"{path}: {METADATA_TOPIC}", BagError)
         if not isinstance(loaded, dict):
             raise BagError(f"{path}: {METADATA_TOPIC} must hold a JSON object, not {type(loaded).__name__}")
         metadata = loaded
@@ -90,10 +86,10 @@ def read_embedded(
     if map_text is None:
         return None, metadata
     try:
-        return topic_map_from_mapping(tomllib.loads(map_text), f"{path}: embedded topic map"), metadata
-    except (tomllib.TOMLDecodeError, ConfigError) as exc:
-        message = " ".join(str(exc).split())
-        raise BagError(f"{path}: {TOPIC_MAP_TOPIC} is not a valid topic map ({message}); pass one instead") from None
+        table = parse_toml(map_text, "the embedded map")
+        return topic_map_from_mapping(table, f"{path}: embedded topic map"), metadata
+    except ConfigError as exc:
+        raise BagError(f"{path}: {TOPIC_MAP_TOPIC} is not a valid topic map ({exc}); pass one instead") from None
 
 
 def _check_topics(path: Path, roles: dict[str, Role], topics: dict[str, str]) -> None:

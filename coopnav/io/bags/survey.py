@@ -10,7 +10,7 @@ from pathlib import Path
 from rosbags.interfaces import Connection
 
 from coopnav.io.bags import msgdefs
-from coopnav.io.bags.bagfile import iter_messages, open_bag
+from coopnav.io.bags.bagfile import iter_messages, iter_raw, open_bag
 from coopnav.io.bags.reader import read_embedded
 from coopnav.io.bags.topicmap import TopicMap
 
@@ -86,7 +86,7 @@ def survey_bag(path: str | Path) -> BagSurvey:
             by_topic[conn.topic].append(conn)
         embedded, _ = read_embedded(reader, p, by_topic)
         times: dict[str, list[int]] = defaultdict(list)
-        for conn, ns, _raw in reader.messages():
+        for conn, ns, _raw in iter_raw(reader, p):
             times[conn.topic].append(ns)
         ranges = [c for c in reader.connections if c.msgtype == msgdefs.ACOUSTIC_RANGE]
         ids: dict[str, set[int]] = defaultdict(set)
