@@ -162,7 +162,7 @@ def read_log(path: str | Path, topic_map: TopicMap | None = None) -> MissionLog:
     if topic_map is not None:
         raise BagError(
             f"{p}: a JSONL mission log carries its own record types, so no topic map applies; "
-            "give a topic map only with a bag"
+            "a topic map applies only to bags, so drop it"
         )
     log = read_mission_log(p)
     late: Counter[str] = Counter()

@@ -92,7 +92,7 @@ def record_from_json(line: str, where: str) -> Message:
     Raises:
         LogFormatError: If the line is not a valid record.
     """
-    obj = parse_json(line, where)
+    obj = parse_json(line, where, source="log")
     if not isinstance(obj, dict) or "type" not in obj:
         raise LogFormatError(f"{where}: a record must be a JSON object with a 'type'")
     name = obj.pop("type")
@@ -150,7 +150,7 @@ def read_mission_log(path: str | Path) -> JsonlLog:
     if not lines:
         raise LogFormatError(f"{p}: empty file; a mission log starts with a header line")
     try:
-        header = parse_json(lines[0], f"{p}:1")
+        header = parse_json(lines[0], f"{p}:1", source="log")
     except LogFormatError:
         if FORMAT in lines[0]:
             raise  # a damaged mission log, not some other file: say what is wrong with it

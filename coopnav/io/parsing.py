@@ -141,13 +141,14 @@ def _big_integer(text: str, where: str, error: type[CoopnavError]) -> CoopnavErr
     )
 
 
-def parse_json(text: str, where: str, error: type[CoopnavError] = LogFormatError) -> Any:
+def parse_json(text: str, where: str, error: type[CoopnavError] = LogFormatError, source: str = "file") -> Any:
     """Parse one JSON document.
 
     Args:
         text: The text (a leading byte-order mark is dropped).
         where: Where it is, for messages (``file:line`` for a JSONL line).
         error: The error class to raise.
+        source: What holds the text, for messages ("the log is corrupt or truncated").
 
     Returns:
         The value.
@@ -162,7 +163,7 @@ def parse_json(text: str, where: str, error: type[CoopnavError] = LogFormatError
     try:
         return json.loads(text)
     except json.JSONDecodeError as exc:
-        raise error(f"{where}: not JSON ({exc.msg}); it is corrupt or truncated") from None
+        raise error(f"{where}: not JSON ({exc.msg}); the {source} is corrupt or truncated") from None
     except ValueError as exc:
         raise _big_integer(text, where, error) or error(f"{where}: not JSON ({exc})") from None
 

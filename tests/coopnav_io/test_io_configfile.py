@@ -230,7 +230,7 @@ def test_load_toml_names_the_file_of_invalid_toml(tmp_path: Path) -> None:
     path.write_text('name = "r"\nx = = 1\n', encoding="utf-8")
     with pytest.raises(ConfigError) as info:
         load_toml(path)
-    assert str(info.value).startswith(f"{path}: invalid TOML")
+    assert str(info.value).startswith(f"{path} is not valid TOML")
     assert "line 2" in str(info.value)
 
 

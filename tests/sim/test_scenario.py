@@ -288,7 +288,7 @@ def test_a_missing_mission_file_error_names_the_key_path(tmp_path: Path) -> None
 
 def test_invalid_toml_names_the_file(tmp_path: Path) -> None:
     message = refused(tmp_path, edited('name = "small"', 'name = "small'))
-    assert message.startswith(f"{tmp_path / 'bad.toml'}: invalid TOML")
+    assert message.startswith(f"{tmp_path / 'bad.toml'} is not valid TOML")
     assert "line 1" in message
 
 

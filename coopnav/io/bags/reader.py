@@ -78,7 +78,7 @@ def read_embedded(
     metadata: dict[str, Any] = {}
     meta_text = _last_string(reader, path, by_topic.get(METADATA_TOPIC, []))
     if meta_text is not None:
-        loaded = parse_json(meta_text, f"{path}: {METADATA_TOPIC}", BagError)
+        loaded = parse_json(meta_text, f"{path}: {METADATA_TOPIC}", BagError, source="bag")
         if not isinstance(loaded, dict):
             raise BagError(f"{path}: {METADATA_TOPIC} must hold a JSON object, not {type(loaded).__name__}")
         metadata = loaded
