@@ -1,0 +1,318 @@
+"""Hostile inputs (issue 14): every input path goes through one door, every TOML/JSON text through one parser.
+
+Each test reproduces what a hostile user did (a FIFO for a file, a symlink
+loop, a 300-character name, a nesting bomb, a 5000-digit integer, a stray
+byte, a BOM, a bag with flipped bytes) and asserts the answer is one line, a
+non-zero exit code and no traceback, and that the input is left as it was.
+"""
+
+from __future__ import annotations
+
+import builtins
+import hashlib
+import io
+import os
+import random
+import subprocess
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from coopnav.cli.main import main
+from coopnav.errors import ConfigError, LogFormatError
+from coopnav.io.bags import load_topic_map
+from coopnav.io.estimatorfile import estimator_configs_from_file
+from coopnav.io.log import read_log
+from coopnav.io.missionlog import read_mission_log
+from coopnav.io.parsing import MAX_DEPTH, parse_json, parse_toml
+from coopnav.messages import NavSample
+from sim.paths import SCENARIOS_DIR
+from sim.scenario import load_scenario
+
+REPO = Path(__file__).resolve().parents[2]
+SAMPLE_BAG = REPO / "datasets" / "sample-ftl" / "mission.bag"
+BOMB_LEVELS = 100_000  # what the hostile user tried: far past the interpreter's recursion limit
+BOM = b"\xef\xbb\xbf"
+TOPIC_MAP = '[vehicles.lv]\ndr = "/lv/odom"\n'
+ESTIMATOR_CONFIG = "[estimator.fg-batch.prior]\norigin_sigma_m = 100.0\n"
+HEADER = '{"format":"coopnav-missionlog","version":1,"metadata":{}}'
+RECORD = '{"type":"NavSample","t":1.0,"vehicle":"lv","north":0.0,"east":0.0,"depth":0.0,"heading":0.0,"speed":0.0}'
+
+
+def digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def one_error(capsys: pytest.CaptureFixture[str], argv: list[str]) -> str:
+    """Run the CLI, require exit 1 and exactly one stderr line without a traceback, and return that line."""
+    assert main(argv) == 1
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, lines
+    assert lines[0].startswith(f"coopnav {argv[0]}: error: ")
+    return lines[0]
+
+
+def write_jsonl(path: Path, *lines: str, prefix: bytes = b"") -> Path:
+    path.write_bytes(prefix + "".join(line + "\n" for line in lines).encode())
+    return path
+
+
+@pytest.fixture
+def no_open_of(monkeypatch: pytest.MonkeyPatch) -> Callable[[Path], None]:
+    """Fail the test if a given path is ever opened: the door must refuse it with ``os.stat`` first."""
+    guarded: list[str] = []
+    real_open, real_os_open = builtins.open, os.open
+
+    def refuse(file: Any) -> None:
+        if isinstance(file, str | os.PathLike) and os.path.abspath(os.fspath(file)) in guarded:
+            raise AssertionError(f"{file} was opened; it should have been refused before opening")
+
+    def fake_open(file: Any, *args: Any, **kwargs: Any) -> Any:
+        refuse(file)
+        return real_open(file, *args, **kwargs)
+
+    def fake_os_open(path: Any, *args: Any, **kwargs: Any) -> int:
+        refuse(path)
+        return real_os_open(path, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "open", fake_open)
+    monkeypatch.setattr(io, "open", fake_open)
+    monkeypatch.setattr(os, "open", fake_os_open)
+    return lambda path: guarded.append(os.path.abspath(path))
+
+
+# --- FIFOs, symlink loops, long names: refused before opening ------------------------------------------
+
+
+def test_a_fifo_scenario_is_refused_not_waited_on(tmp_path: Path) -> None:
+    fifo = tmp_path / "scenario.toml"
+    os.mkfifo(fifo)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
+    argv = [sys.executable, "-m", "coopnav.cli.main", "sim", str(fifo), "--out", str(tmp_path / "out")]
+    # The timeout only stops a hang from stalling the suite; a refusal takes no time at all.
+    done = subprocess.run(argv, capture_output=True, text=True, timeout=120, env=env, check=False)
+    assert done.returncode == 1
+    assert "Traceback" not in done.stderr
+    assert done.stderr.strip() == (
+        f"coopnav sim: error: cannot read {fifo}: it is a FIFO (named pipe), not a regular file; give a regular file"
+    )
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(
+    ("name", "argv"),
+    [
+        ("log.jsonl", ["inspect", "{fifo}"]),
+        ("log.bag", ["inspect", "{fifo}"]),
+        ("log.jsonl", ["smooth", "{fifo}", "--out", "{tmp}/out"]),
+        ("map.toml", ["inspect", "{tmp}/any.bag", "--topics", "{fifo}"]),
+        ("map.toml", ["smooth", "{tmp}/any.bag", "--topics", "{fifo}", "--out", "{tmp}/out"]),
+    ],
+)
+def test_a_fifo_log_or_topic_map_is_refused_before_opening(
+    name: str, argv: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str], no_open_of: Callable[[Path], None]
+) -> None:
+    fifo = tmp_path / name
+    os.mkfifo(fifo)
+    no_open_of(fifo)
+    line = one_error(capsys, [a.format(fifo=fifo, tmp=tmp_path) for a in argv])
+    wanted = "a regular file or a bag directory" if name.endswith(".bag") else "a regular file"
+    assert line.endswith(f"{fifo}: it is a FIFO (named pipe), not {wanted}; give {wanted}")
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_fifo_estimator_config_is_refused_before_opening(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], no_open_of: Callable[[Path], None]
+) -> None:
+    fifo = tmp_path / "est.toml"
+    os.mkfifo(fifo)
+    no_open_of(fifo)
+    line = one_error(capsys, ["smooth", str(SAMPLE_BAG), "--config", str(fifo), "--out", str(tmp_path / "out")])
+    assert f"cannot read estimator config {fifo}: it is a FIFO (named pipe)" in line
+
+
+def test_a_fifo_inside_a_ros2_bag_directory_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bag = tmp_path / "mission"
+    bag.mkdir()
+    (bag / "metadata.yaml").write_text("rosbag2_bagfile_information: {}\n")
+    os.mkfifo(bag / "mission.db3")
+    line = one_error(capsys, ["inspect", str(bag)])
+    assert line.endswith(f"cannot read {bag / 'mission.db3'}: it is a FIFO (named pipe), not a regular file; "
+                         "give a regular file")  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("name", "argv", "what"),
+    [
+        ("log.bag", ["inspect", "{p}"], ""),
+        ("log.jsonl", ["inspect", "{p}"], ""),
+        ("s.toml", ["sim", "{p}", "--out", "{tmp}/out"], ""),
+        ("map.toml", ["inspect", "{tmp}/x.bag", "--topics", "{p}"], "topic map "),
+    ],
+)
+def test_a_symlink_loop_is_named_as_one(
+    name: str, argv: list[str], what: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    loop = tmp_path / name
+    loop.symlink_to(loop.name)  # a link to itself
+    line = one_error(capsys, [a.format(p=loop, tmp=tmp_path) for a in argv])
+    assert line.endswith(f"cannot read {what}{loop}: symlink loop (a link that leads back to itself); "
+                         "point it at a real file")  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("suffix", "command"), [(".bag", "inspect"), (".jsonl", "inspect"), (".jsonl", "smooth"), (".toml", "sim")]
+)
+def test_a_path_component_longer_than_a_file_name_may_be(
+    suffix: str, command: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    long = tmp_path / ("a" * 300 + suffix)
+    rest = ["--out", str(tmp_path / "out")] if command != "inspect" else []
+    line = one_error(capsys, [command, str(long), *rest])
+    assert line.endswith(f": a path component is {300 + len(suffix)} characters, more than the 255 "
+                         "a file name may have; shorten it")  # fmt: skip
+
+
+# --- BOMs are dropped ------------------------------------------------------------------------------------
+
+
+def test_a_bom_is_dropped_from_toml(tmp_path: Path) -> None:
+    scenario = (SCENARIOS_DIR / "thesis-raster.toml").read_bytes()
+    plain, with_bom = tmp_path / "plain.toml", tmp_path / "bom.toml"
+    plain.write_bytes(scenario)
+    with_bom.write_bytes(BOM + scenario)
+    assert load_scenario(with_bom) == load_scenario(plain)
+    topics, config = tmp_path / "map.toml", tmp_path / "est.toml"
+    topics.write_bytes(BOM + TOPIC_MAP.encode())
+    config.write_bytes(BOM + ESTIMATOR_CONFIG.encode())
+    assert load_topic_map(topics).vehicles[0].dr == "/lv/odom"
+    assert estimator_configs_from_file(config)["fg-batch"].prior.origin_sigma_m == 100.0
+    assert with_bom.read_bytes() == BOM + scenario  # the input is not rewritten
+
+
+def test_a_bom_is_dropped_from_a_jsonl_log(tmp_path: Path) -> None:
+    plain = write_jsonl(tmp_path / "plain.jsonl", HEADER, RECORD)
+    bommed = write_jsonl(tmp_path / "bom.jsonl", HEADER, RECORD, prefix=BOM)
+    before = digest(bommed)
+    assert read_mission_log(bommed) == read_mission_log(plain)
+    assert read_mission_log(bommed).records == (NavSample(1.0, "lv", 0.0, 0.0, 0.0, 0.0, 0.0),)
+    assert digest(bommed) == before
+
+
+# --- nesting bombs, huge integers, stray bytes ------------------------------------------------------------
+
+ARRAY_BOMB = "a = " + "[" * BOMB_LEVELS + "]" * BOMB_LEVELS + "\n"
+DOTTED_BOMB = "a." * BOMB_LEVELS + "a = 1\n"  # tomllib's cost grows with the square of this key's length
+TOO_DEEP = f"nested more than {MAX_DEPTH} levels deep"
+
+
+@pytest.mark.parametrize("bomb", [ARRAY_BOMB, DOTTED_BOMB, "[" + "a." * BOMB_LEVELS + "a]\n"])
+def test_toml_nesting_bombs_in_a_scenario_and_a_topic_map(
+    bomb: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "bomb.toml"
+    path.write_text(bomb)
+    assert TOO_DEEP in one_error(capsys, ["sim", str(path), "--out", str(tmp_path / "out")])
+    assert TOO_DEEP in one_error(capsys, ["inspect", str(SAMPLE_BAG), "--topics", str(path)])
+    with pytest.raises(ConfigError, match=f"^estimator config {path}: {TOO_DEEP}"):
+        estimator_configs_from_file(path)
+
+
+def test_json_nesting_bombs_in_a_jsonl_record_and_header(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bomb = '{"x":' * BOMB_LEVELS + "1" + "}" * BOMB_LEVELS
+    record = write_jsonl(tmp_path / "record.jsonl", HEADER, RECORD, bomb)
+    line = one_error(capsys, ["inspect", str(record)])
+    assert line.endswith(
+        f"{record}:3: {TOO_DEEP}; no coopnav file nests that deep, so it is damaged or not meant for coopnav"
+    )
+    header = write_jsonl(tmp_path / "header.jsonl", HEADER[:-1] + ',"x":' + bomb + "}")
+    with pytest.raises(LogFormatError, match=f"^{header}:1: {TOO_DEEP}"):
+        read_log(header)
+
+
+def test_a_5000_digit_integer_in_a_jsonl_record(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    log = write_jsonl(tmp_path / "big.jsonl", HEADER, RECORD, RECORD.replace('"t":1.0', '"t":' + "9" * 5000))
+    line = one_error(capsys, ["inspect", str(log)])
+    assert line.endswith(f"{log}:3: a number of 5000 digits, more than the {sys.get_int_max_str_digits()} "
+                         "coopnav reads; it is damaged, or write it as a float")  # fmt: skip
+
+
+def test_a_5000_digit_integer_in_toml_names_its_line() -> None:
+    with pytest.raises(ConfigError, match=r"^m\.toml: a number of 5000 digits \(line 3\)"):
+        parse_toml("x = 1\n\ny = " + "7" * 5000 + "\n", "m.toml")
+
+
+def test_a_byte_that_is_not_utf8_in_a_jsonl_log(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    log = tmp_path / "latin.jsonl"
+    log.write_bytes(f"{HEADER}\n{RECORD}\n".encode() + b'{"type":"Nav\xe9Sample"}\n')
+    line = one_error(capsys, ["inspect", str(log)])
+    assert line.endswith(f"{log} is not UTF-8 text (line 3, column 13: byte 0xe9); save it as UTF-8")
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        'a = "' + "[" * 1000 + '"\n',  # brackets in strings do not nest
+        "a = '" + "{" * 1000 + "'\n",
+        "# " + "[" * 1000 + "\nb = 1\n",  # nor in comments
+        'a = """\n' + "[" * 1000 + '\n"""\n',
+        "x = [" + ", ".join(["1.5"] * 1000) + "]\n",  # many floats are many dots, but no long key
+        "a = " + "[" * MAX_DEPTH + "]" * MAX_DEPTH + "\n",  # as deep as allowed
+    ],
+)
+def test_legitimate_toml_passes_the_scan(text: str) -> None:
+    parse_toml(text, "ok.toml")
+
+
+def test_legitimate_json_passes_the_scan() -> None:
+    assert parse_json('{"a": "' + "[" * 1000 + '"}', "ok:1") == {"a": "[" * 1000}
+    assert parse_json("[" * MAX_DEPTH + "]" * MAX_DEPTH, "ok:1") == parse_json("[" * MAX_DEPTH + "]" * MAX_DEPTH, "")
+    with pytest.raises(LogFormatError, match=f"^deep:1: {TOO_DEEP}"):
+        parse_json("[" * (MAX_DEPTH + 1) + "]" * (MAX_DEPTH + 1), "deep:1")
+
+
+# --- --topics on a JSONL log -----------------------------------------------------------------------------
+
+
+def test_inspect_topics_on_a_jsonl_log_is_checked_then_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    log = write_jsonl(tmp_path / "log.jsonl", HEADER, RECORD)
+    line = one_error(capsys, ["inspect", str(log), "--topics", str(tmp_path / "absent.toml")])
+    assert line.startswith(f"coopnav inspect: error: cannot read topic map {tmp_path / 'absent.toml'}:")
+    good = tmp_path / "map.toml"
+    good.write_text(TOPIC_MAP)
+    line = one_error(capsys, ["inspect", str(log), "--topics", str(good)])
+    assert line.endswith(f"{log}: a JSONL mission log carries its own record types, so no topic map applies; "
+                         "a topic map applies only to bags, so drop it")  # fmt: skip
+
+
+# --- a ROS1 bag with flipped bytes ------------------------------------------------------------------------
+
+
+def flipped(tmp_path: Path, seed: int, n_flips: int = 50) -> Path:
+    data = bytearray(SAMPLE_BAG.read_bytes())
+    rng = random.Random(seed)
+    for _ in range(n_flips):
+        data[rng.randrange(len(data))] ^= 1 << rng.randrange(8)
+    out = tmp_path / f"flipped{seed}.bag"
+    out.write_bytes(bytes(data))
+    return out
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 5])  # 2 and 5 made rosbags raise a bare AssertionError
+def test_a_bag_with_flipped_bytes_is_one_line_in_inspect_and_smooth(
+    seed: int, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    bag = flipped(tmp_path, seed)
+    before = digest(bag)
+    damaged = f"{bag}: cannot read the bag ("
+    assert damaged in one_error(capsys, ["inspect", str(bag)])
+    assert damaged in one_error(capsys, ["smooth", str(bag), "--out", str(tmp_path / "out")])
+    assert not (tmp_path / "out").exists()
+    assert digest(bag) == before
