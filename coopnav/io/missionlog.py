@@ -146,7 +146,11 @@ def read_mission_log(path: str | Path) -> JsonlLog:
             mark is dropped) or not a mission log, or a record is invalid.
     """
     p = Path(path)
-    lines = read_input_text(p, "", LogFormatError).splitlines()
+    # JSON Lines end lines at "\n" only (a "\r" before it is JSON whitespace): str.splitlines would
+    # also split at U+2028, U+0085 and the like, which may sit raw inside a JSON string.
+    lines = read_input_text(p, "", LogFormatError).split("\n")
+    if lines[-1] == "":
+        lines.pop()  # the newline that ends the last line
     if not lines:
         raise LogFormatError(f"{p}: empty file; a mission log starts with a header line")
     try:

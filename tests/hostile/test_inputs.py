@@ -24,6 +24,7 @@ import pytest
 from coopnav.cli.main import main
 from coopnav.errors import ConfigError, LogFormatError
 from coopnav.io.bags import load_topic_map
+from coopnav.io.configfile import MAX_CONFIG_BYTES
 from coopnav.io.estimatorfile import estimator_configs_from_file
 from coopnav.io.log import read_log
 from coopnav.io.missionlog import read_mission_log
@@ -178,6 +179,26 @@ def test_a_path_component_longer_than_a_file_name_may_be(
                          "a file name may have; shorten it")  # fmt: skip
 
 
+def test_a_fifo_mission_file_named_by_a_scenario_is_refused(tmp_path: Path, no_open_of: Callable[[Path], None]) -> None:
+    fifo = tmp_path / "mission.toml"
+    os.mkfifo(fifo)
+    no_open_of(fifo)
+    text = (SCENARIOS_DIR / "thesis-raster.toml").read_text()
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(text.replace('mission = "thesis-raster"', 'mission = "mission.toml"', 1))
+    assert 'mission = "mission.toml"' in scenario.read_text()
+    with pytest.raises(ConfigError, match=r"cannot read mission file .*mission\.toml: it is a FIFO \(named pipe\)"):
+        load_scenario(scenario)
+
+
+def test_an_oversized_config_is_refused_before_reading(tmp_path: Path) -> None:
+    big = tmp_path / "big.toml"
+    with big.open("wb") as fh:
+        fh.truncate(MAX_CONFIG_BYTES + 1)  # sparse: no time or disk spent
+    with pytest.raises(ConfigError, match=f"^cannot read topic map {big}: {MAX_CONFIG_BYTES + 1} bytes, more than"):
+        load_topic_map(big)
+
+
 # --- BOMs are dropped ------------------------------------------------------------------------------------
 
 
@@ -202,6 +223,14 @@ def test_a_bom_is_dropped_from_a_jsonl_log(tmp_path: Path) -> None:
     assert read_mission_log(bommed) == read_mission_log(plain)
     assert read_mission_log(bommed).records == (NavSample(1.0, "lv", 0.0, 0.0, 0.0, 0.0, 0.0),)
     assert digest(bommed) == before
+
+
+def test_jsonl_lines_end_at_newlines_only(tmp_path: Path) -> None:
+    # U+2028 and U+0085 are line breaks to str.splitlines, but JSON allows them raw inside a string.
+    header = HEADER.replace('"metadata":{}', '"metadata":{"note":"a\u2028b\x85c"}')
+    log = read_mission_log(write_jsonl(tmp_path / "log.jsonl", header, RECORD))
+    assert log.metadata == {"note": "a\u2028b\x85c"}
+    assert len(log.records) == 1
 
 
 # --- nesting bombs, huge integers, stray bytes ------------------------------------------------------------
