@@ -1,6 +1,7 @@
 """The mission log: coopnav's record of a mission, as JSON Lines.
 
-Format (version 1), UTF-8, one JSON object per line:
+Format (version 1), UTF-8 (a leading byte-order mark is ignored), one JSON object a line (lines
+end at newlines):
 
 * line 1, the header: ``{"format": "coopnav-missionlog", "version": 1, "metadata": {...}}``;
   the metadata is free-form (the simulator stores its scenario, seed and each

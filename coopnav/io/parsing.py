@@ -4,11 +4,14 @@
 100 000 deep raises ``RecursionError`` (a traceback, not a message). Here the
 depth is measured first by a scan that cannot overflow the stack: it steps
 over strings (and TOML comments) token by token and counts only the brackets
-outside them. The size is bounded as well, and the two other ways the
-standard parsers fail with a bare ``ValueError`` become one-line messages
-naming where: an integer with more digits than Python converts (see
-:func:`sys.get_int_max_str_digits`) and, through the callers' decoding, bytes
-that are not UTF-8. A leading byte-order mark is dropped (it is no content).
+outside them, and the parts of TOML's dotted keys (``a.b.c``), which nest
+without brackets and cost tomllib the square of their length. The size is
+bounded as well (:data:`MAX_CHARS`), and an integer with more digits than
+Python converts (see :func:`sys.get_int_max_str_digits`), which the parsers
+report with a bare ``ValueError``, becomes a one-line message naming where.
+Text arrives decoded (bytes that are not UTF-8 are named, line and column, by
+:func:`coopnav.io.inputs.decode_text`); a leading byte-order mark is dropped
+here too, as it is no content.
 """
 
 from __future__ import annotations
@@ -28,9 +31,9 @@ from coopnav.errors import ConfigError, CoopnavError, LogFormatError
 #: TOML 6. Eight times that is generous headroom yet far below the interpreter's
 #: recursion limit (1000 frames), which the parsers use a few of per level.
 MAX_DEPTH = 64
-#: The longest TOML or JSON document accepted (characters): configs coopnav writes
-#: are a few kB and a mission file of 100 000 waypoints about 4 MB; a JSONL line
-#: holds one record or the header.
+#: The longest TOML or JSON document accepted (characters): the configs coopnav
+#: writes are a few kB, a mission file takes about 60 bytes a waypoint (so this
+#: holds some 250 000 of them), and a JSONL line holds one record or the header.
 MAX_CHARS = 16 * 2**20
 BOM = "\ufeff"
 _OPENERS = frozenset("[{")
