@@ -63,6 +63,7 @@ import scipy.io
 
 from coopnav.errors import LogFormatError
 from coopnav.frames import FloatArray, wrap_angle
+from coopnav.io.inputs import stat_input
 from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement
 from coopnav.trajectory import Trajectory
 
@@ -196,6 +197,10 @@ def load_plaza(
     where = directory if directory is not None else data_dir()
     stem = _FILE_STEM[name]
     mat_path = where / f"{stem}_.mat"
+    for path in (mat_path, where / f"{stem}_DR.txt", where / f"{stem}_TD.txt"):
+        # Regular files only (a FIFO would block loadmat); other refusals name the path.
+        if stat_input(path, f"{name} file", LogFormatError, missing_ok=True) is None:
+            raise LogFormatError(f"cannot read {name} from {where}: no {path.name}; is gtsam installed with its Data?")
     try:
         mat = scipy.io.loadmat(str(mat_path))
         dr = np.loadtxt(where / f"{stem}_DR.txt", ndmin=2)

@@ -109,6 +109,9 @@ def stat_input(
     except ValueError:  # an embedded NUL byte, which no path may hold
         raise error(f"cannot read {_named(p, what)!r}: the path holds a NUL byte; give a real path") from None
     if stat.S_ISREG(st.st_mode) or (directory and stat.S_ISDIR(st.st_mode)):
+        # Asked here, not left to the opener: rosbags would report an unreadable bag as a damaged one.
+        if not os.access(p, os.R_OK | (os.X_OK if stat.S_ISDIR(st.st_mode) else 0)):
+            raise error(os_error_message(p, what, PermissionError(errno.EACCES, os.strerror(errno.EACCES))))
         return st
     wanted = "a regular file or a bag directory" if directory else "a regular file"
     raise error(f"cannot read {_named(p, what)}: it is {_kind(st.st_mode)}, not {wanted}; give {wanted}")

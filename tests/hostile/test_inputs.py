@@ -13,6 +13,7 @@ import hashlib
 import io
 import os
 import random
+import shutil
 import subprocess
 import sys
 from collections.abc import Callable
@@ -197,6 +198,20 @@ def test_an_oversized_config_is_refused_before_reading(tmp_path: Path) -> None:
         fh.truncate(MAX_CONFIG_BYTES + 1)  # sparse: no time or disk spent
     with pytest.raises(ConfigError, match=f"^cannot read topic map {big}: {MAX_CONFIG_BYTES + 1} bytes, more than"):
         load_topic_map(big)
+
+
+@pytest.mark.parametrize("name", ["log.bag", "log.jsonl", "map.toml"])
+def test_an_unreadable_input_is_named_so_not_called_damaged(
+    name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    path = tmp_path / name
+    shutil.copyfile(SAMPLE_BAG, path)
+    real_access = os.access
+    # The tests may run as root, whom chmod does not stop: answer for this one file as for anyone else.
+    monkeypatch.setattr(os, "access", lambda p, mode, **kw: False if Path(p) == path else real_access(p, mode, **kw))
+    argv = ["inspect", str(SAMPLE_BAG), "--topics", str(path)] if name.endswith(".toml") else ["inspect", str(path)]
+    line = one_error(capsys, argv)
+    assert line.endswith(f"{path}: permission denied; make it readable (chmod +r) or copy it somewhere readable")
 
 
 # --- BOMs are dropped ------------------------------------------------------------------------------------
