@@ -113,7 +113,7 @@ def stat_input(
         if not os.access(p, os.R_OK | (os.X_OK if stat.S_ISDIR(st.st_mode) else 0)):
             raise error(os_error_message(p, what, PermissionError(errno.EACCES, os.strerror(errno.EACCES))))
         return st
-    wanted = "a regular file or a bag directory" if directory else "a regular file"
+    wanted = "a regular file or a directory" if directory else "a regular file"
     raise error(f"cannot read {_named(p, what)}: it is {_kind(st.st_mode)}, not {wanted}; give {wanted}")
 
 

@@ -31,10 +31,12 @@ from coopnav.errors import ConfigError, CoopnavError, LogFormatError
 #: TOML 6. Eight times that is generous headroom yet far below the interpreter's
 #: recursion limit (1000 frames), which the parsers use a few of per level.
 MAX_DEPTH = 64
-#: The longest TOML or JSON document accepted (characters): the configs coopnav
+#: The longest TOML or JSON document accepted (characters). The configs coopnav
 #: writes are a few kB, a mission file takes about 60 bytes a waypoint (so this
-#: holds some 250 000 of them), and a JSONL line holds one record or the header.
-MAX_CHARS = 16 * 2**20
+#: holds some 70 000 of them), and a JSONL line holds one record (~200 bytes) or
+#: the header (8 kB for the 8-vehicle fleet scenario). The scan and the parser
+#: together take about 1.5 s a MiB of hostile text, so the worst is seconds.
+MAX_CHARS = 4 * 2**20
 BOM = "\ufeff"
 _OPENERS = frozenset("[{")
 _CLOSERS = frozenset("]}")

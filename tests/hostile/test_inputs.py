@@ -123,7 +123,7 @@ def test_a_fifo_log_or_topic_map_is_refused_before_opening(
     os.mkfifo(fifo)
     no_open_of(fifo)
     line = one_error(capsys, [a.format(fifo=fifo, tmp=tmp_path) for a in argv])
-    wanted = "a regular file or a bag directory" if name.endswith(".bag") else "a regular file"
+    wanted = "a regular file or a directory" if name.endswith(".bag") else "a regular file"
     assert line.endswith(f"{fifo}: it is a FIFO (named pipe), not {wanted}; give {wanted}")
     assert not (tmp_path / "out").exists()
 
@@ -144,8 +144,8 @@ def test_a_fifo_inside_a_ros2_bag_directory_is_refused(tmp_path: Path, capsys: p
     (bag / "metadata.yaml").write_text("rosbag2_bagfile_information: {}\n")
     os.mkfifo(bag / "mission.db3")
     line = one_error(capsys, ["inspect", str(bag)])
-    assert line.endswith(f"cannot read {bag / 'mission.db3'}: it is a FIFO (named pipe), not a regular file; "
-                         "give a regular file")  # fmt: skip
+    assert line.endswith(f"cannot read {bag / 'mission.db3'}: it is a FIFO (named pipe), not a regular file "
+                         "or a directory; give a regular file or a directory")  # fmt: skip
 
 
 @pytest.mark.parametrize(

@@ -26,7 +26,7 @@ from rosbags.interfaces import Connection
 
 from coopnav.errors import LogFormatError
 from coopnav.io.bags.msgdefs import typestore
-from coopnav.io.inputs import check_input, os_error_message, stat_input
+from coopnav.io.inputs import os_error_message, stat_input
 
 BagFormat = Literal["ros1", "sqlite3", "mcap"]
 SUFFIXES: dict[str, BagFormat] = {".bag": "ros1", ".db3": "sqlite3", ".mcap": "mcap"}
@@ -110,9 +110,8 @@ def _ros2(directory: Path) -> Path:
         entries = sorted(directory.iterdir())
     except OSError as exc:
         raise BagError(os_error_message(directory, "", exc)) from None
-    for entry in entries:  # the storage files rosbags will open: none may be a FIFO
-        if bag_format(entry) is not None or entry.suffix == ".yaml":
-            check_input(entry, "", BagError)
+    for entry in entries:  # rosbags opens what metadata.yaml lists (compressed or not): none may be a FIFO
+        _status(entry)
     return directory
 
 
