@@ -4,7 +4,8 @@ For a bag: every topic with its type, message count and time span, the role
 coopnav gives it (from ``--topics``, the map a coopnav bag embeds, or a guess),
 then either what reading it with that map repaired and rejected, or a suggested
 topic map to save, check and pass with ``--topics``. For a JSONL mission log:
-the records by type.
+the records by type (a ``--topics`` map is read, so a bad one is reported, and
+then refused: such a log carries its own record types).
 """
 
 from __future__ import annotations
@@ -26,7 +27,12 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
         description=__doc__.splitlines()[0] if __doc__ else None,
     )
     p.add_argument("log", type=Path, metavar="LOG", help="a .bag, .db3, .mcap, ROS2 bag directory or .jsonl log")
-    p.add_argument("--topics", type=Path, metavar="MAP.toml", help="topic map to check the bag against")
+    p.add_argument(
+        "--topics",
+        type=Path,
+        metavar="MAP.toml",
+        help="topic map to check the bag against (bags only: a .jsonl log names its record types itself)",
+    )
     p.set_defaults(handler=run)
 
 
