@@ -71,6 +71,8 @@ def os_error_message(path: Path, what: str, exc: OSError) -> str:
         return _too_long(path, named)
     if exc.errno in (errno.EACCES, errno.EPERM):
         return f"cannot read {named}: permission denied; make it readable (chmod +r) or copy it somewhere readable"
+    if exc.errno in _MISSING:
+        return f"cannot read {named}: {exc.strerror}; check the path"
     return f"cannot read {named}: {exc.strerror or exc}"
 
 

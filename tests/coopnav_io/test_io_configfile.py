@@ -238,7 +238,7 @@ def test_load_toml_names_a_missing_file(tmp_path: Path) -> None:
     path = tmp_path / "absent.toml"
     with pytest.raises(ConfigError) as info:
         load_toml(path)
-    assert str(info.value) == f"cannot read {path}: No such file or directory"
+    assert str(info.value) == f"cannot read {path}: No such file or directory; check the path"
 
 
 def test_load_toml_refuses_a_directory(tmp_path: Path) -> None:
