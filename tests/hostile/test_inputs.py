@@ -248,6 +248,12 @@ def test_jsonl_lines_end_at_newlines_only(tmp_path: Path) -> None:
     assert len(log.records) == 1
 
 
+def test_a_jsonl_log_with_crlf_line_ends_reads_as_with_lf(tmp_path: Path) -> None:
+    crlf = tmp_path / "crlf.jsonl"
+    crlf.write_bytes(f"{HEADER}\r\n{RECORD}\r\n".encode())
+    assert read_mission_log(crlf) == read_mission_log(write_jsonl(tmp_path / "lf.jsonl", HEADER, RECORD))
+
+
 # --- nesting bombs, huge integers, stray bytes ------------------------------------------------------------
 
 ARRAY_BOMB = "a = " + "[" * BOMB_LEVELS + "]" * BOMB_LEVELS + "\n"
