@@ -1,102 +1,35 @@
 """Any mission log, read into one format-neutral record: a ROS bag or coopnav's JSONL log.
 
 :func:`read_log` picks the reader from the path and returns a :class:`MissionLog`
-(time-ordered records, metadata and a :class:`ReadReport` of what was repaired
-or rejected) whatever the format. The format packages sit below this module:
-:mod:`coopnav.io.bags` builds these types, and this module dispatches to it and
-to :mod:`coopnav.io.missionlog`.
+(time-ordered records, metadata and a :class:`~coopnav.io.report.ReadReport` of
+what was repaired or rejected) whatever the format; both readers screen every
+record with the same checks (:mod:`coopnav.io.screen`, :mod:`coopnav.io.duplicates`).
+The format packages sit below this module: :mod:`coopnav.io.bags` builds these
+types, and this module dispatches to it and to :mod:`coopnav.io.missionlog`.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections import Counter
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeVar
 
 from coopnav.io.missionlog import read_mission_log
-from coopnav.messages import Message, StatusReport, StatusRequest
+from coopnav.io.report import ReadReport
+from coopnav.io.screen import record_time
+from coopnav.messages import Message
 
 if TYPE_CHECKING:
     from coopnav.io.bags.topicmap import TopicMap
 
+__all__ = ["JSONL_SUFFIX", "MissionLog", "ReadReport", "read_log", "record_time"]
 T = TypeVar("T")
 
 #: The suffix of coopnav's JSONL mission log; any other path is read as a bag.
 JSONL_SUFFIX = ".jsonl"
-
-
-def record_time(record: Message) -> float:
-    """The time a record entered the log (its bag time), by which every log is sorted.
-
-    Args:
-        record: A coopnav record.
-
-    Returns:
-        ``t_received`` for status reports and requests, ``t`` otherwise.
-    """
-    if isinstance(record, StatusReport | StatusRequest):
-        return record.t_received
-    return record.t
-
-
-@dataclass(frozen=True, slots=True)
-class ReadReport:
-    """What a reader repaired, rejected and ignored: nothing is dropped silently.
-
-    Attributes:
-        out_of_order: Topic to the number of records whose time went backwards
-            there (the records were sorted by time).
-        rejected: Topic to reason to the number of messages coopnav could not use
-            (ranges: ``not_finite``, ``negative``, ``absurd``, ``unknown_modem``,
-            ``self_range``; any record: ``invalid``, a value no sensor gives).
-        unknown_topics: Topic to type, for the topics the map gives no role (ignored).
-        frames: Odometry topic to the convention its messages were read in
-            (``"ned"``, ``"enu"``, or ``"ned+enu"`` if it mixes them).
-        unstamped: Topic to the number of messages with a zero ``header.stamp``,
-            which were given their bag time instead.
-    """
-
-    out_of_order: Mapping[str, int] = field(default_factory=dict)
-    rejected: Mapping[str, Mapping[str, int]] = field(default_factory=dict)
-    unknown_topics: Mapping[str, str] = field(default_factory=dict)
-    frames: Mapping[str, str] = field(default_factory=dict)
-    unstamped: Mapping[str, int] = field(default_factory=dict)
-
-    @property
-    def rejected_by_reason(self) -> dict[str, int]:
-        """Rejections summed over topics, by reason."""
-        out: dict[str, int] = {}
-        for reasons in self.rejected.values():
-            for reason, n in reasons.items():
-                out[reason] = out.get(reason, 0) + n
-        return dict(sorted(out.items()))
-
-    @property
-    def n_rejected(self) -> int:
-        """Messages rejected in all."""
-        return sum(self.rejected_by_reason.values())
-
-    @property
-    def n_out_of_order(self) -> int:
-        """Records that were out of time order in all."""
-        return sum(self.out_of_order.values())
-
-    def lines(self) -> list[str]:
-        """The report as text, one finding a line (empty if there is nothing to say).
-
-        Returns:
-            The lines.
-        """
-        out = [f"sorted {n} records whose time went backwards on {t}" for t, n in self.out_of_order.items()]
-        for topic, reasons in self.rejected.items():
-            detail = ", ".join(f"{n} {reason}" for reason, n in sorted(reasons.items()))
-            out.append(f"rejected {sum(reasons.values())} messages on {topic} ({detail})")
-        out += [f"gave {n} unstamped messages on {t} their bag time" for t, n in self.unstamped.items()]
-        if self.unknown_topics:
-            out.append(f"ignored {len(self.unknown_topics)} topics with no role: {', '.join(self.unknown_topics)}")
-        return out
 
 
 @dataclass(frozen=True, slots=True)
@@ -135,8 +68,9 @@ def read_log(path: str | Path, topic_map: TopicMap | None = None) -> MissionLog:
     """Read any mission log: a ROS bag or a coopnav JSONL mission log.
 
     A ``.jsonl`` file is read with :func:`coopnav.io.missionlog.read_mission_log`
-    and sorted by time like a bag (the report counts what was out of order,
-    under the record type); anything else is a bag
+    (which rejects and counts bad records as a bag's reader does) and sorted by
+    time like a bag (the report counts what was out of order, under the record
+    type); anything else is a bag
     (:func:`coopnav.io.bags.read_bag`).
 
     Args:
@@ -169,4 +103,5 @@ def read_log(path: str | Path, topic_map: TopicMap | None = None) -> MissionLog:
             late[name] += 1
         last[name] = max(t, last.get(name, t))
     records = sorted(log.records, key=record_time)  # stable: ties keep file order
-    return MissionLog(p, log.metadata, tuple(records), None, ReadReport(out_of_order=dict(late)))
+    report = dataclasses.replace(log.report, out_of_order=dict(late))
+    return MissionLog(p, log.metadata, tuple(records), None, report)

@@ -31,9 +31,12 @@ from pathlib import Path
 from types import TracebackType
 from typing import IO, Any, TypeVar
 
-from coopnav.errors import CoopnavError, LogFormatError
+from coopnav.errors import CoopnavError, LogFormatError, MessageError
 from coopnav.io.atomic import atomic_write_text, output_error
 from coopnav.io.configfile import from_mapping
+from coopnav.io.duplicates import screen_duplicates
+from coopnav.io.report import ReadReport, Rejections
+from coopnav.io.screen import RecordRejectedError, range_rejection, stamp_rejection
 from coopnav.messages import (
     CommsEvent,
     GroundTruth,
@@ -61,6 +64,9 @@ RECORD_TYPES: dict[str, type[Any]] = {
         RelativeEstimate,
     )
 }
+#: The source a JSONL line that is no record at all (not an object, no known type) is counted under.
+UNREADABLE = "unreadable"
+_MIXED_FIX = "write one NavSample (and GroundTruth) stream per vehicle into the log"
 T = TypeVar("T")
 
 
@@ -88,24 +94,42 @@ def record_from_json(line: str, where: str) -> Message:
         The record.
 
     Raises:
-        LogFormatError: If the line is not a valid record.
+        RecordRejectedError: If the line is JSON but not a record coopnav can use (its
+            reason is counted by :func:`read_mission_log`).
+        LogFormatError: If the line is not JSON.
     """
     try:
         obj = json.loads(line)
     except json.JSONDecodeError as exc:
         raise LogFormatError(f"{where}: not JSON ({exc.msg}); the log is corrupt or truncated") from None
     if not isinstance(obj, dict) or "type" not in obj:
-        raise LogFormatError(f"{where}: a record must be a JSON object with a 'type'")
+        raise RecordRejectedError(f"{where}: a record must be a JSON object with a 'type'", "not_a_record", UNREADABLE)
     name = obj.pop("type")
     cls = RECORD_TYPES.get(name) if isinstance(name, str) else None
     if cls is None:
-        raise LogFormatError(f"{where}: unknown record type {name!r}; known: {sorted(RECORD_TYPES)}")
+        known = sorted(RECORD_TYPES)
+        raise RecordRejectedError(f"{where}: unknown record type {name!r}; known: {known}", "unknown_type", UNREADABLE)
+    if cls is RangeMeasurement:
+        _screen_range(obj, where)
     try:
         # The same checks as a config table: known fields, right types, valid values.
         record: Message = from_mapping(cls, obj, name)
+    except MessageError as exc:
+        raise RecordRejectedError(f"{where}: {exc}", "invalid", name) from None
     except CoopnavError as exc:
-        raise LogFormatError(f"{where}: {exc}") from None
+        raise RecordRejectedError(f"{where}: {exc}", "malformed", name) from None
     return record
+
+
+def _screen_range(obj: Mapping[str, Any], where: str) -> None:
+    """Apply a bag range's limits to a range line (mistyped fields are left to :func:`from_mapping`)."""
+    value, src, dst = obj.get("range_m"), obj.get("src"), obj.get("dst")
+    if isinstance(value, int | float) and not isinstance(value, bool) and isinstance(src, str) and isinstance(dst, str):
+        rejection = range_rejection(float(value), src, dst)
+        if rejection is not None:
+            raise RecordRejectedError(
+                f"{where}: RangeMeasurement: {rejection.detail}", rejection.reason, "RangeMeasurement"
+            )
 
 
 @dataclass(frozen=True, slots=True)
@@ -114,11 +138,14 @@ class JsonlLog:
 
     Attributes:
         metadata: The header's metadata.
-        records: Every record, in file order.
+        records: Every usable record, in file order.
+        report: The lines rejected, by record type and reason (``out_of_order``
+            is left to :func:`coopnav.io.log.read_log`, which sorts).
     """
 
     metadata: Mapping[str, Any]
     records: tuple[Message, ...]
+    report: ReadReport = dataclasses.field(default_factory=ReadReport)
 
     def of_type(self, cls: type[T]) -> list[T]:
         """The records of one type, in file order.
@@ -133,7 +160,12 @@ class JsonlLog:
 
 
 def read_mission_log(path: str | Path) -> JsonlLog:
-    """Read a mission log, validating every record.
+    """Read a mission log, screening every record as a bag's reader does.
+
+    A line that is no usable record (not JSON, no known type, a missing or
+    mistyped field, a value no sensor gives, a range beyond the bag limits, a
+    stamp a bag cannot hold) is rejected and counted in the report with its
+    line number, as are copies of one stamp (:mod:`coopnav.io.duplicates`).
 
     Args:
         path: The ``.jsonl`` file.
@@ -142,7 +174,8 @@ def read_mission_log(path: str | Path) -> JsonlLog:
         The log.
 
     Raises:
-        LogFormatError: If the file is missing, not a mission log, or a record is invalid.
+        LogFormatError: If the file is missing or not a mission log, if no record
+            in it is usable, or if two sources are mixed in one vehicle's DR.
     """
     p = Path(path)
     try:
@@ -160,11 +193,56 @@ def read_mission_log(path: str | Path) -> JsonlLog:
         raise LogFormatError(f"{p}:1: not a coopnav mission log (no {FORMAT!r} header)")
     if header.get("version") != VERSION:
         raise LogFormatError(f"{p}:1: mission log version {header.get('version')!r}; this coopnav reads {VERSION}")
-    records = tuple(record_from_json(line, f"{p}:{i}") for i, line in enumerate(lines[1:], start=2) if line.strip())
     metadata = header.get("metadata", {})
     if not isinstance(metadata, dict):
         raise LogFormatError(f"{p}:1: the header's metadata must be a JSON object, got {type(metadata).__name__}")
-    return JsonlLog(metadata, records)
+    records, report = _screened(p, lines)
+    return JsonlLog(metadata, records, report)
+
+
+def _screened(path: Path, lines: list[str]) -> tuple[tuple[Message, ...], ReadReport]:
+    """The usable records of a log's lines after the header, and what was rejected."""
+    rejections = Rejections()
+    kept: list[Message] = []
+    at: list[int] = []
+    first = ""
+    n_lines = 0
+    for i, line in enumerate(lines[1:], start=2):
+        if not line.strip():
+            continue
+        n_lines += 1
+        where = f"{path}:{i}"
+        try:
+            record = record_from_json(line, where)
+        except RecordRejectedError as exc:
+            rejections.add(exc.source, exc.reason, _detail(exc, where), i)
+            first = first or str(exc)
+            continue
+        except LogFormatError as exc:  # not JSON at all
+            rejections.add(UNREADABLE, "not_json", _detail(exc, where), i)
+            first = first or str(exc)
+            continue
+        rejection = stamp_rejection(record)
+        if rejection is not None:
+            rejections.add(type(record).__name__, rejection.reason, rejection.detail, i)
+            first = first or f"{where}: {rejection.detail}"
+            continue
+        kept.append(record)
+        at.append(i)
+    keep = screen_duplicates(kept, [type(r).__name__ for r in kept], rejections, path, _MIXED_FIX, at)
+    records = tuple(r for r, k in zip(kept, keep, strict=True) if k)
+    if n_lines and not records:
+        reasons = ", ".join(f"{n} {reason}" for reason, n in rejections.by_reason().items())
+        raise LogFormatError(f"{path}: none of its {n_lines} records is usable ({reasons}); first: {first}")
+    report = ReadReport(
+        rejected=rejections.rejected(), at_lines=rejections.at_lines(), first_rejection=dict(rejections.first)
+    )
+    return records, report
+
+
+def _detail(exc: Exception, where: str) -> str:
+    # The report names the lines already: keep the message without its "file:line: ".
+    return str(exc).removeprefix(f"{where}: ")
 
 
 class MissionLogWriter:

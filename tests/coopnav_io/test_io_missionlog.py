@@ -251,36 +251,53 @@ def test_an_empty_or_missing_file_is_refused(tmp_path: Path) -> None:
     assert refused(tmp_path / "absent.jsonl").startswith(f"cannot read {tmp_path / 'absent.jsonl'}")
 
 
-def test_an_unknown_record_type_is_refused_naming_the_line(tmp_path: Path) -> None:
+def rejected_once(path: Path, source: str, reason: str, line: int) -> str:
+    """Read a log with one bad line among good ones: the line is rejected and counted, not fatal."""
+    log = read_mission_log(path)
+    assert log.report.rejected == {source: {reason: 1}}
+    assert log.report.at_lines == {source: (line,)}
+    return log.report.first_rejection[source]
+
+
+def test_an_unknown_record_type_is_rejected_naming_the_line(tmp_path: Path) -> None:
     path = log_with(tmp_path, record_to_json(RECORDS[0]), '{"type": "Sonar", "t": 1.0}')
-    message = refused(path)
-    assert message.startswith(f"{path}:3: unknown record type 'Sonar'")
+    message = rejected_once(path, "unreadable", "unknown_type", 3)
+    assert message.startswith("unknown record type 'Sonar'")
     assert str(sorted(RECORD_TYPES)) in message
+    assert read_mission_log(path).records == (RECORDS[0],)
 
 
 def test_blank_lines_are_skipped_but_still_counted(tmp_path: Path) -> None:
     path = log_with(tmp_path, record_to_json(RECORDS[0]), "", "   ", '{"type": "Sonar"}')
-    assert refused(path).startswith(f"{path}:5: unknown record type")
+    assert rejected_once(path, "unreadable", "unknown_type", 5).startswith("unknown record type")
     ok = log_with(tmp_path, "", record_to_json(RECORDS[0]), "")
     assert read_mission_log(ok).records == (RECORDS[0],)
 
 
-def test_a_record_without_a_type_is_refused(tmp_path: Path) -> None:
-    path = log_with(tmp_path, '{"t": 1.0}')
-    assert refused(path) == f"{path}:2: a record must be a JSON object with a 'type'"
-    path = log_with(tmp_path, "[1, 2]")
-    assert refused(path) == f"{path}:2: a record must be a JSON object with a 'type'"
+def test_a_record_without_a_type_is_rejected(tmp_path: Path) -> None:
+    for line in ('{"t": 1.0}', "[1, 2]"):
+        path = log_with(tmp_path, record_to_json(RECORDS[0]), line)
+        assert rejected_once(path, "unreadable", "not_a_record", 3) == "a record must be a JSON object with a 'type'"
 
 
-def test_a_record_with_a_missing_field_is_refused(tmp_path: Path) -> None:
+def test_a_log_with_no_usable_record_is_refused_naming_the_first(tmp_path: Path) -> None:
+    path = log_with(tmp_path, '{"t": 1.0}', range_line(range_m=-1.0))
+    assert refused(path) == (
+        f"{path}: none of its 2 records is usable (1 negative, 1 not_a_record); "
+        f"first: {path}:2: a record must be a JSON object with a 'type'"
+    )
+
+
+def test_a_record_with_a_missing_field_is_rejected(tmp_path: Path) -> None:
     path = log_with(tmp_path, record_to_json(RECORDS[0]), range_line(sigma_m=...))
-    assert refused(path) == f"{path}:3: RangeMeasurement: missing key 'sigma_m'"
+    assert rejected_once(path, "RangeMeasurement", "malformed", 3) == "RangeMeasurement: missing key 'sigma_m'"
 
 
-def test_a_record_with_an_extra_field_is_refused(tmp_path: Path) -> None:
-    path = log_with(tmp_path, range_line(snr_db=12.0))
+def test_a_record_with_an_extra_field_is_rejected(tmp_path: Path) -> None:
+    path = log_with(tmp_path, record_to_json(RECORDS[0]), range_line(snr_db=12.0))
     allowed = "dst, range_m, sigma_m, src, t"
-    assert refused(path) == f"{path}:2: RangeMeasurement: unknown key 'snr_db'; allowed keys: {allowed}"
+    message = rejected_once(path, "RangeMeasurement", "malformed", 3)
+    assert message == f"RangeMeasurement: unknown key 'snr_db'; allowed keys: {allowed}"
 
 
 def test_a_field_with_a_default_may_be_left_out(tmp_path: Path) -> None:
@@ -289,51 +306,66 @@ def test_a_field_with_a_default_may_be_left_out(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize(
-    ("line", "expected"),
+    ("line", "source", "reason", "expected"),
     [
-        (range_line(range_m=-1.0), "RangeMeasurement.range_m=-1.0 is negative"),
-        (range_line(sigma_m=0.0), "RangeMeasurement.sigma_m=0.0 must be > 0"),
-        (range_line(dst="fv"), "RangeMeasurement from 'fv' to itself"),
-        (range_line(src=""), "RangeMeasurement.src is empty"),
-        (range_line(t=float("nan")), "RangeMeasurement.t=nan is not finite"),
-        (range_line(range_m=float("inf")), "RangeMeasurement.range_m=inf is not finite"),
-        (range_line(t="1.0"), "RangeMeasurement.t='1.0' must be a number"),
+        (range_line(range_m=-1.0), "RangeMeasurement", "negative", "RangeMeasurement: range_m=-1.0 is negative"),
+        (range_line(sigma_m=0.0), "RangeMeasurement", "invalid", "RangeMeasurement.sigma_m=0.0 must be > 0"),
+        (range_line(dst="fv"), "RangeMeasurement", "self_range", "RangeMeasurement: a range from 'fv' to itself"),
+        (range_line(src=""), "RangeMeasurement", "invalid", "RangeMeasurement.src is empty"),
+        (range_line(t=float("nan")), "RangeMeasurement", "invalid", "RangeMeasurement.t=nan is not finite"),
+        (range_line(range_m=float("inf")), "RangeMeasurement", "not_finite", "RangeMeasurement: range_m=inf is not"),
+        (range_line(range_m=1e9), "RangeMeasurement", "absurd", "range_m=1000000000.0 m is longer than the 20000 m"),
+        (range_line(t="1.0"), "RangeMeasurement", "malformed", "RangeMeasurement.t='1.0' must be a number"),
+        (range_line(t=-1.0), "RangeMeasurement", "bad_stamp", "RangeMeasurement.t=-1.0 s is outside [0, 2147483648)"),
         (
             '{"type":"StatusRequest","t_sent":5.0,"t_received":4.0,"src":"fv","dst":"lv"}',
+            "StatusRequest",
+            "invalid",
             "StatusRequest received at t=4.0 before it was sent at t=5.0",
         ),
         (
             '{"type":"RelativeEstimate","t":1.0,"offset_north":0.0,"offset_east":0.0,"covariance":[1.0,2.0,3.0,1.0]}',
+            "RelativeEstimate",
+            "invalid",
             "is not symmetric positive semi-definite",
         ),
     ],
 )
-def test_an_invalid_value_is_refused_naming_the_line(tmp_path: Path, line: str, expected: str) -> None:
+def test_an_invalid_value_is_rejected_naming_the_line(
+    tmp_path: Path, line: str, source: str, reason: str, expected: str
+) -> None:
     path = log_with(tmp_path, record_to_json(RECORDS[0]), record_to_json(RECORDS[1]), line)
-    message = refused(path)
-    assert message.startswith(f"{path}:4: ")
-    assert expected in message
+    assert expected in rejected_once(path, source, reason, 4)
+    assert read_mission_log(path).records == tuple(RECORDS[:2])
 
 
 @pytest.mark.parametrize(
-    "line",
+    ("line", "source"),
     [
         # a waypoint that is not a (north, east) pair
-        '{"type":"StatusReport","t_sent":1.0,"t_received":2.0,"vehicle":"lv","north":1.0,"east":2.0,'
-        '"depth":3.0,"course":0.0,"speed":1.0,"current_wp":[1.0],"next_wp":null}',
+        (
+            '{"type":"StatusReport","t_sent":1.0,"t_received":2.0,"vehicle":"lv","north":1.0,"east":2.0,'
+            '"depth":3.0,"course":0.0,"speed":1.0,"current_wp":[1.0],"next_wp":null}',
+            "StatusReport",
+        ),
         # a covariance that is not 2x2
-        '{"type":"RelativeEstimate","t":1.0,"offset_north":0.0,"offset_east":0.0,"covariance":[1.0,0.0,0.0]}',
-        # a record type that is not a name
-        '{"type":["NavSample"],"t":1.0}',
+        (
+            '{"type":"RelativeEstimate","t":1.0,"offset_north":0.0,"offset_east":0.0,"covariance":[1.0,0.0,0.0]}',
+            "RelativeEstimate",
+        ),
         # a vehicle name that is not a string
-        range_line(src=5),
+        (range_line(src=5), "RangeMeasurement"),
     ],
-    ids=["short-waypoint", "short-covariance", "list-type", "numeric-name"],
+    ids=["short-waypoint", "short-covariance", "numeric-name"],
 )
-def test_a_malformed_record_is_a_log_format_error(tmp_path: Path, line: str) -> None:
+def test_a_malformed_record_is_rejected_and_counted(tmp_path: Path, line: str, source: str) -> None:
     path = log_with(tmp_path, record_to_json(RECORDS[0]), line)
-    with pytest.raises(LogFormatError, match="^" + re.escape(f"{path}:3: ")):
-        read_mission_log(path)
+    assert rejected_once(path, source, "malformed", 3)
+
+
+def test_a_record_type_that_is_not_a_name_is_unreadable(tmp_path: Path) -> None:
+    path = log_with(tmp_path, record_to_json(RECORDS[0]), '{"type":["NavSample"],"t":1.0}')
+    assert rejected_once(path, "unreadable", "unknown_type", 3).startswith("unknown record type ['NavSample']")
 
 
 @pytest.mark.parametrize("metadata", ["null", "[1, 2]", '"text"'])
@@ -344,15 +376,15 @@ def test_a_header_whose_metadata_is_not_an_object_is_a_log_format_error(tmp_path
         read_mission_log(path)
 
 
-def test_a_truncated_log_is_refused_naming_the_last_line(tmp_path: Path) -> None:
+def test_a_truncated_log_keeps_every_complete_record(tmp_path: Path) -> None:
     path = tmp_path / "log.jsonl"
     write_log(path)
     text = path.read_text(encoding="utf-8")
     path.write_text(text[: len(text) - 15], encoding="utf-8")  # cut inside the last record
-    message = refused(path)
-    n_lines = 1 + len(RECORDS)
-    assert message.startswith(f"{path}:{n_lines}: not JSON (")
+    message = rejected_once(path, "unreadable", "not_json", 1 + len(RECORDS))
+    assert message.startswith("not JSON (")
     assert message.endswith("the log is corrupt or truncated")
+    assert read_mission_log(path).records == tuple(RECORDS[:-1])
 
 
 def test_record_from_json_names_where() -> None:

@@ -5,8 +5,10 @@ for the map, :mod:`coopnav.io.bags.odometry` for frames). A record's time is
 its ``header.stamp`` (the bag time if the stamp is zero). The records are
 sorted by time; ties keep bag order, except in ROS1 bags coopnav wrote, where
 ``Header.seq`` restores the writer's order. Nothing is dropped silently: out of
-order stamps, rejected messages and ignored topics are counted in the
-:class:`~coopnav.io.log.ReadReport` and logged as warnings.
+order stamps, rejected messages (by the checks every reader shares,
+:mod:`coopnav.io.screen`), copies of one stamp (:mod:`coopnav.io.duplicates`)
+and ignored topics are counted in the :class:`~coopnav.io.log.ReadReport` and
+logged as warnings.
 
 A bag rosbags cannot open or decode, or one that yields fewer messages on a
 mapped topic than its index lists (an MCAP chunk that no longer parses), is a
@@ -35,11 +37,15 @@ from coopnav.io.bags.records import custom_record, range_from
 from coopnav.io.bags.stamps import from_ns, time_ns
 from coopnav.io.bags.topicmap import Role, TopicMap, topic_map_from_mapping
 from coopnav.io.bags.writer import METADATA_TOPIC, TOPIC_MAP_TOPIC
-from coopnav.io.log import MissionLog, ReadReport, record_time
+from coopnav.io.duplicates import screen_duplicates
+from coopnav.io.log import MissionLog, ReadReport
+from coopnav.io.report import Rejections
+from coopnav.io.screen import Rejection, record_time, stamp_rejection
 from coopnav.messages import Message
 
 logger = logging.getLogger(__name__)
 OWN_TOPICS = (METADATA_TOPIC, TOPIC_MAP_TOPIC)
+_MIXED_FIX = "map one DR (and truth) topic per vehicle, and record each source on a topic of its own"
 
 
 @dataclass(slots=True)
@@ -47,7 +53,7 @@ class _Tally:
     """Counts gathered while decoding."""
 
     out_of_order: Counter[str]
-    rejected: defaultdict[str, Counter[str]]
+    rejected: Rejections
     frames: defaultdict[str, set[Frame]]
     unstamped: Counter[str]
     last_t: dict[str, float]
@@ -111,26 +117,29 @@ def _decode(tmap: TopicMap, role: Role, conn: Connection, ns: int, msg: Any, tal
     if stamp == 0 and ns != 0:
         tally.unstamped[topic] += 1
         stamp = ns
-    t = from_ns(stamp)
+    got = _record(tmap, role, conn, from_ns(stamp), msg, tally)
+    if not isinstance(got, Rejection):
+        got = stamp_rejection(got) or got
+    if isinstance(got, Rejection):
+        if tally.rejected.add(topic, got.reason, got.detail):
+            logger.warning("%s: first rejected message (%s): %s", topic, got.reason, got.detail)
+        return None
+    return got
+
+
+def _record(tmap: TopicMap, role: Role, conn: Connection, t: float, msg: Any, tally: _Tally) -> Message | Rejection:
     try:
         if role.kind in ("dr", "truth"):
             assert role.vehicle is not None
             frame = detect_frame(msg.header.frame_id, tmap.vehicle(role.vehicle).frame)
-            tally.frames[topic].add(frame)
+            tally.frames[conn.topic].add(frame)
             return from_odometry(msg, t, role.vehicle, frame, truth=role.kind == "truth")
         if role.kind == "ranges":
-            entry = tmap.range_topic(topic)
-            got = range_from(msg, t, entry.names, entry.sigma_m, entry.max_range_m)
-            if isinstance(got, str):
-                tally.rejected[topic][got] += 1
-                return None
-            return got
+            entry = tmap.range_topic(conn.topic)
+            return range_from(msg, t, entry.names, entry.sigma_m, entry.max_range_m)
         return custom_record(conn.msgtype, msg, t)
     except MessageError as exc:
-        if not tally.rejected[topic]["invalid"]:
-            logger.warning("%s: first invalid message: %s", topic, exc)
-        tally.rejected[topic]["invalid"] += 1
-        return None
+        return Rejection("invalid", str(exc))
 
 
 def _order_key(record: Message, index: int, seq: int | None) -> tuple[float, int]:
@@ -152,6 +161,8 @@ def read_bag(path: str | Path, topic_map: TopicMap | None = None) -> MissionLog:
     Raises:
         BagError: If the bag is missing, damaged or truncated, has no topic map,
             or lacks (or mistypes) a mapped topic.
+        LogFormatError: If two sources are mixed in one vehicle's DR or truth
+            (:func:`coopnav.io.duplicates.screen_duplicates`).
     """
     p = Path(path)
     with open_bag(p) as reader:
@@ -171,8 +182,9 @@ def read_bag(path: str | Path, topic_map: TopicMap | None = None) -> MissionLog:
         wanted = [c for c in reader.connections if c.topic in roles]
         # Header.seq is the write order only in ROS1 bags coopnav wrote (it carries its map).
         use_seq = embedded is not None and not reader.is2
-        tally = _Tally(Counter(), defaultdict(Counter), defaultdict(set), Counter(), {})
+        tally = _Tally(Counter(), Rejections(), defaultdict(set), Counter(), {})
         keyed: list[tuple[tuple[float, int], Message]] = []
+        sources: list[str] = []
         read: Counter[int] = Counter()
         for index, (conn, ns, msg) in enumerate(iter_messages(reader, p, wanted)):
             read[conn.id] += 1
@@ -190,11 +202,14 @@ def read_bag(path: str | Path, topic_map: TopicMap | None = None) -> MissionLog:
                 tally.out_of_order[conn.topic] += 1
             tally.last_t[conn.topic] = max(t, tally.last_t.get(conn.topic, t))
             keyed.append((_order_key(record, index, int(msg.header.seq) if use_seq else None), record))
+            sources.append(conn.topic)
         _check_counts(p, wanted, read)
         unknown = {t: ty for t, ty in sorted(topics.items()) if t not in roles and t not in OWN_TOPICS}
+    keep = screen_duplicates([r for _, r in keyed], sources, tally.rejected, p, _MIXED_FIX)
+    keyed = [item for item, k in zip(keyed, keep, strict=True) if k]
     report = ReadReport(
         out_of_order=dict(tally.out_of_order),
-        rejected={t: dict(sorted(c.items())) for t, c in tally.rejected.items() if c},
+        rejected=tally.rejected.rejected(),
         unknown_topics=unknown,
         frames={t: "+".join(sorted(f)) for t, f in tally.frames.items()},
         unstamped=dict(tally.unstamped),

@@ -17,15 +17,14 @@ holds it per range topic.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
 from coopnav.io.bags import msgdefs
 from coopnav.io.bags.stamps import from_ns, header, ros_time, time_ns, to_ns
-from coopnav.io.log import record_time
+from coopnav.io.screen import Rejection, range_rejection, record_time
 from coopnav.messages import (
     CommsEvent,
     RangeMeasurement,
@@ -42,7 +41,6 @@ _TWTT = 2  # AcousticRange.MEASUREMENT_TYPE_TWTT
 _SOUND_SPEED_STATIC = 1  # AcousticRange.SPEED_OF_SOUND_SOURCE_STATIC
 _PACKET_TYPE_UNKNOWN = -1  # CST.packet_type
 
-RangeRejection = Literal["not_finite", "negative", "absurd", "unknown_modem", "self_range"]
 CustomRecord = StatusReport | StatusRequest | CommsEvent | WaypointCommand | RelativeEstimate
 
 
@@ -165,7 +163,7 @@ def acoustic_range(types: dict[str, Any], record: RangeMeasurement, src_id: int,
 
 def range_from(
     msg: Any, t: float, modems: Mapping[int, str], sigma_m: float, max_range_m: float
-) -> RangeMeasurement | RangeRejection:
+) -> RangeMeasurement | Rejection:
     """An ``AcousticRange`` as a coopnav range, or why it cannot be one.
 
     Args:
@@ -176,18 +174,14 @@ def range_from(
         max_range_m: Longest believable range (m).
 
     Returns:
-        The range, or the reason it is rejected.
+        The range, or why it is rejected (the checks every reader shares,
+        :func:`coopnav.io.screen.range_rejection`).
     """
     value = float(msg.range_m)
     src, dst = modems.get(int(msg.src)), modems.get(int(msg.dest))
-    if not math.isfinite(value):
-        return "not_finite"
-    if value < 0.0:
-        return "negative"
-    if value > max_range_m:
-        return "absurd"
-    if src is None or dst is None:
-        return "unknown_modem"
-    if src == dst:
-        return "self_range"
+    rejection = range_rejection(value, src, dst, max_range_m)
+    if rejection is not None:
+        return rejection
+    assert src is not None  # range_rejection refuses unknown modems
+    assert dst is not None
     return RangeMeasurement(t, src, dst, value, sigma_m)

@@ -13,10 +13,10 @@ import math
 from typing import Any
 
 from coopnav.errors import OutputError
+from coopnav.io.screen import MAX_SECONDS
 
+__all__ = ["MAX_SECONDS", "NS_PER_S", "from_ns", "header", "ros_time", "time_ns", "to_ns"]
 NS_PER_S = 1_000_000_000
-# ROS1 stores seconds as uint32 and ROS2 as int32: the range both can hold.
-MAX_SECONDS = 2**31
 
 
 def to_ns(t: float, what: str = "t") -> int:

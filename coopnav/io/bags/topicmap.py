@@ -33,10 +33,8 @@ from coopnav.errors import ConfigError
 from coopnav.io.bags import msgdefs
 from coopnav.io.bags.odometry import FrameChoice
 from coopnav.io.configfile import from_mapping, load_toml, toml_string
+from coopnav.io.screen import DEFAULT_MAX_RANGE_M  # the limit the JSONL reader applies too
 
-# Longer than any acoustic-modem link (low-frequency Micro-Modem links reach
-# about 10-15 km), so only a garbage value exceeds it.
-DEFAULT_MAX_RANGE_M = 20_000.0
 MODEM_ID_MIN, MODEM_ID_MAX = -(2**15), 2**15 - 1  # AcousticRange.src/dest are int16
 RoleKind = Literal["dr", "truth", "ranges", "status", "requests", "comms", "waypoints", "estimates"]
 _LISTS: tuple[RoleKind, ...] = ("status", "requests", "comms", "waypoints", "estimates")
