@@ -65,7 +65,7 @@ def _jsonl_lines(path: Path) -> list[str]:
     when = f"{min(times):.3f} .. {max(times):.3f} s" if times else "no records"
     out = [f"{path}: coopnav JSONL mission log, {len(log.records)} records, {when}", ""]
     out += _columns([("record", "count"), *((name, str(n)) for name, n in sorted(counts.items()))])
-    out += ["", *log.report.lines()]
+    out += ["", *(log.report.lines() or ["nothing sorted or rejected"])]
     return out
 
 

@@ -134,8 +134,9 @@ class ReadReport:
                 continue
             more = ", ..." if sum(reasons.values()) > len(at) else ""
             first = self.first_rejection.get(source)
+            word = "line" if len(at) == 1 and not more else "lines"
             out.append(
-                f"rejected {sum(reasons.values())} {source} lines ({detail}) at lines "
+                f"rejected {sum(reasons.values())} {source} lines ({detail}) at {word} "
                 f"{', '.join(map(str, at))}{more}" + (f"; first: {first}" if first else "")
             )
         out += [f"gave {n} unstamped messages on {t} their bag time" for t, n in self.unstamped.items()]
