@@ -222,7 +222,7 @@ def test_floats_survive_the_round_trip_exactly(
     assert [again.t, again.north, again.east, again.heading, again.speed] == [t, north, east, heading, speed]
 
 
-# --- reading refuses bad files ----------------------------------------------------------------
+# --- reading refuses bad files, and rejects and counts bad records ---------------------------
 
 
 def test_a_file_without_the_header_is_refused_naming_line_1(tmp_path: Path) -> None:

@@ -124,10 +124,14 @@ def test_records_in_the_same_nanosecond_keep_their_order_in_every_format(tmp_pat
     # rosbag1 indexes per connection; Header.seq restores the write order across topics.
     rng = np.random.default_rng(7)
     records: list[Message] = []
+    # Each (type, vehicle) once per stamp: copies of one stamp that disagree are rejected (coopnav.io.duplicates).
+    combos = [(kind, vehicle) for kind in range(3) for vehicle in ("lv", "fv", "c")]
+    group = rng.permutation(len(combos))
     for k in range(60):
         t = float(k // 6)
-        vehicle = ("lv", "fv", "c")[int(rng.integers(3))]
-        kind = int(rng.integers(3))
+        if k % 6 == 0:
+            group = rng.permutation(len(combos))
+        kind, vehicle = combos[int(group[k % 6])]
         if kind == 0:
             records.append(NavSample(t, vehicle, float(k), 0.0, 1.0, 0.5, 1.0))
         elif kind == 1:
