@@ -180,6 +180,9 @@ def test_every_dr_sample_copied_50_m_north_in_a_bag_is_refused_naming_the_vehicl
     assert main(["inspect", str(path)]) == 1
     assert expected in one_error_line(capsys, "inspect")
     assert digest(path) == before
+    jsonl = write_jsonl(tmp_path / "twice.jsonl", hostile)
+    with pytest.raises(LogFormatError, match=r"vehicle 'fv' come in copies that disagree \(on NavSample\), so two"):
+        read_log(jsonl)
 
 
 def test_a_few_conflicting_stamps_are_rejected_every_copy_never_mixed(tmp_path: Path) -> None:
