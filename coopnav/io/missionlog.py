@@ -232,6 +232,7 @@ def _screened(path: Path, lines: list[str]) -> tuple[tuple[Message, ...], ReadRe
     keep = screen_duplicates(kept, [type(r).__name__ for r in kept], rejections, path, _MIXED_FIX, at)
     records = tuple(r for r, k in zip(kept, keep, strict=True) if k)
     if n_lines and not records:
+        first = first or next(iter(rejections.first.values()), "")
         reasons = ", ".join(f"{n} {reason}" for reason, n in rejections.by_reason().items())
         raise LogFormatError(f"{path}: none of its {n_lines} records is usable ({reasons}); first: {first}")
     report = ReadReport(

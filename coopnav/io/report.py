@@ -23,7 +23,7 @@ class Rejections:
 
     Attributes:
         counts: Source to reason to count.
-        lines: Source to the first :data:`SHOWN_LINES` JSONL line numbers rejected there.
+        lines: Source to the lowest :data:`SHOWN_LINES` JSONL line numbers rejected there.
         first: Source to the first rejection's one-line detail.
     """
 
@@ -45,8 +45,11 @@ class Rejections:
         """
         first = source not in self.counts
         self.counts[source][reason] += 1
-        if line is not None and len(self.lines[source]) < SHOWN_LINES:
-            self.lines[source].append(line)
+        if line is not None:  # the lowest line numbers, whatever order the checks meet them in
+            shown = self.lines[source]
+            shown.append(line)
+            shown.sort()
+            del shown[SHOWN_LINES:]
         if detail and source not in self.first:
             self.first[source] = detail
         return first
