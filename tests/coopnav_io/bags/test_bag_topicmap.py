@@ -10,7 +10,7 @@ import pytest
 
 from coopnav.errors import ConfigError
 from coopnav.io.bags import RangeTopic, TopicMap, VehicleTopics, load_topic_map, topic_map_from_mapping
-from coopnav.io.bags.topicmap import DEFAULT_MAX_RANGE_M
+from coopnav.io.screen import DEFAULT_MAX_RANGE_M
 
 
 def parse(text: str) -> TopicMap:
