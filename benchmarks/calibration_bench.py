@@ -50,7 +50,7 @@ from coopnav.estimators.parts import OdometryNoise
 from coopnav.estimators.protocol import Pair
 from coopnav.eval import ErrorStats, distances, nees
 from coopnav.frames import FloatArray
-from coopnav.io.atomic import staged_directory
+from coopnav.io.publish import staged_files
 from coopnav.io.tables import format_table
 from coopnav.messages import Message, NavSample, RangeMeasurement
 
@@ -346,7 +346,7 @@ def run(out_dir: Path, options: BenchOptions | None = None) -> int:
     del options
     measured = measure()
     md, summary = markdown(measured)
-    with staged_directory(out_dir) as stage:
+    with staged_files(out_dir) as stage:
         (stage / RESULT_JSON).write_text(json.dumps(measured, indent=1) + "\n")
         (stage / RESULT_MD).write_text(md)
     print(summary)

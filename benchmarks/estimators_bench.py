@@ -31,7 +31,7 @@ from coopnav.crlb import crlb_rmse_m
 from coopnav.estimators import registry
 from coopnav.estimators.protocol import Estimator, Pair
 from coopnav.eval import ErrorStats, distances
-from coopnav.io.atomic import staged_directory
+from coopnav.io.publish import staged_files
 from coopnav.io.tables import format_table
 from coopnav.messages import Message, RelativeEstimate, StatusReport
 from coopnav.models.drift import DriftPrior
@@ -208,7 +208,7 @@ def figure(results: dict[str, dict[str, dict[str, Any]]]) -> Figure:
 def write(measured: dict[str, Any], out_dir: Path) -> None:
     """Write ``estimators.json``, ``estimators.md`` and ``estimators.png``."""
     results = measured["results"]
-    with staged_directory(out_dir) as stage:
+    with staged_files(out_dir) as stage:
         (stage / "estimators.json").write_text(json.dumps(results, indent=2) + "\n")
         (stage / "estimators_run.json").write_text(
             json.dumps({k: v for k, v in measured.items() if k != "results"}, indent=2) + "\n"

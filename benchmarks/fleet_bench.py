@@ -35,7 +35,7 @@ from typing import Any
 
 from benchmarks.memory import peak_rss_mb, run_child
 from benchmarks.options import BenchOptions
-from coopnav.io.atomic import staged_directory
+from coopnav.io.publish import staged_files
 from coopnav.io.tables import format_table
 from coopnav.messages import Message, RangeMeasurement
 from coopnav.pipeline.fleet import FleetResult, fleet_config, smooth_fleet
@@ -215,7 +215,7 @@ _NOTES = [
 
 def write(results: dict[str, Any], out_dir: Path) -> None:
     """Write ``fleet.json`` and ``fleet.md`` together."""
-    with staged_directory(out_dir) as stage:
+    with staged_files(out_dir) as stage:
         (stage / "fleet.json").write_text(json.dumps(results, indent=2) + "\n")
         (stage / "fleet.md").write_text(markdown(results))
 

@@ -38,7 +38,7 @@ from benchmarks.options import BenchOptions
 from coopnav.estimators import registry
 from coopnav.eval import ErrorStats, distances
 from coopnav.frames import FloatArray
-from coopnav.io.atomic import staged_directory
+from coopnav.io.publish import staged_files
 from coopnav.io.tables import format_table
 from coopnav.messages import Message, NavSample, RangeMeasurement
 
@@ -185,7 +185,7 @@ def run(out_dir: Path, options: BenchOptions | None = None) -> int:
     measured = measure()
     table = format_table(table_rows(measured["results"]))
     md = f"# Estimators on logs the simulator did not shape\n\nSee benchmarks/foreign_bench.py.\n\n```\n{table}```\n"
-    with staged_directory(out_dir) as stage:
+    with staged_files(out_dir) as stage:
         (stage / RESULT_JSON).write_text(json.dumps(measured, indent=1) + "\n")
         (stage / RESULT_MD).write_text(md)
     print(table, end="")

@@ -39,7 +39,7 @@ from matplotlib.figure import Figure
 from benchmarks.options import BenchOptions
 from coopnav.estimators.closed_form import ClosedFormConfig
 from coopnav.frames import FloatArray
-from coopnav.io.atomic import staged_directory
+from coopnav.io.publish import staged_files
 from coopnav.io.tables import format_table
 from coopnav.messages import CommsEvent, Message
 from coopnav.parallel import ParallelConfig
@@ -292,7 +292,7 @@ def table_rows(runs: dict[str, dict[str, Any]]) -> list[dict[str, object]]:
 def write(runs: dict[str, dict[str, Any]], out_dir: Path) -> None:
     """Write ``ftl.json`` (statistics), ``ftl_series.json`` (time series), ``ftl.md`` and ``ftl.png``."""
     stats = {name: run["stats"] for name, run in runs.items()}
-    with staged_directory(out_dir) as stage:
+    with staged_files(out_dir) as stage:
         (stage / "ftl.json").write_text(json.dumps(stats, indent=2) + "\n")
         (stage / "ftl_series.json").write_text(json.dumps({n: r["series"] for n, r in runs.items()}) + "\n")
         md = ["# Follow-the-leader in closed loop", "", (__doc__ or "").split("\n\n", 1)[1].strip(), "",

@@ -24,7 +24,7 @@ from coopnav.estimators import registry
 from coopnav.estimators.graph import GraphConfig
 from coopnav.estimators.parts import Kernel, RobustKernel
 from coopnav.eval import ErrorStats, distances
-from coopnav.io.atomic import staged_directory
+from coopnav.io.publish import staged_files
 from coopnav.io.tables import format_table
 from coopnav.parallel import ParallelConfig
 
@@ -95,7 +95,7 @@ def run(out_dir: Path, options: BenchOptions | None = None) -> int:
     """
     measured = measure(parallel=(options or BenchOptions()).parallel)
     rows = [{"scenario": s, "kernel": k, **v} for s, per in measured["results"].items() for k, v in per.items()]
-    with staged_directory(out_dir) as stage:
+    with staged_files(out_dir) as stage:
         (stage / "kernels.json").write_text(json.dumps(measured, indent=2) + "\n")
         md = ["# Robust kernels for the factor graph's ranges", "",
               f"`coopnav bench kernels`: batch factor graph, {measured['seeds']} seeds per scenario.", "",

@@ -31,7 +31,7 @@ from coopnav.estimators.beacon_ekf import BeaconEkf, BeaconEkfConfig
 from coopnav.estimators.graph import FleetGraph, GraphConfig
 from coopnav.estimators.parts import Kernel, Mode, OdometryNoise, RangeModel, RobustKernel, SolverConfig
 from coopnav.eval import Truth, score_position
-from coopnav.io.atomic import staged_directory
+from coopnav.io.publish import staged_files
 from coopnav.io.tables import format_table
 from coopnav.models.drift import DriftPrior
 from coopnav.plots.render import figure_bytes
@@ -250,7 +250,7 @@ _NOTES = [
 
 def write(results: dict[str, dict[str, dict[str, float]]], extras: dict[str, Any], out_dir: Path) -> None:
     """Write ``plaza.json``, ``plaza.md`` and ``plaza.png`` together."""
-    with staged_directory(out_dir) as stage:
+    with staged_files(out_dir) as stage:
         (stage / "plaza.json").write_text(json.dumps(results, indent=2) + "\n")
         (stage / "plaza.md").write_text(markdown(results, extras))
         (stage / "plaza.png").write_bytes(figure_bytes(figure(extras), "png"))

@@ -40,7 +40,7 @@ from benchmarks.options import BenchOptions
 from coopnav.consistency import Consistency, ellipse_quantile
 from coopnav.estimators import registry
 from coopnav.eval import ErrorStats
-from coopnav.io.atomic import staged_directory
+from coopnav.io.publish import staged_files
 from coopnav.io.tables import format_table
 
 RESULT_JSON = "robustness.json"
@@ -203,7 +203,7 @@ def markdown(measured: dict[str, Any]) -> str:
 
 def write(measured: dict[str, Any], out_dir: Path) -> None:
     """Write ``robustness.json`` and ``robustness.md`` together (staged, then moved in)."""
-    with staged_directory(out_dir) as stage:
+    with staged_files(out_dir) as stage:
         (stage / RESULT_JSON).write_text(json.dumps(measured, indent=1) + "\n")
         (stage / RESULT_MD).write_text(markdown(measured))
 

@@ -26,7 +26,7 @@ import numpy as np
 from benchmarks.conclusions import Verdict, judge
 from benchmarks.options import BenchOptions
 from coopnav.correction import TestPointLayout
-from coopnav.io.atomic import staged_directory
+from coopnav.io.publish import staged_files
 from coopnav.io.tables import format_csv, format_table
 from coopnav.parallel import ParallelConfig
 from coopnav.plots.render import figure_bytes
@@ -152,7 +152,7 @@ def write(results: dict[str, Any], out_dir: Path) -> list[Path]:
         The files written.
     """
     names = [f"{PREFIX}.json", f"{PREFIX}.md", f"{PREFIX}_single_run.png"]
-    with staged_directory(out_dir) as stage:
+    with staged_files(out_dir) as stage:
         (stage / f"{PREFIX}.json").write_text(json.dumps(results, indent=2) + "\n")
         for name, sweep in results["sweeps"].items():
             stem = f"{PREFIX}_{name.replace('-', '_')}"

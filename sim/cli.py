@@ -5,8 +5,9 @@ log it replaces, that carries its own message definitions, metadata and topic
 map, so any ROS tool (rosbag, rqt_bag, Foxglove, rosbags) opens it without
 coopnav's packages and ``rosbags-convert`` turns it into a ROS2 bag. ``db3``
 and ``mcap`` write a ROS2 bag directory ``DIR/mission/`` instead, and
-``jsonl`` the plain-text mission log. A bag is never overwritten: run into a
-fresh ``--out`` (the JSONL log, as before, is replaced).
+``jsonl`` the plain-text mission log. The outputs appear in ``--out`` all at
+once; an existing non-empty ``--out`` is refused unless ``--overwrite``, which
+replaces it whole.
 """
 
 from __future__ import annotations
@@ -47,6 +48,7 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
     )
     p.add_argument("scenario", type=_scenario_path, metavar="SCENARIO.toml")
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory (log, reports, summary)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing non-empty --out (whole)")
 
     def seed(text: str) -> int:
         try:

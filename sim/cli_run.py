@@ -12,11 +12,10 @@ from typing import Any
 
 from tqdm import tqdm
 
-from coopnav.errors import OutputError
-from coopnav.io.atomic import staged_directory
 from coopnav.io.bags import BagWriter
 from coopnav.io.bags.bagfile import ros2_directory
 from coopnav.io.missionlog import MissionLogWriter
+from coopnav.io.publish import claim_output
 from coopnav.io.tables import format_csv, format_table
 from sim.cli import LogFormat
 from sim.engine import Simulation
@@ -41,32 +40,39 @@ def log_path(out_dir: Path, log_format: LogFormat) -> Path:
 
 
 def simulate(
-    scenario: Scenario, out_dir: Path, show_progress: bool = True, log_format: LogFormat = "bag"
+    scenario: Scenario,
+    out_dir: Path,
+    show_progress: bool = True,
+    log_format: LogFormat = "bag",
+    overwrite: bool = False,
 ) -> dict[str, Any]:
     """Run a scenario and write the mission log, one CSV report per vehicle and ``summary.json``.
 
     Args:
         scenario: The scenario (seed and duration applied).
-        out_dir: The output directory; its files appear only when all are complete.
+        out_dir: The output directory; it appears only when all its files are complete.
         show_progress: Show a progress bar on stderr (when it is a terminal).
         log_format: The log's format (see :func:`log_path`), the command line's default.
+        overwrite: Replace an existing non-empty ``out_dir`` whole.
 
     Returns:
         The summary.
 
     Raises:
-        OutputError: If a bag log already exists there (checked before simulating).
+        OutputError: If ``out_dir`` is taken (see :func:`~coopnav.io.publish.claim_output`;
+            checked before simulating) or cannot be written.
     """
     sim = Simulation(scenario)
     reports = ReportCollector()
     scen = dataclasses.asdict(scenario)
     meta: dict[str, Any] = {"generator": "coopnav sim", "scenario": scen, "seed": scenario.simulation.seed}
-    final = log_path(out_dir, log_format)
-    if log_format != "jsonl" and final.exists():
-        raise OutputError(f"{final} exists; coopnav never overwrites a bag: remove it or choose another --out")
     started = time.perf_counter()
     name = f"{LOG_STEM}.{log_format}"
-    with staged_directory(out_dir) as stage, _writer(stage / name, log_format, meta) as log:
+    with (
+        claim_output(out_dir, overwrite=overwrite) as claim,
+        claim.staging() as stage,
+        _writer(stage / name, log_format, meta) as log,
+    ):
         total = scenario.simulation.duration_s
         with tqdm(total=round(total), unit="sim s", disable=None if show_progress else True, file=sys.stderr) as bar:
             summaries = sim.run(log.write, lambda t: bar.update(round(t) - bar.n), reports.tick)
@@ -98,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
         The exit code.
     """
     scenario = load_scenario(args.scenario).with_overrides(seed=args.seed, duration_s=args.duration)
-    summary = simulate(scenario, args.out, log_format=args.log_format)
+    summary = simulate(scenario, args.out, log_format=args.log_format, overwrite=args.overwrite)
     rows = [
         {"vehicle": name, "distance_m": v["distance_m"], "dr_error_m": v["dr_error_m"],
          "rate_percent_dt": v["error_rate_percent_dt"], "configured_percent_dt": v["configured_rate_percent_dt"]}

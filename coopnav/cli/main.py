@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import NoReturn
 
 from coopnav import __version__
+from coopnav.cli.signals import terminate_raises
 from coopnav.errors import CoopnavError
 
 EXIT_ERROR = 1
@@ -187,7 +188,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help(sys.stderr)
         return EXIT_USAGE
     try:
-        return handler(args)
+        with terminate_raises():  # a killed run unwinds, so its staged outputs are removed
+            return handler(args)
     except CoopnavError as exc:
         print(f"coopnav {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_ERROR

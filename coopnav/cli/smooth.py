@@ -1,7 +1,9 @@
 """``coopnav smooth LOG``: offline smoothing of a whole mission log with one or every estimator.
 
-Writes into ``--out`` (default ``smooth-<log name>`` beside the working
-directory), all at once when everything has been computed:
+Writes the directory ``--out`` (default ``smooth-<log name>`` in the working
+directory) all at once when everything has been computed; an existing
+non-empty one is refused unless ``--overwrite`` (which replaces it whole), and
+so is one inside the log (a ROS2 bag directory) or holding it:
 
 * ``<estimator>/corrections.csv``: the correction at every range used, its
   covariance, its status (ok, prior, ambiguous, inconsistent) and, with
@@ -50,6 +52,7 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
                         "without --estimator, the estimators it names run")  # fmt: skip
     p.add_argument("--topics", type=Path, metavar="MAP.toml", help="topic map for a bag coopnav did not write")
     p.add_argument("--out", type=Path, metavar="DIR", help="output directory (default: smooth-<log name>)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing non-empty --out (whole)")
     p.add_argument("--calibrate", choices=("auto", "off"),
                    help="fg-batch: calibrate the noise models on the log (default: the config's, auto)")  # fmt: skip
     p.add_argument("--lv", help="the leader's vehicle name (default: found from the log)")

@@ -12,14 +12,15 @@ from typing import Any
 
 from tqdm import tqdm
 
-from coopnav.errors import ConfigError, OutputError
+from coopnav.errors import ConfigError
 from coopnav.estimators import registry
 from coopnav.estimators.graph.config import Calibrate
 from coopnav.estimators.protocol import Pair
-from coopnav.io.atomic import output_error, staged_directory
 from coopnav.io.bags import BagWriter, load_topic_map
+from coopnav.io.bags.bagfile import bag_format, ros2_directory
 from coopnav.io.estimatorfile import estimator_configs_from_file, estimator_configs_to_toml
 from coopnav.io.log import MissionLog, read_log
+from coopnav.io.publish import OutputClaim, claim_output
 from coopnav.io.tables import format_csv, format_table
 from coopnav.messages import Message, NavSample, RangeMeasurement, StatusReport
 from coopnav.pipeline.replay import LogResult, replay_log
@@ -160,11 +161,11 @@ def _write_bag(path: Path, r: LogResult, source: Path) -> None:
                 bag.write(e)
 
 
-def write_outputs(out: Path, log: MissionLog, results: Sequence[LogResult]) -> dict[str, Any]:
-    """Write every output into ``out`` at once (staged, then moved in).
+def write_outputs(out: OutputClaim, log: MissionLog, results: Sequence[LogResult]) -> dict[str, Any]:
+    """Write every output into the claimed directory at once (staged, then published whole).
 
     Args:
-        out: The output directory.
+        out: The output directory, claimed with :func:`~coopnav.io.publish.claim_output`.
         log: The log that was smoothed.
         results: One result per estimator.
 
@@ -172,37 +173,49 @@ def write_outputs(out: Path, log: MissionLog, results: Sequence[LogResult]) -> d
         The summary written to ``smooth.json``.
 
     Raises:
-        OutputError: If an output would replace the log itself, or cannot be written.
+        OutputError: If an output cannot be written; nothing is published then.
     """
     summary = {"log": str(log.path), "pair": dataclasses.asdict(results[0].pair),
                "read_report": log.report.lines(), "estimators": [r.summary() for r in results],
                "configs": {r.estimator: dataclasses.asdict(r.config) for r in results},
                "calibration": {r.estimator: r.calibration.as_dict() for r in results if r.calibration}}  # fmt: skip
-    outputs = [out / "smooth.json", out / "smooth.png"]
-    outputs += [out / r.estimator / "calibrated.toml" for r in results if r.calibration]
-    outputs += [out / r.estimator / n for r in results for n in ("corrections.csv", "trajectories.csv", "smoothed.bag")]
-    source = log.path.resolve()
-    if any(p.resolve() == source for p in outputs):
-        raise OutputError(f"--out {out} would overwrite the log {log.path}; choose another directory")
-    try:
-        with staged_directory(out) as stage:
-            for r in results:
-                (stage / r.estimator).mkdir()
-                (stage / r.estimator / "corrections.csv").write_text(format_csv(_correction_rows(r)))
-                (stage / r.estimator / "trajectories.csv").write_text(format_csv(_trajectory_rows(r)))
-                _write_bag(stage / r.estimator / "smoothed.bag", r, log.path)
-                if r.calibration is not None:
-                    tables = estimator_configs_to_toml(dict.fromkeys(_CALIBRATED_FOR, r.calibration.config))
-                    (stage / r.estimator / "calibrated.toml").write_text(tables)
-            (stage / "smooth.json").write_text(json.dumps(summary, indent=2) + "\n")
-            (stage / "smooth.png").write_bytes(figure_bytes(smooth_figure(results), "png"))
-    except OSError as exc:  # an unwritable --out, or --out naming a file: one line, not a traceback
-        raise output_error(out, exc) from exc
+    with out.staging() as stage:
+        for r in results:
+            (stage / r.estimator).mkdir()
+            (stage / r.estimator / "corrections.csv").write_text(format_csv(_correction_rows(r)))
+            (stage / r.estimator / "trajectories.csv").write_text(format_csv(_trajectory_rows(r)))
+            _write_bag(stage / r.estimator / "smoothed.bag", r, log.path)
+            if r.calibration is not None:
+                tables = estimator_configs_to_toml(dict.fromkeys(_CALIBRATED_FOR, r.calibration.config))
+                (stage / r.estimator / "calibrated.toml").write_text(tables)
+        (stage / "smooth.json").write_text(json.dumps(summary, indent=2) + "\n")
+        (stage / "smooth.png").write_bytes(figure_bytes(smooth_figure(results), "png"))
     return summary
+
+
+def inputs_of(args: argparse.Namespace) -> list[Path]:
+    """Every file and directory ``coopnav smooth`` reads, which ``--out`` must keep clear of.
+
+    A ROS2 bag named by its storage file (``bag/bag.db3``) is its whole directory.
+
+    Args:
+        args: Parsed arguments.
+
+    Returns:
+        The log (and its bag directory), the config file and the topic map, as given.
+    """
+    log: Path = args.log
+    inputs = [log]
+    if bag_format(log) in ("sqlite3", "mcap"):
+        inputs.append(log.parent if log.is_file() else ros2_directory(log))
+    return inputs + [p for p in (args.config, args.topics) if p is not None]
 
 
 def run(args: argparse.Namespace) -> int:
     """Smooth the log with each chosen estimator, write the outputs, print the comparison.
+
+    ``--out`` is claimed (locked, checked) before the log is read, so a clash
+    is reported at once, not after the smoothing.
 
     Args:
         args: Parsed arguments.
@@ -210,17 +223,18 @@ def run(args: argparse.Namespace) -> int:
     Returns:
         0.
     """
-    log = read_log(args.log, load_topic_map(args.topics) if args.topics else None)
-    for line in log.report.lines():
-        print(f"coopnav smooth: {line}", file=sys.stderr)
-    pair = find_pair(log, args.lv, args.fv)
-    if not any(isinstance(r, RangeMeasurement) for r in log.records):
-        raise ConfigError(f"{args.log}: the log has no ranges; nothing to smooth")
-    configs = estimator_configs_from_file(args.config) if args.config else {}
-    names = _estimators(args.estimator, configs, args.config)
-    results = [_run_one(log.records, name, pair, configs.get(name), args.calibrate) for name in names]
     out = args.out or Path(f"smooth-{args.log.stem}")
-    summary = write_outputs(out, log, results)
+    with claim_output(out, overwrite=args.overwrite, inputs=inputs_of(args)) as claim:
+        log = read_log(args.log, load_topic_map(args.topics) if args.topics else None)
+        for line in log.report.lines():
+            print(f"coopnav smooth: {line}", file=sys.stderr)
+        pair = find_pair(log, args.lv, args.fv)
+        if not any(isinstance(r, RangeMeasurement) for r in log.records):
+            raise ConfigError(f"{args.log}: the log has no ranges; nothing to smooth")
+        configs = estimator_configs_from_file(args.config) if args.config else {}
+        names = _estimators(args.estimator, configs, args.config)
+        results = [_run_one(log.records, name, pair, configs.get(name), args.calibrate) for name in names]
+        summary = write_outputs(claim, log, results)
     print(format_table(table_rows(summary["estimators"])), end="")
     print(f"wrote {out}/ (smooth.json, smooth.png, and per estimator corrections.csv, trajectories.csv, smoothed.bag)")
     return 0

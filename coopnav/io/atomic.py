@@ -3,8 +3,8 @@
 Every file coopnav writes goes to a temporary file in the destination's own
 directory and is then renamed over the destination (``os.replace`` is atomic
 on POSIX and Windows), so a crash or an error never leaves a half-written
-result. Several files that belong together are staged and moved in only once
-all of them have been produced. Figures arrive here as bytes, rendered by
+result (nor a directory it created for it). Several files that belong
+together are published by :mod:`coopnav.io.publish`. Figures arrive here as bytes, rendered by
 :mod:`coopnav.plots.render`, so writing a file never loads matplotlib.
 """
 
@@ -12,13 +12,18 @@ from __future__ import annotations
 
 import contextlib
 import os
-import shutil
 import stat
 import tempfile
-from collections.abc import Iterator
 from pathlib import Path
 
 from coopnav.errors import OutputError
+
+
+def current_umask() -> int:
+    """The process umask (read by setting it, so set straight back)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    return umask
 
 
 def new_file_mode(dest: Path) -> int:
@@ -26,9 +31,37 @@ def new_file_mode(dest: Path) -> int:
     try:
         return stat.S_IMODE(dest.stat().st_mode)
     except FileNotFoundError:
-        umask = os.umask(0)
-        os.umask(umask)
-        return 0o666 & ~umask
+        return 0o666 & ~current_umask()
+
+
+def missing_parents(path: Path) -> list[Path]:
+    """The ancestors of ``path`` that do not exist yet, nearest first (what a failed write must remove).
+
+    Args:
+        path: A file or directory about to be written.
+
+    Returns:
+        The directories ``mkdir(parents=True)`` would create.
+    """
+    missing: list[Path] = []
+    for parent in path.parents:
+        if parent.exists() or parent.is_symlink():
+            break
+        missing.append(parent)
+    return missing
+
+
+def remove_empty(directories: list[Path]) -> None:
+    """Remove the directories a failed write created, nearest first, while they are empty.
+
+    Args:
+        directories: :func:`missing_parents` of the output, taken before writing.
+    """
+    for directory in directories:
+        try:
+            directory.rmdir()
+        except OSError:
+            return  # not empty (or not ours to remove): neither are its parents
 
 
 def output_error(dest: Path, exc: OSError) -> OutputError:
@@ -61,21 +94,26 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
         OutputError: If the file cannot be written; the destination is untouched.
     """
     dest = Path(path)
+    created = missing_parents(dest)
     try:
-        dest.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent)
-    except OSError as exc:
-        raise output_error(dest, exc) from exc
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.chmod(tmp, new_file_mode(dest))
-        os.replace(tmp, dest)
-    except BaseException as exc:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        if isinstance(exc, OSError):
+        try:
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent)
+        except OSError as exc:
             raise output_error(dest, exc) from exc
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(data)
+            os.chmod(tmp, new_file_mode(dest))
+            os.replace(tmp, dest)
+        except BaseException as exc:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
+            if isinstance(exc, OSError):
+                raise output_error(dest, exc) from exc
+            raise
+    except BaseException:
+        remove_empty(created)
         raise
     return dest
 
@@ -91,29 +129,3 @@ def atomic_write_text(path: str | Path, text: str) -> Path:
         The destination path.
     """
     return atomic_write_bytes(path, text.encode("utf-8"))
-
-
-@contextlib.contextmanager
-def staged_directory(dest: str | Path) -> Iterator[Path]:
-    """Stage files for ``dest`` and move them all in only if the block succeeds.
-
-    Files already in ``dest`` that the block does not produce are left alone.
-
-    Args:
-        dest: The destination directory.
-
-    Yields:
-        A temporary directory to write into.
-    """
-    target = Path(dest)
-    target.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=".staging.", dir=target))
-    try:
-        yield stage
-        for item in sorted(stage.rglob("*")):
-            if item.is_file():
-                final = target / item.relative_to(stage)
-                final.parent.mkdir(parents=True, exist_ok=True)
-                os.replace(item, final)
-    finally:
-        shutil.rmtree(stage, ignore_errors=True)
