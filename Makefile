@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 
 # The main job on the embedded sample log: smooth it with every estimator, score against truth.
 demo: $(STAMP)
-	$(BIN)/coopnav smooth datasets/sample-ftl/mission.bag --estimator all --out out/demo
+	$(BIN)/coopnav smooth datasets/sample-ftl/mission.bag --estimator all --out out/demo --overwrite
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -48,18 +48,26 @@ def test_every_log_format_holds_the_same_records(
         assert other.records == bag.records  # the bag formats store the same values
 
 
-def test_sim_never_overwrites_a_bag(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+@pytest.mark.parametrize("fmt", ["bag", "jsonl"])
+def test_sim_replaces_an_output_only_with_overwrite(
+    fmt: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     out = tmp_path / "run"
-    args = ["sim", "thesis-raster", "--out", str(out), "--duration", "5"]
+    args = ["sim", "thesis-raster", "--out", str(out), "--duration", "5", "--format", fmt]
     assert main(args) == 0
-    before = (out / "mission.bag").read_bytes()
+    log = out / f"mission.{fmt}"
+    before = log.read_bytes()
     capsys.readouterr()
-    assert main(args) == 1
+    assert main([*args, "--seed", "9"]) == 1
     err = capsys.readouterr().err.strip()
-    expected = "exists; coopnav never overwrites a bag: remove it or choose another --out"
-    assert err == f"coopnav sim: error: {out / 'mission.bag'} {expected}"
-    assert (out / "mission.bag").read_bytes() == before
-    assert sorted(p.name for p in out.iterdir()) == ["mission.bag", "report_fv.csv", "report_lv.csv", "summary.json"]
+    expected = "exists and is not empty; choose a new directory or pass --overwrite to replace it"
+    assert err == f"coopnav sim: error: --out {out} {expected}"
+    assert log.read_bytes() == before
+    assert sorted(p.name for p in out.iterdir()) == [log.name, "report_fv.csv", "report_lv.csv", "summary.json"]
+    assert main([*args, "--seed", "9", "--overwrite"]) == 0
+    assert log.read_bytes() != before
+    assert json.loads((out / "summary.json").read_text())["seed"] == 9
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
 
 
 def test_an_unknown_format_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

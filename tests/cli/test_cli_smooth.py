@@ -21,6 +21,7 @@ from coopnav.estimators.protocol import Pair
 from coopnav.io.bags import BagWriter
 from coopnav.io.estimatorfile import estimator_configs_from_file
 from coopnav.io.log import MissionLog, ReadReport, read_log
+from coopnav.io.publish import claim_output
 from coopnav.messages import (
     ESTIMATE_STATUSES,
     GroundTruth,
@@ -210,52 +211,43 @@ def test_a_log_without_truth_is_smoothed_unscored(
     assert (out / "smooth.png").stat().st_size > 0
 
 
-def test_out_may_be_the_logs_own_directory(logs: Logs, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_out_holding_the_log_is_refused_even_with_overwrite(
+    logs: Logs, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     log = tmp_path / "mission.bag"
     shutil.copy2(logs.bag, log)
     before = fingerprint(log)
-    assert main(["smooth", str(log), "--out", str(tmp_path)]) == 0
+    for extra in ([], ["--overwrite"]):
+        assert main(["smooth", str(log), "--out", str(tmp_path), *extra]) == 1
+        expected = f"--out {tmp_path} holds the input {log}; choose a directory that does not"
+        assert one_error_line(capsys) == f"coopnav smooth: error: {expected}"
     assert fingerprint(log) == before
-    assert (tmp_path / "fg-batch" / "smoothed.bag").is_file()
+    assert tree(tmp_path) == ["mission.bag"]
 
 
-def test_out_that_would_overwrite_the_log_is_refused(
+def test_a_second_run_into_the_same_out_is_refused_unless_overwrite(
     logs: Logs, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "out"
-    (out / "fg-batch").mkdir(parents=True)
-    log = out / "fg-batch" / "smoothed.bag"  # a log where an output would go
-    shutil.copy2(logs.bag, log)
-    before, files = fingerprint(log), tree(out)
-    assert main(["smooth", str(log), "--out", str(out)]) == 1
-    line = one_error_line(capsys)
-    assert line == f"coopnav smooth: error: --out {out} would overwrite the log {log}; choose another directory"
-    assert fingerprint(log) == before
+    assert main(["smooth", str(logs.jsonl), "--estimator", "ekf", "--estimator", "closed-form", "--out", str(out)]) == 0
+    files, first = tree(out), (out / "smooth.json").read_bytes()
+    capsys.readouterr()
+    assert main(["smooth", str(logs.jsonl), "--estimator", "ekf", "--out", str(out)]) == 1
+    expected = f"--out {out} exists and is not empty; choose a new directory or pass --overwrite to replace it"
+    assert one_error_line(capsys) == f"coopnav smooth: error: {expected}"
     assert tree(out) == files
-    # Another estimator's outputs do not collide with it.
-    assert main(["smooth", str(log), "--estimator", "ekf", "--out", str(out)]) == 0
-    assert fingerprint(log) == before
-    assert (out / "ekf" / "smoothed.bag").is_file()
-
-
-def test_write_outputs_compares_resolved_paths(logs: Logs, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    out = tmp_path / "out"
-    (out / "ekf").mkdir(parents=True)
-    shutil.copy2(logs.jsonl, out / "ekf" / "smoothed.bag")  # any file at an output's path is the log
-    log = read_log(logs.jsonl)
-    result = replay_log(log.records, "ekf", Pair())
-    monkeypatch.chdir(out)
-    moved = MissionLog(Path("ekf/smoothed.bag"), log.metadata, log.records, None, ReadReport())
-    with pytest.raises(OutputError, match="would overwrite the log"):
-        write_outputs(Path("../out"), moved, [result])
-    assert tree(out) == ["ekf", "ekf/smoothed.bag"]
+    assert (out / "smooth.json").read_bytes() == first
+    # --overwrite replaces the directory whole: no closed-form folder left beside a smooth.json without it.
+    assert main(["smooth", str(logs.jsonl), "--estimator", "ekf", "--out", str(out), "--overwrite"]) == 0
+    assert tree(out) == sorted(["smooth.json", "smooth.png", "ekf", *(f"ekf/{f}" for f in PER_ESTIMATOR)])
+    assert tree(tmp_path) == ["out", *(f"out/{f}" for f in tree(out))]  # no staging, lock or old copy beside it
 
 
 def test_out_naming_a_file_is_a_one_line_error(logs: Logs, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     target = tmp_path / "taken"
     target.write_text("mine\n")
     assert main(["smooth", str(logs.jsonl), "--out", str(target)]) == 1
-    expected = f"coopnav smooth: error: cannot write {target}: File exists; choose a writable path"
+    expected = f"coopnav smooth: error: --out {target} exists and is not a directory; choose a directory path"
     assert one_error_line(capsys) == expected
     assert target.read_text() == "mine\n"
 
@@ -272,10 +264,10 @@ def test_outputs_are_all_or_nothing(
         raise error
 
     monkeypatch.setattr(smooth_cli, "figure_bytes", fail)
-    assert main(["smooth", str(logs.jsonl), "--estimator", "all", "--out", str(out)]) == 1
+    assert main(["smooth", str(logs.jsonl), "--estimator", "all", "--out", str(out), "--overwrite"]) == 1
     line = one_error_line(capsys)
     assert ("No space left on device" if isinstance(error, OSError) else "cannot write a figure") in line
-    assert tree(out) == ["keep.txt"]  # no estimator's files, no smooth.json, no staging left behind
+    assert tree(tmp_path) == ["out", "out/keep.txt"]  # the earlier run's output whole, no staging left behind
     assert capsys.readouterr().out == ""
 
 
@@ -391,7 +383,8 @@ def test_estimates_after_the_truth_ends_have_empty_truth_cells(logs: Logs, tmp_p
     late = sum(e.t > 300.0 for e in result.estimates)
     assert late > 0
     assert result.correction.unscored == late
-    summary = write_outputs(tmp_path / "out", cut, [result])
+    with claim_output(tmp_path / "out") as out:
+        summary = write_outputs(out, cut, [result])
     assert summary["estimators"][0]["unscored_estimates"] == late
     rows = csv_rows(tmp_path / "out" / "closed-form" / "corrections.csv")
     assert [row["error_m"] == "" for row in rows] == [e.t > 300.0 for e in result.estimates]

@@ -10,7 +10,7 @@ from typing import IO, Any
 import pytest
 
 from coopnav.errors import OutputError
-from coopnav.io.atomic import atomic_write_bytes, atomic_write_text, staged_directory
+from coopnav.io.atomic import atomic_write_bytes, atomic_write_text
 
 
 def names(directory: Path) -> list[str]:
@@ -50,6 +50,18 @@ def test_write_replaces_existing_content(tmp_path: Path) -> None:
     atomic_write_text(dest, "new\n")
     assert dest.read_text() == "new\n"
     assert names(tmp_path) == ["out.txt"]
+
+
+def test_a_failed_write_removes_the_directories_it_created(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    (tmp_path / "kept").mkdir()
+
+    def full_disk(*_: object, **__: object) -> None:
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(os, "replace", full_disk)
+    with pytest.raises(OutputError, match="No space left on device"):
+        atomic_write_bytes(tmp_path / "kept" / "new" / "deeper" / "out.bin", b"x")
+    assert names(tmp_path) == ["kept"]  # "new/deeper" was made for the file and goes with it
 
 
 def test_empty_write(tmp_path: Path) -> None:
@@ -139,63 +151,3 @@ def test_overwrite_keeps_the_destination_permissions(tmp_path: Path) -> None:
     dest.chmod(0o644)
     atomic_write_text(dest, "new\n")
     assert stat.S_IMODE(dest.stat().st_mode) == 0o644
-
-
-# --- staged_directory ----------------------------------------------------------------------------
-
-
-def test_staged_directory_moves_every_file_in_on_success(tmp_path: Path) -> None:
-    dest = tmp_path / "results"
-    dest.mkdir()
-    (dest / "unrelated.txt").write_text("keep me\n")
-    (dest / "replaced.txt").write_text("old\n")
-    with staged_directory(dest) as stage:
-        assert stage.is_dir()
-        assert stage != dest
-        (stage / "a.txt").write_text("a\n")
-        (stage / "replaced.txt").write_text("new\n")
-        (stage / "sub").mkdir()
-        (stage / "sub" / "b.bin").write_bytes(b"b")
-        assert not (dest / "a.txt").exists()  # nothing appears before the block ends
-    assert names(dest) == ["a.txt", "replaced.txt", "sub", "sub/b.bin", "unrelated.txt"]
-    assert (dest / "a.txt").read_text() == "a\n"
-    assert (dest / "replaced.txt").read_text() == "new\n"
-    assert (dest / "sub" / "b.bin").read_bytes() == b"b"
-    assert (dest / "unrelated.txt").read_text() == "keep me\n"
-    assert not stage.exists()
-
-
-def test_staged_directory_moves_nothing_when_the_block_raises(tmp_path: Path) -> None:
-    dest = tmp_path / "results"
-    dest.mkdir()
-    (dest / "unrelated.txt").write_text("keep me\n")
-    (dest / "a.txt").write_text("old a\n")
-    stage_seen: list[Path] = []
-
-    def produce_then_fail() -> None:
-        with staged_directory(dest) as stage:
-            stage_seen.append(stage)
-            (stage / "a.txt").write_text("new a\n")
-            (stage / "b.txt").write_text("b\n")
-            raise RuntimeError("half way")
-
-    with pytest.raises(RuntimeError, match="half way"):
-        produce_then_fail()
-    assert names(dest) == ["a.txt", "unrelated.txt"]
-    assert (dest / "a.txt").read_text() == "old a\n"
-    assert (dest / "unrelated.txt").read_text() == "keep me\n"
-    assert not stage_seen[0].exists()
-
-
-def test_staged_directory_creates_the_destination(tmp_path: Path) -> None:
-    dest = tmp_path / "new" / "results"
-    with staged_directory(dest) as stage:
-        (stage / "x.txt").write_text("x\n")
-    assert names(dest) == ["x.txt"]
-
-
-def test_staged_directory_with_nothing_written_leaves_the_destination_alone(tmp_path: Path) -> None:
-    (tmp_path / "keep.txt").write_text("k\n")
-    with staged_directory(tmp_path):
-        pass
-    assert names(tmp_path) == ["keep.txt"]
