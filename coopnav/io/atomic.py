@@ -11,6 +11,7 @@ together are published by :mod:`coopnav.io.publish`. Figures arrive here as byte
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import stat
 import tempfile
@@ -64,6 +65,14 @@ def remove_empty(directories: list[Path]) -> None:
             return  # not empty (or not ours to remove): neither are its parents
 
 
+#: What to do about the errors that a writable path does not cure.
+_FIXES = {
+    errno.ENOSPC: "free some space or choose another disk",
+    errno.EFBIG: "raise the file-size limit (ulimit -f) or choose another disk",
+    errno.ENAMETOOLONG: "choose a shorter path",
+}
+
+
 def output_error(dest: Path, exc: OSError) -> OutputError:
     """The one-line error for an output that cannot be written.
 
@@ -74,7 +83,8 @@ def output_error(dest: Path, exc: OSError) -> OutputError:
     Returns:
         The error to raise.
     """
-    return OutputError(f"cannot write {dest}: {exc.strerror or exc}; choose a writable path")
+    fix = _FIXES.get(exc.errno or 0, "choose a writable path")
+    return OutputError(f"cannot write {dest}: {exc.strerror or exc}; {fix}")
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:

@@ -155,6 +155,10 @@ class OutputClaim:
             yield stage
         except OSError as exc:  # writing an output: one line, never a traceback
             raise output_error(self.dest, exc) from exc
+        except OutputError as exc:  # a writer's error names its file where it will be published, not the stage
+            if str(stage) not in str(exc):
+                raise
+            raise type(exc)(str(exc).replace(str(stage), str(self.dest))) from exc
         finally:
             shutil.rmtree(stage, ignore_errors=True)
 

@@ -111,7 +111,7 @@ def test_failure_midway_through_writing_keeps_old_content(tmp_path: Path, monkey
         return HalfWriter(real_fdopen(fd, mode, *args, **kwargs))
 
     monkeypatch.setattr(os, "fdopen", fdopen)
-    with pytest.raises(OutputError, match="No space left on device; choose a writable path"):
+    with pytest.raises(OutputError, match="No space left on device; free some space or choose another disk"):
         atomic_write_bytes(dest, b"new content" * 1000)
     assert dest.read_bytes() == b"old"
     assert names(tmp_path) == ["out.bin"]

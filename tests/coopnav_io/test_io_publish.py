@@ -76,7 +76,7 @@ def test_a_failing_block_publishes_nothing_and_removes_what_it_created(tmp_path:
 
 
 def test_an_os_error_while_staging_is_one_output_error(tmp_path: Path) -> None:
-    with pytest.raises(OutputError, match=r"cannot write .*out: No space left on device; choose a writable path"):
+    with pytest.raises(OutputError, match=r"cannot write .*out: No space left on device; free some space or choose an"):
         fail_while_staging(tmp_path / "out", OSError(28, "No space left on device"))
     assert names(tmp_path) == []
 
@@ -171,7 +171,8 @@ def test_a_second_claim_on_the_same_destination_fails_at_once(tmp_path: Path) ->
 def test_a_lock_file_a_finishing_run_removed_is_not_trusted(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     # Between our open and our flock the holder finished and unlinked the file:
     # the lock we got is on a file no other run will see, so take it again.
-    real_open, opened = os.open, []
+    real_open = os.open
+    opened: list[Any] = []
 
     def open_then_lose_the_file(path: Any, flags: int, mode: int = 0o777) -> int:
         fd = real_open(path, flags, mode)

@@ -27,8 +27,9 @@ import json
 import os
 import re
 import shutil
+import sqlite3
 import tempfile
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from types import TracebackType
 from typing import Any, Literal
@@ -132,10 +133,21 @@ class BagWriter:
             else:
                 plugin = StoragePlugin.SQLITE3 if fmt == "sqlite3" else StoragePlugin.MCAP
                 self._writer = Ros2Writer(staged, version=ROS2_VERSION, storage_plugin=plugin)
-            self._writer.open()
+            with self._storage_errors():
+                self._writer.open()
         except BaseException:
             shutil.rmtree(self._stage, ignore_errors=True)
             raise
+
+    @contextlib.contextmanager
+    def _storage_errors(self) -> Iterator[None]:
+        """SQLite's failures (a full disk, a file-size limit) as the one-line error an OSError becomes."""
+        try:
+            yield
+        except sqlite3.Error as exc:  # the db3 storage reports I/O failures as its own errors, not OSError
+            raise OutputError(
+                f"cannot write {self.bag_path}: the database failed ({exc}); check the free space and file-size limit"
+            ) from exc
 
     def _refuse_existing(self) -> None:
         if self.bag_path.exists():
@@ -209,7 +221,8 @@ class BagWriter:
     def _put(self, topic: str, msgtype: str, ns: int, msg: Any) -> None:
         conn = self._connection(topic, msgtype)
         data = self._store.serialize_ros1(msg, msgtype) if self._ros1 else self._store.serialize_cdr(msg, msgtype)
-        self._writer.write(conn, ns, data)
+        with self._storage_errors():
+            self._writer.write(conn, ns, data)
         self._first_ns = ns if self._first_ns is None else min(self._first_ns, ns)
 
     def topic_map(self) -> TopicMap:
@@ -251,7 +264,8 @@ class BagWriter:
             raise OutputError(f"cannot write {self.bag_path}: the metadata is not JSON ({exc})") from None
         self._put(METADATA_TOPIC, msgdefs.STRING, ns, strings(data=text))
         self._put(TOPIC_MAP_TOPIC, msgdefs.STRING, ns, strings(data=self.topic_map().to_toml()))
-        self._writer.close()
+        with self._storage_errors():
+            self._writer.close()
         _move_into_place(self._stage / self.bag_path.name, self.bag_path)
 
 
