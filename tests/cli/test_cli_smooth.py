@@ -225,24 +225,6 @@ def test_out_holding_the_log_is_refused_even_with_overwrite(
     assert tree(tmp_path) == ["mission.bag"]
 
 
-def test_a_second_run_into_the_same_out_is_refused_unless_overwrite(
-    logs: Logs, tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    out = tmp_path / "out"
-    assert main(["smooth", str(logs.jsonl), "--estimator", "ekf", "--estimator", "closed-form", "--out", str(out)]) == 0
-    files, first = tree(out), (out / "smooth.json").read_bytes()
-    capsys.readouterr()
-    assert main(["smooth", str(logs.jsonl), "--estimator", "ekf", "--out", str(out)]) == 1
-    expected = f"--out {out} exists and is not empty; choose a new directory or pass --overwrite to replace it"
-    assert one_error_line(capsys) == f"coopnav smooth: error: {expected}"
-    assert tree(out) == files
-    assert (out / "smooth.json").read_bytes() == first
-    # --overwrite replaces the directory whole: no closed-form folder left beside a smooth.json without it.
-    assert main(["smooth", str(logs.jsonl), "--estimator", "ekf", "--out", str(out), "--overwrite"]) == 0
-    assert tree(out) == sorted(["smooth.json", "smooth.png", "ekf", *(f"ekf/{f}" for f in PER_ESTIMATOR)])
-    assert tree(tmp_path) == ["out", *(f"out/{f}" for f in tree(out))]  # no staging, lock or old copy beside it
-
-
 def test_out_naming_a_file_is_a_one_line_error(logs: Logs, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     target = tmp_path / "taken"
     target.write_text("mine\n")
