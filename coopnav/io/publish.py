@@ -181,7 +181,11 @@ class OutputClaim:
             os.rename(stage, self.dest)  # a POSIX rename replaces an empty directory
         else:
             aside = Path(tempfile.mkdtemp(prefix=f"{self._prefix}{_OLD}-", dir=self.dest.parent))
-            os.rename(self.dest, aside)
+            try:
+                os.rename(self.dest, aside)
+            except BaseException:
+                aside.rmdir()
+                raise
             try:
                 os.rename(stage, self.dest)
             except BaseException:

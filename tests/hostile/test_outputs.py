@@ -5,6 +5,7 @@ from __future__ import annotations
 import errno
 import hashlib
 import os
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -12,7 +13,7 @@ import pytest
 
 from coopnav.cli import smooth_run
 from coopnav.cli.main import main
-from coopnav.io import publish
+from coopnav.plots.render import figure_bytes
 from sim.cli_run import simulate
 from sim.scenario import SCENARIOS_DIR, load_scenario
 
@@ -99,7 +100,10 @@ def test_any_os_error_is_one_line_and_leaves_nothing(
     def fail(*_: Any, **__: Any) -> Any:
         raise OSError(code, os.strerror(code))
 
-    monkeypatch.setattr(*((publish.tempfile, "mkdtemp") if where == "staging" else (publish.os, "rename")), fail)
+    if where == "staging":
+        monkeypatch.setattr(tempfile, "mkdtemp", fail)
+    else:
+        monkeypatch.setattr(os, "rename", fail)
     assert main([*SIM, "--out", str(tmp_path / "new" / "out")]) == 1
     assert one_line(capsys, "sim").startswith(f"cannot write {tmp_path / 'new' / 'out'}: {os.strerror(code)}; ")
     assert entries(tmp_path) == []  # no out, no staging, no lock, not even the "new" made for it
@@ -141,11 +145,10 @@ def test_outputs_appear_all_at_once(
 ) -> None:
     out = tmp_path / "out"
     seen: list[list[str]] = []
-    real = smooth_run.figure_bytes
 
     def watch(*args: Any, **kwargs: Any) -> bytes:  # the last output made: everything else is staged by now
         seen.append(sorted(p.name for p in tmp_path.iterdir()))
-        return real(*args, **kwargs)
+        return figure_bytes(*args, **kwargs)
 
     monkeypatch.setattr(smooth_run, "figure_bytes", watch)
     assert main(["smooth", str(logs / "bag" / "mission.bag"), *QUICK, "--out", str(out)]) == 0
