@@ -17,6 +17,7 @@ import importlib.machinery
 import importlib.util
 import logging
 import re
+import signal
 import sys
 from collections.abc import Callable, Sequence
 from importlib.metadata import EntryPoint, entry_points
@@ -24,7 +25,7 @@ from pathlib import Path
 from typing import NoReturn
 
 from coopnav import __version__
-from coopnav.cli.signals import terminate_raises
+from coopnav.cli.signals import SIGNAL_EXIT_BASE, Terminated, terminate_raises
 from coopnav.errors import CoopnavError
 
 EXIT_ERROR = 1
@@ -193,6 +194,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except CoopnavError as exc:
         print(f"coopnav {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_ERROR
+    except KeyboardInterrupt:  # Ctrl-C: every finally block has run by now
+        print(f"coopnav {args.command}: interrupted", file=sys.stderr)
+        return SIGNAL_EXIT_BASE + signal.SIGINT
+    except Terminated as exc:
+        print(f"coopnav {args.command}: terminated", file=sys.stderr)
+        return int(exc.code or EXIT_ERROR)
 
 
 if __name__ == "__main__":  # ``python -m coopnav.cli.main``, as the ``coopnav`` script does

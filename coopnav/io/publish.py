@@ -56,8 +56,8 @@ _SIBLING_EXTRA = 32
 _LOCK_TRIES = 3
 
 
-def _lock(path: Path) -> int | None:
-    """Open and lock ``path``; ``None`` if another process holds it.
+def _lock(path: Path, wait: bool) -> int | None:
+    """Open and lock ``path``; ``None`` if another process holds it (and ``wait`` is false).
 
     The lock file is removed on release, so a locker checks that it locked the
     file still at ``path``, not one a finishing run has just unlinked.
@@ -67,7 +67,7 @@ def _lock(path: Path) -> int | None:
         if sys.platform == "win32":  # no flock: runs are not serialised there
             return fd
         try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            fcntl.flock(fd, fcntl.LOCK_EX if wait else fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             os.close(fd)
             return None
@@ -208,7 +208,9 @@ def _check_path(dest: Path) -> None:
 
 
 @contextlib.contextmanager
-def claim_output(dest: str | Path, *, overwrite: bool = False, inputs: Sequence[Path] = ()) -> Iterator[OutputClaim]:
+def claim_output(
+    dest: str | Path, *, overwrite: bool = False, inputs: Sequence[Path] = (), wait: bool = False
+) -> Iterator[OutputClaim]:
     """Lock ``dest`` for the block and check that it may be written.
 
     Args:
@@ -216,6 +218,7 @@ def claim_output(dest: str | Path, *, overwrite: bool = False, inputs: Sequence[
         overwrite: Replace an existing non-empty ``dest`` (whole, on publishing).
         inputs: Files and directories the run reads: ``dest`` may neither lie
             inside one nor hold one.
+        wait: Wait for another run holding ``dest`` to finish instead of failing.
 
     Yields:
         The claim; write with :meth:`OutputClaim.staging`.
@@ -231,7 +234,7 @@ def claim_output(dest: str | Path, *, overwrite: bool = False, inputs: Sequence[
         try:
             claim._created = missing_parents(claim.dest)
             claim.dest.parent.mkdir(parents=True, exist_ok=True)
-            fd = _lock(claim.lock_path)
+            fd = _lock(claim.lock_path, wait)
             if fd is None:
                 raise OutputError(
                     f"--out {claim.dest} is being written by another run (it holds {claim.lock_path}); "
@@ -271,8 +274,9 @@ def staged_files(dest: str | Path) -> Iterator[Path]:
     Raises:
         OutputError: If the files cannot be written or moved.
     """
-    # A shared folder holds other producers' files: "overwrite" lets the claim accept it as it is.
-    with claim_output(dest, overwrite=True) as claim, claim._stage() as stage:
+    # A shared folder holds other producers' files: "overwrite" lets the claim accept it as it is. Its
+    # lock is held only while staging and moving, so another producer waits for it rather than fail.
+    with claim_output(dest, overwrite=True, wait=True) as claim, claim._stage() as stage:
         yield stage
         claim.dest.mkdir(exist_ok=True)
         for item in sorted(stage.rglob("*")):

@@ -18,6 +18,7 @@ from coopnav.cli.main import main
 from coopnav.cli.signals import SIGNAL_EXIT_BASE
 from coopnav.errors import OutputError
 from coopnav.io.publish import claim_output
+from sim import cli_run
 
 pytestmark = pytest.mark.skipif(os.name != "posix", reason="signals, flock and rlimits are POSIX")
 
@@ -90,8 +91,21 @@ def test_sigterm_cleans_up_and_exits_128_plus_the_signal(tmp_path: Path) -> None
     proc.terminate()
     _, err = proc.communicate()
     assert proc.returncode == SIGNAL_EXIT_BASE + signal.SIGTERM
+    assert err.strip().splitlines()[-1] == "coopnav sim: terminated"
     assert "Traceback" not in err
     assert names(tmp_path) == []  # no out, no staging, no lock
+
+
+def test_ctrl_c_while_writing_is_one_line_and_leaves_nothing(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    def interrupted(*_: Any) -> str:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli_run, "format_csv", interrupted)  # the reports, written after the log
+    assert main([*SIM, "--out", str(tmp_path / "new" / "out")]) == SIGNAL_EXIT_BASE + signal.SIGINT
+    assert capsys.readouterr().err == "coopnav sim: interrupted\n"
+    assert names(tmp_path) == []
 
 
 # --- a concurrent run ------------------------------------------------------------------------------
@@ -175,12 +189,9 @@ def test_an_interrupted_overwrite_keeps_the_old_output_whole(
     assert main([*SIM, "--out", str(out)]) == 0
     before = digest(out)
     _renames_failing(monkeypatch, failing, error)
-    if isinstance(error, OSError):
-        assert _publish_run(out, 8) == 1
-        assert "Input/output error" in capsys.readouterr().err
-    else:
-        with pytest.raises(KeyboardInterrupt):
-            _publish_run(out, 8)
+    interrupted = isinstance(error, KeyboardInterrupt)
+    assert _publish_run(out, 8) == (SIGNAL_EXIT_BASE + signal.SIGINT if interrupted else 1)
+    assert ("interrupted" if interrupted else "Input/output error") in capsys.readouterr().err
     assert digest(out) == before
     assert names(tmp_path) == ["out"]
 
