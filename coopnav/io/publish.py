@@ -90,11 +90,15 @@ class OutputClaim:
     Attributes:
         dest: The destination directory.
         overwrite: Replace an existing non-empty destination.
+        shared: A folder that collects several producers' files (see
+            :func:`staged_files`): its contents are expected, and its lock,
+            held only while moving files in, is waited for.
         published: Whether the outputs have been published.
     """
 
     dest: Path
     overwrite: bool = False
+    shared: bool = False
     published: bool = False
     _created: list[Path] = field(default_factory=list)
 
@@ -121,7 +125,7 @@ class OutputClaim:
         for stale in self._siblings(_STAGING):
             shutil.rmtree(stale)
         old = self._siblings(_OLD)
-        if old and not self.dest.exists():  # killed between its two renames: the old one is still whole
+        if old and self._absent():  # killed between its two renames: the old one is still whole
             os.rename(old.pop(), self.dest)
         for stale in old:
             shutil.rmtree(stale)
@@ -136,9 +140,15 @@ class OutputClaim:
                 raise OutputError(f"--out {self.dest} is inside the input {given}; choose a directory outside it")
             if source.is_relative_to(dest):
                 raise OutputError(f"--out {self.dest} holds the input {given}; choose a directory that does not")
-        if self.dest.is_symlink() or (self.dest.exists() and not self.dest.is_dir()):
+        if self.dest.exists() and not self.dest.is_dir():
             raise OutputError(f"--out {self.dest} exists and is not a directory; choose a directory path")
-        if not self.overwrite and self.dest.is_dir() and not _is_empty_dir(self.dest):
+        if self.shared:  # files are moved into it, through a link too
+            return
+        if self.dest.is_symlink():  # publishing renames onto the link itself, never into where it points
+            raise OutputError(f"--out {self.dest} is a symbolic link; choose the directory it points to or another")
+        if Path.cwd().is_relative_to(dest):  # publishing renames it: the shell would be left in a deleted directory
+            raise OutputError(f"--out {self.dest} holds the working directory; choose a directory outside it")
+        if not self.overwrite and not self._absent():
             raise OutputError(
                 f"--out {self.dest} exists and is not empty; choose a new directory or pass --overwrite to replace it"
             )
@@ -176,8 +186,12 @@ class OutputClaim:
             yield stage
             self._publish(stage)
 
+    def _absent(self) -> bool:
+        """Whether the destination is missing or an empty directory (which a rename replaces)."""
+        return not self.dest.exists() or (self.dest.is_dir() and _is_empty_dir(self.dest))
+
     def _publish(self, stage: Path) -> None:
-        if not self.dest.exists() or _is_empty_dir(self.dest):
+        if self._absent():
             os.rename(stage, self.dest)  # a POSIX rename replaces an empty directory
         else:
             aside = Path(tempfile.mkdtemp(prefix=f"{self._prefix}{_OLD}-", dir=self.dest.parent))
@@ -195,6 +209,19 @@ class OutputClaim:
         self.published = True
 
 
+def _named(dest: Path) -> Path:
+    """``dest`` with a name of its own (``.`` and ``..`` resolved), so that it can have siblings.
+
+    Raises:
+        OutputError: For the root directory, which has no parent to stage in.
+    """
+    if dest.name in ("", ".."):  # "." (Path normalises it to ""), "..", or the root
+        dest = dest.resolve()
+    if not dest.name:
+        raise OutputError(f"--out {dest} is the root directory; choose a directory below it")
+    return dest
+
+
 def _check_path(dest: Path) -> None:
     """Refuse a destination no directory can be made at: a name too long, or a file on the way."""
     for part in dest.parts:
@@ -208,9 +235,7 @@ def _check_path(dest: Path) -> None:
 
 
 @contextlib.contextmanager
-def claim_output(
-    dest: str | Path, *, overwrite: bool = False, inputs: Sequence[Path] = (), wait: bool = False
-) -> Iterator[OutputClaim]:
+def claim_output(dest: str | Path, *, overwrite: bool = False, inputs: Sequence[Path] = ()) -> Iterator[OutputClaim]:
     """Lock ``dest`` for the block and check that it may be written.
 
     Args:
@@ -218,7 +243,6 @@ def claim_output(
         overwrite: Replace an existing non-empty ``dest`` (whole, on publishing).
         inputs: Files and directories the run reads: ``dest`` may neither lie
             inside one nor hold one.
-        wait: Wait for another run holding ``dest`` to finish instead of failing.
 
     Yields:
         The claim; write with :meth:`OutputClaim.staging`.
@@ -227,14 +251,19 @@ def claim_output(
         OutputError: If another run holds ``dest``, ``dest`` is a file, not
             empty (without ``overwrite``), overlaps an input, or cannot be written.
     """
-    claim = OutputClaim(Path(dest), overwrite)
+    with _claim(OutputClaim(_named(Path(dest)), overwrite), inputs) as claim:
+        yield claim
+
+
+@contextlib.contextmanager
+def _claim(claim: OutputClaim, inputs: Sequence[Path]) -> Iterator[OutputClaim]:
     _check_path(claim.dest)
     fd: int | None = None
     try:
         try:
             claim._created = missing_parents(claim.dest)
             claim.dest.parent.mkdir(parents=True, exist_ok=True)
-            fd = _lock(claim.lock_path, wait)
+            fd = _lock(claim.lock_path, wait=claim.shared)
             if fd is None:
                 raise OutputError(
                     f"--out {claim.dest} is being written by another run (it holds {claim.lock_path}); "
@@ -274,9 +303,7 @@ def staged_files(dest: str | Path) -> Iterator[Path]:
     Raises:
         OutputError: If the files cannot be written or moved.
     """
-    # A shared folder holds other producers' files: "overwrite" lets the claim accept it as it is. Its
-    # lock is held only while staging and moving, so another producer waits for it rather than fail.
-    with claim_output(dest, overwrite=True, wait=True) as claim, claim._stage() as stage:
+    with _claim(OutputClaim(_named(Path(dest)), shared=True), ()) as claim, claim._stage() as stage:
         yield stage
         claim.dest.mkdir(exist_ok=True)
         for item in sorted(stage.rglob("*")):

@@ -237,3 +237,22 @@ def test_staged_files_with_nothing_written_leaves_the_destination_alone(tmp_path
     with staged_files(tmp_path / "results"):
         pass
     assert names(tmp_path) == ["results", "results/keep.txt"]
+
+
+def test_dot_and_dot_dot_are_refused_as_the_working_directory(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    (tmp_path / "here").mkdir()
+    monkeypatch.chdir(tmp_path / "here")
+    for out, shown in ((".", tmp_path / "here"), ("..", tmp_path)):
+        with pytest.raises(OutputError, match=f"--out {shown} holds the working directory; choose a directory"):
+            publish(Path(out), {"x": ""}, overwrite=True)
+    assert names(tmp_path) == ["here"]
+
+
+def test_the_root_and_symbolic_links_are_refused(tmp_path: Path) -> None:
+    with pytest.raises(OutputError, match="is the root directory; choose a directory below it"):
+        publish(Path("/"), {"x": ""})
+    (tmp_path / "real").mkdir()
+    (tmp_path / "link").symlink_to(tmp_path / "real")
+    with pytest.raises(OutputError, match="is a symbolic link; choose the directory it points to or another"):
+        publish(tmp_path / "link", {"x": ""}, overwrite=True)
+    assert names(tmp_path) == ["link", "real"]
