@@ -19,6 +19,11 @@ from pathlib import Path
 
 from coopnav.errors import OutputError
 
+#: The longest file name common file systems (ext4, XFS, APFS, NTFS) store, in bytes.
+NAME_MAX = 255
+#: How much of an over-long name an error shows.
+_SHOWN_CHARS = 40
+
 
 def current_umask() -> int:
     """The process umask (read by setting it, so set straight back)."""
@@ -50,6 +55,27 @@ def missing_parents(path: Path) -> list[Path]:
             break
         missing.append(parent)
     return missing
+
+
+def path_problem(path: Path) -> str | None:
+    """Why nothing can be written at ``path`` whatever the permissions, and the fix.
+
+    Args:
+        path: A file or directory about to be written.
+
+    Returns:
+        ``"<problem>; <fix>"`` for a name longer than :data:`NAME_MAX` or a
+        file where a directory is needed, else ``None``.
+    """
+    for part in path.parts:
+        size = len(os.fsencode(part))
+        if size > NAME_MAX:
+            return (f"a name of {size} bytes ({part[:_SHOWN_CHARS]}...) is longer than the {NAME_MAX} "
+                    "a file system allows; choose a shorter name")  # fmt: skip
+    above = next((p for p in path.parents if p.exists()), None)
+    if above is not None and not above.is_dir():
+        return f"{above} is a file, not a directory; choose another path"
+    return None
 
 
 def remove_empty(directories: list[Path]) -> None:
@@ -104,6 +130,9 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
         OutputError: If the file cannot be written; the destination is untouched.
     """
     dest = Path(path)
+    problem = path_problem(dest)
+    if problem is not None:
+        raise OutputError(f"cannot write {dest}: {problem}")
     created = missing_parents(dest)
     try:
         try:

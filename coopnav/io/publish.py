@@ -38,7 +38,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from coopnav.errors import OutputError
-from coopnav.io.atomic import current_umask, missing_parents, new_file_mode, output_error, remove_empty
+from coopnav.io.atomic import (
+    NAME_MAX,
+    current_umask,
+    missing_parents,
+    new_file_mode,
+    output_error,
+    path_problem,
+    remove_empty,
+)
 
 if sys.platform != "win32":
     import fcntl
@@ -46,10 +54,6 @@ if sys.platform != "win32":
 #: The characters :func:`tempfile.mkdtemp` draws its random part from.
 _RANDOM_PART = r"[a-z0-9_]+"
 _STAGING, _OLD = "staging", "old"
-#: The longest file name common file systems (ext4, XFS, APFS, NTFS) store, in bytes.
-_NAME_MAX = 255
-#: How much of an over-long name an error shows.
-_SHOWN_CHARS = 40
 #: Room the sibling names add to the destination's: "." + ".staging-" + mkdtemp's 8 random characters, rounded up.
 _SIBLING_EXTRA = 32
 #: Tries at a lock whose file a finishing run removed under us (each try is another run finishing).
@@ -78,11 +82,6 @@ def _lock(path: Path, wait: bool) -> int | None:
     return None
 
 
-def _is_empty_dir(path: Path) -> bool:
-    with os.scandir(path) as entries:
-        return next(entries, None) is None
-
-
 @dataclass
 class OutputClaim:
     """A destination directory locked for one run; :meth:`staging` writes and publishes it.
@@ -106,7 +105,7 @@ class OutputClaim:
     def _prefix(self) -> str:
         """What this destination's siblings start with: ``.NAME.``, or a digest of a name too long for that."""
         name = self.dest.name
-        if len(os.fsencode(name)) > _NAME_MAX - _SIBLING_EXTRA:
+        if len(os.fsencode(name)) > NAME_MAX - _SIBLING_EXTRA:
             name = hashlib.sha256(os.fsencode(name)).hexdigest()[:_SIBLING_EXTRA]
         return f".{name}."
 
@@ -188,7 +187,10 @@ class OutputClaim:
 
     def _absent(self) -> bool:
         """Whether the destination is missing or an empty directory (which a rename replaces)."""
-        return not self.dest.exists() or (self.dest.is_dir() and _is_empty_dir(self.dest))
+        if not self.dest.is_dir():
+            return not self.dest.exists()
+        with os.scandir(self.dest) as entries:
+            return next(entries, None) is None
 
     def _publish(self, stage: Path) -> None:
         if self._absent():
@@ -222,18 +224,6 @@ def _named(dest: Path) -> Path:
     return dest
 
 
-def _check_path(dest: Path) -> None:
-    """Refuse a destination no directory can be made at: a name too long, or a file on the way."""
-    for part in dest.parts:
-        size = len(os.fsencode(part))
-        if size > _NAME_MAX:
-            raise OutputError(f"--out {part[:_SHOWN_CHARS]}...: a name of {size} bytes is longer than the "
-                              f"{_NAME_MAX} a file system allows; choose a shorter name")  # fmt: skip
-    above = next((p for p in dest.parents if p.exists()), None)
-    if above is not None and not above.is_dir():
-        raise OutputError(f"--out {dest} is under {above}, which is a file; choose a directory path")
-
-
 @contextlib.contextmanager
 def claim_output(dest: str | Path, *, overwrite: bool = False, inputs: Sequence[Path] = ()) -> Iterator[OutputClaim]:
     """Lock ``dest`` for the block and check that it may be written.
@@ -257,7 +247,9 @@ def claim_output(dest: str | Path, *, overwrite: bool = False, inputs: Sequence[
 
 @contextlib.contextmanager
 def _claim(claim: OutputClaim, inputs: Sequence[Path]) -> Iterator[OutputClaim]:
-    _check_path(claim.dest)
+    problem = path_problem(claim.dest)
+    if problem is not None:
+        raise OutputError(f"--out {claim.dest}: {problem}")
     fd: int | None = None
     try:
         try:

@@ -64,6 +64,13 @@ def test_a_failed_write_removes_the_directories_it_created(tmp_path: Path, monke
     assert names(tmp_path) == ["kept"]  # "new/deeper" was made for the file and goes with it
 
 
+def test_a_file_where_a_directory_is_needed_is_named(tmp_path: Path) -> None:
+    (tmp_path / "taken").write_text("mine\n")
+    with pytest.raises(OutputError, match=r"cannot write .*x\.png: .*taken is a file, not a directory; choose another"):
+        atomic_write_bytes(tmp_path / "taken" / "sub" / "x.png", b"")
+    assert names(tmp_path) == ["taken"]
+
+
 def test_empty_write(tmp_path: Path) -> None:
     dest = tmp_path / "empty"
     atomic_write_bytes(dest, b"")

@@ -144,7 +144,7 @@ def test_a_long_name_gets_short_sibling_names(tmp_path: Path) -> None:
 
 
 def test_a_name_longer_than_a_file_system_allows_names_the_limit(tmp_path: Path) -> None:
-    with pytest.raises(OutputError, match="a name of 300 bytes is longer than the 255 a file system allows"):
+    with pytest.raises(OutputError, match=r"a name of 300 bytes \(n+\.\.\.\) is longer than the 255 a file system"):
         publish(tmp_path / ("n" * 300) / "out", {"x": ""})
     assert names(tmp_path) == []
 
@@ -153,7 +153,7 @@ def test_a_file_in_the_way_is_refused(tmp_path: Path) -> None:
     (tmp_path / "f").write_text("mine\n")
     with pytest.raises(OutputError, match=r"exists and is not a directory"):
         publish(tmp_path / "f", {"x": ""}, overwrite=True)
-    with pytest.raises(OutputError, match=r"is under .*f, which is a file; choose a directory path"):
+    with pytest.raises(OutputError, match=r"/f is a file, not a directory; choose another path"):
         publish(tmp_path / "f" / "a" / "out", {"x": ""})
     assert names(tmp_path) == ["f"]
     assert (tmp_path / "f").read_text() == "mine\n"

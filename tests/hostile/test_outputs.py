@@ -61,8 +61,8 @@ def one_line(capsys: pytest.CaptureFixture[str], command: str) -> str:
 
 @pytest.mark.parametrize(("out", "expected"), [
     ("taken", "--out {out} exists and is not a directory; choose a directory path"),
-    ("taken/sub", "--out {out} is under {tmp}/taken, which is a file; choose a directory path"),
-    ("taken/sub/deeper", "--out {out} is under {tmp}/taken, which is a file; choose a directory path"),
+    ("taken/sub", "--out {out}: {tmp}/taken is a file, not a directory; choose another path"),
+    ("taken/sub/deeper", "--out {out}: {tmp}/taken is a file, not a directory; choose another path"),
 ])  # fmt: skip
 def test_sim_out_at_or_under_a_file(
     out: str, expected: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
@@ -76,7 +76,9 @@ def test_sim_out_at_or_under_a_file(
 
 def test_sim_out_with_a_name_too_long(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main([*SIM, "--out", str(tmp_path / ("n" * 300) / "out")]) == 1
-    assert "a name of 300 bytes is longer than the 255 a file system allows" in one_line(capsys, "sim")
+    line = one_line(capsys, "sim")
+    assert line.startswith(f"--out {tmp_path / ('n' * 300) / 'out'}: a name of 300 bytes ({'n' * 40}...) is longer")
+    assert line.endswith("is longer than the 255 a file system allows; choose a shorter name")
     assert entries(tmp_path) == []
 
 
