@@ -69,12 +69,15 @@ def names(path: Path) -> list[str]:
 # --- killed runs -----------------------------------------------------------------------------------
 
 
-def test_sigkill_leaves_no_out_and_the_next_run_removes_its_staging(
+def test_a_concurrent_run_fails_fast_and_after_sigkill_the_next_run_removes_the_staging(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "out"
     proc = coopnav([*LONG_SIM, "--out", str(out)])
     stage = wait_for_staging(proc, tmp_path, "out")
+    assert main([*SIM, "--out", str(out)]) == 1  # a concurrent run stops at once, and the first goes on
+    assert "is being written by another run" in capsys.readouterr().err
+    assert proc.poll() is None
     proc.kill()
     proc.communicate()
     assert not out.exists()
