@@ -50,7 +50,7 @@ from coopnav.estimators import registry
 from coopnav.estimators.graph import GraphConfig, PairGraph
 from coopnav.estimators.parts import OdometryNoise, SolverConfig
 from coopnav.estimators.protocol import Estimator, Pair
-from coopnav.io.atomic import atomic_write_text
+from coopnav.io.publish import staged_files
 from coopnav.io.tables import format_table
 
 PAIR = Pair(fv="fv", lv="lv")
@@ -335,8 +335,9 @@ def run(out_dir: Path, options: BenchOptions | None = None) -> int:
         0 (the targets are reported, not enforced: a loaded shared machine would fail them spuriously).
     """
     results = measure()
-    atomic_write_text(out_dir / RESULT_JSON, json.dumps(results, indent=2) + "\n")
-    atomic_write_text(out_dir / RESULT_MD, markdown(results))
+    with staged_files(out_dir) as stage:  # the JSON and its Markdown rendering arrive together
+        (stage / RESULT_JSON).write_text(json.dumps(results, indent=2) + "\n")
+        (stage / RESULT_MD).write_text(markdown(results))
     t = results["targets"]
     print(
         f"speed: 24 h batch {t['batch_24h_s']['measured']:.1f} s, fixed-lag p99 {t['fixed_lag_p99_ms']['measured']:.2f}"
