@@ -3,22 +3,33 @@
 Every file coopnav writes goes to a temporary file in the destination's own
 directory and is then renamed over the destination (``os.replace`` is atomic
 on POSIX and Windows), so a crash or an error never leaves a half-written
-result. Several files that belong together are staged and moved in only once
-all of them have been produced. Figures arrive here as bytes, rendered by
+result (nor a directory it created for it). Several files that belong
+together are published by :mod:`coopnav.io.publish`. Figures arrive here as bytes, rendered by
 :mod:`coopnav.plots.render`, so writing a file never loads matplotlib.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
-import shutil
 import stat
 import tempfile
-from collections.abc import Iterator
 from pathlib import Path
 
 from coopnav.errors import OutputError
+
+#: The longest file name common file systems (ext4, XFS, APFS, NTFS) store, in bytes.
+NAME_MAX = 255
+#: How much of an over-long name an error shows.
+_SHOWN_CHARS = 40
+
+
+def current_umask() -> int:
+    """The process umask (read by setting it, so set straight back)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    return umask
 
 
 def new_file_mode(dest: Path) -> int:
@@ -26,9 +37,66 @@ def new_file_mode(dest: Path) -> int:
     try:
         return stat.S_IMODE(dest.stat().st_mode)
     except FileNotFoundError:
-        umask = os.umask(0)
-        os.umask(umask)
-        return 0o666 & ~umask
+        return 0o666 & ~current_umask()
+
+
+def missing_parents(path: Path) -> list[Path]:
+    """The ancestors of ``path`` that do not exist yet, nearest first (what a failed write must remove).
+
+    Args:
+        path: A file or directory about to be written.
+
+    Returns:
+        The directories ``mkdir(parents=True)`` would create.
+    """
+    missing: list[Path] = []
+    for parent in path.parents:
+        if parent.exists() or parent.is_symlink():
+            break
+        missing.append(parent)
+    return missing
+
+
+def path_problem(path: Path) -> str | None:
+    """Why nothing can be written at ``path`` whatever the permissions, and the fix.
+
+    Args:
+        path: A file or directory about to be written.
+
+    Returns:
+        ``"<problem>; <fix>"`` for a name longer than :data:`NAME_MAX` or a
+        file where a directory is needed, else ``None``.
+    """
+    for part in path.parts:
+        size = len(os.fsencode(part))
+        if size > NAME_MAX:
+            return (f"a name of {size} bytes ({part[:_SHOWN_CHARS]}...) is longer than the {NAME_MAX} "
+                    "a file system allows; choose a shorter name")  # fmt: skip
+    above = next((p for p in path.parents if p.exists()), None)
+    if above is not None and not above.is_dir():
+        return f"{above} is a file, not a directory; choose another path"
+    return None
+
+
+def remove_empty(directories: list[Path]) -> None:
+    """Remove the directories a failed write created, nearest first, while they are empty.
+
+    Args:
+        directories: :func:`missing_parents` of the output, taken before writing.
+    """
+    for directory in directories:
+        try:
+            directory.rmdir()
+        except OSError:
+            return  # not empty (or not ours to remove): neither are its parents
+
+
+#: What to do about the errors that a writable path does not cure.
+_FIXES = {
+    errno.ENOSPC: "free some space or choose another disk",
+    errno.EFBIG: "raise the file-size limit (ulimit -f) or choose another disk",
+    errno.ENAMETOOLONG: "choose a shorter path",
+}
 
 
 def output_error(dest: Path, exc: OSError) -> OutputError:
@@ -41,7 +109,8 @@ def output_error(dest: Path, exc: OSError) -> OutputError:
     Returns:
         The error to raise.
     """
-    return OutputError(f"cannot write {dest}: {exc.strerror or exc}; choose a writable path")
+    fix = _FIXES.get(exc.errno or 0, "choose a writable path")
+    return OutputError(f"cannot write {dest}: {exc.strerror or exc}; {fix}")
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
@@ -61,21 +130,29 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
         OutputError: If the file cannot be written; the destination is untouched.
     """
     dest = Path(path)
+    problem = path_problem(dest)
+    if problem is not None:
+        raise OutputError(f"cannot write {dest}: {problem}")
+    created = missing_parents(dest)
     try:
-        dest.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent)
-    except OSError as exc:
-        raise output_error(dest, exc) from exc
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.chmod(tmp, new_file_mode(dest))
-        os.replace(tmp, dest)
-    except BaseException as exc:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        if isinstance(exc, OSError):
+        try:
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent)
+        except OSError as exc:
             raise output_error(dest, exc) from exc
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(data)
+            os.chmod(tmp, new_file_mode(dest))
+            os.replace(tmp, dest)
+        except BaseException as exc:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
+            if isinstance(exc, OSError):
+                raise output_error(dest, exc) from exc
+            raise
+    except BaseException:
+        remove_empty(created)
         raise
     return dest
 
@@ -91,29 +168,3 @@ def atomic_write_text(path: str | Path, text: str) -> Path:
         The destination path.
     """
     return atomic_write_bytes(path, text.encode("utf-8"))
-
-
-@contextlib.contextmanager
-def staged_directory(dest: str | Path) -> Iterator[Path]:
-    """Stage files for ``dest`` and move them all in only if the block succeeds.
-
-    Files already in ``dest`` that the block does not produce are left alone.
-
-    Args:
-        dest: The destination directory.
-
-    Yields:
-        A temporary directory to write into.
-    """
-    target = Path(dest)
-    target.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=".staging.", dir=target))
-    try:
-        yield stage
-        for item in sorted(stage.rglob("*")):
-            if item.is_file():
-                final = target / item.relative_to(stage)
-                final.parent.mkdir(parents=True, exist_ok=True)
-                os.replace(item, final)
-    finally:
-        shutil.rmtree(stage, ignore_errors=True)
