@@ -195,6 +195,13 @@ def _too_big(path: Path, what: str, size: int, limit: int) -> str:
     return f"cannot read {_named(path, what)}: {size} bytes, more than the {limit} accepted; is it the right file?"
 
 
+def _bad_byte(data: bytes, exc: UnicodeDecodeError) -> tuple[int, int, int]:
+    """``(line, column, byte)`` of the first byte that is not UTF-8."""
+    line = data.count(b"\n", 0, exc.start) + 1
+    column = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+    return line, column, data[exc.start]
+
+
 def decode_text(data: bytes, path: str | Path, what: str, error: type[CoopnavError]) -> str:
     """UTF-8 bytes as text, without a leading byte-order mark.
 
@@ -214,12 +221,32 @@ def decode_text(data: bytes, path: str | Path, what: str, error: type[CoopnavErr
     try:
         return body.decode("utf-8")
     except UnicodeDecodeError as exc:
-        line = body.count(b"\n", 0, exc.start) + 1
-        column = exc.start - (body.rfind(b"\n", 0, exc.start) + 1) + 1
+        line, column, byte = _bad_byte(body, exc)
         raise error(
-            f"{_named(Path(path), what)} is not UTF-8 text (line {line}, column {column}: "
-            f"byte 0x{body[exc.start]:02x}); save it as UTF-8"
+            f"{_named(Path(path), what)} is not UTF-8 text (line {line}, column {column}: byte 0x{byte:02x}); "
+            "save it as UTF-8"
         ) from None
+
+
+def decode_line(raw: bytes, where: str, error: type[CoopnavError]) -> str:
+    """One line of a line-oriented file (JSON Lines) as text, so a stray byte costs that line only.
+
+    Args:
+        raw: The line's bytes (a leading byte-order mark, if the file had one, already dropped).
+        where: ``file:line``, for messages.
+        error: The error class to raise.
+
+    Returns:
+        The text.
+
+    Raises:
+        CoopnavError: ``error``, naming the column of the first byte that is not UTF-8.
+    """
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        _, column, byte = _bad_byte(raw, exc)
+        raise error(f"{where}: not UTF-8 text (column {column}: byte 0x{byte:02x}); the line is corrupt") from None
 
 
 def read_input_text(path: str | Path, what: str, error: type[CoopnavError], max_bytes: int | None = None) -> str:

@@ -25,7 +25,7 @@ import pytest
 from coopnav.cli.main import main
 from coopnav.errors import ConfigError, LogFormatError
 from coopnav.io.bags import load_topic_map
-from coopnav.io.configfile import MAX_CONFIG_BYTES
+from coopnav.io.configfile import MAX_CONFIG_BYTES, load_toml
 from coopnav.io.estimatorfile import estimator_configs_from_file
 from coopnav.io.log import read_log
 from coopnav.io.missionlog import read_mission_log
@@ -273,12 +273,20 @@ def test_toml_nesting_bombs_in_a_scenario_and_a_topic_map(
         estimator_configs_from_file(path)
 
 
+def rejected_lines(capsys: pytest.CaptureFixture[str], log: Path) -> str:
+    """Inspect a log whose bad lines are rejected, not fatal: exit 0, and the report's line about them."""
+    assert main(["inspect", str(log)]) == 0
+    captured = capsys.readouterr()
+    assert "Traceback" not in captured.err
+    return next(line for line in captured.out.splitlines() if line.startswith("rejected "))
+
+
 def test_json_nesting_bombs_in_a_jsonl_record_and_header(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     bomb = '{"x":' * BOMB_LEVELS + "1" + "}" * BOMB_LEVELS
     record = write_jsonl(tmp_path / "record.jsonl", HEADER, RECORD, bomb)
-    line = one_error(capsys, ["inspect", str(record)])
-    assert line.endswith(
-        f"{record}:3: {TOO_DEEP}; no coopnav file nests that deep, so it is damaged or not meant for coopnav"
+    assert rejected_lines(capsys, record) == (
+        f"rejected 1 unreadable lines (1 not_json) at line 3; first: {TOO_DEEP}; no coopnav file nests that deep, "
+        "so it is damaged or not meant for coopnav"
     )
     header = write_jsonl(tmp_path / "header.jsonl", HEADER[:-1] + ',"x":' + bomb + "}")
     with pytest.raises(LogFormatError, match=f"^{header}:1: {TOO_DEEP}"):
@@ -287,9 +295,12 @@ def test_json_nesting_bombs_in_a_jsonl_record_and_header(tmp_path: Path, capsys:
 
 def test_a_5000_digit_integer_in_a_jsonl_record(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     log = write_jsonl(tmp_path / "big.jsonl", HEADER, RECORD, RECORD.replace('"t":1.0', '"t":' + "9" * 5000))
-    line = one_error(capsys, ["inspect", str(log)])
-    assert line.endswith(f"{log}:3: a number of 5000 digits, more than the {sys.get_int_max_str_digits()} "
-                         "coopnav reads; it is damaged, or write it as a float")  # fmt: skip
+    assert rejected_lines(capsys, log).endswith(
+        f"at line 3; first: a number of 5000 digits, more than the {sys.get_int_max_str_digits()} coopnav reads; "
+        "it is damaged, or write it as a float"
+    )
+    alone = write_jsonl(tmp_path / "alone.jsonl", HEADER, RECORD.replace('"t":1.0', '"t":' + "9" * 5000))
+    assert "none of its 1 records is usable (1 not_json); first: " in one_error(capsys, ["inspect", str(alone)])
 
 
 def test_a_5000_digit_integer_in_toml_names_its_line() -> None:
@@ -297,11 +308,26 @@ def test_a_5000_digit_integer_in_toml_names_its_line() -> None:
         parse_toml("x = 1\n\ny = " + "7" * 5000 + "\n", "m.toml")
 
 
-def test_a_byte_that_is_not_utf8_in_a_jsonl_log(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_a_byte_that_is_not_utf8_costs_its_jsonl_line_only(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     log = tmp_path / "latin.jsonl"
     log.write_bytes(f"{HEADER}\n{RECORD}\n".encode() + b'{"type":"Nav\xe9Sample"}\n')
-    line = one_error(capsys, ["inspect", str(log)])
-    assert line.endswith(f"{log} is not UTF-8 text (line 3, column 13: byte 0xe9); save it as UTF-8")
+    assert rejected_lines(capsys, log) == (
+        "rejected 1 unreadable lines (1 not_json) at line 3; first: not UTF-8 text (column 13: byte 0xe9); "
+        "the line is corrupt"
+    )
+    header = tmp_path / "header.jsonl"
+    header.write_bytes(HEADER.replace("{}", '{"a":"\xe9"}').encode("latin-1") + b"\n")
+    line = one_error(capsys, ["inspect", str(header)])
+    assert line.endswith(f"{header}:1: not UTF-8 text (column 61: byte 0xe9); the line is corrupt")
+
+
+def test_a_byte_that_is_not_utf8_in_toml_names_line_and_column(tmp_path: Path) -> None:
+    path = tmp_path / "latin.toml"
+    path.write_bytes(b'name = "r"\nx = "caf\xe9"\n')
+    with pytest.raises(
+        ConfigError, match=rf"^{path} is not UTF-8 text \(line 2, column 9: byte 0xe9\); save it as UTF-8$"
+    ):
+        load_toml(path)
 
 
 @pytest.mark.parametrize(
