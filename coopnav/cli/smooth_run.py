@@ -19,7 +19,8 @@ from coopnav.estimators.protocol import Pair
 from coopnav.io.bags import BagWriter, load_topic_map
 from coopnav.io.bags.bagfile import bag_format, ros2_directory
 from coopnav.io.estimatorfile import estimator_configs_from_file, estimator_configs_to_toml
-from coopnav.io.log import MissionLog, read_log
+from coopnav.io.inputs import check_input
+from coopnav.io.log import MissionLog, check_log, read_log
 from coopnav.io.publish import OutputClaim, claim_output
 from coopnav.io.tables import format_csv, format_table
 from coopnav.messages import Message, NavSample, RangeMeasurement, StatusReport
@@ -203,8 +204,15 @@ def inputs_of(args: argparse.Namespace) -> list[Path]:
 
     Returns:
         The log (and its bag directory), the config file and the topic map, as given.
+
+    Raises:
+        CoopnavError: If the input door (:mod:`coopnav.io.inputs`) refuses one of them:
+            they are checked here, before any path is compared with ``--out``.
     """
-    log: Path = args.log
+    log: Path = check_log(args.log)
+    for path, what in ((args.config, "estimator config"), (args.topics, "topic map")):
+        if path is not None:
+            check_input(path, what, ConfigError)
     inputs = [log]
     if bag_format(log) in ("sqlite3", "mcap"):
         inputs.append(log.parent if log.is_file() else ros2_directory(log))

@@ -17,7 +17,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeVar
 
-from coopnav.io.inputs import is_directory
+from coopnav.errors import LogFormatError
+from coopnav.io.inputs import check_input, is_directory
 from coopnav.io.missionlog import read_mission_log
 from coopnav.io.report import ReadReport
 from coopnav.io.screen import record_time
@@ -65,6 +66,35 @@ class MissionLog:
         return [r for r in self.records if isinstance(r, cls)]
 
 
+def check_log(path: str | Path) -> Path:
+    """Check a log's path through the input door (:mod:`coopnav.io.inputs`) without reading the log.
+
+    For a command that must know its inputs are sound before it claims its
+    outputs (a symlink loop or an over-long name refused as such, not met while
+    comparing paths). :func:`read_log` runs the same check.
+
+    Args:
+        path: As for :func:`read_log`.
+
+    Returns:
+        The path.
+
+    Raises:
+        LogFormatError: If the path names no log coopnav reads, or one the door refuses
+            (a ``BagError`` for bags).
+    """
+    # Imported here: coopnav.io.bags builds this module's types, so a top-level import would be circular.
+    from coopnav.io.bags.bagfile import BagError, bag_format, locate  # noqa: PLC0415
+
+    p = Path(path)
+    if p.suffix.lower() == JSONL_SUFFIX:
+        return check_input(p, "", LogFormatError)
+    if bag_format(p) is None and not is_directory(p, BagError):
+        raise BagError(f"{p}: not a log coopnav reads; use a .bag, .db3, .mcap, ROS2 bag directory or .jsonl")
+    locate(p)
+    return p
+
+
 def read_log(path: str | Path, topic_map: TopicMap | None = None) -> MissionLog:
     """Read any mission log: a ROS bag or a coopnav JSONL mission log.
 
@@ -85,13 +115,11 @@ def read_log(path: str | Path, topic_map: TopicMap | None = None) -> MissionLog:
         LogFormatError: If the log cannot be read (a ``BagError`` for bags).
     """
     # Imported here: coopnav.io.bags builds this module's types, so a top-level import would be circular.
-    from coopnav.io.bags.bagfile import BagError, bag_format  # noqa: PLC0415
+    from coopnav.io.bags.bagfile import BagError  # noqa: PLC0415
     from coopnav.io.bags.reader import read_bag  # noqa: PLC0415
 
-    p = Path(path)
+    p = check_log(path)
     if p.suffix.lower() != JSONL_SUFFIX:
-        if bag_format(p) is None and not is_directory(p, BagError):
-            raise BagError(f"{p}: not a log coopnav reads; use a .bag, .db3, .mcap, ROS2 bag directory or .jsonl")
         return read_bag(p, topic_map)
     if topic_map is not None:
         raise BagError(

@@ -113,7 +113,7 @@ def test_a_fifo_scenario_is_refused_not_waited_on(tmp_path: Path) -> None:
         ("log.bag", ["inspect", "{fifo}"]),
         ("log.jsonl", ["smooth", "{fifo}", "--out", "{tmp}/out"]),
         ("map.toml", ["inspect", "{tmp}/any.bag", "--topics", "{fifo}"]),
-        ("map.toml", ["smooth", "{tmp}/any.bag", "--topics", "{fifo}", "--out", "{tmp}/out"]),
+        ("map.toml", ["smooth", "{bag}", "--topics", "{fifo}", "--out", "{tmp}/out"]),
     ],
 )
 def test_a_fifo_log_or_topic_map_is_refused_before_opening(
@@ -122,7 +122,7 @@ def test_a_fifo_log_or_topic_map_is_refused_before_opening(
     fifo = tmp_path / name
     os.mkfifo(fifo)
     no_open_of(fifo)
-    line = one_error(capsys, [a.format(fifo=fifo, tmp=tmp_path) for a in argv])
+    line = one_error(capsys, [a.format(fifo=fifo, tmp=tmp_path, bag=SAMPLE_BAG) for a in argv])
     wanted = "a regular file or a directory" if name.endswith(".bag") else "a regular file"
     assert line.endswith(f"{fifo}: it is a FIFO (named pipe), not {wanted}; give {wanted}")
     assert not (tmp_path / "out").exists()
@@ -212,6 +212,23 @@ def test_an_unreadable_input_is_named_so_not_called_damaged(
     argv = ["inspect", str(SAMPLE_BAG), "--topics", str(path)] if name.endswith(".toml") else ["inspect", str(path)]
     line = one_error(capsys, argv)
     assert line.endswith(f"{path}: permission denied; make it readable (chmod +r) or copy it somewhere readable")
+
+
+@pytest.mark.parametrize("log", ["loop.jsonl", "loop.bag", "loop.db3"])
+def test_smooth_checks_its_inputs_before_comparing_them_with_out(
+    log: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    loop = tmp_path / log
+    loop.symlink_to(loop.name)
+    line = one_error(capsys, ["smooth", str(loop), "--out", str(tmp_path / "out")])
+    assert line.endswith(
+        f"cannot read {loop}: symlink loop (a link that leads back to itself); point it at a real file"
+    )
+    long = tmp_path / ("a" * 300 + ".db3")
+    assert "a path component is 304 characters" in one_error(
+        capsys, ["smooth", str(long), "--out", str(tmp_path / "out")]
+    )
+    assert not (tmp_path / "out").exists()
 
 
 # --- BOMs are dropped ------------------------------------------------------------------------------------
