@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from coopnav.errors import LogFormatError
@@ -211,6 +211,7 @@ def test_record_json_round_trip(record: Message) -> None:
 finite = st.floats(allow_nan=False, allow_infinity=False)
 
 
+@settings(deadline=None, derandomize=True, database=None)  # the same examples on every machine
 @given(t=finite, north=finite, east=finite, heading=finite, speed=st.floats(0.0, 1e300))
 def test_floats_survive_the_round_trip_exactly(
     t: float, north: float, east: float, heading: float, speed: float

@@ -8,6 +8,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 import pytest
+from tolerances import fraction_tolerance, monte_carlo_tolerance, std_tolerance
 
 from coopnav.errors import ConfigError
 from coopnav.messages import CommsEvent, RangeMeasurement, StatusReport, StatusRequest
@@ -224,8 +225,10 @@ def test_range_noise_has_zero_mean_and_the_configured_sigma() -> None:
     ranges = ranging_cycles(ModemConfig(range_sigma_m=sigma), seed=7, n=4000)
     assert len(ranges) == 4000
     err = np.array([m.range_m for m in ranges]) - DIST
-    assert abs(float(err.mean())) < 0.1  # 4.5 standard errors
-    assert float(err.std(ddof=1)) == pytest.approx(sigma, rel=0.05)
+    # Monte Carlo bounds at Z_MONTE_CARLO standard errors (``tolerances``): the mean's is sigma / sqrt(n),
+    # a normal sample's standard deviation's sigma / sqrt(2 (n - 1)): 0.079 and 0.056 m here.
+    assert abs(float(err.mean())) < monte_carlo_tolerance(sigma, len(err))
+    assert float(err.std(ddof=1)) == pytest.approx(sigma, abs=std_tolerance(sigma, len(err)))
     assert float(np.max(np.abs(err))) < 6.0 * sigma  # no spurious ranges when p_spurious = 0
     assert all(m.sigma_m == sigma for m in ranges)
 
@@ -240,12 +243,12 @@ def test_spurious_ranges_follow_the_thesis_model() -> None:
     # noise alone exceeds 5 sigma with probability 6e-7).
     big = np.abs(err) > 5.0 * sigma
     expected = p * (1.0 - 5.0 * sigma / max_spurious)  # 0.3
-    sd = math.sqrt(expected * (1.0 - expected) / n)
-    assert float(big.mean()) == pytest.approx(expected, abs=4.0 * sd)
+    # Each fraction of Bernoulli draws within Z_MONTE_CARLO standard errors, sqrt(q (1 - q) / n).
+    assert float(big.mean()) == pytest.approx(expected, abs=fraction_tolerance(expected, n))
     # ... and the error magnitude is uniform: over 15 m for p * (1 - 15/20) = 10 %
-    assert float(np.mean(np.abs(err) > 15.0)) == pytest.approx(p * 0.25, abs=0.02)
+    assert float(np.mean(np.abs(err) > 15.0)) == pytest.approx(p * 0.25, abs=fraction_tolerance(p * 0.25, n))
     # both signs equally likely
-    assert float(np.mean(err[big] > 0)) == pytest.approx(0.5, abs=0.06)
+    assert float(np.mean(err[big] > 0)) == pytest.approx(0.5, abs=fraction_tolerance(0.5, int(big.sum())))
     # never beyond the largest spurious error plus the noise
     assert float(np.max(np.abs(err))) <= max_spurious + 6.0 * sigma
     assert float(np.max(np.abs(err))) > 0.9 * max_spurious
@@ -277,8 +280,7 @@ def test_fixed_loss_probability_loses_that_fraction_of_packets() -> None:
     assert lost + delivered == n
     assert ch.counts["status_request:delivered"] == delivered
     assert kinds(ch.events).count("lost") == lost
-    sd = math.sqrt(0.3 * 0.7 / n)
-    assert lost / n == pytest.approx(0.3, abs=4.0 * sd)
+    assert lost / n == pytest.approx(0.3, abs=fraction_tolerance(0.3, n))
 
 
 def test_ranging_cycle_needs_both_legs_through() -> None:
@@ -294,9 +296,9 @@ def test_ranging_cycle_needs_both_legs_through() -> None:
     lost_ping = sum(e.kind == "lost" and e.detail == "ping" for e in ch.events)
     lost_reply = sum(e.kind == "lost" and e.detail == "reply" for e in ch.events)
     assert delivered + lost_ping + lost_reply == n
-    assert lost_ping / n == pytest.approx(0.3, abs=0.045)
-    assert lost_reply / (n - lost_ping) == pytest.approx(0.3, abs=0.05)
-    assert delivered / n == pytest.approx(0.49, abs=0.05)
+    assert lost_ping / n == pytest.approx(0.3, abs=fraction_tolerance(0.3, n))
+    assert lost_reply / (n - lost_ping) == pytest.approx(0.3, abs=fraction_tolerance(0.3, n - lost_ping))
+    assert delivered / n == pytest.approx(0.49, abs=fraction_tolerance(0.49, n))
 
 
 def test_everything_beyond_max_range_is_lost() -> None:
@@ -344,7 +346,7 @@ def test_range_dependent_loss_loses_half_the_packets_at_the_half_range() -> None
         ch.send("status_request", "fv", "lv", t)
         ch.advance(t, KIN)
         ch.advance(t + 2.4, KIN)
-    assert ch.counts["status_request:lost"] / n == pytest.approx(0.5, abs=0.045)
+    assert ch.counts["status_request:lost"] / n == pytest.approx(0.5, abs=fraction_tolerance(0.5, n))
 
 
 # --- dead zones -------------------------------------------------------------------------------

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from coopnav.errors import ConfigError
@@ -49,6 +49,7 @@ def test_round_trip_through_toml_text(tmp_path: Path) -> None:
 finite = st.floats(min_value=-1e7, max_value=1e7, allow_nan=False)
 
 
+@settings(deadline=None, derandomize=True, database=None)  # the same examples on every machine
 @given(
     name=st.text(min_size=1).filter(str.strip),
     points=st.lists(

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from tolerances import monte_carlo_tolerance, std_tolerance
 
 from coopnav.errors import ConfigError
 from sim.navigation import DeadReckoner, NavErrorConfig, steady_error_rate_percent_dt
@@ -128,8 +129,11 @@ def test_noise_statistics_and_non_negative_speed() -> None:
         headings.append(dr.measured_heading)
         speeds.append(dr.measured_speed)
     assert min(speeds) == 0.0  # 0.2 m/s with 0.5 m/s noise: often clamped
-    assert np.std(headings) == pytest.approx(math.radians(2.0), rel=0.05)
-    assert np.mean(headings) == pytest.approx(0.0, abs=4 * math.radians(2.0) / math.sqrt(5000))
+    # Z_MONTE_CARLO standard errors (``tolerances``): a normal sample's standard deviation has
+    # sigma / sqrt(2 (n - 1)), its mean sigma / sqrt(n).
+    sigma = math.radians(2.0)
+    assert np.std(headings) == pytest.approx(sigma, abs=std_tolerance(sigma, len(headings)))
+    assert np.mean(headings) == pytest.approx(0.0, abs=monte_carlo_tolerance(sigma, len(headings)))
     assert dr.bias == 0.0  # white noise does not move the bias
 
 
@@ -144,12 +148,15 @@ def test_heading_noise_is_independent_of_the_bias_walk() -> None:
         increments.append(dr.bias - previous_bias)
         speed_noise.append(dr.measured_speed - 1.0)
         previous_bias = dr.bias
-    assert np.std(noise) == pytest.approx(math.radians(1.0), rel=0.05)
-    assert np.std(speed_noise) == pytest.approx(0.1, rel=0.05)
-    # 3000 independent pairs: a correlation's standard error is 1/sqrt(3000) = 0.018.
-    assert abs(np.corrcoef(noise, increments)[0, 1]) < 0.08
-    assert abs(np.corrcoef(noise, speed_noise)[0, 1]) < 0.08
-    assert abs(np.corrcoef(increments, speed_noise)[0, 1]) < 0.08
+    # Z_MONTE_CARLO standard errors: sigma / sqrt(2 (n - 1)) for a normal sample's standard deviation.
+    n = len(noise)
+    for sample, sigma in ((noise, math.radians(1.0)), (speed_noise, 0.1)):
+        assert np.std(sample) == pytest.approx(sigma, abs=std_tolerance(sigma, n))
+    # Independent pairs: a zero correlation's estimate has standard error 1 / sqrt(n) (0.018 here).
+    corr_tol = monte_carlo_tolerance(1.0, n)
+    assert abs(np.corrcoef(noise, increments)[0, 1]) < corr_tol
+    assert abs(np.corrcoef(noise, speed_noise)[0, 1]) < corr_tol
+    assert abs(np.corrcoef(increments, speed_noise)[0, 1]) < corr_tol
 
 
 def test_bias_random_walk_variance_grows_as_sigma_squared_t() -> None:
@@ -166,10 +173,11 @@ def test_bias_random_walk_variance_grows_as_sigma_squared_t() -> None:
             if i == steps // 2 - 1:
                 halfway[seed] = dr.bias
         biases[seed] = dr.bias
-    # Sample variance of 1000 normals: relative standard error sqrt(2/1000) = 4.5 %.
-    assert np.var(biases) == pytest.approx(sigma**2 * steps * dt, rel=0.15)
-    assert np.var(halfway) == pytest.approx(sigma**2 * steps * dt / 2, rel=0.15)
-    assert abs(np.mean(biases)) < 4 * sigma * math.sqrt(steps * dt) / math.sqrt(runs)
+    # Sample variance of 1000 normals: standard error var * sqrt(2 / (n - 1)) (4.5 %), and Z_MONTE_CARLO
+    # of them (22 %) still fails a walk scaled by dt instead of sqrt(dt) (100 % off here).
+    for sample, var in ((biases, sigma**2 * steps * dt), (halfway, sigma**2 * steps * dt / 2)):
+        assert np.var(sample) == pytest.approx(var, abs=monte_carlo_tolerance(var * math.sqrt(2.0), runs - 1))
+    assert abs(np.mean(biases)) < monte_carlo_tolerance(sigma * math.sqrt(steps * dt), runs)
 
 
 @pytest.mark.parametrize(

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from tolerances import fraction_tolerance
 
 from coopnav.correction import TestPointLayout
 from coopnav.frames import FloatArray
@@ -58,7 +59,7 @@ def _matlab_fv(cfg: StudyConfig, bias_deg: float, lv_starts: FloatArray, lv_ends
     return np.array(ends)
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=40, deadline=None, derandomize=True, database=None)
 @given(
     heading=st.floats(-360, 360),
     lv_bias=st.floats(-10, 10),
@@ -113,7 +114,7 @@ def test_a_forced_error_without_drift_is_removed_exactly(tps: list[tuple[float, 
     assert rnd.residual_m[0] < 1e-9
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=25, deadline=None, derandomize=True, database=None)
 @given(heading=st.floats(-360, 360), seed=st.integers(0, 2**16))
 def test_rotating_the_whole_scenario_leaves_the_residuals_unchanged(heading: float, seed: int) -> None:
     base = StudyConfig(p_spurious=0.4, max_spurious_m=20.0, delay_s=5.0, seed=seed)
@@ -140,9 +141,10 @@ def test_spurious_ranges_have_the_configured_probability_and_bounds() -> None:
     far = zeros + np.array([0.0, 500.0])
     _, errors = measure_ranges(cfg, zeros, far, np.random.default_rng(1))
     hit = errors != 0.0
-    assert hit.mean() == pytest.approx(0.4, abs=0.01)
+    # Fractions of Bernoulli draws within Z_MONTE_CARLO standard errors (``tolerances``).
+    assert hit.mean() == pytest.approx(0.4, abs=fraction_tolerance(0.4, hit.size))
     assert np.abs(errors).max() <= 20.0
-    assert (errors[hit] > 0).mean() == pytest.approx(0.5, abs=0.01)
+    assert (errors[hit] > 0).mean() == pytest.approx(0.5, abs=fraction_tolerance(0.5, int(hit.sum())))
     _, none = measure_ranges(dataclasses.replace(cfg, p_spurious=0.0), zeros, far, np.random.default_rng(1))
     assert not none.any()
 

@@ -20,7 +20,7 @@ DT = 0.1
 @example(-math.pi)
 @example(math.nextafter(-math.pi, -math.inf))  # the modulo rounds this onto +pi
 @example(3 * math.pi)
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=300, deadline=None, derandomize=True, database=None)
 def test_wrap_heading_is_wrap_angle_on_floats(theta: float) -> None:
     got = wrap_scalar(theta)
     assert got != math.pi

@@ -7,11 +7,12 @@ at every range time: the two-vehicle graph reports it directly, the fleet
 graph gives each vehicle's smoothed position, from which the correction is
 ``(LV smoothed - LV DR) - (FV smoothed - FV DR)``.
 
-Tolerance. Both end with Levenberg-Marquardt run to a relative cost decrease
-of ``rel_tol`` (1e-12, :func:`coopnav.estimators.graph.polish.tight_lm`); at
-such a point the cost is within ``rel_tol * J`` of the minimum, so any
-direction is within ``sqrt(2 rel_tol J)`` standard deviations of it, the
-correction's sigma coming from the graph. Fixed-lag smoothers are not exact:
+Tolerance. Both end with ``polish``, stopped by a relative cost decrease of
+``rel_tol`` (1e-12, :func:`coopnav.estimators.graph.polish.tight_lm`); at such
+a point the cost is within ``rel_tol * J`` of the minimum, so any direction is
+within ``sqrt(2 rel_tol J)`` standard deviations of it, the correction's sigma
+coming from the graph, and two such solutions within twice that
+(``tolerances.solver_tolerance``). Fixed-lag smoothers are not exact:
 what they marginalise is linearised once, and the two graphs keep different
 nodes in their windows, so there they agree only statistically, within the
 correction's own one sigma.
@@ -25,8 +26,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from tolerances import solver_tolerance
 
 from coopnav.estimators.graph import FleetGraph, GraphConfig, PairGraph
+from coopnav.estimators.graph.polish import tight_lm
 from coopnav.estimators.parts import Mode, SolverConfig
 from coopnav.estimators.protocol import Pair
 from coopnav.estimators.track import DrPose, DrTrack
@@ -36,8 +39,9 @@ from coopnav.messages import Message, NavSample, RangeMeasurement
 
 SAMPLE = Path(__file__).parents[3] / "datasets" / "sample-ftl" / "mission.bag"
 PAIR = Pair(fv="fv", lv="lv")
-#: The relative cost-decrease stopping rule both graphs' final solves use.
-REL_TOL = 1e-12
+#: The relative and absolute cost-decrease stopping rule both graphs' final solves use.
+REL_TOL: float = tight_lm().getRelativeErrorTol()
+ABS_TOL: float = tight_lm().getAbsoluteErrorTol()
 
 
 def synthetic(seed: int, lv_bias_deg: float, fv_bias_deg: float, outlier: bool) -> list[NavSample | RangeMeasurement]:
@@ -95,7 +99,8 @@ def compare(records: Sequence[Message], mode: Mode) -> tuple[float, float]:
     diff = float(np.max(np.hypot(*(c_pair - c_fleet).T)))
     if mode == "fixed-lag":
         return diff, sigma
-    return diff, sigma * math.sqrt(2.0 * REL_TOL * fleet.graph().error(fleet.solution()))
+    cost, n = float(fleet.graph().error(fleet.solution())), int(fleet.graph().size())
+    return diff, solver_tolerance(sigma, cost, REL_TOL, ABS_TOL, n_terms=n, solutions=2)
 
 
 @pytest.mark.parametrize("mode", ["batch", "isam2", "fixed-lag"])

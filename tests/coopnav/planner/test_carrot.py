@@ -95,7 +95,7 @@ def test_carrot_explicit_courses() -> None:
     assert east_course == pytest.approx((100.0, 30.0), abs=1e-12)  # west of the waypoint
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=200, deadline=None, derandomize=True, database=None)
 @given(course=courses, wp=points, d=st.floats(min_value=0.1, max_value=500.0))
 @example(course=-math.pi, wp=(0.0, 0.0), d=8.0)
 def test_carrot_is_d_offset_directly_astern(course: float, wp: Point2, d: float) -> None:
@@ -191,7 +191,7 @@ def test_everything_coincident_goes_astern_or_south() -> None:
     assert point == pytest.approx((-7.0, 1.0), abs=1e-12)  # documented fallback: due south
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=300, deadline=None, derandomize=True, database=None)
 @given(
     proposed=points,
     fv=points,
@@ -375,7 +375,7 @@ def test_gap_limited_speed_counts_the_safety_margin_and_clamps() -> None:
     assert gap_limited_speed(CFG, 1.7, (0.0, 0.0), (0.0, 0.0), 1.5, 8.0) == 1.7
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=200, deadline=None, derandomize=True, database=None)
 @given(
     speed=st.floats(min_value=0.0, max_value=5.0),
     distance=st.floats(min_value=0.0, max_value=500.0),

@@ -16,10 +16,12 @@ from dataclasses import dataclass, field
 import gtsam
 import numpy as np
 import pytest
+from tolerances import solver_tolerance
 
 from coopnav.errors import ConfigError, EstimatorError
 from coopnav.estimators.graph import FleetGraph, GraphConfig
 from coopnav.estimators.graph.factors import custom_range_factor, link_name
+from coopnav.estimators.graph.polish import tight_lm
 from coopnav.estimators.parts import Mode, RangeModel, RobustKernel, SolverConfig
 from coopnav.frames import FloatArray, rotate
 from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement, StatusReport
@@ -124,10 +126,24 @@ def test_batch_equals_isam2(exact: tuple[list[Message], dict[str, FloatArray]]) 
     msgs, _ = exact
     batch = solve(msgs, SolverConfig(mode="batch"))
     isam2 = solve(msgs, SolverConfig(mode="isam2", update_every=7, start_ranges=20))
+    # Both are polished (polish's rule; isam2 in finalize), so each is within sigma * sqrt(2 dJ) of
+    # the minimum (``tolerances``); the exact ranges leave J = 0.85, where the absolute rule (1e-12)
+    # is the larger one. Node sigmas 42 mm and 1.3 mrad give 0.12 um and 3.6 nrad for the two
+    # (measured 3.6e-12 m and 9e-14 rad); iSAM2 one relinearisation short is metres off.
+    values = batch.core.solution()
+    poses = [k for v in ("v1", "v2", "v3") for k in batch.core.chains[v].keys]
+    marginals = [batch.core.solver.joint_covariance([k]) for k in poses]
+    sigma_m = max(math.sqrt(float(np.linalg.eigvalsh(c[:2, :2]).max())) for c in marginals)
+    sigma_rad = max(math.sqrt(float(c[2, 2])) for c in marginals)
+    params = tight_lm()
+    rule = (float(batch.core.factors().error(values)), params.getRelativeErrorTol(), params.getAbsoluteErrorTol())
+    n = int(batch.core.factors().size())
+    position_tol = solver_tolerance(sigma_m, *rule, n_terms=n, solutions=2)
+    heading_tol = solver_tolerance(sigma_rad, *rule, n_terms=n, solutions=2)
     for v in ("v1", "v2", "v3"):
         a, b = batch.trajectory(v), isam2.trajectory(v)
-        np.testing.assert_allclose(a.positions, b.positions, atol=1e-6)
-        np.testing.assert_allclose(a.heading, b.heading, atol=1e-8)
+        np.testing.assert_allclose(a.positions, b.positions, rtol=0.0, atol=position_tol)
+        np.testing.assert_allclose(a.heading, b.heading, rtol=0.0, atol=heading_tol)
 
 
 def test_constant_range_biases_recovered() -> None:

@@ -21,6 +21,7 @@ from dataclasses import dataclass, replace
 import gtsam
 import numpy as np
 import pytest
+from tolerances import float_tolerance, solver_tolerance
 
 from coopnav.errors import ConfigError
 from coopnav.estimators.graph import GraphConfig, PairGraph
@@ -37,8 +38,11 @@ from coopnav.messages import Message, NavSample, RangeMeasurement, RelativeEstim
 from coopnav.models.drift import DriftPrior
 
 MODES: list[Mode] = ["batch", "isam2", "fixed-lag"]
-#: The relative cost-decrease stopping rule of every mode's final solve (``solvers.polish``).
+#: The relative and absolute cost-decrease stopping rule of every mode's final solve (``solvers.polish``).
 REL_TOL: float = polish_lm_params().getRelativeErrorTol()
+ABS_TOL: float = polish_lm_params().getAbsoluteErrorTol()
+#: :func:`tight_lm`'s stopping rule: as tight as the cost's rounding allows (``tolerances``).
+EXACT_TOL = 1e-15
 
 # --- a synthetic mission ----------------------------------------------------------------------------
 
@@ -156,6 +160,26 @@ class Built:
     def correction(self, values: gtsam.Values, t: float | None = None) -> RelativeEstimate:
         return relative_estimate(self.core, values, self.ends(), self.when(t))
 
+    def node_sigma(self) -> float:
+        """The largest one-sigma of any node's position (its marginal's largest eigenvalue)."""
+        keys = self.core.solution().keys()
+        cov = [self.core.solver.joint_covariance([k])[:2, :2] for k in keys]
+        return max(math.sqrt(float(np.linalg.eigvalsh(c).max())) for c in cov)
+
+    def correction_sigma(self) -> float:
+        """The reported correction's largest one-sigma."""
+        return math.sqrt(float(np.linalg.eigvalsh(self.pair.estimate().cov).max()))
+
+    def bounds(self, rel_tol: float, abs_tol: float, *, solutions: int) -> tuple[float, float]:
+        """How far a stopping rule leaves ``(any node, the correction)`` from the minimum (``tolerances``)."""
+        cost = float(self.core.factors().error(self.core.solution()))
+        n = int(self.core.factors().size())
+        node, correction = (
+            solver_tolerance(sigma, cost, rel_tol, abs_tol, n_terms=n, solutions=solutions)
+            for sigma in (self.node_sigma(), self.correction_sigma())
+        )
+        return node, correction
+
     def finalize(self) -> None:
         self.pair.finalize()
         self.core.finalize()
@@ -172,8 +196,8 @@ def build(msgs: list[Message], cfg: GraphConfig) -> Built:
 def tight_lm(b: Built) -> gtsam.Values:
     """The graph's own minimum, to float precision (LM from the core's solution, tolerances at zero)."""
     params = gtsam.LevenbergMarquardtParams()
-    params.setRelativeErrorTol(1e-15)
-    params.setAbsoluteErrorTol(1e-15)
+    params.setRelativeErrorTol(EXACT_TOL)
+    params.setAbsoluteErrorTol(EXACT_TOL)
     params.setMaxIterations(500)
     return gtsam.LevenbergMarquardtOptimizer(b.core.factors(), b.core.solution(), params).optimize()
 
@@ -280,13 +304,22 @@ def test_batch_is_the_hand_least_squares() -> None:
     values = b.core.solution()
     assert b.pair.ranges_used == 3
     assert b.pair.keyframes == values.size() == 8
-    np.testing.assert_allclose(b.positions(values, "lv"), lv, rtol=0.0, atol=1e-6)
-    np.testing.assert_allclose(b.positions(values, "fv"), fv, rtol=0.0, atol=1e-6)
+    # The batch stops by polish's rule, the hand solution at rounding: J = 9.3, node sigma 2.8 m,
+    # correction sigma 18.5 m give 12 um and 80 um (measured 2.5e-12 and 5e-13 m; any wrong weight
+    # or factor moves the MAP by millimetres at least: the ranges alone move it 0.3 m).
+    node_tol, correction_tol = b.bounds(REL_TOL, ABS_TOL, solutions=1)
+    np.testing.assert_allclose(b.positions(values, "lv"), lv, rtol=0.0, atol=node_tol)
+    np.testing.assert_allclose(b.positions(values, "fv"), fv, rtol=0.0, atol=node_tol)
+    # No factor moves a heading here (module comment): the gradient in every heading is zero
+    # whatever the positions, so they stay at their DR values up to the solve's rounding, eps
+    # times the condition (node sigma over the 1 mm odometry floor) on values near 1 rad, for
+    # each of the 24 unknowns (measured 3e-15 rad).
+    heading_tol = float_tolerance(1.0, 3 * values.size(), b.node_sigma() / ODOMETRY_FLOOR_M)
     for name in ("lv", "fv"):
         for key in b.core.chains[name].keys:
-            assert values.atPose2(key).theta() == pytest.approx(PARK_HEADINGS[name], abs=1e-9)
+            assert values.atPose2(key).theta() == pytest.approx(PARK_HEADINGS[name], abs=heading_tol)
     c = parked_correction(lv, fv)
-    np.testing.assert_allclose(b.pair.estimate().offset, c, rtol=0.0, atol=1e-6)  # measured 6e-12 m
+    np.testing.assert_allclose(b.pair.estimate().offset, c, rtol=0.0, atol=correction_tol)
     # Not trivially the DR: the ranges (mean 100.3 m against 100 m of DR) pushed the two apart.
     assert float(np.linalg.norm(c)) > 0.3
 
@@ -296,13 +329,17 @@ def test_the_graph_minimum_is_the_hand_robust_least_squares(name: Kernel) -> Non
     lv, fv = parked_map(name)
     b = build(parked_stream(), config("batch", name, prior=PARK_PRIOR))
     exact = tight_lm(b)
-    np.testing.assert_allclose(b.positions(exact, "lv"), lv, rtol=0.0, atol=1e-6)
-    np.testing.assert_allclose(b.positions(exact, "fv"), fv, rtol=0.0, atol=1e-6)
-    # The batch solution is polished (tight LM, then Gauss-Newton) before it is reported; the bound
-    # is the one the old estimator's default-tolerance LM needed on the flatter robust costs (it left
-    # Huber 3.9 mm, Cauchy 2.2 mm, Tukey 0.34 mm from the minimum).
+    # tight_lm's rule, floored by the cost's rounding (21 factors): J 4.8-6.3, node sigma 2.8 m
+    # give 1.2-1.4 um (measured 7e-9 to 3.9e-8 m; a wrong kernel weight moves nodes 0.5-1.5 m).
+    node_tol, _ = b.bounds(EXACT_TOL, EXACT_TOL, solutions=1)
+    np.testing.assert_allclose(b.positions(exact, "lv"), lv, rtol=0.0, atol=node_tol)
+    np.testing.assert_allclose(b.positions(exact, "fv"), fv, rtol=0.0, atol=node_tol)
+    # The batch solution is polished (tight LM, then Gauss-Newton) before it is reported: polish's
+    # rule on J 4.8-6.3 and the correction's 18.5 m sigma leaves 60-70 um (the old estimator's
+    # default-tolerance LM left Huber 3.9 mm, Cauchy 2.2 mm, Tukey 0.34 mm, which this now catches).
     got = b.pair.estimate().offset
-    assert float(np.linalg.norm(got - parked_correction(lv, fv))) < 0.01
+    _, correction_tol = b.bounds(REL_TOL, ABS_TOL, solutions=1)
+    assert float(np.linalg.norm(got - parked_correction(lv, fv))) <= correction_tol
     # The kernel matters here: the 97 m and 103 m ranges are 3 sigma off (measured 0.57-1.5 m).
     plain = parked_correction(*parked_map())
     assert float(np.linalg.norm(got - plain)) > 0.1
@@ -313,9 +350,15 @@ def test_incremental_modes_reach_the_hand_least_squares(mode: Mode) -> None:
     lv, fv = parked_map()
     b = build(parked_stream(), config(mode, "none", prior=PARK_PRIOR))
     values = b.core.solution()
-    np.testing.assert_allclose(b.positions(values, "lv"), lv, rtol=0.0, atol=1e-6)
-    np.testing.assert_allclose(b.positions(values, "fv"), fv, rtol=0.0, atol=1e-6)
-    np.testing.assert_allclose(b.pair.estimate().offset, parked_correction(lv, fv), rtol=0.0, atol=1e-6)
+    # Not finalized, so no stopping rule: all three updates are early ones, each followed by a
+    # relinearisation of every variable, i.e. six Gauss-Newton steps from the DR. They converge
+    # quadratically (error ~ e^2 / 97 m from 0.3 m: 1e-3, 1e-8, then rounding), so the estimate is
+    # the hand one to rounding: eps on 100 m for each of 24 unknowns, times the condition (node
+    # sigma over the 1 mm odometry floor), 1.5 nm (measured 2.6e-12 m; one step short is 1e-3 m).
+    tol = float_tolerance(float(np.hypot(*PARK_FV)), 3 * values.size(), b.node_sigma() / ODOMETRY_FLOOR_M)
+    np.testing.assert_allclose(b.positions(values, "lv"), lv, rtol=0.0, atol=tol)
+    np.testing.assert_allclose(b.positions(values, "fv"), fv, rtol=0.0, atol=tol)
+    np.testing.assert_allclose(b.pair.estimate().offset, parked_correction(lv, fv), rtol=0.0, atol=tol)
 
 
 @pytest.mark.parametrize("mode", ["isam2", "fixed-lag"])
@@ -331,8 +374,11 @@ def test_incremental_modes_reach_the_robust_map(mode: Mode, name: Kernel) -> Non
     b = build(parked_stream(), config(mode, name, prior=PARK_PRIOR))
     b.finalize()
     got = b.pair.estimate().offset
-    assert float(np.linalg.norm(got - parked_correction(lv, fv))) < 0.01, (got, parked_correction(lv, fv))
-    assert float(np.max(np.abs(b.positions(b.core.solution(), "lv") - lv))) < 0.01
+    # finalize() ends in polish: its rule bounds the result as for the batch (node sigma 2.8 m,
+    # correction 18.5 m: 10 um and 70 um), far below the 0.9-3.7 m of the unfixed estimate.
+    node_tol, correction_tol = b.bounds(REL_TOL, ABS_TOL, solutions=1)
+    assert float(np.linalg.norm(got - parked_correction(lv, fv))) <= correction_tol, (got, correction_tol)
+    assert float(np.max(np.abs(b.positions(b.core.solution(), "lv") - lv))) <= node_tol
 
 
 # --- 2. iSAM2 against batch on a noisy mission ----------------------------------------------------
@@ -350,24 +396,23 @@ def test_isam2_final_estimate_is_the_batch_one(name: Kernel) -> None:
     keys = vb.keys()
     worst = max(float(np.linalg.norm(vb.atPose2(k).translation() - vi.atPose2(k).translation())) for k in keys)
     gap = float(np.linalg.norm(batch.pair.estimate().offset - isam2.pair.estimate().offset))
-    # Tolerance. Both end in ``polish``, stopping at a relative cost decrease of REL_TOL (1e-12): the
-    # cost is then within REL_TOL * J of the minimum, so any linear function of the state (a node's
-    # position, the correction) is within sqrt(2 REL_TOL J) of its own sigma from the minimum, and
-    # two such points within twice that. Here J ~ 50 and the sigmas are the graph's: a node's
-    # position ~18 m (the common translation the origin priors hold), the correction ~2.2 m, so
-    # ~0.35 mm and ~45 um. Measured: nodes 0.28 / 0.21 / 1.4 um, correction 44 / 49 / 530 nm (none /
-    # huber / cauchy; an AMD CPU gave 1.6e-6 m against the old, underived 1e-6 m bound).
-    spread = 2.0 * math.sqrt(2.0 * REL_TOL * batch.core.factors().error(vb))
-    node_sigma = max(math.sqrt(float(np.linalg.eigvalsh(batch.core.solver.joint_covariance([k])[:2, :2]).max()))
-                     for k in keys)  # fmt: skip
-    correction_sigma = math.sqrt(float(np.linalg.eigvalsh(batch.pair.estimate().cov).max()))
-    assert worst <= spread * node_sigma, (worst, spread * node_sigma)
-    assert gap <= spread * correction_sigma, (gap, spread * correction_sigma)
-    # And the batch is the graph's minimum: a tight LM from it moves nodes by less than 5 mm (the
-    # bound the old default-tolerance LM needed: 42 um at most, Huber 0.69 mm, Cauchy 2.5 mm).
+    # Both end in ``polish``, whose rule (REL_TOL on J ~ 50) leaves any linear function of the state
+    # within sigma * sqrt(2 REL_TOL J) of the minimum (``tolerances.solver_tolerance``), two solutions
+    # twice that. The sigmas are the graph's: a node's position up to 53 m (the common translation
+    # the origin priors hold), the correction 6.3 m, so ~1.1 mm and ~0.13 mm. Measured: nodes 0.31 /
+    # 0.05 / 0.19 um, correction 77 / 46 / 210 nm (none / huber / cauchy; an AMD CPU gave 1.6e-6 m
+    # against the old, underived 1e-6 m bound). A lagging robust weight, the defect finalize() fixes,
+    # leaves ~1 m.
+    node_tol, correction_tol = batch.bounds(REL_TOL, ABS_TOL, solutions=2)
+    assert worst <= node_tol, (worst, node_tol)
+    assert gap <= correction_tol, (gap, correction_tol)
+    # And the batch is the graph's minimum: a tight LM from it moves no node by more than polish's
+    # rule allows (0.55 mm; measured 0.12 / 0.05 / 0.05 um; the old default-tolerance LM left up
+    # to 2.5 mm with Cauchy, which this catches).
     exact = tight_lm(batch)
+    node_tol, _ = batch.bounds(REL_TOL, ABS_TOL, solutions=1)
     assert max(float(np.linalg.norm(vb.atPose2(k).translation() - exact.atPose2(k).translation()))
-               for k in keys) < 5e-3  # fmt: skip
+               for k in keys) <= node_tol  # fmt: skip
 
 
 # --- 3. fixed-lag memory -------------------------------------------------------------------------

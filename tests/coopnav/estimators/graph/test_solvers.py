@@ -28,7 +28,9 @@ def test_the_batch_is_settled_exactly_at_its_checkpoints() -> None:
         _one_more(solver, key)
         settled.append(solver.settled)
         guess = solver.guess()
-        # Settled: every variable at its solve; otherwise the newest is still at its start.
+        # Settled: every variable at its solve; otherwise the newest is still at its start. The
+        # priors are linear, so a solve is exact to rounding (eps on values up to 40: 1e-14) and
+        # an unsolved variable is 5 off: any bound between tells the two apart.
         assert np.isclose(guess.atDouble(key), key, atol=1e-6) == solver.settled
     # Every early range, then each doubling (20, 40).
     assert [n for n, s in enumerate(settled, start=1) if s] == [*range(1, EARLY + 1), 2 * EARLY, 4 * EARLY]

@@ -9,8 +9,10 @@ from typing import Any
 import gtsam
 import numpy as np
 import pytest
+from tolerances import solver_tolerance
 
 from coopnav.estimators.graph import GraphConfig, PairGraph
+from coopnav.estimators.graph.polish import tight_lm
 from coopnav.estimators.graph.terms import OdometryTerm, RangeTerm, remade
 from coopnav.estimators.parts import OdometryNoise, RangeModel
 from coopnav.estimators.protocol import Pair
@@ -65,7 +67,14 @@ def test_renoise_keeps_the_solution_a_warm_start_from_the_same_noise() -> None:
     graph.renoise(cfg)
     graph.finalize()
     after = graph.estimate(200.0)
-    assert after.offset == pytest.approx(before.offset, abs=1e-6)
+    # Two polished solutions of one graph: within twice polish's rule on the correction's sigma
+    # (``tolerances``); a renoise that changed any noise model would move it by centimetres.
+    params = tight_lm()
+    cost = float(graph.core.factors().error(graph.core.solution()))
+    sigma = math.sqrt(float(np.linalg.eigvalsh(after.cov).max()))
+    tol = solver_tolerance(sigma, cost, params.getRelativeErrorTol(), params.getAbsoluteErrorTol(),
+                           n_terms=int(graph.core.factors().size()), solutions=2)  # fmt: skip
+    assert after.offset == pytest.approx(before.offset, abs=tol), tol
 
 
 def test_an_odometry_scale_divides_the_dr_increments() -> None:

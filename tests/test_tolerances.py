@@ -1,0 +1,53 @@
+"""Tests for tests/tolerances.py: each bound holds on the problem it is derived for, and is attained."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from tolerances import EPS, float_tolerance, fraction_tolerance, monte_carlo_tolerance, solver_tolerance, std_tolerance
+
+
+def test_solver_tolerance_is_the_largest_move_the_cost_gap_allows() -> None:
+    # A quadratic cost J* + 1/2 dx^T H dx: of every dx with the gap rel_tol * J*, the largest move of
+    # a^T x is sqrt(2 gap a^T H^-1 a), reached along H^-1 a.
+    rng = np.random.default_rng(3)
+    m = rng.standard_normal((4, 4))
+    h = m @ m.T + 0.1 * np.eye(4)
+    a = rng.standard_normal(4)
+    cost, rel_tol = 50.0, 1e-12
+    sigma = math.sqrt(float(a @ np.linalg.solve(h, a)))
+    bound = solver_tolerance(sigma, cost, rel_tol)
+    along = np.linalg.solve(h, a)
+    dx = along * math.sqrt(2.0 * rel_tol * cost / float(along @ h @ along))
+    assert 0.5 * float(dx @ h @ dx) == pytest.approx(rel_tol * cost, rel=1e-9)
+    assert float(a @ dx) == pytest.approx(bound, rel=1e-9)
+    for _ in range(100):  # any other direction with the same gap moves a^T x less
+        d = rng.standard_normal(4)
+        d *= math.sqrt(2.0 * rel_tol * cost / float(d @ h @ d))
+        assert abs(float(a @ d)) <= bound * (1.0 + 1e-9)
+    assert solver_tolerance(sigma, cost, rel_tol, solutions=2) == 2.0 * bound
+
+
+def test_solver_tolerance_floors() -> None:
+    # An exact fit (cost 0) stops on the absolute rule; a rule below the cost's rounding stops at that.
+    assert solver_tolerance(1.0, 0.0, 1e-12, 1e-12) == math.sqrt(2e-12)
+    assert solver_tolerance(1.0, 1.0, 1e-20, n_terms=10) == math.sqrt(2.0 * 10 * EPS)
+
+
+def test_float_tolerance_bounds_a_long_sum() -> None:
+    values = np.random.default_rng(5).uniform(0.0, 1000.0, 10_000)
+    exact = math.fsum(values.tolist())
+    running = 0.0
+    for v in values.tolist():  # the worst order: one rounding per addition onto a growing total
+        running += v
+    assert abs(running - exact) <= float_tolerance(exact, len(values))
+
+
+def test_monte_carlo_tolerances_are_z_standard_errors() -> None:
+    assert monte_carlo_tolerance(2.0, 400) == pytest.approx(5.0 * 2.0 / 20.0)
+    assert fraction_tolerance(0.5, 100) == pytest.approx(5.0 * 0.05)
+    assert std_tolerance(1.0, 51) == pytest.approx(5.0 / 10.0)
+    # A one-in-a-million false alarm: erfc(z / sqrt(2)).
+    assert math.erfc(5.0 / math.sqrt(2.0)) < 1e-6
