@@ -54,8 +54,9 @@ from coopnav.models.robust import CAUCHY_K, MAD_TO_SIGMA, cauchy
 _GN_STEPS = 30
 #: Reweighting passes of the closed-form shift (each halves an outlier's pull, at least).
 _IRLS_PASSES = 4
-#: A step lowering the cost by less than this fraction has converged (costs are chi-square sized).
-_COST_TOL = 1e-10
+#: A step lowering the cost by less than this fraction (of the cost, at least 1) has converged
+#: (costs are chi-square sized); public so that tests bound the minimum from the same number.
+COST_TOL = 1e-10
 #: Damping beyond which no step lowers the cost: the start is at a minimum.
 _MAX_DAMPING = 1e8
 #: The refinement steps after which starts that reached a cheaper one's basin stop (early merge).
@@ -127,7 +128,7 @@ def _refine(
         # The quadratic model's best decrease g^T H^-1 g: once below the tolerance no step can
         # lower the cost by more, and the damping need not climb to its limit to find that out.
         predicted = np.einsum("mi,mi->m", grad, np.linalg.solve(info, grad[..., None])[..., 0])
-        flat = ~(predicted > _COST_TOL * np.maximum(cost[idx], 1.0))
+        flat = ~(predicted > COST_TOL * np.maximum(cost[idx], 1.0))
         active[idx[flat]] = False
         idx, info, grad = idx[~flat], info[~flat], grad[~flat]
         if not idx.size:
@@ -151,7 +152,7 @@ def _refine(
             pending[todo[ok]] = False
             lam_i[todo[~ok]] *= 10.0
         moved = ~pending  # the others found no step lowering the cost: at a minimum
-        converged = base_cost - trial_cost <= _COST_TOL * np.maximum(base_cost, 1.0)
+        converged = base_cost - trial_cost <= COST_TOL * np.maximum(base_cost, 1.0)
         p[idx[moved]], cost[idx[moved]] = trial[moved], trial_cost[moved]
         lam[idx[moved]] = np.maximum(lam_i[moved] / 10.0, 1e-9)
         active[idx[pending | (moved & converged)]] = False

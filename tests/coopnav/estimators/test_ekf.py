@@ -17,6 +17,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 import pytest
+from tolerances import float_tolerance
 
 from coopnav.errors import ConfigError
 from coopnav.estimators.ekf import EkfConfig, EkfEstimator
@@ -297,9 +298,15 @@ def test_status_report_mode_converges() -> None:
     assert full.inputs.lv_source == "nav"
     assert err < 0.2, err  # measured 12.6 mm with the 1 m sigma the ranges report
     assert onboard.rejected == 0
-    # Course/speed extrapolation along a straight DR track is exact: the same filter as with the full DR.
-    np.testing.assert_allclose(onboard.estimate().offset, full.estimate().offset, atol=1e-6)
-    assert err == pytest.approx(full_err, abs=1e-6)
+    # Course/speed extrapolation along a straight DR track is exact: the same filter as with the full DR,
+    # up to rounding. The LV positions the two see differ by an ulp of the 2.7 km travelled (measured
+    # 4.5e-13 m); each of the 180 updates is a solve whose rounding the filter amplifies by its whitened
+    # condition, sqrt(cond P) (2.6e4 here): float_tolerance gives 2.8 um (measured 6.4e-10 m; an
+    # extrapolation one DR step off moves the LV 1.5 m, the estimate metres).
+    distance = full.inputs.lv.distance_between(0.0, float(full.estimate().t))
+    tol = float_tolerance(distance, full.accepted, math.sqrt(float(np.linalg.cond(full.state_covariance))))
+    np.testing.assert_allclose(onboard.estimate().offset, full.estimate().offset, rtol=0.0, atol=tol)
+    assert err == pytest.approx(full_err, abs=tol)
 
 
 # --- stream handling ----------------------------------------------------------------------------

@@ -11,9 +11,10 @@ import math
 
 import numpy as np
 import pytest
+from tolerances import solver_tolerance
 
 from coopnav.errors import EstimatorError
-from coopnav.estimators.hypotheses import initialise
+from coopnav.estimators.hypotheses import COST_TOL, initialise
 from coopnav.estimators.parts import InitConfig
 from coopnav.estimators.placement import Initialisation, RangeWindow, range_cost
 from coopnav.frames import FloatArray
@@ -57,9 +58,21 @@ def test_noiseless_offsets_are_recovered_exactly_at_every_bearing(offset_m: floa
         window = circling_window(shift, rotation)
         init = initialise(window, PRIOR, CONFIG)
         best = init.best
-        np.testing.assert_allclose(best.shift, shift, atol=1e-4, err_msg=f"offset {offset_m} m at {bearing:.2f} rad")
-        assert best.rotation == pytest.approx(rotation, abs=1e-6)
-        assert range_cost(window, best.correction(window.lv)) < 1e-6
+        # The minimum is not the truth: the prior (zero shift and rotation) pulls it by
+        # -Sigma Sigma_prior^-1 truth to first order (the range curvature's second order is
+        # ~1e-14 m here), and costs the ranges that pull's chi-square. The search stops on
+        # COST_TOL of its chi-square cost (at least 1), which leaves each unknown within its
+        # sigma * sqrt(COST_TOL * cost) (``tolerances``: the cost is twice GTSAM's): 0.2 um and
+        # 0.3 nrad, against pulls of 0.05-1.8 um and 0.2-3 nrad (measured: equal to 3 digits).
+        truth = np.array([*shift, rotation])
+        prior_sigmas = np.array([PRIOR.offset_sigma_m, PRIOR.offset_sigma_m, PRIOR.heading_offset_sigma])
+        pull = best.covariance @ (truth / prior_sigmas**2)
+        tol = [solver_tolerance(s, max(best.cost, 1.0) / 2.0, COST_TOL) for s in np.sqrt(np.diag(best.covariance))]
+        where = f"offset {offset_m} m at {bearing:.2f} rad"
+        np.testing.assert_allclose(best.shift, shift - pull[:2], rtol=0.0, atol=max(tol[:2]), err_msg=where)
+        assert best.rotation == pytest.approx(rotation - pull[2], abs=tol[2]), where
+        pull_cost = float(pull @ np.linalg.solve(best.covariance, pull))
+        assert range_cost(window, best.correction(window.lv)) <= pull_cost + COST_TOL * max(best.cost, 1.0), where
         assert not init.alternatives(CONFIG.ambiguity_probability)
         assert init.variance_factor == 1.0
 

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 import pytest
 from calibration_logs import PAIR, STATED, log, solved, solved_core
+from tolerances import solver_tolerance
 
 from coopnav.errors import EstimatorError
 from coopnav.estimators.graph import GraphConfig
@@ -16,6 +17,7 @@ from coopnav.estimators.graph import calibrate as cal
 from coopnav.estimators.graph import pair as pair_module
 from coopnav.estimators.graph.calibrate import pooling
 from coopnav.estimators.graph.pair import PairGraph, calibrate_log
+from coopnav.estimators.graph.polish import LM_TOL
 from coopnav.estimators.parts import RobustKernel, SolverConfig
 from coopnav.messages import RangeMeasurement
 
@@ -141,7 +143,10 @@ def test_a_failed_calibration_falls_back_to_the_stated_noise(
     assert "calibration failed on this log (Indeterminate linear system" in caplog.text
     assert graph.calibration is None
     assert graph.config.calibrate == "off"
-    # The stated noise's minimum, to its solver's stopping rule: a relative cost change of
-    # polish.LM_TOL = 1e-12 on a chi-square of a few hundred leaves sqrt(2 * 1e-12 * 300) = 2.4e-5
-    # sigmas (the sigmas here are at most a metre); 1e-4 m is four times that.
-    np.testing.assert_allclose(graph.estimate().offset, stated.estimate().offset, atol=1e-4)
+    # The stated noise's minimum, to its solver's stopping rule: two solutions of one graph, each
+    # within sigma * sqrt(2 LM_TOL J) of it (``tolerances``; measured J and sigma, not assumed).
+    est, core = graph.estimate(), graph.core
+    sigma = math.sqrt(float(np.linalg.eigvalsh(est.cov).max()))
+    cost, n = float(core.factors().error(core.solution())), int(core.factors().size())
+    tol = solver_tolerance(sigma, cost, LM_TOL, LM_TOL, n_terms=n, solutions=2)
+    np.testing.assert_allclose(est.offset, stated.estimate().offset, rtol=0.0, atol=tol)
