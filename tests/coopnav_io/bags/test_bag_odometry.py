@@ -18,6 +18,8 @@ from coopnav.io.bags.odometry import (
     quaternion_to_heading,
 )
 
+#: A heading through a quaternion and back: sin, cos, the products and atan2 each round to about
+#: an ulp, on angles up to pi (test_bag_roundtrip measured 2.5 ulps at worst over 1e5 headings).
 TOL = 4 * math.ulp(math.pi)
 
 
@@ -60,9 +62,9 @@ def test_enu_yaw_is_a_quarter_turn_minus_the_heading(heading: float, enu_yaw: fl
     # North (heading 0) is ENU yaw +90 deg; east (heading 90 deg) is ENU yaw 0.
     x, y, z, w = heading_to_quaternion(heading, "enu")
     assert (x, y) == (0.0, 0.0)
-    assert math.remainder(2 * math.atan2(z, w) - enu_yaw, 2 * math.pi) == pytest.approx(0.0, abs=1e-15)
+    assert math.remainder(2 * math.atan2(z, w) - enu_yaw, 2 * math.pi) == pytest.approx(0.0, abs=TOL)
     assert quaternion_to_heading(*quaternion_from_rpy(0.0, 0.0, enu_yaw), "enu") == pytest.approx(
-        math.remainder(heading, 2 * math.pi) if heading < math.pi else -math.pi, abs=1e-15
+        math.remainder(heading, 2 * math.pi) if heading < math.pi else -math.pi, abs=TOL
     )
 
 

@@ -23,6 +23,9 @@ from coopnav.messages import GroundTruth, NavSample, RangeMeasurement, StatusRep
 
 FORMATS = ["bag", "db3", "mcap"]
 Make = Callable[[str], ForeignBag]
+#: A heading read from a quaternion: the quaternion's sin/cos and the reader's atan2 round, each
+#: to about an ulp, on angles up to pi (test_bag_roundtrip measured 2.5 ulps at worst over 1e5).
+HEADING_TOL = 4 * math.ulp(math.pi)
 
 
 @pytest.mark.parametrize("fmt", FORMATS)
@@ -32,16 +35,16 @@ def test_a_foreign_enu_bag_reads_as_ned(foreign_bag: Make, foreign_map: Path, fm
     lv = [r for r in log.of_type(NavSample) if r.vehicle == "lv"]
     # ENU (x, y, z) = (-35, 120, -12), yaw 60 deg from east CCW: NED (120, -35), depth 12, heading 30 deg.
     assert (lv[0].t, lv[0].north, lv[0].east, lv[0].depth) == (T0 + 0.5, 120.0, -35.0, 12.0)
-    assert lv[0].heading == pytest.approx(math.pi / 6, abs=1e-15)
+    assert lv[0].heading == pytest.approx(math.pi / 6, abs=HEADING_TOL)
     assert lv[0].speed == 1.5
     # Rolled and pitched: the heading is still pi/2 - yaw; the speed is the horizontal body speed.
     assert (lv[1].north, lv[1].east, lv[1].depth) == (121.5, -34.0, 12.5)
     assert lv[1].heading == pytest.approx(math.pi / 2 - 0.25, abs=1e-12)
-    assert lv[1].speed == pytest.approx(math.hypot(1.2, 0.5), rel=1e-15)
+    assert lv[1].speed == math.hypot(1.2, 0.5)  # the twist's (x, y) through the same hypot: exact
     # The truth topic says map_ned: read as NED, yaw = heading.
     (truth,) = log.of_type(GroundTruth)
     assert (truth.vehicle, truth.north, truth.east, truth.depth) == ("lv", 118.0, -33.0, 12.25)
-    assert truth.heading == pytest.approx(-2.5, abs=1e-15)
+    assert truth.heading == pytest.approx(-2.5, abs=HEADING_TOL)
     assert log.report.frames == {"/auv1/odom": "enu", "/auv1/ground_truth/odom": "ned", "/auv2/nav/odom": "enu"}
     assert log.topic_map == load_topic_map(foreign_map)
     assert log.metadata == {}
@@ -87,7 +90,7 @@ def test_a_frame_override_reads_enu_frame_ids_as_ned(foreign_bag: Make) -> None:
     tmap = TopicMap(vehicles=(VehicleTopics("lv", dr="/auv1/odom", frame="ned"),))
     first = read_bag(bag.path, tmap).of_type(NavSample)[0]
     assert (first.north, first.east, first.depth) == (-35.0, 120.0, -12.0)
-    assert first.heading == pytest.approx(math.pi / 3, abs=1e-15)
+    assert first.heading == pytest.approx(math.pi / 3, abs=HEADING_TOL)
 
 
 def test_a_missing_topic_is_an_error_listing_what_the_bag_has(foreign_bag: Make) -> None:
