@@ -137,10 +137,12 @@ def _fixed_lag(keep_history: bool, hours: float) -> PairGraph:
 def test_bounded_history_changes_no_estimate_and_keeps_only_the_window() -> None:
     kept, bounded = _fixed_lag(True, 0.5), _fixed_lag(False, 0.5)
     assert bounded.ranges_used == kept.ranges_used == 120
+    # The same factors, values and order reach the solver either way: the same arithmetic, so equal
+    # on any CPU (no tolerance to derive; dropping history that a factor still needed would not be).
     for t in (None, 1790.0):
         a, b = kept.estimate(t), bounded.estimate(t)
-        assert a.offset == pytest.approx(b.offset, abs=1e-9)
-        assert a.covariance == pytest.approx(b.covariance, rel=1e-9)
+        np.testing.assert_array_equal(a.offset, b.offset)
+        assert a.covariance == b.covariance
     # 300 s at 1 Hz per vehicle, plus the sample before the window.
     assert bounded.dr_samples <= 2 * 302 < kept.dr_samples
     # Both chains: the origin and the nodes of two windows (a range every 15 s).
@@ -158,6 +160,6 @@ def test_bounded_batch_keeps_only_the_dr_since_the_newest_node() -> None:
         bounded.add(msg)
         kept.add(msg)
     a, b = kept.estimate(), bounded.estimate()
-    assert a.offset == pytest.approx(b.offset, abs=1e-9)
+    np.testing.assert_array_equal(a.offset, b.offset)  # the same factors either way: the same arithmetic
     # A range every 15 s at 1 Hz DR: each track keeps at most the samples since its newest node.
     assert bounded.dr_samples <= 2 * 16 < kept.dr_samples
