@@ -19,7 +19,7 @@ from one machine's last digits. Three kinds of bound:
   rounded operation errs by at most ``eps/2`` of its result, so ``n`` of them on
   values of size ``scale`` err by at most ``n * eps * scale`` (the standard
   worst-case bound for a recursive sum, with room), times the condition number
-  where a solve amplifies it.
+  where a solve amplifies it; a transcendental function counts :data:`LIBM_ULPS`.
 * :func:`monte_carlo_tolerance`: a mean of ``n`` independent draws lies within
   ``z`` standard errors of its expectation but for a two-sided probability of
   ``erfc(z / sqrt(2))``; :data:`Z_MONTE_CARLO` makes that one in a million, so a
@@ -34,6 +34,9 @@ import numpy as np
 
 #: float64's machine epsilon (the spacing of floats at 1).
 EPS = float(np.finfo(np.float64).eps)
+#: How many ulps a transcendental function (sin, cos, atan2, log1p) may be off: numpy's SIMD loops
+#: (SVML on AVX-512 CPUs) promise 4, glibc's 1, and which one runs depends on the CPU.
+LIBM_ULPS = 4
 #: z-score of a Monte Carlo bound: a two-sided false alarm of erfc(5 / sqrt(2)) = 5.7e-7.
 Z_MONTE_CARLO = 5.0
 

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
+from tolerances import LIBM_ULPS, float_tolerance
 
 from coopnav.errors import ConfigError
 from coopnav.frames import course_of, deg_to_rad, left_normal, rotate, unit_vector, wrap_angle
@@ -91,10 +92,14 @@ def test_wrap_angle_keeps_shape() -> None:
 # --- rotate -----------------------------------------------------------------------
 
 
+#: A rotated component, c x - s y: a sine and a cosine (LIBM_ULPS each), a product each and a sum.
+ROTATED_OPS = 2 * LIBM_ULPS + 3
+
+
 def test_rotate_north_by_quarter_turn_is_east() -> None:
-    np.testing.assert_allclose(rotate([1.0, 0.0], math.pi / 2), [0.0, 1.0], atol=1e-15)
-    np.testing.assert_allclose(rotate([0.0, 1.0], math.pi / 2), [-1.0, 0.0], atol=1e-15)
-    np.testing.assert_allclose(rotate([3.0, 4.0], math.pi), [-3.0, -4.0], atol=1e-14)
+    np.testing.assert_allclose(rotate([1.0, 0.0], math.pi / 2), [0.0, 1.0], atol=float_tolerance(1.0, ROTATED_OPS))
+    np.testing.assert_allclose(rotate([0.0, 1.0], math.pi / 2), [-1.0, 0.0], atol=float_tolerance(1.0, ROTATED_OPS))
+    np.testing.assert_allclose(rotate([3.0, 4.0], math.pi), [-3.0, -4.0], atol=float_tolerance(5.0, ROTATED_OPS))
     np.testing.assert_allclose(rotate([3.0, 4.0], 0.0), [3.0, 4.0], atol=0.0)
 
 
@@ -123,11 +128,14 @@ def test_rotate_broadcasts_angles_against_vectors() -> None:
     theta = np.array([0.1, 0.2, 0.3])
     out = rotate(v, theta)
     assert out.shape == (3, 2)
+    # numpy may run an array's sines through another SIMD loop than a scalar's: two results, each
+    # within ROTATED_OPS roundings of the exact one.
     for i in range(3):
-        np.testing.assert_allclose(out[i], rotate(v[i], theta[i]), atol=1e-15)
+        tol = 2.0 * float_tolerance(float(np.hypot(*v[i])), ROTATED_OPS)
+        np.testing.assert_allclose(out[i], rotate(v[i], theta[i]), atol=tol)
     # One vector, many angles.
     fan = rotate([1.0, 0.0], np.array([0.0, math.pi / 2, math.pi]))
-    np.testing.assert_allclose(fan, [[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0]], atol=1e-15)
+    np.testing.assert_allclose(fan, [[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0]], atol=float_tolerance(1.0, ROTATED_OPS))
 
 
 # --- unit_vector and course_of ----------------------------------------------------
@@ -137,7 +145,7 @@ def test_rotate_broadcasts_angles_against_vectors() -> None:
 @given(ANGLES)
 def test_course_of_unit_vector_is_wrapped_angle(theta: float) -> None:
     u = unit_vector(theta)
-    assert float(np.hypot(*u)) == pytest.approx(1.0, abs=1e-15)
+    assert float(np.hypot(*u)) == pytest.approx(1.0, abs=float_tolerance(1.0, 2 * LIBM_ULPS + 1))
     course = float(course_of(u))
     wrapped = float(wrap_angle(theta))
     assert -math.pi < course <= math.pi
@@ -148,9 +156,10 @@ def test_course_of_unit_vector_is_wrapped_angle(theta: float) -> None:
 
 
 def test_unit_vector_and_course_cardinal_points() -> None:
-    np.testing.assert_allclose(unit_vector(0.0), [1.0, 0.0], atol=1e-15)
-    np.testing.assert_allclose(unit_vector(math.pi / 2), [0.0, 1.0], atol=1e-15)
-    np.testing.assert_allclose(unit_vector(-math.pi / 2), [0.0, -1.0], atol=1e-15)
+    cardinal = float_tolerance(1.0, LIBM_ULPS)  # one cosine or sine each
+    np.testing.assert_allclose(unit_vector(0.0), [1.0, 0.0], atol=cardinal)
+    np.testing.assert_allclose(unit_vector(math.pi / 2), [0.0, 1.0], atol=cardinal)
+    np.testing.assert_allclose(unit_vector(-math.pi / 2), [0.0, -1.0], atol=cardinal)
     assert unit_vector(np.zeros((4, 5))).shape == (4, 5, 2)
     assert float(course_of([0.0, 1.0])) == pytest.approx(math.pi / 2)  # east
     assert float(course_of([-1.0, 0.0])) == pytest.approx(math.pi)  # south: +pi, not -pi
