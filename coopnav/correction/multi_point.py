@@ -28,8 +28,9 @@ _EPS = float(np.finfo(np.float64).eps)
 # Collinear to float64 precision: the TP cloud's thin axis is below sqrt(eps)
 # of its long axis, where the squared-range differences lose every digit.
 _COLLINEAR_REL = math.sqrt(_EPS)
-# Converged once a step moves the solution by a few ulps of the geometry's scale.
-_STEP_ULPS = 64.0
+#: Converged once a step moves the solution by a few ulps of the geometry's scale (public so that
+#: tests bound the solution from the same number).
+STEP_ULPS = 64.0
 _LAMBDA0 = 1e-3
 _LAMBDA_STEP = 10.0
 _LAMBDA_MAX = 1.0 / _EPS
@@ -126,7 +127,7 @@ def solve_multi_point(
     res = residuals(c, pts, depth, rng)
     cost = np.sum(res.f**2, axis=-1)
     scale = np.max(np.abs(pts), axis=(1, 2)) + np.max(np.abs(rng), axis=1) + 1.0
-    step_tol = _STEP_ULPS * _EPS * scale
+    step_tol = STEP_ULPS * _EPS * scale
     lam = np.full(len(c), _LAMBDA0)
     done = cost <= (step_tol / scale) ** 2
     iterations = np.zeros(len(c), dtype=np.int64)
@@ -143,7 +144,7 @@ def solve_multi_point(
         # Ranges of size `scale` carry rounding of eps * scale, so the cost itself is
         # only known to about 2 * sqrt(cost * K) * eps * scale; near the minimum a
         # Gauss-Newton step must not be refused for a "rise" inside that noise.
-        noise = 2.0 * np.sqrt(cost * rng.shape[1]) * _STEP_ULPS * _EPS * scale
+        noise = 2.0 * np.sqrt(cost * rng.shape[1]) * STEP_ULPS * _EPS * scale
         accept = active & (trial_cost < cost + noise)
         c = np.where(accept[:, None], c + step, c)
         res = Residuals(*(np.where(_expand(accept, a), t, a) for a, t in zip(res, trial, strict=True)))

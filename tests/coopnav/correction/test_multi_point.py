@@ -9,10 +9,11 @@ import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+from tolerances import float_tolerance
 
 from coopnav.correction import THESIS_LAYOUTS, multi_point_correction, place_test_points, solve_multi_point
 from coopnav.correction.lsq import cost_hessian, residuals
-from coopnav.correction.multi_point import check_not_collinear, linear_start
+from coopnav.correction.multi_point import STEP_ULPS, check_not_collinear, linear_start
 from coopnav.errors import GeometryError, MessageError
 from coopnav.frames import FloatArray, left_normal, rotate
 
@@ -47,6 +48,22 @@ def cost_gradient(c: FloatArray, d: FloatArray, dz: FloatArray, ranges: FloatArr
     return np.asarray(np.sum(((pred - ranges) / pred)[:, None] * diff, axis=0))
 
 
+def exact_tolerance(d: FloatArray, c: FloatArray, dz: FloatArray) -> float:
+    """How far the solver may stop from ``c`` on exact ranges (m).
+
+    It stops once a step is below STEP_ULPS ulps of the geometry's scale (the largest TP
+    coordinate plus the largest range, as the solver reckons it); the ranges themselves round
+    to an ulp of that scale, well inside it. A range error moves the solution by at most the
+    geometry's dilution of precision, the square root of ``(G^T G)^-1``'s largest eigenvalue
+    (``G``: the unit gradients of the ranges in ``c``).
+    """
+    r = exact_ranges(d, c, dz)
+    scale = float(np.max(np.abs(d)) + np.max(r) + 1.0)
+    g = (c - d) / r[:, None]
+    dilution = math.sqrt(float(np.linalg.eigvalsh(np.linalg.inv(g.T @ g)).max()))
+    return float_tolerance(scale, int(STEP_ULPS), dilution)
+
+
 # --- recovery of a known offset ---------------------------------------------------
 
 
@@ -67,7 +84,7 @@ def test_recovers_constant_offset(course: float, offset: tuple[float, float], dz
         d = place_test_points(three_point_layout(name), (0.0, 0.0), course)
         r = exact_ranges(d, c, depth)
         sol = multi_point_correction(d, r, depths_m=depth)
-        np.testing.assert_allclose(sol.vector, c, rtol=0.0, atol=1e-9, err_msg=name)
+        np.testing.assert_allclose(sol.vector, c, rtol=0.0, atol=exact_tolerance(d, c, depth), err_msg=name)
         assert sol.method == "multi-point"
         assert sol.consistent, name
         assert sol.residual_rms_m < 1e-9, name
@@ -94,7 +111,7 @@ def test_recovers_constant_offset_any_cloud(d: FloatArray, offset: tuple[float, 
     c = np.array(offset)
     r = exact_ranges(d, c, depth)
     sol = multi_point_correction(d, r, depths_m=depth)
-    np.testing.assert_allclose(sol.vector, c, rtol=0.0, atol=1e-9)
+    np.testing.assert_allclose(sol.vector, c, rtol=0.0, atol=exact_tolerance(d, c, depth))
     assert sol.consistent
     assert sol.residual_rms_m < 1e-9
 

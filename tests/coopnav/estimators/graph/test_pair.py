@@ -592,9 +592,13 @@ def _marginal_blocks(b: Built, keys: list[int]) -> FloatArray:
         joint = gtsam.Marginals(b.core.factors(), b.core.solution()).jointMarginalCovariance(gtsam.KeyVector(keys))
         return np.block([[joint.at(r, c) for c in keys] for r in keys])
     full = b.core.solver.joint_covariance(keys)
+    # One Bayes tree marginalised two ways: each result within eps * cond of the largest entry, per
+    # rounding on the 6-variable path (cond 1.5e9: 1.9e-6 of it; measured 2.6e-14 of each entry). A
+    # block of the wrong pose differs by its whole size.
+    tol = float_tolerance(float(np.abs(full).max()), full.shape[0], float(np.linalg.cond(full)))
     for i, key in enumerate(keys):
         block = full[3 * i : 3 * i + 3, 3 * i : 3 * i + 3]
-        np.testing.assert_allclose(block, b.core.solver.joint_covariance([key]), rtol=1e-9, atol=0.0)
+        np.testing.assert_allclose(block, b.core.solver.joint_covariance([key]), rtol=0.0, atol=tol)
     return full
 
 
