@@ -118,3 +118,24 @@ def std_tolerance(sigma: float, n: int, z: float = Z_MONTE_CARLO) -> float:
         ``z`` standard errors of a normal sample's standard deviation, ``sigma / sqrt(2 (n - 1))``.
     """
     return monte_carlo_tolerance(sigma / math.sqrt(2.0), n - 1, z)
+
+
+def range_dilution(points: np.ndarray, c: np.ndarray, dz: np.ndarray) -> float:
+    """How much a fix from slant ranges to ``points`` amplifies a range error: its condition.
+
+    The fix ``c`` solves ``|points_i - c|^2 + dz_i^2 = r_i^2``; to first order a range error
+    ``dr`` moves it by ``(G^T G)^-1 G^T dr`` (``G``: the ranges' unit gradients in ``c``), at
+    most the square root of ``(G^T G)^-1``'s largest eigenvalue per metre of range error.
+
+    Args:
+        points: The range ends (test points), ``(K, 2)``.
+        c: The fix, ``(2,)``.
+        dz: Each range's depth difference, ``(K,)``.
+
+    Returns:
+        The dilution of precision (1 or more).
+    """
+    diff = c - points
+    r = np.sqrt(np.sum(diff * diff, axis=-1) + dz * dz)
+    g = diff / r[:, None]
+    return math.sqrt(float(np.linalg.eigvalsh(np.linalg.inv(g.T @ g)).max()))

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-from tolerances import float_tolerance
+from tolerances import float_tolerance, range_dilution
 
 from coopnav.correction import THESIS_LAYOUTS, multi_point_correction, place_test_points, solve_multi_point
 from coopnav.correction.lsq import cost_hessian, residuals
@@ -54,14 +54,10 @@ def exact_tolerance(d: FloatArray, c: FloatArray, dz: FloatArray) -> float:
     It stops once a step is below STEP_ULPS ulps of the geometry's scale (the largest TP
     coordinate plus the largest range, as the solver reckons it); the ranges themselves round
     to an ulp of that scale, well inside it. A range error moves the solution by at most the
-    geometry's dilution of precision, the square root of ``(G^T G)^-1``'s largest eigenvalue
-    (``G``: the unit gradients of the ranges in ``c``).
+    geometry's dilution of precision (``tolerances.range_dilution``).
     """
-    r = exact_ranges(d, c, dz)
-    scale = float(np.max(np.abs(d)) + np.max(r) + 1.0)
-    g = (c - d) / r[:, None]
-    dilution = math.sqrt(float(np.linalg.eigvalsh(np.linalg.inv(g.T @ g)).max()))
-    return float_tolerance(scale, int(STEP_ULPS), dilution)
+    scale = float(np.max(np.abs(d)) + np.max(exact_ranges(d, c, dz)) + 1.0)
+    return float_tolerance(scale, int(STEP_ULPS), range_dilution(d, c, dz))
 
 
 # --- recovery of a known offset ---------------------------------------------------

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from tolerances import float_tolerance, range_dilution
 
 from coopnav.correction import (
     THESIS_LAYOUTS,
@@ -44,6 +45,19 @@ def exact_ranges(d: FloatArray, c: FloatArray, dz: FloatArray) -> FloatArray:
     """Slant ranges ``sqrt(|d_i - c|^2 + dz_i^2)`` for TP positions ``d`` (K, 2)."""
     diff = d - c
     return np.asarray(np.sqrt(np.sum(diff * diff, axis=-1) + dz * dz))
+
+
+#: Rounded operations on the longest path of the closed form: squares of the two ranges and the
+#: baseline, their sum and halving, the along-baseline root and the rotation back (two each).
+CLOSED_FORM_OPS = 16
+
+
+def exact_tolerance(d: FloatArray, c: FloatArray, dz: FloatArray) -> float:
+    """How far the closed form may land from ``c`` on exact ranges (m): its roundings on the
+    geometry's scale (the largest TP coordinate plus the largest range), times the fix's
+    dilution of precision (``tolerances.range_dilution``)."""
+    scale = float(np.max(np.abs(d)) + np.max(exact_ranges(d, c, dz)))
+    return float_tolerance(scale, CLOSED_FORM_OPS, range_dilution(d, c, dz))
 
 
 def distance_from_line(p: FloatArray, a: FloatArray, b: FloatArray) -> float:
@@ -85,7 +99,7 @@ def test_recovers_constant_offset(course: float, offset: tuple[float, float]) ->
         d = rotated_layout(name, course)
         r = exact_ranges(d, c, np.zeros(2))
         sol = two_point_correction(d[0], d[1], float(r[0]), float(r[1]))
-        np.testing.assert_allclose(sol.vector, c, rtol=0.0, atol=1e-9, err_msg=name)
+        np.testing.assert_allclose(sol.vector, c, rtol=0.0, atol=exact_tolerance(d, c, np.zeros(2)), err_msg=name)
         assert sol.method == "two-point"
         assert sol.consistent, name
         assert sol.range_gap_m == 0.0, name
@@ -103,7 +117,8 @@ def test_recovers_constant_offset_with_depth_differences(
         d = rotated_layout(name, course)
         r = exact_ranges(d, c, np.array([dz1, dz2]))
         sol = two_point_correction(d[0], d[1], float(r[0]), float(r[1]), depth1_m=dz1, depth2_m=dz2)
-        np.testing.assert_allclose(sol.vector, c, rtol=0.0, atol=1e-9, err_msg=name)
+        tol = exact_tolerance(d, c, np.array([dz1, dz2]))
+        np.testing.assert_allclose(sol.vector, c, rtol=0.0, atol=tol, err_msg=name)
         assert sol.consistent, name
         assert sol.residual_rms_m < 1e-9, name
 
