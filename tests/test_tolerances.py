@@ -6,7 +6,15 @@ import math
 
 import numpy as np
 import pytest
-from tolerances import EPS, float_tolerance, fraction_tolerance, monte_carlo_tolerance, solver_tolerance, std_tolerance
+from tolerances import (
+    EPS,
+    float_tolerance,
+    fraction_tolerance,
+    monte_carlo_tolerance,
+    range_dilution,
+    solver_tolerance,
+    std_tolerance,
+)
 
 
 def test_solver_tolerance_is_the_largest_move_the_cost_gap_allows() -> None:
@@ -51,3 +59,13 @@ def test_monte_carlo_tolerances_are_z_standard_errors() -> None:
     assert std_tolerance(1.0, 51) == pytest.approx(5.0 / 10.0)
     # A one-in-a-million false alarm: erfc(z / sqrt(2)).
     assert math.erfc(5.0 / math.sqrt(2.0)) < 1e-6
+
+
+def test_range_dilution_is_the_fix_s_worst_amplification() -> None:
+    # Two ranges at right angles: a metre of range error moves the fix a metre at most.
+    assert range_dilution(np.array([[100.0, 0.0], [0.0, 100.0]]), np.zeros(2), np.zeros(2)) == pytest.approx(1.0)
+    # Nearly collinear ranges (3 degrees apart): the along-baseline error is amplified, by
+    # 1 / (sqrt(2) sin(1.5 deg)) = 27 across the pair's bisector.
+    half = math.radians(1.5)
+    points = 100.0 * np.array([[math.cos(half), math.sin(half)], [math.cos(half), -math.sin(half)]])
+    assert range_dilution(points, np.zeros(2), np.zeros(2)) == pytest.approx(1.0 / (math.sqrt(2.0) * math.sin(half)))

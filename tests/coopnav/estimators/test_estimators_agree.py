@@ -149,8 +149,11 @@ def test_factor_graph_default_compass_prior_turns_the_whole_solution(mode: Mode,
     for name in ("lv", "fv"):
         track = est.trajectory(name)
         turns.append(float(track.heading[-1]) - est.tracks[name].at(float(track.t[-1])).heading)
-    # Both tracks turned by the same angle (measured 0.073 mrad, equal to 1e-8 rad; 3.4 mrad while
-    # the LV's origin was pinned as tightly as the FV's, before the unknown initial offset)...
+    # Both tracks turned by the same angle (measured 0.073 mrad, equal to 1.3e-10 rad; 3.4 mrad while
+    # the LV's origin was pinned as tightly as the FV's, before the unknown initial offset)... The
+    # bound is the model's, not a rounding's: in batch and isam2 polish's rule leaves the difference
+    # within its 1.5 mrad sigma * sqrt(2e-12) = 2.1 nrad of the exact fit's (``tolerances``), and
+    # 1e-6 rad leaves room for fixed-lag's once-linearised marginals while failing a pinned origin.
     assert abs(turns[0] - turns[1]) < 1e-6, turns
     assert abs(turns[0]) < math.radians(FG_PRIOR.compass_bias_sigma_deg), turns
     raw = float(np.linalg.norm(out.offset - TRUE_C))
