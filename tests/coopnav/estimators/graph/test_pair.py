@@ -402,7 +402,7 @@ def test_isam2_final_estimate_is_the_batch_one(name: Kernel) -> None:
     # the origin priors hold), the correction 6.3 m, so ~1.1 mm and ~0.13 mm. Measured: nodes 0.31 /
     # 0.05 / 0.19 um, correction 77 / 46 / 210 nm (none / huber / cauchy; an AMD CPU gave 1.6e-6 m
     # against the old, underived 1e-6 m bound). A lagging robust weight, the defect finalize() fixes,
-    # leaves ~1 m.
+    # still fails it: iSAM2 without finalize() is 30 mm (Huber) and 37 mm (Cauchy) off here.
     node_tol, correction_tol = batch.bounds(REL_TOL, ABS_TOL, solutions=2)
     assert worst <= node_tol, (worst, node_tol)
     assert gap <= correction_tol, (gap, correction_tol)
