@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from tolerances import LIBM_ULPS, float_tolerance
 
 from coopnav.io.missionlog import read_mission_log
 from coopnav.messages import CommsEvent, GroundTruth, Message, NavSample, RangeMeasurement, RelativeEstimate
@@ -51,7 +52,13 @@ def test_without_nav_error_dr_equals_truth() -> None:
     truth = [r for r in records if isinstance(r, GroundTruth)]
     nav = [r for r in records if isinstance(r, NavSample)]
     worst = max(math.hypot(g.north - n.north, g.east - n.east) for g, n in zip(truth, nav, strict=True))
-    assert worst < 1e-6
+    # Truth and DR integrate the same motion separately: each of the duration / dt steps rounds a
+    # sine or cosine (LIBM_ULPS), the step's products and the running sum, on positions up to the
+    # raster's extent; twice that for the two (1.9 nm here; measured 2e-14 m; any DR error
+    # without nav error, a default bias say, is metres).
+    steps = round(scenario.simulation.duration_s / scenario.simulation.dt_s)
+    extent = max(max(abs(g.north), abs(g.east)) for g in truth)
+    assert worst <= 2.0 * float_tolerance(extent, steps * (LIBM_ULPS + 3))
 
 
 def test_the_leader_reaches_every_waypoint_of_the_21_leg_raster() -> None:

@@ -7,6 +7,7 @@ import math
 import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
+from tolerances import LIBM_ULPS, float_tolerance
 
 from coopnav.errors import ConfigError
 from coopnav.frames import wrap_angle, wrap_scalar
@@ -74,8 +75,11 @@ def test_due_east_at_constant_speed_moves_speed_dt_per_step() -> None:
     state = VehicleState.start(params, 10.0, -4.0, math.pi / 2, speed=1.5)
     for i in range(1, 101):
         step(state, params, math.pi / 2, 1.5, DT)
-        assert state.east == pytest.approx(-4.0 + 1.5 * DT * i, abs=1e-9)
-        assert state.north == pytest.approx(10.0, abs=1e-12)
+        # i steps, each a sine or cosine (LIBM_ULPS), its products and the running sum, on
+        # positions of at most 11 m (1.7 pm after 100 steps); one step too many or few is 0.15 m.
+        tol = float_tolerance(max(abs(state.east), abs(state.north)), i * (LIBM_ULPS + 3))
+        assert state.east == pytest.approx(-4.0 + 1.5 * DT * i, abs=tol)
+        assert state.north == pytest.approx(10.0, abs=tol)
     assert state.speed == 1.5
     assert state.depth == params.depth_m
 
