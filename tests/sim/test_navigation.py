@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from tolerances import monte_carlo_tolerance, std_tolerance
+from tolerances import LIBM_ULPS, float_tolerance, monte_carlo_tolerance, std_tolerance
 
 from coopnav.errors import ConfigError
 from sim.navigation import DeadReckoner, NavErrorConfig, steady_error_rate_percent_dt
@@ -50,7 +50,10 @@ def test_compass_bias_gives_2_618_percent_dt_on_a_two_hour_leg() -> None:
     error = math.hypot(dr.north - truth.north, dr.east - truth.east)
     rate = 100.0 * error / distance
     assert rate == pytest.approx(2.618, abs=0.1)
-    assert rate == pytest.approx(steady_error_rate_percent_dt(config), rel=1e-6)
+    # Exactly the chord, up to the rounding of two 72 000-step integrations (each step a sine or
+    # cosine, its products and the sum): relative 2.2e-10 (a lagging speed or heading is 1e-4).
+    steps_rel = 2.0 * float_tolerance(1.0, TWO_HOURS_STEPS * (LIBM_ULPS + 3))
+    assert rate == pytest.approx(steady_error_rate_percent_dt(config), rel=steps_rel)
     # A positive bias rotates the DR track clockwise: it ends up to starboard of the truth.
     starboard = -(dr.north - truth.north) * math.sin(heading) + (dr.east - truth.east) * math.cos(heading)
     assert starboard > 0.0
@@ -60,11 +63,16 @@ def test_compass_bias_gives_2_618_percent_dt_on_a_two_hour_leg() -> None:
 
 def test_speed_scale_error_gives_2_percent_dt_along_track() -> None:
     heading = math.radians(-120.0)
-    err_n, err_e, distance = _straight_leg(NavErrorConfig(speed_scale_error=0.02), heading, 1.5, 10_000)
+    steps = 10_000
+    err_n, err_e, distance = _straight_leg(NavErrorConfig(speed_scale_error=0.02), heading, 1.5, steps)
     along = err_n * math.cos(heading) + err_e * math.sin(heading)
     cross = -err_n * math.sin(heading) + err_e * math.cos(heading)
-    assert 100.0 * along / distance == pytest.approx(2.0, rel=1e-9)
-    assert cross == pytest.approx(0.0, abs=1e-6)
+    # The DR's steps round as in the test above, on positions up to the leg's length; the error is
+    # 2 % of that, so relative to it 50 times more (1.5e-9; a wrong scale convention, 1 + s or
+    # 1 / (1 - s), is 2e-4 off), and across it the rounding itself (0.23 um; a turn is metres).
+    rounding = float_tolerance(1.0, steps * (LIBM_ULPS + 3))
+    assert 100.0 * along / distance == pytest.approx(2.0, rel=rounding / 0.02)
+    assert cross == pytest.approx(0.0, abs=rounding * distance)
 
 
 def test_error_free_dr_equals_the_truth() -> None:
