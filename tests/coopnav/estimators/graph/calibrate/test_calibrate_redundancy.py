@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 from calibration_logs import PAIR, STATED, log, solved_core
+from tolerances import float_tolerance, monte_carlo_tolerance
 
 from coopnav.estimators.graph import GraphConfig
 from coopnav.estimators.graph.calibrate import redundancy
@@ -17,10 +19,14 @@ def test_redundancies_lie_in_0_1_and_sum_to_m_minus_n() -> None:
     comps = redundancy.variance_components(core, core.solution())
     m, n = comps.redundancy.size, comps.unknowns
     assert comps.method == "exact"
-    # trace(H) = n exactly; the Bayes tree's marginals are exact up to rounding.
-    assert comps.redundancy.sum() == pytest.approx(m - n, abs=1e-6 * m)
-    assert comps.redundancy.min() >= -1e-9
-    assert comps.redundancy.max() <= 1 + 1e-9
+    # trace(H) = n exactly; the Bayes tree's marginals are exact up to rounding: eps times the
+    # information's condition (3.8e10 here: 8e-6) for each redundancy, m of them in the sum
+    # (measured 9e-9 off the sum, 5e-12 below 0). A miscounted unknown is 1 off.
+    info, _ = core.factors().linearize(core.solution()).hessian()
+    cond = float(np.linalg.cond(info))
+    assert comps.redundancy.sum() == pytest.approx(m - n, abs=float_tolerance(1.0, m, cond))
+    assert comps.redundancy.min() >= -float_tolerance(1.0, 1, cond)
+    assert comps.redundancy.max() <= 1 + float_tolerance(1.0, 1, cond)
     assert set(comps.groups) == {"range.fv~lv", *(f"odometry.{v}.{k}" for v in ("lv", "fv")
                                                    for k in ("along", "cross", "heading"))}  # fmt: skip
     for g, r in comps.group_redundancy.items():
@@ -37,8 +43,10 @@ def test_hutchinson_probes_agree_with_the_exact_redundancies_within_their_error(
     assert probed.method == "hutchinson"
     for name, rows in exact.groups.items():
         p = rows.size - exact.group_redundancy[name]
-        # Per probe the group's sum has variance <= 2 p (hat_diagonal); at least FIRST_PROBES were run.
-        bound = 4.0 * math.sqrt(2.0 * max(p, 1e-3) / redundancy.FIRST_PROBES)
+        # Per probe the group's sum has variance <= 2 p (hat_diagonal); at least FIRST_PROBES were run
+        # (p floored at 1e-3, so that a group with almost no share of the unknowns still allows the
+        # probes' rounding), within Z_MONTE_CARLO standard errors.
+        bound = monte_carlo_tolerance(math.sqrt(2.0 * max(p, 1e-3)), redundancy.FIRST_PROBES)
         assert abs(probed.group_redundancy[name] - exact.group_redundancy[name]) <= bound
 
 
