@@ -26,6 +26,9 @@ from coopnav.models.robust import cauchy
 
 _GN_STEPS = 20
 _MIN_RANGES = 3
+#: Converged once a step lowers the cost by less than this fraction of it (at least 1; chi-square
+#: units); public so that tests bound the fix from the same number.
+COST_TOL = 1e-12
 
 
 @dataclass(frozen=True, slots=True)
@@ -71,7 +74,7 @@ def _refine(p: FloatArray, q: FloatArray, z: FloatArray, sigma: FloatArray) -> t
             step = step / 2.0
         else:
             break
-        converged = cost - t_cost <= 1e-12 * max(cost, 1.0)
+        converged = cost - t_cost <= COST_TOL * max(cost, 1.0)
         p, res, jac, cost = trial, t_res, t_jac, t_cost
         if converged:
             break

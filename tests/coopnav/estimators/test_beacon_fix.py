@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from tolerances import solver_tolerance
 
-from coopnav.estimators.beacon_fix import robust_fix
+from coopnav.estimators.beacon_fix import COST_TOL, robust_fix
 
 BEACONS = np.array([[0.0, 0.0], [200.0, 0.0], [0.0, 200.0], [200.0, 200.0]])
 
@@ -23,8 +24,11 @@ def test_exact_ranges_give_the_position() -> None:
     beacons, offsets, ranges = stretch(p)
     fix = robust_fix(beacons, offsets, ranges, np.full(len(ranges), 0.1))
     assert fix is not None
-    # Exact ranges: the Gauss-Newton stopping rule's error on ~100 m ranges.
-    np.testing.assert_allclose(fix.position, p, atol=1e-6)
+    # Exact ranges: the Gauss-Newton stopping rule's error, COST_TOL of a chi-square cost of at
+    # least 1, so within the fix's sigma * sqrt(COST_TOL) (``tolerances``; the cost is twice GTSAM's).
+    sigma = float(np.sqrt(np.linalg.eigvalsh(fix.covariance).max()))
+    tol = solver_tolerance(sigma, max(fix.cost, 1.0) / 2.0, COST_TOL)
+    np.testing.assert_allclose(fix.position, p, rtol=0.0, atol=tol)
     assert fix.inliers == len(ranges)
 
 
