@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 from tolerances import (
     EPS,
+    LIBM_ULPS,
     float_tolerance,
+    forward_difference_tolerance,
     fraction_tolerance,
     monte_carlo_tolerance,
     range_dilution,
@@ -69,3 +71,13 @@ def test_range_dilution_is_the_fix_s_worst_amplification() -> None:
     half = math.radians(1.5)
     points = 100.0 * np.array([[math.cos(half), math.sin(half)], [math.cos(half), -math.sin(half)]])
     assert range_dilution(points, np.zeros(2), np.zeros(2)) == pytest.approx(1.0 / (math.sqrt(2.0) * math.sin(half)))
+
+
+def test_forward_difference_tolerance_bounds_both_errors() -> None:
+    # exp at 1: f = f' = f'' = e. Too large a step is truncation-bound, too small a rounding-bound;
+    # the bound holds at each.
+    for step in (1e-2, 1e-6, 1e-10):
+        numeric = (math.exp(1.0 + step) - math.exp(1.0)) / step
+        bound = forward_difference_tolerance(step, math.exp(1.0 + step), math.exp(1.0 + step), n_ops=LIBM_ULPS)
+        assert abs(numeric - math.e) <= bound
+    assert forward_difference_tolerance(1e-2, 1.0, 1.0) == pytest.approx(5e-3, rel=1e-9)

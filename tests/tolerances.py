@@ -139,3 +139,23 @@ def range_dilution(points: np.ndarray, c: np.ndarray, dz: np.ndarray) -> float:
     r = np.sqrt(np.sum(diff * diff, axis=-1) + dz * dz)
     g = diff / r[:, None]
     return math.sqrt(float(np.linalg.eigvalsh(np.linalg.inv(g.T @ g)).max()))
+
+
+def forward_difference_tolerance(step: float, value: float, curvature: float, n_ops: int = 1) -> float:
+    """How far ``(f(x + h) - f(x)) / h`` may fall from ``f'(x)``: truncation plus rounding.
+
+    Taylor's remainder leaves ``|f''| h / 2``; each of the two values carries up to
+    :func:`float_tolerance` of rounding (``n_ops`` operations on the size of the values
+    ``f`` is computed from), divided by ``h``.
+
+    Args:
+        step: ``h``.
+        value: A bound on the values ``f`` is computed from near ``x`` (not on ``f``: a
+            residual near zero keeps its terms' rounding).
+        curvature: A bound on ``|f''|`` near ``x``.
+        n_ops: How many rounded operations one evaluation of ``f`` takes.
+
+    Returns:
+        The bound, in the units of ``f / x``.
+    """
+    return 0.5 * curvature * step + 2.0 * float_tolerance(value, n_ops) / step

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import gtsam
 import numpy as np
 import pytest
-from tolerances import solver_tolerance
+from tolerances import LIBM_ULPS, forward_difference_tolerance, solver_tolerance
 
 from coopnav.errors import ConfigError, EstimatorError
 from coopnav.estimators.graph import FleetGraph, GraphConfig
@@ -36,6 +36,8 @@ VEHICLES = {
     "v3": ((60.0, 60.0), 25.0, 200.0, 1.5),
 }
 DURATION_S = 200
+#: The forward-difference step of the Jacobian check (m, rad and unitless alike).
+DIFF_STEP = 1e-6
 RANGE_EVERY_S = 5
 
 
@@ -233,17 +235,27 @@ def test_custom_factor_jacobians_match_numerical() -> None:
     for b, is_pose in ((1, True), (2, False)):
         factor = custom_range_factor(noise, 0, b, is_pose, 30.0, 3, 4)
         jac = factor.linearize(values).jacobian()[0]
+        # Forward differences of a (1 + scale) * distance + bias - range residual: its curvature
+        # along any step is at most (1 + scale) / distance (bias and scale enter linearly); each
+        # evaluation rounds the retract (a sine and a cosine, four products and sums), the
+        # distance (six) and the scale and bias (two) on values up to the distance plus the 30 m
+        # range (``tolerances``: 0.45-0.55 um; measured 17 and 28 nm; a wrong sign or a missing
+        # (1 + scale) factor is 0.03 to 1 off).
+        end = values.atPose2(b).translation() if is_pose else values.atVector(b)
+        distance = float(np.linalg.norm(values.atPose2(0).translation() - end))
+        curvature = (1.0 + abs(values.atDouble(4))) / distance
+        tol = forward_difference_tolerance(DIFF_STEP, distance + 30.0, curvature, n_ops=2 * LIBM_ULPS + 12)
         numeric = []
         for key, dim in ((0, 3), (b, 3 if is_pose else 2), (3, 1), (4, 1)):
             for i in range(dim):
                 step = np.zeros(dim)
-                step[i] = 1e-6
+                step[i] = DIFF_STEP
                 vv = gtsam.VectorValues()
                 for k, d in ((0, 3), (b, 3 if is_pose else 2), (3, 1), (4, 1)):
                     vv.insert(k, step if k == key else np.zeros(d))
                 moved = values.retract(vv)
-                numeric.append((factor.unwhitenedError(moved)[0] - factor.unwhitenedError(values)[0]) / 1e-6)
-        np.testing.assert_allclose(jac[0], numeric, atol=1e-4)
+                numeric.append((factor.unwhitenedError(moved)[0] - factor.unwhitenedError(values)[0]) / DIFF_STEP)
+        np.testing.assert_allclose(jac[0], numeric, rtol=0.0, atol=tol)
 
 
 @pytest.mark.parametrize(
