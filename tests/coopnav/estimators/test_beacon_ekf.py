@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 import pytest
+from tolerances import forward_difference_tolerance
 
 from coopnav.errors import ConfigError, EstimatorError
 from coopnav.estimators.beacon_ekf import BeaconEkf, BeaconEkfConfig
@@ -130,14 +131,22 @@ def test_a_lock_out_after_a_dr_jump_recovers(caplog: pytest.LogCaptureFixture) -
 def test_jacobian_matches_numerical() -> None:
     ekf = run(scenario()[0][:50], ranges=RangeModel(bias=True, scale=True))
     x = ekf.state + np.array([1.0, -2.0, 0.1, 0.3, -0.2, 0.1, 0.02])
-    for beacon in BEACONS:
+    step = 1e-7
+    for beacon, where in BEACONS.items():
         hx, jacobian = ekf.measurement_model(beacon)
         numeric = []
         for i in range(x.size):
             dx = np.zeros(x.size)
-            dx[i] = 1e-7
-            numeric.append((hx(x + dx)[0] - hx(x)[0]) / 1e-7)
-        np.testing.assert_allclose(jacobian(x)[0], numeric, atol=1e-5)
+            dx[i] = step
+            numeric.append((hx(x + dx)[0] - hx(x)[0]) / step)
+        # (1 + scale) * distance + bias: curvature (1 + scale) / distance along any step; each
+        # evaluation rounds two differences, two squares, a sum, a root, the scale and the bias
+        # on values up to the position plus the range (``tolerances``: 4-6 um here; measured
+        # 0.14 um; a missing bias or scale column is 1 or 40-95 m off).
+        distance = float(np.hypot(*(x[:2] - np.array(where))))
+        size = float(np.max(np.abs(x[:2]))) + float(hx(x)[0])
+        tol = forward_difference_tolerance(step, size, (1.0 + abs(float(x[-1]))) / distance, n_ops=8)
+        np.testing.assert_allclose(jacobian(x)[0], numeric, rtol=0.0, atol=tol)
 
 
 def test_a_repeated_or_late_dr_sample_keeps_the_track_in_time_order() -> None:
