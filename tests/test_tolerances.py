@@ -81,3 +81,7 @@ def test_forward_difference_tolerance_bounds_both_errors() -> None:
         bound = forward_difference_tolerance(step, math.exp(1.0 + step), math.exp(1.0 + step), n_ops=LIBM_ULPS)
         assert abs(numeric - math.e) <= bound
     assert forward_difference_tolerance(1e-2, 1.0, 1.0) == pytest.approx(5e-3, rel=1e-9)
+    # A range from the fix itself has no direction: the others decide; none left, no fix.
+    on_end = np.array([[0.0, 0.0], [100.0, 0.0], [0.0, 100.0]])
+    assert range_dilution(on_end, np.zeros(2), np.zeros(3)) == pytest.approx(1.0)
+    assert range_dilution(np.zeros((2, 2)), np.zeros(2), np.zeros(2)) == math.inf

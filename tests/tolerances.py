@@ -133,12 +133,14 @@ def range_dilution(points: np.ndarray, c: np.ndarray, dz: np.ndarray) -> float:
         dz: Each range's depth difference, ``(K,)``.
 
     Returns:
-        The dilution of precision (1 or more).
+        The dilution of precision (1 or more; infinite if the ranges fix no point).
     """
     diff = c - points
     r = np.sqrt(np.sum(diff * diff, axis=-1) + dz * dz)
-    g = diff / r[:, None]
-    return math.sqrt(float(np.linalg.eigvalsh(np.linalg.inv(g.T @ g)).max()))
+    seen = r > 0.0  # a range of zero (the fix on its end) has no direction
+    g = diff[seen] / r[seen, None]
+    weakest = float(np.linalg.eigvalsh(g.T @ g).min())
+    return 1.0 / math.sqrt(weakest) if weakest > 0.0 else math.inf
 
 
 def forward_difference_tolerance(step: float, value: float, curvature: float, n_ops: int = 1) -> float:

@@ -112,6 +112,17 @@ def test_recovers_constant_offset_any_cloud(d: FloatArray, offset: tuple[float, 
     assert sol.residual_rms_m < 1e-9
 
 
+def test_a_fix_on_its_test_points_is_recovered() -> None:
+    # Drawn by test_recovers_constant_offset_any_cloud in a full run only (Hypothesis mixes constants
+    # from every loaded module into its examples, so which tests ran changes what a derandomized
+    # test draws): three TPs where the FV is, their ranges zero, so only the other two give a
+    # direction (``tolerances.range_dilution``).
+    d = np.array([[23.0, 5.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 24.0]])
+    c, depth = np.array([0.0, 2.05e-204]), np.zeros(5)
+    sol = multi_point_correction(d, exact_ranges(d, c, depth), depths_m=depth)
+    np.testing.assert_allclose(sol.vector, c, rtol=0.0, atol=exact_tolerance(d, c, depth))
+
+
 def test_known_example() -> None:
     # A square of TPs around the LV, offset (6, -8), FV 10 m deeper at every TP.
     d = np.array([[100.0, 0.0], [0.0, 100.0], [-100.0, 0.0], [0.0, -100.0]])
