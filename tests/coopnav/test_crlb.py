@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from tolerances import float_tolerance
 
 from coopnav import crlb
 from coopnav.errors import ConfigError
@@ -91,6 +92,18 @@ def loewner_gap(old: FloatArray, new: FloatArray) -> float:
     return float(np.min(np.linalg.eigvalsh(old - new))) / max(1.0, float(np.trace(old)))
 
 
+def gap_tolerance(*geometries: crlb.RangeGeometry) -> float:
+    """How far below zero rounding can take :func:`loewner_gap` of the bounds on two geometries.
+
+    Each bound is an ``n``-unknown solve (its rounding ``n`` ulps times the information's
+    condition, the worse of the two) mapped by two products of ``n`` terms; the two bounds'
+    errors add.
+    """
+    infos = [crlb.fisher_information(THETA, geo, PRIOR) for geo in geometries]
+    n = infos[0].shape[0]
+    return 2.0 * float_tolerance(1.0, 3 * n, max(float(np.linalg.cond(info)) for info in infos))
+
+
 def test_bound_scales_as_sigma_squared() -> None:
     m_query = rich_geometry().m[[0, 99, -1]]
     one = crlb.smoothing_bound(THETA, rich_geometry(sigma=1.0), m_query, None)
@@ -105,8 +118,9 @@ def test_adding_a_range_decreases_the_bound() -> None:
     for k in (1, 5, 20, 60, 150):
         old = crlb.smoothing_bound(THETA, geo.subset(slice(0, k)), m_query, PRIOR)
         new = crlb.smoothing_bound(THETA, geo.subset(slice(0, k + 1)), m_query, PRIOR)
+        tol = gap_tolerance(geo.subset(slice(0, k)), geo.subset(slice(0, k + 1)))  # few ranges: worse conditioned
         for o, n in zip(old, new, strict=True):
-            assert loewner_gap(o, n) >= -1e-12
+            assert loewner_gap(o, n) >= -tol
             assert np.trace(n) < np.trace(o)
 
 
@@ -130,7 +144,9 @@ def test_any_added_range_decreases_the_bound(
     )
     old = crlb.smoothing_bound(THETA, geo, geo.m[-1], PRIOR)
     new = crlb.smoothing_bound(THETA, more, geo.m[-1], PRIOR)
-    assert loewner_gap(old, new) >= -1e-12
+    # 3.5e-13 or more for these geometries (cond 66 and up; each gap measured at most 0.3 % of its
+    # bound below zero); a range that took information away is a gap of the range's own size.
+    assert loewner_gap(old, new) >= -gap_tolerance(geo, more)
 
 
 # 3. An efficient estimator reaches the bound.
