@@ -2,7 +2,7 @@
 
 A test that compares floats passes on every CPU (Intel, AMD, ARM; any BLAS
 kernel, any thread count) only if its bound follows from the computation, not
-from one machine's last digits. Three kinds of bound:
+from one machine's last digits. Four kinds of bound:
 
 * :func:`solver_tolerance`: an iterative solver stopped by a cost-decrease rule.
   GTSAM's optimisers stop when an iteration lowers the cost ``J`` by less than
@@ -19,7 +19,10 @@ from one machine's last digits. Three kinds of bound:
   rounded operation errs by at most ``eps/2`` of its result, so ``n`` of them on
   values of size ``scale`` err by at most ``n * eps * scale`` (the standard
   worst-case bound for a recursive sum, with room), times the condition number
-  where a solve amplifies it; a transcendental function counts :data:`LIBM_ULPS`.
+  where a solve amplifies it (:func:`range_dilution` for a fix from ranges); a
+  transcendental function counts :data:`LIBM_ULPS`.
+* :func:`forward_difference_tolerance`: a numerical derivative's truncation
+  (``|f''| h / 2``) plus its two evaluations' rounding over ``h``.
 * :func:`monte_carlo_tolerance`: a mean of ``n`` independent draws lies within
   ``z`` standard errors of its expectation but for a two-sided probability of
   ``erfc(z / sqrt(2))``; :data:`Z_MONTE_CARLO` makes that one in a million, so a
