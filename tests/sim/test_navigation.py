@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from tolerances import LIBM_ULPS, float_tolerance, monte_carlo_tolerance, std_tolerance
 
 from coopnav.errors import ConfigError
 from sim.navigation import DeadReckoner, NavErrorConfig, steady_error_rate_percent_dt
@@ -49,7 +50,10 @@ def test_compass_bias_gives_2_618_percent_dt_on_a_two_hour_leg() -> None:
     error = math.hypot(dr.north - truth.north, dr.east - truth.east)
     rate = 100.0 * error / distance
     assert rate == pytest.approx(2.618, abs=0.1)
-    assert rate == pytest.approx(steady_error_rate_percent_dt(config), rel=1e-6)
+    # Exactly the chord, up to the rounding of two 72 000-step integrations (each step a sine or
+    # cosine, its products and the sum): relative 2.2e-10 (a lagging speed or heading is 1e-4).
+    steps_rel = 2.0 * float_tolerance(1.0, TWO_HOURS_STEPS * (LIBM_ULPS + 3))
+    assert rate == pytest.approx(steady_error_rate_percent_dt(config), rel=steps_rel)
     # A positive bias rotates the DR track clockwise: it ends up to starboard of the truth.
     starboard = -(dr.north - truth.north) * math.sin(heading) + (dr.east - truth.east) * math.cos(heading)
     assert starboard > 0.0
@@ -59,11 +63,16 @@ def test_compass_bias_gives_2_618_percent_dt_on_a_two_hour_leg() -> None:
 
 def test_speed_scale_error_gives_2_percent_dt_along_track() -> None:
     heading = math.radians(-120.0)
-    err_n, err_e, distance = _straight_leg(NavErrorConfig(speed_scale_error=0.02), heading, 1.5, 10_000)
+    steps = 10_000
+    err_n, err_e, distance = _straight_leg(NavErrorConfig(speed_scale_error=0.02), heading, 1.5, steps)
     along = err_n * math.cos(heading) + err_e * math.sin(heading)
     cross = -err_n * math.sin(heading) + err_e * math.cos(heading)
-    assert 100.0 * along / distance == pytest.approx(2.0, rel=1e-9)
-    assert cross == pytest.approx(0.0, abs=1e-6)
+    # The DR's steps round as in the test above, on positions up to the leg's length; the error is
+    # 2 % of that, so relative to it 50 times more (1.5e-9; a wrong scale convention, 1 + s or
+    # 1 / (1 - s), is 2e-4 off), and across it the rounding itself (0.23 um; a turn is metres).
+    rounding = float_tolerance(1.0, steps * (LIBM_ULPS + 3))
+    assert 100.0 * along / distance == pytest.approx(2.0, rel=rounding / 0.02)
+    assert cross == pytest.approx(0.0, abs=rounding * distance)
 
 
 def test_error_free_dr_equals_the_truth() -> None:
@@ -128,8 +137,11 @@ def test_noise_statistics_and_non_negative_speed() -> None:
         headings.append(dr.measured_heading)
         speeds.append(dr.measured_speed)
     assert min(speeds) == 0.0  # 0.2 m/s with 0.5 m/s noise: often clamped
-    assert np.std(headings) == pytest.approx(math.radians(2.0), rel=0.05)
-    assert np.mean(headings) == pytest.approx(0.0, abs=4 * math.radians(2.0) / math.sqrt(5000))
+    # Z_MONTE_CARLO standard errors (``tolerances``): a normal sample's standard deviation has
+    # sigma / sqrt(2 (n - 1)), its mean sigma / sqrt(n).
+    sigma = math.radians(2.0)
+    assert np.std(headings) == pytest.approx(sigma, abs=std_tolerance(sigma, len(headings)))
+    assert np.mean(headings) == pytest.approx(0.0, abs=monte_carlo_tolerance(sigma, len(headings)))
     assert dr.bias == 0.0  # white noise does not move the bias
 
 
@@ -144,12 +156,15 @@ def test_heading_noise_is_independent_of_the_bias_walk() -> None:
         increments.append(dr.bias - previous_bias)
         speed_noise.append(dr.measured_speed - 1.0)
         previous_bias = dr.bias
-    assert np.std(noise) == pytest.approx(math.radians(1.0), rel=0.05)
-    assert np.std(speed_noise) == pytest.approx(0.1, rel=0.05)
-    # 3000 independent pairs: a correlation's standard error is 1/sqrt(3000) = 0.018.
-    assert abs(np.corrcoef(noise, increments)[0, 1]) < 0.08
-    assert abs(np.corrcoef(noise, speed_noise)[0, 1]) < 0.08
-    assert abs(np.corrcoef(increments, speed_noise)[0, 1]) < 0.08
+    # Z_MONTE_CARLO standard errors: sigma / sqrt(2 (n - 1)) for a normal sample's standard deviation.
+    n = len(noise)
+    for sample, sigma in ((noise, math.radians(1.0)), (speed_noise, 0.1)):
+        assert np.std(sample) == pytest.approx(sigma, abs=std_tolerance(sigma, n))
+    # Independent pairs: a zero correlation's estimate has standard error 1 / sqrt(n) (0.018 here).
+    corr_tol = monte_carlo_tolerance(1.0, n)
+    assert abs(np.corrcoef(noise, increments)[0, 1]) < corr_tol
+    assert abs(np.corrcoef(noise, speed_noise)[0, 1]) < corr_tol
+    assert abs(np.corrcoef(increments, speed_noise)[0, 1]) < corr_tol
 
 
 def test_bias_random_walk_variance_grows_as_sigma_squared_t() -> None:
@@ -166,10 +181,11 @@ def test_bias_random_walk_variance_grows_as_sigma_squared_t() -> None:
             if i == steps // 2 - 1:
                 halfway[seed] = dr.bias
         biases[seed] = dr.bias
-    # Sample variance of 1000 normals: relative standard error sqrt(2/1000) = 4.5 %.
-    assert np.var(biases) == pytest.approx(sigma**2 * steps * dt, rel=0.15)
-    assert np.var(halfway) == pytest.approx(sigma**2 * steps * dt / 2, rel=0.15)
-    assert abs(np.mean(biases)) < 4 * sigma * math.sqrt(steps * dt) / math.sqrt(runs)
+    # Sample variance of 1000 normals: standard error var * sqrt(2 / (n - 1)) (4.5 %), and Z_MONTE_CARLO
+    # of them (22 %) still fails a walk scaled by dt instead of sqrt(dt) (100 % off here).
+    for sample, var in ((biases, sigma**2 * steps * dt), (halfway, sigma**2 * steps * dt / 2)):
+        assert np.var(sample) == pytest.approx(var, abs=monte_carlo_tolerance(var * math.sqrt(2.0), runs - 1))
+    assert abs(np.mean(biases)) < monte_carlo_tolerance(sigma * math.sqrt(steps * dt), runs)
 
 
 @pytest.mark.parametrize(
