@@ -24,7 +24,7 @@ import pytest
 
 from coopnav.cli.main import main
 from coopnav.errors import ConfigError, LogFormatError
-from coopnav.io.bags import load_topic_map
+from coopnav.io.bags import BagWriter, load_topic_map
 from coopnav.io.configfile import MAX_CONFIG_BYTES, load_toml
 from coopnav.io.estimatorfile import estimator_configs_from_file
 from coopnav.io.log import read_log
@@ -308,6 +308,18 @@ def test_json_nesting_bombs_in_a_jsonl_record_and_header(tmp_path: Path, capsys:
     header = write_jsonl(tmp_path / "header.jsonl", HEADER[:-1] + ',"x":' + bomb + "}")
     with pytest.raises(LogFormatError, match=f"^{header}:1: {TOO_DEEP}"):
         read_log(header)
+
+
+def test_a_nesting_bomb_in_a_bags_metadata(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    deep: dict[str, Any] = {}
+    for _ in range(2 * MAX_DEPTH):  # deep enough to refuse, shallow enough for json.dumps to write
+        deep = {"x": deep}
+    bag = tmp_path / "deep.bag"
+    with BagWriter(bag, {"deep": deep}) as writer:
+        writer.write(NavSample(1.0, "lv", 0.0, 0.0, 0.0, 0.0, 0.0))
+    line = one_error(capsys, ["inspect", str(bag)])
+    assert line.endswith(f"{bag}: /coopnav/metadata: {TOO_DEEP}; no coopnav file nests that deep, "
+                         "so it is damaged or not meant for coopnav")  # fmt: skip
 
 
 def test_a_5000_digit_integer_in_a_jsonl_record(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
