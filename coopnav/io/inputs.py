@@ -81,7 +81,13 @@ def _kind(mode: int) -> str:
 
 
 def stat_input(
-    path: str | Path, what: str, error: type[CoopnavError], *, directory: bool = False, missing_ok: bool = False
+    path: str | Path,
+    what: str,
+    error: type[CoopnavError],
+    *,
+    directory: bool = False,
+    missing_ok: bool = False,
+    max_bytes: int | None = None,
 ) -> os.stat_result | None:
     """Check an input path without opening it.
 
@@ -92,6 +98,7 @@ def stat_input(
         directory: Whether a directory is acceptable (a ROS2 bag).
         missing_ok: Return ``None`` for a path that does not exist, so the
             caller can look elsewhere or say so in its own words.
+        max_bytes: The largest regular file accepted (``None``: any).
 
     Returns:
         The path's status (symlinks followed), or ``None`` if it is missing and
@@ -99,7 +106,8 @@ def stat_input(
 
     Raises:
         CoopnavError: ``error``, if the path is missing, a symlink loop, too
-            long, unreadable, or neither a regular file nor an allowed directory.
+            long, unreadable, neither a regular file nor an allowed directory, or
+            a file larger than ``max_bytes``.
     """
     p = Path(path)
     try:
@@ -114,6 +122,8 @@ def stat_input(
         # Asked here, not left to the opener: rosbags would report an unreadable bag as a damaged one.
         if not os.access(p, os.R_OK | (os.X_OK if stat.S_ISDIR(st.st_mode) else 0)):
             raise error(os_error_message(p, what, PermissionError(errno.EACCES, os.strerror(errno.EACCES))))
+        if max_bytes is not None and stat.S_ISREG(st.st_mode) and st.st_size > max_bytes:
+            raise error(_too_big(p, what, st.st_size, max_bytes))
         return st
     wanted = "a regular file or a directory" if directory else "a regular file"
     raise error(f"cannot read {_named(p, what)}: it is {_kind(st.st_mode)}, not {wanted}; give {wanted}")
@@ -171,7 +181,7 @@ def read_input_bytes(path: str | Path, what: str, error: type[CoopnavError], max
         CoopnavError: ``error``, if the path is refused, cannot be read, or is larger than ``max_bytes``.
     """
     p = Path(path)
-    check_input(p, what, error)
+    stat_input(p, what, error, max_bytes=max_bytes)
     try:
         fd = os.open(p, _OPEN_FLAGS)
     except OSError as exc:

@@ -25,6 +25,7 @@ import pytest
 from coopnav.cli.main import main
 from coopnav.errors import ConfigError, LogFormatError
 from coopnav.io.bags import BagWriter, load_topic_map
+from coopnav.io.bags.bagfile import MAX_METADATA_BYTES
 from coopnav.io.configfile import MAX_CONFIG_BYTES, load_toml
 from coopnav.io.estimatorfile import estimator_configs_from_file
 from coopnav.io.log import read_log
@@ -146,6 +147,18 @@ def test_a_fifo_inside_a_ros2_bag_directory_is_refused(tmp_path: Path, capsys: p
     line = one_error(capsys, ["inspect", str(bag)])
     assert line.endswith(f"cannot read {bag / 'mission.db3'}: it is a FIFO (named pipe), not a regular file "
                          "or a directory; give a regular file or a directory")  # fmt: skip
+
+
+def test_an_oversized_ros2_metadata_yaml_is_refused_before_reading(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    bag = tmp_path / "mission"
+    bag.mkdir()
+    with (bag / "metadata.yaml").open("wb") as fh:
+        fh.truncate(MAX_METADATA_BYTES + 1)  # sparse
+    line = one_error(capsys, ["inspect", str(bag)])
+    assert line.endswith(f"cannot read {bag / 'metadata.yaml'}: {MAX_METADATA_BYTES + 1} bytes, more than the "
+                         f"{MAX_METADATA_BYTES} accepted; is it the right file?")  # fmt: skip
 
 
 @pytest.mark.parametrize(

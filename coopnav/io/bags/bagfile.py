@@ -27,9 +27,13 @@ from rosbags.interfaces import Connection
 from coopnav.errors import LogFormatError
 from coopnav.io.bags.msgdefs import typestore
 from coopnav.io.inputs import os_error_message, stat_input
+from coopnav.io.parsing import MAX_CHARS
 
 BagFormat = Literal["ros1", "sqlite3", "mcap"]
 SUFFIXES: dict[str, BagFormat] = {".bag": "ros1", ".db3": "sqlite3", ".mcap": "mcap"}
+#: The largest ROS2 ``metadata.yaml`` read (rosbags reads it whole): it lists each topic in
+#: about 330 bytes (3.3 kB for the 10 topics of a simulated mission), so this is room for 10 000.
+MAX_METADATA_BYTES = MAX_CHARS
 _DETAIL_CHARS = 200  # enough of rosbags' message to say what broke, short enough for one line
 
 
@@ -101,7 +105,8 @@ def locate(path: str | Path) -> tuple[Path, bool]:
 
 
 def _ros2(directory: Path) -> Path:
-    if _status(directory / "metadata.yaml") is None:
+    metadata = stat_input(directory / "metadata.yaml", "", BagError, missing_ok=True, max_bytes=MAX_METADATA_BYTES)
+    if metadata is None:
         raise BagError(
             f"{directory}: no metadata.yaml, so not a complete ROS2 bag; if its recording was cut short, "
             f"run 'ros2 bag reindex {directory}'"
