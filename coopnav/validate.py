@@ -9,6 +9,10 @@ from __future__ import annotations
 import math
 
 from coopnav.errors import ConfigError
+from coopnav.limits import Limit
+
+#: Values up to this magnitude are shown in full in messages; longer ones as ``1e+30``.
+_SHOWN_IN_FULL = 1e15
 
 
 def finite(name: str, value: float, unit: str = "") -> float:
@@ -53,58 +57,87 @@ def in_range(name: str, value: float, low: float, high: float, unit: str = "") -
     return v
 
 
-def positive(name: str, value: float, unit: str = "") -> float:
-    """Require a finite number > 0.
+def positive(name: str, value: float, unit: str = "", limit: Limit | None = None) -> float:
+    """Require a finite number > 0 (and at most ``limit``, if given).
 
     Args:
         name: The field or option name.
         value: The value.
+        unit: Unit shown after the value in the message.
+        limit: The largest allowed value (one of :mod:`coopnav.limits`).
+
+    Returns:
+        The value as a float.
+
+    Raises:
+        ConfigError: If the value is not finite, not positive or above the limit.
+    """
+    return _below(name, _above_zero(name, value, unit, strict=True), limit, unit)
+
+
+def non_negative(name: str, value: float, unit: str = "", limit: Limit | None = None) -> float:
+    """Require a finite number >= 0 (and at most ``limit``, if given).
+
+    Args:
+        name: The field or option name.
+        value: The value.
+        unit: Unit shown after the value in the message.
+        limit: The largest allowed value (one of :mod:`coopnav.limits`).
+
+    Returns:
+        The value as a float.
+
+    Raises:
+        ConfigError: If the value is not finite, negative or above the limit.
+    """
+    return _below(name, _above_zero(name, value, unit, strict=False), limit, unit)
+
+
+def magnitude_at_most(name: str, value: float, limit: Limit, unit: str = "") -> float:
+    """Require a finite number of either sign whose magnitude is at most ``limit`` (a coordinate).
+
+    Args:
+        name: The field or option name.
+        value: The value.
+        limit: The largest allowed magnitude (one of :mod:`coopnav.limits`).
         unit: Unit shown after the value in the message.
 
     Returns:
         The value as a float.
 
     Raises:
-        ConfigError: If the value is not finite or not positive.
+        ConfigError: If the value is not finite or its magnitude is above the limit.
     """
-    return _above_zero(name, value, unit, strict=True)
+    v = finite(name, value, unit)
+    if abs(v) > limit.value:
+        raise ConfigError(
+            f"{name}={value!r}{_u(unit)} is beyond the limit of \u00b1{limit.value:g}{_u(unit)} ({limit.why}); "
+            "give a smaller magnitude"
+        )
+    return v
 
 
-def non_negative(name: str, value: float, unit: str = "") -> float:
-    """Require a finite number >= 0.
-
-    Args:
-        name: The field or option name.
-        value: The value.
-        unit: Unit shown after the value in the message.
-
-    Returns:
-        The value as a float.
-
-    Raises:
-        ConfigError: If the value is not finite or negative.
-    """
-    return _above_zero(name, value, unit, strict=False)
-
-
-def int_at_least(name: str, value: int, low: int) -> int:
-    """Require an integer >= ``low``.
+def int_at_least(name: str, value: int, low: int, limit: Limit | None = None) -> int:
+    """Require an integer >= ``low`` (and at most ``limit``, if given).
 
     Args:
         name: The field or option name.
         value: The value.
         low: Smallest allowed value.
+        limit: The largest allowed value (one of :mod:`coopnav.limits`).
 
     Returns:
         The value.
 
     Raises:
-        ConfigError: If the value is not an integer or is below ``low``.
+        ConfigError: If the value is not an integer, is below ``low`` or above the limit.
     """
     if isinstance(value, bool) or not isinstance(value, int):
         raise ConfigError(f"{name}={value!r} must be an integer >= {low}")
     if value < low:
         raise ConfigError(f"{name}={value!r} must be an integer >= {low}")
+    if limit is not None and value > limit.value:
+        raise ConfigError(_above_limit(name, value, limit, ""))
     return value
 
 
@@ -126,6 +159,19 @@ def _above_zero(name: str, value: float, unit: str, *, strict: bool) -> float:
     if v < 0.0 or (strict and v == 0.0):
         raise ConfigError(f"{name}={value!r}{_u(unit)} must be {'>' if strict else '>='} 0")
     return v
+
+
+def _below(name: str, value: float, limit: Limit | None, unit: str) -> float:
+    if limit is not None and value > limit.value:
+        raise ConfigError(_above_limit(name, value, limit, unit))
+    return value
+
+
+def _above_limit(name: str, value: float, limit: Limit, unit: str) -> str:
+    # An integer too long to print usefully (10**30) is shown in float form.
+    shown = f"{value:.3g}" if abs(value) >= _SHOWN_IN_FULL else repr(value)
+    bound = f"{limit.value:g}{_u(unit)}"
+    return f"{name}={shown}{_u(unit)} is above the limit of {bound} ({limit.why}); give a smaller value"
 
 
 def _u(unit: str) -> str:

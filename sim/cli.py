@@ -15,7 +15,7 @@ import argparse
 from pathlib import Path
 from typing import Any, Literal, get_args
 
-from coopnav import validate
+from coopnav import limits, validate
 from coopnav.errors import ConfigError
 from sim import paths
 
@@ -56,8 +56,10 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
 
     def duration(text: str) -> float:
         try:
-            return validate.positive("--duration", float(text), "s")
-        except (ValueError, ConfigError) as exc:
+            return validate.positive("--duration", float(text), "s", limits.DURATION_S)
+        except ConfigError as exc:  # it names the value and the limit
+            raise argparse.ArgumentTypeError(str(exc)) from None
+        except ValueError as exc:
             raise argparse.ArgumentTypeError(f"--duration={text!r} must be a number of seconds > 0") from exc
 
     p.add_argument(

@@ -59,7 +59,7 @@ def simulate(
     """
     sim = Simulation(scenario)
     reports = ReportCollector()
-    scen = dataclasses.asdict(scenario)
+    scen = scenario.as_metadata()
     meta: dict[str, Any] = {"generator": "coopnav sim", "scenario": scen, "seed": scenario.simulation.seed}
     final = log_path(out_dir, log_format)
     if log_format != "jsonl" and final.exists():

@@ -18,7 +18,7 @@ from typing import Literal
 
 import numpy as np
 
-from coopnav import validate
+from coopnav import limits, validate
 from coopnav.errors import ConfigError
 from coopnav.frames import FloatArray, deg_to_rad, left_normal, unit_vector
 from coopnav.io.configfile import load_toml
@@ -104,6 +104,12 @@ class Mission:
         object.__setattr__(self, "waypoints", tuple(self.waypoints))
         if not self.waypoints:
             raise ConfigError("waypoints=() must hold at least one waypoint; add a [[waypoint]] table")
+        if len(self.waypoints) > limits.MISSION_WAYPOINTS.value:
+            cap = limits.MISSION_WAYPOINTS
+            raise ConfigError(
+                f"the mission has {len(self.waypoints)} waypoints, above the limit of {cap.value:g} ({cap.why}); "
+                "split it into shorter missions"
+            )
         for i, wp in enumerate(self.waypoints):
             if not isinstance(wp, Waypoint):
                 raise ConfigError(f"waypoints[{i}]={wp!r} is a {type(wp).__name__}; give a Waypoint")
@@ -223,6 +229,28 @@ def mission_to_toml(mission: Mission) -> str:
     return "\n".join(lines) + "\n"
 
 
+def check_raster_size(line_length_m: float, line_spacing_m: float, n_lines: int) -> tuple[float, float]:
+    """Check a raster's size: every raster (a scenario's or an API call's) is checked here.
+
+    Args:
+        line_length_m: Length of each survey line.
+        line_spacing_m: Distance between neighbouring lines.
+        n_lines: Number of survey lines.
+
+    Returns:
+        The line length and spacing as floats.
+
+    Raises:
+        ConfigError: If a value is of the wrong type, not positive or above its limit.
+    """
+    length = validate.positive("line_length_m", _number("line_length_m", line_length_m, "m"), "m", limits.DISTANCE_M)
+    spacing = validate.positive(
+        "line_spacing_m", _number("line_spacing_m", line_spacing_m, "m"), "m", limits.DISTANCE_M
+    )
+    validate.int_at_least("n_lines", n_lines, 1, limits.RASTER_LINES)
+    return length, spacing
+
+
 def raster(
     *,
     origin: tuple[float, float] = (0.0, 0.0),
@@ -264,9 +292,7 @@ def raster(
         raise ConfigError(f"origin={origin!r} must be (north, east)")
     start = np.array([_number(f"origin[{i}]", v, "m") for i, v in enumerate(origin)])
     heading = deg_to_rad(_number("heading_deg", heading_deg, "deg"), name="heading_deg")
-    length = validate.positive("line_length_m", _number("line_length_m", line_length_m, "m"), "m")
-    spacing = validate.positive("line_spacing_m", _number("line_spacing_m", line_spacing_m, "m"), "m")
-    validate.int_at_least("n_lines", n_lines, 1)
+    length, spacing = check_raster_size(line_length_m, line_spacing_m, n_lines)
     if first_turn not in ("starboard", "port"):
         raise ConfigError(f"first_turn={first_turn!r}: use 'starboard' or 'port'")
     along = unit_vector(heading)

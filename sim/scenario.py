@@ -39,14 +39,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from coopnav import validate
+from coopnav import limits, validate
 from coopnav.errors import ConfigError
 from coopnav.io.configfile import from_mapping, load_toml
 from sim import paths
 from sim.acoustics import ModemConfig
 from sim.ftl_behaviour import FtlBehaviourConfig, ftl_estimator_config, pop_estimator_configs
 from sim.guidance import GuidanceParams
-from sim.missions import Mission, load_mission, raster, thesis_raster
+from sim.missions import Mission, check_raster_size, load_mission, raster, thesis_raster
 from sim.navigation import NavErrorConfig
 from sim.ranging import RangingConfig, RangingPlan, resolve
 from sim.tp_follower import TestPointConfig
@@ -75,8 +75,14 @@ class SimulationConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        validate.positive("duration_s", self.duration_s, "s")
-        validate.in_range("dt_s", self.dt_s, 1e-3, 1.0, "s")
+        duration = validate.positive("duration_s", self.duration_s, "s", limits.DURATION_S)
+        dt = validate.in_range("dt_s", self.dt_s, 1e-3, 1.0, "s")
+        steps = limits.SIM_STEPS
+        if duration / dt > steps.value:
+            raise ConfigError(
+                f"duration_s={self.duration_s!r} s at dt_s={self.dt_s!r} s is {duration / dt:.3g} steps, above the "
+                f"limit of {steps.value:g} ({steps.why}); give a shorter duration or a longer dt_s"
+            )
         for name in ("control_period_s", "log_period_s"):
             period = validate.positive(name, getattr(self, name), "s")
             if abs(period / self.dt_s - round(period / self.dt_s)) > 1e-9 or period < self.dt_s:
@@ -100,6 +106,11 @@ class RasterConfig:
     heading_deg: float = 0.0
     origin: tuple[float, float] = (0.0, 0.0)
     first_turn: Literal["starboard", "port"] = "starboard"
+
+    def __post_init__(self) -> None:
+        # Checked here, not only when the mission is built, so a scenario fails at load
+        # with the key's path, before the raster's waypoints are allocated.
+        check_raster_size(self.line_length_m, self.line_spacing_m, self.n_lines)
 
 
 @dataclass(frozen=True, slots=True)
@@ -201,6 +212,21 @@ class Scenario:
             if z.after_leg is not None and z.vehicle not in known:
                 raise ConfigError(f"modem.dead_zones: unknown vehicle {z.vehicle!r}; known: {sorted(known)}")
         self.ranging_plans()  # checks the tables against the fleet and the channel
+
+    def as_metadata(self) -> dict[str, Any]:
+        """The scenario as a log header records it: every field but ``base_dir``.
+
+        ``base_dir`` is where this machine keeps the file, not part of the mission:
+        in a log it would make the same scenario run by relative path, absolute path
+        or bundled name give different bytes, and put install paths into logs.
+        Mission files stay named as the scenario names them.
+
+        Returns:
+            Plain data (``dataclasses.asdict``) without ``base_dir``.
+        """
+        data = dataclasses.asdict(self)
+        del data["base_dir"]
+        return data
 
     def ranging_plans(self) -> tuple[RangingPlan, ...]:
         """The ``[[ranging]]`` tables with their defaults resolved (see :func:`sim.ranging.resolve`)."""

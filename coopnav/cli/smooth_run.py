@@ -45,11 +45,20 @@ def find_pair(log: MissionLog, lv: str | None, fv: str | None) -> Pair:
         The pair.
 
     Raises:
-        ConfigError: If the log does not say and the flags are missing.
+        ConfigError: If a flag names a vehicle without DR in the log, or the log
+            does not say and the flags are missing.
     """
     with_dr = sorted({r.vehicle for r in log.records if isinstance(r, NavSample)})
+    reporting = sorted({r.vehicle for r in log.records if isinstance(r, StatusReport)})
+    # The FV's own DR is what every estimator runs on; the LV may be known by its reports alone.
+    for flag, name, found in (("--lv", lv, sorted({*with_dr, *reporting})), ("--fv", fv, with_dr)):
+        if name is not None and name not in found:
+            raise ConfigError(
+                f"{flag} {name!r} is not a vehicle in the log (vehicles {'with DR' if flag == '--fv' else 'found'}: "
+                f"{', '.join(found) or 'none'}); give {flag} one of them"
+            )
     if lv is None:
-        senders = sorted({r.vehicle for r in log.records if isinstance(r, StatusReport)})
+        senders = reporting
         if not senders:  # no status reports: the simulator's scenario names its leader
             senders = _scenario_leaders(log)
         if len(senders) != 1:

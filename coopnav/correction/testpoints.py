@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from coopnav import limits, validate
 from coopnav.errors import ConfigError
 from coopnav.frames import ArrayLike, FloatArray, rotate
 
@@ -47,6 +48,8 @@ class TestPointLayout:
         for i, p in enumerate(self.points, start=1):
             if len(p) != 3 or not all(math.isfinite(v) for v in p):
                 raise ConfigError(f"TP{i}={p!r} must be three finite numbers (north, east, down)")
+            for axis, v in zip(("north", "east", "down"), p, strict=True):
+                validate.magnitude_at_most(f"TP{i} {axis}", v, limits.DISTANCE_M, "m")
 
     @classmethod
     def from_pairs(cls, pairs: ArrayLike, name: str = "custom") -> TestPointLayout:

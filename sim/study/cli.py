@@ -7,7 +7,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from coopnav import parallel, validate
+from coopnav import limits, parallel, validate
 from coopnav.correction import TestPointLayout
 from coopnav.errors import ConfigError
 from sim.study.sweeps import SWEEPS
@@ -82,7 +82,7 @@ _values.__name__ = "'a,b,c' list of numbers"
 
 def _finite_pair(option: str, pair: tuple[float, float]) -> tuple[float, float]:
     for v in pair:
-        validate.finite(option, v, "m")
+        validate.magnitude_at_most(option, v, limits.DISTANCE_M, "m")
     return pair
 
 
@@ -109,7 +109,7 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
     def opt(flag: str, parse: Callable[[str], Any], check: Callable[[str, Any], Any], help_: str) -> None:
         p.add_argument(flag, type=_checked(parse, check, flag), default=argparse.SUPPRESS, help=help_)
 
-    opt("--speed", fl, lambda o, v: validate.positive(o, v, "m/s"), "LV speed, m/s (1.5)")
+    opt("--speed", fl, lambda o, v: validate.positive(o, v, "m/s", limits.SPEED_MPS), "LV speed, m/s (1.5)")
     opt(
         "--heading-deg",
         fl,
@@ -122,16 +122,16 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
     opt(
         "--dr-time",
         fl,
-        lambda o, v: validate.non_negative(o, v, "s"),
+        lambda o, v: validate.non_negative(o, v, "s", limits.DURATION_S),
         "DR time before the correction, s (1800)",
     )
     opt(
         "--transit-time",
         flauto,
-        _auto_or(lambda o, v: validate.non_negative(o, v, "s")),
+        _auto_or(lambda o, v: validate.non_negative(o, v, "s", limits.DURATION_S)),
         "s between TPs or auto",
     )
-    opt("--delay", fl, lambda o, v: validate.non_negative(o, v, "s"), "comms/ranging delay, s (0)")
+    opt("--delay", fl, lambda o, v: validate.non_negative(o, v, "s", limits.DURATION_S), "comms/ranging delay, s (0)")
     opt(
         "--p-spurious",
         fl,
@@ -141,13 +141,13 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
     opt(
         "--max-spurious-m",
         fl,
-        lambda o, v: validate.non_negative(o, v, "m"),
+        lambda o, v: validate.non_negative(o, v, "m", limits.DISTANCE_M),
         "largest spurious range error, m",
     )
     opt(
         "--iterations",
         int,
-        lambda o, v: validate.int_at_least(o, v, 1),
+        lambda o, v: validate.int_at_least(o, v, 1, limits.STUDY_SOLUTIONS),
         "repetitions of every bias pair (1)",
     )
     opt("--tps", _point_list, _tps, "TPs in the LV frame 'N,E[,D];N,E[,D][;...]' (Fig. 46 layout)")
@@ -155,7 +155,7 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
     opt(
         "--corrections",
         int,
-        lambda o, v: validate.int_at_least(o, v, 1),
+        lambda o, v: validate.int_at_least(o, v, 1, limits.STUDY_CORRECTIONS),
         "successive corrections (1)",
     )
     opt("--seed", int, lambda o, v: validate.int_at_least(o, v, 0), "random seed (0)")

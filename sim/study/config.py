@@ -9,7 +9,7 @@ from typing import Literal
 
 import numpy as np
 
-from coopnav import validate
+from coopnav import limits, validate
 from coopnav.correction import THESIS_LAYOUTS, TestPointLayout, auto_transit_time
 from coopnav.errors import ConfigError
 from coopnav.frames import FloatArray
@@ -67,27 +67,35 @@ class StudyConfig:
     repeat_model: RepeatModel = "matlab"
 
     def __post_init__(self) -> None:
-        validate.positive("speed_mps", self.speed_mps, "m/s")
+        validate.positive("speed_mps", self.speed_mps, "m/s", limits.SPEED_MPS)
         validate.in_range("heading_deg", self.heading_deg, -360.0, 360.0, "deg")
         for name in ("lv_bias_deg", "fv_bias_deg"):
             value = getattr(self, name)
             if value is not None:
                 validate.in_range(name, value, -180.0, 180.0, "deg")
-        validate.non_negative("dr_time_s", self.dr_time_s, "s")
+        validate.non_negative("dr_time_s", self.dr_time_s, "s", limits.DURATION_S)
         if self.transit_time_s is not None:
-            validate.non_negative("transit_time_s", self.transit_time_s, "s")
-        validate.non_negative("delay_s", self.delay_s, "s")
+            validate.non_negative("transit_time_s", self.transit_time_s, "s", limits.DURATION_S)
+        validate.non_negative("delay_s", self.delay_s, "s", limits.DURATION_S)
         validate.in_range("p_spurious", self.p_spurious, 0.0, 1.0)
-        validate.non_negative("max_spurious_m", self.max_spurious_m, "m")
-        validate.int_at_least("iterations", self.iterations, 1)
-        validate.int_at_least("corrections", self.corrections, 1)
+        validate.non_negative("max_spurious_m", self.max_spurious_m, "m", limits.DISTANCE_M)
+        validate.int_at_least("iterations", self.iterations, 1, limits.STUDY_SOLUTIONS)
+        validate.int_at_least("corrections", self.corrections, 1, limits.STUDY_CORRECTIONS)
         validate.int_at_least("seed", self.seed, 0)
         if len(self.forced_error_m) != 2:
             raise ConfigError(f"forced_error_m={self.forced_error_m!r} must be (north, east)")
         for i, v in enumerate(self.forced_error_m):
-            validate.finite(f"forced_error_m[{i}]", v, "m")
+            validate.magnitude_at_most(f"forced_error_m[{i}]", v, limits.DISTANCE_M, "m")
         if self.repeat_model not in ("matlab", "continuous"):
             raise ConfigError(f"repeat_model={self.repeat_model!r}: use 'matlab' or 'continuous'")
+        solutions = len(self.bias_grid_deg()[0]) * self.iterations * self.corrections
+        if solutions > limits.STUDY_SOLUTIONS.value:
+            cap = limits.STUDY_SOLUTIONS
+            raise ConfigError(
+                f"iterations={self.iterations} x corrections={self.corrections} x {len(self.bias_grid_deg()[0])} "
+                f"bias pairs is {solutions} corrections, above the limit of {cap.value:g} ({cap.why}); "
+                "give fewer iterations or corrections"
+            )
 
     @property
     def heading_rad(self) -> float:

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from coopnav import validate
+from coopnav import limits, validate
 from coopnav.correction import TestPointLayout
 from coopnav.errors import ConfigError
 from coopnav.frames import FloatArray, left_normal
@@ -102,7 +102,7 @@ def with_baseline_length(cfg: StudyConfig, length_m: float) -> StudyConfig:
     Returns:
         The new setting.
     """
-    validate.positive("baseline length", length_m, "m")
+    validate.positive("baseline length", length_m, "m", limits.DISTANCE_M)
     a, b = _two_tp(cfg, "baseline-length")
     mid, half = (a + b) / 2.0, (a - b) / 2.0
     half = half / np.hypot(*half) * length_m / 2.0
@@ -121,7 +121,7 @@ def with_baseline_distance(cfg: StudyConfig, distance_m: float) -> StudyConfig:
     Returns:
         The new setting.
     """
-    validate.non_negative("baseline distance", distance_m, "m")
+    validate.non_negative("baseline distance", distance_m, "m", limits.DISTANCE_M)
     a, b = _two_tp(cfg, "baseline-distance")
     u = (a - b) / np.hypot(*(a - b))
     normal = left_normal(u)

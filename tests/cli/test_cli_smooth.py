@@ -366,7 +366,8 @@ def test_flags_override_the_log() -> None:
     log = make_log([nav("alpha"), nav("bravo"), report("bravo")])
     assert find_pair(log, "alpha", None) == Pair(fv="bravo", lv="alpha")
     assert find_pair(log, "alpha", "bravo") == Pair(fv="bravo", lv="alpha")
-    assert find_pair(make_log([]), "x", "y") == Pair(fv="y", lv="x")
+    with pytest.raises(ConfigError, match=r"--lv 'x' is not a vehicle in the log \(vehicles found: none\)"):
+        find_pair(make_log([]), "x", "y")
     with pytest.raises(ConfigError, match="name two different vehicles"):
         find_pair(log, "alpha", "alpha")
 

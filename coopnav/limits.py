@@ -1,0 +1,64 @@
+"""The largest values coopnav accepts anywhere, each with the reason it is that large.
+
+Every bound is checked where a config value enters (a dataclass's
+``__post_init__``, through :mod:`coopnav.validate`), so a CLI flag, a TOML key
+and an API call get the same one-line message, naming the limit and why. The
+bounds are far above any real mission; they exist so that a typo such as
+``1e308`` fails at once instead of overflowing later arithmetic into NaN or
+running for years.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+_SECONDS_PER_DAY = 86_400.0
+_MISSION_DAYS = 30.0
+
+
+@dataclass(frozen=True, slots=True)
+class Limit:
+    """A largest allowed value and why.
+
+    Attributes:
+        value: The largest allowed value.
+        why: The reason, short enough for a one-line message.
+    """
+
+    value: float
+    why: str
+
+
+#: Simulated time, DR time, transit time, delay: 30 days is longer than any AUV
+#: mission on one charge (long-range gliders aside, days to a few weeks).
+DURATION_S = Limit(_MISSION_DAYS * _SECONDS_PER_DAY, "30 days, longer than any AUV mission")
+
+#: Simulation steps: 30 days at the default 0.1 s step. Two vehicles run about
+#: 4e4 steps a second, so this is about 10 minutes of wall time, never days.
+_DEFAULT_DT_S = 0.1
+SIM_STEPS = Limit(DURATION_S.value / _DEFAULT_DT_S, "30 days at the default 0.1 s step")
+
+#: Speed: 25 m/s (about 50 knots) is a heavyweight torpedo's top speed; no
+#: survey AUV comes near it (1-3 m/s).
+SPEED_MPS = Limit(25.0, "about 50 knots, faster than any underwater vehicle")
+
+#: Lengths, coordinates, ranges: Earth's circumference (40 075 km) bounds any
+#: distance in a local NED frame, and keeps squares and sums far from overflow.
+DISTANCE_M = Limit(40_075_000.0, "Earth's circumference")
+
+#: Waypoints of one mission: building 100 000 takes about 1 s and tens of MB.
+#: A 30-day raster of 200 m lines at 1.5 m/s has about 18 000 lines (36 000
+#: waypoints), so no mission the simulator can fly needs more.
+MISSION_WAYPOINTS = Limit(100_000, "more than a 30-day raster needs; each is kept in memory")
+
+#: Raster lines: two waypoints per line.
+RASTER_LINES = Limit(MISSION_WAYPOINTS.value // 2, "two waypoints per line, at most 100 000 waypoints")
+
+#: Corrections solved by one study setting (runs x corrections): each keeps
+#: about 600 bytes of tracks, so 1e6 is about 0.6 GB and a few seconds; the
+#: thesis's largest experiment (Fig. 52) solves 49 000.
+STUDY_SOLUTIONS = Limit(1_000_000, "about 0.6 GB of tracks, 20x the thesis's largest experiment")
+
+#: Successive corrections: a round costs about 3 ms whatever the run count,
+#: so 1000 rounds are seconds per swept value; the thesis repeats a handful.
+STUDY_CORRECTIONS = Limit(1_000, "about 3 ms a round, seconds per setting")
