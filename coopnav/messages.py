@@ -10,6 +10,8 @@ boundary). Positions are NED metres, angles radians from north toward east
 from __future__ import annotations
 
 import math
+import reprlib
+import sys
 from dataclasses import dataclass
 from typing import Literal
 
@@ -21,10 +23,44 @@ from coopnav.frames import FloatArray
 Point2 = tuple[float, float]
 
 
+#: What a numeric field accepts: Python and NumPy reals (a bool is refused apart).
+_REAL = (int, float, np.integer, np.floating)
+
+
 def _finite(record: str, **fields: float) -> None:
     for name, value in fields.items():
-        if not math.isfinite(value):
-            raise MessageError(f"{record}.{name}={value!r} is not finite; drop or repair the message")
+        # Records are made once per message read, so the common case (a finite plain
+        # float: x - x is 0 for those alone, NaN for inf and NaN) costs one comparison.
+        if type(value) is not float or value - value != 0.0:
+            _number(record, name, value)
+
+
+def _number(record: str, name: str, value: object) -> None:
+    """Check one value that is not a finite plain float: a NumPy real or an int may still be one."""
+    if isinstance(value, bool) or not isinstance(value, _REAL):
+        raise MessageError(f"{record}.{name}={_shown(value)} has type {type(value).__name__}; give a number")
+    try:
+        finite = math.isfinite(value)
+    except OverflowError:  # an int too large for a float; too long to print, too
+        raise MessageError(
+            f"{record}.{name} is an integer of {int(value).bit_length()} bits, too large for a float; give a number"
+        ) from None
+    if not finite:
+        raise MessageError(f"{record}.{name}={value!r} is not finite; drop or repair the message")
+
+
+def _is_real(value: object) -> bool:
+    """A number a float64 holds (NaN and inf included: finiteness is checked apart)."""
+    if type(value) is float:
+        return True
+    if isinstance(value, bool) or not isinstance(value, _REAL):
+        return False
+    return not isinstance(value, int) or abs(value) <= sys.float_info.max
+
+
+def _shown(value: object) -> str:
+    # A wrong value may be anything (a megabyte string): show its start only, on one line.
+    return reprlib.repr(value)
 
 
 def _non_negative(record: str, **fields: float) -> None:
@@ -34,8 +70,32 @@ def _non_negative(record: str, **fields: float) -> None:
 
 
 def _vehicle(record: str, field: str, vehicle: str) -> None:
+    if type(vehicle) is not str and not isinstance(vehicle, str):
+        raise MessageError(
+            f"{record}.{field}={_shown(vehicle)} has type {type(vehicle).__name__}; give the vehicle's name"
+        )
     if not vehicle:
         raise MessageError(f"{record}.{field} is empty; name the vehicle (e.g. 'lv', 'fv')")
+
+
+def _text(record: str, **fields: str) -> None:
+    for name, value in fields.items():
+        if type(value) is not str and not isinstance(value, str):
+            raise MessageError(f"{record}.{name}={_shown(value)} has type {type(value).__name__}; give a string")
+
+
+#: The parts of a waypoint, as messages name them.
+_WAYPOINT_PARTS = (".north", ".east")
+_COVARIANCE_SIZE = 4  # row-major 2x2
+
+
+def _numbers(record: str, name: str, value: object, parts: tuple[str, ...]) -> None:
+    """A fixed-length tuple of finite numbers (a waypoint, a flattened covariance)."""
+    if not isinstance(value, tuple | list) or len(value) != len(parts):
+        raise MessageError(f"{record}.{name}={_shown(value)} must be a tuple of {len(parts)} numbers")
+    for part, v in zip(parts, value, strict=True):
+        if type(v) is not float or v - v != 0.0:  # as in _finite: a name is made only for a suspect value
+            _number(record, name + part, v)
 
 
 @dataclass(frozen=True, slots=True)
@@ -140,7 +200,7 @@ class StatusReport:
             )
         for name, wp in (("current_wp", self.current_wp), ("next_wp", self.next_wp)):
             if wp is not None:
-                _finite("StatusReport", **{f"{name}.north": wp[0], f"{name}.east": wp[1]})
+                _numbers("StatusReport", name, wp, _WAYPOINT_PARTS)
 
     @property
     def plan(self) -> tuple[Point2, ...]:
@@ -211,8 +271,11 @@ class RelativeEstimate:
             "RelativeEstimate", t=self.t, offset_north=self.offset_north,
             offset_east=self.offset_east,
         )  # fmt: skip
-        if self.status not in ESTIMATE_STATUSES:
+        if not isinstance(self.status, str) or self.status not in ESTIMATE_STATUSES:
             raise MessageError(f"RelativeEstimate.status={self.status!r}: choose one of {', '.join(ESTIMATE_STATUSES)}")
+        flat = self.covariance
+        if not isinstance(flat, tuple | list) or len(flat) != _COVARIANCE_SIZE or not all(map(_is_real, flat)):
+            raise MessageError(f"RelativeEstimate.covariance={_shown(flat)} must be a tuple of 4 numbers")
         cov = self.cov
         if not np.all(np.isfinite(cov)):
             raise MessageError(f"RelativeEstimate.covariance={self.covariance!r} is not finite")
@@ -283,6 +346,7 @@ class WaypointCommand:
 
     def __post_init__(self) -> None:
         _vehicle("WaypointCommand", "vehicle", self.vehicle)
+        _text("WaypointCommand", state=self.state)
         _finite("WaypointCommand", t=self.t, north=self.north, east=self.east, speed=self.speed)
         _non_negative("WaypointCommand", speed=self.speed)
 
@@ -309,6 +373,9 @@ class CommsEvent:
     detail: str = ""
 
     def __post_init__(self) -> None:
+        # One chained comparison for the usual all-str case; _text names a field only when one is not.
+        if not type(self.kind) is type(self.packet) is type(self.src) is type(self.dst) is type(self.detail) is str:
+            _text("CommsEvent", kind=self.kind, packet=self.packet, src=self.src, dst=self.dst, detail=self.detail)
         for name in ("kind", "packet"):
             if not getattr(self, name):
                 raise MessageError(f"CommsEvent.{name} is empty")
