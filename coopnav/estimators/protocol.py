@@ -47,7 +47,12 @@ class Estimator(Protocol):
         ...
 
     def estimate(self, t: float | None = None) -> RelativeEstimate:
-        """The correction at ``t`` (default: the newest data's time), with its covariance."""
+        """The correction at ``t`` (default: the newest data's time), with its covariance.
+
+        Before any data, and before any range constrains it, this is the prior: zero,
+        ``status="prior"`` and the prior's covariance (never a zero covariance, never
+        an exception); ``tests/hostile/test_api.py`` holds every registered estimator to it.
+        """
         ...
 
     def finalize(self) -> None:
