@@ -42,6 +42,13 @@ SIM_STEPS = Limit(DURATION_S.value / _DEFAULT_DT_S, "30 days at the default 0.1 
 #: survey AUV comes near it (1-3 m/s).
 SPEED_MPS = Limit(25.0, "about 50 knots, faster than any underwater vehicle")
 
+#: Depth: the Challenger Deep, the ocean's deepest point, is 10 935 m.
+DEPTH_M = Limit(11_000.0, "deeper than the Challenger Deep")
+
+#: A speed sensor's scale error (a fraction): one reading double the speed is
+#: broken, not biased (survey DVLs and prop-rpm models are within a few percent).
+SPEED_SCALE_ERROR = Limit(1.0, "a sensor reading double the speed is broken, not biased")
+
 #: Lengths, coordinates, ranges: Earth's circumference (40 075 km) bounds any
 #: distance in a local NED frame, and keeps squares and sums far from overflow.
 DISTANCE_M = Limit(40_075_000.0, "Earth's circumference")

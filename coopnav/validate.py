@@ -93,6 +93,24 @@ def non_negative(name: str, value: float, unit: str = "", limit: Limit | None = 
     return _below(name, _above_zero(name, value, unit, strict=False), limit, unit)
 
 
+def at_most(name: str, value: float, limit: Limit, unit: str = "") -> float:
+    """Require a finite number <= ``limit`` (of any sign: the lower bound is the caller's).
+
+    Args:
+        name: The field or option name.
+        value: The value.
+        limit: The largest allowed value (one of :mod:`coopnav.limits`).
+        unit: Unit shown after the value in the message.
+
+    Returns:
+        The value as a float.
+
+    Raises:
+        ConfigError: If the value is not finite or above the limit.
+    """
+    return _below(name, finite(name, value, unit), limit, unit)
+
+
 def magnitude_at_most(name: str, value: float, limit: Limit, unit: str = "") -> float:
     """Require a finite number of either sign whose magnitude is at most ``limit`` (a coordinate).
 

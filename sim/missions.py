@@ -74,12 +74,14 @@ class Waypoint:
     speed: float
 
     def __post_init__(self) -> None:
-        _number("north", self.north, "m")
-        _number("east", self.east, "m")
+        validate.magnitude_at_most("north", _number("north", self.north, "m"), limits.DISTANCE_M, "m")
+        validate.magnitude_at_most("east", _number("east", self.east, "m"), limits.DISTANCE_M, "m")
         if _number("depth", self.depth, "m") < 0.0:
             raise ConfigError(f"depth={self.depth!r} m must be >= 0; depth is positive down from the surface")
+        validate.at_most("depth", self.depth, limits.DEPTH_M, "m")
         if _number("speed", self.speed, "m/s") <= 0.0:
             raise ConfigError(f"speed={self.speed!r} m/s must be > 0; give the speed to hold on the leg")
+        validate.at_most("speed", self.speed, limits.SPEED_MPS, "m/s")
 
 
 @dataclass(frozen=True, slots=True)

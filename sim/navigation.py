@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from coopnav import validate
+from coopnav import limits, validate
 from coopnav.errors import ConfigError
 from coopnav.frames import wrap_scalar
 
@@ -57,13 +57,13 @@ class NavErrorConfig:
     def __post_init__(self) -> None:
         validate.in_range("compass_bias_deg", self.compass_bias_deg, -180.0, 180.0, "deg")
         validate.non_negative("bias_walk_deg_per_sqrt_h", self.bias_walk_deg_per_sqrt_h, "deg/sqrt(h)")
-        validate.finite("speed_scale_error", self.speed_scale_error)
+        validate.at_most("speed_scale_error", self.speed_scale_error, limits.SPEED_SCALE_ERROR)
         if self.speed_scale_error <= -1.0:
             raise ConfigError(
                 f"speed_scale_error={self.speed_scale_error!r} must be > -1 (a fraction: 0.01 reads 1 % high)"
             )
         validate.in_range("heading_noise_deg", self.heading_noise_deg, 0.0, 180.0, "deg")
-        validate.non_negative("speed_noise_mps", self.speed_noise_mps, "m/s")
+        validate.non_negative("speed_noise_mps", self.speed_noise_mps, "m/s", limits.SPEED_MPS)
 
     @property
     def bias_walk_rad_per_sqrt_s(self) -> float:

@@ -84,7 +84,7 @@ class SimulationConfig:
                 f"limit of {steps.value:g} ({steps.why}); give a shorter duration or a longer dt_s"
             )
         for name in ("control_period_s", "log_period_s"):
-            period = validate.positive(name, getattr(self, name), "s")
+            period = validate.positive(name, getattr(self, name), "s", limits.DURATION_S)
             if abs(period / self.dt_s - round(period / self.dt_s)) > 1e-9 or period < self.dt_s:
                 raise ConfigError(f"{name}={period!r} s must be a whole multiple of dt_s={self.dt_s!r} s")
         validate.int_at_least("seed", self.seed, 0)
@@ -165,7 +165,7 @@ class VehicleConfig:
             raise ConfigError("name is empty; give every vehicle a unique name")
         validate.in_range("heading_deg", self.heading_deg, -360.0, 360.0, "deg")
         for i, v in enumerate(self.start):
-            validate.finite(f"start[{i}]", v, "m")
+            validate.magnitude_at_most(f"start[{i}]", v, limits.DISTANCE_M, "m")
         if self.role == "leader" and self.leader is None:
             object.__setattr__(self, "leader", LeaderConfig())
         if self.role == "test-points" and self.test_points is None:

@@ -17,7 +17,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from coopnav import validate
+from coopnav import limits, validate
 from coopnav.correction import (
     Correction,
     TestPointLayout,
@@ -77,7 +77,7 @@ class TestPointConfig:
     def __post_init__(self) -> None:
         TestPointLayout.from_pairs(self.points)  # validates the TPs
         validate.positive("max_speed_mps", self.max_speed_mps, "m/s")
-        validate.positive("tp_radius_m", self.tp_radius_m, "m")
+        validate.positive("tp_radius_m", self.tp_radius_m, "m", limits.DISTANCE_M)
         validate.non_negative("settle_s", self.settle_s, "s")
         validate.positive("status_timeout_s", self.status_timeout_s, "s")
         validate.non_negative("repeat_period_s", self.repeat_period_s, "s")

@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from coopnav import validate
+from coopnav import limits, validate
 from coopnav.errors import ConfigError
 from coopnav.frames import wrap_scalar
 
@@ -48,7 +48,7 @@ class VehicleParams:
 
     def __post_init__(self) -> None:
         validate.non_negative("min_speed_mps", self.min_speed_mps, "m/s")
-        validate.positive("max_speed_mps", self.max_speed_mps, "m/s")
+        validate.positive("max_speed_mps", self.max_speed_mps, "m/s", limits.SPEED_MPS)
         if self.min_speed_mps > self.max_speed_mps:
             raise ConfigError(
                 f"min_speed_mps={self.min_speed_mps!r} m/s exceeds max_speed_mps={self.max_speed_mps!r} m/s; "
@@ -59,7 +59,7 @@ class VehicleParams:
         # A full turn in one second is far beyond any AUV; larger values are typos.
         validate.in_range("max_turn_rate_dps", self.max_turn_rate_dps, 0.0, 360.0, "deg/s")
         validate.positive("heading_time_constant_s", self.heading_time_constant_s, "s")
-        validate.non_negative("depth_m", self.depth_m, "m")
+        validate.non_negative("depth_m", self.depth_m, "m", limits.DEPTH_M)
 
     @property
     def max_turn_rate_rps(self) -> float:

@@ -18,6 +18,7 @@ from coopnav.errors import ConfigError
 from sim.missions import Mission, Waypoint, raster
 from sim.scenario import RasterConfig, SimulationConfig, load_scenario
 from sim.study.config import StudyConfig
+from sim.tp_follower import TestPointConfig
 
 SCENARIO = """
 name = "hostile"
@@ -30,6 +31,7 @@ role = "leader"
 mission = "raster"
 [vehicle.leader.raster]
 {raster}
+{tables}
 """
 
 
@@ -50,9 +52,9 @@ def one_line(err: str) -> str:
     return lines[0]
 
 
-def scenario_file(tmp_path: Path, simulation: str = "", raster_keys: str = "") -> Path:
+def scenario_file(tmp_path: Path, simulation: str = "", raster_keys: str = "", tables: str = "") -> Path:
     path = tmp_path / "hostile.toml"
-    path.write_text(SCENARIO.format(simulation=simulation, raster=raster_keys))
+    path.write_text(SCENARIO.format(simulation=simulation, raster=raster_keys, tables=tables))
     return path
 
 
@@ -104,6 +106,39 @@ def test_scenario_raster_lines_above_the_limit(tmp_path: Path, capsys: pytest.Ca
     code, err = run_cli(["sim", str(path), "--out", str(tmp_path / "out")], capsys)
     assert code == 1
     assert "n_lines=100000000 is above the limit of 50000" in one_line(err)
+
+
+@pytest.mark.parametrize(
+    ("simulation", "tables", "message"),
+    [
+        ("control_period_s = 1e308", "", "simulation: control_period_s=1e+308 s is above the limit of 2.592e+06 s"),
+        ("log_period_s = 1e308", "", "simulation: log_period_s=1e+308 s is above the limit"),
+        ("", "[vehicle.dynamics]\ndepth_m = 1e308", "dynamics: depth_m=1e+308 m is above the limit of 11000 m"),
+        ("", "[vehicle.dynamics]\nmax_speed_mps = 1e308", "max_speed_mps=1e+308 m/s is above the limit of 25 m/s"),
+        ("", "[vehicle.nav_error]\nspeed_noise_mps = 1e308", "speed_noise_mps=1e+308 m/s is above the limit"),
+        ("", "[vehicle.nav_error]\nspeed_scale_error = 1e308", "speed_scale_error=1e+308 is above the limit of 1"),
+        ("", "", ""),  # the same file with none of them runs
+    ],
+)
+def test_scenario_values_that_overflowed_the_simulation(
+    simulation: str, tables: str, message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # Found by setting every number of a bundled scenario to 1e308: these raised OverflowError
+    # mid-run (acoustics, the step count) or stopped the run on a NaN position record.
+    path = scenario_file(tmp_path, simulation=simulation + "\nduration_s = 2.0", tables=tables)
+    out = tmp_path / "out"
+    code, err = run_cli(["sim", str(path), "--out", str(out)], capsys)
+    if not message:
+        assert code == 0
+        return
+    assert code == 1
+    assert message in one_line(err)
+    assert not out.exists()
+
+
+def test_test_point_radius_above_the_limit() -> None:
+    with pytest.raises(ConfigError, match=r"^tp_radius_m=1e\+308 m is above the limit of 4\.0075e\+07 m"):
+        TestPointConfig(tp_radius_m=1e308)
 
 
 def test_raster_limits_through_the_api() -> None:
