@@ -309,9 +309,10 @@ def test_log_without_ranges(logs: Logs, tmp_path: Path, capsys: pytest.CaptureFi
     assert not (tmp_path / "out").exists()
 
 
-def test_no_range_between_the_named_pair(logs: Logs, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_a_named_vehicle_not_in_the_log(logs: Logs, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # Named as not in the log, with the vehicles there, not as a pair without ranges (issue 14).
     assert main(["smooth", str(logs.jsonl), "--fv", "ghost", "--out", str(tmp_path / "out")]) == 1
-    assert "no usable range between 'ghost' and 'lv'" in one_error_line(capsys)
+    assert "--fv 'ghost' is not a vehicle in the log (vehicles with DR: fv, lv)" in one_error_line(capsys)
     assert not (tmp_path / "out").exists()
 
 
