@@ -69,3 +69,22 @@ STUDY_SOLUTIONS = Limit(1_000_000, "about 0.6 GB of tracks, 20x the thesis's lar
 #: Successive corrections: a round costs about 3 ms whatever the run count,
 #: so 1000 rounds are seconds per swept value; the thesis repeats a handful.
 STUDY_CORRECTIONS = Limit(1_000, "about 3 ms a round, seconds per setting")
+
+#: DR noise per metre travelled (a fraction): noise as large as the distance
+#: itself says nothing about where the vehicle went (DR is 0.1-5 % of distance).
+DISTANCE_FRACTION = Limit(1.0, "an error as large as the distance travelled")
+
+#: The same bound in percent of the distance travelled (an offset's growth rate).
+DISTANCE_PERCENT = Limit(100.0, "an error growing as fast as the vehicles travel")
+
+#: A heading-bias random walk: 180 deg/sqrt(h) loses the heading within the hour
+#: (a magnetic compass drifts well under 10 deg/sqrt(h)).
+HEADING_WALK_DEG_PER_SQRT_H = Limit(180.0, "a heading lost within the hour")
+
+#: A random walk of a sine or a scale fraction per sqrt(s): 1 crosses the whole
+#: range of a sine in one second.
+UNIT_WALK_PER_SQRT_S = Limit(1.0, "its whole range in one second")
+
+#: A robust kernel's width in range sigmas: at 100 sigmas no range is ever
+#: down-weighted; use kind "none" for that (the default Cauchy width is 2.4).
+KERNEL_WIDTH_SIGMAS = Limit(100.0, "a kernel that wide down-weights nothing; use kind 'none'")

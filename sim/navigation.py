@@ -56,7 +56,9 @@ class NavErrorConfig:
 
     def __post_init__(self) -> None:
         validate.in_range("compass_bias_deg", self.compass_bias_deg, -180.0, 180.0, "deg")
-        validate.non_negative("bias_walk_deg_per_sqrt_h", self.bias_walk_deg_per_sqrt_h, "deg/sqrt(h)")
+        validate.non_negative(
+            "bias_walk_deg_per_sqrt_h", self.bias_walk_deg_per_sqrt_h, "deg/sqrt(h)", limits.HEADING_WALK_DEG_PER_SQRT_H
+        )
         validate.at_most("speed_scale_error", self.speed_scale_error, limits.SPEED_SCALE_ERROR)
         if self.speed_scale_error <= -1.0:
             raise ConfigError(

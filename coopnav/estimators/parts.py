@@ -21,7 +21,7 @@ from typing import Literal
 
 from scipy.special import erfcinv
 
-from coopnav import validate
+from coopnav import limits, validate
 from coopnav.errors import ConfigError
 from coopnav.models.robust import CAUCHY_K
 
@@ -58,9 +58,10 @@ class OdometryNoise:
     report_sigma_m: float = 1.0
 
     def __post_init__(self) -> None:
-        validate.positive("along_sigma_frac", self.along_sigma_frac)
-        validate.positive("cross_sigma_frac", self.cross_sigma_frac)
-        validate.non_negative("heading_walk_deg_per_sqrt_h", self.heading_walk_deg_per_sqrt_h, "deg/sqrt(h)")
+        validate.positive("along_sigma_frac", self.along_sigma_frac, "", limits.DISTANCE_FRACTION)
+        validate.positive("cross_sigma_frac", self.cross_sigma_frac, "", limits.DISTANCE_FRACTION)
+        walk = self.heading_walk_deg_per_sqrt_h
+        validate.non_negative("heading_walk_deg_per_sqrt_h", walk, "deg/sqrt(h)", limits.HEADING_WALK_DEG_PER_SQRT_H)
         validate.non_negative("report_sigma_m", self.report_sigma_m, "m")
 
 
@@ -143,7 +144,7 @@ class RobustKernel:
 
     def __post_init__(self) -> None:
         _choice("kind", self.kind, KERNELS)
-        validate.positive("k", self.k)
+        validate.positive("k", self.k, "", limits.KERNEL_WIDTH_SIGMAS)
 
 
 def chi2_1_quantile(probability: float) -> float:

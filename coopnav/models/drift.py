@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from coopnav import validate
+from coopnav import limits, validate
 from coopnav.frames import ArrayLike, FloatArray
 from coopnav.models.range import RangePrediction, slant_range
 
@@ -216,8 +216,8 @@ class DriftPrior:
     def __post_init__(self) -> None:
         validate.in_range("compass_bias_sigma_deg", self.compass_bias_sigma_deg, 1e-6, 180.0, "deg")
         validate.in_range("scale_error_sigma", self.scale_error_sigma, 1e-9, 0.5)
-        validate.positive("origin_sigma_m", self.origin_sigma_m, "m")
-        validate.positive("offset_sigma_m", self.offset_sigma_m, "m")
+        validate.positive("origin_sigma_m", self.origin_sigma_m, "m", limits.DISTANCE_M)
+        validate.positive("offset_sigma_m", self.offset_sigma_m, "m", limits.DISTANCE_M)
 
     @property
     def heading_offset_sigma(self) -> float:

@@ -10,8 +10,10 @@ import numpy as np
 import pytest
 
 from coopnav.cli.main import main
-from coopnav.errors import MessageError
+from coopnav.errors import ConfigError, MessageError
 from coopnav.estimators import registry
+from coopnav.estimators.ekf import EkfConfig
+from coopnav.estimators.parts import OdometryNoise, RobustKernel
 from coopnav.estimators.protocol import Pair
 from coopnav.messages import (
     CommsEvent,
@@ -23,6 +25,7 @@ from coopnav.messages import (
     StatusRequest,
     WaypointCommand,
 )
+from coopnav.models.drift import DriftPrior
 from sim import paths
 
 #: One valid record of every class; each field is replaced in turn by values of the wrong type.
@@ -72,6 +75,43 @@ def test_numpy_and_int_numbers_are_numbers(value: Any) -> None:
 def test_an_int_too_large_for_a_float_is_named_not_printed() -> None:
     with pytest.raises(MessageError, match=r"^NavSample\.north is an integer of \d+ bits, too large for a float"):
         NavSample(0.0, "lv", 10**5000, 0.0, 0.0, 0.0, 1.0)
+
+
+# --- estimator settings that overflowed -------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("build", "message"),
+    [
+        # 1e308 squared: OverflowError building the EKF's prior covariance.
+        (lambda: DriftPrior(origin_sigma_m=1e308), r"^origin_sigma_m=1e\+308 m is above the limit of 4\.0075e\+07 m"),
+        (lambda: DriftPrior(offset_sigma_m=1e308), r"^offset_sigma_m=1e\+308 m is above the limit"),
+        # NaN covariances out of the EKF's process noise.
+        (
+            lambda: EkfConfig(drift_walk_per_sqrt_s=1e308),
+            r"^drift_walk_per_sqrt_s=1e\+308 1/sqrt\(s\) is above the limit of 1 ",
+        ),
+        (
+            lambda: EkfConfig(scale_walk_per_sqrt_s=1e308),
+            r"^scale_walk_per_sqrt_s=1e\+308 1/sqrt\(s\) is above the limit",
+        ),
+        (
+            lambda: EkfConfig(offset_rate_percent_dt=1e308),
+            r"^offset_rate_percent_dt=1e\+308 % is above the limit of 100 %",
+        ),
+        # GTSAM's "indeterminate linear system" (a RuntimeError) out of the factor graph.
+        (lambda: OdometryNoise(along_sigma_frac=1e15), r"^along_sigma_frac=1e\+15 is above the limit of 1 "),
+        (lambda: OdometryNoise(cross_sigma_frac=1e15), r"^cross_sigma_frac=1e\+15 is above the limit of 1 "),
+        (
+            lambda: OdometryNoise(heading_walk_deg_per_sqrt_h=1e15),
+            r"^heading_walk_deg_per_sqrt_h=1e\+15 deg/sqrt\(h\) is above",
+        ),
+        (lambda: RobustKernel(k=1e308), r"^k=1e\+308 is above the limit of 100 .*use kind 'none'"),
+    ],
+)
+def test_estimator_settings_above_the_limit(build: Any, message: str) -> None:
+    with pytest.raises(ConfigError, match=message):
+        build()
 
 
 # --- estimates before data -----------------------------------------------------------------------

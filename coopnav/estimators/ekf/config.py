@@ -9,7 +9,7 @@ from typing import Literal
 
 import numpy as np
 
-from coopnav import validate
+from coopnav import limits, validate
 from coopnav.errors import ConfigError
 from coopnav.estimators.parts import Gate, InitConfig, OdometryNoise, RangeModel
 from coopnav.estimators.protocol import Pair
@@ -68,10 +68,11 @@ class EkfConfig:
         if self.ranges.bias or self.ranges.scale:
             raise ConfigError("ranges.bias/ranges.scale: the pair EKF has no range bias or scale state; "
                               "use a factor graph (fg-*) for them")  # fmt: skip
-        validate.non_negative("offset_rate_percent_dt", self.offset_rate_percent_dt, "%")
+        validate.non_negative("offset_rate_percent_dt", self.offset_rate_percent_dt, "%", limits.DISTANCE_PERCENT)
+        walk = limits.UNIT_WALK_PER_SQRT_S
         if self.drift_walk_per_sqrt_s is not None:
-            validate.non_negative("drift_walk_per_sqrt_s", self.drift_walk_per_sqrt_s, "1/sqrt(s)")
-        validate.non_negative("scale_walk_per_sqrt_s", self.scale_walk_per_sqrt_s, "1/sqrt(s)")
+            validate.non_negative("drift_walk_per_sqrt_s", self.drift_walk_per_sqrt_s, "1/sqrt(s)", walk)
+        validate.non_negative("scale_walk_per_sqrt_s", self.scale_walk_per_sqrt_s, "1/sqrt(s)", walk)
 
     @property
     def state_dim(self) -> int:
