@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from coopnav.cli.main import main
-from coopnav.errors import ConfigError, MessageError
+from coopnav.errors import ConfigError, EstimatorError, MessageError
 from coopnav.estimators import registry
 from coopnav.estimators.ekf import EkfConfig
 from coopnav.estimators.parts import OdometryNoise, RobustKernel
@@ -27,6 +27,8 @@ from coopnav.messages import (
 )
 from coopnav.models.drift import DriftPrior
 from sim import paths
+from sim.engine import Simulation
+from sim.scenario import load_scenario
 
 #: One valid record of every class; each field is replaced in turn by values of the wrong type.
 VALID: tuple[Any, ...] = (
@@ -112,6 +114,29 @@ def test_an_int_too_large_for_a_float_is_named_not_printed() -> None:
 def test_estimator_settings_above_the_limit(build: Any, message: str) -> None:
     with pytest.raises(ConfigError, match=message):
         build()
+
+
+def test_an_indeterminate_factor_graph_is_an_estimator_error() -> None:
+    # A 300 m gauge prior leaves fg-batch's graph indeterminate on this log: GTSAM's many-line
+    # RuntimeError used to end `coopnav smooth` in a traceback.
+    scenario = load_scenario(paths.SCENARIOS_DIR / "thesis-correction-ranging.toml").with_overrides(duration_s=120.0)
+    stream: list[Any] = []
+    Simulation(scenario).run(stream.append)
+    spec = registry.spec("fg-batch")
+    config = dataclasses.replace(spec.default_config(Pair()), prior=DriftPrior(origin_sigma_m=300.0), calibrate="off")
+    est = spec.make(Pair(), config)
+
+    def replay() -> None:
+        for msg in stream:
+            est.add(msg)
+        est.finalize()
+        est.estimate()
+
+    with pytest.raises(
+        EstimatorError, match=r"^the factor graph is indeterminate near x\d+: .*origin_sigma_m"
+    ) as caught:
+        replay()
+    assert "\n" not in str(caught.value)
 
 
 # --- estimates before data -----------------------------------------------------------------------

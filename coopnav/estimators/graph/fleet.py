@@ -26,6 +26,7 @@ import numpy as np
 from coopnav.errors import EstimatorError
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.core import SCALE, Chain, PoseGraph
+from coopnav.estimators.graph.indeterminate import indeterminate_is_estimator_error
 from coopnav.estimators.graph.relative import relative_estimate
 from coopnav.estimators.inputs import VehicleTracks
 from coopnav.frames import FloatArray, wrap_angle
@@ -106,6 +107,7 @@ class FleetGraph:
         """Ranges waiting for DR to reach their time (or for a vehicle never seen)."""
         return len(self._pending)
 
+    @indeterminate_is_estimator_error
     def add(self, msg: Message) -> bool:
         """Take one message: DR samples, status reports (as DR where none is logged) and ranges.
 
@@ -134,6 +136,7 @@ class FleetGraph:
             self._take_ready()
         return True
 
+    @indeterminate_is_estimator_error
     def add_range(self, rng: RangeMeasurement) -> bool:
         """Add a range; it joins the graph once every vehicle end's DR covers its time.
 
@@ -222,6 +225,7 @@ class FleetGraph:
         """Hand everything gathered to the solver now (the start batch too, if not yet full)."""
         self._core.flush(force=True)
 
+    @indeterminate_is_estimator_error
     def finalize(self) -> None:
         """Bring the solution to its graph's minimum (the end of a log)."""
         if self._core.chains:
@@ -308,6 +312,7 @@ class FleetGraph:
         cov = self._core.solver.joint_covariance
         return {n: float(np.sqrt(cov([k])[0, 0])) for n, (k, _) in unknowns.items()}
 
+    @indeterminate_is_estimator_error
     def estimate(self, t: float | None = None) -> RelativeEstimate:
         """The correction of ``config.pair`` at ``t``: the LV's track error minus the FV's.
 

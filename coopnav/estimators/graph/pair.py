@@ -29,6 +29,7 @@ from coopnav.estimators.graph.branches import BranchGuard
 from coopnav.estimators.graph.calibrate import Calibration, calibrate
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.core import PoseGraph
+from coopnav.estimators.graph.indeterminate import indeterminate_is_estimator_error
 from coopnav.estimators.graph.polish import polish
 from coopnav.estimators.graph.relative import relative_estimate_and_lv
 from coopnav.estimators.graph.solvers import Solver
@@ -94,6 +95,7 @@ class PairGraph:
         """Messages not about the pair, by kind."""
         return self._inputs.ignored
 
+    @indeterminate_is_estimator_error
     def add(self, msg: Message) -> bool:
         """Take one message; ranges join the graph once the FV's DR covers their time.
 
@@ -182,6 +184,7 @@ class PairGraph:
         self.branches.record(obs, key_lv, key_fv)
         return True
 
+    @indeterminate_is_estimator_error
     def finalize(self) -> None:
         """Bring the estimate to its graph's minimum (the end of a log), checking the branch once more.
 
@@ -256,6 +259,7 @@ class PairGraph:
         """Every factor added so far (see :meth:`PoseGraph.factors`)."""
         return self._core.factors()
 
+    @indeterminate_is_estimator_error
     def estimate(self, t: float | None = None) -> RelativeEstimate:
         """The correction at ``t`` (default: the newest node) with its covariance.
 
