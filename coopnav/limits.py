@@ -61,10 +61,14 @@ MISSION_WAYPOINTS = Limit(100_000, "more than a 30-day raster needs; each is kep
 #: Raster lines: two waypoints per line.
 RASTER_LINES = Limit(MISSION_WAYPOINTS.value // 2, "two waypoints per line, at most 100 000 waypoints")
 
-#: Corrections solved by one study setting (runs x corrections): each keeps
-#: about 600 bytes of tracks, so 1e6 is about 0.6 GB and a few seconds; the
-#: thesis's largest experiment (Fig. 52) solves 49 000.
-STUDY_SOLUTIONS = Limit(1_000_000, "about 0.6 GB of tracks, 20x the thesis's largest experiment")
+#: Ranges one study setting simulates (runs x corrections x TPs): each keeps
+#: about 300 bytes of tracks and costs 3-9 us, so 2e6 is about 0.6 GB and
+#: seconds; the thesis's largest experiment (Fig. 52) takes 98 000.
+STUDY_RANGES = Limit(2_000_000, "about 0.6 GB of tracks, 20x the thesis's largest experiment")
+
+#: Values of one sweep: a figure's x axis; the thesis's longest sweep has 16,
+#: and each value is one setting (at most STUDY_RANGES), run with a progress bar.
+SWEEP_VALUES = Limit(100, "a figure's x axis, 6x the thesis's longest sweep")
 
 #: Successive corrections: a round costs about 3 ms whatever the run count,
 #: so 1000 rounds are seconds per swept value; the thesis repeats a handful.

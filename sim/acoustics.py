@@ -27,7 +27,7 @@ from typing import Literal, NamedTuple
 
 import numpy as np
 
-from coopnav import validate
+from coopnav import limits, validate
 from coopnav.errors import ConfigError
 from coopnav.frames import ArrayLike, FloatArray
 from coopnav.messages import CommsEvent, RangeMeasurement, StatusReport, StatusRequest
@@ -131,13 +131,13 @@ class ModemConfig:
     def __post_init__(self) -> None:
         validate.positive("sound_speed_mps", self.sound_speed_mps, "m/s")
         for name in ("packet_duration_s", "ping_duration_s", "turnaround_s", "ranging_cycle_s"):
-            validate.non_negative(name, getattr(self, name), "s")
-        validate.positive("range_sigma_m", self.range_sigma_m, "m")
+            validate.non_negative(name, getattr(self, name), "s", limits.DURATION_S)
+        validate.positive("range_sigma_m", self.range_sigma_m, "m", limits.DISTANCE_M)
         validate.in_range("p_spurious", self.p_spurious, 0.0, 1.0)
-        validate.non_negative("max_spurious_m", self.max_spurious_m, "m")
+        validate.non_negative("max_spurious_m", self.max_spurious_m, "m", limits.DISTANCE_M)
         validate.in_range("loss_probability", self.loss_probability, 0.0, 1.0)
-        validate.non_negative("loss_half_range_m", self.loss_half_range_m, "m")
-        validate.positive("max_range_m", self.max_range_m, "m")
+        validate.non_negative("loss_half_range_m", self.loss_half_range_m, "m", limits.DISTANCE_M)
+        validate.positive("max_range_m", self.max_range_m, "m", limits.DISTANCE_M)
         validate.int_at_least("queue_length", self.queue_length, 1)
 
     def loss_rate(self, range_m: float) -> float:

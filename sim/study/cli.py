@@ -147,7 +147,7 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
     opt(
         "--iterations",
         int,
-        lambda o, v: validate.int_at_least(o, v, 1, limits.STUDY_SOLUTIONS),
+        lambda o, v: validate.int_at_least(o, v, 1, limits.STUDY_RANGES),
         "repetitions of every bias pair (1)",
     )
     opt("--tps", _point_list, _tps, "TPs in the LV frame 'N,E[,D];N,E[,D][;...]' (Fig. 46 layout)")

@@ -79,7 +79,7 @@ class StudyConfig:
         validate.non_negative("delay_s", self.delay_s, "s", limits.DURATION_S)
         validate.in_range("p_spurious", self.p_spurious, 0.0, 1.0)
         validate.non_negative("max_spurious_m", self.max_spurious_m, "m", limits.DISTANCE_M)
-        validate.int_at_least("iterations", self.iterations, 1, limits.STUDY_SOLUTIONS)
+        validate.int_at_least("iterations", self.iterations, 1, limits.STUDY_RANGES)
         validate.int_at_least("corrections", self.corrections, 1, limits.STUDY_CORRECTIONS)
         validate.int_at_least("seed", self.seed, 0)
         if len(self.forced_error_m) != 2:
@@ -88,13 +88,14 @@ class StudyConfig:
             validate.magnitude_at_most(f"forced_error_m[{i}]", v, limits.DISTANCE_M, "m")
         if self.repeat_model not in ("matlab", "continuous"):
             raise ConfigError(f"repeat_model={self.repeat_model!r}: use 'matlab' or 'continuous'")
-        solutions = len(self.bias_grid_deg()[0]) * self.iterations * self.corrections
-        if solutions > limits.STUDY_SOLUTIONS.value:
-            cap = limits.STUDY_SOLUTIONS
+        pairs, tps = len(self.bias_grid_deg()[0]), len(self.test_points.points)
+        ranges = pairs * self.iterations * self.corrections * tps
+        if ranges > limits.STUDY_RANGES.value:
+            cap = limits.STUDY_RANGES
             raise ConfigError(
-                f"iterations={self.iterations} x corrections={self.corrections} x {len(self.bias_grid_deg()[0])} "
-                f"bias pairs is {solutions} corrections, above the limit of {cap.value:g} ({cap.why}); "
-                "give fewer iterations or corrections"
+                f"iterations={self.iterations} x corrections={self.corrections} x {pairs} bias pairs x {tps} TPs "
+                f"is {ranges} ranges, above the limit of {cap.value:g} ({cap.why}); "
+                "give fewer iterations, corrections or TPs"
             )
 
     @property

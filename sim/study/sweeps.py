@@ -235,6 +235,7 @@ def run_sweep(
     xs = [float(x) for x in (sweep.values if values is None else values)]
     if not xs:
         raise ConfigError(f"the {sweep.name} sweep got no values; give --values 'a,b,...'")
+    validate.int_at_least("the number of --values", len(xs), 1, limits.SWEEP_VALUES)
     # Settings are built (and checked) here, so a bad value fails before any work starts.
     jobs = [(sweep.apply(base, x), x, base.seed) for x in xs]
     return parallel.map(_point, jobs, on_point)

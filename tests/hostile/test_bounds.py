@@ -167,7 +167,7 @@ def test_mission_waypoints_above_the_limit() -> None:
     [
         (
             ["range-errors", "--iterations", str(10**30), "--values", "1"],
-            "--iterations=1e+30 is above the limit of 1e+06",
+            "--iterations=1e+30 is above the limit of 2e+06",
         ),
         (["single-run", "--corrections", "1000000000"], "--corrections=1000000000 is above the limit of 1000"),
         (["single-run", "--speed", "1e308"], "--speed=1e+308 m/s is above the limit of 25 m/s"),
@@ -204,12 +204,20 @@ def test_study_swept_value_above_the_limit(
 
 
 def test_study_iterations_times_corrections_above_the_limit(capsys: pytest.CaptureFixture[str]) -> None:
-    # Each is in range alone; their product (x 49 bias pairs) is 4.9e6 corrections.
+    # Each is in range alone; their product (x 49 bias pairs x 2 TPs) is 9.8e6 ranges.
     code, err = run_cli(["study", "range-errors", "--iterations", "100000", "--values", "1"], capsys)
     assert code == 1
-    assert "iterations=100000 x corrections=1 x 49 bias pairs is 4900000 corrections, above the limit" in one_line(err)
-    with pytest.raises(ConfigError, match=r"is 1000000 x 1000|x 1 bias pairs is 1000000000 corrections"):
+    expected = "iterations=100000 x corrections=1 x 49 bias pairs x 2 TPs is 9800000 ranges, above the limit of 2e+06"
+    assert expected in one_line(err)
+    with pytest.raises(ConfigError, match=r"x 1 bias pairs x 2 TPs is 2000000000 ranges, above the limit"):
         StudyConfig(lv_bias_deg=0.0, fv_bias_deg=0.0, iterations=1_000_000, corrections=1000)
+
+
+def test_study_sweep_values_above_the_limit(capsys: pytest.CaptureFixture[str]) -> None:
+    values = ",".join(str(v) for v in range(101))
+    code, err = run_cli(["study", "transit-time", "--values", values], capsys)
+    assert code == 1
+    assert "the number of --values=101 is above the limit of 100" in one_line(err)
 
 
 def test_study_at_the_limits_is_finite(capsys: pytest.CaptureFixture[str]) -> None:
@@ -225,7 +233,7 @@ def test_study_at_the_limits_is_finite(capsys: pytest.CaptureFixture[str]) -> No
 def test_study_api_names_the_field() -> None:
     with pytest.raises(ConfigError, match=r"^speed_mps=1e\+308 m/s is above the limit of 25 m/s \(about 50 knots"):
         StudyConfig(speed_mps=1e308)
-    with pytest.raises(ConfigError, match=r"^iterations=1e\+30 is above the limit of 1e\+06"):
+    with pytest.raises(ConfigError, match=r"^iterations=1e\+30 is above the limit of 2e\+06"):
         StudyConfig(iterations=10**30)
 
 
