@@ -117,6 +117,8 @@ def test_scenario_raster_lines_above_the_limit(tmp_path: Path, capsys: pytest.Ca
         ("", "[vehicle.dynamics]\nmax_speed_mps = 1e308", "max_speed_mps=1e+308 m/s is above the limit of 25 m/s"),
         ("", "[vehicle.nav_error]\nspeed_noise_mps = 1e308", "speed_noise_mps=1e+308 m/s is above the limit"),
         ("", "[vehicle.nav_error]\nspeed_scale_error = 1e308", "speed_scale_error=1e+308 is above the limit of 1"),
+        ("", "[modem]\nping_duration_s = 1e308", "modem: ping_duration_s=1e+308 s is above the limit of 2.592e+06 s"),
+        ("", "[modem]\nrange_sigma_m = 1e308", "modem: range_sigma_m=1e+308 m is above the limit of 4.0075e+07 m"),
         ("", "", ""),  # the same file with none of them runs
     ],
 )
