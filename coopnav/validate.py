@@ -29,7 +29,10 @@ def finite(name: str, value: float, unit: str = "") -> float:
     Raises:
         ConfigError: If the value is NaN or infinite.
     """
-    v = float(value)
+    try:
+        v = float(value)
+    except OverflowError:  # an integer beyond any float, too long to print
+        raise ConfigError(f"{name}={_shown(value)}{_u(unit)} is not a finite number") from None
     if not math.isfinite(v):
         raise ConfigError(f"{name}={value!r}{_u(unit)} is not a finite number")
     return v
@@ -187,9 +190,16 @@ def _below(name: str, value: float, limit: Limit | None, unit: str) -> float:
 
 def _above_limit(name: str, value: float, limit: Limit, unit: str) -> str:
     # An integer too long to print usefully (10**30) is shown in float form.
-    shown = f"{value:.3g}" if abs(value) >= _SHOWN_IN_FULL else repr(value)
+    shown = _shown(value) if abs(value) >= _SHOWN_IN_FULL else repr(value)
     bound = f"{limit.value:g}{_u(unit)}"
     return f"{name}={shown}{_u(unit)} is above the limit of {bound} ({limit.why}); give a smaller value"
+
+
+def _shown(value: float) -> str:
+    try:
+        return f"{value:.3g}"
+    except OverflowError:  # an integer beyond any float
+        return f"(an integer of {int(value).bit_length()} bits)"
 
 
 def _u(unit: str) -> str:

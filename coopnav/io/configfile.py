@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import sys
 import tomllib
 import types
 import typing
@@ -98,6 +99,9 @@ def _scalar(tp: type[Any], value: Any, where: str) -> Any:
         ok = isinstance(value, int | float) if tp is float else isinstance(value, int)
         if isinstance(value, bool) or not ok:
             raise ConfigError(f"{where}={value!r} must be {'a number' if tp is float else 'an integer'}")
+        if tp is float and isinstance(value, int) and abs(value) > sys.float_info.max:
+            # TOML integers have no size limit in tomllib; float() of this one would overflow.
+            raise ConfigError(f"{where} is an integer of {value.bit_length()} bits, beyond any float; give a number")
         return tp(value)
     if not isinstance(value, tp):
         raise ConfigError(f"{where}={value!r} must be a {tp.__name__}")

@@ -263,3 +263,25 @@ def test_smooth_unknown_vehicle_is_named(
     assert "give --fv NAME" not in line
     assert not out.exists()
     assert sim_log.read_bytes() == before
+
+
+# --- integers beyond any float ---------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("simulation", "raster_keys", "message"),
+    [
+        (f"duration_s = {10**400}", "", r"simulation\.duration_s is an integer of 1329 bits, beyond any float"),
+        ("", f"n_lines = {10**400}", r"n_lines=\(an integer of 1329 bits\) is above the limit of 50000"),
+    ],
+)
+def test_toml_integers_beyond_any_float(
+    simulation: str, raster_keys: str, message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # tomllib reads integers of any size; float() of one raised OverflowError.
+    path = scenario_file(tmp_path, simulation=simulation, raster_keys=raster_keys)
+    with pytest.raises(ConfigError, match=message):
+        load_scenario(path)
+    code, err = run_cli(["sim", str(path), "--out", str(tmp_path / "out")], capsys)
+    assert code == 1
+    assert one_line(err).startswith("coopnav sim: error: hostile.toml")
