@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import sys
 import tomllib
 import types
 import typing
@@ -99,10 +98,11 @@ def _scalar(tp: type[Any], value: Any, where: str) -> Any:
         ok = isinstance(value, int | float) if tp is float else isinstance(value, int)
         if isinstance(value, bool) or not ok:
             raise ConfigError(f"{where}={value!r} must be {'a number' if tp is float else 'an integer'}")
-        if tp is float and isinstance(value, int) and abs(value) > sys.float_info.max:
-            # TOML integers have no size limit in tomllib; float() of this one would overflow.
-            raise ConfigError(f"{where} is an integer of {value.bit_length()} bits, beyond any float; give a number")
-        return tp(value)
+        try:
+            return tp(value)
+        except OverflowError:  # tomllib reads integers of any size
+            bits = value.bit_length()
+            raise ConfigError(f"{where} is an integer of {bits} bits, beyond any float; give a number") from None
     if not isinstance(value, tp):
         raise ConfigError(f"{where}={value!r} must be a {tp.__name__}")
     return value
