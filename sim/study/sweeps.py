@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from coopnav import validate
+from coopnav import limits, validate
 from coopnav.correction import TestPointLayout
 from coopnav.errors import ConfigError
 from coopnav.frames import FloatArray, left_normal
@@ -102,7 +102,7 @@ def with_baseline_length(cfg: StudyConfig, length_m: float) -> StudyConfig:
     Returns:
         The new setting.
     """
-    validate.positive("baseline length", length_m, "m")
+    validate.positive("baseline length", length_m, "m", limits.DISTANCE_M)
     a, b = _two_tp(cfg, "baseline-length")
     mid, half = (a + b) / 2.0, (a - b) / 2.0
     half = half / np.hypot(*half) * length_m / 2.0
@@ -121,7 +121,7 @@ def with_baseline_distance(cfg: StudyConfig, distance_m: float) -> StudyConfig:
     Returns:
         The new setting.
     """
-    validate.non_negative("baseline distance", distance_m, "m")
+    validate.non_negative("baseline distance", distance_m, "m", limits.DISTANCE_M)
     a, b = _two_tp(cfg, "baseline-distance")
     u = (a - b) / np.hypot(*(a - b))
     normal = left_normal(u)
@@ -235,6 +235,7 @@ def run_sweep(
     xs = [float(x) for x in (sweep.values if values is None else values)]
     if not xs:
         raise ConfigError(f"the {sweep.name} sweep got no values; give --values 'a,b,...'")
+    validate.int_at_least("the number of --values", len(xs), 1, limits.SWEEP_VALUES)
     # Settings are built (and checked) here, so a bad value fails before any work starts.
     jobs = [(sweep.apply(base, x), x, base.seed) for x in xs]
     return parallel.map(_point, jobs, on_point)

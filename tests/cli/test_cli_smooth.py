@@ -283,9 +283,10 @@ def test_log_without_ranges(logs: Logs, tmp_path: Path, capsys: pytest.CaptureFi
     assert not (tmp_path / "out").exists()
 
 
-def test_no_range_between_the_named_pair(logs: Logs, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_a_named_vehicle_not_in_the_log(logs: Logs, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # Named as not in the log, with the vehicles there, not as a pair without ranges (issue 14).
     assert main(["smooth", str(logs.jsonl), "--fv", "ghost", "--out", str(tmp_path / "out")]) == 1
-    assert "no usable range between 'ghost' and 'lv'" in one_error_line(capsys)
+    assert "--fv 'ghost' is not a vehicle in the log (vehicles with DR: fv, lv)" in one_error_line(capsys)
     assert not (tmp_path / "out").exists()
 
 
@@ -340,7 +341,8 @@ def test_flags_override_the_log() -> None:
     log = make_log([nav("alpha"), nav("bravo"), report("bravo")])
     assert find_pair(log, "alpha", None) == Pair(fv="bravo", lv="alpha")
     assert find_pair(log, "alpha", "bravo") == Pair(fv="bravo", lv="alpha")
-    assert find_pair(make_log([]), "x", "y") == Pair(fv="y", lv="x")
+    with pytest.raises(ConfigError, match=r"--lv 'x' is not a vehicle in the log \(vehicles found: none\)"):
+        find_pair(make_log([]), "x", "y")
     with pytest.raises(ConfigError, match="name two different vehicles"):
         find_pair(log, "alpha", "alpha")
 
