@@ -64,7 +64,7 @@ def simulate(
     """
     sim = Simulation(scenario)
     reports = ReportCollector()
-    scen = dataclasses.asdict(scenario)
+    scen = scenario.as_metadata()
     meta: dict[str, Any] = {"generator": "coopnav sim", "scenario": scen, "seed": scenario.simulation.seed}
     started = time.perf_counter()
     name = f"{LOG_STEM}.{log_format}"

@@ -93,7 +93,11 @@ def _scalar(tp: type[Any], value: Any, where: str) -> Any:
         ok = isinstance(value, int | float) if tp is float else isinstance(value, int)
         if isinstance(value, bool) or not ok:
             raise ConfigError(f"{where}={value!r} must be {'a number' if tp is float else 'an integer'}")
-        return tp(value)
+        try:
+            return tp(value)
+        except OverflowError:  # tomllib reads integers of any size
+            bits = value.bit_length()
+            raise ConfigError(f"{where} is an integer of {bits} bits, beyond any float; give a number") from None
     if not isinstance(value, tp):
         raise ConfigError(f"{where}={value!r} must be a {tp.__name__}")
     return value
