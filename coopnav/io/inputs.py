@@ -6,12 +6,19 @@ waiting for a writer, and a device reads without end. So only a regular file
 (or, where the caller allows it, a directory: a ROS2 bag) gets past
 :func:`check_input`, and :func:`read_input_bytes` opens with ``O_NONBLOCK`` and
 checks the opened file again, in case the path was swapped between the two.
-Each refusal is one line naming the path and the fix, raised as the caller's
-error class (:class:`~coopnav.errors.ConfigError` for configuration files,
-:class:`~coopnav.errors.LogFormatError` for logs).
+The same check refuses a missing path, a symlink loop (``ELOOP``, which
+``pathlib`` reports as a missing file), a name longer than the file system
+allows, a file the user may not read (asked with :func:`os.access`, so a bag
+is not reported as damaged when it is only unreadable) and, where the caller
+sets a limit, a file too large to be what it claims. Each refusal is one line
+naming the path and the fix, raised as the caller's error class
+(:class:`~coopnav.errors.ConfigError` for configuration files,
+:class:`~coopnav.errors.LogFormatError` for logs), so each subsystem keeps its
+one error class.
 
 Text inputs are UTF-8; a leading byte-order mark (which some Windows editors
 write) is dropped, since it carries no content, and nothing else is changed.
+Inputs are only ever read.
 """
 
 from __future__ import annotations
@@ -77,7 +84,7 @@ def os_error_message(path: Path, what: str, exc: OSError) -> str:
 
 
 def _kind(mode: int) -> str:
-    return next((name for test, name in _KINDS if test(mode)), "not a regular file")
+    return next((name for test, name in _KINDS if test(mode)), "a special file")
 
 
 def stat_input(
