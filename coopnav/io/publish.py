@@ -130,9 +130,9 @@ class OutputClaim:
             shutil.rmtree(stale)
 
     def _check(self, inputs: Sequence[Path]) -> None:
-        dest = self.dest.resolve()
+        dest = _resolved(self.dest)
         for given in inputs:
-            source = given.resolve()
+            source = _resolved(given)
             if dest == source:
                 raise OutputError(f"--out {self.dest} is the input itself; choose another directory")
             if dest.is_relative_to(source):
@@ -211,6 +211,19 @@ class OutputClaim:
         self.published = True
 
 
+def _resolved(path: Path) -> Path:
+    """``path`` made absolute with its links followed.
+
+    Raises:
+        OutputError: For a symbolic link loop (Python 3.11's ``resolve`` raises
+            ``RuntimeError`` for one, later versions ``OSError``).
+    """
+    try:
+        return path.resolve()
+    except (RuntimeError, OSError) as exc:
+        raise OutputError(f"--out {path}: a symbolic link loop on the way; choose a path without one") from exc
+
+
 def _named(dest: Path) -> Path:
     """``dest`` with a name of its own (``.`` and ``..`` resolved), so that it can have siblings.
 
@@ -218,7 +231,7 @@ def _named(dest: Path) -> Path:
         OutputError: For the root directory, which has no parent to stage in.
     """
     if dest.name in ("", ".."):  # "." (Path normalises it to ""), "..", or the root
-        dest = dest.resolve()
+        dest = _resolved(dest)
     if not dest.name:
         raise OutputError(f"--out {dest} is the root directory; choose a directory below it")
     return dest

@@ -82,6 +82,19 @@ def test_sim_out_with_a_name_too_long(tmp_path: Path, capsys: pytest.CaptureFixt
     assert entries(tmp_path) == []
 
 
+@pytest.mark.parametrize("command", ["sim", "smooth"])
+def test_out_through_a_symlink_loop(
+    command: str, logs: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Python 3.11's ``Path.resolve`` raises ``RuntimeError`` on a loop: it was a traceback."""
+    loop = tmp_path / "loop"
+    loop.symlink_to(loop)
+    argv = [*SIM] if command == "sim" else ["smooth", str(logs / "bag" / "mission.bag"), *QUICK]
+    assert main([*argv, "--out", str(loop)]) == 1
+    assert "symbolic link loop" in one_line(capsys, command)
+    assert entries(tmp_path) == ["loop"]
+
+
 @pytest.mark.skipif(os.name != "posix" or os.geteuid() == 0, reason="root writes into read-only directories")
 def test_sim_out_in_a_read_only_directory(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     locked = tmp_path / "locked"
