@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
 import os
 import signal
 import subprocess
@@ -13,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from filetree import digest
 
 from coopnav.cli.main import main
 from coopnav.cli.signals import SIGNAL_EXIT_BASE
@@ -51,15 +51,6 @@ def wait_for_staging(proc: subprocess.Popen[str], parent: Path, name: str) -> Pa
         time.sleep(_POLL_S)
     proc.kill()
     pytest.fail("coopnav never started staging")
-
-
-def digest(path: Path) -> str:
-    h = hashlib.sha256()
-    for p in sorted([path, *path.rglob("*")]):
-        h.update(str(p.relative_to(path)).encode())
-        if p.is_file():
-            h.update(p.read_bytes())
-    return h.hexdigest()
 
 
 def names(path: Path) -> list[str]:

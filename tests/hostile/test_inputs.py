@@ -9,7 +9,6 @@ non-zero exit code and no traceback, and that the input is left as it was.
 from __future__ import annotations
 
 import builtins
-import hashlib
 import io
 import os
 import random
@@ -21,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from filetree import digest
 
 from coopnav.cli.main import main
 from coopnav.errors import ConfigError, LogFormatError
@@ -43,10 +43,6 @@ TOPIC_MAP = '[vehicles.lv]\ndr = "/lv/odom"\n'
 ESTIMATOR_CONFIG = "[estimator.fg-batch.prior]\norigin_sigma_m = 100.0\n"
 HEADER = '{"format":"coopnav-missionlog","version":1,"metadata":{}}'
 RECORD = '{"type":"NavSample","t":1.0,"vehicle":"lv","north":0.0,"east":0.0,"depth":0.0,"heading":0.0,"speed":0.0}'
-
-
-def digest(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def one_error(capsys: pytest.CaptureFixture[str], argv: list[str]) -> str:

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import errno
-import hashlib
 import os
 import tempfile
 from pathlib import Path
 from typing import Any
 
 import pytest
+from filetree import digest
 
 from coopnav.cli import smooth_run
 from coopnav.cli.main import main
@@ -30,16 +30,6 @@ def logs(tmp_path_factory: pytest.TempPathFactory) -> Path:
     simulate(drift, root / "bag", show_progress=False, log_format="bag")
     simulate(drift, root / "db3", show_progress=False, log_format="db3")
     return root
-
-
-def digest(path: Path) -> str:
-    """One hash of a file or of a directory's every name and byte."""
-    h = hashlib.sha256()
-    for p in sorted([path, *path.rglob("*")]):
-        h.update(str(p.relative_to(path)).encode())
-        if p.is_file():
-            h.update(p.read_bytes())
-    return h.hexdigest()
 
 
 def entries(path: Path) -> list[str]:

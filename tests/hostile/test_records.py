@@ -8,13 +8,13 @@ range refused a whole JSONL log; a DR stream duplicated 50 m north was read as
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
 
 import pytest
+from filetree import digest
 
 from coopnav.cli.main import main
 from coopnav.errors import LogFormatError
@@ -27,10 +27,6 @@ from sim.scenario import SCENARIOS_DIR, load_scenario
 
 HEADER = json.dumps({"format": FORMAT, "version": VERSION, "metadata": {}})
 SHIFT_M = 50.0  # the hostile copy's offset north
-
-
-def digest(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def forged(record: Message, **values: object) -> Message:
