@@ -14,7 +14,7 @@ from tqdm import tqdm
 
 from coopnav.io.bags import BagWriter
 from coopnav.io.bags.bagfile import ros2_directory
-from coopnav.io.missionlog import MissionLogWriter
+from coopnav.io.missionlog_writer import MissionLogWriter
 from coopnav.io.publish import claim_output
 from coopnav.io.tables import format_csv, format_table
 from sim.cli import LogFormat

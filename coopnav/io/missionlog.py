@@ -14,26 +14,21 @@ end at newlines):
 
 Records appear in the order they happened. Floats are written with Python's
 shortest round-trip repr, so equal inputs give byte-identical logs. A log is
-written to a temporary file and renamed into place when complete. (ROS bags
-become the log format of record in a later release; this stays as the simple
-text form.)
+written (:class:`coopnav.io.missionlog_writer.MissionLogWriter`) to a temporary file and
+renamed into place when complete. (ROS bags are the log format of record; this stays as
+the simple text form.)
 """
 
 from __future__ import annotations
 
 import dataclasses
-import io
 import json
-import shutil
-import tempfile
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from types import TracebackType
-from typing import IO, Any, TypeVar
+from typing import Any, TypeVar
 
 from coopnav.errors import CoopnavError, LogFormatError, MessageError
-from coopnav.io.atomic import atomic_write_text, output_error
 from coopnav.io.configfile import from_mapping
 from coopnav.io.duplicates import screen_duplicates
 from coopnav.io.inputs import UTF8_BOM, decode_line, read_input_bytes
@@ -252,70 +247,6 @@ def _screened(path: Path, lines: list[bytes]) -> tuple[tuple[Message, ...], Read
 def _detail(exc: Exception, where: str) -> str:
     # The report names the lines already: keep the message without its "file:line: ".
     return str(exc).removeprefix(f"{where}: ")
-
-
-class MissionLogWriter:
-    """Stream records into a mission log that appears only when complete.
-
-    Use as a context manager. Records go to a temporary body file as they come;
-    ``metadata`` may be added to until the end (a simulator knows each vehicle's
-    DR error rate only then). On a clean exit the header and the body are joined
-    into a temporary file beside the destination, which is renamed into place;
-    if the block raises, nothing is left behind.
-
-    Attributes:
-        path: The destination.
-        metadata: The header's metadata (JSON-serialisable), still editable.
-        count: Records written so far.
-    """
-
-    def __init__(self, path: str | Path, metadata: Mapping[str, Any]) -> None:
-        """Open the temporary body file beside ``path``.
-
-        Args:
-            path: The destination ``.jsonl`` file.
-            metadata: Initial metadata for the header.
-
-        Raises:
-            OutputError: If the destination directory cannot be written.
-        """
-        self.path = Path(path)
-        self.metadata: dict[str, Any] = dict(metadata)
-        self.count = 0
-        try:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            # Closed in __exit__: the writer is itself the context manager.
-            self._body: IO[str] = tempfile.TemporaryFile(  # noqa: SIM115
-                "w+", encoding="utf-8", newline="\n", dir=self.path.parent
-            )
-        except OSError as exc:
-            raise output_error(self.path, exc) from exc
-
-    def write(self, record: Message) -> None:
-        """Append one record.
-
-        Args:
-            record: The record.
-        """
-        self._body.write(record_to_json(record) + "\n")
-        self.count += 1
-
-    def __enter__(self) -> MissionLogWriter:
-        return self
-
-    def __exit__(
-        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
-    ) -> None:
-        try:
-            if exc_type is None:
-                header = {"format": FORMAT, "version": VERSION, "metadata": self.metadata}
-                self._body.seek(0)
-                buf = io.StringIO()
-                buf.write(json.dumps(header, separators=(",", ":"), allow_nan=False) + "\n")
-                shutil.copyfileobj(self._body, buf)
-                atomic_write_text(self.path, buf.getvalue())
-        finally:
-            self._body.close()
 
 
 def iter_lines(log: JsonlLog) -> Iterator[str]:

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from coopnav.cli.main import main
-from coopnav.io.missionlog import MissionLogWriter
+from coopnav.io.missionlog_writer import MissionLogWriter
 from coopnav.messages import GroundTruth, NavSample, RangeMeasurement
 
 N_RANGES = 30

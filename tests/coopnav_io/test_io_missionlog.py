@@ -17,12 +17,12 @@ from coopnav.io.missionlog import (
     RECORD_TYPES,
     VERSION,
     JsonlLog,
-    MissionLogWriter,
     iter_lines,
     read_mission_log,
     record_from_json,
     record_to_json,
 )
+from coopnav.io.missionlog_writer import MissionLogWriter
 from coopnav.messages import (
     CommsEvent,
     GroundTruth,

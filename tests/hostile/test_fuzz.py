@@ -25,7 +25,7 @@ from coopnav.io.bags import BagWriter, load_topic_map
 from coopnav.io.bags.survey import survey_bag
 from coopnav.io.estimatorfile import estimator_configs_from_file
 from coopnav.io.log import read_log
-from coopnav.io.missionlog import MissionLogWriter
+from coopnav.io.missionlog_writer import MissionLogWriter
 from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement, StatusReport
 from sim.paths import SCENARIOS_DIR
 from sim.scenario import load_scenario

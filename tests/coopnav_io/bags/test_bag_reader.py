@@ -18,7 +18,7 @@ from coopnav.errors import LogFormatError
 from coopnav.io.bags import BagError, BagWriter, TopicMap, VehicleTopics, load_topic_map, read_bag
 from coopnav.io.bags.msgdefs import STATUS_REQUEST, typestore
 from coopnav.io.log import read_log, record_time
-from coopnav.io.missionlog import MissionLogWriter
+from coopnav.io.missionlog_writer import MissionLogWriter
 from coopnav.messages import GroundTruth, NavSample, RangeMeasurement, StatusReport, WaypointCommand
 
 FORMATS = ["bag", "db3", "mcap"]

@@ -1,0 +1,80 @@
+"""Writing a mission log (:mod:`coopnav.io.missionlog` defines the format and reads it)."""
+
+from __future__ import annotations
+
+import io
+import json
+import shutil
+import tempfile
+from collections.abc import Mapping
+from pathlib import Path
+from types import TracebackType
+from typing import IO, Any
+
+from coopnav.io.atomic import atomic_write_text, output_error
+from coopnav.io.missionlog import FORMAT, VERSION, record_to_json
+from coopnav.messages import Message
+
+
+class MissionLogWriter:
+    """Stream records into a mission log that appears only when complete.
+
+    Use as a context manager. Records go to a temporary body file as they come;
+    ``metadata`` may be added to until the end (a simulator knows each vehicle's
+    DR error rate only then). On a clean exit the header and the body are joined
+    into a temporary file beside the destination, which is renamed into place;
+    if the block raises, nothing is left behind.
+
+    Attributes:
+        path: The destination.
+        metadata: The header's metadata (JSON-serialisable), still editable.
+        count: Records written so far.
+    """
+
+    def __init__(self, path: str | Path, metadata: Mapping[str, Any]) -> None:
+        """Open the temporary body file beside ``path``.
+
+        Args:
+            path: The destination ``.jsonl`` file.
+            metadata: Initial metadata for the header.
+
+        Raises:
+            OutputError: If the destination directory cannot be written.
+        """
+        self.path = Path(path)
+        self.metadata: dict[str, Any] = dict(metadata)
+        self.count = 0
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            # Closed in __exit__: the writer is itself the context manager.
+            self._body: IO[str] = tempfile.TemporaryFile(  # noqa: SIM115
+                "w+", encoding="utf-8", newline="\n", dir=self.path.parent
+            )
+        except OSError as exc:
+            raise output_error(self.path, exc) from exc
+
+    def write(self, record: Message) -> None:
+        """Append one record.
+
+        Args:
+            record: The record.
+        """
+        self._body.write(record_to_json(record) + "\n")
+        self.count += 1
+
+    def __enter__(self) -> MissionLogWriter:
+        return self
+
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        try:
+            if exc_type is None:
+                header = {"format": FORMAT, "version": VERSION, "metadata": self.metadata}
+                self._body.seek(0)
+                buf = io.StringIO()
+                buf.write(json.dumps(header, separators=(",", ":"), allow_nan=False) + "\n")
+                shutil.copyfileobj(self._body, buf)
+                atomic_write_text(self.path, buf.getvalue())
+        finally:
+            self._body.close()
