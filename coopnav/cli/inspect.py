@@ -3,7 +3,8 @@
 For a bag: every topic with its type, message count and time span, the role
 coopnav gives it (from ``--topics``, the map a coopnav bag embeds, or a guess),
 then either what reading it with that map repaired and rejected, or a suggested
-topic map to save, check and pass with ``--topics``. For a JSONL mission log:
+topic map to save, check and pass with ``--topics`` (``--suggest MAP.toml``
+writes it to a new file). For a JSONL mission log:
 the records by type (a ``--topics`` map is read, so a bad one is reported, and
 then refused: such a log carries its own record types).
 """
@@ -32,6 +33,12 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
         type=Path,
         metavar="MAP.toml",
         help="topic map to check the bag against (bags only: a .jsonl log names its record types itself)",
+    )
+    p.add_argument(
+        "--suggest",
+        type=Path,
+        metavar="MAP.toml",
+        help="write the topic map guessed from the bag's topics to this new file (check it, then pass --topics)",
     )
     p.set_defaults(handler=run)
 

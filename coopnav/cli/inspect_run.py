@@ -3,15 +3,18 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
 
+from coopnav.errors import ConfigError, OutputError
+from coopnav.io.atomic import atomic_write_text
 from coopnav.io.bags import TopicMap, load_topic_map, read_bag
 from coopnav.io.bags.reader import OWN_TOPICS
 from coopnav.io.bags.stamps import from_ns
-from coopnav.io.bags.suggest import suggest_topic_map
+from coopnav.io.bags.suggest import Suggestion, suggest_topic_map
 from coopnav.io.bags.survey import BagSurvey, survey_bag
 from coopnav.io.bags.topicmap import Role
 from coopnav.io.log import JSONL_SUFFIX, read_log, record_time
@@ -69,6 +72,16 @@ def _jsonl_lines(path: Path, given: TopicMap | None) -> list[str]:
     return out
 
 
+def _write_suggestion(path: Path, suggestion: Suggestion) -> None:
+    """Write the guessed map to a new file: an existing one may be a map the user has already edited."""
+    text = suggestion.to_toml()
+    if not text:
+        raise ConfigError(f"--suggest {path}: no topic has a type coopnav reads, so there is no map to write")
+    if os.path.lexists(path):
+        raise OutputError(f"--suggest {path} exists; give a new file name, or remove it to write the guess again")
+    atomic_write_text(path, text)
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``coopnav inspect``: print the log's survey or its records.
 
@@ -82,16 +95,18 @@ def run(args: argparse.Namespace) -> int:
     # Read (and so checked) whatever the log: a bad --topics is reported, never silently ignored.
     given = load_topic_map(args.topics) if args.topics is not None else None
     if path.suffix.lower() == JSONL_SUFFIX:
+        if args.suggest is not None:
+            raise ConfigError(f"--suggest is for bags: {path} is a JSONL log, which names its record types itself")
         sys.stdout.write("\n".join(_jsonl_lines(path, given)).rstrip("\n") + "\n")
         return 0
     survey = survey_bag(path)
     tmap, source = (given, str(args.topics)) if given is not None else (survey.embedded_map, "embedded map")
-    suggestion = None
-    if tmap is None:
-        suggestion = suggest_topic_map(survey.types, survey.modem_ids)
+    suggestion = suggest_topic_map(survey.types, survey.modem_ids) if tmap is None or args.suggest else None
+    shown = tmap is None  # the guess is what the table shows only when there is no map
+    if tmap is None and suggestion is not None:
         tmap, source = suggestion.topic_map, "guessed"
     lines = _bag_lines(survey, tmap, source)
-    if suggestion is not None:
+    if shown and suggestion is not None:
         text = suggestion.to_toml()
         lines += ["", "No topic map: here is a guess. Save it, check it, then pass --topics MAP.toml", ""]
         lines += text.splitlines() if text else ["(no topic has a type coopnav reads)"]
@@ -100,5 +115,8 @@ def run(args: argparse.Namespace) -> int:
         counts = Counter(type(r).__name__ for r in log.records)
         lines += ["", f"read {len(log.records)} records: " + ", ".join(f"{n} {k}" for k, n in sorted(counts.items()))]
         lines += log.report.lines() or ["nothing sorted, rejected or ignored"]
+    if args.suggest is not None and suggestion is not None:
+        _write_suggestion(args.suggest, suggestion)
+        lines += ["", f"wrote the guessed topic map to {args.suggest}: check it, then pass --topics {args.suggest}"]
     sys.stdout.write("\n".join(lines) + "\n")
     return 0

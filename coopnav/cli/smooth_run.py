@@ -12,6 +12,7 @@ from typing import Any
 
 from tqdm import tqdm
 
+from coopnav.cli.pair_check import check_pair_ranges, links_text, pair_flags, range_links
 from coopnav.errors import ConfigError
 from coopnav.estimators import registry
 from coopnav.estimators.graph.config import Calibrate
@@ -23,7 +24,7 @@ from coopnav.io.inputs import check_input
 from coopnav.io.log import MissionLog, check_log, read_log
 from coopnav.io.publish import OutputClaim, claim_output
 from coopnav.io.tables import format_csv, format_table
-from coopnav.messages import Message, NavSample, RangeMeasurement, StatusReport
+from coopnav.messages import Message, NavSample, StatusReport
 from coopnav.pipeline.replay import LogResult, replay_log
 from coopnav.plots.render import figure_bytes
 from coopnav.plots.smooth import smooth_figure
@@ -64,14 +65,29 @@ def find_pair(log: MissionLog, lv: str | None, fv: str | None) -> Pair:
         if not senders:  # no status reports: the simulator's scenario names its leader
             senders = _scenario_leaders(log)
         if len(senders) != 1:
-            raise ConfigError(f"cannot tell the leader from the log (status reports from {senders}); give --lv NAME")
+            links = range_links(log)
+            raise ConfigError(f"cannot tell the leader from the log: {_leader_evidence(reporting, senders)}; "
+                              f"vehicles with DR: {', '.join(with_dr) or 'none'}; ranges between "
+                              f"{links_text(links)}; give {pair_flags(links, with_dr, fv=fv)}")  # fmt: skip
         lv = senders[0]
     if fv is None:
         others = [v for v in with_dr if v != lv]
         if len(others) != 1:
-            raise ConfigError(f"cannot tell the follower from the log (vehicles with DR: {with_dr}); give --fv NAME")
+            links = range_links(log)
+            raise ConfigError(f"cannot tell the follower from the log: vehicles with DR other than {lv!r}: "
+                              f"{', '.join(others) or 'none'}; ranges between {links_text(links)}; "
+                              f"give {pair_flags(links, with_dr, lv=lv)}")  # fmt: skip
         fv = others[0]
     return Pair(fv=fv, lv=lv)
+
+
+def _leader_evidence(reporting: Sequence[str], senders: Sequence[str]) -> str:
+    """What the log says of its leader (``senders``: the reporting vehicles, else the scenario's leaders)."""
+    if reporting:
+        return f"status reports come from {', '.join(reporting)}"
+    if senders:
+        return f"no status reports, and the scenario names leaders {', '.join(senders)}"
+    return "no status reports name it"
 
 
 def _scenario_leaders(log: MissionLog) -> list[str]:
@@ -246,8 +262,7 @@ def run(args: argparse.Namespace) -> int:
         for line in log.report.lines():
             print(f"coopnav smooth: {line}", file=sys.stderr)
         pair = find_pair(log, args.lv, args.fv)
-        if not any(isinstance(r, RangeMeasurement) for r in log.records):
-            raise ConfigError(f"{args.log}: the log has no ranges; nothing to smooth")
+        check_pair_ranges(log, pair, f"the topic map {args.topics}" if args.topics else "the log's own topic map")
         configs = estimator_configs_from_file(args.config) if args.config else {}
         names = _estimators(args.estimator, configs, args.config)
         results = [_run_one(log.records, name, pair, configs.get(name), args.calibrate) for name in names]

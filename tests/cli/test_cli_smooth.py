@@ -326,13 +326,16 @@ def test_pair_of_a_sim_log(logs: Logs) -> None:
 @pytest.mark.parametrize("reports", [[], ["alpha", "bravo"]])
 def test_ambiguous_leader_asks_for_lv(reports: list[str]) -> None:
     log = make_log([nav("alpha"), nav("bravo"), *map(report, reports)])
-    with pytest.raises(ConfigError, match=r"cannot tell the leader from the log .*; give --lv NAME"):
+    # What the log says, the vehicles and their ranges, and the flags to add (issue 13).
+    found = "status reports come from alpha, bravo" if reports else "no status reports name it"
+    with pytest.raises(ConfigError, match=rf"cannot tell the leader from the log: {found}; vehicles with DR: alpha, "
+                                          r"bravo; ranges between none; give --lv alpha --fv bravo$"):  # fmt: skip
         find_pair(log, None, None)
 
 
 def test_ambiguous_follower_asks_for_fv() -> None:
     log = make_log([nav("alpha"), nav("bravo"), nav("charlie"), report("alpha")])
-    with pytest.raises(ConfigError, match=r"vehicles with DR: \['alpha', 'bravo', 'charlie'\]\); give --fv NAME"):
+    with pytest.raises(ConfigError, match=r"other than 'alpha': bravo, charlie; ranges between none; give --fv bravo$"):
         find_pair(log, None, None)
     assert find_pair(log, None, "charlie") == Pair(fv="charlie", lv="alpha")
 

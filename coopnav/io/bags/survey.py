@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 from collections import defaultdict
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
+from rosbags.highlevel import AnyReader
 from rosbags.interfaces import Connection
 
 from coopnav.io.bags import msgdefs
@@ -88,10 +89,7 @@ def survey_bag(path: str | Path) -> BagSurvey:
         times: dict[str, list[int]] = defaultdict(list)
         for conn, ns, _raw in iter_raw(reader, p):
             times[conn.topic].append(ns)
-        ranges = [c for c in reader.connections if c.msgtype == msgdefs.ACOUSTIC_RANGE]
-        ids: dict[str, set[int]] = defaultdict(set)
-        for conn, _, msg in iter_messages(reader, p, ranges):
-            ids[conn.topic] |= {int(msg.src), int(msg.dest)}
+        ids = _modem_ids(reader, p, None)
         frames: dict[str, str] = {}
         for conn in (c for c in reader.connections if c.msgtype == msgdefs.ODOMETRY):
             for _, _, msg in iter_messages(reader, p, [conn]):
@@ -102,4 +100,32 @@ def survey_bag(path: str | Path) -> BagSurvey:
             for name, info in sorted(reader.topics.items())
             for ts in [times[name]]
         )
-        return BagSurvey(p, not reader.is2, summaries, embedded, {t: tuple(sorted(v)) for t, v in ids.items()}, frames)
+        return BagSurvey(p, not reader.is2, summaries, embedded, ids, frames)
+
+
+def _modem_ids(reader: AnyReader, path: Path, topics: Collection[str] | None) -> dict[str, tuple[int, ...]]:
+    ranges = [
+        c for c in reader.connections if c.msgtype == msgdefs.ACOUSTIC_RANGE and (topics is None or c.topic in topics)
+    ]
+    ids: dict[str, set[int]] = defaultdict(set)
+    for conn, _, msg in iter_messages(reader, path, ranges):
+        ids[conn.topic] |= {int(msg.src), int(msg.dest)}
+    return {t: tuple(sorted(v)) for t, v in sorted(ids.items())}
+
+
+def read_modem_ids(path: str | Path, topics: Collection[str]) -> dict[str, tuple[int, ...]]:
+    """The modem ids a bag's range topics hold, whatever a topic map names them (decodes those topics only).
+
+    Args:
+        path: The bag (as :func:`coopnav.io.bags.read_bag` takes it).
+        topics: The range topics to read.
+
+    Returns:
+        Topic to the ids seen in its ``src`` and ``dest`` (topics without messages left out).
+
+    Raises:
+        BagError: If the bag is missing or damaged.
+    """
+    p = Path(path)
+    with open_bag(p) as reader:
+        return _modem_ids(reader, p, topics)
