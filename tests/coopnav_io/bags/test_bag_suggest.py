@@ -21,6 +21,8 @@ from filetree import digest
 
 from coopnav.cli.main import main
 from coopnav.io.bags import load_topic_map, read_bag
+from coopnav.io.bags.modems import match_modems
+from coopnav.io.bags.suggest import is_truth_topic, suggest_topic_map, vehicle_of
 from coopnav.messages import GroundTruth, RangeMeasurement
 
 ROBOTS = ("robot1", "robot2", "robot3")
@@ -125,9 +127,7 @@ def test_without_flags_the_error_names_the_pair_to_give(
     assert not (tmp_path / "out").exists()
 
 
-def test_unmatched_ids_are_marked_todo(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    from coopnav.io.bags.suggest import suggest_topic_map  # noqa: PLC0415
-
+def test_unmatched_ids_are_marked_todo() -> None:
     odom = "nav_msgs/msg/Odometry"
     types = {"/robot1/odom": odom, "/robot2/odom": odom, RANGE_TOPIC: "ros_acomms_msgs/msg/AcousticRange"}
     text = suggest_topic_map(types, {RANGE_TOPIC: (1, 2, 9)}).to_toml()
@@ -135,3 +135,63 @@ def test_unmatched_ids_are_marked_todo(tmp_path: Path, capsys: pytest.CaptureFix
         'modems = {1 = "robot1", 2 = "robot2", 9 = "modem_9"}  # TODO: modem_9: no vehicle\'s name (robot1, robot2) '
         "ends in that id; rename each after its vehicle, or after the beacon it is"
     ) in text
+
+
+OLD_MODEMS = 'modems = {1 = "modem_1", 2 = "modem_2", 3 = "modem_3"}'  # what inspect suggested before issue 13
+
+
+@pytest.mark.parametrize("fmt", ["bag", "mcap"])
+def test_a_misnamed_modems_table_gets_the_table_that_works(
+    fmt: str, fleet_bag: Callable[[str], Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    bag = fleet_bag(fmt)
+    map_path = tmp_path / "map.toml"
+    text = suggest(bag, map_path, capsys)
+    named = 'modems = {1 = "robot1", 2 = "robot2", 3 = "robot3"}'
+    map_path.write_text(text.replace(named, OLD_MODEMS), encoding="utf-8")
+    out = tmp_path / "out"
+    argv = ["smooth", str(bag), "--topics", str(map_path), "--lv", "robot1", "--fv", "robot2", "--out", str(out)]
+    assert main(argv) == 1
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    assert err.strip().splitlines()[-1] == (
+        "coopnav smooth: error: no usable range between 'robot2' and 'robot1' in the log: the ranges on "
+        f"{RANGE_TOPIC} are between modem ids 1, 2, 3, which the modems table of the topic map {map_path} names 1 = "
+        '"modem_1", 2 = "modem_2", 3 = "modem_3", not after the vehicles with DR (robot1, robot2, robot3); '
+        f"set {named} in its [[ranges]] table for '{RANGE_TOPIC}'"
+    )
+    assert not out.exists()
+    # The table the error gives, put where it says, smooths.
+    map_path.write_text(text.replace(OLD_MODEMS, named), encoding="utf-8")
+    assert main(argv) == 0
+    assert json.loads((out / "smooth.json").read_text())["estimators"][0]["corrections"] > 0
+
+
+@pytest.mark.parametrize(
+    ("topic", "vehicle", "truth"),
+    [
+        ("/robot1/vicon/odom", "robot1", True),
+        ("/mocap/robot2/odom", "robot2", True),
+        ("/robot3/optitrack", "robot3", True),
+        ("/robot1/odom", "robot1", False),
+        ("/victor/odom", "victor", False),  # "vicon" must be a whole name part
+    ],
+)
+def test_motion_capture_topics_are_truth(topic: str, vehicle: str, truth: bool) -> None:
+    assert vehicle_of(topic, "x") == vehicle
+    assert is_truth_topic(topic) == truth
+
+
+@pytest.mark.parametrize(
+    ("ids", "vehicles", "expected"),
+    [
+        ((1, 2, 3), ("robot1", "robot2", "robot3"), {1: "robot1", 2: "robot2", 3: "robot3"}),
+        ((1, 2), ("auv01", "auv02"), {1: "auv01", 2: "auv02"}),
+        ((1, 7), ("robot1", "boat1"), {1: None, 7: None}),  # two names end in 1: only the user can say
+        ((4,), ("alpha", "bravo"), {4: None}),
+    ],
+)
+def test_modem_ids_match_the_number_a_name_ends_in(
+    ids: tuple[int, ...], vehicles: tuple[str, ...], expected: dict[int, str | None]
+) -> None:
+    assert match_modems(ids, vehicles) == expected
