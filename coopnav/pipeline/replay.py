@@ -185,9 +185,7 @@ def replay_log(
         if progress is not None and (i + 1) % step == 0:
             progress(i + 1)
     if not times:
-        raise CoopnavError(
-            f"no usable range between {pair.fv!r} and {pair.lv!r} in the log; check the vehicle names (--fv, --lv)"
-        )
+        raise CoopnavError(_no_range(view))
     est.finalize()  # a batch graph asked to calibrate does it here
     calibration = calibration_of(est)
     if calibration is not None:
@@ -208,3 +206,19 @@ def replay_log(
                            truth.relative(pair.lv, pair.fv, lv_track.t)),
                      est.ranges_used, time.perf_counter() - started, resolved, corrections, reason,
                      calibration)  # fmt: skip
+
+
+def _no_range(view: RelativeInputs) -> str:
+    """Why no range between the pair was usable, naming what the log holds."""
+    pair = view.pair
+    head = f"no usable range between {pair.fv!r} and {pair.lv!r} in the log"
+    if not view.ranges:
+        return f"{head}; check the vehicle names (--fv, --lv)"
+    first = min(r.t for r in view.ranges)
+    for name, track in ((pair.fv, view.fv), (pair.lv, view.lv)):
+        if len(track) == 0:
+            return f"{head}: {len(view.ranges)} ranges between them, but no DR of {name!r}; map its DR topic"
+    return (
+        f"{head}: {len(view.ranges)} ranges between them from t={first:.3f} s, but the DR of {pair.fv!r} ends at "
+        f"t={view.fv.last_t:.3f} s; a range is used once the FV's DR reaches its time: give the FV's whole DR"
+    )

@@ -16,9 +16,12 @@ import pytest
 from filetree import digest
 
 from coopnav.cli.main import main
+from coopnav.errors import CoopnavError
+from coopnav.estimators.protocol import Pair
 from coopnav.io.bags import BagWriter
 from coopnav.io.missionlog_writer import MissionLogWriter
 from coopnav.messages import Message, NavSample, RangeMeasurement
+from coopnav.pipeline.replay import replay_log
 
 ROBOTS = ("robot1", "robot2", "robot3")
 LINKS = (("robot1", "robot2"), ("robot2", "robot3"), ("robot1", "robot3"))
@@ -139,3 +142,16 @@ def test_suggest_refuses_a_jsonl_log(tmp_path: Path, capsys: pytest.CaptureFixtu
         f"coopnav inspect: error: --suggest is for bags: {log} is a JSONL log, which names its record types itself"
     ]
     assert not (tmp_path / "map.toml").exists()
+
+
+def test_ranges_after_the_followers_dr_are_named_so() -> None:
+    # Ranges between the pair exist, but the FV's DR stops before them: not a naming fault.
+    records = [r for r in fleet_records() if not (isinstance(r, NavSample) and r.vehicle == "robot2" and r.t > 3)]
+    late = [r for r in records if not isinstance(r, RangeMeasurement) or r.t > 4]
+    n = sum(isinstance(r, RangeMeasurement) and {r.src, r.dst} == {"robot1", "robot2"} for r in late)
+    with pytest.raises(
+        CoopnavError,
+        match=rf"^no usable range between 'robot2' and 'robot1' in the log: {n} ranges between them from "
+        r"t=6\.500 s, but the DR of 'robot2' ends at t=3\.000 s; a range is used once the FV's DR reaches its time",
+    ):
+        replay_log(late, "ekf", Pair(fv="robot2", lv="robot1"))
