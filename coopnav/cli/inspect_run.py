@@ -19,6 +19,8 @@ from coopnav.io.bags.survey import BagSurvey, survey_bag
 from coopnav.io.bags.topicmap import Role
 from coopnav.io.log import JSONL_SUFFIX, read_log, record_time
 
+_SAVE_IT = "Save it (--suggest MAP.toml writes it), check it, then pass --topics MAP.toml"
+
 
 def _columns(rows: Sequence[Sequence[str]]) -> list[str]:
     widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
@@ -108,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
     lines = _bag_lines(survey, tmap, source)
     if shown and suggestion is not None:
         text = suggestion.to_toml()
-        lines += ["", "No topic map: here is a guess. Save it, check it, then pass --topics MAP.toml", ""]
+        lines += ["", f"No topic map: here is a guess. {_SAVE_IT}", ""]
         lines += text.splitlines() if text else ["(no topic has a type coopnav reads)"]
     elif tmap is not None and not [t for t in tmap.roles() if t not in survey.types]:
         log = read_bag(path, given)

@@ -61,7 +61,9 @@ def test_inspect_a_foreign_bag_suggests_a_map_that_reads_it(
     assert table["/auv1/depth"].endswith("ignored")
     assert "coopnav ignores 2 topics: /auv1/depth, /rosout_note" in lines
     assert "/auv1/odom: header.frame_id 'odom'" in lines
-    start = lines.index("No topic map: here is a guess. Save it, check it, then pass --topics MAP.toml")
+    start = lines.index(
+        "No topic map: here is a guess. Save it (--suggest MAP.toml writes it), check it, then pass --topics MAP.toml"
+    )
     suggestion = "\n".join(lines[start + 2 :]) + "\n"
     assert 'modems = {3 = "modem_3", 7 = "modem_7", 9 = "modem_9"}' in suggestion
     assert "sigma_m = 1.0  # a placeholder" in suggestion
