@@ -37,7 +37,11 @@ def range_links(log: MissionLog) -> Counter[tuple[str, str]]:
     Returns:
         ``(a, b)`` with ``a < b`` to the number of ranges between them.
     """
-    return Counter(tuple(sorted((r.src, r.dst))) for r in log.of_type(RangeMeasurement))  # type: ignore[misc]
+    return Counter(_link(r.src, r.dst) for r in log.of_type(RangeMeasurement))
+
+
+def _link(a: str, b: str) -> tuple[str, str]:
+    return (a, b) if a <= b else (b, a)
 
 
 def vehicles_with_dr(log: MissionLog) -> list[str]:
@@ -105,7 +109,7 @@ def check_pair_ranges(log: MissionLog, pair: Pair, where: str) -> None:
             (or saying that it has no ranges at all).
     """
     links = range_links(log)
-    if links[tuple(sorted((pair.lv, pair.fv)))]:  # type: ignore[index]
+    if links[_link(pair.lv, pair.fv)]:
         return
     head = f"no usable range between {pair.fv!r} and {pair.lv!r} in the log"
     with_dr = vehicles_with_dr(log)
