@@ -1,0 +1,275 @@
+"""PyFG graphs to coopnav's records and back.
+
+Frames: PyFG's plane is coopnav's horizontal NED plane, unchanged: ``x`` is
+north, ``y`` is east and ``theta`` (from ``x`` toward ``y``) is the heading
+(from north toward east). That is a rotation-preserving identity (no axis is
+flipped), so SE(2) composition means the same in both. PyFG is planar: depth
+is written nowhere and read as 0.
+
+Graph to records (:func:`graph_to_records`): robot ``A``'s vertices are
+``GroundTruth`` of vehicle ``"A"`` (the benchmarks store truth there); its DR
+(``NavSample``) starts at its first pose's prior, or without one at its first
+vertex, and composes its odometry edges (``EDGE_SE2`` ``Ai -> Ai+1``), at the
+vertices' times; the speed is the step's length over its duration. A range to
+landmark ``L3`` is a range to beacon ``"L3"``. What coopnav has no record for
+(loop closures, ``EDGE_SE2_XY``, landmark positions and priors) is counted in
+the returned notes, never dropped unsaid.
+
+Records to graph (:func:`records_to_graph`): each vehicle with DR becomes a
+robot (``A``, ``B``, ... by sorted name), one pose per DR sample, joined by the
+relative poses between successive samples; its first pose gets a prior at the
+DR start. Vertices hold the truth at the pose's time (interpolated), or the DR
+pose where the log has no truth then (counted). A range is attached to each
+vehicle's pose nearest in time; a beacon (a range end without DR) becomes a
+landmark and needs a known position.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections import Counter
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from coopnav.errors import ConfigError, LogFormatError
+from coopnav.frames import wrap_scalar
+from coopnav.io.formats.pyfg_graph import (
+    LANDMARK_LETTER,
+    ROBOT_LETTERS,
+    Cov6,
+    LandmarkVertex,
+    PoseEdge,
+    PosePrior,
+    PoseVertex,
+    PyfgGraph,
+    RangeEdge,
+    is_landmark,
+)
+from coopnav.io.screen import record_time
+from coopnav.messages import GroundTruth, Message, NavSample, Point2, RangeMeasurement
+from coopnav.validate import positive
+
+Pose = tuple[float, float, float]
+
+
+@dataclass(frozen=True, slots=True)
+class OdometryNoise:
+    """The covariance written on each odometry edge and start prior (coopnav's DR carries none).
+
+    Attributes:
+        sigma_m: One-sigma error of a step along each axis (m).
+        sigma_rad: One-sigma error of a step's heading change (rad).
+    """
+
+    sigma_m: float
+    sigma_rad: float
+
+    def __post_init__(self) -> None:
+        positive("sigma_m", self.sigma_m, "m")
+        positive("sigma_rad", self.sigma_rad, "rad")
+
+    @property
+    def covariance(self) -> Cov6:
+        """The 3x3 diagonal covariance as PyFG's upper triangle."""
+        v, w = self.sigma_m**2, self.sigma_rad**2
+        return (v, 0.0, 0.0, v, 0.0, w)
+
+
+def relative(a: Pose, b: Pose) -> Pose:
+    """Pose ``b`` in pose ``a``'s frame (what an ``EDGE_SE2`` from ``a`` to ``b`` holds)."""
+    c, s = math.cos(a[2]), math.sin(a[2])
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    return (c * dx + s * dy, -s * dx + c * dy, wrap_scalar(b[2] - a[2]))
+
+
+def compose(a: Pose, d: Pose) -> Pose:
+    """Pose ``a`` moved by ``d``, given in ``a``'s frame (the inverse of :func:`relative`)."""
+    c, s = math.cos(a[2]), math.sin(a[2])
+    return (a[0] + c * d[0] - s * d[1], a[1] + s * d[0] + c * d[1], wrap_scalar(a[2] + d[2]))
+
+
+def _chain(graph: PyfgGraph, robot: str) -> list[PoseVertex]:
+    poses = sorted((p for p in graph.poses if p.name[0] == robot), key=lambda p: int(p.name[1:]))
+    first = int(poses[0].name[1:])
+    for k, p in enumerate(poses):
+        if int(p.name[1:]) != first + k:
+            raise LogFormatError(
+                f"robot {robot}'s poses skip {robot}{first + k} (next is {p.name}); a chain needs every pose"
+            )
+    return poses
+
+
+def _dead_reckoning(graph: PyfgGraph, robot: str, poses: Sequence[PoseVertex]) -> list[NavSample]:
+    odometry = {e.base: e for e in graph.pose_edges if e.is_odometry and e.base[0] == robot}
+    prior = next((p for p in graph.pose_priors if p.name == poses[0].name), None)
+    pose: Pose = (prior.x, prior.y, prior.theta) if prior else (poses[0].x, poses[0].y, poses[0].theta)
+    out = [NavSample(poses[0].t, robot, pose[0], pose[1], 0.0, pose[2], 0.0)]
+    for before, after in itertools.pairwise(poses):
+        edge = odometry.get(before.name)
+        if edge is None:
+            raise LogFormatError(
+                f"no EDGE_SE2 {before.name} {after.name}: robot {robot}'s odometry chain is broken there; add the edge"
+            )
+        nxt = compose(pose, (edge.dx, edge.dy, edge.dtheta))
+        dt = after.t - before.t
+        speed = math.hypot(nxt[0] - pose[0], nxt[1] - pose[1]) / dt if dt > 0.0 else 0.0
+        out.append(NavSample(after.t, robot, nxt[0], nxt[1], 0.0, nxt[2], speed))
+        pose = nxt
+    return out
+
+
+def _range_end(name: str) -> str:
+    return name if is_landmark(name) else name[0]
+
+
+def graph_to_records(graph: PyfgGraph) -> tuple[list[Message], list[str]]:
+    """The coopnav records a graph holds (see the module docstring for the mapping).
+
+    Args:
+        graph: The graph.
+
+    Returns:
+        The records in time order, and notes on what had no record (one line each).
+
+    Raises:
+        LogFormatError: If a robot's chain skips a pose or lacks an odometry edge.
+    """
+    records: list[Message] = []
+    for robot in graph.robots():
+        poses = _chain(graph, robot)
+        records += [GroundTruth(p.t, robot, p.x, p.y, 0.0, p.theta) for p in poses]
+        records += _dead_reckoning(graph, robot, poses)
+    skipped: Counter[str] = Counter()
+    for r in graph.ranges:
+        src, dst = _range_end(r.a), _range_end(r.b)
+        if src == dst or (is_landmark(r.a) and is_landmark(r.b)):
+            skipped["EDGE_RANGE within one robot or between landmarks"] += 1
+            continue
+        records.append(RangeMeasurement(r.t, src, dst, r.distance, math.sqrt(r.variance)))
+    skipped["loop closures (EDGE_SE2 between non-successive poses)"] = sum(not e.is_odometry for e in graph.pose_edges)
+    skipped["EDGE_SE2_XY"] = len(graph.landmark_edges)
+    skipped["landmark positions (VERTEX_XY)"] = len(graph.landmarks)
+    skipped["VERTEX_XY:PRIOR"] = len(graph.landmark_priors)
+    notes = [f"{n} {what} have no coopnav record; not converted" for what, n in skipped.items() if n]
+    records.sort(key=record_time)  # stable: truth before DR at one time, as built
+    return records, notes
+
+
+def _truth_at(truth: Sequence[GroundTruth], t: float) -> Pose | None:
+    """The truth at ``t``, interpolated linearly (heading unwrapped), or ``None`` outside its span."""
+    times = np.array([g.t for g in truth])
+    if not truth or not times[0] <= t <= times[-1]:
+        return None
+    heading = np.unwrap([g.heading for g in truth])
+    north = float(np.interp(t, times, [g.north for g in truth]))
+    east = float(np.interp(t, times, [g.east for g in truth]))
+    return (north, east, wrap_scalar(float(np.interp(t, times, heading))))
+
+
+def _robots(vehicles: Sequence[str]) -> dict[str, str]:
+    if len(vehicles) > len(ROBOT_LETTERS):
+        raise ConfigError(
+            f"the log has {len(vehicles)} vehicles with DR; PyFG names at most {len(ROBOT_LETTERS)} "
+            "robots (A-Z without L); convert fewer vehicles"
+        )
+    return dict(zip(vehicles, ROBOT_LETTERS, strict=False))
+
+
+def records_to_graph(
+    records: Iterable[Message], noise: OdometryNoise, beacons: Mapping[str, Point2] | None = None
+) -> tuple[PyfgGraph, list[str]]:
+    """A graph from coopnav's records (see the module docstring for the mapping).
+
+    Args:
+        records: The records (any order; types without a PyFG line are counted in the notes).
+        noise: The covariance of each odometry edge and start prior.
+        beacons: Beacon name to its known ``(north, east)``, for the range ends without DR.
+
+    Returns:
+        The graph, and notes: the names given to vehicles and beacons, and what was not converted.
+
+    Raises:
+        ConfigError: If there are more than 25 vehicles, or a beacon's position is not given.
+    """
+    all_records = list(records)
+    dr: dict[str, list[NavSample]] = {}
+    truth: dict[str, list[GroundTruth]] = {}
+    ranges: list[RangeMeasurement] = []
+    other: Counter[str] = Counter()
+    for m in all_records:
+        if isinstance(m, NavSample):
+            dr.setdefault(m.vehicle, []).append(m)
+        elif isinstance(m, GroundTruth):
+            truth.setdefault(m.vehicle, []).append(m)
+        elif isinstance(m, RangeMeasurement):
+            ranges.append(m)
+        else:
+            other[type(m).__name__] += 1
+    robots = _robots(sorted(dr))
+    notes = [f"vehicle {v!r} is robot {r}" for v, r in robots.items()]
+    poses: list[PoseVertex] = []
+    priors: list[PosePrior] = []
+    edges: list[PoseEdge] = []
+    untrue = 0
+    for vehicle, robot in robots.items():
+        samples = sorted(dr[vehicle], key=lambda s: s.t)
+        track = sorted(truth.get(vehicle, []), key=lambda g: g.t)
+        prev: Pose | None = None
+        for i, s in enumerate(samples):
+            pose: Pose = (s.north, s.east, s.heading)
+            value = _truth_at(track, s.t)
+            untrue += value is None
+            vx, vy, vt = value or pose
+            poses.append(PoseVertex(s.t, f"{robot}{i}", vx, vy, vt))
+            if prev is None:
+                priors.append(PosePrior(s.t, f"{robot}{i}", *pose, noise.covariance))
+            else:
+                edges.append(PoseEdge(s.t, f"{robot}{i - 1}", f"{robot}{i}", *relative(prev, pose), noise.covariance))
+            prev = pose
+    if untrue:
+        notes.append(f"{untrue} poses have no truth at their time; their VERTEX_SE2 holds the DR pose")
+    landmarks, range_edges = _ranges(ranges, dr, robots, beacons or {})
+    notes += [f"beacon {lm.name!r} is landmark {key}" for key, lm in landmarks.items()]
+    notes += [f"{n} {kind} records have no PyFG line; not converted" for kind, n in sorted(other.items())]
+    graph = PyfgGraph(
+        poses=tuple(poses),
+        landmarks=tuple(LandmarkVertex(key, lm.x, lm.y) for key, lm in landmarks.items()),
+        pose_priors=tuple(priors),
+        pose_edges=tuple(edges),
+        ranges=tuple(range_edges),
+    )
+    return graph, notes
+
+
+def _ranges(
+    ranges: Sequence[RangeMeasurement], dr: Mapping[str, Sequence[NavSample]], robots: Mapping[str, str],
+    beacons: Mapping[str, Point2],
+) -> tuple[dict[str, LandmarkVertex], list[RangeEdge]]:  # fmt: skip
+    """The landmarks (by key, holding the beacon's name) and the range edges."""
+    ends = sorted({n for r in ranges for n in (r.src, r.dst) if n not in robots})
+    landmarks: dict[str, LandmarkVertex] = {}
+    for k, name in enumerate(ends):
+        if name not in beacons:
+            raise ConfigError(
+                f"beacon {name!r} (a range end without DR) has no known position; give --beacon {name}=NORTH,EAST"
+            )
+        landmarks[f"{LANDMARK_LETTER}{k}"] = LandmarkVertex(name, *beacons[name])
+    keys = {lm.name: key for key, lm in landmarks.items()}
+    times = {v: np.array(sorted(s.t for s in samples)) for v, samples in dr.items()}
+
+    def key(name: str, t: float) -> str:
+        if name in keys:
+            return keys[name]
+        ts = times[name]
+        i = int(np.clip(np.searchsorted(ts, t), 1, max(len(ts) - 1, 1)))
+        nearest = i - 1 if len(ts) == 1 or t - ts[i - 1] <= ts[i] - t else i
+        return f"{robots[name]}{nearest}"
+
+    edges = [RangeEdge(r.t, key(r.src, r.t), key(r.dst, r.t), r.range_m, r.sigma_m**2) for r in ranges]
+    return landmarks, edges
+
+
+__all__ = ["OdometryNoise", "compose", "graph_to_records", "records_to_graph", "relative"]
