@@ -1,0 +1,58 @@
+"""``coopnav convert IN OUT``: convert between bags, JSONL mission logs, PyFG factor graphs and TUM trajectories.
+
+The format of each side comes from its name: ``.bag``, ``.db3`` or ``.mcap``
+(a ROS bag; a ROS2 bag directory as input), ``.jsonl`` (coopnav's mission log),
+``.pyfg`` (PyFactorGraph's planar text format) and ``.tum`` (one vehicle's TUM
+trajectory; ``--vehicle`` names it) or a directory of ``<vehicle>.tum`` files
+(any OUT without a suffix). A TUM trajectory is written in ENU for evo
+(``evo_ape tum truth.tum estimate.tum``) and read as truth. PyFG needs each
+odometry edge's covariance, which coopnav's DR does not carry: writing one
+takes ``--odom-sigma`` and ``--heading-sigma``, and ``--beacon`` for each
+beacon's known position. What one format cannot hold is listed on stderr.
+
+An existing OUT is refused unless ``--overwrite``; the input is only read.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+
+def register(subparsers: argparse._SubParsersAction[Any]) -> None:
+    """Add the ``convert`` sub-command.
+
+    Args:
+        subparsers: The ``coopnav`` sub-command group.
+    """
+    p = subparsers.add_parser("convert", help="convert between bag, JSONL, PyFG and TUM",
+                              description=__doc__.splitlines()[0] if __doc__ else None)  # fmt: skip
+    p.add_argument("input", type=Path, metavar="IN", help="a bag, .jsonl log, .pyfg graph, .tum file or TUM directory")
+    p.add_argument("output", type=Path, metavar="OUT", help="a .bag/.db3/.mcap, .jsonl, .pyfg, .tum or a directory")
+    p.add_argument("--topics", type=Path, metavar="MAP.toml", help="topic map for a bag coopnav did not write")
+    p.add_argument("--vehicle", help="the vehicle of a single .tum file (default: its file name)")
+    p.add_argument("--track", choices=("dr", "truth"), default="dr",
+                   help="TUM output: the DR (or smoothed) track, or the truth (default dr)")  # fmt: skip
+    p.add_argument("--odom-sigma", type=float, metavar="M", help="PyFG output: one-sigma error of a DR step (m)")
+    p.add_argument("--heading-sigma", type=float, metavar="RAD",
+                   help="PyFG output: one-sigma error of a DR step's heading change (rad)")  # fmt: skip
+    p.add_argument("--beacon", action="append", default=[], metavar="NAME=NORTH,EAST",
+                   help="PyFG output: a beacon's known position (m; repeatable)")  # fmt: skip
+    p.add_argument("--overwrite", action="store_true", help="replace an existing OUT")
+    p.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Convert IN to OUT.
+
+    Args:
+        args: Parsed arguments.
+
+    Returns:
+        0.
+    """
+    # The readers and writers: imported only when the command runs, not for --help.
+    from coopnav.cli.convert_run import run as run_convert  # noqa: PLC0415
+
+    return run_convert(args)
