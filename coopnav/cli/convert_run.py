@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from coopnav.errors import ConfigError, OutputError
-from coopnav.io.atomic import atomic_write_text
+from coopnav.io.atomic import atomic_write_text, path_problem
 from coopnav.io.bags import BagWriter, load_topic_map
 from coopnav.io.bags.bagfile import SUFFIXES, bag_format, ros2_directory
 from coopnav.io.formats.pyfg import PYFG_SUFFIX, format_pyfg, read_pyfg
@@ -89,10 +89,21 @@ def _inputs(args: argparse.Namespace, kind: Kind) -> list[Path]:
     return inputs
 
 
+def _resolved(path: Path) -> Path:
+    try:
+        return path.resolve()
+    except (RuntimeError, OSError) as exc:  # a symlink loop: RuntimeError in Python 3.11, OSError later
+        raise OutputError(f"OUT {path}: a symbolic link loop on the way; choose a path without one") from exc
+
+
 def _check_file_output(out: Path, overwrite: bool, inputs: Sequence[Path]) -> None:
-    dest = out.resolve()
+    """Refuse a file OUT that cannot be written, is an input, or exists (without ``--overwrite``)."""
+    problem = path_problem(out)
+    if problem is not None:
+        raise OutputError(f"OUT {out}: {problem}")
+    dest = _resolved(out)
     for given in inputs:
-        source = given.resolve()
+        source = _resolved(given)
         if dest == source or dest.is_relative_to(source):
             raise OutputError(f"OUT {out} is (inside) the input {given}; choose another path")
     if out.is_dir():

@@ -103,7 +103,10 @@ def _chain(graph: PyfgGraph, robot: str) -> list[PoseVertex]:
 
 
 def _dead_reckoning(graph: PyfgGraph, robot: str, poses: Sequence[PoseVertex]) -> list[NavSample]:
-    odometry = {e.base: e for e in graph.pose_edges if e.is_odometry and e.base[0] == robot}
+    odometry: dict[str, PoseEdge] = {}
+    for e in graph.pose_edges:
+        if e.is_odometry and e.base[0] == robot and odometry.setdefault(e.base, e) is not e:
+            raise LogFormatError(f"two EDGE_SE2 {e.base} {e.to}: robot {robot}'s odometry is given twice; keep one")
     prior = next((p for p in graph.pose_priors if p.name == poses[0].name), None)
     pose: Pose = (prior.x, prior.y, prior.theta) if prior else (poses[0].x, poses[0].y, poses[0].theta)
     out = [NavSample(poses[0].t, robot, pose[0], pose[1], 0.0, pose[2], 0.0)]
@@ -150,6 +153,10 @@ def graph_to_records(graph: PyfgGraph) -> tuple[list[Message], list[str]]:
             continue
         records.append(RangeMeasurement(r.t, src, dst, r.distance, math.sqrt(r.variance)))
     skipped["loop closures (EDGE_SE2 between non-successive poses)"] = sum(not e.is_odometry for e in graph.pose_edges)
+    starts = {min((p.name for p in graph.poses if p.name[0] == r), key=lambda n: int(n[1:])) for r in graph.robots()}
+    skipped["VERTEX_SE2:PRIOR on a pose other than a robot's first"] = sum(
+        p.name not in starts for p in graph.pose_priors
+    )
     skipped["EDGE_SE2_XY"] = len(graph.landmark_edges)
     skipped["landmark positions (VERTEX_XY)"] = len(graph.landmarks)
     skipped["VERTEX_XY:PRIOR"] = len(graph.landmark_priors)
@@ -229,6 +236,10 @@ def records_to_graph(
             else:
                 edges.append(PoseEdge(s.t, f"{robot}{i - 1}", f"{robot}{i}", *relative(prev, pose), noise.covariance))
             prev = pose
+    for vehicle in sorted(set(truth) - set(dr)):
+        notes.append(
+            f"{len(truth[vehicle])} GroundTruth records of {vehicle!r}, which has no DR, have no pose; not converted"
+        )
     if untrue:
         notes.append(f"{untrue} poses have no truth at their time; their VERTEX_SE2 holds the DR pose")
     landmarks, range_edges = _ranges(ranges, dr, robots, beacons or {})
