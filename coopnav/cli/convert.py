@@ -32,7 +32,7 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
     p.add_argument("output", type=Path, metavar="OUT", help="a .bag/.db3/.mcap, .jsonl, .pyfg, .tum or a directory")
     p.add_argument("--topics", type=Path, metavar="MAP.toml", help="topic map for a bag coopnav did not write")
     p.add_argument("--vehicle", help="the vehicle of a single .tum file (default: its file name)")
-    p.add_argument("--track", choices=("dr", "truth"), default="dr",
+    p.add_argument("--track", choices=("dr", "truth"),
                    help="TUM output: the DR (or smoothed) track, or the truth (default dr)")  # fmt: skip
     p.add_argument("--odom-sigma", type=float, metavar="M", help="PyFG output: one-sigma error of a DR step (m)")
     p.add_argument("--heading-sigma", type=float, metavar="RAD",

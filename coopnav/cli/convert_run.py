@@ -23,8 +23,9 @@ from coopnav.io.log import JSONL_SUFFIX, check_log, read_log
 from coopnav.io.missionlog_writer import MissionLogWriter
 from coopnav.io.publish import claim_output
 from coopnav.io.screen import record_time
+from coopnav.limits import DISTANCE_M
 from coopnav.messages import GroundTruth, Message, NavSample, Point2
-from coopnav.validate import finite
+from coopnav.validate import magnitude_at_most, positive
 
 Kind = Literal["bag", "jsonl", "pyfg", "tum", "tum-dir"]
 _SUPPORTED = "a .bag/.db3/.mcap bag, a .jsonl log, a .pyfg graph, a .tum file or a directory of them"
@@ -151,7 +152,10 @@ def _beacons(specs: Sequence[str]) -> dict[str, Point2]:
             raise ConfigError(f"--beacon {spec!r}: give NAME=NORTH,EAST in metres, e.g. bcn1=120.5,-40") from None
         if not name:
             raise ConfigError(f"--beacon {spec!r} names no beacon; give NAME=NORTH,EAST")
-        out[name] = (finite(f"--beacon {name} north", north, "m"), finite(f"--beacon {name} east", east, "m"))
+        out[name] = (
+            magnitude_at_most(f"--beacon {name} north", north, DISTANCE_M, "m"),
+            magnitude_at_most(f"--beacon {name} east", east, DISTANCE_M, "m"),
+        )
     return out
 
 
@@ -166,7 +170,11 @@ def _pyfg_text(records: Sequence[Message], args: argparse.Namespace) -> str:
             "PyFG needs each odometry edge's covariance, which coopnav's DR does not carry; "
             "give --odom-sigma M and --heading-sigma RAD (one DR step's noise)"
         )
-    graph, notes = records_to_graph(records, OdometryNoise(args.odom_sigma, args.heading_sigma), _beacons(args.beacon))
+    noise = OdometryNoise(
+        positive("--odom-sigma", args.odom_sigma, "m", DISTANCE_M),
+        positive("--heading-sigma", args.heading_sigma, "rad"),
+    )
+    graph, notes = records_to_graph(records, noise, _beacons(args.beacon))
     _say(notes)
     return format_pyfg(graph)
 
@@ -211,6 +219,18 @@ def _tum(out: Path, kind: Kind, records: Sequence[Message], args: argparse.Names
     atomic_write_text(out, format_tum(tracks[vehicle]))
 
 
+def _check_flags(args: argparse.Namespace, source: Kind, target: Kind) -> None:
+    """Refuse a flag the conversion would not use (so a typo'd conversion is not silently something else)."""
+    if args.track is not None and not target.startswith("tum"):
+        raise ConfigError(f"--track applies to TUM output only, and OUT {args.output} is {target}; drop it")
+    if args.vehicle is not None and "tum" not in (source, target):
+        raise ConfigError("--vehicle applies to a .tum file only (IN or OUT); drop it")
+    for flag, value in (("--odom-sigma", args.odom_sigma), ("--heading-sigma", args.heading_sigma),
+                        ("--beacon", args.beacon)):  # fmt: skip
+        if value and target != "pyfg":
+            raise ConfigError(f"{flag} applies to PyFG output only, and OUT {args.output} is {target}; drop it")
+
+
 def run(args: argparse.Namespace) -> int:
     """Read IN whole, then write OUT (staged, appearing only when complete).
 
@@ -221,6 +241,8 @@ def run(args: argparse.Namespace) -> int:
         0.
     """
     source, target = _kind(args.input, output=False), _kind(args.output, output=True)
+    _check_flags(args, source, target)
+    args.track = args.track or "dr"
     inputs = _inputs(args, source)
     if target in ("jsonl", "pyfg"):
         _check_file_output(args.output, args.overwrite, inputs)  # refused before the input is read
@@ -236,5 +258,5 @@ def run(args: argparse.Namespace) -> int:
         atomic_write_text(args.output, _pyfg_text(records, args))
     else:
         _tum(args.output, target, records, args, inputs)
-    print(f"wrote {args.output} ({len(records)} records from {args.input})")
+    print(f"read {len(records)} records from {args.input}; wrote {args.output}")
     return 0

@@ -126,6 +126,16 @@ def test_an_existing_output_is_refused_unless_overwrite(jsonl: Path, tmp_path: P
         (["{log}", "--overwrite"], r"^OUT .*mission\.jsonl is \(inside\) the input .*; choose another path$"),
         (["{tmp}/g.pyfg", *SIGMAS, "--beacon", "b=1"], r"^--beacon 'b=1': give NAME=NORTH,EAST in metres"),
         (["{tmp}/o.bag", "--topics", "{tmp}/map.toml"], r"^cannot read topic map .*map\.toml.*check the path$"),
+        (["{tmp}/g.pyfg", "--odom-sigma", "-1", "--heading-sigma", "0.1"], r"^--odom-sigma=-1.0 m must be > 0"),
+        (
+            ["{tmp}/o.bag", "--track", "truth"],
+            r"^--track applies to TUM output only, and OUT .*o\.bag is bag; drop it$",
+        ),
+        (
+            ["{tmp}/o.bag", "--odom-sigma", "1"],
+            r"^--odom-sigma applies to PyFG output only, and OUT .* is bag; drop it$",
+        ),
+        (["{tmp}/g.pyfg", *SIGMAS, "--beacon", "b=1,1e300"], r"^--beacon b east=1e\+300 m"),
     ],
 )
 def test_refusals_are_one_line(jsonl: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str],
