@@ -165,15 +165,23 @@ def graph_to_records(graph: PyfgGraph) -> tuple[list[Message], list[str]]:
     return records, notes
 
 
-def _truth_at(truth: Sequence[GroundTruth], t: float) -> Pose | None:
-    """The truth at ``t``, interpolated linearly (heading unwrapped), or ``None`` outside its span."""
-    times = np.array([g.t for g in truth])
-    if not truth or not times[0] <= t <= times[-1]:
-        return None
-    heading = np.unwrap([g.heading for g in truth])
-    north = float(np.interp(t, times, [g.north for g in truth]))
-    east = float(np.interp(t, times, [g.east for g in truth]))
-    return (north, east, wrap_scalar(float(np.interp(t, times, heading))))
+def _truth_at(truth: Sequence[GroundTruth], times: Sequence[float]) -> list[Pose | None]:
+    """The truth at each time, interpolated linearly (heading unwrapped), or ``None`` outside its span.
+
+    One vectorised pass per vehicle: a log has tens of thousands of DR samples.
+    """
+    if not truth:
+        return [None] * len(times)
+    at = np.asarray(times, dtype=np.float64)
+    known = np.array([g.t for g in truth])
+    north = np.interp(at, known, [g.north for g in truth])
+    east = np.interp(at, known, [g.east for g in truth])
+    heading = np.interp(at, known, np.unwrap([g.heading for g in truth]))
+    inside = (at >= known[0]) & (at <= known[-1])
+    return [
+        (float(n), float(e), wrap_scalar(float(h))) if ok else None
+        for n, e, h, ok in zip(north, east, heading, inside, strict=True)
+    ]
 
 
 def _robots(vehicles: Sequence[str]) -> dict[str, str]:
@@ -225,9 +233,9 @@ def records_to_graph(
         samples = sorted(dr[vehicle], key=lambda s: s.t)
         track = sorted(truth.get(vehicle, []), key=lambda g: g.t)
         prev: Pose | None = None
-        for i, s in enumerate(samples):
+        values = _truth_at(track, [s.t for s in samples])
+        for i, (s, value) in enumerate(zip(samples, values, strict=True)):
             pose: Pose = (s.north, s.east, s.heading)
-            value = _truth_at(track, s.t)
             untrue += value is None
             vx, vy, vt = value or pose
             poses.append(PoseVertex(s.t, f"{robot}{i}", vx, vy, vt))
