@@ -209,3 +209,18 @@ def test_reading_goes_through_the_input_door(tmp_path: Path) -> None:
     bad.write_bytes(b"VERTEX_SE2 0.0 A0 0.0 0.0 \xff\n")
     with pytest.raises(LogFormatError, match=r"is not UTF-8 text \(line 1, column 27: byte 0xff\)"):
         read_pyfg(bad)
+
+
+def test_vertices_hold_the_truth_interpolated_at_each_dr_time() -> None:
+    dr = [NavSample(t, "auv", t, 0.0, 0.0, 0.0, 1.0) for t in (0.0, 2.0, 6.0)]
+    # Across the +-pi seam: the heading is interpolated the short way round (2.9 -> -3.0 + 2 pi).
+    truth = [GroundTruth(0.0, "auv", 0.0, 0.0, 0.0, 2.9), GroundTruth(4.0, "auv", 4.0, 8.0, 0.0, -3.0)]
+    graph, notes = records_to_graph([*dr, *truth], OdometryNoise(0.1, 0.01))
+    tol = float_tolerance(scale=2 * math.pi, n_ops=8)  # one unwrap, one interpolation (4 ops), one wrap
+    a0, a1, a2 = graph.poses
+    assert (a0.x, a0.y) == (0.0, 0.0)
+    assert a0.theta == pytest.approx(2.9, abs=tol)
+    assert (a1.x, a1.y) == pytest.approx((2.0, 4.0), abs=tol)
+    assert a1.theta == pytest.approx((2.9 + (2 * math.pi - 3.0)) / 2, abs=tol)
+    assert (a2.x, a2.y, a2.theta) == (6.0, 0.0, 0.0)  # after the truth ends: the DR pose, and said so
+    assert "1 poses have no truth at their time; their VERTEX_SE2 holds the DR pose" in notes
