@@ -14,7 +14,7 @@ from coopnav.cli import main as main_module
 from coopnav.cli.main import EXIT_USAGE, command_name, main, plugin_summary
 
 ROOT = Path(__file__).resolve().parents[2]
-COMMANDS = ("bench", "inspect", "sim", "smooth", "study")
+COMMANDS = ("bench", "convert", "inspect", "sim", "smooth", "study")
 
 
 def _run(args: list[str]) -> subprocess.CompletedProcess[str]:
