@@ -9,6 +9,12 @@ Three families:
   package. The text below is written from the package's published field list
   (names, types and order are the wire format; a bag recorded without embedded
   definitions is only readable if they match);
+* marine navigation messages of other stacks, read as DR (never written):
+  ``auv_msgs/msg/NavSts`` (the Ocean Systems Lab's ``auv_msgs``), its variant
+  ``cola2_msgs/msg/NavSts`` (the same fields without the trailing ``status``
+  byte), and ``ds_nav_msgs/msg/NavState`` (WHOI's ``ds_msgs``, with its
+  ``ds_core_msgs/DsHeader``). Written from the packages' published ``.msg``
+  field lists; every one of them is NED by definition;
 * ``coopnav_msgs/msg/*``, coopnav's own records that no common ROS type carries
   (the status report with its waypoints, status requests, channel events,
   waypoint commands, relative estimates). Every number in them is ``float64``,
@@ -34,6 +40,14 @@ STATUS_REQUEST = "coopnav_msgs/msg/StatusRequest"
 COMMS_EVENT = "coopnav_msgs/msg/CommsEvent"
 WAYPOINT_COMMAND = "coopnav_msgs/msg/WaypointCommand"
 RELATIVE_ESTIMATE = "coopnav_msgs/msg/RelativeEstimate"
+# DR and truth from other stacks (coopnav reads them, never writes them); see coopnav.io.bags.navtypes.
+POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
+POSE_COV_STAMPED = "geometry_msgs/msg/PoseWithCovarianceStamped"
+TWIST_STAMPED = "geometry_msgs/msg/TwistStamped"
+TWIST_COV_STAMPED = "geometry_msgs/msg/TwistWithCovarianceStamped"
+AUV_NAVSTS = "auv_msgs/msg/NavSts"
+COLA2_NAVSTS = "cola2_msgs/msg/NavSts"
+DS_NAVSTATE = "ds_nav_msgs/msg/NavState"
 
 CST_MSG = """\
 # Receive statistics the modem reports for each packet (its CACST sentence).
@@ -151,6 +165,66 @@ float64 offset_east       # m
 float64[4] covariance     # row-major 2x2 (m^2)
 """
 
+# auv_msgs and cola2_msgs spell their NED, RPY and DecimalLatLon types alike (field for field);
+# each package's copy is registered under its own name, as a bag of either names it.
+NED_MSG = """\
+float64 north             # m, toward true north
+float64 east              # m, toward true east
+float64 depth             # m, down
+"""
+
+RPY_MSG = """\
+float32 roll              # rad, about x (forward), right side down
+float32 pitch             # rad, about y (starboard), nose up
+float32 yaw               # rad, about z (down): the heading, clockwise from north
+"""
+
+DECIMAL_LAT_LON_MSG = """\
+float64 latitude          # deg
+float64 longitude         # deg
+"""
+
+_NAVSTS_FIELDS = """\
+std_msgs/Header header
+DecimalLatLon global_position
+DecimalLatLon origin
+NED position              # m, from origin
+float32 altitude          # m above the seabed
+geometry_msgs/Point body_velocity  # m/s, body axes (x forward, y starboard, z down)
+RPY orientation
+RPY orientation_rate      # rad/s
+NED position_variance
+RPY orientation_variance
+"""
+
+COLA2_NAVSTS_MSG = _NAVSTS_FIELDS
+AUV_NAVSTS_MSG = _NAVSTS_FIELDS + "uint8 status\n"
+
+DS_HEADER_MSG = """\
+time io_time              # when the data was received or sent
+uint8[16] source_uuid     # the sensor's id
+"""
+
+DS_NAVSTATE_MSG = """\
+std_msgs/Header header
+ds_core_msgs/DsHeader ds_header
+float64 lat               # deg
+float64 lon               # deg
+float64 northing          # m, NED
+float64 easting           # m
+float64 down              # m, depth
+float64 roll              # rad
+float64 pitch             # rad
+float64 heading           # rad, clockwise from north
+float64 surge_u           # m/s, body x (forward)
+float64 sway_v            # m/s, body y (starboard)
+float64 heave_w           # m/s, body z (down)
+float64 p                 # rad/s
+float64 q                 # rad/s
+float64 r                 # rad/s
+geometry_msgs/Quaternion orientation
+"""
+
 # Dependencies first: a nested type must be registered before the type that uses it.
 _DEFINITIONS = (
     (CST, CST_MSG),
@@ -160,6 +234,15 @@ _DEFINITIONS = (
     (COMMS_EVENT, COMMS_EVENT_MSG),
     (WAYPOINT_COMMAND, WAYPOINT_COMMAND_MSG),
     (RELATIVE_ESTIMATE, RELATIVE_ESTIMATE_MSG),
+    *(
+        (f"{package}/msg/{name}", text)
+        for package in ("auv_msgs", "cola2_msgs")
+        for name, text in (("NED", NED_MSG), ("RPY", RPY_MSG), ("DecimalLatLon", DECIMAL_LAT_LON_MSG))
+    ),
+    (AUV_NAVSTS, AUV_NAVSTS_MSG),
+    (COLA2_NAVSTS, COLA2_NAVSTS_MSG),
+    ("ds_core_msgs/msg/DsHeader", DS_HEADER_MSG),
+    (DS_NAVSTATE, DS_NAVSTATE_MSG),
 )
 
 

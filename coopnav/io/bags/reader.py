@@ -30,10 +30,12 @@ from rosbags.interfaces import Connection
 
 from coopnav.errors import ConfigError, MessageError
 from coopnav.io.bags.bagfile import BagError, iter_messages, open_bag
-from coopnav.io.bags.odometry import Frame, detect_frame, from_odometry
+from coopnav.io.bags.navtypes import INTEGRATED_TYPES, NED_TYPES, nav_record
+from coopnav.io.bags.odometry import Frame, detect_frame
 from coopnav.io.bags.records import custom_record, range_from
 from coopnav.io.bags.stamps import from_ns, time_ns
 from coopnav.io.bags.topicmap import Role, TopicMap, topic_map_from_mapping
+from coopnav.io.bags.twist import TwistIntegrator
 from coopnav.io.bags.writer import METADATA_TOPIC, TOPIC_MAP_TOPIC
 from coopnav.io.duplicates import screen_duplicates
 from coopnav.io.log import MissionLog, ReadReport
@@ -56,6 +58,7 @@ class _Tally:
     frames: defaultdict[str, set[Frame]]
     unstamped: Counter[str]
     last_t: dict[str, float]
+    integrators: dict[str, TwistIntegrator]
 
 
 def _last_string(reader: AnyReader, path: Path, conns: list[Connection]) -> str | None:
@@ -98,13 +101,19 @@ def read_embedded(
         raise BagError(f"{path}: {TOPIC_MAP_TOPIC} is not a valid topic map ({exc}); pass one instead") from None
 
 
-def _check_topics(path: Path, roles: dict[str, Role], topics: dict[str, str]) -> None:
+def _check_topics(path: Path, tmap: TopicMap, roles: dict[str, Role], topics: dict[str, str]) -> None:
     listed = ", ".join(f"{t} ({ty})" for t, ty in sorted(topics.items())) or "no topics"
     for topic, role in roles.items():
         if topic not in topics:
             raise BagError(f"{path}: no topic {topic!r} (the map's {role.key}); the bag has: {listed}")
-        if topics[topic] != role.msgtype:
-            raise BagError(f"{path}: {topic} is {topics[topic]}, but the map's {role.key} needs {role.msgtype}")
+        if topics[topic] not in role.msgtypes:
+            needs = role.msgtype if len(role.msgtypes) == 1 else f"one of {', '.join(role.msgtypes)}"
+            raise BagError(f"{path}: {topic} is {topics[topic]}, but the map's {role.key} needs {needs}")
+        if role.vehicle is not None and topics[topic] in NED_TYPES and tmap.vehicle(role.vehicle).frame == "enu":
+            raise BagError(
+                f"{path}: vehicles.{role.vehicle}.frame is 'enu', but {topic} is {topics[topic]}, which is NED "
+                "by definition; set frame = 'auto' (or map the ENU topic to a vehicle of its own)"
+            )
 
 
 def _decode(tmap: TopicMap, role: Role, conn: Connection, ns: int, msg: Any, tally: _Tally) -> Message | None:
@@ -127,9 +136,13 @@ def _record(tmap: TopicMap, role: Role, conn: Connection, t: float, msg: Any, ta
     try:
         if role.kind in ("dr", "truth"):
             assert role.vehicle is not None
-            frame = detect_frame(msg.header.frame_id, tmap.vehicle(role.vehicle).frame)
+            ned = conn.msgtype in NED_TYPES
+            frame: Frame = "ned" if ned else detect_frame(msg.header.frame_id, tmap.vehicle(role.vehicle).frame)
             tally.frames[conn.topic].add(frame)
-            return from_odometry(msg, t, role.vehicle, frame, truth=role.kind == "truth")
+            integrator = None
+            if conn.msgtype in INTEGRATED_TYPES:
+                integrator = tally.integrators.setdefault(conn.topic, TwistIntegrator(conn.topic, role.vehicle))
+            return nav_record(conn.msgtype, msg, t, role.vehicle, frame, role.kind == "truth", integrator)
         if role.kind == "ranges":
             entry = tmap.range_topic(conn.topic)
             return range_from(msg, t, entry.names, entry.sigma_m, entry.max_range_m)
@@ -174,11 +187,11 @@ def read_bag(path: str | Path, topic_map: TopicMap | None = None) -> MissionLog:
                 f"'coopnav inspect {p}' suggests one"
             )
         roles = tmap.roles()
-        _check_topics(p, roles, topics)
+        _check_topics(p, tmap, roles, topics)
         wanted = [c for c in reader.connections if c.topic in roles]
         # Header.seq is the write order only in ROS1 bags coopnav wrote (it carries its map).
         use_seq = embedded is not None and not reader.is2
-        tally = _Tally(Counter(), Rejections(), defaultdict(set), Counter(), {})
+        tally = _Tally(Counter(), Rejections(), defaultdict(set), Counter(), {}, {})
         keyed: list[tuple[tuple[float, int], Message]] = []
         sources: list[str] = []
         read: Counter[int] = Counter()

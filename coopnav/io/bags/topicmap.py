@@ -6,8 +6,8 @@ A small TOML file (every key optional except where said)::
     requests = "/coopnav/status_request"  # also: comms, waypoints, estimates
 
     [vehicles.lv]                         # one table per vehicle, named as coopnav will name it
-    dr = "/lv/odom"                       # nav_msgs/Odometry: the vehicle's own DR
-    truth = "/lv/ground_truth"            # nav_msgs/Odometry: ground truth
+    dr = "/lv/odom"                       # the vehicle's own DR: any of navtypes.DR_TYPES
+    truth = "/lv/ground_truth"            # ground truth: any of navtypes.TRUTH_TYPES
     frame = "auto"                        # "ned", "enu", or "auto" (from header.frame_id)
 
     [[ranges]]                            # ros_acomms_msgs/AcousticRange, one table per topic
@@ -15,6 +15,11 @@ A small TOML file (every key optional except where said)::
     sigma_m = 2.0                         # required: the modem's one-sigma range noise (m)
     max_range_m = 20000.0                 # longer ranges are rejected as absurd
     modems = {1 = "lv", 2 = "fv"}         # modem id -> vehicle or beacon name
+
+The reader tells a DR or truth topic's conversion by its message type
+(:mod:`coopnav.io.bags.navtypes`: ``Odometry``, ``auv_msgs``/``cola2_msgs``
+``NavSts``, ``ds_nav_msgs/NavState``, twists; ``PoseStamped`` and
+``PoseWithCovarianceStamped`` for truth), so the map needs no type key.
 
 The map is checked on construction (absolute topic names, one role per topic,
 int16 modem ids, a positive noise); errors name the key and the fix. A log
@@ -31,6 +36,7 @@ from typing import Any, Literal
 
 from coopnav.errors import ConfigError
 from coopnav.io.bags import msgdefs
+from coopnav.io.bags.navtypes import DR_TYPES, TRUTH_TYPES
 from coopnav.io.bags.odometry import FrameChoice
 from coopnav.io.configfile import from_mapping, load_toml, toml_string
 from coopnav.io.screen import DEFAULT_MAX_RANGE_M  # the limit the JSONL reader applies too
@@ -38,7 +44,9 @@ from coopnav.io.screen import DEFAULT_MAX_RANGE_M  # the limit the JSONL reader 
 MODEM_ID_MIN, MODEM_ID_MAX = -(2**15), 2**15 - 1  # AcousticRange.src/dest are int16
 RoleKind = Literal["dr", "truth", "ranges", "status", "requests", "comms", "waypoints", "estimates"]
 _LISTS: tuple[RoleKind, ...] = ("status", "requests", "comms", "waypoints", "estimates")
+_NAV: tuple[RoleKind, ...] = ("dr", "truth")
 KEYS = ("vehicles", "ranges", *_LISTS)
+#: The type coopnav writes for each role (a DR or truth topic also reads :data:`ACCEPTED`'s).
 MSGTYPES: dict[RoleKind, str] = {
     "dr": msgdefs.ODOMETRY,
     "truth": msgdefs.ODOMETRY,
@@ -49,6 +57,8 @@ MSGTYPES: dict[RoleKind, str] = {
     "waypoints": msgdefs.WAYPOINT_COMMAND,
     "estimates": msgdefs.RELATIVE_ESTIMATE,
 }
+#: Every type a role's topic may have, where it is more than the one coopnav writes.
+ACCEPTED: dict[RoleKind, tuple[str, ...]] = {"dr": DR_TYPES, "truth": TRUTH_TYPES}
 
 
 def _topic(where: str, topic: str) -> None:
@@ -63,10 +73,11 @@ class VehicleTopics:
 
     Attributes:
         name: The vehicle's coopnav name.
-        dr: Its own DR (``Odometry``), if logged.
-        truth: Its ground truth (``Odometry``), if known.
+        dr: Its own DR (any of ``navtypes.DR_TYPES``), if logged.
+        truth: Its ground truth (any of ``navtypes.TRUTH_TYPES``), if known.
         frame: ``"auto"`` (each message's ``header.frame_id`` decides), or
-            ``"ned"`` / ``"enu"`` for every message of both topics.
+            ``"ned"`` / ``"enu"`` for every message of both topics (types that
+            are NED by definition take only ``"auto"`` or ``"ned"``).
     """
 
     name: str
@@ -129,15 +140,22 @@ class Role:
 
     Attributes:
         kind: The role.
-        msgtype: The message type it must have.
+        msgtype: The message type coopnav writes for it.
         key: Where the map names it (e.g. ``vehicles.lv.dr``).
         vehicle: The vehicle, for ``dr`` and ``truth``.
+        accepted: Every type the topic may have (empty: only ``msgtype``).
     """
 
     kind: RoleKind
     msgtype: str
     key: str
     vehicle: str | None = None
+    accepted: tuple[str, ...] = ()
+
+    @property
+    def msgtypes(self) -> tuple[str, ...]:
+        """Every type the topic may have."""
+        return self.accepted or (self.msgtype,)
 
 
 @dataclass(frozen=True, slots=True)
@@ -188,9 +206,9 @@ class TopicMap:
             out[topic] = role
 
         for v in self.vehicles:
-            for kind in ("dr", "truth"):
+            for kind in _NAV:
                 if (topic := getattr(v, kind)) is not None:
-                    add(topic, Role(kind, msgdefs.ODOMETRY, f"vehicles.{v.name}.{kind}", v.name))
+                    add(topic, Role(kind, MSGTYPES[kind], f"vehicles.{v.name}.{kind}", v.name, ACCEPTED[kind]))
         for i, r in enumerate(self.ranges):
             add(r.topic, Role("ranges", msgdefs.ACOUSTIC_RANGE, f"ranges[{i}]"))
         for kind in _LISTS:
