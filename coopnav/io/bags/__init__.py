@@ -9,7 +9,9 @@
   fills in (:class:`coopnav.io.log.MissionLog`, :class:`coopnav.io.log.ReadReport`).
 
 Modules: ``msgdefs`` (the message types), ``stamps`` (times), ``odometry``
-(NED/ENU frames), ``records`` (coopnav's own types and ranges), ``topicmap``,
+(NED/ENU frames), ``navtypes`` (the DR and truth types read, ``DR_TYPES`` and
+``TRUTH_TYPES``), ``twist`` (velocity topics integrated into DR), ``records``
+(coopnav's own types and ranges), ``topicmap``,
 ``bagfile`` (paths, formats, opening), ``writer``, ``reader``, ``survey`` and
 ``suggest`` (a topic map guessed from a bag's topics).
 """

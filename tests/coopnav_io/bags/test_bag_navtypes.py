@@ -149,6 +149,18 @@ def test_the_supported_types_are_exposed_for_the_map_suggester() -> None:
     assert {msgdefs.POSE_STAMPED, msgdefs.POSE_COV_STAMPED} <= set(TRUTH_TYPES)
 
 
+@pytest.mark.parametrize("ros1", [True, False])
+def test_every_type_is_in_the_fallback_typestore_for_bags_without_definitions(ros1: bool) -> None:
+    types = msgdefs.typestore(ros1).types
+    for msgtype in (*DR_TYPES, *TRUTH_TYPES):
+        assert msgtype in types
+    # Nested types resolve inside their own package: auv_msgs' NED is not cola2_msgs'.
+    for navsts in (msgdefs.AUV_NAVSTS, msgdefs.COLA2_NAVSTS):
+        package = navsts.split("/", maxsplit=1)[0]
+        field = types[navsts].__dataclass_fields__["position"]  # type: ignore[attr-defined]
+        assert field.type == f"{package}__msg__NED"  # rosbags' generated class name
+
+
 @pytest.mark.parametrize("fmt", FORMATS)
 @pytest.mark.parametrize("msgtype", [msgdefs.AUV_NAVSTS, msgdefs.COLA2_NAVSTS])
 def test_navsts_is_ned_by_definition(bag: Make, fmt: str, msgtype: str) -> None:
