@@ -16,6 +16,12 @@ type                                    role   frame
 ``geometry_msgs/msg/TwistWithCovarianceStamped``  DR  as TwistStamped
 ======================================  =====  ==========================================
 
+An ``Odometry`` DR topic is read for its pose; with the vehicle's
+``dr_from = "twist"`` its ``twist.twist`` is integrated instead, like a
+``TwistStamped`` (for a DVL-only odometry whose pose is unusable). Its body axes
+follow the pose's convention (``header.frame_id`` or ``frame``): REP-105 pairs
+an ENU world with FLU body axes and an NED one with FRD.
+
 A vehicle's ``frame`` setting overrides ``header.frame_id`` for the types that
 carry one; for the NED-by-definition types only ``"auto"`` or ``"ned"`` make
 sense, and the reader refuses ``"enu"`` with them.
@@ -34,7 +40,7 @@ sense, and the reader refuses ``"enu"`` with them.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Literal
 
 from coopnav.frames import wrap_scalar
 from coopnav.io.bags import msgdefs
@@ -56,8 +62,26 @@ DR_TYPES: tuple[str, ...] = (
 TRUTH_TYPES: tuple[str, ...] = (msgdefs.ODOMETRY, msgdefs.POSE_STAMPED, msgdefs.POSE_COV_STAMPED)
 #: Types that are NED whatever their ``header.frame_id`` says.
 NED_TYPES: frozenset[str] = frozenset({msgdefs.AUV_NAVSTS, msgdefs.COLA2_NAVSTS, msgdefs.DS_NAVSTATE})
+#: What an ``Odometry`` DR topic is read for: its pose, or its twist integrated.
+DrFrom = Literal["pose", "twist"]
 #: Types whose samples are integrated, one :class:`~coopnav.io.bags.twist.TwistIntegrator` a topic.
 INTEGRATED_TYPES: frozenset[str] = frozenset({msgdefs.TWIST_STAMPED, msgdefs.TWIST_COV_STAMPED})
+
+
+def integrates(msgtype: str, truth: bool, dr_from: DrFrom) -> bool:
+    """Whether a topic's messages are integrated (one integrator for the topic).
+
+    Args:
+        msgtype: The topic's type.
+        truth: ``True`` for a truth topic (never integrated).
+        dr_from: The vehicle's ``dr_from`` setting.
+
+    Returns:
+        ``True`` for a twist type, or an ``Odometry`` DR topic read for its twist.
+    """
+    if truth:
+        return False
+    return msgtype in INTEGRATED_TYPES or (msgtype == msgdefs.ODOMETRY and dr_from == "twist")
 
 
 def _pose_truth(pose: Any, t: float, vehicle: str, frame: Frame) -> GroundTruth:
@@ -93,7 +117,7 @@ def nav_record(
         vehicle: The vehicle it belongs to.
         frame: The convention (``"ned"`` for the :data:`NED_TYPES`).
         truth: ``True`` for a truth topic.
-        integrator: The topic's integrator, for the :data:`INTEGRATED_TYPES`.
+        integrator: The topic's integrator, if it :func:`integrates`.
 
     Returns:
         The record, or why a twist cannot extend its track.
@@ -102,6 +126,9 @@ def nav_record(
         MessageError: If a value is not finite (a record coopnav cannot use).
         KeyError: If ``msgtype`` is none of the supported types.
     """
+    if integrator is not None:
+        twist = msg.twist if msgtype == msgdefs.TWIST_STAMPED else msg.twist.twist  # Odometry, TwistWithCovariance
+        return integrator.add(t, body_rates(twist, frame))
     if msgtype == msgdefs.ODOMETRY:
         return from_odometry(msg, t, vehicle, frame, truth)
     if msgtype == msgdefs.POSE_STAMPED:
@@ -112,8 +139,4 @@ def nav_record(
         return _navsts(msg, t, vehicle)
     if msgtype == msgdefs.DS_NAVSTATE:
         return _navstate(msg, t, vehicle)
-    if msgtype in INTEGRATED_TYPES:
-        assert integrator is not None  # the reader makes one for each integrated topic
-        twist = msg.twist if msgtype == msgdefs.TWIST_STAMPED else msg.twist.twist
-        return integrator.add(t, body_rates(twist, frame))
-    raise KeyError(msgtype)
+    raise KeyError(msgtype)  # also a twist type without its integrator, which the reader always makes

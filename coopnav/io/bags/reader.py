@@ -30,7 +30,7 @@ from rosbags.interfaces import Connection
 
 from coopnav.errors import ConfigError, MessageError
 from coopnav.io.bags.bagfile import BagError, iter_messages, open_bag
-from coopnav.io.bags.navtypes import INTEGRATED_TYPES, NED_TYPES, nav_record
+from coopnav.io.bags.navtypes import NED_TYPES, integrates, nav_record
 from coopnav.io.bags.odometry import Frame, detect_frame
 from coopnav.io.bags.records import custom_record, range_from
 from coopnav.io.bags.stamps import from_ns, time_ns
@@ -109,10 +109,18 @@ def _check_topics(path: Path, tmap: TopicMap, roles: dict[str, Role], topics: di
         if topics[topic] not in role.msgtypes:
             needs = role.msgtype if len(role.msgtypes) == 1 else f"one of {', '.join(role.msgtypes)}"
             raise BagError(f"{path}: {topic} is {topics[topic]}, but the map's {role.key} needs {needs}")
-        if role.vehicle is not None and topics[topic] in NED_TYPES and tmap.vehicle(role.vehicle).frame == "enu":
+        if role.vehicle is None or topics[topic] not in NED_TYPES:
+            continue
+        vehicle = tmap.vehicle(role.vehicle)
+        if vehicle.frame == "enu":
             raise BagError(
                 f"{path}: vehicles.{role.vehicle}.frame is 'enu', but {topic} is {topics[topic]}, which is NED "
                 "by definition; set frame = 'auto' (or map the ENU topic to a vehicle of its own)"
+            )
+        if role.kind == "dr" and vehicle.dr_from == "twist":
+            raise BagError(
+                f"{path}: vehicles.{role.vehicle}.dr_from is 'twist', but {topic} is {topics[topic]}, which "
+                "carries its own position; remove dr_from (it integrates an Odometry's twist)"
             )
 
 
@@ -136,11 +144,12 @@ def _record(tmap: TopicMap, role: Role, conn: Connection, t: float, msg: Any, ta
     try:
         if role.kind in ("dr", "truth"):
             assert role.vehicle is not None
+            vehicle = tmap.vehicle(role.vehicle)
             ned = conn.msgtype in NED_TYPES
-            frame: Frame = "ned" if ned else detect_frame(msg.header.frame_id, tmap.vehicle(role.vehicle).frame)
+            frame: Frame = "ned" if ned else detect_frame(msg.header.frame_id, vehicle.frame)
             tally.frames[conn.topic].add(frame)
             integrator = None
-            if conn.msgtype in INTEGRATED_TYPES:
+            if integrates(conn.msgtype, role.kind == "truth", vehicle.dr_from):
                 integrator = tally.integrators.setdefault(conn.topic, TwistIntegrator(conn.topic, role.vehicle))
             return nav_record(conn.msgtype, msg, t, role.vehicle, frame, role.kind == "truth", integrator)
         if role.kind == "ranges":

@@ -9,6 +9,7 @@ A small TOML file (every key optional except where said)::
     dr = "/lv/odom"                       # the vehicle's own DR: any of navtypes.DR_TYPES
     truth = "/lv/ground_truth"            # ground truth: any of navtypes.TRUTH_TYPES
     frame = "auto"                        # "ned", "enu", or "auto" (from header.frame_id)
+    dr_from = "pose"                      # or "twist": integrate an Odometry DR's twist
 
     [[ranges]]                            # ros_acomms_msgs/AcousticRange, one table per topic
     topic = "/fv/acomms/range"
@@ -36,7 +37,7 @@ from typing import Any, Literal
 
 from coopnav.errors import ConfigError
 from coopnav.io.bags import msgdefs
-from coopnav.io.bags.navtypes import DR_TYPES, TRUTH_TYPES
+from coopnav.io.bags.navtypes import DR_TYPES, TRUTH_TYPES, DrFrom
 from coopnav.io.bags.odometry import FrameChoice
 from coopnav.io.configfile import from_mapping, load_toml, toml_string
 from coopnav.io.screen import DEFAULT_MAX_RANGE_M  # the limit the JSONL reader applies too
@@ -78,18 +79,23 @@ class VehicleTopics:
         frame: ``"auto"`` (each message's ``header.frame_id`` decides), or
             ``"ned"`` / ``"enu"`` for every message of both topics (types that
             are NED by definition take only ``"auto"`` or ``"ned"``).
+        dr_from: ``"pose"``, or ``"twist"`` to integrate an ``Odometry`` DR
+            topic's twist (:mod:`coopnav.io.bags.twist`).
     """
 
     name: str
     dr: str | None = None
     truth: str | None = None
     frame: FrameChoice = "auto"
+    dr_from: DrFrom = "pose"
 
     def __post_init__(self) -> None:
         if not self.name:
             raise ConfigError("vehicles: a vehicle name is empty; name it as the modems table does")
         if self.dr is None and self.truth is None:
             raise ConfigError("neither 'dr' nor 'truth' is given; give the vehicle at least one topic")
+        if self.dr is None and self.dr_from != "pose":
+            raise ConfigError(f"vehicles.{self.name}.dr_from={self.dr_from!r} needs a 'dr' topic to integrate")
         for key in ("dr", "truth"):
             if (topic := getattr(self, key)) is not None:
                 _topic(key, topic)
@@ -254,6 +260,8 @@ class TopicMap:
                 f"{key} = {toml_string(getattr(v, key))}" for key in ("dr", "truth") if getattr(v, key) is not None
             ]
             lines.append(f"frame = {toml_string(v.frame)}")
+            if v.dr_from != "pose":  # the default stays unwritten, so older readers read the map
+                lines.append(f"dr_from = {toml_string(v.dr_from)}")
         for r in self.ranges:
             modems = ", ".join(f"{i} = {toml_string(name)}" for i, name in r.modems)
             lines += ["", "[[ranges]]", f"topic = {toml_string(r.topic)}", f"sigma_m = {r.sigma_m!r}"]

@@ -16,11 +16,13 @@ from rosbags.rosbag2 import Writer as Writer2
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from tolerances import LIBM_ULPS, float_tolerance
 
-from coopnav.io.bags import BagError, TopicMap, VehicleTopics, msgdefs
+from coopnav.errors import ConfigError
+from coopnav.io.bags import BagError, TopicMap, VehicleTopics, msgdefs, topic_map_from_mapping
 from coopnav.io.bags.navtypes import DR_TYPES, TRUTH_TYPES
 from coopnav.io.bags.odometry import FrameChoice
 from coopnav.io.bags.twist import GAP_WARN_S
 from coopnav.io.log import read_log
+from coopnav.io.parsing import parse_toml
 from coopnav.messages import GroundTruth, NavSample
 
 NS = 1_000_000_000
@@ -322,3 +324,52 @@ def test_an_enu_setting_on_a_ned_by_definition_type_is_refused(bag: Make) -> Non
     with pytest.raises(BagError, match=r"vehicles\.auv\.frame is 'enu', but /nav is cola2_msgs/msg/NavSts, which is "
                        r"NED by definition; set frame = 'auto'"):  # fmt: skip
         read_log(b.path, TopicMap(vehicles=(VehicleTopics("auv", dr="/nav", frame="enu"),)))
+
+
+def _odometry(b: _Bag, ns: int, frame_id: str, lin: tuple[float, float, float], yaw_rate: float) -> Any:
+    t = b.t
+    twist = t["geometry_msgs/msg/Twist"](linear=b.vec(*lin), angular=b.vec(0.0, 0.0, yaw_rate))
+    return t[msgdefs.ODOMETRY](
+        header=b.header(ns, frame_id),
+        child_frame_id="base_link",
+        # A DVL-only odometry whose pose stays at the origin: only its twist is worth reading.
+        pose=t["geometry_msgs/msg/PoseWithCovariance"](pose=b.pose((0.0, 0.0, 0.0), 0.0), covariance=np.zeros(36)),
+        twist=t["geometry_msgs/msg/TwistWithCovariance"](twist=twist, covariance=np.zeros(36)),
+    )
+
+
+@pytest.mark.parametrize("fmt", FORMATS)
+@pytest.mark.parametrize("frame_id", ["odom_ned", "odom"])
+def test_an_odometry_read_for_its_twist_integrates_it_in_the_poses_convention(
+    bag: Make, fmt: str, frame_id: str
+) -> None:
+    # NED world pairs with FRD body axes, REP-103's ENU with FLU: the same run either way.
+    b = bag(fmt)
+    for k in range(STEPS):
+        surge, sway, heave = 1.0 + 0.5 * k, 0.25, 0.1
+        lin = (surge, sway, heave) if frame_id == "odom_ned" else (surge, -sway, -heave)
+        b.put("/auv/dvl/odom", msgdefs.ODOMETRY, (T0 + k) * NS, _odometry(b, (T0 + k) * NS, frame_id, lin, 0.0))
+    records, report = _read(b, VehicleTopics("auv", dr="/auv/dvl/odom", dr_from="twist"))
+    tol = float_tolerance(STEPS**2, 6 * STEPS)  # as for a straight run of TwistStamped
+    for k, s in enumerate(records):
+        assert isinstance(s, NavSample)
+        assert (s.north, s.east, s.depth) == pytest.approx((k + 0.25 * k * k, 0.25 * k, 0.1 * k), abs=tol)
+    assert len(records) == STEPS
+    assert report.frames == {"/auv/dvl/odom": "ned" if frame_id == "odom_ned" else "enu"}
+
+
+def test_dr_from_twist_round_trips_through_toml_and_needs_a_dr_topic() -> None:
+    tmap = TopicMap(vehicles=(VehicleTopics("auv", dr="/auv/dvl/odom", dr_from="twist"),))
+    assert topic_map_from_mapping(parse_toml(tmap.to_toml(), "map")) == tmap
+    assert "dr_from" not in TopicMap(vehicles=(VehicleTopics("auv", dr="/a"),)).to_toml()  # the default is unwritten
+    with pytest.raises(ConfigError, match=r"^vehicles\.auv\.dr_from='twist' needs a 'dr' topic to integrate$"):
+        VehicleTopics("auv", truth="/t", dr_from="twist")
+
+
+def test_dr_from_twist_on_a_type_that_carries_its_position_is_refused(bag: Make) -> None:
+    b = bag("mcap")
+    b.put("/nav", msgdefs.AUV_NAVSTS, T0 * NS, b.navsts(msgdefs.AUV_NAVSTS, T0 * NS, NORTH, EAST, DEPTH, 0.0))
+    b.close()
+    with pytest.raises(BagError, match=r"vehicles\.auv\.dr_from is 'twist', but /nav is auv_msgs/msg/NavSts, which "
+                       r"carries its own position; remove dr_from"):  # fmt: skip
+        read_log(b.path, TopicMap(vehicles=(VehicleTopics("auv", dr="/nav", dr_from="twist"),)))
