@@ -22,7 +22,10 @@ heading, so coopnav integrates them, one integrator per topic:
   logged as a warning (the track there is a guess);
 * a message stamped before the previous one is rejected (``invalid``): a track
   cannot be integrated backwards. One stamped at the same time repeats the held
-  state, so an exact copy is screened as a duplicate like any other record.
+  state, so an exact copy is screened as a duplicate like any other record;
+* a message the screen rejects (a stamp no bag holds, :func:`~coopnav.io.screen.stamp_rejection`)
+  is rejected before it moves the track, so one garbage stamp does not strand
+  every later message "before the previous one".
 """
 
 from __future__ import annotations
@@ -34,7 +37,7 @@ from typing import Any
 
 from coopnav.frames import wrap_scalar
 from coopnav.io.bags.odometry import Frame
-from coopnav.io.screen import Rejection
+from coopnav.io.screen import Rejection, stamp_rejection
 from coopnav.messages import NavSample
 
 logger = logging.getLogger(__name__)
@@ -120,10 +123,13 @@ class TwistIntegrator:
         """
         if not (math.isfinite(t) and rates.finite()):
             return Rejection("invalid", f"a twist at t={t!r} has a non-finite value ({rates}); it cannot be integrated")
+        # The screen's stamp check, first: a garbage stamp must not move the track (nor look "backwards").
+        bad_stamp = stamp_rejection(NavSample(t, self.vehicle, 0.0, 0.0, 0.0, 0.0, 0.0))
+        if bad_stamp is not None:
+            return bad_stamp
         prev = self._state
         if prev is None:
-            self._state = _State(t, 0.0, 0.0, 0.0, 0.0, rates)
-            return self._sample(self._state)
+            return self._commit(_State(t, 0.0, 0.0, 0.0, 0.0, rates))
         dt = t - prev.t
         if dt < 0.0:
             detail = f"a twist at t={t!r} s is stamped before the previous one ({prev.t!r} s); it is not integrated"
@@ -143,8 +149,11 @@ class TwistIntegrator:
         (vn0, ve0), (vn1, ve1) = prev.velocity(), nxt.velocity()
         nxt.north += dt * (vn0 + vn1) / 2.0
         nxt.east += dt * (ve0 + ve1) / 2.0
-        self._state = nxt
-        return self._sample(nxt)
+        return self._commit(nxt)
+
+    def _commit(self, state: _State) -> NavSample:
+        self._state = state
+        return self._sample(state)
 
     def _sample(self, s: _State) -> NavSample:
         speed = math.hypot(s.rates.surge, s.rates.sway)

@@ -273,6 +273,26 @@ def test_the_heading_of_twists_is_the_integrated_yaw_rate(bag: Make, axes: str) 
     assert report.frames == {"/auv/twist": "ned" if axes == "frd" else "enu"}
 
 
+def test_a_turn_of_twists_is_second_order_accurate(bag: Make) -> None:
+    # A steady turn, surge u and yaw rate r: the exact track is an arc, N = sin(r t) / r, E = (1 - cos(r t)) / r.
+    # The heading is exact (its rate is constant), so the error is the trapezoid rule's on u cos(h(t)) and
+    # u sin(h(t)): at most dt^3 / 12 max|f''| = u r^2 dt^3 / 12 a step, u r^2 dt^2 T / 12 over the run.
+    u, r, dt, n = 1.0, 0.1, 0.1, 100
+    t0 = 1000  # a small epoch, so the stamps' own rounding (ulp(t0) a step) stays far below that bound
+    b = bag("mcap")
+    for k in range(n + 1):
+        ns = t0 * NS + k * round(dt * NS)
+        b.put("/auv/twist", msgdefs.TWIST_STAMPED, ns,
+              _twist(b, msgdefs.TWIST_STAMPED, ns, "base_link_ned", (u, 0.0, 0.0), r))  # fmt: skip
+    records, _report = _read(b, VehicleTopics("auv", dr="/auv/twist"))
+    assert len(records) == n + 1
+    bound = u * r**2 * dt**2 * (n * dt) / 12 + float_tolerance(n * dt * u, 12 * n)
+    for s in records:
+        t = s.t - t0
+        assert s.north == pytest.approx(math.sin(r * t) / r, abs=bound)
+        assert s.east == pytest.approx((1 - math.cos(r * t)) / r, abs=bound)
+
+
 def test_a_twist_stamped_backwards_is_rejected_and_a_long_gap_is_a_warning(
     bag: Make, caplog: pytest.LogCaptureFixture
 ) -> None:
@@ -292,6 +312,16 @@ def test_a_twist_stamped_backwards_is_rejected_and_a_long_gap_is_a_warning(
     assert report.rejected == {"/auv/twist": {"invalid": 1}}
     assert records[-1].north == pytest.approx(1 + 2 * GAP_WARN_S, abs=float_tolerance(2 * GAP_WARN_S, 6))
     assert any("without a twist" in r.getMessage() and "/auv/twist" in r.getMessage() for r in caplog.records)
+
+
+def test_a_twist_with_a_stamp_no_bag_holds_does_not_strand_the_track(bag: Make) -> None:
+    b = bag("bag")  # a clock fault: a stamp before 1970, outside the [0, 2**31) s every bag time must be in
+    for i, t in enumerate([T0, -1, T0 + 1, T0 + 2]):
+        b.put("/auv/twist", msgdefs.TWIST_STAMPED, (T0 + i) * NS,
+              _twist(b, msgdefs.TWIST_STAMPED, t * NS, "base_link", (1.0, 0.0, 0.0), 0.0))  # fmt: skip
+    records, report = _read(b, VehicleTopics("auv", dr="/auv/twist"))
+    assert [(s.t, s.north) for s in records] == [(T0, 0.0), (T0 + 1, 1.0), (T0 + 2, 2.0)]
+    assert report.rejected == {"/auv/twist": {"bad_stamp": 1}}
 
 
 def test_a_navsts_with_a_nan_position_is_rejected_not_fatal(bag: Make) -> None:
