@@ -6,15 +6,21 @@ A small TOML file (every key optional except where said)::
     requests = "/coopnav/status_request"  # also: comms, waypoints, estimates
 
     [vehicles.lv]                         # one table per vehicle, named as coopnav will name it
-    dr = "/lv/odom"                       # nav_msgs/Odometry: the vehicle's own DR
-    truth = "/lv/ground_truth"            # nav_msgs/Odometry: ground truth
+    dr = "/lv/odom"                       # the vehicle's own DR: any of navtypes.DR_TYPES
+    truth = "/lv/ground_truth"            # ground truth: any of navtypes.TRUTH_TYPES
     frame = "auto"                        # "ned", "enu", or "auto" (from header.frame_id)
+    dr_from = "pose"                      # or "twist": integrate an Odometry DR's twist
 
     [[ranges]]                            # ros_acomms_msgs/AcousticRange, one table per topic
     topic = "/fv/acomms/range"
     sigma_m = 2.0                         # required: the modem's one-sigma range noise (m)
     max_range_m = 20000.0                 # longer ranges are rejected as absurd
     modems = {1 = "lv", 2 = "fv"}         # modem id -> vehicle or beacon name
+
+The reader tells a DR or truth topic's conversion by its message type
+(:mod:`coopnav.io.bags.navtypes`: ``Odometry``, ``auv_msgs``/``cola2_msgs``
+``NavSts``, ``ds_nav_msgs/NavState``, twists; ``PoseStamped`` and
+``PoseWithCovarianceStamped`` for truth), so the map needs no type key.
 
 The map is checked on construction (absolute topic names, one role per topic,
 int16 modem ids, a positive noise); errors name the key and the fix. A log
@@ -31,6 +37,7 @@ from typing import Any, Literal
 
 from coopnav.errors import ConfigError
 from coopnav.io.bags import msgdefs
+from coopnav.io.bags.navtypes import DR_TYPES, TRUTH_TYPES, DrFrom
 from coopnav.io.bags.odometry import FrameChoice
 from coopnav.io.configfile import from_mapping, load_toml, toml_string
 from coopnav.io.screen import DEFAULT_MAX_RANGE_M  # the limit the JSONL reader applies too
@@ -38,7 +45,9 @@ from coopnav.io.screen import DEFAULT_MAX_RANGE_M  # the limit the JSONL reader 
 MODEM_ID_MIN, MODEM_ID_MAX = -(2**15), 2**15 - 1  # AcousticRange.src/dest are int16
 RoleKind = Literal["dr", "truth", "ranges", "status", "requests", "comms", "waypoints", "estimates"]
 _LISTS: tuple[RoleKind, ...] = ("status", "requests", "comms", "waypoints", "estimates")
+_NAV: tuple[RoleKind, ...] = ("dr", "truth")
 KEYS = ("vehicles", "ranges", *_LISTS)
+#: The type coopnav writes for each role (a DR or truth topic also reads :data:`ACCEPTED`'s).
 MSGTYPES: dict[RoleKind, str] = {
     "dr": msgdefs.ODOMETRY,
     "truth": msgdefs.ODOMETRY,
@@ -49,6 +58,8 @@ MSGTYPES: dict[RoleKind, str] = {
     "waypoints": msgdefs.WAYPOINT_COMMAND,
     "estimates": msgdefs.RELATIVE_ESTIMATE,
 }
+#: Every type a role's topic may have, where it is more than the one coopnav writes.
+ACCEPTED: dict[RoleKind, tuple[str, ...]] = {"dr": DR_TYPES, "truth": TRUTH_TYPES}
 
 
 def _topic(where: str, topic: str) -> None:
@@ -63,22 +74,28 @@ class VehicleTopics:
 
     Attributes:
         name: The vehicle's coopnav name.
-        dr: Its own DR (``Odometry``), if logged.
-        truth: Its ground truth (``Odometry``), if known.
+        dr: Its own DR (any of ``navtypes.DR_TYPES``), if logged.
+        truth: Its ground truth (any of ``navtypes.TRUTH_TYPES``), if known.
         frame: ``"auto"`` (each message's ``header.frame_id`` decides), or
-            ``"ned"`` / ``"enu"`` for every message of both topics.
+            ``"ned"`` / ``"enu"`` for every message of both topics (types that
+            are NED by definition take only ``"auto"`` or ``"ned"``).
+        dr_from: ``"pose"``, or ``"twist"`` to integrate an ``Odometry`` DR
+            topic's twist (:mod:`coopnav.io.bags.twist`).
     """
 
     name: str
     dr: str | None = None
     truth: str | None = None
     frame: FrameChoice = "auto"
+    dr_from: DrFrom = "pose"
 
     def __post_init__(self) -> None:
         if not self.name:
             raise ConfigError("vehicles: a vehicle name is empty; name it as the modems table does")
         if self.dr is None and self.truth is None:
             raise ConfigError("neither 'dr' nor 'truth' is given; give the vehicle at least one topic")
+        if self.dr is None and self.dr_from != "pose":
+            raise ConfigError(f"vehicles.{self.name}.dr_from={self.dr_from!r} needs a 'dr' topic to integrate")
         for key in ("dr", "truth"):
             if (topic := getattr(self, key)) is not None:
                 _topic(key, topic)
@@ -129,15 +146,22 @@ class Role:
 
     Attributes:
         kind: The role.
-        msgtype: The message type it must have.
+        msgtype: The message type coopnav writes for it.
         key: Where the map names it (e.g. ``vehicles.lv.dr``).
         vehicle: The vehicle, for ``dr`` and ``truth``.
+        accepted: Every type the topic may have (empty: only ``msgtype``).
     """
 
     kind: RoleKind
     msgtype: str
     key: str
     vehicle: str | None = None
+    accepted: tuple[str, ...] = ()
+
+    @property
+    def msgtypes(self) -> tuple[str, ...]:
+        """Every type the topic may have."""
+        return self.accepted or (self.msgtype,)
 
 
 @dataclass(frozen=True, slots=True)
@@ -188,9 +212,9 @@ class TopicMap:
             out[topic] = role
 
         for v in self.vehicles:
-            for kind in ("dr", "truth"):
+            for kind in _NAV:
                 if (topic := getattr(v, kind)) is not None:
-                    add(topic, Role(kind, msgdefs.ODOMETRY, f"vehicles.{v.name}.{kind}", v.name))
+                    add(topic, Role(kind, MSGTYPES[kind], f"vehicles.{v.name}.{kind}", v.name, ACCEPTED[kind]))
         for i, r in enumerate(self.ranges):
             add(r.topic, Role("ranges", msgdefs.ACOUSTIC_RANGE, f"ranges[{i}]"))
         for kind in _LISTS:
@@ -236,6 +260,8 @@ class TopicMap:
                 f"{key} = {toml_string(getattr(v, key))}" for key in ("dr", "truth") if getattr(v, key) is not None
             ]
             lines.append(f"frame = {toml_string(v.frame)}")
+            if v.dr_from != "pose":  # the default stays unwritten, so older readers read the map
+                lines.append(f"dr_from = {toml_string(v.dr_from)}")
         for r in self.ranges:
             modems = ", ".join(f"{i} = {toml_string(name)}" for i, name in r.modems)
             lines += ["", "[[ranges]]", f"topic = {toml_string(r.topic)}", f"sigma_m = {r.sigma_m!r}"]
