@@ -2,10 +2,13 @@
 
 The heuristics, each a guess the map's comments mark:
 
-* Roles come from the message type. For ``Odometry`` the name decides truth
-  against DR: a name part containing ``truth`` or ``ground``, or equal to
+* Roles come from the message type (:mod:`coopnav.io.bags.navtypes`): a type
+  only DR reads (``NavSts``, ``NavState``, a twist) is DR, one only truth reads
+  (``PoseStamped``) is truth. For ``Odometry``, which both read, the name decides
+  truth against DR: a name part containing ``truth`` or ``ground``, or equal to
   ``gt``, ``vicon``, ``mocap``, ``optitrack`` or ``qualisys`` (motion capture),
   is truth (``/robot1/vicon/odom``); any other (``odom``, ``nav``, ``dr``) is DR.
+  A vehicle's DR is a pose type's topic before an integrated twist's.
 * Topics are grouped into vehicles by namespace: the vehicle is the first name
   part that is not a generic word (``/auv1/nav/odom`` and ``/auv1/vicon/odom``
   are both ``auv1``'s).
@@ -24,6 +27,7 @@ from dataclasses import dataclass
 
 from coopnav.io.bags import msgdefs
 from coopnav.io.bags.modems import match_modems
+from coopnav.io.bags.navtypes import DR_TYPES, INTEGRATED_TYPES, TRUTH_TYPES
 from coopnav.io.bags.topicmap import MSGTYPES, RangeTopic, TopicMap, VehicleTopics
 
 # Name parts that say what a topic is rather than whose it is.
@@ -90,6 +94,15 @@ def is_truth_topic(topic: str) -> bool:
     return any("truth" in p or "ground" in p or p in _TRUTH_PARTS for p in _parts(topic))
 
 
+def _role(topic: str, msgtype: str) -> str:
+    """``"truth"`` or ``"dr"``: what the type allows, and the name where it allows both."""
+    if msgtype not in DR_TYPES:
+        return "truth"
+    if msgtype not in TRUTH_TYPES:
+        return "dr"
+    return "truth" if is_truth_topic(topic) else "dr"
+
+
 def vehicle_of(topic: str, fallback: str) -> str:
     """The vehicle a topic's name belongs to.
 
@@ -115,14 +128,16 @@ def suggest_topic_map(types: Mapping[str, str], modem_ids: Mapping[str, tuple[in
     """
     vehicles: dict[str, dict[str, str]] = {}
     notes: list[str] = []
-    for topic, msgtype in sorted(types.items()):
-        if msgtype != msgdefs.ODOMETRY:
+    # Pose types first, so that a vehicle's DR is its navigation solution before a twist to integrate.
+    for topic, msgtype in sorted(types.items(), key=lambda tt: (tt[1] in INTEGRATED_TYPES, tt[0])):
+        if msgtype not in DR_TYPES and msgtype not in TRUTH_TYPES:
             continue
         name = vehicle_of(topic, f"vehicle{len(vehicles) + 1}")
-        kind = "truth" if is_truth_topic(topic) else "dr"
+        kind = _role(topic, msgtype)
         entry = vehicles.setdefault(name, {})
         if kind in entry:
-            notes.append(f"{topic} (Odometry) left out: {entry[kind]} is already {name}'s {kind}")
+            short = msgtype.rsplit("/", 1)[-1]
+            notes.append(f"{topic} ({short}) left out: {entry[kind]} is already {name}'s {kind}")
         else:
             entry[kind] = topic
     range_topics = [t for t, ty in sorted(types.items()) if ty == msgdefs.ACOUSTIC_RANGE]

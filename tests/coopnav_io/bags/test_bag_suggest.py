@@ -20,7 +20,7 @@ from conftest import NS, T0, _Bag, quaternion_from_rpy
 from filetree import digest
 
 from coopnav.cli.main import main
-from coopnav.io.bags import load_topic_map, read_bag
+from coopnav.io.bags import load_topic_map, msgdefs, read_bag
 from coopnav.io.bags.modems import match_modems
 from coopnav.io.bags.suggest import is_truth_topic, suggest_topic_map, vehicle_of
 from coopnav.messages import GroundTruth, RangeMeasurement
@@ -195,3 +195,23 @@ def test_modem_ids_match_the_number_a_name_ends_in(
     ids: tuple[int, ...], vehicles: tuple[str, ...], expected: dict[int, str | None]
 ) -> None:
     assert match_modems(ids, vehicles) == expected
+
+
+def test_marine_and_pose_types_get_the_role_their_type_allows() -> None:
+    """NavSts is DR and PoseStamped truth whatever their names; a twist is DR only where no pose type is."""
+    types = {
+        "/auv1/nav/nav_sts": msgdefs.AUV_NAVSTS,
+        "/auv1/pose": msgdefs.POSE_STAMPED,
+        "/auv2/odom": msgdefs.ODOMETRY,
+        "/auv2/a_twist": msgdefs.TWIST_STAMPED,  # sorts first by name: the pose type must still win
+        "/auv3/twist": msgdefs.TWIST_STAMPED,
+    }
+    suggestion = suggest_topic_map(types, {})
+    assert suggestion.topic_map is not None
+    got = {v.name: (v.dr, v.truth) for v in suggestion.topic_map.vehicles}
+    assert got == {
+        "auv1": ("/auv1/nav/nav_sts", "/auv1/pose"),
+        "auv2": ("/auv2/odom", None),
+        "auv3": ("/auv3/twist", None),
+    }
+    assert suggestion.notes == ("/auv2/a_twist (TwistStamped) left out: /auv2/odom is already auv2's dr",)
