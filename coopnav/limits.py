@@ -92,3 +92,7 @@ UNIT_WALK_PER_SQRT_S = Limit(1.0, "its whole range in one second")
 #: A robust kernel's width in range sigmas: at 100 sigmas no range is ever
 #: down-weighted; use kind "none" for that (the default Cauchy width is 2.4).
 KERNEL_WIDTH_SIGMAS = Limit(100.0, "a kernel that wide down-weights nothing; use kind 'none'")
+
+#: An output's sample rate (``coopnav smooth --bag-rate``): no navigation sensor logs faster,
+#: and a faster rate keeps every DR sample anyway.
+OUTPUT_RATE_HZ = Limit(1000.0, "faster than any navigation sensor logs")

@@ -8,16 +8,26 @@ so is one inside the log (a ROS2 bag directory) or holding it:
 * ``<estimator>/corrections.csv``: the correction at every range used, its
   covariance, its status (ok, prior, ambiguous, inconsistent) and, with
   ground truth, the true correction and the error;
-* ``<estimator>/trajectories.csv`` and ``<estimator>/smoothed.bag``: the LV's
-  track in the FV's DR frame (``LV DR + c``) and the FV's DR, as CSV and as a
-  ROS1 bag (vehicles ``<lv>`` and ``<fv>``, with the estimates);
+* ``<estimator>/trajectories.csv``: the LV's track in the FV's DR frame
+  (``LV DR + c``, with the correction's covariance) and the FV's DR at every FV
+  DR sample of the log: after the last range the LV's track is propagated with
+  DR and its covariance grows with the drift prior;
+* ``<estimator>/smoothed.bag`` (``--bag``): a ROS1 bag of both tracks (vehicles
+  ``<lv>`` and ``<fv>``); ``compact`` (the default) at ``--bag-rate`` (1 Hz),
+  ``full`` at every DR sample with the estimates, ``none`` writes none;
 * ``smooth.json``: per estimator the counts, wall time and, with truth, the
   error's RMSE, median, maximum and final value, plus what reading the log
-  repaired or rejected, and the calibrated noise models with their standard
-  errors; ``smooth.png``: errors over time and the tracks;
+  repaired or rejected, the calibrated noise models with their standard
+  errors, each estimator's resolved config, the inputs' SHA-256, the stamp
+  ``t = 0`` is, the gauge (the FV's DR frame) and what the scores used;
+  ``smooth.png``: errors over time (seconds from the log's start) and the tracks.
+
 * ``<estimator>/calibrated.toml`` (a calibrated batch graph): its calibrated
   config for ``fg-batch``, ``fg-isam2`` and ``fg-fixed-lag``, to reuse with
   ``--config`` on another log of the same vehicles.
+
+CSV rows have the log's own stamp ``t`` and ``t_rel_s``, seconds from the log's
+start (its first record), which ``smooth.json`` states (``time``).
 
 With ``--calibrate auto`` (the graphs' default) the batch graph estimates its
 noise models (odometry per vehicle, odometry scale per vehicle, range sigma per
@@ -31,9 +41,18 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, get_args
 
+from coopnav import limits, validate
+from coopnav.errors import ConfigError
 from coopnav.estimators import registry
+
+BagMode = Literal["none", "compact", "full"]
+BAG_MODES: tuple[BagMode, ...] = get_args(BagMode)
+#: A bag beside every run, small enough to keep (``full`` is ~1.8 MB a 20-minute estimator, ``compact`` ~20x less).
+DEFAULT_BAG: BagMode = "compact"
+#: The compact bag's rate: a sample a second draws a track at AUV speeds (~1-2 m/s) to a metre or two.
+DEFAULT_BAG_RATE_HZ = 1.0
 
 
 def register(subparsers: argparse._SubParsersAction[Any]) -> None:
@@ -57,7 +76,21 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
                    help="fg-batch: calibrate the noise models on the log (default: the config's, auto)")  # fmt: skip
     p.add_argument("--lv", help="the leader's vehicle name (default: found from the log)")
     p.add_argument("--fv", help="the follower's vehicle name (default: found from the log)")
+    p.add_argument("--bag", choices=BAG_MODES, default=DEFAULT_BAG,
+                   help=f"smoothed.bag: compact (the tracks at --bag-rate), full (every DR sample and the "
+                        f"estimates) or none (default {DEFAULT_BAG})")  # fmt: skip
+    p.add_argument("--bag-rate", type=_bag_rate, metavar="HZ",
+                   help=f"the compact bag's rate (default {DEFAULT_BAG_RATE_HZ:g} Hz)")  # fmt: skip
     p.set_defaults(handler=run)
+
+
+def _bag_rate(text: str) -> float:
+    try:
+        return validate.positive("--bag-rate", float(text), "Hz", limits.OUTPUT_RATE_HZ)
+    except ConfigError as exc:  # it names the value and the limit
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"--bag-rate={text!r} must be a number of Hz > 0") from exc
 
 
 def run(args: argparse.Namespace) -> int:

@@ -12,16 +12,20 @@ from typing import Any
 
 from tqdm import tqdm
 
+from coopnav.cli.smooth import DEFAULT_BAG, DEFAULT_BAG_RATE_HZ, BagMode
+from coopnav.cli.smooth_files import BAG_NAME, correction_rows, trajectory_rows, write_bag
+from coopnav.cli.smooth_summary import gauge, input_digests, log_start, score_use, time_origin
 from coopnav.errors import ConfigError
 from coopnav.estimators import registry
 from coopnav.estimators.graph.config import Calibrate
 from coopnav.estimators.protocol import Pair
-from coopnav.io.bags import BagWriter, load_topic_map
+from coopnav.io.bags import load_topic_map
 from coopnav.io.bags.bagfile import bag_format, ros2_directory
 from coopnav.io.estimatorfile import estimator_configs_from_file, estimator_configs_to_toml
 from coopnav.io.inputs import check_input
 from coopnav.io.log import MissionLog, check_log, read_log
 from coopnav.io.publish import OutputClaim, claim_output
+from coopnav.io.screen import record_time
 from coopnav.io.tables import format_csv, format_table
 from coopnav.messages import Message, NavSample, RangeMeasurement, StatusReport
 from coopnav.pipeline.replay import LogResult, replay_log
@@ -127,57 +131,19 @@ def table_rows(summaries: Sequence[Mapping[str, object]]) -> list[dict[str, obje
     return [{c: s.get(c, "-") for c in cols} for s in summaries]
 
 
-def _correction_rows(r: LogResult) -> list[dict[str, object]]:
-    scored = r.correction
-    rows: list[dict[str, object]] = []
-    k = 0  # index into the scored estimates (those the truth covers)
-    for i, e in enumerate(r.estimates):
-        nn, ne, _, ee = e.covariance
-        row: dict[str, object] = {"t": e.t, "offset_north_m": e.offset_north, "offset_east_m": e.offset_east,
-                                  "cov_nn": nn, "cov_ne": ne, "cov_ee": ee, "status": e.status}  # fmt: skip
-        if scored is not None:
-            # Every row has the truth columns (a CSV has one header); empty where truth does not cover it.
-            inside = bool(scored.scored[i])
-            row |= {"true_north_m": scored.truth[k, 0] if inside else "",
-                    "true_east_m": scored.truth[k, 1] if inside else "",
-                    "error_m": scored.errors[k] if inside else ""}  # fmt: skip
-            k += inside
-        rows.append(row)
-    return rows
-
-
-def _trajectory_rows(r: LogResult) -> list[dict[str, object]]:
-    lv, fv = r.lv_track, r.fv_track
-    return [{"t": t, "lv_north_m": ln, "lv_east_m": le, "fv_north_m": fn, "fv_east_m": fe}
-            for t, ln, le, fn, fe in zip(lv.t, lv.north, lv.east, fv.north, fv.east, strict=True)]  # fmt: skip
-
-
-def _write_bag(path: Path, r: LogResult, source: Path) -> None:
-    meta = {"generator": "coopnav smooth", "source": str(source), "estimator": r.estimator,
-            "frame": f"the DR frame of {r.pair.fv!r}"}  # fmt: skip
-    estimates = iter(r.estimates)
-    pending = next(estimates, None)
-    lv, fv = r.lv_track, r.fv_track
-    with BagWriter(path, meta) as bag:
-        for t, ln, le, fn, fe in zip(lv.t, lv.north, lv.east, fv.north, fv.east, strict=True):
-            while pending is not None and pending.t <= t:
-                bag.write(pending)
-                pending = next(estimates, None)
-            heading = speed = 0.0  # positions only: the smoother gives no velocity
-            bag.write(NavSample(float(t), r.pair.lv, float(ln), float(le), 0.0, heading, speed))
-            bag.write(NavSample(float(t), r.pair.fv, float(fn), float(fe), 0.0, heading, speed))
-        for e in [pending, *estimates]:
-            if e is not None:
-                bag.write(e)
-
-
-def write_outputs(out: OutputClaim, log: MissionLog, results: Sequence[LogResult]) -> dict[str, Any]:
+def write_outputs(
+    out: OutputClaim, log: MissionLog, results: Sequence[LogResult], bag: BagMode = DEFAULT_BAG,
+    bag_rate_hz: float = DEFAULT_BAG_RATE_HZ, inputs: Mapping[str, Any] | None = None,
+) -> dict[str, Any]:  # fmt: skip
     """Write every output into the claimed directory at once (staged, then published whole).
 
     Args:
         out: The output directory, claimed with :func:`~coopnav.io.publish.claim_output`.
         log: The log that was smoothed.
         results: One result per estimator.
+        bag: Which ``smoothed.bag`` to write (:mod:`coopnav.cli.smooth_files`).
+        bag_rate_hz: The compact bag's rate (Hz).
+        inputs: The inputs' digests (:func:`~coopnav.cli.smooth_summary.input_digests`), if known.
 
     Returns:
         The summary written to ``smooth.json``.
@@ -185,22 +151,34 @@ def write_outputs(out: OutputClaim, log: MissionLog, results: Sequence[LogResult
     Raises:
         OutputError: If an output cannot be written; nothing is published then.
     """
+    t0 = log_start(log)
     summary = {"log": str(log.path), "pair": dataclasses.asdict(results[0].pair),
                "read_report": log.report.lines(), "estimators": [r.summary() for r in results],
                "configs": {r.estimator: dataclasses.asdict(r.config) for r in results},
-               "calibration": {r.estimator: r.calibration.as_dict() for r in results if r.calibration}}  # fmt: skip
+               "calibration": {r.estimator: r.calibration.as_dict() for r in results if r.calibration},
+               "inputs": inputs, "time": time_origin(t0) | _coverage(log, results), "gauge": gauge(results[0], log),
+               "score": score_use(log, results),
+               "bag": {"mode": bag} | ({"rate_hz": bag_rate_hz} if bag == "compact" else {})}  # fmt: skip
     with out.staging() as stage:
         for r in results:
             (stage / r.estimator).mkdir()
-            (stage / r.estimator / "corrections.csv").write_text(format_csv(_correction_rows(r)))
-            (stage / r.estimator / "trajectories.csv").write_text(format_csv(_trajectory_rows(r)))
-            _write_bag(stage / r.estimator / "smoothed.bag", r, log.path)
+            (stage / r.estimator / "corrections.csv").write_text(format_csv(correction_rows(r, t0)))
+            (stage / r.estimator / "trajectories.csv").write_text(format_csv(trajectory_rows(r, t0)))
+            write_bag(stage / r.estimator / BAG_NAME, r, log.path, bag, bag_rate_hz)
             if r.calibration is not None:
                 tables = estimator_configs_to_toml(dict.fromkeys(_CALIBRATED_FOR, r.calibration.config))
                 (stage / r.estimator / "calibrated.toml").write_text(tables)
         (stage / "smooth.json").write_text(json.dumps(summary, indent=2) + "\n")
-        (stage / "smooth.png").write_bytes(figure_bytes(smooth_figure(results), "png"))
+        (stage / "smooth.png").write_bytes(figure_bytes(smooth_figure(results, t0), "png"))
     return summary
+
+
+def _coverage(log: MissionLog, results: Sequence[LogResult]) -> dict[str, float]:
+    """Where the tracks end and from when they are DR-propagated (the last range), as stamps (s)."""
+    fv = results[0].fv_track
+    last_range = max(r.estimates[-1].t for r in results)
+    return {"log_end_stamp_s": max(map(record_time, log.records)), "tracks_end_stamp_s": float(fv.t[-1]),
+            "last_range_stamp_s": last_range}  # fmt: skip
 
 
 def inputs_of(args: argparse.Namespace) -> list[Path]:
@@ -223,8 +201,9 @@ def inputs_of(args: argparse.Namespace) -> list[Path]:
         if path is not None:
             check_input(path, what, ConfigError)
     inputs = [log]
-    if bag_format(log) in ("sqlite3", "mcap"):
-        inputs.append(log.parent if log.is_file() else ros2_directory(log))
+    ros2 = _ros2_dir(log)
+    if ros2 is not None:
+        inputs.append(ros2)
     return inputs + [p for p in (args.config, args.topics) if p is not None]
 
 
@@ -241,6 +220,7 @@ def run(args: argparse.Namespace) -> int:
         0.
     """
     out = args.out or Path(f"smooth-{args.log.stem}")
+    bag_rate = _bag_rate(args)
     with claim_output(out, overwrite=args.overwrite, inputs=inputs_of(args)) as claim:
         log = read_log(args.log, load_topic_map(args.topics) if args.topics else None)
         for line in log.report.lines():
@@ -251,7 +231,30 @@ def run(args: argparse.Namespace) -> int:
         configs = estimator_configs_from_file(args.config) if args.config else {}
         names = _estimators(args.estimator, configs, args.config)
         results = [_run_one(log.records, name, pair, configs.get(name), args.calibrate) for name in names]
-        summary = write_outputs(claim, log, results)
+        digests = input_digests(args.log, _ros2_dir(check_log(args.log)), args.config, args.topics)
+        summary = write_outputs(claim, log, results, args.bag, bag_rate, digests)
     print(format_table(table_rows(summary["estimators"])), end="")
-    print(f"wrote {out}/ (smooth.json, smooth.png, and per estimator corrections.csv, trajectories.csv, smoothed.bag)")
+    files = "corrections.csv, trajectories.csv" + ("" if args.bag == "none" else f", {BAG_NAME} ({args.bag})")
+    print(f"wrote {out}/ (smooth.json, smooth.png, and per estimator {files})")
     return 0
+
+
+def _bag_rate(args: argparse.Namespace) -> float:
+    """``--bag-rate``, which only a compact bag has (default :data:`DEFAULT_BAG_RATE_HZ`).
+
+    Raises:
+        ConfigError: If it is given with another ``--bag``.
+    """
+    if args.bag_rate is None:
+        return DEFAULT_BAG_RATE_HZ
+    if args.bag != "compact":
+        raise ConfigError(f"--bag-rate {args.bag_rate:g} applies to --bag compact only (not --bag {args.bag}); "
+                          "remove --bag-rate or give --bag compact")  # fmt: skip
+    return float(args.bag_rate)
+
+
+def _ros2_dir(log: Path) -> Path | None:
+    """The ROS2 bag directory a log is (named by the directory or by its storage file), else ``None``."""
+    if bag_format(log) not in ("sqlite3", "mcap"):
+        return None
+    return log.parent if log.is_file() else ros2_directory(log)

@@ -240,9 +240,25 @@ def prior_estimate(inputs: RelativeInputs, prior: DriftPrior, t: float | None = 
     when = 0.0 if t is None else t
     if len(inputs.fv) and len(inputs.lv):
         when = inputs.fv.last_t if t is None else t
-        scale_sigma, bias_sigma = prior.theta_sigma[:2]
         for track in (inputs.lv, inputs.fv):
             here, origin = track.at(when), track.origin
-            dist = math.hypot(here.north - origin.north, here.east - origin.east)
-            var += dist**2 * (bias_sigma**2 + scale_sigma**2)
+            var += drift_variance(prior, math.hypot(here.north - origin.north, here.east - origin.east))
     return RelativeEstimate(when, 0.0, 0.0, (var, 0.0, 0.0, var), status="prior")
+
+
+def drift_variance(prior: DriftPrior, displacement_m: float) -> float:
+    """The variance (m^2, on each axis) one vehicle's DR error gains over a DR displacement, by the prior.
+
+    A scale error stretches the displacement and a compass bias turns it, so each adds
+    its sigma times the displacement; both are counted on both axes, which bounds the
+    along- and across-track parts from above.
+
+    Args:
+        prior: The drift prior (its scale and compass bias sigmas).
+        displacement_m: The straight-line DR displacement (m).
+
+    Returns:
+        The variance.
+    """
+    scale_sigma, bias_sigma = prior.theta_sigma[:2]
+    return displacement_m**2 * (bias_sigma**2 + scale_sigma**2)

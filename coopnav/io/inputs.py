@@ -27,6 +27,7 @@ import errno
 import os
 import stat
 from pathlib import Path
+from typing import BinaryIO
 
 from coopnav.errors import CoopnavError
 
@@ -172,6 +173,35 @@ def is_directory(path: str | Path, error: type[CoopnavError]) -> bool:
     return st is not None and stat.S_ISDIR(st.st_mode)
 
 
+def open_input(path: str | Path, what: str, error: type[CoopnavError], max_bytes: int | None = None) -> BinaryIO:
+    """Open a regular file for reading in binary, after :func:`check_input`, without ever blocking on a pipe.
+
+    Args:
+        path: The file.
+        what: What it is, for messages (empty: just the path).
+        error: The error class to raise.
+        max_bytes: The largest size accepted (``None``: any).
+
+    Returns:
+        The open file (the caller closes it).
+
+    Raises:
+        CoopnavError: ``error``, if the path is refused or cannot be opened.
+    """
+    p = Path(path)
+    stat_input(p, what, error, max_bytes=max_bytes)
+    try:
+        fd = os.open(p, _OPEN_FLAGS)
+    except OSError as exc:
+        raise error(os_error_message(p, what, exc)) from None
+    fh = os.fdopen(fd, "rb")
+    st = os.fstat(fh.fileno())
+    if not stat.S_ISREG(st.st_mode):  # swapped for something else since check_input
+        fh.close()
+        raise error(f"cannot read {_named(p, what)}: it is {_kind(st.st_mode)}, not a regular file; give a file")
+    return fh
+
+
 def read_input_bytes(path: str | Path, what: str, error: type[CoopnavError], max_bytes: int | None = None) -> bytes:
     """Read a regular file whole, after :func:`check_input`, without ever blocking on a pipe.
 
@@ -188,15 +218,8 @@ def read_input_bytes(path: str | Path, what: str, error: type[CoopnavError], max
         CoopnavError: ``error``, if the path is refused, cannot be read, or is larger than ``max_bytes``.
     """
     p = Path(path)
-    stat_input(p, what, error, max_bytes=max_bytes)
-    try:
-        fd = os.open(p, _OPEN_FLAGS)
-    except OSError as exc:
-        raise error(os_error_message(p, what, exc)) from None
-    with os.fdopen(fd, "rb") as fh:
+    with open_input(p, what, error, max_bytes) as fh:
         st = os.fstat(fh.fileno())
-        if not stat.S_ISREG(st.st_mode):  # swapped for something else since check_input
-            raise error(f"cannot read {_named(p, what)}: it is {_kind(st.st_mode)}, not a regular file; give a file")
         if max_bytes is not None and st.st_size > max_bytes:
             raise error(_too_big(p, what, st.st_size, max_bytes))
         try:

@@ -42,8 +42,9 @@ from coopnav.estimators.inputs import RelativeInputs
 from coopnav.estimators.protocol import Pair, idle_reason
 from coopnav.estimators.registry import make_estimator
 from coopnav.eval import Score, Truth, score
-from coopnav.frames import FloatArray
 from coopnav.messages import Message, RelativeEstimate
+from coopnav.models.drift import DriftPrior
+from coopnav.pipeline.tracks import replay_tracks
 from coopnav.trajectory import Trajectory
 
 _LOG = logging.getLogger(__name__)
@@ -58,8 +59,9 @@ class LogResult:
         estimator: The estimator's name.
         pair: The two vehicles.
         estimates: The correction at every range used (time order).
-        lv_track: The LV in the FV's DR frame (``LV DR + c``) at every FV DR sample up
-            to the last range (heading: the LV's DR heading; ``c`` is a translation).
+        lv_track: The LV in the FV's DR frame (``LV DR + c``) at every FV DR sample of the
+            log, propagated with DR after the last range (heading: the LV's DR heading; ``c`` is
+            a translation); its covariance is the correction's (:mod:`coopnav.pipeline.tracks`).
         fv_track: The FV's DR at the same times.
         correction: The estimates against the true correction, where the log's truth and
             DR cover their times (``None`` without either vehicle's truth or DR).
@@ -117,30 +119,6 @@ _CORRECTION_STATS = ("rmse", "median", "max", "final")
 _TRACK_STATS = ("rmse", "max")
 
 
-def _tracks(
-    inputs: RelativeInputs, times: FloatArray, estimates: Sequence[RelativeEstimate], *, smoothed: bool
-) -> tuple[Trajectory, Trajectory]:
-    """Both tracks at every FV DR sample: the FV's DR, and the LV's DR plus the correction then.
-
-    A smoothed correction is interpolated between the ranges' times; a filtered one
-    is held from each range to the next (what the FV had), zero before the first.
-    """
-    grid = np.array([p.t for p in inputs.fv.poses if p.t <= times[-1]])
-    c = np.array([(e.offset_north, e.offset_east) for e in estimates])
-    if smoothed:
-        cn, ce = np.interp(grid, times, c[:, 0]), np.interp(grid, times, c[:, 1])
-    else:
-        i = np.searchsorted(times, grid, side="right") - 1
-        cn, ce = (np.where(i >= 0, c[np.maximum(i, 0), k], 0.0) for k in (0, 1))
-    lv = [inputs.lv.at(float(t)) for t in grid]
-    fv = [inputs.fv.at(float(t)) for t in grid]
-    lv_track = Trajectory(inputs.pair.lv, grid, np.array([p.north for p in lv]) + cn,
-                          np.array([p.east for p in lv]) + ce, np.array([p.heading for p in lv]))  # fmt: skip
-    fv_track = Trajectory(inputs.pair.fv, grid, np.array([p.north for p in fv]), np.array([p.east for p in fv]),
-                          np.array([p.heading for p in fv]))  # fmt: skip
-    return lv_track, fv_track
-
-
 def replay_log(
     records: Sequence[Message], estimator: str, pair: Pair, config: Any = None, progress: Progress | None = None,
     calibrate: Calibrate | None = None,
@@ -195,7 +173,9 @@ def replay_log(
     # Smoothed: every range informs every time, so every estimate is asked after the last range.
     estimates = [est.estimate(t) for t in times] if est.smoothed else filtered
     t_arr = np.array(times)
-    lv_track, fv_track = _tracks(view, t_arr, estimates, smoothed=est.smoothed)
+    prior = getattr(resolved, "prior", None)
+    lv_track, fv_track = replay_tracks(view, estimates, prior if isinstance(prior, DriftPrior) else DriftPrior(),
+                                       smoothed=est.smoothed)  # fmt: skip
     truth = Truth.from_records(records)
     offsets = np.array([(e.offset_north, e.offset_east) for e in estimates])
     corrections = sum(e.status != "prior" for e in estimates)

@@ -11,23 +11,53 @@ from matplotlib.figure import Figure
 from coopnav.pipeline.replay import LogResult
 
 
-def correction_errors(ax: Axes, results: Sequence[LogResult]) -> None:
+def time_axis_label(t0: float) -> str:
+    """The time axis's label: seconds from the log's start, naming the stamp ``t = 0`` is.
+
+    Args:
+        t0: The stamp of ``t = 0`` (s).
+
+    Returns:
+        The label.
+    """
+    return f"time from the log's start (s; t = 0 at stamp {t0:.3f} s)"
+
+
+def start_of(results: Sequence[LogResult]) -> float:
+    """The earliest time any result's tracks have (the FV's first DR sample), ``0.0`` for none.
+
+    Args:
+        results: Results of one log.
+
+    Returns:
+        The time (s).
+    """
+    return min((float(r.fv_track.t[0]) for r in results if len(r.fv_track)), default=0.0)
+
+
+def correction_errors(ax: Axes, results: Sequence[LogResult], t0: float | None = None) -> None:
     """Error of each estimator's correction against truth over time (or the correction itself without truth).
+
+    Time is seconds from ``t0``: a log's epoch stamps (~2e9 s) drawn as they are would
+    leave matplotlib an offset ("+2.08e7") to read beside every tick.
 
     Args:
         ax: Where to draw.
         results: One result per estimator.
+        t0: The stamp of ``t = 0`` (s; default :func:`start_of` the results: give the log's start).
     """
+    t0 = start_of(results) if t0 is None else t0
     for r in results:
         if r.correction is not None:  # at the estimates the truth covers
-            ax.plot(r.correction.t / 60.0, np.maximum(r.correction.errors, 1e-3), lw=0.8, label=r.estimator)
+            ax.plot(r.correction.t - t0, np.maximum(r.correction.errors, 1e-3), lw=0.8, label=r.estimator)
         else:  # the correction's size at each estimate (the LV's track has other times)
-            t = np.array([e.t for e in r.estimates]) / 60.0
+            t = np.array([e.t for e in r.estimates]) - t0
             c = np.array([(e.offset_north, e.offset_east) for e in r.estimates]).reshape(-1, 2)
             ax.plot(t, np.hypot(c[:, 0], c[:, 1]), lw=0.8, label=r.estimator)
     has_truth = any(r.correction is not None for r in results)
     ax.set_yscale("log" if has_truth else "linear")
-    ax.set_xlabel("time (min)")
+    ax.ticklabel_format(axis="x", style="plain", useOffset=False)
+    ax.set_xlabel(time_axis_label(t0))
     ax.set_ylabel("correction error against truth (m)" if has_truth else "size of the correction (m)")
     ax.legend(fontsize="small")
 
@@ -51,17 +81,18 @@ def tracks(ax: Axes, results: Sequence[LogResult]) -> None:
     ax.legend(fontsize="small")
 
 
-def smooth_figure(results: Sequence[LogResult]) -> Figure:
+def smooth_figure(results: Sequence[LogResult], t0: float | None = None) -> Figure:
     """The figure ``coopnav smooth`` writes: the correction errors beside the tracks.
 
     Args:
         results: One result per estimator.
+        t0: The stamp the time axis counts from (s; default :func:`start_of` the results).
 
     Returns:
         The figure (not attached to pyplot, so nothing needs closing).
     """
     fig = Figure(figsize=(13, 5), layout="constrained")
     left, right = fig.subplots(1, 2)
-    correction_errors(left, results)
+    correction_errors(left, results, t0)
     tracks(right, results)
     return fig

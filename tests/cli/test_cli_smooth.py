@@ -85,7 +85,7 @@ def one_error_line(capsys: pytest.CaptureFixture[str]) -> str:
 def test_every_estimator_on_a_sim_bag(logs: Logs, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     before = fingerprint(logs.bag)
     out = tmp_path / "out"
-    assert main(["smooth", str(logs.bag), "--estimator", "all", "--out", str(out)]) == 0
+    assert main(["smooth", str(logs.bag), "--estimator", "all", "--out", str(out), "--bag", "full"]) == 0
     assert fingerprint(logs.bag) == before
     stdout = capsys.readouterr().out.splitlines()
     # A header, one row per estimator, then the "wrote" line.
@@ -121,8 +121,8 @@ def test_every_estimator_on_a_sim_bag(logs: Logs, tmp_path: Path, capsys: pytest
 
         corrections = csv_rows(out / name / "corrections.csv")
         assert len(corrections) == len(r.estimates)
-        assert list(corrections[0]) == ["t", "offset_north_m", "offset_east_m", "cov_nn", "cov_ne", "cov_ee",
-                                        "status", "true_north_m", "true_east_m", "error_m"]  # fmt: skip
+        assert list(corrections[0]) == ["t", "t_rel_s", "offset_north_m", "offset_east_m", "cov_nn", "cov_ne",
+                                        "cov_ee", "status", "true_north_m", "true_east_m", "error_m"]  # fmt: skip
         assert {c["status"] for c in corrections} <= set(ESTIMATE_STATUSES)
         np.testing.assert_allclose([float(c["offset_east_m"]) for c in corrections],
                                    [e.offset_east for e in r.estimates], rtol=1e-12)  # fmt: skip
@@ -132,13 +132,15 @@ def test_every_estimator_on_a_sim_bag(logs: Logs, tmp_path: Path, capsys: pytest
 
         trajectories = csv_rows(out / name / "trajectories.csv")
         assert len(trajectories) == len(r.lv_track)
-        assert list(trajectories[0]) == ["t", "lv_north_m", "lv_east_m", "fv_north_m", "fv_east_m"]
+        assert list(trajectories[0]) == ["t", "t_rel_s", "lv_north_m", "lv_east_m", "fv_north_m", "fv_east_m",
+                                         "cov_nn", "cov_ne", "cov_ee"]  # fmt: skip
         np.testing.assert_allclose([float(row["lv_north_m"]) for row in trajectories], r.lv_track.north, rtol=1e-12)
 
         bag = read_log(out / name / "smoothed.bag")
         assert bag.metadata["generator"] == "coopnav smooth"
         assert bag.metadata["estimator"] == name
         assert bag.metadata["source"] == str(logs.bag)
+        assert bag.metadata["bag"] == "full"
         navs = bag.of_type(NavSample)
         lv = np.array([(m.t, m.north, m.east) for m in navs if m.vehicle == "lv"])
         fv = np.array([(m.t, m.north, m.east) for m in navs if m.vehicle == "fv"])
@@ -169,9 +171,10 @@ def test_default_estimator_on_a_jsonl_log(logs: Logs, tmp_path: Path, capsys: py
     assert fg["rmse_m"] < 3.0  # measured 1.40 m on this seed
     rows = csv_rows(out / "fg-batch" / "corrections.csv")
     assert len(rows) == fg["estimates"] == 16
-    bag = read_log(out / "fg-batch" / "smoothed.bag")
+    bag = read_log(out / "fg-batch" / "smoothed.bag")  # compact by default: the tracks only
     assert {m.vehicle for m in bag.of_type(NavSample)} == {"lv", "fv"}
-    assert len(bag.of_type(RelativeEstimate)) == 16
+    assert bag.metadata["bag"] == "compact"
+    assert not bag.of_type(RelativeEstimate)
 
 
 def test_repeated_estimators_run_once(logs: Logs, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -206,7 +209,7 @@ def test_a_log_without_truth_is_smoothed_unscored(
     summary = json.loads((out / "smooth.json").read_text())
     for s in summary["estimators"]:
         assert set(s) == {"estimator", "ranges_used", "estimates", "corrections", "wall_s"}
-    assert list(csv_rows(out / "ekf" / "corrections.csv")[0]) == ["t", "offset_north_m", "offset_east_m",
+    assert list(csv_rows(out / "ekf" / "corrections.csv")[0]) == ["t", "t_rel_s", "offset_north_m", "offset_east_m",
                                                                    "cov_nn", "cov_ne", "cov_ee", "status"]  # fmt: skip
     assert (out / "smooth.png").stat().st_size > 0
 

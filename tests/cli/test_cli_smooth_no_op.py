@@ -62,6 +62,7 @@ def test_the_table_and_smooth_json_show_no_correction_and_the_reason(
     # The corrections are written as what they are: the prior's.
     rows = (out / "closed-form" / "corrections.csv").read_text().splitlines()
     assert len(rows) == 1 + N_RANGES
-    assert all(row.split(",")[6] == "prior" for row in rows[1:])
+    status = rows[0].split(",").index("status")
+    assert all(row.split(",")[status] == "prior" for row in rows[1:])
     assert [r.getMessage() for r in caplog.records if r.levelno == logging.WARNING] == [
         f"closed-form made no correction in {N_RANGES} estimates: {reason}"]  # fmt: skip

@@ -171,7 +171,7 @@ def test_every_estimator_gives_one_estimate_per_range_and_scores(name: str) -> N
     assert r.correction is not None
     assert r.correction.unscored == 0
     np.testing.assert_array_equal(r.correction.truth, np.tile(C_TRUE, (N_RANGES, 1)))
-    # The tracks: every FV DR sample up to the last range, the FV's DR being the frame.
+    # The tracks: every FV DR sample of the log (the last range is at its end here), the FV's DR being the frame.
     _, lv, fv = true_paths()
     assert len(r.lv_track) == len(r.fv_track) == DURATION_S + 1
     np.testing.assert_array_equal(r.lv_track.t, np.arange(DURATION_S + 1.0))

@@ -13,7 +13,7 @@ from coopnav.estimators.protocol import Pair
 from coopnav.frames import FloatArray
 from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement
 from coopnav.pipeline.replay import LogResult, replay_log
-from coopnav.plots.smooth import correction_errors, smooth_figure, tracks
+from coopnav.plots.smooth import correction_errors, smooth_figure, start_of, tracks
 
 NAMES = ("closed-form", "fg-batch")
 
@@ -60,7 +60,7 @@ def test_correction_errors_with_truth(scored: list[LogResult]) -> None:
         assert r.correction.unscored == 0
         errors = r.correction.errors
         x, y = xy(line)
-        np.testing.assert_allclose(x, np.array([e.t for e in r.estimates]) / 60.0)
+        np.testing.assert_allclose(x, np.array([e.t for e in r.estimates]) - start_of(scored))  # seconds
         np.testing.assert_allclose(y, np.maximum(errors, 1e-3))  # an exact 0 stays on a log axis
     assert float(np.min(xy(lines[0])[1])) == 1e-3  # the closed form is exact here
     assert ax.get_yscale() == "log"
