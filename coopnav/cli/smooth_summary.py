@@ -48,9 +48,12 @@ def time_origin(t0: float) -> dict[str, object]:
 
     Returns:
         The stamp of ``t = 0`` and that stamp read as Unix time (UTC; a simulated log's
-        stamps start at 0, so it reads as 1970).
+        stamps start at 0, so it reads as 1970; ``None`` past what a date can hold).
     """
-    utc = datetime.datetime.fromtimestamp(t0, datetime.UTC).isoformat()
+    try:
+        utc: str | None = datetime.datetime.fromtimestamp(t0, datetime.UTC).isoformat()
+    except (OverflowError, ValueError, OSError):  # a stamp past year 9999 is no date, though a valid time
+        utc = None
     return {"t0_stamp_s": t0, "t0_utc": utc, "relative": "t_rel_s = t - t0_stamp_s"}
 
 

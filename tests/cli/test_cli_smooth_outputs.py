@@ -20,6 +20,7 @@ import pytest
 from tolerances import float_tolerance
 
 from coopnav.cli.main import main
+from coopnav.cli.smooth_summary import time_origin
 from coopnav.estimators import registry
 from coopnav.estimators.inputs import RelativeInputs, drift_variance
 from coopnav.estimators.protocol import Pair
@@ -261,3 +262,8 @@ def test_full_bag_still_has_every_sample_and_the_estimates(
     assert len(bag.of_type(NavSample)) == 2 * len(rows)
     assert len(bag.of_type(RelativeEstimate)) == len(csv_rows(out / "closed-form" / "corrections.csv"))
     assert max(r.t for r in bag.of_type(NavSample)) == float(rows[-1]["t"]) == 600.0
+
+
+def test_the_time_origin_reads_an_epoch_stamp_as_a_date() -> None:
+    assert time_origin(EPOCH_S)["t0_utc"] == "2035-12-08T15:20:00+00:00"
+    assert time_origin(1e300)["t0_utc"] is None  # a valid float stamp, but no date
