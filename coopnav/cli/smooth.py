@@ -76,7 +76,10 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
                    help="fg-batch: calibrate the noise models on the log (default: the config's, auto)")  # fmt: skip
     p.add_argument("--lv", help="the leader's vehicle name (default: found from the log)")
     p.add_argument("--fv", help="the follower's vehicle name (default: found from the log)")
-    p.add_argument("--bag", choices=BAG_MODES, default=DEFAULT_BAG,
+    p.add_argument("--fleet", action="store_true",
+                   help="smooth every vehicle together and write each one's track (the default for a log of "
+                        "more than two vehicles and no --lv/--fv)")  # fmt: skip
+    p.add_argument("--bag", choices=BAG_MODES,
                    help=f"smoothed.bag: compact (the tracks at --bag-rate), full (every DR sample and the "
                         f"estimates) or none (default {DEFAULT_BAG})")  # fmt: skip
     p.add_argument("--bag-rate", type=_bag_rate, metavar="HZ",

@@ -15,6 +15,7 @@ from tqdm import tqdm
 from coopnav.cli.pair_check import check_pair_ranges, links_text, pair_flags, range_links
 from coopnav.cli.smooth import DEFAULT_BAG, DEFAULT_BAG_RATE_HZ, BagMode
 from coopnav.cli.smooth_files import BAG_NAME, correction_rows, trajectory_rows, write_bag
+from coopnav.cli.smooth_fleet import fleet_table, run_fleet, wants_fleet
 from coopnav.cli.smooth_summary import gauge, input_digests, log_start, score_use, time_origin
 from coopnav.errors import ConfigError
 from coopnav.estimators import registry
@@ -236,25 +237,51 @@ def run(args: argparse.Namespace) -> int:
         0.
     """
     out = args.out or Path(f"smooth-{args.log.stem}")
-    bag_rate = _bag_rate(args)
+    bag = args.bag or DEFAULT_BAG
+    bag_rate = _bag_rate(args, bag)
+    fleet: dict[str, Any] | None = None
     with claim_output(out, overwrite=args.overwrite, inputs=inputs_of(args)) as claim:
         log = read_log(args.log, load_topic_map(args.topics) if args.topics else None)
         for line in log.report.lines():
             print(f"coopnav smooth: {line}", file=sys.stderr)
-        pair = find_pair(log, args.lv, args.fv)
-        check_pair_ranges(log, pair, f"the topic map {args.topics}" if args.topics else "the log's own topic map")
-        configs = estimator_configs_from_file(args.config) if args.config else {}
-        names = _estimators(args.estimator, configs, args.config)
-        results = [_run_one(log.records, name, pair, configs.get(name), args.calibrate) for name in names]
         digests = input_digests(args.log, _ros2_dir(check_log(args.log)), args.config, args.topics)
-        summary = write_outputs(claim, log, results, args.bag, bag_rate, digests)
+        if wants_fleet(args, log):
+            refuse_pair_flags(args)
+            fleet = run_fleet(claim, log, digests)
+        else:
+            pair = find_pair(log, args.lv, args.fv)
+            check_pair_ranges(log, pair, f"the topic map {args.topics}" if args.topics else "the log's own topic map")
+            configs = estimator_configs_from_file(args.config) if args.config else {}
+            names = _estimators(args.estimator, configs, args.config)
+            results = [_run_one(log.records, name, pair, configs.get(name), args.calibrate) for name in names]
+            summary = write_outputs(claim, log, results, bag, bag_rate, digests)
+    if fleet is not None:
+        print(fleet_table(fleet), end="")
+        print(f"wrote {out}/ (fleet.json, and per vehicle tracks/<vehicle>.csv and .tum)")
+        return 0
     print(format_table(table_rows(summary["estimators"])), end="")
-    files = "corrections.csv, trajectories.csv" + ("" if args.bag == "none" else f", {BAG_NAME} ({args.bag})")
+    files = "corrections.csv, trajectories.csv" + ("" if bag == "none" else f", {BAG_NAME} ({bag})")
     print(f"wrote {out}/ (smooth.json, smooth.png, and per estimator {files})")
     return 0
 
 
-def _bag_rate(args: argparse.Namespace) -> float:
+def refuse_pair_flags(args: argparse.Namespace) -> None:
+    """The fleet view has one smoother and writes no bag: flags of the pair view are refused, not ignored.
+
+    Raises:
+        ConfigError: Naming the first such flag given.
+    """
+    given = {"--estimator": args.estimator, "--config": args.config, "--calibrate": args.calibrate,
+             "--bag": args.bag, "--bag-rate": args.bag_rate}  # fmt: skip
+    for flag, value in given.items():
+        if value is not None:
+            raise ConfigError(
+                f"{flag} applies to the pair view, but this run smooths the whole fleet (one factor graph of "
+                f"every vehicle); remove {flag}, or give --lv and --fv to compare estimators on a pair"
+            )
+
+
+def _bag_rate(args: argparse.Namespace, bag: str) -> float:
     """``--bag-rate``, which only a compact bag has (default :data:`DEFAULT_BAG_RATE_HZ`).
 
     Raises:
@@ -262,8 +289,8 @@ def _bag_rate(args: argparse.Namespace) -> float:
     """
     if args.bag_rate is None:
         return DEFAULT_BAG_RATE_HZ
-    if args.bag != "compact":
-        raise ConfigError(f"--bag-rate {args.bag_rate:g} applies to --bag compact only (not --bag {args.bag}); "
+    if bag != "compact":
+        raise ConfigError(f"--bag-rate {args.bag_rate:g} applies to --bag compact only (not --bag {bag}); "
                           "remove --bag-rate or give --bag compact")  # fmt: skip
     return float(args.bag_rate)
 

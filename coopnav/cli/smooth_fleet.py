@@ -1,0 +1,128 @@
+"""``coopnav smooth`` for a whole fleet: every vehicle's track from one factor graph of all the ranges.
+
+The pair view (``--lv``/``--fv``) compares estimators of one follower's
+relative error; a log of three robots, or of two without status reports to
+say which leads, has no such pair. Then (or with ``--fleet``) the log is
+smoothed as a fleet (:func:`coopnav.pipeline.fleet.smooth_fleet`) and each
+vehicle's track is written as CSV and as a TUM trajectory (``evo_ape tum``
+reads it beside a TUM export of the truth), with its score where the log has
+truth.
+
+The gauge is stated in ``fleet.json``: ranges fix only the fleet's shape; its
+common position and rotation come from each vehicle's origin prior, its DR
+start. Scores are given raw (in that frame) and after the one SE(2) fit of
+the whole fleet onto the truth, which leaves only the shape's error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from coopnav.io.formats.tum import tum_line
+from coopnav.io.log import MissionLog
+from coopnav.io.publish import OutputClaim
+from coopnav.io.tables import format_csv, format_table
+from coopnav.messages import NavSample
+from coopnav.pipeline.fleet import FleetResult, smooth_fleet
+from coopnav.trajectory import Trajectory
+
+#: Vehicles in the pair view: a log with more has no one pair to compare estimators on.
+_PAIR = 2
+#: What the tracks' frame is, in words, for ``fleet.json``.
+GAUGE = (
+    "NED metres in the frame the vehicles' origin priors give (each vehicle's DR start): ranges fix only "
+    "the fleet's shape, so 'raw' scores include the fleet's common offset and 'aligned' ones do not"
+)
+
+
+def wants_fleet(args: argparse.Namespace, log: MissionLog) -> bool:
+    """Whether to smooth the whole fleet: asked for, or no pair given and more than two vehicles have DR.
+
+    Args:
+        args: Parsed arguments (``fleet``, ``lv``, ``fv``).
+        log: The log.
+
+    Returns:
+        ``True`` for the fleet view.
+    """
+    if args.fleet:
+        return True
+    if args.lv is not None or args.fv is not None:
+        return False
+    return len({r.vehicle for r in log.records if isinstance(r, NavSample)}) > _PAIR
+
+
+def _depth_at(log: MissionLog, track: Trajectory) -> np.ndarray[Any, np.dtype[np.float64]]:
+    """The vehicle's measured depth at the track's times (a pressure sensor's, so DR's is the best there is)."""
+    dr = [r for r in log.records if isinstance(r, NavSample) and r.vehicle == track.vehicle]
+    return np.interp(track.t, [r.t for r in dr], [r.depth for r in dr])
+
+
+def _rows(track: Trajectory, t0: float) -> list[dict[str, float]]:
+    cov = track.covariance
+    rows = []
+    for i in range(len(track.t)):
+        row = {"t": float(track.t[i]), "t_rel_s": float(track.t[i] - t0), "north": float(track.north[i]),
+               "east": float(track.east[i]), "heading": float(track.heading[i])}  # fmt: skip
+        if cov is not None:
+            row |= {"var_north": float(cov[i, 0, 0]), "cov_ne": float(cov[i, 0, 1]), "var_east": float(cov[i, 1, 1])}
+        rows.append(row)
+    return rows
+
+
+def fleet_summary(log: MissionLog, result: FleetResult) -> dict[str, Any]:
+    """What ``fleet.json`` holds: counts, timings, the gauge and each vehicle's score.
+
+    Args:
+        log: The log.
+        result: The fleet's smoothing.
+
+    Returns:
+        The summary.
+    """
+    fit = result.alignment
+    return {
+        "log": str(log.path), "read_report": log.report.lines(), "gauge": GAUGE,
+        "vehicles": sorted(result.trajectories), "ranges_in_log": result.ranges_in_log,
+        "ranges_used": result.ranges_used, "keyframes": result.keyframes, "wall_s": result.wall_s,
+        "alignment": None if fit is None else {"north_m": fit.t_north, "east_m": fit.t_east, "rotation_rad": fit.theta},
+        "scores": [result.scores[v].as_dict() for v in sorted(result.scores)],
+    }  # fmt: skip
+
+
+def run_fleet(claim: OutputClaim, log: MissionLog, inputs: Mapping[str, Any]) -> dict[str, Any]:
+    """Smooth the fleet, write ``fleet.json`` and per vehicle ``tracks/<vehicle>.csv`` and ``.tum``.
+
+    Args:
+        claim: The claimed output directory.
+        log: The log.
+        inputs: The inputs' digests, recorded in ``fleet.json``.
+
+    Returns:
+        The summary written to ``fleet.json``.
+    """
+    result = smooth_fleet(log.records)
+    summary = fleet_summary(log, result) | {"inputs": dict(inputs)}
+    t0 = min((float(tr.t[0]) for tr in result.trajectories.values() if len(tr.t)), default=0.0)
+    with claim.staging() as stage:
+        (stage / "tracks").mkdir()
+        for vehicle, track in sorted(result.trajectories.items()):
+            (stage / "tracks" / f"{vehicle}.csv").write_text(format_csv(_rows(track, t0)))
+            poses = zip(track.t, track.north, track.east, _depth_at(log, track), track.heading, strict=True)
+            text = "".join(tum_line(*map(float, pose)) + "\n" for pose in poses)
+            (stage / "tracks" / f"{vehicle}.tum").write_text(text)
+        (stage / "fleet.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+def fleet_table(summary: dict[str, Any]) -> str:
+    """The per-vehicle score table the CLI prints (or a line saying there was no truth to score)."""
+    if not summary["scores"]:
+        return f"smoothed {len(summary['vehicles'])} vehicles; the log has no ground truth to score them\n"
+    keep = ("vehicle", "samples", "dr_rmse_m", "raw_rmse_m", "aligned_rmse_m", "aligned_max_m")
+    return format_table([{k: row[k] for k in keep if k in row} for row in summary["scores"]])
