@@ -75,6 +75,19 @@ def _rows(track: Trajectory, t0: float) -> list[dict[str, float]]:
     return rows
 
 
+def unranged(log: MissionLog, result: FleetResult) -> list[str]:
+    """The vehicles with DR that no range reached, so the fleet graph has no track of them.
+
+    Args:
+        log: The log.
+        result: The fleet's smoothing.
+
+    Returns:
+        Their names, sorted.
+    """
+    return sorted({r.vehicle for r in log.records if isinstance(r, NavSample)} - set(result.trajectories))
+
+
 def fleet_summary(log: MissionLog, result: FleetResult) -> dict[str, Any]:
     """What ``fleet.json`` holds: counts, timings, the gauge and each vehicle's score.
 
@@ -88,7 +101,8 @@ def fleet_summary(log: MissionLog, result: FleetResult) -> dict[str, Any]:
     fit = result.alignment
     return {
         "log": str(log.path), "read_report": log.report.lines(), "gauge": GAUGE,
-        "vehicles": sorted(result.trajectories), "ranges_in_log": result.ranges_in_log,
+        "vehicles": sorted(result.trajectories), "unranged": unranged(log, result),
+        "ranges_in_log": result.ranges_in_log,
         "ranges_used": result.ranges_used, "keyframes": result.keyframes, "wall_s": result.wall_s,
         "alignment": None if fit is None else {"north_m": fit.t_north, "east_m": fit.t_east, "rotation_rad": fit.theta},
         "scores": [result.scores[v].as_dict() for v in sorted(result.scores)],

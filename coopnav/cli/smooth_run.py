@@ -256,6 +256,10 @@ def run(args: argparse.Namespace) -> int:
             results = [_run_one(log.records, name, pair, configs.get(name), args.calibrate) for name in names]
             summary = write_outputs(claim, log, results, bag, bag_rate, digests)
     if fleet is not None:
+        for vehicle in fleet["unranged"]:
+            print(
+                f"coopnav smooth: {vehicle!r} has DR but no range to another vehicle: no track of it", file=sys.stderr
+            )
         print(fleet_table(fleet), end="")
         print(f"wrote {out}/ (fleet.json, and per vehicle tracks/<vehicle>.csv and .tum)")
         return 0

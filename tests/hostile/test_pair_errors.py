@@ -10,6 +10,7 @@ log is never touched and no output appears.
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
@@ -104,11 +105,21 @@ def test_a_log_without_status_reports_asks_for_the_pair_it_ranges(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     log = jsonl_log(tmp_path / "fleet.jsonl", (("robot2", "robot3"),))
-    assert smooth_error(capsys, log, tmp_path / "out") == (
+    assert smooth_error(capsys, log, tmp_path / "out", "--fv", "robot2") == (
         "coopnav smooth: error: cannot tell the leader from the log: no status reports name it; vehicles with DR: "
-        "robot1, robot2, robot3; ranges between robot2-robot3 (10); give --lv robot2 --fv robot3"
+        "robot1, robot2, robot3; ranges between robot2-robot3 (10); give --lv robot3"
     )
-    assert smooth_error(capsys, log, tmp_path / "out", "--fv", "robot2").endswith("; give --lv robot3")
+
+
+def test_without_flags_three_vehicles_are_a_fleet_and_the_unranged_one_is_named(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    log = jsonl_log(tmp_path / "fleet.jsonl", (("robot2", "robot3"),))
+    assert main(["smooth", str(log), "--out", str(tmp_path / "out")]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["coopnav smooth: 'robot1' has DR but no range to another vehicle: no track of it"]
+    summary = json.loads((tmp_path / "out" / "fleet.json").read_text())
+    assert (summary["vehicles"], summary["unranged"]) == (["robot2", "robot3"], ["robot1"])
 
 
 def test_a_pair_without_ranges_is_told_the_pairs_with_them(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

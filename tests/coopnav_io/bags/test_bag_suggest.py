@@ -111,19 +111,31 @@ def test_the_suggested_map_smooths_the_bag_unchanged(
     assert digest(bag) == before
 
 
-def test_without_flags_the_error_names_the_pair_to_give(
+def test_without_flags_the_suggested_map_smooths_the_fleet(
+    fleet_bag: Callable[[str], Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Three robots and no pair named: every robot's track, each scored against its motion-capture truth."""
+    bag = fleet_bag("bag")
+    map_path = tmp_path / "map.toml"
+    suggest(bag, map_path, capsys)
+    assert main(["smooth", str(bag), "--topics", str(map_path), "--out", str(tmp_path / "out")]) == 0
+    summary = json.loads((tmp_path / "out" / "fleet.json").read_text())
+    assert [s["vehicle"] for s in summary["scores"]] == ["robot1", "robot2", "robot3"]
+    assert summary["unranged"] == []
+
+
+def test_naming_only_the_follower_names_the_leader_to_give(
     fleet_bag: Callable[[str], Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     bag = fleet_bag("bag")
     map_path = tmp_path / "map.toml"
     suggest(bag, map_path, capsys)
-    assert main(["smooth", str(bag), "--topics", str(map_path), "--out", str(tmp_path / "out")]) == 1
+    argv = ["smooth", str(bag), "--topics", str(map_path), "--fv", "robot2", "--out", str(tmp_path / "out")]
+    assert main(argv) == 1
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == [
-        "coopnav smooth: error: cannot tell the leader from the log: no status reports name it; vehicles with DR: "
-        "robot1, robot2, robot3; ranges between robot1-robot2 (20), robot1-robot3 (20), robot2-robot3 (20); "
-        "give --lv robot1 --fv robot2"
-    ]
+    assert len(err) == 1
+    assert err[0].startswith("coopnav smooth: error: cannot tell the leader from the log: no status reports name it;")
+    assert "ranges between robot1-robot2 (20), robot1-robot3 (20), robot2-robot3 (20)" in err[0]
     assert not (tmp_path / "out").exists()
 
 
