@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any, Literal, get_args
 
 from coopnav import limits, validate
+from coopnav.cli.flags import positive_amount
 from coopnav.errors import ConfigError
 from sim import paths
 
@@ -60,13 +61,7 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
         except (ValueError, ConfigError) as exc:
             raise argparse.ArgumentTypeError(f"--seed={text!r} must be an integer >= 0") from exc
 
-    def duration(text: str) -> float:
-        try:
-            return validate.positive("--duration", float(text), "s", limits.DURATION_S)
-        except ConfigError as exc:  # it names the value and the limit
-            raise argparse.ArgumentTypeError(str(exc)) from None
-        except ValueError as exc:
-            raise argparse.ArgumentTypeError(f"--duration={text!r} must be a number of seconds > 0") from exc
+    duration = positive_amount("--duration", "s", "seconds", limits.DURATION_S)
 
     p.add_argument(
         "--format", dest="log_format", choices=LOG_FORMATS, default=DEFAULT_FORMAT,

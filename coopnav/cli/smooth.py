@@ -43,8 +43,8 @@ import argparse
 from pathlib import Path
 from typing import Any, Literal, get_args
 
-from coopnav import limits, validate
-from coopnav.errors import ConfigError
+from coopnav import limits
+from coopnav.cli.flags import positive_amount
 from coopnav.estimators import registry
 
 BagMode = Literal["none", "compact", "full"]
@@ -53,6 +53,7 @@ BAG_MODES: tuple[BagMode, ...] = get_args(BagMode)
 DEFAULT_BAG: BagMode = "compact"
 #: The compact bag's rate: a sample a second draws a track at AUV speeds (~1-2 m/s) to a metre or two.
 DEFAULT_BAG_RATE_HZ = 1.0
+_bag_rate = positive_amount("--bag-rate", "Hz", "Hz", limits.OUTPUT_RATE_HZ)
 
 
 def register(subparsers: argparse._SubParsersAction[Any]) -> None:
@@ -85,15 +86,6 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
     p.add_argument("--bag-rate", type=_bag_rate, metavar="HZ",
                    help=f"the compact bag's rate (default {DEFAULT_BAG_RATE_HZ:g} Hz)")  # fmt: skip
     p.set_defaults(handler=run)
-
-
-def _bag_rate(text: str) -> float:
-    try:
-        return validate.positive("--bag-rate", float(text), "Hz", limits.OUTPUT_RATE_HZ)
-    except ConfigError as exc:  # it names the value and the limit
-        raise argparse.ArgumentTypeError(str(exc)) from None
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(f"--bag-rate={text!r} must be a number of Hz > 0") from exc
 
 
 def run(args: argparse.Namespace) -> int:

@@ -5,14 +5,12 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Iterator
-from importlib.metadata import EntryPoint, entry_points
 from pathlib import Path
 
 import pytest
 from filetree import digest
 from tolerances import LIBM_ULPS, float_tolerance
 
-import coopnav.cli.main as main_module
 from coopnav.cli.main import main
 from coopnav.io.formats.pyfg import read_pyfg
 from coopnav.io.formats.tum import read_tum, read_tum_directory
@@ -23,15 +21,6 @@ from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement
 #: A heading through TUM: heading -> half yaw -> sin, cos -> atan2 -> heading (3 trig calls, 4 sums).
 HEADING_TOL = float_tolerance(scale=2 * math.pi, n_ops=3 * LIBM_ULPS + 4)
 SIGMAS = ["--odom-sigma", "0.1", "--heading-sigma", "0.01"]
-
-
-@pytest.fixture(autouse=True)
-def convert_command(monkeypatch: pytest.MonkeyPatch) -> None:
-    """The ``convert`` entry point, until the environment is reinstalled from this pyproject."""
-    installed = list(entry_points(group="coopnav.commands"))
-    if not any(ep.name == "convert" for ep in installed):
-        extra = EntryPoint("convert", "coopnav.cli.convert:register", "coopnav.commands")
-        monkeypatch.setattr(main_module, "entry_points", lambda group: [*installed, extra])
 
 
 def _records() -> Iterator[Message]:

@@ -3,13 +3,11 @@
 from __future__ import annotations
 
 import os
-from importlib.metadata import EntryPoint, entry_points
 from pathlib import Path
 
 import pytest
 from filetree import digest
 
-import coopnav.cli.main as main_module
 from coopnav.cli.main import main
 from coopnav.errors import LogFormatError
 from coopnav.io.formats.pyfg import read_pyfg
@@ -18,15 +16,6 @@ from coopnav.io.missionlog_writer import MissionLogWriter
 from coopnav.messages import NavSample
 
 GRAPH = "VERTEX_SE2 0.0 A0 0.0 0.0 0.0\nVERTEX_SE2 1.0 A1 1.0 0.0 0.0\nEDGE_SE2 1.0 A0 A1 1.0 0.0 0.0 1 0 0 1 0 1\n"
-
-
-@pytest.fixture(autouse=True)
-def convert_command(monkeypatch: pytest.MonkeyPatch) -> None:
-    """The ``convert`` entry point, until the environment is reinstalled from this pyproject."""
-    installed = list(entry_points(group="coopnav.commands"))
-    if not any(ep.name == "convert" for ep in installed):
-        extra = EntryPoint("convert", "coopnav.cli.convert:register", "coopnav.commands")
-        monkeypatch.setattr(main_module, "entry_points", lambda group: [*installed, extra])
 
 
 def one_error(capsys: pytest.CaptureFixture[str]) -> str:
