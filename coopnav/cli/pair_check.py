@@ -18,8 +18,8 @@ from collections.abc import Sequence
 from coopnav.errors import ConfigError
 from coopnav.estimators.protocol import Pair
 from coopnav.io.bags.modems import match_modems, modems_toml
+from coopnav.io.bags.rangetopics import RangeTopic
 from coopnav.io.bags.survey import read_modem_ids
-from coopnav.io.bags.topicmap import RangeTopic
 from coopnav.io.configfile import toml_string
 from coopnav.io.log import MissionLog
 from coopnav.messages import NavSample, RangeMeasurement

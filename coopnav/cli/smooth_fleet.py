@@ -11,7 +11,11 @@ truth.
 The gauge is stated in ``fleet.json``: ranges fix only the fleet's shape; its
 common position and rotation come from each vehicle's origin prior, its DR
 start. Scores are given raw (in that frame) and after the one SE(2) fit of
-the whole fleet onto the truth, which leaves only the shape's error.
+the whole fleet onto the truth, which leaves only the shape's error. A topic
+map's fixed beacons (:mod:`coopnav.io.bags.beacons`) travel with the log and
+enter the graph at their surveyed positions and sigmas: then the frame is the
+beacons' own, absolute, and the raw score against truth in that frame is the
+absolute error.
 """
 
 from __future__ import annotations
@@ -23,12 +27,13 @@ from typing import Any
 
 import numpy as np
 
+from coopnav.io.bags.beacons import Beacon
 from coopnav.io.formats.tum import tum_line
 from coopnav.io.log import MissionLog
 from coopnav.io.publish import OutputClaim
 from coopnav.io.tables import format_csv, format_table
-from coopnav.messages import NavSample
-from coopnav.pipeline.fleet import FleetResult, smooth_fleet
+from coopnav.messages import NavSample, RangeMeasurement
+from coopnav.pipeline.fleet import FleetResult, fleet_config, smooth_fleet
 from coopnav.trajectory import Trajectory
 
 #: Vehicles in the pair view: a log with more has no one pair to compare estimators on.
@@ -37,6 +42,12 @@ _PAIR = 2
 GAUGE = (
     "NED metres in the frame the vehicles' origin priors give (each vehicle's DR start): ranges fix only "
     "the fleet's shape, so 'raw' scores include the fleet's common offset and 'aligned' ones do not"
+)
+#: The frame with fixed beacons, in words.
+BEACON_GAUGE = (
+    "NED metres in the frame the topic map's fixed beacons were surveyed in (absolute): the ranges to them "
+    "fix the fleet there and every vehicle's DR start is held in that frame too, so 'raw' scores are "
+    "absolute errors where the truth is in that frame, and 'aligned' ones leave out any common offset"
 )
 
 
@@ -55,6 +66,29 @@ def wants_fleet(args: argparse.Namespace, log: MissionLog) -> bool:
     if args.lv is not None or args.fv is not None:
         return False
     return len({r.vehicle for r in log.records if isinstance(r, NavSample)}) > _PAIR
+
+
+def log_beacons(log: MissionLog) -> tuple[Beacon, ...]:
+    """The fixed beacons of the map the log was read with (none for a JSONL log)."""
+    return () if log.topic_map is None else log.topic_map.beacons
+
+
+def unplaced(log: MissionLog) -> dict[str, int]:
+    """Range ends with neither DR nor a beacon's position, and the ranges to each: the graph cannot use them.
+
+    Args:
+        log: The log.
+
+    Returns:
+        Name -> ranges, sorted by name.
+    """
+    known = {r.vehicle for r in log.records if isinstance(r, NavSample)} | {b.name for b in log_beacons(log)}
+    counts: dict[str, int] = {}
+    for r in log.records:
+        if isinstance(r, RangeMeasurement):
+            for end in {r.src, r.dst} - known:
+                counts[end] = counts.get(end, 0) + 1
+    return dict(sorted(counts.items()))
 
 
 def _depth_at(log: MissionLog, track: Trajectory) -> np.ndarray[Any, np.dtype[np.float64]]:
@@ -98,10 +132,12 @@ def fleet_summary(log: MissionLog, result: FleetResult) -> dict[str, Any]:
     Returns:
         The summary.
     """
-    fit = result.alignment
+    fit, beacons = result.alignment, log_beacons(log)
     return {
-        "log": str(log.path), "read_report": log.report.lines(), "gauge": GAUGE,
-        "vehicles": sorted(result.trajectories), "unranged": unranged(log, result),
+        "log": str(log.path), "read_report": log.report.lines(), "gauge": BEACON_GAUGE if beacons else GAUGE,
+        "beacons": {b.name: {"north_m": b.north, "east_m": b.east, "depth_m": b.depth, "sigma_m": b.sigma_m}
+                    for b in beacons},
+        "vehicles": sorted(result.trajectories), "unranged": unranged(log, result), "unplaced": unplaced(log),
         "ranges_in_log": result.ranges_in_log,
         "ranges_used": result.ranges_used, "keyframes": result.keyframes, "wall_s": result.wall_s,
         "alignment": None if fit is None else {"north_m": fit.t_north, "east_m": fit.t_east, "rotation_rad": fit.theta},
@@ -120,7 +156,9 @@ def run_fleet(claim: OutputClaim, log: MissionLog, inputs: Mapping[str, Any]) ->
     Returns:
         The summary written to ``fleet.json``.
     """
-    result = smooth_fleet(log.records)
+    beacons = log_beacons(log)
+    config = fleet_config({b.name: b.position for b in beacons}, {b.name: b.sigma_m for b in beacons})
+    result = smooth_fleet(log.records, config)
     summary = fleet_summary(log, result) | {"inputs": dict(inputs)}
     t0 = min((float(tr.t[0]) for tr in result.trajectories.values() if len(tr.t)), default=0.0)
     with claim.staging() as stage:
@@ -132,6 +170,17 @@ def run_fleet(claim: OutputClaim, log: MissionLog, inputs: Mapping[str, Any]) ->
             (stage / "tracks" / f"{vehicle}.tum").write_text(text)
         (stage / "fleet.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary
+
+
+def fleet_warnings(summary: dict[str, Any]) -> list[str]:
+    """One line per vehicle without a track and per range end the graph could not place."""
+    lines = [f"{vehicle!r} has DR but no range to another vehicle: no track of it" for vehicle in summary["unranged"]]
+    lines += [
+        f"{count} ranges to {end!r}, which has no DR and no position: unused; "
+        f"if it is a fixed beacon, give [beacons.{end}] north and east in the topic map"
+        for end, count in summary["unplaced"].items()
+    ]
+    return lines
 
 
 def fleet_table(summary: dict[str, Any]) -> str:

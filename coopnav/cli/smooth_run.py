@@ -15,7 +15,7 @@ from tqdm import tqdm
 from coopnav.cli.pair_check import check_pair_ranges, links_text, pair_flags, range_links
 from coopnav.cli.smooth import DEFAULT_BAG, DEFAULT_BAG_RATE_HZ, BagMode
 from coopnav.cli.smooth_files import BAG_NAME, correction_rows, trajectory_rows, write_bag
-from coopnav.cli.smooth_fleet import fleet_table, run_fleet, wants_fleet
+from coopnav.cli.smooth_fleet import fleet_table, fleet_warnings, run_fleet, wants_fleet
 from coopnav.cli.smooth_summary import gauge, input_digests, log_start, score_use, time_origin
 from coopnav.errors import ConfigError
 from coopnav.estimators import registry
@@ -256,10 +256,8 @@ def run(args: argparse.Namespace) -> int:
             results = [_run_one(log.records, name, pair, configs.get(name), args.calibrate) for name in names]
             summary = write_outputs(claim, log, results, bag, bag_rate, digests)
     if fleet is not None:
-        for vehicle in fleet["unranged"]:
-            print(
-                f"coopnav smooth: {vehicle!r} has DR but no range to another vehicle: no track of it", file=sys.stderr
-            )
+        for line in fleet_warnings(fleet):
+            print(f"coopnav smooth: {line}", file=sys.stderr)
         print(fleet_table(fleet), end="")
         print(f"wrote {out}/ (fleet.json, and per vehicle tracks/<vehicle>.csv and .tum)")
         return 0

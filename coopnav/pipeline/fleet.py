@@ -12,6 +12,10 @@ prior (its DR start, which in the simulator is its true start). So every track
 is scored twice: raw, in the frame the priors give, and after the one SE(2)
 transform of the whole fleet that best fits the truth
 (:func:`coopnav.eval.score_aligned`), which leaves only the shape error.
+With fixed beacons (:func:`fleet_config`'s) the frame is theirs: the ranges to
+them fix the fleet's position (and, with two or more, its rotation) in the
+frame they were surveyed in, so where the truth is in that frame too the raw
+score is the absolute error.
 """
 
 from __future__ import annotations
@@ -28,9 +32,19 @@ from coopnav.messages import Message, NavSample, RangeMeasurement
 from coopnav.trajectory import Trajectory
 
 
-def fleet_config() -> GraphConfig:
-    """The fleet graph's settings for smoothing a log: batch, every other part at its default."""
-    return GraphConfig()
+def fleet_config(
+    beacons: Mapping[str, tuple[float, ...]] | None = None, beacon_sigmas: Mapping[str, float] | None = None
+) -> GraphConfig:
+    """The fleet graph's settings for smoothing a log: batch, every other part at its default.
+
+    Args:
+        beacons: Fixed beacons: name -> ``(north, east)`` or ``(north, east, depth)`` (m).
+        beacon_sigmas: Each beacon's survey one-sigma (m); one not named takes the graph's default.
+
+    Returns:
+        The settings.
+    """
+    return GraphConfig(beacons=dict(beacons or {}), beacon_sigma_by_name=dict(beacon_sigmas or {}))
 
 
 @dataclass(frozen=True, slots=True)

@@ -35,6 +35,8 @@ class GraphConfig:
         robust: The robust kernel on ranges.
         beacons: Fixed nodes: name -> ``(north, east)`` or ``(north, east, depth)`` (m).
         beacon_sigma_m: One-sigma of the beacons' known positions (their tight prior).
+        beacon_sigma_by_name: A beacon's own one-sigma (beacon name -> m; surveys differ), before
+            ``beacon_sigma_m``.
         init: The pair view's global initialisation and re-checks
             (:mod:`coopnav.estimators.graph.branches`).
         odometry_by_vehicle: A vehicle's own DR noise (vehicle name -> noise); others take
@@ -59,6 +61,7 @@ class GraphConfig:
     robust: RobustKernel = field(default_factory=RobustKernel)
     beacons: Mapping[str, tuple[float, ...]] = field(default_factory=dict)
     beacon_sigma_m: float = 1e-3
+    beacon_sigma_by_name: Mapping[str, float] = field(default_factory=dict)
     init: InitConfig = field(default_factory=InitConfig)
     odometry_by_vehicle: Mapping[str, OdometryNoise] = field(default_factory=dict)
     odometry_scale: Mapping[str, float] = field(default_factory=dict)
@@ -72,6 +75,10 @@ class GraphConfig:
             for axis, v in zip(("north", "east", "depth"), where, strict=False):
                 validate.finite(f"beacons[{name!r}].{axis}", v, "m")
         validate.positive("beacon_sigma_m", self.beacon_sigma_m, "m")
+        for name, sigma in self.beacon_sigma_by_name.items():
+            if name not in self.beacons:
+                raise ConfigError(f"beacon_sigma_by_name[{name!r}]: no such beacon; give its position in beacons")
+            validate.positive(f"beacon_sigma_by_name[{name!r}]", sigma, "m")
         for vehicle, noise in self.odometry_by_vehicle.items():
             if not vehicle or not isinstance(noise, OdometryNoise):
                 raise ConfigError(f"odometry_by_vehicle[{vehicle!r}]={noise!r}: give a vehicle and its OdometryNoise")
@@ -98,6 +105,10 @@ class GraphConfig:
         """The sigma of a range between two ends: the link's, else ``ranges.sigma_m``, else its own."""
         link = self.range_sigma_by_link.get(link_name(*ends))
         return float(link) if link is not None else self.ranges.sigma(measured_sigma_m)
+
+    def beacon_sigma(self, name: str) -> float:
+        """A beacon's position one-sigma: its own if given, else ``beacon_sigma_m`` (m)."""
+        return float(self.beacon_sigma_by_name.get(name, self.beacon_sigma_m))
 
     def beacon_depth(self, name: str) -> float:
         """A beacon's depth (0 when only its horizontal position is given)."""

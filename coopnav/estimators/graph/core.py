@@ -216,7 +216,7 @@ class PoseGraph:
         if name in cfg.beacons:
             where = np.array(cfg.beacons[name][:2], dtype=np.float64)  # a Point2
             self._insert(key, where, t)
-            noise = gtsam.noiseModel.Isotropic.Sigma(2, cfg.beacon_sigma_m)
+            noise = gtsam.noiseModel.Isotropic.Sigma(2, cfg.beacon_sigma(name))
             self._add_factor(gtsam.PriorFactorPoint2(key, where, noise))
         else:
             sigma = cfg.ranges.scale_sigma if name == SCALE else cfg.ranges.bias_sigma_m

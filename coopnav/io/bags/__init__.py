@@ -19,8 +19,9 @@ Modules: ``msgdefs`` (the message types), ``stamps`` (times), ``odometry``
 from __future__ import annotations
 
 from coopnav.io.bags.bagfile import BagError
+from coopnav.io.bags.rangetopics import RangeTopic
 from coopnav.io.bags.reader import read_bag
-from coopnav.io.bags.topicmap import RangeTopic, TopicMap, VehicleTopics, load_topic_map, topic_map_from_mapping
+from coopnav.io.bags.topicmap import TopicMap, VehicleTopics, load_topic_map, topic_map_from_mapping
 from coopnav.io.bags.writer import BagWriter
 
 __all__ = [

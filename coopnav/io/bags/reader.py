@@ -153,8 +153,7 @@ def _record(tmap: TopicMap, role: Role, conn: Connection, t: float, msg: Any, ta
                 integrator = tally.integrators.setdefault(conn.topic, TwistIntegrator(conn.topic, role.vehicle))
             return nav_record(conn.msgtype, msg, t, role.vehicle, frame, role.kind == "truth", integrator)
         if role.kind == "ranges":
-            entry = tmap.range_topic(conn.topic)
-            return range_from(msg, t, entry.names, entry.sigma_m, entry.max_range_m)
+            return range_from(msg, t, tmap.range_topic(conn.topic))
         return custom_record(conn.msgtype, msg, t)
     except MessageError as exc:
         return Rejection("invalid", str(exc))

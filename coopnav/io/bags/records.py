@@ -12,17 +12,17 @@ simulated log and a real one read the same way: ``src``/``dest`` are modem ids
 within half a float32 ulp, a relative ``2**-24``: 0.06 mm at 1 km), the
 measurement is TWTT, and ``owtt`` is filled from a nominal sound speed for
 tools that want it. The range's one-sigma noise has no field: the topic map
-holds it per range topic.
+holds it per range topic, or per link.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
 from coopnav.io.bags import msgdefs
+from coopnav.io.bags.rangetopics import RangeTopic
 from coopnav.io.bags.stamps import from_ns, header, ros_time, time_ns, to_ns
 from coopnav.io.screen import Rejection, range_rejection, record_time
 from coopnav.messages import (
@@ -161,27 +161,25 @@ def acoustic_range(types: dict[str, Any], record: RangeMeasurement, src_id: int,
     return ns, msg
 
 
-def range_from(
-    msg: Any, t: float, modems: Mapping[int, str], sigma_m: float, max_range_m: float
-) -> RangeMeasurement | Rejection:
+def range_from(msg: Any, t: float, entry: RangeTopic) -> RangeMeasurement | Rejection:
     """An ``AcousticRange`` as a coopnav range, or why it cannot be one.
 
     Args:
         msg: The message.
         t: Its stamp (s).
-        modems: Modem id to coopnav name.
-        sigma_m: The topic's one-sigma range noise (m).
-        max_range_m: Longest believable range (m).
+        entry: Its topic's map entry: the modems' names, the longest believable range
+            and the noise (the link's, else the topic's: :meth:`RangeTopic.sigma_between`).
 
     Returns:
         The range, or why it is rejected (the checks every reader shares,
         :func:`coopnav.io.screen.range_rejection`).
     """
     value = float(msg.range_m)
+    modems = entry.names
     src, dst = modems.get(int(msg.src)), modems.get(int(msg.dest))
-    rejection = range_rejection(value, src, dst, max_range_m)
+    rejection = range_rejection(value, src, dst, entry.max_range_m)
     if rejection is not None:
         return rejection
     assert src is not None  # range_rejection refuses unknown modems
     assert dst is not None
-    return RangeMeasurement(t, src, dst, value, sigma_m)
+    return RangeMeasurement(t, src, dst, value, entry.sigma_between(src, dst))

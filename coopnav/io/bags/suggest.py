@@ -24,11 +24,13 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 from coopnav.io.bags import msgdefs
 from coopnav.io.bags.modems import match_modems
 from coopnav.io.bags.navtypes import DR_TYPES, INTEGRATED_TYPES, TRUTH_TYPES
-from coopnav.io.bags.topicmap import MSGTYPES, RangeTopic, TopicMap, VehicleTopics
+from coopnav.io.bags.rangetopics import RangeTopic
+from coopnav.io.bags.topicmap import MSGTYPES, TopicMap, VehicleTopics
 
 # Name parts that say what a topic is rather than whose it is.
 _GENERIC = frozenset(
@@ -145,7 +147,7 @@ def suggest_topic_map(types: Mapping[str, str], modem_ids: Mapping[str, tuple[in
     ranges = tuple(
         RangeTopic(t, PLACEHOLDER_SIGMA_M, modems) for t, (modems, _) in zip(range_topics, named, strict=True)
     )
-    lists = {
+    lists: dict[str, Any] = {
         kind: tuple(t for t, ty in sorted(types.items()) if ty == MSGTYPES[kind])
         for kind in ("status", "requests", "comms", "waypoints", "estimates")
     }

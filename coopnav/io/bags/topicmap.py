@@ -15,7 +15,14 @@ A small TOML file (every key optional except where said)::
     topic = "/fv/acomms/range"
     sigma_m = 2.0                         # required: the modem's one-sigma range noise (m)
     max_range_m = 20000.0                 # longer ranges are rejected as absurd
-    modems = {1 = "lv", 2 = "fv"}         # modem id -> vehicle or beacon name
+    modems = {1 = "lv", 2 = "fv", 9 = "bcn1"}  # modem id -> vehicle or beacon name
+    link_sigma_m = {"fv~lv" = 1.5}        # optional: a link's own noise (m), before sigma_m
+
+    [beacons.bcn1]                        # a fixed beacon (see coopnav.io.bags.beacons)
+    north = 120.5                         # m, NED; or frame = "enu" with x (east), y (north), z (up)
+    east = -40.0
+    depth = 30.0                          # optional
+    sigma_m = 0.5                         # optional: the survey's one-sigma (default: exact, 1 mm)
 
 The reader tells a DR or truth topic's conversion by its message type
 (:mod:`coopnav.io.bags.navtypes`: ``Odometry``, ``auv_msgs``/``cola2_msgs``
@@ -23,13 +30,14 @@ The reader tells a DR or truth topic's conversion by its message type
 ``PoseWithCovarianceStamped`` for truth), so the map needs no type key.
 
 The map is checked on construction (absolute topic names, one role per topic,
-int16 modem ids, a positive noise); errors name the key and the fix. A log
-that coopnav writes carries its own map, so reading it needs none.
+int16 modem ids, a positive noise, links between the topic's modems, beacons
+named apart from the vehicles); errors name the key and the fix. A log that
+coopnav writes carries its own map, so reading it needs none. The map's
+beacons travel with the log read through it (:attr:`coopnav.io.log.MissionLog.topic_map`).
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,16 +45,17 @@ from typing import Any, Literal
 
 from coopnav.errors import ConfigError
 from coopnav.io.bags import msgdefs
+from coopnav.io.bags.beacons import Beacon, beacons_from_mapping, beacons_toml, links_toml
 from coopnav.io.bags.navtypes import DR_TYPES, TRUTH_TYPES, DrFrom
 from coopnav.io.bags.odometry import FrameChoice
+from coopnav.io.bags.rangetopics import RangeTopic, range_topics_from_mapping
+from coopnav.io.bags.rangetopics import check_topic as _topic
 from coopnav.io.configfile import from_mapping, load_toml, toml_string
-from coopnav.io.screen import DEFAULT_MAX_RANGE_M  # the limit the JSONL reader applies too
 
-MODEM_ID_MIN, MODEM_ID_MAX = -(2**15), 2**15 - 1  # AcousticRange.src/dest are int16
 RoleKind = Literal["dr", "truth", "ranges", "status", "requests", "comms", "waypoints", "estimates"]
 _LISTS: tuple[RoleKind, ...] = ("status", "requests", "comms", "waypoints", "estimates")
 _NAV: tuple[RoleKind, ...] = ("dr", "truth")
-KEYS = ("vehicles", "ranges", *_LISTS)
+KEYS = ("vehicles", "ranges", "beacons", *_LISTS)
 #: The type coopnav writes for each role (a DR or truth topic also reads :data:`ACCEPTED`'s).
 MSGTYPES: dict[RoleKind, str] = {
     "dr": msgdefs.ODOMETRY,
@@ -60,12 +69,6 @@ MSGTYPES: dict[RoleKind, str] = {
 }
 #: Every type a role's topic may have, where it is more than the one coopnav writes.
 ACCEPTED: dict[RoleKind, tuple[str, ...]] = {"dr": DR_TYPES, "truth": TRUTH_TYPES}
-
-
-def _topic(where: str, topic: str) -> None:
-    if not topic.startswith("/") or len(topic) < 2:
-        fix = f"'/{topic}'" if topic else "e.g. '/lv/odom'"
-        raise ConfigError(f"{where}={topic!r} is not a topic name; bags store absolute names ({fix})")
 
 
 @dataclass(frozen=True, slots=True)
@@ -99,45 +102,6 @@ class VehicleTopics:
         for key in ("dr", "truth"):
             if (topic := getattr(self, key)) is not None:
                 _topic(key, topic)
-
-
-@dataclass(frozen=True, slots=True)
-class RangeTopic:
-    """A topic of ``AcousticRange`` messages.
-
-    Attributes:
-        topic: The topic.
-        sigma_m: One-sigma range noise (m, > 0): the message has no field for it.
-        modems: ``(modem id, coopnav name)`` pairs.
-        max_range_m: Ranges longer than this are rejected as absurd (m).
-    """
-
-    topic: str
-    sigma_m: float
-    modems: tuple[tuple[int, str], ...] = ()
-    max_range_m: float = DEFAULT_MAX_RANGE_M
-
-    def __post_init__(self) -> None:
-        _topic("topic", self.topic)
-        for key in ("sigma_m", "max_range_m"):
-            value = getattr(self, key)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ConfigError(f"{key}={value!r} must be a number > 0 (m)")
-        if not self.modems:
-            raise ConfigError('no modems; name each modem id: modems = {1 = "lv", 2 = "fv"}')
-        for ident, name in self.modems:
-            if not MODEM_ID_MIN <= ident <= MODEM_ID_MAX:
-                raise ConfigError(f"modems: id {ident} is outside int16 [{MODEM_ID_MIN}, {MODEM_ID_MAX}]")
-            if not name:
-                raise ConfigError(f"modems: id {ident} has an empty name")
-        ids = [i for i, _ in self.modems]
-        if len(set(ids)) != len(ids):
-            raise ConfigError("modems: an id appears twice; give each id one name")
-
-    @property
-    def names(self) -> dict[int, str]:
-        """Modem id to name."""
-        return dict(self.modems)
 
 
 @dataclass(frozen=True, slots=True)
@@ -176,6 +140,7 @@ class TopicMap:
         comms: ``CommsEvent`` topics.
         waypoints: ``WaypointCommand`` topics.
         estimates: ``RelativeEstimate`` topics.
+        beacons: Fixed beacons at surveyed positions (:class:`~coopnav.io.bags.beacons.Beacon`).
     """
 
     vehicles: tuple[VehicleTopics, ...] = ()
@@ -185,11 +150,17 @@ class TopicMap:
     comms: tuple[str, ...] = ()
     waypoints: tuple[str, ...] = ()
     estimates: tuple[str, ...] = ()
+    beacons: tuple[Beacon, ...] = ()
 
     def __post_init__(self) -> None:
         names = [v.name for v in self.vehicles]
         if len(set(names)) != len(names):
             raise ConfigError("vehicles: a vehicle is named twice; give each one table")
+        fixed = [b.name for b in self.beacons]
+        if len(set(fixed)) != len(fixed):
+            raise ConfigError("beacons: a beacon is named twice; give each one table")
+        if both := sorted(set(names) & set(fixed)):
+            raise ConfigError(f"{both[0]!r} is both a vehicle and a beacon; a beacon has no DR: rename one")
         for kind in _LISTS:
             for i, topic in enumerate(getattr(self, kind)):
                 _topic(f"{kind}[{i}]", topic)
@@ -266,22 +237,9 @@ class TopicMap:
             modems = ", ".join(f"{i} = {toml_string(name)}" for i, name in r.modems)
             lines += ["", "[[ranges]]", f"topic = {toml_string(r.topic)}", f"sigma_m = {r.sigma_m!r}"]
             lines += [f"max_range_m = {r.max_range_m!r}", f"modems = {{{modems}}}"]
+            lines += [links_toml(r.link_sigma_m)] if r.link_sigma_m else []
+        lines += beacons_toml(self.beacons)
         return "\n".join(lines) + "\n"
-
-
-def _modems(data: object, where: str) -> tuple[tuple[int, str], ...]:
-    if not isinstance(data, Mapping):
-        raise ConfigError(f'{where} must be a table of modem ids to names, e.g. modems = {{1 = "lv", 2 = "fv"}}')
-    out: list[tuple[int, str]] = []
-    for key, name in data.items():
-        try:
-            ident = int(key)
-        except ValueError:
-            raise ConfigError(f'{where}: key {key!r} is not a modem id; the keys are ids: {{1 = "lv"}}') from None
-        if not isinstance(name, str):
-            raise ConfigError(f"{where}.{key}={name!r} must be a vehicle or beacon name (a string)")
-        out.append((ident, name))
-    return tuple(sorted(out))
 
 
 def topic_map_from_mapping(data: object, where: str = "topic map") -> TopicMap:
@@ -310,21 +268,10 @@ def topic_map_from_mapping(data: object, where: str = "topic map") -> TopicMap:
         from_mapping(VehicleTopics, table, f"{where}: vehicles.{name}", internal={"name": name})
         for name, table in raw_vehicles.items()
     )
-    raw_ranges = data.get("ranges", [])
-    raw_ranges = [raw_ranges] if isinstance(raw_ranges, Mapping) else raw_ranges
-    if not isinstance(raw_ranges, list):
-        raise ConfigError(f'{where}: ranges must be tables: [[ranges]] topic = "/fv/range"')
-    ranges: list[RangeTopic] = []
-    for i, table in enumerate(raw_ranges):
-        at = f"{where}: ranges[{i}]"
-        if not isinstance(table, Mapping):
-            raise ConfigError(f"{at} must be a table with topic, sigma_m and modems")
-        if "modems" not in table:
-            raise ConfigError(f'{at}: missing key \'modems\'; name each modem id: modems = {{1 = "lv", 2 = "fv"}}')
-        fields = {k: v for k, v in table.items() if k != "modems"}
-        modems = _modems(table["modems"], f"{at}.modems")
-        ranges.append(from_mapping(RangeTopic, fields, at, internal={"modems": modems}))
-    return from_mapping(TopicMap, rest, where, internal={"vehicles": vehicles, "ranges": tuple(ranges)})
+    ranges = range_topics_from_mapping(data.get("ranges", []), where)
+    beacons = beacons_from_mapping(data.get("beacons", {}), where)
+    internal = {"vehicles": vehicles, "ranges": ranges, "beacons": beacons}
+    return from_mapping(TopicMap, rest, where, internal=internal)
 
 
 def load_topic_map(path: str | Path) -> TopicMap:

@@ -44,9 +44,10 @@ from coopnav.io.atomic import output_error
 from coopnav.io.bags import msgdefs
 from coopnav.io.bags.bagfile import SUFFIXES, BagFormat, ros2_directory
 from coopnav.io.bags.odometry import odometry
+from coopnav.io.bags.rangetopics import MODEM_ID_MAX, RangeTopic
 from coopnav.io.bags.records import acoustic_range, custom_message
 from coopnav.io.bags.stamps import to_ns
-from coopnav.io.bags.topicmap import MODEM_ID_MAX, RangeTopic, TopicMap, VehicleTopics
+from coopnav.io.bags.topicmap import TopicMap, VehicleTopics
 from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement
 
 METADATA_TOPIC = "/coopnav/metadata"
@@ -233,7 +234,7 @@ class BagWriter:
         """
         names = {i: name for name, i in self._modems.items()}
         ranges = tuple(RangeTopic(topic, sigma, tuple(sorted(names.items()))) for sigma, topic in self._ranges.items())
-        lists = {kind: (topic,) for kind, topic in self._lists.items()}
+        lists: dict[str, Any] = {kind: (topic,) for kind, topic in self._lists.items()}
         return TopicMap(vehicles=tuple(self._vehicles.values()), ranges=ranges, **lists)
 
     # --- the end --------------------------------------------------------------------------------

@@ -67,7 +67,7 @@ def test_to_toml_reads_back_to_an_equal_map(foreign_map: Path) -> None:
 @pytest.mark.parametrize(
     ("text", "expected"),
     [
-        ("rnages = 1\n", "map.toml: unknown key 'rnages'; allowed keys: comms, estimates, ranges, requests, status"),
+        ("rnages = 1\n", "map.toml: unknown key 'rnages'; allowed keys: beacons, comms, estimates, ranges, requests"),
         ('[vehicles.lv]\ndr = "/a"\nodom = "/b"\n', "map.toml: vehicles.lv: unknown key 'odom'; allowed keys: dr,"),
         ('[vehicles.lv]\ndr = "lv/odom"\n', "vehicles.lv: dr='lv/odom' is not a topic name; bags store absolute"),
         ("[vehicles.lv]\n", "vehicles.lv: neither 'dr' nor 'truth' is given; give the vehicle at least one topic"),
