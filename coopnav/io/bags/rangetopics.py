@@ -8,6 +8,7 @@ its ends by modem id and carries no noise, so the table gives both.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -112,7 +113,12 @@ def range_topics_from_mapping(data: object, where: str) -> tuple[RangeTopic, ...
             raise ConfigError(f"{at} must be a table with topic, sigma_m and modems")
         if "modems" not in table:
             raise ConfigError(f'{at}: missing key \'modems\'; name each modem id: modems = {{1 = "lv", 2 = "fv"}}')
-        fields = {k: v for k, v in table.items() if k not in ("modems", "link_sigma_m")}
+        internal = ("modems", "link_sigma_m")  # parsed here, not by from_mapping, which would not list them
+        unknown = sorted(set(table) - {f.name for f in dataclasses.fields(RangeTopic)})
+        if unknown:
+            allowed = ", ".join(sorted(f.name for f in dataclasses.fields(RangeTopic)))
+            raise ConfigError(f"{at}: unknown key {unknown[0]!r}; allowed keys: {allowed}")
+        fields = {k: v for k, v in table.items() if k not in internal}
         modems = _modems(table["modems"], f"{at}.modems")
         links = link_sigmas_from_mapping(table.get("link_sigma_m", {}), f"{at}.link_sigma_m")
         ranges.append(from_mapping(RangeTopic, fields, at, internal={"modems": modems, "link_sigma_m": links}))
