@@ -11,7 +11,8 @@
 Modules: ``msgdefs`` (the message types), ``stamps`` (times), ``odometry``
 (NED/ENU frames), ``navtypes`` (the DR and truth types read, ``DR_TYPES`` and
 ``TRUTH_TYPES``), ``twist`` (velocity topics integrated into DR), ``records``
-(coopnav's own types and ranges), ``topicmap``,
+(coopnav's own types and ranges), ``topicmap`` (with ``rangetopics``: modems and
+per-link noise, and ``beacons``: fixed beacons' surveyed positions),
 ``bagfile`` (paths, formats, opening), ``writer``, ``reader``, ``survey`` and
 ``suggest`` (a topic map guessed from a bag's topics).
 """
