@@ -275,3 +275,17 @@ def test_status_reports_without_a_plan_make_one_track() -> None:
     for t in range(0, 60, 10):
         assert graph.add(StatusReport(float(t), t + 1.0, "lv", 0.0, 1.5 * t, 5.0, math.pi / 2, 1.5))
     assert len(graph.tracks["lv"]) == 6
+
+
+def test_each_beacon_has_its_own_survey_sigma(exact: tuple[list[Message], dict[str, FloatArray]]) -> None:
+    """``beacon_sigma_by_name`` sets a beacon's prior; the others keep ``beacon_sigma_m``."""
+    msgs, _ = exact
+    graph = FleetGraph(GraphConfig(beacons=BEACONS, beacon_sigma_m=2e-3, beacon_sigma_by_name={"b1": 0.5}))
+    for m in msgs[:200]:
+        graph.add(m)
+    graph.flush()
+    factors = graph.graph()
+    priors = [factors.at(i) for i in range(factors.size()) if isinstance(factors.at(i), gtsam.PriorFactorPoint2)]
+    by_position = {tuple(float(v) for v in p.prior()): p.noiseModel().sigmas().tolist() for p in priors}
+    # The sigmas are stored as given: exact.
+    assert by_position == {BEACONS["b0"]: [2e-3, 2e-3], BEACONS["b1"]: [0.5, 0.5]}
