@@ -285,7 +285,9 @@ def test_each_beacon_has_its_own_survey_sigma(exact: tuple[list[Message], dict[s
         graph.add(m)
     graph.flush()
     factors = graph.graph()
-    priors = [factors.at(i) for i in range(factors.size()) if isinstance(factors.at(i), gtsam.PriorFactorPoint2)]
+    priors: list[gtsam.PriorFactorPoint2] = [
+        f for f in (factors.at(i) for i in range(factors.size())) if isinstance(f, gtsam.PriorFactorPoint2)
+    ]
     by_position = {tuple(float(v) for v in p.prior()): p.noiseModel().sigmas().tolist() for p in priors}
     # The sigmas are stored as given: exact.
     assert by_position == {BEACONS["b0"]: [2e-3, 2e-3], BEACONS["b1"]: [0.5, 0.5]}
