@@ -9,93 +9,21 @@ boundary). Positions are NED metres, angles radians from north toward east
 
 from __future__ import annotations
 
-import math
-import reprlib
-import sys
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 
+from coopnav import fieldchecks as check
 from coopnav.errors import MessageError
 from coopnav.frames import FloatArray
 
 Point2 = tuple[float, float]
 
 
-#: What a numeric field accepts: Python and NumPy reals (a bool is refused apart).
-_REAL = (int, float, np.integer, np.floating)
-
-
-def _finite(record: str, **fields: float) -> None:
-    for name, value in fields.items():
-        # Records are made once per message read, so the common case (a finite plain
-        # float: x - x is 0 for those alone, NaN for inf and NaN) costs one comparison.
-        if type(value) is not float or value - value != 0.0:
-            _number(record, name, value)
-
-
-def _number(record: str, name: str, value: object) -> None:
-    """Check one value that is not a finite plain float: a NumPy real or an int may still be one."""
-    if isinstance(value, bool) or not isinstance(value, _REAL):
-        raise MessageError(f"{record}.{name}={_shown(value)} has type {type(value).__name__}; give a number")
-    try:
-        finite = math.isfinite(value)
-    except OverflowError:  # an int too large for a float; too long to print, too
-        raise MessageError(
-            f"{record}.{name} is an integer of {int(value).bit_length()} bits, too large for a float; give a number"
-        ) from None
-    if not finite:
-        raise MessageError(f"{record}.{name}={value!r} is not finite; drop or repair the message")
-
-
-def _is_real(value: object) -> bool:
-    """A number a float64 holds (NaN and inf included: finiteness is checked apart)."""
-    if type(value) is float:
-        return True
-    if isinstance(value, bool) or not isinstance(value, _REAL):
-        return False
-    return not isinstance(value, int) or abs(value) <= sys.float_info.max
-
-
-def _shown(value: object) -> str:
-    # A wrong value may be anything (a megabyte string): show its start only, on one line.
-    return reprlib.repr(value)
-
-
-def _non_negative(record: str, **fields: float) -> None:
-    for name, value in fields.items():
-        if value < 0.0:
-            raise MessageError(f"{record}.{name}={value!r} is negative; it must be >= 0")
-
-
-def _vehicle(record: str, field: str, vehicle: str) -> None:
-    if type(vehicle) is not str and not isinstance(vehicle, str):
-        raise MessageError(
-            f"{record}.{field}={_shown(vehicle)} has type {type(vehicle).__name__}; give the vehicle's name"
-        )
-    if not vehicle:
-        raise MessageError(f"{record}.{field} is empty; name the vehicle (e.g. 'lv', 'fv')")
-
-
-def _text(record: str, **fields: str) -> None:
-    for name, value in fields.items():
-        if type(value) is not str and not isinstance(value, str):
-            raise MessageError(f"{record}.{name}={_shown(value)} has type {type(value).__name__}; give a string")
-
-
 #: The parts of a waypoint, as messages name them.
 _WAYPOINT_PARTS = (".north", ".east")
 _COVARIANCE_SIZE = 4  # row-major 2x2
-
-
-def _numbers(record: str, name: str, value: object, parts: tuple[str, ...]) -> None:
-    """A fixed-length tuple of finite numbers (a waypoint, a flattened covariance)."""
-    if not isinstance(value, tuple | list) or len(value) != len(parts):
-        raise MessageError(f"{record}.{name}={_shown(value)} must be a tuple of {len(parts)} numbers")
-    for part, v in zip(parts, value, strict=True):
-        if type(v) is not float or v - v != 0.0:  # as in _finite: a name is made only for a suspect value
-            _number(record, name + part, v)
 
 
 @dataclass(frozen=True, slots=True)
@@ -121,12 +49,12 @@ class NavSample:
     speed: float
 
     def __post_init__(self) -> None:
-        _vehicle("NavSample", "vehicle", self.vehicle)
-        _finite(
+        check.vehicle("NavSample", "vehicle", self.vehicle)
+        check.finite(
             "NavSample", t=self.t, north=self.north, east=self.east, depth=self.depth,
             heading=self.heading, speed=self.speed,
         )  # fmt: skip
-        _non_negative("NavSample", speed=self.speed)
+        check.non_negative("NavSample", speed=self.speed)
 
 
 @dataclass(frozen=True, slots=True)
@@ -148,12 +76,12 @@ class RangeMeasurement:
     sigma_m: float
 
     def __post_init__(self) -> None:
-        _vehicle("RangeMeasurement", "src", self.src)
-        _vehicle("RangeMeasurement", "dst", self.dst)
+        check.vehicle("RangeMeasurement", "src", self.src)
+        check.vehicle("RangeMeasurement", "dst", self.dst)
         if self.src == self.dst:
             raise MessageError(f"RangeMeasurement from {self.src!r} to itself; src and dst must differ")
-        _finite("RangeMeasurement", t=self.t, range_m=self.range_m, sigma_m=self.sigma_m)
-        _non_negative("RangeMeasurement", range_m=self.range_m)
+        check.finite("RangeMeasurement", t=self.t, range_m=self.range_m, sigma_m=self.sigma_m)
+        check.non_negative("RangeMeasurement", range_m=self.range_m)
         if self.sigma_m <= 0.0:
             raise MessageError(f"RangeMeasurement.sigma_m={self.sigma_m!r} must be > 0")
 
@@ -187,12 +115,12 @@ class StatusReport:
     next_wp: Point2 | None = None
 
     def __post_init__(self) -> None:
-        _vehicle("StatusReport", "vehicle", self.vehicle)
-        _finite(
+        check.vehicle("StatusReport", "vehicle", self.vehicle)
+        check.finite(
             "StatusReport", t_sent=self.t_sent, t_received=self.t_received, north=self.north,
             east=self.east, depth=self.depth, course=self.course, speed=self.speed,
         )  # fmt: skip
-        _non_negative("StatusReport", speed=self.speed)
+        check.non_negative("StatusReport", speed=self.speed)
         if self.t_received < self.t_sent:
             raise MessageError(
                 f"StatusReport received at t={self.t_received!r} before it was sent at "
@@ -200,7 +128,7 @@ class StatusReport:
             )
         for name, wp in (("current_wp", self.current_wp), ("next_wp", self.next_wp)):
             if wp is not None:
-                _numbers("StatusReport", name, wp, _WAYPOINT_PARTS)
+                check.parts("StatusReport", name, wp, _WAYPOINT_PARTS)
 
     @property
     def plan(self) -> tuple[Point2, ...]:
@@ -229,8 +157,8 @@ class GroundTruth:
     heading: float
 
     def __post_init__(self) -> None:
-        _vehicle("GroundTruth", "vehicle", self.vehicle)
-        _finite(
+        check.vehicle("GroundTruth", "vehicle", self.vehicle)
+        check.finite(
             "GroundTruth", t=self.t, north=self.north, east=self.east, depth=self.depth,
             heading=self.heading,
         )  # fmt: skip
@@ -267,15 +195,15 @@ class RelativeEstimate:
     status: EstimateStatus = "ok"
 
     def __post_init__(self) -> None:
-        _finite(
+        check.finite(
             "RelativeEstimate", t=self.t, offset_north=self.offset_north,
             offset_east=self.offset_east,
         )  # fmt: skip
         if not isinstance(self.status, str) or self.status not in ESTIMATE_STATUSES:
             raise MessageError(f"RelativeEstimate.status={self.status!r}: choose one of {', '.join(ESTIMATE_STATUSES)}")
         flat = self.covariance
-        if not isinstance(flat, tuple | list) or len(flat) != _COVARIANCE_SIZE or not all(map(_is_real, flat)):
-            raise MessageError(f"RelativeEstimate.covariance={_shown(flat)} must be a tuple of 4 numbers")
+        if not isinstance(flat, tuple | list) or len(flat) != _COVARIANCE_SIZE or not all(map(check.is_real, flat)):
+            raise MessageError(f"RelativeEstimate.covariance={check.shown(flat)} must be a tuple of 4 numbers")
         cov = self.cov
         if not np.all(np.isfinite(cov)):
             raise MessageError(f"RelativeEstimate.covariance={self.covariance!r} is not finite")
@@ -315,9 +243,9 @@ class StatusRequest:
     dst: str
 
     def __post_init__(self) -> None:
-        _vehicle("StatusRequest", "src", self.src)
-        _vehicle("StatusRequest", "dst", self.dst)
-        _finite("StatusRequest", t_sent=self.t_sent, t_received=self.t_received)
+        check.vehicle("StatusRequest", "src", self.src)
+        check.vehicle("StatusRequest", "dst", self.dst)
+        check.finite("StatusRequest", t_sent=self.t_sent, t_received=self.t_received)
         if self.t_received < self.t_sent:
             raise MessageError(
                 f"StatusRequest received at t={self.t_received!r} before it was sent at t={self.t_sent!r}"
@@ -345,10 +273,10 @@ class WaypointCommand:
     state: str = ""
 
     def __post_init__(self) -> None:
-        _vehicle("WaypointCommand", "vehicle", self.vehicle)
-        _text("WaypointCommand", state=self.state)
-        _finite("WaypointCommand", t=self.t, north=self.north, east=self.east, speed=self.speed)
-        _non_negative("WaypointCommand", speed=self.speed)
+        check.vehicle("WaypointCommand", "vehicle", self.vehicle)
+        check.text("WaypointCommand", state=self.state)
+        check.finite("WaypointCommand", t=self.t, north=self.north, east=self.east, speed=self.speed)
+        check.non_negative("WaypointCommand", speed=self.speed)
 
 
 @dataclass(frozen=True, slots=True)
@@ -375,11 +303,11 @@ class CommsEvent:
     def __post_init__(self) -> None:
         # One chained comparison for the usual all-str case; _text names a field only when one is not.
         if not type(self.kind) is type(self.packet) is type(self.src) is type(self.dst) is type(self.detail) is str:
-            _text("CommsEvent", kind=self.kind, packet=self.packet, src=self.src, dst=self.dst, detail=self.detail)
+            check.text("CommsEvent", kind=self.kind, packet=self.packet, src=self.src, dst=self.dst, detail=self.detail)
         for name in ("kind", "packet"):
             if not getattr(self, name):
                 raise MessageError(f"CommsEvent.{name} is empty")
-        _finite("CommsEvent", t=self.t)
+        check.finite("CommsEvent", t=self.t)
 
 
 Message = (
