@@ -186,7 +186,7 @@ def open_input(path: str | Path, what: str, error: type[CoopnavError], max_bytes
         The open file (the caller closes it).
 
     Raises:
-        CoopnavError: ``error``, if the path is refused or cannot be opened.
+        CoopnavError: ``error``, if the path is refused, cannot be opened, or is larger than ``max_bytes``.
     """
     p = Path(path)
     stat_input(p, what, error, max_bytes=max_bytes)
@@ -195,10 +195,13 @@ def open_input(path: str | Path, what: str, error: type[CoopnavError], max_bytes
     except OSError as exc:
         raise error(os_error_message(p, what, exc)) from None
     fh = os.fdopen(fd, "rb")
-    st = os.fstat(fh.fileno())
-    if not stat.S_ISREG(st.st_mode):  # swapped for something else since check_input
+    st = os.fstat(fh.fileno())  # the opened file, in case the path was swapped since stat_input
+    if not stat.S_ISREG(st.st_mode):
         fh.close()
         raise error(f"cannot read {_named(p, what)}: it is {_kind(st.st_mode)}, not a regular file; give a file")
+    if max_bytes is not None and st.st_size > max_bytes:
+        fh.close()
+        raise error(_too_big(p, what, st.st_size, max_bytes))
     return fh
 
 
@@ -219,9 +222,6 @@ def read_input_bytes(path: str | Path, what: str, error: type[CoopnavError], max
     """
     p = Path(path)
     with open_input(p, what, error, max_bytes) as fh:
-        st = os.fstat(fh.fileno())
-        if max_bytes is not None and st.st_size > max_bytes:
-            raise error(_too_big(p, what, st.st_size, max_bytes))
         try:
             data = fh.read() if max_bytes is None else fh.read(max_bytes + 1)
         except OSError as exc:
