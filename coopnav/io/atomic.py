@@ -134,25 +134,21 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
     if problem is not None:
         raise OutputError(f"cannot write {dest}: {problem}")
     created = missing_parents(dest)
+    tmp: str | None = None
     try:
-        try:
-            dest.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent)
-        except OSError as exc:
-            raise output_error(dest, exc) from exc
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                fh.write(data)
-            os.chmod(tmp, new_file_mode(dest))
-            os.replace(tmp, dest)
-        except BaseException as exc:
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent)
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.chmod(tmp, new_file_mode(dest))
+        os.replace(tmp, dest)
+    except BaseException as exc:
+        if tmp is not None:
             with contextlib.suppress(FileNotFoundError):
                 os.unlink(tmp)
-            if isinstance(exc, OSError):
-                raise output_error(dest, exc) from exc
-            raise
-    except BaseException:
         remove_empty(created)
+        if isinstance(exc, OSError):
+            raise output_error(dest, exc) from exc
         raise
     return dest
 
