@@ -14,9 +14,6 @@ from pathlib import Path
 from coopnav.errors import CoopnavError
 from coopnav.io.inputs import is_directory, open_input, os_error_message
 
-#: Bytes read at a time: large enough that hashing runs at disk speed, small enough to stay cache-resident.
-_CHUNK_BYTES = 1 << 20
-
 
 def file_sha256(path: Path, what: str, error: type[CoopnavError]) -> str:
     """The SHA-256 of one file's contents, as hex.
@@ -32,14 +29,11 @@ def file_sha256(path: Path, what: str, error: type[CoopnavError]) -> str:
     Raises:
         CoopnavError: ``error``, if the input door refuses the file or reading it fails.
     """
-    digest = hashlib.sha256()
     with open_input(path, what, error) as fh:
         try:
-            while chunk := fh.read(_CHUNK_BYTES):
-                digest.update(chunk)
+            return hashlib.file_digest(fh, "sha256").hexdigest()  # reads in chunks
         except OSError as exc:
             raise error(os_error_message(path, what, exc)) from None
-    return digest.hexdigest()
 
 
 def input_sha256(path: Path, what: str, error: type[CoopnavError]) -> dict[str, str]:

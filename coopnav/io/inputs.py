@@ -26,8 +26,8 @@ from __future__ import annotations
 import errno
 import os
 import stat
+from io import BufferedReader
 from pathlib import Path
-from typing import BinaryIO
 
 from coopnav.errors import CoopnavError
 
@@ -173,7 +173,7 @@ def is_directory(path: str | Path, error: type[CoopnavError]) -> bool:
     return st is not None and stat.S_ISDIR(st.st_mode)
 
 
-def open_input(path: str | Path, what: str, error: type[CoopnavError], max_bytes: int | None = None) -> BinaryIO:
+def open_input(path: str | Path, what: str, error: type[CoopnavError], max_bytes: int | None = None) -> BufferedReader:
     """Open a regular file for reading in binary, after :func:`check_input`, without ever blocking on a pipe.
 
     Args:
