@@ -195,10 +195,9 @@ class PairGraph:
         fails (GTSAM finds a step's system indeterminate), a warning says so and the
         graph goes back to the stated noise and its solution under it.
         """
-        if not (self.config.calibrate == "auto" and self.smoothed and self._core.ranges_used):
-            self._finalize_once()
-            return
         self._finalize_once()
+        if not (self.config.calibrate == "auto" and self.smoothed and self._core.ranges_used):
+            return
         stated, solved = self.config, gtsam.Values(self._core.solution())
         try:
             self._calibrate_finalised()
