@@ -301,7 +301,7 @@ class CommsEvent:
     detail: str = ""
 
     def __post_init__(self) -> None:
-        # One chained comparison for the usual all-str case; _text names a field only when one is not.
+        # One chained comparison for the usual all-str case; check.text names a field only when one is not.
         if not type(self.kind) is type(self.packet) is type(self.src) is type(self.dst) is type(self.detail) is str:
             check.text("CommsEvent", kind=self.kind, packet=self.packet, src=self.src, dst=self.dst, detail=self.detail)
         for name in ("kind", "packet"):
