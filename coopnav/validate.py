@@ -157,8 +157,7 @@ def int_at_least(name: str, value: int, low: int, limit: Limit | None = None) ->
         raise ConfigError(f"{name}={value!r} must be an integer >= {low}")
     if value < low:
         raise ConfigError(f"{name}={value!r} must be an integer >= {low}")
-    if limit is not None and value > limit.value:
-        raise ConfigError(_above_limit(name, value, limit, ""))
+    _below(name, value, limit, "")
     return value
 
 
@@ -183,16 +182,12 @@ def _above_zero(name: str, value: float, unit: str, *, strict: bool) -> float:
 
 
 def _below(name: str, value: float, limit: Limit | None, unit: str) -> float:
-    if limit is not None and value > limit.value:
-        raise ConfigError(_above_limit(name, value, limit, unit))
-    return value
-
-
-def _above_limit(name: str, value: float, limit: Limit, unit: str) -> str:
+    if limit is None or value <= limit.value:
+        return value
     # An integer too long to print usefully (10**30) is shown in float form.
     shown = _shown(value) if abs(value) >= _SHOWN_IN_FULL else repr(value)
     bound = f"{limit.value:g}{_u(unit)}"
-    return f"{name}={shown}{_u(unit)} is above the limit of {bound} ({limit.why}); give a smaller value"
+    raise ConfigError(f"{name}={shown}{_u(unit)} is above the limit of {bound} ({limit.why}); give a smaller value")
 
 
 def _shown(value: float) -> str:
