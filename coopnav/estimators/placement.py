@@ -210,7 +210,7 @@ def fits(window: RangeWindow, probability: float, variance_factor: float = 1.0, 
 def range_cost(window: RangeWindow, corrections: FloatArray, k: float = CAUCHY_K) -> float:
     """The robust range cost (no prior) of given corrections to the window's LV positions.
 
-    The same Cauchy cost :func:`initialise` minimises, so a state's cost on a window
+    The same Cauchy cost :func:`~coopnav.estimators.hypotheses.initialise` minimises, so a state's cost on a window
     (an estimator's corrections there) compares with a hypothesis's
     (``hypothesis.correction(window.lv)``).
 
