@@ -22,6 +22,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from coopnav.estimators.inputs import RelativeInputs, drift_variance, prior_estimate
+from coopnav.estimators.track import DrPose
 from coopnav.frames import FloatArray
 from coopnav.messages import RelativeEstimate
 from coopnav.models.drift import DriftPrior
@@ -33,13 +34,18 @@ def _covariances(estimates: Sequence[RelativeEstimate]) -> FloatArray:
     return np.array([(e.covariance[0], e.covariance[1], e.covariance[3]) for e in estimates]).reshape(-1, 3)
 
 
-def _growth(inputs: RelativeInputs, prior: DriftPrior, since: float, grid: FloatArray) -> FloatArray:
-    """``(n,)`` the variance both vehicles' DR errors gain from ``since`` to each time (0 up to ``since``)."""
+def _growth(
+    inputs: RelativeInputs, prior: DriftPrior, since: float, grid: FloatArray, poses: Sequence[Sequence[DrPose]]
+) -> FloatArray:
+    """``(n,)`` the variance both vehicles' DR errors gain from ``since`` to each time (0 up to ``since``).
+
+    ``poses`` holds the LV's and the FV's DR at each time of ``grid``.
+    """
     out = np.zeros(grid.size)
     starts = (inputs.lv.at(since), inputs.fv.at(since))
     for k in np.flatnonzero(grid > since):
-        for track, start in zip((inputs.lv, inputs.fv), starts, strict=True):
-            here = track.at(float(grid[k]))
+        for track, start in zip(poses, starts, strict=True):
+            here = track[int(k)]
             out[k] += drift_variance(prior, math.hypot(here.north - start.north, here.east - start.east))
     return out
 
@@ -72,12 +78,12 @@ def replay_tracks(
         entries = cov[np.maximum(i, 0)]
         for k in np.flatnonzero(i < 0):  # before the first range the correction is the prior's zero
             entries[k] = _covariances([prior_estimate(inputs, prior, float(grid[k]))])[0]
-    grown = _growth(inputs, prior, float(times[-1]), grid)
+    lv = [inputs.lv.at(float(t)) for t in grid]
+    fv = [inputs.fv.at(float(t)) for t in grid]
+    grown = _growth(inputs, prior, float(times[-1]), grid, (lv, fv))
     entries[:, 0] += grown
     entries[:, 2] += grown
     matrices = np.stack([entries[:, 0], entries[:, 1], entries[:, 1], entries[:, 2]], axis=1).reshape(-1, 2, 2)
-    lv = [inputs.lv.at(float(t)) for t in grid]
-    fv = [inputs.fv.at(float(t)) for t in grid]
     lv_track = Trajectory(inputs.pair.lv, grid, np.array([p.north for p in lv]) + cn,
                           np.array([p.east for p in lv]) + ce, np.array([p.heading for p in lv]),
                           matrices)  # fmt: skip
