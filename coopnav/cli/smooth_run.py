@@ -244,7 +244,7 @@ def run(args: argparse.Namespace) -> int:
         log = read_log(args.log, load_topic_map(args.topics) if args.topics else None)
         for line in log.report.lines():
             print(f"coopnav smooth: {line}", file=sys.stderr)
-        digests = input_digests(args.log, _ros2_dir(check_log(args.log)), args.config, args.topics)
+        digests = input_digests(args.log, _ros2_dir(args.log), args.config, args.topics)  # checked by inputs_of
         if wants_fleet(args, log):
             refuse_pair_flags(args)
             fleet = run_fleet(claim, log, digests)
