@@ -22,11 +22,12 @@ from __future__ import annotations
 
 import argparse
 import json
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
+from coopnav.cli.pair_check import vehicles_with_dr
 from coopnav.io.bags.beacons import Beacon
 from coopnav.io.formats.tum import tum_line
 from coopnav.io.log import MissionLog
@@ -65,7 +66,7 @@ def wants_fleet(args: argparse.Namespace, log: MissionLog) -> bool:
         return True
     if args.lv is not None or args.fv is not None:
         return False
-    return len({r.vehicle for r in log.records if isinstance(r, NavSample)}) > _PAIR
+    return len(vehicles_with_dr(log)) > _PAIR
 
 
 def log_beacons(log: MissionLog) -> tuple[Beacon, ...]:
@@ -82,7 +83,7 @@ def unplaced(log: MissionLog) -> dict[str, int]:
     Returns:
         Name -> ranges, sorted by name.
     """
-    known = {r.vehicle for r in log.records if isinstance(r, NavSample)} | {b.name for b in log_beacons(log)}
+    known = {*vehicles_with_dr(log)} | {b.name for b in log_beacons(log)}
     counts: dict[str, int] = {}
     for r in log.records:
         if isinstance(r, RangeMeasurement):
@@ -91,9 +92,8 @@ def unplaced(log: MissionLog) -> dict[str, int]:
     return dict(sorted(counts.items()))
 
 
-def _depth_at(log: MissionLog, track: Trajectory) -> np.ndarray[Any, np.dtype[np.float64]]:
-    """The vehicle's measured depth at the track's times (a pressure sensor's, so DR's is the best there is)."""
-    dr = [r for r in log.records if isinstance(r, NavSample) and r.vehicle == track.vehicle]
+def _depth_at(dr: Sequence[NavSample], track: Trajectory) -> np.ndarray[Any, np.dtype[np.float64]]:
+    """The vehicle's measured depth (its DR ``dr``) at the track's times (a pressure sensor's, the best there is)."""
     return np.interp(track.t, [r.t for r in dr], [r.depth for r in dr])
 
 
@@ -119,7 +119,7 @@ def unranged(log: MissionLog, result: FleetResult) -> list[str]:
     Returns:
         Their names, sorted.
     """
-    return sorted({r.vehicle for r in log.records if isinstance(r, NavSample)} - set(result.trajectories))
+    return sorted(set(vehicles_with_dr(log)) - set(result.trajectories))
 
 
 def fleet_summary(log: MissionLog, result: FleetResult) -> dict[str, Any]:
@@ -161,11 +161,14 @@ def run_fleet(claim: OutputClaim, log: MissionLog, inputs: Mapping[str, Any]) ->
     result = smooth_fleet(log.records, config)
     summary = fleet_summary(log, result) | {"inputs": dict(inputs)}
     t0 = min((float(tr.t[0]) for tr in result.trajectories.values() if len(tr.t)), default=0.0)
+    dr: dict[str, list[NavSample]] = {}
+    for r in log.of_type(NavSample):
+        dr.setdefault(r.vehicle, []).append(r)
     with claim.staging() as stage:
         (stage / "tracks").mkdir()
         for vehicle, track in sorted(result.trajectories.items()):
             (stage / "tracks" / f"{vehicle}.csv").write_text(format_csv(_rows(track, t0)))
-            poses = zip(track.t, track.north, track.east, _depth_at(log, track), track.heading, strict=True)
+            poses = zip(track.t, track.north, track.east, _depth_at(dr[vehicle], track), track.heading, strict=True)
             text = "".join(tum_line(*map(float, pose)) + "\n" for pose in poses)
             (stage / "tracks" / f"{vehicle}.tum").write_text(text)
         (stage / "fleet.json").write_text(json.dumps(summary, indent=2) + "\n")
