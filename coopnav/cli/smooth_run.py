@@ -12,7 +12,7 @@ from typing import Any
 
 from tqdm import tqdm
 
-from coopnav.cli.pair_check import check_pair_ranges, links_text, pair_flags, range_links
+from coopnav.cli.pair_check import check_pair_ranges, links_text, pair_flags, range_links, vehicles_with_dr
 from coopnav.cli.smooth import DEFAULT_BAG, DEFAULT_BAG_RATE_HZ, BagMode
 from coopnav.cli.smooth_files import BAG_NAME, correction_rows, trajectory_rows, write_bag
 from coopnav.cli.smooth_fleet import fleet_table, fleet_warnings, run_fleet, wants_fleet
@@ -29,7 +29,7 @@ from coopnav.io.log import MissionLog, check_log, read_log
 from coopnav.io.publish import OutputClaim, claim_output
 from coopnav.io.screen import record_time
 from coopnav.io.tables import format_csv, format_table
-from coopnav.messages import Message, NavSample, StatusReport
+from coopnav.messages import Message, StatusReport
 from coopnav.pipeline.replay import LogResult, replay_log
 from coopnav.plots.render import figure_bytes
 from coopnav.plots.smooth import smooth_figure
@@ -56,7 +56,7 @@ def find_pair(log: MissionLog, lv: str | None, fv: str | None) -> Pair:
         ConfigError: If a flag names a vehicle without DR in the log, or the log
             does not say and the flags are missing.
     """
-    with_dr = sorted({r.vehicle for r in log.records if isinstance(r, NavSample)})
+    with_dr = vehicles_with_dr(log)
     reporting = sorted({r.vehicle for r in log.records if isinstance(r, StatusReport)})
     # The FV's own DR is what every estimator runs on; the LV may be known by its reports alone.
     for flag, name, found in (("--lv", lv, sorted({*with_dr, *reporting})), ("--fv", fv, with_dr)):
