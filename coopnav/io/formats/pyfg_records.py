@@ -141,8 +141,10 @@ def graph_to_records(graph: PyfgGraph) -> tuple[list[Message], list[str]]:
         LogFormatError: If a robot's chain skips a pose or lacks an odometry edge.
     """
     records: list[Message] = []
+    starts: set[str] = set()  # each robot's first pose
     for robot in graph.robots():
         poses = _chain(graph, robot)
+        starts.add(poses[0].name)
         records += [GroundTruth(p.t, robot, p.x, p.y, 0.0, p.theta) for p in poses]
         records += _dead_reckoning(graph, robot, poses)
     skipped: Counter[str] = Counter()
@@ -153,7 +155,6 @@ def graph_to_records(graph: PyfgGraph) -> tuple[list[Message], list[str]]:
             continue
         records.append(RangeMeasurement(r.t, src, dst, r.distance, math.sqrt(r.variance)))
     skipped["loop closures (EDGE_SE2 between non-successive poses)"] = sum(not e.is_odometry for e in graph.pose_edges)
-    starts = {min((p.name for p in graph.poses if p.name[0] == r), key=lambda n: int(n[1:])) for r in graph.robots()}
     skipped["VERTEX_SE2:PRIOR on a pose other than a robot's first"] = sum(
         p.name not in starts for p in graph.pose_priors
     )
