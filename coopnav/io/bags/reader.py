@@ -150,7 +150,9 @@ def _record(tmap: TopicMap, role: Role, conn: Connection, t: float, msg: Any, ta
             tally.frames[conn.topic].add(frame)
             integrator = None
             if integrates(conn.msgtype, role.kind == "truth", vehicle.dr_from):
-                integrator = tally.integrators.setdefault(conn.topic, TwistIntegrator(conn.topic, role.vehicle))
+                integrator = tally.integrators.get(conn.topic)
+                if integrator is None:  # one per topic, made at its first message
+                    integrator = tally.integrators[conn.topic] = TwistIntegrator(conn.topic, role.vehicle)
             return nav_record(conn.msgtype, msg, t, role.vehicle, frame, role.kind == "truth", integrator)
         if role.kind == "ranges":
             return range_from(msg, t, tmap.range_topic(conn.topic))
