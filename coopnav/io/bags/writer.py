@@ -146,9 +146,12 @@ class BagWriter:
         try:
             yield
         except sqlite3.Error as exc:  # the db3 storage reports I/O failures as its own errors, not OSError
-            raise OutputError(
-                f"cannot write {self.bag_path}: the database failed ({exc}); check the free space and file-size limit"
-            ) from exc
+            raise self._storage_error(exc) from exc
+
+    def _storage_error(self, exc: sqlite3.Error) -> OutputError:
+        return OutputError(
+            f"cannot write {self.bag_path}: the database failed ({exc}); check the free space and file-size limit"
+        )
 
     def _refuse_existing(self) -> None:
         if self.bag_path.exists():
@@ -222,8 +225,10 @@ class BagWriter:
     def _put(self, topic: str, msgtype: str, ns: int, msg: Any) -> None:
         conn = self._connection(topic, msgtype)
         data = self._store.serialize_ros1(msg, msgtype) if self._ros1 else self._store.serialize_cdr(msg, msgtype)
-        with self._storage_errors():
+        try:  # not _storage_errors: a context manager a message costs more than the write on a long log
             self._writer.write(conn, ns, data)
+        except sqlite3.Error as exc:
+            raise self._storage_error(exc) from exc
         self._first_ns = ns if self._first_ns is None else min(self._first_ns, ns)
 
     def topic_map(self) -> TopicMap:
