@@ -142,6 +142,11 @@ def test_errors_are_one_line(
         ("/odometry/filtered", "x", False),
         ("/sentry/nav/groundtruth", "sentry", True),
         ("/lengths/odom", "lengths", False),  # "gt" must be a whole name part
+        ("/robot1/vicon/odom", "robot1", True),  # motion capture is truth
+        ("/mocap/robot2/odom", "robot2", True),
+        ("/robot3/optitrack", "robot3", True),
+        ("/robot1/odom", "robot1", False),
+        ("/victor/odom", "victor", False),  # "vicon" must be a whole name part
     ],
 )
 def test_roles_and_vehicles_are_guessed_from_names(topic: str, vehicle: str, truth: bool) -> None:

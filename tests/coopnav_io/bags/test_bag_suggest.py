@@ -22,7 +22,7 @@ from filetree import digest
 from coopnav.cli.main import main
 from coopnav.io.bags import load_topic_map, msgdefs, read_bag
 from coopnav.io.bags.modems import match_modems
-from coopnav.io.bags.suggest import is_truth_topic, suggest_topic_map, vehicle_of
+from coopnav.io.bags.suggest import suggest_topic_map
 from coopnav.messages import GroundTruth, RangeMeasurement
 
 ROBOTS = ("robot1", "robot2", "robot3")
@@ -177,21 +177,6 @@ def test_a_misnamed_modems_table_gets_the_table_that_works(
     map_path.write_text(text.replace(OLD_MODEMS, named), encoding="utf-8")
     assert main(argv) == 0
     assert json.loads((out / "smooth.json").read_text())["estimators"][0]["corrections"] > 0
-
-
-@pytest.mark.parametrize(
-    ("topic", "vehicle", "truth"),
-    [
-        ("/robot1/vicon/odom", "robot1", True),
-        ("/mocap/robot2/odom", "robot2", True),
-        ("/robot3/optitrack", "robot3", True),
-        ("/robot1/odom", "robot1", False),
-        ("/victor/odom", "victor", False),  # "vicon" must be a whole name part
-    ],
-)
-def test_motion_capture_topics_are_truth(topic: str, vehicle: str, truth: bool) -> None:
-    assert vehicle_of(topic, "x") == vehicle
-    assert is_truth_topic(topic) == truth
 
 
 @pytest.mark.parametrize(
