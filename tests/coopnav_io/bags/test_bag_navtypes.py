@@ -347,13 +347,19 @@ def test_an_unsupported_type_on_a_mapped_topic_names_the_topic_its_type_and_the_
         read_log(b.path, tmap)
 
 
-def test_an_enu_setting_on_a_ned_by_definition_type_is_refused(bag: Make) -> None:
-    b = bag("bag")
-    b.put("/nav", msgdefs.COLA2_NAVSTS, T0 * NS, b.navsts(msgdefs.COLA2_NAVSTS, T0 * NS, NORTH, EAST, DEPTH, 0.0))
+def _one_navsts(bag: Make, fmt: str, msgtype: str) -> Path:
+    """A bag holding one NavSts message on ``/nav``."""
+    b = bag(fmt)
+    b.put("/nav", msgtype, T0 * NS, b.navsts(msgtype, T0 * NS, NORTH, EAST, DEPTH, 0.0))
     b.close()
+    return b.path
+
+
+def test_an_enu_setting_on_a_ned_by_definition_type_is_refused(bag: Make) -> None:
+    path = _one_navsts(bag, "bag", msgdefs.COLA2_NAVSTS)
     with pytest.raises(BagError, match=r"vehicles\.auv\.frame is 'enu', but /nav is cola2_msgs/msg/NavSts, which is "
                        r"NED by definition; set frame = 'auto'"):  # fmt: skip
-        read_log(b.path, TopicMap(vehicles=(VehicleTopics("auv", dr="/nav", frame="enu"),)))
+        read_log(path, TopicMap(vehicles=(VehicleTopics("auv", dr="/nav", frame="enu"),)))
 
 
 def _odometry(b: _Bag, ns: int, frame_id: str, lin: tuple[float, float, float], yaw_rate: float) -> Any:
@@ -397,9 +403,7 @@ def test_dr_from_twist_round_trips_through_toml_and_needs_a_dr_topic() -> None:
 
 
 def test_dr_from_twist_on_a_type_that_carries_its_position_is_refused(bag: Make) -> None:
-    b = bag("mcap")
-    b.put("/nav", msgdefs.AUV_NAVSTS, T0 * NS, b.navsts(msgdefs.AUV_NAVSTS, T0 * NS, NORTH, EAST, DEPTH, 0.0))
-    b.close()
+    path = _one_navsts(bag, "mcap", msgdefs.AUV_NAVSTS)
     with pytest.raises(BagError, match=r"vehicles\.auv\.dr_from is 'twist', but /nav is auv_msgs/msg/NavSts, which "
                        r"carries its own position; remove dr_from"):  # fmt: skip
-        read_log(b.path, TopicMap(vehicles=(VehicleTopics("auv", dr="/nav", dr_from="twist"),)))
+        read_log(path, TopicMap(vehicles=(VehicleTopics("auv", dr="/nav", dr_from="twist"),)))
