@@ -52,12 +52,12 @@ def match_modems(ids: Iterable[int], vehicles: Iterable[str]) -> dict[int, str |
 
 
 def modems_toml(modems: Mapping[int, str]) -> str:
-    """A ``modems`` table as the topic map writes it inline.
+    """A ``modems`` table as the topic map writes it inline (``TopicMap.to_toml`` writes it so).
 
     Args:
-        modems: Id to name.
+        modems: Id to name, in the order to write them.
 
     Returns:
         E.g. ``modems = {1 = "robot1", 2 = "robot2"}``.
     """
-    return "modems = {" + ", ".join(f"{i} = {toml_string(n)}" for i, n in sorted(modems.items())) + "}"
+    return "modems = {" + ", ".join(f"{i} = {toml_string(n)}" for i, n in modems.items()) + "}"

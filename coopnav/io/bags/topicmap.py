@@ -46,6 +46,7 @@ from typing import Any, Literal
 from coopnav.errors import ConfigError
 from coopnav.io.bags import msgdefs
 from coopnav.io.bags.beacons import Beacon, beacons_from_mapping, beacons_toml, links_toml
+from coopnav.io.bags.modems import modems_toml
 from coopnav.io.bags.navtypes import DR_TYPES, TRUTH_TYPES, DrFrom
 from coopnav.io.bags.odometry import FrameChoice
 from coopnav.io.bags.rangetopics import RangeTopic, range_topics_from_mapping
@@ -234,9 +235,8 @@ class TopicMap:
             if v.dr_from != "pose":  # the default stays unwritten, so older readers read the map
                 lines.append(f"dr_from = {toml_string(v.dr_from)}")
         for r in self.ranges:
-            modems = ", ".join(f"{i} = {toml_string(name)}" for i, name in r.modems)
             lines += ["", "[[ranges]]", f"topic = {toml_string(r.topic)}", f"sigma_m = {r.sigma_m!r}"]
-            lines += [f"max_range_m = {r.max_range_m!r}", f"modems = {{{modems}}}"]
+            lines += [f"max_range_m = {r.max_range_m!r}", modems_toml(r.names)]
             lines += [links_toml(r.link_sigma_m)] if r.link_sigma_m else []
         lines += beacons_toml(self.beacons)
         return "\n".join(lines) + "\n"
