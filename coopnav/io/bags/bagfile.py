@@ -207,8 +207,25 @@ def iter_messages(
     if not connections:
         return
     for conn, ns, raw in iter_raw(reader, path, connections):
-        try:
-            msg = reader.deserialize(raw, conn.msgtype)
-        except Exception as exc:  # as in open_bag
-            raise damaged(path, exc) from None
-        yield conn, ns, msg
+        yield conn, ns, decode(reader, path, conn, raw)
+
+
+def decode(reader: AnyReader, path: str | Path, conn: Connection, raw: bytes) -> Any:
+    """One raw message (from :func:`iter_raw`) decoded.
+
+    Args:
+        reader: The open reader it came from.
+        path: The bag, for messages.
+        conn: Its connection.
+        raw: Its bytes.
+
+    Returns:
+        The message.
+
+    Raises:
+        BagError: If the payload cannot be decoded.
+    """
+    try:
+        return reader.deserialize(raw, conn.msgtype)
+    except Exception as exc:  # as in open_bag
+        raise damaged(path, exc) from None

@@ -3,15 +3,16 @@
 from __future__ import annotations
 
 from collections import defaultdict
-from collections.abc import Collection, Mapping
+from collections.abc import Collection, Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import Connection
 
 from coopnav.io.bags import msgdefs
-from coopnav.io.bags.bagfile import iter_messages, iter_raw, open_bag
+from coopnav.io.bags.bagfile import decode, iter_messages, iter_raw, open_bag
 from coopnav.io.bags.reader import read_embedded
 from coopnav.io.bags.topicmap import TopicMap
 
@@ -87,9 +88,7 @@ def survey_bag(path: str | Path) -> BagSurvey:
             by_topic[conn.topic].append(conn)
         embedded, _ = read_embedded(reader, p, by_topic)
         times: dict[str, list[int]] = defaultdict(list)
-        for conn, ns, _raw in iter_raw(reader, p):
-            times[conn.topic].append(ns)
-        ids = _modem_ids(reader, p, None)
+        ids = _modem_ids(_timed_ranges(reader, p, times))
         frames: dict[str, str] = {}
         for conn in (c for c in reader.connections if c.msgtype == msgdefs.ODOMETRY):
             for _, _, msg in iter_messages(reader, p, [conn]):
@@ -103,12 +102,17 @@ def survey_bag(path: str | Path) -> BagSurvey:
         return BagSurvey(p, not reader.is2, summaries, embedded, ids, frames)
 
 
-def _modem_ids(reader: AnyReader, path: Path, topics: Collection[str] | None) -> dict[str, tuple[int, ...]]:
-    ranges = [
-        c for c in reader.connections if c.msgtype == msgdefs.ACOUSTIC_RANGE and (topics is None or c.topic in topics)
-    ]
+def _timed_ranges(reader: AnyReader, path: Path, times: dict[str, list[int]]) -> Iterator[tuple[Connection, Any]]:
+    """Every message's time into ``times``, and the range messages decoded, in one pass over the bag."""
+    for conn, ns, raw in iter_raw(reader, path):
+        times[conn.topic].append(ns)
+        if conn.msgtype == msgdefs.ACOUSTIC_RANGE:
+            yield conn, decode(reader, path, conn, raw)
+
+
+def _modem_ids(ranges: Iterable[tuple[Connection, Any]]) -> dict[str, tuple[int, ...]]:
     ids: dict[str, set[int]] = defaultdict(set)
-    for conn, _, msg in iter_messages(reader, path, ranges):
+    for conn, msg in ranges:
         ids[conn.topic] |= {int(msg.src), int(msg.dest)}
     return {t: tuple(sorted(v)) for t, v in sorted(ids.items())}
 
@@ -128,4 +132,5 @@ def read_modem_ids(path: str | Path, topics: Collection[str]) -> dict[str, tuple
     """
     p = Path(path)
     with open_bag(p) as reader:
-        return _modem_ids(reader, p, topics)
+        ranges = [c for c in reader.connections if c.msgtype == msgdefs.ACOUSTIC_RANGE and c.topic in topics]
+        return _modem_ids((conn, msg) for conn, _, msg in iter_messages(reader, p, ranges))
