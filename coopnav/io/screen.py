@@ -127,9 +127,24 @@ def stamp_rejection(record: Message) -> Rejection | None:
     Returns:
         The rejection, or ``None``.
     """
-    name = type(record).__name__
     for field in ("t", "t_sent", "t_received"):
         value = getattr(record, field, None)
-        if value is not None and not 0.0 <= value < MAX_SECONDS:
-            return Rejection("bad_stamp", f"{name}.{field}={value!r} s is outside [0, {MAX_SECONDS}) s")
+        if value is not None and (rejection := time_rejection(value, type(record).__name__, field)) is not None:
+            return rejection
     return None
+
+
+def time_rejection(value: float, record: str, field: str) -> Rejection | None:
+    """Why one time cannot be used (as :func:`stamp_rejection` says it), or ``None`` if it can.
+
+    Args:
+        value: The time (s, finite).
+        record: The record type's name, for the detail.
+        field: The time's field, likewise.
+
+    Returns:
+        The rejection, or ``None``.
+    """
+    if 0.0 <= value < MAX_SECONDS:
+        return None
+    return Rejection("bad_stamp", f"{record}.{field}={value!r} s is outside [0, {MAX_SECONDS}) s")

@@ -37,7 +37,7 @@ from typing import Any
 
 from coopnav.frames import wrap_scalar
 from coopnav.io.bags.odometry import Frame
-from coopnav.io.screen import Rejection, stamp_rejection
+from coopnav.io.screen import Rejection, time_rejection
 from coopnav.messages import NavSample
 
 logger = logging.getLogger(__name__)
@@ -124,7 +124,7 @@ class TwistIntegrator:
         if not (math.isfinite(t) and rates.finite()):
             return Rejection("invalid", f"a twist at t={t!r} has a non-finite value ({rates}); it cannot be integrated")
         # The screen's stamp check, first: a garbage stamp must not move the track (nor look "backwards").
-        bad_stamp = stamp_rejection(NavSample(t, self.vehicle, 0.0, 0.0, 0.0, 0.0, 0.0))
+        bad_stamp = time_rejection(t, "NavSample", "t")
         if bad_stamp is not None:
             return bad_stamp
         prev = self._state
