@@ -54,11 +54,6 @@ class Rejections:
             self.first[source] = detail
         return first
 
-    @property
-    def total(self) -> int:
-        """Records rejected in all."""
-        return sum(sum(c.values()) for c in self.counts.values())
-
     def by_reason(self) -> dict[str, int]:
         """Rejections summed over sources, by reason."""
         out: Counter[str] = Counter()
