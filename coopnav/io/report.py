@@ -17,6 +17,14 @@ from coopnav.io.screen import Reason
 SHOWN_LINES = 5
 
 
+def _by_reason(counts: Mapping[str, Mapping[str, int]]) -> dict[str, int]:
+    """Source to reason to count, summed over sources, reasons sorted."""
+    out: Counter[str] = Counter()
+    for reasons in counts.values():
+        out.update(reasons)
+    return dict(sorted(out.items()))
+
+
 @dataclass(slots=True)
 class Rejections:
     """Rejected records by source and reason, as a reader meets them.
@@ -56,10 +64,7 @@ class Rejections:
 
     def by_reason(self) -> dict[str, int]:
         """Rejections summed over sources, by reason."""
-        out: Counter[str] = Counter()
-        for reasons in self.counts.values():
-            out.update(reasons)
-        return dict(sorted(out.items()))
+        return _by_reason(self.counts)
 
     def rejected(self) -> dict[str, dict[str, int]]:
         """Source to reason to count, reasons sorted (for :attr:`ReadReport.rejected`)."""
@@ -102,10 +107,7 @@ class ReadReport:
     @property
     def rejected_by_reason(self) -> dict[str, int]:
         """Rejections summed over sources, by reason."""
-        out: Counter[str] = Counter()
-        for reasons in self.rejected.values():
-            out.update(reasons)
-        return dict(sorted(out.items()))
+        return _by_reason(self.rejected)
 
     @property
     def n_rejected(self) -> int:
