@@ -13,7 +13,7 @@ the log does range between, for ``--lv``/``--fv``.
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 from coopnav.errors import ConfigError
 from coopnav.estimators.protocol import Pair
@@ -44,6 +44,22 @@ def _link(a: str, b: str) -> tuple[str, str]:
     return (a, b) if a <= b else (b, a)
 
 
+def link_followers(log: MissionLog) -> dict[tuple[str, str], str]:
+    """Which end of each ranged pair is the follower: the one that initiated most of its ranges.
+
+    The FV measures the range to the LV (it sends the request), so the initiator is the
+    follower; on a tie the pair's second name is taken, so the answer never depends on order.
+
+    Args:
+        log: The log.
+
+    Returns:
+        ``(a, b)`` with ``a < b`` (as :func:`range_links` keys them) to ``a`` or ``b``.
+    """
+    initiated = Counter((_link(r.src, r.dst), r.src) for r in log.of_type(RangeMeasurement))
+    return {(a, b): a if initiated[(a, b), a] > initiated[(a, b), b] else b for a, b in {pair for pair, _ in initiated}}
+
+
 def vehicles_with_dr(log: MissionLog) -> list[str]:
     """The vehicles whose own DR the log holds.
 
@@ -72,12 +88,19 @@ def links_text(links: Counter[tuple[str, str]]) -> str:
 
 
 def pair_flags(
-    links: Counter[tuple[str, str]], with_dr: Sequence[str], lv: str | None = None, fv: str | None = None
+    links: Counter[tuple[str, str]],
+    followers: Mapping[tuple[str, str], str],
+    with_dr: Sequence[str],
+    lv: str | None = None,
+    fv: str | None = None,
 ) -> str:
     """The missing ``--lv``/``--fv`` flags, from the pair with the most ranges that fits the ones given.
 
+    Within a pair the suggestion makes the end that initiated most ranges the follower.
+
     Args:
         links: As :func:`range_links` counts them.
+        followers: As :func:`link_followers` finds them.
         with_dr: The vehicles with DR (the FV needs its own; the LV is taken from them too).
         lv: The leader, if given.
         fv: The follower, if given.
@@ -87,7 +110,9 @@ def pair_flags(
         vehicle no pair with ranges suggests.
     """
     ranked = [pair for pair, _ in sorted(links.items(), key=lambda item: (-item[1], item[0]))]
-    ordered = [(a, b) for x, y in ranked for a, b in ((x, y), (y, x)) if a in with_dr and b in with_dr]
+    # (leader, follower) candidates: each ranged pair the way its ranges point first, then reversed.
+    directed = [(y, x) if followers.get((x, y)) == x else (x, y) for x, y in ranked]
+    ordered = [(a, b) for x, y in directed for a, b in ((x, y), (y, x)) if a in with_dr and b in with_dr]
     ordered += [(a, b) for a in with_dr for b in with_dr if a != b]
     fits = [(a, b) for a, b in ordered if lv in (None, a) and fv in (None, b)]
     pick_lv, pick_fv = fits[0] if fits else ("NAME", "NAME")
@@ -124,7 +149,7 @@ def check_pair_ranges(log: MissionLog, pair: Pair, where: str) -> None:
     vehicles = ", ".join(with_dr) or "none"
     raise ConfigError(
         f"{head}: its ranges are between {links_text(links)} (vehicles with DR: {vehicles}); "
-        f"give a pair with ranges, e.g. {pair_flags(links, with_dr)}"
+        f"give a pair with ranges, e.g. {pair_flags(links, link_followers(log), with_dr)}"
     )
 
 

@@ -12,7 +12,14 @@ from typing import Any
 
 from tqdm import tqdm
 
-from coopnav.cli.pair_check import check_pair_ranges, links_text, pair_flags, range_links, vehicles_with_dr
+from coopnav.cli.pair_check import (
+    check_pair_ranges,
+    link_followers,
+    links_text,
+    pair_flags,
+    range_links,
+    vehicles_with_dr,
+)
 from coopnav.cli.smooth import DEFAULT_BAG, DEFAULT_BAG_RATE_HZ, BagMode
 from coopnav.cli.smooth_files import BAG_NAME, correction_rows, trajectory_rows, write_bag
 from coopnav.cli.smooth_fleet import fleet_table, fleet_warnings, run_fleet, wants_fleet
@@ -71,9 +78,10 @@ def find_pair(log: MissionLog, lv: str | None, fv: str | None) -> Pair:
             senders = _scenario_leaders(log)
         if len(senders) != 1:
             links = range_links(log)
+            flags = pair_flags(links, link_followers(log), with_dr, fv=fv)
             raise ConfigError(f"cannot tell the leader from the log: {_leader_evidence(reporting, senders)}; "
                               f"vehicles with DR: {', '.join(with_dr) or 'none'}; ranges between "
-                              f"{links_text(links)}; give {pair_flags(links, with_dr, fv=fv)}")  # fmt: skip
+                              f"{links_text(links)}; give {flags}")  # fmt: skip
         lv = senders[0]
     if fv is None:
         others = [v for v in with_dr if v != lv]
@@ -81,7 +89,7 @@ def find_pair(log: MissionLog, lv: str | None, fv: str | None) -> Pair:
             links = range_links(log)
             raise ConfigError(f"cannot tell the follower from the log: vehicles with DR other than {lv!r}: "
                               f"{', '.join(others) or 'none'}; ranges between {links_text(links)}; "
-                              f"give {pair_flags(links, with_dr, lv=lv)}")  # fmt: skip
+                              f"give {pair_flags(links, link_followers(log), with_dr, lv=lv)}")  # fmt: skip
         fv = others[0]
     return Pair(fv=fv, lv=lv)
 

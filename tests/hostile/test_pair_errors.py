@@ -127,7 +127,7 @@ def test_a_pair_without_ranges_is_told_the_pairs_with_them(tmp_path: Path, capsy
     assert smooth_error(capsys, log, tmp_path / "out", "--lv", "robot1", "--fv", "robot2") == (
         "coopnav smooth: error: no usable range between 'robot2' and 'robot1' in the log: its ranges are between "
         "robot2-robot3 (7), robot1-robot3 (3) (vehicles with DR: robot1, robot2, robot3); "
-        "give a pair with ranges, e.g. --lv robot2 --fv robot3"
+        "give a pair with ranges, e.g. --lv robot3 --fv robot2"
     )
 
 
