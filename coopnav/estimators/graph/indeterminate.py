@@ -23,6 +23,11 @@ _INDETERMINATE = "Indeterminate linear system"
 _SYMBOL = re.compile(r"Symbol: (\w+)")
 
 
+def is_indeterminate(err: RuntimeError) -> bool:
+    """Whether a GTSAM error is its indeterminate linear system (a variable its factors leave free)."""
+    return _INDETERMINATE in str(err)
+
+
 def indeterminate_is_estimator_error(method: Callable[P, R]) -> Callable[P, R]:
     """Wrap a graph estimator's public method so GTSAM's indeterminate system is an ``EstimatorError``.
 
@@ -38,10 +43,9 @@ def indeterminate_is_estimator_error(method: Callable[P, R]) -> Callable[P, R]:
         try:
             return method(*args, **kwargs)
         except RuntimeError as err:
-            text = str(err)
-            if _INDETERMINATE not in text:
+            if not is_indeterminate(err):
                 raise
-            found = _SYMBOL.search(text)
+            found = _SYMBOL.search(str(err))
             near = f" near {found.group(1)}" if found else ""
             raise EstimatorError(
                 f"the factor graph is indeterminate{near}: these settings and this log do not fix every "

@@ -29,7 +29,7 @@ from coopnav.estimators.graph.branches import BranchGuard
 from coopnav.estimators.graph.calibrate import Calibration, calibrate
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.core import PoseGraph
-from coopnav.estimators.graph.indeterminate import indeterminate_is_estimator_error
+from coopnav.estimators.graph.indeterminate import indeterminate_is_estimator_error, is_indeterminate
 from coopnav.estimators.graph.polish import polish
 from coopnav.estimators.graph.relative import relative_estimate_and_lv
 from coopnav.estimators.graph.solvers import Solver
@@ -201,7 +201,9 @@ class PairGraph:
         stated, solved = self.config, gtsam.Values(self._core.solution())
         try:
             self._calibrate_finalised()
-        except RuntimeError as err:  # GTSAM's indeterminate system: a calibration step went too far
+        except RuntimeError as err:
+            if not is_indeterminate(err):  # only a calibration step that went too far is recovered from
+                raise
             _LOG.warning("calibration failed on this log (%s); the estimates use the stated noise",
                          str(err).strip().splitlines()[0])  # fmt: skip
             self.renoise(dataclasses.replace(stated, calibrate="off"))

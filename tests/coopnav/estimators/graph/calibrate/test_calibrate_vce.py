@@ -150,3 +150,17 @@ def test_a_failed_calibration_falls_back_to_the_stated_noise(
     cost, n = float(core.factors().error(core.solution())), int(core.factors().size())
     tol = solver_tolerance(sigma, cost, LM_TOL, LM_TOL, n_terms=n, solutions=2)
     np.testing.assert_allclose(est.offset, stated.estimate().offset, rtol=0.0, atol=tol)
+
+
+def test_a_calibration_bug_is_not_taken_for_an_indeterminate_system(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Any other ``RuntimeError`` mid-calibration is a bug: it reaches the caller, nothing falls back."""
+
+    def broken(*args: Any, **kwargs: Any) -> Any:
+        raise RuntimeError("some other GTSAM failure")
+
+    monkeypatch.setattr(pair_module, "calibrate", broken)
+    graph = PairGraph(GraphConfig(pair=PAIR))
+    for m in log(0.05, along=0.002):
+        graph.add(m)
+    with pytest.raises(RuntimeError, match=r"^some other GTSAM failure$"):
+        graph.finalize()
