@@ -15,7 +15,9 @@ import errno
 import os
 import stat
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
+from typing import BinaryIO
 
 from coopnav.errors import OutputError
 
@@ -113,21 +115,24 @@ def output_error(dest: Path, exc: OSError) -> OutputError:
     return OutputError(f"cannot write {dest}: {exc.strerror or exc}; {fix}")
 
 
-def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` atomically, creating parent directories.
+@contextlib.contextmanager
+def atomic_writer(path: str | Path) -> Iterator[BinaryIO]:
+    """A binary file that becomes ``path`` only when the block ends cleanly, creating parent directories.
 
-    The file gets the permissions a plain write would give it (an existing
-    file keeps its mode), not the private mode of a temporary file.
+    What the block writes streams to a temporary file beside the destination, so an output
+    of any size is never held in memory; it is renamed over the destination at the end. The
+    file gets the permissions a plain write would give it (an existing file keeps its mode),
+    not the private mode of a temporary file.
 
     Args:
         path: Destination file.
-        data: The complete contents.
 
-    Returns:
-        The destination path.
+    Yields:
+        The file to write.
 
     Raises:
-        OutputError: If the file cannot be written; the destination is untouched.
+        OutputError: If the file cannot be written; the destination is untouched and the
+            directories made for it are removed (also when the block raises).
     """
     dest = Path(path)
     problem = path_problem(dest)
@@ -139,7 +144,7 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
         dest.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent)
         with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
+            yield fh
         os.chmod(tmp, new_file_mode(dest))
         os.replace(tmp, dest)
     except BaseException as exc:
@@ -150,7 +155,24 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
         if isinstance(exc, OSError):
             raise output_error(dest, exc) from exc
         raise
-    return dest
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (:func:`atomic_writer`).
+
+    Args:
+        path: Destination file.
+        data: The complete contents.
+
+    Returns:
+        The destination path.
+
+    Raises:
+        OutputError: If the file cannot be written; the destination is untouched.
+    """
+    with atomic_writer(path) as fh:
+        fh.write(data)
+    return Path(path)
 
 
 def atomic_write_text(path: str | Path, text: str) -> Path:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import io
 import json
 import shutil
 import tempfile
@@ -11,7 +10,7 @@ from pathlib import Path
 from types import TracebackType
 from typing import IO, Any
 
-from coopnav.io.atomic import atomic_write_text, output_error
+from coopnav.io.atomic import atomic_writer, output_error
 from coopnav.io.missionlog import FORMAT, VERSION, record_to_json
 from coopnav.messages import Message
 
@@ -22,8 +21,9 @@ class MissionLogWriter:
     Use as a context manager. Records go to a temporary body file as they come;
     ``metadata`` may be added to until the end (a simulator knows each vehicle's
     DR error rate only then). On a clean exit the header and the body are joined
-    into a temporary file beside the destination, which is renamed into place;
-    if the block raises, nothing is left behind.
+    into a temporary file beside the destination, which is renamed into place
+    (streamed, so a log of any length is never held in memory); if the block
+    raises, nothing is left behind.
 
     Attributes:
         path: The destination.
@@ -47,9 +47,7 @@ class MissionLogWriter:
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             # Closed in __exit__: the writer is itself the context manager.
-            self._body: IO[str] = tempfile.TemporaryFile(  # noqa: SIM115
-                "w+", encoding="utf-8", newline="\n", dir=self.path.parent
-            )
+            self._body: IO[bytes] = tempfile.TemporaryFile("w+b", dir=self.path.parent)  # noqa: SIM115
         except OSError as exc:
             raise output_error(self.path, exc) from exc
 
@@ -59,7 +57,7 @@ class MissionLogWriter:
         Args:
             record: The record.
         """
-        self._body.write(record_to_json(record) + "\n")
+        self._body.write((record_to_json(record) + "\n").encode("utf-8"))
         self.count += 1
 
     def __enter__(self) -> MissionLogWriter:
@@ -72,9 +70,8 @@ class MissionLogWriter:
             if exc_type is None:
                 header = {"format": FORMAT, "version": VERSION, "metadata": self.metadata}
                 self._body.seek(0)
-                buf = io.StringIO()
-                buf.write(json.dumps(header, separators=(",", ":"), allow_nan=False) + "\n")
-                shutil.copyfileobj(self._body, buf)
-                atomic_write_text(self.path, buf.getvalue())
+                with atomic_writer(self.path) as out:
+                    out.write((json.dumps(header, separators=(",", ":"), allow_nan=False) + "\n").encode("utf-8"))
+                    shutil.copyfileobj(self._body, out)
         finally:
             self._body.close()

@@ -10,7 +10,7 @@ from typing import IO, Any
 import pytest
 
 from coopnav.errors import OutputError
-from coopnav.io.atomic import atomic_write_bytes, atomic_write_text
+from coopnav.io.atomic import atomic_write_bytes, atomic_write_text, atomic_writer
 
 
 def names(directory: Path) -> list[str]:
@@ -158,3 +158,34 @@ def test_overwrite_keeps_the_destination_permissions(tmp_path: Path) -> None:
     dest.chmod(0o644)
     atomic_write_text(dest, "new\n")
     assert stat.S_IMODE(dest.stat().st_mode) == 0o644
+
+
+# --- atomic_writer --------------------------------------------------------------------------------
+
+
+def test_the_streamed_file_appears_only_when_the_block_ends(tmp_path: Path) -> None:
+    dest = tmp_path / "new" / "out.bin"
+    with atomic_writer(dest) as fh:
+        fh.write(b"first ")
+        assert not dest.exists()  # nothing at the destination while the block writes
+        fh.write(b"second")
+    assert dest.read_bytes() == b"first second"
+    assert names(tmp_path) == ["new", "new/out.bin"]
+
+
+def write_then_fail(dest: Path) -> None:
+    with atomic_writer(dest) as fh:
+        fh.write(b"partial")
+        raise ValueError("stop")
+
+
+def test_a_block_that_raises_leaves_the_old_file_and_no_new_directory(tmp_path: Path) -> None:
+    dest = tmp_path / "out.bin"
+    dest.write_bytes(b"old")
+    with pytest.raises(ValueError, match=r"^stop$"):
+        write_then_fail(dest)
+    assert dest.read_bytes() == b"old"
+    assert names(tmp_path) == ["out.bin"]
+    with pytest.raises(ValueError, match=r"^stop$"):
+        write_then_fail(tmp_path / "made" / "x.bin")
+    assert names(tmp_path) == ["out.bin"]
