@@ -15,7 +15,7 @@ the unknown initial offset of a dive start. The paths:
 
 The spurious groups fly ``turning`` and ``raster`` with a 15 km first range, or
 with 20 % of the ranges off by up to 100 m (the thesis's model,
-:func:`sim.acoustics.spurious_error`).
+:func:`sim.modem.spurious_error`).
 
 The bound: :mod:`coopnav.crlb`'s Fisher information with the offset as two more
 unknowns, ``c_k = c_0 + M_k theta`` (no prior on ``c_0``, the drift prior on
@@ -39,7 +39,7 @@ from coopnav.crlb import bound_from_information, crlb_rmse_m, prior_information
 from coopnav.frames import FloatArray
 from coopnav.models.drift import DriftPrior, drift_matrix
 from coopnav.models.range import slant_range
-from sim.acoustics import spurious_error
+from sim.modem import spurious_error
 
 DURATION_S = 2400.0
 RANGE_EVERY_S = 20

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 from coopnav import validate
 from coopnav.errors import ConfigError
-from sim.acoustics import ModemConfig
+from sim.modem import ModemConfig
 
 #: Schedule times are sums of float periods; a step time within this of a ping time is that time.
 _TIME_EPS_S = 1e-9

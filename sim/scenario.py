@@ -4,9 +4,9 @@
 name = "thesis-correction"
 [simulation]          # SimulationConfig
 duration_s = 3600.0
-[modem]               # sim.acoustics.ModemConfig
+[modem]               # sim.modem.ModemConfig
 range_sigma_m = 1.0
-[[modem.dead_zones]]  # sim.acoustics.DeadZone
+[[modem.dead_zones]]  # sim.modem.DeadZone
 after_leg = 4
 vehicle = "lv"
 duration_s = 60.0
@@ -43,10 +43,10 @@ from coopnav import limits, validate
 from coopnav.errors import ConfigError
 from coopnav.io.configfile import from_mapping, load_toml
 from sim import paths
-from sim.acoustics import ModemConfig
 from sim.ftl_behaviour import FtlBehaviourConfig, ftl_estimator_config, pop_estimator_configs
 from sim.guidance import GuidanceParams
 from sim.missions import Mission, check_raster_size, load_mission, raster, thesis_raster
+from sim.modem import ModemConfig
 from sim.navigation import NavErrorConfig
 from sim.ranging import RangingConfig, RangingPlan, resolve
 from sim.tp_follower import TestPointConfig

@@ -24,7 +24,7 @@ import numpy as np
 from coopnav.correction import solve_multi_point, solve_two_point
 from coopnav.frames import BoolArray, FloatArray, rotate, unit_vector
 from coopnav.models import slant_range
-from sim.acoustics import spurious_error
+from sim.modem import spurious_error
 from sim.study.config import StudyConfig
 
 _LOG = logging.getLogger(__name__)

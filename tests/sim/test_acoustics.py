@@ -12,7 +12,8 @@ from tolerances import fraction_tolerance, monte_carlo_tolerance, std_tolerance
 
 from coopnav.errors import ConfigError
 from coopnav.messages import CommsEvent, RangeMeasurement, StatusReport, StatusRequest
-from sim.acoustics import LOSS_EXPONENT, AcousticChannel, DeadZone, Delivery, Kinematics, ModemConfig, Packet
+from sim.acoustics import AcousticChannel, Delivery, Kinematics, Packet
+from sim.modem import LOSS_EXPONENT, DeadZone, ModemConfig
 
 DT = 0.1
 C = 1500.0

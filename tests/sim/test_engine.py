@@ -12,9 +12,9 @@ from tolerances import LIBM_ULPS, float_tolerance
 
 from coopnav.io.missionlog import read_mission_log
 from coopnav.messages import CommsEvent, GroundTruth, Message, NavSample, RangeMeasurement, RelativeEstimate
-from sim.acoustics import DeadZone, ModemConfig
 from sim.cli_run import simulate
 from sim.engine import Simulation
+from sim.modem import DeadZone, ModemConfig
 from sim.navigation import NavErrorConfig
 from sim.scenario import SCENARIOS_DIR, LeaderConfig, Scenario, SimulationConfig, VehicleConfig, load_scenario
 from sim.vehicle import VehicleParams

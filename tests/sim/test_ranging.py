@@ -10,8 +10,8 @@ import pytest
 
 from coopnav.errors import ConfigError
 from coopnav.messages import CommsEvent, Message, RangeMeasurement
-from sim.acoustics import ModemConfig
 from sim.engine import Simulation
+from sim.modem import ModemConfig
 from sim.navigation import steady_error_rate_percent_dt
 from sim.ranging import RangingConfig, RangingPlan, RangingSchedule, resolve, slot_s
 from sim.scenario import SCENARIOS_DIR, Scenario, SimulationConfig, VehicleConfig, load_scenario, scenario_from_mapping

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from coopnav.errors import ConfigError
-from sim.acoustics import DeadZone, ModemConfig
+from sim.modem import DeadZone, ModemConfig
 from sim.scenario import (
     SCENARIOS_DIR,
     LeaderConfig,
