@@ -10,6 +10,13 @@ odometry edge's covariance, which coopnav's DR does not carry: writing one
 takes ``--odom-sigma`` and ``--heading-sigma``, and ``--beacon`` for each
 beacon's known position. What one format cannot hold is listed on stderr.
 
+IN may also name a dataset coopnav loads itself (``plaza1``, ``plaza2``: the
+CMU Plaza sets in the gtsam wheel), so it can be smoothed like a user's log:
+``coopnav convert plaza1 plaza1.pyfg`` writes its PyFG graph (odometry
+covariances from Plaza's tuned noise, the beacons as landmark priors), and
+``coopnav convert plaza1 plaza1.mcap`` a bag and its topic map with the
+beacons beside it (``plaza1.toml``); such an export never overwrites.
+
 An existing OUT is refused unless ``--overwrite``; the input is only read.
 """
 
@@ -28,7 +35,12 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
     """
     p = subparsers.add_parser("convert", help="convert between bag, JSONL, PyFG and TUM",
                               description=__doc__.splitlines()[0] if __doc__ else None)  # fmt: skip
-    p.add_argument("input", type=Path, metavar="IN", help="a bag, .jsonl log, .pyfg graph, .tum file or TUM directory")
+    p.add_argument(
+        "input",
+        type=Path,
+        metavar="IN",
+        help="a bag, .jsonl log, .pyfg graph, .tum file or TUM directory, or a dataset (plaza1, plaza2)",
+    )
     p.add_argument("output", type=Path, metavar="OUT", help="a .bag/.db3/.mcap, .jsonl, .pyfg, .tum or a directory")
     p.add_argument("--topics", type=Path, metavar="MAP.toml", help="topic map for a bag coopnav did not write")
     p.add_argument("--vehicle", help="the vehicle of a single .tum file (default: its file name)")

@@ -11,6 +11,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, Literal
 
+from coopnav.datasets import PlazaData, load_plaza
+from coopnav.datasets.plaza_export import DATASETS, export_plaza
 from coopnav.errors import ConfigError, OutputError
 from coopnav.io.atomic import atomic_write_text, path_problem
 from coopnav.io.bags import BagWriter, load_topic_map
@@ -27,7 +29,7 @@ from coopnav.limits import DISTANCE_M
 from coopnav.messages import GroundTruth, Message, NavSample, Point2
 from coopnav.validate import magnitude_at_most, positive
 
-Kind = Literal["bag", "jsonl", "pyfg", "tum", "tum-dir"]
+Kind = Literal["bag", "jsonl", "pyfg", "tum", "tum-dir", "dataset"]
 _SUPPORTED = "a .bag/.db3/.mcap bag, a .jsonl log, a .pyfg graph, a .tum file or a directory of them"
 _GENERATOR = "coopnav convert"
 
@@ -46,9 +48,19 @@ def _kind(path: Path, *, output: bool) -> Kind:
         if suffix:
             raise ConfigError(f"OUT {path}: cannot write {suffix} files; write {_SUPPORTED} (no suffix)")
         return "tum-dir"
+    return _other_input_kind(path)
+
+
+def _other_input_kind(path: Path) -> Kind:
+    """An IN without a format's suffix: a ROS2 bag or TUM directory, or a dataset's name (a file of that name wins)."""
     if is_directory(path, ConfigError):  # a ROS2 bag has its metadata; anything else holds TUM files
         return "bag" if (path / "metadata.yaml").exists() else "tum-dir"
-    raise ConfigError(f"IN {path}: not a format coopnav converts; give {_SUPPORTED}")
+    if path.suffix or path.exists():
+        raise ConfigError(f"IN {path}: not a format coopnav converts; give {_SUPPORTED}")
+    if str(path) not in DATASETS:
+        raise ConfigError(f"IN {path}: no such file, and no dataset of that name; give {_SUPPORTED}, "
+                          f"or a dataset: {', '.join(DATASETS)}")  # fmt: skip
+    return "dataset"
 
 
 def _read(args: argparse.Namespace, kind: Kind) -> tuple[list[Message], dict[str, Any]]:
@@ -66,9 +78,18 @@ def _read(args: argparse.Namespace, kind: Kind) -> tuple[list[Message], dict[str
         return records, meta
     if kind == "tum":
         return list(read_tum(args.input, args.vehicle or args.input.stem)), meta
+    if kind == "dataset":
+        data = _dataset(args)
+        return list(data.messages), {**meta, "dataset": data.name}
     if args.vehicle is not None:
         raise ConfigError(f"--vehicle applies to a single .tum file; {args.input} is a directory of them: drop it")
     return list(read_tum_directory(args.input)), meta
+
+
+def _dataset(args: argparse.Namespace) -> PlazaData:
+    data = load_plaza(str(args.input))  # type: ignore[arg-type]  # _kind checked the name
+    _say(data.quirks.notes)
+    return data
 
 
 def _say(lines: Sequence[str]) -> None:
@@ -78,6 +99,8 @@ def _say(lines: Sequence[str]) -> None:
 
 def _inputs(args: argparse.Namespace, kind: Kind) -> list[Path]:
     """Every path the run reads (checked through the input door first), which OUT must keep clear of."""
+    if kind == "dataset":
+        return []  # read from the gtsam wheel, not from a path of the user's
     if kind in ("bag", "jsonl"):
         first = check_log(args.input)
     else:
@@ -229,6 +252,10 @@ def _check_flags(args: argparse.Namespace, source: Kind, target: Kind) -> None:
                         ("--beacon", args.beacon)):  # fmt: skip
         if value and target != "pyfg":
             raise ConfigError(f"{flag} applies to PyFG output only, and OUT {args.output} is {target}; drop it")
+        if value and source == "dataset":
+            raise ConfigError(f"{flag}: dataset {args.input} gives its own odometry noise and beacons; drop it")
+    if source == "dataset" and target in ("pyfg", "bag") and args.overwrite:
+        raise ConfigError(f"--overwrite: a dataset export never replaces files; remove {args.output} first")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -242,6 +269,10 @@ def run(args: argparse.Namespace) -> int:
     """
     source, target = _kind(args.input, output=False), _kind(args.output, output=True)
     _check_flags(args, source, target)
+    if source == "dataset" and target in ("pyfg", "bag"):
+        written = export_plaza(_dataset(args), args.output)
+        print(f"wrote {' and '.join(map(str, written))} from dataset {args.input}")
+        return 0
     args.track = args.track or "dr"
     inputs = _inputs(args, source)
     if target in ("jsonl", "pyfg"):

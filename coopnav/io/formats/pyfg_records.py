@@ -13,7 +13,8 @@ vertex, and composes its odometry edges (``EDGE_SE2`` ``Ai -> Ai+1``), at the
 vertices' times; the speed is the step's length over its duration. A range to
 landmark ``L3`` is a range to beacon ``"L3"``. What coopnav has no record for
 (loop closures, ``EDGE_SE2_XY``, landmark positions and priors) is counted in
-the returned notes, never dropped unsaid.
+the returned notes, never dropped unsaid; a reader that holds the landmark
+priors as fixed beacons (:mod:`coopnav.io.formats.pyfg_log`) says so.
 
 Records to graph (:func:`records_to_graph`): each vehicle with DR becomes a
 robot (``A``, ``B``, ... by sorted name), one pose per DR sample, joined by the
@@ -21,7 +22,10 @@ relative poses between successive samples; its first pose gets a prior at the
 DR start. Vertices hold the truth at the pose's time (interpolated), or the DR
 pose where the log has no truth then (counted). A range is attached to each
 vehicle's pose nearest in time; a beacon (a range end without DR) becomes a
-landmark and needs a known position.
+landmark and needs a known position, which its ``VERTEX_XY`` holds and its
+``VERTEX_XY:PRIOR`` (at its first range's time, with the beacon's sigma)
+constrains. The edges' and start priors' covariances are the given
+:class:`~.pyfg_steps.EdgeNoise`'s.
 """
 
 from __future__ import annotations
@@ -30,16 +34,16 @@ import itertools
 import math
 from collections import Counter
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
 from coopnav.errors import ConfigError, LogFormatError
 from coopnav.frames import wrap_scalar
+from coopnav.io.bags.beacons import DEFAULT_SURVEY_SIGMA_M
 from coopnav.io.formats.pyfg_graph import (
     LANDMARK_LETTER,
     ROBOT_LETTERS,
-    Cov6,
+    LandmarkPrior,
     LandmarkVertex,
     PoseEdge,
     PosePrior,
@@ -48,47 +52,10 @@ from coopnav.io.formats.pyfg_graph import (
     RangeEdge,
     is_landmark,
 )
+from coopnav.io.formats.pyfg_steps import EdgeNoise, OdometryNoise, Pose, compose, relative
 from coopnav.io.screen import record_time
 from coopnav.messages import GroundTruth, Message, NavSample, Point2, RangeMeasurement
 from coopnav.validate import positive
-
-Pose = tuple[float, float, float]
-
-
-@dataclass(frozen=True, slots=True)
-class OdometryNoise:
-    """The covariance written on each odometry edge and start prior (coopnav's DR carries none).
-
-    Attributes:
-        sigma_m: One-sigma error of a step along each axis (m).
-        sigma_rad: One-sigma error of a step's heading change (rad).
-    """
-
-    sigma_m: float
-    sigma_rad: float
-
-    def __post_init__(self) -> None:
-        positive("sigma_m", self.sigma_m, "m")
-        positive("sigma_rad", self.sigma_rad, "rad")
-
-    @property
-    def covariance(self) -> Cov6:
-        """The 3x3 diagonal covariance as PyFG's upper triangle."""
-        v, w = self.sigma_m**2, self.sigma_rad**2
-        return (v, 0.0, 0.0, v, 0.0, w)
-
-
-def relative(a: Pose, b: Pose) -> Pose:
-    """Pose ``b`` in pose ``a``'s frame (what an ``EDGE_SE2`` from ``a`` to ``b`` holds)."""
-    c, s = math.cos(a[2]), math.sin(a[2])
-    dx, dy = b[0] - a[0], b[1] - a[1]
-    return (c * dx + s * dy, -s * dx + c * dy, wrap_scalar(b[2] - a[2]))
-
-
-def compose(a: Pose, d: Pose) -> Pose:
-    """Pose ``a`` moved by ``d``, given in ``a``'s frame (the inverse of :func:`relative`)."""
-    c, s = math.cos(a[2]), math.sin(a[2])
-    return (a[0] + c * d[0] - s * d[1], a[1] + s * d[0] + c * d[1], wrap_scalar(a[2] + d[2]))
 
 
 def _chain(graph: PyfgGraph, robot: str) -> list[PoseVertex]:
@@ -128,11 +95,13 @@ def _range_end(name: str) -> str:
     return name if is_landmark(name) else name[0]
 
 
-def graph_to_records(graph: PyfgGraph) -> tuple[list[Message], list[str]]:
+def graph_to_records(graph: PyfgGraph, *, fixed_landmarks: bool = False) -> tuple[list[Message], list[str]]:
     """The coopnav records a graph holds (see the module docstring for the mapping).
 
     Args:
         graph: The graph.
+        fixed_landmarks: Whether the caller takes the landmark priors as fixed beacons
+            (:func:`landmark_fixes`), so they are not listed as unconverted.
 
     Returns:
         The records in time order, and notes on what had no record (one line each).
@@ -160,7 +129,7 @@ def graph_to_records(graph: PyfgGraph) -> tuple[list[Message], list[str]]:
     )
     skipped["EDGE_SE2_XY"] = len(graph.landmark_edges)
     skipped["landmark positions (VERTEX_XY)"] = len(graph.landmarks)
-    skipped["VERTEX_XY:PRIOR"] = len(graph.landmark_priors)
+    skipped["VERTEX_XY:PRIOR"] = 0 if fixed_landmarks else len(graph.landmark_priors)
     notes = [f"{n} {what} have no coopnav record; not converted" for what, n in skipped.items() if n]
     records.sort(key=record_time)  # stable: truth before DR at one time, as built
     return records, notes
@@ -195,14 +164,18 @@ def _robots(vehicles: Sequence[str]) -> dict[str, str]:
 
 
 def records_to_graph(
-    records: Iterable[Message], noise: OdometryNoise, beacons: Mapping[str, Point2] | None = None
-) -> tuple[PyfgGraph, list[str]]:
+    records: Iterable[Message], noise: EdgeNoise, beacons: Mapping[str, Point2] | None = None,
+    beacon_sigmas: Mapping[str, float] | None = None,
+) -> tuple[PyfgGraph, list[str]]:  # fmt: skip
     """A graph from coopnav's records (see the module docstring for the mapping).
 
     Args:
         records: The records (any order; types without a PyFG line are counted in the notes).
         noise: The covariance of each odometry edge and start prior.
         beacons: Beacon name to its known ``(north, east)``, for the range ends without DR.
+        beacon_sigmas: Beacon name to its position's one-sigma (m, each axis; default
+            :data:`~coopnav.io.bags.beacons.DEFAULT_SURVEY_SIGMA_M`,
+            the topic map's), its landmark prior's.
 
     Returns:
         The graph, and notes: the names given to vehicles and beacons, and what was not converted.
@@ -241,9 +214,11 @@ def records_to_graph(
             vx, vy, vt = value or pose
             poses.append(PoseVertex(s.t, f"{robot}{i}", vx, vy, vt))
             if prev is None:
-                priors.append(PosePrior(s.t, f"{robot}{i}", *pose, noise.covariance))
+                priors.append(PosePrior(s.t, f"{robot}{i}", *pose, noise.start_covariance()))
             else:
-                edges.append(PoseEdge(s.t, f"{robot}{i - 1}", f"{robot}{i}", *relative(prev, pose), noise.covariance))
+                step = relative(prev, pose)
+                cov = noise.step_covariance(step, s.t - samples[i - 1].t)
+                edges.append(PoseEdge(s.t, f"{robot}{i - 1}", f"{robot}{i}", *step, cov))
             prev = pose
     for vehicle in sorted(set(truth) - set(dr)):
         notes.append(
@@ -258,10 +233,26 @@ def records_to_graph(
         poses=tuple(poses),
         landmarks=tuple(LandmarkVertex(key, lm.x, lm.y) for key, lm in landmarks.items()),
         pose_priors=tuple(priors),
+        landmark_priors=_landmark_priors(landmarks, ranges, beacon_sigmas or {}),
         pose_edges=tuple(edges),
         ranges=tuple(range_edges),
     )
     return graph, notes
+
+
+def _landmark_priors(
+    landmarks: Mapping[str, LandmarkVertex], ranges: Sequence[RangeMeasurement], sigmas: Mapping[str, float]
+) -> tuple[LandmarkPrior, ...]:
+    """Each landmark's prior: at its beacon's position, from its first range's time, with its sigma."""
+    first: dict[str, float] = {}
+    for r in sorted(ranges, key=lambda r: r.t):
+        for end in (r.src, r.dst):
+            first.setdefault(end, r.t)
+    fixes: list[LandmarkPrior] = []
+    for key, lm in landmarks.items():
+        sigma = positive(f"beacon {lm.name!r} sigma", sigmas.get(lm.name, DEFAULT_SURVEY_SIGMA_M), "m")
+        fixes.append(LandmarkPrior(first[lm.name], key, lm.x, lm.y, (sigma**2, 0.0, sigma**2)))
+    return tuple(fixes)
 
 
 def _ranges(
@@ -292,4 +283,4 @@ def _ranges(
     return landmarks, edges
 
 
-__all__ = ["OdometryNoise", "compose", "graph_to_records", "records_to_graph", "relative"]
+__all__ = ["EdgeNoise", "OdometryNoise", "compose", "graph_to_records", "records_to_graph", "relative"]
