@@ -35,6 +35,11 @@ link) from the log's own residuals before smoothing; ``off`` uses the config's.
 
 The log is only read. Which vehicle leads is found from the log (the sender of
 the status reports, or the simulator's scenario) unless ``--lv``/``--fv`` say.
+
+A log with no pair to compare (more than two vehicles, or one vehicle and fixed
+beacons: a topic map's ``[beacons.NAME]``, a PyFG file's landmark priors), or
+``--fleet``, is smoothed as a fleet instead (:mod:`coopnav.cli.smooth_fleet`):
+``fleet.json`` and every vehicle's track.
 """
 
 from __future__ import annotations
@@ -64,7 +69,8 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
     """
     p = subparsers.add_parser("smooth", help="smooth a whole mission log offline, score it against truth",
                               description=__doc__.splitlines()[0] if __doc__ else None)  # fmt: skip
-    p.add_argument("log", type=Path, metavar="LOG", help="a .bag, .db3, .mcap, ROS2 bag directory or .jsonl log")
+    p.add_argument("log", type=Path, metavar="LOG",
+                   help="a .bag, .db3, .mcap, ROS2 bag directory, .jsonl log or .pyfg factor graph")  # fmt: skip
     p.add_argument("--estimator", action="append", choices=[*registry.names(), "all"], metavar="NAME",
                    help=f"one of {', '.join(registry.names())} or 'all' (repeatable; default fg-batch)")  # fmt: skip
     p.add_argument("--config", type=Path, metavar="FILE.toml",

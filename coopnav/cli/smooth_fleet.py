@@ -15,7 +15,7 @@ the whole fleet onto the truth, which leaves only the shape's error. A topic
 map's fixed beacons (:mod:`coopnav.io.bags.beacons`) travel with the log and
 enter the graph at their surveyed positions and sigmas: then the frame is the
 beacons' own, absolute, and the raw score against truth in that frame is the
-absolute error.
+absolute error. A PyFG file's landmark priors are such beacons too.
 """
 
 from __future__ import annotations
@@ -53,7 +53,10 @@ BEACON_GAUGE = (
 
 
 def wants_fleet(args: argparse.Namespace, log: MissionLog) -> bool:
-    """Whether to smooth the whole fleet: asked for, or no pair given and more than two vehicles have DR.
+    """Whether to smooth the whole fleet: asked for, or no pair given and no pair to give.
+
+    No pair: more than two vehicles have DR, or one does and fixed beacons place it
+    (a robot and its beacons, as a PyFG file or the Plaza data hold).
 
     Args:
         args: Parsed arguments (``fleet``, ``lv``, ``fv``).
@@ -66,7 +69,8 @@ def wants_fleet(args: argparse.Namespace, log: MissionLog) -> bool:
         return True
     if args.lv is not None or args.fv is not None:
         return False
-    return len(vehicles_with_dr(log)) > _PAIR
+    n = len(vehicles_with_dr(log))
+    return n > _PAIR or (n == 1 and bool(log_beacons(log)))
 
 
 def log_beacons(log: MissionLog) -> tuple[Beacon, ...]:

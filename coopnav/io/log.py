@@ -1,4 +1,4 @@
-"""Any mission log, read into one format-neutral record: a ROS bag or coopnav's JSONL log.
+"""Any mission log, read into one format-neutral record: a ROS bag, coopnav's JSONL log or a PyFG file.
 
 :func:`read_log` picks the reader from the path and returns a :class:`MissionLog`
 (time-ordered records, metadata and a :class:`~coopnav.io.report.ReadReport` of
@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeVar
 
 from coopnav.errors import LogFormatError
+from coopnav.io.formats.pyfg import PYFG_SUFFIX
 from coopnav.io.inputs import check_input, is_directory
 from coopnav.io.missionlog import read_mission_log
 from coopnav.io.report import ReadReport
@@ -87,21 +88,22 @@ def check_log(path: str | Path) -> Path:
     from coopnav.io.bags.bagfile import BagError, bag_format, locate  # noqa: PLC0415
 
     p = Path(path)
-    if p.suffix.lower() == JSONL_SUFFIX:
+    if p.suffix.lower() in (JSONL_SUFFIX, PYFG_SUFFIX):
         return check_input(p, "", LogFormatError)
     if bag_format(p) is None and not is_directory(p, BagError):
-        raise BagError(f"{p}: not a log coopnav reads; use a .bag, .db3, .mcap, ROS2 bag directory or .jsonl")
+        raise BagError(f"{p}: not a log coopnav reads; use a .bag, .db3, .mcap, ROS2 bag directory, .jsonl or .pyfg")
     locate(p)
     return p
 
 
 def read_log(path: str | Path, topic_map: TopicMap | None = None) -> MissionLog:
-    """Read any mission log: a ROS bag or a coopnav JSONL mission log.
+    """Read any mission log: a ROS bag, a coopnav JSONL mission log or a PyFG factor graph.
 
     A ``.jsonl`` file is read with :func:`coopnav.io.missionlog.read_mission_log`
     (which rejects and counts bad records as a bag's reader does) and sorted by
     time like a bag (the report counts what was out of order, under the record
-    type); anything else is a bag
+    type); a ``.pyfg`` file with :func:`coopnav.io.formats.pyfg_log.read_pyfg_log`
+    (its landmark priors as the log's fixed beacons); anything else is a bag
     (:func:`coopnav.io.bags.read_bag`).
 
     Args:
@@ -119,13 +121,20 @@ def read_log(path: str | Path, topic_map: TopicMap | None = None) -> MissionLog:
     from coopnav.io.bags.reader import read_bag  # noqa: PLC0415
 
     p = check_log(path)
-    if p.suffix.lower() != JSONL_SUFFIX:
+    suffix = p.suffix.lower()
+    if suffix not in (JSONL_SUFFIX, PYFG_SUFFIX):
         return read_bag(p, topic_map)
     if topic_map is not None:
+        what = "a JSONL mission log" if suffix == JSONL_SUFFIX else "a PyFG file"
         raise BagError(
-            f"{p}: a JSONL mission log carries its own record types, so no topic map applies; "
+            f"{p}: {what} carries its own record types, so no topic map applies; "
             "a topic map applies only to bags, so drop it"
         )
+    if suffix == PYFG_SUFFIX:
+        # Imported here: the PyFG reader builds this module's types, like the bag reader.
+        from coopnav.io.formats.pyfg_log import read_pyfg_log  # noqa: PLC0415
+
+        return read_pyfg_log(p)
     log = read_mission_log(p)
     late: Counter[str] = Counter()
     last: dict[str, float] = {}

@@ -94,6 +94,8 @@ class ReadReport:
             which were given their bag time instead.
         at_lines: JSONL source to the first few line numbers it rejected.
         first_rejection: JSONL source to why its first rejected line was rejected.
+        notes: What a format's reader mapped or left out beyond records (a PyFG file's
+            landmark priors read as fixed beacons, its loop closures not converted), a line each.
     """
 
     out_of_order: Mapping[str, int] = field(default_factory=dict)
@@ -103,6 +105,7 @@ class ReadReport:
     unstamped: Mapping[str, int] = field(default_factory=dict)
     at_lines: Mapping[str, tuple[int, ...]] = field(default_factory=dict)
     first_rejection: Mapping[str, str] = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
 
     @property
     def rejected_by_reason(self) -> dict[str, int]:
@@ -142,4 +145,4 @@ class ReadReport:
         out += [f"gave {n} unstamped messages on {t} their bag time" for t, n in self.unstamped.items()]
         if self.unknown_topics:
             out.append(f"ignored {len(self.unknown_topics)} topics with no role: {', '.join(self.unknown_topics)}")
-        return out
+        return out + list(self.notes)
