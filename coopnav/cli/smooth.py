@@ -75,7 +75,8 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
                    help=f"one of {', '.join(registry.names())} or 'all' (repeatable; default fg-batch)")  # fmt: skip
     p.add_argument("--config", type=Path, metavar="FILE.toml",
                    help="estimator settings: [estimator.NAME] tables of each estimator's config; "
-                        "without --estimator, the estimators it names run")  # fmt: skip
+                        "without --estimator, the estimators it names run (the fleet view: one "
+                        "fg-batch, fg-isam2 or fg-fixed-lag table)")  # fmt: skip
     p.add_argument("--topics", type=Path, metavar="MAP.toml", help="topic map for a bag coopnav did not write")
     p.add_argument("--out", type=Path, metavar="DIR", help="output directory (default: smooth-<log name>)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing non-empty --out (whole)")

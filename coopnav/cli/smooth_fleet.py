@@ -16,19 +16,27 @@ map's fixed beacons (:mod:`coopnav.io.bags.beacons`) travel with the log and
 enter the graph at their surveyed positions and sigmas: then the frame is the
 beacons' own, absolute, and the raw score against truth in that frame is the
 absolute error. A PyFG file's landmark priors are such beacons too.
+
+``--config`` sets the graph (its odometry and range noise, range bias or
+scale unknowns, robust kernel, prior and solver) as one ``[estimator.fg-batch]``
+(or ``fg-isam2``, ``fg-fixed-lag``) table, read and refused as the pair view's
+are; ``fleet.json`` records the estimator and the resolved config.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from coopnav.cli.pair_check import vehicles_with_dr
 from coopnav.io.bags.beacons import Beacon
+from coopnav.io.estimatorfile import fleet_config_from_file
 from coopnav.io.formats.tum import tum_line
 from coopnav.io.log import MissionLog
 from coopnav.io.publish import OutputClaim
@@ -149,21 +157,27 @@ def fleet_summary(log: MissionLog, result: FleetResult) -> dict[str, Any]:
     }  # fmt: skip
 
 
-def run_fleet(claim: OutputClaim, log: MissionLog, inputs: Mapping[str, Any]) -> dict[str, Any]:
+def run_fleet(
+    claim: OutputClaim, log: MissionLog, inputs: Mapping[str, Any], config_file: Path | None = None
+) -> dict[str, Any]:
     """Smooth the fleet, write ``fleet.json`` and per vehicle ``tracks/<vehicle>.csv`` and ``.tum``.
 
     Args:
         claim: The claimed output directory.
         log: The log.
         inputs: The inputs' digests, recorded in ``fleet.json``.
+        config_file: ``--config``: the graph's settings, one ``[estimator.NAME]`` table
+            (:func:`~coopnav.io.estimatorfile.fleet_config_from_file`); default ``fg-batch``'s.
 
     Returns:
-        The summary written to ``fleet.json``.
+        The summary written to ``fleet.json`` (with the estimator and its resolved config).
     """
+    name, base = fleet_config_from_file(config_file) if config_file else ("fg-batch", None)
     beacons = log_beacons(log)
-    config = fleet_config({b.name: b.position for b in beacons}, {b.name: b.sigma_m for b in beacons})
+    config = fleet_config({b.name: b.position for b in beacons}, {b.name: b.sigma_m for b in beacons}, base)
     result = smooth_fleet(log.records, config)
-    summary = fleet_summary(log, result) | {"inputs": dict(inputs)}
+    summary = fleet_summary(log, result) | {"inputs": dict(inputs), "estimator": name,
+                                            "config": dataclasses.asdict(config)}  # fmt: skip
     t0 = min((float(tr.t[0]) for tr in result.trajectories.values() if len(tr.t)), default=0.0)
     dr: dict[str, list[NavSample]] = {}
     for r in log.of_type(NavSample):

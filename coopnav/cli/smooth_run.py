@@ -247,7 +247,7 @@ def run(args: argparse.Namespace) -> int:
         digests = input_digests(args.log, _ros2_dir(args.log), args.config, args.topics)  # checked by inputs_of
         if wants_fleet(args, log):
             refuse_pair_flags(args)
-            fleet = run_fleet(claim, log, digests)
+            fleet = run_fleet(claim, log, digests, args.config)
         else:
             pair = find_pair(log, args.lv, args.fv)
             check_pair_ranges(log, pair, f"the topic map {args.topics}" if args.topics else "the log's own topic map")
@@ -270,10 +270,12 @@ def run(args: argparse.Namespace) -> int:
 def refuse_pair_flags(args: argparse.Namespace) -> None:
     """The fleet view has one smoother and writes no bag: flags of the pair view are refused, not ignored.
 
+    (``--config`` applies to both: in the fleet view it sets the one graph.)
+
     Raises:
         ConfigError: Naming the first such flag given.
     """
-    given = {"--estimator": args.estimator, "--config": args.config, "--calibrate": args.calibrate,
+    given = {"--estimator": args.estimator, "--calibrate": args.calibrate,
              "--bag": args.bag, "--bag-rate": args.bag_rate}  # fmt: skip
     for flag, value in given.items():
         if value is not None:

@@ -1,5 +1,8 @@
 """Estimator settings from a TOML table, for ``coopnav smooth --config`` and sim scenarios.
 
+The fleet view of ``coopnav smooth`` reads one factor graph's table from the same
+file (:func:`fleet_config_from_file`).
+
 An estimator's table holds the keys of its registered config class
 (:attr:`~coopnav.estimators.registry.EstimatorSpec.config_type`), nested as the
 config's parts are::
@@ -26,6 +29,7 @@ from typing import Any
 
 from coopnav.errors import ConfigError
 from coopnav.estimators import registry
+from coopnav.estimators.graph import GraphConfig
 from coopnav.estimators.protocol import Pair
 from coopnav.io.configfile import from_mapping, load_toml, toml_string
 
@@ -76,6 +80,40 @@ def estimator_configs_from_file(path: str | Path) -> dict[str, Any]:
     if not isinstance(tables, Mapping) or not tables:
         raise ConfigError(f"{path}: no [estimator.NAME] table; add one, e.g. [estimator.fg-batch.prior]")
     return {name: estimator_config_from_table(name, table, f"estimator.{name}") for name, table in tables.items()}
+
+
+def fleet_config_from_file(path: str | Path) -> tuple[str, GraphConfig]:
+    """The fleet view's factor graph settings: a file's one ``[estimator.NAME]`` table of a graph.
+
+    The fleet view runs one factor graph of every vehicle, so the file names one
+    estimator whose config is a :class:`~coopnav.estimators.graph.GraphConfig`
+    (``fg-batch``, ``fg-isam2``, ``fg-fixed-lag``: the name fixes the solver's mode).
+
+    Args:
+        path: The file.
+
+    Returns:
+        The estimator's name and its resolved config (the name's fixed fields set).
+
+    Raises:
+        ConfigError: As :func:`estimator_configs_from_file`, or if the file has more than
+            one table, or its table is not a factor graph's.
+    """
+    configs = estimator_configs_from_file(path)
+    graphs = [n for n in registry.names() if registry.spec(n).config_type is GraphConfig]
+    if len(configs) > 1:
+        raise ConfigError(
+            f"{path}: the fleet view runs one factor graph, and the file has tables {', '.join(configs)}; "
+            f"keep one [estimator.NAME] of {', '.join(graphs)}"
+        )
+    name, config = next(iter(configs.items()))
+    if name not in graphs:
+        raise ConfigError(
+            f"{path}: [estimator.{name}] is not a factor graph, and the fleet view runs one; "
+            f"give [estimator.NAME] of {', '.join(graphs)}, or --lv and --fv for the pair view"
+        )
+    resolved: GraphConfig = registry.spec(name).resolve(Pair(), config)
+    return name, resolved
 
 
 _BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")

@@ -22,10 +22,10 @@ from __future__ import annotations
 
 import time
 from collections.abc import Collection, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from coopnav.align import Se2
-from coopnav.errors import CoopnavError
+from coopnav.errors import ConfigError, CoopnavError
 from coopnav.estimators.graph import FleetGraph, GraphConfig
 from coopnav.eval import ErrorStats, Truth, score_aligned, score_position
 from coopnav.messages import Message, NavSample, RangeMeasurement
@@ -33,18 +33,29 @@ from coopnav.trajectory import Trajectory
 
 
 def fleet_config(
-    beacons: Mapping[str, tuple[float, ...]] | None = None, beacon_sigmas: Mapping[str, float] | None = None
-) -> GraphConfig:
-    """The fleet graph's settings for smoothing a log: batch, every other part at its default.
+    beacons: Mapping[str, tuple[float, ...]] | None = None, beacon_sigmas: Mapping[str, float] | None = None,
+    base: GraphConfig | None = None,
+) -> GraphConfig:  # fmt: skip
+    """The fleet graph's settings for smoothing a log: the log's beacons added to ``base``.
 
     Args:
         beacons: Fixed beacons: name -> ``(north, east)`` or ``(north, east, depth)`` (m).
         beacon_sigmas: Each beacon's survey one-sigma (m); one not named takes the graph's default.
+        base: The other settings (default: batch, every part at its default).
 
     Returns:
         The settings.
+
+    Raises:
+        ConfigError: If ``base`` places a beacon the log places too.
     """
-    return GraphConfig(beacons=dict(beacons or {}), beacon_sigma_by_name=dict(beacon_sigmas or {}))
+    cfg = base or GraphConfig()
+    given = dict(beacons or {})
+    both = sorted(set(cfg.beacons) & set(given))
+    if both:
+        raise ConfigError(f"beacon {both[0]!r} is placed by both the config and the log; give its position once")
+    return replace(cfg, beacons={**cfg.beacons, **given},
+                   beacon_sigma_by_name={**cfg.beacon_sigma_by_name, **(beacon_sigmas or {})})  # fmt: skip
 
 
 @dataclass(frozen=True, slots=True)
