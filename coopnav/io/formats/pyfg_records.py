@@ -101,7 +101,7 @@ def graph_to_records(graph: PyfgGraph, *, fixed_landmarks: bool = False) -> tupl
     Args:
         graph: The graph.
         fixed_landmarks: Whether the caller takes the landmark priors as fixed beacons
-            (:func:`landmark_fixes`), so they are not listed as unconverted.
+            (:func:`~coopnav.io.formats.pyfg_log.landmark_fixes`), so they are not listed as unconverted.
 
     Returns:
         The records in time order, and notes on what had no record (one line each).
