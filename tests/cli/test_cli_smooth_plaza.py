@@ -2,7 +2,8 @@
 
 Issue 13's "Must show": the score of that run is ``plaza.json``'s fg-batch figure
 within 1 %, plain and with a range bias per beacon (the ``-scale`` graph takes
-minutes on Plaza1, so it is left to ``coopnav bench plaza``).
+minutes on Plaza1, so it is left to ``coopnav bench plaza``); and so is the
+bag-and-topic-map export's.
 """
 
 from __future__ import annotations
@@ -28,11 +29,11 @@ def plaza1_pyfg(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out
 
 
-def _smooth(log: Path, variant: str, root: Path) -> dict[str, Any]:
+def _smooth(log: Path, variant: str, root: Path, *more: str) -> dict[str, Any]:
     config = root / f"{variant}.toml"
     config.write_text(config_toml("batch", variant))
     out = root / f"smooth-{variant}"
-    assert main(["smooth", str(log), "--config", str(config), "--out", str(out)]) == 0
+    assert main(["smooth", str(log), "--config", str(config), "--out", str(out), *more]) == 0
     summary: dict[str, Any] = json.loads((out / "fleet.json").read_text())
     return summary
 
@@ -57,3 +58,18 @@ def test_plaza1_pyfg_through_coopnav_smooth_gives_the_benchmark_figure(
     assert summary["config"]["ranges"]["sigma_m"] == {"plain": 3.0, "bias": 2.0}[variant]
     assert summary["config"]["ranges"]["bias"] is (variant == "bias")
     assert summary["config"]["robust"] == {"kind": "huber", "k": 1.345}
+
+
+def test_plaza1_bag_and_topic_map_through_coopnav_smooth_gives_the_benchmark_figure(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    bag = tmp_path / "plaza1.bag"
+    assert main(["convert", "plaza1", str(bag)]) == 0
+    summary = _smooth(bag, "plain", tmp_path, "--topics", str(tmp_path / "plaza1.toml"))
+    # The bag reader drops Plaza1's two pairs of disagreeing ranges at one stamp (the PyFG path keeps them).
+    assert "rejected 4 messages on /coopnav/ranges (4 conflicting_stamp)" in capsys.readouterr().err
+    (score,) = summary["scores"]
+    assert score["vehicle"] == "robot"
+    want = json.loads(COMMITTED.read_text())["plaza1"]["fg-batch"]
+    assert score["raw_rmse_m"] == pytest.approx(want["rmse_m"], rel=WITHIN)
+    assert sorted(summary["beacons"]) == ["beacon0", "beacon1", "beacon5", "beacon6"]
