@@ -152,7 +152,17 @@ class RangeStats(NamedTuple):
 def screen_ranges(
     td: FloatArray, times: FloatArray, beacons: Mapping[str, tuple[float, float]], sigma_m: float
 ) -> tuple[list[RangeMeasurement], RangeStats]:
-    """Valid ranges inside the DR span as messages, and what was counted on the way."""
+    """Valid ranges inside the DR span as messages, and what was counted on the way (quirk 6).
+
+    Args:
+        td: ``TD`` rows in time order: ``t, sender, beacon id, range``.
+        times: The DR track's times (the start pose first).
+        beacons: Beacon name -> ``(north, east)``.
+        sigma_m: The one-sigma written into each range.
+
+    Returns:
+        The ranges kept, and the counts of those rejected (by reason) or outside the track.
+    """
     pos = np.array(list(beacons.values()))
     span = float(np.max(np.hypot(*(pos[:, None, :] - pos[None, :, :]).transpose(2, 0, 1))))
     absurd = _ABSURD_SPAN_FACTOR * span
@@ -183,7 +193,17 @@ def screen_ranges(
 def range_residuals(
     ranges: list[RangeMeasurement], times: FloatArray, gt: FloatArray, beacons: Mapping[str, tuple[float, float]]
 ) -> tuple[float, dict[str, float], float, float]:
-    """Measured minus GT range: overall median, per-beacon medians, fitted scale, sigma after it."""
+    """Measured minus GT range (quirk 5): overall median, per-beacon medians, fitted scale, sigma after it.
+
+    Args:
+        ranges: The ranges kept.
+        times: GT's times.
+        gt: ``GT`` rows: ``t, x, y, heading``.
+        beacons: Beacon name -> ``(north, east)``.
+
+    Returns:
+        ``(median_m, median_by_beacon_m, scale, sigma_m)`` (NaNs without ranges).
+    """
     if not ranges:
         return math.nan, {}, math.nan, math.nan
     t = np.array([r.t for r in ranges])
