@@ -65,9 +65,23 @@ def trajectory_rows(r: LogResult, t0: float) -> list[dict[str, object]]:
         t0: The log's start (s), for ``t_rel_s``.
 
     Returns:
-        The rows.
+        The rows (:func:`track_rows`).
     """
-    lv, fv = r.lv_track, r.fv_track
+    return track_rows(r.lv_track, r.fv_track, t0)
+
+
+def track_rows(lv: Trajectory, fv: Trajectory, t0: float) -> list[dict[str, object]]:
+    """Two tracks on one time grid as rows, with the LV's covariance (the fleet's pair tracks too).
+
+    Args:
+        lv: The LV's track in the FV's frame (its covariance, that of its position relative to
+            the FV; NaN without one).
+        fv: The FV's track at the same times.
+        t0: The log's start (s), for ``t_rel_s``.
+
+    Returns:
+        ``t, t_rel_s, lv_north_m, lv_east_m, fv_north_m, fv_east_m, cov_nn, cov_ne, cov_ee`` per time.
+    """
     cov = lv.covariance if lv.covariance is not None else np.full((len(lv), 2, 2), math.nan)
     return [{"t": t, "t_rel_s": t - t0, "lv_north_m": ln, "lv_east_m": le, "fv_north_m": fn, "fv_east_m": fe,
              "cov_nn": c[0, 0], "cov_ne": c[0, 1], "cov_ee": c[1, 1]}

@@ -28,6 +28,8 @@ from typing import Any
 import numpy as np
 
 from coopnav.cli.pair_check import vehicles_with_dr
+from coopnav.cli.smooth_fleet_pairs import pairs_summary, write_pairs
+from coopnav.cli.smooth_summary import log_start, time_origin
 from coopnav.io.bags.beacons import Beacon
 from coopnav.io.formats.tum import tum_line
 from coopnav.io.log import MissionLog
@@ -139,14 +141,20 @@ def fleet_summary(log: MissionLog, result: FleetResult) -> dict[str, Any]:
                     for b in beacons},
         "vehicles": sorted(result.trajectories), "unranged": unranged(log, result), "unplaced": unplaced(log),
         "ranges_in_log": result.ranges_in_log,
-        "ranges_used": result.ranges_used, "keyframes": result.keyframes, "wall_s": result.wall_s,
+        "ranges_used": result.ranges_used, "keyframes": result.keyframes,
+        "dr_samples": sum(len(tr.t) for tr in result.trajectories.values()), "build_s": result.build_s,
+        "solve_s": result.solve_s, "wall_s": result.wall_s, "pairs_s": result.pairs_s,
+        "time": time_origin(log_start(log)),
         "alignment": None if fit is None else {"north_m": fit.t_north, "east_m": fit.t_east, "rotation_rad": fit.theta},
         "scores": [result.scores[v].as_dict() for v in sorted(result.scores)],
+        "pairs": pairs_summary(result.pairs),
     }  # fmt: skip
 
 
 def run_fleet(claim: OutputClaim, log: MissionLog, inputs: Mapping[str, Any]) -> dict[str, Any]:
-    """Smooth the fleet, write ``fleet.json`` and per vehicle ``tracks/<vehicle>.csv`` and ``.tum``.
+    """Smooth the fleet, write ``fleet.json``, per vehicle ``tracks/<vehicle>.csv`` and ``.tum``, per pair ``pairs/``.
+
+    Times in the CSV files count from the log's start (``t_rel_s``; the pair view's origin).
 
     Args:
         claim: The claimed output directory.
@@ -158,9 +166,9 @@ def run_fleet(claim: OutputClaim, log: MissionLog, inputs: Mapping[str, Any]) ->
     """
     beacons = log_beacons(log)
     config = fleet_config({b.name: b.position for b in beacons}, {b.name: b.sigma_m for b in beacons})
-    result = smooth_fleet(log.records, config)
+    result = smooth_fleet(log.records, config, pairs=True)
     summary = fleet_summary(log, result) | {"inputs": dict(inputs)}
-    t0 = min((float(tr.t[0]) for tr in result.trajectories.values() if len(tr.t)), default=0.0)
+    t0 = log_start(log)
     dr: dict[str, list[NavSample]] = {}
     for r in log.of_type(NavSample):
         dr.setdefault(r.vehicle, []).append(r)
@@ -171,6 +179,7 @@ def run_fleet(claim: OutputClaim, log: MissionLog, inputs: Mapping[str, Any]) ->
             poses = zip(track.t, track.north, track.east, _depth_at(dr[vehicle], track), track.heading, strict=True)
             text = "".join(tum_line(*map(float, pose)) + "\n" for pose in poses)
             (stage / "tracks" / f"{vehicle}.tum").write_text(text)
+        write_pairs(stage, result.pairs, t0)
         (stage / "fleet.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary
 

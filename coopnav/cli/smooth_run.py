@@ -259,7 +259,9 @@ def run(args: argparse.Namespace) -> int:
         for line in fleet_warnings(fleet):
             print(f"coopnav smooth: {line}", file=sys.stderr)
         print(fleet_table(fleet), end="")
-        print(f"wrote {out}/ (fleet.json, and per vehicle tracks/<vehicle>.csv and .tum)")
+        print(
+            f"wrote {out}/ (fleet.json, per vehicle tracks/<vehicle>.csv and .tum, per ranged pair pairs/<a>~<b>.csv)"
+        )
         return 0
     print(format_table(table_rows(summary["estimators"])), end="")
     files = "corrections.csv, trajectories.csv" + ("" if bag == "none" else f", {BAG_NAME} ({bag})")

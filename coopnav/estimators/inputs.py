@@ -120,14 +120,16 @@ class RelativeInputs:
         ignored: Counts of messages not about the pair, by kind.
     """
 
-    def __init__(self, pair: Pair) -> None:
-        """Start with nothing.
+    def __init__(self, pair: Pair, tracks: VehicleTracks | None = None) -> None:
+        """Start with nothing, or with tracks read already.
 
         Args:
             pair: The two vehicles.
+            tracks: DR tracks holding both vehicles' (a fleet's, read whole), shared, not
+                copied; default: empty tracks of the two.
         """
         self.pair = pair
-        self.tracks = VehicleTracks((pair.fv, pair.lv))
+        self.tracks = VehicleTracks((pair.fv, pair.lv)) if tracks is None else tracks
         self.ranges: list[RangeMeasurement] = []
         self.pending: list[RangeMeasurement] = []
         self.ignored: Counter[str] = Counter()

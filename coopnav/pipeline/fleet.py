@@ -22,13 +22,14 @@ from __future__ import annotations
 
 import time
 from collections.abc import Collection, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from coopnav.align import Se2
 from coopnav.errors import CoopnavError
 from coopnav.estimators.graph import FleetGraph, GraphConfig
 from coopnav.eval import ErrorStats, Truth, score_aligned, score_position
 from coopnav.messages import Message, NavSample, RangeMeasurement
+from coopnav.pipeline.fleet_pairs import PairTrack, pair_tracks
 from coopnav.trajectory import Trajectory
 
 
@@ -89,7 +90,9 @@ class FleetResult:
         keyframes: Pose nodes in the graph (all vehicles).
         build_s: Time to read the log into the graph (with its incremental start).
         solve_s: Time of the batch solve.
-        wall_s: Total time, tracks at every DR sample included.
+        wall_s: Total time, tracks at every DR sample included (the pair tracks not).
+        pairs: Link -> its pair-relative track (:mod:`coopnav.pipeline.fleet_pairs`), when asked.
+        pairs_s: Time to make the pair tracks (0 when not asked).
     """
 
     trajectories: Mapping[str, Trajectory]
@@ -101,6 +104,8 @@ class FleetResult:
     build_s: float
     solve_s: float
     wall_s: float
+    pairs: Mapping[str, PairTrack] = field(default_factory=dict)
+    pairs_s: float = 0.0
 
 
 def score_fleet(trajectories: Mapping[str, Trajectory], truth: Truth) -> tuple[dict[str, VehicleScore], Se2 | None]:
@@ -129,8 +134,9 @@ def score_fleet(trajectories: Mapping[str, Trajectory], truth: Truth) -> tuple[d
 
 
 def smooth_fleet(
-    records: Sequence[Message], config: GraphConfig | None = None, vehicles: Collection[str] | None = None
-) -> FleetResult:
+    records: Sequence[Message], config: GraphConfig | None = None, vehicles: Collection[str] | None = None,
+    *, pairs: bool = False,
+) -> FleetResult:  # fmt: skip
     """Smooth every vehicle of a log together (batch) and score them against its ground truth.
 
     Args:
@@ -139,6 +145,8 @@ def smooth_fleet(
             for a smoothed answer).
         vehicles: Smooth only these vehicles and the ranges among them (default: every
             vehicle with DR).
+        pairs: Also give every ranged pair's relative track with its covariance
+            (:func:`coopnav.pipeline.fleet_pairs.pair_tracks`: a joint marginal per range).
 
     Returns:
         The result.
@@ -166,6 +174,9 @@ def smooth_fleet(
     solved = time.perf_counter()
     ranged = [v for v in graph.vehicles if graph.has_keyframes(v)]
     trajectories = {v: graph.trajectory(v, [p.t for p in graph.tracks[v].poses]) for v in ranged}
-    scores, fit = score_fleet(trajectories, Truth.from_records(records))
+    truth = Truth.from_records(records)
+    scores, fit = score_fleet(trajectories, truth)
+    done = time.perf_counter()
+    relative = pair_tracks(graph, records, truth) if pairs else {}
     return FleetResult(trajectories, scores, fit, ranges, graph.ranges_used, graph.keyframes, built - started,
-                       solved - built, time.perf_counter() - started)  # fmt: skip
+                       solved - built, done - started, relative, time.perf_counter() - done)  # fmt: skip

@@ -29,6 +29,7 @@ from coopnav.estimators.graph.core import SCALE, Chain, PoseGraph
 from coopnav.estimators.graph.indeterminate import indeterminate_is_estimator_error
 from coopnav.estimators.graph.relative import relative_estimate
 from coopnav.estimators.inputs import VehicleTracks
+from coopnav.estimators.protocol import Pair
 from coopnav.frames import FloatArray, wrap_angle
 from coopnav.messages import Message, NavSample, RangeMeasurement, RelativeEstimate, StatusReport
 from coopnav.models import horizontal_range
@@ -327,7 +328,25 @@ class FleetGraph:
         Raises:
             EstimatorError: If either vehicle of the pair has no keyframes yet.
         """
-        pair = self.config.pair
+        return self.correction(self.config.pair, t)
+
+    @indeterminate_is_estimator_error
+    def correction(self, pair: Pair, t: float | None = None) -> RelativeEstimate:
+        """The correction of any two vehicles at ``t`` (``pair.lv``'s track error minus ``pair.fv``'s).
+
+        One joint marginal of the two vehicles' keyframes at or before ``t``: ask it only
+        where it is wanted (a pair's range times).
+
+        Args:
+            pair: The two vehicles (both with keyframes).
+            t: Time (default: the FV's newest keyframe).
+
+        Returns:
+            The estimate (its covariance: the correction's, so the LV's relative position's).
+
+        Raises:
+            EstimatorError: If either vehicle has no keyframes yet.
+        """
         self._chain(pair.lv)
         when = self._chain(pair.fv).times[-1] if t is None else t
         ends = ((pair.lv, self.tracks[pair.lv]), (pair.fv, self.tracks[pair.fv]))
