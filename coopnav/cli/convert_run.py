@@ -15,6 +15,7 @@ from coopnav.errors import ConfigError, OutputError
 from coopnav.io.atomic import atomic_write_text, path_problem
 from coopnav.io.bags import BagWriter, load_topic_map
 from coopnav.io.bags.bagfile import SUFFIXES, bag_format, ros2_directory
+from coopnav.io.bags.beacons import Beacon
 from coopnav.io.formats.pyfg import PYFG_SUFFIX, format_pyfg, read_pyfg
 from coopnav.io.formats.pyfg_records import OdometryNoise, graph_to_records, records_to_graph
 from coopnav.io.formats.tum import TUM_SUFFIX, format_tum, read_tum, read_tum_directory
@@ -51,24 +52,24 @@ def _kind(path: Path, *, output: bool) -> Kind:
     raise ConfigError(f"IN {path}: not a format coopnav converts; give {_SUPPORTED}")
 
 
-def _read(args: argparse.Namespace, kind: Kind) -> tuple[list[Message], dict[str, Any]]:
-    """The input's records and metadata; what the reader repaired or could not carry goes to stderr."""
+def _read(args: argparse.Namespace, kind: Kind) -> tuple[list[Message], dict[str, Any], tuple[Beacon, ...]]:
+    """The input's records, metadata and fixed beacons; what the reader repaired or could not carry goes to stderr."""
     meta: dict[str, Any] = {"generator": _GENERATOR, "source": str(args.input)}
     if args.topics is not None and kind != "bag":
         raise ConfigError(f"--topics applies to bags only, and IN {args.input} is {kind}; drop it")
     if kind in ("bag", "jsonl"):
         log = read_log(args.input, load_topic_map(args.topics) if args.topics else None)
         _say(log.report.lines())
-        return list(log.records), {**log.metadata, **meta}
+        return list(log.records), {**log.metadata, **meta}, log.beacons
     if kind == "pyfg":
         records, notes = graph_to_records(read_pyfg(args.input))
         _say(notes)
-        return records, meta
+        return records, meta, ()
     if kind == "tum":
-        return list(read_tum(args.input, args.vehicle or args.input.stem)), meta
+        return list(read_tum(args.input, args.vehicle or args.input.stem)), meta, ()
     if args.vehicle is not None:
         raise ConfigError(f"--vehicle applies to a single .tum file; {args.input} is a directory of them: drop it")
-    return list(read_tum_directory(args.input)), meta
+    return list(read_tum_directory(args.input)), meta, ()
 
 
 def _say(lines: Sequence[str]) -> None:
@@ -113,19 +114,19 @@ def _check_file_output(out: Path, overwrite: bool, inputs: Sequence[Path]) -> No
         raise OutputError(f"OUT {out} exists; choose a new name or pass --overwrite to replace it")
 
 
-def _write_bag(path: Path, records: Sequence[Message], meta: Mapping[str, Any]) -> None:
-    with BagWriter(path, meta) as bag:
+def _write_bag(path: Path, records: Sequence[Message], meta: Mapping[str, Any], beacons: Sequence[Beacon]) -> None:
+    with BagWriter(path, meta, beacons) as bag:
         for record in records:
             bag.write(record)
 
 
-def _bag(out: Path, records: Sequence[Message], meta: Mapping[str, Any], args: argparse.Namespace,
-         inputs: Sequence[Path]) -> None:  # fmt: skip
+def _bag(out: Path, records: Sequence[Message], meta: Mapping[str, Any], beacons: Sequence[Beacon],
+         args: argparse.Namespace, inputs: Sequence[Path]) -> None:  # fmt: skip
     if SUFFIXES[out.suffix.lower()] == "ros1":
         _check_file_output(out, args.overwrite, inputs)
         # BagWriter never replaces a bag: write beside it, then replace it in one rename.
         staged = out.with_name(f".{out.stem}.convert-{os.getpid()}{out.suffix}")
-        _write_bag(staged, records, meta)
+        _write_bag(staged, records, meta, beacons)
         try:
             os.replace(staged, out)
         except OSError as exc:
@@ -135,7 +136,7 @@ def _bag(out: Path, records: Sequence[Message], meta: Mapping[str, Any], args: a
         return
     # A ROS2 bag is a directory: claimed and published whole, like smooth's --out.
     with claim_output(ros2_directory(out), overwrite=args.overwrite, inputs=inputs) as claim, claim.staging() as stage:
-        _write_bag(stage / "bag" / out.name, records, meta)
+        _write_bag(stage / "bag" / out.name, records, meta, beacons)
         for item in (stage / "bag" / out.stem).iterdir():
             os.replace(item, stage / item.name)
         shutil.rmtree(stage / "bag")
@@ -246,12 +247,12 @@ def run(args: argparse.Namespace) -> int:
     inputs = _inputs(args, source)
     if target in ("jsonl", "pyfg"):
         _check_file_output(args.output, args.overwrite, inputs)  # refused before the input is read
-    records, meta = _read(args, source)
+    records, meta, beacons = _read(args, source)
     records.sort(key=record_time)  # stable: one time keeps the input's order
     if target == "bag":
-        _bag(args.output, records, meta, args, inputs)
+        _bag(args.output, records, meta, beacons, args, inputs)
     elif target == "jsonl":
-        with MissionLogWriter(args.output, meta) as log:
+        with MissionLogWriter(args.output, meta, beacons) as log:
             for record in records:
                 log.write(record)
     elif target == "pyfg":

@@ -72,8 +72,8 @@ def wants_fleet(args: argparse.Namespace, log: MissionLog) -> bool:
 
 
 def log_beacons(log: MissionLog) -> tuple[Beacon, ...]:
-    """The fixed beacons of the map the log was read with (none for a JSONL log)."""
-    return () if log.topic_map is None else log.topic_map.beacons
+    """The fixed beacons the log carries (its topic map's, or a JSONL log's header's)."""
+    return log.beacons
 
 
 def unplaced(log: MissionLog) -> dict[str, int]:

@@ -25,6 +25,7 @@ from coopnav.io.screen import record_time
 from coopnav.messages import Message
 
 if TYPE_CHECKING:
+    from coopnav.io.bags.beacons import Beacon
     from coopnav.io.bags.topicmap import TopicMap
 
 __all__ = ["JSONL_SUFFIX", "MissionLog", "ReadReport", "read_log", "record_time"]
@@ -46,6 +47,7 @@ class MissionLog:
             same time keep the order the log stored them in.
         topic_map: The map the bag was read with (``None`` for a JSONL log).
         report: What was sorted, rejected and ignored.
+        beacons: The fixed beacons the log carries: its topic map's, or a JSONL log's header's.
     """
 
     path: Path
@@ -53,6 +55,7 @@ class MissionLog:
     records: tuple[Message, ...]
     topic_map: TopicMap | None
     report: ReadReport
+    beacons: tuple[Beacon, ...] = ()
 
     def of_type(self, cls: type[T]) -> list[T]:
         """The records of one type, in time order.
@@ -136,4 +139,4 @@ def read_log(path: str | Path, topic_map: TopicMap | None = None) -> MissionLog:
         last[name] = max(t, last.get(name, t))
     records = sorted(log.records, key=record_time)  # stable: ties keep file order
     report = dataclasses.replace(log.report, out_of_order=dict(late))
-    return MissionLog(p, log.metadata, tuple(records), None, report)
+    return MissionLog(p, log.metadata, tuple(records), None, report, log.beacons)

@@ -5,7 +5,9 @@ end at newlines):
 
 * line 1, the header: ``{"format": "coopnav-missionlog", "version": 1, "metadata": {...}}``;
   the metadata is free-form (the simulator stores its scenario, seed and each
-  vehicle's DR error rate there);
+  vehicle's DR error rate there); a log with fixed beacons adds ``"beacons":
+  {"bcn1": {"north": 120.5, "east": -40.0, "depth": 30.0, "sigma_m": 0.5}}``, the
+  topic map's ``[beacons]`` tables (NED; :mod:`coopnav.io.bags.beacons`);
 * every further line, one record: ``{"type": "<RecordName>", <its fields>}``, where
   the name is one of the :mod:`coopnav.messages` classes (``NavSample``,
   ``GroundTruth``, ``RangeMeasurement``, ``StatusReport``, ``StatusRequest``,
@@ -26,9 +28,9 @@ import json
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
-from coopnav.errors import CoopnavError, LogFormatError, MessageError
+from coopnav.errors import ConfigError, CoopnavError, LogFormatError, MessageError
 from coopnav.io.configfile import from_mapping
 from coopnav.io.duplicates import screen_duplicates
 from coopnav.io.inputs import UTF8_BOM, decode_line, read_input_bytes
@@ -47,8 +49,13 @@ from coopnav.messages import (
     WaypointCommand,
 )
 
+if TYPE_CHECKING:
+    from coopnav.io.bags.beacons import Beacon
+
 FORMAT = "coopnav-missionlog"
 VERSION = 1
+#: The header's key of the fixed beacons (absent without any).
+BEACONS_KEY = "beacons"
 RECORD_TYPES: dict[str, type[Any]] = {
     cls.__name__: cls
     for cls in (
@@ -136,11 +143,13 @@ class JsonlLog:
         records: Every usable record, in file order.
         report: The lines rejected, by record type and reason (``out_of_order``
             is left to :func:`coopnav.io.log.read_log`, which sorts).
+        beacons: The fixed beacons of the header.
     """
 
     metadata: Mapping[str, Any]
     records: tuple[Message, ...]
     report: ReadReport = dataclasses.field(default_factory=ReadReport)
+    beacons: tuple[Beacon, ...] = ()
 
     def of_type(self, cls: type[T]) -> list[T]:
         """The records of one type, in file order.
@@ -199,8 +208,24 @@ def read_mission_log(path: str | Path) -> JsonlLog:
     metadata = header.get("metadata", {})
     if not isinstance(metadata, dict):
         raise LogFormatError(f"{p}:1: the header's metadata must be a JSON object, got {type(metadata).__name__}")
+    beacons = _beacons(header.get(BEACONS_KEY, {}), f"{p}:1")
     records, report = _screened(p, lines)
-    return JsonlLog(metadata, records, report)
+    return JsonlLog(metadata, records, report, beacons)
+
+
+def _beacons(table: object, where: str) -> tuple[Beacon, ...]:
+    """The header's beacons, checked as a topic map's are.
+
+    Raises:
+        LogFormatError: Naming the beacon and what is wrong with it.
+    """
+    # Imported here: coopnav.io.bags reads into coopnav.io.log, which reads this module.
+    from coopnav.io.bags.beacons import beacons_from_mapping  # noqa: PLC0415
+
+    try:
+        return beacons_from_mapping(table, f"{where}: the header's {BEACONS_KEY}")
+    except ConfigError as exc:
+        raise LogFormatError(str(exc)) from None
 
 
 def _screened(path: Path, lines: list[bytes]) -> tuple[tuple[Message, ...], ReadReport]:

@@ -6,13 +6,14 @@ import io
 import json
 import shutil
 import tempfile
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from types import TracebackType
 from typing import IO, Any
 
 from coopnav.io.atomic import atomic_write_text, output_error
-from coopnav.io.missionlog import FORMAT, VERSION, record_to_json
+from coopnav.io.bags.beacons import Beacon, beacons_mapping
+from coopnav.io.missionlog import BEACONS_KEY, FORMAT, VERSION, record_to_json
 from coopnav.messages import Message
 
 
@@ -28,21 +29,25 @@ class MissionLogWriter:
     Attributes:
         path: The destination.
         metadata: The header's metadata (JSON-serialisable), still editable.
+        beacons: The fixed beacons the header carries.
         count: Records written so far.
     """
 
-    def __init__(self, path: str | Path, metadata: Mapping[str, Any]) -> None:
+    def __init__(self, path: str | Path, metadata: Mapping[str, Any], beacons: Iterable[Beacon] = ()) -> None:
         """Open the temporary body file beside ``path``.
 
         Args:
             path: The destination ``.jsonl`` file.
             metadata: Initial metadata for the header.
+            beacons: Fixed beacons (a log's, :attr:`coopnav.io.log.MissionLog.beacons`), written
+                in the header so that reading the log back gives them.
 
         Raises:
             OutputError: If the destination directory cannot be written.
         """
         self.path = Path(path)
         self.metadata: dict[str, Any] = dict(metadata)
+        self.beacons = tuple(beacons)
         self.count = 0
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -70,7 +75,9 @@ class MissionLogWriter:
     ) -> None:
         try:
             if exc_type is None:
-                header = {"format": FORMAT, "version": VERSION, "metadata": self.metadata}
+                header: dict[str, Any] = {"format": FORMAT, "version": VERSION, "metadata": self.metadata}
+                if self.beacons:  # unwritten without any, as before beacons were carried
+                    header[BEACONS_KEY] = beacons_mapping(self.beacons)
                 self._body.seek(0)
                 buf = io.StringIO()
                 buf.write(json.dumps(header, separators=(",", ":"), allow_nan=False) + "\n")

@@ -236,3 +236,25 @@ def test_without_the_beacons_position_its_ranges_are_named_unused(
     assert summary["unplaced"] == {BEACON: beacon_ranges}
     assert summary["beacons"] == {}
     assert "origin priors" in summary["gauge"]
+
+
+def test_a_converted_log_keeps_the_beacon_and_smooths_the_same(bag_and_map: tuple[Path, Path], tmp_path: Path) -> None:
+    """``coopnav convert`` to JSONL and back to a bag: the beacon comes along, the fleet's scores do not move."""
+    bag, map_path = bag_and_map
+    jsonl, again = tmp_path / "lab.jsonl", tmp_path / "again.bag"
+    assert main(["convert", str(bag), str(jsonl), "--topics", str(map_path)]) == 0
+    assert main(["convert", str(jsonl), str(again)]) == 0
+    outs = {}
+    for name, argv in (("bag", [str(bag), "--topics", str(map_path)]), ("jsonl", [str(jsonl)]),
+                       ("again", [str(again)])):  # fmt: skip
+        assert main(["smooth", *argv, "--out", str(tmp_path / name)]) == 0
+        outs[name] = json.loads((tmp_path / name / "fleet.json").read_text())
+    for name in ("jsonl", "again"):
+        assert outs[name]["beacons"] == outs["bag"]["beacons"]
+        assert outs[name]["unplaced"] == {}
+        assert outs[name]["ranges_used"] == outs["bag"]["ranges_used"]
+        # The beacon is in the graph: it fixes the frame, so without alignment every robot beats its DR.
+        assert all(score["raw_rmse_m"] < score["dr_rmse_m"] for score in outs[name]["scores"])
+    # JSONL holds the records exactly (repr floats): the same graph, the same numbers to the digit. (A bag
+    # holds the heading as a quaternion, rounded in its last bits, so the bag read back is not compared so.)
+    assert outs["jsonl"]["scores"] == outs["bag"]["scores"]

@@ -176,6 +176,24 @@ def beacons_toml(beacons: Iterable[Beacon]) -> list[str]:
     return lines
 
 
+def beacons_mapping(beacons: Iterable[Beacon]) -> dict[str, dict[str, float]]:
+    """The beacons as the table :func:`beacons_from_mapping` reads back to equal beacons (NED, sigma given).
+
+    What a JSONL mission log's header carries (:mod:`coopnav.io.missionlog`).
+
+    Args:
+        beacons: The beacons.
+
+    Returns:
+        Name -> ``{"north", "east", "depth" (if known), "sigma_m"}``, in the beacons' order.
+    """
+    out: dict[str, dict[str, float]] = {}
+    for b in beacons:
+        table = {"north": b.north, "east": b.east} | ({} if b.depth is None else {"depth": b.depth})
+        out[b.name] = table | {"sigma_m": b.sigma_m}
+    return out
+
+
 def link_sigmas_from_mapping(data: object, where: str) -> tuple[tuple[str, float], ...]:
     """A ``link_sigma_m`` table: each link's range noise, links named ``"a~b"`` (sorted here).
 

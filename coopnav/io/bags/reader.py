@@ -236,7 +236,7 @@ def read_bag(path: str | Path, topic_map: TopicMap | None = None) -> MissionLog:
     for line in report.lines():
         (logger.info if line.startswith("ignored") else logger.warning)("%s: %s", p, line)
     keyed.sort(key=lambda item: item[0])
-    return MissionLog(p, metadata, tuple(r for _, r in keyed), tmap, report)
+    return MissionLog(p, metadata, tuple(r for _, r in keyed), tmap, report, tmap.beacons)
 
 
 def _check_counts(path: Path, conns: Iterable[Connection], read: Counter[int]) -> None:

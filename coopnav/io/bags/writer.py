@@ -10,7 +10,8 @@ Layout of a bag coopnav writes (NED throughout, every stamp = the bag time):
   ``StatusReport``, ``StatusRequest``, ``CommsEvent``, ``WaypointCommand``,
   ``RelativeEstimate``;
 * ``/coopnav/metadata``: ``std_msgs/msg/String``, the metadata as JSON;
-* ``/coopnav/topic_map``: ``std_msgs/msg/String``, this layout as a topic map.
+* ``/coopnav/topic_map``: ``std_msgs/msg/String``, this layout as a topic map,
+  with the fixed beacons the writer was given (their surveyed positions and sigmas).
 
 Modem ids are given in order of first appearance from 1. Ranges whose noise
 differs from the first range's go to ``/coopnav/ranges_2``, ... (the noise is
@@ -29,7 +30,7 @@ import re
 import shutil
 import sqlite3
 import tempfile
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 from types import TracebackType
 from typing import Any, Literal
@@ -43,6 +44,7 @@ from coopnav.errors import OutputError
 from coopnav.io.atomic import output_error
 from coopnav.io.bags import msgdefs
 from coopnav.io.bags.bagfile import SUFFIXES, BagFormat, ros2_directory
+from coopnav.io.bags.beacons import Beacon
 from coopnav.io.bags.odometry import odometry
 from coopnav.io.bags.rangetopics import MODEM_ID_MAX, RangeTopic
 from coopnav.io.bags.records import acoustic_range, custom_message
@@ -88,15 +90,18 @@ class BagWriter:
         bag_path: What appears: the ``.bag`` file, or the ROS2 bag directory.
         format: ``"ros1"``, ``"sqlite3"`` or ``"mcap"``.
         metadata: Free-form, JSON-serialisable metadata, editable until the end.
+        beacons: The fixed beacons the bag's topic map carries.
         count: Records written so far.
     """
 
-    def __init__(self, path: str | Path, metadata: Mapping[str, Any]) -> None:
+    def __init__(self, path: str | Path, metadata: Mapping[str, Any], beacons: Iterable[Beacon] = ()) -> None:
         """Open the bag in a temporary directory beside ``path``.
 
         Args:
             path: ``*.bag``, ``*.db3`` or ``*.mcap``.
             metadata: Initial metadata.
+            beacons: Fixed beacons (a log's, :attr:`coopnav.io.log.MissionLog.beacons`), written
+                into the embedded topic map so that reading the bag back gives them.
 
         Raises:
             OutputError: If the suffix names no bag format, the destination
@@ -110,6 +115,7 @@ class BagWriter:
         self.bag_path = self.path if fmt == "ros1" else ros2_directory(self.path)
         self._refuse_existing()
         self.metadata: dict[str, Any] = dict(metadata)
+        self.beacons = tuple(beacons)
         self.count = 0
         self._ros1 = fmt == "ros1"
         self._store = msgdefs.typestore(self._ros1)
@@ -240,7 +246,7 @@ class BagWriter:
         names = {i: name for name, i in self._modems.items()}
         ranges = tuple(RangeTopic(topic, sigma, tuple(sorted(names.items()))) for sigma, topic in self._ranges.items())
         lists: dict[str, Any] = {kind: (topic,) for kind, topic in self._lists.items()}
-        return TopicMap(vehicles=tuple(self._vehicles.values()), ranges=ranges, **lists)
+        return TopicMap(vehicles=tuple(self._vehicles.values()), ranges=ranges, beacons=self.beacons, **lists)
 
     # --- the end --------------------------------------------------------------------------------
 
