@@ -1,7 +1,8 @@
 """Read a ROS bag (ROS1 ``.bag``, ROS2 sqlite3 or MCAP) into coopnav records.
 
 Each mapped topic's messages become records (see :mod:`coopnav.io.bags.topicmap`
-for the map, :mod:`coopnav.io.bags.odometry` for frames). A record's time is
+for the map, :mod:`coopnav.io.bags.odometry` for frames), and the truth files the
+map names (:mod:`coopnav.io.bags.truthfiles`: TUM, ENU) join them, screened alike. A record's time is
 its ``header.stamp`` (the bag time if the stamp is zero). The records are
 sorted by time; ties keep bag order, except in ROS1 bags coopnav wrote, where
 ``Header.seq`` restores the writer's order. Nothing is dropped silently: out of
@@ -38,6 +39,7 @@ from coopnav.io.bags.topicmap import Role, TopicMap, topic_map_from_mapping
 from coopnav.io.bags.twist import TwistIntegrator
 from coopnav.io.bags.writer import METADATA_TOPIC, TOPIC_MAP_TOPIC
 from coopnav.io.duplicates import screen_duplicates
+from coopnav.io.formats.tum import read_tum
 from coopnav.io.log import MissionLog, ReadReport
 from coopnav.io.parsing import parse_json, parse_toml
 from coopnav.io.report import Rejections
@@ -224,6 +226,7 @@ def read_bag(path: str | Path, topic_map: TopicMap | None = None) -> MissionLog:
             sources.append(conn.topic)
         _check_counts(p, wanted, read)
         unknown = {t: ty for t, ty in sorted(topics.items()) if t not in roles and t not in OWN_TOPICS}
+    _add_truth_files(tmap, tally, keyed, sources)
     keep = screen_duplicates([r for _, r in keyed], sources, tally.rejected, p, _MIXED_FIX)
     keyed = [item for item, k in zip(keyed, keep, strict=True) if k]
     report = ReadReport(
@@ -237,6 +240,29 @@ def read_bag(path: str | Path, topic_map: TopicMap | None = None) -> MissionLog:
         (logger.info if line.startswith("ignored") else logger.warning)("%s: %s", p, line)
     keyed.sort(key=lambda item: item[0])
     return MissionLog(p, metadata, tuple(r for _, r in keyed), tmap, report, tmap.beacons)
+
+
+def _add_truth_files(
+    tmap: TopicMap, tally: _Tally, keyed: list[tuple[tuple[float, int], Message]], sources: list[str]
+) -> None:
+    """Append the map's TUM truth (ENU, read through the input door), screened as a topic's messages are.
+
+    Raises:
+        LogFormatError: If a file cannot be read or has a bad line (naming ``file:line``).
+    """
+    after = max((key[1] for key, _ in keyed), default=-1) + 1  # ties with the bag's records go after them
+    for truth in tmap.truth_files:
+        source = str(truth.path)
+        tally.frames[source].add("enu")  # TUM is ENU by definition
+        for record in read_tum(truth.path, truth.vehicle):
+            rejection = stamp_rejection(record)
+            if rejection is not None:
+                if tally.rejected.add(source, rejection.reason, rejection.detail):
+                    logger.warning("%s: first rejected pose (%s): %s", source, rejection.reason, rejection.detail)
+                continue
+            keyed.append((_order_key(record, after, None), record))
+            after += 1
+            sources.append(source)
 
 
 def _check_counts(path: Path, conns: Iterable[Connection], read: Counter[int]) -> None:

@@ -24,6 +24,9 @@ A small TOML file (every key optional except where said)::
     depth = 30.0                          # optional
     sigma_m = 0.5                         # optional: the survey's one-sigma (default: exact, 1 mm)
 
+    [truth.lv]                            # ground truth from a TUM file (see coopnav.io.bags.truthfiles)
+    tum = "lv_truth.tum"                  # relative to the map's directory; for a vehicle without a truth topic
+
 The reader tells a DR or truth topic's conversion by its message type
 (:mod:`coopnav.io.bags.navtypes`: ``Odometry``, ``auv_msgs``/``cola2_msgs``
 ``NavSts``, ``ds_nav_msgs/NavState``, twists; ``PoseStamped`` and
@@ -51,12 +54,13 @@ from coopnav.io.bags.navtypes import DR_TYPES, TRUTH_TYPES, DrFrom
 from coopnav.io.bags.odometry import FrameChoice
 from coopnav.io.bags.rangetopics import RangeTopic, range_topics_from_mapping
 from coopnav.io.bags.rangetopics import check_topic as _topic
+from coopnav.io.bags.truthfiles import TruthFile, check_truth_files, truth_files_from_mapping, truth_files_toml
 from coopnav.io.configfile import from_mapping, load_toml, toml_string
 
 RoleKind = Literal["dr", "truth", "ranges", "status", "requests", "comms", "waypoints", "estimates"]
 _LISTS: tuple[RoleKind, ...] = ("status", "requests", "comms", "waypoints", "estimates")
 _NAV: tuple[RoleKind, ...] = ("dr", "truth")
-KEYS = ("vehicles", "ranges", "beacons", *_LISTS)
+KEYS = ("vehicles", "ranges", "beacons", "truth", *_LISTS)
 #: The type coopnav writes for each role (a DR or truth topic also reads :data:`ACCEPTED`'s).
 MSGTYPES: dict[RoleKind, str] = {
     "dr": msgdefs.ODOMETRY,
@@ -142,6 +146,7 @@ class TopicMap:
         waypoints: ``WaypointCommand`` topics.
         estimates: ``RelativeEstimate`` topics.
         beacons: Fixed beacons at surveyed positions (:class:`~coopnav.io.bags.beacons.Beacon`).
+        truth_files: Vehicles' ground truth from TUM files (:class:`~coopnav.io.bags.truthfiles.TruthFile`).
     """
 
     vehicles: tuple[VehicleTopics, ...] = ()
@@ -152,6 +157,7 @@ class TopicMap:
     waypoints: tuple[str, ...] = ()
     estimates: tuple[str, ...] = ()
     beacons: tuple[Beacon, ...] = ()
+    truth_files: tuple[TruthFile, ...] = ()
 
     def __post_init__(self) -> None:
         names = [v.name for v in self.vehicles]
@@ -166,6 +172,7 @@ class TopicMap:
             for i, topic in enumerate(getattr(self, kind)):
                 _topic(f"{kind}[{i}]", topic)
         self.roles()  # one role per topic
+        check_truth_files(self.truth_files, {v.name: v.truth for v in self.vehicles})
 
     def roles(self) -> dict[str, Role]:
         """Every mapped topic and its role.
@@ -239,15 +246,18 @@ class TopicMap:
             lines += [f"max_range_m = {r.max_range_m!r}", modems_toml(r.names)]
             lines += [links_toml(r.link_sigma_m)] if r.link_sigma_m else []
         lines += beacons_toml(self.beacons)
+        lines += truth_files_toml(self.truth_files)
         return "\n".join(lines) + "\n"
 
 
-def topic_map_from_mapping(data: object, where: str = "topic map") -> TopicMap:
+def topic_map_from_mapping(data: object, where: str = "topic map", base: Path | None = None) -> TopicMap:
     """Build a topic map from its TOML table.
 
     Args:
         data: The table.
         where: What it is, for messages (e.g. the file name).
+        base: The directory the map's relative file paths (``[truth.NAME] tum``) are taken from
+            (``None``: as given).
 
     Returns:
         The map.
@@ -270,12 +280,13 @@ def topic_map_from_mapping(data: object, where: str = "topic map") -> TopicMap:
     )
     ranges = range_topics_from_mapping(data.get("ranges", []), where)
     beacons = beacons_from_mapping(data.get("beacons", {}), where)
-    internal = {"vehicles": vehicles, "ranges": ranges, "beacons": beacons}
+    truth_files = truth_files_from_mapping(data.get("truth", {}), where, base)
+    internal = {"vehicles": vehicles, "ranges": ranges, "beacons": beacons, "truth_files": truth_files}
     return from_mapping(TopicMap, rest, where, internal=internal)
 
 
 def load_topic_map(path: str | Path) -> TopicMap:
-    """Read a topic map file.
+    """Read a topic map file (its relative file paths taken from its directory).
 
     Args:
         path: The TOML file.
@@ -286,4 +297,4 @@ def load_topic_map(path: str | Path) -> TopicMap:
     Raises:
         ConfigError: If the file cannot be read or the map is invalid.
     """
-    return topic_map_from_mapping(load_toml(path, "topic map"), f"topic map {path}")
+    return topic_map_from_mapping(load_toml(path, "topic map"), f"topic map {path}", Path(path).parent)
