@@ -1,16 +1,22 @@
 """``coopnav bench fleet``: eight AUVs ranging to each other for 6 h, smoothed together in one batch graph.
 
 The bundled ``fleet-8`` scenario is simulated (8 vehicles, ranges between every
-pair over one TDMA-scheduled channel), and its whole log (every vehicle's DR and
-every range) is smoothed by :func:`coopnav.pipeline.fleet.smooth_fleet`: a batch
-fleet factor graph. The 2-vehicle case is the same scenario with only
+pair over one TDMA-scheduled channel) and written as the bag ``coopnav sim``
+writes; that log is smoothed through the user's path, ``coopnav smooth LOG
+--fleet`` (:func:`coopnav.cli.main.main`: the bag read back, every vehicle's DR
+and every range in one batch fleet factor graph,
+:func:`coopnav.pipeline.fleet.smooth_fleet`, and every output written), and the
+numbers are read from the ``fleet.json`` it writes. The 2-vehicle case is the same scenario with only
 :data:`PAIR` kept, so their ranging frame is two slots and the pair is ranged
 far more often than any pair of the eight.
 
 Timed (the goal: 60 s or less for the 8-vehicle 6 h smoothing): reading the log
 into the graph, its batch solve, and every vehicle's track at each of its DR
-samples. Peak memory is the maximum resident set size of a fresh process that
-loads the pickled records and smooths them (so not this process's simulation).
+samples (``wall_s``); the whole command, reading the bag and writing every file
+with the pair tracks included, is ``cli_wall_s``. Peak memory is the maximum
+resident set size of a fresh process that reads the bag and runs the command's
+fleet path on it (:func:`coopnav.cli.smooth_fleet.run_fleet`; so not this
+process's simulation).
 Scored per vehicle against ground truth at every DR sample inside its truth's
 time span (:mod:`coopnav.eval`; samples after a vehicle's truth ends are not
 scored, and are counted as ``unscored``): DR, the smoothed
@@ -21,25 +27,28 @@ priors fix them). Writes ``fleet.json`` and ``fleet.md`` together.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import io
 import json
 import math
 import os
-import pickle
 import platform
 import tempfile
 import time
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from benchmarks.memory import peak_rss_mb, run_child
 from benchmarks.options import BenchOptions
-from coopnav.io.publish import staged_files
+from coopnav.cli.main import main
+from coopnav.cli.smooth_fleet import run_fleet
+from coopnav.cli.smooth_summary import input_digests
+from coopnav.io.log import read_log
+from coopnav.io.publish import claim_output, staged_files
 from coopnav.io.tables import format_table
-from coopnav.messages import Message, RangeMeasurement
-from coopnav.pipeline.fleet import FleetResult, fleet_config, smooth_fleet
-from sim.engine import Simulation
+from coopnav.pipeline.fleet import fleet_config
+from sim.cli_run import log_path, simulate
 from sim.scenario import SCENARIOS_DIR, Scenario, load_scenario
 
 SCENARIO = SCENARIOS_DIR / "fleet-8.toml"
@@ -49,60 +58,74 @@ PAIR = ("auv1", "auv5")
 GOAL_S = 60.0
 
 
-def simulate(scenario: Scenario) -> list[Message]:
-    """Every record of one simulated mission, in time order."""
-    records: list[Message] = []
-    Simulation(scenario).run(records.append)
-    return records
+def simulated_log(scenario: Scenario, out_dir: Path) -> tuple[Path, float]:
+    """Simulate one mission and write its log as ``coopnav sim`` does (a ROS1 bag); the log and the time taken."""
+    started = time.perf_counter()
+    simulate(scenario, out_dir, show_progress=False, log_format="bag")
+    return log_path(out_dir, "bag"), time.perf_counter() - started
 
 
-def _case(scenario: Scenario, records: Sequence[Message], result: FleetResult) -> dict[str, Any]:
-    pairs = {tuple(sorted((r.src, r.dst))) for r in records if isinstance(r, RangeMeasurement)}
+def smooth_through_cli(log: Path, out_dir: Path) -> tuple[dict[str, Any], float]:
+    """``coopnav smooth LOG --fleet --out OUT``, as a user runs it; its ``fleet.json`` and the command's wall time.
+
+    Raises:
+        RuntimeError: If the command fails (its one-line error is on stderr).
+    """
+    started = time.perf_counter()
+    with contextlib.redirect_stdout(io.StringIO()):  # the score table: the bench prints its own
+        code = main(["smooth", str(log), "--fleet", "--out", str(out_dir)])
+    if code != 0:
+        raise RuntimeError(f"coopnav smooth {log} --fleet failed ({code}); see its error above")
+    summary: dict[str, Any] = json.loads((out_dir / "fleet.json").read_text(encoding="utf-8"))
+    return summary, time.perf_counter() - started
+
+
+def _case(scenario: Scenario, summary: dict[str, Any]) -> dict[str, Any]:
     plans = scenario.ranging_plans()
-    align = result.alignment
+    align = summary["alignment"]
     return {
         "vehicles": len(scenario.vehicle),
         "sim_seconds": scenario.simulation.duration_s,
         "ping_period_s": plans[0].period_s,
-        "pairs_ranged": len(pairs),
-        "ranges_in_log": result.ranges_in_log,
-        "ranges_used": result.ranges_used,
-        "poses": result.keyframes,
-        "dr_samples": sum(len(t.t) for t in result.trajectories.values()),
-        "build_s": result.build_s,
-        "solve_s": result.solve_s,
-        "wall_s": result.wall_s,
+        "pairs_ranged": len(summary["pairs"]["links"]),
+        "ranges_in_log": summary["ranges_in_log"],
+        "ranges_used": summary["ranges_used"],
+        "poses": summary["keyframes"],
+        "dr_samples": summary["dr_samples"],
+        "build_s": summary["build_s"],
+        "solve_s": summary["solve_s"],
+        "wall_s": summary["wall_s"],
+        "pairs_s": summary["pairs_s"],
         "alignment": None if align is None else {
-            "theta_deg": math.degrees(align.theta), "t_north_m": align.t_north, "t_east_m": align.t_east,
+            "theta_deg": math.degrees(align["rotation_rad"]), "t_north_m": align["north_m"],
+            "t_east_m": align["east_m"],
         },
-        "per_vehicle": {v: s.as_dict() for v, s in result.scores.items()},
+        "per_vehicle": {s["vehicle"]: s for s in summary["scores"]},
     }  # fmt: skip
 
 
-def child(path: str) -> None:
-    """Entry point of the memory-measuring process: load the pickled log, smooth it, print peak RSS (MiB).
+def child(log: str, out_dir: str) -> None:
+    """Entry point of the memory-measuring process: read the bag, run the fleet path on it, print peak RSS (MiB).
 
     Args:
-        path: The pickled records.
+        log: The simulated bag.
+        out_dir: Where the fleet path writes (a new directory).
     """
-    with Path(path).open("rb") as f:
-        records = pickle.load(f)  # our own file, written a moment ago
+    path = Path(log)
+    mission = read_log(path)
     loaded = peak_rss_mb()
-    result = smooth_fleet(records, fleet_config())
+    with claim_output(Path(out_dir), overwrite=False, inputs=[path]) as claim:
+        summary = run_fleet(claim, mission, input_digests(path, None, None, None))
     peak = peak_rss_mb()
-    print(json.dumps({"peak_mb": peak, "log_loaded_mb": loaded, "wall_s": result.wall_s}))
+    print(json.dumps({"peak_mb": peak, "log_loaded_mb": loaded, "wall_s": summary["wall_s"]}))
 
 
-def _peak_memory(records: Sequence[Message]) -> dict[str, float]:
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "records.pickle"
-        with path.open("wb") as f:
-            pickle.dump(list(records), f)
-        return run_child(f"from benchmarks.fleet_bench import child; child({str(path)!r})")
+def _peak_memory(log: Path, out_dir: Path) -> dict[str, float]:
+    return run_child(f"from benchmarks.fleet_bench import child; child({str(log)!r}, {str(out_dir)!r})")
 
 
 def measure(duration_s: float | None = None) -> dict[str, Any]:
-    """Simulate and smooth the fleet and the pair, and measure the fleet's peak memory.
+    """Simulate the fleet and the pair as bags, smooth each through ``coopnav smooth --fleet``, measure the peak memory.
 
     Args:
         duration_s: Shorten the mission (smoke runs); default the scenario's 6 h.
@@ -113,16 +136,13 @@ def measure(duration_s: float | None = None) -> dict[str, Any]:
     load_before = os.getloadavg()
     fleet = load_scenario(SCENARIO).with_overrides(duration_s=duration_s)
     cases: dict[str, dict[str, Any]] = {}
-    memory: dict[str, float] = {}
-    for name, scenario in (("fleet-8", fleet), ("pair", fleet.subset(PAIR))):
-        sim_started = time.perf_counter()
-        records = simulate(scenario)
-        sim_s = time.perf_counter() - sim_started
-        result = smooth_fleet(records, fleet_config())
-        cases[name] = _case(scenario, records, result) | {"sim_wall_s": sim_s}
-        if name == "fleet-8":
-            memory = _peak_memory(records)
-        del records
+    with tempfile.TemporaryDirectory(prefix="coopnav-fleet-bench-") as tmp:
+        root = Path(tmp)
+        for name, scenario in (("fleet-8", fleet), ("pair", fleet.subset(PAIR))):
+            log, sim_s = simulated_log(scenario, root / name / "sim")
+            summary, cli_s = smooth_through_cli(log, root / name / "smoothed")
+            cases[name] = _case(scenario, summary) | {"sim_wall_s": sim_s, "cli_wall_s": cli_s}
+        memory = _peak_memory(root / "fleet-8" / "sim" / log.name, root / "fleet-8" / "child")
     cases["fleet-8"] |= {"peak_mb": memory["peak_mb"], "log_loaded_mb": memory["log_loaded_mb"],
                          "child_wall_s": memory["wall_s"]}  # fmt: skip
     return {
@@ -158,8 +178,10 @@ def markdown(results: dict[str, Any]) -> str:
         f"{results['goal_s']:.0f} s or less: **{verdict}** ({fleet['wall_s']:.1f} s: {fleet['build_s']:.1f} s "
         f"reading the log into the graph with its incremental start, {fleet['solve_s']:.1f} s batch solve, the "
         f"rest every vehicle's track at each of its DR samples). Peak memory {fleet['peak_mb']:.0f} MB, the "
-        f"maximum resident set of a fresh process that loads the pickled records and smooths them; it had "
-        f"reached {fleet['log_loaded_mb']:.0f} MB (imports included) just loading them. Load average "
+        f"maximum resident set of a fresh process that reads the bag and runs `coopnav smooth --fleet`'s path on "
+        f"it; it had reached {fleet['log_loaded_mb']:.0f} MB (imports included) just reading it. The whole "
+        f"command (`coopnav smooth LOG --fleet`: reading the bag, smoothing, every vehicle's and pair's track "
+        f"written) took {fleet['cli_wall_s']:.1f} s, {fleet['pairs_s']:.1f} s of it the pair tracks. Load average "
         f"{load['before'][0]:.2f} before, {load['after'][0]:.2f} after, on {results['environment']['cpus']} CPUs "
         "shared with other jobs. Numbers in `fleet.json`.",
         "",

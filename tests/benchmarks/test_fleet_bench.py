@@ -1,4 +1,4 @@
-"""benchmarks.fleet_bench: a shortened fleet run gives both cases, every vehicle scored, and the files."""
+"""benchmarks.fleet_bench: a shortened fleet run, through ``coopnav smooth --fleet``, gives both cases and the files."""
 
 from __future__ import annotations
 
@@ -17,7 +17,11 @@ def test_a_short_fleet_run_scores_both_cases_and_writes_its_files(tmp_path: Path
     # 121 DR samples (1 Hz, both ends) per vehicle.
     assert (fleet["dr_samples"], pair["dr_samples"]) == (8 * 121, 2 * 121)
     assert fleet["ranges_used"] == fleet["ranges_in_log"] > 20
-    assert fleet["peak_mb"] > 0.0
+    # The command's path: a pair track per ranged pair (in two minutes not all 28 of the eight), one for two.
+    assert 1 < fleet["pairs_ranged"] <= 8 * 7 // 2
+    assert pair["pairs_ranged"] == 1
+    assert fleet["cli_wall_s"] > fleet["wall_s"] + fleet["pairs_s"]
+    assert fleet["peak_mb"] > fleet["log_loaded_mb"] > 0.0
     fleet_bench.write(results, tmp_path)
     assert json.loads((tmp_path / "fleet.json").read_text())["cases"]["pair"]["vehicles"] == 2
     assert "Eight vehicles:" in (tmp_path / "fleet.md").read_text()
