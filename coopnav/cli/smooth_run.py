@@ -207,7 +207,8 @@ def inputs_of(args: argparse.Namespace) -> list[Path]:
         args: Parsed arguments.
 
     Returns:
-        The log (and its bag directory), the config file and the topic map, as given.
+        The log (and its bag directory), the config file and the topic map, as given, and the
+        truth files the map names.
 
     Raises:
         CoopnavError: If the input door (:mod:`coopnav.io.inputs`) refuses one of them:
@@ -221,7 +222,8 @@ def inputs_of(args: argparse.Namespace) -> list[Path]:
     ros2 = _ros2_dir(log)
     if ros2 is not None:
         inputs.append(ros2)
-    return inputs + [p for p in (args.config, args.topics) if p is not None]
+    truth = [f.path for f in load_topic_map(args.topics).truth_files] if args.topics is not None else []
+    return inputs + [p for p in (args.config, args.topics) if p is not None] + truth
 
 
 def run(args: argparse.Namespace) -> int:

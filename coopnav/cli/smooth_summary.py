@@ -18,6 +18,7 @@ from typing import Any
 
 from coopnav.errors import ConfigError, LogFormatError
 from coopnav.eval import Score
+from coopnav.io.bags import load_topic_map
 from coopnav.io.digest import input_sha256
 from coopnav.io.log import MissionLog
 from coopnav.io.screen import record_time
@@ -68,7 +69,8 @@ def input_digests(log_path: Path, ros2_dir: Path | None, config: Path | None, to
 
     Returns:
         ``{"log": {"path", "sha256": {file: digest}}, "config": ..., "topics": ...}`` (the last
-        two ``None`` when not given).
+        two ``None`` when not given), and ``"truth_files"``: each TUM truth file the topic map
+        names, vehicle -> ``{"path", "sha256"}`` (empty without any).
 
     Raises:
         CoopnavError: If an input cannot be read (the input door's one line).
@@ -77,6 +79,9 @@ def input_digests(log_path: Path, ros2_dir: Path | None, config: Path | None, to
     out: dict[str, Any] = {"log": {"path": str(hashed), "sha256": input_sha256(hashed, "", LogFormatError)}}
     for key, path, what in (("config", config, "estimator config"), ("topics", topics, "topic map")):
         out[key] = None if path is None else {"path": str(path), "sha256": input_sha256(path, what, ConfigError)}
+    files = load_topic_map(topics).truth_files if topics is not None else ()
+    out["truth_files"] = {f.vehicle: {"path": str(f.path), "sha256": input_sha256(f.path, "TUM truth", LogFormatError)}
+                          for f in files}  # fmt: skip
     return out
 
 

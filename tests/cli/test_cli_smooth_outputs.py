@@ -214,6 +214,7 @@ def test_smooth_json_records_the_inputs_config_time_gauge_and_score(
         "log": {"path": str(logs["cut"]), "sha256": {"cut.jsonl": sha256(logs["cut"])}},
         "config": {"path": str(config), "sha256": {"est.toml": sha256(config)}},
         "topics": None,
+        "truth_files": {},
     }
     # The resolved config as it ran: every field of the estimator's config class.
     resolved = registry.spec("ekf").resolve(Pair(), None)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 from pathlib import Path
@@ -74,6 +75,29 @@ def test_a_bag_without_truth_topics_is_scored_against_the_tum_files(
     # heading goes through a quaternion, and no score uses it.
     assert b["scores"] == a["scores"]
     assert b["pairs"]["links"] == a["pairs"]["links"]
+    # The files are inputs: hashed in fleet.json.
+    digests = b["inputs"]["truth_files"]
+    assert sorted(digests) == ["fv", "lv"]
+    for vehicle, entry in digests.items():
+        tum_file = map_path.parent / "truth" / f"{vehicle}.tum"
+        assert entry == {
+            "path": str(tum_file),
+            "sha256": {tum_file.name: hashlib.sha256(tum_file.read_bytes()).hexdigest()},
+        }
+    assert a["inputs"]["truth_files"] == {}
+
+
+def test_the_truth_files_are_inputs_out_keeps_clear_of(
+    logs: tuple[Path, Path, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``--out`` the truth files' directory, even with ``--overwrite``, is refused: inputs are never replaced."""
+    _, without, map_path = logs
+    holding = map_path.parent / "truth"
+    before = {p.name: p.read_bytes() for p in holding.iterdir()}
+    argv = ["smooth", str(without), "--topics", str(map_path), "--fleet", "--out", str(holding), "--overwrite"]
+    assert main(argv) == 1
+    assert str(holding / "fv.tum") in capsys.readouterr().err
+    assert {p.name: p.read_bytes() for p in holding.iterdir()} == before
 
 
 def test_the_map_writes_its_truth_files_back(logs: tuple[Path, Path, Path]) -> None:
