@@ -6,7 +6,10 @@ say which leads, has no such pair. Then (or with ``--fleet``) the log is
 smoothed as a fleet (:func:`coopnav.pipeline.fleet.smooth_fleet`) and each
 vehicle's track is written as CSV and as a TUM trajectory (``evo_ape tum``
 reads it beside a TUM export of the truth), with its score where the log has
-truth.
+truth. Every pair with ranges between them also gets its relative track,
+``pairs/<a>~<b>.csv`` in the pair view's columns and covariance meaning
+(:mod:`coopnav.cli.smooth_fleet_pairs`), scored in ``fleet.json``. Relative
+times (``t_rel_s``) count from the log's start, as the pair view's do.
 
 The gauge is stated in ``fleet.json``: ranges fix only the fleet's shape; its
 common position and rotation come from each vehicle's origin prior, its DR
