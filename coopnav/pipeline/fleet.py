@@ -177,6 +177,6 @@ def smooth_fleet(
     truth = Truth.from_records(records)
     scores, fit = score_fleet(trajectories, truth)
     done = time.perf_counter()
-    relative = pair_tracks(graph, records, truth) if pairs else {}
+    relative = pair_tracks(graph, records, truth, trajectories) if pairs else {}
     return FleetResult(trajectories, scores, fit, ranges, graph.ranges_used, graph.keyframes, built - started,
                        solved - built, done - started, relative, time.perf_counter() - done)  # fmt: skip

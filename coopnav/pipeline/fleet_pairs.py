@@ -23,6 +23,8 @@ import dataclasses
 from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
 
+import numpy as np
+
 from coopnav.estimators.graph import FleetGraph
 from coopnav.estimators.graph.factors import link_name
 from coopnav.estimators.inputs import RelativeInputs
@@ -91,7 +93,9 @@ def ranged_pairs(records: Sequence[Message], vehicles: Collection[str]) -> dict[
     return {link: tuple(sorted(ts)) for link, ts in sorted(times.items())}
 
 
-def pair_track(graph: FleetGraph, link: str, times: Sequence[float], truth: Truth) -> PairTrack:
+def pair_track(
+    graph: FleetGraph, link: str, times: Sequence[float], truth: Truth, tracks: Mapping[str, Trajectory]
+) -> PairTrack:
     """One pair's relative track from a solved fleet graph (see the module docstring).
 
     Args:
@@ -99,6 +103,8 @@ def pair_track(graph: FleetGraph, link: str, times: Sequence[float], truth: Trut
         link: ``"a~b"``: both vehicles have keyframes in it.
         times: The ranges' times between them (at least one).
         truth: The log's truth, for the score.
+        tracks: Vehicle -> its smoothed track at its DR samples (the fleet's, reused where its
+            times are the frame vehicle's).
 
     Returns:
         The track.
@@ -110,25 +116,35 @@ def pair_track(graph: FleetGraph, link: str, times: Sequence[float], truth: Trut
     held, fv_track = replay_tracks(view, estimates, graph.config.prior, smoothed=True)
     # b - a from the smoothed tracks (the correction between ranges is the graph's, not interpolated).
     grid = fv_track.t
-    between = graph.trajectory(lv, grid).positions - graph.trajectory(fv, grid).positions
+
+    def smoothed(vehicle: str) -> Trajectory:
+        known = tracks.get(vehicle)
+        same = known is not None and known.t.shape == grid.shape and bool(np.all(known.t == grid))
+        return known if known is not None and same else graph.trajectory(vehicle, grid)
+
+    between = smoothed(lv).positions - smoothed(fv).positions
     lv_track = dataclasses.replace(held, north=fv_track.north + between[:, 0], east=fv_track.east + between[:, 1])
     relative = score(lv_track.t, lv_track.positions - fv_track.positions, truth.relative(lv, fv, lv_track.t))
     return PairTrack(link, pair, estimates, lv_track, fv_track, relative)
 
 
-def pair_tracks(graph: FleetGraph, records: Sequence[Message], truth: Truth) -> dict[str, PairTrack]:
+def pair_tracks(
+    graph: FleetGraph, records: Sequence[Message], truth: Truth, tracks: Mapping[str, Trajectory]
+) -> dict[str, PairTrack]:
     """Every ranged pair's relative track (vehicles with keyframes only).
 
     Args:
         graph: The solved graph.
         records: The log's records (for the ranges' times).
         truth: The log's truth.
+        tracks: Vehicle -> its smoothed track at its DR samples.
 
     Returns:
         Link -> its track, links sorted.
     """
     ranged = [v for v in graph.vehicles if graph.has_keyframes(v)]
-    return {link: pair_track(graph, link, times, truth) for link, times in ranged_pairs(records, ranged).items()}
+    pairs = ranged_pairs(records, ranged)
+    return {link: pair_track(graph, link, times, truth, tracks) for link, times in pairs.items()}
 
 
 def pair_summaries(pairs: Mapping[str, PairTrack]) -> list[dict[str, float | int | str]]:
