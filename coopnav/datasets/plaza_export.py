@@ -21,7 +21,6 @@ written, and each file appears whole or not at all.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import shutil
 from dataclasses import dataclass, field
@@ -157,10 +156,12 @@ def export_plaza(
     bag_path = path if SUFFIXES[suffix] == "ros1" else ros2_directory(path)
     for target in (bag_path, map_path):
         _refuse_existing(target)
-    with BagWriter(path, {"generator": GENERATOR, "dataset": data.name, "quirks": list(data.quirks.notes)}) as bag:
+    beacons = plaza_beacons(data, beacon_sigma_m)
+    meta = {"generator": GENERATOR, "dataset": data.name, "quirks": list(data.quirks.notes)}
+    with BagWriter(path, meta, beacons) as bag:  # the bag embeds the beacons; the map shows them to edit
         for record in data.messages:
             bag.write(record)
-        tmap = dataclasses.replace(bag.topic_map(), beacons=plaza_beacons(data, beacon_sigma_m))
+        tmap = bag.topic_map()
     try:
         atomic_write_text(map_path, tmap.to_toml())
     except BaseException:

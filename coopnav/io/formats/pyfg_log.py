@@ -92,4 +92,4 @@ def read_pyfg_log(path: str | Path) -> MissionLog:
         notes.append(f"landmark {name} is a fixed beacon at north {north:g}, east {east:g} (sigma {sigmas[name]:g} m)")
     records.sort(key=record_time)  # stable: truth, then DR, then ranges at one time, as built
     report = ReadReport(notes=tuple(notes + more))
-    return MissionLog(p, {"format": "pyfg"}, tuple(records), TopicMap(beacons=tuple(beacons)), report)
+    return MissionLog(p, {"format": "pyfg"}, tuple(records), TopicMap(beacons=tuple(beacons)), report, tuple(beacons))
