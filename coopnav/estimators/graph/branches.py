@@ -259,7 +259,13 @@ class BranchGuard:
                 delta = 2.0 * (float(graph.error(moved)) - base)
             found.append((delta, move, moved))
         found.sort(key=lambda f: f[0])
-        if found and found[0][0] < -self._threshold and not fits:
+        # Rejected by its window: it does not fit the ranges, or (when no rigid placement fits
+        # them at the stated noise, so the variance factor is inflated and every placement
+        # "fits" at it) another placement is so much better that the current one is implausible.
+        # The latter: a wrong branch whose odometry scale unknowns bent it onto its newest
+        # ranges (variance factor 49; the right branch 1,900 better on the whole graph).
+        rejected = not fits or (current is not None and init.weights[current] <= p_min)
+        if found and found[0][0] < -self._threshold and rejected:
             self.switched += 1
             self.alternatives = ()
             return found[0][2]

@@ -15,6 +15,7 @@ from coopnav.models.drift import DriftPrior
 
 _BEACON_DIMS = (2, 3)  # (north, east) or (north, east, depth)
 Calibrate = Literal["auto", "off"]
+ScaleUnknown = Literal["auto", "off"]
 #: An odometry scale error ``s`` must leave the DR distance positive and plausible: half or
 #: one and a half times the true distance is far beyond any working odometer.
 MAX_ODOMETRY_SCALE = 0.5
@@ -51,6 +52,11 @@ class GraphConfig:
             from the log itself (:mod:`coopnav.estimators.graph.calibrate`, run when the
             pair graph is finalised); ``"off"``: the values given are used as they are. The
             incremental modes never calibrate: they take values calibrated on an earlier log.
+        scale_unknown: ``"auto"``: the incremental modes carry each vehicle's odometry scale
+            error as an unknown of the graph (:mod:`coopnav.estimators.graph.scaled_odometry`;
+            prior ``prior.scale_error_sigma`` about ``odometry_scale``), which the batch
+            calibrates instead (``calibrate``); ``"off"``: the scales are held at
+            ``odometry_scale`` in every mode.
     """
 
     pair: Pair = field(default_factory=Pair)
@@ -67,6 +73,7 @@ class GraphConfig:
     odometry_scale: Mapping[str, float] = field(default_factory=dict)
     range_sigma_by_link: Mapping[str, float] = field(default_factory=dict)
     calibrate: Calibrate = "auto"
+    scale_unknown: ScaleUnknown = "auto"
 
     def __post_init__(self) -> None:
         for name, where in self.beacons.items():
@@ -92,6 +99,13 @@ class GraphConfig:
             validate.positive(f"range_sigma_by_link[{link!r}]", sigma, "m")
         if self.calibrate not in ("auto", "off"):
             raise ConfigError(f"calibrate={self.calibrate!r}: choose one of 'auto', 'off'")
+        if self.scale_unknown not in ("auto", "off"):
+            raise ConfigError(f"scale_unknown={self.scale_unknown!r}: choose one of 'auto', 'off'")
+
+    @property
+    def scale_in_state(self) -> bool:
+        """Whether each vehicle's odometry scale error is an unknown of the graph (``scale_unknown``)."""
+        return self.scale_unknown == "auto" and self.solver.mode != "batch"
 
     def odometry_of(self, vehicle: str) -> OdometryNoise:
         """A vehicle's DR noise: its own if given, else ``odometry``."""

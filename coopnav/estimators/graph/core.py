@@ -40,6 +40,7 @@ from coopnav.errors import EstimatorError
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.factors import link_name, pose_of
 from coopnav.estimators.graph.polish import polish
+from coopnav.estimators.graph.scaled_odometry import scaled_odometry_factor
 from coopnav.estimators.graph.solvers import BatchSolver, Solver, make_solver
 from coopnav.estimators.graph.terms import OdometryTerm, RangeTerm, Term, remade
 from coopnav.estimators.parts import RobustKernel
@@ -118,6 +119,7 @@ class PoseGraph:
         self.chains: dict[str, Chain] = {}
         self.ranges_used = 0
         self._static: dict[str, int] = {}  # beacons, link biases, the scale: name -> key
+        self._scales: dict[str, int] = {}  # incremental: each vehicle's odometry scale error -> key
         self._record = gtsam.NonlinearFactorGraph()  # incremental modes: every factor, if kept
         self._new_graph = gtsam.NonlinearFactorGraph()
         self._new_values = gtsam.Values()
@@ -144,6 +146,24 @@ class PoseGraph:
         if self._new_values.exists(key):
             return self._new_values.atPose2(key)
         return self.solver.current(key)
+
+    def _current_scale(self, vehicle: str) -> float:
+        """A vehicle's odometry scale error now: its unknown's newest value, else the configured one."""
+        key = self._scales.get(vehicle)
+        if key is None:
+            return self.config.scale_of(vehicle)
+        if self._new_values.exists(key):
+            return float(self._new_values.atDouble(key))
+        return self.solver.current_scalar(key)
+
+    def scales(self) -> dict[str, float]:
+        """Each vehicle's odometry scale error as the graph holds it now (estimated or configured)."""
+        return {vehicle: self._current_scale(vehicle) for vehicle in self.chains}
+
+    @property
+    def scale_keys(self) -> dict[str, int]:
+        """Each vehicle's odometry scale unknown's key (none unless ``config.scale_in_state``)."""
+        return dict(self._scales)
 
     def refusal(self, vehicle: str, track: DrTrack, t: float) -> str | None:
         """Why a range at ``t`` cannot join the vehicle's chain (``None`` if it can).
@@ -179,7 +199,7 @@ class PoseGraph:
         prev_dr, prev_key = chain.dr[-1], chain.keys[-1]
         dr = track.at(t)
         dr_between = pose_of(prev_dr).between(pose_of(dr))
-        scale = 1.0 + self.config.scale_of(vehicle)  # the DR distance reads (1 + s) times the true one
+        scale = 1.0 + self._current_scale(vehicle)  # the DR distance reads (1 + s) times the true one
         between = gtsam.Pose2(dr_between.x() / scale, dr_between.y() / scale, dr_between.theta())
         key = chain.append(dr)
         # Start from the current estimate of the node before (not raw DR), so the
@@ -187,7 +207,11 @@ class PoseGraph:
         self._insert(key, self._current(prev_key).compose(between), t)
         term = OdometryTerm(vehicle, (prev_key, key), (dr_between.x(), dr_between.y(), dr_between.theta()),
                             track.distance_between(prev_dr.t, t), t - prev_dr.t, extra_m)  # fmt: skip
-        self._add_factor(term.factor(self.config), term)
+        if vehicle in self._scales:
+            self._add_factor(scaled_odometry_factor(term.noise(self.config), term.keys, self._scales[vehicle],
+                                                    term.increment))  # fmt: skip
+        else:
+            self._add_factor(term.factor(self.config), term)
         return key
 
     def _new_chain(self, vehicle: str, track: DrTrack) -> Chain:
@@ -204,6 +228,12 @@ class PoseGraph:
         sigmas = prior.origin_sigmas() if pinned else prior.offset_origin_sigmas()
         noise = gtsam.noiseModel.Diagonal.Sigmas(np.array(sigmas))
         self._add_factor(gtsam.PriorFactorPose2(key, pose_of(origin), noise))
+        if self.config.scale_in_state:
+            scale_key = self._scales[vehicle] = int(gtsam.LabeledSymbol(ord("k"), ord(chain.label), 0).key())
+            start = self.config.scale_of(vehicle)
+            self._insert(scale_key, start, origin.t)
+            scale_noise = gtsam.noiseModel.Isotropic.Sigma(1, prior.scale_error_sigma)
+            self._add_factor(gtsam.PriorFactorDouble(scale_key, start, scale_noise))
         return chain
 
     def static(self, name: str, t: float) -> int:
@@ -260,7 +290,8 @@ class PoseGraph:
             wanted = solver_cfg.start_ranges if first and solver_cfg.start_ranges else solver_cfg.update_every
             if self._gathered < wanted:
                 return
-        keep = [*self._static.values(), *(k for c in self.chains.values() for k in (c.keys[0], c.keys[-1]))]
+        keep = [*self._static.values(), *self._scales.values(),
+                *(k for c in self.chains.values() for k in (c.keys[0], c.keys[-1]))]  # fmt: skip
         self.solver.add(self._new_graph, self._new_values, self._gathered, stamps=self._new_stamps, keep=keep)
         self._new_graph = gtsam.NonlinearFactorGraph()
         self._new_values = gtsam.Values()

@@ -85,6 +85,10 @@ class BatchSolver:
         """A node's newest value (the starting guess of the next node along its chain)."""
         return self._guess.atPose2(key)
 
+    def current_scalar(self, key: int) -> float:
+        """A ``double`` variable's newest value."""
+        return float(self._guess.atDouble(key))
+
     def guess(self) -> gtsam.Values:
         """Every variable's value as of the last checkpoint solve (no new solve)."""
         return self._solution if self._solution is not None else self._guess
@@ -183,6 +187,10 @@ class Isam2Solver:
     def current(self, key: int) -> Any:
         """A node's current estimate."""
         return self._isam.calculateEstimatePose2(key)
+
+    def current_scalar(self, key: int) -> float:
+        """A ``double`` variable's current estimate (kept in the window: never marginalised)."""
+        return float(self._isam.calculateEstimateDouble(key))
 
     def guess(self) -> gtsam.Values:
         """Every variable's current estimate."""

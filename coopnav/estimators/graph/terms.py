@@ -41,14 +41,16 @@ class OdometryTerm:
     dt_s: float
     extra_m: float
 
+    def noise(self, cfg: GraphConfig) -> Any:
+        """The increment's (along, across, heading) noise model under a config (its vehicle's noise)."""
+        sigmas = odometry_sigmas(cfg.odometry_of(self.vehicle), self.distance_m, self.dt_s, self.extra_m)
+        return gtsam.noiseModel.Diagonal.Sigmas(sigmas)
+
     def factor(self, cfg: GraphConfig) -> Any:
         """The factor under a config (its vehicle's noise and scale)."""
         scale = 1.0 + cfg.scale_of(self.vehicle)
         x, y, theta = self.increment
-        noise = gtsam.noiseModel.Diagonal.Sigmas(
-            odometry_sigmas(cfg.odometry_of(self.vehicle), self.distance_m, self.dt_s, self.extra_m)
-        )
-        return gtsam.BetweenFactorPose2(*self.keys, gtsam.Pose2(x / scale, y / scale, theta), noise)
+        return gtsam.BetweenFactorPose2(*self.keys, gtsam.Pose2(x / scale, y / scale, theta), self.noise(cfg))
 
 
 @dataclass(frozen=True, slots=True)

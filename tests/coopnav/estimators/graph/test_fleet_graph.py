@@ -91,6 +91,7 @@ def solve(msgs: list[Message], solver: SolverConfig, ranges: RangeModel | None =
         robust=RobustKernel("none"),
         prior=DriftPrior(origin_sigma_m=0.01, offset_sigma_m=0.01),  # surveyed starts
         ranges=ranges or RangeModel(),
+        scale_unknown="off",  # one graph in every mode (the incremental default adds scale unknowns)
     )
     graph = FleetGraph(cfg)
     for m in msgs:

@@ -389,7 +389,8 @@ def test_isam2_final_estimate_is_the_batch_one(name: Kernel) -> None:
     """After ``finalize()`` iSAM2 sits at the same minimum as batch Levenberg-Marquardt."""
     msgs, _ = mission(Run(lv_bias_deg=2.0, fv_bias_deg=-3.0, noise_m=0.5, seed=1))
     batch = build(msgs, config("batch", name))
-    isam2 = build(msgs, config("isam2", name))
+    # The batch's own graph: its odometry scales held, not unknowns (the incremental default).
+    isam2 = build(msgs, replace(config("isam2", name), scale_unknown="off"))
     isam2.finalize()
     vb, vi = batch.core.solution(), isam2.core.solution()
     assert vb.size() == vi.size() == 2 * (90 + 1)
@@ -430,15 +431,16 @@ def test_fixed_lag_window_stays_bounded_while_isam2_grows() -> None:
         assert b.pair.ranges_used == 360 * hours
         sizes[hours] = (b.core.solution().size(), b.core.factors().size())
         assert np.isfinite(b.pair.estimate().cov).all()
-    # 300 s of ranges every 10 s is ~31 nodes a vehicle, plus the two origins kept in the window.
-    assert sizes[1][0] <= 2 * (300 // 10 + 3)
-    assert abs(sizes[3][0] - sizes[1][0]) <= 2, sizes  # measured 64 and 64
+    # 300 s of ranges every 10 s is ~31 nodes a vehicle, plus the two origins kept in the window,
+    # plus each vehicle's odometry scale unknown (kept too).
+    assert sizes[1][0] <= 2 * (300 // 10 + 3) + 2
+    assert abs(sizes[3][0] - sizes[1][0]) <= 2, sizes  # measured 66 and 66
     assert sizes[3][1] > 2.9 * sizes[1][1]  # the full record (factors()) still keeps everything
     grown = {}
     for hours in (1, 2):  # not 3: see test_long_missions_do_not_raise
         b = build(long_run(hours), config("isam2"))
         grown[hours] = b.core.solution().size()
-    assert grown == {1: 2 * (360 + 1), 2: 2 * (720 + 1)}
+    assert grown == {1: 2 * (360 + 1) + 2, 2: 2 * (720 + 1) + 2}  # nodes and the two scale unknowns
 
 
 @pytest.mark.parametrize("mode", MODES)
