@@ -236,7 +236,7 @@ def prior_estimate(inputs: RelativeInputs, prior: DriftPrior, t: float | None = 
     Returns:
         The estimate.
     """
-    var = 2.0 * prior.origin_sigma_m**2 + prior.offset_sigma_m**2
+    var = prior.origin_correction_variance
     when = 0.0 if t is None else t
     if len(inputs.fv) and len(inputs.lv):
         when = inputs.fv.last_t if t is None else t

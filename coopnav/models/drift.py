@@ -224,6 +224,15 @@ class DriftPrior:
         """One-sigma of one vehicle's DR heading relative to another's (rad): two compass biases."""
         return math.sqrt(2.0) * math.radians(self.compass_bias_sigma_deg)
 
+    @property
+    def origin_correction_variance(self) -> float:
+        """Variance (m^2, each axis) of the correction at the DR origins, ``e_LV(0) - e_FV(0)``.
+
+        The gauge's origin error (``origin_sigma_m``) and the other vehicle's, which is
+        that plus the unknown offset (:meth:`offset_origin_sigmas`): ``2 origin^2 + offset^2``.
+        """
+        return 2.0 * self.origin_sigma_m**2 + self.offset_sigma_m**2
+
     def offset_origin_sigmas(self) -> tuple[float, float, float]:
         """``(north, east, heading)`` one-sigmas of a non-gauge vehicle's DR origin (m, m, rad)."""
         s = math.hypot(self.origin_sigma_m, self.offset_sigma_m)

@@ -90,9 +90,17 @@ class EkfConfig:
 
 
 def prior_covariance(config: EkfConfig) -> FloatArray:
-    """The state's prior covariance: the origins' and the offset's variance, then ``theta``'s."""
+    """The state's prior covariance: the origins' and the offset's variance, then ``theta``'s.
+
+    The state's ``o`` is the correction at the DR origins, ``e_LV(0) - e_FV(0)``: the gauge
+    vehicle's (the FV's) origin error, ``origin_sigma_m``, and the LV's, which is that plus
+    the unknown offset (:meth:`~coopnav.models.drift.DriftPrior.offset_origin_sigmas`), so
+    ``2 origin^2 + offset^2`` on each axis
+    (:attr:`~coopnav.models.drift.DriftPrior.origin_correction_variance`), as the graphs' two
+    origin priors and :func:`~coopnav.estimators.inputs.prior_estimate` have it.
+    """
     prior = config.prior
-    origin_var = prior.origin_sigma_m**2 + prior.offset_sigma_m**2
+    origin_var = prior.origin_correction_variance
     if config.model == "offset":
         return np.eye(2) * origin_var
     return np.diag([origin_var, origin_var, *np.square(prior.theta_sigma)])

@@ -143,10 +143,12 @@ OFFSET_SCENARIO = Scenario(lv_bias_deg=0.0, lv_scale=0.0, fv_bias_deg=0.0, fv_sc
 #: These scenarios give the speed sensors 1-2 % scale errors: a prop-rpm-class prior,
 #: not the default DVL-class 0.2 %.
 WIDE = DriftPrior(scale_error_sigma=0.02)
-#: DR origins surveyed (the simulator's start): the unknown offset's prior near the origins' own.
-#: With the 100 m default, the common turn of both tracks (the gauge the ranges cannot see) is
-#: left to the compass-bias prior, and the correction is known only to that.
-SURVEYED = replace(WIDE, offset_sigma_m=1e-3)
+#: DR origins surveyed (the simulator's start, where the DR origins are the truth): both origins
+#: known to a millimetre, and no unknown offset. Ranges cannot see a common translation or turn
+#: of both tracks (the gauge); only the origin priors hold it, so with the default 1 m origins a
+#: noiseless run still ends where the prior's most probable point of that orbit is (36 mm off with
+#: the gauge's origin left out of the EKF's prior, 68 mm with it in), not at the truth.
+SURVEYED = replace(WIDE, origin_sigma_m=1e-3, offset_sigma_m=1e-3)
 OFFSET_CONFIG = EkfConfig(model="offset", offset_rate_percent_dt=1e-6, prior=DriftPrior(origin_sigma_m=10.0))
 
 
@@ -170,7 +172,9 @@ def test_synthetic_truth_is_the_drift_model() -> None:
 
 def test_drift_model_converges_noiseless() -> None:
     ekf, _, err = run(Scenario(duration_s=3600, sigma_m=NOISELESS_SIGMA_M), EkfConfig(prior=SURVEYED))
-    assert err < 0.05, err  # measured 3.6 mm (the correction itself is ~140 m by then)
+    # The surveyed origins pin the gauge to their millimetre, and noiseless ranges leave nothing
+    # else unknown. Measured 7.4 um (the correction itself is ~140 m by then).
+    assert err < SURVEYED.origin_sigma_m, err
     assert ekf.accepted == 360
     assert ekf.rejected == 0
     assert ekf.late_ranges == 0
