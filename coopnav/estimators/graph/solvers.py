@@ -125,11 +125,19 @@ class BatchSolver:
         What ``gtsam.Marginals`` does, but eliminated in a METIS (nested dissection)
         order: the graph is a long ladder, and COLAMD's deep Bayes tree made each
         joint query walk most of it (24 h: 2.9 ms a query, 5x slower than this).
+        Eliminated by QR on the whitened Jacobian, not Cholesky on its normal
+        equations: those square the condition, and a loose gauge prior (its
+        information ``1 / origin_sigma_m^2``) against millimetre odometry floors
+        (``1e6``) then lost the gauge to rounding; ``prior.origin_sigma_m`` of 100 m
+        made the system "indeterminate" on the thesis scenario, where QR solves to
+        10 km (and at 1 m its covariance differs from Cholesky's by 1.5e-5: the
+        rounding Cholesky already lost). The cost is the same (1,206 queries of a
+        2 h log: 4.9 s against 5.3 s).
         """
         values = self.solution()
         if self._marginals is None:
             linear = self.graph.linearize(values)
-            self._marginals = linear.eliminateMultifrontal(gtsam.Ordering.OrderingType.METIS)
+            self._marginals = linear.eliminateMultifrontal(gtsam.Ordering.OrderingType.METIS, gtsam.EliminateQR)
         return np.asarray(self._marginals.jointMarginalCovariance(list(keys)).fullMatrix())
 
     def factors(self) -> gtsam.NonlinearFactorGraph:
