@@ -120,6 +120,7 @@ class PoseGraph:
         self.ranges_used = 0
         self._static: dict[str, int] = {}  # beacons, link biases, the scale: name -> key
         self._scales: dict[str, int] = {}  # incremental: each vehicle's odometry scale error -> key
+        self._scaled: dict[tuple[int, int], OdometryTerm] = {}  # their odometry factors' terms, by nodes
         self._record = gtsam.NonlinearFactorGraph()  # incremental modes: every factor, if kept
         self._new_graph = gtsam.NonlinearFactorGraph()
         self._new_values = gtsam.Values()
@@ -208,6 +209,7 @@ class PoseGraph:
         term = OdometryTerm(vehicle, (prev_key, key), (dr_between.x(), dr_between.y(), dr_between.theta()),
                             track.distance_between(prev_dr.t, t), t - prev_dr.t, extra_m)  # fmt: skip
         if vehicle in self._scales:
+            self._scaled[term.keys] = term
             self._add_factor(scaled_odometry_factor(term.noise(self.config), term.keys, self._scales[vehicle],
                                                     term.increment))  # fmt: skip
         else:
@@ -312,7 +314,26 @@ class PoseGraph:
             # Start from the Cauchy minimum instead, whose influence never vanishes.
             cauchy = replace(self.config, robust=RobustKernel())
             self.solver.reseed(polish(remade(self.terms, cauchy), self.solver.guess()))
-        self.solver.finalize()
+        self.solver.finalize(self._held_scales if self._scales else None)
+
+    def _held_scales(self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values) -> gtsam.NonlinearFactorGraph:
+        """``graph`` with each scaled odometry factor made built-in at the scale ``values`` hold (polish's proxy)."""
+        held = {v: replace(self.config, odometry_scale={**self.config.odometry_scale, v: values.atDouble(k)})
+                for v, k in self._scales.items() if values.exists(k)}  # fmt: skip
+        out = gtsam.NonlinearFactorGraph()
+        for i in range(graph.size()):
+            f = graph.at(i)
+            if f is None:
+                continue
+            keys = tuple(f.keys())
+            scaled = isinstance(f, gtsam.CustomFactor) and len(keys) == 3
+            term = self._scaled.get((keys[0], keys[1])) if scaled else None
+            out.add(f if term is None or term.vehicle not in held else term.factor(held[term.vehicle]))
+        return out
+
+    def minimum(self) -> gtsam.Values:
+        """The solver's own factors' minimum from its current solution (:func:`polish`, without changing it)."""
+        return polish(self.solver.factors(), self.solver.solution(), self._held_scales if self._scales else None)
 
     def factors(self) -> gtsam.NonlinearFactorGraph:
         """Every factor added (the fixed-lag solver itself keeps only its window).

@@ -30,7 +30,6 @@ from coopnav.estimators.graph.calibrate import Calibration, calibrate
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.core import PoseGraph
 from coopnav.estimators.graph.indeterminate import indeterminate_is_estimator_error
-from coopnav.estimators.graph.polish import polish
 from coopnav.estimators.graph.relative import relative_estimate_and_lv
 from coopnav.estimators.graph.solvers import Solver
 from coopnav.estimators.inputs import RangeObs, RelativeInputs, prior_estimate
@@ -151,7 +150,7 @@ class PairGraph:
             # graph's minimum, and compare branches only there: against the lagging values any
             # placement won (a straight run moved to its mirror, 228 m off, DR 174 m).
             _LOG.info("the incremental solution no longer fits the newest ranges; restarting it from its minimum")
-            current = polish(core.solver.factors(), core.solver.solution())
+            current = core.minimum()
             core.reseed(current)
         better = self.branches.check(core, self.config.pair.lv, current, resolve=resolve)
         if better is None:

@@ -6,6 +6,7 @@ Levenberg-Marquardt run to a 1e-12 relative cost change (not GTSAM's default
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import gtsam
@@ -28,7 +29,10 @@ def tight_lm() -> Any:
     return params
 
 
-def polish(graph: gtsam.NonlinearFactorGraph, start: gtsam.Values) -> gtsam.Values:
+Proxy = Callable[[gtsam.NonlinearFactorGraph, gtsam.Values], gtsam.NonlinearFactorGraph]
+
+
+def polish(graph: gtsam.NonlinearFactorGraph, start: gtsam.Values, proxy: Proxy | None = None) -> gtsam.Values:
     """The graph's minimum from a nearby start: tight Levenberg-Marquardt, then Gauss-Newton steps.
 
     Near the minimum these graphs are badly conditioned (a common rotation of
@@ -39,14 +43,23 @@ def polish(graph: gtsam.NonlinearFactorGraph, start: gtsam.Values) -> gtsam.Valu
     any nearby start (measured within 0.4 um); they are kept only if the cost
     did not grow beyond rounding.
 
+    With a ``proxy`` (the graph with its Python factors made built-in at the start's
+    values of some variables: the incremental graphs' odometry scale unknowns), the
+    Levenberg-Marquardt stage runs on the proxy, whose stalls cost C++ time only (a
+    straight run's restarts spent 170 of 247 s in the Python factors), and the
+    Gauss-Newton steps on the graph itself take the held variables to the joint
+    minimum from there (the graph is nearly linear in them).
+
     Args:
         graph: The factors.
         start: A start near the minimum.
+        proxy: ``(graph, values) -> graph`` for the Levenberg-Marquardt stage, if any.
 
     Returns:
         The minimum.
     """
-    lm = gtsam.LevenbergMarquardtOptimizer(graph, start, tight_lm()).optimize()
+    first = graph if proxy is None else proxy(graph, start)
+    lm = gtsam.LevenbergMarquardtOptimizer(first, start, tight_lm()).optimize()
     params = gtsam.GaussNewtonParams()
     params.setLinearSolverType("MULTIFRONTAL_QR")
     params.setRelativeErrorTol(LM_TOL)

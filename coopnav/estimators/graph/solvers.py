@@ -27,7 +27,7 @@ import gtsam
 import numpy as np
 
 from coopnav.errors import EstimatorError
-from coopnav.estimators.graph.polish import polish, tight_lm
+from coopnav.estimators.graph.polish import Proxy, polish, tight_lm
 from coopnav.estimators.parts import SolverConfig
 from coopnav.frames import FloatArray
 
@@ -115,8 +115,9 @@ class BatchSolver:
             self.settled = True
         return self._solution
 
-    def finalize(self) -> None:
-        """Solve now (every solution of the batch is already the polished minimum)."""
+    def finalize(self, proxy: Proxy | None = None) -> None:
+        """Solve now (every solution of the batch is already the polished minimum; no proxy)."""
+        del proxy
         self.solution()
 
     def joint_covariance(self, keys: Sequence[int]) -> FloatArray:
@@ -218,8 +219,8 @@ class Isam2Solver:
             self._solution = self._isam.calculateEstimate() if self._updates else gtsam.Values()
         return self._solution
 
-    def finalize(self) -> None:
-        """Polish the incremental estimate to its graph's minimum (for the end of a log).
+    def finalize(self, proxy: Proxy | None = None) -> None:
+        """Polish the incremental estimate to its graph's minimum (for the end of a log; :func:`polish`'s proxy).
 
         Onboard each update gets one incremental step, and iSAM2 relinearises only
         variables that moved past its threshold, so a robust kernel's weights can
@@ -227,7 +228,7 @@ class Isam2Solver:
         its window with the marginal factors) finds the minimum batch mode returns.
         """
         if self._updates:
-            self._solution = polish(self.factors(), self._isam.calculateEstimate())
+            self._solution = polish(self.factors(), self._isam.calculateEstimate(), proxy)
 
     def joint_covariance(self, keys: Sequence[int]) -> FloatArray:
         """The joint marginal covariance of some variables, from the Bayes tree."""
