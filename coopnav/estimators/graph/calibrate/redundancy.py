@@ -156,7 +156,7 @@ def hat_diagonal(
         return np.asarray(lu.solve(x))
 
     if linear.size() <= EXACT_MAX_FACTORS:
-        tree = linear.eliminateMultifrontal(gtsam.Ordering.OrderingType.METIS)
+        tree = linear.eliminateMultifrontal(gtsam.Ordering.OrderingType.METIS, gtsam.EliminateQR)
         h = np.empty(m)
         row = 0
         for i in range(linear.size()):
