@@ -23,7 +23,7 @@ from coopnav.estimators.graph.config import Calibrate
 from coopnav.estimators.protocol import Pair
 from coopnav.io.bags import load_topic_map
 from coopnav.io.bags.bagfile import bag_format, ros2_directory
-from coopnav.io.estimatorfile import estimator_configs_from_file, estimator_configs_to_toml
+from coopnav.io.estimatorfile import CALIBRATED_FOR, estimator_configs_from_file, estimator_configs_to_toml
 from coopnav.io.inputs import check_input
 from coopnav.io.log import MissionLog, check_log, read_log
 from coopnav.io.publish import OutputClaim, claim_output
@@ -125,10 +125,6 @@ def _run_one(records: Sequence[Message], name: str, pair: Pair, config: Any, cal
         return replay_log(records, name, pair, config, progress=lambda n: bar.update(n - bar.n), calibrate=calibrate)
 
 
-#: The estimators a calibrated batch graph's config is written for (``calibrated.toml``).
-_CALIBRATED_FOR = ("fg-batch", "fg-isam2", "fg-fixed-lag")
-
-
 def table_rows(summaries: Sequence[Mapping[str, object]]) -> list[dict[str, object]]:
     """The comparison table's rows: every summary's fields, ``-`` where one has none.
 
@@ -183,7 +179,7 @@ def write_outputs(
             (stage / r.estimator / "trajectories.csv").write_text(format_csv(trajectory_rows(r, t0)))
             write_bag(stage / r.estimator / BAG_NAME, r, log.path, bag, bag_rate_hz)
             if r.calibration is not None:
-                tables = estimator_configs_to_toml(dict.fromkeys(_CALIBRATED_FOR, r.calibration.config))
+                tables = estimator_configs_to_toml(dict.fromkeys(CALIBRATED_FOR, r.calibration.config))
                 (stage / r.estimator / "calibrated.toml").write_text(tables)
         (stage / "smooth.json").write_text(json.dumps(summary, indent=2) + "\n")
         (stage / "smooth.png").write_bytes(figure_bytes(smooth_figure(results, t0), "png"))

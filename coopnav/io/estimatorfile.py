@@ -13,6 +13,11 @@ config's parts are::
 The pair comes from the log or the scenario, and a field the estimator's name
 fixes (``solver.mode`` of ``fg-batch``) may not be set: each refusal is one
 line naming the key and the fix.
+
+A ``smooth.json`` that ``coopnav smooth`` wrote after calibrating a batch graph
+is read as such a file too (:func:`calibrated_configs_from_summary`): its
+calibrated graph config, for every graph estimator, as its ``calibrated.toml``
+holds it, so the incremental modes take values calibrated on an earlier log.
 """
 
 from __future__ import annotations
@@ -27,7 +32,12 @@ from typing import Any
 from coopnav.errors import ConfigError
 from coopnav.estimators import registry
 from coopnav.estimators.protocol import Pair
-from coopnav.io.configfile import from_mapping, load_toml, toml_string
+from coopnav.io.configfile import MAX_CONFIG_BYTES, from_mapping, load_toml, toml_string
+from coopnav.io.inputs import read_input_text
+from coopnav.io.parsing import parse_json
+
+#: The estimators a calibrated batch graph's config serves (``calibrated.toml``, a ``smooth.json``).
+CALIBRATED_FOR = ("fg-batch", "fg-isam2", "fg-fixed-lag")
 
 
 def estimator_config_from_table(name: str, table: object, where: str) -> Any:
@@ -56,8 +66,55 @@ def estimator_config_from_table(name: str, table: object, where: str) -> Any:
     return from_mapping(spec.config_type, table, where, internal={"pair": Pair()})
 
 
+def _without(table: Mapping[str, Any], name: str) -> dict[str, Any]:
+    """A config's plain values as a table the estimator ``name`` accepts: no pair, fixed fields or nulls."""
+
+    def plain(node: Mapping[str, Any]) -> dict[str, Any]:
+        return {k: plain(v) if isinstance(v, Mapping) else v for k, v in node.items() if v is not None}
+
+    out = plain(table)
+    out.pop("pair", None)
+    for path in registry.spec(name).fixed:
+        *parents, last = path.split(".")
+        node = out
+        for part in parents:
+            node = node.get(part, {})
+        node.pop(last, None)
+    return out
+
+
+def calibrated_configs_from_summary(path: str | Path) -> dict[str, Any]:
+    """The calibrated graph config a ``smooth.json`` reports, for each of :data:`CALIBRATED_FOR`.
+
+    Args:
+        path: The ``smooth.json``.
+
+    Returns:
+        Name -> config (the first calibrated estimator's, as ``calibrated.toml`` has it).
+
+    Raises:
+        ConfigError: If the file is no summary, or no estimator in it was calibrated.
+    """
+    p = Path(path)
+    data = parse_json(read_input_text(p, "smooth summary", ConfigError, MAX_CONFIG_BYTES), str(p), ConfigError)
+    calibrated = data.get("calibration") if isinstance(data, Mapping) else None
+    configs = data.get("configs") if isinstance(data, Mapping) else None
+    if not isinstance(calibrated, Mapping) or not isinstance(configs, Mapping):
+        raise ConfigError(f"{p}: not a smooth.json (no 'calibration' and 'configs'); give coopnav smooth's summary")
+    name = next((n for n in calibrated if isinstance(configs.get(n), Mapping)), None)
+    if name is None:
+        raise ConfigError(
+            f"{p}: no estimator in it was calibrated; run coopnav smooth with fg-batch and --calibrate auto"
+        )
+    return {
+        n: estimator_config_from_table(n, _without(configs[name], n), f"{p}: configs.{name}") for n in CALIBRATED_FOR
+    }
+
+
 def estimator_configs_from_file(path: str | Path) -> dict[str, Any]:
     """Every ``[estimator.NAME]`` table of a TOML file, as configs by estimator name.
+
+    A ``.json`` file is a ``smooth.json``: :func:`calibrated_configs_from_summary`.
 
     Args:
         path: The file.
@@ -68,6 +125,8 @@ def estimator_configs_from_file(path: str | Path) -> dict[str, Any]:
     Raises:
         ConfigError: If the file has no ``[estimator]`` table or any table is wrong.
     """
+    if Path(path).suffix == ".json":
+        return calibrated_configs_from_summary(path)
     data = load_toml(path, "estimator config")
     extra = sorted(set(data) - {"estimator"})
     if extra:
@@ -121,13 +180,5 @@ def estimator_configs_to_toml(configs: Mapping[str, Any]) -> str:
     """
     lines: list[str] = []
     for name, config in configs.items():
-        data = dataclasses.asdict(config)
-        data.pop("pair", None)
-        for path in registry.spec(name).fixed:
-            *parents, last = path.split(".")
-            node = data
-            for part in parents:
-                node = node[part]
-            node.pop(last, None)
-        _table(lines, f"estimator.{name}", data)
+        _table(lines, f"estimator.{name}", _without(dataclasses.asdict(config), name))
     return "\n".join(lines).lstrip("\n") + "\n"
