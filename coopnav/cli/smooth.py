@@ -24,7 +24,8 @@ so is one inside the log (a ROS2 bag directory) or holding it:
 
 * ``<estimator>/calibrated.toml`` (a calibrated batch graph): its calibrated
   config for ``fg-batch``, ``fg-isam2`` and ``fg-fixed-lag``, to reuse with
-  ``--config`` on another log of the same vehicles.
+  ``--config`` on another log of the same vehicles (``--config`` takes the run's
+  ``smooth.json`` as well, for the same config).
 
 CSV rows have the log's own stamp ``t`` and ``t_rel_s``, seconds from the log's
 start (its first record), which ``smooth.json`` states (``time``).
@@ -68,8 +69,8 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
     p.add_argument("--estimator", action="append", choices=[*registry.names(), "all"], metavar="NAME",
                    help=f"one of {', '.join(registry.names())} or 'all' (repeatable; default fg-batch)")  # fmt: skip
     p.add_argument("--config", type=Path, metavar="FILE.toml",
-                   help="estimator settings: [estimator.NAME] tables of each estimator's config; "
-                        "without --estimator, the estimators it names run")  # fmt: skip
+                   help="estimator settings: [estimator.NAME] tables of each estimator's config (or a "
+                        "calibrated run's smooth.json); without --estimator, the estimators it names run")  # fmt: skip
     p.add_argument("--topics", type=Path, metavar="MAP.toml", help="topic map for a bag coopnav did not write")
     p.add_argument("--out", type=Path, metavar="DIR", help="output directory (default: smooth-<log name>)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing non-empty --out (whole)")
