@@ -27,7 +27,7 @@ import gtsam
 import numpy as np
 
 from coopnav.errors import EstimatorError
-from coopnav.estimators.graph.polish import polish, tight_lm
+from coopnav.estimators.graph.polish import Proxy, polish, tight_lm
 from coopnav.estimators.parts import SolverConfig
 from coopnav.frames import FloatArray
 
@@ -85,6 +85,10 @@ class BatchSolver:
         """A node's newest value (the starting guess of the next node along its chain)."""
         return self._guess.atPose2(key)
 
+    def current_scalar(self, key: int) -> float:
+        """A ``double`` variable's newest value."""
+        return float(self._guess.atDouble(key))
+
     def guess(self) -> gtsam.Values:
         """Every variable's value as of the last checkpoint solve (no new solve)."""
         return self._solution if self._solution is not None else self._guess
@@ -111,8 +115,9 @@ class BatchSolver:
             self.settled = True
         return self._solution
 
-    def finalize(self) -> None:
-        """Solve now (every solution of the batch is already the polished minimum)."""
+    def finalize(self, proxy: Proxy | None = None) -> None:
+        """Solve now (every solution of the batch is already the polished minimum; no proxy)."""
+        del proxy
         self.solution()
 
     def joint_covariance(self, keys: Sequence[int]) -> FloatArray:
@@ -121,11 +126,19 @@ class BatchSolver:
         What ``gtsam.Marginals`` does, but eliminated in a METIS (nested dissection)
         order: the graph is a long ladder, and COLAMD's deep Bayes tree made each
         joint query walk most of it (24 h: 2.9 ms a query, 5x slower than this).
+        Eliminated by QR on the whitened Jacobian, not Cholesky on its normal
+        equations: those square the condition, and a loose gauge prior (its
+        information ``1 / origin_sigma_m^2``) against millimetre odometry floors
+        (``1e6``) then lost the gauge to rounding; ``prior.origin_sigma_m`` of 100 m
+        made the system "indeterminate" on the thesis scenario, where QR solves to
+        10 km (and at 1 m its covariance differs from Cholesky's by 1.5e-5: the
+        rounding Cholesky already lost). The cost is the same (1,206 queries of a
+        2 h log: 4.9 s against 5.3 s).
         """
         values = self.solution()
         if self._marginals is None:
             linear = self.graph.linearize(values)
-            self._marginals = linear.eliminateMultifrontal(gtsam.Ordering.OrderingType.METIS)
+            self._marginals = linear.eliminateMultifrontal(gtsam.Ordering.OrderingType.METIS, gtsam.EliminateQR)
         return np.asarray(self._marginals.jointMarginalCovariance(list(keys)).fullMatrix())
 
     def factors(self) -> gtsam.NonlinearFactorGraph:
@@ -184,6 +197,10 @@ class Isam2Solver:
         """A node's current estimate."""
         return self._isam.calculateEstimatePose2(key)
 
+    def current_scalar(self, key: int) -> float:
+        """A ``double`` variable's current estimate (kept in the window: never marginalised)."""
+        return float(self._isam.calculateEstimateDouble(key))
+
     def guess(self) -> gtsam.Values:
         """Every variable's current estimate."""
         return self.solution()
@@ -202,8 +219,8 @@ class Isam2Solver:
             self._solution = self._isam.calculateEstimate() if self._updates else gtsam.Values()
         return self._solution
 
-    def finalize(self) -> None:
-        """Polish the incremental estimate to its graph's minimum (for the end of a log).
+    def finalize(self, proxy: Proxy | None = None) -> None:
+        """Polish the incremental estimate to its graph's minimum (for the end of a log; :func:`polish`'s proxy).
 
         Onboard each update gets one incremental step, and iSAM2 relinearises only
         variables that moved past its threshold, so a robust kernel's weights can
@@ -211,7 +228,7 @@ class Isam2Solver:
         its window with the marginal factors) finds the minimum batch mode returns.
         """
         if self._updates:
-            self._solution = polish(self.factors(), self._isam.calculateEstimate())
+            self._solution = polish(self.factors(), self._isam.calculateEstimate(), proxy)
 
     def joint_covariance(self, keys: Sequence[int]) -> FloatArray:
         """The joint marginal covariance of some variables, from the Bayes tree."""
