@@ -40,7 +40,7 @@ import numpy as np
 
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.core import PoseGraph
-from coopnav.estimators.graph.polish import polish
+from coopnav.estimators.graph.solvers import BatchSolver
 from coopnav.estimators.hypotheses import initialise
 from coopnav.estimators.inputs import RangeObs
 from coopnav.estimators.placement import Initialisation, RangeWindow, variance_factor_bound
@@ -253,9 +253,9 @@ class BranchGuard:
             move = rigid_fit(l_sol, f_sol + (placed - fv))
             moved = core.turned(values, lv, move)
             delta = 2.0 * (float(graph.error(moved)) - base)
-            if resolve and delta < 10.0 * self._threshold and core.config.solver.mode == "batch":
+            if resolve and delta < 10.0 * self._threshold and isinstance(core.solver, BatchSolver):
                 # The end of a log: let a competitive branch reach its own minimum before comparing.
-                moved = polish(core.solver.factors(), moved)
+                moved = core.solver.minimum(moved)
                 delta = 2.0 * (float(graph.error(moved)) - base)
             found.append((delta, move, moved))
         found.sort(key=lambda f: f[0])

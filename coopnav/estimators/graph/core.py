@@ -39,9 +39,9 @@ import numpy as np
 from coopnav.errors import EstimatorError
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.factors import link_name, pose_of
-from coopnav.estimators.graph.polish import polish
+from coopnav.estimators.graph.profile import UnknownRange, minimum
 from coopnav.estimators.graph.solvers import BatchSolver, Solver, make_solver
-from coopnav.estimators.graph.terms import OdometryTerm, RangeTerm, Term, remade
+from coopnav.estimators.graph.terms import OdometryTerm, RangeTerm, Term, remade, unknowns
 from coopnav.estimators.parts import RobustKernel
 from coopnav.estimators.track import DrPose, DrTrack
 
@@ -122,6 +122,7 @@ class PoseGraph:
         self._new_graph = gtsam.NonlinearFactorGraph()
         self._new_values = gtsam.Values()
         self._new_stamps: dict[int, float] = {}
+        self._new_unknowns: list[UnknownRange] = []
         self._gathered = 0
         self.reseeded = 0
         self.gauge = config.pair.fv
@@ -136,6 +137,9 @@ class PoseGraph:
         self._new_graph.add(factor)
         if self.config.solver.mode == "batch":
             self.terms.append(factor if term is None else term)
+            unknown = term.unknown(self.config, self._new_graph.size() - 1) if isinstance(term, RangeTerm) else None
+            if unknown is not None:
+                self._new_unknowns.append(unknown)
         if self.config.solver.mode != "batch" and self.config.solver.keep_history:
             self._record.add(factor)
 
@@ -261,10 +265,12 @@ class PoseGraph:
             if self._gathered < wanted:
                 return
         keep = [*self._static.values(), *(k for c in self.chains.values() for k in (c.keys[0], c.keys[-1]))]
-        self.solver.add(self._new_graph, self._new_values, self._gathered, stamps=self._new_stamps, keep=keep)
+        self.solver.add(self._new_graph, self._new_values, self._gathered, stamps=self._new_stamps, keep=keep,
+                        unknowns=self._new_unknowns)  # fmt: skip
         self._new_graph = gtsam.NonlinearFactorGraph()
         self._new_values = gtsam.Values()
         self._new_stamps = {}
+        self._new_unknowns = []
         self._gathered = 0
 
     def solution(self) -> gtsam.Values:
@@ -280,7 +286,7 @@ class PoseGraph:
             # from the last checkpoint would pull them nowhere (the kernels bench: 511 m off).
             # Start from the Cauchy minimum instead, whose influence never vanishes.
             cauchy = replace(self.config, robust=RobustKernel())
-            self.solver.reseed(polish(remade(self.terms, cauchy), self.solver.guess()))
+            self.solver.reseed(minimum(remade(self.terms, cauchy), unknowns(self.terms, cauchy), self.solver.guess()))
         self.solver.finalize()
 
     def factors(self) -> gtsam.NonlinearFactorGraph:
@@ -403,7 +409,7 @@ class PoseGraph:
             )
         values = self.solver.guess()
         self.config = config
-        self.solver.graph = remade(self.terms, config)
+        self.solver.rebuild(remade(self.terms, config), unknowns(self.terms, config))
         self.solver.reseed(values)
 
     def forget(self, tracks: Mapping[str, DrTrack]) -> None:

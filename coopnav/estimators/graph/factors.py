@@ -3,7 +3,10 @@
 GTSAM's built-in (C++) factors are used wherever one fits; only a range with a
 scale unknown, or a bias between two vehicles, needs the Python
 ``CustomFactor`` (about 100 times slower), built on the shared pure range
-model :func:`coopnav.models.range.range_residual`.
+model :func:`coopnav.models.range.range_residual`. The batch solver never
+iterates on it: it folds those ranges into built-in factors
+(:mod:`coopnav.estimators.graph.profile`) and linearises the custom factor only
+for covariances and calibration.
 """
 
 from __future__ import annotations
@@ -113,12 +116,21 @@ def range_factor(
     Returns:
         The factor.
     """
-    if scale is None and bias is None:
+    if not needs_custom(b_is_pose, bias, scale):
+        if bias is not None:
+            return gtsam.RangeFactorWithTransformBias2D(pose_a, b, bias, measured_m, noise, gtsam.Pose2())
         built_in = gtsam.RangeFactorPose2 if b_is_pose else gtsam.RangeFactor2D
         return built_in(pose_a, b, measured_m, noise)
-    if scale is None and bias is not None and not b_is_pose:
-        return gtsam.RangeFactorWithTransformBias2D(pose_a, b, bias, measured_m, noise, gtsam.Pose2())
     return custom_range_factor(noise, pose_a, b, b_is_pose, measured_m, bias, scale)
+
+
+def needs_custom(b_is_pose: bool, bias: int | None, scale: int | None) -> bool:
+    """Whether a range's unknowns need :func:`custom_range_factor` (a scale, or a bias between two poses).
+
+    The batch solver folds such ranges into built-in factors instead
+    (:mod:`coopnav.estimators.graph.profile`); the incremental solvers keep the custom factor.
+    """
+    return scale is not None or (bias is not None and b_is_pose)
 
 
 def _rotation(theta: float) -> FloatArray:

@@ -16,7 +16,7 @@ _LM_MAX_ITERATIONS = 100
 #: Gauss-Newton polish: a few steps, as it converges quadratically from Levenberg-Marquardt's end.
 _GN_MAX_ITERATIONS = 5
 #: Relative cost growth still counted as rounding (the cost is a sum of ~1e4 terms near 1).
-_ROUNDING = 1e-9
+ROUNDING = 1e-9
 
 
 def tight_lm() -> Any:
@@ -53,4 +53,4 @@ def polish(graph: gtsam.NonlinearFactorGraph, start: gtsam.Values) -> gtsam.Valu
     params.setAbsoluteErrorTol(LM_TOL)
     params.setMaxIterations(_GN_MAX_ITERATIONS)
     gn = gtsam.GaussNewtonOptimizer(graph, lm, params).optimize()
-    return gn if graph.error(gn) <= graph.error(lm) * (1.0 + _ROUNDING) else lm
+    return gn if graph.error(gn) <= graph.error(lm) * (1.0 + ROUNDING) else lm

@@ -28,6 +28,7 @@ import numpy as np
 
 from coopnav.errors import EstimatorError
 from coopnav.estimators.graph.polish import polish, tight_lm
+from coopnav.estimators.graph.profile import Profile, UnknownRange
 from coopnav.estimators.parts import SolverConfig
 from coopnav.frames import FloatArray
 
@@ -60,15 +61,22 @@ class BatchSolver:
         self._solution: gtsam.Values | None = None
         self._marginals: Any = None
         self.settled = True
+        self.profile = Profile()
 
-    def add(self, factors: gtsam.NonlinearFactorGraph, values: gtsam.Values, ranges: int, **_: Any) -> None:
+    def add(self, factors: gtsam.NonlinearFactorGraph, values: gtsam.Values, ranges: int, **kw: Any) -> None:
         """Take new factors and the new variables' starting values, re-solving at the checkpoints.
 
         Args:
             factors: New factors.
             values: Starting values of the new variables.
             ranges: How many ranges the new factors hold.
+            **kw: ``unknowns``: the new factors that are ranges with custom unknowns (a sequence
+                of :class:`~coopnav.estimators.graph.profile.UnknownRange`, their index into
+                ``factors``), solved folded (:mod:`coopnav.estimators.graph.profile`); others
+                are the incremental solvers' and ignored.
         """
+        unknowns: Sequence[UnknownRange] = kw.get("unknowns", ())
+        self.profile.extend(unknowns, self.graph.size())
         self.graph.push_back(factors)
         self._guess.insert(values)
         self._solution = self._marginals = None
@@ -77,7 +85,10 @@ class BatchSolver:
         if not self.settled:
             return
         # GTSAM's default tolerances: these solves only place the next nodes' guesses.
-        self._guess = gtsam.LevenbergMarquardtOptimizer(self.graph, self._guess).optimize()
+        if self.profile.ranges:
+            self._guess = self.profile.minimum(self.graph, self._guess, loose=True)
+        else:
+            self._guess = gtsam.LevenbergMarquardtOptimizer(self.graph, self._guess).optimize()
         n = self._ranges
         self._next_solve = n + 1 if n < EARLY else math.ceil(n * _BATCH_GROWTH)
 
@@ -93,6 +104,16 @@ class BatchSolver:
         """Nodes that left the solver with their last estimate (none: the batch keeps every node)."""
         return {}
 
+    def rebuild(self, graph: gtsam.NonlinearFactorGraph, unknowns: Sequence[UnknownRange]) -> None:
+        """Take another graph of the same variables (re-noised) and its unknown ranges."""
+        self.graph = graph
+        self.profile = Profile(unknowns)
+        self._solution = self._marginals = None
+
+    def minimum(self, start: gtsam.Values) -> gtsam.Values:
+        """The graph's minimum from a nearby start (the solution's solve, from elsewhere)."""
+        return self.profile.minimum(self.graph, start) if self.profile.ranges else polish(self.graph, start)
+
     def reseed(self, values: gtsam.Values) -> None:
         """Start the next solve from ``values`` (every variable)."""
         self._guess = gtsam.Values(values)
@@ -106,7 +127,7 @@ class BatchSolver:
     def solution(self) -> gtsam.Values:
         """The minimum over every factor (cached while no factor is added)."""
         if self._solution is None:
-            self._solution = polish(self.graph, self._guess) if self.graph.size() else gtsam.Values()
+            self._solution = self.minimum(self._guess) if self.graph.size() else gtsam.Values()
             self._guess = self._solution
             self.settled = True
         return self._solution

@@ -18,7 +18,8 @@ from typing import Any
 import gtsam
 
 from coopnav.estimators.graph.config import GraphConfig
-from coopnav.estimators.graph.factors import odometry_sigmas, range_factor, range_noise
+from coopnav.estimators.graph.factors import needs_custom, odometry_sigmas, range_factor, range_noise
+from coopnav.estimators.graph.profile import UnknownRange
 
 
 @dataclass(frozen=True, slots=True)
@@ -78,6 +79,14 @@ class RangeTerm:
         noise = range_noise(cfg.range_sigma(self.ends, self.stated_m), cfg.robust)
         return range_factor(noise, *self.keys, self.b_is_pose, self.horizontal_m, self.bias, self.scale)
 
+    def unknown(self, cfg: GraphConfig, index: int) -> UnknownRange | None:
+        """The range as the batch solver folds it, if its factor is custom (at graph position ``index``)."""
+        if not needs_custom(self.b_is_pose, self.bias, self.scale):
+            return None
+        sigma = cfg.range_sigma(self.ends, self.stated_m)
+        return UnknownRange(index, self.keys, self.b_is_pose, self.horizontal_m, sigma, cfg.robust, self.bias,
+                            self.scale)  # fmt: skip
+
 
 Term = OdometryTerm | RangeTerm | Any  # anything else: the factor itself, kept as it is
 
@@ -88,3 +97,13 @@ def remade(terms: list[Term], cfg: GraphConfig) -> gtsam.NonlinearFactorGraph:
     for term in terms:
         graph.add(term.factor(cfg) if isinstance(term, OdometryTerm | RangeTerm) else term)
     return graph
+
+
+def unknowns(terms: list[Term], cfg: GraphConfig) -> list[UnknownRange]:
+    """The ranges :func:`remade`'s graph holds as custom factors, as the batch solver folds them."""
+    out = []
+    for i, term in enumerate(terms):
+        u = term.unknown(cfg, i) if isinstance(term, RangeTerm) else None
+        if u is not None:
+            out.append(u)
+    return out

@@ -37,6 +37,7 @@ import scipy.sparse.linalg
 from coopnav.errors import EstimatorError
 from coopnav.estimators.graph.core import PoseGraph
 from coopnav.estimators.graph.factors import link_name
+from coopnav.estimators.graph.linear import sparse_jacobian
 from coopnav.estimators.parts import RobustKernel
 from coopnav.frames import FloatArray
 from coopnav.models.robust import MAD_TO_SIGMA
@@ -114,15 +115,7 @@ def kernel_consistency(robust: RobustKernel) -> float:
 def jacobian(linear: gtsam.GaussianFactorGraph, values: gtsam.Values) -> tuple[Any, FloatArray, list[int]]:
     """The whitened ``A`` (sparse CSR), ``b`` and each factor's first row (rows follow factor order)."""
     dims = [linear.at(i).jacobian()[1].size for i in range(linear.size())]
-    starts = np.concatenate([[0], np.cumsum(dims)]).astype(int)
-    m, n = int(starts[-1]), int(values.dim())
-    triplets = np.asarray(linear.sparseJacobian_())
-    rows, cols, vals = triplets[0].astype(int) - 1, triplets[1].astype(int) - 1, triplets[2]
-    in_a = cols < n
-    a = scipy.sparse.csr_matrix((vals[in_a], (rows[in_a], cols[in_a])), shape=(m, n))
-    b = np.zeros(m)
-    np.add.at(b, rows[~in_a], vals[~in_a])
-    return a, b, starts.tolist()
+    return sparse_jacobian(linear, values, dims)
 
 
 def hat_diagonal(
