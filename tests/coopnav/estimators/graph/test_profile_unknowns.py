@@ -8,6 +8,7 @@ every range's factor is custom, so the batch solver folds them all.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import gtsam
 import numpy as np
@@ -110,7 +111,7 @@ def test_kernel_weights_are_gtsams(kind: str) -> None:
     if kind == "none":
         np.testing.assert_array_equal(got, np.ones_like(u))
         return
-    kernels = {"huber": gtsam.noiseModel.mEstimator.Huber, "cauchy": gtsam.noiseModel.mEstimator.Cauchy,
+    kernels: dict[str, Any] = {"huber": gtsam.noiseModel.mEstimator.Huber, "cauchy": gtsam.noiseModel.mEstimator.Cauchy,
                "tukey": gtsam.noiseModel.mEstimator.Tukey}  # fmt: skip
     model = kernels[kind].Create(robust.k)
     want = np.array([model.weight(abs(v)) for v in u])
