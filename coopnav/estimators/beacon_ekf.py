@@ -81,6 +81,10 @@ class BeaconEkfConfig:
                 raise ConfigError(f"beacons[{name!r}]={where!r}: give (north, east) or (north, east, depth)")
             for v in where:
                 validate.finite(f"beacons[{name!r}]", v, "m")
+        r = self.ranges
+        if r.scale == "link" or r.scale_links or r.bias_links:
+            raise ConfigError("ranges: the beacon EKF has a bias per beacon (bias=true) and one common scale "
+                              "(scale='common'), no per-link choice; use fg-batch for per-link unknowns")  # fmt: skip
 
 
 class BeaconEkf:
@@ -105,8 +109,9 @@ class BeaconEkf:
         self.config = config
         self._names = sorted(config.beacons)
         self._slot = {b: _POSE_DIM + i for i, b in enumerate(self._names)} if config.ranges.bias else {}
-        self._scale_slot = _POSE_DIM + len(self._slot) if config.ranges.scale else None
-        self._dim = _POSE_DIM + len(self._slot) + int(config.ranges.scale)
+        scaled = config.ranges.scale == "common"
+        self._scale_slot = _POSE_DIM + len(self._slot) if scaled else None
+        self._dim = _POSE_DIM + len(self._slot) + int(scaled)
         self._ekf = ExtendedKalmanFilter(dim_x=self._dim, dim_z=1)
         self._gate = config.gate.threshold
         self.smoothed = False
@@ -218,7 +223,8 @@ class BeaconEkf:
         self._ekf.x = np.zeros(self._dim)
         self._ekf.x[:_POSE_DIM] = (pose.north, pose.east, pose.heading)
         sigmas = [*cfg.prior.origin_sigmas()]
-        sigmas += [cfg.ranges.bias_sigma_m] * len(self._slot) + [cfg.ranges.scale_sigma] * int(cfg.ranges.scale)
+        sigmas += [cfg.ranges.bias_sigma_m] * len(self._slot)
+        sigmas += [cfg.ranges.scale_sigma] * int(self._scale_slot is not None)
         self._ekf.P = np.diag(np.square(sigmas))
         self._at = pose
 

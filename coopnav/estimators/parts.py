@@ -65,34 +65,76 @@ class OdometryNoise:
         validate.non_negative("report_sigma_m", self.report_sigma_m, "m")
 
 
+ScaleMode = Literal["off", "common", "link"]
+SCALE_MODES: tuple[ScaleMode, ...] = ("off", "common", "link")
+#: The separator of a link's two ends, ``"a~b"`` with the names sorted (as the graph spells a link).
+LINK_SEPARATOR = "~"
+
+
+def _links(name: str, links: tuple[str, ...]) -> None:
+    for link in links:
+        ends = link.split(LINK_SEPARATOR) if isinstance(link, str) else []
+        if len(ends) != 2 or not all(ends) or sorted(ends) != ends:
+            two = len(ends) == 2 and all(ends)
+            fix = f"{LINK_SEPARATOR.join(sorted(ends))!r}" if two else "'a~b' (two names, sorted)"
+            raise ConfigError(f"{name}: {link!r} is not a link; name it {fix}")
+
+
 @dataclass(frozen=True, slots=True)
 class RangeModel:
     """What a range measures: the true range, with noise and optional systematic errors.
 
     Attributes:
         sigma_m: One-sigma range noise (``None``: each range's own ``sigma_m``).
-        bias: Estimate an additive bias per link (a transponder delay).
+        bias: Estimate an additive bias per link (a transponder delay), every link's.
         bias_sigma_m: Zero-mean prior one-sigma of each link's bias.
-        scale: Estimate one scale error ``s`` common to every link (measured ``(1 + s)``
-            times the true range: a sound-speed or radio time-base error).
-        scale_sigma: Zero-mean prior one-sigma of ``s``.
+        scale: Estimate a scale error ``s`` (measured ``(1 + s)`` times the true range: a
+            sound-speed or radio time-base error): ``"off"``, ``"common"`` (one for every
+            link) or ``"link"`` (one per link). ``True`` and ``False`` (the old spelling)
+            read as ``"common"`` and ``"off"``.
+        scale_sigma: Zero-mean prior one-sigma of each ``s``.
+        bias_links: Links (``"a~b"``, names sorted) with a bias of their own even without ``bias``.
+        scale_links: Links with a scale of their own (others take the common one, if any).
     """
 
     sigma_m: float | None = None
     bias: bool = False
     bias_sigma_m: float = 5.0
-    scale: bool = False
+    scale: ScaleMode | bool = "off"
     scale_sigma: float = 0.1
+    bias_links: tuple[str, ...] = ()
+    scale_links: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.sigma_m is not None:
             validate.positive("sigma_m", self.sigma_m, "m")
         validate.positive("bias_sigma_m", self.bias_sigma_m, "m")
         validate.in_range("scale_sigma", self.scale_sigma, 1e-9, 0.5)
+        if isinstance(self.scale, bool):  # the old spelling: one common scale or none
+            object.__setattr__(self, "scale", "common" if self.scale else "off")
+        _choice("scale", self.scale, SCALE_MODES)
+        for name in ("bias_links", "scale_links"):
+            object.__setattr__(self, name, tuple(getattr(self, name)))
+            _links(name, getattr(self, name))
 
     def sigma(self, measured_sigma_m: float) -> float:
         """The sigma to use for a range that reports its own."""
         return self.sigma_m if self.sigma_m is not None else measured_sigma_m
+
+    @property
+    def has_unknowns(self) -> bool:
+        """Whether any range bias or scale is estimated."""
+        return self.bias or self.scale != "off" or bool(self.bias_links or self.scale_links)
+
+    def biased(self, link: str) -> bool:
+        """Whether a link (``"a~b"``, sorted) has a bias unknown."""
+        return self.bias or link in self.bias_links
+
+    def scale_of(self, link: str) -> str | None:
+        """Which scale a link's ranges take: ``"link"`` (its own), ``"common"`` or ``None``."""
+        if self.scale == "link" or link in self.scale_links:
+            return "link"
+        return "common" if self.scale == "common" else None
 
 
 @dataclass(frozen=True, slots=True)

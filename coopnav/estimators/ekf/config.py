@@ -65,7 +65,7 @@ class EkfConfig:
     def __post_init__(self) -> None:
         if self.model not in STATE_DIM:
             raise ConfigError(f"model={self.model!r}: choose 'offset' or 'drift'")
-        if self.ranges.bias or self.ranges.scale:
+        if self.ranges.has_unknowns:
             raise ConfigError("ranges.bias/ranges.scale: the pair EKF has no range bias or scale state; "
                               "use a factor graph (fg-*) for them")  # fmt: skip
         validate.non_negative("offset_rate_percent_dt", self.offset_rate_percent_dt, "%", limits.DISTANCE_PERCENT)

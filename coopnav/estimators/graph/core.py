@@ -10,8 +10,8 @@ ranges, not with the DR rate. Consecutive nodes are tied by
 ``BetweenFactorPose2`` from the DR increment in the body frame, with noise
 that grows with the distance (and, for heading, with time); a slowly varying
 compass bias becomes a small heading random walk. Beacons are ``Point2``
-variables pinned by a tight prior; link biases and the common range scale are
-``double`` variables with zero-mean priors.
+variables pinned by a tight prior; link biases and range scales (one common, or
+a link's own) are ``double`` variables with zero-mean priors.
 
 The views decide which messages make which factors:
 :class:`~coopnav.estimators.graph.pair.PairGraph` (two vehicles, a correction
@@ -49,6 +49,16 @@ _LOG = logging.getLogger(__name__)
 #: One ``LabeledSymbol`` label per vehicle.
 _LABELS = string.ascii_lowercase + string.ascii_uppercase
 SCALE = "range_scale"
+
+
+def scale_name(link: str) -> str:
+    """The name of a link's own range scale unknown (``range_scale.a~b``)."""
+    return f"{SCALE}.{link}"
+
+
+def is_scale(name: str) -> bool:
+    """Whether a range unknown's name is a scale's (common or a link's), not a link bias's."""
+    return name == SCALE or name.startswith(SCALE + ".")
 
 
 @dataclass(slots=True)
@@ -223,7 +233,7 @@ class PoseGraph:
             noise = gtsam.noiseModel.Isotropic.Sigma(2, cfg.beacon_sigma(name))
             self._add_factor(gtsam.PriorFactorPoint2(key, where, noise))
         else:
-            sigma = cfg.ranges.scale_sigma if name == SCALE else cfg.ranges.bias_sigma_m
+            sigma = cfg.ranges.scale_sigma if is_scale(name) else cfg.ranges.bias_sigma_m
             self._insert(key, 0.0, t)
             self._add_factor(gtsam.PriorFactorDouble(key, 0.0, gtsam.noiseModel.Isotropic.Sigma(1, sigma)))
         return key
@@ -242,8 +252,10 @@ class PoseGraph:
                 ``ranges.sigma_m``, win).
         """
         cfg = self.config
-        bias = self.static(link_name(*ends), t) if cfg.ranges.bias else None
-        scale = self.static(SCALE, t) if cfg.ranges.scale else None
+        link = link_name(*ends)
+        bias = self.static(link, t) if cfg.ranges.biased(link) else None
+        which = cfg.ranges.scale_of(link)
+        scale = None if which is None else self.static(SCALE if which == "common" else scale_name(link), t)
         term = RangeTerm(ends, keys, ends[1] not in cfg.beacons, horizontal_m, sigma_m, bias, scale)
         self._add_factor(term.factor(cfg), term)
         self.ranges_used += 1

@@ -18,14 +18,14 @@ from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import gtsam
 import numpy as np
 
 from coopnav.errors import EstimatorError
 from coopnav.estimators.graph.config import GraphConfig
-from coopnav.estimators.graph.core import SCALE, Chain, PoseGraph
+from coopnav.estimators.graph.core import SCALE, Chain, PoseGraph, is_scale
 from coopnav.estimators.graph.indeterminate import indeterminate_is_estimator_error
 from coopnav.estimators.graph.relative import relative_estimate
 from coopnav.estimators.inputs import VehicleTracks
@@ -42,12 +42,15 @@ class FleetSolution:
     Attributes:
         trajectories: Vehicle -> its track at its keyframes.
         biases_m: Link (``"a~b"``, names sorted) -> estimated range bias (m; empty without ``ranges.bias``).
-        range_scale: The estimated common range scale error (``None`` without ``ranges.scale``).
+        range_scale: The estimated common range scale error (``None`` without a common scale).
+        link_scales: Link -> its own estimated range scale error (``ranges.scale="link"`` or
+            ``ranges.scale_links``; empty without).
     """
 
     trajectories: Mapping[str, Trajectory]
     biases_m: Mapping[str, float]
     range_scale: float | None
+    link_scales: Mapping[str, float] = field(default_factory=dict)
 
 
 class FleetGraph:
@@ -290,8 +293,10 @@ class FleetGraph:
         """Every vehicle's track at its keyframes and the range unknowns."""
         trajectories = {v: self.trajectory(v) for v in self._core.chains}
         unknowns = self._core.static_values()
-        biases = {n: v for n, (_, v) in unknowns.items() if n != SCALE and v is not None}
-        return FleetSolution(trajectories, biases, unknowns[SCALE][1] if SCALE in unknowns else None)
+        biases = {n: v for n, (_, v) in unknowns.items() if not is_scale(n) and v is not None}
+        links = {n.removeprefix(SCALE + "."): v for n, (_, v) in unknowns.items()
+                 if is_scale(n) and n != SCALE and v is not None}  # fmt: skip
+        return FleetSolution(trajectories, biases, unknowns[SCALE][1] if SCALE in unknowns else None, links)
 
     def pose_covariance(self, vehicle: str, t: float) -> FloatArray:
         """Marginal covariance of the vehicle's keyframe at or before ``t`` (on request: it costs).
@@ -307,7 +312,7 @@ class FleetGraph:
         return self._core.solver.joint_covariance([chain.keys[chain.index(t)]])
 
     def unknown_sigmas(self) -> dict[str, float]:
-        """One-sigma of each range unknown: link biases (m) and ``"range_scale"``."""
+        """One-sigma of each range unknown: link biases (m), ``"range_scale"`` and ``"range_scale.<link>"``."""
         unknowns = self._core.static_values()
         cov = self._core.solver.joint_covariance
         return {n: float(np.sqrt(cov([k])[0, 0])) for n, (k, _) in unknowns.items()}

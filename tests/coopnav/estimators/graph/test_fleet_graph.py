@@ -47,6 +47,9 @@ class Fleet:
     scale: float = 0.0
     vehicles: tuple[str, ...] = ("v1", "v2", "v3")
     beacons: bool = True
+    link_scale: dict[str, float] = field(default_factory=dict)  # link -> its own scale (else ``scale``)
+    noise_m: float = 0.0  # white range noise (seeded), stated as the ranges' sigma when > 0
+    seed: int = 0
 
 
 def truth_of(name: str, t: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -61,6 +64,7 @@ def stream(fleet: Fleet) -> tuple[list[Message], dict[str, FloatArray]]:
     t = np.arange(0, DURATION_S + 1, 1.0)
     msgs: list[Message] = []
     truth = {}
+    rng = np.random.default_rng(fleet.seed)
     for name in fleet.vehicles:
         pos, vel = truth_of(name, t)
         truth[name] = pos
@@ -78,8 +82,10 @@ def stream(fleet: Fleet) -> tuple[list[Message], dict[str, FloatArray]]:
         names = fleet.vehicles
         pairs += [(a, b, truth[a][i], truth[b][i]) for j, a in enumerate(names) for b in names[j + 1 :]]
         for a, b, pa, pb in pairs:
-            r = float(np.linalg.norm(pa - pb)) * (1.0 + fleet.scale) + fleet.bias_m.get(link_name(a, b), 0.0)
-            msgs.append(RangeMeasurement(ti, a, b, r, 0.1))
+            link = link_name(a, b)
+            r = float(np.linalg.norm(pa - pb)) * (1.0 + fleet.link_scale.get(link, fleet.scale))
+            r += fleet.bias_m.get(link, 0.0) + (float(rng.normal(0.0, fleet.noise_m)) if fleet.noise_m else 0.0)
+            msgs.append(RangeMeasurement(ti, a, b, r, fleet.noise_m or 0.1))
     msgs.sort(key=lambda m: (m.t, isinstance(m, RangeMeasurement)))  # type: ignore[union-attr]
     return msgs, truth
 
