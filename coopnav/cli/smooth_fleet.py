@@ -157,7 +157,8 @@ def run_fleet(claim: OutputClaim, log: MissionLog, inputs: Mapping[str, Any]) ->
         The summary written to ``fleet.json``.
     """
     beacons = log_beacons(log)
-    config = fleet_config({b.name: b.position for b in beacons}, {b.name: b.sigma_m for b in beacons})
+    unknowns = log.topic_map.link_unknowns() if log.topic_map is not None else ((), ())
+    config = fleet_config({b.name: b.position for b in beacons}, {b.name: b.sigma_m for b in beacons}, unknowns)
     result = smooth_fleet(log.records, config)
     summary = fleet_summary(log, result) | {"inputs": dict(inputs)}
     t0 = min((float(tr.t[0]) for tr in result.trajectories.values() if len(tr.t)), default=0.0)

@@ -27,24 +27,30 @@ from dataclasses import dataclass
 from coopnav.align import Se2
 from coopnav.errors import CoopnavError
 from coopnav.estimators.graph import FleetGraph, GraphConfig
+from coopnav.estimators.parts import RangeModel
 from coopnav.eval import ErrorStats, Truth, score_aligned, score_position
 from coopnav.messages import Message, NavSample, RangeMeasurement
 from coopnav.trajectory import Trajectory
 
 
 def fleet_config(
-    beacons: Mapping[str, tuple[float, ...]] | None = None, beacon_sigmas: Mapping[str, float] | None = None
-) -> GraphConfig:
+    beacons: Mapping[str, tuple[float, ...]] | None = None, beacon_sigmas: Mapping[str, float] | None = None,
+    link_unknowns: tuple[Sequence[str], Sequence[str]] = ((), ()),
+) -> GraphConfig:  # fmt: skip
     """The fleet graph's settings for smoothing a log: batch, every other part at its default.
 
     Args:
         beacons: Fixed beacons: name -> ``(north, east)`` or ``(north, east, depth)`` (m).
         beacon_sigmas: Each beacon's survey one-sigma (m); one not named takes the graph's default.
+        link_unknowns: The links (``"a~b"``, sorted) whose range bias, and those whose own range
+            scale, are estimated (the topic map's ``link_bias`` and ``link_scale``).
 
     Returns:
         The settings.
     """
-    return GraphConfig(beacons=dict(beacons or {}), beacon_sigma_by_name=dict(beacon_sigmas or {}))
+    bias, scale = link_unknowns
+    return GraphConfig(beacons=dict(beacons or {}), beacon_sigma_by_name=dict(beacon_sigmas or {}),
+                       ranges=RangeModel(bias_links=tuple(bias), scale_links=tuple(scale)))  # fmt: skip
 
 
 @dataclass(frozen=True, slots=True)

@@ -65,7 +65,8 @@ def _refused(text: str) -> str:
          "'robot1' is both a vehicle and a beacon; a beacon has no DR: rename one"),
         ("\n[beacons]\nbcn1 = 3.0\n", "beacons.bcn1 must be a table: [beacons.bcn1] north = 120.5 east = -40.0"),
         ("max_rnage_m = 3\n",
-         "ranges[0]: unknown key 'max_rnage_m'; allowed keys: link_sigma_m, max_range_m, modems, sigma_m, topic"),
+         "ranges[0]: unknown key 'max_rnage_m'; allowed keys: link_bias, link_scale, link_sigma_m, max_range_m, "
+         "modems, sigma_m, topic"),
     ],
 )  # fmt: skip
 def test_a_bad_beacon_or_link_names_the_key_and_the_fix(text: str, expected: str) -> None:

@@ -208,26 +208,27 @@ def link_sigmas_from_mapping(data: object, where: str) -> tuple[tuple[str, float
     return tuple(sorted(out.items()))
 
 
-def check_links(links: Iterable[tuple[str, float]], names: Iterable[str]) -> None:
+def check_links(links: Iterable[tuple[str, float]], names: Iterable[str], key: str = "link_sigma_m") -> None:
     """Require every link's two ends to be names of the topic's modems.
 
     Args:
         links: ``(link, sigma)`` pairs.
         names: The modems' names.
+        key: The table's key, for messages.
 
     Raises:
         ConfigError: Naming the link, the unknown end and the names there are.
     """
     known = sorted(set(names))
     for link, sigma in links:
-        validate.positive(f"link_sigma_m.{link}", sigma, "m", limits.DISTANCE_M)
+        validate.positive(f"{key}.{link}", sigma, "m", limits.DISTANCE_M)
         ends = link.split(LINK_SEPARATOR)
         if len(ends) != 2 or link_key(*ends) != link:
-            raise ConfigError(f"link_sigma_m: {link!r} is not a link; spell it {LINK_SEPARATOR!r}-joined and sorted")
+            raise ConfigError(f"{key}: {link!r} is not a link; spell it {LINK_SEPARATOR!r}-joined and sorted")
         for end in ends:
             if end not in known:
                 raise ConfigError(
-                    f"link_sigma_m: {link!r} names {end!r}, which is no modem of this topic; "
+                    f"{key}: {link!r} names {end!r}, which is no modem of this topic; "
                     f"use the modems' names: {', '.join(known)}"
                 )
 

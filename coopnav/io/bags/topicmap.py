@@ -17,6 +17,8 @@ A small TOML file (every key optional except where said)::
     max_range_m = 20000.0                 # longer ranges are rejected as absurd
     modems = {1 = "lv", 2 = "fv", 9 = "bcn1"}  # modem id -> vehicle or beacon name
     link_sigma_m = {"fv~lv" = 1.5}        # optional: a link's own noise (m), before sigma_m
+    link_bias = ["fv~lv"]                 # optional: estimate these links' range bias (true: every link)
+    link_scale = true                     # optional: a range scale error per link (or a list of links)
 
     [beacons.bcn1]                        # a fixed beacon (see coopnav.io.bags.beacons)
     north = 120.5                         # m, NED; or frame = "enu" with x (east), y (north), z (up)
@@ -216,6 +218,12 @@ class TopicMap:
         """
         return next(r for r in self.ranges if r.topic == topic)
 
+    def link_unknowns(self) -> tuple[tuple[str, ...], tuple[str, ...]]:
+        """The links whose range bias, and those whose own range scale, the smoother estimates (every table's)."""
+        bias = sorted({link for r in self.ranges for link in r.link_bias})
+        scale = sorted({link for r in self.ranges for link in r.link_scale})
+        return tuple(bias), tuple(scale)
+
     def to_toml(self) -> str:
         """The map as TOML that :func:`topic_map_from_mapping` reads back to an equal map.
 
@@ -238,6 +246,8 @@ class TopicMap:
             lines += ["", "[[ranges]]", f"topic = {toml_string(r.topic)}", f"sigma_m = {r.sigma_m!r}"]
             lines += [f"max_range_m = {r.max_range_m!r}", modems_toml(r.names)]
             lines += [links_toml(r.link_sigma_m)] if r.link_sigma_m else []
+            lines += [f"{k} = [{', '.join(map(toml_string, getattr(r, k)))}]" for k in ("link_bias", "link_scale")
+                      if getattr(r, k)]  # fmt: skip
         lines += beacons_toml(self.beacons)
         return "\n".join(lines) + "\n"
 
