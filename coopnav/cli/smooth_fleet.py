@@ -185,7 +185,8 @@ def run_fleet(
     """
     name, base = fleet_config_from_file(config_file) if config_file else ("fg-batch", None)
     beacons = log_beacons(log)
-    config = fleet_config({b.name: b.position for b in beacons}, {b.name: b.sigma_m for b in beacons}, base)
+    unknowns = log.topic_map.link_unknowns() if log.topic_map is not None else ((), ())
+    config = fleet_config({b.name: b.position for b in beacons}, {b.name: b.sigma_m for b in beacons}, base, unknowns)
     result = smooth_fleet(log.records, config, pairs=True)
     summary = fleet_summary(log, result) | {"inputs": dict(inputs), "estimator": name,
                                             "config": dataclasses.asdict(config)}  # fmt: skip

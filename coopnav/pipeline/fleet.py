@@ -36,13 +36,17 @@ from coopnav.trajectory import Trajectory
 def fleet_config(
     beacons: Mapping[str, tuple[float, ...]] | None = None, beacon_sigmas: Mapping[str, float] | None = None,
     base: GraphConfig | None = None,
+    link_unknowns: tuple[Sequence[str], Sequence[str]] = ((), ()),
 ) -> GraphConfig:  # fmt: skip
-    """The fleet graph's settings for smoothing a log: the log's beacons added to ``base``.
+    """The fleet graph's settings for smoothing a log: the log's beacons and link unknowns added to ``base``.
 
     Args:
         beacons: Fixed beacons: name -> ``(north, east)`` or ``(north, east, depth)`` (m).
         beacon_sigmas: Each beacon's survey one-sigma (m); one not named takes the graph's default.
         base: The other settings (default: batch, every part at its default).
+        link_unknowns: The links (``"a~b"``, sorted) whose range bias, and those whose own range
+            scale, are estimated (the topic map's ``link_bias`` and ``link_scale``), added to
+            the ones ``base`` names.
 
     Returns:
         The settings.
@@ -55,7 +59,10 @@ def fleet_config(
     both = sorted(set(cfg.beacons) & set(given))
     if both:
         raise ConfigError(f"beacon {both[0]!r} is placed by both the config and the log; give its position once")
-    return replace(cfg, beacons={**cfg.beacons, **given},
+    bias, scale = link_unknowns
+    ranges = replace(cfg.ranges, bias_links=tuple(dict.fromkeys([*cfg.ranges.bias_links, *bias])),
+                     scale_links=tuple(dict.fromkeys([*cfg.ranges.scale_links, *scale])))  # fmt: skip
+    return replace(cfg, beacons={**cfg.beacons, **given}, ranges=ranges,
                    beacon_sigma_by_name={**cfg.beacon_sigma_by_name, **(beacon_sigmas or {})})  # fmt: skip
 
 

@@ -10,8 +10,8 @@ ranges, not with the DR rate. Consecutive nodes are tied by
 ``BetweenFactorPose2`` from the DR increment in the body frame, with noise
 that grows with the distance (and, for heading, with time); a slowly varying
 compass bias becomes a small heading random walk. Beacons are ``Point2``
-variables pinned by a tight prior; link biases and the common range scale are
-``double`` variables with zero-mean priors.
+variables pinned by a tight prior; link biases and range scales (one common, or
+a link's own) are ``double`` variables with zero-mean priors.
 
 The views decide which messages make which factors:
 :class:`~coopnav.estimators.graph.pair.PairGraph` (two vehicles, a correction
@@ -40,9 +40,10 @@ from coopnav.errors import EstimatorError
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.factors import link_name, pose_of
 from coopnav.estimators.graph.polish import polish
+from coopnav.estimators.graph.profile import UnknownRange, minimum
 from coopnav.estimators.graph.scaled_odometry import scaled_odometry_factor
 from coopnav.estimators.graph.solvers import BatchSolver, Solver, make_solver
-from coopnav.estimators.graph.terms import OdometryTerm, RangeTerm, Term, remade
+from coopnav.estimators.graph.terms import OdometryTerm, RangeTerm, Term, remade, unknowns
 from coopnav.estimators.parts import RobustKernel
 from coopnav.estimators.track import DrPose, DrTrack
 
@@ -50,6 +51,16 @@ _LOG = logging.getLogger(__name__)
 #: One ``LabeledSymbol`` label per vehicle.
 _LABELS = string.ascii_lowercase + string.ascii_uppercase
 SCALE = "range_scale"
+
+
+def scale_name(link: str) -> str:
+    """The name of a link's own range scale unknown (``range_scale.a~b``)."""
+    return f"{SCALE}.{link}"
+
+
+def is_scale(name: str) -> bool:
+    """Whether a range unknown's name is a scale's (common or a link's), not a link bias's."""
+    return name == SCALE or name.startswith(SCALE + ".")
 
 
 @dataclass(slots=True)
@@ -125,6 +136,7 @@ class PoseGraph:
         self._new_graph = gtsam.NonlinearFactorGraph()
         self._new_values = gtsam.Values()
         self._new_stamps: dict[int, float] = {}
+        self._new_unknowns: list[UnknownRange] = []
         self._gathered = 0
         self.reseeded = 0
         self.gauge = config.pair.fv
@@ -139,6 +151,9 @@ class PoseGraph:
         self._new_graph.add(factor)
         if self.config.solver.mode == "batch":
             self.terms.append(factor if term is None else term)
+            unknown = term.unknown(self.config, self._new_graph.size() - 1) if isinstance(term, RangeTerm) else None
+            if unknown is not None:
+                self._new_unknowns.append(unknown)
         if self.config.solver.mode != "batch" and self.config.solver.keep_history:
             self._record.add(factor)
 
@@ -251,7 +266,7 @@ class PoseGraph:
             noise = gtsam.noiseModel.Isotropic.Sigma(2, cfg.beacon_sigma(name))
             self._add_factor(gtsam.PriorFactorPoint2(key, where, noise))
         else:
-            sigma = cfg.ranges.scale_sigma if name == SCALE else cfg.ranges.bias_sigma_m
+            sigma = cfg.ranges.scale_sigma if is_scale(name) else cfg.ranges.bias_sigma_m
             self._insert(key, 0.0, t)
             self._add_factor(gtsam.PriorFactorDouble(key, 0.0, gtsam.noiseModel.Isotropic.Sigma(1, sigma)))
         return key
@@ -270,8 +285,10 @@ class PoseGraph:
                 ``ranges.sigma_m``, win).
         """
         cfg = self.config
-        bias = self.static(link_name(*ends), t) if cfg.ranges.bias else None
-        scale = self.static(SCALE, t) if cfg.ranges.scale else None
+        link = link_name(*ends)
+        bias = self.static(link, t) if cfg.ranges.biased(link) else None
+        which = cfg.ranges.scale_of(link)
+        scale = None if which is None else self.static(SCALE if which == "common" else scale_name(link), t)
         term = RangeTerm(ends, keys, ends[1] not in cfg.beacons, horizontal_m, sigma_m, bias, scale)
         self._add_factor(term.factor(cfg), term)
         self.ranges_used += 1
@@ -294,10 +311,12 @@ class PoseGraph:
                 return
         keep = [*self._static.values(), *self._scales.values(),
                 *(k for c in self.chains.values() for k in (c.keys[0], c.keys[-1]))]  # fmt: skip
-        self.solver.add(self._new_graph, self._new_values, self._gathered, stamps=self._new_stamps, keep=keep)
+        self.solver.add(self._new_graph, self._new_values, self._gathered, stamps=self._new_stamps, keep=keep,
+                        unknowns=self._new_unknowns)  # fmt: skip
         self._new_graph = gtsam.NonlinearFactorGraph()
         self._new_values = gtsam.Values()
         self._new_stamps = {}
+        self._new_unknowns = []
         self._gathered = 0
 
     def solution(self) -> gtsam.Values:
@@ -313,7 +332,7 @@ class PoseGraph:
             # from the last checkpoint would pull them nowhere (the kernels bench: 511 m off).
             # Start from the Cauchy minimum instead, whose influence never vanishes.
             cauchy = replace(self.config, robust=RobustKernel())
-            self.solver.reseed(polish(remade(self.terms, cauchy), self.solver.guess()))
+            self.solver.reseed(minimum(remade(self.terms, cauchy), unknowns(self.terms, cauchy), self.solver.guess()))
         self.solver.finalize(self._held_scales if self._scales else None)
 
     def _held_scales(self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values) -> gtsam.NonlinearFactorGraph:
@@ -332,7 +351,7 @@ class PoseGraph:
         return out
 
     def minimum(self) -> gtsam.Values:
-        """The solver's own factors' minimum from its current solution (:func:`polish`, without changing it)."""
+        """The incremental solver's own factors' minimum from its current solution (:func:`polish`, unchanged)."""
         return polish(self.solver.factors(), self.solver.solution(), self._held_scales if self._scales else None)
 
     def factors(self) -> gtsam.NonlinearFactorGraph:
@@ -455,7 +474,7 @@ class PoseGraph:
             )
         values = self.solver.guess()
         self.config = config
-        self.solver.graph = remade(self.terms, config)
+        self.solver.rebuild(remade(self.terms, config), unknowns(self.terms, config))
         self.solver.reseed(values)
 
     def forget(self, tracks: Mapping[str, DrTrack]) -> None:
