@@ -55,7 +55,8 @@ k = 1.345
     assert cfg["solver"]["mode"] == "isam2"  # the name fixes it
     assert (cfg["solver"]["update_every"], cfg["solver"]["start_ranges"]) == (25, 150)
     assert cfg["odometry"]["along_sigma_frac"] == 0.02
-    assert cfg["ranges"] == {"sigma_m": 2.0, "bias": True, "bias_sigma_m": 5.0, "scale": False, "scale_sigma": 0.1}
+    assert cfg["ranges"] == {"sigma_m": 2.0, "bias": True, "bias_sigma_m": 5.0, "scale": "off", "scale_sigma": 0.1,
+                             "bias_links": [], "scale_links": []}  # fmt: skip
     assert cfg["robust"] == {"kind": "huber", "k": 1.345}
     # The log's beacons joined the file's settings, at their priors' sigma.
     assert sorted(cfg["beacons"]) == ["L0", "L1", "L2", "L3"]
