@@ -26,11 +26,9 @@ vehicles; the origin priors (or beacons) hold them.
 
 from __future__ import annotations
 
-import bisect
 import logging
-import string
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from typing import Any
 
 import gtsam
@@ -39,67 +37,16 @@ import numpy as np
 from coopnav.errors import EstimatorError
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.factors import link_name, pose_of
+from coopnav.estimators.graph.keys import LABELS, SCALE, Chain, is_scale, scale_name
 from coopnav.estimators.graph.polish import polish
 from coopnav.estimators.graph.profile import UnknownRange, minimum
-from coopnav.estimators.graph.scaled_odometry import scaled_odometry_factor
+from coopnav.estimators.graph.scaled_odometry import held_scales, scaled_odometry_factor
 from coopnav.estimators.graph.solvers import BatchSolver, Solver, make_solver
 from coopnav.estimators.graph.terms import OdometryTerm, RangeTerm, Term, remade, unknowns
 from coopnav.estimators.parts import RobustKernel
-from coopnav.estimators.track import DrPose, DrTrack
+from coopnav.estimators.track import DrTrack
 
 _LOG = logging.getLogger(__name__)
-#: One ``LabeledSymbol`` label per vehicle.
-_LABELS = string.ascii_lowercase + string.ascii_uppercase
-SCALE = "range_scale"
-
-
-def scale_name(link: str) -> str:
-    """The name of a link's own range scale unknown (``range_scale.a~b``)."""
-    return f"{SCALE}.{link}"
-
-
-def is_scale(name: str) -> bool:
-    """Whether a range unknown's name is a scale's (common or a link's), not a link bias's."""
-    return name == SCALE or name.startswith(SCALE + ".")
-
-
-@dataclass(slots=True)
-class Chain:
-    """One vehicle's keyframes: keys, times and the DR poses they were made from.
-
-    ``made`` counts every node ever made; with bounded history the lists keep
-    the origin (index 0) and the recent nodes only (:meth:`forget_before`).
-    """
-
-    label: str
-    keys: list[int] = field(default_factory=list)
-    times: list[float] = field(default_factory=list)
-    dr: list[DrPose] = field(default_factory=list)
-    made: int = 0
-
-    def append(self, dr: DrPose) -> int:
-        """Make the next node from a DR pose; its key."""
-        key = int(gtsam.LabeledSymbol(ord("x"), ord(self.label), self.made).key())
-        self.made += 1
-        self.keys.append(key)
-        self.times.append(dr.t)
-        self.dr.append(dr)
-        return key
-
-    @property
-    def pruned(self) -> bool:
-        """Whether nodes between the origin and the oldest kept one were forgotten."""
-        return self.made > len(self.keys)
-
-    def index(self, t: float) -> int:
-        """The index of the newest node at or before ``t`` (the origin for earlier times)."""
-        return max(0, bisect.bisect_right(self.times, t) - 1)
-
-    def forget_before(self, t: float) -> None:
-        """Drop the nodes (but the origin) older than ``t``."""
-        n = bisect.bisect_left(self.times, t, lo=1)
-        if n > 1:
-            del self.keys[1:n], self.times[1:n], self.dr[1:n]
 
 
 class PoseGraph:
@@ -232,9 +179,9 @@ class PoseGraph:
         return key
 
     def _new_chain(self, vehicle: str, track: DrTrack) -> Chain:
-        if len(self.chains) == len(_LABELS):
-            raise EstimatorError(f"{vehicle!r}: the graph holds at most {len(_LABELS)} vehicles")
-        chain = self.chains[vehicle] = Chain(_LABELS[len(self.chains)])
+        if len(self.chains) == len(LABELS):
+            raise EstimatorError(f"{vehicle!r}: the graph holds at most {len(LABELS)} vehicles")
+        chain = self.chains[vehicle] = Chain(LABELS[len(self.chains)])
         origin = track.origin
         key = chain.append(origin)
         self._insert(key, pose_of(origin), origin.t)
@@ -336,19 +283,8 @@ class PoseGraph:
         self.solver.finalize(self._held_scales if self._scales else None)
 
     def _held_scales(self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values) -> gtsam.NonlinearFactorGraph:
-        """``graph`` with each scaled odometry factor made built-in at the scale ``values`` hold (polish's proxy)."""
-        held = {v: replace(self.config, odometry_scale={**self.config.odometry_scale, v: values.atDouble(k)})
-                for v, k in self._scales.items() if values.exists(k)}  # fmt: skip
-        out = gtsam.NonlinearFactorGraph()
-        for i in range(graph.size()):
-            f = graph.at(i)
-            if f is None:
-                continue
-            keys = tuple(f.keys())
-            scaled = isinstance(f, gtsam.CustomFactor) and len(keys) == 3
-            term = self._scaled.get((keys[0], keys[1])) if scaled else None
-            out.add(f if term is None or term.vehicle not in held else term.factor(held[term.vehicle]))
-        return out
+        """Polish's proxy: ``graph`` with the scaled odometry built-in at the scales ``values`` hold."""
+        return held_scales(graph, values, self.config, self._scales, self._scaled)
 
     def minimum(self) -> gtsam.Values:
         """The incremental solver's own factors' minimum from its current solution (:func:`polish`, unchanged)."""

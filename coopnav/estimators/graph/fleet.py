@@ -25,8 +25,9 @@ import numpy as np
 
 from coopnav.errors import EstimatorError
 from coopnav.estimators.graph.config import GraphConfig
-from coopnav.estimators.graph.core import SCALE, Chain, PoseGraph, is_scale
+from coopnav.estimators.graph.core import PoseGraph
 from coopnav.estimators.graph.indeterminate import indeterminate_is_estimator_error
+from coopnav.estimators.graph.keys import SCALE, Chain, is_scale
 from coopnav.estimators.graph.relative import relative_estimate
 from coopnav.estimators.inputs import VehicleTracks
 from coopnav.estimators.protocol import Pair

@@ -21,11 +21,15 @@ incremental modes use it, where iSAM2 relinearises a few factors per update.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
+from dataclasses import replace
 from typing import Any
 
 import gtsam
 import numpy as np
 
+from coopnav.estimators.graph.config import GraphConfig
+from coopnav.estimators.graph.terms import OdometryTerm
 from coopnav.frames import FloatArray
 
 _UNIT = gtsam.noiseModel.Unit.Create(3)
@@ -80,3 +84,39 @@ def scaled_odometry_factor(
         return err
 
     return gtsam.CustomFactor(noise, gtsam.KeyVector([keys[0], keys[1], scale_key]), error)
+
+
+def held_scales(
+    graph: gtsam.NonlinearFactorGraph,
+    values: gtsam.Values,
+    config: GraphConfig,
+    scales: Mapping[str, int],
+    scaled: Mapping[tuple[int, int], OdometryTerm],
+) -> gtsam.NonlinearFactorGraph:
+    """``graph`` with each scaled odometry factor made built-in at the scale ``values`` hold.
+
+    This is :func:`~coopnav.estimators.graph.polish.polish`'s proxy: its Levenberg-Marquardt
+    stage then runs in C++ only, and its Gauss-Newton steps on ``graph`` free the scales again.
+
+    Args:
+        graph: The factors (some of them :func:`scaled_odometry_factor`).
+        values: Values holding the scale unknowns.
+        config: The graph's settings (their odometry scales are replaced by the held ones).
+        scales: Each vehicle's scale unknown's key.
+        scaled: Each scaled odometry factor's term, by its two nodes' keys.
+
+    Returns:
+        The proxy graph: every other factor unchanged.
+    """
+    held = {v: replace(config, odometry_scale={**config.odometry_scale, v: values.atDouble(k)})
+            for v, k in scales.items() if values.exists(k)}  # fmt: skip
+    out = gtsam.NonlinearFactorGraph()
+    for i in range(graph.size()):
+        f = graph.at(i)
+        if f is None:
+            continue
+        keys = tuple(f.keys())
+        # Only scaled odometry factors are in ``scaled`` (a 3-key range factor joins two vehicles: never there).
+        term = scaled.get((keys[0], keys[1])) if isinstance(f, gtsam.CustomFactor) and len(keys) == 3 else None
+        out.add(f if term is None or term.vehicle not in held else term.factor(held[term.vehicle]))
+    return out

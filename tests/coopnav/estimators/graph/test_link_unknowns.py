@@ -13,8 +13,8 @@ from tolerances import Z_MONTE_CARLO
 
 from coopnav.errors import ConfigError
 from coopnav.estimators.graph import FleetGraph
-from coopnav.estimators.graph.core import SCALE, scale_name
 from coopnav.estimators.graph.factors import link_name
+from coopnav.estimators.graph.keys import SCALE, scale_name
 from coopnav.estimators.parts import RangeModel, SolverConfig
 
 COMMON = 0.02

@@ -17,8 +17,8 @@ from test_fleet_graph import Fleet, solve, stream, worst_error
 from tolerances import float_tolerance, solver_tolerance
 
 from coopnav.estimators.graph import FleetGraph
-from coopnav.estimators.graph.core import SCALE
 from coopnav.estimators.graph.factors import link_name
+from coopnav.estimators.graph.keys import SCALE
 from coopnav.estimators.graph.polish import polish, tight_lm
 from coopnav.estimators.graph.profile import STEP_SIGMAS, kernel_weights
 from coopnav.estimators.graph.solvers import BatchSolver
