@@ -37,7 +37,8 @@ _POSE_KINDS = {NavSample: "DR", GroundTruth: "truth"}
 _Key = tuple[str, str, str, float]
 
 
-def _key(record: Message) -> _Key | None:
+def dup_key(record: Message) -> _Key | None:
+    """The group and stamp copies of a record share (``None`` for types never screened as copies)."""
     if isinstance(record, NavSample | GroundTruth | StatusReport):
         return type(record).__name__, record.vehicle, "", record_time(record)
     if isinstance(record, RangeMeasurement):
@@ -71,7 +72,7 @@ def screen_duplicates(
     """
     groups: defaultdict[_Key, list[int]] = defaultdict(list)
     for i, record in enumerate(records):
-        key = _key(record)
+        key = dup_key(record)
         if key is not None:
             groups[key].append(i)
     keep = [True] * len(records)

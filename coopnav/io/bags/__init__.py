@@ -13,8 +13,11 @@ Modules: ``msgdefs`` (the message types), ``stamps`` (times), ``odometry``
 ``TRUTH_TYPES``), ``twist`` (velocity topics integrated into DR), ``records``
 (coopnav's own types and ranges), ``topicmap`` (with ``rangetopics``: modems and
 per-link noise, and ``beacons``: fixed beacons' surveyed positions),
-``bagfile`` (paths, formats, opening), ``writer``, ``reader``, ``survey`` and
-``suggest`` (a topic map guessed from a bag's topics).
+``bagfile`` (paths, formats, opening), ``writer``, ``reader`` (with ``layout``:
+fixed-layout payloads decoded per connection with numpy, ``columns``: whole topics
+converted and screened as arrays, ``each``: message by message, and ``assemble``: the
+topics into one log and report), ``survey`` and ``suggest`` (a topic map guessed from a
+bag's topics).
 """
 
 from __future__ import annotations

@@ -10,6 +10,14 @@ order stamps, rejected messages (by the checks every reader shares,
 and ignored topics are counted in the :class:`~coopnav.io.log.ReadReport` and
 logged as warnings.
 
+The messages are read per topic (a ROS1 bag's straight from its chunks,
+:mod:`coopnav.io.bags.ros1raw`) and a clean ``Odometry`` or ``AcousticRange``
+topic is decoded and screened as arrays (:mod:`coopnav.io.bags.columns`); any
+other topic, or one with a message to reject, is decoded message by message
+(:mod:`coopnav.io.bags.each`). Either way the records and the report are the
+same (:mod:`coopnav.io.bags.assemble`). :func:`read_bag_rows` stops before
+making the records, for a caller that only counts them.
+
 A bag rosbags cannot open or decode, or one that yields fewer messages on a
 mapped topic than its index lists (an MCAP chunk that no longer parses), is a
 :class:`~coopnav.io.bags.bagfile.BagError`; a bit flip inside one message's
@@ -18,6 +26,7 @@ payload goes unnoticed, as rosbags checks no CRCs.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from collections import Counter, defaultdict
 from collections.abc import Iterable
@@ -25,40 +34,26 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import Connection
 
-from coopnav.errors import ConfigError, MessageError
-from coopnav.io.bags.bagfile import BagError, iter_messages, open_bag
-from coopnav.io.bags.navtypes import NED_TYPES, integrates, nav_record
-from coopnav.io.bags.odometry import Frame, detect_frame
-from coopnav.io.bags.records import custom_record, range_from
-from coopnav.io.bags.stamps import from_ns, time_ns
+from coopnav.errors import ConfigError
+from coopnav.io.bags import msgdefs
+from coopnav.io.bags.assemble import BagRows, Found, assemble
+from coopnav.io.bags.bagfile import BagError, decode, iter_messages, iter_raw, open_bag
+from coopnav.io.bags.columns import Source, odometry_rows, range_rows
+from coopnav.io.bags.each import lacks_field, one_by_one
+from coopnav.io.bags.navtypes import NED_TYPES, integrates
+from coopnav.io.bags.ros1raw import RawMessages, ros1_raw
 from coopnav.io.bags.topicmap import Role, TopicMap, topic_map_from_mapping
-from coopnav.io.bags.twist import TwistIntegrator
 from coopnav.io.bags.writer import METADATA_TOPIC, TOPIC_MAP_TOPIC
-from coopnav.io.duplicates import screen_duplicates
-from coopnav.io.log import MissionLog, ReadReport
+from coopnav.io.log import MissionLog
 from coopnav.io.parsing import parse_json, parse_toml
-from coopnav.io.report import Rejections
-from coopnav.io.screen import Rejection, record_time, stamp_rejection
-from coopnav.messages import Message
 
 logger = logging.getLogger(__name__)
 OWN_TOPICS = (METADATA_TOPIC, TOPIC_MAP_TOPIC)
 _MIXED_FIX = "map one DR (and truth) topic per vehicle, and record each source on a topic of its own"
-
-
-@dataclass(slots=True)
-class _Tally:
-    """Counts gathered while decoding."""
-
-    out_of_order: Counter[str]
-    rejected: Rejections
-    frames: defaultdict[str, set[Frame]]
-    unstamped: Counter[str]
-    last_t: dict[str, float]
-    integrators: dict[str, TwistIntegrator]
 
 
 def _last_string(reader: AnyReader, path: Path, conns: list[Connection]) -> str | None:
@@ -124,45 +119,124 @@ def _check_topics(path: Path, tmap: TopicMap, roles: dict[str, Role], topics: di
             )
 
 
-def _decode(tmap: TopicMap, role: Role, conn: Connection, ns: int, msg: Any, tally: _Tally) -> Message | None:
-    topic = conn.topic
-    stamp = time_ns(msg.header.stamp)
-    if stamp == 0 and ns != 0:
-        tally.unstamped[topic] += 1
-        stamp = ns
-    got = _record(tmap, role, conn, from_ns(stamp), msg, tally)
-    if not isinstance(got, Rejection):
-        got = stamp_rejection(got) or got
-    if isinstance(got, Rejection):
-        if tally.rejected.add(topic, got.reason, got.detail):
-            logger.warning("%s: first rejected message (%s): %s", topic, got.reason, got.detail)
-        return None
-    return got
-
-
-def _record(tmap: TopicMap, role: Role, conn: Connection, t: float, msg: Any, tally: _Tally) -> Message | Rejection:
+def _columnar(reader: AnyReader, p: Path, tmap: TopicMap, role: Role, got: _Gathered) -> Found | None:
+    """A topic decoded as columns (:mod:`coopnav.io.bags.columns`), or ``None`` if it cannot be."""
+    source = got.source
+    if len({c.id for c in got.conns}) != 1:
+        return None  # two connections on one topic: bag order across them is the one-by-one path's
+    conn = got.conns[0]
     try:
-        if role.kind in ("dr", "truth"):
+        first = decode(reader, p, conn, source.raws[0])
+        if role.kind == "ranges":
+            decoded = range_rows(reader.typestore, source, not reader.is2, tmap.range_topic(source.topic), first)
+        elif role.kind in ("dr", "truth") and conn.msgtype == msgdefs.ODOMETRY:
             assert role.vehicle is not None
             vehicle = tmap.vehicle(role.vehicle)
-            ned = conn.msgtype in NED_TYPES
-            frame: Frame = "ned" if ned else detect_frame(msg.header.frame_id, vehicle.frame)
-            tally.frames[conn.topic].add(frame)
-            integrator = None
-            if integrates(conn.msgtype, role.kind == "truth", vehicle.dr_from):
-                integrator = tally.integrators.get(conn.topic)
-                if integrator is None:  # one per topic, made at its first message
-                    integrator = tally.integrators[conn.topic] = TwistIntegrator(conn.topic, role.vehicle)
-            return nav_record(conn.msgtype, msg, t, role.vehicle, frame, role.kind == "truth", integrator)
-        if role.kind == "ranges":
-            return range_from(msg, t, tmap.range_topic(conn.topic))
-        return custom_record(conn.msgtype, msg, t)
-    except MessageError as exc:
-        return Rejection("invalid", str(exc))
+            truth = role.kind == "truth"
+            if integrates(conn.msgtype, truth, vehicle.dr_from):
+                return None
+            decoded = odometry_rows(reader.typestore, source, not reader.is2, role.vehicle, vehicle.frame, truth, first)
+        else:
+            return None
+    except AttributeError as exc:
+        raise lacks_field(p, conn, exc) from None
+    if decoded is None:
+        return None
+    frame = None if decoded.frame is None else (frozenset({decoded.frame}), int(source.index[0]))
+    return Found(decoded.rows, (), frame, (decoded.unstamped, decoded.first_unstamped))
 
 
-def _order_key(record: Message, index: int, seq: int | None) -> tuple[float, int]:
-    return record_time(record), index if seq is None else seq
+@dataclass(frozen=True, slots=True)
+class _Gathered:
+    """One topic's raw messages and the connection of each."""
+
+    source: Source
+    conns: list[Connection]
+
+
+def _raw(reader: AnyReader, p: Path, wanted: list[Connection]) -> RawMessages:
+    """Every wanted message, in bag order: from a ROS1 bag's chunks directly, else through rosbags."""
+    if not wanted:
+        return RawMessages(np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), [])
+    direct = ros1_raw(reader, wanted)
+    if direct is not None:
+        return direct
+    position = {c.id: k for k, c in enumerate(wanted)}
+    conn: list[int] = []
+    stamps: list[int] = []
+    raws: list[bytes] = []
+    for c, ns, raw in iter_raw(reader, p, wanted):
+        conn.append(position[c.id])
+        stamps.append(ns)
+        raws.append(raw)
+    return RawMessages(np.array(conn, dtype=np.int64), np.array(stamps, dtype=np.int64), raws)
+
+
+def _gather(reader: AnyReader, p: Path, wanted: list[Connection]) -> tuple[list[_Gathered], Counter[int]]:
+    """Every wanted message's raw bytes, by topic, each with its position in bag order."""
+    got = _raw(reader, p, wanted)
+    read: Counter[int] = Counter(
+        dict(zip([c.id for c in wanted], np.bincount(got.conn, minlength=len(wanted)).tolist(), strict=True))
+    )
+    topics = list(dict.fromkeys(c.topic for c in wanted))
+    topic_of = np.array([topics.index(c.topic) for c in wanted], dtype=np.int64)
+    of_message = topic_of[got.conn] if len(got.conn) else got.conn
+    out = []
+    for k, topic in enumerate(topics):
+        index = np.flatnonzero(of_message == k)
+        if not len(index):
+            continue
+        conns = [wanted[c] for c in got.conn[index].tolist()]
+        raws = [got.raws[i] for i in index.tolist()]
+        out.append(_Gathered(Source(topic, conns[0].msgtype, index, got.ns[index], raws), conns))
+    return out, read
+
+
+def read_bag_rows(path: str | Path, topic_map: TopicMap | None = None) -> BagRows:
+    """Read a bag's mapped topics into rows: the report now, the records when asked for.
+
+    Args:
+        path: As for :func:`read_bag`.
+        topic_map: As for :func:`read_bag`.
+
+    Returns:
+        The rows (:meth:`BagRows.log` is what :func:`read_bag` returns).
+
+    Raises:
+        BagError: As for :func:`read_bag`.
+        LogFormatError: As for :func:`read_bag`.
+    """
+    p = Path(path)
+    with open_bag(p) as reader:
+        topics = {name: info.msgtype or "?" for name, info in reader.topics.items()}
+        by_topic: dict[str, list[Connection]] = defaultdict(list)
+        for conn in reader.connections:
+            by_topic[conn.topic].append(conn)
+        embedded, metadata = read_embedded(reader, p, by_topic)
+        tmap = topic_map or embedded
+        if tmap is None:
+            raise BagError(
+                f"{p}: the bag holds no coopnav topic map; pass one (--topics MAP.toml), "
+                f"'coopnav inspect {p}' suggests one"
+            )
+        roles = tmap.roles()
+        _check_topics(p, tmap, roles, topics)
+        wanted = [c for c in reader.connections if c.topic in roles]
+        # Header.seq is the write order only in ROS1 bags coopnav wrote (it carries its map).
+        use_seq = embedded is not None and not reader.is2
+        gathered, read = _gather(reader, p, wanted)
+        found = []
+        for got in gathered:
+            role = roles[got.source.topic]
+            fast = _columnar(reader, p, tmap, role, got)
+            found.append(fast or one_by_one(reader, p, tmap, role, got.source, got.conns, use_seq))
+        _check_counts(p, wanted, read)
+        unknown = {t: ty for t, ty in sorted(topics.items()) if t not in roles and t not in OWN_TOPICS}
+    report, order = assemble(found, use_seq, _MIXED_FIX, p)
+    report = dataclasses.replace(report, unknown_topics=unknown)
+    for line in report.lines():
+        (logger.info if line.startswith("ignored") else logger.warning)("%s: %s", p, line)
+    return BagRows(p, metadata, tmap, report, [f.rows for f in found], order)
 
 
 def read_bag(path: str | Path, topic_map: TopicMap | None = None) -> MissionLog:
@@ -183,60 +257,7 @@ def read_bag(path: str | Path, topic_map: TopicMap | None = None) -> MissionLog:
         LogFormatError: If two sources are mixed in one vehicle's DR or truth
             (:func:`coopnav.io.duplicates.screen_duplicates`).
     """
-    p = Path(path)
-    with open_bag(p) as reader:
-        topics = {name: info.msgtype or "?" for name, info in reader.topics.items()}
-        by_topic: dict[str, list[Connection]] = defaultdict(list)
-        for conn in reader.connections:
-            by_topic[conn.topic].append(conn)
-        embedded, metadata = read_embedded(reader, p, by_topic)
-        tmap = topic_map or embedded
-        if tmap is None:
-            raise BagError(
-                f"{p}: the bag holds no coopnav topic map; pass one (--topics MAP.toml), "
-                f"'coopnav inspect {p}' suggests one"
-            )
-        roles = tmap.roles()
-        _check_topics(p, tmap, roles, topics)
-        wanted = [c for c in reader.connections if c.topic in roles]
-        # Header.seq is the write order only in ROS1 bags coopnav wrote (it carries its map).
-        use_seq = embedded is not None and not reader.is2
-        tally = _Tally(Counter(), Rejections(), defaultdict(set), Counter(), {}, {})
-        keyed: list[tuple[tuple[float, int], Message]] = []
-        sources: list[str] = []
-        read: Counter[int] = Counter()
-        for index, (conn, ns, msg) in enumerate(iter_messages(reader, p, wanted)):
-            read[conn.id] += 1
-            try:
-                record = _decode(tmap, roles[conn.topic], conn, ns, msg, tally)
-            except AttributeError as exc:
-                raise BagError(
-                    f"{p}: a {conn.msgtype} message on {conn.topic} lacks a field coopnav reads ({exc}); "
-                    "the bag's definition of the type differs from coopnav's"
-                ) from None
-            if record is None:
-                continue
-            t = record_time(record)
-            if t < tally.last_t.get(conn.topic, t):
-                tally.out_of_order[conn.topic] += 1
-            tally.last_t[conn.topic] = max(t, tally.last_t.get(conn.topic, t))
-            keyed.append((_order_key(record, index, int(msg.header.seq) if use_seq else None), record))
-            sources.append(conn.topic)
-        _check_counts(p, wanted, read)
-        unknown = {t: ty for t, ty in sorted(topics.items()) if t not in roles and t not in OWN_TOPICS}
-    keep = screen_duplicates([r for _, r in keyed], sources, tally.rejected, p, _MIXED_FIX)
-    keyed = [item for item, k in zip(keyed, keep, strict=True) if k]
-    report = ReadReport(
-        out_of_order=dict(tally.out_of_order),
-        rejected=tally.rejected.rejected(),
-        unknown_topics=unknown,
-        frames={t: "+".join(sorted(f)) for t, f in tally.frames.items()},
-        unstamped=dict(tally.unstamped),
-    )
-    for line in report.lines():
-        (logger.info if line.startswith("ignored") else logger.warning)("%s: %s", p, line)
-    keyed.sort(key=lambda item: item[0])
-    return MissionLog(p, metadata, tuple(r for _, r in keyed), tmap, report)
+    return read_bag_rows(path, topic_map).log()
 
 
 def _check_counts(path: Path, conns: Iterable[Connection], read: Counter[int]) -> None:

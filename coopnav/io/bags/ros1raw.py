@@ -1,0 +1,106 @@
+"""A ROS1 bag's raw messages straight from its chunks, in rosbags' order, without a Python call per message.
+
+rosbags' ROS1 reader yields one message at a time: a heap merge over the
+connections, a ``BytesIO`` seek and a parsed record header per message (about
+5 us each). Its index already says where each message lies (``indexes``: per
+connection, each message's time, chunk and offset, sorted by time), so this
+reads each chunk once, decompresses it with rosbags' own decompressor, and cuts
+each message's bytes out of it: a ROS1 message data record is a ``uint32``
+header length, the header (``op=0x02``, ``conn``, ``time``), a ``uint32`` data
+length and the data.
+
+The order is rosbags': by time, ties by the connection's place in the list
+asked for (its heap merge), then by index order. Anything unexpected (an offset
+that does not hold a message data record, a length past the chunk's end, a
+chunk that does not decompress) returns ``None``, and the caller reads the bag
+through rosbags, which reports the damage in its own words.
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from rosbags.highlevel import AnyReader
+from rosbags.interfaces import Connection
+
+_U32 = struct.Struct("<I")
+#: A message data record's ``op`` field, as ROS1 writes it: length 4, ``op=``, 0x02.
+_OP_MSGDATA = _U32.pack(4) + b"op=\x02"
+
+
+@dataclass(frozen=True, slots=True)
+class RawMessages:
+    """Messages of some connections, in bag order.
+
+    Attributes:
+        conn: Each message's connection, as its position in the list asked for.
+        ns: Each message's bag time (ns).
+        raws: Each message's bytes.
+    """
+
+    conn: np.ndarray
+    ns: np.ndarray
+    raws: list[bytes]
+
+
+def _cut(data: bytes, offsets: Sequence[int]) -> list[bytes] | None:
+    """The data of the message records at ``offsets`` in one decompressed chunk."""
+    out = []
+    size = len(data)
+    for off in offsets:
+        if off + 4 > size:
+            return None
+        (hlen,) = _U32.unpack_from(data, off)
+        start = off + 4 + hlen
+        if start + 4 > size or data.find(_OP_MSGDATA, off + 4, start) < 0:
+            return None
+        (dlen,) = _U32.unpack_from(data, start)
+        if start + 4 + dlen > size:
+            return None
+        out.append(data[start + 4 : start + 4 + dlen])
+    return out
+
+
+def ros1_raw(reader: AnyReader, wanted: Sequence[Connection]) -> RawMessages | None:
+    """Every message of some connections of an open ROS1 bag, in the order rosbags yields them.
+
+    Args:
+        reader: The open reader (one ROS1 bag).
+        wanted: The connections, in the order rosbags would be asked for them.
+
+    Returns:
+        The messages, or ``None`` if the bag is not one this reads (read it with rosbags).
+    """
+    if reader.is2 or len(reader.readers) != 1:
+        return None
+    bag = reader.readers[0]
+    indexes = getattr(bag, "indexes", None)
+    chunks = getattr(bag, "chunks", None)
+    bio = getattr(bag, "bio", None)
+    if not isinstance(indexes, dict) or not isinstance(chunks, dict) or bio is None:
+        return None
+    tables = [np.array(indexes.get(c.id, []), dtype=np.int64).reshape(-1, 3) for c in wanted]
+    table = np.concatenate(tables) if tables else np.zeros((0, 3), dtype=np.int64)
+    conn = np.concatenate([np.full(len(t), k, dtype=np.int64) for k, t in enumerate(tables)]) if tables else table[:, 0]
+    within = np.concatenate([np.arange(len(t)) for t in tables]) if tables else table[:, 0]
+    order = np.lexsort((within, conn, table[:, 0]))  # rosbags' heap merge: time, then connection, then index
+    table, conn = table[order], conn[order]
+    raws: list[bytes] = [b""] * len(table)
+    try:
+        by_chunk = np.argsort(table[:, 1], kind="stable")
+        starts = np.flatnonzero(np.diff(table[by_chunk, 1], prepend=-1))
+        for rows in np.split(by_chunk, starts[1:]) if len(by_chunk) else []:
+            header = chunks[int(table[rows[0], 1])]
+            bio.seek(header.datapos)
+            data = header.decompressor(bio.read(header.datasize))
+            cut = _cut(data, table[rows, 2].tolist())
+            if cut is None:
+                return None
+            for row, raw in zip(rows.tolist(), cut, strict=True):
+                raws[row] = raw
+    except Exception:  # any failure here is rosbags' to report, in its words
+        return None
+    return RawMessages(conn, table[:, 0].copy(), raws)

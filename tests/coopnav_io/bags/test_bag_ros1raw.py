@@ -1,0 +1,81 @@
+"""ROS1 messages cut straight from the chunks (coopnav.io.bags.ros1raw) against rosbags: same bytes, same order."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+from rosbags.rosbag1 import Writer as Writer1
+
+from coopnav.io.bags import BagWriter
+from coopnav.io.bags.bagfile import open_bag
+from coopnav.io.bags.ros1raw import ros1_raw
+from coopnav.messages import NavSample, RangeMeasurement
+
+N = 300
+
+
+def _coopnav_bag(path: Path) -> Path:
+    with BagWriter(path, {}) as writer:
+        for k in range(N):
+            t = 0.5 * (k // 3)  # three samples share each stamp: ties across connections
+            writer.write(NavSample(t, ("lv", "fv", "x")[k % 3], float(k), 0.0, 1.0, 0.0, 1.0))
+            if k % 25 == 0:
+                writer.write(RangeMeasurement(t, "fv", "lv", 100.0 + k, 1.0))
+    return path
+
+
+def _same_as_rosbags(path: Path, subset: Callable[[list], list]) -> int:  # type: ignore[type-arg]
+    with open_bag(path) as reader:
+        wanted = subset(list(reader.connections))
+        got = ros1_raw(reader, wanted)
+        assert got is not None
+        expect = list(reader.messages(connections=wanted))
+        assert [wanted[k].id for k in got.conn.tolist()] == [c.id for c, _, _ in expect]
+        assert got.ns.tolist() == [ns for _, ns, _ in expect]
+        assert got.raws == [bytes(raw) for _, _, raw in expect]
+        return len(expect)
+
+
+@pytest.mark.parametrize("order", ["as listed", "reversed", "some"])
+def test_messages_come_out_as_rosbags_yields_them(tmp_path: Path, order: str) -> None:
+    path = _coopnav_bag(tmp_path / "ties.bag")
+    pick = {"as listed": lambda c: c, "reversed": lambda c: c[::-1], "some": lambda c: c[1:3]}[order]
+    n = _same_as_rosbags(path, pick)
+    assert n >= (N // 3 if order == "some" else N)  # one DR topic at least
+
+
+@pytest.mark.parametrize("compression", [None, "bz2", "lz4"])
+def test_compressed_chunks_are_decompressed_as_rosbags_does(tmp_path: Path, compression: str | None) -> None:
+    src = _coopnav_bag(tmp_path / "plain.bag")
+    path = tmp_path / "packed.bag"
+    with open_bag(src) as reader:
+        writer = Writer1(path)
+        if compression is not None:
+            writer.set_compression(getattr(Writer1.CompressionFormat, compression.upper()))
+        writer.chunk_threshold = 4096  # many chunks
+        writer.open()
+        conns = {
+            c.id: writer.add_connection(c.topic, c.msgtype, typestore=reader.typestore) for c in reader.connections
+        }
+        for conn, ns, raw in reader.messages():
+            writer.write(conns[conn.id], ns, raw)
+        writer.close()
+    assert _same_as_rosbags(path, lambda c: c) == N + N // 25 + 2  # the records, metadata and topic map
+
+
+def test_a_ros2_bag_is_left_to_rosbags(foreign_bag: Callable[[str], object]) -> None:
+    bag = foreign_bag("mcap")
+    with open_bag(bag.path) as reader:  # type: ignore[attr-defined]
+        assert ros1_raw(reader, list(reader.connections)) is None
+
+
+def test_an_offset_that_holds_no_message_record_is_left_to_rosbags(tmp_path: Path) -> None:
+    path = _coopnav_bag(tmp_path / "ties.bag")
+    with open_bag(path) as reader:
+        bag = reader.readers[0]
+        conn = reader.connections[0]
+        first = bag.indexes[conn.id][0]  # type: ignore[union-attr]
+        bag.indexes[conn.id][0] = first._replace(offset=first.offset + 1)  # type: ignore[union-attr]
+        assert ros1_raw(reader, [conn]) is None
