@@ -11,8 +11,8 @@ from pathlib import Path
 
 from coopnav.errors import ConfigError, OutputError
 from coopnav.io.atomic import atomic_write_text
-from coopnav.io.bags import TopicMap, load_topic_map, read_bag
-from coopnav.io.bags.reader import OWN_TOPICS
+from coopnav.io.bags import TopicMap, load_topic_map
+from coopnav.io.bags.reader import OWN_TOPICS, read_bag_rows
 from coopnav.io.bags.stamps import from_ns
 from coopnav.io.bags.suggest import Suggestion, suggest_topic_map
 from coopnav.io.bags.survey import BagSurvey, survey_bag
@@ -113,10 +113,10 @@ def run(args: argparse.Namespace) -> int:
         lines += ["", f"No topic map: here is a guess. {_SAVE_IT}", ""]
         lines += text.splitlines() if text else ["(no topic has a type coopnav reads)"]
     elif tmap is not None and not [t for t in tmap.roles() if t not in survey.types]:
-        log = read_bag(path, given)
-        counts = Counter(type(r).__name__ for r in log.records)
-        lines += ["", f"read {len(log.records)} records: " + ", ".join(f"{n} {k}" for k, n in sorted(counts.items()))]
-        lines += log.report.lines() or ["nothing sorted, rejected or ignored"]
+        rows = read_bag_rows(path, given)  # counted and screened as columns: no record is made
+        counts = rows.counts()
+        lines += ["", f"read {len(rows)} records: " + ", ".join(f"{n} {k}" for k, n in sorted(counts.items()))]
+        lines += rows.report.lines() or ["nothing sorted, rejected or ignored"]
     if args.suggest is not None and suggestion is not None:
         _write_suggestion(args.suggest, suggestion)
         lines += ["", f"wrote the guessed topic map to {args.suggest}: check it, then pass --topics {args.suggest}"]

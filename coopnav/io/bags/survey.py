@@ -72,6 +72,9 @@ class BagSurvey:
 def survey_bag(path: str | Path) -> BagSurvey:
     """Read a bag's table of contents (every message's time; ranges and one Odometry per topic decoded).
 
+    A ROS1 bag's counts and spans come from its index, read with the bag; a ROS2 bag's
+    messages are read for them.
+
     Args:
         path: The bag (as :func:`coopnav.io.bags.read_bag` takes it).
 
@@ -87,19 +90,46 @@ def survey_bag(path: str | Path) -> BagSurvey:
         for conn in reader.connections:
             by_topic[conn.topic].append(conn)
         embedded, _ = read_embedded(reader, p, by_topic)
-        times: dict[str, list[int]] = defaultdict(list)
-        ids = _modem_ids(_timed_ranges(reader, p, times))
+        spans = _indexed_spans(reader)
+        if spans is None:  # no index to read: every message's time, and the ranges decoded, in one pass
+            times: dict[str, list[int]] = defaultdict(list)
+            ids = _modem_ids(_timed_ranges(reader, p, times))
+            spans = {t: (len(ts), min(ts), max(ts)) for t, ts in times.items()}
+        else:
+            ranges = [c for c in reader.connections if c.msgtype == msgdefs.ACOUSTIC_RANGE]
+            ids = _modem_ids((conn, msg) for conn, _, msg in iter_messages(reader, p, ranges))
         frames: dict[str, str] = {}
         for conn in (c for c in reader.connections if c.msgtype == msgdefs.ODOMETRY):
             for _, _, msg in iter_messages(reader, p, [conn]):
                 frames.setdefault(conn.topic, str(msg.header.frame_id))
                 break
         summaries = tuple(
-            TopicSummary(name, info.msgtype or "?", len(ts), min(ts, default=None), max(ts, default=None))
+            TopicSummary(name, info.msgtype or "?", *spans.get(name, (0, None, None)))
             for name, info in sorted(reader.topics.items())
-            for ts in [times[name]]
         )
         return BagSurvey(p, not reader.is2, summaries, embedded, ids, frames)
+
+
+def _indexed_spans(reader: AnyReader) -> dict[str, tuple[int, int, int]] | None:
+    """Each topic's message count and first and last bag time from a ROS1 bag's index, without reading a message.
+
+    rosbags reads a ROS1 bag's messages by this index (each connection's, sorted by time), so it
+    counts exactly the messages a read yields. ``None`` for ROS2 bags (their storage is read instead).
+    """
+    if reader.is2:
+        return None
+    spans: dict[str, tuple[int, int, int]] = {}
+    for bag in reader.readers:
+        indexes = getattr(bag, "indexes", None)
+        if not isinstance(indexes, dict):
+            return None
+        for conn in bag.connections:
+            entries = indexes.get(conn.id, [])
+            if not entries:
+                continue
+            n, first, last = spans.get(conn.topic, (0, entries[0].time, entries[-1].time))
+            spans[conn.topic] = (n + len(entries), min(first, entries[0].time), max(last, entries[-1].time))
+    return spans
 
 
 def _timed_ranges(reader: AnyReader, path: Path, times: dict[str, list[int]]) -> Iterator[tuple[Connection, Any]]:
