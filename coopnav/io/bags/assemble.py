@@ -101,7 +101,14 @@ def _first_late(t: np.ndarray, index: np.ndarray) -> tuple[int, int]:
 def _has_copies(rows: Sequence[TopicRows]) -> bool:
     """Whether two records of one duplicate group share a time (so copies must be screened)."""
     ids: dict[tuple[str, str, str], int] = {}
-    gid = np.array([-1 if g is None else ids.setdefault(g, len(ids)) for r in rows for g in r.groups], dtype=np.int64)
+
+    def numbers(groups: Sequence[tuple[str, str, str] | None]) -> np.ndarray:
+        if len(set(groups)) == 1:  # a DR or truth topic: one vehicle's one type (set() runs in C)
+            g = groups[0]
+            return np.full(len(groups), -1 if g is None else ids.setdefault(g, len(ids)), dtype=np.int64)
+        return np.array([-1 if g is None else ids.setdefault(g, len(ids)) for g in groups], dtype=np.int64)
+
+    gid = np.concatenate([numbers(r.groups) for r in rows if r.groups] or [np.zeros(0, dtype=np.int64)])
     t = np.concatenate([r.t for r in rows]) if rows else np.zeros(0)
     screened = gid >= 0
     gid, t = gid[screened], t[screened]

@@ -166,7 +166,7 @@ def fixed_columns(
     if found is None or any(path not in found.fields for path in wanted):
         return None
     size = found.size
-    if any(len(raw) != size for raw in raws):
+    if set(map(len, raws)) != {size}:
         return None
     rows = np.frombuffer(b"".join(raws), dtype=np.uint8).reshape(len(raws), size)
     for offset, length in found.strings:  # every string (and its length) as in the first message

@@ -18,6 +18,7 @@ through rosbags, which reports the damage in its own words.
 
 from __future__ import annotations
 
+import itertools
 import struct
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -46,8 +47,14 @@ class RawMessages:
     raws: list[bytes]
 
 
-def _cut(data: bytes, offsets: Sequence[int]) -> list[bytes] | None:
-    """The data of the message records at ``offsets`` in one decompressed chunk."""
+def _u32(buf: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """The little-endian ``uint32`` at each of some byte offsets."""
+    b = buf[at[:, None] + np.arange(4)].astype(np.int64)
+    return np.asarray(b[:, 0] | b[:, 1] << 8 | b[:, 2] << 16 | b[:, 3] << 24, dtype=np.int64)
+
+
+def _cut_each(data: bytes, offsets: Sequence[int]) -> list[bytes] | None:
+    """:func:`_cut`, one record at a time (records whose headers differ in length)."""
     out = []
     size = len(data)
     for off in offsets:
@@ -62,6 +69,37 @@ def _cut(data: bytes, offsets: Sequence[int]) -> list[bytes] | None:
             return None
         out.append(data[start + 4 : start + 4 + dlen])
     return out
+
+
+def _cut(data: bytes, offsets: np.ndarray) -> list[bytes] | None:
+    """The data of the message records at ``offsets`` in one decompressed chunk (``None``: not all are).
+
+    Every record's header is checked to hold ``op=0x02`` where the first one's does: records of one
+    writer share their header's layout; if they do not, each is read on its own.
+    """
+    size = len(data)
+    if not len(offsets) or int(offsets.max()) + 4 > size:
+        return _cut_each(data, offsets.tolist())
+    buf = np.frombuffer(data, dtype=np.uint8)
+    hlen = _u32(buf, offsets)
+    first = int(offsets[0])
+    at = data.find(_OP_MSGDATA, first + 4, first + 4 + int(hlen[0])) - first
+    starts = offsets + 4 + hlen
+    if at < 0 or (hlen != hlen[0]).any() or int(starts.max()) + 4 > size:
+        return _cut_each(data, offsets.tolist())
+    ops = buf[(offsets + at)[:, None] + np.arange(len(_OP_MSGDATA))]
+    if not (ops == np.frombuffer(_OP_MSGDATA, dtype=np.uint8)).all():
+        return _cut_each(data, offsets.tolist())
+    ends = starts + 4 + _u32(buf, starts)
+    if int(ends.max()) > size:
+        return None
+    return [data[a:b] for a, b in zip((starts + 4).tolist(), ends.tolist(), strict=True)]
+
+
+def _table(entries: Sequence[tuple[int, int, int]]) -> np.ndarray:
+    """A connection's index entries ``(time, chunk position, offset)`` as an ``(n, 3)`` array."""
+    flat = np.fromiter(itertools.chain.from_iterable(entries), dtype=np.int64, count=3 * len(entries))
+    return flat.reshape(-1, 3)
 
 
 def ros1_raw(reader: AnyReader, wanted: Sequence[Connection]) -> RawMessages | None:
@@ -82,7 +120,7 @@ def ros1_raw(reader: AnyReader, wanted: Sequence[Connection]) -> RawMessages | N
     bio = getattr(bag, "bio", None)
     if not isinstance(indexes, dict) or not isinstance(chunks, dict) or bio is None:
         return None
-    tables = [np.array(indexes.get(c.id, []), dtype=np.int64).reshape(-1, 3) for c in wanted]
+    tables = [_table(indexes.get(c.id, [])) for c in wanted]
     table = np.concatenate(tables) if tables else np.zeros((0, 3), dtype=np.int64)
     conn = np.concatenate([np.full(len(t), k, dtype=np.int64) for k, t in enumerate(tables)]) if tables else table[:, 0]
     within = np.concatenate([np.arange(len(t)) for t in tables]) if tables else table[:, 0]
@@ -96,7 +134,7 @@ def ros1_raw(reader: AnyReader, wanted: Sequence[Connection]) -> RawMessages | N
             header = chunks[int(table[rows[0], 1])]
             bio.seek(header.datapos)
             data = header.decompressor(bio.read(header.datasize))
-            cut = _cut(data, table[rows, 2].tolist())
+            cut = _cut(data, table[rows, 2])
             if cut is None:
                 return None
             for row, raw in zip(rows.tolist(), cut, strict=True):
