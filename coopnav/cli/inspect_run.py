@@ -12,10 +12,11 @@ from pathlib import Path
 from coopnav.errors import ConfigError, OutputError
 from coopnav.io.atomic import atomic_write_text
 from coopnav.io.bags import TopicMap, load_topic_map
-from coopnav.io.bags.reader import OWN_TOPICS, read_bag_rows
+from coopnav.io.bags.bagfile import open_bag
+from coopnav.io.bags.reader import OWN_TOPICS, rows_from
 from coopnav.io.bags.stamps import from_ns
 from coopnav.io.bags.suggest import Suggestion, suggest_topic_map
-from coopnav.io.bags.survey import BagSurvey, survey_bag
+from coopnav.io.bags.survey import BagSurvey, survey_of
 from coopnav.io.bags.topicmap import Role
 from coopnav.io.log import JSONL_SUFFIX, read_log, record_time
 
@@ -101,22 +102,23 @@ def run(args: argparse.Namespace) -> int:
             raise ConfigError(f"--suggest is for bags: {path} is a JSONL log, which names its record types itself")
         sys.stdout.write("\n".join(_jsonl_lines(path, given)).rstrip("\n") + "\n")
         return 0
-    survey = survey_bag(path)
-    tmap, source = (given, str(args.topics)) if given is not None else (survey.embedded_map, "embedded map")
-    suggestion = suggest_topic_map(survey.types, survey.modem_ids) if tmap is None or args.suggest else None
-    shown = tmap is None  # the guess is what the table shows only when there is no map
-    if tmap is None and suggestion is not None:
-        tmap, source = suggestion.topic_map, "guessed"
-    lines = _bag_lines(survey, tmap, source)
-    if shown and suggestion is not None:
-        text = suggestion.to_toml()
-        lines += ["", f"No topic map: here is a guess. {_SAVE_IT}", ""]
-        lines += text.splitlines() if text else ["(no topic has a type coopnav reads)"]
-    elif tmap is not None and not [t for t in tmap.roles() if t not in survey.types]:
-        rows = read_bag_rows(path, given)  # counted and screened as columns: no record is made
-        counts = rows.counts()
-        lines += ["", f"read {len(rows)} records: " + ", ".join(f"{n} {k}" for k, n in sorted(counts.items()))]
-        lines += rows.report.lines() or ["nothing sorted, rejected or ignored"]
+    with open_bag(path) as reader:  # opened once: the survey and the read share its index
+        survey = survey_of(reader, path)
+        tmap, source = (given, str(args.topics)) if given is not None else (survey.embedded_map, "embedded map")
+        suggestion = suggest_topic_map(survey.types, survey.modem_ids) if tmap is None or args.suggest else None
+        shown = tmap is None  # the guess is what the table shows only when there is no map
+        if tmap is None and suggestion is not None:
+            tmap, source = suggestion.topic_map, "guessed"
+        lines = _bag_lines(survey, tmap, source)
+        if shown and suggestion is not None:
+            text = suggestion.to_toml()
+            lines += ["", f"No topic map: here is a guess. {_SAVE_IT}", ""]
+            lines += text.splitlines() if text else ["(no topic has a type coopnav reads)"]
+        elif tmap is not None and not [t for t in tmap.roles() if t not in survey.types]:
+            rows = rows_from(reader, path, given)  # counted and screened as columns: no record is made
+            counts = rows.counts()
+            lines += ["", f"read {len(rows)} records: " + ", ".join(f"{n} {k}" for k, n in sorted(counts.items()))]
+            lines += rows.report.lines() or ["nothing sorted, rejected or ignored"]
     if args.suggest is not None and suggestion is not None:
         _write_suggestion(args.suggest, suggestion)
         lines += ["", f"wrote the guessed topic map to {args.suggest}: check it, then pass --topics {args.suggest}"]

@@ -208,30 +208,47 @@ def read_bag_rows(path: str | Path, topic_map: TopicMap | None = None) -> BagRow
     """
     p = Path(path)
     with open_bag(p) as reader:
-        topics = {name: info.msgtype or "?" for name, info in reader.topics.items()}
-        by_topic: dict[str, list[Connection]] = defaultdict(list)
-        for conn in reader.connections:
-            by_topic[conn.topic].append(conn)
-        embedded, metadata = read_embedded(reader, p, by_topic)
-        tmap = topic_map or embedded
-        if tmap is None:
-            raise BagError(
-                f"{p}: the bag holds no coopnav topic map; pass one (--topics MAP.toml), "
-                f"'coopnav inspect {p}' suggests one"
-            )
-        roles = tmap.roles()
-        _check_topics(p, tmap, roles, topics)
-        wanted = [c for c in reader.connections if c.topic in roles]
-        # Header.seq is the write order only in ROS1 bags coopnav wrote (it carries its map).
-        use_seq = embedded is not None and not reader.is2
-        gathered, read = _gather(reader, p, wanted)
-        found = []
-        for got in gathered:
-            role = roles[got.source.topic]
-            fast = _columnar(reader, p, tmap, role, got)
-            found.append(fast or one_by_one(reader, p, tmap, role, got.source, got.conns, use_seq))
-        _check_counts(p, wanted, read)
-        unknown = {t: ty for t, ty in sorted(topics.items()) if t not in roles and t not in OWN_TOPICS}
+        return rows_from(reader, p, topic_map)
+
+
+def rows_from(reader: AnyReader, p: Path, topic_map: TopicMap | None = None) -> BagRows:
+    """:func:`read_bag_rows` on a bag already open (to read it once for several purposes).
+
+    Args:
+        reader: The open reader (:func:`~coopnav.io.bags.bagfile.open_bag`).
+        p: The bag, for messages.
+        topic_map: As for :func:`read_bag`.
+
+    Returns:
+        The rows.
+
+    Raises:
+        BagError: As for :func:`read_bag`.
+        LogFormatError: As for :func:`read_bag`.
+    """
+    topics = {name: info.msgtype or "?" for name, info in reader.topics.items()}
+    by_topic: dict[str, list[Connection]] = defaultdict(list)
+    for conn in reader.connections:
+        by_topic[conn.topic].append(conn)
+    embedded, metadata = read_embedded(reader, p, by_topic)
+    tmap = topic_map or embedded
+    if tmap is None:
+        raise BagError(
+            f"{p}: the bag holds no coopnav topic map; pass one (--topics MAP.toml), 'coopnav inspect {p}' suggests one"
+        )
+    roles = tmap.roles()
+    _check_topics(p, tmap, roles, topics)
+    wanted = [c for c in reader.connections if c.topic in roles]
+    # Header.seq is the write order only in ROS1 bags coopnav wrote (it carries its map).
+    use_seq = embedded is not None and not reader.is2
+    gathered, read = _gather(reader, p, wanted)
+    found = []
+    for got in gathered:
+        role = roles[got.source.topic]
+        fast = _columnar(reader, p, tmap, role, got)
+        found.append(fast or one_by_one(reader, p, tmap, role, got.source, got.conns, use_seq))
+    _check_counts(p, wanted, read)
+    unknown = {t: ty for t, ty in sorted(topics.items()) if t not in roles and t not in OWN_TOPICS}
     report, order = assemble(found, use_seq, _MIXED_FIX, p)
     report = dataclasses.replace(report, unknown_topics=unknown)
     for line in report.lines():

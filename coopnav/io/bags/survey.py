@@ -86,28 +86,44 @@ def survey_bag(path: str | Path) -> BagSurvey:
     """
     p = Path(path)
     with open_bag(p) as reader:
-        by_topic: dict[str, list[Connection]] = defaultdict(list)
-        for conn in reader.connections:
-            by_topic[conn.topic].append(conn)
-        embedded, _ = read_embedded(reader, p, by_topic)
-        spans = _indexed_spans(reader)
-        if spans is None:  # no index to read: every message's time, and the ranges decoded, in one pass
-            times: dict[str, list[int]] = defaultdict(list)
-            ids = _modem_ids(_timed_ranges(reader, p, times))
-            spans = {t: (len(ts), min(ts), max(ts)) for t, ts in times.items()}
-        else:
-            ranges = [c for c in reader.connections if c.msgtype == msgdefs.ACOUSTIC_RANGE]
-            ids = _modem_ids((conn, msg) for conn, _, msg in iter_messages(reader, p, ranges))
-        frames: dict[str, str] = {}
-        for conn in (c for c in reader.connections if c.msgtype == msgdefs.ODOMETRY):
-            for _, _, msg in iter_messages(reader, p, [conn]):
-                frames.setdefault(conn.topic, str(msg.header.frame_id))
-                break
-        summaries = tuple(
-            TopicSummary(name, info.msgtype or "?", *spans.get(name, (0, None, None)))
-            for name, info in sorted(reader.topics.items())
-        )
-        return BagSurvey(p, not reader.is2, summaries, embedded, ids, frames)
+        return survey_of(reader, p)
+
+
+def survey_of(reader: AnyReader, p: Path) -> BagSurvey:
+    """:func:`survey_bag` of a bag already open (to read it once for several purposes).
+
+    Args:
+        reader: The open reader (:func:`~coopnav.io.bags.bagfile.open_bag`).
+        p: The bag, for messages.
+
+    Returns:
+        The survey.
+
+    Raises:
+        BagError: If the bag is damaged.
+    """
+    by_topic: dict[str, list[Connection]] = defaultdict(list)
+    for conn in reader.connections:
+        by_topic[conn.topic].append(conn)
+    embedded, _ = read_embedded(reader, p, by_topic)
+    spans = _indexed_spans(reader)
+    if spans is None:  # no index to read: every message's time, and the ranges decoded, in one pass
+        times: dict[str, list[int]] = defaultdict(list)
+        ids = _modem_ids(_timed_ranges(reader, p, times))
+        spans = {t: (len(ts), min(ts), max(ts)) for t, ts in times.items()}
+    else:
+        ranges = [c for c in reader.connections if c.msgtype == msgdefs.ACOUSTIC_RANGE]
+        ids = _modem_ids((conn, msg) for conn, _, msg in iter_messages(reader, p, ranges))
+    frames: dict[str, str] = {}
+    for conn in (c for c in reader.connections if c.msgtype == msgdefs.ODOMETRY):
+        for _, _, msg in iter_messages(reader, p, [conn]):
+            frames.setdefault(conn.topic, str(msg.header.frame_id))
+            break
+    summaries = tuple(
+        TopicSummary(name, info.msgtype or "?", *spans.get(name, (0, None, None)))
+        for name, info in sorted(reader.topics.items())
+    )
+    return BagSurvey(p, not reader.is2, summaries, embedded, ids, frames)
 
 
 def _indexed_spans(reader: AnyReader) -> dict[str, tuple[int, int, int]] | None:
