@@ -19,6 +19,7 @@ is exactly as before.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -180,8 +181,8 @@ def odometry_rows(
         return None
 
     def make() -> list[Message]:
-        lists = [v.tolist() for v in values]
-        return [cls(tt, vehicle, *row) for tt, *row in zip(t.tolist(), *lists, strict=True)]
+        # map() over the columns: the loop runs in C, one constructor call per row
+        return list(map(cls, t.tolist(), itertools.repeat(vehicle, len(t)), *(v.tolist() for v in values)))
 
     n = len(t)
     group = (cls.__name__, vehicle, "")
