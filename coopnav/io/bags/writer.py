@@ -43,9 +43,10 @@ from coopnav.errors import OutputError
 from coopnav.io.atomic import output_error
 from coopnav.io.bags import msgdefs
 from coopnav.io.bags.bagfile import SUFFIXES, BagFormat, ros2_directory
-from coopnav.io.bags.odometry import odometry
+from coopnav.io.bags.odometry import DR_FRAME_ID, TRUTH_FRAME_ID, odometry
 from coopnav.io.bags.rangetopics import MODEM_ID_MAX, RangeTopic
 from coopnav.io.bags.records import acoustic_range, custom_message
+from coopnav.io.bags.ros1_odometry import odometry_ros1
 from coopnav.io.bags.stamps import to_ns
 from coopnav.io.bags.topicmap import TopicMap, VehicleTopics
 from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement
@@ -193,9 +194,15 @@ class BagWriter:
         seq = self.count
         if isinstance(record, NavSample | GroundTruth):
             ns = to_ns(record.t, f"{type(record).__name__}.t")
-            kind = "truth" if isinstance(record, GroundTruth) else "dr"
-            topic = self._odometry_topic(record.vehicle, kind)
-            msg = odometry(self._types, ns, record, f"{record.vehicle}/base_link_frd")
+            truth = isinstance(record, GroundTruth)
+            topic = self._odometry_topic(record.vehicle, "truth" if truth else "dr")
+            child = f"{record.vehicle}/base_link_frd"
+            if self._ros1:  # the most common record, packed directly (ros1_odometry)
+                frame = TRUTH_FRAME_ID if truth else DR_FRAME_ID
+                self._put_bytes(topic, msgdefs.ODOMETRY, ns, odometry_ros1(seq, ns, record, frame, child))
+                self.count += 1
+                return
+            msg = odometry(self._types, ns, record, child)
             msgtype = msgdefs.ODOMETRY
         elif isinstance(record, RangeMeasurement):
             ns, msg = acoustic_range(self._types, record, self._modem(record.src), self._modem(record.dst))
@@ -223,8 +230,11 @@ class BagWriter:
         return topic
 
     def _put(self, topic: str, msgtype: str, ns: int, msg: Any) -> None:
-        conn = self._connection(topic, msgtype)
         data = self._store.serialize_ros1(msg, msgtype) if self._ros1 else self._store.serialize_cdr(msg, msgtype)
+        self._put_bytes(topic, msgtype, ns, data)
+
+    def _put_bytes(self, topic: str, msgtype: str, ns: int, data: bytes | memoryview) -> None:
+        conn = self._connection(topic, msgtype)
         try:  # not _storage_errors: a context manager a message costs more than the write on a long log
             self._writer.write(conn, ns, data)
         except sqlite3.Error as exc:
