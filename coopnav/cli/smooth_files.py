@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from coopnav.cli.smooth import BagMode
+from coopnav.frames import FloatArray
 from coopnav.io.bags import BagWriter
 from coopnav.messages import NavSample
 from coopnav.pipeline.replay import LogResult
@@ -57,7 +58,7 @@ def correction_rows(r: LogResult, t0: float) -> list[dict[str, object]]:
     return rows
 
 
-def trajectory_rows(r: LogResult, t0: float) -> list[dict[str, object]]:
+def trajectory_columns(r: LogResult, t0: float) -> dict[str, FloatArray]:
     """``trajectories.csv``: both tracks at every FV DR sample, with the LV's covariance in the FV's frame.
 
     Args:
@@ -65,13 +66,12 @@ def trajectory_rows(r: LogResult, t0: float) -> list[dict[str, object]]:
         t0: The log's start (s), for ``t_rel_s``.
 
     Returns:
-        The rows.
+        The columns (:func:`~coopnav.io.tables.format_csv_columns`; NaN covariance without one).
     """
     lv, fv = r.lv_track, r.fv_track
     cov = lv.covariance if lv.covariance is not None else np.full((len(lv), 2, 2), math.nan)
-    return [{"t": t, "t_rel_s": t - t0, "lv_north_m": ln, "lv_east_m": le, "fv_north_m": fn, "fv_east_m": fe,
-             "cov_nn": c[0, 0], "cov_ne": c[0, 1], "cov_ee": c[1, 1]}
-            for t, ln, le, fn, fe, c in zip(lv.t, lv.north, lv.east, fv.north, fv.east, cov, strict=True)]  # fmt: skip
+    return {"t": lv.t, "t_rel_s": lv.t - t0, "lv_north_m": lv.north, "lv_east_m": lv.east, "fv_north_m": fv.north,
+            "fv_east_m": fv.east, "cov_nn": cov[:, 0, 0], "cov_ne": cov[:, 0, 1], "cov_ee": cov[:, 1, 1]}  # fmt: skip
 
 
 def compact_indices(t: np.ndarray, rate_hz: float) -> np.ndarray:

@@ -14,7 +14,7 @@ from tqdm import tqdm
 
 from coopnav.cli.pair_check import check_pair_ranges, links_text, pair_flags, range_links, vehicles_with_dr
 from coopnav.cli.smooth import DEFAULT_BAG, DEFAULT_BAG_RATE_HZ, BagMode
-from coopnav.cli.smooth_files import BAG_NAME, correction_rows, trajectory_rows, write_bag
+from coopnav.cli.smooth_files import BAG_NAME, correction_rows, trajectory_columns, write_bag
 from coopnav.cli.smooth_fleet import fleet_table, fleet_warnings, run_fleet, wants_fleet
 from coopnav.cli.smooth_summary import gauge, input_digests, log_start, score_use, time_origin
 from coopnav.errors import ConfigError
@@ -28,7 +28,7 @@ from coopnav.io.inputs import check_input
 from coopnav.io.log import MissionLog, check_log, read_log
 from coopnav.io.publish import OutputClaim, claim_output
 from coopnav.io.screen import record_time
-from coopnav.io.tables import format_csv, format_table
+from coopnav.io.tables import format_csv, format_csv_columns, format_table
 from coopnav.messages import Message, StatusReport
 from coopnav.pipeline.replay import LogResult, replay_log
 from coopnav.plots.render import figure_bytes
@@ -180,7 +180,7 @@ def write_outputs(
         for r in results:
             (stage / r.estimator).mkdir()
             (stage / r.estimator / "corrections.csv").write_text(format_csv(correction_rows(r, t0)))
-            (stage / r.estimator / "trajectories.csv").write_text(format_csv(trajectory_rows(r, t0)))
+            (stage / r.estimator / "trajectories.csv").write_text(format_csv_columns(trajectory_columns(r, t0)))
             write_bag(stage / r.estimator / BAG_NAME, r, log.path, bag, bag_rate_hz)
             if r.calibration is not None:
                 tables = estimator_configs_to_toml(dict.fromkeys(_CALIBRATED_FOR, r.calibration.config))

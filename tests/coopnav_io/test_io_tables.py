@@ -7,10 +7,12 @@ import io
 import json
 import math
 
+import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from coopnav.io.tables import Row, format_csv, format_json, format_table, render
+from coopnav.io.tables import Row, format_csv, format_csv_columns, format_json, format_table, render
 
 SETTINGS = settings(max_examples=200, deadline=None, derandomize=True, database=None)
 FINITE = st.floats(allow_nan=False, allow_infinity=False)
@@ -140,3 +142,25 @@ def test_format_json_is_indented() -> None:
 def test_table_shows_non_finite_values() -> None:
     lines = format_table([{"a": math.inf, "b": math.nan}]).rstrip("\n").split("\n")
     assert lines[1].split() == ["inf", "nan"]
+
+
+# --- format_csv_columns --------------------------------------------------------------------------
+
+
+def test_columns_are_the_rows_csv_byte_for_byte() -> None:
+    rng = np.random.default_rng(7)
+    # Every magnitude float64 prints in, where repr switches between positional and scientific.
+    x = rng.standard_normal(2000) * 10.0 ** rng.integers(-30, 30, 2000)
+    edge = np.array([0.0, -0.0, math.nan, math.inf, -math.inf, 1e16, 1e-4, 9.999999999999999e-05, 5e-324])
+    t = np.concatenate([x, edge])
+    names = [f"n{i}" for i in range(t.size)]
+    columns: dict[str, list[str] | np.ndarray] = {"t": t, "scaled": t * 3.0, "name": names}
+    rows: list[Row] = [{"t": a, "scaled": b, "name": c} for a, b, c in zip(t, t * 3.0, names, strict=True)]
+    assert format_csv_columns(columns) == format_csv(rows)
+
+
+def test_columns_of_no_rows_are_empty_and_uneven_ones_refused() -> None:
+    assert format_csv_columns({}) == format_csv([]) == ""
+    assert format_csv_columns({"a": np.zeros(0)}) == ""
+    with pytest.raises(ValueError, match="shorter than argument 1"):
+        format_csv_columns({"a": [1.0, 2.0], "b": [1.0]})
