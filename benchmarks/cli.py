@@ -70,6 +70,9 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
     p = subparsers.add_parser("bench", help="run benchmarks, write benchmarks/results/")
     p.add_argument("names", nargs="*", metavar="NAME", help=f"any of {list(BENCHMARKS)} (default: all)")
     p.add_argument("--out", type=Path, default=Path("benchmarks/results"), help="results directory")
+    p.add_argument("--hours", type=float, metavar="H",
+                   help="scale a long-log benchmark's missions to this length (speed: the 24 h log; default: "
+                        "its own lengths)")  # fmt: skip
     parallel.add_arguments(p)
     p.set_defaults(handler=run)
 
@@ -87,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
     unknown = [n for n in names if n not in BENCHMARKS]
     if unknown:
         raise ConfigError(f"unknown benchmark {unknown[0]!r}; choose from {list(BENCHMARKS)}")
-    options = BenchOptions(parallel=parallel.from_args(args))
+    options = BenchOptions(parallel=parallel.from_args(args), hours=args.hours)
     # Every benchmark runs: one that misses a goal must not leave the others' results stale.
     codes = [load_runner(name)(args.out, options) for name in names]
     return next((c for c in codes if c), 0)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from coopnav import validate
 from coopnav.parallel import ParallelConfig
 
 
@@ -16,6 +17,14 @@ class BenchOptions:
             missions) go: ``--executor``, ``--workers``, ``--ray-address``. A
             benchmark with nothing to spread (one run, or one timed process)
             ignores it.
+        hours: ``--hours``: the mission length a benchmark with long logs scales its logs to
+            (``speed``: the 24 h log becomes this long, every other log in proportion), for a
+            quick run while developing; ``None``: the benchmark's own lengths.
     """
 
     parallel: ParallelConfig = field(default_factory=ParallelConfig)
+    hours: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.hours is not None:
+            validate.positive("hours", self.hours, "h")

@@ -52,8 +52,8 @@ class Settings:
     """Every number of the graph.
 
     Attributes:
-        gauge: The vehicle whose origin fixes the frame (its prior is ``origin_sigma_m``); ``None``:
-            the first end of the first range.
+        gauge: The vehicle whose origin fixes the frame (its prior is ``origin_sigma_m``); if the
+            log has no such vehicle, the first end of the first range.
         origin_sigma_m: The gauge origin's position sigma.
         offset_sigma_m: Another vehicle's origin position sigma (it is known only by ranges).
         heading_sigma_rad: Every origin's heading sigma (the compass bias).
@@ -66,7 +66,7 @@ class Settings:
         pair: ``(lv, fv)``: only their ranges, LV node first; ``None``: every range, source first.
     """
 
-    gauge: str | None
+    gauge: str
     origin_sigma_m: float
     offset_sigma_m: float
     heading_sigma_rad: float
@@ -172,7 +172,7 @@ class Graph:
 def build(log: Log, s: Settings) -> Graph:
     """The graph of every usable range (both ends' DR cover its time)."""
     g = Graph()
-    gauge = s.gauge
+    gauge: str | None = s.gauge if s.gauge in log.tracks else None
     dr_noise = gtsam.noiseModel.Diagonal.Sigmas
 
     def node(vehicle: str, t: float) -> int:

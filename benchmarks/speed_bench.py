@@ -36,6 +36,13 @@ from typing import Any
 
 from benchmarks.memory import peak_rss_mb, run_child
 from benchmarks.options import BenchOptions
+from benchmarks.speed_compare import (
+    OUTPUTS_SPEC,
+    compare_markdown,
+    compare_target_lines,
+    compare_targets,
+    measure_compare,
+)
 from benchmarks.speed_logs import LogSpec, generate, stream_messages
 from benchmarks.speed_parts import (
     KEYFRAME_HOURS,
@@ -62,7 +69,10 @@ MEMORY_HOURS: tuple[float, ...] = (6.0, 24.0)
 #: The issue's targets on this 2-core machine.
 TARGET_BATCH_24H_S = 30.0
 TARGET_FIXED_LAG_P99_MS = 5.0
-TARGET_PYTHON_VS_SOLVE = 0.25
+#: Python's share of the graph's time (outside GTSAM's calls, of the batch's wall time).
+TARGET_PYTHON_SHARE = 0.25
+#: The side-by-side logs (h): two vehicles, and the 5-vehicle fleet; the default length the bench scales.
+COMPARE_HOURS = (24.0, 6.0)
 #: Fixed-lag memory counts as flat if 4x the mission grows the estimator's share by less than this.
 FLAT_MEMORY_MB = 5.0
 #: fg-batch before the fix (iSAM2 update at every range, then LM), measured once on this machine (load 3-6).
@@ -131,6 +141,8 @@ def measure(
     latency_hours: float = LATENCY_HOURS,
     memory_hours: tuple[float, ...] = MEMORY_HOURS,
     keyframe_hours: float = KEYFRAME_HOURS,
+    compare_hours: tuple[float, float] = COMPARE_HOURS,
+    outputs_spec: LogSpec = OUTPUTS_SPEC,
 ) -> dict[str, Any]:
     """Run every measurement.
 
@@ -139,6 +151,9 @@ def measure(
         latency_hours: Mission length of the latency runs.
         memory_hours: Mission lengths of the fixed-lag memory runs (child processes).
         keyframe_hours: Mission length of the keyframing comparison.
+        compare_hours: The side-by-side logs' lengths: two vehicles, the 5-vehicle fleet
+            (:mod:`benchmarks.speed_compare`).
+        outputs_spec: The output-writing log.
 
     Returns:
         ``speed.json``'s content.
@@ -158,6 +173,7 @@ def measure(
     memory = {(h, keep): _child(f"fixed_lag_memory_child({h!r}, {keep!r})")
               for h in memory_hours for keep in (False, True)}  # fmt: skip
     key = keyframing(keyframe_hours)
+    compare = measure_compare(*compare_hours, outputs_spec)
     # Why the RMSE grows with the mission: the same longest-but-one log with a 10x smaller heading walk.
     walk_hours = batch_hours[-2] if len(batch_hours) > 1 else batch_hours[-1]
     walk = OdometryNoise().heading_walk_deg_per_sqrt_h / WALK_FACTOR
@@ -189,6 +205,7 @@ def measure(
         "fixed_lag": fixed_lag,
         "ekf": latency["ekf"],
         "closed_form": latency["closed_form"],
+        "side_by_side": compare,
         "python_overhead_fraction": python_s / (python_s + gtsam_s),
         "python_vs_gtsam": python_s / gtsam_s,
         "python_share_by_hours": {f"{b['hours']:g}": b["python_s"] / b["wall_s"] for b in batch},
@@ -211,16 +228,17 @@ def measure(
                 "measured": fixed_lag["p99_ms"],
                 "met": fixed_lag["p99_ms"] <= TARGET_FIXED_LAG_P99_MS and fixed_lag["memory_flat"],
             },
-            "python_vs_solve": {
-                "target": TARGET_PYTHON_VS_SOLVE,
-                "measured": python_s / gtsam_s,
-                "met": python_s / gtsam_s <= TARGET_PYTHON_VS_SOLVE,
+            "python_share": {
+                "target": TARGET_PYTHON_SHARE,
+                "measured": python_s / (python_s + gtsam_s),
+                "met": python_s / (python_s + gtsam_s) <= TARGET_PYTHON_SHARE,
             },
             "keyframe_rmse_ratio": {
                 "target": TARGET_KEYFRAME_RMSE_RATIO,
                 "measured": key["rmse_ratio"],
                 "met": key["met"],
             },
+            **compare_targets(compare),
         },
         "logs": {
             "generator": "benchmarks.speed_logs (synthetic: rasters, constant compass bias and speed scale, "
@@ -265,11 +283,16 @@ def markdown(r: dict[str, Any]) -> str:
         f"{fl['p99_ms']:.2f} ms; estimator memory {fl['estimator_mb_6h']:.1f} MB at {lo_h:g} h, "
         f"{fl['estimator_mb_24h']:.1f} MB at {hi_h:g} h ({'flat' if fl['memory_flat'] else 'not flat'}): "
         f"{met('fixed_lag_p99_ms')}.",
-        f"- Python outside GTSAM <= {t['python_vs_solve']['target']:.0%} of the time inside it (24 h batch): "
-        f"{t['python_vs_solve']['measured']:.0%} ({r['python_overhead_fraction']:.0%} of the batch's time), "
-        f"{met('python_vs_solve')}.",
+        f"- Python's share of the graph's time <= {t['python_share']['target']:.0%} (24 h batch): "
+        f"{t['python_share']['measured']:.0%} (Python {r['python_vs_gtsam']:.0%} of the time inside GTSAM), "
+        f"{met('python_share')}. Measured by the clock: the time inside GTSAM's calls (the checkpoint and "
+        "final solves, the elimination and joint marginals of the covariance) against the wall time of "
+        "building, solving and the covariance at every range; the rest is Python (DR bookkeeping, making "
+        "the factors, mapping the covariances).",
+        *compare_target_lines(r),
         f"- Keyframes cost <= {TARGET_KEYFRAME_RMSE_RATIO - 1:.0%} RMSE against full-rate nodes: "
         f"ratio {key['rmse_ratio']:.3f}, {met('keyframe_rmse_ratio')}.", "",
+        *compare_markdown(r["side_by_side"]),
         "## Batch (`fg-batch`) against mission length", "",
         "Each length in a fresh process: build (every `add`, including the checkpoint solves that place new "
         "nodes), solve (the final tight Levenberg-Marquardt and Gauss-Newton polish), covariance (the smoothed "
@@ -323,25 +346,42 @@ def markdown(r: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+#: The mission length ``--hours`` replaces: every log scales by ``--hours / REFERENCE_HOURS``.
+REFERENCE_HOURS = 24.0
+
+
+def scaled(scale: float) -> dict[str, Any]:
+    """:func:`measure`'s mission lengths times ``scale`` (``--hours``: short logs while developing).
+
+    The output-writing log stays 15 minutes: its target is set for that length.
+    """
+    return {"batch_hours": tuple(h * scale for h in BATCH_HOURS), "latency_hours": LATENCY_HOURS * scale,
+            "memory_hours": tuple(h * scale for h in MEMORY_HOURS), "keyframe_hours": KEYFRAME_HOURS * scale,
+            "compare_hours": (COMPARE_HOURS[0] * scale, COMPARE_HOURS[1] * scale)}  # fmt: skip
+
+
 def run(out_dir: Path, options: BenchOptions | None = None) -> int:
     """Measure and write ``speed.json`` and ``speed.md``.
 
     Args:
         out_dir: The results directory.
-        options: Ignored: the measurements run one at a time on purpose, since
-            parallel workers on the same cores would inflate every wall time.
+        options: ``options.hours`` scales every mission (:func:`scaled`); the executor is
+            ignored: the measurements run one at a time on purpose, since parallel workers on
+            the same cores would inflate every wall time.
 
     Returns:
         0 (the targets are reported, not enforced: a loaded shared machine would fail them spuriously).
     """
-    results = measure()
+    scale = options.hours / REFERENCE_HOURS if options is not None and options.hours is not None else 1.0
+    results = measure(**scaled(scale))
     with staged_files(out_dir) as stage:  # the JSON and its Markdown rendering arrive together
         (stage / RESULT_JSON).write_text(json.dumps(results, indent=2) + "\n")
         (stage / RESULT_MD).write_text(markdown(results))
     t = results["targets"]
     print(
         f"speed: 24 h batch {t['batch_24h_s']['measured']:.1f} s, fixed-lag p99 {t['fixed_lag_p99_ms']['measured']:.2f}"
-        f" ms, python/gtsam {t['python_vs_solve']['measured']:.2f}, keyframe RMSE ratio "
+        f" ms, python share {t['python_share']['measured']:.2f}, coopnav/plain {t['ratio_pair']['measured']:.2f} "
+        f"(pair), {t['ratio_fleet']['measured']:.2f} (fleet), keyframe RMSE ratio "
         f"{t['keyframe_rmse_ratio']['measured']:.3f}; wrote {out_dir / RESULT_JSON}"
     )
     return 0

@@ -46,7 +46,8 @@ def output_costs(bag: Path, pair: tuple[str, str]) -> dict[str, Any]:
         pair: ``(lv, fv)``.
 
     Returns:
-        ``per_output`` (seconds per file), ``write_outputs`` (seconds per ``--bag`` mode),
+        ``per_output`` (seconds per file), ``write_outputs`` (seconds per ``--bag`` mode) and its
+        ``cpu_s`` (this process's CPU time: less inflated by other jobs on shared cores),
         ``samples`` (the tracks' length) and ``estimates``.
     """
     log = read_log(bag)
@@ -71,9 +72,11 @@ def output_costs(bag: Path, pair: tuple[str, str]) -> dict[str, Any]:
                 lambda: (out / "s.png").write_bytes(figure_bytes(smooth_figure([result], t0), "png"))
             ),
         }
-        whole = {}
+        whole, cpu = {}, {}
         for mode in BAG_MODES:
             with claim_output(out / f"smooth-{mode}") as claim:
+                started = time.process_time()
                 whole[mode] = _seconds(lambda: write_outputs(claim, log, [result], mode, DEFAULT_BAG_RATE_HZ))  # noqa: B023
-    return {"per_output": per_output, "write_outputs": whole, "samples": len(result.lv_track),
+                cpu[mode] = time.process_time() - started
+    return {"per_output": per_output, "write_outputs": whole, "cpu_s": cpu, "samples": len(result.lv_track),
             "estimates": len(result.estimates)}  # fmt: skip

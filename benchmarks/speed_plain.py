@@ -35,12 +35,12 @@ from coopnav.pipeline.fleet import fleet_config, smooth_fleet
 from coopnav.pipeline.replay import LogResult, replay_log
 
 
-def plain_settings(cfg: GraphConfig, gauge: str | None, pair: tuple[str, str] | None) -> plain_gtsam.Settings:
+def plain_settings(cfg: GraphConfig, gauge: str, pair: tuple[str, str] | None) -> plain_gtsam.Settings:
     """The plain script's numbers from a coopnav graph config (its defaults: the same graph).
 
     Args:
         cfg: coopnav's graph config (one odometry noise for all, no range unknowns, Cauchy).
-        gauge: The vehicle whose origin is pinned (``None``: the first range's source).
+        gauge: The vehicle whose origin is pinned (if the log has it, else the first range's source).
         pair: ``(lv, fv)`` for the pair view, ``None`` for the fleet.
 
     Returns:
@@ -95,12 +95,10 @@ def coopnav_fleet(bag: Path) -> dict[str, float]:
     started = time.perf_counter()
     log = read_log(bag)
     read = time.perf_counter()
-    fv = fleet_config().pair.fv
     result = smooth_fleet(log.records, fleet_config())
     done = time.perf_counter()
     return {"read_s": read - started, "smooth_s": done - read, "wall_s": done - started,
-            "messages": float(len(log.records)), "keyframes": float(result.keyframes),
-            "has_fv": float(any(getattr(r, "vehicle", None) == fv for r in log.records))}  # fmt: skip
+            "messages": float(len(log.records)), "keyframes": float(result.keyframes)}  # fmt: skip
 
 
 def side_by_side(bag: Path, *, fleet: bool, pair: tuple[str, str] = ("lv", "fv")) -> dict[str, Any]:
@@ -116,10 +114,8 @@ def side_by_side(bag: Path, *, fleet: bool, pair: tuple[str, str] = ("lv", "fv")
     """
     if fleet:
         ours = coopnav_fleet(bag)
-        cfg = fleet_config()
-        # The fleet graph's gauge: the config's FV if the log has it, else the first range's source.
-        gauge = cfg.pair.fv if ours["has_fv"] else None
-        plain = plain_gtsam.smooth(bag, plain_settings(cfg, gauge, None))
+        cfg = fleet_config()  # its gauge, as the fleet graph's: its FV if the log has it, else the first source
+        plain = plain_gtsam.smooth(bag, plain_settings(cfg, cfg.pair.fv, None))
     else:
         _, ours = coopnav_pair(bag, pair)
         plain = plain_gtsam.smooth(bag, plain_settings(GraphConfig(calibrate="off"), pair[1], pair))

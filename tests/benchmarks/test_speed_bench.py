@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 
 from benchmarks import speed_bench, speed_parts
+from benchmarks.options import BenchOptions
 from benchmarks.speed_logs import LogSpec, generate, iter_chunks, stream_messages
-from coopnav.errors import EstimatorError
+from coopnav.errors import ConfigError, EstimatorError
 from coopnav.estimators.graph import GraphConfig, PairGraph
 from coopnav.estimators.parts import SolverConfig
 from coopnav.messages import GroundTruth, NavSample, RangeMeasurement
@@ -94,7 +95,8 @@ def test_keyframing_compares_against_a_node_at_every_sample() -> None:
 @pytest.fixture(scope="module")
 def tiny_results() -> dict[str, Any]:
     return speed_bench.measure(batch_hours=(0.05, TINY_H), latency_hours=TINY_H, memory_hours=(0.05, TINY_H),
-                               keyframe_hours=0.05)  # fmt: skip
+                               keyframe_hours=0.05, compare_hours=(TINY_H, 0.05),
+                               outputs_spec=LogSpec(hours=0.02, dr_rate_hz=10.0))  # fmt: skip
 
 
 def test_speed_json_has_the_issue_format(tiny_results: dict[str, Any]) -> None:
@@ -108,20 +110,63 @@ def test_speed_json_has_the_issue_format(tiny_results: dict[str, Any]) -> None:
     assert 0.0 < r["python_overhead_fraction"] < 1.0
     assert math.isfinite(r["batch_growth_exponent"])
     assert len(r["loadavg_start"]) == len(r["loadavg_end"]) == 3
-    assert set(r["targets"]) == {"batch_24h_s", "fixed_lag_p99_ms", "python_vs_solve", "keyframe_rmse_ratio"}
+    assert set(r["targets"]) == {
+        "batch_24h_s",
+        "fixed_lag_p99_ms",
+        "python_share",
+        "keyframe_rmse_ratio",
+        "ratio_pair",
+        "ratio_fleet",
+        "read_msg_s",
+        "inspect_msg_s",
+        "write_outputs_s",
+    }
+    side = r["side_by_side"]
+    for name, vehicles in (("pair", 2), ("fleet", 5)):
+        s = side[name]
+        assert s["vehicles"] == vehicles
+        assert s["ratio"] == pytest.approx(s["coopnav"]["wall_s"] / s["plain"]["wall_s"])
+        assert s["read_msg_s"] == pytest.approx(s["messages"] / s["coopnav"]["read_s"])
+        # The plain script reads the DR and ranges, not the truth: every message but the truth's (half the rest).
+        assert s["plain"]["messages"] < s["messages"]
+    # 6 minutes: 361 samples of DR and truth of 2 vehicles, and 24 ranges.
+    assert side["pair"]["messages"] == 4 * 361 + TINY_RANGES
+    out = side["outputs"]
+    assert set(out["per_output"]) == {"corrections.csv", "trajectories.csv", "smoothed.bag (compact)",
+                                      "smoothed.bag (full)", "smooth.json", "smooth.png"}  # fmt: skip
+    assert set(out["write_outputs"]) == set(out["cpu_s"]) == {"none", "compact", "full"}
+    assert out["samples"] == round(0.02 * 3600 * 10) + 1
     json.dumps(r)  # all plain JSON
 
 
 def test_run_writes_json_and_markdown(
     tiny_results: dict[str, Any], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setattr(speed_bench, "measure", lambda: tiny_results)
+    asked: list[dict[str, Any]] = []
+
+    def measure(**kw: Any) -> dict[str, Any]:
+        asked.append(kw)
+        return tiny_results
+
+    monkeypatch.setattr(speed_bench, "measure", measure)
     assert speed_bench.run(tmp_path) == 0
+    assert asked == [speed_bench.scaled(1.0)]
     assert json.loads((tmp_path / "speed.json").read_text()) == tiny_results
     md = (tmp_path / "speed.md").read_text()
     assert md.startswith("# Speed and memory on long missions")
     assert "Keyframing" in md
     assert "load average" in md
+    assert "## Side by side with plain GTSAM" in md
+    assert "## Writing the outputs" in md
+
+
+def test_hours_scales_every_mission() -> None:
+    quick = speed_bench.scaled(0.5 / speed_bench.REFERENCE_HOURS)
+    assert quick["compare_hours"] == (0.5, 0.125)
+    assert quick["batch_hours"] == tuple(h / 48.0 for h in speed_bench.BATCH_HOURS)
+    assert quick["latency_hours"] == speed_bench.LATENCY_HOURS / 48.0
+    with pytest.raises(ConfigError, match="hours"):
+        BenchOptions(hours=0.0)
 
 
 # --- the estimator's bounded history (what the fixed-lag memory measurement relies on) -------------

@@ -11,6 +11,7 @@ import pytest
 from tolerances import float_tolerance, solver_tolerance
 
 from benchmarks import plain_gtsam, speed_plain
+from benchmarks.speed_fleet_logs import FleetSpec, fleet_messages
 from benchmarks.speed_logs import LogSpec, generate
 from coopnav.estimators.graph import FleetGraph, GraphConfig, PairGraph
 from coopnav.estimators.graph.polish import tight_lm
@@ -101,3 +102,17 @@ def test_the_fleet_graph_is_coopnavs(bag: Path) -> None:
 def test_the_plain_graph_refuses_what_it_does_not_model() -> None:
     with pytest.raises(ValueError, match="Cauchy kernel, one DR noise"):
         speed_plain.plain_settings(GraphConfig(odometry_scale={"lv": 0.01}), "fv", None)
+
+
+def test_the_fleet_log_has_its_rates_and_round_robin() -> None:
+    spec = FleetSpec(hours=0.05, vehicles=4, dr_rate_hz=2.0, range_every=4)
+    msgs = list(fleet_messages(spec))
+    samples = round(0.05 * 3600 * 2.0) + 1
+    ranges = [m for m in msgs if isinstance(m, RangeMeasurement)]
+    assert len(msgs) == 2 * 4 * samples + (samples - 1) // 4
+    # One range at a time, the six pairs in turn.
+    assert [(r.src, r.dst) for r in ranges[:7]] == [
+        ("auv1", "auv2"), ("auv1", "auv3"), ("auv1", "auv4"), ("auv2", "auv3"), ("auv2", "auv4"),
+        ("auv3", "auv4"), ("auv1", "auv2"),
+    ]  # fmt: skip
+    assert FleetSpec().vehicles == 5
