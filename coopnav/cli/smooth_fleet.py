@@ -28,11 +28,12 @@ from typing import Any
 import numpy as np
 
 from coopnav.cli.pair_check import vehicles_with_dr
+from coopnav.frames import FloatArray
 from coopnav.io.bags.beacons import Beacon
 from coopnav.io.formats.tum import tum_line
 from coopnav.io.log import MissionLog
 from coopnav.io.publish import OutputClaim
-from coopnav.io.tables import format_csv, format_table
+from coopnav.io.tables import format_csv_columns, format_table
 from coopnav.messages import NavSample, RangeMeasurement
 from coopnav.pipeline.fleet import FleetResult, fleet_config, smooth_fleet
 from coopnav.trajectory import Trajectory
@@ -97,16 +98,14 @@ def _depth_at(dr: Sequence[NavSample], track: Trajectory) -> np.ndarray[Any, np.
     return np.interp(track.t, [r.t for r in dr], [r.depth for r in dr])
 
 
-def _rows(track: Trajectory, t0: float) -> list[dict[str, float]]:
+def _columns(track: Trajectory, t0: float) -> dict[str, FloatArray]:
+    """``tracks/<vehicle>.csv``: the track at every DR sample, with its covariance if it has one."""
+    columns = {"t": track.t, "t_rel_s": track.t - t0, "north": track.north, "east": track.east,
+               "heading": track.heading}  # fmt: skip
     cov = track.covariance
-    rows = []
-    for i in range(len(track.t)):
-        row = {"t": float(track.t[i]), "t_rel_s": float(track.t[i] - t0), "north": float(track.north[i]),
-               "east": float(track.east[i]), "heading": float(track.heading[i])}  # fmt: skip
-        if cov is not None:
-            row |= {"var_north": float(cov[i, 0, 0]), "cov_ne": float(cov[i, 0, 1]), "var_east": float(cov[i, 1, 1])}
-        rows.append(row)
-    return rows
+    if cov is not None:
+        columns |= {"var_north": cov[:, 0, 0], "cov_ne": cov[:, 0, 1], "var_east": cov[:, 1, 1]}
+    return columns
 
 
 def unranged(log: MissionLog, result: FleetResult) -> list[str]:
@@ -167,7 +166,7 @@ def run_fleet(claim: OutputClaim, log: MissionLog, inputs: Mapping[str, Any]) ->
     with claim.staging() as stage:
         (stage / "tracks").mkdir()
         for vehicle, track in sorted(result.trajectories.items()):
-            (stage / "tracks" / f"{vehicle}.csv").write_text(format_csv(_rows(track, t0)))
+            (stage / "tracks" / f"{vehicle}.csv").write_text(format_csv_columns(_columns(track, t0)))
             poses = zip(track.t, track.north, track.east, _depth_at(dr[vehicle], track), track.heading, strict=True)
             text = "".join(tum_line(*map(float, pose)) + "\n" for pose in poses)
             (stage / "tracks" / f"{vehicle}.tum").write_text(text)
