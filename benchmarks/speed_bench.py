@@ -16,7 +16,16 @@ missions of 1, 6, 24 and 72 h. Measured:
   without keeping it, with ``keep_history=False`` (bounded) and with the default.
 - ``ekf`` and ``closed_form``: the latency of each ``add`` of a range (6 h).
 - ``python_overhead_fraction``: the share of the batch's time outside GTSAM's
-  solvers (graph building in Python, DR bookkeeping, the covariance mapping).
+  solvers (graph building in Python, DR bookkeeping, the covariance mapping);
+  the target ``python_share`` is it on the 24 h log.
+- ``side_by_side`` (:mod:`benchmarks.speed_compare`): coopnav against a plain
+  GTSAM script of the same graph on a 24 h two-vehicle bag and a 6 h
+  5-vehicle bag (~590 000 messages), end to end, with reading and ``inspect``
+  in messages/s, and the writing cost of each ``coopnav smooth`` output on a
+  15-minute 10 Hz log.
+
+``coopnav bench speed --hours H`` scales every mission by ``H / 24`` (a quick
+run while developing; the output-writing log stays 15 minutes).
 - ``keyframing``: the graph's nodes are at range times only; on the 1 h log a
   graph with a node at every DR sample (same noise models) is solved too, and
   the RMSEs compared.
