@@ -9,6 +9,7 @@ boundary). Positions are NED metres, angles radians from north toward east
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -204,13 +205,17 @@ class RelativeEstimate:
         flat = self.covariance
         if not isinstance(flat, tuple | list) or len(flat) != _COVARIANCE_SIZE or not all(map(check.is_real, flat)):
             raise MessageError(f"RelativeEstimate.covariance={check.shown(flat)} must be a tuple of 4 numbers")
-        cov = self.cov
-        if not np.all(np.isfinite(cov)):
+        nn, ne, en, ee = map(float, flat)
+        if not all(map(math.isfinite, (nn, ne, en, ee))):
             raise MessageError(f"RelativeEstimate.covariance={self.covariance!r} is not finite")
-        scale = max(1.0, float(np.max(np.abs(cov))))
-        # Symmetry and PSD are checked to the precision a float64 2x2 product keeps.
+        scale = max(1.0, abs(nn), abs(ne), abs(en), abs(ee))
+        # Symmetry and PSD are checked to the precision a float64 2x2 product keeps. The smaller
+        # eigenvalue of the symmetric part in closed form (every smoothed estimate is checked:
+        # numpy's eigvalsh on a 2x2 cost more than the estimate's own arithmetic).
         tol = 1e-9 * scale
-        if abs(cov[0, 1] - cov[1, 0]) > tol or float(np.min(np.linalg.eigvalsh(cov))) < -tol:
+        off = (ne + en) / 2.0
+        smallest = (nn + ee) / 2.0 - math.hypot((nn - ee) / 2.0, off)
+        if abs(ne - en) > tol or smallest < -tol:
             raise MessageError(
                 f"RelativeEstimate.covariance={self.covariance!r} is not symmetric positive semi-definite"
             )

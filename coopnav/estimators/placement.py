@@ -8,6 +8,7 @@ against the same window with :func:`fits`, :func:`range_cost`,
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -173,6 +174,7 @@ def mad_factor(median_abs: float, n: int) -> float:
     return (MAD_TO_SIGMA * median_abs) ** 2 * n / max(n - 3, 1)
 
 
+@functools.lru_cache(maxsize=1024)
 def variance_factor_bound(n: int, probability: float) -> float:
     """A bound on the ``probability`` quantile of the MAD variance factor when the noise is as stated.
 
@@ -189,7 +191,8 @@ def variance_factor_bound(n: int, probability: float) -> float:
         probability: The quantile, e.g. 0.99.
 
     Returns:
-        The bound (at least 1, as the factor is).
+        The bound (at least 1, as the factor is). Cached: a pure function of a window size
+        and a probability, asked at every estimate (scipy's ``beta.ppf`` costs ~1 ms a call).
     """
     k = n // 2 + 1
     u = float(beta.ppf(probability, k, n - k + 1))
