@@ -103,7 +103,7 @@ class Track:
 
     def distance(self, t0: float, t1: float) -> float:
         """DR path length from ``t0`` to ``t1`` through the samples between."""
-        inside = np.flatnonzero((self.t > t0) & (self.t < t1))
+        inside = slice(int(np.searchsorted(self.t, t0, side="right")), int(np.searchsorted(self.t, t1, side="left")))
         a, b = self.at(t0), self.at(t1)
         n = np.concatenate([[a[0]], self.north[inside], [b[0]]])
         e = np.concatenate([[a[1]], self.east[inside], [b[1]]])
