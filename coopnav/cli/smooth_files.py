@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from coopnav.cli.smooth import BagMode
+from coopnav.frames import FloatArray
 from coopnav.io.bags import BagWriter
 from coopnav.messages import NavSample
 from coopnav.pipeline.replay import LogResult
@@ -57,7 +58,7 @@ def correction_rows(r: LogResult, t0: float) -> list[dict[str, object]]:
     return rows
 
 
-def trajectory_rows(r: LogResult, t0: float) -> list[dict[str, object]]:
+def trajectory_columns(r: LogResult, t0: float) -> dict[str, FloatArray]:
     """``trajectories.csv``: both tracks at every FV DR sample, with the LV's covariance in the FV's frame.
 
     Args:
@@ -65,13 +66,13 @@ def trajectory_rows(r: LogResult, t0: float) -> list[dict[str, object]]:
         t0: The log's start (s), for ``t_rel_s``.
 
     Returns:
-        The rows (:func:`track_rows`).
+        The columns (:func:`track_columns`).
     """
-    return track_rows(r.lv_track, r.fv_track, t0)
+    return track_columns(r.lv_track, r.fv_track, t0)
 
 
-def track_rows(lv: Trajectory, fv: Trajectory, t0: float) -> list[dict[str, object]]:
-    """Two tracks on one time grid as rows, with the LV's covariance (the fleet's pair tracks too).
+def track_columns(lv: Trajectory, fv: Trajectory, t0: float) -> dict[str, FloatArray]:
+    """Two tracks on one time grid as columns, with the LV's covariance (the fleet's pair tracks too).
 
     Args:
         lv: The LV's track in the FV's frame (its covariance, that of its position relative to
@@ -80,12 +81,12 @@ def track_rows(lv: Trajectory, fv: Trajectory, t0: float) -> list[dict[str, obje
         t0: The log's start (s), for ``t_rel_s``.
 
     Returns:
-        ``t, t_rel_s, lv_north_m, lv_east_m, fv_north_m, fv_east_m, cov_nn, cov_ne, cov_ee`` per time.
+        ``t, t_rel_s, lv_north_m, lv_east_m, fv_north_m, fv_east_m, cov_nn, cov_ne, cov_ee``
+        (:func:`~coopnav.io.tables.format_csv_columns`).
     """
     cov = lv.covariance if lv.covariance is not None else np.full((len(lv), 2, 2), math.nan)
-    return [{"t": t, "t_rel_s": t - t0, "lv_north_m": ln, "lv_east_m": le, "fv_north_m": fn, "fv_east_m": fe,
-             "cov_nn": c[0, 0], "cov_ne": c[0, 1], "cov_ee": c[1, 1]}
-            for t, ln, le, fn, fe, c in zip(lv.t, lv.north, lv.east, fv.north, fv.east, cov, strict=True)]  # fmt: skip
+    return {"t": lv.t, "t_rel_s": lv.t - t0, "lv_north_m": lv.north, "lv_east_m": lv.east, "fv_north_m": fv.north,
+            "fv_east_m": fv.east, "cov_nn": cov[:, 0, 0], "cov_ne": cov[:, 0, 1], "cov_ee": cov[:, 1, 1]}  # fmt: skip
 
 
 def compact_indices(t: np.ndarray, rate_hz: float) -> np.ndarray:

@@ -1,7 +1,7 @@
 """The fleet view's pair files: ``pairs/<a>~<b>.csv`` per ranged pair, and what ``fleet.json`` says of them.
 
 Each file has the pair view's ``trajectories.csv`` columns
-(:func:`~coopnav.cli.smooth_files.track_rows`) with ``fv`` the link's first
+(:func:`~coopnav.cli.smooth_files.track_columns`) with ``fv`` the link's first
 vehicle (its DR the frame) and ``lv`` its second, so
 ``coopnav smooth LOG --fv a --lv b`` gives a file to compare it with, row by
 row (:mod:`coopnav.pipeline.fleet_pairs`).
@@ -13,8 +13,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from coopnav.cli.smooth_files import track_rows
-from coopnav.io.tables import format_csv
+from coopnav.cli.smooth_files import track_columns
+from coopnav.io.tables import format_csv_columns
 from coopnav.pipeline.fleet_pairs import PAIR_FRAME, PairTrack, pair_summaries
 
 #: The directory of the pair files, inside the output.
@@ -46,4 +46,6 @@ def write_pairs(stage: Path, pairs: Mapping[str, PairTrack], t0: float) -> None:
         return
     (stage / PAIRS_DIR).mkdir()
     for link, track in sorted(pairs.items()):
-        (stage / PAIRS_DIR / f"{link}.csv").write_text(format_csv(track_rows(track.lv_track, track.fv_track, t0)))
+        (stage / PAIRS_DIR / f"{link}.csv").write_text(
+            format_csv_columns(track_columns(track.lv_track, track.fv_track, t0))
+        )
