@@ -154,3 +154,8 @@ def test_a_summary_is_the_docstrings_first_line_without_the_usage(
     assert plugin_summary("lazyplug.absent") is None
     assert plugin_summary("no_such_package_here.cmd") is None
     assert "lazyplug" not in sys.modules
+
+
+def test_python_dash_m_coopnav_is_the_command() -> None:
+    """``python -m coopnav`` runs the same dispatcher as the ``coopnav`` script (and its exit code)."""
+    assert _run(["-m", "coopnav", "--help"]).stdout == _run(["-m", "coopnav.cli.main", "--help"]).stdout
