@@ -58,8 +58,10 @@ _NOTES = [
     "scale alone (+6.56 % Plaza1, +6.53 % Plaza2) leaves a 0.51 m sigma where a per-beacon bias leaves "
     "1.0-1.8 m (the loader reports both). So besides the per-beacon bias asked for, the graph and the EKF "
     "can estimate one range scale error (a radio time-base or propagation-speed calibration); nothing but "
-    "the ranges and DR goes in, GT only scores. The scale needs a Python `CustomFactor` (no built-in GTSAM "
-    "factor has a multiplicative range unknown), which is why the `-scale` graph runs are the slowest.",
+    "the ranges and DR goes in, GT only scores. No built-in GTSAM factor has a multiplicative range "
+    "unknown: the batch solves it with built-in range factors at the current scale and a Schur-complement "
+    "step for the scale (`coopnav.estimators.graph.profile`); iSAM2 keeps a Python `CustomFactor`, which is "
+    "why the `fg-isam2-scale` runs are the slowest.",
     "",
     "## Tuning",
     "",
@@ -82,8 +84,8 @@ _NOTES = [
     "Plaza1: its ranges span 5-75 m, so a 6.5 % scale error varies by 4.5 m along one beacon's ranges and no "
     "constant absorbs it (1.11-1.27 m whatever the odometry, kernel or sigma in the grid tried). The range "
     "scale does, on both sets, and iSAM2 stays within 1 % of batch in every variant. Plain ranges make "
-    "Plaza1 worse than its DR (whose 2 m error is already below the ranges' 2.8 m bias). The `-scale` batch "
-    "is slow (minutes on Plaza1): Levenberg-Marquardt relinearises every Python range factor each iteration.",
+    "Plaza1 worse than its DR (whose 2 m error is already below the ranges' 2.8 m bias). Wall times are "
+    "the whole `coopnav smooth` run on the exported PyFG file (reading it, the graph, the outputs).",
 ]
 
 
