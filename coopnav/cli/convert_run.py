@@ -19,7 +19,8 @@ from coopnav.io.bags import BagWriter, load_topic_map
 from coopnav.io.bags.bagfile import SUFFIXES, bag_format, ros2_directory
 from coopnav.io.bags.beacons import Beacon
 from coopnav.io.formats.pyfg import PYFG_SUFFIX, format_pyfg
-from coopnav.io.formats.pyfg_records import OdometryNoise, records_to_graph
+from coopnav.io.formats.pyfg_records import records_to_graph
+from coopnav.io.formats.pyfg_steps import OdometryNoise
 from coopnav.io.formats.tum import TUM_SUFFIX, format_tum, read_tum, read_tum_directory
 from coopnav.io.inputs import check_input, is_directory
 from coopnav.io.log import JSONL_SUFFIX, check_log, read_log

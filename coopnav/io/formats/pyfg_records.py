@@ -52,7 +52,7 @@ from coopnav.io.formats.pyfg_graph import (
     RangeEdge,
     is_landmark,
 )
-from coopnav.io.formats.pyfg_steps import EdgeNoise, OdometryNoise, Pose, compose, relative
+from coopnav.io.formats.pyfg_steps import EdgeNoise, Pose, compose, relative
 from coopnav.io.screen import record_time
 from coopnav.messages import GroundTruth, Message, NavSample, Point2, RangeMeasurement
 from coopnav.validate import positive
@@ -281,6 +281,3 @@ def _ranges(
 
     edges = [RangeEdge(r.t, key(r.src, r.t), key(r.dst, r.t), r.range_m, r.sigma_m**2) for r in ranges]
     return landmarks, edges
-
-
-__all__ = ["EdgeNoise", "OdometryNoise", "compose", "graph_to_records", "records_to_graph", "relative"]

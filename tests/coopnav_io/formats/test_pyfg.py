@@ -24,7 +24,8 @@ from coopnav.io.formats.pyfg_graph import (
     PyfgGraph,
     RangeEdge,
 )
-from coopnav.io.formats.pyfg_records import OdometryNoise, graph_to_records, records_to_graph
+from coopnav.io.formats.pyfg_records import graph_to_records, records_to_graph
+from coopnav.io.formats.pyfg_steps import OdometryNoise
 from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement, StatusReport
 
 T = TypeVar("T")

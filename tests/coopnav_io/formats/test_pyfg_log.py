@@ -12,7 +12,8 @@ from coopnav.io.bags import TopicMap
 from coopnav.io.bags.bagfile import BagError
 from coopnav.io.formats.pyfg import format_pyfg, parse_pyfg
 from coopnav.io.formats.pyfg_log import landmark_fixes
-from coopnav.io.formats.pyfg_records import OdometryNoise, records_to_graph
+from coopnav.io.formats.pyfg_records import records_to_graph
+from coopnav.io.formats.pyfg_steps import OdometryNoise
 from coopnav.io.log import check_log, read_log
 from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement
 
