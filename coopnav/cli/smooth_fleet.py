@@ -41,7 +41,6 @@ from coopnav.cli.pair_check import vehicles_with_dr
 from coopnav.cli.smooth_fleet_pairs import pairs_summary, write_pairs
 from coopnav.cli.smooth_summary import log_start, time_origin
 from coopnav.frames import FloatArray
-from coopnav.io.bags.beacons import Beacon
 from coopnav.io.estimatorfile import fleet_config_from_file
 from coopnav.io.formats.tum import tum_line
 from coopnav.io.log import MissionLog
@@ -84,12 +83,7 @@ def wants_fleet(args: argparse.Namespace, log: MissionLog) -> bool:
     if args.lv is not None or args.fv is not None:
         return False
     n = len(vehicles_with_dr(log))
-    return n > _PAIR or (n == 1 and bool(log_beacons(log)))
-
-
-def log_beacons(log: MissionLog) -> tuple[Beacon, ...]:
-    """The fixed beacons the log carries (its topic map's, or a JSONL log's header's)."""
-    return log.beacons
+    return n > _PAIR or (n == 1 and bool(log.beacons))
 
 
 def unplaced(log: MissionLog) -> dict[str, int]:
@@ -101,7 +95,7 @@ def unplaced(log: MissionLog) -> dict[str, int]:
     Returns:
         Name -> ranges, sorted by name.
     """
-    known = {*vehicles_with_dr(log)} | {b.name for b in log_beacons(log)}
+    known = {*vehicles_with_dr(log)} | {b.name for b in log.beacons}
     counts: dict[str, int] = {}
     for r in log.records:
         if isinstance(r, RangeMeasurement):
@@ -148,7 +142,7 @@ def fleet_summary(log: MissionLog, result: FleetResult) -> dict[str, Any]:
     Returns:
         The summary.
     """
-    fit, beacons = result.alignment, log_beacons(log)
+    fit, beacons = result.alignment, log.beacons
     return {
         "log": str(log.path), "read_report": log.report.lines(), "gauge": BEACON_GAUGE if beacons else GAUGE,
         "beacons": {b.name: {"north_m": b.north, "east_m": b.east, "depth_m": b.depth, "sigma_m": b.sigma_m}
@@ -183,7 +177,7 @@ def run_fleet(
         The summary written to ``fleet.json`` (with the estimator and its resolved config).
     """
     name, base = fleet_config_from_file(config_file) if config_file else ("fg-batch", None)
-    beacons = log_beacons(log)
+    beacons = log.beacons
     unknowns = log.topic_map.link_unknowns() if log.topic_map is not None else ((), ())
     config = fleet_config({b.name: b.position for b in beacons}, {b.name: b.sigma_m for b in beacons}, base, unknowns)
     result = smooth_fleet(log.records, config, pairs=True)

@@ -28,7 +28,7 @@ from coopnav.errors import ConfigError
 from coopnav.estimators import registry
 from coopnav.estimators.graph.config import Calibrate
 from coopnav.estimators.protocol import Pair
-from coopnav.io.bags import load_topic_map
+from coopnav.io.bags import TopicMap, load_topic_map
 from coopnav.io.bags.bagfile import bag_format, ros2_directory
 from coopnav.io.estimatorfile import CALIBRATED_FOR, estimator_configs_from_file, estimator_configs_to_toml
 from coopnav.io.inputs import check_input
@@ -202,7 +202,7 @@ def _coverage(log: MissionLog, results: Sequence[LogResult]) -> dict[str, float]
             "last_range_stamp_s": last_range}  # fmt: skip
 
 
-def inputs_of(args: argparse.Namespace) -> list[Path]:
+def inputs_of(args: argparse.Namespace) -> tuple[list[Path], TopicMap | None]:
     """Every file and directory ``coopnav smooth`` reads, which ``--out`` must keep clear of.
 
     A ROS2 bag named by its storage file (``bag/bag.db3``) is its whole directory.
@@ -212,7 +212,7 @@ def inputs_of(args: argparse.Namespace) -> list[Path]:
 
     Returns:
         The log (and its bag directory), the config file and the topic map, as given, and the
-        truth files the map names.
+        truth files the map names; and the map, loaded (read once: the log is read with it).
 
     Raises:
         CoopnavError: If the input door (:mod:`coopnav.io.inputs`) refuses one of them:
@@ -226,8 +226,9 @@ def inputs_of(args: argparse.Namespace) -> list[Path]:
     ros2 = _ros2_dir(log)
     if ros2 is not None:
         inputs.append(ros2)
-    truth = [f.path for f in load_topic_map(args.topics).truth_files] if args.topics is not None else []
-    return inputs + [p for p in (args.config, args.topics) if p is not None] + truth
+    tmap = load_topic_map(args.topics) if args.topics is not None else None
+    truth = [f.path for f in tmap.truth_files] if tmap is not None else []
+    return inputs + [p for p in (args.config, args.topics) if p is not None] + truth, tmap
 
 
 def run(args: argparse.Namespace) -> int:
@@ -246,11 +247,13 @@ def run(args: argparse.Namespace) -> int:
     bag = args.bag or DEFAULT_BAG
     bag_rate = _bag_rate(args, bag)
     fleet: dict[str, Any] | None = None
-    with claim_output(out, overwrite=args.overwrite, inputs=inputs_of(args)) as claim:
-        log = read_log(args.log, load_topic_map(args.topics) if args.topics else None)
+    inputs, tmap = inputs_of(args)
+    with claim_output(out, overwrite=args.overwrite, inputs=inputs) as claim:
+        log = read_log(args.log, tmap)
         for line in log.report.lines():
             print(f"coopnav smooth: {line}", file=sys.stderr)
-        digests = input_digests(args.log, _ros2_dir(args.log), args.config, args.topics)  # checked by inputs_of
+        truth = tmap.truth_files if tmap is not None else ()
+        digests = input_digests(args.log, _ros2_dir(args.log), args.config, args.topics, truth)  # checked by inputs_of
         if wants_fleet(args, log):
             refuse_pair_flags(args)
             fleet = run_fleet(claim, log, digests, args.config)

@@ -18,7 +18,7 @@ from typing import Any
 
 from coopnav.errors import ConfigError, LogFormatError
 from coopnav.eval import Score
-from coopnav.io.bags import load_topic_map
+from coopnav.io.bags.truthfiles import TruthFile
 from coopnav.io.digest import input_sha256
 from coopnav.io.log import MissionLog
 from coopnav.io.screen import record_time
@@ -58,7 +58,13 @@ def time_origin(t0: float) -> dict[str, object]:
     return {"t0_stamp_s": t0, "t0_utc": utc, "relative": "t_rel_s = t - t0_stamp_s"}
 
 
-def input_digests(log_path: Path, ros2_dir: Path | None, config: Path | None, topics: Path | None) -> dict[str, Any]:
+def input_digests(
+    log_path: Path,
+    ros2_dir: Path | None,
+    config: Path | None,
+    topics: Path | None,
+    truth_files: Sequence[TruthFile] = (),
+) -> dict[str, Any]:
     """The SHA-256 of every input (see the module docstring).
 
     Args:
@@ -66,6 +72,7 @@ def input_digests(log_path: Path, ros2_dir: Path | None, config: Path | None, to
         ros2_dir: The ROS2 bag directory the log is (``None`` for a ROS1 bag or a JSONL log).
         config: The estimator config, if given.
         topics: The topic map, if given.
+        truth_files: The TUM truth files that map names (as loaded, so it is read once).
 
     Returns:
         ``{"log": {"path", "sha256": {file: digest}}, "config": ..., "topics": ...}`` (the last
@@ -79,9 +86,8 @@ def input_digests(log_path: Path, ros2_dir: Path | None, config: Path | None, to
     out: dict[str, Any] = {"log": {"path": str(hashed), "sha256": input_sha256(hashed, "", LogFormatError)}}
     for key, path, what in (("config", config, "estimator config"), ("topics", topics, "topic map")):
         out[key] = None if path is None else {"path": str(path), "sha256": input_sha256(path, what, ConfigError)}
-    files = load_topic_map(topics).truth_files if topics is not None else ()
     out["truth_files"] = {f.vehicle: {"path": str(f.path), "sha256": input_sha256(f.path, "TUM truth", LogFormatError)}
-                          for f in files}  # fmt: skip
+                          for f in truth_files}  # fmt: skip
     return out
 
 
