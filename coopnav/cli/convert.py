@@ -7,8 +7,11 @@ trajectory; ``--vehicle`` names it) or a directory of ``<vehicle>.tum`` files
 (any OUT without a suffix). A TUM trajectory is written in ENU for evo
 (``evo_ape tum truth.tum estimate.tum``) and read as truth. PyFG needs each
 odometry edge's covariance, which coopnav's DR does not carry: writing one
-takes ``--odom-sigma`` and ``--heading-sigma``, and ``--beacon`` for each
-beacon's known position. What one format cannot hold is listed on stderr.
+takes ``--odom-sigma`` and ``--heading-sigma``. The beacons the log holds
+(a bag's topic map or embedded map, a JSONL header, a PyFG file's landmark
+priors) become landmark priors with their survey sigma; ``--beacon`` gives a
+beacon the log does not hold, or moves one it does (said on stderr). What one
+format cannot hold is listed on stderr.
 
 IN may also name a dataset coopnav loads itself (``plaza1``, ``plaza2``: the
 CMU Plaza sets in the gtsam wheel), so it can be smoothed like a user's log:
@@ -50,7 +53,7 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
     p.add_argument("--heading-sigma", type=float, metavar="RAD",
                    help="PyFG output: one-sigma error of a DR step's heading change (rad)")  # fmt: skip
     p.add_argument("--beacon", action="append", default=[], metavar="NAME=NORTH,EAST",
-                   help="PyFG output: a beacon's known position (m; repeatable)")  # fmt: skip
+                   help="PyFG output: a beacon's known position, beyond the log's own (m; repeatable)")  # fmt: skip
     p.add_argument("--overwrite", action="store_true", help="replace an existing OUT")
     p.set_defaults(handler=run)
 

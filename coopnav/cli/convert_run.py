@@ -180,7 +180,19 @@ def _beacons(specs: Sequence[str]) -> dict[str, Point2]:
     return out
 
 
-def _pyfg_text(records: Sequence[Message], args: argparse.Namespace) -> str:
+def _pyfg_beacons(
+    held: Sequence[Beacon], flags: Sequence[str]
+) -> tuple[dict[str, Point2], dict[str, float], list[str]]:
+    """The PyFG landmarks: the log's own beacons, each ``--beacon`` adding one or moving one (a note says which)."""
+    given = _beacons(flags)
+    positions = {b.name: (b.north, b.east) for b in held}
+    sigmas = {b.name: b.sigma_m for b in held}
+    notes = [f"--beacon {name}: replaces the log's position {positions[name]} with {given[name]}"
+             for name in given if name in positions and positions[name] != given[name]]  # fmt: skip
+    return {**positions, **given}, sigmas, notes
+
+
+def _pyfg_text(records: Sequence[Message], held: Sequence[Beacon], args: argparse.Namespace) -> str:
     if not any(isinstance(r, NavSample) for r in records):
         raise ConfigError(
             f"IN {args.input} has no DR (NavSample) records, and a PyFG graph is built on odometry; "
@@ -195,8 +207,9 @@ def _pyfg_text(records: Sequence[Message], args: argparse.Namespace) -> str:
         positive("--odom-sigma", args.odom_sigma, "m", DISTANCE_M),
         positive("--heading-sigma", args.heading_sigma, "rad"),
     )
-    graph, notes = records_to_graph(records, noise, _beacons(args.beacon))
-    _say(notes)
+    positions, sigmas, moved = _pyfg_beacons(held, args.beacon)
+    graph, notes = records_to_graph(records, noise, positions, sigmas)
+    _say([*moved, *notes])
     return format_pyfg(graph)
 
 
@@ -284,7 +297,7 @@ def run(args: argparse.Namespace) -> int:
             for record in records:
                 log.write(record)
     elif target == "pyfg":
-        atomic_write_text(args.output, _pyfg_text(records, args))
+        atomic_write_text(args.output, _pyfg_text(records, beacons, args))
     else:
         _tum(args.output, target, records, args, inputs)
     print(f"read {len(records)} records from {args.input}; wrote {args.output}")

@@ -11,6 +11,7 @@ from coopnav.cli.main import main
 from coopnav.errors import LogFormatError
 from coopnav.io.bags import BagWriter
 from coopnav.io.bags.beacons import DEFAULT_SURVEY_SIGMA_M, Beacon
+from coopnav.io.formats.pyfg import read_pyfg
 from coopnav.io.log import read_log
 from coopnav.io.missionlog import read_mission_log
 from coopnav.io.missionlog_writer import MissionLogWriter
@@ -77,3 +78,23 @@ def test_a_bad_beacon_in_the_header_is_one_line(tmp_path: Path) -> None:
                     '"range_m": 4.0, "sigma_m": 0.5}\n')  # fmt: skip
     with pytest.raises(LogFormatError, match=r"bad\.jsonl:1: the header's beacons: beacons\.bcn1: give both 'north'"):
         read_mission_log(path)
+
+
+SIGMAS = ("--odom-sigma", "0.05", "--heading-sigma", "0.001")
+
+
+def test_a_pyfg_graph_takes_the_logs_beacons(bag: Path, tmp_path: Path) -> None:
+    out = tmp_path / "g.pyfg"
+    assert main(["convert", str(bag), str(out), *SIGMAS]) == 0
+    landmarks = {lm.name: (lm.x, lm.y) for lm in read_pyfg(out).landmarks}
+    assert landmarks == {"L0": (120.5, -40.25)}  # bcn1 as PyFG names it; bcn2 has no range, so no vertex
+    # Its survey sigma is the landmark prior's: the PyFG file read back gives the same beacon.
+    assert [(b.north, b.east, b.sigma_m) for b in read_log(out).beacons] == [(120.5, -40.25, 0.5)]
+
+
+def test_a_beacon_flag_moves_a_logs_beacon_and_says_so(bag: Path, tmp_path: Path,
+                                                       capsys: pytest.CaptureFixture[str]) -> None:  # fmt: skip
+    out = tmp_path / "g.pyfg"
+    assert main(["convert", str(bag), str(out), *SIGMAS, "--beacon", "bcn1=1,2"]) == 0
+    assert "--beacon bcn1: replaces the log's position (120.5, -40.25) with (1.0, 2.0)" in capsys.readouterr().err
+    assert [(lm.x, lm.y) for lm in read_pyfg(out).landmarks] == [(1.0, 2.0)]

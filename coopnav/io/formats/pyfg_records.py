@@ -265,7 +265,8 @@ def _ranges(
     for k, name in enumerate(ends):
         if name not in beacons:
             raise ConfigError(
-                f"beacon {name!r} (a range end without DR) has no known position; give --beacon {name}=NORTH,EAST"
+                f"beacon {name!r} (a range end without DR) has no known position; give --beacon {name}=NORTH,EAST "
+                f"or a [beacons.{name}] table in the log's topic map"
             )
         landmarks[f"{LANDMARK_LETTER}{k}"] = LandmarkVertex(name, *beacons[name])
     keys = {lm.name: key for key, lm in landmarks.items()}
