@@ -38,3 +38,7 @@ class LogFormatError(CoopnavError):
 
 class TrajectoryError(CoopnavError, ValueError):
     """A track's arrays do not fit together, or a track cannot be scored against another."""
+
+
+class CodecError(CoopnavError, ValueError):
+    """A record does not fit a modem frame's fields, or a frame cannot be decoded."""
