@@ -17,16 +17,16 @@ a metre (timing of ~1 ms at 1500 m/s).
 
 from __future__ import annotations
 
-import dataclasses
 import heapq
 import math
 from collections import Counter, deque
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Literal, NamedTuple
 
 import numpy as np
 
+from coopnav.comms import Addresses, decode, encode_report, encode_request, frame_format
 from coopnav.messages import CommsEvent, RangeMeasurement, StatusReport, StatusRequest
 from sim.modem import ModemConfig, spurious_error
 
@@ -51,19 +51,24 @@ class _Outgoing:
     dst: str
     t_queued: float
     report: StatusReport | None = None
+    frame: bytes = b""
 
 
 class AcousticChannel:
     """The shared channel. The engine feeds it true kinematics; vehicles queue packets."""
 
-    def __init__(self, config: ModemConfig, rng: np.random.Generator) -> None:
+    def __init__(self, config: ModemConfig, rng: np.random.Generator, vehicles: Sequence[str] = ()) -> None:
         """Create an idle channel.
 
         Args:
             config: The channel's parameters.
             rng: The simulation's one generator.
+            vehicles: The fleet, in modem-address order (default: each sender and receiver is
+                given the next address as it first uses the channel).
         """
         self.config = config
+        self._format = frame_format(config.frame)
+        self._addresses = list(vehicles)
         self._rng = rng
         self._queue: deque[_Outgoing] = deque()
         self._events: list[tuple[float, int, str, _Outgoing, float]] = []
@@ -75,6 +80,8 @@ class AcousticChannel:
             (z.start_s, z.start_s + z.duration_s) for z in config.dead_zones if z.start_s is not None
         ]
         self.counts: Counter[str] = Counter()
+        #: Bytes put on the air by packet kind (every frame sent, lost or not; ranging pings carry none).
+        self.bytes_sent: Counter[str] = Counter()
         self.events: list[CommsEvent] = []
         self.deliveries: list[tuple[str, Delivery]] = []
         self._range_times: dict[int, float] = {}
@@ -179,6 +186,8 @@ class AcousticChannel:
                 t0 + cfg.ranging_cycle_s, arrive + cfg.turnaround_s + cfg.ping_duration_s + r0 / cfg.sound_speed_mps
             )
         else:
+            out.frame = self._encode(out, t0)
+            self.bytes_sent[out.packet] += len(out.frame)
             arrive = t0 + cfg.packet_duration_s + r0 / cfg.sound_speed_mps
             self._schedule(arrive, "arrived", out, t0)
             self._busy_until = arrive
@@ -198,11 +207,7 @@ class AcousticChannel:
                 self._event(when, lost, out.packet, out.src, out.dst)
                 return
             self._event(when, "delivered", out.packet, out.src, out.dst)
-            if out.packet == "status_request":
-                self.deliveries.append((out.dst, StatusRequest(value, when, out.src, out.dst)))
-            else:
-                assert out.report is not None
-                self.deliveries.append((out.dst, dataclasses.replace(out.report, t_received=when)))
+            self.deliveries.append((out.dst, decode(out.frame, self._format, self._fleet(), when)))
         elif kind == "ping_arrived":
             r_out = self._range_at(out.src, out.dst, when)
             lost = self._lost(value, when, r_out)
@@ -226,6 +231,18 @@ class AcousticChannel:
             self.deliveries.append(
                 (out.src, RangeMeasurement(t_mid, out.src, out.dst, max(measured, 0.0), cfg.range_sigma_m))
             )
+
+    def _fleet(self, *names: str) -> Addresses:
+        self._addresses += [n for n in dict.fromkeys(names) if n not in self._addresses]
+        return Addresses(tuple(self._addresses))
+
+    def _encode(self, out: _Outgoing, t0: float) -> bytes:
+        """The frame the sender's modem puts on the air (a packed format's rounding included)."""
+        fleet = self._fleet(out.src, out.dst)
+        if out.packet == "status_request":
+            return encode_request(StatusRequest(t0, t0, out.src, out.dst), self._format, fleet)
+        assert out.report is not None
+        return encode_report(out.report, self._format, fleet)
 
     def _schedule_range_time(self, out: _Outgoing, t_mid: float) -> None:
         # The time a TWTT range applies to: the transponder's, halfway through its turnaround.

@@ -120,7 +120,7 @@ class Simulation:
         """
         self.scenario = scenario
         self.rng = np.random.default_rng(scenario.simulation.seed)
-        self.channel = AcousticChannel(scenario.modem, self.rng)
+        self.channel = AcousticChannel(scenario.modem, self.rng, [v.name for v in scenario.vehicle])
         self.vehicles: list[_Vehicle] = []
         for v in scenario.vehicle:
             heading = math.radians(v.heading_deg)

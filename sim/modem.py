@@ -11,7 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from coopnav import limits, validate
-from coopnav.errors import ConfigError
+from coopnav.comms import frame_format
+from coopnav.errors import CodecError, ConfigError
 from coopnav.frames import ArrayLike, FloatArray
 
 #: Steepness of the range-dependent loss curve: with exponent 4 the loss rate
@@ -92,6 +93,9 @@ class ModemConfig:
         max_range_m: Beyond this range nothing is heard.
         queue_length: Packets a vehicle's modem holds while the channel is busy.
         dead_zones: Windows in which nothing gets through.
+        frame: The frame format status reports and requests travel in (``float64``, ``mini96``,
+            ``micromodem32``: :mod:`coopnav.comms.formats`); a packed format's rounding reaches
+            the receiver, and every frame's bytes are counted.
     """
 
     sound_speed_mps: float = 1500.0
@@ -107,8 +111,13 @@ class ModemConfig:
     max_range_m: float = 3000.0
     queue_length: int = 4
     dead_zones: tuple[DeadZone, ...] = ()
+    frame: str = "float64"
 
     def __post_init__(self) -> None:
+        try:
+            frame_format(self.frame)
+        except CodecError as e:
+            raise ConfigError(f"modem.frame: {e}") from None
         validate.positive("sound_speed_mps", self.sound_speed_mps, "m/s")
         for name in ("packet_duration_s", "ping_duration_s", "turnaround_s", "ranging_cycle_s"):
             validate.non_negative(name, getattr(self, name), "s", limits.DURATION_S)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 from collections.abc import Mapping, Sequence
@@ -10,6 +11,7 @@ import numpy as np
 import pytest
 from tolerances import fraction_tolerance, monte_carlo_tolerance, std_tolerance
 
+from coopnav.comms import frame_format
 from coopnav.errors import ConfigError
 from coopnav.messages import CommsEvent, RangeMeasurement, StatusReport, StatusRequest
 from sim.acoustics import AcousticChannel, Delivery, Kinematics, Packet
@@ -134,6 +136,32 @@ def test_status_report_arrives_with_t_received_set_and_content_unchanged() -> No
     for name in ("vehicle", "north", "east", "depth", "course", "speed", "current_wp", "next_wp"):
         assert getattr(msg, name) == getattr(sent, name), name
     assert ch.counts == {"status:sent": 1, "status:delivered": 1}
+
+
+@pytest.mark.parametrize("frame", ["micromodem32", "mini96"])
+def test_a_packed_frame_delivers_the_report_rounded_and_counts_its_bytes(frame: str) -> None:
+    fmt = frame_format(frame)
+    ch = channel(frame=frame)
+    sent = dataclasses.replace(report(t_sent=0.5), north=123.2567, speed=1.2345)
+    got = step_through(ch, 6.0, {10: [("status", "lv", "fv", sent)], 30: [("status_request", "fv", "lv", None)]})
+    msg = got[0][2]
+    assert isinstance(msg, StatusReport)
+    assert msg.north != sent.north
+    assert abs(msg.north - sent.north) <= fmt.north.quantum / 2.0
+    assert abs(msg.speed - sent.speed) <= fmt.speed.quantum / 2.0
+    assert ch.bytes_sent == {"status": fmt.frame_bytes, "status_request": fmt.frame_bytes}
+
+
+def test_the_default_float64_frame_counts_its_bytes() -> None:
+    ch = channel()
+    step_through(ch, 6.0, {10: [("status", "lv", "fv", report(t_sent=0.5))]})
+    waypoints = len(report().plan)
+    assert ch.bytes_sent == {"status": 2 + 8 * (6 + 2 * waypoints)}  # header, six doubles, the waypoints'
+
+
+def test_an_unknown_frame_format_is_one_line() -> None:
+    with pytest.raises(ConfigError, match=r"^modem\.frame: frame format 'wifi' is unknown; use one of micromodem32"):
+        ModemConfig(frame="wifi")
 
 
 def test_status_packet_needs_its_report() -> None:
