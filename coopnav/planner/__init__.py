@@ -5,7 +5,16 @@ believes of the LV between reports, and the FV's (Fig. 59) and LV's (Fig. 60)
 state machines.
 """
 
-from coopnav.planner.carrot import FtlCommand, carrot_waypoint, fv_speed, largest_sigma, offset_distance, plan
+from coopnav.planner.carrot import (
+    FtlCommand,
+    carrot_waypoint,
+    fv_speed,
+    largest_sigma,
+    offset_distance,
+    plan,
+    sigma_along,
+    uncertainty_allowance,
+)
 from coopnav.planner.ftl_config import FtlConfig
 from coopnav.planner.ftl_follower import FtlFollower
 from coopnav.planner.ftl_follower_config import FollowerAction, FollowerState, FtlFollowerConfig
@@ -45,4 +54,6 @@ __all__ = [
     "plan",
     "predict_report",
     "safe_waypoint",
+    "sigma_along",
+    "uncertainty_allowance",
 ]

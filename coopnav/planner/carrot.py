@@ -60,8 +60,8 @@ def offset_distance(
     ``d_offset = LV distance x LV rate + FV distance x FV rate + d_min``: the
     worst-case DR error each vehicle has gathered since the last correction,
     so that even if both errors point toward each other the vehicles stay
-    ``d_min`` apart. (:func:`plan` adds ``offset_sigmas`` of the correction's
-    own uncertainty when an estimator gives one.)
+    ``d_min`` apart. (:func:`plan` adds :func:`uncertainty_allowance` of the
+    correction's own covariance when an estimator gives one.)
 
     Args:
         cfg: Planner settings (error rates in %DT, ``d_min_m``).
@@ -94,6 +94,37 @@ def largest_sigma(covariance: tuple[float, float, float, float]) -> float:
     nn, ne, en, ee = covariance
     mean, half_diff, off = (nn + ee) / 2.0, (nn - ee) / 2.0, (ne + en) / 2.0
     return math.sqrt(max(mean + math.hypot(half_diff, off), 0.0))
+
+
+def sigma_along(covariance: tuple[float, float, float, float], direction: Point2) -> float:
+    """The one-sigma of a 2x2 covariance along a unit direction (m).
+
+    Args:
+        covariance: Row-major ``(nn, ne, en, ee)``.
+        direction: A unit vector ``(north, east)``.
+
+    Returns:
+        ``sqrt(u^T C u)`` (0 for a zero matrix).
+    """
+    nn, ne, en, ee = covariance
+    un, ue = direction
+    return math.sqrt(max(nn * un * un + (ne + en) * un * ue + ee * ue * ue, 0.0))
+
+
+def uncertainty_allowance(cfg: FtlConfig, covariance: tuple[float, float, float, float], line: Point2) -> float:
+    """What a running estimate's covariance adds to the carrot's offset (m; see ``FtlConfig.offset_rule``).
+
+    Args:
+        cfg: Planner settings.
+        covariance: The correction's covariance, row-major.
+        line: Unit vector from the LV estimate toward the FV (for ``"along"``).
+
+    Returns:
+        The allowance (m, >= 0).
+    """
+    if cfg.offset_rule == "along":
+        return cfg.separation_z * sigma_along(covariance, line)
+    return cfg.offset_sigmas * largest_sigma(covariance)
 
 
 def carrot_waypoint(lv_wp: Point2, lv_course: float, d_offset: float) -> Point2:
@@ -173,6 +204,16 @@ def fv_speed(
     return min(cfg.fv_max_speed_mps, max(cfg.fv_min_speed_mps, required))
 
 
+def _line(lv: Point2, fv: Point2, lv_course: float) -> Point2:
+    """Unit vector from the LV estimate to the FV; astern of the LV's course where they coincide."""
+    dn, de = fv[0] - lv[0], fv[1] - lv[1]
+    norm = math.hypot(dn, de)
+    if norm == 0.0:
+        astern = unit_vector(wrap_scalar(lv_course + _ASTERN_RAD))
+        return (float(astern[0]), float(astern[1]))
+    return (dn / norm, de / norm)
+
+
 def plan(
     cfg: FtlConfig,
     report: StatusReport,
@@ -219,8 +260,8 @@ def plan(
     cn, ce = (0.0, 0.0) if correction is None else (correction.offset_north, correction.offset_east)
     lv_est = dead_reckon(report.north + cn, report.east + ce, report.course, report.speed, t - report.t_sent)
     d_offset = offset_distance(cfg, lv_distance_since_correction_m, fv_distance_since_correction_m)
-    if correction is not None and cfg.offset_sigmas > 0.0:
-        d_offset += cfg.offset_sigmas * largest_sigma(correction.covariance)
+    if correction is not None:
+        d_offset += uncertainty_allowance(cfg, correction.covariance, _line(lv_est, fv_position, report.course))
     if report.current_wp is None:
         carrot = carrot_waypoint(lv_est, report.course, d_offset)
         speed = clamp_speed(cfg, report.speed)

@@ -3,11 +3,16 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from statistics import NormalDist
+from typing import Literal
 
 from coopnav import validate
 from coopnav.errors import ConfigError
 
 _PERCENT = 100.0
+_HALF = 0.5
+OffsetRule = Literal["largest", "along"]
+_OFFSET_RULES: tuple[OffsetRule, ...] = ("largest", "along")
 
 
 @dataclass(frozen=True, slots=True)
@@ -25,9 +30,19 @@ class FtlConfig:
         fv_max_speed_mps: The FV's fastest commandable speed (ARIES: 2 m/s).
         safety_margin_m: Clearance beyond ``d_min_m`` that the safety rule keeps
             between a commanded point and the estimated LV position.
-        offset_sigmas: With a running estimator, the carrot is also moved this
-            many one-sigmas of the correction's largest uncertainty astern
-            (0: the thesis's Eq. 27 alone).
+        offset_sigmas: With a running estimator and ``offset_rule="largest"``, the
+            carrot is also moved this many one-sigmas of the correction's largest
+            uncertainty astern (0: the thesis's Eq. 27 alone).
+        offset_rule: How a running estimator's covariance widens the offset:
+            ``"largest"``, ``offset_sigmas`` of its most uncertain direction whatever
+            it is; ``"along"``, a chance constraint on the separation itself: only
+            the uncertainty along the line between the vehicles can bring them
+            together, so the carrot keeps the one-sided normal quantile of
+            ``collision_probability`` times that sigma astern. Ranges measure that
+            line directly, so it is the best-known direction of a range-aided
+            estimate and the carrot can follow closer at the same risk.
+        collision_probability: ``"along"``'s risk that the separation falls below
+            ``d_min_m`` through the estimate's error alone (0 < p < 0.5).
         gap_gain_per_s: The FV never goes faster than the LV's speed plus this
             gain times its distance to the LV estimate beyond ``d_offset``: Eq. 32
             alone races the FV into the LV after a short leg, when the LV "has
@@ -41,6 +56,8 @@ class FtlConfig:
     fv_max_speed_mps: float = 2.0
     safety_margin_m: float = 0.0
     offset_sigmas: float = 0.0
+    offset_rule: OffsetRule = "largest"
+    collision_probability: float = 1e-4
     # A 10 s time constant: the LOS lookahead (15 m) at the LV's 1.5 m/s, so the gap
     # closes no faster than the FV can settle onto the track.
     gap_gain_per_s: float = 0.1
@@ -58,7 +75,17 @@ class FtlConfig:
             )
         validate.non_negative("safety_margin_m", self.safety_margin_m, "m")
         validate.non_negative("offset_sigmas", self.offset_sigmas)
+        if self.offset_rule not in _OFFSET_RULES:
+            raise ConfigError(f"offset_rule={self.offset_rule!r}; use one of {', '.join(_OFFSET_RULES)}")
+        p = validate.finite("collision_probability", self.collision_probability)
+        if not 0.0 < p < _HALF:
+            raise ConfigError(f"collision_probability={p!r} must be > 0 and < 0.5 (a one-sided risk, e.g. 1e-4)")
         validate.non_negative("gap_gain_per_s", self.gap_gain_per_s, "1/s")
+
+    @property
+    def separation_z(self) -> float:
+        """The one-sided normal quantile of ``collision_probability`` (3.72 at 1e-4)."""
+        return NormalDist().inv_cdf(1.0 - self.collision_probability)
 
     @property
     def clearance_m(self) -> float:

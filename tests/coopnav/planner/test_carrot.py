@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -13,7 +14,7 @@ from hypothesis import strategies as st
 from coopnav.errors import ConfigError, MessageError
 from coopnav.frames import unit_vector
 from coopnav.messages import Point2, RelativeEstimate, StatusReport
-from coopnav.planner.carrot import carrot_waypoint, fv_speed, largest_sigma, offset_distance, plan
+from coopnav.planner.carrot import carrot_waypoint, fv_speed, largest_sigma, offset_distance, plan, sigma_along
 from coopnav.planner.ftl_config import FtlConfig
 from coopnav.planner.safety import clamp_speed, gap_limited_speed, safe_waypoint
 
@@ -52,11 +53,15 @@ def test_defaults_are_the_thesis_values() -> None:
         ({"safety_margin_m": -0.5}, r"safety_margin_m=-0\.5 m must be >= 0"),
         ({"offset_sigmas": -1.0}, r"offset_sigmas=-1\.0 must be >= 0"),
         ({"offset_sigmas": math.inf}, r"offset_sigmas=inf is not a finite number"),
+        ({"offset_rule": "widest"}, r"offset_rule='widest'; use one of largest, along"),
+        ({"collision_probability": 0.0}, r"collision_probability=0\.0 must be > 0 and < 0\.5"),
+        ({"collision_probability": 0.5}, r"collision_probability=0\.5 must be > 0 and < 0\.5"),
+        ({"collision_probability": math.nan}, r"collision_probability=nan is not a finite number"),
         ({"gap_gain_per_s": -0.1}, r"gap_gain_per_s=-0\.1 1/s must be >= 0"),
         ({"gap_gain_per_s": math.nan}, r"gap_gain_per_s=nan 1/s is not a finite number"),
     ],
 )
-def test_config_rejects_bad_fields_by_name(changes: dict[str, float], pattern: str) -> None:
+def test_config_rejects_bad_fields_by_name(changes: dict[str, Any], pattern: str) -> None:
     with pytest.raises(ConfigError, match=pattern):
         dataclasses.replace(CFG, **changes)
 
@@ -319,6 +324,36 @@ def test_plan_adds_offset_sigmas_of_the_correction() -> None:
     # No correction: no covariance to add. offset_sigmas = 0: Eq. 27 alone.
     assert plan(cfg, REPORT, None, (-40.0, 0.0), 1000.0, 500.0, t=14.0).d_offset_m == pytest.approx(53.0)
     assert plan(CFG, REPORT, correction, (-40.0, 0.0), 1000.0, 500.0, t=14.0).d_offset_m == pytest.approx(53.0)
+
+
+def test_plan_along_keeps_the_separations_quantile_of_the_line_between_the_vehicles() -> None:
+    cfg = dataclasses.replace(CFG, offset_rule="along")
+    assert cfg.separation_z == pytest.approx(3.719016, abs=1e-6)  # Phi^-1(1 - 1e-4)
+    correction = dataclasses.replace(CORRECTION, covariance=(4.0, 0.0, 0.0, 1.0))  # 2 m north, 1 m east
+    # The LV estimate is (10, -3) at t = 14 (see the test above); the FV astern, then abeam of it.
+    astern = plan(cfg, REPORT, correction, (-40.0, -3.0), 1000.0, 500.0, t=14.0)
+    abeam = plan(cfg, REPORT, correction, (10.0, 37.0), 1000.0, 500.0, t=14.0)
+    assert astern.d_offset_m == pytest.approx(53.0 + cfg.separation_z * 2.0, abs=1e-12)
+    assert abeam.d_offset_m == pytest.approx(53.0 + cfg.separation_z * 1.0, abs=1e-12)
+    # The FV on the LV estimate: the line is astern of the LV's course (north), so north's sigma.
+    on_top = plan(cfg, REPORT, correction, (10.0, -3.0), 1000.0, 500.0, t=14.0)
+    assert on_top.d_offset_m == pytest.approx(astern.d_offset_m, abs=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("covariance", "direction", "expected"),
+    [
+        ((4.0, 0.0, 0.0, 1.0), (1.0, 0.0), 2.0),
+        ((4.0, 0.0, 0.0, 1.0), (0.0, -1.0), 1.0),
+        # Correlated: along (1, 1)/sqrt 2 the variance is (2 + 2 x 1.5 + 2) / 2 = 3.5.
+        ((2.0, 1.5, 1.5, 2.0), (math.sqrt(0.5), math.sqrt(0.5)), math.sqrt(3.5)),
+        ((0.0, 0.0, 0.0, 0.0), (1.0, 0.0), 0.0),
+    ],
+)
+def test_sigma_along(covariance: tuple[float, float, float, float], direction: tuple[float, float],
+                     expected: float) -> None:  # fmt: skip
+    assert sigma_along(covariance, direction) == pytest.approx(expected, abs=TOL)
+    assert sigma_along(covariance, direction) <= largest_sigma(covariance) + TOL
 
 
 # --- largest_sigma and the gap limit ------------------------------------------------------------
