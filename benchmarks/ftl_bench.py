@@ -117,6 +117,7 @@ class Flight:
         separation_m: True separation every log period until the LV's mission ended.
         relative_error_m: Error of the FV's LV estimate at the same times (NaN before it has one).
         messages: Packets put on the channel.
+        bytes_sent: Bytes of the status frames and requests put on the channel (pings carry none).
         hours: Simulated hours.
         status_requests: The FV's status requests.
         range_requests: The FV's range requests.
@@ -129,6 +130,7 @@ class Flight:
     separation_m: FloatArray
     relative_error_m: FloatArray
     messages: int
+    bytes_sent: int
     hours: float
     status_requests: int
     range_requests: int
@@ -179,11 +181,18 @@ def fly(scenario: Scenario) -> Flight:
     columns = ("t", "sep", "err", "lv_n", "lv_e", "fv_n", "fv_e")
     return Flight(
         separation_m=mission[:, 1], relative_error_m=mission[:, 2], messages=sent,
+        bytes_sent=sum(sim.channel.bytes_sent.values()),
         hours=sim.t / _SECONDS_PER_HOUR, status_requests=follower.status_requests,
         range_requests=follower.range_requests, procedures=follower.procedures,
         d_min_m=fv.behaviour.config.follower.ftl.d_min_m, wall_s=time.perf_counter() - started,
         series={k: a[::step, i].round(2).tolist() for i, k in enumerate(columns)},
     )  # fmt: skip
+
+
+def collisions(flight: Flight) -> int:
+    """Episodes of true separation below ``d_min / 2`` in one flight."""
+    below = flight.separation_m < flight.d_min_m / 2.0
+    return int(np.count_nonzero(below[1:] & ~below[:-1])) + int(below[0])
 
 
 def statistics(flights: Sequence[Flight]) -> dict[str, Any]:
@@ -199,16 +208,13 @@ def statistics(flights: Sequence[Flight]) -> dict[str, Any]:
         estimate the worst and the mean relative error.
     """
     sep = np.concatenate([f.separation_m for f in flights])
-    collisions = 0
-    for f in flights:
-        below = f.separation_m < f.d_min_m / 2.0
-        collisions += int(np.count_nonzero(below[1:] & ~below[:-1])) + int(below[0])
     errors = np.concatenate([f.relative_error_m for f in flights])
     errors = errors[np.isfinite(errors)]
     hours = sum(f.hours for f in flights)
     stats: dict[str, Any] = {
         "mean_m": float(sep.mean()), "sd_m": float(sep.std()), "min_m": float(sep.min()), "max_m": float(sep.max()),
-        "collisions": collisions, "messages_per_hour": sum(f.messages for f in flights) / hours,
+        "collisions": sum(map(collisions, flights)), "messages_per_hour": sum(f.messages for f in flights) / hours,
+        "bytes_per_hour": sum(f.bytes_sent for f in flights) / hours,
         "status_requests": sum(f.status_requests for f in flights),
         "range_requests": sum(f.range_requests for f in flights),
         "procedures": sum(f.procedures for f in flights), "seeds": len(flights),

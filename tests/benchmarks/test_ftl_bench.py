@@ -15,7 +15,7 @@ from coopnav.estimators import registry
 from coopnav.estimators.closed_form import ClosedFormConfig
 from sim.scenario import SCENARIOS_DIR, load_scenario
 
-STAT_KEYS = {"mean_m", "sd_m", "min_m", "max_m", "collisions", "messages_per_hour"}
+STAT_KEYS = {"mean_m", "sd_m", "min_m", "max_m", "collisions", "messages_per_hour", "bytes_per_hour"}
 
 
 def test_cases_names_and_shortened_drift_runs() -> None:
@@ -82,7 +82,8 @@ def test_statistics_pool_seeds_and_count_collision_episodes() -> None:
     def flight(sep: list[float], messages: int) -> ftl_bench.Flight:
         return ftl_bench.Flight(
             separation_m=np.array(sep), relative_error_m=np.array([math.nan, 1.0, 3.0]), messages=messages,
-            hours=0.5, status_requests=2, range_requests=3, procedures=1, d_min_m=8.0, wall_s=0.1, series={},
+            bytes_sent=32 * messages, hours=0.5, status_requests=2, range_requests=3, procedures=1, d_min_m=8.0,
+            wall_s=0.1, series={},
         )  # fmt: skip
 
     # Below d_min / 2 = 4 m: one episode in the first flight (two samples), two in the second.
@@ -91,6 +92,7 @@ def test_statistics_pool_seeds_and_count_collision_episodes() -> None:
     assert (stats["min_m"], stats["max_m"]) == (1.0, 12.0)
     assert stats["mean_m"] == pytest.approx(49.5 / 8.0)
     assert stats["messages_per_hour"] == pytest.approx(90.0)
+    assert stats["bytes_per_hour"] == pytest.approx(32 * 90.0)
     assert (stats["status_requests"], stats["range_requests"], stats["procedures"], stats["seeds"]) == (4, 6, 2, 2)
     assert (stats["max_relative_error_m"], stats["mean_relative_error_m"]) == (3.0, 2.0)
 
