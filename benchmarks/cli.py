@@ -73,6 +73,8 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
     p.add_argument("--hours", type=float, metavar="H",
                    help="scale a long-log benchmark's missions to this length (speed: the 24 h log; default: "
                         "its own lengths)")  # fmt: skip
+    p.add_argument("--missions", type=int, metavar="N",
+                   help="ftl: also fly a Monte Carlo of N randomised 2 h drift missions (default: none)")  # fmt: skip
     parallel.add_arguments(p)
     p.set_defaults(handler=run)
 
@@ -90,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
     unknown = [n for n in names if n not in BENCHMARKS]
     if unknown:
         raise ConfigError(f"unknown benchmark {unknown[0]!r}; choose from {list(BENCHMARKS)}")
-    options = BenchOptions(parallel=parallel.from_args(args), hours=args.hours)
+    options = BenchOptions(parallel=parallel.from_args(args), hours=args.hours, missions=args.missions)
     # Every benchmark runs: one that misses a goal must not leave the others' results stale.
     codes = [load_runner(name)(args.out, options) for name in names]
     return next((c for c in codes if c), 0)

@@ -12,7 +12,15 @@ Runs (each a whole simulated mission, seed 1):
   drift on both vehicles and lossy, noisy comms, once per onboard estimator
   and seed (``DRIFT_SEEDS`` seeds: the comms losses, range noise and DR noise
   differ; the statistics pool every seed's samples, collisions are summed,
-  the worst relative error is the worst of any seed).
+  the worst relative error is the worst of any seed). Status reports and
+  requests travel as float64 records;
+* ``drift-fg-isam2-<frame>``: the factor-graph drift run with the status
+  reports and requests in a real modem frame (``mini96``, ``micromodem32``:
+  :mod:`coopnav.comms.formats`), for accuracy against bytes per hour.
+
+``coopnav bench ftl --missions N`` adds a Monte Carlo of ``N`` randomised
+drift missions (:mod:`benchmarks.ftl_montecarlo`), in ``ftl_montecarlo.json``
+and its section of ``ftl.md``.
 
 Separation is the true horizontal distance, sampled every second from the
 start until the LV ends its mission (the FV then loiters by it). A collision is an episode of true
@@ -27,25 +35,21 @@ import dataclasses
 import json
 import logging
 import math
-import time
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
 
+from benchmarks import ftl_montecarlo
+from benchmarks.ftl_flight import Flight, collisions, fly, with_ftl
 from benchmarks.options import BenchOptions
 from coopnav.estimators.closed_form import ClosedFormConfig
-from coopnav.frames import FloatArray
 from coopnav.io.publish import staged_files
 from coopnav.io.tables import format_table
-from coopnav.messages import CommsEvent, Message
 from coopnav.parallel import ParallelConfig
 from coopnav.plots.render import figure_bytes
-from sim.engine import Simulation
-from sim.ftl_behaviour import FtlFollowerBehaviour
 from sim.scenario import SCENARIOS_DIR, Scenario, load_scenario
 
 _LOG = logging.getLogger(__name__)
@@ -55,9 +59,11 @@ THESIS = {
     "perfect-comms": {"mean_m": 17.7, "sd_m": 3.8, "min_m": 8.3, "max_m": 22.8},
     "dead-zone-60s": {"mean_m": 24.0, "sd_m": 15.5, "min_m": 8.1, "max_m": 87.4},
 }
-_SECONDS_PER_HOUR = 3600.0
-#: Time series are kept every this many seconds for the plots.
-_SERIES_EVERY_S = 5.0
+#: The estimator flown in every frame format, and the packed formats (float64 is the drift run itself).
+FRAME_ESTIMATOR = "fg-isam2"
+FRAMES = ("mini96", "micromodem32")
+#: The Monte Carlo's frame: the micro-modem's, the tightest a real link gives.
+MONTE_CARLO_FRAME = "micromodem32"
 #: The closed form's TPs (LV frame: ahead, starboard): astern and to each side of the LV, a 60 m
 #: baseline about 40 m behind it, inside the Matos optimal area (the LV within 4x the baseline).
 _CLOSED_FORM_TPS = ((-40.0, 30.0), (-40.0, -30.0))
@@ -66,19 +72,6 @@ _CLOSED_FORM_TPS = ((-40.0, 30.0), (-40.0, -30.0))
 _CLOSED_FORM = ClosedFormConfig(min_baseline_m=20.0)
 #: Seeds of each drift run.
 DRIFT_SEEDS = (1, 2, 3, 4)
-
-
-def _with_ftl(scenario: Scenario, **changes: Any) -> Scenario:
-    """The scenario with the FTL vehicle's settings changed (``follower`` keys go to its FtlFollowerConfig)."""
-    vehicles = []
-    follower_changes = changes.pop("follower", {})
-    for v in scenario.vehicle:
-        if v.role == "ftl" and v.ftl is not None:
-            follower = dataclasses.replace(v.ftl.follower, **follower_changes)
-            vehicles.append(dataclasses.replace(v, ftl=dataclasses.replace(v.ftl, follower=follower, **changes)))
-        else:
-            vehicles.append(v)
-    return dataclasses.replace(scenario, vehicle=tuple(vehicles))
 
 
 def cases(duration_s: float | None = None, seeds: tuple[int, ...] = DRIFT_SEEDS) -> dict[str, Scenario]:
@@ -98,101 +91,20 @@ def cases(duration_s: float | None = None, seeds: tuple[int, ...] = DRIFT_SEEDS)
         "perfect-comms": raster,
         "dead-zone-60s": dead,
         # The thesis's FV: no prediction past the current waypoint, no early retry.
-        "dead-zone-60s-loiter": _with_ftl(dead, follower={"max_prediction_s": 0.0, "retry_s": 60.0}),
+        "dead-zone-60s-loiter": with_ftl(dead, follower={"max_prediction_s": 0.0, "retry_s": 60.0}),
     }
     for est in ESTIMATORS:
         closed_form = est == "closed-form"
         settings: dict[str, Any] = {"estimator": est, "estimator_config": _CLOSED_FORM if closed_form else None,
                                     "follower": {"test_points": _CLOSED_FORM_TPS} if closed_form else {}}  # fmt: skip
         for seed in seeds:
-            out[f"drift-{est}/{seed}"] = _with_ftl(drift.with_overrides(seed=seed), **settings)
+            out[f"drift-{est}/{seed}"] = with_ftl(drift.with_overrides(seed=seed), **settings)
+    for frame in FRAMES:
+        framed = dataclasses.replace(drift, modem=dataclasses.replace(drift.modem, frame=frame))
+        for seed in seeds:
+            out[f"drift-{FRAME_ESTIMATOR}-{frame}/{seed}"] = with_ftl(framed.with_overrides(seed=seed),
+                                                                      estimator=FRAME_ESTIMATOR)  # fmt: skip
     return out
-
-
-@dataclass(frozen=True, slots=True)
-class Flight:
-    """One flown run's raw numbers.
-
-    Attributes:
-        separation_m: True separation every log period until the LV's mission ended.
-        relative_error_m: Error of the FV's LV estimate at the same times (NaN before it has one).
-        messages: Packets put on the channel.
-        bytes_sent: Bytes of the status frames and requests put on the channel (pings carry none).
-        hours: Simulated hours.
-        status_requests: The FV's status requests.
-        range_requests: The FV's range requests.
-        procedures: Correction procedures flown.
-        d_min_m: The planner's d_min.
-        wall_s: Wall time of the run.
-        series: Time series for the plots (every ``_SERIES_EVERY_S``).
-    """
-
-    separation_m: FloatArray
-    relative_error_m: FloatArray
-    messages: int
-    bytes_sent: int
-    hours: float
-    status_requests: int
-    range_requests: int
-    procedures: int
-    d_min_m: float
-    wall_s: float
-    series: dict[str, list[float]]
-
-
-def fly(scenario: Scenario) -> Flight:
-    """Fly one run and record it.
-
-    Args:
-        scenario: A scenario with one leader and one FTL follower.
-
-    Returns:
-        The raw numbers.
-    """
-    sim = Simulation(scenario)
-    lv = next(v for v in sim.vehicles if v.cfg.role == "leader")
-    fv = next(v for v in sim.vehicles if v.cfg.role == "ftl")
-    assert isinstance(fv.behaviour, FtlFollowerBehaviour)
-    follower = fv.behaviour.controller.follower
-    rows: list[tuple[float, float, float, float, float, float, float]] = []
-    end: list[float] = []
-    sent = 0
-
-    def sink(msg: Message) -> None:
-        nonlocal sent
-        if isinstance(msg, CommsEvent) and msg.kind == "sent":
-            sent += 1
-
-    def tick(s: Simulation) -> None:
-        if lv.behaviour.state == "done" and not end:
-            end.append(s.t)
-        est = follower.lv_estimate
-        rel_true = (lv.state.north - fv.state.north, lv.state.east - fv.state.east)
-        err = math.nan
-        if est is not None:
-            err = math.hypot(est[0] - fv.dr.north - rel_true[0], est[1] - fv.dr.east - rel_true[1])
-        rows.append((s.t, math.hypot(*rel_true), err, lv.state.north, lv.state.east, fv.state.north, fv.state.east))
-
-    started = time.perf_counter()
-    sim.run(sink, on_log_tick=tick)
-    a = np.array(rows)
-    mission = a[a[:, 0] <= (end[0] if end else sim.t)]
-    step = max(1, round(_SERIES_EVERY_S / scenario.simulation.log_period_s))
-    columns = ("t", "sep", "err", "lv_n", "lv_e", "fv_n", "fv_e")
-    return Flight(
-        separation_m=mission[:, 1], relative_error_m=mission[:, 2], messages=sent,
-        bytes_sent=sum(sim.channel.bytes_sent.values()),
-        hours=sim.t / _SECONDS_PER_HOUR, status_requests=follower.status_requests,
-        range_requests=follower.range_requests, procedures=follower.procedures,
-        d_min_m=fv.behaviour.config.follower.ftl.d_min_m, wall_s=time.perf_counter() - started,
-        series={k: a[::step, i].round(2).tolist() for i, k in enumerate(columns)},
-    )  # fmt: skip
-
-
-def collisions(flight: Flight) -> int:
-    """Episodes of true separation below ``d_min / 2`` in one flight."""
-    below = flight.separation_m < flight.d_min_m / 2.0
-    return int(np.count_nonzero(below[1:] & ~below[:-1])) + int(below[0])
 
 
 def statistics(flights: Sequence[Flight]) -> dict[str, Any]:
@@ -223,6 +135,7 @@ def statistics(flights: Sequence[Flight]) -> dict[str, Any]:
     if errors.size:
         stats["max_relative_error_m"] = float(errors.max())
         stats["mean_relative_error_m"] = float(errors.mean())
+        stats["rms_relative_error_m"] = float(np.sqrt(np.mean(errors**2)))
     return stats
 
 
@@ -290,19 +203,26 @@ def table_rows(runs: dict[str, dict[str, Any]]) -> list[dict[str, object]]:
         thesis = THESIS.get(name, {})
         quoted = " / ".join(f"{thesis[k]:g}" for k in ("mean_m", "sd_m", "min_m", "max_m")) if thesis else ""
         rows.append({"run": name, **{k: st[k] for k in ("mean_m", "sd_m", "min_m", "max_m", "collisions")},
-                     "msgs_per_h": st["messages_per_hour"], "max_rel_err_m": st.get("max_relative_error_m", math.nan),
-                     "thesis": quoted})  # fmt: skip
+                     "msgs_per_h": st["messages_per_hour"], "bytes_per_h": st.get("bytes_per_hour", math.nan),
+                     "rms_rel_err_m": st.get("rms_relative_error_m", math.nan),
+                     "max_rel_err_m": st.get("max_relative_error_m", math.nan), "thesis": quoted})  # fmt: skip
     return rows
 
 
-def write(runs: dict[str, dict[str, Any]], out_dir: Path) -> None:
-    """Write ``ftl.json`` (statistics), ``ftl_series.json`` (time series), ``ftl.md`` and ``ftl.png``."""
+def write(runs: dict[str, dict[str, Any]], out_dir: Path, monte_carlo: dict[str, Any] | None = None) -> None:
+    """Write ``ftl.json`` (statistics), ``ftl_series.json`` (time series), ``ftl.md``, ``ftl.png``.
+
+    With a Monte Carlo's summary, also ``ftl_montecarlo.json`` and its section of ``ftl.md``.
+    """
     stats = {name: run["stats"] for name, run in runs.items()}
     with staged_files(out_dir) as stage:
         (stage / "ftl.json").write_text(json.dumps(stats, indent=2) + "\n")
         (stage / "ftl_series.json").write_text(json.dumps({n: r["series"] for n, r in runs.items()}) + "\n")
         md = ["# Follow-the-leader in closed loop", "", (__doc__ or "").split("\n\n", 1)[1].strip(), "",
               "```", format_table(table_rows(runs)).rstrip(), "```", ""]  # fmt: skip
+        if monte_carlo is not None:
+            (stage / "ftl_montecarlo.json").write_text(json.dumps(monte_carlo, indent=2) + "\n")
+            md += ftl_montecarlo.markdown(monte_carlo)
         (stage / "ftl.md").write_text("\n".join(md))
         (stage / "ftl.png").write_bytes(figure_bytes(figure(runs), "png"))
 
@@ -317,7 +237,14 @@ def run(out_dir: Path, options: BenchOptions | None = None) -> int:
     Returns:
         0.
     """
-    runs = measure(parallel=(options or BenchOptions()).parallel)
-    write(runs, out_dir)
+    opts = options or BenchOptions()
+    runs = measure(parallel=opts.parallel)
+    mc = None
+    if opts.missions:
+        mc = ftl_montecarlo.monte_carlo(opts.missions, estimator=FRAME_ESTIMATOR, frame=MONTE_CARLO_FRAME,
+                                        parallel=opts.parallel)  # fmt: skip
+    write(runs, out_dir, mc)
     print(format_table(table_rows(runs)), end="")
+    if mc is not None:
+        print("\n".join(ftl_montecarlo.markdown(mc)))
     return 0

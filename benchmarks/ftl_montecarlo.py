@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 from scipy.stats import chi2
 
-from benchmarks.ftl_bench import Flight, _with_ftl, collisions, fly
+from benchmarks.ftl_flight import Flight, collisions, fly, with_ftl
 from coopnav.parallel import ParallelConfig
 from sim.modem import DeadZone
 from sim.scenario import SCENARIOS_DIR, Scenario, load_scenario
@@ -96,7 +96,7 @@ def mission(index: int, estimator: str = "fg-isam2", frame: str = "float64",
     )
     zones = tuple(DeadZone(duration_s=length, start_s=start) for start, length in d.dead_zones_s)
     modem = dataclasses.replace(base.modem, loss_probability=d.loss_probability, dead_zones=zones, frame=frame)
-    scenario = _with_ftl(dataclasses.replace(base, vehicle=vehicles, modem=modem), estimator=estimator)
+    scenario = with_ftl(dataclasses.replace(base, vehicle=vehicles, modem=modem), estimator=estimator)
     return d, scenario
 
 

@@ -20,11 +20,16 @@ class BenchOptions:
         hours: ``--hours``: the mission length a benchmark with long logs scales its logs to
             (``speed``: the 24 h log becomes this long, every other log in proportion), for a
             quick run while developing; ``None``: the benchmark's own lengths.
+        missions: ``--missions``: ``ftl`` also flies a Monte Carlo of this many randomised
+            missions (``None``: none).
     """
 
     parallel: ParallelConfig = field(default_factory=ParallelConfig)
     hours: float | None = None
+    missions: int | None = None
 
     def __post_init__(self) -> None:
         if self.hours is not None:
             validate.positive("hours", self.hours, "h")
+        if self.missions is not None:
+            validate.int_at_least("missions", self.missions, 1)

@@ -10,10 +10,10 @@ from typing import Any
 import numpy as np
 import pytest
 
-from benchmarks import ftl_bench
+from benchmarks import ftl_bench, ftl_montecarlo
+from benchmarks.ftl_flight import Flight, fly
 from coopnav.estimators import registry
 from coopnav.estimators.closed_form import ClosedFormConfig
-from sim.scenario import SCENARIOS_DIR, load_scenario
 
 STAT_KEYS = {"mean_m", "sd_m", "min_m", "max_m", "collisions", "messages_per_hour", "bytes_per_hour"}
 
@@ -21,7 +21,12 @@ STAT_KEYS = {"mean_m", "sd_m", "min_m", "max_m", "collisions", "messages_per_hou
 def test_cases_names_and_shortened_drift_runs() -> None:
     runs = ftl_bench.cases(duration_s=300.0, seeds=(1, 2))
     drift = [f"drift-{est}/{seed}" for est in ftl_bench.ESTIMATORS for seed in (1, 2)]
-    assert list(runs) == ["perfect-comms", "dead-zone-60s", "dead-zone-60s-loiter", *drift]
+    framed = [f"drift-fg-isam2-{frame}/{seed}" for frame in ("mini96", "micromodem32") for seed in (1, 2)]
+    assert list(runs) == ["perfect-comms", "dead-zone-60s", "dead-zone-60s-loiter", *drift, *framed]
+    assert {runs[n].modem.frame for n in drift} == {"float64"}
+    assert [runs[f"drift-fg-isam2-{f}/1"].modem.frame for f in ("mini96", "micromodem32")] == ["mini96", "micromodem32"]
+    # Only the frame differs from the float64 run.
+    assert runs["drift-fg-isam2-micromodem32/2"].vehicle == runs["drift-fg-isam2/2"].vehicle
     assert {runs[n].simulation.duration_s for n in drift} == {300.0}
     assert runs["perfect-comms"].simulation.duration_s == 1800.0  # the thesis runs are not shortened
     assert [runs[f"drift-ekf/{s}"].simulation.seed for s in (1, 2)] == [1, 2]
@@ -40,47 +45,17 @@ def test_cases_names_and_shortened_drift_runs() -> None:
     )
 
 
-def test_with_ftl_changes_only_the_ftl_vehicle() -> None:
-    base = load_scenario(SCENARIOS_DIR / "ftl-drift.toml")
-    changed = ftl_bench._with_ftl(base, estimator="ekf", follower={"status_timeout_s": 30.0})
-    (lv0, fv0), (lv1, fv1) = base.vehicle, changed.vehicle
-    assert lv1 == lv0
-    assert (changed.simulation, changed.modem, changed.name) == (base.simulation, base.modem, base.name)
-    assert fv0.ftl is not None
-    assert fv1.ftl is not None
-    assert (fv1.ftl.estimator, fv1.ftl.follower.status_timeout_s) == ("ekf", 30.0)
-    assert fv1.ftl.follower.ftl == fv0.ftl.follower.ftl
-    assert fv1.ftl.follower.range_check_period_s == fv0.ftl.follower.range_check_period_s == 30.0
-    assert (fv1.name, fv1.start, fv1.nav_error, fv1.dynamics) == (fv0.name, fv0.start, fv0.nav_error, fv0.dynamics)
-
-
-def test_fly_a_short_run_gives_the_statistics() -> None:
-    scenario = load_scenario(SCENARIOS_DIR / "thesis-raster.toml").with_overrides(duration_s=300.0)
-    flight = ftl_bench.fly(scenario)
-    assert len(flight.separation_m) == 301
-    assert flight.d_min_m == 8.0
-    assert flight.hours == pytest.approx(300.0 / 3600.0)
-    stats = ftl_bench.statistics([flight])
-    assert set(stats) >= STAT_KEYS
-    assert stats["collisions"] == 0
-    assert stats["min_m"] >= 8.0
-    assert stats["min_m"] <= stats["mean_m"] <= stats["max_m"]
-    assert stats["messages_per_hour"] == pytest.approx(flight.messages / flight.hours)
-    assert stats["seeds"] == 1
-    assert set(flight.series) == {"t", "sep", "err", "lv_n", "lv_e", "fv_n", "fv_e"}
-    assert flight.series["t"][:3] == [0.0, 5.0, 10.0]
-
-
 def test_a_short_drift_run_reports_its_relative_error() -> None:
     runs = ftl_bench.cases(duration_s=120.0, seeds=(1,))
-    stats = ftl_bench.statistics([ftl_bench.fly(runs["drift-fg-isam2/1"])])
-    assert set(stats) >= STAT_KEYS | {"max_relative_error_m", "mean_relative_error_m"}
+    stats = ftl_bench.statistics([fly(runs["drift-fg-isam2/1"])])
+    assert set(stats) >= STAT_KEYS | {"max_relative_error_m", "mean_relative_error_m", "rms_relative_error_m"}
+    assert stats["mean_relative_error_m"] <= stats["rms_relative_error_m"] <= stats["max_relative_error_m"]
     assert 0.0 <= stats["mean_relative_error_m"] <= stats["max_relative_error_m"] < 20.0
 
 
 def test_statistics_pool_seeds_and_count_collision_episodes() -> None:
-    def flight(sep: list[float], messages: int) -> ftl_bench.Flight:
-        return ftl_bench.Flight(
+    def flight(sep: list[float], messages: int) -> Flight:
+        return Flight(
             separation_m=np.array(sep), relative_error_m=np.array([math.nan, 1.0, 3.0]), messages=messages,
             bytes_sent=32 * messages, hours=0.5, status_requests=2, range_requests=3, procedures=1, d_min_m=8.0,
             wall_s=0.1, series={},
@@ -123,3 +98,17 @@ def test_write_produces_the_four_files(tmp_path: Path) -> None:
     assert "17.7 / 3.8 / 8.3 / 22.8" in md  # the thesis's perfect-comms numbers in the table
     assert "drift-fg-isam2" in md
     assert (out / "ftl.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_write_adds_the_monte_carlo_file_and_section(tmp_path: Path) -> None:
+    flight = Flight(np.array([10.0, 9.0]), np.array([1.0, 1.0]), messages=4, bytes_sent=128, hours=2.0,
+                    status_requests=0, range_requests=0, procedures=0, d_min_m=8.0, wall_s=1.0,
+                    series={})  # fmt: skip
+    mc = ftl_montecarlo.summarise([ftl_montecarlo.draw(0, 7600.0)], [flight])
+    mc.update({"estimator": "fg-isam2", "frame": "micromodem32", "draw_seed": ftl_montecarlo.DRAW_SEED})
+    ftl_bench.write(fake_runs(), tmp_path, mc)
+    assert json.loads((tmp_path / "ftl_montecarlo.json").read_text())["collisions"] == 0
+    md = (tmp_path / "ftl.md").read_text()
+    assert "## Monte Carlo: 1 missions, 2 h (fg-isam2, micromodem32 frames)" in md
+    assert f"the 95 % upper bound on the rate is {ftl_montecarlo.rate_upper_bound(0, 2.0):.4f} per hour" in md
+    assert "64 bytes per hour" in md

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from benchmarks import ftl_montecarlo as mc
-from benchmarks.ftl_bench import Flight
+from benchmarks.ftl_flight import Flight
 from coopnav.parallel import ParallelConfig
 
 
