@@ -23,19 +23,29 @@ distances are zero. With no estimator they run from the start.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
 from coopnav import validate
-from coopnav.errors import ConfigError, MessageError
+from coopnav.comms import FrameFormat, frame_format
+from coopnav.errors import CodecError, ConfigError, MessageError
 from coopnav.estimators import registry
+from coopnav.estimators.parts import OdometryNoise
 from coopnav.estimators.protocol import Estimator, Pair
 from coopnav.messages import Message, NavSample, RangeMeasurement, RelativeEstimate, StatusReport
 from coopnav.planner import FollowerAction, FollowerState, FtlFollower, FtlFollowerConfig
 
-__all__ = ["DEFAULT_REFRESH_S", "OnboardConfig", "OnboardController", "check_estimator", "onboard_estimators"]
+__all__ = [
+    "DEFAULT_REFRESH_S",
+    "OnboardConfig",
+    "OnboardController",
+    "check_estimator",
+    "onboard_estimators",
+    "with_frame_rounding",
+]
 
 #: Default longest time between two estimate refreshes when no range arrives (s): between ranges
 #: the estimate moves only as DR carries the estimated heading error forward, far slower than a
@@ -89,6 +99,10 @@ class OnboardConfig:
         follower: The FTL state machine's and carrot planner's settings.
         refresh_s: Refresh the estimate at least this often between ranges (s, > 0);
             every range refreshes it at once.
+        frame: The modem frame format the LV's reports arrive in
+            (:mod:`coopnav.comms.formats`); a packed format's rounding is added to the
+            estimator's noise on each increment of a track known from reports
+            (:func:`with_frame_rounding`).
     """
 
     vehicle: str = "fv"
@@ -97,14 +111,44 @@ class OnboardConfig:
     estimator_config: Any = None
     follower: FtlFollowerConfig = field(default_factory=FtlFollowerConfig)
     refresh_s: float = DEFAULT_REFRESH_S
+    frame: str = "float64"
 
     def __post_init__(self) -> None:
         if not self.vehicle or not self.leader or self.vehicle == self.leader:
             raise ConfigError(f"vehicle={self.vehicle!r}, leader={self.leader!r}: name two different vehicles")
+        try:
+            frame_format(self.frame)
+        except CodecError as e:
+            raise ConfigError(f"frame: {e}") from None
         check_estimator(self.estimator, self.estimator_config)
         if not isinstance(self.follower, FtlFollowerConfig):
             raise ConfigError(f"follower={self.follower!r} is not an FtlFollowerConfig; give FtlFollowerConfig(...)")
         validate.positive("refresh_s", self.refresh_s, "s")
+
+
+def with_frame_rounding(config: Any, fmt: FrameFormat) -> Any:
+    """An estimator config whose report-track noise also holds a frame format's rounding.
+
+    Each increment of a track known from reports spans two reported positions, each
+    rounded independently, so ``2 sigma_q**2`` joins ``report_sigma_m**2``. The rounding
+    is taken at the fastest speed the format carries (its time step moves the position
+    along track), a bound whatever the LV flies. A config without
+    :class:`~coopnav.estimators.parts.OdometryNoise` (the closed form) and an exact
+    format are returned as they are.
+
+    Args:
+        config: The estimator's resolved config.
+        fmt: The reports' frame format.
+
+    Returns:
+        The config, its ``odometry.report_sigma_m`` widened where that applies.
+    """
+    odometry = getattr(config, "odometry", None)
+    if not fmt.packed or not isinstance(odometry, OdometryNoise):
+        return config
+    rounding = math.sqrt(2.0) * fmt.position_sigma_m(fmt.speed.largest)
+    widened = dataclasses.replace(odometry, report_sigma_m=math.hypot(odometry.report_sigma_m, rounding))
+    return dataclasses.replace(config, odometry=widened)
 
 
 class OnboardController:
@@ -132,7 +176,8 @@ class OnboardController:
         self._drift_in_covariance = False
         if cfg.estimator is not None:
             spec = registry.spec(cfg.estimator)
-            self.estimator = spec.make(Pair(fv=cfg.vehicle, lv=cfg.leader), cfg.estimator_config)
+            resolved = spec.resolve(Pair(fv=cfg.vehicle, lv=cfg.leader), cfg.estimator_config)
+            self.estimator = spec.build(with_frame_rounding(resolved, frame_format(cfg.frame)))
             self._drift_in_covariance = spec.drift_in_covariance
         self.correction: RelativeEstimate | None = None
         self.refreshed = False

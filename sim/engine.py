@@ -105,7 +105,7 @@ def _behaviour(v: VehicleConfig, scenario: Scenario) -> Behaviour:
         return TestPointFollower(v.name, v.test_points, v.dynamics.depth_m)
     if v.role == "ftl":
         assert v.ftl is not None
-        return FtlFollowerBehaviour(v.name, v.ftl)
+        return FtlFollowerBehaviour(v.name, v.ftl, scenario.modem.frame)
     return _IdleBehaviour()
 
 

@@ -53,10 +53,11 @@ class FtlBehaviourConfig:
     def _estimator_name(self) -> str | None:
         return None if self.estimator == NO_ESTIMATOR else self.estimator
 
-    def onboard(self, vehicle: str) -> OnboardConfig:
-        """The controller's settings for the FV called ``vehicle``."""
+    def onboard(self, vehicle: str, frame: str = "float64") -> OnboardConfig:
+        """The controller's settings for the FV called ``vehicle``, its reports arriving in ``frame``."""
         return OnboardConfig(vehicle=vehicle, leader=self.leader, estimator=self._estimator_name(),
-                             estimator_config=self.estimator_config, follower=self.follower)  # fmt: skip
+                             estimator_config=self.estimator_config, follower=self.follower,
+                             frame=frame)  # fmt: skip
 
 
 def pop_estimator_configs(data: Mapping[str, Any]) -> tuple[Mapping[str, Any], dict[int, object]]:
@@ -117,16 +118,17 @@ class FtlFollowerBehaviour:
         outputs: Estimates for the mission log (one per refresh).
     """
 
-    def __init__(self, name: str, config: FtlBehaviourConfig) -> None:
+    def __init__(self, name: str, config: FtlBehaviourConfig, frame: str = "float64") -> None:
         """Create the behaviour.
 
         Args:
             name: The FV's name.
             config: Its settings.
+            frame: The modem's frame format (the scenario's ``modem.frame``).
         """
         self.name = name
         self.config = config
-        self.controller = OnboardController(config.onboard(name))
+        self.controller = OnboardController(config.onboard(name, frame))
         self.state: str = self.controller.state
         self.outputs: list[Message] = []
 
