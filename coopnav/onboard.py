@@ -29,13 +29,14 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
-from coopnav import validate
+from coopnav import limits, validate
 from coopnav.comms import FrameFormat, frame_format
 from coopnav.errors import CodecError, ConfigError, MessageError
 from coopnav.estimators import registry
 from coopnav.estimators.parts import OdometryNoise
 from coopnav.estimators.protocol import Estimator, Pair
 from coopnav.messages import Message, NavSample, RangeMeasurement, RelativeEstimate, StatusReport
+from coopnav.models.drift import DriftPrior
 from coopnav.planner import FollowerAction, FollowerState, FtlFollower, FtlFollowerConfig
 
 __all__ = [
@@ -103,6 +104,10 @@ class OnboardConfig:
             (:mod:`coopnav.comms.formats`); a packed format's rounding is added to the
             estimator's noise on each increment of a track known from reports
             (:func:`with_frame_rounding`).
+        start_offset_sigma_m: What the mission knows of the LV's DR origin relative to the
+            FV's (m, one sigma each axis), e.g. both GPS-fixed at the surface before the
+            dive: it replaces the estimator prior's ``offset_sigma_m`` (a 100 m default
+            for logs whose starts nobody recorded). ``None`` keeps the config's.
     """
 
     vehicle: str = "fv"
@@ -112,6 +117,7 @@ class OnboardConfig:
     follower: FtlFollowerConfig = field(default_factory=FtlFollowerConfig)
     refresh_s: float = DEFAULT_REFRESH_S
     frame: str = "float64"
+    start_offset_sigma_m: float | None = None
 
     def __post_init__(self) -> None:
         if not self.vehicle or not self.leader or self.vehicle == self.leader:
@@ -124,6 +130,8 @@ class OnboardConfig:
         if not isinstance(self.follower, FtlFollowerConfig):
             raise ConfigError(f"follower={self.follower!r} is not an FtlFollowerConfig; give FtlFollowerConfig(...)")
         validate.positive("refresh_s", self.refresh_s, "s")
+        if self.start_offset_sigma_m is not None:
+            validate.positive("start_offset_sigma_m", self.start_offset_sigma_m, "m", limits.DISTANCE_M)
 
 
 def with_frame_rounding(config: Any, fmt: FrameFormat) -> Any:
@@ -177,7 +185,11 @@ class OnboardController:
         if cfg.estimator is not None:
             spec = registry.spec(cfg.estimator)
             resolved = spec.resolve(Pair(fv=cfg.vehicle, lv=cfg.leader), cfg.estimator_config)
-            self.estimator = spec.build(with_frame_rounding(resolved, frame_format(cfg.frame)))
+            resolved = with_frame_rounding(resolved, frame_format(cfg.frame))
+            if cfg.start_offset_sigma_m is not None and isinstance(getattr(resolved, "prior", None), DriftPrior):
+                prior = dataclasses.replace(resolved.prior, offset_sigma_m=cfg.start_offset_sigma_m)
+                resolved = dataclasses.replace(resolved, prior=prior)
+            self.estimator = spec.build(resolved)
             self._drift_in_covariance = spec.drift_in_covariance
         self.correction: RelativeEstimate | None = None
         self.refreshed = False

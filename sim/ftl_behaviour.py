@@ -40,12 +40,15 @@ class FtlBehaviourConfig:
             the estimator's config class, see :func:`ftl_estimator_config`),
             or ``None`` for the registry's defaults.
         follower: The FV's FTL state machine and planner settings.
+        start_offset_sigma_m: What the mission knows of the LV's start relative to the
+            FV's (m; :attr:`coopnav.onboard.OnboardConfig.start_offset_sigma_m`).
     """
 
     leader: str = "lv"
     estimator: str = "fg-isam2"
     estimator_config: Any = None
     follower: FtlFollowerConfig = field(default_factory=FtlFollowerConfig)
+    start_offset_sigma_m: float | None = None
 
     def __post_init__(self) -> None:
         check_estimator(self._estimator_name(), self.estimator_config)
@@ -57,7 +60,7 @@ class FtlBehaviourConfig:
         """The controller's settings for the FV called ``vehicle``, its reports arriving in ``frame``."""
         return OnboardConfig(vehicle=vehicle, leader=self.leader, estimator=self._estimator_name(),
                              estimator_config=self.estimator_config, follower=self.follower,
-                             frame=frame)  # fmt: skip
+                             frame=frame, start_offset_sigma_m=self.start_offset_sigma_m)  # fmt: skip
 
 
 def pop_estimator_configs(data: Mapping[str, Any]) -> tuple[Mapping[str, Any], dict[int, object]]:
