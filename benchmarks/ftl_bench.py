@@ -16,7 +16,10 @@ Runs (each a whole simulated mission, seed 1):
   requests travel as float64 records;
 * ``drift-fg-isam2-<frame>``: the factor-graph drift run with the status
   reports and requests in a real modem frame (``mini96``, ``micromodem32``:
-  :mod:`coopnav.comms.formats`), for accuracy against bytes per hour.
+  :mod:`coopnav.comms.formats`), for accuracy against bytes per hour;
+* ``drift-fg-isam2-along``: the factor-graph drift run with the carrot's
+  allowance a chance constraint on the separation (``offset_rule="along"``)
+  instead of three sigmas of the largest uncertainty.
 
 ``coopnav bench ftl --missions N`` adds a Monte Carlo of ``N`` randomised
 drift missions (:mod:`benchmarks.ftl_montecarlo`), in ``ftl_montecarlo.json``
@@ -104,6 +107,13 @@ def cases(duration_s: float | None = None, seeds: tuple[int, ...] = DRIFT_SEEDS)
         for seed in seeds:
             out[f"drift-{FRAME_ESTIMATOR}-{frame}/{seed}"] = with_ftl(framed.with_overrides(seed=seed),
                                                                       estimator=FRAME_ESTIMATOR)  # fmt: skip
+    planner = next(v.ftl for v in drift.vehicle if v.ftl is not None).follower.ftl
+    along = dataclasses.replace(planner, offset_rule="along")
+    for seed in seeds:
+        seeded = drift.with_overrides(seed=seed)
+        out[f"drift-{FRAME_ESTIMATOR}-along/{seed}"] = with_ftl(
+            seeded, estimator=FRAME_ESTIMATOR, follower={"ftl": along}
+        )
     return out
 
 

@@ -97,20 +97,18 @@ def drift_errors() -> dict[str, Flown]:
     ("estimator", "max_error_m", "mean_error_m"),
     [
         # The delayed global start holds the first six ranges (3 min at one per 30 s): until then
-        # the FV flies on the reports alone, so the maximum is DR's (measured 15.46 m, 'none' 15.52 m).
+        # the FV flies on the reports alone, so the maximum is DR's (measured 14.61 m, 'none' 15.52 m).
         ("fg-isam2", 16.0, 6.0),
-        pytest.param(
-            "ekf", 18.0, 6.0,
-            marks=pytest.mark.xfail(strict=True, reason="open in issue 12: with the EKF's delayed start "
-                                    "the FV came within 6.1 m of the LV (d_min 8 m) on this 600 s run"),
-        ),
+        # With the scenario's known start (5 m) the EKF keeps d_min too (it came within 6.1 m of the
+        # LV with the 100 m unknown-offset default).
+        ("ekf", 18.0, 6.0),
     ],
 )  # fmt: skip
 def test_drift_onboard_estimator_keeps_the_lv_estimate_close(
     drift_errors: dict[str, Flown], estimator: str, max_error_m: float, mean_error_m: float
 ) -> None:
     run = drift_errors[estimator]
-    # Measured on seed 1 over 600 s: factor graph 15.5 / 4.1 m, EKF 9.3 / 4.2 m (max / mean).
+    # Measured on seed 1 over 600 s: factor graph 14.6 / 4.0 m, EKF 14.6 / 4.6 m (max / mean).
     assert float(run.error_m.max()) < max_error_m
     assert float(run.error_m.mean()) < mean_error_m
     assert run.behaviour.controller.follower.range_requests == 20  # one every 30 s
