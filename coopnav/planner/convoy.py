@@ -1,0 +1,89 @@
+"""Convoys and formations: the plan a follower reports so that its own followers can predict it.
+
+A follower's carrot plan changes at every planning step, so a vehicle that
+follows a follower cannot predict it between reports. What it can predict is
+the follower's *slot*: the leader's waypoints moved by a fixed offset in the
+frame of the leg that reaches each one (``astern_m`` back along the leg,
+``starboard_m`` to its right). A follower in a chain reports that slotted
+plan as its own, in its own DR frame: the leader's waypoints as it believes
+them (its correction added) moved into its slot. A follower of it then follows
+the slotted plan exactly as it would follow a leader's.
+
+A formation is the same slot on followers of one leader: each follower's
+carrot is its slotted waypoint (the planner's ``d_offset`` still widens the
+astern part by the drift and the estimate's uncertainty).
+
+Pure: no state, no I/O. Points are ``(north, east)`` metres.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from coopnav import limits, validate
+from coopnav.frames import course_of, unit_vector
+from coopnav.messages import Point2, RelativeEstimate, StatusReport
+from coopnav.planner.ftl_leader import LeaderPlan
+
+
+@dataclass(frozen=True, slots=True)
+class Slot:
+    """A follower's place relative to the vehicle it follows, in the frame of that vehicle's leg.
+
+    Attributes:
+        astern_m: Distance back along the leg (m, >= 0).
+        starboard_m: Distance to the right of the leg (m; negative: to port).
+    """
+
+    astern_m: float = 0.0
+    starboard_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        validate.non_negative("astern_m", self.astern_m, "m", limits.DISTANCE_M)
+        validate.magnitude_at_most("starboard_m", self.starboard_m, limits.DISTANCE_M, "m")
+
+    def place(self, point: Point2, course: float) -> Point2:
+        """``point`` moved into the slot of a leg on ``course`` (rad)."""
+        ahead = unit_vector(course)
+        # Starboard of a course from north toward east is the course turned a quarter turn clockwise.
+        right = unit_vector(course + math.pi / 2.0)
+        return (float(point[0] - self.astern_m * ahead[0] + self.starboard_m * right[0]),
+                float(point[1] - self.astern_m * ahead[1] + self.starboard_m * right[1]))  # fmt: skip
+
+
+def _corrected(point: Point2, correction: RelativeEstimate | None) -> Point2:
+    if correction is None:
+        return point
+    return (point[0] + correction.offset_north, point[1] + correction.offset_east)
+
+
+def slotted_plan(report: StatusReport, correction: RelativeEstimate | None, slot: Slot) -> LeaderPlan:
+    """The plan a follower in ``slot`` reports: its leader's reported plan, corrected and moved into the slot.
+
+    The current waypoint is moved in the frame of the leader's reported course
+    (the leg it is flying); the next one in the frame of the leg from the
+    current waypoint to it. The leg into the current waypoint starts at the
+    leader's corrected position, moved likewise, so the reported course is
+    the slotted leg's.
+
+    Args:
+        report: The leader's latest report (or the follower's prediction of it).
+        correction: The follower's correction of the leader's DR frame, if any.
+        slot: The follower's slot.
+
+    Returns:
+        The slotted plan, at the leader's planned speed.
+    """
+    here = slot.place(_corrected((report.north, report.east), correction), report.course)
+    if report.current_wp is None:
+        return LeaderPlan(here, None, None, report.speed)
+    current = _corrected(report.current_wp, correction)
+    slotted_current = slot.place(current, report.course)
+    slotted_next = None
+    if report.next_wp is not None:
+        nxt = _corrected(report.next_wp, correction)
+        leg = (nxt[0] - current[0], nxt[1] - current[1])
+        course = float(course_of(leg)) if math.hypot(*leg) > 0.0 else report.course
+        slotted_next = slot.place(nxt, course)
+    return LeaderPlan(here, slotted_current, slotted_next, report.speed)
