@@ -26,6 +26,7 @@ from rosbags.interfaces import Connection
 
 from coopnav.errors import LogFormatError
 from coopnav.io.bags.msgdefs import typestore
+from coopnav.io.bags.ros1index import IndexedReader
 from coopnav.io.inputs import os_error_message, stat_input
 from coopnav.io.parsing import MAX_CHARS
 
@@ -152,6 +153,8 @@ def open_bag(path: str | Path) -> Iterator[AnyReader]:
     # unrelated exception types on a damaged file; each means the same to a user.
     try:
         reader = AnyReader([where], default_typestore=typestore(ros1))
+        if ros1:  # the same reader, its message index read as arrays (ros1index)
+            reader.readers = [IndexedReader(where)]
         reader.open()
     except Exception as exc:
         raise damaged(path, exc) from None

@@ -30,6 +30,8 @@ import numpy as np
 from rosbags.interfaces import Nodetype
 from rosbags.typesys.store import Typestore
 
+from coopnav.io.bags.payloads import Payloads
+
 #: numpy formats of ROS's fixed-size base types (little-endian, as ROS1 and CDR-LE store them).
 _FORMATS = {
     "bool": "u1", "byte": "u1", "char": "u1", "int8": "i1", "uint8": "u1", "int16": "<i2", "uint16": "<u2",
@@ -162,28 +164,17 @@ def fixed_columns(
         Field path to its column (the field's own numpy type), or ``None`` when the
         messages have no common fixed layout (decode them one by one).
     """
-    found = layout(store, msgtype, raws[0], ros1)
+    payloads = raws if isinstance(raws, Payloads) else Payloads.of(raws)
+    found = layout(store, msgtype, payloads[0], ros1)
     if found is None or any(path not in found.fields for path in wanted):
         return None
-    size = found.size
-    if set(map(len, raws)) != {size}:
+    if not (payloads.size == found.size).all():
         return None
-    rows = np.frombuffer(b"".join(raws), dtype=np.uint8).reshape(len(raws), size)
     for offset, length in found.strings:  # every string (and its length) as in the first message
-        block = rows[:, offset : offset + length]
+        block = payloads.block(offset, length)
         if not (block == block[0]).all():
             return None
-    offsets = [found.fields[p] for p in wanted]
-    dtype = np.dtype(
-        {
-            "names": [f"f{i}" for i in range(len(wanted))],
-            "formats": [fmt for _, fmt in offsets],
-            "offsets": [off for off, _ in offsets],
-            "itemsize": size,
-        }
-    )
-    table = rows.reshape(-1).view(dtype)
-    columns = {p: np.ascontiguousarray(table[f"f{i}"]) for i, p in enumerate(wanted)}
+    columns = {p: payloads.column(*found.fields[p]) for p in wanted}
     for path, column in columns.items():  # the guard: the first row is what rosbags read, bit for bit
         if np.asarray(_field(first, path), dtype=column.dtype).tobytes() != column[:1].tobytes():
             return None

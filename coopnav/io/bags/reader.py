@@ -47,6 +47,7 @@ from coopnav.io.bags.bagfile import BagError, decode, iter_messages, iter_raw, o
 from coopnav.io.bags.columns import Source, odometry_rows, range_rows
 from coopnav.io.bags.each import lacks_field, one_by_one, truth_file
 from coopnav.io.bags.navtypes import NED_TYPES, integrates
+from coopnav.io.bags.payloads import Payloads
 from coopnav.io.bags.ros1raw import RawMessages, ros1_raw
 from coopnav.io.bags.topicmap import Role, TopicMap, topic_map_from_mapping
 from coopnav.io.bags.writer import METADATA_TOPIC, TOPIC_MAP_TOPIC
@@ -124,9 +125,9 @@ def _check_topics(path: Path, tmap: TopicMap, roles: dict[str, Role], topics: di
 def _columnar(reader: AnyReader, p: Path, tmap: TopicMap, role: Role, got: _Gathered) -> Found | None:
     """A topic decoded as columns (:mod:`coopnav.io.bags.columns`), or ``None`` if it cannot be."""
     source = got.source
-    if len({c.id for c in got.conns}) != 1:
+    if (got.conn != got.conn[0]).any():
         return None  # two connections on one topic: bag order across them is the one-by-one path's
-    conn = got.conns[0]
+    conn = got.wanted[int(got.conn[0])]
     try:
         first = decode(reader, p, conn, source.raws[0])
         if role.kind == "ranges":
@@ -150,16 +151,22 @@ def _columnar(reader: AnyReader, p: Path, tmap: TopicMap, role: Role, got: _Gath
 
 @dataclass(frozen=True, slots=True)
 class _Gathered:
-    """One topic's raw messages and the connection of each."""
+    """One topic's raw messages and the connection of each (its place in ``wanted``)."""
 
     source: Source
-    conns: list[Connection]
+    conn: np.ndarray
+    wanted: list[Connection]
+
+    @property
+    def conns(self) -> list[Connection]:
+        """Each message's connection."""
+        return [self.wanted[c] for c in self.conn.tolist()]
 
 
 def _raw(reader: AnyReader, p: Path, wanted: list[Connection]) -> RawMessages:
     """Every wanted message, in bag order: from a ROS1 bag's chunks directly, else through rosbags."""
     if not wanted:
-        return RawMessages(np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), [])
+        return RawMessages(np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), Payloads.of([]))
     direct = ros1_raw(reader, wanted)
     if direct is not None:
         return direct
@@ -171,7 +178,7 @@ def _raw(reader: AnyReader, p: Path, wanted: list[Connection]) -> RawMessages:
         conn.append(position[c.id])
         stamps.append(ns)
         raws.append(raw)
-    return RawMessages(np.array(conn, dtype=np.int64), np.array(stamps, dtype=np.int64), raws)
+    return RawMessages(np.array(conn, dtype=np.int64), np.array(stamps, dtype=np.int64), Payloads.of(raws))
 
 
 def _gather(reader: AnyReader, p: Path, wanted: list[Connection]) -> tuple[list[_Gathered], Counter[int]]:
@@ -188,9 +195,9 @@ def _gather(reader: AnyReader, p: Path, wanted: list[Connection]) -> tuple[list[
         index = np.flatnonzero(of_message == k)
         if not len(index):
             continue
-        conns = [wanted[c] for c in got.conn[index].tolist()]
-        raws = [got.raws[i] for i in index.tolist()]
-        out.append(_Gathered(Source(topic, conns[0].msgtype, index, got.ns[index], raws), conns))
+        conn = got.conn[index]
+        source = Source(topic, wanted[int(conn[0])].msgtype, index, got.ns[index], got.raws.take(index))
+        out.append(_Gathered(source, conn, wanted))
     return out, read
 
 

@@ -27,6 +27,9 @@ import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import Connection
 
+from coopnav.io.bags.payloads import Payloads
+from coopnav.io.bags.ros1index import index_tables
+
 _U32 = struct.Struct("<I")
 #: A message data record's ``op`` field, as ROS1 writes it: length 4, ``op=``, 0x02.
 _OP_MSGDATA = _U32.pack(4) + b"op=\x02"
@@ -44,7 +47,7 @@ class RawMessages:
 
     conn: np.ndarray
     ns: np.ndarray
-    raws: list[bytes]
+    raws: Payloads
 
 
 def _u32(buf: np.ndarray, at: np.ndarray) -> np.ndarray:
@@ -53,9 +56,9 @@ def _u32(buf: np.ndarray, at: np.ndarray) -> np.ndarray:
     return np.asarray(b[:, 0] | b[:, 1] << 8 | b[:, 2] << 16 | b[:, 3] << 24, dtype=np.int64)
 
 
-def _cut_each(data: bytes, offsets: Sequence[int]) -> list[bytes] | None:
+def _cut_each(data: bytes, offsets: Sequence[int]) -> tuple[np.ndarray, np.ndarray] | None:
     """:func:`_cut`, one record at a time (records whose headers differ in length)."""
-    out = []
+    out: list[tuple[int, int]] = []
     size = len(data)
     for off in offsets:
         if off + 4 > size:
@@ -67,15 +70,17 @@ def _cut_each(data: bytes, offsets: Sequence[int]) -> list[bytes] | None:
         (dlen,) = _U32.unpack_from(data, start)
         if start + 4 + dlen > size:
             return None
-        out.append(data[start + 4 : start + 4 + dlen])
-    return out
+        out.append((start + 4, start + 4 + dlen))
+    cut = np.array(out, dtype=np.int64).reshape(-1, 2)
+    return cut[:, 0], cut[:, 1]
 
 
-def _cut(data: bytes, offsets: np.ndarray) -> list[bytes] | None:
-    """The data of the message records at ``offsets`` in one decompressed chunk (``None``: not all are).
+def _cut(data: bytes, offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """Where the data of the message records at ``offsets`` in one decompressed chunk begin and end.
 
-    Every record's header is checked to hold ``op=0x02`` where the first one's does: records of one
-    writer share their header's layout; if they do not, each is read on its own.
+    ``None`` if not all of them are message records. Every record's header is checked to hold
+    ``op=0x02`` where the first one's does: records of one writer share their header's layout;
+    if they do not, each is read on its own.
     """
     size = len(data)
     if not len(offsets) or int(offsets.max()) + 4 > size:
@@ -93,7 +98,7 @@ def _cut(data: bytes, offsets: np.ndarray) -> list[bytes] | None:
     ends = starts + 4 + _u32(buf, starts)
     if int(ends.max()) > size:
         return None
-    return [data[a:b] for a, b in zip((starts + 4).tolist(), ends.tolist(), strict=True)]
+    return starts + 4, ends
 
 
 def _table(entries: Sequence[tuple[int, int, int]]) -> np.ndarray:
@@ -102,12 +107,13 @@ def _table(entries: Sequence[tuple[int, int, int]]) -> np.ndarray:
     return flat.reshape(-1, 3)
 
 
-def ros1_raw(reader: AnyReader, wanted: Sequence[Connection]) -> RawMessages | None:
+def ros1_raw(reader: AnyReader, wanted: Sequence[Connection], *, first_only: bool = False) -> RawMessages | None:
     """Every message of some connections of an open ROS1 bag, in the order rosbags yields them.
 
     Args:
         reader: The open reader (one ROS1 bag).
         wanted: The connections, in the order rosbags would be asked for them.
+        first_only: Only each connection's first message (what rosbags yields first of it alone).
 
     Returns:
         The messages, or ``None`` if the bag is not one this reads (read it with rosbags).
@@ -115,30 +121,41 @@ def ros1_raw(reader: AnyReader, wanted: Sequence[Connection]) -> RawMessages | N
     if reader.is2 or len(reader.readers) != 1:
         return None
     bag = reader.readers[0]
+    indexed = index_tables(bag)
     indexes = getattr(bag, "indexes", None)
     chunks = getattr(bag, "chunks", None)
     bio = getattr(bag, "bio", None)
     if not isinstance(indexes, dict) or not isinstance(chunks, dict) or bio is None:
         return None
-    tables = [_table(indexes.get(c.id, [])) for c in wanted]
+    if indexed is not None:  # read as arrays already
+        tables = [indexed.get(c.id, np.zeros((0, 3), dtype=np.int64)) for c in wanted]
+    else:
+        tables = [_table(indexes.get(c.id, [])) for c in wanted]
+    if first_only:
+        tables = [t[:1] for t in tables]
     table = np.concatenate(tables) if tables else np.zeros((0, 3), dtype=np.int64)
     conn = np.concatenate([np.full(len(t), k, dtype=np.int64) for k, t in enumerate(tables)]) if tables else table[:, 0]
     within = np.concatenate([np.arange(len(t)) for t in tables]) if tables else table[:, 0]
     order = np.lexsort((within, conn, table[:, 0]))  # rosbags' heap merge: time, then connection, then index
     table, conn = table[order], conn[order]
-    raws: list[bytes] = [b""] * len(table)
+    start = np.zeros(len(table), dtype=np.int64)
+    size = np.zeros(len(table), dtype=np.int64)
+    datas: list[bytes] = []
+    base = 0
     try:
         by_chunk = np.argsort(table[:, 1], kind="stable")
-        starts = np.flatnonzero(np.diff(table[by_chunk, 1], prepend=-1))
-        for rows in np.split(by_chunk, starts[1:]) if len(by_chunk) else []:
+        bounds = np.flatnonzero(np.diff(table[by_chunk, 1], prepend=-1))
+        for rows in np.split(by_chunk, bounds[1:]) if len(by_chunk) else []:
             header = chunks[int(table[rows[0], 1])]
             bio.seek(header.datapos)
             data = header.decompressor(bio.read(header.datasize))
             cut = _cut(data, table[rows, 2])
             if cut is None:
                 return None
-            for row, raw in zip(rows.tolist(), cut, strict=True):
-                raws[row] = raw
+            start[rows], size[rows] = base + cut[0], cut[1] - cut[0]
+            datas.append(data)
+            base += len(data)
     except Exception:  # any failure here is rosbags' to report, in its words
         return None
-    return RawMessages(conn, table[:, 0].copy(), raws)
+    # The chunks end to end: each message is a place in them (payloads), not bytes of its own.
+    return RawMessages(conn, table[:, 0].copy(), Payloads(np.frombuffer(b"".join(datas), dtype=np.uint8), start, size))

@@ -8,12 +8,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import Connection
 
 from coopnav.io.bags import msgdefs
 from coopnav.io.bags.bagfile import decode, iter_messages, iter_raw, open_bag
 from coopnav.io.bags.reader import read_embedded
+from coopnav.io.bags.ros1index import index_tables
+from coopnav.io.bags.ros1raw import ros1_raw
 from coopnav.io.bags.topicmap import TopicMap
 
 
@@ -115,15 +118,36 @@ def survey_of(reader: AnyReader, p: Path) -> BagSurvey:
         ranges = [c for c in reader.connections if c.msgtype == msgdefs.ACOUSTIC_RANGE]
         ids = _modem_ids((conn, msg) for conn, _, msg in iter_messages(reader, p, ranges))
     frames: dict[str, str] = {}
-    for conn in (c for c in reader.connections if c.msgtype == msgdefs.ODOMETRY):
-        for _, _, msg in iter_messages(reader, p, [conn]):
-            frames.setdefault(conn.topic, str(msg.header.frame_id))
-            break
+    for conn, msg in _first_messages(reader, p, [c for c in reader.connections if c.msgtype == msgdefs.ODOMETRY]):
+        frames.setdefault(conn.topic, str(msg.header.frame_id))
     summaries = tuple(
         TopicSummary(name, info.msgtype or "?", *spans.get(name, (0, None, None)))
         for name, info in sorted(reader.topics.items())
     )
     return BagSurvey(p, not reader.is2, summaries, embedded, ids, frames)
+
+
+def _first_messages(reader: AnyReader, p: Path, conns: list[Connection]) -> Iterator[tuple[Connection, Any]]:
+    """Each connection's first message (by time), decoded: cut from a ROS1 bag's chunk, else through rosbags."""
+    for conn in conns:
+        direct = ros1_raw(reader, [conn], first_only=True)
+        if direct is not None:
+            yield from ((conn, decode(reader, p, conn, raw)) for raw in direct.raws)
+            continue
+        for _, _, msg in iter_messages(reader, p, [conn]):
+            yield conn, msg
+            break
+
+
+def _entries(bag: object) -> dict[int, np.ndarray] | None:
+    """Each connection's index as a ``(n, 3)`` table whose column 0 is the time (ns), if the reader has one."""
+    tables = index_tables(bag)
+    if tables is not None:
+        return tables
+    indexes = getattr(bag, "indexes", None)
+    if not isinstance(indexes, dict):
+        return None
+    return {c: np.array([e.time for e in v], dtype=np.int64).reshape(-1, 1) for c, v in indexes.items()}
 
 
 def _indexed_spans(reader: AnyReader) -> dict[str, tuple[int, int, int]] | None:
@@ -136,15 +160,16 @@ def _indexed_spans(reader: AnyReader) -> dict[str, tuple[int, int, int]] | None:
         return None
     spans: dict[str, tuple[int, int, int]] = {}
     for bag in reader.readers:
-        indexes = getattr(bag, "indexes", None)
-        if not isinstance(indexes, dict):
+        tables = _entries(bag)
+        if tables is None:
             return None
         for conn in bag.connections:
-            entries = indexes.get(conn.id, [])
-            if not entries:
+            entries = tables.get(conn.id)
+            if entries is None or not len(entries):
                 continue
-            n, first, last = spans.get(conn.topic, (0, entries[0].time, entries[-1].time))
-            spans[conn.topic] = (n + len(entries), min(first, entries[0].time), max(last, entries[-1].time))
+            head, tail = int(entries[0, 0]), int(entries[-1, 0])
+            n, first, last = spans.get(conn.topic, (0, head, tail))
+            spans[conn.topic] = (n + len(entries), min(first, head), max(last, tail))
     return spans
 
 

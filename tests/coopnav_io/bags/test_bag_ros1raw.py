@@ -34,7 +34,7 @@ def _same_as_rosbags(path: Path, subset: Callable[[list], list]) -> int:  # type
         expect = list(reader.messages(connections=wanted))
         assert [wanted[k].id for k in got.conn.tolist()] == [c.id for c, _, _ in expect]
         assert got.ns.tolist() == [ns for _, ns, _ in expect]
-        assert got.raws == [bytes(raw) for _, _, raw in expect]
+        assert list(got.raws) == [bytes(raw) for _, _, raw in expect]
         return len(expect)
 
 
@@ -76,6 +76,5 @@ def test_an_offset_that_holds_no_message_record_is_left_to_rosbags(tmp_path: Pat
     with open_bag(path) as reader:
         bag = reader.readers[0]
         conn = reader.connections[0]
-        first = bag.indexes[conn.id][0]  # type: ignore[union-attr]
-        bag.indexes[conn.id][0] = first._replace(offset=first.offset + 1)  # type: ignore[union-attr]
+        bag.tables[conn.id][0, 2] += 1  # type: ignore[union-attr]  # the first message's offset, in the index
         assert ros1_raw(reader, [conn]) is None
