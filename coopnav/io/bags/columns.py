@@ -19,9 +19,10 @@ is exactly as before.
 
 from __future__ import annotations
 
+import collections
 import itertools
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -143,6 +144,23 @@ def _headings(qx: np.ndarray, qy: np.ndarray, qz: np.ndarray, qw: np.ndarray, fr
     return np.where(ok, heading, math.nan)
 
 
+def _checked_records(
+    cls: type[NavSample] | type[GroundTruth], n: int, columns: Sequence[Iterable[Any]]
+) -> list[Message]:
+    """Records of one type from columns already checked as its constructor checks them, field by field.
+
+    The columns of :func:`odometry_rows` are checked whole (finite, stamps in range; the name and
+    anything else on the first row, by the constructor itself), so each record's own check would
+    repeat them row by row, at two thirds of the time a record takes. The records are made empty
+    and filled one field at a time for all of them (``map`` of the slot's setter: loops in C); each
+    is equal, field for field, to the one the constructor makes.
+    """
+    records: list[Message] = list(map(object.__new__, itertools.repeat(cls, n)))
+    for name, column in zip(cls.__slots__, columns, strict=True):
+        collections.deque(map(getattr(cls, name).__set__, records, column), maxlen=0)
+    return records
+
+
 def odometry_rows(
     store: Typestore, source: Source, ros1: bool, vehicle: str, choice: FrameChoice, truth: bool, first: Any
 ) -> Decoded | None:
@@ -181,8 +199,8 @@ def odometry_rows(
         return None
 
     def make() -> list[Message]:
-        # map() over the columns: the loop runs in C, one constructor call per row
-        return list(map(cls, t.tolist(), itertools.repeat(vehicle, len(t)), *(v.tolist() for v in values)))
+        columns = [t.tolist(), itertools.repeat(vehicle, len(t)), *(v.tolist() for v in values)]
+        return _checked_records(cls, len(t), columns)
 
     n = len(t)
     group = (cls.__name__, vehicle, "")
