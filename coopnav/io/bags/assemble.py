@@ -76,9 +76,18 @@ class BagRows:
         return len(self.order)
 
     def counts(self) -> dict[str, int]:
-        """Records kept by type name (without making them)."""
-        kinds = [r.kinds for r in self.rows]
-        return dict(Counter(kinds[k][i] for k, i in self.order.tolist()))
+        """Records kept by type name, sorted by name (without making them)."""
+        topic, row = self.order[:, 0], self.order[:, 1]
+        kept = np.bincount(topic, minlength=len(self.rows))
+        found: Counter[str] = Counter()
+        for k, r in enumerate(self.rows):
+            if not kept[k]:
+                continue
+            if len(set(r.kinds)) == 1:  # one record type on the topic (set() runs in C): its kept rows
+                found[r.kinds[0]] += int(kept[k])
+            else:
+                found.update(r.kinds[i] for i in row[topic == k].tolist())
+        return dict(sorted(found.items()))
 
     def records(self) -> tuple[Message, ...]:
         """Every kept record, in time order."""

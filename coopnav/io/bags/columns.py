@@ -135,13 +135,30 @@ def _seq(cols: dict[str, np.ndarray], n: int) -> np.ndarray:
     return cols[_SEQ].astype(np.int64) if _SEQ in cols else np.zeros(n, dtype=np.int64)
 
 
-def _headings(qx: np.ndarray, qy: np.ndarray, qz: np.ndarray, qw: np.ndarray, frame: Frame) -> np.ndarray:
-    """:func:`~coopnav.io.bags.odometry.quaternion_to_heading` of every row."""
+def _headings(quaternion: Sequence[np.ndarray], frame: Frame, *, exact: bool) -> np.ndarray:
+    """:func:`~coopnav.io.bags.odometry.quaternion_to_heading` of every row.
+
+    ``exact``: with ``math.atan2`` row by row, bit for bit the record's; else with ``np.arctan2``,
+    which may differ in the last bit but is finite exactly where it is (both are IEEE ``atan2``),
+    which is all the screening asks.
+    """
+    qx, qy, qz, qw = quaternion
     ok = qx * qx + qy * qy + qz * qz + qw * qw > _MIN_NORM2
     num, den = 2.0 * (qw * qz + qx * qy), qw * qw + qx * qx - qy * qy - qz * qz
-    yaw = np.array(list(map(math.atan2, num.tolist(), den.tolist())), dtype=np.float64)
+    if exact:
+        yaw = np.array(list(map(math.atan2, num.tolist(), den.tolist())), dtype=np.float64)
+    else:
+        yaw = np.arctan2(num, den)
     heading = wrap_angle(yaw if frame == "ned" else math.pi / 2 - yaw)
     return np.where(ok, heading, math.nan)
+
+
+def _speeds(vx: np.ndarray, vy: np.ndarray, *, exact: bool) -> np.ndarray:
+    """Each row's speed, ``math.hypot`` row by row if ``exact`` (else ``np.hypot``, finite alike)."""
+    if not exact:
+        fast: np.ndarray = np.hypot(vx, vy)
+        return fast
+    return np.array(list(map(math.hypot, vx.tolist(), vy.tolist())), dtype=np.float64)
 
 
 def _checked_records(
@@ -185,11 +202,16 @@ def odometry_rows(
     frame = detect_frame(str(first.header.frame_id), choice)
     x, y, z, qx, qy, qz, qw = (cols[f].astype(np.float64) for f in _POSE)
     north, east, depth = (x, y, z) if frame == "ned" else (y, x, -z)
-    heading = _headings(qx, qy, qz, qw, frame)
-    values = [north, east, depth, heading]
-    if not truth:
-        vx, vy = (cols[f].astype(np.float64).tolist() for f in _SPEED)
-        values.append(np.array(list(map(math.hypot, vx, vy)), dtype=np.float64))
+    quaternion = (qx, qy, qz, qw)
+    speed = () if truth else tuple(cols[f].astype(np.float64) for f in _SPEED)
+
+    def exact(value: bool) -> list[np.ndarray]:
+        # Screened on numpy's atan2 and hypot; the records get math's, as the one-by-one path
+        # (the same finiteness, so the same screening; only inspect's counting never pays for math's).
+        heading = _headings(quaternion, frame, exact=value)
+        return [north, east, depth, heading, *([_speeds(*speed, exact=value)] if speed else [])]
+
+    values = exact(False)
     if not (np.isfinite(np.stack(values)).all() and _stamps_ok(t)):
         return None
     cls: type[NavSample] | type[GroundTruth] = GroundTruth if truth else NavSample
@@ -199,7 +221,7 @@ def odometry_rows(
         return None
 
     def make() -> list[Message]:
-        columns = [t.tolist(), itertools.repeat(vehicle, len(t)), *(v.tolist() for v in values)]
+        columns = [t.tolist(), itertools.repeat(vehicle, len(t)), *(v.tolist() for v in exact(True))]
         return _checked_records(cls, len(t), columns)
 
     n = len(t)

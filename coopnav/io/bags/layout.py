@@ -62,6 +62,10 @@ class Layout:
     strings: tuple[tuple[int, int], ...]
 
 
+#: Fields this close (bytes) are gathered as one block: one gather of a few bytes more beats two.
+_GAP = 16
+
+
 def _align(pos: int, size: int, ros1: bool) -> int:
     return pos if ros1 else pos + (-pos % size)
 
@@ -147,6 +151,25 @@ def _field(msg: Any, path: str) -> Any:
     return msg
 
 
+def _gathered(payloads: Payloads, fields: dict[str, tuple[int, str]]) -> dict[str, np.ndarray]:
+    """Each field of every message, the fields next to each other (a header's stamp, a pose) gathered at once."""
+    spans = sorted((offset, offset + np.dtype(fmt).itemsize, path) for path, (offset, fmt) in fields.items())
+    runs: list[list[tuple[int, int, str]]] = []
+    for span in spans:
+        if runs and span[0] <= runs[-1][-1][1] + _GAP:
+            runs[-1].append(span)
+        else:
+            runs.append([span])
+    out: dict[str, np.ndarray] = {}
+    for run in runs:
+        first, last = run[0][0], max(end for _, end, _ in run)
+        block = payloads.block(first, last - first)
+        for start, end, path in run:
+            column = np.ascontiguousarray(block[:, start - first : end - first])
+            out[path] = column.reshape(-1).view(np.dtype(fields[path][1]))
+    return out
+
+
 def fixed_columns(
     store: Typestore, msgtype: str, raws: Sequence[bytes], ros1: bool, wanted: Sequence[str], first: Any
 ) -> dict[str, np.ndarray] | None:
@@ -174,7 +197,7 @@ def fixed_columns(
         block = payloads.block(offset, length)
         if not (block == block[0]).all():
             return None
-    columns = {p: payloads.column(*found.fields[p]) for p in wanted}
+    columns = _gathered(payloads, {p: found.fields[p] for p in wanted})
     for path, column in columns.items():  # the guard: the first row is what rosbags read, bit for bit
         if np.asarray(_field(first, path), dtype=column.dtype).tobytes() != column[:1].tobytes():
             return None

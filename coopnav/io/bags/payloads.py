@@ -5,8 +5,8 @@ A 15-minute log at 65 Hz is 234 000 messages; cutting each into its own
 the raw messages of a read are kept as :class:`Payloads`: the buffer (a ROS1
 bag's decompressed chunks, end to end) and each message's start and length.
 A topic's messages are a selection of the same buffer (:meth:`Payloads.take`,
-no copy); a fixed-layout field of every message is one numpy gather
-(:meth:`Payloads.column`); one message is ``bytes`` only when asked for
+no copy); some bytes of every message are one numpy gather
+(:meth:`Payloads.block`); one message is ``bytes`` only when asked for
 (``payloads[i]``, what rosbags deserialises).
 """
 
@@ -65,8 +65,3 @@ class Payloads(Sequence[bytes]):
     def block(self, offset: int, length: int) -> np.ndarray:
         """``(n, length)`` the bytes from ``offset`` to ``offset + length`` of every message."""
         return self.buffer[self.start[:, None] + (offset + np.arange(length))]
-
-    def column(self, offset: int, fmt: str) -> np.ndarray:
-        """The number of numpy format ``fmt`` at ``offset`` of every message (each at least that long)."""
-        dtype = np.dtype(fmt)
-        return np.ascontiguousarray(self.block(offset, dtype.itemsize)).reshape(-1).view(dtype)
