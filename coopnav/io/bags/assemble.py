@@ -92,7 +92,12 @@ class BagRows:
     def records(self) -> tuple[Message, ...]:
         """Every kept record, in time order."""
         made = [r.make() for r in self.rows]
-        return tuple(made[k][i] for k, i in self.order.tolist())
+        # One object array of every topic's records, gathered in time order by numpy (not a loop per record).
+        flat = np.empty(sum(map(len, made)), dtype=object)
+        bases = np.cumsum([0] + [len(m) for m in made])
+        for base, m in zip(bases.tolist(), made, strict=False):
+            flat[base : base + len(m)] = m
+        return tuple(flat[bases[self.order[:, 0]] + self.order[:, 1]].tolist())
 
     def log(self) -> MissionLog:
         """The log, its records made."""
