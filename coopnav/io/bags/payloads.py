@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from typing import overload
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 
 
 @dataclass(frozen=True, slots=True)
@@ -64,4 +65,9 @@ class Payloads(Sequence[bytes]):
 
     def block(self, offset: int, length: int) -> np.ndarray:
         """``(n, length)`` the bytes from ``offset`` to ``offset + length`` of every message."""
-        return self.buffer[self.start[:, None] + (offset + np.arange(length))]
+        if not len(self) or not 0 < length <= len(self.buffer):
+            return self.buffer[self.start[:, None] + (offset + np.arange(length))]
+        # Every window of ``length`` bytes, as a view (no copy): picking rows of it copies n rows,
+        # where an (n, length) index array would build and read n * length indices.
+        rows: np.ndarray = sliding_window_view(self.buffer, length)[self.start + offset]
+        return rows
