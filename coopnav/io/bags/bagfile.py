@@ -135,6 +135,15 @@ def damaged(path: str | Path, exc: BaseException) -> BagError:
     return BagError(f"{path}: cannot read the bag ({detail}); it is corrupt or truncated: copy or record it again")
 
 
+def _opened(where: Path, ros1: bool, *, indexed: bool) -> AnyReader:
+    """An open rosbags reader of the bag, a ROS1 bag's index read as arrays if ``indexed`` (ros1index)."""
+    reader = AnyReader([where], default_typestore=typestore(ros1))
+    if indexed:
+        reader.readers = [IndexedReader(where)]
+    reader.open()
+    return reader
+
+
 @contextmanager
 def open_bag(path: str | Path) -> Iterator[AnyReader]:
     """Open a bag for reading, with coopnav's types as the fallback typestore.
@@ -152,12 +161,14 @@ def open_bag(path: str | Path) -> Iterator[AnyReader]:
     # rosbags and its storage back ends (sqlite, MCAP, zstd, lz4) raise a dozen
     # unrelated exception types on a damaged file; each means the same to a user.
     try:
-        reader = AnyReader([where], default_typestore=typestore(ros1))
-        if ros1:  # the same reader, its message index read as arrays (ros1index)
-            reader.readers = [IndexedReader(where)]
-        reader.open()
+        reader = _opened(where, ros1, indexed=ros1)
     except Exception as exc:
-        raise damaged(path, exc) from None
+        if not ros1:
+            raise damaged(path, exc) from None
+        try:  # the index as arrays failed: rosbags' own reader, which gives its verdict in its words
+            reader = _opened(where, ros1, indexed=False)
+        except Exception as again:
+            raise damaged(path, again) from None
     try:
         yield reader
     finally:

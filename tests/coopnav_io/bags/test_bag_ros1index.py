@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 from rosbags.rosbag1 import Reader as Reader1
+from rosbags.rosbag1 import ReaderError
 from rosbags.rosbag1 import Writer as Writer1
 
 from coopnav.io.bags import BagWriter
@@ -69,3 +70,19 @@ def test_a_count_the_chunk_infos_do_not_list_is_a_bag_error(tmp_path: Path) -> N
     path.write_bytes(bytes(data))
     with pytest.raises(BagError, match="corrupt or truncated"), open_bag(path):
         pass
+
+
+def test_a_bag_the_arrays_cannot_index_is_read_by_rosbags_alone(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    path = _bag(tmp_path)
+    with open_bag(path) as reader:
+        expect = [(c.id, ns, raw) for c, ns, raw in reader.messages()]
+
+    def refuse(self: IndexedReader) -> None:
+        raise ReaderError("not an index these arrays read")
+
+    monkeypatch.setattr(IndexedReader, "open", refuse)
+    with open_bag(path) as reader:
+        assert not isinstance(reader.readers[0], IndexedReader)
+        assert [(c.id, ns, raw) for c, ns, raw in reader.messages()] == expect
