@@ -76,14 +76,28 @@ class BagRows:
         return len(self.order)
 
     def counts(self) -> dict[str, int]:
-        """Records kept by type name (without making them)."""
-        kinds = [r.kinds for r in self.rows]
-        return dict(Counter(kinds[k][i] for k, i in self.order.tolist()))
+        """Records kept by type name, sorted by name (without making them)."""
+        topic, row = self.order[:, 0], self.order[:, 1]
+        kept = np.bincount(topic, minlength=len(self.rows))
+        found: Counter[str] = Counter()
+        for k, r in enumerate(self.rows):
+            if not kept[k]:
+                continue
+            if len(set(r.kinds)) == 1:  # one record type on the topic (set() runs in C): its kept rows
+                found[r.kinds[0]] += int(kept[k])
+            else:
+                found.update(r.kinds[i] for i in row[topic == k].tolist())
+        return dict(sorted(found.items()))
 
     def records(self) -> tuple[Message, ...]:
         """Every kept record, in time order."""
         made = [r.make() for r in self.rows]
-        return tuple(made[k][i] for k, i in self.order.tolist())
+        # One object array of every topic's records, gathered in time order by numpy (not a loop per record).
+        flat = np.empty(sum(map(len, made)), dtype=object)
+        bases = np.cumsum([0] + [len(m) for m in made])
+        for base, m in zip(bases.tolist(), made, strict=False):
+            flat[base : base + len(m)] = m
+        return tuple(flat[bases[self.order[:, 0]] + self.order[:, 1]].tolist())
 
     def log(self) -> MissionLog:
         """The log, its records made."""

@@ -26,6 +26,7 @@ from rosbags.interfaces import Connection
 
 from coopnav.errors import LogFormatError
 from coopnav.io.bags.msgdefs import typestore
+from coopnav.io.bags.ros1index import IndexedReader
 from coopnav.io.inputs import os_error_message, stat_input
 from coopnav.io.parsing import MAX_CHARS
 
@@ -134,6 +135,15 @@ def damaged(path: str | Path, exc: BaseException) -> BagError:
     return BagError(f"{path}: cannot read the bag ({detail}); it is corrupt or truncated: copy or record it again")
 
 
+def _opened(where: Path, ros1: bool, *, indexed: bool) -> AnyReader:
+    """An open rosbags reader of the bag, a ROS1 bag's index read as arrays if ``indexed`` (ros1index)."""
+    reader = AnyReader([where], default_typestore=typestore(ros1))
+    if indexed:
+        reader.readers = [IndexedReader(where)]
+    reader.open()
+    return reader
+
+
 @contextmanager
 def open_bag(path: str | Path) -> Iterator[AnyReader]:
     """Open a bag for reading, with coopnav's types as the fallback typestore.
@@ -151,10 +161,14 @@ def open_bag(path: str | Path) -> Iterator[AnyReader]:
     # rosbags and its storage back ends (sqlite, MCAP, zstd, lz4) raise a dozen
     # unrelated exception types on a damaged file; each means the same to a user.
     try:
-        reader = AnyReader([where], default_typestore=typestore(ros1))
-        reader.open()
+        reader = _opened(where, ros1, indexed=ros1)
     except Exception as exc:
-        raise damaged(path, exc) from None
+        if not ros1:
+            raise damaged(path, exc) from None
+        try:  # the index as arrays failed: rosbags' own reader, which gives its verdict in its words
+            reader = _opened(where, ros1, indexed=False)
+        except Exception as again:
+            raise damaged(path, again) from None
     try:
         yield reader
     finally:

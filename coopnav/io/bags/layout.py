@@ -30,6 +30,8 @@ import numpy as np
 from rosbags.interfaces import Nodetype
 from rosbags.typesys.store import Typestore
 
+from coopnav.io.bags.payloads import Payloads
+
 #: numpy formats of ROS's fixed-size base types (little-endian, as ROS1 and CDR-LE store them).
 _FORMATS = {
     "bool": "u1", "byte": "u1", "char": "u1", "int8": "i1", "uint8": "u1", "int16": "<i2", "uint16": "<u2",
@@ -58,6 +60,10 @@ class Layout:
     size: int
     fields: dict[str, tuple[int, str]]
     strings: tuple[tuple[int, int], ...]
+
+
+#: Fields this close (bytes) are gathered as one block: one gather of a few bytes more beats two.
+_GAP = 16
 
 
 def _align(pos: int, size: int, ros1: bool) -> int:
@@ -145,6 +151,25 @@ def _field(msg: Any, path: str) -> Any:
     return msg
 
 
+def _gathered(payloads: Payloads, fields: dict[str, tuple[int, str]]) -> dict[str, np.ndarray]:
+    """Each field of every message, the fields next to each other (a header's stamp, a pose) gathered at once."""
+    spans = sorted((offset, offset + np.dtype(fmt).itemsize, path) for path, (offset, fmt) in fields.items())
+    runs: list[list[tuple[int, int, str]]] = []
+    for span in spans:
+        if runs and span[0] <= runs[-1][-1][1] + _GAP:
+            runs[-1].append(span)
+        else:
+            runs.append([span])
+    out: dict[str, np.ndarray] = {}
+    for run in runs:
+        first, last = run[0][0], max(end for _, end, _ in run)
+        block = payloads.block(first, last - first)
+        for start, end, path in run:
+            column = np.ascontiguousarray(block[:, start - first : end - first])
+            out[path] = column.reshape(-1).view(np.dtype(fields[path][1]))
+    return out
+
+
 def fixed_columns(
     store: Typestore, msgtype: str, raws: Sequence[bytes], ros1: bool, wanted: Sequence[str], first: Any
 ) -> dict[str, np.ndarray] | None:
@@ -162,28 +187,17 @@ def fixed_columns(
         Field path to its column (the field's own numpy type), or ``None`` when the
         messages have no common fixed layout (decode them one by one).
     """
-    found = layout(store, msgtype, raws[0], ros1)
+    payloads = raws if isinstance(raws, Payloads) else Payloads.of(raws)
+    found = layout(store, msgtype, payloads[0], ros1)
     if found is None or any(path not in found.fields for path in wanted):
         return None
-    size = found.size
-    if set(map(len, raws)) != {size}:
+    if not (payloads.size == found.size).all():
         return None
-    rows = np.frombuffer(b"".join(raws), dtype=np.uint8).reshape(len(raws), size)
     for offset, length in found.strings:  # every string (and its length) as in the first message
-        block = rows[:, offset : offset + length]
+        block = payloads.block(offset, length)
         if not (block == block[0]).all():
             return None
-    offsets = [found.fields[p] for p in wanted]
-    dtype = np.dtype(
-        {
-            "names": [f"f{i}" for i in range(len(wanted))],
-            "formats": [fmt for _, fmt in offsets],
-            "offsets": [off for off, _ in offsets],
-            "itemsize": size,
-        }
-    )
-    table = rows.reshape(-1).view(dtype)
-    columns = {p: np.ascontiguousarray(table[f"f{i}"]) for i, p in enumerate(wanted)}
+    columns = _gathered(payloads, {p: found.fields[p] for p in wanted})
     for path, column in columns.items():  # the guard: the first row is what rosbags read, bit for bit
         if np.asarray(_field(first, path), dtype=column.dtype).tobytes() != column[:1].tobytes():
             return None
