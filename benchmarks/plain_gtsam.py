@@ -18,6 +18,9 @@ code in the loop (only numpy, gtsam and rosbags are imported):
    stalls a few micrometres short).
 4. Covariance (pair only): ``gtsam.Marginals``' joint marginal of both nodes at
    every range, mapped to the correction ``(LV - LV DR) - (FV - FV DR)``.
+5. Tracks (fleet only, what ``coopnav smooth --fleet`` gives): every ranged
+   vehicle's smoothed pose at each of its DR samples, the node before carried by
+   the DR since it, in numpy.
 
 :class:`Settings` holds every number of the graph; the bench fills it from
 coopnav's defaults so the two graphs are the same by construction, and a test
@@ -264,6 +267,21 @@ def corrections(g: Graph, values: gtsam.Values) -> tuple[np.ndarray, np.ndarray,
     return np.array(times), np.array(offsets).reshape(-1, 2), np.array(covs).reshape(-1, 2, 2)
 
 
+def tracks(log: Log, g: Graph, values: gtsam.Values) -> dict[str, np.ndarray]:
+    """Each ranged vehicle's smoothed ``(north, east, heading)`` at every DR sample (step 5)."""
+    out = {}
+    for vehicle, chain in g.nodes.items():
+        tr = log.tracks[vehicle]
+        k = np.maximum(np.searchsorted([c[0] for c in chain], tr.t, side="right") - 1, 0)
+        node = np.array([[p.x(), p.y(), p.theta()] for p in (values.atPose2(c[1]) for c in chain)])[k]
+        dr = np.array([[p.x(), p.y(), p.theta()] for _, _, p in chain])[k]
+        turn = node[:, 2] - dr[:, 2]  # the DR since the node, turned as the node was
+        c, s, dn, de = np.cos(turn), np.sin(turn), tr.north - dr[:, 0], tr.east - dr[:, 1]
+        heading = np.remainder(tr.heading + turn + math.pi, math.tau) - math.pi
+        out[vehicle] = np.stack([node[:, 0] + c * dn - s * de, node[:, 1] + s * dn + c * de, heading], axis=1)
+    return out
+
+
 @dataclass(frozen=True, slots=True)
 class Result:
     """What :func:`smooth` gives, with its timing (s)."""
@@ -276,10 +294,11 @@ class Result:
     covariances: np.ndarray
     messages: int
     seconds: dict[str, float]
+    tracks: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 def smooth(path: Path, settings: Settings) -> Result:
-    """Read, build, solve and (for a pair) the corrections' covariance, each timed."""
+    """Read, build, solve and the corrections' covariance (pair) or the tracks (fleet), each timed."""
     started = time.perf_counter()
     log = read_bag(path)
     read = time.perf_counter()
@@ -289,7 +308,9 @@ def smooth(path: Path, settings: Settings) -> Result:
     solved = time.perf_counter()
     empty = (np.zeros(0), np.zeros((0, 2)), np.zeros((0, 2, 2)))
     times, offsets, covs = corrections(g, values) if settings.pair is not None else empty
+    covered = time.perf_counter()
+    smoothed = tracks(log, g, values) if settings.pair is None else {}
     done = time.perf_counter()
     seconds = {"read_s": read - started, "build_s": built - read, "solve_s": solved - built,
-               "covariance_s": done - solved, "wall_s": done - started}  # fmt: skip
-    return Result(g, g.factors.error(g.initial), values, times, offsets, covs, log.messages, seconds)
+               "covariance_s": covered - solved, "tracks_s": done - covered, "wall_s": done - started}  # fmt: skip
+    return Result(g, g.factors.error(g.initial), values, times, offsets, covs, log.messages, seconds, smoothed)

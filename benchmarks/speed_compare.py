@@ -27,7 +27,7 @@ from benchmarks.memory import run_child
 from benchmarks.speed_fleet_logs import FleetSpec, fleet_messages
 from benchmarks.speed_logs import LogSpec, generate
 from benchmarks.speed_outputs import output_costs
-from benchmarks.speed_plain import coopnav_fleet, coopnav_pair, plain_settings, write_bag
+from benchmarks.speed_plain import coopnav_fleet, coopnav_pair, plain_settings, same_job_s, write_bag
 from coopnav.cli.inspect_run import run as inspect_run
 from coopnav.estimators.graph import GraphConfig
 from coopnav.io.tables import format_table
@@ -76,7 +76,8 @@ def _sides(bag: Path, fleet: bool, messages: int) -> dict[str, Any]:
     ours = run_child(f"from benchmarks.speed_compare import *; coopnav_child({str(bag)!r}, {fleet!r})")
     plain = run_child(f"from benchmarks.speed_compare import *; plain_child({str(bag)!r}, {fleet!r})")
     inspect = run_child(f"from benchmarks.speed_compare import *; inspect_child({str(bag)!r})")
-    return {"messages": messages, "coopnav": ours, "plain": plain, "ratio": ours["wall_s"] / plain["wall_s"],
+    return {"messages": messages, "coopnav": ours, "plain": plain, "ratio": same_job_s(ours) / plain["wall_s"],
+            "ratio_with_scoring": ours["wall_s"] / plain["wall_s"],
             "read_msg_s": messages / ours["read_s"], "plain_read_msg_s": messages / plain["read_s"],
             "inspect_s": inspect["wall_s"], "inspect_msg_s": messages / inspect["wall_s"]}  # fmt: skip
 
@@ -148,12 +149,14 @@ def _side_rows(c: dict[str, Any]) -> list[dict[str, Any]]:
     rows = []
     for name in ("pair", "fleet"):
         ours, plain = c[name]["coopnav"], c[name]["plain"]
-        graph_plain = plain["build_s"] + plain["solve_s"] + plain["covariance_s"]
+        graph_plain = plain["wall_s"] - plain["read_s"]
+        graph_ours = same_job_s(ours) - ours["read_s"]
         rows.append({"log": f"{c[name]['hours']:g} h, {c[name]['vehicles']} vehicles", "messages": c[name]["messages"],
-                     "coopnav_s": ours["wall_s"], "plain_s": plain["wall_s"], "ratio": c[name]["ratio"],
+                     "coopnav_s": same_job_s(ours), "plain_s": plain["wall_s"], "ratio": c[name]["ratio"],
                      "coopnav_read_s": ours["read_s"], "plain_read_s": plain["read_s"],
-                     "coopnav_graph_s": ours["smooth_s"], "plain_graph_s": graph_plain,
-                     "graph_ratio": ours["smooth_s"] / graph_plain})  # fmt: skip
+                     "coopnav_graph_s": graph_ours, "plain_graph_s": graph_plain,
+                     "graph_ratio": graph_ours / graph_plain, "score_s": ours.get("score_s", 0.0),
+                     "ratio_with_scoring": c[name]["ratio_with_scoring"]})  # fmt: skip
     return rows
 
 
@@ -171,8 +174,11 @@ def compare_markdown(c: dict[str, Any]) -> list[str]:
         "factors, initial error and optimum), each end to end on one bag in a fresh process, one after the "
         "other. coopnav: `coopnav smooth --estimator fg-batch --calibrate off` without its outputs (reading, "
         "the delayed start's global search, checkpoint solves, the covariance at every range, both tracks at "
-        "every DR sample and their scores); the fleet: `coopnav smooth --fleet` (no covariance). The plain "
-        "script reads only the DR and range topics (not the truth). Graph: everything after reading.", "",
+        "every DR sample and their scores); the fleet: `coopnav smooth --fleet` (no covariance; every vehicle's "
+        "track at each of its DR samples on both sides; coopnav's reading the truth and scoring against it, "
+        "`score_s`, is timed apart and left out of `coopnav_s` and `ratio`, since the plain script has no truth "
+        "to score: `ratio_with_scoring` keeps it in). The plain script reads only the DR and range topics (not "
+        "the truth). Graph: everything after reading.", "",
         "```", format_table(_side_rows(c)).rstrip(), "```", "",
         f"## Writing the outputs ({out['hours'] * 60:g} minutes, two vehicles at {out['dr_rate_hz']:g} Hz, "
         f"{out['samples']} track samples, {out['estimates']} estimates)", "",

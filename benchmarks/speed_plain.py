@@ -9,7 +9,8 @@ output writing timed apart; ``--calibrate off`` because the plain graph is the
 graph as stated (calibration is extra passes the hand-written script does not
 make). The fleet view (``coopnav smooth --fleet``:
 :func:`coopnav.pipeline.fleet.smooth_fleet`) is compared with the plain fleet
-graph (no covariance: the fleet view reports none).
+graph (no covariance: the fleet view reports none; every vehicle's track at each DR sample
+on both sides, and coopnav's scoring against the truth timed apart, ``score_s``).
 
 :func:`plain_settings` fills the plain script's numbers from coopnav's config,
 so the two build the same graph (``tests/benchmarks/test_speed_plain_gtsam.py``
@@ -92,14 +93,19 @@ def coopnav_pair(bag: Path, pair: tuple[str, str]) -> tuple[LogResult, dict[str,
 
 
 def coopnav_fleet(bag: Path) -> dict[str, float]:
-    """``coopnav smooth --fleet`` without its outputs, timed (``read_s``, ``smooth_s``, ``wall_s``)."""
+    """``coopnav smooth --fleet`` without its outputs, timed (``read_s``, ``smooth_s``, ``wall_s``).
+
+    ``score_s`` is the part of ``smooth_s`` that reads the truth and scores the tracks: the
+    plain script has no truth to score, so the side-by-side ratio leaves it out.
+    """
     started = time.perf_counter()
     log = read_log(bag)
     read = time.perf_counter()
     result = smooth_fleet(log.records, fleet_config())
     done = time.perf_counter()
     return {"read_s": read - started, "smooth_s": done - read, "wall_s": done - started,
-            "messages": float(len(log.records)), "keyframes": float(result.keyframes)}  # fmt: skip
+            "messages": float(len(log.records)), "keyframes": float(result.keyframes),
+            "score_s": result.score_s}  # fmt: skip
 
 
 def side_by_side(bag: Path, *, fleet: bool, pair: tuple[str, str] = ("lv", "fv")) -> dict[str, Any]:
@@ -121,4 +127,9 @@ def side_by_side(bag: Path, *, fleet: bool, pair: tuple[str, str] = ("lv", "fv")
         _, ours = coopnav_pair(bag, pair)
         plain = plain_gtsam.smooth(bag, plain_settings(GraphConfig(calibrate="off"), pair[1], pair))
     return {"coopnav": ours, "plain": plain.seconds, "factors": plain.graph.factors.size(),
-            "messages": ours["messages"], "ratio": ours["wall_s"] / plain.seconds["wall_s"]}  # fmt: skip
+            "messages": ours["messages"], "ratio": same_job_s(ours) / plain.seconds["wall_s"]}  # fmt: skip
+
+
+def same_job_s(ours: dict[str, float]) -> float:
+    """The coopnav wall time of the plain script's job: without the scoring against the truth (fleet)."""
+    return ours["wall_s"] - ours.get("score_s", 0.0)

@@ -111,6 +111,7 @@ class FleetResult:
         wall_s: Total time, tracks at every DR sample included (the pair tracks not).
         pairs: Link -> its pair-relative track (:mod:`coopnav.pipeline.fleet_pairs`), when asked.
         pairs_s: Time to make the pair tracks (0 when not asked).
+        score_s: Of ``wall_s``, the time to read the truth and score the tracks against it.
     """
 
     trajectories: Mapping[str, Trajectory]
@@ -124,6 +125,7 @@ class FleetResult:
     wall_s: float
     pairs: Mapping[str, PairTrack] = field(default_factory=dict)
     pairs_s: float = 0.0
+    score_s: float = 0.0
 
 
 def score_fleet(trajectories: Mapping[str, Trajectory], truth: Truth) -> tuple[dict[str, VehicleScore], Se2 | None]:
@@ -192,9 +194,11 @@ def smooth_fleet(
     solved = time.perf_counter()
     ranged = [v for v in graph.vehicles if graph.has_keyframes(v)]
     trajectories = {v: graph.trajectory(v, [p.t for p in graph.tracks[v].poses]) for v in ranged}
+    tracked = time.perf_counter()
     truth = Truth.from_records(records)
     scores, fit = score_fleet(trajectories, truth)
     done = time.perf_counter()
     relative = pair_tracks(graph, records, truth, trajectories) if pairs else {}
     return FleetResult(trajectories, scores, fit, ranges, graph.ranges_used, graph.keyframes, built - started,
-                       solved - built, done - started, relative, time.perf_counter() - done)  # fmt: skip
+                       solved - built, done - started, relative, time.perf_counter() - done,
+                       done - tracked)  # fmt: skip

@@ -13,6 +13,7 @@ import pytest
 from benchmarks import speed_bench, speed_parts
 from benchmarks.options import BenchOptions
 from benchmarks.speed_logs import LogSpec, generate, iter_chunks, stream_messages
+from benchmarks.speed_plain import same_job_s
 from coopnav.errors import ConfigError, EstimatorError
 from coopnav.estimators.graph import GraphConfig, PairGraph
 from coopnav.estimators.parts import SolverConfig
@@ -125,7 +126,10 @@ def test_speed_json_has_the_issue_format(tiny_results: dict[str, Any]) -> None:
     for name, vehicles in (("pair", 2), ("fleet", 5)):
         s = side[name]
         assert s["vehicles"] == vehicles
-        assert s["ratio"] == pytest.approx(s["coopnav"]["wall_s"] / s["plain"]["wall_s"])
+        # The same job on both sides: the fleet's scoring against the truth is out, and in the other ratio.
+        assert s["ratio"] == pytest.approx(same_job_s(s["coopnav"]) / s["plain"]["wall_s"])
+        assert s["ratio_with_scoring"] == pytest.approx(s["coopnav"]["wall_s"] / s["plain"]["wall_s"])
+        assert (s["coopnav"].get("score_s", 0.0) > 0.0) == (name == "fleet")
         assert s["read_msg_s"] == pytest.approx(s["messages"] / s["coopnav"]["read_s"])
         # The plain script reads the DR and ranges, not the truth: every message but the truth's (half the rest).
         assert s["plain"]["messages"] < s["messages"]

@@ -97,6 +97,19 @@ def test_the_fleet_graph_is_coopnavs(bag: Path) -> None:
     sigma_m = max(math.sqrt(float(np.linalg.eigvalsh(graph.core.solver.joint_covariance([k])[:2, :2]).max()))
                   for k in keys)  # fmt: skip
     _same_graph(graph.graph(), graph.solution(), plain, sigma_m)
+    # The plain tracks are coopnav smooth --fleet's: the same formula at every DR sample (from
+    # the same solution, they agree to rounding; from its own, within the solver's tolerance).
+    log = plain_gtsam.read_bag(bag)
+    ours = plain_gtsam.tracks(log, plain.graph, graph.solution())
+    assert sorted(plain.tracks) == sorted(ours) == sorted(graph.core.chains)
+    for vehicle, got in ours.items():
+        want = graph.trajectory(vehicle, log.tracks[vehicle].t)
+        assert plain.tracks[vehicle].shape == got.shape == (log.tracks[vehicle].t.size, 3)
+        scale = float(np.abs(np.stack([want.north, want.east])).max())
+        np.testing.assert_allclose(got[:, :2], np.stack([want.north, want.east], axis=1), rtol=0.0,
+                                   atol=float_tolerance(scale, OPS_PER_FACTOR))  # fmt: skip
+        turn = np.remainder(got[:, 2] - want.heading + math.pi, math.tau) - math.pi
+        np.testing.assert_allclose(turn, 0.0, rtol=0.0, atol=float_tolerance(math.pi, OPS_PER_FACTOR))
 
 
 def test_the_plain_graph_refuses_what_it_does_not_model() -> None:
