@@ -16,8 +16,10 @@ missions of 1, 6, 24 and 72 h. Measured:
   without keeping it, with ``keep_history=False`` (bounded) and with the default.
 - ``ekf`` and ``closed_form``: the latency of each ``add`` of a range (6 h).
 - ``python_overhead_fraction``: the share of the batch's time outside GTSAM's
-  solvers (graph building in Python, DR bookkeeping, the covariance mapping);
-  the target ``python_share`` is it on the 24 h log.
+  solvers (graph building in Python, DR bookkeeping, the covariance mapping),
+  of the batch's time without its checkpoint solves
+  (:func:`~benchmarks.speed_parts.python_share`: extra GTSAM work must not
+  dilute it); the target ``python_share`` is it on the 24 h log.
 - ``side_by_side`` (:mod:`benchmarks.speed_compare`): coopnav against a plain
   GTSAM script of the same graph on a 24 h two-vehicle bag and a 6 h
   5-vehicle bag (~590 000 messages), end to end, with reading and ``inspect``
@@ -60,6 +62,7 @@ from benchmarks.speed_parts import (
     growth_exponent,
     keyframing,
     percentiles_ms,
+    python_share,
     range_latencies,
 )
 from coopnav.estimators import registry
@@ -90,7 +93,7 @@ BEFORE_FIX = {"6h_s": 4.4, "24h_s": 563.0}
 WALK_FACTOR = 10.0
 #: What each batch row of speed.json holds.
 BATCH_KEYS = ("hours", "poses", "wall_s", "peak_mb", "rmse_m", "build_s", "solve_s", "covariance_s", "gtsam_s",
-              "python_s")  # fmt: skip
+              "checkpoint_s", "python_s", "python_share")  # fmt: skip
 _MS_PER_S = 1000.0
 _KIB_PER_MIB = 1024.0
 _PAGE_MB = os.sysconf("SC_PAGE_SIZE") / _KIB_PER_MIB**2
@@ -206,7 +209,8 @@ def measure(
     by_hours = {b["hours"]: b for b in batch}
     batch_24 = by_hours.get(24.0, batch[-1])
     # The overhead at the length the batch target is set for (every length's is in "python_share_by_hours").
-    python_s, gtsam_s = batch_24["python_s"], batch_24["gtsam_s"]
+    share = python_share(batch_24)
+    python_s, gtsam_s = batch_24["python_s"], batch_24["gtsam_s"] - batch_24["checkpoint_s"]
     return {
         "batch": [{k: b[k] for k in BATCH_KEYS} for b in batch],
         "batch_growth_exponent": growth_exponent(poses, walls),
@@ -215,9 +219,10 @@ def measure(
         "ekf": latency["ekf"],
         "closed_form": latency["closed_form"],
         "side_by_side": compare,
-        "python_overhead_fraction": python_s / (python_s + gtsam_s),
+        "python_overhead_fraction": share,
         "python_vs_gtsam": python_s / gtsam_s,
-        "python_share_by_hours": {f"{b['hours']:g}": b["python_s"] / b["wall_s"] for b in batch},
+        "python_share_by_hours": {f"{b['hours']:g}": python_share(b) for b in batch},
+        "python_share_with_checkpoints": batch_24["python_s"] / batch_24["wall_s"],
         "keyframing": key,
         "batch_before_fix_s": BEFORE_FIX,
         "heading_walk_check": {
@@ -239,8 +244,8 @@ def measure(
             },
             "python_share": {
                 "target": TARGET_PYTHON_SHARE,
-                "measured": python_s / (python_s + gtsam_s),
-                "met": python_s / (python_s + gtsam_s) <= TARGET_PYTHON_SHARE,
+                "measured": share,
+                "met": share <= TARGET_PYTHON_SHARE,
             },
             "keyframe_rmse_ratio": {
                 "target": TARGET_KEYFRAME_RMSE_RATIO,
@@ -274,7 +279,7 @@ def markdown(r: dict[str, Any]) -> str:
         return "met" if t[name]["met"] else "**not met**"
 
     cols = ("hours", "poses", "wall_s", "build_s", "solve_s", "covariance_s", "peak_mb", "rmse_m")
-    batch_rows = [{**{k: b[k] for k in cols}, "python_share": b["python_s"] / b["wall_s"]} for b in r["batch"]]
+    batch_rows = [{**{k: b[k] for k in cols}, "python_share": python_share(b)} for b in r["batch"]]
     lat_rows = [{"estimator": n, **{k: r[n].get(k, math.nan) for k in ("p50_ms", "p99_ms", "max_ms")}}
                 for n in ("isam2", "fixed_lag", "ekf", "closed_form")]  # fmt: skip
     env = r["environment"]
@@ -294,10 +299,12 @@ def markdown(r: dict[str, Any]) -> str:
         f"{met('fixed_lag_p99_ms')}.",
         f"- Python's share of the graph's time <= {t['python_share']['target']:.0%} (24 h batch): "
         f"{t['python_share']['measured']:.0%} (Python {r['python_vs_gtsam']:.0%} of the time inside GTSAM), "
-        f"{met('python_share')}. Measured by the clock: the time inside GTSAM's calls (the checkpoint and "
-        "final solves, the elimination and joint marginals of the covariance) against the wall time of "
-        "building, solving and the covariance at every range; the rest is Python (DR bookkeeping, making "
-        "the factors, mapping the covariances).",
+        f"{met('python_share')}. Measured by the clock: the time inside GTSAM's calls (the final solve, the "
+        "elimination and joint marginals of the covariance) against the wall time of building, solving and "
+        "the covariance at every range, both without the checkpoint solves (GTSAM time the plain script does "
+        "not spend: counted in the whole, extra solving would lower the share with no Python saved; with them "
+        f"the share is {r['python_share_with_checkpoints']:.0%}); the rest is Python (DR bookkeeping, making "
+        "the factors, the delayed start's search, mapping the covariances).",
         *compare_target_lines(r),
         f"- Keyframes cost <= {TARGET_KEYFRAME_RMSE_RATIO - 1:.0%} RMSE against full-rate nodes: "
         f"ratio {key['rmse_ratio']:.3f}, {met('keyframe_rmse_ratio')}.", "",

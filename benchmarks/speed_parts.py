@@ -63,16 +63,23 @@ def percentiles_ms(samples_s: list[float]) -> dict[str, float]:
 
 
 class _TimedBatch(BatchSolver):
-    """``fg-batch``'s solver with a clock on the calls that run inside GTSAM (checkpoint solves, marginals)."""
+    """``fg-batch``'s solver with a clock on the calls that run inside GTSAM (checkpoint solves, marginals).
+
+    ``checkpoint_s`` is the part of ``gtsam_s`` spent in the adds that solved (a checkpoint).
+    """
 
     def __init__(self, config: SolverConfig) -> None:
         super().__init__(config)
         self.gtsam_s = 0.0
+        self.checkpoint_s = 0.0
 
     def add(self, factors: gtsam.NonlinearFactorGraph, values: gtsam.Values, ranges: int, **kw: Any) -> None:
         started = time.perf_counter()
         super().add(factors, values, ranges, **kw)
-        self.gtsam_s += time.perf_counter() - started
+        spent = time.perf_counter() - started
+        self.gtsam_s += spent
+        if self.settled:  # this add ran a checkpoint solve
+            self.checkpoint_s += spent
 
     def joint_covariance(self, keys: Sequence[int]) -> FloatArray:
         started = time.perf_counter()
@@ -89,8 +96,8 @@ def batch_run(log: SyntheticLog, config: GraphConfig | None = None) -> dict[str,
         config: The estimator's settings (default: ``fg-batch``'s, not calibrated).
 
     Returns:
-        ``poses``, ``wall_s``, ``build_s``, ``solve_s``, ``covariance_s``, ``gtsam_s``,
-        ``python_s`` and ``rmse_m``.
+        ``poses``, ``wall_s``, ``build_s``, ``solve_s``, ``covariance_s``, ``gtsam_s``
+        (of it ``checkpoint_s``), ``python_s``, ``python_share`` (:func:`python_share`) and ``rmse_m``.
     """
     # The log in memory first, as `coopnav smooth` has it: the timing is the estimator's, not the generator's.
     records = list(log.stream(truth=False))
@@ -109,11 +116,30 @@ def batch_run(log: SyntheticLog, config: GraphConfig | None = None) -> dict[str,
     wall = done - started
     gtsam_s = solver.gtsam_s + (solved - built)
     poses = est.keyframes
-    return {
+    out = {
         "poses": poses, "wall_s": wall, "build_s": built - started, "solve_s": solved - built,
-        "covariance_s": done - solved, "gtsam_s": gtsam_s, "python_s": wall - gtsam_s,
-        "rmse_m": ErrorStats.of(distances(offsets, log.true_correction)).rmse,
+        "covariance_s": done - solved, "gtsam_s": gtsam_s, "checkpoint_s": solver.checkpoint_s,
+        "python_s": wall - gtsam_s, "rmse_m": ErrorStats.of(distances(offsets, log.true_correction)).rmse,
     }  # fmt: skip
+    return {**out, "python_share": python_share(out)}
+
+
+def python_share(row: dict[str, Any]) -> float:
+    """Python's share of the graph's time, with coopnav's checkpoint solves out of the whole.
+
+    ``python_s / (wall_s - checkpoint_s)``. The checkpoint solves (while building, to place the
+    next nodes' guesses) are GTSAM time the plain script does not spend; left in the whole, as
+    ``python_s / wall_s`` had them, extra solving would lower the share with no Python saved
+    (6 h log: 0.45 with them, 0.53 without). Python is then measured against the GTSAM
+    work of the job itself: the final solve and the covariance at every range.
+
+    Args:
+        row: A :func:`batch_run` result (``wall_s``, ``python_s``, ``checkpoint_s``).
+
+    Returns:
+        The share (0 to 1).
+    """
+    return float(row["python_s"] / (row["wall_s"] - row["checkpoint_s"]))
 
 
 def range_latencies(log: SyntheticLog, est: Estimator) -> list[float]:

@@ -81,7 +81,18 @@ def test_batch_run_reports_its_parts() -> None:
     assert out["wall_s"] == pytest.approx(out["build_s"] + out["solve_s"] + out["covariance_s"], rel=1e-6)
     assert out["wall_s"] == pytest.approx(out["gtsam_s"] + out["python_s"])
     assert 0.0 < out["gtsam_s"] < out["wall_s"]
+    # 24 ranges: a checkpoint solve after each of the first 10, then at 20 (solvers.EARLY, growth 2).
+    assert 0.0 < out["checkpoint_s"] < out["gtsam_s"] - out["solve_s"]
+    assert out["python_share"] == pytest.approx(out["python_s"] / (out["wall_s"] - out["checkpoint_s"]))
     assert 0.0 < out["rmse_m"] < 10.0
+
+
+def test_python_share_is_not_lowered_by_extra_solves() -> None:
+    # The same Python time beside 2 s more of checkpoint solving: the share of the job is unchanged,
+    # where the share of the wall (python_s / wall_s) would have fallen from 0.5 to 0.4.
+    lean = {"wall_s": 8.0, "python_s": 4.0, "checkpoint_s": 0.0}
+    extra = {"wall_s": 10.0, "python_s": 4.0, "checkpoint_s": 2.0}
+    assert speed_parts.python_share(lean) == speed_parts.python_share(extra) == 0.5
 
 
 def test_keyframing_compares_against_a_node_at_every_sample() -> None:
@@ -109,6 +120,8 @@ def test_speed_json_has_the_issue_format(tiny_results: dict[str, Any]) -> None:
     assert "p50_ms" in r["ekf"]
     assert "p50_ms" in r["closed_form"]
     assert 0.0 < r["python_overhead_fraction"] < 1.0
+    assert r["python_overhead_fraction"] == speed_parts.python_share(r["batch"][-1])
+    assert r["python_share_with_checkpoints"] <= r["python_overhead_fraction"]
     assert math.isfinite(r["batch_growth_exponent"])
     assert len(r["loadavg_start"]) == len(r["loadavg_end"]) == 3
     assert set(r["targets"]) == {
