@@ -49,6 +49,12 @@ class EkfConfig:
             scored 2.3 m RMSE with it, 4.1 m with 3e-5 (0.1 deg/sqrt(h)) and 6.4 m with the
             derived 0.5 deg/sqrt(h).
         scale_walk_per_sqrt_s: Drift model: random walk of each speed-scale component ``a``.
+        horizon_ranges: 0: each range is one iterated update. ``n > 0``: the newest ``n`` accepted
+            ranges are refitted together at every update (:mod:`.horizon`), the older ones folded
+            into an anchor prior. Off by default: on the robustness cases' turning paths it brings
+            the final NEES into the chi-square interval only with the log's heading walk given as
+            ``drift_walk_per_sqrt_s``, and on a straight parallel run it leaves the along-ring
+            direction overconfident (issue 12's note has the numbers).
     """
 
     pair: Pair = field(default_factory=Pair)
@@ -61,6 +67,7 @@ class EkfConfig:
     odometry: OdometryNoise = field(default_factory=OdometryNoise)
     drift_walk_per_sqrt_s: float | None = 1e-6
     scale_walk_per_sqrt_s: float = 1e-6
+    horizon_ranges: int = 0
 
     def __post_init__(self) -> None:
         if self.model not in STATE_DIM:
@@ -73,6 +80,7 @@ class EkfConfig:
         if self.drift_walk_per_sqrt_s is not None:
             validate.non_negative("drift_walk_per_sqrt_s", self.drift_walk_per_sqrt_s, "1/sqrt(s)", walk)
         validate.non_negative("scale_walk_per_sqrt_s", self.scale_walk_per_sqrt_s, "1/sqrt(s)", walk)
+        validate.int_at_least("horizon_ranges", self.horizon_ranges, 0)
 
     @property
     def state_dim(self) -> int:

@@ -3,7 +3,9 @@
 Each range predicts the slant range (:mod:`.model`) and is chi-square gated on
 its normalised innovation before an iterated EKF update
 (:func:`~coopnav.estimators.ekf.model.iterated_update`; every range, from the
-first: the global start of :mod:`.window` makes the linearisation sound).
+first: the global start of :mod:`.window` makes the linearisation sound), or,
+with ``horizon_ranges``, a refit of the newest accepted ranges together at the
+newest estimate (:mod:`.horizon`).
 filterpy's filter holds the state and predicts it. The
 filter is causal: a range older than one already used is still used, at the
 current state, and counted in ``late_ranges``. A NaN or infinity never enters
@@ -23,6 +25,7 @@ from scipy.special import chdtri
 from coopnav.estimators.ekf import model
 from coopnav.estimators.ekf.config import EkfConfig, HxFunction, prior_covariance
 from coopnav.estimators.ekf.consistency import NisMonitor
+from coopnav.estimators.ekf.horizon import Horizon
 from coopnav.estimators.ekf.window import (
     PLACEMENT_DOF,
     Check,
@@ -39,7 +42,6 @@ from coopnav.estimators.placement import fits, range_cost
 from coopnav.estimators.ring import RingRadii, ring_widened
 from coopnav.frames import FloatArray
 from coopnav.messages import EstimateStatus, Message, RangeMeasurement, RelativeEstimate
-from coopnav.models.drift import gauge_direction
 
 # The package's name: its users (and their log filters) know the filter as ``coopnav.estimators.ekf``.
 _LOG = logging.getLogger("coopnav.estimators.ekf")
@@ -82,6 +84,7 @@ class EkfEstimator:
         self._t_last: float | None = None
         self._seen: deque[Seen] = deque(maxlen=self.config.init.window_ranges)
         self._nis = NisMonitor()
+        self._horizon = Horizon(max(self.config.horizon_ranges, 1))
         self._radii = RingRadii()
         self._check: Check | None = None
         self._gauge: FloatArray | None = None  # the drift model's unobservable direction, fixed at each start
@@ -143,6 +146,12 @@ class EkfEstimator:
     def _correction_map(self, t: float) -> FloatArray:
         return model.correction_map(self.config, self.inputs, t)
 
+    def _noise(self, t0: float, t1: float) -> FloatArray:
+        return model.process_noise(self.config, self.inputs, t0, t1)
+
+    def _gauge_at(self, x: FloatArray) -> FloatArray | None:
+        return model.unit_gauge(self.config, self.inputs, x)
+
     def measurement_model(self, obs: RangeObs) -> tuple[HxFunction, HxFunction]:
         """The range function ``h(x)`` (shape ``(1,)``) and its Jacobian (``(1, n)``) for one range.
 
@@ -199,9 +208,14 @@ class EkfEstimator:
         if not nis <= self._gate:  # also a NaN
             self._reject(seen, f"innovation {innovation:.3f} m, NIS {nis:.1f} > {self._gate:.1f}")
             return
-        # Iterated, and observability-constrained: the update never moves the state along the gauge it
-        # cannot see (linearised at changing states, the EKF would otherwise gain information there).
-        self._ekf.x, self._ekf.P = model.iterated_update(x, p, obs.range_m, seen.sigma**2, hx, jacobian, self._gauge)
+        if self.config.horizon_ranges:
+            # The window's ranges relinearised together at the newest estimate (:mod:`.horizon`).
+            self._ekf.x, self._ekf.P = self._horizon.update(seen, x, self._noise, self._gauge_at)
+        else:
+            # Iterated, and observability-constrained: the update never moves the state along the gauge it
+            # cannot see (linearised at changing states, the EKF would otherwise gain information there).
+            self._ekf.x, self._ekf.P = model.iterated_update(x, p, obs.range_m, seen.sigma**2, hx, jacobian,
+                                                             self._gauge)  # fmt: skip
         if not (np.all(np.isfinite(self._ekf.x)) and np.all(np.isfinite(self._ekf.P))):
             self._ekf.x, self._ekf.P = x, p
             self.nonfinite += 1
@@ -278,8 +292,7 @@ class EkfEstimator:
             self.nonfinite += 1
             _LOG.warning("the placement gave a non-finite state; keeping the filter as it is (counted)")
             return
-        fitted, cov, res = fit_window(np.array(x, dtype=np.float64), items, self.measurement_model,
-                                      prior_covariance(self.config))  # fmt: skip
+        fitted, cov, res = fit_window(np.array(x, dtype=np.float64), items, prior_covariance(self.config))
         if not (np.all(np.isfinite(fitted)) and np.all(np.isfinite(cov))):
             self.nonfinite += 1
             _LOG.warning("the window's fit is not finite; keeping the filter as it is (counted)")
@@ -295,10 +308,7 @@ class EkfEstimator:
         self._t_last = max(s.obs.t for s in items)
         self._consecutive_rejections = 0
         self._nis.clear()
-        if self.config.model == "drift":
-            fo = self.inputs.fv.origin
-            n = gauge_direction(fitted, self._lv_origin(), np.array([fo.north, fo.east]))
-            self._gauge = n / float(np.linalg.norm(n))
+        self._gauge = self._gauge_at(fitted)
         for s, r in zip(items, res, strict=True):
             self._nis.add(float(r * r))
             if r * r <= self._gate:
@@ -308,6 +318,9 @@ class EkfEstimator:
                 self.history.append(self.estimate(s.obs.t))
             else:
                 self._reject(s, f"residual {r:.1f} sigma at the window's fit")
+        # The prior the window's fit started from anchors the horizon, with the ranges it accepted.
+        self._horizon.reset(np.zeros_like(fitted), prior_covariance(self.config), model.start_time(self.inputs),
+                            [s for s in items if s.accepted])  # fmt: skip
 
     # --- the estimate -----------------------------------------------------------------------------
 

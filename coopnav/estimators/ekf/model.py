@@ -16,7 +16,7 @@ from coopnav.estimators.inputs import RangeObs, RelativeInputs
 from coopnav.estimators.track import DrTrack
 from coopnav.frames import FloatArray
 from coopnav.models import slant_range
-from coopnav.models.drift import offset_drift_matrix, range_from_theta
+from coopnav.models.drift import gauge_direction, offset_drift_matrix, range_from_theta
 
 _PERCENT = 100.0
 #: Relinearisations of one range's iterated update, and the halvings of a step that raises its cost.
@@ -60,6 +60,18 @@ def process_noise(config: EkfConfig, inputs: RelativeInputs, t0: float, t1: floa
         return np.eye(2) * (config.offset_rate_percent_dt / _PERCENT * distance) ** 2
     b = np.vstack([-correction_map(config, inputs, t0)[:, 2:], np.eye(4)]) * config.theta_walk
     return np.asarray(b @ b.T) * max(t1 - t0, 0.0)
+
+
+def unit_gauge(config: EkfConfig, inputs: RelativeInputs, x: FloatArray) -> FloatArray | None:
+    """The drift model's unit direction at ``x`` that no range sees (:func:`~coopnav.models.drift.gauge_direction`).
+
+    ``None`` for the offset model, whose two unknowns the ranges see.
+    """
+    if config.model != "drift":
+        return None
+    fo, lo = inputs.fv.origin, inputs.lv.origin
+    n = gauge_direction(x, np.array([lo.north, lo.east]), np.array([fo.north, fo.east]))
+    return np.asarray(n / float(np.linalg.norm(n)), dtype=np.float64)
 
 
 def measurement_model(config: EkfConfig, m: FloatArray, obs: RangeObs) -> tuple[HxFunction, HxFunction]:

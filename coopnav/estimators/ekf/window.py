@@ -32,18 +32,17 @@ The filter starts from the global method, not from a guess
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.special import chdtri
 
-from coopnav.estimators.ekf.config import HxFunction
 from coopnav.estimators.inputs import RangeObs
 from coopnav.estimators.placement import Initialisation, RangeWindow, posterior_weights, range_cost
 from coopnav.frames import FloatArray
 from coopnav.messages import RangeMeasurement
-from coopnav.models.drift import compose_rigid
+from coopnav.models.drift import compose_rigid, range_from_theta
 from coopnav.models.robust import CAUCHY_K, cauchy
 
 #: Unknowns of a rigid placement (shift, rotation): the re-check's chi-square degrees of freedom.
@@ -51,9 +50,6 @@ PLACEMENT_DOF = 3
 #: Gauss-Newton steps of a window's fit, and the damping beyond which no step lowers its cost.
 _FIT_STEPS = 30
 _MAX_DAMPING = 1e8
-
-#: One range's ``(hx, jacobian)``.
-ModelOf = Callable[[RangeObs], tuple[HxFunction, HxFunction]]
 
 
 @dataclass(slots=True)
@@ -104,39 +100,66 @@ def moved_state(
     return np.asarray(x + best.correction(lv + first.g @ x))
 
 
+@dataclass(frozen=True, slots=True)
+class Stacked:
+    """A window's ranges as arrays, to predict them all at once (``c = g @ x`` at each)."""
+
+    d: FloatArray  # FV minus LV DR position, (n, 2)
+    g: FloatArray  # (n, 2, dim)
+    dz: FloatArray  # (n,)
+    z: FloatArray  # the measured slant ranges, (n,)
+    sigma: FloatArray  # (n,)
+
+    @classmethod
+    def of(cls, items: Sequence[Seen]) -> Stacked:
+        """The ranges' arrays."""
+        return cls(
+            np.array([s.obs.d for s in items], dtype=np.float64).reshape(-1, 2),
+            np.array([s.g for s in items], dtype=np.float64),
+            np.array([s.obs.dz_m for s in items], dtype=np.float64),
+            np.array([s.obs.range_m for s in items], dtype=np.float64),
+            np.array([s.sigma for s in items], dtype=np.float64),
+        )
+
+    def predict(self, x: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Each range's prediction ``h(x)`` and Jacobian, ``(n,)`` and ``(n, dim)``: the filter's own range model."""
+        pred = range_from_theta(x, self.d, self.g, self.dz)
+        return np.asarray(pred.range_m, dtype=np.float64), np.asarray(pred.d_a, dtype=np.float64)
+
+
 def fit_window(
-    x: FloatArray, items: Sequence[Seen], model_of: ModelOf, prior_cov: FloatArray
+    x: FloatArray, items: Sequence[Seen], prior_cov: FloatArray, prior_mean: FloatArray | None = None
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """The window's MAP state from ``x``: damped Gauss-Newton on the Cauchy range cost and the prior.
 
-    The prior is the filter's own (zero mean, ``prior_cov``), so a start anywhere on
-    a placement's orbit of the unobservable gauge ends at the prior's most probable
-    orientation.
+    At a (re)start the prior is the filter's own (zero mean, ``prior_cov``), so a start
+    anywhere on a placement's orbit of the unobservable gauge ends at the prior's most
+    probable orientation; the horizon (:mod:`.horizon`) passes its anchor instead.
 
     Returns:
         The state, its covariance (the inverse information, Cauchy-weighted) and each
         range's whitened residual.
     """
-    info0 = np.diag(1.0 / np.diag(prior_cov))
-    sig = np.array([s.sigma for s in items])
-    z = np.array([s.obs.range_m for s in items])
-    models = [model_of(s.obs) for s in items]
+    info0 = np.linalg.inv(prior_cov)
+    mean = np.zeros_like(x) if prior_mean is None else np.asarray(prior_mean, dtype=np.float64)
+    stacked = Stacked.of(items)
+    sig = stacked.sigma
     k = CAUCHY_K
 
     def parts(xx: FloatArray) -> tuple[FloatArray, FloatArray]:
-        pred = np.array([hx(xx)[0] for hx, _ in models])
-        jac = np.vstack([j(xx) for _, j in models])
-        return (z - pred) / sig, jac / sig[:, None]
+        pred, jac = stacked.predict(xx)
+        return (stacked.z - pred) / sig, jac / sig[:, None]
 
     def cost(res: FloatArray, xx: FloatArray) -> float:
-        return float(np.sum(cauchy(res, k)[0]) + xx @ info0 @ xx)
+        dx = xx - mean
+        return float(np.sum(cauchy(res, k)[0]) + dx @ info0 @ dx)
 
     res, jac = parts(x)
     c, lam = cost(res, x), 1e-3
     for _ in range(_FIT_STEPS):
         w = cauchy(res, k)[1]
         info = (jac * w[:, None]).T @ jac + info0
-        grad = (jac * w[:, None]).T @ res - info0 @ x
+        grad = (jac * w[:, None]).T @ res - info0 @ (x - mean)
         while lam < _MAX_DAMPING:
             trial = x + np.linalg.solve(info + lam * np.diag(np.diag(info)), grad)
             t_res, t_jac = parts(trial)

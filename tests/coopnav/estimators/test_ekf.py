@@ -363,6 +363,7 @@ def test_range_sigma_override_is_used() -> None:
         ({"offset_rate_percent_dt": -1.0}, "offset_rate_percent_dt"),
         ({"offset_rate_percent_dt": math.nan}, "offset_rate_percent_dt"),
         ({"drift_walk_per_sqrt_s": -1e-6}, "drift_walk_per_sqrt_s"),
+        ({"horizon_ranges": -1}, "horizon_ranges"),
         ({"ranges": RangeModel(bias=True)}, "no range bias or scale state"),
     ],
 )
