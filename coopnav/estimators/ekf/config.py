@@ -54,7 +54,7 @@ class EkfConfig:
             into an anchor prior. Off by default: on the robustness cases' turning paths it brings
             the final NEES into the chi-square interval only with the log's heading walk given as
             ``drift_walk_per_sqrt_s``, and on a straight parallel run it leaves the along-ring
-            direction overconfident (issue 12's note has the numbers).
+            direction overconfident (the numbers are in :mod:`.horizon`).
     """
 
     pair: Pair = field(default_factory=Pair)
