@@ -178,6 +178,6 @@ def compare_markdown(c: dict[str, Any]) -> list[str]:
         f"{out['samples']} track samples, {out['estimates']} estimates)", "",
         "Each output alone (the helpers `write_outputs` calls), then `write_outputs` whole per `--bag`, staged "
         "and published as the command does; the log read first, as the command has it. `smooth.png` is "
-        "matplotlib's fixed cost (text layout, the log axis's mathtext, PNG encoding), whatever the log's length.", "",
+        "matplotlib's fixed cost (drawing the ticks and text, PNG encoding), whatever the log's length.", "",
         "```", format_table(rows).rstrip(), "", format_table(whole).rstrip(), "```", "",
     ]  # fmt: skip

@@ -29,7 +29,7 @@ from coopnav.io.publish import claim_output
 from coopnav.io.tables import format_csv, format_csv_columns
 from coopnav.pipeline.replay import replay_log
 from coopnav.plots.render import figure_bytes
-from coopnav.plots.smooth import smooth_figure
+from coopnav.plots.smooth import DPI, smooth_figure
 
 
 def _seconds(write: Callable[[], object]) -> float:
@@ -69,7 +69,7 @@ def output_costs(bag: Path, pair: tuple[str, str]) -> dict[str, Any]:
             ),
             "smooth.json": _seconds(lambda: (out / "s.json").write_text(json.dumps(summary, indent=2) + "\n")),
             "smooth.png": _seconds(
-                lambda: (out / "s.png").write_bytes(figure_bytes(smooth_figure([result], t0), "png"))
+                lambda: (out / "s.png").write_bytes(figure_bytes(smooth_figure([result], t0), "png", DPI))
             ),
         }
         whole, cpu = {}, {}

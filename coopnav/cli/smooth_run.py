@@ -39,7 +39,7 @@ from coopnav.io.tables import format_csv, format_csv_columns, format_table
 from coopnav.messages import Message, StatusReport
 from coopnav.pipeline.replay import LogResult, replay_log
 from coopnav.plots.render import figure_bytes
-from coopnav.plots.smooth import smooth_figure
+from coopnav.plots.smooth import DPI, smooth_figure
 
 #: Show a progress bar for logs with more records than this (a few seconds of work).
 _PROGRESS_RECORDS = 20_000
@@ -190,7 +190,7 @@ def write_outputs(
                 tables = estimator_configs_to_toml(dict.fromkeys(CALIBRATED_FOR, r.calibration.config))
                 (stage / r.estimator / "calibrated.toml").write_text(tables)
         (stage / "smooth.json").write_text(json.dumps(summary, indent=2) + "\n")
-        (stage / "smooth.png").write_bytes(figure_bytes(smooth_figure(results, t0), "png"))
+        (stage / "smooth.png").write_bytes(figure_bytes(smooth_figure(results, t0), "png", DPI))
     return summary
 
 
