@@ -24,6 +24,7 @@ from coopnav.frames import unit_vector, wrap_scalar
 from coopnav.messages import Point2, RelativeEstimate, StatusReport
 from coopnav.models.motion import dead_reckon
 from coopnav.planner.ftl_config import FtlConfig
+from coopnav.planner.lv_belief import corrected_point
 from coopnav.planner.safety import clamp_speed, gap_limited_speed, safe_waypoint
 
 _PERCENT = 100.0
@@ -216,8 +217,8 @@ def plan(
         raise MessageError(
             f"plan time t={t!r} precedes StatusReport.t_sent={report.t_sent!r}; plan with a report already sent"
         )
-    cn, ce = (0.0, 0.0) if correction is None else (correction.offset_north, correction.offset_east)
-    lv_est = dead_reckon(report.north + cn, report.east + ce, report.course, report.speed, t - report.t_sent)
+    lv_north, lv_east = corrected_point((report.north, report.east), correction)
+    lv_est = dead_reckon(lv_north, lv_east, report.course, report.speed, t - report.t_sent)
     d_offset = offset_distance(cfg, lv_distance_since_correction_m, fv_distance_since_correction_m)
     if correction is not None and cfg.offset_sigmas > 0.0:
         d_offset += cfg.offset_sigmas * largest_sigma(correction.covariance)
@@ -225,7 +226,7 @@ def plan(
         carrot = carrot_waypoint(lv_est, report.course, d_offset)
         speed = clamp_speed(cfg, report.speed)
     else:
-        lv_wp = (report.current_wp[0] + cn, report.current_wp[1] + ce)
+        lv_wp = corrected_point(report.current_wp, correction)
         carrot = carrot_waypoint(lv_wp, report.course, d_offset)
         speed = fv_speed(cfg, fv_position, carrot, lv_est, lv_wp, report.speed, lv_course=report.course)
     speed = gap_limited_speed(cfg, speed, fv_position, lv_est, report.speed, d_offset)

@@ -26,8 +26,8 @@ plan (:mod:`coopnav.planner.lv_belief`). States:
   prediction and leaves the leg alone, so the FV finishes the LV's track.
 * ``test_points``: a range check whose range disagrees with the corrected LV
   position by more than ``range_check_threshold_m`` flies the correction
-  procedure: each TP (LV frame, moving with the predicted LV) in turn, a range
-  at each; then -> ``follow``.
+  procedure (:mod:`coopnav.planner.correction_procedure`): each TP (LV frame,
+  moving with the predicted LV) in turn, a range at each; then -> ``follow``.
 * Status timeout (a request unanswered for ``status_timeout_s``; silence without
   an outstanding request is normal in event-driven comms): ask again; -> ``loiter``
   (Appendix C's box where the FV is) once the prediction has passed the last
@@ -45,17 +45,16 @@ import dataclasses
 import math
 
 from coopnav.errors import ConfigError, MessageError
-from coopnav.frames import rotate
 from coopnav.messages import NavSample, Point2, RelativeEstimate, StatusReport
-from coopnav.models import horizontal_range
 from coopnav.planner.carrot import FtlCommand, plan
+from coopnav.planner.correction_procedure import range_check_error, tp_position, tp_speed
 from coopnav.planner.ftl_follower_config import (
     FollowerAction,
     FollowerState,
     FtlFollowerConfig,
 )
 from coopnav.planner.loiter import LOITER_SPEED_MPS, LoiterBox, loiter_box, next_loiter_point
-from coopnav.planner.lv_belief import is_retask, predict_report
+from coopnav.planner.lv_belief import corrected_point, is_retask, predict_report
 from coopnav.planner.safety import gap_limited_speed, safe_waypoint
 
 __all__ = ["FtlFollower"]
@@ -223,14 +222,12 @@ class FtlFollower:
         cfg = self.config
         if not cfg.test_points or self.state not in ("follow", "complete_track"):
             return ""
-        lv = self._corrected(self._belief, correction)
-        predicted = math.dist((own.north, own.east), lv)
-        measured = float(horizontal_range(range_m, own.depth - self._belief.depth).range_m)
-        if abs(measured - predicted) <= cfg.range_check_threshold_m:
+        off_m = range_check_error(own, self._corrected(self._belief, correction), self._belief.depth, range_m)
+        if abs(off_m) <= cfg.range_check_threshold_m:
             return ""
         self.state, self._tp_index, self._tp_asked = "test_points", 0, None
         self.procedures += 1
-        return f"range check off by {measured - predicted:+.1f} m: correction procedure"
+        return f"range check off by {off_m:+.1f} m: correction procedure"
 
     def _on_tp_timeout(self, t: float) -> str:
         tp_asked = self._tp_asked
@@ -300,7 +297,7 @@ class FtlFollower:
         cmd = self._plan(t, correction, own_pos, distances_m)  # refreshes the LV estimate
         assert self._leg is not None
         assert self._belief is not None
-        waypoint = self._safe(self._corrected_point(self._leg[0], correction), own_pos)
+        waypoint = self._safe(corrected_point(self._leg[0], correction), own_pos)
         if math.dist(own_pos, waypoint) > self.config.arrival_radius_m:
             # The arrival speed, still never closing on the LV inside the carrot's offset.
             speed = gap_limited_speed(self.config.ftl, self._track_speed, own_pos, cmd.lv_estimate,
@@ -321,13 +318,11 @@ class FtlFollower:
         assert self._belief is not None
         lv = self._corrected(self._belief, correction)
         self._lv_estimate = lv
-        offset = rotate(cfg.test_points[self._tp_index], self._belief.course)
-        tp = (lv[0] + float(offset[0]), lv[1] + float(offset[1]))
+        tp = tp_position(cfg.test_points[self._tp_index], lv, self._belief.course)
         if self._tp_asked is None and math.dist(own_pos, tp) <= cfg.arrival_radius_m:
             self._tp_asked = t
             self._last_range = None  # range now: the TP is where the range must be taken
-        speed = cfg.ftl.fv_max_speed_mps if self._tp_asked is None else min(
-            max(self._belief.speed, cfg.ftl.fv_min_speed_mps), cfg.ftl.fv_max_speed_mps)  # fmt: skip
+        speed = tp_speed(cfg.ftl, self._tp_asked is not None, self._belief.speed)
         return self._safe(tp, own_pos), speed, False, f"correction procedure: TP{self._tp_index + 1}"
 
     def _next_test_point(self, why: str) -> str:
@@ -339,14 +334,8 @@ class FtlFollower:
         return f"{why}: procedure done, following"
 
     # --- helpers --------------------------------------------------------------------------------
-    @staticmethod
-    def _corrected_point(point: Point2, correction: RelativeEstimate | None) -> Point2:
-        if correction is None:
-            return (float(point[0]), float(point[1]))
-        return (point[0] + correction.offset_north, point[1] + correction.offset_east)
-
     def _corrected(self, belief: StatusReport, correction: RelativeEstimate | None) -> Point2:
-        return self._corrected_point((belief.north, belief.east), correction)
+        return corrected_point((belief.north, belief.east), correction)
 
     def _safe(self, point: Point2, own_pos: Point2) -> Point2:
         if self._lv_estimate is None:

@@ -15,7 +15,7 @@ import dataclasses
 import math
 
 from coopnav.errors import MessageError
-from coopnav.messages import Point2, StatusReport
+from coopnav.messages import Point2, RelativeEstimate, StatusReport
 from coopnav.models.motion import fly_reported_plan
 
 
@@ -74,3 +74,18 @@ def is_retask(report: StatusReport, known: tuple[Point2, ...]) -> bool:
         True for a new plan.
     """
     return report.current_wp is not None and report.current_wp not in known
+
+
+def corrected_point(point: Point2, correction: RelativeEstimate | None) -> Point2:
+    """A point the LV reported, moved by the relative-navigation correction.
+
+    Args:
+        point: ``(north, east)`` in the LV's reporting frame (m).
+        correction: The correction to add, or ``None`` for none yet.
+
+    Returns:
+        The point in the FV's DR frame, as floats.
+    """
+    if correction is None:
+        return (float(point[0]), float(point[1]))
+    return (point[0] + correction.offset_north, point[1] + correction.offset_east)
