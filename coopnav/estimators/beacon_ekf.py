@@ -11,6 +11,10 @@ gate on its normalised innovation like :mod:`coopnav.estimators.ekf`'s. The
 filter is causal: a range waits until the DR covers its time, and is used at
 that time; its estimate is recorded at every DR sample.
 
+The settings are :class:`~coopnav.estimators.beacon_ekf_config.BeaconEkfConfig`
+(re-exported here), the prediction and range models
+:mod:`coopnav.estimators.beacon_ekf_model`.
+
 **Lock-out recovery.** After ``gate.lockout`` gated rejections in a row (a DR
 jump, a start far off: the covariance no longer admits the truth), the
 position is placed again by a robust least-squares fix on exactly those
@@ -27,64 +31,25 @@ import bisect
 import logging
 import math
 from collections import deque
-from collections.abc import Mapping
-from dataclasses import dataclass, field
 
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
-from coopnav import validate
-from coopnav.errors import ConfigError, EstimatorError
+from coopnav.errors import EstimatorError
+from coopnav.estimators.beacon_ekf_config import BeaconEkfConfig
+from coopnav.estimators.beacon_ekf_model import POSE_DIM, predict, range_model
 from coopnav.estimators.beacon_fix import robust_fix
 from coopnav.estimators.ekf import HxFunction
 from coopnav.estimators.graph.factors import odometry_noise, pose_of
-from coopnav.estimators.parts import Gate, OdometryNoise, RangeModel
 from coopnav.estimators.track import DrPose, DrTrack
 from coopnav.frames import FloatArray, wrap_angle
 from coopnav.messages import Message, NavSample, RangeMeasurement, RelativeEstimate
 from coopnav.models import horizontal_range
-from coopnav.models.drift import DriftPrior
-from coopnav.models.range import range_residual
 from coopnav.trajectory import Trajectory
 
 _LOG = logging.getLogger(__name__)
-_POSE_DIM = 3
-_BEACON_DIMS = (2, 3)
 
-
-@dataclass(frozen=True, slots=True)
-class BeaconEkfConfig:
-    """Settings of the fixed-beacon EKF.
-
-    Attributes:
-        beacons: Name -> ``(north, east)`` or ``(north, east, depth)`` (m).
-        vehicle: The vehicle to track (``None``: the first one whose DR arrives).
-        prior: The start pose's prior (``origin_sigma_m``, ``compass_bias_sigma_deg``).
-        odometry: DR noise (as the graphs').
-        ranges: Range noise and the optional per-beacon bias and common scale states.
-        gate: The innovation gate (more ranges ungated than the pair EKF's: a fix from
-            ranges alone needs several beacons' ranges before the state is near).
-    """
-
-    beacons: Mapping[str, tuple[float, ...]] = field(default_factory=dict)
-    vehicle: str | None = None
-    prior: DriftPrior = field(default_factory=DriftPrior)
-    odometry: OdometryNoise = field(default_factory=OdometryNoise)
-    ranges: RangeModel = field(default_factory=RangeModel)
-    gate: Gate = field(default_factory=lambda: Gate(ungated_ranges=10))
-
-    def __post_init__(self) -> None:
-        if not self.beacons:
-            raise ConfigError("beacons={}: give at least one beacon's known position")
-        for name, where in self.beacons.items():
-            if len(where) not in _BEACON_DIMS:
-                raise ConfigError(f"beacons[{name!r}]={where!r}: give (north, east) or (north, east, depth)")
-            for v in where:
-                validate.finite(f"beacons[{name!r}]", v, "m")
-        r = self.ranges
-        if r.scale == "link" or r.scale_links or r.bias_links:
-            raise ConfigError("ranges: the beacon EKF has a bias per beacon (bias=true) and one common scale "
-                              "(scale='common'), no per-link choice; use fg-batch for per-link unknowns")  # fmt: skip
+__all__ = ["BeaconEkf", "BeaconEkfConfig"]
 
 
 class BeaconEkf:
@@ -108,10 +73,10 @@ class BeaconEkf:
         """
         self.config = config
         self._names = sorted(config.beacons)
-        self._slot = {b: _POSE_DIM + i for i, b in enumerate(self._names)} if config.ranges.bias else {}
+        self._slot = {b: POSE_DIM + i for i, b in enumerate(self._names)} if config.ranges.bias else {}
         scaled = config.ranges.scale == "common"
-        self._scale_slot = _POSE_DIM + len(self._slot) if scaled else None
-        self._dim = _POSE_DIM + len(self._slot) + int(scaled)
+        self._scale_slot = POSE_DIM + len(self._slot) if scaled else None
+        self._dim = POSE_DIM + len(self._slot) + int(scaled)
         self._ekf = ExtendedKalmanFilter(dim_x=self._dim, dim_z=1)
         self._gate = config.gate.threshold
         self.smoothed = False
@@ -221,7 +186,7 @@ class BeaconEkf:
     def _start(self, pose: DrPose) -> None:
         cfg = self.config
         self._ekf.x = np.zeros(self._dim)
-        self._ekf.x[:_POSE_DIM] = (pose.north, pose.east, pose.heading)
+        self._ekf.x[:POSE_DIM] = (pose.north, pose.east, pose.heading)
         sigmas = [*cfg.prior.origin_sigmas()]
         sigmas += [cfg.ranges.bias_sigma_m] * len(self._slot)
         sigmas += [cfg.ranges.scale_sigma] * int(self._scale_slot is not None)
@@ -242,21 +207,8 @@ class BeaconEkf:
             return
         dr = self.track.at(t)
         inc = pose_of(self._at).between(pose_of(dr))
-        x = self._ekf.x
-        c, s = math.cos(x[2]), math.sin(x[2])
-        dx, dy = inc.x(), inc.y()
-        f = np.eye(self._dim)
-        f[0, 2], f[1, 2] = -s * dx - c * dy, c * dx - s * dy
-        g = np.zeros((self._dim, _POSE_DIM))
-        g[:2, :2] = [[c, -s], [s, c]]
-        g[2, 2] = 1.0
         sigmas = np.asarray(odometry_noise(self.config.odometry, self.track, self._at.t, t).sigmas())
-        x = x.copy()
-        x[0] += c * dx - s * dy
-        x[1] += s * dx + c * dy
-        x[2] += inc.theta()
-        self._ekf.x = x
-        self._ekf.P = f @ self._ekf.P @ f.T + g @ np.diag(sigmas**2) @ g.T
+        self._ekf.x, self._ekf.P = predict(self._ekf.x, self._ekf.P, inc, sigmas)
         self._at = dr
 
     def measurement_model(self, beacon: str) -> tuple[HxFunction, HxFunction]:
@@ -269,36 +221,14 @@ class BeaconEkf:
             ``(hx, jacobian)``, exactly what filterpy's update is given.
         """
         where = np.asarray(self.config.beacons[beacon][:2], dtype=np.float64)
-        slot, scale_slot = self._slot.get(beacon), self._scale_slot
-
-        def parts(x: FloatArray) -> tuple[float, FloatArray, float]:
-            bias = float(x[slot]) if slot is not None else 0.0
-            scale = float(x[scale_slot]) if scale_slot is not None else 0.0
-            pred, d_a, _, r = range_residual(x[:2], where, 0.0, bias, scale)
-            return pred, d_a, r
-
-        def hx(x: FloatArray) -> FloatArray:
-            return np.array([parts(x)[0]])
-
-        def jacobian(x: FloatArray) -> FloatArray:
-            _, d_a, r = parts(x)
-            h = np.zeros((1, self._dim))
-            h[0, :2] = d_a
-            if slot is not None:
-                h[0, slot] = 1.0
-            if scale_slot is not None:
-                h[0, scale_slot] = r
-            return h
-
-        return hx, jacobian
+        return range_model(where, self._dim, self._slot.get(beacon), self._scale_slot)
 
     def _update(self, rng: RangeMeasurement) -> None:
         assert self.track is not None
         self._predict_to(rng.t)
         beacon = self._beacon_of(rng)
         assert beacon is not None
-        where = self.config.beacons[beacon]
-        dz = self.track.at(rng.t).depth - (where[2] if len(where) > _BEACON_DIMS[0] else 0.0)
+        dz = self.track.at(rng.t).depth - self.config.beacon_depth(beacon)
         z = float(horizontal_range(rng.range_m, dz).range_m)
         sigma = self.config.ranges.sigma(rng.sigma_m)
         hx, jacobian = self.measurement_model(beacon)
