@@ -20,8 +20,9 @@ Shared folders that collect files of several producers (the benchmarks'
 ``benchmarks/results/``) use :func:`staged_files` instead: the same claim and
 staging, then a move of each file into the existing folder.
 
-Locking uses ``fcntl.flock`` and so is POSIX-only; elsewhere runs are not
-serialised (everything else works the same).
+Locking uses ``fcntl.flock`` (:mod:`coopnav.io.lockfile`) and so is POSIX-only;
+elsewhere runs are not serialised (everything else works the same). What makes a
+destination unwritable is :mod:`coopnav.io.output_checks`.
 """
 
 from __future__ import annotations
@@ -31,7 +32,6 @@ import hashlib
 import os
 import re
 import shutil
-import sys
 import tempfile
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
@@ -42,44 +42,18 @@ from coopnav.io.atomic import (
     NAME_MAX,
     current_umask,
     missing_parents,
-    new_file_mode,
     output_error,
     path_problem,
     remove_empty,
 )
-
-if sys.platform != "win32":
-    import fcntl
+from coopnav.io.lockfile import lock, release
+from coopnav.io.output_checks import check_destination, is_absent, named
 
 #: The characters :func:`tempfile.mkdtemp` draws its random part from.
 _RANDOM_PART = r"[a-z0-9_]+"
 _STAGING, _OLD = "staging", "old"
 #: Room the sibling names add to the destination's: "." + ".staging-" + mkdtemp's 8 random characters, rounded up.
 _SIBLING_EXTRA = 32
-#: Tries at a lock whose file a finishing run removed under us (each try is another run finishing).
-_LOCK_TRIES = 3
-
-
-def _lock(path: Path, wait: bool) -> int | None:
-    """Open and lock ``path``; ``None`` if another process holds it (and ``wait`` is false).
-
-    The lock file is removed on release, so a locker checks that it locked the
-    file still at ``path``, not one a finishing run has just unlinked.
-    """
-    for _ in range(_LOCK_TRIES):
-        fd = os.open(path, os.O_RDWR | os.O_CREAT, new_file_mode(path))
-        if sys.platform == "win32":  # no flock: runs are not serialised there
-            return fd
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX if wait else fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            os.close(fd)
-            return None
-        with contextlib.suppress(FileNotFoundError):
-            if os.path.samestat(os.fstat(fd), os.stat(path)):
-                return fd
-        os.close(fd)
-    return None
 
 
 @dataclass
@@ -130,27 +104,7 @@ class OutputClaim:
             shutil.rmtree(stale)
 
     def _check(self, inputs: Sequence[Path]) -> None:
-        dest = _resolved(self.dest)
-        for given in inputs:
-            source = _resolved(given)
-            if dest == source:
-                raise OutputError(f"--out {self.dest} is the input itself; choose another directory")
-            if dest.is_relative_to(source):
-                raise OutputError(f"--out {self.dest} is inside the input {given}; choose a directory outside it")
-            if source.is_relative_to(dest):
-                raise OutputError(f"--out {self.dest} holds the input {given}; choose a directory that does not")
-        if self.dest.exists() and not self.dest.is_dir():
-            raise OutputError(f"--out {self.dest} exists and is not a directory; choose a directory path")
-        if self.shared:  # files are moved into it, through a link too
-            return
-        if self.dest.is_symlink():  # publishing renames onto the link itself, never into where it points
-            raise OutputError(f"--out {self.dest} is a symbolic link; choose the directory it points to or another")
-        if Path.cwd().is_relative_to(dest):  # publishing renames it: the shell would be left in a deleted directory
-            raise OutputError(f"--out {self.dest} holds the working directory; choose a directory outside it")
-        if not self.overwrite and not self._absent():
-            raise OutputError(
-                f"--out {self.dest} exists and is not empty; choose a new directory or pass --overwrite to replace it"
-            )
+        check_destination(self.dest, inputs, overwrite=self.overwrite, shared=self.shared)
 
     @contextlib.contextmanager
     def _stage(self) -> Iterator[Path]:
@@ -187,10 +141,7 @@ class OutputClaim:
 
     def _absent(self) -> bool:
         """Whether the destination is missing or an empty directory (which a rename replaces)."""
-        if not self.dest.is_dir():
-            return not self.dest.exists()
-        with os.scandir(self.dest) as entries:
-            return next(entries, None) is None
+        return is_absent(self.dest)
 
     def _publish(self, stage: Path) -> None:
         if self._absent():
@@ -211,32 +162,6 @@ class OutputClaim:
         self.published = True
 
 
-def _resolved(path: Path) -> Path:
-    """``path`` made absolute with its links followed.
-
-    Raises:
-        OutputError: For a symbolic link loop (Python 3.11's ``resolve`` raises
-            ``RuntimeError`` for one, later versions ``OSError``).
-    """
-    try:
-        return path.resolve()
-    except (RuntimeError, OSError) as exc:
-        raise OutputError(f"--out {path}: a symbolic link loop on the way; choose a path without one") from exc
-
-
-def _named(dest: Path) -> Path:
-    """``dest`` with a name of its own (``.`` and ``..`` resolved), so that it can have siblings.
-
-    Raises:
-        OutputError: For the root directory, which has no parent to stage in.
-    """
-    if dest.name in ("", ".."):  # "." (Path normalises it to ""), "..", or the root
-        dest = _resolved(dest)
-    if not dest.name:
-        raise OutputError(f"--out {dest} is the root directory; choose a directory below it")
-    return dest
-
-
 @contextlib.contextmanager
 def claim_output(dest: str | Path, *, overwrite: bool = False, inputs: Sequence[Path] = ()) -> Iterator[OutputClaim]:
     """Lock ``dest`` for the block and check that it may be written.
@@ -254,7 +179,7 @@ def claim_output(dest: str | Path, *, overwrite: bool = False, inputs: Sequence[
         OutputError: If another run holds ``dest``, ``dest`` is a file, not
             empty (without ``overwrite``), overlaps an input, or cannot be written.
     """
-    with _claim(OutputClaim(_named(Path(dest)), overwrite), inputs) as claim:
+    with _claim(OutputClaim(named(Path(dest)), overwrite), inputs) as claim:
         yield claim
 
 
@@ -268,7 +193,7 @@ def _claim(claim: OutputClaim, inputs: Sequence[Path]) -> Iterator[OutputClaim]:
         try:
             claim._created = missing_parents(claim.dest)
             claim.dest.parent.mkdir(parents=True, exist_ok=True)
-            fd = _lock(claim.lock_path, wait=claim.shared)
+            fd = lock(claim.lock_path, wait=claim.shared)
             if fd is None:
                 raise OutputError(
                     f"--out {claim.dest} is being written by another run (it holds {claim.lock_path}); "
@@ -281,9 +206,7 @@ def _claim(claim: OutputClaim, inputs: Sequence[Path]) -> Iterator[OutputClaim]:
         yield claim
     finally:
         if fd is not None:
-            with contextlib.suppress(OSError):
-                os.unlink(claim.lock_path)
-            os.close(fd)
+            release(claim.lock_path, fd)
         if not claim.published:  # leave no directory this run created and did not fill
             remove_empty(claim._created)
 
@@ -308,7 +231,7 @@ def staged_files(dest: str | Path) -> Iterator[Path]:
     Raises:
         OutputError: If the files cannot be written or moved.
     """
-    with _claim(OutputClaim(_named(Path(dest)), shared=True), ()) as claim, claim._stage() as stage:
+    with _claim(OutputClaim(named(Path(dest)), shared=True), ()) as claim, claim._stage() as stage:
         yield stage
         claim.dest.mkdir(exist_ok=True)
         for item in sorted(stage.rglob("*")):
