@@ -1,4 +1,9 @@
-"""What ``coopnav smooth`` does (:mod:`coopnav.cli.smooth` defines its arguments)."""
+"""What ``coopnav smooth`` does (:mod:`coopnav.cli.smooth` defines its arguments).
+
+The pair it runs on is :mod:`coopnav.cli.smooth_pair`'s; what its files hold,
+:mod:`coopnav.cli.smooth_files` and :mod:`coopnav.cli.smooth_summary`; the fleet
+view is :mod:`coopnav.cli.smooth_fleet`.
+"""
 
 from __future__ import annotations
 
@@ -12,18 +17,12 @@ from typing import Any
 
 from tqdm import tqdm
 
-from coopnav.cli.pair_check import (
-    check_pair_ranges,
-    link_followers,
-    links_text,
-    pair_flags,
-    range_links,
-    vehicles_with_dr,
-)
+from coopnav.cli.pair_check import check_pair_ranges
 from coopnav.cli.smooth import DEFAULT_BAG, DEFAULT_BAG_RATE_HZ, BagMode
 from coopnav.cli.smooth_files import BAG_NAME, correction_rows, trajectory_columns, write_bag
 from coopnav.cli.smooth_fleet import fleet_table, fleet_warnings, run_fleet, wants_fleet
-from coopnav.cli.smooth_summary import gauge, input_digests, log_start, score_use, time_origin
+from coopnav.cli.smooth_pair import find_pair
+from coopnav.cli.smooth_summary import coverage, gauge, input_digests, log_start, score_use, time_origin
 from coopnav.errors import ConfigError
 from coopnav.estimators import registry
 from coopnav.estimators.graph.config import Calibrate
@@ -34,81 +33,17 @@ from coopnav.io.estimatorfile import CALIBRATED_FOR, estimator_configs_from_file
 from coopnav.io.inputs import check_input
 from coopnav.io.log import MissionLog, check_log, read_log
 from coopnav.io.publish import OutputClaim, claim_output
-from coopnav.io.screen import record_time
 from coopnav.io.tables import format_csv, format_csv_columns, format_table
-from coopnav.messages import Message, StatusReport
+from coopnav.messages import Message
 from coopnav.pipeline.replay import LogResult, replay_log
 from coopnav.plots.render import figure_bytes
 from coopnav.plots.smooth import DPI, smooth_figure
 
+# find_pair is imported from here by the benchmarks and tests: re-exported.
+__all__ = ["find_pair", "inputs_of", "refuse_pair_flags", "run", "table_rows", "write_outputs"]
+
 #: Show a progress bar for logs with more records than this (a few seconds of work).
 _PROGRESS_RECORDS = 20_000
-
-
-def find_pair(log: MissionLog, lv: str | None, fv: str | None) -> Pair:
-    """The two vehicles: as given, else the status reports' sender and the other vehicle with DR.
-
-    A log without status reports names its leader in the simulator's scenario
-    (``metadata["scenario"]["vehicle"]``, role ``"leader"``), if it has one.
-
-    Args:
-        log: The log.
-        lv: The leader, if given.
-        fv: The follower, if given.
-
-    Returns:
-        The pair.
-
-    Raises:
-        ConfigError: If a flag names a vehicle without DR in the log, or the log
-            does not say and the flags are missing.
-    """
-    with_dr = vehicles_with_dr(log)
-    reporting = sorted({r.vehicle for r in log.records if isinstance(r, StatusReport)})
-    # The FV's own DR is what every estimator runs on; the LV may be known by its reports alone.
-    for flag, name, found in (("--lv", lv, sorted({*with_dr, *reporting})), ("--fv", fv, with_dr)):
-        if name is not None and name not in found:
-            raise ConfigError(
-                f"{flag} {name!r} is not a vehicle in the log (vehicles {'with DR' if flag == '--fv' else 'found'}: "
-                f"{', '.join(found) or 'none'}); give {flag} one of them"
-            )
-    if lv is None:
-        senders = reporting
-        if not senders:  # no status reports: the simulator's scenario names its leader
-            senders = _scenario_leaders(log)
-        if len(senders) != 1:
-            links = range_links(log)
-            flags = pair_flags(links, link_followers(log), with_dr, fv=fv)
-            raise ConfigError(f"cannot tell the leader from the log: {_leader_evidence(reporting, senders)}; "
-                              f"vehicles with DR: {', '.join(with_dr) or 'none'}; ranges between "
-                              f"{links_text(links)}; give {flags}")  # fmt: skip
-        lv = senders[0]
-    if fv is None:
-        others = [v for v in with_dr if v != lv]
-        if len(others) != 1:
-            links = range_links(log)
-            raise ConfigError(f"cannot tell the follower from the log: vehicles with DR other than {lv!r}: "
-                              f"{', '.join(others) or 'none'}; ranges between {links_text(links)}; "
-                              f"give {pair_flags(links, link_followers(log), with_dr, lv=lv)}")  # fmt: skip
-        fv = others[0]
-    return Pair(fv=fv, lv=lv)
-
-
-def _leader_evidence(reporting: Sequence[str], senders: Sequence[str]) -> str:
-    """What the log says of its leader (``senders``: the reporting vehicles, else the scenario's leaders)."""
-    if reporting:
-        return f"status reports come from {', '.join(reporting)}"
-    if senders:
-        return f"no status reports, and the scenario names leaders {', '.join(senders)}"
-    return "no status reports name it"
-
-
-def _scenario_leaders(log: MissionLog) -> list[str]:
-    scenario = log.metadata.get("scenario")
-    vehicles = scenario.get("vehicle") if isinstance(scenario, dict) else None
-    if not isinstance(vehicles, list):
-        return []
-    return sorted({str(v["name"]) for v in vehicles if isinstance(v, dict) and v.get("role") == "leader"})
 
 
 def _estimators(chosen: Sequence[str] | None, configs: Mapping[str, Any], config_path: Path | None) -> list[str]:
@@ -177,7 +112,7 @@ def write_outputs(
                "read_report": log.report.lines(), "estimators": [r.summary() for r in results],
                "configs": {r.estimator: dataclasses.asdict(r.config) for r in results},
                "calibration": {r.estimator: r.calibration.as_dict() for r in results if r.calibration},
-               "inputs": inputs, "time": time_origin(t0) | _coverage(log, results), "gauge": gauge(results[0], log),
+               "inputs": inputs, "time": time_origin(t0) | coverage(log, results), "gauge": gauge(results[0], log),
                "score": score_use(log, results),
                "bag": {"mode": bag} | ({"rate_hz": bag_rate_hz} if bag == "compact" else {})}  # fmt: skip
     with out.staging() as stage:
@@ -192,14 +127,6 @@ def write_outputs(
         (stage / "smooth.json").write_text(json.dumps(summary, indent=2) + "\n")
         (stage / "smooth.png").write_bytes(figure_bytes(smooth_figure(results, t0), "png", DPI))
     return summary
-
-
-def _coverage(log: MissionLog, results: Sequence[LogResult]) -> dict[str, float]:
-    """Where the tracks end and from when they are DR-propagated (the last range), as stamps (s)."""
-    fv = results[0].fv_track
-    last_range = max(r.estimates[-1].t for r in results)
-    return {"log_end_stamp_s": max(map(record_time, log.records)), "tracks_end_stamp_s": float(fv.t[-1]),
-            "last_range_stamp_s": last_range}  # fmt: skip
 
 
 def inputs_of(args: argparse.Namespace) -> tuple[list[Path], TopicMap | None]:

@@ -136,3 +136,19 @@ def score_use(log: MissionLog, results: Sequence[LogResult]) -> dict[str, object
     return {"truth": "the log's ground-truth records" if truthed else None, "vehicles_with_truth": truthed,
             "correction_truth": "(LV true - LV DR) - (FV true - FV DR) at each estimate's time",
             "track_truth": "LV true - FV true at each FV DR sample", "estimators": per}  # fmt: skip
+
+
+def coverage(log: MissionLog, results: Sequence[LogResult]) -> dict[str, float]:
+    """Where the tracks end and from when they are DR-propagated (the last range), as stamps (s).
+
+    Args:
+        log: The log that was smoothed.
+        results: One result per estimator (the first one's FV track is every result's).
+
+    Returns:
+        ``log_end_stamp_s``, ``tracks_end_stamp_s`` and ``last_range_stamp_s``.
+    """
+    fv = results[0].fv_track
+    last_range = max(r.estimates[-1].t for r in results)
+    return {"log_end_stamp_s": max(map(record_time, log.records)), "tracks_end_stamp_s": float(fv.t[-1]),
+            "last_range_stamp_s": last_range}  # fmt: skip
