@@ -1,7 +1,8 @@
 """Missions: the track a vehicle is told to follow, as waypoints in the local NED frame.
 
 A mission is a name and one or more waypoints ``(north, east)`` in metres with a
-depth and the speed to hold on the way there. Missions come from TOML files
+depth and the speed to hold on the way there (the records are :mod:`sim.waypoints`',
+re-exported here). Missions come from TOML files
 (:func:`load_mission`), from already-parsed mappings (:func:`mission_from_mapping`)
 or from the lawnmower generator (:func:`raster`). Every value is checked where it
 enters, so a bad file fails with a message naming the key and where it is.
@@ -9,10 +10,8 @@ enters, so a bad file fails with a message naming the key and where it is.
 
 from __future__ import annotations
 
-import numbers
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
@@ -22,6 +21,13 @@ from coopnav import limits, validate
 from coopnav.errors import ConfigError
 from coopnav.frames import FloatArray, deg_to_rad, left_normal, unit_vector
 from coopnav.io.configfile import load_toml
+from sim.waypoints import Mission, Waypoint, number
+
+# The records are sim.waypoints'; importers take them from here too.
+__all__ = ["MISSIONS_DIR", "MISSION_KEYS", "THESIS_RASTER_DEPTH_M", "THESIS_RASTER_LINES",
+           "THESIS_RASTER_LINE_LENGTH_M", "THESIS_RASTER_LINE_SPACING_M", "THESIS_RASTER_SPEED_MPS",
+           "WAYPOINT_KEYS", "Mission", "Turn", "Waypoint", "check_raster_size", "load_mission",
+           "mission_from_mapping", "mission_to_toml", "raster", "thesis_raster"]  # fmt: skip
 
 #: The sample missions shipped with sim (``box.toml``).
 MISSIONS_DIR = Path(__file__).parent / "scenarios" / "missions"
@@ -43,97 +49,6 @@ THESIS_RASTER_LINE_LENGTH_M = 200.0
 THESIS_RASTER_LINE_SPACING_M = 20.0
 THESIS_RASTER_DEPTH_M = 5.0
 THESIS_RASTER_SPEED_MPS = 1.5
-
-
-def _number(name: str, value: object, unit: str) -> float:
-    # float() would quietly accept "5" and True, so a string or a bool in a TOML
-    # file would load as a number; refuse anything that is not a real number.
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ConfigError(f"{name}={value!r} is a {type(value).__name__}; give a number in {unit}, e.g. {name} = 1.0")
-    try:
-        return validate.finite(name, float(value), unit)
-    except ConfigError as exc:
-        # TOML has nan and inf literals, so say what to write instead.
-        raise ConfigError(f"{exc}; give a finite number in {unit}") from None
-
-
-@dataclass(frozen=True, slots=True)
-class Waypoint:
-    """One point of a mission.
-
-    Attributes:
-        north: North coordinate in the local frame, metres.
-        east: East coordinate in the local frame, metres.
-        depth: Depth below the surface, metres (>= 0).
-        speed: Speed to hold on the leg that ends here, m/s (> 0).
-    """
-
-    north: float
-    east: float
-    depth: float
-    speed: float
-
-    def __post_init__(self) -> None:
-        validate.magnitude_at_most("north", _number("north", self.north, "m"), limits.DISTANCE_M, "m")
-        validate.magnitude_at_most("east", _number("east", self.east, "m"), limits.DISTANCE_M, "m")
-        if _number("depth", self.depth, "m") < 0.0:
-            raise ConfigError(f"depth={self.depth!r} m must be >= 0; depth is positive down from the surface")
-        validate.at_most("depth", self.depth, limits.DEPTH_M, "m")
-        if _number("speed", self.speed, "m/s") <= 0.0:
-            raise ConfigError(f"speed={self.speed!r} m/s must be > 0; give the speed to hold on the leg")
-        validate.at_most("speed", self.speed, limits.SPEED_MPS, "m/s")
-
-
-@dataclass(frozen=True, slots=True)
-class Mission:
-    """A named sequence of waypoints, flown in order from the first.
-
-    Attributes:
-        name: The mission's name (non-empty).
-        waypoints: The waypoints, at least one.
-    """
-
-    name: str
-    waypoints: tuple[Waypoint, ...]
-
-    def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name.strip():
-            raise ConfigError(f'name={self.name!r} must be a non-empty string, e.g. name = "survey"')
-        # A list would make the frozen Mission unhashable and compare unequal to
-        # the same waypoints in a tuple, so store a tuple whatever was given.
-        if not isinstance(self.waypoints, tuple | list):
-            raise ConfigError(f"waypoints={self.waypoints!r} must be a tuple of Waypoint")
-        object.__setattr__(self, "waypoints", tuple(self.waypoints))
-        if not self.waypoints:
-            raise ConfigError("waypoints=() must hold at least one waypoint; add a [[waypoint]] table")
-        if len(self.waypoints) > limits.MISSION_WAYPOINTS.value:
-            cap = limits.MISSION_WAYPOINTS
-            raise ConfigError(
-                f"the mission has {len(self.waypoints)} waypoints, above the limit of {cap.value:g} ({cap.why}); "
-                "split it into shorter missions"
-            )
-        for i, wp in enumerate(self.waypoints):
-            if not isinstance(wp, Waypoint):
-                raise ConfigError(f"waypoints[{i}]={wp!r} is a {type(wp).__name__}; give a Waypoint")
-
-    def legs(self) -> int:
-        """Number of legs: one fewer than the waypoints."""
-        return len(self.waypoints) - 1
-
-    def as_array(self) -> FloatArray:
-        """The waypoints' horizontal positions.
-
-        Returns:
-            ``(north, east)`` in metres, shape ``(K, 2)``.
-        """
-        return np.array([(wp.north, wp.east) for wp in self.waypoints], dtype=np.float64).reshape(-1, 2)
-
-    def length_m(self) -> float:
-        """Horizontal path length from the first waypoint to the last, metres.
-
-        Depth changes are left out: speeds and DR error act on the horizontal track.
-        """
-        return float(np.linalg.norm(np.diff(self.as_array(), axis=0), axis=1).sum())
 
 
 def _check_keys(table: Mapping[str, object], allowed: tuple[str, ...], where: str) -> None:
@@ -245,10 +160,8 @@ def check_raster_size(line_length_m: float, line_spacing_m: float, n_lines: int)
     Raises:
         ConfigError: If a value is of the wrong type, not positive or above its limit.
     """
-    length = validate.positive("line_length_m", _number("line_length_m", line_length_m, "m"), "m", limits.DISTANCE_M)
-    spacing = validate.positive(
-        "line_spacing_m", _number("line_spacing_m", line_spacing_m, "m"), "m", limits.DISTANCE_M
-    )
+    length = validate.positive("line_length_m", number("line_length_m", line_length_m, "m"), "m", limits.DISTANCE_M)
+    spacing = validate.positive("line_spacing_m", number("line_spacing_m", line_spacing_m, "m"), "m", limits.DISTANCE_M)
     validate.int_at_least("n_lines", n_lines, 1, limits.RASTER_LINES)
     return length, spacing
 
@@ -292,8 +205,8 @@ def raster(
     """
     if len(origin) != 2:
         raise ConfigError(f"origin={origin!r} must be (north, east)")
-    start = np.array([_number(f"origin[{i}]", v, "m") for i, v in enumerate(origin)])
-    heading = deg_to_rad(_number("heading_deg", heading_deg, "deg"), name="heading_deg")
+    start = np.array([number(f"origin[{i}]", v, "m") for i, v in enumerate(origin)])
+    heading = deg_to_rad(number("heading_deg", heading_deg, "deg"), name="heading_deg")
     length, spacing = check_raster_size(line_length_m, line_spacing_m, n_lines)
     if first_turn not in ("starboard", "port"):
         raise ConfigError(f"first_turn={first_turn!r}: use 'starboard' or 'port'")
