@@ -34,8 +34,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from matplotlib.figure import Figure
 
+from benchmarks.ftl_figure import figure
 from benchmarks.options import BenchOptions
 from coopnav.estimators.closed_form import ClosedFormConfig
 from coopnav.frames import FloatArray
@@ -241,41 +241,6 @@ def measure(duration_s: float | None = None, parallel: ParallelConfig | None = N
     return {name: {"stats": statistics(fl), "series": fl[0].series} for name, fl in grouped.items()}
 
 
-def figure(runs: dict[str, dict[str, Any]]) -> Figure:
-    """Tracks of the thesis runs (Figs. 65, 67) and separation over time for every run."""
-    fig = Figure(figsize=(15, 9), layout="constrained")
-    axes = fig.subplots(2, 3)
-    for ax, name in zip(axes[0], ("perfect-comms", "dead-zone-60s", "drift-fg-isam2"), strict=True):
-        s = runs[name]["series"]
-        ax.plot(s["lv_e"], s["lv_n"], lw=0.8, label="LV (true)")
-        ax.plot(s["fv_e"], s["fv_n"], lw=0.8, label="FV (true)")
-        ax.set_aspect("equal")
-        ax.set_title(f"{name}: tracks")
-        ax.set_xlabel("east (m)")
-        ax.set_ylabel("north (m)")
-        ax.legend(fontsize="small")
-    for ax, names in zip(axes[1], (("perfect-comms", "dead-zone-60s", "dead-zone-60s-loiter"),
-                                   tuple(f"drift-{e}" for e in ESTIMATORS)), strict=False):  # fmt: skip
-        for name in names:
-            s = runs[name]["series"]
-            ax.plot(np.array(s["t"]) / 60.0, s["sep"], lw=0.7, label=name)
-        ax.axhline(8.0, color="k", ls="--", lw=0.7, label="d_min")
-        ax.set_yscale("log")
-        ax.set_xlabel("time (min)")
-        ax.set_ylabel("true separation (m)")
-        ax.legend(fontsize="small")
-    ax = axes[1][2]
-    for est in ESTIMATORS:
-        s = runs[f"drift-{est}"]["series"]
-        ax.plot(np.array(s["t"]) / 60.0, s["err"], lw=0.7, label=est)
-    ax.set_yscale("log")
-    ax.set_xlabel("time (min)")
-    ax.set_ylabel("error of the FV's LV estimate (m)")
-    ax.set_title("drift runs")
-    ax.legend(fontsize="small")
-    return fig
-
-
 def table_rows(runs: dict[str, dict[str, Any]]) -> list[dict[str, object]]:
     """One row per run, with the thesis's numbers where it has them."""
     rows: list[dict[str, object]] = []
@@ -298,7 +263,7 @@ def write(runs: dict[str, dict[str, Any]], out_dir: Path) -> None:
         md = ["# Follow-the-leader in closed loop", "", (__doc__ or "").split("\n\n", 1)[1].strip(), "",
               "```", format_table(table_rows(runs)).rstrip(), "```", ""]  # fmt: skip
         (stage / "ftl.md").write_text("\n".join(md))
-        (stage / "ftl.png").write_bytes(figure_bytes(figure(runs), "png"))
+        (stage / "ftl.png").write_bytes(figure_bytes(figure(runs, ESTIMATORS), "png"))
 
 
 def run(out_dir: Path, options: BenchOptions | None = None) -> int:
