@@ -1,17 +1,12 @@
 """The Cramer-Rao bound on the relative correction under the linear drift model.
 
-With ``c(t) = M(t) theta`` (:mod:`coopnav.models.drift`) and ranges
-``r_k = |d_k - M_k theta| + n_k``, ``n_k ~ N(0, sigma_k^2)``, the Fisher
-information of ``theta`` is ``J = sum_k g_k g_k^T / sigma_k^2 + P^-1`` with
-``g_k = d r_k / d theta`` at the true ``theta`` and ``P`` the prior's diagonal
-covariance. No unbiased estimator of ``c`` beats ``M J^-1 M^T``; a smoother
-using every range is bounded by :func:`smoothing_bound`, a filter using only the
-ranges so far by :func:`filtering_bound` (the posterior-CRLB recursion of
-Tichavsky, Muravchik and Nehorai, 1998). Pure math: no I/O, no simulator.
-
-Three modules: :mod:`~coopnav.crlb.geometry` (the ranges), :mod:`~coopnav.crlb.information`
-(the Fisher information and the bounds from it) and :mod:`~coopnav.crlb.tracks` (the bounds
-along a pair of DR tracks, and with a compass bias alone); their names are re-exported here.
+No unbiased estimator of the correction beats it: the floor every estimator is
+measured against. Three modules: :mod:`~coopnav.crlb.geometry` (the ranges),
+:mod:`~coopnav.crlb.information` (the Fisher information and the smoothing and
+filtering bounds from it, with the model written out) and
+:mod:`~coopnav.crlb.tracks` (the bounds along a pair of DR tracks, and with a
+compass bias alone); their names are re-exported here. Pure math: no I/O, no
+simulator.
 """
 
 from coopnav.crlb.geometry import N_THETA, RangeGeometry, geometry_from_tracks

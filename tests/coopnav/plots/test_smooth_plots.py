@@ -1,4 +1,4 @@
-"""Tests for coopnav.plots.smooth: the lines drawn for results with and without ground truth."""
+"""Tests for coopnav.plots.smooth: the lines drawn with and without ground truth, and the labels on the page."""
 
 from __future__ import annotations
 
@@ -6,14 +6,16 @@ import math
 
 import numpy as np
 import pytest
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+from matplotlib.text import Text
 
 from coopnav.estimators.protocol import Pair
 from coopnav.frames import FloatArray
 from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement
 from coopnav.pipeline.replay import LogResult, replay_log
-from coopnav.plots.smooth import correction_errors, smooth_figure, start_of, tracks
+from coopnav.plots.smooth import TICK_LABEL_CHARS, correction_errors, smooth_figure, start_of, tracks
 
 NAMES = ("closed-form", "fg-batch")
 
@@ -123,3 +125,49 @@ def test_the_smooth_figure_has_the_two_panels(scored: list[LogResult]) -> None:
     left, right = fig.axes
     assert left.get_yscale() == "log"
     assert (right.get_xlabel(), right.get_ylabel()) == ("east (m)", "north (m)")
+
+
+def drawn(fig: Figure) -> None:
+    FigureCanvasAgg(fig)  # attaches itself as fig.canvas
+    fig.canvas.draw()
+
+
+def drawn_texts(fig: Figure) -> list[Text]:
+    """Every label the figure shows: the axis labels and the tick labels inside each axis's view."""
+    out: list[Text] = []
+    for ax in fig.axes:
+        for axis, along in ((ax.xaxis, 0), (ax.yaxis, 1)):
+            lo, hi = sorted(axis.get_view_interval())
+            ticks = axis.get_ticklabels(which="both")
+            out += [t for t in ticks if t.get_text() and lo <= t.get_position()[along] <= hi] + [axis.label]
+    return out
+
+
+def test_the_log_axis_is_labelled_in_plain_text(scored: list[LogResult]) -> None:
+    fig = smooth_figure(scored)
+    drawn(fig)
+    left = fig.axes[0]
+    assert left.get_yscale() == "log"
+    labels = [t.get_text() for t in left.get_yticklabels(minor=True) + left.get_yticklabels() if t.get_text()]
+    assert labels  # something to read the errors by
+    assert not [s for s in labels if "$" in s]  # no mathtext
+
+
+def test_the_widest_tick_labels_stay_inside_the_figure_and_off_the_other_panel(scored: list[LogResult]) -> None:
+    fig = smooth_figure(scored)
+    left, right = fig.axes
+    widest = -(10 ** (TICK_LABEL_CHARS - 2))  # "-100000": the margins' design width
+    right.set_aspect("auto")  # let the limits stand
+    right.set_ylim(widest, -widest)
+    right.set_yticks([widest, 0, -widest])
+    drawn(fig)
+    page = fig.bbox
+    for text in drawn_texts(fig):
+        box = text.get_window_extent()
+        assert page.x0 <= box.x0, text
+        assert box.x1 <= page.x1, text
+        assert page.y0 <= box.y0, text
+        assert box.y1 <= page.y1, text
+    assert right.get_yticklabels()[0].get_text() == "\N{MINUS SIGN}100000"
+    right_labels = [t.get_window_extent() for t in right.get_yticklabels()] + [right.yaxis.label.get_window_extent()]
+    assert min(b.x0 for b in right_labels) > left.get_window_extent().x1  # off the left panel
