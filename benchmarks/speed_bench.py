@@ -24,6 +24,9 @@ missions of 1, 6, 24 and 72 h. Measured:
   in messages/s, and the writing cost of each ``coopnav smooth`` output on a
   15-minute 10 Hz log.
 
+The settings and targets are :mod:`benchmarks.speed_settings`, ``speed.md``
+:mod:`benchmarks.speed_report`.
+
 ``coopnav bench speed --hours H`` scales every mission by ``H / 24`` (a quick
 run while developing; the output-writing log stays 15 minutes).
 - ``keyframing``: the graph's nodes are at range times only; on the 1 h log a
@@ -34,7 +37,6 @@ run while developing; the output-writing log stays 15 minutes).
 from __future__ import annotations
 
 import json
-import math
 import os
 import platform
 import time
@@ -47,8 +49,6 @@ from benchmarks.memory import peak_rss_mb, run_child
 from benchmarks.options import BenchOptions
 from benchmarks.speed_compare import (
     OUTPUTS_SPEC,
-    compare_markdown,
-    compare_target_lines,
     compare_targets,
     measure_compare,
 )
@@ -62,35 +62,35 @@ from benchmarks.speed_parts import (
     percentiles_ms,
     range_latencies,
 )
+from benchmarks.speed_report import markdown
+from benchmarks.speed_settings import (
+    BATCH_HOURS,
+    BATCH_KEYS,
+    BEFORE_FIX,
+    COMPARE_HOURS,
+    FLAT_MEMORY_MB,
+    LATENCY_HOURS,
+    MEMORY_HOURS,
+    PAIR,
+    REFERENCE_HOURS,
+    RESULT_JSON,
+    RESULT_MD,
+    TARGET_BATCH_24H_S,
+    TARGET_FIXED_LAG_P99_MS,
+    TARGET_PYTHON_SHARE,
+    WALK_FACTOR,
+)
 from coopnav.estimators import registry
 from coopnav.estimators.graph import GraphConfig, PairGraph
 from coopnav.estimators.parts import OdometryNoise, SolverConfig
-from coopnav.estimators.protocol import Estimator, Pair
+from coopnav.estimators.protocol import Estimator
 from coopnav.io.publish import staged_files
-from coopnav.io.tables import format_table
 
-PAIR = Pair(fv="fv", lv="lv")
-RESULT_JSON = "speed.json"
-RESULT_MD = "speed.md"
-BATCH_HOURS: tuple[float, ...] = (1.0, 6.0, 24.0, 72.0)
-LATENCY_HOURS = 6.0
-MEMORY_HOURS: tuple[float, ...] = (6.0, 24.0)
-#: The issue's targets on this 2-core machine.
-TARGET_BATCH_24H_S = 30.0
-TARGET_FIXED_LAG_P99_MS = 5.0
-#: Python's share of the graph's time (outside GTSAM's calls, of the batch's wall time).
-TARGET_PYTHON_SHARE = 0.25
-#: The side-by-side logs (h): two vehicles, and the 5-vehicle fleet; the default length the bench scales.
-COMPARE_HOURS = (24.0, 6.0)
-#: Fixed-lag memory counts as flat if 4x the mission grows the estimator's share by less than this.
-FLAT_MEMORY_MB = 5.0
-#: fg-batch before the fix (iSAM2 update at every range, then LM), measured once on this machine (load 3-6).
-BEFORE_FIX = {"6h_s": 4.4, "24h_s": 563.0}
-#: The RMSE-growth check shrinks the graph's heading random walk by this factor.
-WALK_FACTOR = 10.0
-#: What each batch row of speed.json holds.
-BATCH_KEYS = ("hours", "poses", "wall_s", "peak_mb", "rmse_m", "build_s", "solve_s", "covariance_s", "gtsam_s",
-              "python_s")  # fmt: skip
+# Settings: benchmarks.speed_settings'; the page: speed_report's. The tests take these from here, the children
+# star-import their entry points.
+__all__ = ["BATCH_HOURS", "BATCH_KEYS", "LATENCY_HOURS", "REFERENCE_HOURS", "batch_child",
+           "fixed_lag_memory_child", "measure", "run", "scaled"]  # fmt: skip
+
 _MS_PER_S = 1000.0
 _KIB_PER_MIB = 1024.0
 _PAGE_MB = os.sysconf("SC_PAGE_SIZE") / _KIB_PER_MIB**2
@@ -261,102 +261,6 @@ def measure(
         "loadavg_end": list(os.getloadavg()),
         "bench_wall_s": time.perf_counter() - started,
     }
-
-
-def markdown(r: dict[str, Any]) -> str:
-    """``speed.md`` from the numbers."""
-    t = r["targets"]
-    fl = r["fixed_lag"]
-    key = r["keyframing"]
-    lo_h, hi_h = fl["memory_hours"]
-
-    def met(name: str) -> str:
-        return "met" if t[name]["met"] else "**not met**"
-
-    cols = ("hours", "poses", "wall_s", "build_s", "solve_s", "covariance_s", "peak_mb", "rmse_m")
-    batch_rows = [{**{k: b[k] for k in cols}, "python_share": b["python_s"] / b["wall_s"]} for b in r["batch"]]
-    lat_rows = [{"estimator": n, **{k: r[n].get(k, math.nan) for k in ("p50_ms", "p99_ms", "max_ms")}}
-                for n in ("isam2", "fixed_lag", "ekf", "closed_form")]  # fmt: skip
-    env = r["environment"]
-    lines = [
-        "# Speed and memory on long missions", "",
-        f"`coopnav bench speed`; numbers in `speed.json`. Synthetic two-vehicle logs ({r['logs']['generator']}), "
-        f"DR at {r['logs']['dr_rate_hz']:g} Hz, a range every {r['logs']['range_every_s']:g} s. "
-        f"Machine: {env['cpus']} cores ({env['machine']}), Python {env['python']}, GTSAM {env['gtsam']}, "
-        f"numpy {env['numpy']}; load average at start {r['loadavg_start'][0]:.2f}, at end "
-        f"{r['loadavg_end'][0]:.2f} (the cores are shared: above ~1 the wall times are inflated).", "",
-        "## Targets", "",
-        f"- 24 h two-vehicle batch <= {t['batch_24h_s']['target']:g} s: {t['batch_24h_s']['measured']:.1f} s, "
-        f"{met('batch_24h_s')}.",
-        f"- fixed-lag p99 <= {t['fixed_lag_p99_ms']['target']:g} ms with memory flat: p99 "
-        f"{fl['p99_ms']:.2f} ms; estimator memory {fl['estimator_mb_6h']:.1f} MB at {lo_h:g} h, "
-        f"{fl['estimator_mb_24h']:.1f} MB at {hi_h:g} h ({'flat' if fl['memory_flat'] else 'not flat'}): "
-        f"{met('fixed_lag_p99_ms')}.",
-        f"- Python's share of the graph's time <= {t['python_share']['target']:.0%} (24 h batch): "
-        f"{t['python_share']['measured']:.0%} (Python {r['python_vs_gtsam']:.0%} of the time inside GTSAM), "
-        f"{met('python_share')}. Measured by the clock: the time inside GTSAM's calls (the checkpoint and "
-        "final solves, the elimination and joint marginals of the covariance) against the wall time of "
-        "building, solving and the covariance at every range; the rest is Python (DR bookkeeping, making "
-        "the factors, mapping the covariances).",
-        *compare_target_lines(r),
-        f"- Keyframes cost <= {TARGET_KEYFRAME_RMSE_RATIO - 1:.0%} RMSE against full-rate nodes: "
-        f"ratio {key['rmse_ratio']:.3f}, {met('keyframe_rmse_ratio')}.", "",
-        *compare_markdown(r["side_by_side"]),
-        "## Batch (`fg-batch`) against mission length", "",
-        "Each length in a fresh process: build (every `add`, including the checkpoint solves that place new "
-        "nodes), solve (the final tight Levenberg-Marquardt and Gauss-Newton polish), covariance (the smoothed "
-        "correction with its covariance at every range: one METIS elimination, then a joint marginal per range). "
-        f"Growth exponent (log-log slope of wall time on poses): {r['batch_growth_exponent']:.2f}. Peak RSS "
-        "includes the log's records, held in memory as `coopnav smooth` holds them (72 h: ~536 000 messages).", "",
-        "```", format_table(batch_rows).rstrip(), "```", "",
-        "The RMSE grows with the mission: ranges between the two vehicles cannot see a common rotation of both "
-        f"tracks, and the graph's heading random walk ({OdometryNoise().heading_walk_deg_per_sqrt_h:g} "
-        "deg/sqrt(h)) lets that rotation wander over the hours, while these logs' compass biases are constant. "
-        f"With a {WALK_FACTOR:g}x smaller walk ({r['heading_walk_check']['heading_walk_deg_per_sqrt_h']:g} "
-        f"deg/sqrt(h)) the {r['heading_walk_check']['hours']:g} h RMSE is {r['heading_walk_check']['rmse_m']:.2f} m "
-        f"instead of {r['heading_walk_check']['default_walk_rmse_m']:.2f} m: a modelling choice for real, slowly "
-        "varying biases, not a solver problem.", "",
-        f"## Per-update latency (a range's `add`, {r['logs']['latency_hours']:g} h mission)", "",
-        "```", format_table(lat_rows).rstrip(), "```", "",
-        f"Fixed-lag: lag {fl['lag_s']:g} s, `{fl['config']}` (the estimator keeps no record of its factors and "
-        "forgets the DR samples, nodes and ranges from before the window). With the default "
-        "`keep_history=True` it keeps every factor "
-        "and DR sample for `graph()` and offline use: estimator memory "
-        + ", ".join(f"{v:.1f} MB at {k.removeprefix('estimator_mb_')}" for k, v in fl["keep_history_default"].items())
-        + f". Peak RSS of the whole process: {fl['peak_mb_6h']:.0f} MB at {lo_h:g} h, {fl['peak_mb_24h']:.0f} MB at "
-        f"{hi_h:g} h (imports included; the log is generated an hour at a time and not kept).", "",
-        "Where the Python time goes (cProfile once, 24 h): the per-message bookkeeping of ~180 000 messages a day "
-        "(`RelativeInputs.add`: ~2 us each), building each range's factors (~60 us: DR interpolation, the odometry "
-        "noise from the path length) and mapping each estimate's covariance (~70 us, a third of it the "
-        "`RelativeEstimate` validation). It is linear in the log, like the solves, so the share stays near a third "
-        "at every length; reaching 25 % of the solve would take a vectorised log path (DR arrays in, not one "
-        "`NavSample` at a time), not a local fix.", "",
-        "## What was fixed", "",
-        f"- Batch mode ran an iSAM2 update at every range before its one Levenberg-Marquardt; measured once before "
-        f"the fix (same log sizes, load average 3-6): 6 h {BEFORE_FIX['6h_s']:g} s, 24 h {BEFORE_FIX['24h_s']:g} s "
-        "(of it 548 s in the per-range iSAM2 updates). Now the graph is built with a few checkpoint solves "
-        "(after each of the first 10 ranges, then each time the ranges double) and one final solve; the final "
-        "Levenberg-Marquardt is polished by Gauss-Newton steps, since it stalls micrometres short of the minimum "
-        "on these ill-conditioned graphs wherever it starts.",
-        "- The batch covariance: one elimination in METIS order instead of `gtsam.Marginals` (COLAMD), whose deep "
-        "Bayes tree made each joint marginal ~5x slower; node lookup by bisect instead of an array copy per query.",
-        "- Fixed-lag memory: with `keep_history=False` the estimator keeps no copy of every factor (nor the unused "
-        "initial values, dropped in every mode), and forgets DR samples, nodes and ranges older than the window. "
-        "What still grows (~0.1 MB/h) is GTSAM's: its iSAM2 keeps an empty slot for every factor it ever held "
-        "(measured: 23 001 slots for 124 live factors at 24 h).", "",
-        "## Keyframing", "",
-        f"{key['description'][0].upper()}{key['description'][1:]}. On the {key['hours']:g} h log: "
-        f"{key['keyframe_poses']} poses, "
-        f"RMSE {key['keyframe_rmse_m']:.3f} m; a node at every DR sample ({key['full_rate_poses']} poses, "
-        f"same noise models): RMSE {key['full_rate_rmse_m']:.3f} m (ratio {key['rmse_ratio']:.3f}). The odometry "
-        "sigma grows linearly with distance, so fifteen 1 s increments are together more confident than one 15 s "
-        "increment: the full-rate graph is the stiffer of the two.", "",
-    ]  # fmt: skip
-    return "\n".join(lines)
-
-
-#: The mission length ``--hours`` replaces: every log scales by ``--hours / REFERENCE_HOURS``.
-REFERENCE_HOURS = 24.0
 
 
 def scaled(scale: float) -> dict[str, Any]:
