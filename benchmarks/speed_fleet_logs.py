@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from benchmarks.speed_logs import along_path, raster
+from benchmarks.synthetic_paths import along_path, raster
 from coopnav.messages import GroundTruth, Message, NavSample, RangeMeasurement
 
 _SECONDS_PER_HOUR = 3600.0
