@@ -8,31 +8,8 @@ requests and commands the waypoint.
 
 The FV works on one LV leg at a time: the LV waypoint it follows and the
 course into it. Between reports it predicts the LV along the LV's reported
-plan (:mod:`coopnav.planner.lv_belief`). States:
-
-* ``await_status`` (start): hold position, ask for a report (again every
-  ``retry_s``). A report, or a prediction that reaches a new LV
-  waypoint, -> ``follow``.
-* ``follow``: steer for the carrot astern of the leg's waypoint at the
-  speed of Eqs. 31-32, re-planned every step. Reaching it -> ``complete_track``
-  to the LV's waypoint (the raster rule), asking for a report unless the LV
-  has already said it turned (its unasked report on a waypoint change).
-* ``complete_track``: on reaching the LV's waypoint, the next leg is the
-  LV's current waypoint as now known or predicted -> ``follow``; with none
-  (the plan is used up) -> ``await_status``.
-* A report in ``follow`` or ``complete_track`` that names a waypoint outside
-  the plan being followed is a retasking: -> ``follow`` on the new plan at
-  once. A report that only advances along the known plan updates the
-  prediction and leaves the leg alone, so the FV finishes the LV's track.
-* ``test_points``: a range check whose range disagrees with the corrected LV
-  position by more than ``range_check_threshold_m`` flies the correction
-  procedure (:mod:`coopnav.planner.correction_procedure`): each TP (LV frame,
-  moving with the predicted LV) in turn, a range at each; then -> ``follow``.
-* Status timeout (a request unanswered for ``status_timeout_s``; silence without
-  an outstanding request is normal in event-driven comms): ask again; -> ``loiter``
-  (Appendix C's box where the FV is) once the prediction has passed the last
-  LV waypoint known, or the request has waited ``max_prediction_s``. A report
-  -> ``follow``.
+plan (:mod:`coopnav.planner.lv_belief`). Its states and their transitions are
+:data:`~coopnav.planner.ftl_follower_config.FollowerState`'s docstring.
 
 The safety rule (:func:`~coopnav.planner.carrot.safe_waypoint`) is applied to
 every commanded waypoint against the latest LV estimate. Every status and
@@ -48,11 +25,7 @@ from coopnav.errors import ConfigError, MessageError
 from coopnav.messages import NavSample, Point2, RelativeEstimate, StatusReport
 from coopnav.planner.carrot import FtlCommand, plan
 from coopnav.planner.correction_procedure import range_check_error, tp_position, tp_speed
-from coopnav.planner.ftl_follower_config import (
-    FollowerAction,
-    FollowerState,
-    FtlFollowerConfig,
-)
+from coopnav.planner.ftl_follower_config import FollowerAction, FollowerState, FtlFollowerConfig
 from coopnav.planner.loiter import LOITER_SPEED_MPS, LoiterBox, loiter_box, next_loiter_point
 from coopnav.planner.lv_belief import corrected_point, is_retask, predict_report
 from coopnav.planner.safety import gap_limited_speed, safe_waypoint

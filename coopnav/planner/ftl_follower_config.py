@@ -12,6 +12,32 @@ from coopnav.messages import Point2
 from coopnav.planner.ftl_config import FtlConfig
 
 FollowerState = Literal["await_status", "follow", "complete_track", "test_points", "loiter"]
+"""The FV's states (:class:`~coopnav.planner.ftl_follower.FtlFollower`) and what moves it between them:
+
+* ``await_status`` (start): hold position, ask for a report (again every
+  ``retry_s``). A report, or a prediction that reaches a new LV
+  waypoint, -> ``follow``.
+* ``follow``: steer for the carrot astern of the leg's waypoint at the
+  speed of Eqs. 31-32, re-planned every step. Reaching it -> ``complete_track``
+  to the LV's waypoint (the raster rule), asking for a report unless the LV
+  has already said it turned (its unasked report on a waypoint change).
+* ``complete_track``: on reaching the LV's waypoint, the next leg is the
+  LV's current waypoint as now known or predicted -> ``follow``; with none
+  (the plan is used up) -> ``await_status``.
+* A report in ``follow`` or ``complete_track`` that names a waypoint outside
+  the plan being followed is a retasking: -> ``follow`` on the new plan at
+  once. A report that only advances along the known plan updates the
+  prediction and leaves the leg alone, so the FV finishes the LV's track.
+* ``test_points``: a range check whose range disagrees with the corrected LV
+  position by more than ``range_check_threshold_m`` flies the correction
+  procedure (:mod:`coopnav.planner.correction_procedure`): each TP (LV frame,
+  moving with the predicted LV) in turn, a range at each; then -> ``follow``.
+* Status timeout (a request unanswered for ``status_timeout_s``; silence without
+  an outstanding request is normal in event-driven comms): ask again; -> ``loiter``
+  (Appendix C's box where the FV is) once the prediction has passed the last
+  LV waypoint known, or the request has waited ``max_prediction_s``. A report
+  -> ``follow``.
+"""
 
 #: Default time without a status report after which comms count as lost (s).
 DEFAULT_STATUS_TIMEOUT_S = 60.0
