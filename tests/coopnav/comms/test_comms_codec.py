@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from tolerances import float_tolerance, monte_carlo_tolerance
 
 from coopnav.comms import (
     FLOAT64,
@@ -23,7 +24,6 @@ from coopnav.comms import (
 from coopnav.errors import CodecError, MessageError
 from coopnav.frames import wrap_angle
 from coopnav.messages import StatusReport, StatusRequest
-from tests.tolerances import float_tolerance, monte_carlo_tolerance
 
 FLEET = Addresses(("lv", "fv", "fv2"))
 PACKED = (MICROMODEM_32, MINI_96)

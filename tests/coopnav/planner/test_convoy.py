@@ -5,11 +5,11 @@ from __future__ import annotations
 import math
 
 import pytest
+from tolerances import float_tolerance
 
 from coopnav.errors import ConfigError
 from coopnav.messages import RelativeEstimate, StatusReport
 from coopnav.planner.convoy import Slot, slotted_plan
-from tests.tolerances import float_tolerance
 
 #: The LV at the origin flying north to (100, 0), then east to (100, 50).
 REPORT = StatusReport(10.0, 11.0, "lv", 0.0, 0.0, 5.0, 0.0, 1.5, (100.0, 0.0), (100.0, 50.0))
