@@ -25,6 +25,7 @@ from coopnav import limits, validate
 from coopnav.frames import course_of, unit_vector
 from coopnav.messages import Point2, RelativeEstimate, StatusReport
 from coopnav.planner.ftl_leader import LeaderPlan
+from coopnav.planner.lv_belief import corrected_point
 
 
 @dataclass(frozen=True, slots=True)
@@ -52,12 +53,6 @@ class Slot:
                 float(point[1] - self.astern_m * ahead[1] + self.starboard_m * right[1]))  # fmt: skip
 
 
-def _corrected(point: Point2, correction: RelativeEstimate | None) -> Point2:
-    if correction is None:
-        return point
-    return (point[0] + correction.offset_north, point[1] + correction.offset_east)
-
-
 def slotted_plan(report: StatusReport, correction: RelativeEstimate | None, slot: Slot) -> LeaderPlan:
     """The plan a follower in ``slot`` reports: its leader's reported plan, corrected and moved into the slot.
 
@@ -75,14 +70,14 @@ def slotted_plan(report: StatusReport, correction: RelativeEstimate | None, slot
     Returns:
         The slotted plan, at the leader's planned speed.
     """
-    here = slot.place(_corrected((report.north, report.east), correction), report.course)
+    here = slot.place(corrected_point((report.north, report.east), correction), report.course)
     if report.current_wp is None:
         return LeaderPlan(here, None, None, report.speed)
-    current = _corrected(report.current_wp, correction)
+    current = corrected_point(report.current_wp, correction)
     slotted_current = slot.place(current, report.course)
     slotted_next = None
     if report.next_wp is not None:
-        nxt = _corrected(report.next_wp, correction)
+        nxt = corrected_point(report.next_wp, correction)
         leg = (nxt[0] - current[0], nxt[1] - current[1])
         course = float(course_of(leg)) if math.hypot(*leg) > 0.0 else report.course
         slotted_next = slot.place(nxt, course)
