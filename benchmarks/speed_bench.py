@@ -89,8 +89,8 @@ BEFORE_FIX = {"6h_s": 4.4, "24h_s": 563.0}
 #: The RMSE-growth check shrinks the graph's heading random walk by this factor.
 WALK_FACTOR = 10.0
 #: What each batch row of speed.json holds.
-BATCH_KEYS = ("hours", "poses", "wall_s", "peak_mb", "rmse_m", "build_s", "solve_s", "covariance_s", "gtsam_s",
-              "python_s")  # fmt: skip
+BATCH_KEYS = ("hours", "poses", "wall_s", "peak_mb", "rmse_m", "aligned_rmse_m", "build_s", "solve_s",
+              "covariance_s", "gtsam_s", "python_s")  # fmt: skip
 _MS_PER_S = 1000.0
 _KIB_PER_MIB = 1024.0
 _PAGE_MB = os.sysconf("SC_PAGE_SIZE") / _KIB_PER_MIB**2
@@ -225,6 +225,8 @@ def measure(
             "heading_walk_deg_per_sqrt_h": walk,
             "rmse_m": small_walk["rmse_m"],
             "default_walk_rmse_m": by_hours.get(walk_hours, batch[-1])["rmse_m"],
+            "aligned_rmse_m": small_walk["aligned_rmse_m"],
+            "default_walk_aligned_rmse_m": by_hours.get(walk_hours, batch[-1])["aligned_rmse_m"],
         },
         "targets": {
             "batch_24h_s": {
@@ -273,7 +275,7 @@ def markdown(r: dict[str, Any]) -> str:
     def met(name: str) -> str:
         return "met" if t[name]["met"] else "**not met**"
 
-    cols = ("hours", "poses", "wall_s", "build_s", "solve_s", "covariance_s", "peak_mb", "rmse_m")
+    cols = ("hours", "poses", "wall_s", "build_s", "solve_s", "covariance_s", "peak_mb", "rmse_m", "aligned_rmse_m")
     batch_rows = [{**{k: b[k] for k in cols}, "python_share": b["python_s"] / b["wall_s"]} for b in r["batch"]]
     lat_rows = [{"estimator": n, **{k: r[n].get(k, math.nan) for k in ("p50_ms", "p99_ms", "max_ms")}}
                 for n in ("isam2", "fixed_lag", "ekf", "closed_form")]  # fmt: skip
@@ -299,7 +301,7 @@ def markdown(r: dict[str, Any]) -> str:
         "building, solving and the covariance at every range; the rest is Python (DR bookkeeping, making "
         "the factors, mapping the covariances).",
         *compare_target_lines(r),
-        f"- Keyframes cost <= {TARGET_KEYFRAME_RMSE_RATIO - 1:.0%} RMSE against full-rate nodes: "
+        f"- Keyframes cost <= {TARGET_KEYFRAME_RMSE_RATIO - 1:.0%} aligned RMSE against full-rate nodes: "
         f"ratio {key['rmse_ratio']:.3f}, {met('keyframe_rmse_ratio')}.", "",
         *compare_markdown(r["side_by_side"]),
         "## Batch (`fg-batch`) against mission length", "",
@@ -309,12 +311,20 @@ def markdown(r: dict[str, Any]) -> str:
         f"Growth exponent (log-log slope of wall time on poses): {r['batch_growth_exponent']:.2f}. Peak RSS "
         "includes the log's records, held in memory as `coopnav smooth` holds them (72 h: ~536 000 messages).", "",
         "```", format_table(batch_rows).rstrip(), "```", "",
+        "`rmse_m` is the correction's raw error, `aligned_rmse_m` the same after the one SE(2) fit of both "
+        "vehicles' smoothed positions onto their truth (what ranges cannot see left out, as the fleet bench's "
+        "aligned score). The LV's origin is an unknown initial offset (`prior.offset_sigma_m`, 100 m), so the "
+        "pair's common rotation about the FV's origin rests on the two compass priors alone and the raw error "
+        "includes that rotation times the range; before the offset prior (34d1f50) the LV's origin was held to "
+        "1 m, 500 m from the FV's, and held the rotation too.", "",
         "The RMSE grows with the mission: ranges between the two vehicles cannot see a common rotation of both "
         f"tracks, and the graph's heading random walk ({OdometryNoise().heading_walk_deg_per_sqrt_h:g} "
         "deg/sqrt(h)) lets that rotation wander over the hours, while these logs' compass biases are constant. "
         f"With a {WALK_FACTOR:g}x smaller walk ({r['heading_walk_check']['heading_walk_deg_per_sqrt_h']:g} "
         f"deg/sqrt(h)) the {r['heading_walk_check']['hours']:g} h RMSE is {r['heading_walk_check']['rmse_m']:.2f} m "
-        f"instead of {r['heading_walk_check']['default_walk_rmse_m']:.2f} m: a modelling choice for real, slowly "
+        f"instead of {r['heading_walk_check']['default_walk_rmse_m']:.2f} m (aligned "
+        f"{r['heading_walk_check']['aligned_rmse_m']:.2f} m instead of "
+        f"{r['heading_walk_check']['default_walk_aligned_rmse_m']:.2f} m): a modelling choice for real, slowly "
         "varying biases, not a solver problem.", "",
         f"## Per-update latency (a range's `add`, {r['logs']['latency_hours']:g} h mission)", "",
         "```", format_table(lat_rows).rstrip(), "```", "",
@@ -347,8 +357,10 @@ def markdown(r: dict[str, Any]) -> str:
         "## Keyframing", "",
         f"{key['description'][0].upper()}{key['description'][1:]}. On the {key['hours']:g} h log: "
         f"{key['keyframe_poses']} poses, "
-        f"RMSE {key['keyframe_rmse_m']:.3f} m; a node at every DR sample ({key['full_rate_poses']} poses, "
-        f"same noise models): RMSE {key['full_rate_rmse_m']:.3f} m (ratio {key['rmse_ratio']:.3f}). The odometry "
+        f"aligned RMSE {key['keyframe_aligned_rmse_m']:.3f} m (raw {key['keyframe_rmse_m']:.3f} m); a node at every "
+        f"DR sample ({key['full_rate_poses']} poses, same noise models and origin priors): aligned RMSE "
+        f"{key['full_rate_aligned_rmse_m']:.3f} m (raw {key['full_rate_rmse_m']:.3f} m; ratio "
+        f"{key['rmse_ratio']:.3f}). The odometry "
         "sigma grows linearly with distance, so fifteen 1 s increments are together more confident than one 15 s "
         "increment: the full-rate graph is the stiffer of the two.", "",
     ]  # fmt: skip

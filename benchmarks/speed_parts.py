@@ -2,6 +2,15 @@
 
 Split from :mod:`benchmarks.speed_bench`, which runs them (some in fresh
 processes), checks the targets and writes the results.
+
+Accuracy is scored twice. ``rmse_m`` is the correction's raw error. The LV's
+origin is an unknown initial offset (``prior.offset_sigma_m``), so the pair's
+common rotation about the FV's origin rests on the two compass priors alone, and
+the raw correction sees that rotation times the range (0.37 deg on the 1 h log is
+7.6 m). ``aligned_rmse_m`` leaves out what ranges cannot see, as the fleet's
+aligned score does (:func:`coopnav.eval.score_aligned`): the correction after the
+one SE(2) fit of both vehicles' smoothed positions at the range times onto their
+truth. The keyframing check compares aligned errors.
 """
 
 from __future__ import annotations
@@ -14,7 +23,9 @@ import gtsam
 import numpy as np
 
 from benchmarks.speed_logs import LogSpec, SyntheticLog, generate
+from coopnav.align import fit_se2
 from coopnav.estimators.graph import FleetGraph, GraphConfig, PairGraph
+from coopnav.estimators.graph.core import PoseGraph
 from coopnav.estimators.graph.factors import odometry_noise, pose_of, range_noise
 from coopnav.estimators.graph.polish import polish
 from coopnav.estimators.graph.solvers import BatchSolver
@@ -81,6 +92,51 @@ class _TimedBatch(BatchSolver):
         return out
 
 
+def aligned_rmse(log: SyntheticLog, lv_ne: FloatArray, fv_ne: FloatArray) -> float:
+    """The correction's RMSE after the pair's one SE(2) alignment onto the truth (the gauge left out).
+
+    The fit (:func:`coopnav.align.fit_se2`, as :func:`coopnav.eval.score_aligned`) is over
+    both vehicles' smoothed positions at the range times at once, so it removes only what
+    the pair shares; the aligned correction is ``(A(LV) - LV DR) - (A(FV) - FV DR)``.
+
+    Args:
+        log: The mission.
+        lv_ne: ``(m, 2)`` the LV's smoothed positions at ``log.range_times``.
+        fv_ne: ``(m, 2)`` the FV's.
+
+    Returns:
+        RMSE (m) at the range times.
+    """
+    i = log.range_index
+    fit = fit_se2(np.vstack([lv_ne, fv_ne]), np.vstack([log.lv.true_ne[i], log.fv.true_ne[i]]))
+    aligned = (fit.apply(lv_ne) - log.lv.dr_ne[i]) - (fit.apply(fv_ne) - log.fv.dr_ne[i])
+    return ErrorStats.of(distances(aligned, log.true_correction)).rmse
+
+
+def node_positions(core: PoseGraph, vehicle: str, times: FloatArray) -> FloatArray:
+    """A vehicle's solved keyframe positions at ``times`` (each a range time, so each a node).
+
+    Args:
+        core: A finalised graph.
+        vehicle: The vehicle.
+        times: Its keyframes' times.
+
+    Returns:
+        ``(m, 2)`` (north, east).
+    """
+    values, chain = core.solution(), core.chains[vehicle]
+    poses = [values.atPose2(chain.keys[chain.index(float(t))]) for t in times]
+    return np.array([[p.x(), p.y()] for p in poses], dtype=np.float64).reshape(-1, 2)
+
+
+def pair_rmse(log: SyntheticLog, est: PairGraph) -> tuple[float, float]:
+    """A finalised pair graph's raw and aligned correction RMSE at the range times (:func:`aligned_rmse`)."""
+    offsets = np.array([est.estimate(float(t)).offset for t in log.range_times])
+    raw = ErrorStats.of(distances(offsets, log.true_correction)).rmse
+    lv, fv = (node_positions(est.core, v, log.range_times) for v in (log.lv.name, log.fv.name))
+    return raw, aligned_rmse(log, lv, fv)
+
+
 def batch_run(log: SyntheticLog, config: GraphConfig | None = None) -> dict[str, Any]:
     """Smooth one log with ``fg-batch``: build, solve, the correction with covariance at every range.
 
@@ -90,7 +146,7 @@ def batch_run(log: SyntheticLog, config: GraphConfig | None = None) -> dict[str,
 
     Returns:
         ``poses``, ``wall_s``, ``build_s``, ``solve_s``, ``covariance_s``, ``gtsam_s``,
-        ``python_s`` and ``rmse_m``.
+        ``python_s``, ``rmse_m`` (raw) and ``aligned_rmse_m`` (the gauge left out).
     """
     # The log in memory first, as `coopnav smooth` has it: the timing is the estimator's, not the generator's.
     records = list(log.stream(truth=False))
@@ -109,10 +165,12 @@ def batch_run(log: SyntheticLog, config: GraphConfig | None = None) -> dict[str,
     wall = done - started
     gtsam_s = solver.gtsam_s + (solved - built)
     poses = est.keyframes
+    lv, fv = (node_positions(est.core, v, log.range_times) for v in (log.lv.name, log.fv.name))
     return {
         "poses": poses, "wall_s": wall, "build_s": built - started, "solve_s": solved - built,
         "covariance_s": done - solved, "gtsam_s": gtsam_s, "python_s": wall - gtsam_s,
         "rmse_m": ErrorStats.of(distances(offsets, log.true_correction)).rmse,
+        "aligned_rmse_m": aligned_rmse(log, lv, fv),
     }  # fmt: skip
 
 
@@ -140,13 +198,30 @@ def range_latencies(log: SyntheticLog, est: Estimator) -> list[float]:
 # --- keyframing -----------------------------------------------------------------------------------
 
 
-def full_rate_rmse(log: SyntheticLog, cfg: GraphConfig) -> float:
-    """The RMSE of the correction from a graph with a node at every DR sample.
+def origin_prior_sigmas(core: PoseGraph, vehicle: str) -> FloatArray:
+    """The ``(north, east, heading)`` sigmas of a vehicle's origin prior, as the graph made it.
 
-    Built here with the estimator's own noise models (origin priors, DR increments
-    between consecutive samples, the same range factors) and solved from the
-    keyframed solution at every sample (the keyframed fleet graph's tracks:
-    each keyframe composed with the DR increments after it), then polished to
+    Read from the graph's own factor, so a graph built beside it takes the same gauge
+    (the FV's origin pinned, the other's an unknown offset) without restating the rule.
+
+    Raises:
+        ValueError: If the vehicle's origin has no prior in the graph.
+    """
+    origin, factors = core.chains[vehicle].keys[0], core.factors()
+    for i in range(factors.size()):
+        f = factors.at(i)
+        if isinstance(f, gtsam.PriorFactorPose2) and f.keys() == [origin]:
+            return np.asarray(f.noiseModel().sigmas(), dtype=np.float64)
+    raise ValueError(f"{vehicle!r}: its origin has no prior in the graph; build it with PoseGraph")
+
+
+def full_rate_rmse(log: SyntheticLog, cfg: GraphConfig) -> tuple[float, float]:
+    """The raw and aligned correction RMSE (:func:`aligned_rmse`) of a graph with a node at every DR sample.
+
+    Built here with the estimator's own noise models (the keyframed graph's origin
+    priors, DR increments between consecutive samples, the same range factors) and
+    solved from the keyframed solution at every sample (the keyframed fleet graph's
+    tracks: each keyframe composed with the DR increments after it), then polished to
     its minimum.
 
     Args:
@@ -154,13 +229,12 @@ def full_rate_rmse(log: SyntheticLog, cfg: GraphConfig) -> float:
         cfg: The keyframed graph's settings.
 
     Returns:
-        RMSE (m) at the range times.
+        ``(raw, aligned)`` RMSE (m) at the range times.
     """
     keyframed = FleetGraph(cfg)
     for msg in log.stream(truth=False):
         keyframed.add(msg)
     keyframed.finalize()
-    prior_noise = gtsam.noiseModel.Diagonal.Sigmas(np.array(cfg.prior.origin_sigmas()))
     graph, start = gtsam.NonlinearFactorGraph(), gtsam.Values()
     keys: dict[str, list[int]] = {}
     drs: dict[str, list[DrPose]] = {}
@@ -171,6 +245,7 @@ def full_rate_rmse(log: SyntheticLog, cfg: GraphConfig) -> float:
         for p in poses:
             track.add(p)
         ks = [int(gtsam.symbol(letter, i)) for i in range(len(poses))]
+        prior_noise = gtsam.noiseModel.Diagonal.Sigmas(origin_prior_sigmas(keyframed.core, v.name))
         graph.add(gtsam.PriorFactorPose2(ks[0], pose_of(poses[0]), prior_noise))
         smoothed = keyframed.trajectory(v.name, log.t)
         for i, (n, e, h) in enumerate(zip(smoothed.north, smoothed.east, smoothed.heading, strict=True)):
@@ -180,22 +255,16 @@ def full_rate_rmse(log: SyntheticLog, cfg: GraphConfig) -> float:
             noise = odometry_noise(cfg.odometry, track, poses[i - 1].t, poses[i].t)
             graph.add(gtsam.BetweenFactorPose2(ks[i - 1], ks[i], between, noise))
         keys[letter], drs[letter] = ks, poses
-    sample = {float(t): i for i, t in enumerate(log.t.tolist())}
     noise = range_noise(log.spec.range_sigma_m, cfg.robust)
     horizontal = horizontal_range(log.range_m, log.fv.depth_m - log.lv.depth_m).range_m
-    for t, h in zip(log.range_times.tolist(), horizontal.tolist(), strict=True):
-        i = sample[t]
+    for i, h in zip(log.range_index.tolist(), horizontal.tolist(), strict=True):
         graph.add(gtsam.RangeFactorPose2(keys["l"][i], keys["f"][i], h, noise))
     values = polish(graph, start)
-    errors = []
-    for t in log.range_times.tolist():
-        i = sample[t]
-        e = {}
-        for letter in ("l", "f"):
-            pose, dr = values.atPose2(keys[letter][i]), drs[letter][i]
-            e[letter] = np.array([pose.x() - dr.north, pose.y() - dr.east])
-        errors.append(e["l"] - e["f"])
-    return ErrorStats.of(distances(np.array(errors), log.true_correction)).rmse
+    at = {letter: np.array([[values.atPose2(k).x(), values.atPose2(k).y()] for k in (ks[i] for i in log.range_index)])
+          for letter, ks in keys.items()}  # fmt: skip
+    dr = {letter: np.array([[drs[letter][i].north, drs[letter][i].east] for i in log.range_index]) for letter in keys}
+    raw = ErrorStats.of(distances((at["l"] - dr["l"]) - (at["f"] - dr["f"]), log.true_correction)).rmse
+    return raw, aligned_rmse(log, at["l"], at["f"])
 
 
 def keyframing(hours: float = KEYFRAME_HOURS) -> dict[str, Any]:
@@ -205,7 +274,7 @@ def keyframing(hours: float = KEYFRAME_HOURS) -> dict[str, Any]:
         hours: Mission length.
 
     Returns:
-        Both RMSEs, their ratio, node counts and the description.
+        Both RMSEs (raw and aligned), their aligned ratio, node counts and the description.
     """
     log = generate(LogSpec(hours=hours))
     cfg = GraphConfig(calibrate="off")
@@ -213,15 +282,17 @@ def keyframing(hours: float = KEYFRAME_HOURS) -> dict[str, Any]:
     for msg in log.stream(truth=False):
         est.add(msg)
     est.finalize()
-    offsets = np.array([est.estimate(float(t)).offset for t in log.range_times])
-    key_rmse = ErrorStats.of(distances(offsets, log.true_correction)).rmse
-    full = full_rate_rmse(log, cfg)
+    key_raw, key_aligned = pair_rmse(log, est)
+    full_raw, full_aligned = full_rate_rmse(log, cfg)
+    ratio = key_aligned / full_aligned
     return {
         "description": "nodes only at range times (every 15 s), not at every 1 Hz DR sample: the DR between "
-                       "two ranges is one BetweenFactorPose2 whose noise grows with the distance travelled",
+                       "two ranges is one BetweenFactorPose2 whose noise grows with the distance travelled; "
+                       "the ratio is of the aligned RMSEs (the pair's gauge left out)",
         "hours": hours, "keyframe_poses": 2 * (log.range_index.size + 1), "full_rate_poses": 2 * log.t.size,
-        "keyframe_rmse_m": key_rmse, "full_rate_rmse_m": full, "rmse_ratio": key_rmse / full,
-        "target_ratio": TARGET_KEYFRAME_RMSE_RATIO, "met": key_rmse <= TARGET_KEYFRAME_RMSE_RATIO * full,
+        "keyframe_rmse_m": key_raw, "full_rate_rmse_m": full_raw,
+        "keyframe_aligned_rmse_m": key_aligned, "full_rate_aligned_rmse_m": full_aligned, "rmse_ratio": ratio,
+        "target_ratio": TARGET_KEYFRAME_RMSE_RATIO, "met": ratio <= TARGET_KEYFRAME_RMSE_RATIO,
     }  # fmt: skip
 
 

@@ -87,7 +87,7 @@ def test_keyframing_compares_against_a_node_at_every_sample() -> None:
     out = speed_parts.keyframing(hours=TINY_H)
     assert out["keyframe_poses"] == 2 * (TINY_RANGES + 1)
     assert out["full_rate_poses"] == 2 * 361
-    assert out["rmse_ratio"] == pytest.approx(out["keyframe_rmse_m"] / out["full_rate_rmse_m"])
+    assert out["rmse_ratio"] == pytest.approx(out["keyframe_aligned_rmse_m"] / out["full_rate_aligned_rmse_m"])
     assert math.isfinite(out["rmse_ratio"])
     assert out["met"] == (out["rmse_ratio"] <= speed_parts.TARGET_KEYFRAME_RMSE_RATIO)
 
