@@ -23,7 +23,11 @@ absolute error. A PyFG file's landmark priors are such beacons too.
 ``--config`` sets the graph (its odometry and range noise, range bias or
 scale unknowns, robust kernel, prior and solver) as one ``[estimator.fg-batch]``
 (or ``fg-isam2``, ``fg-fixed-lag``) table, read and refused as the pair view's
-are; ``fleet.json`` records the estimator and the resolved config.
+are; ``fleet.json`` records the estimator and the resolved config. Every mode solves
+the batch's model: the odometry scales are held at the config's values
+(``scale_unknown="off"``, :func:`coopnav.pipeline.fleet.fleet_config`). The range
+unknowns the graph estimated (link biases and scales) are in ``fleet.json``'s
+``unknowns``, each with its value and one-sigma.
 """
 
 from __future__ import annotations
@@ -156,6 +160,7 @@ def fleet_summary(log: MissionLog, result: FleetResult) -> dict[str, Any]:
         "alignment": None if fit is None else {"north_m": fit.t_north, "east_m": fit.t_east, "rotation_rad": fit.theta},
         "scores": [result.scores[v].as_dict() for v in sorted(result.scores)],
         "pairs": pairs_summary(result.pairs),
+        "unknowns": {n: {"value": v, "sigma": sd} for n, (v, sd) in sorted(result.unknowns.items())},
     }  # fmt: skip
 
 

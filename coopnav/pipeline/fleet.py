@@ -12,6 +12,12 @@ prior (its DR start, which in the simulator is its true start). So every track
 is scored twice: raw, in the frame the priors give, and after the one SE(2)
 transform of the whole fleet that best fits the truth
 (:func:`coopnav.eval.score_aligned`), which leaves only the shape error.
+One model in every mode: :func:`fleet_config` holds each vehicle's odometry scale
+at its configured value (``scale_unknown="off"``) in iSAM2 and fixed-lag too, as the
+batch holds it, so ``--config`` choosing a mode changes the solver, not the problem
+(on the foreign three-robot log the online scale unknowns moved the aligned RMSE by
+0.9 % at three times the cost). Range unknowns (link biases and scales) are
+reported with their sigmas (:attr:`FleetResult.unknowns`).
 With fixed beacons (:func:`fleet_config`'s) the frame is theirs: the ranges to
 them fix the fleet's position (and, with two or more, its rotation) in the
 frame they were surveyed in, so where the truth is in that frame too the raw
@@ -40,6 +46,8 @@ def fleet_config(
 ) -> GraphConfig:  # fmt: skip
     """The fleet graph's settings for smoothing a log: the log's beacons and link unknowns added to ``base``.
 
+    The odometry scales are held in every mode (``scale_unknown="off"``: the module docstring).
+
     Args:
         beacons: Fixed beacons: name -> ``(north, east)`` or ``(north, east, depth)`` (m).
         beacon_sigmas: Each beacon's survey one-sigma (m); one not named takes the graph's default.
@@ -62,7 +70,7 @@ def fleet_config(
     bias, scale = link_unknowns
     ranges = replace(cfg.ranges, bias_links=tuple(dict.fromkeys([*cfg.ranges.bias_links, *bias])),
                      scale_links=tuple(dict.fromkeys([*cfg.ranges.scale_links, *scale])))  # fmt: skip
-    return replace(cfg, beacons={**cfg.beacons, **given}, ranges=ranges,
+    return replace(cfg, beacons={**cfg.beacons, **given}, ranges=ranges, scale_unknown="off",
                    beacon_sigma_by_name={**cfg.beacon_sigma_by_name, **(beacon_sigmas or {})})  # fmt: skip
 
 
@@ -111,6 +119,9 @@ class FleetResult:
         wall_s: Total time, tracks at every DR sample included (the pair tracks not).
         pairs: Link -> its pair-relative track (:mod:`coopnav.pipeline.fleet_pairs`), when asked.
         pairs_s: Time to make the pair tracks (0 when not asked).
+        unknowns: Each range unknown the graph estimated -> ``(value, one-sigma)``: a link's
+            bias by the link (``"a~b"``, m), ``"range_scale"`` and ``"range_scale.a~b"``
+            (:mod:`~coopnav.estimators.graph.keys`).
     """
 
     trajectories: Mapping[str, Trajectory]
@@ -124,6 +135,7 @@ class FleetResult:
     wall_s: float
     pairs: Mapping[str, PairTrack] = field(default_factory=dict)
     pairs_s: float = 0.0
+    unknowns: Mapping[str, tuple[float, float]] = field(default_factory=dict)
 
 
 def score_fleet(trajectories: Mapping[str, Trajectory], truth: Truth) -> tuple[dict[str, VehicleScore], Se2 | None]:
@@ -194,7 +206,9 @@ def smooth_fleet(
     trajectories = {v: graph.trajectory(v, [p.t for p in graph.tracks[v].poses]) for v in ranged}
     truth = Truth.from_records(records)
     scores, fit = score_fleet(trajectories, truth)
+    sigmas = graph.unknown_sigmas()
+    unknowns = {n: (v, sigmas[n]) for n, (_, v) in graph.core.static_values().items() if v is not None}
     done = time.perf_counter()
     relative = pair_tracks(graph, records, truth, trajectories) if pairs else {}
     return FleetResult(trajectories, scores, fit, ranges, graph.ranges_used, graph.keyframes, built - started,
-                       solved - built, done - started, relative, time.perf_counter() - done)  # fmt: skip
+                       solved - built, done - started, relative, time.perf_counter() - done, unknowns)  # fmt: skip

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import re
 from pathlib import Path
 
@@ -64,6 +65,15 @@ k = 1.345
     # The ranges to the beacons (and their bias) pull the track closer to GT than its DR.
     (score,) = summary["scores"]
     assert score["raw_rmse_m"] < score["dr_rmse_m"]
+    # One model in every mode: iSAM2 holds the odometry scales as the batch does.
+    assert cfg["scale_unknown"] == "off"
+    # Each link's bias, estimated, is reported with its sigma: the ranges narrow the prior's.
+    unknowns = summary["unknowns"]
+    ends = sorted(tuple(set(name.split("~")) & set(cfg["beacons"])) for name in unknowns)
+    assert ends == [("L0",), ("L1",), ("L2",), ("L3",)], unknowns
+    for name, u in unknowns.items():
+        assert 0.0 < u["sigma"] < cfg["ranges"]["bias_sigma_m"], (name, u)
+        assert math.isfinite(u["value"])
 
 
 @pytest.mark.parametrize(
