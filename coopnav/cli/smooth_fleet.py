@@ -23,9 +23,7 @@ absolute error. A PyFG file's landmark priors are such beacons too.
 ``--config`` sets the graph (its odometry and range noise, range bias or
 scale unknowns, robust kernel, prior and solver) as one ``[estimator.fg-batch]``
 (or ``fg-isam2``, ``fg-fixed-lag``) table, read and refused as the pair view's
-are; ``fleet.json`` records the estimator and the resolved config. Every mode solves
-the batch's model: the odometry scales are held at the config's values
-(``scale_unknown="off"``, :func:`coopnav.pipeline.fleet.fleet_config`). The range
+are; ``fleet.json`` records the estimator and the resolved config. The range
 unknowns the graph estimated (link biases and scales) are in ``fleet.json``'s
 ``unknowns``, each with its value and one-sigma.
 """

@@ -12,12 +12,8 @@ prior (its DR start, which in the simulator is its true start). So every track
 is scored twice: raw, in the frame the priors give, and after the one SE(2)
 transform of the whole fleet that best fits the truth
 (:func:`coopnav.eval.score_aligned`), which leaves only the shape error.
-One model in every mode: :func:`fleet_config` holds each vehicle's odometry scale
-at its configured value (``scale_unknown="off"``) in iSAM2 and fixed-lag too, as the
-batch holds it, so ``--config`` choosing a mode changes the solver, not the problem
-(on the foreign three-robot log the online scale unknowns moved the aligned RMSE by
-0.9 % at three times the cost). Range unknowns (link biases and scales) are
-reported with their sigmas (:attr:`FleetResult.unknowns`).
+Range unknowns (link biases and scales) are reported with their sigmas
+(:attr:`FleetResult.unknowns`).
 With fixed beacons (:func:`fleet_config`'s) the frame is theirs: the ranges to
 them fix the fleet's position (and, with two or more, its rotation) in the
 frame they were surveyed in, so where the truth is in that frame too the raw
@@ -46,8 +42,6 @@ def fleet_config(
 ) -> GraphConfig:  # fmt: skip
     """The fleet graph's settings for smoothing a log: the log's beacons and link unknowns added to ``base``.
 
-    The odometry scales are held in every mode (``scale_unknown="off"``: the module docstring).
-
     Args:
         beacons: Fixed beacons: name -> ``(north, east)`` or ``(north, east, depth)`` (m).
         beacon_sigmas: Each beacon's survey one-sigma (m); one not named takes the graph's default.
@@ -70,7 +64,7 @@ def fleet_config(
     bias, scale = link_unknowns
     ranges = replace(cfg.ranges, bias_links=tuple(dict.fromkeys([*cfg.ranges.bias_links, *bias])),
                      scale_links=tuple(dict.fromkeys([*cfg.ranges.scale_links, *scale])))  # fmt: skip
-    return replace(cfg, beacons={**cfg.beacons, **given}, ranges=ranges, scale_unknown="off",
+    return replace(cfg, beacons={**cfg.beacons, **given}, ranges=ranges,
                    beacon_sigma_by_name={**cfg.beacon_sigma_by_name, **(beacon_sigmas or {})})  # fmt: skip
 
 

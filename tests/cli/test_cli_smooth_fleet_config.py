@@ -65,8 +65,6 @@ k = 1.345
     # The ranges to the beacons (and their bias) pull the track closer to GT than its DR.
     (score,) = summary["scores"]
     assert score["raw_rmse_m"] < score["dr_rmse_m"]
-    # One model in every mode: iSAM2 holds the odometry scales as the batch does.
-    assert cfg["scale_unknown"] == "off"
     # Each link's bias, estimated, is reported with its sigma: the ranges narrow the prior's.
     unknowns = summary["unknowns"]
     ends = sorted(tuple(set(name.split("~")) & set(cfg["beacons"])) for name in unknowns)
