@@ -230,6 +230,8 @@ def measure(
             "heading_walk_deg_per_sqrt_h": walk,
             "rmse_m": small_walk["rmse_m"],
             "default_walk_rmse_m": by_hours.get(walk_hours, batch[-1])["rmse_m"],
+            "aligned_rmse_m": small_walk["aligned_rmse_m"],
+            "default_walk_aligned_rmse_m": by_hours.get(walk_hours, batch[-1])["aligned_rmse_m"],
         },
         "targets": {
             "batch_24h_s": {

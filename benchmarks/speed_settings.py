@@ -37,8 +37,8 @@ BEFORE_FIX = {"6h_s": 4.4, "24h_s": 563.0}
 WALK_FACTOR = 10.0
 
 #: What each batch row of speed.json holds.
-BATCH_KEYS = ("hours", "poses", "wall_s", "peak_mb", "rmse_m", "build_s", "solve_s", "covariance_s", "gtsam_s",
-              "checkpoint_s", "python_s", "python_share")  # fmt: skip
+BATCH_KEYS = ("hours", "poses", "wall_s", "peak_mb", "rmse_m", "aligned_rmse_m", "build_s", "solve_s",
+              "covariance_s", "gtsam_s", "checkpoint_s", "python_s", "python_share")  # fmt: skip
 
 #: The mission length ``--hours`` replaces: every log scales by ``--hours / REFERENCE_HOURS``.
 REFERENCE_HOURS = 24.0

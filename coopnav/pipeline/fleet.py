@@ -12,6 +12,8 @@ prior (its DR start, which in the simulator is its true start). So every track
 is scored twice: raw, in the frame the priors give, and after the one SE(2)
 transform of the whole fleet that best fits the truth
 (:func:`coopnav.eval.score_aligned`), which leaves only the shape error.
+Range unknowns (link biases and scales) are reported with their sigmas
+(:attr:`FleetResult.unknowns`).
 With fixed beacons (:func:`fleet_config`'s) the frame is theirs: the ranges to
 them fix the fleet's position (and, with two or more, its rotation) in the
 frame they were surveyed in, so where the truth is in that frame too the raw
@@ -112,6 +114,9 @@ class FleetResult:
         pairs: Link -> its pair-relative track (:mod:`coopnav.pipeline.fleet_pairs`), when asked.
         pairs_s: Time to make the pair tracks (0 when not asked).
         score_s: Of ``wall_s``, the time to read the truth and score the tracks against it.
+        unknowns: Each range unknown the graph estimated -> ``(value, one-sigma)``: a link's
+            bias by the link (``"a~b"``, m), ``"range_scale"`` and ``"range_scale.a~b"``
+            (:mod:`~coopnav.estimators.graph.keys`).
     """
 
     trajectories: Mapping[str, Trajectory]
@@ -126,6 +131,7 @@ class FleetResult:
     pairs: Mapping[str, PairTrack] = field(default_factory=dict)
     pairs_s: float = 0.0
     score_s: float = 0.0
+    unknowns: Mapping[str, tuple[float, float]] = field(default_factory=dict)
 
 
 def score_fleet(trajectories: Mapping[str, Trajectory], truth: Truth) -> tuple[dict[str, VehicleScore], Se2 | None]:
@@ -197,8 +203,10 @@ def smooth_fleet(
     tracked = time.perf_counter()
     truth = Truth.from_records(records)
     scores, fit = score_fleet(trajectories, truth)
+    sigmas = graph.unknown_sigmas()
+    unknowns = {n: (v, sigmas[n]) for n, (_, v) in graph.core.static_values().items() if v is not None}
     done = time.perf_counter()
     relative = pair_tracks(graph, records, truth, trajectories) if pairs else {}
     return FleetResult(trajectories, scores, fit, ranges, graph.ranges_used, graph.keyframes, built - started,
                        solved - built, done - started, relative, time.perf_counter() - done,
-                       done - tracked)  # fmt: skip
+                       done - tracked, unknowns)  # fmt: skip
