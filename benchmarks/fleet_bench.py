@@ -217,21 +217,21 @@ _NOTES = [
     "",
     "Keyframes are the fleet graph's own: a node per vehicle at its origin and at each range it takes part "
     "in, nowhere else, so the 6 h graph has about two poses per range, not one per DR sample. The batch "
-    "solve is Levenberg-Marquardt over the whole graph started from an incremental (iSAM2) solution, which "
-    "follows the drift as it grows (raw DR as the start falls into wrong minima). That start was the "
-    "cost: with the graph's default of one iSAM2 update per range, the 6 h log had not finished after more "
-    "than 4 minutes (stopped). `coopnav.pipeline.fleet` updates iSAM2 every 100 ranges instead (the start "
-    "only has to follow drift that moves a few metres over a hundred ranges); the batch answer is the "
-    "minimum of the same graph either way. QR factorisation (the default; without absolute anchors hours "
-    "of nearly rigid odometry are ill-conditioned).",
+    "solve (`coopnav.estimators.graph.solvers.BatchSolver`) is Levenberg-Marquardt over the whole graph, "
+    "re-solved while the graph is built after each of the first ten ranges and then whenever the ranges "
+    "have doubled, so each new node starts from its predecessor's latest solution (raw DR as the start "
+    "falls into wrong minima) at about twice the final solve's cost in all. (An iSAM2 update per range as "
+    "the start had not finished the 6 h log after more than 4 minutes.) QR factorisation (the default; "
+    "without absolute anchors hours of nearly rigid odometry are ill-conditioned).",
     "",
     "## The gauge",
     "",
-    "Ranges between vehicles see only the fleet's shape. Its common rotation and translation are held by "
-    "each vehicle's origin prior (1 m, 3 deg at its DR start, its true start in the simulator), so the raw "
-    "error includes how far the priors let the whole fleet turn and slide; the aligned error is the shape "
-    "alone. Eight vehicles' priors hold the gauge better than two: the pair's common rotation rests on two "
-    "origins only.",
+    "Ranges between vehicles see only the fleet's shape. Its common translation and rotation are held by "
+    "the gauge vehicle's origin prior (1 m and its 3 deg compass prior at its DR start, its true start in "
+    "the simulator); every other vehicle's origin is an unknown initial offset from it (100 m, "
+    "`prior.offset_sigma_m`) with its own compass prior. So the raw error includes how far those priors "
+    "let the whole fleet turn and slide about the gauge; the aligned error is the shape alone, which is "
+    "what the ranges determine.",
 ]
 
 

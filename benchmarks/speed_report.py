@@ -87,12 +87,12 @@ def markdown(r: dict[str, Any]) -> str:
         + ", ".join(f"{v:.1f} MB at {k.removeprefix('estimator_mb_')}" for k, v in fl["keep_history_default"].items())
         + f". Peak RSS of the whole process: {fl['peak_mb_6h']:.0f} MB at {lo_h:g} h, {fl['peak_mb_24h']:.0f} MB at "
         f"{hi_h:g} h (imports included; the log is generated an hour at a time and not kept).", "",
-        "Where the Python time goes (cProfile once, 24 h): the per-message bookkeeping of ~180 000 messages a day "
-        "(`RelativeInputs.add`: ~2 us each), building each range's factors (~60 us: DR interpolation, the odometry "
-        "noise from the path length) and mapping each estimate's covariance (~70 us, a third of it the "
-        "`RelativeEstimate` validation). It is linear in the log, like the solves, so the share stays near a third "
-        "at every length; reaching 25 % of the solve would take a vectorised log path (DR arrays in, not one "
-        "`NavSample` at a time), not a local fix.", "",
+        "Where the Python time goes (cProfile of a 2 h log): mapping each range's covariance into its "
+        "estimate (`relative_estimate`, the widening between ranges, `RelativeEstimate`'s checks), the "
+        "per-message DR bookkeeping (`RelativeInputs.add`, one `DrPose` per sample) and the delayed start's "
+        "global search, in that order. All are linear in the log, like the solves, so the share is about the "
+        "same at every length: reaching 25 % takes DR arrays into the graph (a batch add) and a vectorised "
+        "covariance mapping, not a local fix.", "",
         "## What was fixed", "",
         f"- Batch mode ran an iSAM2 update at every range before its one Levenberg-Marquardt; measured once before "
         f"the fix (same log sizes, load average 3-6): 6 h {BEFORE_FIX['6h_s']:g} s, 24 h {BEFORE_FIX['24h_s']:g} s "
