@@ -9,8 +9,9 @@
   range instead cost 2.7 s of a 6 h log's 3.9 s (``coopnav bench speed``).
 * :class:`Isam2Solver` (``isam2``): one iSAM2 update per batch of ranges.
 * :class:`FixedLagSolver` (``fixed-lag``): iSAM2 in a window; older nodes are
-  marginalised, and the keys the graph names "kept" (origins, chain ends,
-  beacons, range unknowns) are re-stamped to stay in it.
+  marginalised in batches (:data:`MARGINAL_BATCHES`), and the keys the graph
+  names "kept" (origins, chain ends, beacons, range unknowns) are re-stamped to
+  stay in it.
 
 Every mode ends (:meth:`finalize`, or any solution the batch gives) with
 :func:`polish`: tight Levenberg-Marquardt, then Gauss-Newton steps.
@@ -40,6 +41,14 @@ _BATCH_GROWTH = 2.0
 #: iSAM2 relinearises variables that moved more than this (m or rad): range factors are
 #: strongly nonlinear while the drift is being found, and robust weights refresh only then.
 RELINEARIZE_THRESHOLD = 0.01
+#: Fixed-lag: the window's nodes leave it in this many batches a lag, not at every update.
+#: Each marginalisation re-eliminates the whole window (GTSAM's smoother orders the leaving
+#: keys first), so marginalising at every update cost a window's elimination per range: on a
+#: 15-minute log with a range a second and a 600 s window (1,200 nodes) 8x iSAM2's time.
+#: Stamps are rounded up to a multiple of ``lag / MARGINAL_BATCHES``, so a node stays at least
+#: ``lag`` and at most ``lag * (1 + 1 / MARGINAL_BATCHES)``: memory stays bounded, 25 % above
+#: the window, and the elimination runs once every quarter window.
+MARGINAL_BATCHES = 4
 
 
 class BatchSolver:
@@ -287,7 +296,7 @@ class FixedLagSolver(Isam2Solver):
         stamps: dict[int, float] | None = None, keep: Iterable[int] = (), **_: Any,
     ) -> None:  # fmt: skip
         # "now" is the newest stamp ever, not this update's: a range between existing nodes brings none.
-        stamped = dict(stamps or {})
+        stamped = {key: self._batch_stamp(t) for key, t in (stamps or {}).items()}
         self._now = max(self._now, *stamped.values()) if stamped else self._now
         stamped |= dict.fromkeys(keep, self._now)
         for key, t in stamped.items():
@@ -295,6 +304,11 @@ class FixedLagSolver(Isam2Solver):
             self._window.append((t, key))
         self._retire(self._now - self.config.lag_s, values)
         self._isam.update(factors, values, stamped)
+
+    def _batch_stamp(self, t: float) -> float:
+        """A key's stamp: its time rounded up to the next batch boundary (:data:`MARGINAL_BATCHES`)."""
+        batch = self.config.lag_s / MARGINAL_BATCHES
+        return math.ceil(t / batch) * batch
 
     def _retire(self, oldest: float, new: gtsam.Values) -> None:
         """Keep the last estimate of every node the smoother is about to marginalise."""

@@ -29,6 +29,7 @@ from coopnav.estimators.graph.core import PoseGraph
 from coopnav.estimators.graph.factors import MIN_SIGMA_M
 from coopnav.estimators.graph.polish import tight_lm as polish_lm_params
 from coopnav.estimators.graph.relative import relative_estimate
+from coopnav.estimators.graph.solvers import MARGINAL_BATCHES
 from coopnav.estimators.inputs import RelativeInputs
 from coopnav.estimators.parts import InitConfig, Kernel, Mode, RangeModel, RobustKernel, SolverConfig
 from coopnav.estimators.protocol import Pair
@@ -431,9 +432,11 @@ def test_fixed_lag_window_stays_bounded_while_isam2_grows() -> None:
         assert b.pair.ranges_used == 360 * hours
         sizes[hours] = (b.core.solution().size(), b.core.factors().size())
         assert np.isfinite(b.pair.estimate().cov).all()
-    # 300 s of ranges every 10 s is ~31 nodes a vehicle, plus the two origins kept in the window,
-    # plus each vehicle's odometry scale unknown (kept too).
-    assert sizes[1][0] <= 2 * (300 // 10 + 3) + 2
+    # Nodes leave in batches (MARGINAL_BATCHES a lag), so the window holds up to 300 s * (1 + 1/4) of
+    # ranges every 10 s: ~38 nodes a vehicle, plus the two origins kept in it, plus each vehicle's
+    # odometry scale unknown (kept too). Measured 80.
+    held_s = 300.0 * (1.0 + 1.0 / MARGINAL_BATCHES)
+    assert sizes[1][0] <= 2 * (int(held_s) // 10 + 3) + 2
     assert abs(sizes[3][0] - sizes[1][0]) <= 2, sizes  # measured 66 and 66
     assert sizes[3][1] > 2.9 * sizes[1][1]  # the full record (factors()) still keeps everything
     grown = {}
