@@ -41,15 +41,6 @@ _BATCH_GROWTH = 2.0
 #: iSAM2 relinearises variables that moved more than this (m or rad): range factors are
 #: strongly nonlinear while the drift is being found, and robust weights refresh only then.
 RELINEARIZE_THRESHOLD = 0.01
-#: iSAM2 checks for variables past the threshold at every this many updates (the first
-#: :data:`EARLY` updates still take their extra relinearising step). Each new range moves
-#: the whole estimate a little (the odometry scale and compass bias settle), so checking at every
-#: update relinearised nearly every variable at every range (measured on the 0.5 h speed log: 123
-#: of 130 variables an update on average) and re-eliminated the whole graph, Python odometry
-#: factors included. Between checks an update only eliminates its new factors' part of the tree.
-#: Measured on the 0.5 h speed log (CPU, one process): iSAM2 p50 28 -> 2.5 ms a range, fixed-lag
-#: 9.9 -> 2.6 ms; the final error moved 2.385 -> 2.383 m and 2.392 -> 2.387 m.
-RELINEARIZE_SKIP = 5
 #: Fixed-lag: the window's nodes leave it in this many batches a lag, not at every update.
 #: Each marginalisation re-eliminates the whole window (GTSAM's smoother orders the leaving
 #: keys first), so marginalising at every update cost a window's elimination per range: on a
@@ -200,7 +191,7 @@ class Isam2Solver:
         """
         self.config = config
         params = gtsam.ISAM2Params()
-        params.relinearizeSkip = RELINEARIZE_SKIP
+        params.relinearizeSkip = 1
         params.setRelinearizeThreshold(RELINEARIZE_THRESHOLD)
         params.setFactorization(config.factorization)
         self._isam = self._make(params)
