@@ -112,7 +112,9 @@ def test_tracks_run_to_the_last_dr_sample_with_a_growing_covariance(
         assert float(rows[k]["cov_ee"]) >= float(last["cov_ee"])
         lv_dr = view.lv.at(t[k])
         held = float(rows[k]["lv_north_m"]) - lv_dr.north
-        assert held == pytest.approx(float(last["offset_north_m"]), abs=float_tolerance(abs(lv_dr.north), 4))
+        # lv_north = DR + offset rounds at the larger of the two, and the subtraction again.
+        scale = max(abs(lv_dr.north), abs(float(last["offset_north_m"])))
+        assert held == pytest.approx(float(last["offset_north_m"]), abs=float_tolerance(scale, 4))
     assert float(rows[-1]["cov_nn"]) > 4.0 * float(last["cov_nn"])  # measured x40: it grows, not stays
 
 

@@ -111,7 +111,12 @@ def test_a_1e9_m_range_in_jsonl_is_rejected_and_the_rest_smoothed(
     assert "range_m=1000000000.0 m is longer than the 20000 m limit" in captured.err
     summary = json.loads((out / "smooth.json").read_text())
     assert summary["read_report"] == log.report.lines()
-    assert summary["estimators"][0]["ranges_used"] == len(sim_log.of_type(RangeMeasurement))
+    # The forged line changes nothing: the estimator uses what it uses of the clean log.
+    clean = tmp_path / "clean"
+    assert main(["smooth", str(sim_log.path), "--estimator", "closed-form", "--out", str(clean)]) == 0
+    used = json.loads((clean / "smooth.json").read_text())["estimators"][0]["ranges_used"]
+    assert used > 0
+    assert summary["estimators"][0]["ranges_used"] == used
     assert digest(path) == before
 
 

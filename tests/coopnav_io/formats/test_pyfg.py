@@ -169,7 +169,11 @@ def test_records_to_pyfg_to_records_keeps_dr_truth_and_ranges() -> None:
 
 
 def test_a_beacon_without_a_position_is_one_line() -> None:
-    with pytest.raises(ConfigError, match=r"^beacon 'buoy' .* no known position; give --beacon buoy=NORTH,EAST$"):
+    with pytest.raises(
+        ConfigError,
+        match=r"^beacon 'buoy' .* no known position; give --beacon buoy=NORTH,EAST or a \[beacons\.buoy\] table in "
+        r"the log's topic map$",
+    ):
         records_to_graph(_fleet(), OdometryNoise(0.1, 0.01))
 
 
