@@ -17,9 +17,10 @@ Runs (each a whole simulated mission, seed 1):
 * ``drift-fg-isam2-<frame>``: the factor-graph drift run with the status
   reports and requests in a real modem frame (``mini96``, ``micromodem32``:
   :mod:`coopnav.comms.formats`), for accuracy against bytes per hour;
-* ``drift-fg-isam2-along``: the factor-graph drift run with the carrot's
-  allowance a chance constraint on the separation (``offset_rule="along"``)
-  instead of three sigmas of the largest uncertainty.
+* ``drift-fg-isam2-largest``: the factor-graph drift run with the carrot's
+  allowance three sigmas of the estimate's largest uncertainty in any direction
+  (``offset_rule="largest"``, the rule before) instead of the scenario's chance
+  constraint on the separation along the line between the vehicles.
 
 ``coopnav bench ftl --missions N`` adds a Monte Carlo of ``N`` randomised
 drift missions (:mod:`benchmarks.ftl_montecarlo`), in ``ftl_montecarlo.json``
@@ -67,6 +68,8 @@ FRAME_ESTIMATOR = "fg-isam2"
 FRAMES = ("mini96", "micromodem32")
 #: The Monte Carlo's frame: the micro-modem's, the tightest a real link gives.
 MONTE_CARLO_FRAME = "micromodem32"
+#: The ``largest`` rule's allowance in the comparison run: three sigmas, as the scenario had it.
+LARGEST_SIGMAS = 3.0
 #: The closed form's TPs (LV frame: ahead, starboard): astern and to each side of the LV, a 60 m
 #: baseline about 40 m behind it, inside the Matos optimal area (the LV within 4x the baseline).
 _CLOSED_FORM_TPS = ((-40.0, 30.0), (-40.0, -30.0))
@@ -108,12 +111,11 @@ def cases(duration_s: float | None = None, seeds: tuple[int, ...] = DRIFT_SEEDS)
             out[f"drift-{FRAME_ESTIMATOR}-{frame}/{seed}"] = with_ftl(framed.with_overrides(seed=seed),
                                                                       estimator=FRAME_ESTIMATOR)  # fmt: skip
     planner = next(v.ftl for v in drift.vehicle if v.ftl is not None).follower.ftl
-    along = dataclasses.replace(planner, offset_rule="along")
+    largest = dataclasses.replace(planner, offset_rule="largest", offset_sigmas=LARGEST_SIGMAS)
     for seed in seeds:
         seeded = drift.with_overrides(seed=seed)
-        out[f"drift-{FRAME_ESTIMATOR}-along/{seed}"] = with_ftl(
-            seeded, estimator=FRAME_ESTIMATOR, follower={"ftl": along}
-        )
+        out[f"drift-{FRAME_ESTIMATOR}-largest/{seed}"] = with_ftl(seeded, estimator=FRAME_ESTIMATOR,
+                                                                  follower={"ftl": largest})  # fmt: skip
     return out
 
 

@@ -23,8 +23,8 @@ def test_cases_names_and_shortened_drift_runs() -> None:
     runs = ftl_bench.cases(duration_s=300.0, seeds=(1, 2))
     drift = [f"drift-{est}/{seed}" for est in ftl_bench.ESTIMATORS for seed in (1, 2)]
     framed = [f"drift-fg-isam2-{frame}/{seed}" for frame in ("mini96", "micromodem32") for seed in (1, 2)]
-    along = [f"drift-fg-isam2-along/{seed}" for seed in (1, 2)]
-    assert list(runs) == ["perfect-comms", "dead-zone-60s", "dead-zone-60s-loiter", *drift, *framed, *along]
+    largest = [f"drift-fg-isam2-largest/{seed}" for seed in (1, 2)]
+    assert list(runs) == ["perfect-comms", "dead-zone-60s", "dead-zone-60s-loiter", *drift, *framed, *largest]
     assert {runs[n].modem.frame for n in drift} == {"float64"}
     assert [runs[f"drift-fg-isam2-{f}/1"].modem.frame for f in ("mini96", "micromodem32")] == ["mini96", "micromodem32"]
     # Only the frame differs from the float64 run; only the offset rule in the "along" run.
@@ -34,9 +34,10 @@ def test_cases_names_and_shortened_drift_runs() -> None:
     assert [runs[f"drift-ekf/{s}"].simulation.seed for s in (1, 2)] == [1, 2]
     ftl = {n: next(v.ftl for v in runs[n].vehicle if v.ftl is not None) for n in runs}
     assert [ftl[f"drift-{est}/1"].estimator for est in ftl_bench.ESTIMATORS] == list(ftl_bench.ESTIMATORS)
-    assert ftl["drift-fg-isam2-along/1"].follower.ftl.offset_rule == "along"
-    same = dataclasses.replace(ftl["drift-fg-isam2-along/1"].follower.ftl, offset_rule="largest")
-    assert same == ftl["drift-fg-isam2/1"].follower.ftl
+    assert ftl["drift-fg-isam2/1"].follower.ftl.offset_rule == "along"  # the scenario's
+    old_rule = ftl["drift-fg-isam2-largest/1"].follower.ftl
+    assert (old_rule.offset_rule, old_rule.offset_sigmas) == ("largest", 3.0)
+    assert dataclasses.replace(old_rule, offset_rule="along", offset_sigmas=0.0) == ftl["drift-fg-isam2/1"].follower.ftl
     assert ftl["drift-closed-form/1"].follower.test_points == ((-40.0, 30.0), (-40.0, -30.0))
     assert ftl["drift-ekf/1"].follower.test_points == ()
     # Registry names (and "none"); the closed form's onboard baseline is its own config, not a special case.
