@@ -238,6 +238,7 @@ def measure(
                 "target": TARGET_BATCH_24H_S,
                 "measured": batch_24["wall_s"],
                 "met": batch_24["wall_s"] <= TARGET_BATCH_24H_S,
+                "hours": batch_24["hours"],  # 24 unless --hours scaled the lengths
             },
             "fixed_lag_p99_ms": {
                 "target": TARGET_FIXED_LAG_P99_MS,

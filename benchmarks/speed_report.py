@@ -38,7 +38,8 @@ def markdown(r: dict[str, Any]) -> str:
         f"numpy {env['numpy']}; load average at start {r['loadavg_start'][0]:.2f}, at end "
         f"{r['loadavg_end'][0]:.2f} (the cores are shared: above ~1 the wall times are inflated).", "",
         "## Targets", "",
-        f"- 24 h two-vehicle batch <= {t['batch_24h_s']['target']:g} s: {t['batch_24h_s']['measured']:.1f} s, "
+        f"- 24 h two-vehicle batch <= {t['batch_24h_s']['target']:g} s: {t['batch_24h_s']['measured']:.1f} s "
+        f"(the {t['batch_24h_s'].get('hours', 24.0):g} h log), "
         f"{met('batch_24h_s')}.",
         f"- fixed-lag p99 <= {t['fixed_lag_p99_ms']['target']:g} ms with memory flat: p99 "
         f"{fl['p99_ms']:.2f} ms; estimator memory {fl['estimator_mb_6h']:.1f} MB at {lo_h:g} h, "
