@@ -39,15 +39,12 @@ import dataclasses
 import json
 import logging
 import math
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from benchmarks import ftl_montecarlo
 from benchmarks.ftl_figure import figure
-from benchmarks.ftl_flight import Flight, collisions, fly, with_ftl
+from benchmarks.ftl_flight import Flight, fly, statistics, with_ftl
 from benchmarks.options import BenchOptions
 from coopnav.estimators.closed_form import ClosedFormConfig
 from coopnav.io.publish import staged_files
@@ -117,38 +114,6 @@ def cases(duration_s: float | None = None, seeds: tuple[int, ...] = DRIFT_SEEDS)
         out[f"drift-{FRAME_ESTIMATOR}-largest/{seed}"] = with_ftl(seeded, estimator=FRAME_ESTIMATOR,
                                                                   follower={"ftl": largest})  # fmt: skip
     return out
-
-
-def statistics(flights: Sequence[Flight]) -> dict[str, Any]:
-    """The benchmark's numbers for one run, pooled over its flights (seeds).
-
-    Args:
-        flights: The run's flights (one per seed).
-
-    Returns:
-        ``mean_m``, ``sd_m``, ``min_m``, ``max_m`` of the pooled separation samples,
-        ``collisions`` summed (episodes below ``d_min / 2``), ``messages_per_hour``
-        over all flights, request counts, ``seeds``, and where the FV had an LV
-        estimate the worst and the mean relative error.
-    """
-    sep = np.concatenate([f.separation_m for f in flights])
-    errors = np.concatenate([f.relative_error_m for f in flights])
-    errors = errors[np.isfinite(errors)]
-    hours = sum(f.hours for f in flights)
-    stats: dict[str, Any] = {
-        "mean_m": float(sep.mean()), "sd_m": float(sep.std()), "min_m": float(sep.min()), "max_m": float(sep.max()),
-        "collisions": sum(map(collisions, flights)), "messages_per_hour": sum(f.messages for f in flights) / hours,
-        "bytes_per_hour": sum(f.bytes_sent for f in flights) / hours,
-        "status_requests": sum(f.status_requests for f in flights),
-        "range_requests": sum(f.range_requests for f in flights),
-        "procedures": sum(f.procedures for f in flights), "seeds": len(flights),
-        "wall_s": sum(f.wall_s for f in flights),
-    }  # fmt: skip
-    if errors.size:
-        stats["max_relative_error_m"] = float(errors.max())
-        stats["mean_relative_error_m"] = float(errors.mean())
-        stats["rms_relative_error_m"] = float(np.sqrt(np.mean(errors**2)))
-    return stats
 
 
 def measure(duration_s: float | None = None, parallel: ParallelConfig | None = None) -> dict[str, dict[str, Any]]:

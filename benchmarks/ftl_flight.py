@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -122,3 +123,35 @@ def collisions(flight: Flight) -> int:
     """Episodes of true separation below ``d_min / 2`` in one flight."""
     below = flight.separation_m < flight.d_min_m / 2.0
     return int(np.count_nonzero(below[1:] & ~below[:-1])) + int(below[0])
+
+
+def statistics(flights: Sequence[Flight]) -> dict[str, Any]:
+    """The benchmark's numbers for one run, pooled over its flights (seeds).
+
+    Args:
+        flights: The run's flights (one per seed).
+
+    Returns:
+        ``mean_m``, ``sd_m``, ``min_m``, ``max_m`` of the pooled separation samples,
+        ``collisions`` summed (episodes below ``d_min / 2``), ``messages_per_hour``
+        over all flights, request counts, ``seeds``, and where the FV had an LV
+        estimate the worst and the mean relative error.
+    """
+    sep = np.concatenate([f.separation_m for f in flights])
+    errors = np.concatenate([f.relative_error_m for f in flights])
+    errors = errors[np.isfinite(errors)]
+    hours = sum(f.hours for f in flights)
+    stats: dict[str, Any] = {
+        "mean_m": float(sep.mean()), "sd_m": float(sep.std()), "min_m": float(sep.min()), "max_m": float(sep.max()),
+        "collisions": sum(map(collisions, flights)), "messages_per_hour": sum(f.messages for f in flights) / hours,
+        "bytes_per_hour": sum(f.bytes_sent for f in flights) / hours,
+        "status_requests": sum(f.status_requests for f in flights),
+        "range_requests": sum(f.range_requests for f in flights),
+        "procedures": sum(f.procedures for f in flights), "seeds": len(flights),
+        "wall_s": sum(f.wall_s for f in flights),
+    }  # fmt: skip
+    if errors.size:
+        stats["max_relative_error_m"] = float(errors.max())
+        stats["mean_relative_error_m"] = float(errors.mean())
+        stats["rms_relative_error_m"] = float(np.sqrt(np.mean(errors**2)))
+    return stats

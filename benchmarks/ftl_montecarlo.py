@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 from scipy.stats import chi2
 
-from benchmarks.ftl_flight import Flight, collisions, fly, with_ftl
+from benchmarks.ftl_flight import Flight, collisions, fly, statistics, with_ftl
 from coopnav.parallel import ParallelConfig
 from sim.modem import DeadZone
 from sim.scenario import SCENARIOS_DIR, Scenario, load_scenario
@@ -107,19 +107,19 @@ def rate_upper_bound(events: int, hours: float, confidence: float = CONFIDENCE) 
 
 def summarise(draws: Sequence[MissionDraw], flights: Sequence[Flight]) -> dict[str, Any]:
     """The Monte Carlo's numbers: collisions and their rate bound, the separation's spread, the traffic."""
-    hours = sum(f.hours for f in flights)
+    pooled = statistics(flights)
     sep = np.concatenate([f.separation_m for f in flights])
     per = [collisions(f) for f in flights]
+    hours = sum(f.hours for f in flights)
     return {
-        "missions": len(flights), "hours": hours, "collisions": sum(per),
+        "missions": len(flights), "hours": hours, "collisions": pooled["collisions"],
         "missions_with_collision": [d.index for d, c in zip(draws, per, strict=True) if c],
-        "collision_rate_upper_95_per_h": rate_upper_bound(sum(per), hours),
-        "separation_m": {"mean": float(sep.mean()), "sd": float(sep.std()), "min": float(sep.min()),
+        "collision_rate_upper_95_per_h": rate_upper_bound(pooled["collisions"], hours),
+        "separation_m": {"mean": pooled["mean_m"], "sd": pooled["sd_m"], "min": pooled["min_m"],
                          **{f"p{p:g}": float(np.percentile(sep, p)) for p in PERCENTILES}},
         "min_separation_by_mission_m": [float(f.separation_m.min()) for f in flights],
-        "messages_per_hour": sum(f.messages for f in flights) / hours,
-        "bytes_per_hour": sum(f.bytes_sent for f in flights) / hours,
-        "wall_s": sum(f.wall_s for f in flights),
+        "messages_per_hour": pooled["messages_per_hour"], "bytes_per_hour": pooled["bytes_per_hour"],
+        "wall_s": pooled["wall_s"],
     }  # fmt: skip
 
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from benchmarks import ftl_bench, ftl_montecarlo
-from benchmarks.ftl_flight import Flight, fly
+from benchmarks.ftl_flight import Flight, fly, statistics
 from coopnav.estimators import registry
 from coopnav.estimators.closed_form import ClosedFormConfig
 
@@ -53,7 +53,7 @@ def test_cases_names_and_shortened_drift_runs() -> None:
 
 def test_a_short_drift_run_reports_its_relative_error() -> None:
     runs = ftl_bench.cases(duration_s=120.0, seeds=(1,))
-    stats = ftl_bench.statistics([fly(runs["drift-fg-isam2/1"])])
+    stats = statistics([fly(runs["drift-fg-isam2/1"])])
     assert set(stats) >= STAT_KEYS | {"max_relative_error_m", "mean_relative_error_m", "rms_relative_error_m"}
     assert stats["mean_relative_error_m"] <= stats["rms_relative_error_m"] <= stats["max_relative_error_m"]
     assert 0.0 <= stats["mean_relative_error_m"] <= stats["max_relative_error_m"] < 20.0
@@ -68,7 +68,7 @@ def test_statistics_pool_seeds_and_count_collision_episodes() -> None:
         )  # fmt: skip
 
     # Below d_min / 2 = 4 m: one episode in the first flight (two samples), two in the second.
-    stats = ftl_bench.statistics([flight([10.0, 3.0, 3.5, 9.0], 30), flight([2.0, 9.0, 1.0, 12.0], 60)])
+    stats = statistics([flight([10.0, 3.0, 3.5, 9.0], 30), flight([2.0, 9.0, 1.0, 12.0], 60)])
     assert stats["collisions"] == 3
     assert (stats["min_m"], stats["max_m"]) == (1.0, 12.0)
     assert stats["mean_m"] == pytest.approx(49.5 / 8.0)

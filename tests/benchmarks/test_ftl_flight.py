@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from benchmarks.ftl_bench import statistics
-from benchmarks.ftl_flight import fly, with_ftl
+from benchmarks.ftl_flight import fly, statistics, with_ftl
 from sim.scenario import SCENARIOS_DIR, load_scenario
 
 STAT_KEYS = {"mean_m", "sd_m", "min_m", "max_m", "collisions", "messages_per_hour", "bytes_per_hour"}
