@@ -68,7 +68,7 @@ class AcousticChannel:
         """
         self.config = config
         self._format = frame_format(config.frame)
-        self._addresses = list(vehicles)
+        self._addresses = Addresses(tuple(dict.fromkeys(vehicles)))
         self._rng = rng
         self._queue: deque[_Outgoing] = deque()
         self._events: list[tuple[float, int, str, _Outgoing, float]] = []
@@ -207,7 +207,7 @@ class AcousticChannel:
                 self._event(when, lost, out.packet, out.src, out.dst)
                 return
             self._event(when, "delivered", out.packet, out.src, out.dst)
-            self.deliveries.append((out.dst, decode(out.frame, self._format, self._fleet(), when)))
+            self.deliveries.append((out.dst, decode(out.frame, self._format, self._addresses, when)))
         elif kind == "ping_arrived":
             r_out = self._range_at(out.src, out.dst, when)
             lost = self._lost(value, when, r_out)
@@ -233,8 +233,11 @@ class AcousticChannel:
             )
 
     def _fleet(self, *names: str) -> Addresses:
-        self._addresses += [n for n in dict.fromkeys(names) if n not in self._addresses]
-        return Addresses(tuple(self._addresses))
+        """The address table, a vehicle new to the channel given the next address (rebuilt only then)."""
+        new = [n for n in dict.fromkeys(names) if n not in self._addresses.vehicles]
+        if new:
+            self._addresses = Addresses((*self._addresses.vehicles, *new))
+        return self._addresses
 
     def _encode(self, out: _Outgoing, t0: float) -> bytes:
         """The frame the sender's modem puts on the air (a packed format's rounding included)."""
