@@ -85,10 +85,10 @@ def encode_report(report: StatusReport, fmt: FrameFormat, addresses: Addresses) 
     for f, value in ((fmt.t_sent, report.t_sent), (fmt.north, report.north), (fmt.east, report.east),
                      (fmt.depth, report.depth), (fmt.course, report.course), (fmt.speed, report.speed)):  # fmt: skip
         out.put(f.encode(value, frame), f.bits)
+    w = fmt.waypoint
     for label, wp in (("current_wp", report.current_wp), ("next_wp", report.next_wp)):
         for axis, value in zip(("north", "east"), wp or (), strict=False):
-            f = fmt.waypoint
-            out.put(Field(f"{label} {axis}", f.bits, f.quantum, f.kind, f.unit).encode(value, frame), f.bits)
+            out.put(w.encode(value, frame, f"{label} {axis}"), w.bits)
     return out.to_bytes(fmt.frame_bytes)
 
 

@@ -73,14 +73,15 @@ class Field:
         """The one-sigma rounding error of a value carried by this field."""
         return self.quantum / math.sqrt(_UNIFORM_VARIANCE_DIVISOR)
 
-    def encode(self, value: float, frame: str) -> int:
-        """The field's code for ``value``.
+    def encode(self, value: float, frame: str, name: str | None = None) -> int:
+        """The field's code for ``value`` (``name``: what errors call it, default the field's name).
 
         Raises:
             CodecError: If the value is not finite, or beyond an unsigned or signed field's reach.
         """
+        name = self.name if name is None else name
         if not math.isfinite(value):
-            raise CodecError(f"{frame}: {self.name}={value!r} is not a finite number; no frame can carry it")
+            raise CodecError(f"{frame}: {name}={value!r} is not a finite number; no frame can carry it")
         steps = round(value / self.quantum)
         if self.kind == "cyclic":
             return steps % self.steps
@@ -89,7 +90,7 @@ class Field:
         if not low <= steps <= high:
             reach = f"0 to {self.largest:g}" if self.kind == "unsigned" else f"+-{self.largest:g}"
             raise CodecError(
-                f"{frame}: {self.name}={value!r}{self.unit} is beyond its {self.bits}-bit field ({reach}{self.unit} "
+                f"{frame}: {name}={value!r}{self.unit} is beyond its {self.bits}-bit field ({reach}{self.unit} "
                 f"in steps of {self.quantum:g}); use a larger frame format"
                 + (", or a mission datum nearer the vehicles" if self.kind == "signed" else "")
             )
