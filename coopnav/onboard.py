@@ -46,6 +46,7 @@ __all__ = [
     "check_estimator",
     "onboard_estimators",
     "with_frame_rounding",
+    "with_known_start",
 ]
 
 #: Default longest time between two estimate refreshes when no range arrives (s): between ranges
@@ -159,6 +160,23 @@ def with_frame_rounding(config: Any, fmt: FrameFormat) -> Any:
     return dataclasses.replace(config, odometry=widened)
 
 
+def with_known_start(config: Any, offset_sigma_m: float | None) -> Any:
+    """An estimator config whose prior holds what the mission knows of the LV's start (``None``: as it is).
+
+    Args:
+        config: The estimator's resolved config.
+        offset_sigma_m: One-sigma of the LV's DR origin relative to the FV's (m), or ``None``.
+
+    Returns:
+        The config, its ``prior.offset_sigma_m`` replaced where it has a
+        :class:`~coopnav.models.drift.DriftPrior`.
+    """
+    prior = getattr(config, "prior", None)
+    if offset_sigma_m is None or not isinstance(prior, DriftPrior):
+        return config
+    return dataclasses.replace(config, prior=dataclasses.replace(prior, offset_sigma_m=offset_sigma_m))
+
+
 class OnboardController:
     """The FV's estimator and FTL follower behind one :meth:`step` (see the module docstring).
 
@@ -186,10 +204,7 @@ class OnboardController:
             spec = registry.spec(cfg.estimator)
             resolved = spec.resolve(Pair(fv=cfg.vehicle, lv=cfg.leader), cfg.estimator_config)
             resolved = with_frame_rounding(resolved, frame_format(cfg.frame))
-            if cfg.start_offset_sigma_m is not None and isinstance(getattr(resolved, "prior", None), DriftPrior):
-                prior = dataclasses.replace(resolved.prior, offset_sigma_m=cfg.start_offset_sigma_m)
-                resolved = dataclasses.replace(resolved, prior=prior)
-            self.estimator = spec.build(resolved)
+            self.estimator = spec.build(with_known_start(resolved, cfg.start_offset_sigma_m))
             self._drift_in_covariance = spec.drift_in_covariance
         self.correction: RelativeEstimate | None = None
         self.refreshed = False
