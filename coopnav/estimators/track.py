@@ -20,7 +20,10 @@ import logging
 import math
 from dataclasses import dataclass
 
-from coopnav.frames import wrap_scalar
+import numpy as np
+from numpy.typing import ArrayLike
+
+from coopnav.frames import FloatArray, wrap_angle, wrap_scalar
 from coopnav.messages import NavSample, StatusReport
 from coopnav.models.motion import dead_reckon, fly_reported_plan
 
@@ -192,6 +195,44 @@ class DrTrack:
             t, p0.north + w * (p1.north - p0.north), p0.east + w * (p1.east - p0.east), wrap_scalar(heading),
             p0.speed + w * (p1.speed - p0.speed), p0.depth + w * (p1.depth - p0.depth),
         )  # fmt: skip
+
+    def poses_at(self, times: ArrayLike) -> FloatArray:
+        """``(north, east, heading)`` of :meth:`at` for every time, as one ``(n, 3)`` array.
+
+        Smoothing a whole log asks for a vehicle's DR at each of its own samples, tens of
+        thousands of times; one Python call of :meth:`at` each was a tenth of the fleet
+        view's graph time. Between two plain samples the interpolation is :meth:`at`'s
+        arithmetic on arrays, so it gives the same floats; the times :meth:`at` treats
+        otherwise (before the first sample, after the last, after a status report's plan)
+        are asked of it one by one, so the rule stays in one place.
+
+        Args:
+            times: Times (s), any order.
+
+        Returns:
+            One row per time, equal to :meth:`at`'s pose.
+
+        Raises:
+            ValueError: If the track is empty.
+        """
+        t = np.asarray(times, dtype=np.float64).reshape(-1)
+        if not self._poses:
+            raise ValueError(f"{self.vehicle}: no DR samples yet")
+        at = np.array([(p.t, p.north, p.east, p.heading) for p in self._poses], dtype=np.float64)
+        planned = np.array([bool(p.route) for p in self._poses])
+        i = np.searchsorted(at[:, 0], t, side="right")
+        inside = (i > 0) & (i < len(self._poses))
+        inside[inside] = ~planned[i[inside] - 1]
+        p0, p1 = at[i[inside] - 1], at[i[inside]]
+        w = (t[inside] - p0[:, 0]) / (p1[:, 0] - p0[:, 0])
+        out = np.empty((t.size, 3), dtype=np.float64)
+        out[inside, 0] = p0[:, 1] + w * (p1[:, 1] - p0[:, 1])
+        out[inside, 1] = p0[:, 2] + w * (p1[:, 2] - p0[:, 2])
+        out[inside, 2] = wrap_angle(p0[:, 3] + w * wrap_angle(p1[:, 3] - p0[:, 3]))
+        for j in np.flatnonzero(~inside).tolist():
+            pose = self.at(float(t[j]))
+            out[j] = (pose.north, pose.east, pose.heading)
+        return out
 
     def distance_between(self, t0: float, t1: float) -> float:
         """DR distance travelled between two times (path length through the samples).

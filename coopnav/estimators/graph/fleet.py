@@ -31,7 +31,6 @@ from coopnav.estimators.graph.keys import SCALE, Chain, is_scale
 from coopnav.estimators.graph.relative import relative_estimate
 from coopnav.estimators.inputs import VehicleTracks
 from coopnav.estimators.protocol import Pair
-from coopnav.estimators.track_arrays import dr_at
 from coopnav.frames import FloatArray, wrap_angle
 from coopnav.messages import Message, NavSample, RangeMeasurement, RelativeEstimate, StatusReport
 from coopnav.models import horizontal_range
@@ -281,7 +280,7 @@ class FleetGraph:
             return Trajectory(vehicle, np.asarray(chain.times), key[:, 0], key[:, 1], wrap_angle(key[:, 2]))
         t = np.asarray(times, dtype=np.float64)
         idx = np.maximum(np.searchsorted(np.asarray(chain.times), t, side="right") - 1, 0)
-        at = dr_at(self.tracks[vehicle], t)
+        at = self.tracks[vehicle].poses_at(t)
         key, key_dr = key[idx], np.array([(p.north, p.east, p.heading) for p in chain.dr])[idx]
         # pose_k (+) (dr_k (-) dr(t)) for every time at once (a whole log's DR samples): the DR
         # step turned into keyframe k's body frame, then out by its smoothed heading.
