@@ -21,7 +21,8 @@ def test_a_short_fleet_run_scores_both_cases_and_writes_its_files(tmp_path: Path
     assert 1 < fleet["pairs_ranged"] <= 8 * 7 // 2
     assert pair["pairs_ranged"] == 1
     assert fleet["cli_wall_s"] > fleet["wall_s"] + fleet["pairs_s"]
-    assert fleet["peak_mb"] > fleet["log_loaded_mb"] > 0.0
+    # Both are the process's high-water mark: on this 2-minute log reading may set it, smoothing not pass it.
+    assert fleet["peak_mb"] >= fleet["log_loaded_mb"] > 0.0
     fleet_bench.write(results, tmp_path)
     assert json.loads((tmp_path / "fleet.json").read_text())["cases"]["pair"]["vehicles"] == 2
     assert "Eight vehicles:" in (tmp_path / "fleet.md").read_text()
