@@ -27,6 +27,7 @@ vehicles; the origin priors (or beacons) hold them.
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Mapping
 from dataclasses import replace
 from typing import Any
@@ -35,11 +36,13 @@ import gtsam
 import numpy as np
 
 from coopnav.errors import EstimatorError
+from coopnav.estimators.graph import keys as key_chars
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.factors import link_name, pose_of
 from coopnav.estimators.graph.keys import LABELS, SCALE, Chain, is_scale, scale_name
 from coopnav.estimators.graph.polish import polish
 from coopnav.estimators.graph.profile import UnknownRange, minimum
+from coopnav.estimators.graph.relinearize import Thresholds, thresholds
 from coopnav.estimators.graph.scaled_odometry import held_scales, scaled_odometry_factor
 from coopnav.estimators.graph.solvers import BatchSolver, Solver, make_solver
 from coopnav.estimators.graph.terms import OdometryTerm, RangeTerm, Term, remade, unknowns
@@ -85,6 +88,8 @@ class PoseGraph:
         self._new_stamps: dict[int, float] = {}
         self._new_unknowns: list[UnknownRange] = []
         self._gathered = 0
+        self._range_sigma_min = math.inf  # the smallest range sigma so far: the relinearisation thresholds'
+        self._relinearize: Thresholds | None = None
         self.reseeded = 0
         self.gauge = config.pair.fv
         self.terms: list[Term] = []
@@ -193,7 +198,8 @@ class PoseGraph:
         noise = gtsam.noiseModel.Diagonal.Sigmas(np.array(sigmas))
         self._add_factor(gtsam.PriorFactorPose2(key, pose_of(origin), noise))
         if self.config.scale_in_state:
-            scale_key = self._scales[vehicle] = int(gtsam.LabeledSymbol(ord("k"), ord(chain.label), 0).key())
+            symbol = gtsam.LabeledSymbol(ord(key_chars.ODOMETRY_SCALE_CHR), ord(chain.label), 0)
+            scale_key = self._scales[vehicle] = int(symbol.key())
             start = self.config.scale_of(vehicle)
             self._insert(scale_key, start, origin.t)
             scale_noise = gtsam.noiseModel.Isotropic.Sigma(1, prior.scale_error_sigma)
@@ -204,9 +210,11 @@ class PoseGraph:
         """The key of a beacon, a link's bias or the scale (made, with its prior, if new)."""
         if name in self._static:
             return self._static[name]
-        key = int(gtsam.symbol("s", len(self._static)))
-        self._static[name] = key
         cfg = self.config
+        # Beacons (Point2) and range unknowns (double) get their own characters: iSAM2's thresholds are per character.
+        char = key_chars.BEACON_CHR if name in cfg.beacons else key_chars.RANGE_UNKNOWN_CHR
+        key = int(gtsam.symbol(char, len(self._static)))
+        self._static[name] = key
         if name in cfg.beacons:
             where = np.array(cfg.beacons[name][:2], dtype=np.float64)  # a Point2
             self._insert(key, where, t)
@@ -237,6 +245,7 @@ class PoseGraph:
         which = cfg.ranges.scale_of(link)
         scale = None if which is None else self.static(SCALE if which == "common" else scale_name(link), t)
         term = RangeTerm(ends, keys, ends[1] not in cfg.beacons, horizontal_m, sigma_m, bias, scale)
+        self._range_sigma_min = min(self._range_sigma_min, cfg.range_sigma(ends, sigma_m))
         self._add_factor(term.factor(cfg), term)
         self.ranges_used += 1
         self._gathered += 1
@@ -259,12 +268,22 @@ class PoseGraph:
         keep = [*self._static.values(), *self._scales.values(),
                 *(k for c in self.chains.values() for k in (c.keys[0], c.keys[-1]))]  # fmt: skip
         self.solver.add(self._new_graph, self._new_values, self._gathered, stamps=self._new_stamps, keep=keep,
-                        unknowns=self._new_unknowns)  # fmt: skip
+                        unknowns=self._new_unknowns, relinearize=self.relinearize_thresholds())  # fmt: skip
         self._new_graph = gtsam.NonlinearFactorGraph()
         self._new_values = gtsam.Values()
         self._new_stamps = {}
         self._new_unknowns = []
         self._gathered = 0
+
+    def relinearize_thresholds(self) -> Thresholds | None:
+        """The incremental solvers' relinearisation thresholds (:mod:`.relinearize`), fixed at the first ranges.
+
+        They derive from the smallest range sigma of the ranges handed over first; before any
+        range, ``None`` (the solver's single threshold).
+        """
+        if self._relinearize is None and math.isfinite(self._range_sigma_min):
+            self._relinearize = thresholds(self.config, self._range_sigma_min)
+        return self._relinearize
 
     def solution(self) -> gtsam.Values:
         """The current estimate of every variable in the solver (everything gathered handed over first)."""
@@ -390,7 +409,7 @@ class PoseGraph:
             self.solver.reseed(values)
         else:
             self.solver = make_solver(self.config.solver)
-            self.solver.add(self._record, values, self.ranges_used)
+            self.solver.add(self._record, values, self.ranges_used, relinearize=self.relinearize_thresholds())
         self.reseeded += 1
 
     def renoise(self, config: GraphConfig) -> None:

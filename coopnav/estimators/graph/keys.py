@@ -2,6 +2,8 @@
 
 A vehicle's nodes are GTSAM multi-robot ``LabeledSymbol`` keys (``x``, the
 vehicle's label, the node's index), so a key says whose node it is and which.
+Each vehicle's odometry scale error (incremental modes) is ``k`` and its label.
+Range unknowns (``s``) and beacons (``b``) are numbered in order of making.
 Range unknowns are named by link: a link's bias by the link (``a~b``), the
 common range scale ``range_scale``, and a link's own scale ``range_scale.a~b``.
 """
@@ -18,6 +20,9 @@ from coopnav.estimators.track import DrPose
 
 #: One ``LabeledSymbol`` label per vehicle.
 LABELS = string.ascii_lowercase + string.ascii_uppercase
+#: Each variable type's key character (iSAM2's relinearisation thresholds are per character):
+#: vehicles' nodes and odometry scale errors (``LabeledSymbol``), range unknowns and beacons (``Symbol``).
+POSE_CHR, ODOMETRY_SCALE_CHR, RANGE_UNKNOWN_CHR, BEACON_CHR = "x", "k", "s", "b"
 SCALE = "range_scale"
 
 
@@ -47,7 +52,7 @@ class Chain:
 
     def append(self, dr: DrPose) -> int:
         """Make the next node from a DR pose; its key."""
-        key = int(gtsam.LabeledSymbol(ord("x"), ord(self.label), self.made).key())
+        key = int(gtsam.LabeledSymbol(ord(POSE_CHR), ord(self.label), self.made).key())
         self.made += 1
         self.keys.append(key)
         self.times.append(dr.t)

@@ -30,6 +30,7 @@ import numpy as np
 from coopnav.errors import EstimatorError
 from coopnav.estimators.graph.polish import Proxy, polish, tight_lm
 from coopnav.estimators.graph.profile import Profile, UnknownRange
+from coopnav.estimators.graph.relinearize import Thresholds
 from coopnav.estimators.parts import SolverConfig
 from coopnav.frames import FloatArray
 
@@ -38,8 +39,10 @@ from coopnav.frames import FloatArray
 EARLY = 10
 #: Batch: after the early ranges, solve again whenever the ranges have grown by this factor.
 _BATCH_GROWTH = 2.0
-#: iSAM2 relinearises variables that moved more than this (m or rad): range factors are
-#: strongly nonlinear while the drift is being found, and robust weights refresh only then.
+#: iSAM2 relinearises variables that moved more than this (m or rad) when the graph gives no
+#: thresholds per variable type (:mod:`coopnav.estimators.graph.relinearize`, which the pose
+#: graph derives from its first ranges): range factors are strongly nonlinear while the drift is
+#: being found, and robust weights refresh only then.
 RELINEARIZE_THRESHOLD = 0.01
 #: Fixed-lag: the window's nodes leave it in this many batches a lag, not at every update.
 #: Each marginalisation re-eliminates the whole window (GTSAM's smoother orders the leaving
@@ -190,13 +193,18 @@ class Isam2Solver:
             config: The solver settings.
         """
         self.config = config
-        params = gtsam.ISAM2Params()
-        params.relinearizeSkip = 1
-        params.setRelinearizeThreshold(RELINEARIZE_THRESHOLD)
-        params.setFactorization(config.factorization)
-        self._isam = self._make(params)
+        self._isam = self._make(self._params(None))
         self._updates = 0
         self._solution: gtsam.Values | None = None
+        #: Variables relinearised, summed over the updates (what each update's cost grows with).
+        self.relinearized = 0
+
+    def _params(self, thresholds: Thresholds | None) -> Any:
+        params = gtsam.ISAM2Params()
+        params.relinearizeSkip = 1
+        params.setRelinearizeThreshold(RELINEARIZE_THRESHOLD if thresholds is None else thresholds.threshold_map())
+        params.setFactorization(self.config.factorization)
+        return params
 
     def _make(self, params: Any) -> Any:
         return gtsam.ISAM2(params)
@@ -205,10 +213,19 @@ class Isam2Solver:
         return self._isam
 
     def add(self, factors: gtsam.NonlinearFactorGraph, values: gtsam.Values, ranges: int, **kw: Any) -> None:
-        """One incremental update (the first from a Levenberg-Marquardt solve if ``start_ranges``)."""
+        """One incremental update (the first from a Levenberg-Marquardt solve if ``start_ranges``).
+
+        ``kw["relinearize"]`` (:class:`~coopnav.estimators.graph.relinearize.Thresholds`), read at
+        the first update only, sets the relinearisation thresholds per variable type: they derive
+        from the first ranges' sigma, so the (still empty) smoother is made again with them there.
+        """
         del ranges
-        if self._updates == 0 and self.config.start_ranges:
-            values = gtsam.LevenbergMarquardtOptimizer(factors, values, tight_lm()).optimize()
+        if self._updates == 0:
+            thresholds: Thresholds | None = kw.get("relinearize")
+            if thresholds is not None:
+                self._isam = self._make(self._params(thresholds))
+            if self.config.start_ranges:
+                values = gtsam.LevenbergMarquardtOptimizer(factors, values, tight_lm()).optimize()
         self._update(factors, values, **kw)
         self._updates += 1
         # While the first ranges still move the solution far, one more relinearising step
@@ -218,7 +235,7 @@ class Isam2Solver:
         self._solution = None
 
     def _update(self, factors: gtsam.NonlinearFactorGraph, values: gtsam.Values, **_: Any) -> None:
-        self._isam.update(factors, values)
+        self.relinearized += self._isam.update(factors, values).getVariablesRelinearized()
 
     def _iterate(self) -> None:
         self._isam.update(gtsam.NonlinearFactorGraph(), gtsam.Values(), force_relinearize=True)
@@ -304,6 +321,7 @@ class FixedLagSolver(Isam2Solver):
             self._window.append((t, key))
         self._retire(self._now - self.config.lag_s, values)
         self._isam.update(factors, values, stamped)
+        self.relinearized += self._isam.getISAM2Result().getVariablesRelinearized()
 
     def _batch_stamp(self, t: float) -> float:
         """A key's stamp: its time rounded up to the next batch boundary (:data:`MARGINAL_BATCHES`)."""
