@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from coopnav.bulk import paused_gc
 from coopnav.io.bags.columns import TopicRows
 from coopnav.io.duplicates import screen_duplicates
 from coopnav.io.log import MissionLog, ReadReport
@@ -90,8 +91,9 @@ class BagRows:
         return dict(sorted(found.items()))
 
     def records(self) -> tuple[Message, ...]:
-        """Every kept record, in time order."""
-        made = [r.make() for r in self.rows]
+        """Every kept record, in time order (made with the cycle collector paused: :mod:`coopnav.bulk`)."""
+        with paused_gc():
+            made = [r.make() for r in self.rows]
         # One object array of every topic's records, gathered in time order by numpy (not a loop per record).
         flat = np.empty(sum(map(len, made)), dtype=object)
         bases = np.cumsum([0] + [len(m) for m in made])

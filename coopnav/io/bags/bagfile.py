@@ -23,6 +23,7 @@ from typing import Any, Literal
 
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import Connection
+from rosbags.typesys.store import Typestore
 
 from coopnav.errors import LogFormatError
 from coopnav.io.bags.msgdefs import typestore
@@ -135,9 +136,32 @@ def damaged(path: str | Path, exc: BaseException) -> BagError:
     return BagError(f"{path}: cannot read the bag ({detail}); it is corrupt or truncated: copy or record it again")
 
 
+class _Reader(AnyReader):
+    """rosbags' reader, its fallback typestore (coopnav's types) built only if rosbags asks for it.
+
+    rosbags reads the fallback only for a bag that carries no type definitions of its own (an
+    old ROS2 bag); every ROS1 bag and every bag coopnav writes carries them. Building the
+    fallback imports rosbags' whole ROS distribution store (about 200 types, 0.6 s), which
+    is most of the time a fresh process takes to read a small bag.
+    """
+
+    def __init__(self, where: Path, ros1: bool) -> None:
+        self._ros1 = ros1
+        super().__init__([where])
+
+    @property
+    def default_typestore(self) -> Typestore:  # rosbags reads this only when it needs the fallback
+        """The store of coopnav's types for the bag's ROS generation (:func:`~coopnav.io.bags.msgdefs.typestore`)."""
+        return typestore(self._ros1)
+
+    @default_typestore.setter
+    def default_typestore(self, value: Typestore | None) -> None:
+        """Ignore rosbags' ``None``: the fallback is always coopnav's types."""
+
+
 def _opened(where: Path, ros1: bool, *, indexed: bool) -> AnyReader:
     """An open rosbags reader of the bag, a ROS1 bag's index read as arrays if ``indexed`` (ros1index)."""
-    reader = AnyReader([where], default_typestore=typestore(ros1))
+    reader = _Reader(where, ros1)
     if indexed:
         reader.readers = [IndexedReader(where)]
     reader.open()
