@@ -163,8 +163,20 @@ class _Gathered:
         return [self.wanted[c] for c in self.conn.tolist()]
 
 
-def _raw(reader: AnyReader, p: Path, wanted: list[Connection]) -> RawMessages:
-    """Every wanted message, in bag order: from a ROS1 bag's chunks directly, else through rosbags."""
+def raw_messages(reader: AnyReader, p: Path, wanted: list[Connection]) -> RawMessages:
+    """Every wanted message, in bag order: from a ROS1 bag's chunks directly, else through rosbags.
+
+    Args:
+        reader: The open reader.
+        p: The bag, for messages.
+        wanted: The connections to read.
+
+    Returns:
+        The messages (each with its connection as its place in ``wanted``).
+
+    Raises:
+        BagError: If the bag's data cannot be read.
+    """
     if not wanted:
         return RawMessages(np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), Payloads.of([]))
     direct = ros1_raw(reader, wanted)
@@ -183,7 +195,7 @@ def _raw(reader: AnyReader, p: Path, wanted: list[Connection]) -> RawMessages:
 
 def _gather(reader: AnyReader, p: Path, wanted: list[Connection]) -> tuple[list[_Gathered], Counter[int]]:
     """Every wanted message's raw bytes, by topic, each with its position in bag order."""
-    got = _raw(reader, p, wanted)
+    got = raw_messages(reader, p, wanted)
     read: Counter[int] = Counter(
         dict(zip([c.id for c in wanted], np.bincount(got.conn, minlength=len(wanted)).tolist(), strict=True))
     )

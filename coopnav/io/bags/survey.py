@@ -14,10 +14,14 @@ from rosbags.interfaces import Connection
 
 from coopnav.io.bags import msgdefs
 from coopnav.io.bags.bagfile import decode, iter_messages, iter_raw, open_bag
-from coopnav.io.bags.reader import read_embedded
+from coopnav.io.bags.layout import fixed_columns
+from coopnav.io.bags.reader import raw_messages, read_embedded
 from coopnav.io.bags.ros1index import index_tables
 from coopnav.io.bags.ros1raw import ros1_raw
+from coopnav.io.bags.ros2index import ros2_spans
 from coopnav.io.bags.topicmap import TopicMap
+
+_ENDS = ("src", "dest")  # an AcousticRange's two modem ids
 
 
 @dataclass(frozen=True, slots=True)
@@ -115,8 +119,7 @@ def survey_of(reader: AnyReader, p: Path) -> BagSurvey:
         ids = _modem_ids(_timed_ranges(reader, p, times))
         spans = {t: (len(ts), min(ts), max(ts)) for t, ts in times.items()}
     else:
-        ranges = [c for c in reader.connections if c.msgtype == msgdefs.ACOUSTIC_RANGE]
-        ids = _modem_ids((conn, msg) for conn, _, msg in iter_messages(reader, p, ranges))
+        ids = _range_ids(reader, p, [c for c in reader.connections if c.msgtype == msgdefs.ACOUSTIC_RANGE])
     frames: dict[str, str] = {}
     for conn, msg in _first_messages(reader, p, [c for c in reader.connections if c.msgtype == msgdefs.ODOMETRY]):
         frames.setdefault(conn.topic, str(msg.header.frame_id))
@@ -151,14 +154,22 @@ def _entries(bag: object) -> dict[int, np.ndarray] | None:
 
 
 def _indexed_spans(reader: AnyReader) -> dict[str, tuple[int, int, int]] | None:
-    """Each topic's message count and first and last bag time from a ROS1 bag's index, without reading a message.
+    """Each topic's message count and first and last bag time from the bag's index, without reading a message.
 
     rosbags reads a ROS1 bag's messages by this index (each connection's, sorted by time), so it
-    counts exactly the messages a read yields. ``None`` for ROS2 bags (their storage is read instead).
+    counts exactly the messages a read yields; a ROS2 bag's come from its storage's index
+    (:mod:`coopnav.io.bags.ros2index`). ``None`` if there is none to read (every message's time is read instead).
     """
-    if reader.is2:
-        return None
     spans: dict[str, tuple[int, int, int]] = {}
+    if reader.is2:  # each storage's own index (MCAP's message indexes, SQLite's aggregates)
+        for bag in reader.readers:
+            got = ros2_spans(bag)
+            if got is None:
+                return None
+            for topic, (n, first, last) in got.items():
+                had, low, high = spans.get(topic, (0, first, last))
+                spans[topic] = (had + n, min(low, first), max(high, last))
+        return spans
     for bag in reader.readers:
         tables = _entries(bag)
         if tables is None:
@@ -179,6 +190,29 @@ def _timed_ranges(reader: AnyReader, path: Path, times: dict[str, list[int]]) ->
         times[conn.topic].append(ns)
         if conn.msgtype == msgdefs.ACOUSTIC_RANGE:
             yield conn, decode(reader, path, conn, raw)
+
+
+def _range_ids(reader: AnyReader, p: Path, ranges: list[Connection]) -> dict[str, tuple[int, ...]]:
+    """The modem ids of some range connections: each connection's ``src`` and ``dest`` read as columns.
+
+    A connection whose messages have no fixed layout (:func:`~coopnav.io.bags.layout.fixed_columns`)
+    is decoded message by message, which gives the same ids.
+    """
+    ids: dict[str, set[int]] = defaultdict(set)
+    slow: list[Connection] = []
+    for conn in ranges:
+        got = raw_messages(reader, p, [conn])
+        if not len(got.raws):
+            continue
+        first = decode(reader, p, conn, got.raws[0])
+        cols = fixed_columns(reader.typestore, conn.msgtype, got.raws, not reader.is2, _ENDS, first)
+        if cols is None:
+            slow.append(conn)
+            continue
+        ids[conn.topic] |= set(np.unique(np.concatenate([cols[f] for f in _ENDS])).tolist())
+    for topic, seen in _modem_ids((conn, msg) for conn, _, msg in iter_messages(reader, p, slow)).items():
+        ids[topic] |= set(seen)
+    return {t: tuple(sorted(v)) for t, v in sorted(ids.items())}
 
 
 def _modem_ids(ranges: Iterable[tuple[Connection, Any]]) -> dict[str, tuple[int, ...]]:
@@ -204,4 +238,4 @@ def read_modem_ids(path: str | Path, topics: Collection[str]) -> dict[str, tuple
     p = Path(path)
     with open_bag(p) as reader:
         ranges = [c for c in reader.connections if c.msgtype == msgdefs.ACOUSTIC_RANGE and c.topic in topics]
-        return _modem_ids((conn, msg) for conn, _, msg in iter_messages(reader, p, ranges))
+        return _range_ids(reader, p, ranges)

@@ -1,0 +1,81 @@
+"""A ROS2 bag's survey from its storage's index (MCAP message indexes, SQLite aggregates) equals a full read."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from rosbags.rosbag2 import Reader as Reader2
+from rosbags.rosbag2.reader import DirectoryReader
+from rosbags.rosbag2.storage_mcap import McapReader
+
+from coopnav.io.bags import BagWriter, survey
+from coopnav.io.bags.bagfile import open_bag
+from coopnav.io.bags.ros2index import ros2_spans
+from coopnav.io.bags.survey import read_modem_ids, survey_bag
+from coopnav.messages import NavSample, RangeMeasurement
+
+N_SAMPLES = 3000  # ~2 MB of Odometry: more than one MCAP chunk
+RANGE_EVERY = 100
+NS = 1_000_000_000
+
+
+def _write(tmp_path: Path, fmt: str) -> Path:
+    path = tmp_path / fmt / f"run.{fmt}"
+    path.parent.mkdir()
+    with BagWriter(path, {}) as writer:
+        for k in range(N_SAMPLES):
+            t = 0.1 * (k // 2)  # the two vehicles' samples tie in time
+            writer.write(NavSample(t, ("lv", "fv")[k % 2], float(k), 1.0, 2.0, 0.5, 1.5))
+            if k % RANGE_EVERY == 0:
+                writer.write(RangeMeasurement(t, "fv", "lv", 50.0 + k, 1.0))
+    return path
+
+
+def _read_every_message(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(survey, "_indexed_spans", lambda reader: None)
+
+
+@pytest.mark.parametrize("fmt", ["db3", "mcap"])
+def test_the_index_gives_the_counts_and_spans_of_reading_every_message(
+    tmp_path: Path, fmt: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    path = _write(tmp_path, fmt)
+    with open_bag(path) as reader:
+        (bag,) = reader.readers
+        spans = ros2_spans(bag)
+    last_ns = round(0.1 * ((N_SAMPLES - 1) // 2) * NS)
+    assert spans is not None
+    assert spans["/coopnav/fv/dr"] == (N_SAMPLES // 2, 0, last_ns)
+    last_range = round(0.1 * (((N_SAMPLES - 1) // RANGE_EVERY * RANGE_EVERY) // 2) * NS)
+    assert spans["/coopnav/ranges"] == (N_SAMPLES // RANGE_EVERY, 0, last_range)
+    fast = survey_bag(path)
+    _read_every_message(monkeypatch)
+    assert survey_bag(path) == fast
+    assert dict(fast.modem_ids) == {"/coopnav/ranges": (1, 2)}  # the writer's modem ids of fv and lv
+    assert read_modem_ids(path, ["/coopnav/ranges"]) == {"/coopnav/ranges": (1, 2)}
+
+
+def test_an_mcap_message_index_not_as_written_falls_back_to_reading_every_message(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    path = _write(tmp_path, "mcap")
+    with open_bag(path) as reader:
+        (bag,) = reader.readers
+        assert isinstance(bag, Reader2)
+        assert isinstance(bag.storage, DirectoryReader)
+        (storage,) = bag.storage.storages
+        assert isinstance(storage, McapReader)
+        offset = min(storage.chunks[0].message_index_offsets.values())
+        storage_file = Path(str(storage.path))
+    data = bytearray(storage_file.read_bytes())
+    assert data[offset] == 0x07  # a message index record's op
+    data[offset] = 0x0F  # now a record of another kind where the index should be
+    storage_file.write_bytes(bytes(data))
+    with open_bag(path) as reader:
+        (bag,) = reader.readers
+        assert ros2_spans(bag) is None
+    fast = survey_bag(path)
+    _read_every_message(monkeypatch)
+    assert survey_bag(path) == fast
+    assert {s.topic: s.count for s in fast.topics}["/coopnav/lv/dr"] == N_SAMPLES // 2
