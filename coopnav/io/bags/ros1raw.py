@@ -22,10 +22,12 @@ import itertools
 import struct
 from collections.abc import Sequence
 from dataclasses import dataclass
+from io import BufferedIOBase
 
 import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import Connection
+from rosbags.rosbag1.reader import Chunk, decompressors
 
 from coopnav.io.bags.payloads import Payloads
 from coopnav.io.bags.ros1index import index_tables
@@ -33,6 +35,8 @@ from coopnav.io.bags.ros1index import index_tables
 _U32 = struct.Struct("<I")
 #: A message data record's ``op`` field, as ROS1 writes it: length 4, ``op=``, 0x02.
 _OP_MSGDATA = _U32.pack(4) + b"op=\x02"
+#: rosbags' decompressor of an uncompressed chunk (the identity): such a chunk is read straight into the buffer.
+_PLAIN = decompressors["none"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -56,18 +60,18 @@ def _u32(buf: np.ndarray, at: np.ndarray) -> np.ndarray:
     return np.asarray(b[:, 0] | b[:, 1] << 8 | b[:, 2] << 16 | b[:, 3] << 24, dtype=np.int64)
 
 
-def _cut_each(data: bytes, offsets: Sequence[int]) -> tuple[np.ndarray, np.ndarray] | None:
+def _cut_each(chunk: np.ndarray, offsets: Sequence[int]) -> tuple[np.ndarray, np.ndarray] | None:
     """:func:`_cut`, one record at a time (records whose headers differ in length)."""
     out: list[tuple[int, int]] = []
-    size = len(data)
+    size = len(chunk)
     for off in offsets:
         if off + 4 > size:
             return None
-        (hlen,) = _U32.unpack_from(data, off)
+        (hlen,) = _U32.unpack_from(chunk.data, off)
         start = off + 4 + hlen
-        if start + 4 > size or data.find(_OP_MSGDATA, off + 4, start) < 0:
+        if start + 4 > size or chunk[off + 4 : start].tobytes().find(_OP_MSGDATA) < 0:
             return None
-        (dlen,) = _U32.unpack_from(data, start)
+        (dlen,) = _U32.unpack_from(chunk.data, start)
         if start + 4 + dlen > size:
             return None
         out.append((start + 4, start + 4 + dlen))
@@ -75,26 +79,26 @@ def _cut_each(data: bytes, offsets: Sequence[int]) -> tuple[np.ndarray, np.ndarr
     return cut[:, 0], cut[:, 1]
 
 
-def _cut(data: bytes, offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+def _cut(buf: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     """Where the data of the message records at ``offsets`` in one decompressed chunk begin and end.
 
     ``None`` if not all of them are message records. Every record's header is checked to hold
     ``op=0x02`` where the first one's does: records of one writer share their header's layout;
     if they do not, each is read on its own.
     """
-    size = len(data)
+    size = len(buf)
     if not len(offsets) or int(offsets.max()) + 4 > size:
-        return _cut_each(data, offsets.tolist())
-    buf = np.frombuffer(data, dtype=np.uint8)
+        return _cut_each(buf, offsets.tolist())
     hlen = _u32(buf, offsets)
     first = int(offsets[0])
-    at = data.find(_OP_MSGDATA, first + 4, first + 4 + int(hlen[0])) - first
+    at = buf[first + 4 : first + 4 + int(hlen[0])].tobytes().find(_OP_MSGDATA)
+    at = at + 4 if at >= 0 else at
     starts = offsets + 4 + hlen
     if at < 0 or (hlen != hlen[0]).any() or int(starts.max()) + 4 > size:
-        return _cut_each(data, offsets.tolist())
+        return _cut_each(buf, offsets.tolist())
     ops = buf[(offsets + at)[:, None] + np.arange(len(_OP_MSGDATA))]
     if not (ops == np.frombuffer(_OP_MSGDATA, dtype=np.uint8)).all():
-        return _cut_each(data, offsets.tolist())
+        return _cut_each(buf, offsets.tolist())
     ends = starts + 4 + _u32(buf, starts)
     if int(ends.max()) > size:
         return None
@@ -140,22 +144,60 @@ def ros1_raw(reader: AnyReader, wanted: Sequence[Connection], *, first_only: boo
     table, conn = table[order], conn[order]
     start = np.zeros(len(table), dtype=np.int64)
     size = np.zeros(len(table), dtype=np.int64)
-    datas: list[bytes] = []
-    base = 0
     try:
         by_chunk = np.argsort(table[:, 1], kind="stable")
         bounds = np.flatnonzero(np.diff(table[by_chunk, 1], prepend=-1))
-        for rows in np.split(by_chunk, bounds[1:]) if len(by_chunk) else []:
-            header = chunks[int(table[rows[0], 1])]
-            bio.seek(header.datapos)
-            data = header.decompressor(bio.read(header.datasize))
-            cut = _cut(data, table[rows, 2])
+        groups = np.split(by_chunk, bounds[1:]) if len(by_chunk) else []
+        buffer = _chunks(bio, [chunks[int(table[rows[0], 1])] for rows in groups])
+        for rows, (base, end) in zip(groups, buffer.spans, strict=True):
+            cut = _cut(buffer.data[base:end], table[rows, 2])
             if cut is None:
                 return None
             start[rows], size[rows] = base + cut[0], cut[1] - cut[0]
-            datas.append(data)
-            base += len(data)
     except Exception:  # any failure here is rosbags' to report, in its words
         return None
     # The chunks end to end: each message is a place in them (payloads), not bytes of its own.
-    return RawMessages(conn, table[:, 0].copy(), Payloads(np.frombuffer(b"".join(datas), dtype=np.uint8), start, size))
+    return RawMessages(conn, table[:, 0].copy(), Payloads(buffer.data, start, size))
+
+
+@dataclass(frozen=True, slots=True)
+class _Joined:
+    """Some chunks decompressed end to end in one buffer.
+
+    Attributes:
+        data: The buffer (``uint8``).
+        spans: ``(start, end)`` of each chunk in it.
+    """
+
+    data: np.ndarray
+    spans: list[tuple[int, int]]
+
+
+def _chunks(bio: BufferedIOBase, headers: Sequence[Chunk]) -> _Joined:
+    """Chunks decompressed into one buffer: an uncompressed one read straight into its place.
+
+    The buffer is every chunk's bytes once: a compressed chunk is decompressed and copied in,
+    an uncompressed one (what coopnav writes) is read from the file into the buffer with no
+    copy in between (joining ``bytes`` read one by one copied a log's every byte once more).
+    """
+    sizes: list[int] = []
+    decompressed: dict[int, bytes] = {}
+    for k, header in enumerate(headers):
+        if header.decompressor is _PLAIN:
+            sizes.append(header.datasize)
+            continue
+        bio.seek(header.datapos)
+        decompressed[k] = header.decompressor(bio.read(header.datasize))
+        sizes.append(len(decompressed[k]))
+    ends = np.cumsum(sizes, dtype=np.int64).tolist()
+    data = np.empty(ends[-1] if ends else 0, dtype=np.uint8)
+    spans = list(zip([0, *ends[:-1]], ends, strict=True))
+    view = data.data
+    for k, (header, (a, b)) in enumerate(zip(headers, spans, strict=True)):
+        if k in decompressed:
+            data[a:b] = np.frombuffer(decompressed.pop(k), dtype=np.uint8)
+            continue
+        bio.seek(header.datapos)
+        if bio.readinto(view[a:b]) != b - a:
+            raise ValueError("the bag ends inside a chunk")
+    return _Joined(data, spans)
