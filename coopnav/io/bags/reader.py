@@ -46,6 +46,7 @@ from coopnav.io.bags.assemble import BagRows, Found, assemble
 from coopnav.io.bags.bagfile import BagError, decode, iter_messages, iter_raw, open_bag
 from coopnav.io.bags.columns import Source, odometry_rows, range_rows
 from coopnav.io.bags.each import lacks_field, one_by_one, truth_file
+from coopnav.io.bags.mcapraw import mcap_raw
 from coopnav.io.bags.navtypes import NED_TYPES, integrates
 from coopnav.io.bags.payloads import Payloads
 from coopnav.io.bags.ros1raw import RawMessages, ros1_raw
@@ -164,7 +165,7 @@ class _Gathered:
 
 
 def raw_messages(reader: AnyReader, p: Path, wanted: list[Connection]) -> RawMessages:
-    """Every wanted message, in bag order: from a ROS1 bag's chunks directly, else through rosbags.
+    """Every wanted message, in bag order: from a ROS1 or MCAP bag's chunks directly, else through rosbags.
 
     Args:
         reader: The open reader.
@@ -179,7 +180,7 @@ def raw_messages(reader: AnyReader, p: Path, wanted: list[Connection]) -> RawMes
     """
     if not wanted:
         return RawMessages(np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), Payloads.of([]))
-    direct = ros1_raw(reader, wanted)
+    direct = ros1_raw(reader, wanted) if not reader.is2 else mcap_raw(reader, wanted)
     if direct is not None:
         return direct
     position = {c.id: k for k, c in enumerate(wanted)}

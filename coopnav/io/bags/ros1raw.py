@@ -54,8 +54,16 @@ class RawMessages:
     raws: Payloads
 
 
-def _u32(buf: np.ndarray, at: np.ndarray) -> np.ndarray:
-    """The little-endian ``uint32`` at each of some byte offsets."""
+def u32_at(buf: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """The little-endian ``uint32`` at each of some byte offsets of a buffer.
+
+    Args:
+        buf: The bytes (``uint8``).
+        at: The offsets.
+
+    Returns:
+        The values, as ``int64``.
+    """
     b = buf[at[:, None] + np.arange(4)].astype(np.int64)
     return np.asarray(b[:, 0] | b[:, 1] << 8 | b[:, 2] << 16 | b[:, 3] << 24, dtype=np.int64)
 
@@ -89,7 +97,7 @@ def _cut(buf: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray] 
     size = len(buf)
     if not len(offsets) or int(offsets.max()) + 4 > size:
         return _cut_each(buf, offsets.tolist())
-    hlen = _u32(buf, offsets)
+    hlen = u32_at(buf, offsets)
     first = int(offsets[0])
     at = buf[first + 4 : first + 4 + int(hlen[0])].tobytes().find(_OP_MSGDATA)
     at = at + 4 if at >= 0 else at
@@ -99,7 +107,7 @@ def _cut(buf: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray] 
     ops = buf[(offsets + at)[:, None] + np.arange(len(_OP_MSGDATA))]
     if not (ops == np.frombuffer(_OP_MSGDATA, dtype=np.uint8)).all():
         return _cut_each(buf, offsets.tolist())
-    ends = starts + 4 + _u32(buf, starts)
+    ends = starts + 4 + u32_at(buf, starts)
     if int(ends.max()) > size:
         return None
     return starts + 4, ends

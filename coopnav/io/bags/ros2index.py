@@ -43,8 +43,17 @@ def _merge(spans: Spans, topic: str, n: int, first: int, last: int) -> None:
     spans[topic] = (had + n, min(low, first), max(high, last))
 
 
-def _mcap_chunk_times(bio: BinaryIO, chunk: ChunkInfo) -> dict[int, np.ndarray] | None:
-    """Every message's ``log_time`` in one MCAP chunk, by channel id (``None`` if the index is not as written)."""
+def mcap_chunk_index(bio: BinaryIO, chunk: ChunkInfo) -> dict[int, np.ndarray] | None:
+    """One MCAP chunk's message index: by channel id, each message's ``(log_time, offset)`` in the chunk.
+
+    Args:
+        bio: The open file.
+        chunk: The chunk's index entry (rosbags' ``ChunkInfo``).
+
+    Returns:
+        Channel id to its entries (``log_time``, ``offset`` fields), or ``None`` if the index
+        records are not as MCAP writes them.
+    """
     if not chunk.message_index_offsets:
         return {}
     start = min(chunk.message_index_offsets.values())
@@ -60,7 +69,7 @@ def _mcap_chunk_times(bio: BinaryIO, chunk: ChunkInfo) -> dict[int, np.ndarray] 
         body = pos + _HEAD.size
         if op != _OP_MESSAGE_INDEX or length != 2 + 4 + size or size % _PAIR.itemsize or body + size > len(data):
             return None
-        out[channel] = np.frombuffer(data, dtype=_PAIR, count=size // _PAIR.itemsize, offset=body)["log_time"]
+        out[channel] = np.frombuffer(data, dtype=_PAIR, count=size // _PAIR.itemsize, offset=body)
         pos = body + size
     return out if pos == len(data) else None
 
@@ -79,12 +88,13 @@ def mcap_spans(storage: McapReader) -> Spans | None:
         return None
     spans: Spans = {}
     for chunk in chunks:
-        times = _mcap_chunk_times(bio, chunk)
-        if times is None:
+        index = mcap_chunk_index(bio, chunk)
+        if index is None:
             return None
-        for channel, t in times.items():
+        for channel, entries in index.items():
             if channel not in channels:
                 return None
+            t = entries["log_time"]
             if len(t):
                 _merge(spans, channels[channel].topic, len(t), int(t.min()), int(t.max()))
     return spans
@@ -113,8 +123,15 @@ def sqlite_spans(storage: Sqlite3Reader) -> Spans:
     return spans
 
 
-def _storages(bag: object) -> list[object]:
-    """The open storage readers of one of rosbags' ROS2 readers (a bag directory has one per file)."""
+def storages(bag: object) -> list[object]:
+    """The open storage readers of one of rosbags' ROS2 readers (a bag directory has one per file).
+
+    Args:
+        bag: One of ``AnyReader.readers``.
+
+    Returns:
+        Its storages (none for a reader of another kind).
+    """
     storage = getattr(bag, "storage", None)
     if isinstance(storage, DirectoryReader):
         return list(storage.storages)
@@ -130,11 +147,11 @@ def ros2_spans(bag: object) -> Spans | None:
     Returns:
         The spans, or ``None`` if the bag has a storage with no index this reads.
     """
-    storages = _storages(bag)
-    if not storages:
+    found = storages(bag)
+    if not found:
         return None
     spans: Spans = {}
-    for storage in storages:
+    for storage in found:
         if isinstance(storage, Sqlite3Reader):
             got: Spans | None = sqlite_spans(storage)
         elif isinstance(storage, McapReader):

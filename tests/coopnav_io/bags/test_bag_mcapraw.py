@@ -1,0 +1,85 @@
+"""An MCAP bag's messages cut from its chunks by the message index equal rosbags' reading, order and bytes."""
+
+from __future__ import annotations
+
+import struct
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rosbags.rosbag2 import Reader as Reader2
+from rosbags.rosbag2.reader import DirectoryReader
+from rosbags.rosbag2.storage_mcap import McapReader
+
+from coopnav.io.bags import BagWriter, reader
+from coopnav.io.bags.bagfile import open_bag
+from coopnav.io.bags.mcapraw import mcap_raw
+from coopnav.io.bags.reader import raw_messages, read_bag
+from coopnav.messages import NavSample, RangeMeasurement
+
+N_SAMPLES = 3000  # ~2 MB of Odometry: more than one chunk
+RANGE_EVERY = 100
+
+
+def _write(tmp_path: Path) -> Path:
+    path = tmp_path / "run.mcap"
+    with BagWriter(path, {}) as writer:
+        for k in range(N_SAMPLES):
+            t = 0.1 * (k // 2)  # the two vehicles' samples tie in time
+            writer.write(NavSample(t, ("lv", "fv")[k % 2], float(k), 1.0, 2.0, 0.5, 1.5))
+            if k % RANGE_EVERY == 0:
+                writer.write(RangeMeasurement(t, "fv", "lv", 50.0 + k, 1.0))
+    return path
+
+
+def _through_rosbags(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(reader, "mcap_raw", lambda *args: None)
+
+
+def _index(path: Path) -> tuple[Path, int, int]:
+    """The storage file, its chunk count and where its first chunk's first message index lies."""
+    with open_bag(path) as r:
+        (bag,) = r.readers
+        assert isinstance(bag, Reader2)
+        assert isinstance(bag.storage, DirectoryReader)
+        (storage,) = bag.storage.storages
+        assert isinstance(storage, McapReader)
+        first = min(storage.chunks[0].message_index_offsets.values())
+        return Path(str(storage.path)), len(storage.chunks), first
+
+
+@pytest.mark.parametrize("topics", [None, ("/coopnav/ranges", "/coopnav/fv/dr")])
+def test_the_messages_are_rosbags_own_in_its_order(
+    tmp_path: Path, topics: tuple[str, ...] | None, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    path = _write(tmp_path)
+    assert _index(path)[1] > 1
+    with open_bag(path) as r:
+        wanted = [c for c in r.connections if topics is None or c.topic in topics]
+        fast = mcap_raw(r, wanted)
+        _through_rosbags(monkeypatch)
+        slow = raw_messages(r, path, wanted)
+    assert fast is not None
+    expected = N_SAMPLES // 2 + N_SAMPLES // RANGE_EVERY if topics else N_SAMPLES + N_SAMPLES // RANGE_EVERY + 2
+    assert len(fast.ns) == len(slow.ns) == expected
+    np.testing.assert_array_equal(fast.conn, slow.conn)
+    np.testing.assert_array_equal(fast.ns, slow.ns)
+    assert list(fast.raws) == list(slow.raws)
+
+
+def test_an_index_that_disagrees_with_its_records_is_left_to_rosbags(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    path = _write(tmp_path)
+    storage_file, _, at = _index(path)
+    data = bytearray(storage_file.read_bytes())
+    first_time = at + 1 + 8 + 2 + 4  # the first (log_time, offset) pair of the chunk's first message index
+    (t,) = struct.unpack_from("<Q", data, first_time)
+    struct.pack_into("<Q", data, first_time, t + 1)  # the index now says another time than its record
+    storage_file.write_bytes(bytes(data))
+    with open_bag(path) as r:
+        assert mcap_raw(r, list(r.connections)) is None
+    log = read_bag(path)
+    _through_rosbags(monkeypatch)
+    assert read_bag(path).records == log.records
+    assert len(log.records) == N_SAMPLES + N_SAMPLES // RANGE_EVERY
