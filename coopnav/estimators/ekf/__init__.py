@@ -24,6 +24,7 @@ One concept per module:
 * :mod:`.window`: the global start and the re-checks, the window's MAP fit a
   (re)start begins from (:mod:`coopnav.estimators.hypotheses` finds the placements);
 * :mod:`.consistency`: the NIS monitor behind the ``"inconsistent"`` status;
+* :mod:`.adaptive`: the range sigma the checks' windows show, when the stated one is too small;
 * :mod:`.filter`: :class:`EkfEstimator`, the stream, the gated update and the estimate.
 """
 

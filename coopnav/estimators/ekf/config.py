@@ -55,6 +55,9 @@ class EkfConfig:
             the final NEES into the chi-square interval only with the log's heading walk given as
             ``drift_walk_per_sqrt_s``, and on a straight parallel run it leaves the along-ring
             direction overconfident (the numbers are in :mod:`.horizon`).
+        adapt_range_noise: Raise the stated range sigma by the factor the newest
+            ``init.window_ranges`` innovations call for when they are inconsistent with it
+            (:mod:`.adaptive`; never below the stated sigma).
     """
 
     pair: Pair = field(default_factory=Pair)
@@ -68,6 +71,7 @@ class EkfConfig:
     drift_walk_per_sqrt_s: float | None = 1e-6
     scale_walk_per_sqrt_s: float = 1e-6
     horizon_ranges: int = 0
+    adapt_range_noise: bool = True
 
     def __post_init__(self) -> None:
         if self.model not in STATE_DIM:

@@ -27,7 +27,7 @@ _NIS_MIN = 10
 _P_NIS_ABOVE_1 = math.erfc(1.0 / math.sqrt(2.0))
 _CHI2_1_MEDIAN = 0.454936423119572
 #: The consistency check's false-alarm probability.
-_INCONSISTENT_P = 0.01
+INCONSISTENT_P = 0.01
 
 
 class NisMonitor:
@@ -51,6 +51,6 @@ class NisMonitor:
         if nis.size < _NIS_MIN:
             return None
         above = int(np.sum(nis > 1.0))
-        if above > 0 and float(bdtrc(above - 1, nis.size, _P_NIS_ABOVE_1)) < _INCONSISTENT_P:
+        if above > 0 and float(bdtrc(above - 1, nis.size, _P_NIS_ABOVE_1)) < INCONSISTENT_P:
             return max(1.0, float(np.median(nis)) / _CHI2_1_MEDIAN)
         return None

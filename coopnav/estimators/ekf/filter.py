@@ -14,7 +14,9 @@ the state: such an update is undone and counted in ``nonfinite``.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
+import math
 from collections import deque
 from collections.abc import Sequence
 
@@ -23,6 +25,7 @@ from filterpy.kalman import ExtendedKalmanFilter
 from scipy.special import chdtri
 
 from coopnav.estimators.ekf import model
+from coopnav.estimators.ekf.adaptive import RangeNoise, window_factor
 from coopnav.estimators.ekf.config import EkfConfig, HxFunction, prior_covariance
 from coopnav.estimators.ekf.consistency import NisMonitor
 from coopnav.estimators.ekf.horizon import Horizon
@@ -38,7 +41,7 @@ from coopnav.estimators.ekf.window import (
 )
 from coopnav.estimators.hypotheses import initialise
 from coopnav.estimators.inputs import RangeObs, RelativeInputs
-from coopnav.estimators.placement import fits, range_cost
+from coopnav.estimators.placement import Initialisation, RangeWindow, fits, range_cost
 from coopnav.estimators.ring import RingRadii, ring_widened
 from coopnav.frames import FloatArray
 from coopnav.messages import EstimateStatus, Message, RangeMeasurement, RelativeEstimate
@@ -84,6 +87,7 @@ class EkfEstimator:
         self._t_last: float | None = None
         self._seen: deque[Seen] = deque(maxlen=self.config.init.window_ranges)
         self._nis = NisMonitor()
+        self._range_noise = RangeNoise()
         self._horizon = Horizon(max(self.config.horizon_ranges, 1))
         self._radii = RingRadii()
         self._check: Check | None = None
@@ -104,6 +108,11 @@ class EkfEstimator:
     def state_covariance(self) -> FloatArray:
         """A copy of the state covariance, as of the last processed range."""
         return np.array(self._ekf.P, dtype=np.float64)
+
+    @property
+    def range_sigma_factor(self) -> float:
+        """The factor on the stated range sigma the ranges call for (:mod:`.adaptive`; 1 when not adapting)."""
+        return math.sqrt(self._range_noise.factor)
 
     @property
     def ranges_used(self) -> int:
@@ -170,7 +179,7 @@ class EkfEstimator:
     def _process(self, rng: RangeMeasurement) -> None:
         """Buffer a range until the first placement; afterwards gate and use it, then re-check if due."""
         obs = self.inputs.observation(rng)
-        seen = Seen(rng, obs, self._correction_map(obs.t), self.config.ranges.sigma(rng.sigma_m))
+        seen = Seen(rng, obs, self._correction_map(obs.t), self._sigma(rng))
         self._seen.append(seen)
         self._radii.add(obs.t, obs.horizontal_m)
         if self._check is None:
@@ -227,6 +236,23 @@ class EkfEstimator:
         self._consecutive_rejections = 0
         self.history.append(self.estimate(obs.t))
 
+    def _sigma(self, rng: RangeMeasurement) -> float:
+        """A range's sigma: the stated one times the factor the ranges call for (:mod:`.adaptive`)."""
+        return self.config.ranges.sigma(rng.sigma_m) * self.range_sigma_factor
+
+    def _adapt(self, items: Sequence[Seen], window: RangeWindow) -> bool:
+        """Re-decide the range sigma factor on a check's window (its LV positions placed); re-sigma the kept ranges."""
+        if not self.config.adapt_range_noise:
+            return False
+        stated = np.array([self.config.ranges.sigma(s.rng.sigma_m) for s in items])
+        if self._range_noise.decide(window_factor(window, stated, self._gate), len(items)):
+            _LOG.info("range sigma now %.2f times the stated one (the newest %d ranges' spread)",
+                      self.range_sigma_factor, len(items))  # fmt: skip
+            for kept in self._seen:
+                kept.sigma = self._sigma(kept.rng)
+            return True
+        return False
+
     def _reject(self, seen: Seen, why: str) -> None:
         seen.accepted = False
         self._consecutive_rejections += 1
@@ -243,11 +269,23 @@ class EkfEstimator:
     def _start(self) -> None:
         """The delayed start: the best placement of the buffered ranges about the LV's DR origin."""
         items, x = list(self._seen), self.state
-        found = initialise(window_of(items, x, self._lv_origin()), self.config.prior, self.config.init)
+        _, found = self._search(items, x, self._lv_origin())
         self._since_check = 0
         self._check = Check(found, x)
         self._restart(moved_state(self.config.model == "drift", x, found, items, self._lv_origin()), items,
                       initial=True)  # fmt: skip
+
+    def _search(
+        self, items: Sequence[Seen], x: FloatArray, pivot: FloatArray | None
+    ) -> tuple[RangeWindow, Initialisation]:
+        """The window at ``x`` and its placement search; again if the best placement changed the range sigma."""
+        window = window_of(items, x, pivot)
+        found = initialise(window, self.config.prior, self.config.init)
+        placed = dataclasses.replace(window, lv=window.lv + found.best.correction(window.lv))
+        if self._adapt(items, placed):
+            window = window_of(items, x, pivot)
+            found = initialise(window, self.config.prior, self.config.init)
+        return window, found
 
     def _recheck(self, *, locked: bool) -> None:
         """Look at the newest ranges again; search, restart or keep the filter by the verdict (:mod:`.window`)."""
@@ -258,11 +296,13 @@ class EkfEstimator:
         fit = fits(window, p)
         if fit and not locked:
             self.checks_passed += 1
+            self._adapt(items, window)
             if self._check is not None and self._check.found.alternatives(p):
                 self._check = reweighed(self._check, items)
             return
         self.rechecks += 1
-        found = initialise(window, cfg.prior, cfg.init)
+        window, found = self._search(items, x, None)
+        fit = fits(window, p)
         self._check = Check(found, x)
         gain = range_cost(window, np.zeros_like(window.lv)) - range_cost(window, found.best.correction(window.lv))
         threshold = float(chdtri(PLACEMENT_DOF, p)) * found.variance_factor

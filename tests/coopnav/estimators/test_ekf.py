@@ -22,6 +22,7 @@ from tolerances import float_tolerance
 from coopnav.errors import ConfigError
 from coopnav.estimators.ekf import EkfConfig, EkfEstimator
 from coopnav.estimators.parts import Gate, InitConfig, OdometryNoise, RangeModel, chi2_1_quantile
+from coopnav.estimators.placement import variance_factor_bound
 from coopnav.estimators.protocol import Pair
 from coopnav.eval import nees
 from coopnav.frames import FloatArray, rotate
@@ -214,11 +215,30 @@ def test_jacobian_matches_central_difference(model: str) -> None:
 # --- 3. the innovation gate -------------------------------------------------------------------
 
 
+def test_ranges_noisier_than_stated_widen_the_sigma_instead_of_locking_out() -> None:
+    # Ranges claimed at 0.5 m with 5 m of noise: at the stated sigma the gate rejects most of them and the
+    # filter re-inflates again and again; the adapted sigma lets them in, weighed as what they are.
+    sc = Scenario(sigma_m=0.5, noise_m=5.0)
+    stated, _, _ = run(sc, EkfConfig(prior=WIDE, adapt_range_noise=False))
+    adapted, _, _ = run(sc)
+    n = stated.accepted + stated.rejected
+    assert stated.rejected > n // 2
+    assert stated.reinflated > 0
+    assert adapted.reinflated == 0
+    # The 0.1 % gate at the true sigma: a range or two of 180 may still fall outside it.
+    assert adapted.rejected <= 2
+    # The factor is a window's MAD variance factor: inside its own 99 % spread of the true 10 (each way).
+    spread = math.sqrt(variance_factor_bound(EkfConfig().init.window_ranges, 0.99))
+    assert 10.0 / spread <= adapted.range_sigma_factor <= 10.0 * spread
+
+
 def test_gate_rejects_gross_ranges() -> None:
     noisy = Scenario(noise_m=1.0, seed=3)
     _, _, clean_err = run(noisy)
     gated, mission, gated_err = run(replace(noisy, gross_fraction=0.2))
-    ungated, _, ungated_err = run(replace(noisy, gross_fraction=0.2), EkfConfig(prior=WIDE, gate=Gate(probability=1.0)))
+    # The gate alone: an adapted range sigma would widen to the gross ranges' spread and soften them too.
+    no_gate = EkfConfig(prior=WIDE, gate=Gate(probability=1.0), adapt_range_noise=False)
+    ungated, _, ungated_err = run(replace(noisy, gross_fraction=0.2), no_gate)
     rejected = {r.t for r in gated.rejected_ranges}
     _LOG.info("clean %.3f gated %.3f ungated %.3f m; rejected %d of %d gross",
               clean_err, gated_err, ungated_err, len(rejected), len(mission.gross_times))  # fmt: skip
@@ -379,18 +399,16 @@ def test_pair_and_prior_validate_themselves() -> None:
         EkfConfig(prior=DriftPrior(origin_sigma_m=0.0))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known overconfidence: every range used and 1.1 m off a 654 m correction, but NEES 21.5 > 13.8 "
-    "(5 cm ranges, biases 2-3 sigma out in the prior); open in issue 12's note",
-)
 def test_a_global_start_does_not_lock_out_where_a_prior_start_did() -> None:
     # Ranges claimed at 5 cm while the biases sit 2-3 sigma out in the prior: started at the prior, the
     # filter locked out (172 of 180 rejected, 72-75 m off). Started from the placement search, it is
-    # in the right basin from the first update.
+    # in the right basin from the first update. Before the range sigma adapted its NEES was 21.5: the
+    # first windows' misfit now widens the sigma until a re-check's search finds the better placement,
+    # and the full window then shows the stated 5 cm again.
     sc = Scenario(lv_bias_deg=6.0, fv_bias_deg=-8.0, sigma_m=0.05)
     ekf, mission, err = run(sc)
     est = ekf.estimate()
+    assert ekf.range_sigma_factor == 1.0
     assert ekf.accepted == 180
     assert ekf.rejected == 0
     assert nees(est, mission.true_c(est.t)) < CHI2_2_999, err
