@@ -43,6 +43,7 @@ BENCHMARKS: dict[str, str] = {
     "speed": "benchmarks.speed_bench",
     "ftl": "benchmarks.ftl_bench",
     "foreign": "benchmarks.foreign_bench",
+    "ekf-noise": "benchmarks.ekf_noise_bench",
     "calibration": "benchmarks.calibration_bench",
     "robustness": "benchmarks.robustness_bench",
 }
