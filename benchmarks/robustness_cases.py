@@ -4,7 +4,15 @@ Each case is a 40 min log of two vehicles (1 Hz DR, a 0.5 m range every 20 s),
 built the way :mod:`benchmarks.foreign_bench` builds its logs (truth path, DR
 integrated by its ``integrate_dr`` with a speed scale error, a compass bias and a heading
 walk), with the LV's DR origin a constant ``offset`` away from its true start:
-the unknown initial offset of a dive start. The paths:
+the unknown initial offset of a dive start. Each vehicle's speed scale error and
+compass bias are drawn per case from the drift prior the estimators assume
+(:data:`PRIOR`, :func:`draw_drift`, seeded by the case): a NEES averaged over the
+cases then follows the chi-square law the consistency goal tests, because the
+cases spread over the drift (the common rotation of both compasses too) exactly
+as the estimators' prior does. With one fixed drift in every case (as before:
++-0.3 %, -+2 deg, a common rotation of exactly zero) the mean NEES tested the
+cases, not the estimators (raster about 0.6: the prior's across-line spread,
+which the cases never drew, counted as error the estimators allowed for). The paths:
 
 * ``straight``: both vehicles on parallel straight lines north, the FV 120 m
   abeam and 20 % slower, so their relative position slides along one line and
@@ -45,9 +53,6 @@ DURATION_S = 2400.0
 RANGE_EVERY_S = 20
 RANGE_SIGMA_M = 0.5
 SPEED_MPS = 1.5
-#: (LV, FV) speed scale errors and compass biases (deg), as foreign_bench's AUVs.
-SCALES = (0.003, -0.003)
-BIASES_DEG = (-2.0, 2.0)
 OFFSETS_M = (0.0, 5.0, 20.0, 50.0, 100.0, 200.0)
 BEARINGS = 8
 PATHS = ("straight", "turning", "raster")
@@ -60,8 +65,40 @@ SPURIOUS_OFFSETS_M = (0.0, 20.0)
 SPURIOUS_BEARINGS = 4
 GROUPS = (*PATHS, "spurious-first", "spurious-20pct")
 SEED = 12
-#: The drift prior the bound assumes on theta (the estimators' default).
+#: The drift prior the cases draw from and the bound assumes on theta (the estimators' default).
 PRIOR = DriftPrior()
+#: The drift draw's own stream of a case's seed (``default_rng((seed, DRIFT_STREAM))``), apart
+#: from its noise: the same seed gives the same paths' noise whether or not the drift is given.
+DRIFT_STREAM = 1
+
+
+@dataclass(frozen=True, slots=True)
+class Drift:
+    """One case's constant DR drift, per vehicle ``(LV, FV)``.
+
+    Attributes:
+        scales: Speed scale errors (DR distance over true, minus 1).
+        biases_deg: Compass biases (measured minus true heading, deg).
+    """
+
+    scales: tuple[float, float]
+    biases_deg: tuple[float, float]
+
+
+def draw_drift(seed: int, prior: DriftPrior = PRIOR) -> Drift:
+    """Each vehicle's scale error and compass bias, independent Gaussian draws with the prior's sigmas.
+
+    Args:
+        seed: The case's seed (its own stream, :data:`DRIFT_STREAM`).
+        prior: The drift prior (the estimators' default).
+
+    Returns:
+        The drift.
+    """
+    rng = np.random.default_rng((seed, DRIFT_STREAM))
+    s = rng.normal(0.0, prior.scale_error_sigma, 2)
+    b = rng.normal(0.0, prior.compass_bias_sigma_deg, 2)
+    return Drift((float(s[0]), float(s[1])), (float(b[0]), float(b[1])))
 
 
 @dataclass(frozen=True, slots=True)
@@ -75,6 +112,8 @@ class Spec:
         bearing_deg: In which direction (from north, clockwise to east).
         seed: The case's own random numbers.
         duration_s: The log's length.
+        given_drift: A drift to fly instead of the seed's draw from :data:`PRIOR` (a test of
+            one mechanism at a known drift); ``None``: drawn.
     """
 
     group: str
@@ -83,6 +122,12 @@ class Spec:
     bearing_deg: float
     seed: int
     duration_s: float = DURATION_S
+    given_drift: Drift | None = None
+
+    @property
+    def drift(self) -> Drift:
+        """The case's drift: the given one, else its seed's draw from the prior."""
+        return self.given_drift if self.given_drift is not None else draw_drift(self.seed)
 
     @property
     def offset(self) -> FloatArray:
@@ -203,7 +248,9 @@ def build(spec: Spec) -> RobustCase:
     """
     rng = np.random.default_rng(spec.seed)
     t, lv, fv = tracks(spec.path, spec.duration_s)
-    lv_dr, fv_dr = (integrate_dr(x, sc, bi, rng) for x, sc, bi in zip((lv, fv), SCALES, BIASES_DEG, strict=True))
+    drift = spec.drift
+    lv_dr, fv_dr = (integrate_dr(x, sc, bi, rng)
+                    for x, sc, bi in zip((lv, fv), drift.scales, drift.biases_deg, strict=True))  # fmt: skip
     lv_dr = lv_dr + spec.offset
     idx = np.arange(RANGE_EVERY_S, t.size, RANGE_EVERY_S)
     measured = np.linalg.norm(lv[idx] - fv[idx], axis=-1) + RANGE_SIGMA_M * rng.standard_normal(idx.size)
@@ -221,5 +268,6 @@ def build(spec: Spec) -> RobustCase:
 
 
 def describe(spec: Spec) -> dict[str, object]:
-    """A spec as result-file fields."""
-    return dataclasses.asdict(spec)
+    """A spec as result-file fields, with the drift it flew (``scales``, ``biases_deg``: LV, FV)."""
+    fields = {k: v for k, v in dataclasses.asdict(spec).items() if k != "given_drift"}
+    return fields | dataclasses.asdict(spec.drift)

@@ -35,14 +35,37 @@ def test_the_sweep_has_every_offset_at_8_bearings_on_3_paths_plus_the_spurious_g
 def test_a_case_starts_at_minus_the_offset_and_the_spurious_first_range_is_15_km() -> None:
     spec = robustness_cases.Spec("spurious-first", "turning", 50.0, 90.0, seed=1, duration_s=300.0)
     built = robustness_cases.build(spec)
+    drift = spec.drift
     # The correction is truth minus DR: at the first range (20 s) the origin offset plus 20 s of drift,
-    # at most (1.5 + 2.6 m/s FV top speed on its circle) x 20 s x (sin 2 deg + 0.3 %) = 3.1 m.
-    drift_bound = (1.5 + 2.6) * 20.0 * (math.sin(math.radians(2.0)) + 0.003)
+    # at most (1.5 + 2.6 m/s FV top speed on its circle) x 20 s x (sin |bias| + |scale|) of each vehicle.
+    turn = sum(math.sin(math.radians(abs(b))) + abs(s) for b, s in zip(drift.biases_deg, drift.scales, strict=True))
+    drift_bound = (1.5 + 2.6) * 20.0 * turn
     assert np.linalg.norm(built.case.truth[0] - np.array([0.0, -50.0])) < drift_bound
     ranges = [m for m in built.case.stream if isinstance(m, RangeMeasurement)]
     assert len(ranges) == 300 // robustness_cases.RANGE_EVERY_S
     assert ranges[0].range_m == robustness_cases.SPURIOUS_FIRST_M
     assert ranges[1].range_m < 500.0
+
+
+def test_each_case_draws_its_drift_from_the_estimators_prior() -> None:
+    specs = robustness_cases.specs()
+    drifts = np.array([[*s.drift.scales, *s.drift.biases_deg] for s in specs])  # (n, 4): LV, FV scale; bias
+    prior = robustness_cases.PRIOR
+    sigmas = np.array([prior.scale_error_sigma] * 2 + [prior.compass_bias_sigma_deg] * 2)
+    z = drifts / sigmas
+    # 143 cases x 4 standard normals: each column's mean is within 4 standard errors of 0 and its
+    # variance within 4 of 1 (a chi-square's variance is 2 / n), and no two cases share a drift.
+    n = len(specs)
+    assert np.all(np.abs(z.mean(axis=0)) < 4.0 / math.sqrt(n))
+    assert np.all(np.abs(z.var(axis=0) - 1.0) < 4.0 * math.sqrt(2.0 / n))
+    assert len({tuple(d) for d in drifts}) == n
+    # Reproducible from the seed alone, and a given drift is flown as given.
+    again = robustness_cases.Spec(specs[5].group, specs[5].path, specs[5].offset_m, specs[5].bearing_deg, specs[5].seed)
+    assert again.drift == specs[5].drift
+    given = robustness_cases.Drift((0.01, 0.0), (0.0, 0.0))
+    fixed = robustness_cases.Spec("turning", "turning", 0.0, 0.0, seed=4, duration_s=300.0, given_drift=given)
+    assert fixed.drift == given
+    assert robustness_cases.describe(fixed)["scales"] == (0.01, 0.0)
 
 
 def test_the_straight_run_is_far_less_determined_than_the_turning_one() -> None:

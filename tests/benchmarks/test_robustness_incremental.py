@@ -11,8 +11,10 @@ from benchmarks import estimators_bench, robustness_cases
 from coopnav.estimators import registry
 from coopnav.estimators.graph import GraphConfig, PairGraph
 
-#: A turning case (the FV circling): its 0.3 % scale errors bend 40 min of DR by some 12 m.
-SPEC = robustness_cases.Spec("turning", "turning", 20.0, 0.0, seed=12_050)
+#: A turning case (the FV circling) at a known drift: its 0.3 % scale errors (1.5 times the prior's
+#: sigma) bend 40 min of DR by some 12 m.
+DRIFT = robustness_cases.Drift(scales=(0.003, -0.003), biases_deg=(-2.0, 2.0))
+SPEC = robustness_cases.Spec("turning", "turning", 20.0, 0.0, seed=12_050, given_drift=DRIFT)
 #: A 3-sigma check on a Gaussian marginal: fails by chance once in 370.
 SIGMAS = 3.0
 
@@ -28,7 +30,7 @@ def test_the_scale_unknowns_find_the_true_scale_errors(case: robustness_cases.Ro
     assert isinstance(est, PairGraph)
     estimates = estimators_bench.run_estimator(est, case.case)
     core = est.core
-    truth = dict(zip(("lv", "fv"), robustness_cases.SCALES, strict=True))
+    truth = dict(zip(("lv", "fv"), DRIFT.scales, strict=True))
     for vehicle, s in core.scales().items():
         sigma = math.sqrt(float(core.solver.joint_covariance([core.scale_keys[vehicle]])[0, 0]))
         # The ranges inform it beyond its prior (measured: 0.13 % and 0.10 % against 0.2 %).
