@@ -80,9 +80,17 @@ def smooth_through_cli(log: Path, out_dir: Path) -> tuple[dict[str, Any], float]
     return summary, time.perf_counter() - started
 
 
+def _scales(scenario: Scenario, summary: dict[str, Any]) -> dict[str, dict[str, float]]:
+    """Per vehicle its odometry scale error as the fleet batch estimated it (with its sigma) and the simulator's."""
+    true = {v.name: v.nav_error.speed_scale_error for v in scenario.vehicle}
+    return {v: {"scale_est": got["value"], "scale_sigma": got["sigma"], "scale_true": true[v]}
+            for v, got in summary.get("odometry_scales", {}).items()}  # fmt: skip
+
+
 def _case(scenario: Scenario, summary: dict[str, Any]) -> dict[str, Any]:
     plans = scenario.ranging_plans()
     align = summary["alignment"]
+    scales = _scales(scenario, summary)
     return {
         "vehicles": len(scenario.vehicle),
         "sim_seconds": scenario.simulation.duration_s,
@@ -100,7 +108,7 @@ def _case(scenario: Scenario, summary: dict[str, Any]) -> dict[str, Any]:
             "theta_deg": math.degrees(align["rotation_rad"]), "t_north_m": align["north_m"],
             "t_east_m": align["east_m"],
         },
-        "per_vehicle": {s["vehicle"]: s for s in summary["scores"]},
+        "per_vehicle": {s["vehicle"]: s | scales.get(s["vehicle"], {}) for s in summary["scores"]},
     }  # fmt: skip
 
 
@@ -157,7 +165,9 @@ def measure(duration_s: float | None = None) -> dict[str, Any]:
 
 def _rows(case: dict[str, Any]) -> list[dict[str, Any]]:
     cols = ("unscored", "dr_rmse_m", "dr_max_m", "raw_rmse_m", "raw_max_m", "aligned_rmse_m", "aligned_max_m")
-    return [{"vehicle": v, **{c: s[c] for c in cols}} for v, s in case["per_vehicle"].items()]
+    pct = {"scale_est": "scale_%", "scale_sigma": "scale_sd_%", "scale_true": "true_scale_%"}
+    return [{"vehicle": v, **{c: s[c] for c in cols}, **{n: 100.0 * s[k] for k, n in pct.items() if k in s}}
+            for v, s in case["per_vehicle"].items()]  # fmt: skip
 
 
 def markdown(results: dict[str, Any]) -> str:
@@ -190,6 +200,9 @@ def markdown(results: dict[str, Any]) -> str:
         "## Per vehicle: position error against ground truth at every DR sample inside its truth's span (m)",
         "",
         "`unscored`: DR samples after the vehicle's truth ends, left out (truth is not held past its end). "
+        "`scale_%` and `scale_sd_%`: the vehicle's odometry scale error (its DR distance over the true one, "
+        "minus 1) as the batch estimated it, freed in its final solve, and its one-sigma; `true_scale_%`: the "
+        "simulator's speed-log error (the DR also has a compass-bias walk and sensor noise). "
         "`raw`: in the frame the origin priors give; `aligned`: after the one SE(2) transform of the whole "
         "fleet that fits the truth best (rotation "
         f"{fleet['alignment']['theta_deg']:.3f} deg, shift ({fleet['alignment']['t_north_m']:.2f}, "

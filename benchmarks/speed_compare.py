@@ -27,11 +27,10 @@ from benchmarks.memory import run_child
 from benchmarks.speed_fleet_logs import FleetSpec, fleet_messages
 from benchmarks.speed_logs import LogSpec, generate
 from benchmarks.speed_outputs import output_costs
-from benchmarks.speed_plain import coopnav_fleet, coopnav_pair, plain_settings, same_job_s, write_bag
+from benchmarks.speed_plain import coopnav_fleet, coopnav_pair, held_fleet_config, plain_settings, same_job_s, write_bag
 from coopnav.cli.inspect_run import run as inspect_run
 from coopnav.estimators.graph import GraphConfig
 from coopnav.io.tables import format_table
-from coopnav.pipeline.fleet import fleet_config
 
 #: The two-vehicle pair (speed_logs' names) and the issue's targets.
 PAIR = ("lv", "fv")
@@ -52,7 +51,8 @@ def coopnav_child(bag: str, fleet: bool) -> None:
 def plain_child(bag: str, fleet: bool) -> None:
     """Child process entry: the plain GTSAM script on one bag, printed as JSON."""
     if fleet:
-        settings = plain_settings(fleet_config(), fleet_config().pair.fv, None)
+        cfg = held_fleet_config()
+        settings = plain_settings(cfg, cfg.pair.fv, None)
     else:
         settings = plain_settings(GraphConfig(calibrate="off"), PAIR[1], PAIR)
     result = plain_gtsam.smooth(Path(bag), settings)

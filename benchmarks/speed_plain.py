@@ -10,7 +10,9 @@ graph as stated (calibration is extra passes the hand-written script does not
 make). The fleet view (``coopnav smooth --fleet``:
 :func:`coopnav.pipeline.fleet.smooth_fleet`) is compared with the plain fleet
 graph (no covariance: the fleet view reports none; every vehicle's track at each DR sample
-on both sides, and coopnav's scoring against the truth timed apart, ``score_s``).
+on both sides, and coopnav's scoring against the truth timed apart, ``score_s``),
+with the odometry scales held (:func:`held_fleet_config`): the plain graph does not
+find them, as it does not calibrate.
 
 :func:`plain_settings` fills the plain script's numbers from coopnav's config,
 so the two build the same graph (``tests/benchmarks/test_speed_plain_gtsam.py``
@@ -19,6 +21,7 @@ checks it).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Iterable
@@ -64,6 +67,11 @@ def plain_settings(cfg: GraphConfig, gauge: str, pair: tuple[str, str] | None) -
     )  # fmt: skip
 
 
+def held_fleet_config() -> GraphConfig:
+    """The fleet view's config with its odometry scales held (``scale_unknown="off"``): the plain fleet graph's."""
+    return dataclasses.replace(fleet_config(), scale_unknown="off")
+
+
 def write_bag(records: Iterable[Message], path: Path) -> int:
     """Write records to a ROS1 bag (the logs both sides read); how many."""
     with BagWriter(path, {"generator": "benchmarks.speed_plain"}) as bag:
@@ -101,7 +109,7 @@ def coopnav_fleet(bag: Path) -> dict[str, float]:
     started = time.perf_counter()
     log = read_log(bag)
     read = time.perf_counter()
-    result = smooth_fleet(log.records, fleet_config())
+    result = smooth_fleet(log.records, held_fleet_config())
     done = time.perf_counter()
     return {"read_s": read - started, "smooth_s": done - read, "wall_s": done - started,
             "messages": float(len(log.records)), "keyframes": float(result.keyframes),
@@ -121,7 +129,7 @@ def side_by_side(bag: Path, *, fleet: bool, pair: tuple[str, str] = ("lv", "fv")
     """
     if fleet:
         ours = coopnav_fleet(bag)
-        cfg = fleet_config()  # its gauge, as the fleet graph's: its FV if the log has it, else the first source
+        cfg = held_fleet_config()  # its gauge, as the fleet graph's: its FV if the log has it, else the first source
         plain = plain_gtsam.smooth(bag, plain_settings(cfg, cfg.pair.fv, None))
     else:
         _, ours = coopnav_pair(bag, pair)

@@ -25,7 +25,8 @@ scale unknowns, robust kernel, prior and solver) as one ``[estimator.fg-batch]``
 (or ``fg-isam2``, ``fg-fixed-lag``) table, read and refused as the pair view's
 are; ``fleet.json`` records the estimator and the resolved config. The range
 unknowns the graph estimated (link biases and scales) are in ``fleet.json``'s
-``unknowns``, each with its value and one-sigma.
+``unknowns``, and each vehicle's odometry scale error in ``odometry_scales``
+(``scale_unknown="auto"``, the default), each with its value and one-sigma.
 """
 
 from __future__ import annotations
@@ -159,6 +160,7 @@ def fleet_summary(log: MissionLog, result: FleetResult) -> dict[str, Any]:
         "scores": [result.scores[v].as_dict() for v in sorted(result.scores)],
         "pairs": pairs_summary(result.pairs),
         "unknowns": {n: {"value": v, "sigma": sd} for n, (v, sd) in sorted(result.unknowns.items())},
+        "odometry_scales": {v: {"value": s, "sigma": sd} for v, (s, sd) in sorted(result.odometry_scales.items())},
     }  # fmt: skip
 
 

@@ -13,7 +13,8 @@ is scored twice: raw, in the frame the priors give, and after the one SE(2)
 transform of the whole fleet that best fits the truth
 (:func:`coopnav.eval.score_aligned`), which leaves only the shape error.
 Range unknowns (link biases and scales) are reported with their sigmas
-(:attr:`FleetResult.unknowns`).
+(:attr:`FleetResult.unknowns`), and so is each vehicle's odometry scale error
+(:attr:`FleetResult.odometry_scales`).
 With fixed beacons (:func:`fleet_config`'s) the frame is theirs: the ranges to
 them fix the fleet's position (and, with two or more, its rotation) in the
 frame they were surveyed in, so where the truth is in that frame too the raw
@@ -117,6 +118,9 @@ class FleetResult:
         unknowns: Each range unknown the graph estimated -> ``(value, one-sigma)``: a link's
             bias by the link (``"a~b"``, m), ``"range_scale"`` and ``"range_scale.a~b"``
             (:mod:`~coopnav.estimators.graph.keys`).
+        odometry_scales: Each vehicle's odometry scale error the graph estimated ->
+            ``(value, one-sigma)`` (:meth:`~coopnav.estimators.graph.FleetGraph.odometry_scales`;
+            empty with ``scale_unknown="off"``).
     """
 
     trajectories: Mapping[str, Trajectory]
@@ -132,6 +136,7 @@ class FleetResult:
     pairs_s: float = 0.0
     score_s: float = 0.0
     unknowns: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+    odometry_scales: Mapping[str, tuple[float, float]] = field(default_factory=dict)
 
 
 def score_fleet(trajectories: Mapping[str, Trajectory], truth: Truth) -> tuple[dict[str, VehicleScore], Se2 | None]:
@@ -196,7 +201,7 @@ def smooth_fleet(
     if graph.ranges_used == 0:
         raise CoopnavError(f"no usable range between the vehicles {sorted(keep)}; check the log and the names")
     built = time.perf_counter()
-    graph.solution()
+    graph.finalize()  # the minimum; a batch frees the odometry scales here
     solved = time.perf_counter()
     ranged = [v for v in graph.vehicles if graph.has_keyframes(v)]
     trajectories = {v: graph.trajectory(v, [p.t for p in graph.tracks[v].poses]) for v in ranged}
@@ -205,8 +210,9 @@ def smooth_fleet(
     scores, fit = score_fleet(trajectories, truth)
     sigmas = graph.unknown_sigmas()
     unknowns = {n: (v, sigmas[n]) for n, (_, v) in graph.core.static_values().items() if v is not None}
+    scales = graph.odometry_scales()
     done = time.perf_counter()
     relative = pair_tracks(graph, records, truth, trajectories) if pairs else {}
     return FleetResult(trajectories, scores, fit, ranges, graph.ranges_used, graph.keyframes, built - started,
                        solved - built, done - started, relative, time.perf_counter() - done,
-                       done - tracked, unknowns)  # fmt: skip
+                       done - tracked, unknowns, scales)  # fmt: skip

@@ -5,7 +5,11 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from tolerances import Z_MONTE_CARLO
+
 from benchmarks import fleet_bench
+from coopnav.models.drift import DriftPrior
+from sim.scenario import load_scenario
 
 
 def test_a_short_fleet_run_scores_both_cases_and_writes_its_files(tmp_path: Path) -> None:
@@ -17,6 +21,14 @@ def test_a_short_fleet_run_scores_both_cases_and_writes_its_files(tmp_path: Path
     # 121 DR samples (1 Hz, both ends) per vehicle.
     assert (fleet["dr_samples"], pair["dr_samples"]) == (8 * 121, 2 * 121)
     assert fleet["ranges_used"] == fleet["ranges_in_log"] > 20
+    # Every vehicle's odometry scale freed in the batch's final solve, reported beside the simulator's: in two
+    # minutes the ranges barely see it, so its sigma is at most its prior's (0.2 %) and above nothing.
+    prior = DriftPrior().scale_error_sigma
+    true = {v.name: v.nav_error.speed_scale_error for v in load_scenario(fleet_bench.SCENARIO).vehicle}
+    for name, s in fleet["per_vehicle"].items():
+        assert 0.0 < s["scale_sigma"] <= prior
+        assert abs(s["scale_est"]) < Z_MONTE_CARLO * prior
+        assert s["scale_true"] == true[name]
     # The command's path: a pair track per ranged pair (in two minutes not all 28 of the eight), one for two.
     assert 1 < fleet["pairs_ranged"] <= 8 * 7 // 2
     assert pair["pairs_ranged"] == 1

@@ -19,7 +19,6 @@ from coopnav.estimators.graph.relative import relative_estimate
 from coopnav.estimators.protocol import Pair
 from coopnav.io.log import read_log
 from coopnav.messages import RangeMeasurement
-from coopnav.pipeline.fleet import fleet_config
 
 #: Six minutes: 24 ranges, 2 x 25 nodes.
 HOURS = 0.1
@@ -85,7 +84,7 @@ def test_the_pair_graph_is_coopnavs(bag: Path) -> None:
 
 
 def test_the_fleet_graph_is_coopnavs(bag: Path) -> None:
-    cfg = fleet_config()
+    cfg = speed_plain.held_fleet_config()
     plain = plain_gtsam.smooth(bag, speed_plain.plain_settings(cfg, cfg.pair.fv, None))
     assert plain.times.size == 0  # the fleet view reports no covariance
     graph = FleetGraph(cfg)

@@ -37,7 +37,7 @@ import numpy as np
 from coopnav.errors import EstimatorError
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.factors import link_name, pose_of
-from coopnav.estimators.graph.keys import LABELS, SCALE, Chain, is_scale, scale_name
+from coopnav.estimators.graph.keys import LABELS, SCALE, Chain, is_scale, odometry_scale_key, scale_name
 from coopnav.estimators.graph.polish import polish
 from coopnav.estimators.graph.profile import UnknownRange, minimum
 from coopnav.estimators.graph.scaled_odometry import held_scales, scaled_odometry_factor
@@ -193,7 +193,7 @@ class PoseGraph:
         noise = gtsam.noiseModel.Diagonal.Sigmas(np.array(sigmas))
         self._add_factor(gtsam.PriorFactorPose2(key, pose_of(origin), noise))
         if self.config.scale_in_state:
-            scale_key = self._scales[vehicle] = int(gtsam.LabeledSymbol(ord("k"), ord(chain.label), 0).key())
+            scale_key = self._scales[vehicle] = odometry_scale_key(chain.label)
             start = self.config.scale_of(vehicle)
             self._insert(scale_key, start, origin.t)
             scale_noise = gtsam.noiseModel.Isotropic.Sigma(1, prior.scale_error_sigma)

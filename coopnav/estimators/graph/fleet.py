@@ -10,12 +10,21 @@ which is exact only with no depth difference.
 
 As an :class:`~coopnav.estimators.protocol.Estimator` it gives the
 correction of ``config.pair`` (the LV's error minus the FV's); its own
-outputs are every vehicle's track (:meth:`FleetGraph.trajectory`) and the
-range unknowns (:meth:`FleetGraph.result`).
+outputs are every vehicle's track (:meth:`FleetGraph.trajectory`), the
+range unknowns (:meth:`FleetGraph.result`) and each vehicle's odometry scale
+error (:meth:`FleetGraph.odometry_scales`). The fleet never calibrates its batch
+(:mod:`~coopnav.estimators.graph.calibrate` is the pair view's), so with
+``scale_unknown="auto"`` its incremental modes carry each vehicle's scale as an
+unknown (:mod:`~coopnav.estimators.graph.scaled_odometry`) and its batch finds
+them at its end in one joint solve and takes them as its own
+(:meth:`FleetGraph.finalize`, :mod:`~coopnav.estimators.graph.batch_scales`):
+every mode solves one problem, not the batch one with the scales held at
+``odometry_scale``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -24,11 +33,13 @@ import gtsam
 import numpy as np
 
 from coopnav.errors import EstimatorError
+from coopnav.estimators.graph.batch_scales import joint_scales
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.core import PoseGraph
 from coopnav.estimators.graph.indeterminate import indeterminate_is_estimator_error
 from coopnav.estimators.graph.keys import SCALE, Chain, is_scale
 from coopnav.estimators.graph.relative import relative_estimate
+from coopnav.estimators.graph.solvers import BatchSolver
 from coopnav.estimators.inputs import VehicleTracks
 from coopnav.estimators.protocol import Pair
 from coopnav.frames import FloatArray, wrap_angle
@@ -75,6 +86,9 @@ class FleetGraph:
         self.unused: Counter[str] = Counter()
         self._pending: list[RangeMeasurement] = []
         self._core = PoseGraph(self.config)
+        #: The config as given (the batch's scale priors are about its scales) and the batch's found scales.
+        self._stated = self.config
+        self._batch_scales: dict[str, tuple[float, float]] = {}
         self.smoothed = self._core.solver.smoothed
 
     @property
@@ -232,9 +246,26 @@ class FleetGraph:
 
     @indeterminate_is_estimator_error
     def finalize(self) -> None:
-        """Bring the solution to its graph's minimum (the end of a log)."""
-        if self._core.chains:
-            self._core.finalize()
+        """Bring the solution to its graph's minimum (the end of a log).
+
+        A batch with ``scale_unknown="auto"`` then finds every vehicle's odometry scale in one
+        joint solve (:func:`~coopnav.estimators.graph.batch_scales.joint_scales`) and takes them
+        as its ``odometry_scale``, its poses at that solve's minimum.
+        """
+        core = self._core
+        if not core.chains:
+            return
+        core.finalize()
+        if not (isinstance(core.solver, BatchSolver) and self.config.scale_unknown == "auto"):
+            return
+        chains = {v: c.label for v, c in core.chains.items()}
+        start = {v: self.config.scale_of(v) for v in chains}
+        got = joint_scales(core.terms, self._stated, core.solution(), chains, start)
+        self._batch_scales = dict(got.scales)
+        held = {**self.config.odometry_scale, **{v: s for v, (s, _) in got.scales.items()}}
+        self.renoise(dataclasses.replace(self.config, odometry_scale=held))
+        core.solver.reseed(got.poses)
+        core.finalize()
 
     def solution(self) -> gtsam.Values:
         """The current estimate of every variable in the solver."""
@@ -311,6 +342,20 @@ class FleetGraph:
         """
         chain = self._chain(vehicle)
         return self._core.solver.joint_covariance([chain.keys[chain.index(t)]])
+
+    def odometry_scales(self) -> dict[str, tuple[float, float]]:
+        """Each vehicle's odometry scale error and its one-sigma, where it is an unknown (``scale_unknown``).
+
+        Returns:
+            Vehicle -> ``(s, sigma)``: its DR distance reads ``(1 + s)`` times the true one. Empty
+            when the scales are held (``scale_unknown="off"``, or a batch not yet finalised).
+        """
+        if self._batch_scales:
+            return dict(self._batch_scales)
+        # From the solution, not the solver's current values: after finalize an incremental
+        # solver's polished minimum is the solution, its own estimate lags it.
+        values, cov = self.solution(), self._core.solver.joint_covariance
+        return {v: (values.atDouble(k), float(np.sqrt(cov([k])[0, 0]))) for v, k in self._core.scale_keys.items()}
 
     def unknown_sigmas(self) -> dict[str, float]:
         """One-sigma of each range unknown: link biases (m), ``"range_scale"`` and ``"range_scale.<link>"``."""

@@ -26,6 +26,11 @@ def scale_name(link: str) -> str:
     return f"{SCALE}.{link}"
 
 
+def odometry_scale_key(label: str) -> int:
+    """The key of a vehicle's odometry scale unknown (``k``, its chain's label, 0)."""
+    return int(gtsam.LabeledSymbol(ord("k"), ord(label), 0).key())
+
+
 def is_scale(name: str) -> bool:
     """Whether a range unknown's name is a scale's (common or a link's), not a link bias's."""
     return name == SCALE or name.startswith(SCALE + ".")

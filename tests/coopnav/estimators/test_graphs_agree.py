@@ -29,6 +29,7 @@ import pytest
 from tolerances import solver_tolerance
 
 from coopnav.estimators.graph import FleetGraph, GraphConfig, PairGraph
+from coopnav.estimators.graph.config import ScaleUnknown
 from coopnav.estimators.graph.polish import tight_lm
 from coopnav.estimators.parts import Mode, SolverConfig
 from coopnav.estimators.protocol import Pair
@@ -80,7 +81,10 @@ def dr_at(records: Sequence[Message], vehicle: str, times: list[float]) -> Float
 def compare(records: Sequence[Message], mode: Mode) -> tuple[float, float]:
     """Largest correction difference between the two graphs and the tolerance it must meet (m)."""
     # The same noise in both: the fleet view does not calibrate (the pair's is tested in graph/calibrate).
-    config = GraphConfig(pair=PAIR, solver=SolverConfig(mode=mode), calibrate="off")
+    # The same scales: the uncalibrated pair batch holds them, where the fleet batch would find them
+    # (tested in graph/test_fleet_odometry_scales); the incremental modes both carry them.
+    held: ScaleUnknown = "off" if mode == "batch" else "auto"
+    config = GraphConfig(pair=PAIR, solver=SolverConfig(mode=mode), calibrate="off", scale_unknown=held)
     pair, fleet = PairGraph(config), FleetGraph(config)
     for r in records:
         pair.add(r)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -27,9 +28,13 @@ def records() -> tuple[Message, ...]:
     return read_log(SAMPLE).records
 
 
+#: The pair view's batch (uncalibrated) holds the odometry scales; so does this fleet graph, to be the same graph.
+HELD = dataclasses.replace(fleet_config(), scale_unknown="off")
+
+
 @pytest.fixture(scope="module")
 def fleet(records: tuple[Message, ...]) -> FleetResult:
-    return smooth_fleet(records, fleet_config(), pairs=True)
+    return smooth_fleet(records, HELD, pairs=True)
 
 
 @pytest.fixture(scope="module")
@@ -62,7 +67,7 @@ def bounds(records: tuple[Message, ...], pair_view: LogResult) -> tuple[float, f
     covariance is one Jacobian of one joint marginal, linearised that far apart: to first order
     it moves relatively by twice the move over the sigma.
     """
-    graph = FleetGraph(fleet_config())
+    graph = FleetGraph(HELD)
     for r in records:
         graph.add(r)
     graph.flush()

@@ -20,6 +20,7 @@ from tolerances import LIBM_ULPS, forward_difference_tolerance, solver_tolerance
 
 from coopnav.errors import ConfigError, EstimatorError
 from coopnav.estimators.graph import FleetGraph, GraphConfig
+from coopnav.estimators.graph.config import ScaleUnknown
 from coopnav.estimators.graph.factors import custom_range_factor, link_name
 from coopnav.estimators.graph.polish import tight_lm
 from coopnav.estimators.parts import Mode, RangeModel, RobustKernel, SolverConfig
@@ -50,6 +51,7 @@ class Fleet:
     link_scale: dict[str, float] = field(default_factory=dict)  # link -> its own scale (else ``scale``)
     noise_m: float = 0.0  # white range noise (seeded), stated as the ranges' sigma when > 0
     seed: int = 0
+    dr_scale: dict[str, float] = field(default_factory=dict)  # vehicle -> its DR's odometry scale error
 
 
 def truth_of(name: str, t: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -69,9 +71,10 @@ def stream(fleet: Fleet) -> tuple[list[Message], dict[str, FloatArray]]:
         pos, vel = truth_of(name, t)
         truth[name] = pos
         beta = math.radians(VEHICLES[name][3])
-        dr = pos[0] + rotate(pos - pos[0], beta)
+        gain = 1.0 + fleet.dr_scale.get(name, 0.0)  # its DR distance reads (1 + s) times the true one
+        dr = pos[0] + gain * rotate(pos - pos[0], beta)
         heading = np.arctan2(vel[:, 1], vel[:, 0]) + beta
-        speed = np.hypot(vel[:, 0], vel[:, 1])
+        speed = gain * np.hypot(vel[:, 0], vel[:, 1])
         for ti, p, h, s, g in zip(t.tolist(), dr.tolist(), heading.tolist(), speed.tolist(), pos.tolist(), strict=True):
             msgs.append(NavSample(ti, name, p[0], p[1], 0.0, h, s))
             msgs.append(GroundTruth(ti, name, g[0], g[1], 0.0, h - beta))
@@ -90,14 +93,16 @@ def stream(fleet: Fleet) -> tuple[list[Message], dict[str, FloatArray]]:
     return msgs, truth
 
 
-def solve(msgs: list[Message], solver: SolverConfig, ranges: RangeModel | None = None) -> FleetGraph:
+def solve(
+    msgs: list[Message], solver: SolverConfig, ranges: RangeModel | None = None, scale_unknown: ScaleUnknown = "off"
+) -> FleetGraph:
     cfg = GraphConfig(
         solver=solver,
         beacons=BEACONS,
         robust=RobustKernel("none"),
         prior=DriftPrior(origin_sigma_m=0.01, offset_sigma_m=0.01),  # surveyed starts
         ranges=ranges or RangeModel(),
-        scale_unknown="off",  # one graph in every mode (the incremental default adds scale unknowns)
+        scale_unknown=scale_unknown,  # "off": the scales held (the default makes each vehicle's an unknown)
     )
     graph = FleetGraph(cfg)
     for m in msgs:

@@ -1,0 +1,128 @@
+"""A batch graph's odometry scales found at its end: one joint solve with each vehicle's scale an unknown.
+
+The incremental modes carry each vehicle's odometry scale error as an unknown
+from its first node (:mod:`~coopnav.estimators.graph.scaled_odometry`); the pair
+batch calibrates it in an outer loop (:mod:`~coopnav.estimators.graph.calibrate`).
+A view whose batch does not calibrate (the fleet) would otherwise solve another
+problem than its incremental modes, with every scale held at ``odometry_scale``.
+Carrying the scales through the build costs Python factor calls at every
+checkpoint solve (a 1 h, 8-vehicle log: 322 s against 22 s held), so the batch
+is built and solved with built-in factors at the held scales, and then
+:func:`joint_scales` makes every odometry term the scaled factor of its
+vehicle's scale unknown (the drift prior's ``scale_error_sigma`` about the
+stated value, as in the incremental modes): the incremental modes' graph
+exactly. Its minimum is found from the held one as
+:func:`~coopnav.estimators.graph.polish.polish` finds it with the held-scale
+proxy (Levenberg-Marquardt on the proxy in C++, then Gauss-Newton steps on the
+graph), but with the Gauss-Newton steps driven from Python (:func:`gauss_newton`):
+GTSAM's own optimizer took 25 s a step on the 1 h log, where one linearisation
+and one QR elimination take 0.6 s each, and each scale's sigma is its marginal
+there. The batch then takes the scales as its own (as a calibration's are taken,
+:meth:`~coopnav.estimators.graph.core.PoseGraph.renoise`), so its poses are the
+joint minimum's and its covariances are conditional on the scales.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import gtsam
+import numpy as np
+
+from coopnav.estimators.graph.config import GraphConfig
+from coopnav.estimators.graph.keys import odometry_scale_key
+from coopnav.estimators.graph.polish import LM_TOL, ROUNDING, tight_lm
+from coopnav.estimators.graph.scaled_odometry import held_scales, scaled_odometry_factor
+from coopnav.estimators.graph.terms import OdometryTerm, Term, remade
+
+#: Gauss-Newton steps at most: from the held minimum the graph is nearly linear in the scales (polish's 5).
+GN_MAX_STEPS = 5
+
+
+def gauss_newton(graph: gtsam.NonlinearFactorGraph, start: gtsam.Values) -> gtsam.Values:
+    """Undamped Gauss-Newton (QR) from a nearby start, each step linearised and solved from Python.
+
+    The rule of :func:`~coopnav.estimators.graph.polish.polish`'s Gauss-Newton stage: stop when
+    the cost falls by less than ``LM_TOL`` (relative or absolute), and keep a step only if the
+    cost did not grow beyond rounding.
+
+    Args:
+        graph: The factors (Python ``CustomFactor`` among them).
+        start: A start near the minimum.
+
+    Returns:
+        The minimum.
+    """
+    values, cost = start, graph.error(start)
+    for _ in range(GN_MAX_STEPS):
+        linear = graph.linearize(values)
+        delta = linear.eliminateMultifrontal(gtsam.Ordering.OrderingType.COLAMD, gtsam.EliminateQR).optimize()
+        stepped = values.retract(delta)
+        new = graph.error(stepped)
+        if new > cost * (1.0 + ROUNDING):
+            break
+        converged = cost - new <= LM_TOL * cost + LM_TOL
+        values, cost = stepped, new
+        if converged:
+            break
+    return values
+
+
+@dataclass(frozen=True, slots=True)
+class JointScales:
+    """The joint minimum with the scales free.
+
+    Attributes:
+        poses: Every variable but the scales at the joint minimum (the batch's new start).
+        scales: Vehicle -> ``(s, one-sigma)``: its DR distance reads ``(1 + s)`` times the true one.
+    """
+
+    poses: gtsam.Values
+    scales: Mapping[str, tuple[float, float]]
+
+
+def joint_scales(
+    terms: list[Term], stated: GraphConfig, values: gtsam.Values, chains: Mapping[str, str],
+    start: Mapping[str, float],
+) -> JointScales:  # fmt: skip
+    """The minimum of the batch graph with each named vehicle's odometry scale an unknown (module docstring).
+
+    Args:
+        terms: The batch graph's terms (:attr:`~coopnav.estimators.graph.core.PoseGraph.terms`).
+        stated: The settings as given: the scales' priors are about its ``odometry_scale``.
+        values: The batch's solution at the scales ``start``.
+        chains: Vehicle -> its chain's label, for the vehicles whose scale is freed.
+        start: Each freed vehicle's scale error the graph holds now (the solve's start).
+
+    Returns:
+        The joint minimum.
+    """
+    keys = {v: odometry_scale_key(label) for v, label in chains.items()}
+    graph = gtsam.NonlinearFactorGraph()
+    scaled: dict[tuple[int, int], OdometryTerm] = {}
+    rest: list[Term] = []
+    for term in terms:
+        if isinstance(term, OdometryTerm) and term.vehicle in keys:
+            scaled[term.keys] = term
+            graph.add(scaled_odometry_factor(term.noise(stated), term.keys, keys[term.vehicle], term.increment))
+        else:
+            rest.append(term)
+    graph.push_back(remade(rest, stated))
+    initial = gtsam.Values(values)
+    noise = gtsam.noiseModel.Isotropic.Sigma(1, stated.prior.scale_error_sigma)
+    for vehicle, key in keys.items():
+        graph.add(gtsam.PriorFactorDouble(key, stated.scale_of(vehicle), noise))
+        initial.insert(key, start[vehicle])
+
+    # Levenberg-Marquardt on the held-scale proxy (built-in factors only: C++), then the joint steps.
+    proxy = held_scales(graph, initial, stated, keys, scaled)
+    joint = gauss_newton(graph, gtsam.LevenbergMarquardtOptimizer(proxy, initial, tight_lm()).optimize())
+    # The scales' joint marginal, by QR on the whitened Jacobian (the batch's own rule, for its conditioning).
+    bayes = graph.linearize(joint).eliminateMultifrontal(gtsam.Ordering.OrderingType.METIS, gtsam.EliminateQR)
+    cov = np.asarray(bayes.jointMarginalCovariance(list(keys.values())).fullMatrix())
+    poses = gtsam.Values(joint)
+    for key in keys.values():
+        poses.erase(key)
+    sigmas = dict(zip(keys, np.sqrt(np.diag(cov)), strict=True))
+    return JointScales(poses, {v: (joint.atDouble(k), float(sigmas[v])) for v, k in keys.items()})
