@@ -128,8 +128,11 @@ def test_a_tiny_run_writes_both_files_with_every_group_estimator_and_goal(tmp_pa
         assert 0.0 <= per["ekf"]["coverage_95"] <= 1.0
     case = saved["cases"][1]
     assert (case["ranges"], case["offset_m"]) == (240 // 20, 20.0)
-    # DR's error ends about the offset (20 m) plus 4 min of drift.
-    assert 10.0 < case["dr_final_m"] < 40.0
+    # DR's error ends the offset (20 m) away but for 4 min of the case's drift: at most (1.5 + 2.6 m/s,
+    # either vehicle's top speed, as above) x 240 s x (sin |bias| + |scale|) of each vehicle.
+    drift = zip(case["biases_deg"], case["scales"], strict=True)
+    turn = sum(math.sin(math.radians(abs(b))) + abs(sc) for b, sc in drift)
+    assert abs(case["dr_final_m"] - 20.0) < (1.5 + 2.6) * 240.0 * turn
     md = (tmp_path / robustness_bench.RESULT_MD).read_text()
     assert "spurious-20pct" in md
     assert "Median final error" in md
