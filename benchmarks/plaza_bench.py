@@ -94,8 +94,8 @@ def graph_config(mode: Mode, variant: str) -> GraphConfig:
     """
     prior, odometry, ranges = _parts(variant)
     solver = SolverConfig(mode=mode, update_every=UPDATE_EVERY, start_ranges=START_RANGES, factorization="CHOLESKY")
-    # One model in both modes: the fleet batch holds the odometry scales (it calibrates none),
-    # so iSAM2 holds them too rather than carrying them as unknowns (``scale_unknown``).
+    # One model in both modes, the odometry scales held (``scale_unknown="off"``; with "auto" the
+    # fleet batch would find them at its end and iSAM2 carry them): the benchmark's committed model.
     return GraphConfig(solver=solver, prior=prior, odometry=odometry, ranges=ranges,
                        robust=RobustKernel(ROBUST, ROBUST_K), scale_unknown="off")  # fmt: skip
 

@@ -15,6 +15,7 @@ truth. The keyframing check compares aligned errors.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -258,7 +259,8 @@ def full_rate_rmse(log: SyntheticLog, cfg: GraphConfig) -> tuple[float, float]:
     Returns:
         ``(raw, aligned)`` RMSE (m) at the range times.
     """
-    keyframed = FleetGraph(cfg)
+    # The full-rate graph holds the odometry scales, as the uncalibrated pair batch does: so does its start.
+    keyframed = FleetGraph(dataclasses.replace(cfg, scale_unknown="off"))
     for msg in log.stream(truth=False):
         keyframed.add(msg)
     keyframed.finalize()
