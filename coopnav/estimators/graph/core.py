@@ -39,7 +39,7 @@ from coopnav.errors import EstimatorError
 from coopnav.estimators.graph import keys as key_chars
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.factors import link_name, pose_of
-from coopnav.estimators.graph.keys import LABELS, SCALE, Chain, is_scale, scale_name
+from coopnav.estimators.graph.keys import LABELS, SCALE, Chain, is_scale, odometry_scale_key, scale_name
 from coopnav.estimators.graph.polish import polish
 from coopnav.estimators.graph.profile import UnknownRange, minimum
 from coopnav.estimators.graph.relinearize import Thresholds, thresholds
@@ -198,8 +198,7 @@ class PoseGraph:
         noise = gtsam.noiseModel.Diagonal.Sigmas(np.array(sigmas))
         self._add_factor(gtsam.PriorFactorPose2(key, pose_of(origin), noise))
         if self.config.scale_in_state:
-            symbol = gtsam.LabeledSymbol(ord(key_chars.ODOMETRY_SCALE_CHR), ord(chain.label), 0)
-            scale_key = self._scales[vehicle] = int(symbol.key())
+            scale_key = self._scales[vehicle] = odometry_scale_key(chain.label)
             start = self.config.scale_of(vehicle)
             self._insert(scale_key, start, origin.t)
             scale_noise = gtsam.noiseModel.Isotropic.Sigma(1, prior.scale_error_sigma)
