@@ -112,20 +112,31 @@ def sigma_along(covariance: tuple[float, float, float, float], direction: Point2
     return math.sqrt(max(nn * un * un + (ne + en) * un * ue + ee * ue * ue, 0.0))
 
 
-def uncertainty_allowance(cfg: FtlConfig, covariance: tuple[float, float, float, float], line: Point2) -> float:
-    """What a running estimate's covariance adds to the carrot's offset (m; see ``FtlConfig.offset_rule``).
+def uncertainty_allowance(
+    cfg: FtlConfig, covariance: tuple[float, float, float, float], line: Point2, observed_error_m: float = 0.0
+) -> float:
+    """What a running estimate's uncertainty adds to the carrot's offset (m; see ``FtlConfig.offset_rule``).
+
+    The covariance's allowance, but never less than the error a range has
+    shown: a range measures the distance between the vehicles, so the latest
+    range's disagreement with the corrected LV position is error the estimate
+    has whatever its covariance claims (a range-only estimate can settle on a
+    wrong solution, a straight run's mirror image, with a small covariance).
 
     Args:
         cfg: Planner settings.
         covariance: The correction's covariance, row-major.
         line: Unit vector from the LV estimate toward the FV (for ``"along"``).
+        observed_error_m: How far the latest range disagreed with the corrected LV position (m, >= 0).
 
     Returns:
         The allowance (m, >= 0).
     """
     if cfg.offset_rule == "along":
-        return cfg.separation_z * sigma_along(covariance, line)
-    return cfg.offset_sigmas * largest_sigma(covariance)
+        allowance = cfg.separation_z * sigma_along(covariance, line)
+    else:
+        allowance = cfg.offset_sigmas * largest_sigma(covariance)
+    return max(allowance, validate.non_negative("observed_error_m", observed_error_m, "m"))
 
 
 def carrot_waypoint(lv_wp: Point2, lv_course: float, d_offset: float) -> Point2:
@@ -223,6 +234,8 @@ def plan(
     lv_distance_since_correction_m: float,
     fv_distance_since_correction_m: float,
     t: float,
+    *,
+    observed_error_m: float = 0.0,
 ) -> FtlCommand:
     """One FTL planning step from the LV's latest status report.
 
@@ -246,6 +259,8 @@ def plan(
         lv_distance_since_correction_m: LV distance travelled since the last correction (m).
         fv_distance_since_correction_m: FV distance travelled since the last correction (m).
         t: The plan time (s, on the report's time base, >= ``report.t_sent``).
+        observed_error_m: How far the latest range disagreed with the corrected LV
+            position (m): the least allowance a correction gets (:func:`uncertainty_allowance`).
 
     Returns:
         The command.
@@ -262,7 +277,9 @@ def plan(
     lv_est = dead_reckon(lv_north, lv_east, report.course, report.speed, t - report.t_sent)
     d_offset = offset_distance(cfg, lv_distance_since_correction_m, fv_distance_since_correction_m)
     if correction is not None:
-        d_offset += uncertainty_allowance(cfg, correction.covariance, _line(lv_est, fv_position, report.course))
+        line = _line(lv_est, fv_position, report.course)
+        d_offset += uncertainty_allowance(cfg, correction.covariance, line, observed_error_m)
+    lv_wp: Point2 | None = None
     if report.current_wp is None:
         carrot = carrot_waypoint(lv_est, report.course, d_offset)
         speed = clamp_speed(cfg, report.speed)
@@ -271,7 +288,7 @@ def plan(
         carrot = carrot_waypoint(lv_wp, report.course, d_offset)
         speed = fv_speed(cfg, fv_position, carrot, lv_est, lv_wp, report.speed, lv_course=report.course)
     speed = gap_limited_speed(cfg, speed, fv_position, lv_est, report.speed, d_offset)
-    waypoint, adjusted = safe_waypoint(cfg, carrot, fv_position, lv_est, lv_course=report.course)
+    waypoint, adjusted = safe_waypoint(cfg, carrot, fv_position, lv_est, lv_course=report.course, lv_wp=lv_wp)
     return FtlCommand(
         waypoint=waypoint,
         speed=speed,

@@ -28,7 +28,7 @@ from coopnav.planner.correction_procedure import range_check_error, tp_position,
 from coopnav.planner.ftl_follower_config import FollowerAction, FollowerState, FtlFollowerConfig
 from coopnav.planner.loiter import LOITER_SPEED_MPS, LoiterBox, loiter_box, next_loiter_point
 from coopnav.planner.lv_belief import corrected_point, is_retask, predict_report
-from coopnav.planner.safety import gap_limited_speed, safe_waypoint
+from coopnav.planner.safety import gap_limited_speed, safe_waypoint, way_speed
 
 __all__ = ["FtlFollower"]
 
@@ -79,6 +79,8 @@ class FtlFollower:
         self._leg: Leg | None = None
         self._done_wp: Point2 | None = None
         self._lv_estimate: Point2 | None = None
+        self._correction: RelativeEstimate | None = None
+        self._range_errors_m: tuple[float, ...] = ()
         self._hold: Point2 = (0.0, 0.0)
         self._track_speed = 0.0
         self._box: LoiterBox | None = None
@@ -121,7 +123,7 @@ class FtlFollower:
         own_pos = (own.north, own.east)
         if self._t is None:  # first step: the FV holds here
             self._hold = own_pos
-        self._t = t
+        self._t, self._correction = t, correction
         reason = self._on_report(t, own_pos, report)
         if self._report is not None:
             self._belief = self._predict(self._report, t)
@@ -131,6 +133,7 @@ class FtlFollower:
         if self._belief is not None:  # every state's safety rule works against the LV as predicted now
             self._lv_estimate = self._corrected(self._belief, correction)
         waypoint, speed, ask, act_reason = self._act(t, own_pos, correction, distances_m)
+        speed = self._out_of_the_way(own_pos, waypoint, speed)
         if (self.state in ("await_status", "loiter") or self._timed_out(t)) and self._may_ask(t):
             ask = True
         if ask:
@@ -193,9 +196,12 @@ class FtlFollower:
                 return self._next_test_point("TP range taken")
             return ""
         cfg = self.config
+        off_m = range_check_error(own, self._corrected(self._belief, correction), self._belief.depth, range_m)
+        # Two ranges in a row this far off say the estimate is wrong by at least the lesser,
+        # whatever its covariance says; one alone may be a spurious range.
+        self._range_errors_m = (*self._range_errors_m[-1:], abs(off_m))
         if not cfg.test_points or self.state not in ("follow", "complete_track"):
             return ""
-        off_m = range_check_error(own, self._corrected(self._belief, correction), self._belief.depth, range_m)
         if abs(off_m) <= cfg.range_check_threshold_m:
             return ""
         self.state, self._tp_index, self._tp_asked = "test_points", 0, None
@@ -260,7 +266,8 @@ class FtlFollower:
         leg_report = self._belief
         if self._leg is not None:
             leg_report = dataclasses.replace(self._belief, current_wp=self._leg[0], course=self._leg[1])
-        cmd = plan(self.config.ftl, leg_report, correction, own_pos, distances_m[0], distances_m[1], t)
+        cmd = plan(self.config.ftl, leg_report, correction, own_pos, distances_m[0], distances_m[1], t,
+                   observed_error_m=min(self._range_errors_m) if len(self._range_errors_m) == 2 else 0.0)  # fmt: skip
         self._lv_estimate = cmd.lv_estimate
         return cmd
 
@@ -310,11 +317,26 @@ class FtlFollower:
     def _corrected(self, belief: StatusReport, correction: RelativeEstimate | None) -> Point2:
         return corrected_point((belief.north, belief.east), correction)
 
+    def _lv_wp(self) -> Point2 | None:
+        """The LV's waypoint as predicted now, corrected (``None``: none known), for the safety rule's way test."""
+        belief = self._belief
+        if belief is None or belief.current_wp is None:
+            return None
+        return corrected_point(belief.current_wp, self._correction)
+
     def _safe(self, point: Point2, own_pos: Point2) -> Point2:
         if self._lv_estimate is None:
             return (float(point[0]), float(point[1]))
         course = None if self._belief is None else self._belief.course
-        return safe_waypoint(self.config.ftl, point, own_pos, self._lv_estimate, lv_course=course)[0]
+        return safe_waypoint(self.config.ftl, point, own_pos, self._lv_estimate, lv_course=course,
+                             lv_wp=self._lv_wp())[0]  # fmt: skip
+
+    def _out_of_the_way(self, own_pos: Point2, waypoint: Point2, speed: float) -> float:
+        """The speed of an FV in the LV's way, whatever the state commands (a hold, a loiter): :func:`way_speed`."""
+        lv_wp = self._lv_wp()
+        if self._lv_estimate is None or self._belief is None or lv_wp is None:
+            return speed
+        return way_speed(self.config.ftl, speed, own_pos, waypoint, self._lv_estimate, self._belief.course, lv_wp)
 
     def _range_due(self, t: float) -> bool:
         period = self.config.range_check_period_s

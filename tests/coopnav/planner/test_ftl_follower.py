@@ -134,9 +134,11 @@ def test_carrot_arrival_does_not_ask_after_an_unasked_report_of_the_turn() -> No
 
 def test_carrot_arrival_does_not_ask_within_the_status_timeout_of_the_last_request() -> None:
     fv = following()
-    act = step(fv, 20.0, (90.0, 0.0))  # 20 s after the request at t=0
+    # 20 s after the request at t=0, and 20 m ahead of the LV: beside its track, so the carrot and
+    # the LV's waypoint are moved to the FV's side of it (it must not cross the track ahead of the LV).
+    act = step(fv, 20.0, (90.0, -9.0))
     assert (act.state, act.request_status) == ("complete_track", False)
-    assert act.waypoint == pytest.approx((100.0, 0.0), abs=1e-12)
+    assert act.waypoint == pytest.approx((100.0, -8.0), abs=1e-12)
     assert fv.status_requests == 1
 
 
@@ -163,23 +165,24 @@ def test_complete_track_to_follow_on_the_reported_next_leg() -> None:
 def test_complete_track_to_await_status_when_the_plan_is_used_up() -> None:
     last = report(0.0, 20.0, 0.0, 0.0, (100.0, 0.0))  # the LV's last waypoint: no next one
     fv = following(last)
-    assert step(fv, 61.0, (91.0, 0.0)).state == "complete_track"
-    act = step(fv, 70.0, (99.0, 0.0))
-    assert (act.state, act.reason, act.waypoint) == ("await_status", "track complete: awaiting status", (99.0, 0.0))
+    # Ahead of the LV, the FV flies beside its track (its waypoints on its side, the clearance out).
+    assert step(fv, 61.0, (91.0, -9.0)).state == "complete_track"
+    act = step(fv, 70.0, (99.0, -9.0))
+    assert (act.state, act.reason, act.waypoint) == ("await_status", "track complete: awaiting status", (99.0, -9.0))
     assert act.speed == 1.0
-    # The LV is predicted to stop on its last waypoint at t=80, 1 m from the hold point: pushed back.
-    held = step(fv, 80.0, (99.0, 0.0))
+    # The LV is predicted to stop on its last waypoint at t=80, 9.06 m from the hold point: it stands.
+    held = step(fv, 80.0, (99.0, -9.0))
     assert fv.lv_estimate == pytest.approx((100.0, 0.0), abs=1e-12)
     assert held.state == "await_status"
-    assert held.waypoint == pytest.approx((92.0, 0.0), abs=1e-12)
+    assert held.waypoint == (99.0, -9.0)
 
 
 def test_await_status_follows_again_when_the_prediction_reaches_a_new_waypoint() -> None:
     # Done with (100, 0) before the prediction passed it: await, then follow once it has.
     fv2 = following(report(0.0, 20.0, 0.0, 0.0, (100.0, 0.0), (100.0, 50.0)))
-    assert step(fv2, 61.0, (91.0, 0.0)).state == "complete_track"
-    assert step(fv2, 70.0, (99.0, 0.0)).state == "await_status"  # the LV at (90, 0), still short of it
-    act = step(fv2, 85.0, (99.0, 0.0))  # the LV predicted 5 m into the east leg
+    assert step(fv2, 61.0, (91.0, -9.0)).state == "complete_track"  # beside the track, ahead of the LV
+    assert step(fv2, 70.0, (99.0, -9.0)).state == "await_status"  # the LV at (90, 0), still short of it
+    act = step(fv2, 85.0, (99.0, -9.0))  # the LV predicted 5 m into the east leg: the FV astern of it
     assert act.state == "follow"
     assert act.waypoint == pytest.approx((100.0, 42.0), abs=1e-12)
 
@@ -198,7 +201,9 @@ def test_retask_report_in_complete_track_follows_the_new_plan_at_once() -> None:
     fv = in_track()
     act = step(fv, 62.0, (91.0, 0.0), report(62.0, 100.0, 12.0, math.pi, (0.0, 12.0)))
     assert (act.state, act.reason) == ("follow", "LV changed its plan: following the new one")
-    assert act.waypoint == pytest.approx((8.0, 12.0), abs=1e-12)  # astern of (0, 12) heading south
+    # The carrot 8 m astern of (0, 12) heading south, but the LV turned toward the FV, which is now
+    # 9 m ahead of it and 12 m to its starboard: it keeps to that side, 8 m off the LV's new track.
+    assert act.waypoint == pytest.approx((8.0, 4.0), abs=1e-12)
 
 
 def test_advancing_report_in_complete_track_keeps_the_track() -> None:
@@ -216,7 +221,8 @@ def test_advancing_report_in_complete_track_keeps_the_track() -> None:
 
 def test_status_timeout_reasks_and_keeps_predicting_then_loiters_after_max_prediction() -> None:
     fv = following(LONG)
-    assert step(fv, 70.0, (290.0, 0.0)).request_status  # carrot arrival: asks, unanswered
+    # Carrot arrival (beside the track: the FV is far ahead of the LV): asks, unanswered.
+    assert step(fv, 70.0, (292.0, -9.0)).request_status
     asked = {}
     states = {}
     for t in range(71, 252):
@@ -244,7 +250,7 @@ def test_status_timeout_loiters_at_once_when_the_prediction_is_used_up() -> None
 @pytest.mark.parametrize(("max_prediction_s", "loiter_at"), [(0.0, 130), (60.0, 130), (100.0, 170), (180.0, 250)])
 def test_loiter_after_max_prediction_s(max_prediction_s: float, loiter_at: int) -> None:
     fv = following(LONG, FtlFollowerConfig(max_prediction_s=max_prediction_s))
-    step(fv, 70.0, (290.0, 0.0))
+    step(fv, 70.0, (292.0, -9.0))  # the carrot, beside the LV's track ahead of the LV
     states = {t: step(fv, float(t), (295.0, -20.0)).state for t in range(71, 260)}
     first = min(t for t, s in states.items() if s == "loiter")
     assert first == loiter_at
