@@ -17,9 +17,10 @@ from typing import Any
 
 from coopnav.errors import ConfigError
 from coopnav.io.estimatorfile import estimator_config_from_table
-from coopnav.messages import Message, NavSample
+from coopnav.messages import Message, NavSample, StatusRequest
 from coopnav.onboard import OnboardConfig, OnboardController, check_estimator
-from coopnav.planner import FtlFollowerConfig
+from coopnav.planner import FtlFollowerConfig, FtlLeader
+from coopnav.planner.convoy import Slot, slotted_plan
 from sim.acoustics import Delivery
 from sim.behaviours import Command, Modem
 
@@ -42,6 +43,10 @@ class FtlBehaviourConfig:
         follower: The FV's FTL state machine and planner settings.
         start_offset_sigma_m: What the mission knows of the LV's start relative to the
             FV's (m; :attr:`coopnav.onboard.OnboardConfig.start_offset_sigma_m`).
+        followers: Vehicles that follow this FV (a convoy): it answers their status
+            requests, and tells them of every change of its plan, with its slotted plan
+            (:func:`coopnav.planner.convoy.slotted_plan`): its leader's waypoints moved
+            ``d_min_m + safety_margin_m`` astern, where it flies with no drift.
     """
 
     leader: str = "lv"
@@ -49,6 +54,7 @@ class FtlBehaviourConfig:
     estimator_config: Any = None
     follower: FtlFollowerConfig = field(default_factory=FtlFollowerConfig)
     start_offset_sigma_m: float | None = None
+    followers: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         check_estimator(self._estimator_name(), self.estimator_config)
@@ -132,6 +138,10 @@ class FtlFollowerBehaviour:
         self.name = name
         self.config = config
         self.controller = OnboardController(config.onboard(name, frame))
+        planner = config.follower.ftl
+        self.slot = Slot(astern_m=planner.clearance_m)
+        # Its own followers see it as their leader: the LV's logic, serving its slotted plan.
+        self.relay = FtlLeader(name, config.followers) if config.followers else None
         self.state: str = self.controller.state
         self.outputs: list[Message] = []
 
@@ -156,4 +166,15 @@ class FtlFollowerBehaviour:
         if action.request_range:
             modem.request_range(self.config.leader)
         self.state = action.state
+        self._serve(t, nav, inbox, modem)
         return Command(action.waypoint, action.speed)
+
+    def _serve(self, t: float, nav: NavSample, inbox: Sequence[Delivery], modem: Modem) -> None:
+        """As a leader of its own followers: answer their requests and tell them of plan changes."""
+        belief = self.controller.follower.belief
+        if self.relay is None or belief is None:
+            return  # until its leader has reported, it has no plan to give (the requests are retried)
+        requests = [m for m in inbox if isinstance(m, StatusRequest) and m.dst == self.name]
+        plan = slotted_plan(belief, self.controller.correction, self.slot)
+        for dst, report in self.relay.step(t, nav, plan, requests).reports:
+            modem.send_status(report, dst)

@@ -204,10 +204,11 @@ class Scenario:
         known = set(names)
         for v in self.vehicle:
             refs = (v.leader.followers if v.leader else ()) + ((v.test_points.leader,) if v.test_points else ())
-            refs += (v.ftl.leader,) if v.ftl else ()
+            refs += ((v.ftl.leader, *v.ftl.followers)) if v.ftl else ()
             for ref in refs:
                 if ref not in known:
                     raise ConfigError(f"vehicle {v.name!r} refers to unknown vehicle {ref!r}; known: {sorted(known)}")
+        _check_chains(self.vehicle)
         for z in self.modem.dead_zones:
             if z.after_leg is not None and z.vehicle not in known:
                 raise ConfigError(f"modem.dead_zones: unknown vehicle {z.vehicle!r}; known: {sorted(known)}")
@@ -341,3 +342,20 @@ def load_scenario(path: str | Path) -> Scenario:
             except ConfigError as exc:
                 raise ConfigError(f"{p.name}: vehicle[{i}].leader.mission: {exc}") from None
     return scenario
+
+
+def _check_chains(vehicles: Sequence[VehicleConfig]) -> None:
+    """Every FTL vehicle's chain of leaders ends at a vehicle that follows no one (no cycle, no self)."""
+    leader_of = {v.name: v.ftl.leader for v in vehicles if v.ftl is not None}
+    followers_of = {v.name: v.ftl.followers for v in vehicles if v.ftl is not None}
+    for name, leader in leader_of.items():
+        if leader in followers_of and name not in followers_of[leader]:
+            raise ConfigError(f"vehicle {name!r} follows {leader!r}, whose [vehicle.ftl] followers do not list it; "
+                              f"add {name!r} there so {leader!r} serves it its plan")  # fmt: skip
+        seen = [name]
+        while seen[-1] in leader_of:
+            nxt = leader_of[seen[-1]]
+            if nxt in seen:
+                raise ConfigError(f"vehicle {name!r}: its chain of leaders {' -> '.join([*seen, nxt])} is a cycle; "
+                                  "end every chain at a vehicle that follows no one")  # fmt: skip
+            seen.append(nxt)

@@ -119,6 +119,11 @@ class FtlFollower:
         """Where the FV last estimated the LV to be (corrected and predicted), in its own DR frame."""
         return self._lv_estimate
 
+    @property
+    def belief(self) -> StatusReport | None:
+        """The LV's latest report as the FV predicts it now (in the LV's DR frame, uncorrected)."""
+        return self._belief
+
     # --- the step -------------------------------------------------------------------------------
     def step(
         self,
