@@ -2,11 +2,13 @@
 
 One call per control tick hands the controller what a real FV has: its own DR
 (:class:`~coopnav.messages.NavSample`) and whatever the modem delivered since
-the last tick (the LV's status reports, its own ranges to the LV; anything else
-is ignored). The controller feeds the estimator, refreshes the correction it
-adds to the LV's reports, and steps :class:`~coopnav.planner.FtlFollower`
-(thesis Fig. 59); the caller flies the waypoint and speed and sends the
-requests the action asks for::
+the last tick (the LV's status reports, its own ranges to the LV, and the
+status reports of other vehicles, which the follower keeps clear of: in a
+formation the other followers of the same LV tell it of their plans in the LV's
+DR frame, :mod:`coopnav.planner.neighbours`; anything else is ignored). The
+controller feeds the estimator, refreshes the correction it adds to the LV's
+reports, and steps :class:`~coopnav.planner.FtlFollower` (thesis Fig. 59); the
+caller flies the waypoint and speed and sends the requests the action asks for::
 
     ctl = OnboardController(OnboardConfig(vehicle="fv", leader="lv", estimator="ekf"))
     action = ctl.step(t, nav, inbox)
@@ -109,6 +111,8 @@ class OnboardConfig:
             FV's (m, one sigma each axis), e.g. both GPS-fixed at the surface before the
             dive: it replaces the estimator prior's ``offset_sigma_m`` (a 100 m default
             for logs whose starts nobody recorded). ``None`` keeps the config's.
+        followers: Vehicles that follow this FV (a convoy): their reports are in its own DR
+            frame (:class:`~coopnav.planner.FtlFollower`'s ``followers``).
     """
 
     vehicle: str = "fv"
@@ -119,6 +123,7 @@ class OnboardConfig:
     refresh_s: float = DEFAULT_REFRESH_S
     frame: str = "float64"
     start_offset_sigma_m: float | None = None
+    followers: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if not self.vehicle or not self.leader or self.vehicle == self.leader:
@@ -197,7 +202,7 @@ class OnboardController:
         """
         self.config = OnboardConfig() if config is None else config
         cfg = self.config
-        self.follower = FtlFollower(cfg.vehicle, cfg.leader, cfg.follower)
+        self.follower = FtlFollower(cfg.vehicle, cfg.leader, cfg.follower, cfg.followers)
         self.estimator: Estimator | None = None
         self._drift_in_covariance = False
         if cfg.estimator is not None:
@@ -249,12 +254,15 @@ class OnboardController:
         if nav.vehicle != self.config.vehicle:
             raise MessageError(f"NavSample.vehicle={nav.vehicle!r} is not this vehicle {self.config.vehicle!r}")
         self._t = t
-        report, range_m = self._receive(nav, inbox)
+        heard: list[StatusReport] = []
+        report, range_m = self._receive(nav, inbox, heard)
         self._refresh(t, ranged=range_m is not None)
-        return self.follower.step(t, nav, report, self.correction, self.distances_m, range_m)
+        return self.follower.step(t, nav, report, self.correction, self.distances_m, range_m, heard)
 
-    def _receive(self, nav: NavSample, inbox: Iterable[Message]) -> tuple[StatusReport | None, float | None]:
-        """Feed the estimator; the newest LV report and the last range of the tick."""
+    def _receive(
+        self, nav: NavSample, inbox: Iterable[Message], heard: list[StatusReport]
+    ) -> tuple[StatusReport | None, float | None]:
+        """Feed the estimator; the newest LV report and the last range of the tick (others' reports to ``heard``)."""
         est = self.estimator
         if est is not None:
             est.add(nav)
@@ -267,6 +275,9 @@ class OnboardController:
                 # Reports can overtake each other in the channel: plan on the newest sent.
                 report = msg if report is None or msg.t_sent >= report.t_sent else report
                 self._odometer.move("lv", msg.north, msg.east)
+            elif isinstance(msg, StatusReport) and msg.vehicle != me:
+                heard.append(msg)  # not the LV's track: the estimator never sees it
+                continue
             elif isinstance(msg, RangeMeasurement) and me in (msg.src, msg.dst):
                 range_m = msg.range_m
             else:

@@ -30,6 +30,10 @@ from coopnav.planner.safety import clamp_speed, gap_limited_speed, safe_waypoint
 _PERCENT = 100.0
 # Eq. 26: the carrot lies astern of the LV's waypoint, opposite the LV's course.
 _ASTERN_RAD = math.pi
+_QUARTER_TURN_RAD = math.pi / 2.0
+# The mitre of a turn is 1 / (1 + cos(turn)) of the offset along each normal: at most twice
+# it, a 120 degree turn; past that the moved lines meet too far off to fly to.
+_MITRE_LIMIT = 0.5
 
 
 @dataclass(frozen=True, slots=True)
@@ -128,24 +132,62 @@ def uncertainty_allowance(cfg: FtlConfig, covariance: tuple[float, float, float,
     return cfg.offset_sigmas * largest_sigma(covariance)
 
 
-def carrot_waypoint(lv_wp: Point2, lv_course: float, d_offset: float) -> Point2:
-    """The FV's waypoint: the LV's waypoint moved ``d_offset`` astern (Eqs. 26, 29, 30).
+def carrot_waypoint(lv_wp: Point2, lv_course: float, d_offset: float, starboard_m: float = 0.0) -> Point2:
+    """The FV's waypoint: the LV's waypoint moved ``d_offset`` astern (Eqs. 26, 29, 30), and abeam in a formation.
 
     Args:
         lv_wp: The LV's current waypoint ``(north, east)`` (m).
         lv_course: The LV's course to that waypoint (rad).
         d_offset: Distance astern (m, >= 0), normally from :func:`offset_distance`.
+        starboard_m: Distance to the right of the LV's course (m; negative: to port;
+            ``FtlConfig.starboard_m``).
 
     Returns:
         The carrot ``(north, east)`` (m).
 
     Raises:
-        ConfigError: If ``d_offset`` is negative or not finite.
+        ConfigError: If ``d_offset`` is negative or an offset is not finite.
     """
     d = validate.non_negative("d_offset", d_offset, "m")
+    s = validate.finite("starboard_m", starboard_m, "m")
     theta_offset = wrap_scalar(lv_course + _ASTERN_RAD)  # Eq. 26
     direction = unit_vector(theta_offset)
-    return (float(lv_wp[0] + d * direction[0]), float(lv_wp[1] + d * direction[1]))  # Eqs. 29, 30
+    # Starboard of a course from north toward east is the course turned a quarter turn clockwise.
+    right = unit_vector(lv_course + _QUARTER_TURN_RAD)
+    # Eqs. 29, 30 (and the formation's offset abeam).
+    return (float(lv_wp[0] + d * direction[0] + s * right[0]), float(lv_wp[1] + d * direction[1] + s * right[1]))
+
+
+def formation_waypoint(lv_wp: Point2, lv_course: float, next_wp: Point2 | None, starboard_m: float) -> Point2:
+    """The LV's waypoint on a formation vehicle's track: the LV's track moved ``starboard_m`` abeam.
+
+    The moved track turns where the leg's moved line meets the next leg's (the mitre
+    of the two offsets), so a vehicle inside a turn turns before the LV's waypoint and
+    one outside after it, and neither crosses the LV's track or the other's. With no
+    next leg known, or a turn so sharp that the lines meet more than twice the offset
+    away (a turn of more than 120 degrees, such as a lawnmower's U-turn), it is the
+    point abeam of the waypoint.
+
+    Args:
+        lv_wp: The LV's (corrected) waypoint (m).
+        lv_course: The LV's course on the leg to it (rad).
+        next_wp: The (corrected) waypoint after it, if known (m).
+        starboard_m: The offset (m; negative: to port).
+
+    Returns:
+        The waypoint (``lv_wp`` itself for no offset).
+    """
+    if starboard_m == 0.0:
+        return (float(lv_wp[0]), float(lv_wp[1]))
+    n1 = unit_vector(lv_course + _QUARTER_TURN_RAD)
+    mitre = (float(n1[0]), float(n1[1]))
+    leg = None if next_wp is None else (next_wp[0] - lv_wp[0], next_wp[1] - lv_wp[1])
+    if leg is not None and math.hypot(*leg) > 0.0:
+        n2 = unit_vector(math.atan2(leg[1], leg[0]) + _QUARTER_TURN_RAD)
+        denominator = 1.0 + float(n1[0] * n2[0] + n1[1] * n2[1])
+        if denominator >= _MITRE_LIMIT:
+            mitre = (float(n1[0] + n2[0]) / denominator, float(n1[1] + n2[1]) / denominator)
+    return (float(lv_wp[0] + starboard_m * mitre[0]), float(lv_wp[1] + starboard_m * mitre[1]))
 
 
 def fv_speed(
@@ -230,7 +272,8 @@ def plan(
     correction (Eq. 24) is added to each. The corrected position is
     extrapolated from ``report.t_sent`` to ``t`` along the reported course and
     speed. The carrot is ``d_offset`` (Eq. 27) astern of the corrected
-    waypoint, the speed comes from Eqs. 31-32, and the safety rule is applied
+    waypoint (in a formation: of :func:`formation_waypoint`, the waypoint on the
+    LV's track moved ``cfg.starboard_m`` abeam), the speed comes from Eqs. 31-32, and the safety rule is applied
     last against the extrapolated LV estimate.
 
     A report without a current waypoint puts the carrot directly astern of the
@@ -264,13 +307,16 @@ def plan(
     if correction is not None:
         d_offset += uncertainty_allowance(cfg, correction.covariance, _line(lv_est, fv_position, report.course))
     if report.current_wp is None:
-        carrot = carrot_waypoint(lv_est, report.course, d_offset)
+        carrot = carrot_waypoint(lv_est, report.course, d_offset, cfg.starboard_m)
         speed = clamp_speed(cfg, report.speed)
     else:
         lv_wp = corrected_point(report.current_wp, correction)
-        carrot = carrot_waypoint(lv_wp, report.course, d_offset)
+        nxt = None if report.next_wp is None else corrected_point(report.next_wp, correction)
+        # Astern of the LV's waypoint on the FV's own track: in a formation, the moved track.
+        carrot = carrot_waypoint(formation_waypoint(lv_wp, report.course, nxt, cfg.starboard_m), report.course,
+                                 d_offset)  # fmt: skip
         speed = fv_speed(cfg, fv_position, carrot, lv_est, lv_wp, report.speed, lv_course=report.course)
-    speed = gap_limited_speed(cfg, speed, fv_position, lv_est, report.speed, d_offset)
+    speed = gap_limited_speed(cfg, speed, fv_position, lv_est, report.speed, cfg.slot_distance(d_offset))
     waypoint, adjusted = safe_waypoint(cfg, carrot, fv_position, lv_est, lv_course=report.course)
     return FtlCommand(
         waypoint=waypoint,

@@ -1,29 +1,34 @@
 """Convoys and formations: the plan a follower reports so that its own followers can predict it.
 
-A follower's carrot plan changes at every planning step, so a vehicle that
-follows a follower cannot predict it between reports. What it can predict is
-the follower's *slot*: the leader's waypoints moved by a fixed offset in the
-frame of the leg that reaches each one (``astern_m`` back along the leg,
-``starboard_m`` to its right). A follower in a chain reports that slotted
-plan as its own, in its own DR frame: the leader's waypoints as it believes
-them (its correction added) moved into its slot. A follower of it then follows
-the slotted plan exactly as it would follow a leader's.
+A follower's carrot changes at every planning step, so a vehicle that
+follows a follower cannot predict it from its carrot alone. What it can
+predict is the follower's *slot*: the leader's waypoints moved by a fixed
+offset in the frame of the leg that reaches each one (``astern_m`` back along
+the leg, ``starboard_m`` to its right), in the follower's own DR frame (the
+leader's waypoints as it believes them, its correction added). A follower in a
+chain reports the waypoint it really steers to, and after it its slotted plan
+(:mod:`coopnav.planner.relay`); a follower of it follows that plan exactly as
+it would follow a leader's.
 
 A formation is the same slot on followers of one leader: each follower's
-carrot is its slotted waypoint (the planner's ``d_offset`` still widens the
-astern part by the drift and the estimate's uncertainty).
+carrot is its slotted waypoint (``FtlConfig.starboard_m`` abeam; the planner's
+``d_offset`` still widens the astern part by the drift and the estimate's
+uncertainty). Followers of one leader tell each other their plans in that
+leader's frame (:func:`in_leader_frame`), so that each keeps clear of the others.
 
 Pure: no state, no I/O. Points are ``(north, east)`` metres.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
 from coopnav import limits, validate
-from coopnav.frames import course_of, unit_vector
-from coopnav.messages import Point2, RelativeEstimate, StatusReport
+from coopnav.frames import course_of
+from coopnav.messages import NavSample, Point2, RelativeEstimate, StatusReport
+from coopnav.planner.carrot import carrot_waypoint
 from coopnav.planner.ftl_leader import LeaderPlan
 from coopnav.planner.lv_belief import corrected_point
 
@@ -45,12 +50,8 @@ class Slot:
         validate.magnitude_at_most("starboard_m", self.starboard_m, limits.DISTANCE_M, "m")
 
     def place(self, point: Point2, course: float) -> Point2:
-        """``point`` moved into the slot of a leg on ``course`` (rad)."""
-        ahead = unit_vector(course)
-        # Starboard of a course from north toward east is the course turned a quarter turn clockwise.
-        right = unit_vector(course + math.pi / 2.0)
-        return (float(point[0] - self.astern_m * ahead[0] + self.starboard_m * right[0]),
-                float(point[1] - self.astern_m * ahead[1] + self.starboard_m * right[1]))  # fmt: skip
+        """``point`` moved into the slot of a leg on ``course`` (rad): the carrot's geometry."""
+        return carrot_waypoint(point, course, self.astern_m, self.starboard_m)
 
 
 def slotted_plan(report: StatusReport, correction: RelativeEstimate | None, slot: Slot) -> LeaderPlan:
@@ -82,3 +83,31 @@ def slotted_plan(report: StatusReport, correction: RelativeEstimate | None, slot
         course = float(course_of(leg)) if math.hypot(*leg) > 0.0 else report.course
         slotted_next = slot.place(nxt, course)
     return LeaderPlan(here, slotted_current, slotted_next, report.speed)
+
+
+def in_leader_frame(
+    nav: NavSample, plan: LeaderPlan, correction: RelativeEstimate | None
+) -> tuple[NavSample, LeaderPlan]:
+    """A follower's DR sample and plan moved into its leader's DR frame, the correction taken off.
+
+    The followers of one leader each estimate that leader's frame relative to their
+    own, so a plan told in it is one every other follower can move into its own
+    frame with its own correction (:mod:`coopnav.planner.neighbours`).
+
+    Args:
+        nav: The follower's DR sample.
+        plan: Its plan (in its own DR frame).
+        correction: Its correction of the leader's frame (``None``: the frames are taken as one).
+
+    Returns:
+        The sample and the plan in the leader's frame.
+    """
+    if correction is None:
+        return nav, plan
+    dn, de = correction.offset_north, correction.offset_east
+
+    def back(p: Point2 | None) -> Point2 | None:
+        return None if p is None else (p[0] - dn, p[1] - de)
+
+    moved = LeaderPlan(back(plan.previous_wp), back(plan.current_wp), back(plan.next_wp), plan.speed)
+    return dataclasses.replace(nav, north=nav.north - dn, east=nav.east - de), moved

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from statistics import NormalDist
 from typing import Literal
 
-from coopnav import validate
+from coopnav import limits, validate
 from coopnav.errors import ConfigError
 
 _PERCENT = 100.0
@@ -47,6 +48,9 @@ class FtlConfig:
             gain times its distance to the LV estimate beyond ``d_offset``: Eq. 32
             alone races the FV into the LV after a short leg, when the LV "has
             arrived" and the FV counts as late (1/s, >= 0; 0: Eq. 32 alone).
+        starboard_m: A formation's offset: the carrot (and the end of the LV's track the FV
+            completes) is also this far to starboard of the LV's leg (m; negative: to port;
+            0: straight astern, the thesis's FTL).
     """
 
     d_min_m: float = 8.0
@@ -61,6 +65,7 @@ class FtlConfig:
     # A 10 s time constant: the LOS lookahead (15 m) at the LV's 1.5 m/s, so the gap
     # closes no faster than the FV can settle onto the track.
     gap_gain_per_s: float = 0.1
+    starboard_m: float = 0.0
 
     def __post_init__(self) -> None:
         validate.positive("d_min_m", self.d_min_m, "m")
@@ -81,6 +86,7 @@ class FtlConfig:
         if not 0.0 < p < _HALF:
             raise ConfigError(f"collision_probability={p!r} must be > 0 and < 0.5 (a one-sided risk, e.g. 1e-4)")
         validate.non_negative("gap_gain_per_s", self.gap_gain_per_s, "1/s")
+        validate.magnitude_at_most("starboard_m", self.starboard_m, limits.DISTANCE_M, "m")
 
     @property
     def separation_z(self) -> float:
@@ -91,3 +97,7 @@ class FtlConfig:
     def clearance_m(self) -> float:
         """The distance the safety rule keeps from the LV: ``d_min_m + safety_margin_m``."""
         return self.d_min_m + self.safety_margin_m
+
+    def slot_distance(self, d_offset: float) -> float:
+        """The FV's distance from the LV's waypoint at its carrot: ``d_offset`` astern, ``starboard_m`` abeam (m)."""
+        return math.hypot(d_offset, self.starboard_m)

@@ -12,22 +12,25 @@ plan (:mod:`coopnav.planner.lv_belief`). Its states and their transitions are
 :data:`~coopnav.planner.ftl_follower_config.FollowerState`'s docstring.
 
 The safety rule (:func:`~coopnav.planner.carrot.safe_waypoint`) is applied to
-every commanded waypoint against the latest LV estimate. Every status and
-range request is counted: bandwidth is the thesis's first objective.
+every commanded waypoint against the latest LV estimate, and against every
+other vehicle the FV hears of (:mod:`coopnav.planner.neighbours`). Every status
+and range request is counted: bandwidth is the thesis's first objective.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 
 from coopnav.errors import ConfigError, MessageError
 from coopnav.messages import NavSample, Point2, RelativeEstimate, StatusReport
-from coopnav.planner.carrot import FtlCommand, plan
+from coopnav.planner.carrot import FtlCommand, formation_waypoint, plan
 from coopnav.planner.correction_procedure import range_check_error, tp_position, tp_speed
 from coopnav.planner.ftl_follower_config import FollowerAction, FollowerState, FtlFollowerConfig
 from coopnav.planner.loiter import LOITER_SPEED_MPS, LoiterBox, loiter_box, next_loiter_point
 from coopnav.planner.lv_belief import corrected_point, is_retask, predict_report
+from coopnav.planner.neighbours import Neighbour, clear_of, neighbours_now
 from coopnav.planner.safety import gap_limited_speed, safe_waypoint
 
 __all__ = ["FtlFollower"]
@@ -48,13 +51,18 @@ class FtlFollower:
         procedures: Correction procedures (TP sequences) started.
     """
 
-    def __init__(self, name: str, leader: str, config: FtlFollowerConfig | None = None) -> None:
+    def __init__(
+        self, name: str, leader: str, config: FtlFollowerConfig | None = None, followers: tuple[str, ...] = ()
+    ) -> None:
         """Start in ``await_status``.
 
         Args:
             name: The FV's vehicle name.
             leader: The LV's vehicle name.
             config: Settings; the defaults if ``None``.
+            followers: Vehicles that follow this FV (a convoy): their reports are in its own
+                DR frame (they tell it their plans in their leader's frame), every other
+                vehicle's in the LV's.
 
         Raises:
             ConfigError: If a name is empty or both names are the same.
@@ -65,6 +73,7 @@ class FtlFollower:
             raise ConfigError(f"name={name!r} equals leader; the FV cannot follow itself")
         self.name = name
         self.leader = leader
+        self.followers = followers
         self.config = FtlFollowerConfig() if config is None else config
         self.state: FollowerState = "await_status"
         self.status_requests = 0
@@ -85,11 +94,18 @@ class FtlFollower:
         self._box_index = 0
         self._tp_index = 0
         self._tp_asked: float | None = None
+        self._heard: dict[str, StatusReport] = {}
+        self._neighbours: tuple[Neighbour, ...] = ()
 
     @property
     def lv_estimate(self) -> Point2 | None:
         """Where the FV last estimated the LV to be (corrected and predicted), in its own DR frame."""
         return self._lv_estimate
+
+    @property
+    def neighbours(self) -> tuple[Neighbour, ...]:
+        """The other vehicles heard of, as predicted at the last step (in the FV's DR frame)."""
+        return self._neighbours
 
     @property
     def belief(self) -> StatusReport | None:
@@ -105,6 +121,7 @@ class FtlFollower:
         correction: RelativeEstimate | None,
         distances_m: tuple[float, float] = (0.0, 0.0),
         range_m: float | None = None,
+        heard: Sequence[StatusReport] = (),
     ) -> FollowerAction:
         """Advance the state machine by one event or tick.
 
@@ -115,6 +132,9 @@ class FtlFollower:
             correction: The current relative-navigation correction, or ``None``.
             distances_m: ``(lv_m, fv_m)`` travelled since the last correction (Eq. 27).
             range_m: A range to the LV measured since the last step (slant, m), or ``None``.
+            heard: Reports of other vehicles received since the last step (in the LV's DR
+                frame, or the FV's own for its followers: :mod:`coopnav.planner.neighbours`):
+                the FV keeps clear of them too.
 
         Returns:
             The action for this step.
@@ -123,6 +143,7 @@ class FtlFollower:
             MessageError: If ``t`` goes backwards, or a record names the wrong vehicle.
         """
         self._check_inputs(t, own, report, range_m)
+        self._hear(heard)
         own_pos = (own.north, own.east)
         if self._t is None:  # first step: the FV holds here
             self._hold = own_pos
@@ -136,6 +157,12 @@ class FtlFollower:
         if self._belief is not None:  # every state's safety rule works against the LV as predicted now
             self._lv_estimate = self._corrected(self._belief, correction)
         waypoint, speed, ask, act_reason = self._act(t, own_pos, correction, distances_m)
+        beside = [r for r in self._heard.values() if r.vehicle not in self.followers]
+        astern = [r for r in self._heard.values() if r.vehicle in self.followers]
+        self._neighbours = neighbours_now(beside, t, correction) + neighbours_now(astern, t, None)
+        waypoint, speed, cleared = clear_of(self.config.ftl, waypoint, speed, own_pos, self._neighbours)
+        if cleared:  # pushed clear of a neighbour: still never into the LV's clearance
+            waypoint = self._safe(waypoint, own_pos)
         if (self.state in ("await_status", "loiter") or self._timed_out(t)) and self._may_ask(t):
             ask = True
         if ask:
@@ -154,6 +181,15 @@ class FtlFollower:
             raise MessageError(f"StatusReport.vehicle={report.vehicle!r} is not the leader {self.leader!r}")
         if range_m is not None and not (math.isfinite(range_m) and range_m >= 0.0):
             raise MessageError(f"range_m={range_m!r} is not a finite non-negative range; drop it before the step")
+
+    def _hear(self, heard: Sequence[StatusReport]) -> None:
+        """Keep the newest report of each other vehicle (reports can overtake each other in the channel)."""
+        for r in heard:
+            if r.vehicle in (self.name, self.leader):
+                raise MessageError(f"heard report of {r.vehicle!r}: pass this FV's leader's reports as report=")
+            last = self._heard.get(r.vehicle)
+            if last is None or r.t_sent >= last.t_sent:
+                self._heard[r.vehicle] = r
 
     def _predict(self, report: StatusReport, t: float) -> StatusReport:
         """The LV as the FV believes it now; the thesis's FV (no prediction) knows only the current leg."""
@@ -261,13 +297,19 @@ class FtlFollower:
     def _plan(
         self, t: float, correction: RelativeEstimate | None, own_pos: Point2, distances_m: tuple[float, float]
     ) -> FtlCommand:
-        assert self._belief is not None  # follow and complete_track are entered with a report
-        leg_report = self._belief
-        if self._leg is not None:
-            leg_report = dataclasses.replace(self._belief, current_wp=self._leg[0], course=self._leg[1])
-        cmd = plan(self.config.ftl, leg_report, correction, own_pos, distances_m[0], distances_m[1], t)
+        cmd = plan(self.config.ftl, self._leg_report(), correction, own_pos, distances_m[0], distances_m[1], t)
         self._lv_estimate = cmd.lv_estimate
         return cmd
+
+    def _leg_report(self) -> StatusReport:
+        """The LV's belief on the leg followed: its waypoint and course, and the waypoint after it."""
+        belief = self._belief
+        assert belief is not None  # follow and complete_track are entered with a report
+        if self._leg is None:
+            return belief
+        # If the prediction has moved on past the leg's waypoint, its current one comes next.
+        after = belief.next_wp if belief.current_wp == self._leg[0] else belief.current_wp
+        return dataclasses.replace(belief, current_wp=self._leg[0], course=self._leg[1], next_wp=after)
 
     def _complete_track(
         self, t: float, own_pos: Point2, correction: RelativeEstimate | None, distances_m: tuple[float, float]
@@ -275,11 +317,17 @@ class FtlFollower:
         cmd = self._plan(t, correction, own_pos, distances_m)  # refreshes the LV estimate
         assert self._leg is not None
         assert self._belief is not None
-        waypoint = self._safe(corrected_point(self._leg[0], correction), own_pos)
+        # The end of the LV's track; in a formation, of its track moved abeam.
+        leg = self._leg_report()
+        assert leg.current_wp is not None
+        nxt = None if leg.next_wp is None else corrected_point(leg.next_wp, correction)
+        track_end = formation_waypoint(corrected_point(leg.current_wp, correction), leg.course, nxt,
+                                       self.config.ftl.starboard_m)  # fmt: skip
+        waypoint = self._safe(track_end, own_pos)
         if math.dist(own_pos, waypoint) > self.config.arrival_radius_m:
             # The arrival speed, still never closing on the LV inside the carrot's offset.
             speed = gap_limited_speed(self.config.ftl, self._track_speed, own_pos, cmd.lv_estimate,
-                                      self._belief.speed, cmd.d_offset_m)  # fmt: skip
+                                      self._belief.speed, self.config.ftl.slot_distance(cmd.d_offset_m))  # fmt: skip
             return waypoint, speed, "completing the LV's track"
         self._done_wp = self._leg[0]
         if self._belief.current_wp not in (None, self._done_wp):

@@ -134,10 +134,34 @@ class FtlLeader:
         Raises:
             MessageError: If the sample is not the LV's.
         """
-        if nav.vehicle != self.name:
-            raise MessageError(f"NavSample.vehicle={nav.vehicle!r} is not this leader {self.name!r}")
+        self._check(nav)  # before the change is noted, so a refused tick leaves the state alone
         changed = not self._started or plan.current_wp != self._last_wp
         self._started, self._last_wp = True, plan.current_wp
+        return self.serve(t, nav, plan, requests, changed=changed)
+
+    def serve(
+        self, t: float, nav: NavSample, plan: LeaderPlan, requests: Sequence[StatusRequest], *, changed: bool
+    ) -> LeaderAction:
+        """Serve one control tick with the plan's change decided by the caller.
+
+        :meth:`step` calls it with "the current waypoint changed"; a follower that
+        relays its own plan (:class:`~coopnav.planner.relay.FollowerRelay`) decides
+        by how far its followers' prediction of it has drifted.
+
+        Args:
+            t: Time (s).
+            nav: The vehicle's DR sample.
+            plan: Where it is in its plan now.
+            requests: Status requests delivered since the last step.
+            changed: Tell every follower (unasked) of the plan now.
+
+        Returns:
+            The reports to send.
+
+        Raises:
+            MessageError: If the sample is not this vehicle's.
+        """
+        self._check(nav)
         self.state = "done" if plan.current_wp is None else "transit"
         out: list[tuple[str, StatusReport]] = []
         told: set[str] = set()
@@ -153,3 +177,7 @@ class FtlLeader:
                 out.append((follower, self.report(t, nav, plan)))
                 self.unasked += 1
         return LeaderAction(tuple(out), self.state)
+
+    def _check(self, nav: NavSample) -> None:
+        if nav.vehicle != self.name:
+            raise MessageError(f"NavSample.vehicle={nav.vehicle!r} is not this leader {self.name!r}")

@@ -1,0 +1,156 @@
+"""A follower as the leader of its own followers: it reports what it really commands.
+
+In a convoy the follower ``fv1`` is the leader of ``fv2``, which predicts fv1
+between reports along the plan fv1 reported
+(:func:`~coopnav.planner.lv_belief.predict_report`), as it would a leader. So fv1
+reports what it really does: its DR position, the waypoint it is steering to
+(``current_wp``) at the speed it commands, and after that the point of its slotted
+plan it goes on to (``next_wp``, :func:`followers_plan`). A report of the slotted
+plan alone puts fv1 where it would be with no drift and no delay, which is not
+where it flies.
+
+A follower re-plans every tick, so it cannot tell of every change. It tells its
+followers (unasked) when their prediction of it, flown from its last report, has
+drifted more than a tolerance from where it is, or a waypoint of its plan has
+moved more than that: the dead-reckoning rule of distributed simulations. Their
+prediction of it is then good to the tolerance, but for lost packets: nothing
+acknowledges a report, so it tells them again after a while without telling them,
+which bounds how long a lost report leaves them predicting an old plan. The channel
+is shared and slow (a report holds it for seconds), so it tells them no more often
+than a least interval (:class:`RelayConfig`).
+
+Pure but for the last report sent; no I/O. Points are ``(north, east)`` metres.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from coopnav import limits, validate
+from coopnav.errors import ConfigError
+from coopnav.messages import NavSample, Point2, StatusReport, StatusRequest
+from coopnav.planner.ftl_follower_config import DEFAULT_ARRIVAL_RADIUS_M
+from coopnav.planner.ftl_leader import FtlLeader, LeaderAction, LeaderPlan
+from coopnav.planner.lv_belief import predict_report
+
+__all__ = ["FollowerRelay", "RelayConfig", "followers_plan"]
+
+#: Air time of one status report at the channel's default rate (s; ``sim.modem``'s default packet).
+_PACKET_S = 2.0
+
+
+def followers_plan(here: Point2, waypoint: Point2, speed: float, slotted: LeaderPlan, tolerance_m: float) -> LeaderPlan:
+    """The plan a follower reports: from where it is, to the waypoint it steers to, then on along its slot.
+
+    The point after the commanded waypoint is the slotted plan's current waypoint,
+    or its next one if the follower is already steering within ``tolerance_m`` of it.
+
+    Args:
+        here: The follower's DR position (m).
+        waypoint: The waypoint it is commanded (after the safety rules, m).
+        speed: The speed it is commanded (m/s).
+        slotted: Its slotted plan (:func:`~coopnav.planner.convoy.slotted_plan`).
+        tolerance_m: How near two points count as one (m).
+
+    Returns:
+        The plan to report.
+    """
+    after = slotted.current_wp
+    if after is not None and math.dist(after, waypoint) <= tolerance_m:
+        after = slotted.next_wp
+    return LeaderPlan(here, waypoint, after, speed)
+
+
+def _moved(a: Point2 | None, b: Point2 | None, tolerance_m: float) -> bool:
+    """Whether an optional point differs from another by more than the tolerance (or only one is given)."""
+    if a is None or b is None:
+        return (a is None) != (b is None)
+    return math.dist(a, b) > tolerance_m
+
+
+@dataclass(frozen=True, slots=True)
+class RelayConfig:
+    """When a follower tells its followers (and neighbours) of its plan unasked.
+
+    Attributes:
+        tolerance_m: Tell them when their prediction of it, or a waypoint of its plan, is
+            off by more than this (m, > 0). Default: the arrival radius, within which a
+            waypoint counts as reached, so a prediction that good is as good as the guidance.
+        min_interval_s: Never sooner than this after the last unasked report (s, >= 0, at
+            most ``refresh_s``). Default: five 2 s packets, so one link holds at most a fifth
+            of the shared channel.
+        refresh_s: Tell them again after this long without an unasked report, as a lost
+            one is never acknowledged (s, > 0). Default: the FV's range check period in the
+            drift scenarios, so a lost report is found out no later than a range would.
+    """
+
+    tolerance_m: float = DEFAULT_ARRIVAL_RADIUS_M
+    min_interval_s: float = 5.0 * _PACKET_S
+    refresh_s: float = 30.0
+
+    def __post_init__(self) -> None:
+        validate.positive("tolerance_m", self.tolerance_m, "m", limits.DISTANCE_M)
+        validate.positive("refresh_s", self.refresh_s, "s", limits.DURATION_S)
+        validate.non_negative("min_interval_s", self.min_interval_s, "s")
+        if self.min_interval_s > self.refresh_s:
+            raise ConfigError(
+                f"min_interval_s={self.min_interval_s!r} s exceeds refresh_s={self.refresh_s!r} s; "
+                "refresh at most as often as the interval allows"
+            )
+
+
+class FollowerRelay:
+    """A follower's reports to its own followers (see the module docstring).
+
+    Attributes:
+        logic: The leader's logic that answers requests and sends the unasked reports
+            (its ``answered`` and ``unasked`` counters).
+        config: When it tells them.
+    """
+
+    def __init__(self, name: str, followers: Sequence[str], config: RelayConfig | None = None) -> None:
+        """Create the relay.
+
+        Args:
+            name: The follower's name (the reports' vehicle).
+            followers: The vehicles it reports to.
+            config: When it tells them; the defaults if ``None``.
+
+        Raises:
+            ConfigError: If a name is bad (as :class:`FtlLeader`).
+        """
+        self.logic = FtlLeader(name, followers)
+        self.config = RelayConfig() if config is None else config
+        self._told: StatusReport | None = None
+
+    def step(self, t: float, nav: NavSample, plan: LeaderPlan, requests: Sequence[StatusRequest]) -> LeaderAction:
+        """Answer the requests, and tell every follower of the plan if their prediction of it is off.
+
+        Args:
+            t: Time (s).
+            nav: The follower's DR sample (in the frame its reports are in).
+            plan: What it commands now (:func:`followers_plan`, same frame).
+            requests: Status requests delivered since the last step.
+
+        Returns:
+            The reports to send.
+        """
+        changed = self._off(t, nav, plan)
+        action = self.logic.serve(t, nav, plan, requests, changed=changed)
+        if changed:
+            self._told = self.logic.report(t, nav, plan)
+        return action
+
+    def _off(self, t: float, nav: NavSample, plan: LeaderPlan) -> bool:
+        told, cfg = self._told, self.config
+        if told is None or t - told.t_sent >= cfg.refresh_s:
+            return True
+        if t - told.t_sent < cfg.min_interval_s:
+            return False
+        tol = cfg.tolerance_m
+        predicted = predict_report(told, max(t, told.t_sent))
+        drifted = math.hypot(predicted.north - nav.north, predicted.east - nav.east) > tol
+        # Against the plan as told, not as predicted: a waypoint the prediction has passed is no change.
+        return drifted or _moved(told.current_wp, plan.current_wp, tol) or _moved(told.next_wp, plan.next_wp, tol)
