@@ -17,10 +17,11 @@ from typing import Any
 
 from coopnav.errors import ConfigError
 from coopnav.io.estimatorfile import estimator_config_from_table
-from coopnav.messages import Message, NavSample, StatusRequest
+from coopnav.messages import Message, NavSample, Point2, StatusRequest
 from coopnav.onboard import OnboardConfig, OnboardController, check_estimator
-from coopnav.planner import FtlFollowerConfig, FtlLeader
-from coopnav.planner.convoy import Slot, slotted_plan
+from coopnav.planner import FtlFollowerConfig
+from coopnav.planner.convoy import Slot, in_leader_frame, slotted_plan
+from coopnav.planner.relay import FollowerRelay, RelayConfig, followers_plan
 from sim.acoustics import Delivery
 from sim.behaviours import Command, Modem
 
@@ -44,9 +45,15 @@ class FtlBehaviourConfig:
         start_offset_sigma_m: What the mission knows of the LV's start relative to the
             FV's (m; :attr:`coopnav.onboard.OnboardConfig.start_offset_sigma_m`).
         followers: Vehicles that follow this FV (a convoy): it answers their status
-            requests, and tells them of every change of its plan, with its slotted plan
-            (:func:`coopnav.planner.convoy.slotted_plan`): its leader's waypoints moved
-            ``d_min_m + safety_margin_m`` astern, where it flies with no drift.
+            requests and tells them, in its own DR frame, of the waypoint it steers to and
+            then its slotted plan (its leader's waypoints moved ``d_min_m + safety_margin_m``
+            astern and ``starboard_m`` abeam) whenever their prediction of it is off
+            (:class:`coopnav.planner.relay.FollowerRelay`).
+        neighbours: Vehicles it tells the same in its leader's DR frame, so that they keep
+            clear of it (:mod:`coopnav.planner.neighbours`): other followers of the same
+            leader (a formation), or the leader itself when that is a follower (a convoy,
+            whose frame that is).
+        relay: When it tells its followers and neighbours (``[vehicle.ftl.relay]``).
     """
 
     leader: str = "lv"
@@ -55,9 +62,16 @@ class FtlBehaviourConfig:
     follower: FtlFollowerConfig = field(default_factory=FtlFollowerConfig)
     start_offset_sigma_m: float | None = None
     followers: tuple[str, ...] = ()
+    neighbours: tuple[str, ...] = ()
+    relay: RelayConfig = field(default_factory=RelayConfig)
 
     def __post_init__(self) -> None:
         check_estimator(self._estimator_name(), self.estimator_config)
+        if self.leader in self.followers:
+            raise ConfigError(f"followers={self.followers!r} include the leader {self.leader!r}; follow one way")
+        both = set(self.followers) & set(self.neighbours)
+        if both:
+            raise ConfigError(f"{sorted(both)} are both followers and neighbours; a vehicle follows or flies beside")
 
     def _estimator_name(self) -> str | None:
         return None if self.estimator == NO_ESTIMATOR else self.estimator
@@ -66,7 +80,8 @@ class FtlBehaviourConfig:
         """The controller's settings for the FV called ``vehicle``, its reports arriving in ``frame``."""
         return OnboardConfig(vehicle=vehicle, leader=self.leader, estimator=self._estimator_name(),
                              estimator_config=self.estimator_config, follower=self.follower,
-                             frame=frame, start_offset_sigma_m=self.start_offset_sigma_m)  # fmt: skip
+                             frame=frame, start_offset_sigma_m=self.start_offset_sigma_m,
+                             followers=self.followers)  # fmt: skip
 
 
 def pop_estimator_configs(data: Mapping[str, Any]) -> tuple[Mapping[str, Any], dict[int, object]]:
@@ -139,9 +154,9 @@ class FtlFollowerBehaviour:
         self.config = config
         self.controller = OnboardController(config.onboard(name, frame))
         planner = config.follower.ftl
-        self.slot = Slot(astern_m=planner.clearance_m)
-        # Its own followers see it as their leader: the LV's logic, serving its slotted plan.
-        self.relay = FtlLeader(name, config.followers) if config.followers else None
+        self.slot = Slot(astern_m=planner.clearance_m, starboard_m=planner.starboard_m)
+        self.relay = FollowerRelay(name, config.followers, config.relay) if config.followers else None
+        self.beside = FollowerRelay(name, config.neighbours, config.relay) if config.neighbours else None
         self.state: str = self.controller.state
         self.outputs: list[Message] = []
 
@@ -166,15 +181,24 @@ class FtlFollowerBehaviour:
         if action.request_range:
             modem.request_range(self.config.leader)
         self.state = action.state
-        self._serve(t, nav, inbox, modem)
+        self._serve(t, nav, action.waypoint, action.speed, inbox, modem)
         return Command(action.waypoint, action.speed)
 
-    def _serve(self, t: float, nav: NavSample, inbox: Sequence[Delivery], modem: Modem) -> None:
-        """As a leader of its own followers: answer their requests and tell them of plan changes."""
+    def _serve(
+        self, t: float, nav: NavSample, waypoint: Point2, speed: float, inbox: Sequence[Delivery], modem: Modem
+    ) -> None:
+        """Tell its followers (own frame) and neighbours (the leader's frame) what it commands."""
         belief = self.controller.follower.belief
-        if self.relay is None or belief is None:
+        if belief is None:
             return  # until its leader has reported, it has no plan to give (the requests are retried)
-        requests = [m for m in inbox if isinstance(m, StatusRequest) and m.dst == self.name]
-        plan = slotted_plan(belief, self.controller.correction, self.slot)
-        for dst, report in self.relay.step(t, nav, plan, requests).reports:
-            modem.send_status(report, dst)
+        correction = self.controller.correction
+        slotted = slotted_plan(belief, correction, self.slot)
+        plan = followers_plan((nav.north, nav.east), waypoint, speed, slotted, self.config.relay.tolerance_m)
+        if self.relay is not None:
+            requests = [m for m in inbox if isinstance(m, StatusRequest) and m.dst == self.name]
+            for dst, report in self.relay.step(t, nav, plan, requests).reports:
+                modem.send_status(report, dst)
+        if self.beside is not None:
+            nav_l, plan_l = in_leader_frame(nav, plan, correction)
+            for dst, report in self.beside.step(t, nav_l, plan_l, ()).reports:
+                modem.send_status(report, dst)

@@ -86,7 +86,7 @@ class Scenario:
         known = set(names)
         for v in self.vehicle:
             refs = (v.leader.followers if v.leader else ()) + ((v.test_points.leader,) if v.test_points else ())
-            refs += ((v.ftl.leader, *v.ftl.followers)) if v.ftl else ()
+            refs += (v.ftl.leader, *v.ftl.followers, *v.ftl.neighbours) if v.ftl else ()
             for ref in refs:
                 if ref not in known:
                     raise ConfigError(f"vehicle {v.name!r} refers to unknown vehicle {ref!r}; known: {sorted(known)}")
@@ -227,9 +227,18 @@ def load_scenario(path: str | Path) -> Scenario:
 
 
 def _check_chains(vehicles: Sequence[VehicleConfig]) -> None:
-    """Every FTL vehicle's chain of leaders ends at a vehicle that follows no one (no cycle, no self)."""
+    """Every FTL vehicle's chain of leaders ends at a vehicle that follows no one (no cycle, no self).
+
+    Neighbours follow the same leader, or are the leader: they are told plans in that leader's frame.
+    """
     leader_of = {v.name: v.ftl.leader for v in vehicles if v.ftl is not None}
     followers_of = {v.name: v.ftl.followers for v in vehicles if v.ftl is not None}
+    for v in vehicles:
+        for other in v.ftl.neighbours if v.ftl is not None else ():
+            leader = leader_of[v.name]
+            if other != leader and leader_of.get(other) != leader:
+                raise ConfigError(f"vehicle {v.name!r} lists neighbour {other!r}, which neither is nor follows its "
+                                  f"leader {leader!r}; neighbours are told plans in that leader's frame")  # fmt: skip
     for name, leader in leader_of.items():
         if leader in followers_of and name not in followers_of[leader]:
             raise ConfigError(f"vehicle {name!r} follows {leader!r}, whose [vehicle.ftl] followers do not list it; "
