@@ -22,6 +22,10 @@ Runs (each a whole simulated mission, seed 1):
   (``offset_rule="largest"``, the rule before) instead of the scenario's chance
   constraint on the separation along the line between the vehicles.
 
+Convoys and formations (``convoy-3``, its two-vehicle case, ``formation-4``:
+:mod:`benchmarks.ftl_convoy`) are flown on the drift runs' seeds, every pair's
+separation in the ``convoy`` entry of ``ftl.json`` and its section of ``ftl.md``.
+
 ``coopnav bench ftl --missions N`` adds a Monte Carlo of ``N`` randomised
 drift missions (:mod:`benchmarks.ftl_montecarlo`), in ``ftl_montecarlo.json``
 and its section of ``ftl.md``.
@@ -42,7 +46,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from benchmarks import ftl_montecarlo
+from benchmarks import ftl_convoy, ftl_montecarlo
 from benchmarks.ftl_figure import figure
 from benchmarks.ftl_flight import Flight, fly, statistics, with_ftl
 from benchmarks.options import BenchOptions
@@ -151,17 +155,28 @@ def table_rows(runs: dict[str, dict[str, Any]]) -> list[dict[str, object]]:
     return rows
 
 
-def write(runs: dict[str, dict[str, Any]], out_dir: Path, monte_carlo: dict[str, Any] | None = None) -> None:
+def write(
+    runs: dict[str, dict[str, Any]],
+    out_dir: Path,
+    monte_carlo: dict[str, Any] | None = None,
+    convoy: dict[str, dict[str, Any]] | None = None,
+) -> None:
     """Write ``ftl.json`` (statistics), ``ftl_series.json`` (time series), ``ftl.md``, ``ftl.png``.
 
-    With a Monte Carlo's summary, also ``ftl_montecarlo.json`` and its section of ``ftl.md``.
+    With a Monte Carlo's summary, also ``ftl_montecarlo.json`` and its section of ``ftl.md``;
+    with the convoy runs (:func:`benchmarks.ftl_convoy.measure`), their ``convoy`` entry in
+    ``ftl.json`` and their section of ``ftl.md``.
     """
-    stats = {name: run["stats"] for name, run in runs.items()}
+    stats: dict[str, Any] = {name: run["stats"] for name, run in runs.items()}
+    if convoy is not None:
+        stats["convoy"] = convoy
     with staged_files(out_dir) as stage:
         (stage / "ftl.json").write_text(json.dumps(stats, indent=2) + "\n")
         (stage / "ftl_series.json").write_text(json.dumps({n: r["series"] for n, r in runs.items()}) + "\n")
         md = ["# Follow-the-leader in closed loop", "", (__doc__ or "").split("\n\n", 1)[1].strip(), "",
               "```", format_table(table_rows(runs)).rstrip(), "```", ""]  # fmt: skip
+        if convoy is not None:
+            md += ftl_convoy.markdown(convoy)
         if monte_carlo is not None:
             (stage / "ftl_montecarlo.json").write_text(json.dumps(monte_carlo, indent=2) + "\n")
             md += ftl_montecarlo.markdown(monte_carlo)
@@ -181,12 +196,14 @@ def run(out_dir: Path, options: BenchOptions | None = None) -> int:
     """
     opts = options or BenchOptions()
     runs = measure(parallel=opts.parallel)
+    convoy = ftl_convoy.measure(seeds=DRIFT_SEEDS, parallel=opts.parallel)
     mc = None
     if opts.missions:
         mc = ftl_montecarlo.monte_carlo(opts.missions, estimator=FRAME_ESTIMATOR, frame=MONTE_CARLO_FRAME,
                                         parallel=opts.parallel)  # fmt: skip
-    write(runs, out_dir, mc)
+    write(runs, out_dir, mc, convoy)
     print(format_table(table_rows(runs)), end="")
+    print("\n".join(ftl_convoy.markdown(convoy)))
     if mc is not None:
         print("\n".join(ftl_montecarlo.markdown(mc)))
     return 0

@@ -119,10 +119,15 @@ def fly(scenario: Scenario) -> Flight:
     )  # fmt: skip
 
 
+def episodes(separation_m: FloatArray, threshold_m: float) -> int:
+    """Episodes of a separation series below a threshold (each run of samples below it counts once)."""
+    below = separation_m < threshold_m
+    return int(np.count_nonzero(below[1:] & ~below[:-1])) + int(below[0]) if below.size else 0
+
+
 def collisions(flight: Flight) -> int:
     """Episodes of true separation below ``d_min / 2`` in one flight."""
-    below = flight.separation_m < flight.d_min_m / 2.0
-    return int(np.count_nonzero(below[1:] & ~below[:-1])) + int(below[0])
+    return episodes(flight.separation_m, flight.d_min_m / 2.0)
 
 
 def statistics(flights: Sequence[Flight]) -> dict[str, Any]:
