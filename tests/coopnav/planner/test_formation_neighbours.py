@@ -89,3 +89,15 @@ def test_the_follower_keeps_clear_of_a_neighbour_it_hears_of() -> None:
     assert [n.vehicle for n in fv.neighbours] == ["fv2"]
     with pytest.raises(MessageError, match=r"^heard report of 'lv': pass this FV's leader's reports as report="):
         fv.step(2.0, dataclasses.replace(own, t=2.0), None, None, heard=[REPORT])
+
+
+def test_a_followers_report_is_in_the_fvs_own_frame_a_neighbours_in_the_leaders() -> None:
+    cfg = FtlFollowerConfig(ftl=dataclasses.replace(CFG, starboard_m=0.0))
+    fv = FtlFollower("fv1", "lv", cfg, followers=("fv2",))
+    correction = RelativeEstimate(1.0, 3.0, -2.0, (1.0, 0.0, 0.0, 1.0))
+    own = NavSample(1.0, "fv1", -10.0, 0.0, 10.0, 0.0, 1.5)
+    held = [StatusReport(0.5, 1.0, name, -40.0, 30.0, 10.0, 0.0, 0.0, None, None) for name in ("fv2", "fv3")]
+    fv.step(1.0, own, REPORT, correction, heard=held)
+    positions = {n.vehicle: n.position for n in fv.neighbours}
+    assert positions["fv2"] == pytest.approx((-40.0, 30.0), abs=TOL)  # its follower: no correction
+    assert positions["fv3"] == pytest.approx((-37.0, 28.0), abs=TOL)  # a neighbour: the LV frame's correction
