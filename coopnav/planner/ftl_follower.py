@@ -184,9 +184,10 @@ class FtlFollower:
 
     def _hear(self, heard: Sequence[StatusReport]) -> None:
         """Keep the newest report of each other vehicle (reports can overtake each other in the channel)."""
+        wrong = next((r.vehicle for r in heard if r.vehicle in (self.name, self.leader)), None)
+        if wrong is not None:  # checked before any is kept, so a refused step keeps none
+            raise MessageError(f"heard report of {wrong!r}: pass this FV's leader's reports as report=, not heard=")
         for r in heard:
-            if r.vehicle in (self.name, self.leader):
-                raise MessageError(f"heard report of {r.vehicle!r}: pass this FV's leader's reports as report=")
             last = self._heard.get(r.vehicle)
             if last is None or r.t_sent >= last.t_sent:
                 self._heard[r.vehicle] = r

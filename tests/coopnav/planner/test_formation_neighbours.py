@@ -87,7 +87,7 @@ def test_the_follower_keeps_clear_of_a_neighbour_it_hears_of() -> None:
     assert act.state == "follow"
     assert math.dist(act.waypoint, (92.0, 0.0)) == pytest.approx(CFG.clearance_m, abs=TOL)
     assert [n.vehicle for n in fv.neighbours] == ["fv2"]
-    with pytest.raises(MessageError, match=r"^heard report of 'lv': pass this FV's leader's reports as report="):
+    with pytest.raises(MessageError, match=r"^heard report of 'lv': pass this FV's leader's reports as report=, not"):
         fv.step(2.0, dataclasses.replace(own, t=2.0), None, None, heard=[REPORT])
 
 
