@@ -25,12 +25,13 @@ from collections.abc import Sequence
 
 from coopnav.errors import ConfigError, MessageError
 from coopnav.messages import NavSample, Point2, RelativeEstimate, StatusReport
-from coopnav.planner.carrot import FtlCommand, formation_waypoint, plan
+from coopnav.planner.carrot import FtlCommand, plan
 from coopnav.planner.correction_procedure import range_check_error, tp_position, tp_speed
+from coopnav.planner.formation import formation_waypoint
 from coopnav.planner.ftl_follower_config import FollowerAction, FollowerState, FtlFollowerConfig
 from coopnav.planner.loiter import LOITER_SPEED_MPS, LoiterBox, loiter_box, next_loiter_point
 from coopnav.planner.lv_belief import corrected_point, is_retask, predict_report
-from coopnav.planner.neighbours import Neighbour, clear_of, neighbours_now
+from coopnav.planner.neighbours import Heard, Neighbour, clear_of
 from coopnav.planner.safety import gap_limited_speed, safe_waypoint
 
 __all__ = ["FtlFollower"]
@@ -73,7 +74,6 @@ class FtlFollower:
             raise ConfigError(f"name={name!r} equals leader; the FV cannot follow itself")
         self.name = name
         self.leader = leader
-        self.followers = followers
         self.config = FtlFollowerConfig() if config is None else config
         self.state: FollowerState = "await_status"
         self.status_requests = 0
@@ -94,7 +94,7 @@ class FtlFollower:
         self._box_index = 0
         self._tp_index = 0
         self._tp_asked: float | None = None
-        self._heard: dict[str, StatusReport] = {}
+        self._heard = Heard(name, leader, followers)
         self._neighbours: tuple[Neighbour, ...] = ()
 
     @property
@@ -143,7 +143,7 @@ class FtlFollower:
             MessageError: If ``t`` goes backwards, or a record names the wrong vehicle.
         """
         self._check_inputs(t, own, report, range_m)
-        self._hear(heard)
+        self._heard.keep(heard)
         own_pos = (own.north, own.east)
         if self._t is None:  # first step: the FV holds here
             self._hold = own_pos
@@ -157,9 +157,7 @@ class FtlFollower:
         if self._belief is not None:  # every state's safety rule works against the LV as predicted now
             self._lv_estimate = self._corrected(self._belief, correction)
         waypoint, speed, ask, act_reason = self._act(t, own_pos, correction, distances_m)
-        beside = [r for r in self._heard.values() if r.vehicle not in self.followers]
-        astern = [r for r in self._heard.values() if r.vehicle in self.followers]
-        self._neighbours = neighbours_now(beside, t, correction) + neighbours_now(astern, t, None)
+        self._neighbours = self._heard.now(t, correction)
         waypoint, speed, cleared = clear_of(self.config.ftl, waypoint, speed, own_pos, self._neighbours)
         if cleared:  # pushed clear of a neighbour: still never into the LV's clearance
             waypoint = self._safe(waypoint, own_pos)
@@ -181,16 +179,6 @@ class FtlFollower:
             raise MessageError(f"StatusReport.vehicle={report.vehicle!r} is not the leader {self.leader!r}")
         if range_m is not None and not (math.isfinite(range_m) and range_m >= 0.0):
             raise MessageError(f"range_m={range_m!r} is not a finite non-negative range; drop it before the step")
-
-    def _hear(self, heard: Sequence[StatusReport]) -> None:
-        """Keep the newest report of each other vehicle (reports can overtake each other in the channel)."""
-        wrong = next((r.vehicle for r in heard if r.vehicle in (self.name, self.leader)), None)
-        if wrong is not None:  # checked before any is kept, so a refused step keeps none
-            raise MessageError(f"heard report of {wrong!r}: pass this FV's leader's reports as report=, not heard=")
-        for r in heard:
-            last = self._heard.get(r.vehicle)
-            if last is None or r.t_sent >= last.t_sent:
-                self._heard[r.vehicle] = r
 
     def _predict(self, report: StatusReport, t: float) -> StatusReport:
         """The LV as the FV believes it now; the thesis's FV (no prediction) knows only the current leg."""

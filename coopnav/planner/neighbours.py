@@ -19,12 +19,13 @@ import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
+from coopnav.errors import MessageError
 from coopnav.messages import Point2, RelativeEstimate, StatusReport
 from coopnav.planner.ftl_config import FtlConfig
 from coopnav.planner.lv_belief import corrected_point, predict_report
 from coopnav.planner.safety import gap_limited_speed, safe_waypoint
 
-__all__ = ["Neighbour", "clear_of", "neighbours_now"]
+__all__ = ["Heard", "Neighbour", "clear_of", "neighbours_now"]
 
 #: A vehicle counts as ahead within 60 degrees of the FV's way to its waypoint: one abeam,
 #: as in a formation, is flown past, not closed on (slowing for it would let one astern close).
@@ -64,6 +65,46 @@ def neighbours_now(
         now = predict_report(report, max(t, report.t_sent))
         out.append(Neighbour(report.vehicle, corrected_point((now.north, now.east), correction), now.speed))
     return tuple(out)
+
+
+class Heard:
+    """The newest report of each vehicle a follower hears of, and where they are now.
+
+    Its own followers (a convoy) tell it their plans in their leader's frame, which is
+    its own; every other vehicle tells it in its leader's frame.
+    """
+
+    def __init__(self, name: str, leader: str, followers: Sequence[str] = ()) -> None:
+        """Hear nothing yet.
+
+        Args:
+            name: The follower's name.
+            leader: Its leader's name.
+            followers: Its own followers.
+        """
+        self._own = (name, leader)
+        self._followers = tuple(followers)
+        self._latest: dict[str, StatusReport] = {}
+
+    def keep(self, reports: Sequence[StatusReport]) -> None:
+        """Keep the newest report of each (reports can overtake each other in the channel).
+
+        Raises:
+            MessageError: If a report is the follower's own or its leader's (none is then kept).
+        """
+        wrong = next((r.vehicle for r in reports if r.vehicle in self._own), None)
+        if wrong is not None:
+            raise MessageError(f"heard report of {wrong!r}: pass this FV's leader's reports as report=, not heard=")
+        for r in reports:
+            last = self._latest.get(r.vehicle)
+            if last is None or r.t_sent >= last.t_sent:
+                self._latest[r.vehicle] = r
+
+    def now(self, t: float, correction: RelativeEstimate | None) -> tuple[Neighbour, ...]:
+        """Every vehicle heard of at ``t``, in the follower's frame (``correction``: of its leader's)."""
+        beside = [r for r in self._latest.values() if r.vehicle not in self._followers]
+        astern = [r for r in self._latest.values() if r.vehicle in self._followers]
+        return neighbours_now(beside, t, correction) + neighbours_now(astern, t, None)
 
 
 def clear_of(

@@ -11,7 +11,8 @@ from tolerances import float_tolerance
 from coopnav.errors import ConfigError, MessageError
 from coopnav.messages import NavSample, RelativeEstimate, StatusReport
 from coopnav.planner import FtlConfig, FtlFollower, FtlFollowerConfig, plan
-from coopnav.planner.carrot import carrot_waypoint, formation_waypoint
+from coopnav.planner.carrot import carrot_waypoint
+from coopnav.planner.formation import formation_waypoint
 from coopnav.planner.neighbours import Neighbour, clear_of, neighbours_now
 
 TOL = float_tolerance(600.0, 16)
