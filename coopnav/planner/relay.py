@@ -30,7 +30,6 @@ from dataclasses import dataclass
 
 from coopnav import limits, validate
 from coopnav.errors import ConfigError
-from coopnav.frames import unit_vector
 from coopnav.messages import NavSample, Point2, StatusReport, StatusRequest
 from coopnav.planner.ftl_follower_config import DEFAULT_ARRIVAL_RADIUS_M
 from coopnav.planner.ftl_leader import FtlLeader, LeaderAction, LeaderPlan
@@ -38,40 +37,30 @@ from coopnav.planner.lv_belief import predict_report
 
 __all__ = ["FollowerRelay", "RelayConfig", "followers_plan"]
 
-#: Length of the leg ``followers_plan`` puts astern of the waypoint to give the report its course (m; any > 0).
-_COURSE_BASE_M = 1.0
 #: Air time of one status report at the channel's default rate (s; ``sim.modem``'s default packet).
 _PACKET_S = 2.0
 
 
-def followers_plan(
-    waypoint: Point2, speed: float, slotted: LeaderPlan, tolerance_m: float, leg_course: float
-) -> LeaderPlan:
-    """The plan a follower reports: the waypoint it steers to, then on along its slot, on its leader's leg.
+def followers_plan(here: Point2, waypoint: Point2, speed: float, slotted: LeaderPlan, tolerance_m: float) -> LeaderPlan:
+    """The plan a follower reports: from where it is, to the waypoint it steers to, then on along its slot.
 
     The point after the commanded waypoint is the slotted plan's current waypoint,
     or its next one if the follower is already steering within ``tolerance_m`` of it.
-    The reported course is that of its leader's leg, not the bearing from where it is
-    to its waypoint: a follower of it keeps its carrot astern along the convoy's line,
-    where the bearing swings about as the vehicle waits near its carrot at its least
-    speed, and would put the next carrot beside or ahead of it.
 
     Args:
+        here: The follower's DR position (m).
         waypoint: The waypoint it is commanded (after the safety rules, m).
         speed: The speed it is commanded (m/s).
         slotted: Its slotted plan (:func:`~coopnav.planner.convoy.slotted_plan`).
         tolerance_m: How near two points count as one (m).
-        leg_course: The course of its leader's leg (rad).
 
     Returns:
-        The plan to report (its ``previous_wp`` a point astern of the waypoint on that course).
+        The plan to report.
     """
     after = slotted.current_wp
     if after is not None and math.dist(after, waypoint) <= tolerance_m:
         after = slotted.next_wp
-    ahead = unit_vector(leg_course)
-    astern = (float(waypoint[0] - _COURSE_BASE_M * ahead[0]), float(waypoint[1] - _COURSE_BASE_M * ahead[1]))
-    return LeaderPlan(astern, waypoint, after, speed)
+    return LeaderPlan(here, waypoint, after, speed)
 
 
 def _moved(a: Point2 | None, b: Point2 | None, tolerance_m: float) -> bool:

@@ -44,17 +44,17 @@ def test_a_short_convoy_keeps_every_pair_clear(short_convoy: dict[str, dict[str,
     convoy, pair = short_convoy["convoy-3"], short_convoy["convoy-3-pair"]
     assert set(convoy["pairs"]) == {"lv-fv1", "lv-fv2", "fv1-fv2"}
     for key, st in convoy["pairs"].items():
-        # Measured seed 1: mins 15.7 (lv-fv1), 24.8 (lv-fv2), 13.3 m (fv1-fv2).
+        # Measured seed 1: mins 14.6 (lv-fv1), 25.4 (lv-fv2), 13.0 m (fv1-fv2).
         assert st["min_m"] >= st["d_min_m"], key
         assert (st["below_d_min_s"], st["collisions"]) == (0.0, 0)
     followed = {k for k, st in convoy["pairs"].items() if st["followed"]}
     assert followed == {"lv-fv1", "fv1-fv2"}
-    # Each follower's mean from its leader within 30 % of the two-vehicle case's (measured 31.3 and
-    # 32.8 m against 30.7 m: ratios 1.02 and 1.07).
+    # Each follower's mean from its leader within 30 % of the two-vehicle case's (measured 30.6 and
+    # 29.4 m against 30.7 m: ratios 1.00 and 0.96).
     for key in followed:
         assert abs(convoy["pairs"][key]["mean_vs_pair"] - 1.0) <= ftl_convoy.MEAN_WITHIN, key
     assert "mean_vs_pair" not in convoy["pairs"]["lv-fv2"]
-    # The chain's cost: fv1's and fv2's reports to each other (measured 804 against 210 packets per hour).
+    # The chain's cost: fv1's and fv2's reports to each other (measured 798 against 210 packets per hour).
     assert 2.0 * pair["messages_per_hour"] <= convoy["messages_per_hour"] <= 5.0 * pair["messages_per_hour"]
 
 

@@ -92,7 +92,7 @@ def test_fv2_predicts_fv1_along_what_fv1_commands() -> None:
     # (measured 15).
     assert 10 <= relay.logic.unasked <= 30
     # Good to the 5 m tolerance most of the time, but for the 10 s least interval and lost reports
-    # (measured: mean 2.4 m, 95th percentile 5.1 m, worst 10.6 m).
+    # (measured: mean 2.3 m, 95th percentile 5.1 m, worst 10.6 m).
     assert float(e.mean()) < relay.config.tolerance_m
     assert float(np.percentile(e, 95)) < 2.0 * relay.config.tolerance_m
     # fv2 tells fv1 its plan back, and fv1 keeps clear of it.

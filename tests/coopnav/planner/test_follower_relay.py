@@ -23,17 +23,13 @@ def nav(t: float, north: float, east: float = 0.0) -> NavSample:
     return NavSample(t=t, vehicle="fv1", north=north, east=east, depth=10.0, heading=0.0, speed=1.5)
 
 
-def test_the_plan_reported_is_the_commanded_waypoint_then_the_slot_on_the_leaders_leg() -> None:
-    # Steering to its carrot (70, 3), 30 m astern and off the line: the slot's waypoint (85, 0) comes after it.
-    plan = followers_plan((70.0, 3.0), 1.8, SLOTTED, 5.0, 0.0)
-    assert (plan.current_wp, plan.next_wp, plan.speed) == ((70.0, 3.0), (85.0, 0.0), 1.8)
-    # The course reported is the leader's leg's (north), whatever the bearing from where it is.
-    assert plan.course(-1.0) == pytest.approx(0.0, abs=TOL)
-    assert followers_plan((70.0, 3.0), 1.8, SLOTTED, 5.0, math.pi / 2.0).course(-1.0) == pytest.approx(
-        math.pi / 2.0, abs=TOL
-    )
+def test_the_plan_reported_is_the_commanded_waypoint_then_the_slot() -> None:
+    # Steering to its carrot (70, 0) 30 m astern: the slot's waypoint (85, 0) comes after it.
+    plan = followers_plan((10.0, 0.0), (70.0, 0.0), 1.8, SLOTTED, 5.0)
+    assert (plan.previous_wp, plan.current_wp, plan.next_wp, plan.speed) == ((10.0, 0.0), (70.0, 0.0),
+                                                                            (85.0, 0.0), 1.8)  # fmt: skip
     # Steering within the tolerance of the slot's waypoint: the slot's next one comes after it.
-    near = followers_plan((82.0, 0.0), 1.5, SLOTTED, 5.0, 0.0)
+    near = followers_plan((10.0, 0.0), (82.0, 0.0), 1.5, SLOTTED, 5.0)
     assert near.next_wp == (100.0, 35.0)
 
 
