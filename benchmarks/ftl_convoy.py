@@ -21,17 +21,15 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from benchmarks.ftl_flight import episodes
+from benchmarks.ftl_flight import episodes, record
 from coopnav.frames import FloatArray
 from coopnav.io.tables import format_table
-from coopnav.messages import CommsEvent, Message
 from coopnav.parallel import ParallelConfig
 from sim.engine import Simulation
 from sim.scenario import SCENARIOS_DIR, Scenario, load_scenario
@@ -111,27 +109,10 @@ def fly_fleet(scenario: Scenario) -> FleetFlight:
         The raw numbers.
     """
     sim = Simulation(scenario)
-    lv = next(v for v in sim.vehicles if v.cfg.role == "leader")
     d_min = {v.cfg.name: v.cfg.ftl.follower.ftl.d_min_m for v in sim.vehicles if v.cfg.ftl is not None}
     leader_of = {v.cfg.name: v.cfg.ftl.leader for v in sim.vehicles if v.cfg.ftl is not None}
-    rows: list[list[float]] = []
-    end: list[float] = []
-    sent = 0
-
-    def sink(msg: Message) -> None:
-        nonlocal sent
-        if isinstance(msg, CommsEvent) and msg.kind == "sent":
-            sent += 1
-
-    def tick(s: Simulation) -> None:
-        if lv.behaviour.state == "done" and not end:
-            end.append(s.t)
-        rows.append([s.t, *(c for v in s.vehicles for c in (v.state.north, v.state.east))])
-
-    started = time.perf_counter()
-    sim.run(sink, on_log_tick=tick)
-    a = np.array(rows)
-    a = a[a[:, 0] <= (end[0] if end else sim.t)]
+    rec = record(sim, lambda s: [s.t, *(c for v in s.vehicles for c in (v.state.north, v.state.east))])
+    a = rec.mission
     names = [v.cfg.name for v in sim.vehicles]
     separation: dict[str, FloatArray] = {}
     pair_d_min: dict[str, float] = {}
@@ -140,9 +121,8 @@ def fly_fleet(scenario: Scenario) -> FleetFlight:
         separation[key] = np.hypot(a[:, 1 + 2 * i] - a[:, 1 + 2 * j], a[:, 2 + 2 * i] - a[:, 2 + 2 * j])
         pair_d_min[key] = min(d_min[n] for n in (names[i], names[j]) if n in d_min)
     followed = tuple(f"{a}-{b}" for a, b in itertools.combinations(names, 2) if leader_of.get(b) == a)
-    return FleetFlight(separation, pair_d_min, followed, scenario.simulation.log_period_s, sent,
-                       sum(sim.channel.bytes_sent.values()), sim.t / _SECONDS_PER_HOUR,
-                       time.perf_counter() - started)  # fmt: skip
+    return FleetFlight(separation, pair_d_min, followed, scenario.simulation.log_period_s, rec.packets,
+                       sum(sim.channel.bytes_sent.values()), sim.t / _SECONDS_PER_HOUR, rec.wall_s)  # fmt: skip
 
 
 def statistics(flights: Sequence[FleetFlight]) -> dict[str, Any]:

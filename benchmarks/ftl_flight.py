@@ -9,7 +9,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -70,6 +70,50 @@ class Flight:
     series: dict[str, list[float]]
 
 
+@dataclass(frozen=True, slots=True)
+class Recording:
+    """A simulation run with one row per log tick.
+
+    Attributes:
+        rows: Every tick's row, ``(ticks, k)``; column 0 is the time.
+        end_t: When the LV ended its mission (the run's end if it did not).
+        packets: Packets put on the channel.
+        wall_s: Wall time of the run.
+    """
+
+    rows: FloatArray
+    end_t: float
+    packets: int
+    wall_s: float
+
+    @property
+    def mission(self) -> FloatArray:
+        """The rows until the LV ended its mission (the separation statistics' samples)."""
+        return self.rows[self.rows[:, 0] <= self.end_t]
+
+
+def record(sim: Simulation, row: Callable[[Simulation], Sequence[float]]) -> Recording:
+    """Run a simulation to its end, recording ``row(sim)`` at every log tick and the packets sent."""
+    lv = next(v for v in sim.vehicles if v.cfg.role == "leader")
+    rows: list[Sequence[float]] = []
+    end: list[float] = []
+    sent = 0
+
+    def sink(msg: Message) -> None:
+        nonlocal sent
+        if isinstance(msg, CommsEvent) and msg.kind == "sent":
+            sent += 1
+
+    def tick(s: Simulation) -> None:
+        if lv.behaviour.state == "done" and not end:
+            end.append(s.t)
+        rows.append(row(s))
+
+    started = time.perf_counter()
+    sim.run(sink, on_log_tick=tick)
+    return Recording(np.array(rows, dtype=np.float64), end[0] if end else sim.t, sent, time.perf_counter() - started)
+
+
 def fly(scenario: Scenario) -> Flight:
     """Fly one run and record it.
 
@@ -84,38 +128,26 @@ def fly(scenario: Scenario) -> Flight:
     fv = next(v for v in sim.vehicles if v.cfg.role == "ftl")
     assert isinstance(fv.behaviour, FtlFollowerBehaviour)
     follower = fv.behaviour.controller.follower
-    rows: list[tuple[float, float, float, float, float, float, float]] = []
-    end: list[float] = []
-    sent = 0
 
-    def sink(msg: Message) -> None:
-        nonlocal sent
-        if isinstance(msg, CommsEvent) and msg.kind == "sent":
-            sent += 1
-
-    def tick(s: Simulation) -> None:
-        if lv.behaviour.state == "done" and not end:
-            end.append(s.t)
+    def row(s: Simulation) -> tuple[float, ...]:
         est = follower.lv_estimate
         rel_true = (lv.state.north - fv.state.north, lv.state.east - fv.state.east)
         err = math.nan
         if est is not None:
             err = math.hypot(est[0] - fv.dr.north - rel_true[0], est[1] - fv.dr.east - rel_true[1])
-        rows.append((s.t, math.hypot(*rel_true), err, lv.state.north, lv.state.east, fv.state.north, fv.state.east))
+        return (s.t, math.hypot(*rel_true), err, lv.state.north, lv.state.east, fv.state.north, fv.state.east)
 
-    started = time.perf_counter()
-    sim.run(sink, on_log_tick=tick)
-    a = np.array(rows)
-    mission = a[a[:, 0] <= (end[0] if end else sim.t)]
+    rec = record(sim, row)
+    mission = rec.mission
     step = max(1, round(_SERIES_EVERY_S / scenario.simulation.log_period_s))
     columns = ("t", "sep", "err", "lv_n", "lv_e", "fv_n", "fv_e")
     return Flight(
-        separation_m=mission[:, 1], relative_error_m=mission[:, 2], messages=sent,
+        separation_m=mission[:, 1], relative_error_m=mission[:, 2], messages=rec.packets,
         bytes_sent=sum(sim.channel.bytes_sent.values()),
         hours=sim.t / _SECONDS_PER_HOUR, status_requests=follower.status_requests,
         range_requests=follower.range_requests, procedures=follower.procedures,
-        d_min_m=fv.behaviour.config.follower.ftl.d_min_m, wall_s=time.perf_counter() - started,
-        series={k: a[::step, i].round(2).tolist() for i, k in enumerate(columns)},
+        d_min_m=fv.behaviour.config.follower.ftl.d_min_m, wall_s=rec.wall_s,
+        series={k: rec.rows[::step, i].round(2).tolist() for i, k in enumerate(columns)},
     )  # fmt: skip
 
 

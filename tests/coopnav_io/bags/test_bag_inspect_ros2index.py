@@ -5,31 +5,17 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from chunked_bag import N_SAMPLES, RANGE_EVERY, write_chunked
 from rosbags.rosbag2 import Reader as Reader2
 from rosbags.rosbag2.reader import DirectoryReader
 from rosbags.rosbag2.storage_mcap import McapReader
 
-from coopnav.io.bags import BagWriter, survey
+from coopnav.io.bags import survey
 from coopnav.io.bags.bagfile import open_bag
 from coopnav.io.bags.ros2index import ros2_spans
 from coopnav.io.bags.survey import read_modem_ids, survey_bag
-from coopnav.messages import NavSample, RangeMeasurement
 
-N_SAMPLES = 3000  # ~2 MB of Odometry: more than one MCAP chunk
-RANGE_EVERY = 100
 NS = 1_000_000_000
-
-
-def _write(tmp_path: Path, fmt: str) -> Path:
-    path = tmp_path / fmt / f"run.{fmt}"
-    path.parent.mkdir()
-    with BagWriter(path, {}) as writer:
-        for k in range(N_SAMPLES):
-            t = 0.1 * (k // 2)  # the two vehicles' samples tie in time
-            writer.write(NavSample(t, ("lv", "fv")[k % 2], float(k), 1.0, 2.0, 0.5, 1.5))
-            if k % RANGE_EVERY == 0:
-                writer.write(RangeMeasurement(t, "fv", "lv", 50.0 + k, 1.0))
-    return path
 
 
 def _read_every_message(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -40,7 +26,7 @@ def _read_every_message(monkeypatch: pytest.MonkeyPatch) -> None:
 def test_the_index_gives_the_counts_and_spans_of_reading_every_message(
     tmp_path: Path, fmt: str, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    path = _write(tmp_path, fmt)
+    path = write_chunked(tmp_path / fmt / f"run.{fmt}")
     with open_bag(path) as reader:
         (bag,) = reader.readers
         spans = ros2_spans(bag)
@@ -59,7 +45,7 @@ def test_the_index_gives_the_counts_and_spans_of_reading_every_message(
 def test_an_mcap_message_index_not_as_written_falls_back_to_reading_every_message(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    path = _write(tmp_path, "mcap")
+    path = write_chunked(tmp_path / "mcap" / "run.mcap")
     with open_bag(path) as reader:
         (bag,) = reader.readers
         assert isinstance(bag, Reader2)

@@ -7,29 +7,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from chunked_bag import N_SAMPLES, RANGE_EVERY, write_chunked
 from rosbags.rosbag2 import Reader as Reader2
 from rosbags.rosbag2.reader import DirectoryReader
 from rosbags.rosbag2.storage_mcap import McapReader
 
-from coopnav.io.bags import BagWriter, reader
+from coopnav.io.bags import reader
 from coopnav.io.bags.bagfile import open_bag
 from coopnav.io.bags.mcapraw import mcap_raw
 from coopnav.io.bags.reader import raw_messages, read_bag
-from coopnav.messages import NavSample, RangeMeasurement
-
-N_SAMPLES = 3000  # ~2 MB of Odometry: more than one chunk
-RANGE_EVERY = 100
-
-
-def _write(tmp_path: Path) -> Path:
-    path = tmp_path / "run.mcap"
-    with BagWriter(path, {}) as writer:
-        for k in range(N_SAMPLES):
-            t = 0.1 * (k // 2)  # the two vehicles' samples tie in time
-            writer.write(NavSample(t, ("lv", "fv")[k % 2], float(k), 1.0, 2.0, 0.5, 1.5))
-            if k % RANGE_EVERY == 0:
-                writer.write(RangeMeasurement(t, "fv", "lv", 50.0 + k, 1.0))
-    return path
 
 
 def _through_rosbags(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -52,7 +38,7 @@ def _index(path: Path) -> tuple[Path, int, int]:
 def test_the_messages_are_rosbags_own_in_its_order(
     tmp_path: Path, topics: tuple[str, ...] | None, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    path = _write(tmp_path)
+    path = write_chunked(tmp_path / "run.mcap")
     assert _index(path)[1] > 1
     with open_bag(path) as r:
         wanted = [c for c in r.connections if topics is None or c.topic in topics]
@@ -70,7 +56,7 @@ def test_the_messages_are_rosbags_own_in_its_order(
 def test_an_index_that_disagrees_with_its_records_is_left_to_rosbags(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    path = _write(tmp_path)
+    path = write_chunked(tmp_path / "run.mcap")
     storage_file, _, at = _index(path)
     data = bytearray(storage_file.read_bytes())
     first_time = at + 1 + 8 + 2 + 4  # the first (log_time, offset) pair of the chunk's first message index
