@@ -405,7 +405,8 @@ def test_config_file_sets_and_records_each_estimators_settings(
          r"sets \[estimator\.ekf\], which --estimator does not run; add --estimator ekf or remove the table"),
         ("[estimator.fg-isam2.solver]\nmode = 'batch'\n", [],
          r"estimator\.fg-isam2\.solver\.mode: set by the estimator's name 'fg-isam2'; remove the key"),
-        ("[estimator.ekf]\nwarmup = 3\n", [], r"estimator\.ekf: unknown key 'warmup'; allowed keys: drift_walk"),
+        ("[estimator.ekf]\nwarmup = 3\n", [],
+         r"estimator\.ekf: unknown key 'warmup'; allowed keys: adapt_range_noise, drift_walk"),
     ],
 )  # fmt: skip
 def test_config_file_errors_are_one_line(

@@ -39,7 +39,7 @@ def test_a_nested_table_builds_the_named_estimators_config() -> None:
         (
             "ekf",
             {"pair": {"fv": "x"}},
-            r"^estimator\.ekf: unknown key 'pair'; allowed keys: drift_walk_per_sqrt_s, gate",
+            r"^estimator\.ekf: unknown key 'pair'; allowed keys: adapt_range_noise, drift_walk_per_sqrt_s, gate",
         ),
         ("ekf", {"gate": {"probability": 2.0}}, r"^estimator\.ekf\.gate: probability=2\.0"),
         ("fg-batch", {"beacons": [1.0]}, r"^estimator\.fg-batch\.beacons=\[1\.0\] must be a table$"),

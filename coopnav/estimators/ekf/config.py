@@ -55,9 +55,12 @@ class EkfConfig:
             the final NEES into the chi-square interval only with the log's heading walk given as
             ``drift_walk_per_sqrt_s``, and on a straight parallel run it leaves the along-ring
             direction overconfident (the numbers are in :mod:`.horizon`).
-        adapt_range_noise: Raise the stated range sigma by the factor the newest
-            ``init.window_ranges`` innovations call for when they are inconsistent with it
-            (:mod:`.adaptive`; never below the stated sigma).
+        adapt_range_noise: Take the range sigma a check's window shows when the stated one
+            cannot explain it (:mod:`.adaptive`; never below the stated sigma). Off by default:
+            ``coopnav bench ekf-noise`` has it lower sim-correction's RMSE (3.91 -> 3.07 m over
+            30 seeds) and use 99 % of noise-x10's ranges (32 % without), but leave two of that
+            log's 8 seeds in a wrong early placement with a small covariance (NEES 6.6 -> 24.2),
+            and in the ftl bench's EKF drift run it brought one collision (0 without).
     """
 
     pair: Pair = field(default_factory=Pair)
@@ -71,7 +74,7 @@ class EkfConfig:
     drift_walk_per_sqrt_s: float | None = 1e-6
     scale_walk_per_sqrt_s: float = 1e-6
     horizon_ranges: int = 0
-    adapt_range_noise: bool = True
+    adapt_range_noise: bool = False
 
     def __post_init__(self) -> None:
         if self.model not in STATE_DIM:

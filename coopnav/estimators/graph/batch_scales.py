@@ -118,8 +118,12 @@ def joint_scales(
     # Levenberg-Marquardt on the held-scale proxy (built-in factors only: C++), then the joint steps.
     proxy = held_scales(graph, initial, stated, keys, scaled)
     joint = gauss_newton(graph, gtsam.LevenbergMarquardtOptimizer(proxy, initial, tight_lm()).optimize())
-    # The scales' joint marginal, by QR on the whitened Jacobian (the batch's own rule, for its conditioning).
-    bayes = graph.linearize(joint).eliminateMultifrontal(gtsam.Ordering.OrderingType.METIS, gtsam.EliminateQR)
+    # The scales' joint marginal, by QR on the whitened Jacobian (the batch's own rule, for its conditioning),
+    # with the scales eliminated last: their marginal is then the root clique's own conditional alone,
+    # where one taken across cliques inverts their shortcuts (indeterminate on a short, straight log).
+    linear = graph.linearize(joint)
+    last = gtsam.Ordering.ColamdConstrainedLastGaussianFactorGraph(linear, gtsam.KeyVector(list(keys.values())))
+    bayes = linear.eliminateMultifrontal(last, gtsam.EliminateQR)
     cov = np.asarray(bayes.jointMarginalCovariance(list(keys.values())).fullMatrix())
     poses = gtsam.Values(joint)
     for key in keys.values():
