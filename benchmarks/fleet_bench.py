@@ -201,8 +201,8 @@ def markdown(results: dict[str, Any]) -> str:
         "",
         "`unscored`: DR samples after the vehicle's truth ends, left out (truth is not held past its end). "
         "`scale_%` and `scale_sd_%`: the vehicle's odometry scale error (its DR distance over the true one, "
-        "minus 1) as the batch estimated it, freed in its final solve, and its one-sigma; `true_scale_%`: the "
-        "simulator's speed-log error (the DR also has a compass-bias walk and sensor noise). "
+        "minus 1) as the batch found it in a joint solve at its end (then held), and its one-sigma; "
+        "`true_scale_%`: the simulator's speed-log error (the DR also has a compass-bias walk and sensor noise). "
         "`raw`: in the frame the origin priors give; `aligned`: after the one SE(2) transform of the whole "
         "fleet that fits the truth best (rotation "
         f"{fleet['alignment']['theta_deg']:.3f} deg, shift ({fleet['alignment']['t_north_m']:.2f}, "
