@@ -21,7 +21,7 @@ def test_a_short_fleet_run_scores_both_cases_and_writes_its_files(tmp_path: Path
     # 121 DR samples (1 Hz, both ends) per vehicle.
     assert (fleet["dr_samples"], pair["dr_samples"]) == (8 * 121, 2 * 121)
     assert fleet["ranges_used"] == fleet["ranges_in_log"] > 20
-    # Every vehicle's odometry scale freed in the batch's final solve, reported beside the simulator's: in two
+    # Every vehicle's odometry scale found in a joint solve at the batch's end, reported beside the simulator's: in two
     # minutes the ranges barely see it, so its sigma is at most its prior's (0.2 %) and above nothing.
     prior = DriftPrior().scale_error_sigma
     true = {v.name: v.nav_error.speed_scale_error for v in load_scenario(fleet_bench.SCENARIO).vehicle}
