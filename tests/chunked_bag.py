@@ -4,7 +4,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from rosbags.rosbag2 import Reader as Reader2
+from rosbags.rosbag2.reader import DirectoryReader
+from rosbags.rosbag2.storage_mcap import McapReader
+
 from coopnav.io.bags import BagWriter
+from coopnav.io.bags.bagfile import open_bag
 from coopnav.messages import NavSample, RangeMeasurement
 
 #: Samples (the two vehicles alternate): ~2 MB of Odometry, more than one MCAP chunk.
@@ -23,3 +28,15 @@ def write_chunked(path: Path) -> Path:
             if k % RANGE_EVERY == 0:
                 writer.write(RangeMeasurement(t, "fv", "lv", 50.0 + k, 1.0))
     return path
+
+
+def mcap_index(path: Path) -> tuple[Path, int, int]:
+    """An MCAP bag's storage file, its chunk count and where its first chunk's first message index lies."""
+    with open_bag(path) as r:
+        (bag,) = r.readers
+        assert isinstance(bag, Reader2)
+        assert isinstance(bag.storage, DirectoryReader)
+        (storage,) = bag.storage.storages
+        assert isinstance(storage, McapReader)
+        first = min(storage.chunks[0].message_index_offsets.values())
+        return Path(str(storage.path)), len(storage.chunks), first

@@ -5,10 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from chunked_bag import N_SAMPLES, RANGE_EVERY, write_chunked
-from rosbags.rosbag2 import Reader as Reader2
-from rosbags.rosbag2.reader import DirectoryReader
-from rosbags.rosbag2.storage_mcap import McapReader
+from chunked_bag import N_SAMPLES, RANGE_EVERY, mcap_index, write_chunked
 
 from coopnav.io.bags import survey
 from coopnav.io.bags.bagfile import open_bag
@@ -46,14 +43,7 @@ def test_an_mcap_message_index_not_as_written_falls_back_to_reading_every_messag
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     path = write_chunked(tmp_path / "mcap" / "run.mcap")
-    with open_bag(path) as reader:
-        (bag,) = reader.readers
-        assert isinstance(bag, Reader2)
-        assert isinstance(bag.storage, DirectoryReader)
-        (storage,) = bag.storage.storages
-        assert isinstance(storage, McapReader)
-        offset = min(storage.chunks[0].message_index_offsets.values())
-        storage_file = Path(str(storage.path))
+    storage_file, _, offset = mcap_index(path)
     data = bytearray(storage_file.read_bytes())
     assert data[offset] == 0x07  # a message index record's op
     data[offset] = 0x0F  # now a record of another kind where the index should be

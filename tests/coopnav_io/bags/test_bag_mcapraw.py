@@ -7,10 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from chunked_bag import N_SAMPLES, RANGE_EVERY, write_chunked
-from rosbags.rosbag2 import Reader as Reader2
-from rosbags.rosbag2.reader import DirectoryReader
-from rosbags.rosbag2.storage_mcap import McapReader
+from chunked_bag import N_SAMPLES, RANGE_EVERY, mcap_index, write_chunked
 
 from coopnav.io.bags import reader
 from coopnav.io.bags.bagfile import open_bag
@@ -22,24 +19,12 @@ def _through_rosbags(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(reader, "mcap_raw", lambda *args: None)
 
 
-def _index(path: Path) -> tuple[Path, int, int]:
-    """The storage file, its chunk count and where its first chunk's first message index lies."""
-    with open_bag(path) as r:
-        (bag,) = r.readers
-        assert isinstance(bag, Reader2)
-        assert isinstance(bag.storage, DirectoryReader)
-        (storage,) = bag.storage.storages
-        assert isinstance(storage, McapReader)
-        first = min(storage.chunks[0].message_index_offsets.values())
-        return Path(str(storage.path)), len(storage.chunks), first
-
-
 @pytest.mark.parametrize("topics", [None, ("/coopnav/ranges", "/coopnav/fv/dr")])
 def test_the_messages_are_rosbags_own_in_its_order(
     tmp_path: Path, topics: tuple[str, ...] | None, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     path = write_chunked(tmp_path / "run.mcap")
-    assert _index(path)[1] > 1
+    assert mcap_index(path)[1] > 1
     with open_bag(path) as r:
         wanted = [c for c in r.connections if topics is None or c.topic in topics]
         fast = mcap_raw(r, wanted)
@@ -57,7 +42,7 @@ def test_an_index_that_disagrees_with_its_records_is_left_to_rosbags(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     path = write_chunked(tmp_path / "run.mcap")
-    storage_file, _, at = _index(path)
+    storage_file, _, at = mcap_index(path)
     data = bytearray(storage_file.read_bytes())
     first_time = at + 1 + 8 + 2 + 4  # the first (log_time, offset) pair of the chunk's first message index
     (t,) = struct.unpack_from("<Q", data, first_time)
