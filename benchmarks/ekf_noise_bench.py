@@ -19,7 +19,6 @@ Writes ``ekf_noise.json`` and ``ekf_noise.md``, all or nothing.
 from __future__ import annotations
 
 import dataclasses
-import json
 import time
 from pathlib import Path
 from typing import Any
@@ -30,16 +29,15 @@ from benchmarks.estimator_cases import Case, sim_case, sim_scenario
 from benchmarks.estimators_bench import PAIR, PRIOR, run_estimator
 from benchmarks.foreign_bench import case as foreign_case
 from benchmarks.options import BenchOptions
+from benchmarks.published import publish_json_md
 from coopnav import parallel
 from coopnav.consistency import ellipse_coverage, nees
 from coopnav.estimators import registry
 from coopnav.estimators.ekf import EkfConfig, EkfEstimator
 from coopnav.eval import ErrorStats, distances
-from coopnav.io.publish import staged_files
 from coopnav.io.tables import format_table
 
-RESULT_JSON = "ekf_noise.json"
-RESULT_MD = "ekf_noise.md"
+RESULT_STEM = "ekf_noise"
 FOREIGN_SEEDS = 8
 SIM_SEEDS = 30
 CASES = ("noise-x10", "sim-correction", "sim-correction-spurious")
@@ -129,9 +127,5 @@ def run(out_dir: Path, options: BenchOptions | None = None) -> int:
     seeds = ", ".join(f"{k} {v}" for k, v in measured["seeds"].items())
     md = (f"# The EKF's range sigma: stated against adapted\n\nSee benchmarks/ekf_noise_bench.py. Seeds: {seeds}.\n\n"
           f"```\n{table}```\n")  # fmt: skip
-    with staged_files(out_dir) as stage:
-        (stage / RESULT_JSON).write_text(json.dumps(measured, indent=1) + "\n")
-        (stage / RESULT_MD).write_text(md)
-    print(table, end="")
-    print(f"ekf-noise: {measured['wall_s']:.0f} s; wrote {out_dir}/{RESULT_JSON}")
+    publish_json_md(out_dir, RESULT_STEM, measured, md, table)
     return 0

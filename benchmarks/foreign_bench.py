@@ -23,7 +23,6 @@ goal yet.
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from pathlib import Path
@@ -35,15 +34,14 @@ import numpy.typing as npt
 from benchmarks.estimator_cases import Case
 from benchmarks.estimators_bench import score
 from benchmarks.options import BenchOptions
+from benchmarks.published import publish_json_md
 from coopnav.estimators import registry
 from coopnav.eval import ErrorStats, distances
 from coopnav.frames import FloatArray
-from coopnav.io.publish import staged_files
 from coopnav.io.tables import format_table
 from coopnav.messages import Message, NavSample, RangeMeasurement
 
-RESULT_JSON = "foreign.json"
-RESULT_MD = "foreign.md"
+RESULT_STEM = "foreign"
 SEED = 7
 #: Heading random walk of every DR here (deg/sqrt(s)): 0.12 deg/sqrt(h), inside the graphs' default.
 WALK_DEG_PER_SQRT_S = 0.002
@@ -185,9 +183,5 @@ def run(out_dir: Path, options: BenchOptions | None = None) -> int:
     measured = measure()
     table = format_table(table_rows(measured["results"]))
     md = f"# Estimators on logs the simulator did not shape\n\nSee benchmarks/foreign_bench.py.\n\n```\n{table}```\n"
-    with staged_files(out_dir) as stage:
-        (stage / RESULT_JSON).write_text(json.dumps(measured, indent=1) + "\n")
-        (stage / RESULT_MD).write_text(md)
-    print(table, end="")
-    print(f"foreign: {measured['wall_s']:.0f} s; wrote {out_dir}/{RESULT_JSON}")
+    publish_json_md(out_dir, RESULT_STEM, measured, md, table)
     return 0
