@@ -11,13 +11,10 @@ is built and solved with built-in factors at the held scales, and then
 :func:`joint_scales` makes every odometry term the scaled factor of its
 vehicle's scale unknown (the drift prior's ``scale_error_sigma`` about the
 stated value, as in the incremental modes): the incremental modes' graph
-exactly. Its minimum is found from the held one as
-:func:`~coopnav.estimators.graph.polish.polish` finds it with the held-scale
-proxy (Levenberg-Marquardt on the proxy in C++, then Gauss-Newton steps on the
-graph), but with the Gauss-Newton steps driven from Python (:func:`gauss_newton`):
-GTSAM's own optimizer took 25 s a step on the 1 h log, where one linearisation
-and one QR elimination take 0.6 s each, and each scale's sigma is its marginal
-there. The batch then takes the scales as its own (as a calibration's are taken,
+exactly. Its minimum is found from the held one by
+:func:`~coopnav.estimators.graph.polish.polish` with the held-scale proxy
+(Levenberg-Marquardt on the proxy in C++, then Gauss-Newton steps on the graph),
+and each scale's sigma is its marginal there. The batch then takes the scales as its own (as a calibration's are taken,
 :meth:`~coopnav.estimators.graph.core.PoseGraph.renoise`), so its poses are the
 joint minimum's and its covariances are conditional on the scales.
 """
@@ -32,41 +29,9 @@ import numpy as np
 
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.keys import odometry_scale_key
-from coopnav.estimators.graph.polish import LM_TOL, ROUNDING, tight_lm
+from coopnav.estimators.graph.polish import polish
 from coopnav.estimators.graph.scaled_odometry import held_scales, scaled_odometry_factor
 from coopnav.estimators.graph.terms import OdometryTerm, Term, remade
-
-#: Gauss-Newton steps at most: from the held minimum the graph is nearly linear in the scales (polish's 5).
-GN_MAX_STEPS = 5
-
-
-def gauss_newton(graph: gtsam.NonlinearFactorGraph, start: gtsam.Values) -> gtsam.Values:
-    """Undamped Gauss-Newton (QR) from a nearby start, each step linearised and solved from Python.
-
-    The rule of :func:`~coopnav.estimators.graph.polish.polish`'s Gauss-Newton stage: stop when
-    the cost falls by less than ``LM_TOL`` (relative or absolute), and keep a step only if the
-    cost did not grow beyond rounding.
-
-    Args:
-        graph: The factors (Python ``CustomFactor`` among them).
-        start: A start near the minimum.
-
-    Returns:
-        The minimum.
-    """
-    values, cost = start, graph.error(start)
-    for _ in range(GN_MAX_STEPS):
-        linear = graph.linearize(values)
-        delta = linear.eliminateMultifrontal(gtsam.Ordering.OrderingType.COLAMD, gtsam.EliminateQR).optimize()
-        stepped = values.retract(delta)
-        new = graph.error(stepped)
-        if new > cost * (1.0 + ROUNDING):
-            break
-        converged = cost - new <= LM_TOL * cost + LM_TOL
-        values, cost = stepped, new
-        if converged:
-            break
-    return values
 
 
 @dataclass(frozen=True, slots=True)
@@ -116,8 +81,7 @@ def joint_scales(
         initial.insert(key, start[vehicle])
 
     # Levenberg-Marquardt on the held-scale proxy (built-in factors only: C++), then the joint steps.
-    proxy = held_scales(graph, initial, stated, keys, scaled)
-    joint = gauss_newton(graph, gtsam.LevenbergMarquardtOptimizer(proxy, initial, tight_lm()).optimize())
+    joint = polish(graph, initial, lambda g, v: held_scales(g, v, stated, keys, scaled))
     # The scales' joint marginal, by QR on the whitened Jacobian (the batch's own rule, for its conditioning),
     # with the scales eliminated last: their marginal is then the root clique's own conditional alone,
     # where one taken across cliques inverts their shortcuts (indeterminate on a short, straight log).

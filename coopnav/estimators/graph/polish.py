@@ -59,11 +59,35 @@ def polish(graph: gtsam.NonlinearFactorGraph, start: gtsam.Values, proxy: Proxy 
         The minimum.
     """
     first = graph if proxy is None else proxy(graph, start)
-    lm = gtsam.LevenbergMarquardtOptimizer(first, start, tight_lm()).optimize()
-    params = gtsam.GaussNewtonParams()
-    params.setLinearSolverType("MULTIFRONTAL_QR")
-    params.setRelativeErrorTol(LM_TOL)
-    params.setAbsoluteErrorTol(LM_TOL)
-    params.setMaxIterations(_GN_MAX_ITERATIONS)
-    gn = gtsam.GaussNewtonOptimizer(graph, lm, params).optimize()
-    return gn if graph.error(gn) <= graph.error(lm) * (1.0 + ROUNDING) else lm
+    return gauss_newton(graph, gtsam.LevenbergMarquardtOptimizer(first, start, tight_lm()).optimize())
+
+
+def gauss_newton(graph: gtsam.NonlinearFactorGraph, start: gtsam.Values) -> gtsam.Values:
+    """Undamped Gauss-Newton (QR) from a nearby start, each step linearised and solved from here.
+
+    Stops when the cost falls by less than ``LM_TOL`` (relative or absolute) and keeps a
+    step only if the cost did not grow beyond ``ROUNDING``. Driven from Python, not by
+    GTSAM's ``GaussNewtonOptimizer``: on a graph with Python ``CustomFactor`` s (the
+    odometry scale unknowns) that took about 25 s a step on a 1 h, 8-vehicle fleet log,
+    where one linearisation and one QR elimination take about 0.6 s each.
+
+    Args:
+        graph: The factors.
+        start: A start near the minimum.
+
+    Returns:
+        The minimum.
+    """
+    values, cost = start, graph.error(start)
+    for _ in range(_GN_MAX_ITERATIONS):
+        linear = graph.linearize(values)
+        delta = linear.eliminateMultifrontal(gtsam.Ordering.OrderingType.COLAMD, gtsam.EliminateQR).optimize()
+        stepped = values.retract(delta)
+        new = graph.error(stepped)
+        if new > cost * (1.0 + ROUNDING):
+            break
+        converged = cost - new <= LM_TOL * cost + LM_TOL
+        values, cost = stepped, new
+        if converged:
+            break
+    return values
