@@ -87,6 +87,10 @@ def unit_vector(theta: ArrayLike) -> FloatArray:
     Returns:
         ``(north, east)`` components, shape ``S + (2,)``.
     """
+    if isinstance(theta, (float, int)):
+        # The planner calls this per control step with one heading: np.stack's array
+        # machinery costs about 20x the two libm calls, a fifth of a simulated mission.
+        return np.array((math.cos(theta), math.sin(theta)))
     t = np.asarray(theta, dtype=np.float64)
     return np.stack([np.cos(t), np.sin(t)], axis=-1)
 

@@ -167,6 +167,17 @@ def test_unit_vector_and_course_cardinal_points() -> None:
     assert float(course_of([1.0, 1.0])) == pytest.approx(math.pi / 4)  # north-east
 
 
+@SETTINGS
+@given(ANGLES)
+def test_unit_vector_of_one_heading_matches_the_array_path(theta: float) -> None:
+    # The scalar fast path (libm) and numpy's vectorised cosine may differ in the last ulp.
+    one, batch = unit_vector(theta), unit_vector(np.array([theta]))[0]
+    assert one.shape == (2,)
+    assert one.dtype == np.float64
+    np.testing.assert_allclose(one, batch, rtol=0.0, atol=float_tolerance(1.0, 2 * LIBM_ULPS))
+    np.testing.assert_array_equal(unit_vector(np.float64(theta)), one)
+
+
 # --- left_normal ------------------------------------------------------------------
 
 
