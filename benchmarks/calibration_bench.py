@@ -30,7 +30,6 @@ The logs are made by :mod:`benchmarks.calibration_logs`.
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from collections.abc import Sequence
@@ -42,18 +41,17 @@ import numpy as np
 from benchmarks.calibration_logs import CLASSES, PAIR, SEED, STATED_SIGMA_M, LogClass, case, held_dr
 from benchmarks.estimator_cases import Case
 from benchmarks.options import BenchOptions
+from benchmarks.published import publish_json_md
 from coopnav.estimators.graph import GraphConfig, PairGraph
 from coopnav.estimators.graph.calibrate import Calibration
 from coopnav.estimators.graph.pair import calibrate_log
 from coopnav.eval import ErrorStats, distances, nees
-from coopnav.io.publish import staged_files
 from coopnav.io.tables import format_table
 
 # The logs are benchmarks.calibration_logs'; importers take them from here too.
 __all__ = ["CLASSES", "STATED_SIGMA_M", "LogClass", "case", "goals", "held_dr", "measure", "run"]
 
-RESULT_JSON = "calibration.json"
-RESULT_MD = "calibration.md"
+RESULT_STEM = "calibration"
 #: Goals (issue 12): calibrated values within 30 % of the truth, RMSE within 10 % of the true-noise smoother's.
 VALUE_GOAL = 0.30
 RMSE_GOAL = 0.10
@@ -240,10 +238,6 @@ def run(out_dir: Path, options: BenchOptions | None = None) -> int:
     del options
     measured = measure()
     md, summary = markdown(measured)
-    with staged_files(out_dir) as stage:
-        (stage / RESULT_JSON).write_text(json.dumps(measured, indent=1) + "\n")
-        (stage / RESULT_MD).write_text(md)
-    print(summary)
-    print(f"calibration: {measured['wall_s']:.0f} s; wrote {out_dir}/{RESULT_JSON}")
+    publish_json_md(out_dir, RESULT_STEM, measured, md, summary + "\n")
     missed = [goals(row) for row in measured["results"].values()]
     return 0 if not any(missed) else 1

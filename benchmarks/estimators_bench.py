@@ -26,6 +26,7 @@ from matplotlib.figure import Figure
 
 from benchmarks.estimator_cases import Case, sim_case, sim_scenario, study_cases
 from benchmarks.options import BenchOptions
+from benchmarks.published import result_json, stage_json_md
 from coopnav.consistency import Consistency, ellipse_coverage, nees
 from coopnav.crlb import crlb_rmse_m
 from coopnav.estimators import registry
@@ -209,10 +210,7 @@ def write(measured: dict[str, Any], out_dir: Path) -> None:
     """Write ``estimators.json``, ``estimators.md`` and ``estimators.png``."""
     results = measured["results"]
     with staged_files(out_dir) as stage:
-        (stage / "estimators.json").write_text(json.dumps(results, indent=2) + "\n")
-        (stage / "estimators_run.json").write_text(
-            json.dumps({k: v for k, v in measured.items() if k != "results"}, indent=2) + "\n"
-        )
+        (stage / "estimators_run.json").write_text(result_json({k: v for k, v in measured.items() if k != "results"}))
         md = ["# Estimators against truth and the Cramér-Rao bound", "",
               f"`coopnav bench estimators`: {measured['seeds']} seeds per simulator scenario; converged means "
               f"{measured['converged_rule']}. Numbers in `estimators.json`.", "", "```",
@@ -226,7 +224,7 @@ def write(measured: dict[str, Any], out_dir: Path) -> None:
               "honest); `final_nees_mean` averages the runs' final estimates, which are independent, and "
               "`final_nees_95` is the chi-square 95 % interval an honest estimator's such mean lies in.",
               ""]  # fmt: skip
-        (stage / "estimators.md").write_text("\n".join(md))
+        stage_json_md(stage, "estimators", results, "\n".join(md))
         (stage / "estimators.png").write_bytes(figure_bytes(figure(results), "png"))
 
 

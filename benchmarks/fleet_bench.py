@@ -41,6 +41,7 @@ from typing import Any
 
 from benchmarks.memory import peak_rss_mb, run_child
 from benchmarks.options import BenchOptions
+from benchmarks.published import stage_json_md
 from coopnav.cli.main import main
 from coopnav.cli.smooth_fleet import run_fleet
 from coopnav.cli.smooth_summary import input_digests
@@ -251,8 +252,7 @@ _NOTES = [
 def write(results: dict[str, Any], out_dir: Path) -> None:
     """Write ``fleet.json`` and ``fleet.md`` together."""
     with staged_files(out_dir) as stage:
-        (stage / "fleet.json").write_text(json.dumps(results, indent=2) + "\n")
-        (stage / "fleet.md").write_text(markdown(results))
+        stage_json_md(stage, "fleet", results, markdown(results))
 
 
 def run(out_dir: Path, options: BenchOptions | None = None) -> int:

@@ -10,7 +10,6 @@ stays close to it with spurious ranges. The seeds run on ``coopnav bench``'s
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 from typing import Any
@@ -20,11 +19,11 @@ import numpy as np
 from benchmarks import estimators_bench
 from benchmarks.estimator_cases import sim_case, sim_scenario
 from benchmarks.options import BenchOptions
+from benchmarks.published import publish_json_md
 from coopnav.estimators import registry
 from coopnav.estimators.graph import GraphConfig
 from coopnav.estimators.parts import Kernel, RobustKernel
 from coopnav.eval import ErrorStats, distances
-from coopnav.io.publish import staged_files
 from coopnav.io.tables import format_table
 from coopnav.parallel import ParallelConfig
 
@@ -95,11 +94,8 @@ def run(out_dir: Path, options: BenchOptions | None = None) -> int:
     """
     measured = measure(parallel=(options or BenchOptions()).parallel)
     rows = [{"scenario": s, "kernel": k, **v} for s, per in measured["results"].items() for k, v in per.items()]
-    with staged_files(out_dir) as stage:
-        (stage / "kernels.json").write_text(json.dumps(measured, indent=2) + "\n")
-        md = ["# Robust kernels for the factor graph's ranges", "",
-              f"`coopnav bench kernels`: batch factor graph, {measured['seeds']} seeds per scenario.", "",
-              "```", format_table(rows).rstrip(), "```", ""]  # fmt: skip
-        (stage / "kernels.md").write_text("\n".join(md))
-    print(format_table(rows), end="")
+    md = ["# Robust kernels for the factor graph's ranges", "",
+          f"`coopnav bench kernels`: batch factor graph, {measured['seeds']} seeds per scenario.", "",
+          "```", format_table(rows).rstrip(), "```", ""]  # fmt: skip
+    publish_json_md(out_dir, "kernels", measured, "\n".join(md), format_table(rows))
     return 0

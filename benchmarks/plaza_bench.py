@@ -38,6 +38,7 @@ import numpy as np
 
 from benchmarks.options import BenchOptions
 from benchmarks.plaza_report import compare, figure, markdown
+from benchmarks.published import stage_json_md
 from coopnav.cli.main import main
 from coopnav.datasets import PlazaData, load_plaza
 from coopnav.datasets.plaza_export import DATASETS as PLAZA_DATASETS
@@ -221,8 +222,7 @@ def measure(
 def write(results: dict[str, dict[str, dict[str, float]]], extras: dict[str, Any], out_dir: Path) -> None:
     """Write ``plaza.json``, ``plaza.md`` and ``plaza.png`` together."""
     with staged_files(out_dir) as stage:
-        (stage / "plaza.json").write_text(json.dumps(results, indent=2) + "\n")
-        (stage / "plaza.md").write_text(markdown(results, extras))
+        stage_json_md(stage, "plaza", results, markdown(results, extras))
         (stage / "plaza.png").write_bytes(figure_bytes(figure(extras), "png"))
 
 
