@@ -21,8 +21,9 @@ joint minimum's and its covariances are conditional on the scales.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+from typing import Any
 
 import gtsam
 import numpy as np
@@ -30,8 +31,9 @@ import numpy as np
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.keys import odometry_scale_key
 from coopnav.estimators.graph.polish import polish
+from coopnav.estimators.graph.profile import UnknownRange
 from coopnav.estimators.graph.scaled_odometry import held_scales, scaled_odometry_factor
-from coopnav.estimators.graph.terms import OdometryTerm, Term, remade
+from coopnav.estimators.graph.terms import OdometryTerm, Term, remade, unknowns
 
 
 @dataclass(frozen=True, slots=True)
@@ -73,6 +75,7 @@ def joint_scales(
             graph.add(scaled_odometry_factor(term.noise(stated), term.keys, keys[term.vehicle], term.increment))
         else:
             rest.append(term)
+    offset = graph.size()  # the rest follow the scaled odometry factors
     graph.push_back(remade(rest, stated))
     initial = gtsam.Values(values)
     noise = gtsam.noiseModel.Isotropic.Sigma(1, stated.prior.scale_error_sigma)
@@ -81,7 +84,9 @@ def joint_scales(
         initial.insert(key, start[vehicle])
 
     # Levenberg-Marquardt on the held-scale proxy (built-in factors only: C++), then the joint steps.
-    joint = polish(graph, initial, lambda g, v: held_scales(g, v, stated, keys, scaled))
+    # Range bias or scale unknowns are custom factors too: the proxy folds them at the start's values.
+    folds = [replace(u, index=u.index + offset) for u in unknowns(rest, stated)]
+    joint = polish(graph, initial, lambda g, v: folded_ranges(held_scales(g, v, stated, keys, scaled), v, folds))
     # The scales' joint marginal, by QR on the whitened Jacobian (the batch's own rule, for its conditioning),
     # with the scales eliminated last: their marginal is then the root clique's own conditional alone,
     # where one taken across cliques inverts their shortcuts (indeterminate on a short, straight log).
@@ -94,3 +99,32 @@ def joint_scales(
         poses.erase(key)
     sigmas = dict(zip(keys, np.sqrt(np.diag(cov)), strict=True))
     return JointScales(poses, {v: (joint.atDouble(k), float(sigmas[v])) for v, k in keys.items()})
+
+
+def folded_ranges(graph: gtsam.NonlinearFactorGraph, values: gtsam.Values,
+                  ranges: Sequence[UnknownRange]) -> gtsam.NonlinearFactorGraph:  # fmt: skip
+    """``graph`` with each range of a bias or scale unknown made built-in at the unknowns ``values`` hold.
+
+    The same fold the batch's profile solve makes (:meth:`UnknownRange.folded`), in place: every
+    factor keeps its position and the unknowns keep their priors, so a Levenberg-Marquardt run on it
+    is C++ alone (a Plaza1 fleet batch with a range scale spent 292 of 360 s in one run on the custom
+    factors' graph) and Gauss-Newton on ``graph`` frees the unknowns from its end.
+
+    Args:
+        graph: The factors (those at the ranges' indices custom).
+        values: Values holding the unknowns.
+        ranges: The custom ranges, by their index into ``graph``.
+
+    Returns:
+        The proxy graph.
+    """
+    if not ranges:
+        return graph
+    theta = {k: values.atDouble(k) for u in ranges for k in (u.bias, u.scale) if k is not None}
+    at = {u.index: u for u in ranges}
+    noises: dict[tuple[float, str, float], Any] = {}
+    out = gtsam.NonlinearFactorGraph()
+    for i in range(graph.size()):
+        u = at.get(i)
+        out.add(graph.at(i) if u is None else u.folded(theta, noises))
+    return out

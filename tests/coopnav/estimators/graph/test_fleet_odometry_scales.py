@@ -10,12 +10,14 @@ sigma, and agree with each other far inside it.
 
 from __future__ import annotations
 
+import math
+
 import pytest
 from test_fleet_graph import BEACONS, Fleet, solve, stream, worst_error
 from tolerances import Z_MONTE_CARLO
 
 from coopnav.estimators.graph import FleetGraph
-from coopnav.estimators.parts import SolverConfig
+from coopnav.estimators.parts import RangeModel, SolverConfig
 
 #: Each vehicle's DR scale error: 1 % long, 0.5 % short, none (five, 2.5 and 0 prior sigmas of 0.2 %).
 SCALES = {"v1": 0.01, "v2": -0.005, "v3": 0.0}
@@ -66,3 +68,27 @@ def test_the_batch_takes_the_scales_as_its_own(graphs: dict[str, FleetGraph]) ->
     batch.finalize()
     for vehicle, (s, sigma) in batch.odometry_scales().items():
         assert abs(s - found[vehicle][0]) <= 0.01 * sigma
+
+
+#: The same fleet whose ranges also read 2 % long (a sound-speed error): a range scale unknown as well.
+RANGE_SCALE = 0.02
+FLEET_BOTH = Fleet(dr_scale=SCALES, scale=RANGE_SCALE, noise_m=NOISE_M, seed=12)
+
+
+def test_with_a_range_scale_too_batch_and_isam2_solve_one_problem() -> None:
+    # The batch's joint solve folds the range scale into built-in factors for its Levenberg-Marquardt
+    # stage (batch_scales.folded_ranges) and frees it again in the Gauss-Newton steps: it must reach
+    # the joint minimum iSAM2 polishes to, with the range scale a custom factor throughout.
+    msgs, _ = stream(FLEET_BOTH)
+    ranges = RangeModel(scale="common")
+    got = {mode: solve(msgs, solver, ranges, scale_unknown="auto")
+           for mode, solver in (("batch", SolverConfig(mode="batch")),
+                                ("isam2", SolverConfig(mode="isam2", update_every=10)))}  # fmt: skip
+    batch, isam2 = got["batch"], got["isam2"]
+    scale, sigma = batch.result().range_scale, batch.unknown_sigmas()["range_scale"]
+    assert scale is not None
+    assert abs(scale - RANGE_SCALE) <= Z_MONTE_CARLO * sigma
+    assert abs(scale - (isam2.result().range_scale or math.nan)) <= 0.01 * sigma
+    for vehicle, (s, s_sigma) in batch.odometry_scales().items():
+        assert abs(s - SCALES[vehicle]) <= Z_MONTE_CARLO * s_sigma
+        assert abs(s - isam2.odometry_scales()[vehicle][0]) <= 0.01 * s_sigma
