@@ -82,7 +82,8 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
     p.add_argument("--out", type=Path, metavar="DIR", help="output directory (default: smooth-<log name>)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing non-empty --out (whole)")
     p.add_argument("--calibrate", choices=("auto", "off"),
-                   help="fg-batch: calibrate the noise models on the log (default: the config's, auto)")  # fmt: skip
+                   help="fg-batch (and the fleet view's batch): calibrate the noise models on the log "
+                        "(default: the config's, auto)")  # fmt: skip
     p.add_argument("--lv", help="the leader's vehicle name (default: found from the log)")
     p.add_argument("--fv", help="the follower's vehicle name (default: found from the log)")
     p.add_argument("--fleet", action="store_true",

@@ -26,7 +26,12 @@ scale unknowns, robust kernel, prior and solver) as one ``[estimator.fg-batch]``
 are; ``fleet.json`` records the estimator and the resolved config. The range
 unknowns the graph estimated (link biases and scales) are in ``fleet.json``'s
 ``unknowns``, and each vehicle's odometry scale error in ``odometry_scales``
-(``scale_unknown="auto"``, the default), each with its value and one-sigma.
+(``scale_unknown="auto"``, the default), each with its value and one-sigma. With fixed
+beacons (a length standard) a batch calibrates its noise models and odometry scales on
+the log (``--calibrate auto``, the graphs' default; :mod:`coopnav.estimators.graph.calibrate`),
+in ``fleet.json``'s ``calibration`` with each value's standard error (``null``, with the
+reason in ``calibration_note``, when it did not), and estimates a common range scale
+(``ranges.scale="auto"``, :func:`~coopnav.pipeline.fleet.fleet_config`).
 """
 
 from __future__ import annotations
@@ -43,6 +48,8 @@ import numpy as np
 from coopnav.cli.pair_check import vehicles_with_dr
 from coopnav.cli.smooth_fleet_pairs import pairs_summary, write_pairs
 from coopnav.cli.smooth_summary import log_start, time_origin
+from coopnav.estimators.graph import GraphConfig
+from coopnav.estimators.graph.config import Calibrate
 from coopnav.frames import FloatArray
 from coopnav.io.estimatorfile import fleet_config_from_file
 from coopnav.io.formats.tum import tum_line
@@ -161,11 +168,29 @@ def fleet_summary(log: MissionLog, result: FleetResult) -> dict[str, Any]:
         "pairs": pairs_summary(result.pairs),
         "unknowns": {n: {"value": v, "sigma": sd} for n, (v, sd) in sorted(result.unknowns.items())},
         "odometry_scales": {v: {"value": s, "sigma": sd} for v, (s, sd) in sorted(result.odometry_scales.items())},
+        "calibration": None if result.calibration is None else result.calibration.as_dict(),
+        "calibration_note": calibration_note(log, result),
     }  # fmt: skip
 
 
+def calibration_note(log: MissionLog, result: FleetResult) -> str:
+    """Why the fleet's noise models are (or are not) calibrated, in one line for ``fleet.json``."""
+    if result.calibration is not None:
+        return "calibrated on the log (fixed beacons give the length standard)"
+    if not log.beacons:
+        return (
+            "not calibrated: no fixed beacon, so nothing is a length standard and each vehicle's "
+            "odometry scale is left to its prior; the stated noise models are used"
+        )
+    return "not calibrated: calibrate='off' (or an incremental mode); the stated noise models are used"
+
+
 def run_fleet(
-    claim: OutputClaim, log: MissionLog, inputs: Mapping[str, Any], config_file: Path | None = None
+    claim: OutputClaim,
+    log: MissionLog,
+    inputs: Mapping[str, Any],
+    config_file: Path | None = None,
+    calibrate: Calibrate | None = None,
 ) -> dict[str, Any]:
     """Smooth the fleet, write ``fleet.json``, per vehicle ``tracks/<vehicle>.csv`` and ``.tum``, per pair ``pairs/``.
 
@@ -177,11 +202,14 @@ def run_fleet(
         inputs: The inputs' digests, recorded in ``fleet.json``.
         config_file: ``--config``: the graph's settings, one ``[estimator.NAME]`` table
             (:func:`~coopnav.io.estimatorfile.fleet_config_from_file`); default ``fg-batch``'s.
+        calibrate: ``--calibrate``: over the config's own ``calibrate`` (``None``: keep it).
 
     Returns:
         The summary written to ``fleet.json`` (with the estimator and its resolved config).
     """
     name, base = fleet_config_from_file(config_file) if config_file else ("fg-batch", None)
+    if calibrate is not None:
+        base = dataclasses.replace(base or GraphConfig(), calibrate=calibrate)
     beacons = log.beacons
     unknowns = log.topic_map.link_unknowns() if log.topic_map is not None else ((), ())
     config = fleet_config({b.name: b.position for b in beacons}, {b.name: b.sigma_m for b in beacons}, base, unknowns)

@@ -183,7 +183,7 @@ def run(args: argparse.Namespace) -> int:
         digests = input_digests(args.log, _ros2_dir(args.log), args.config, args.topics, truth)  # checked by inputs_of
         if wants_fleet(args, log):
             refuse_pair_flags(args)
-            fleet = run_fleet(claim, log, digests, args.config)
+            fleet = run_fleet(claim, log, digests, args.config, args.calibrate)
         else:
             pair = find_pair(log, args.lv, args.fv)
             check_pair_ranges(log, pair, f"the topic map {args.topics}" if args.topics else "the log's own topic map")
@@ -208,13 +208,12 @@ def run(args: argparse.Namespace) -> int:
 def refuse_pair_flags(args: argparse.Namespace) -> None:
     """The fleet view has one smoother and writes no bag: flags of the pair view are refused, not ignored.
 
-    (``--config`` applies to both: in the fleet view it sets the one graph.)
+    (``--config`` and ``--calibrate`` apply to both: in the fleet view they set the one graph.)
 
     Raises:
         ConfigError: Naming the first such flag given.
     """
-    given = {"--estimator": args.estimator, "--calibrate": args.calibrate,
-             "--bag": args.bag, "--bag-rate": args.bag_rate}  # fmt: skip
+    given = {"--estimator": args.estimator, "--bag": args.bag, "--bag-rate": args.bag_rate}
     for flag, value in given.items():
         if value is not None:
             raise ConfigError(

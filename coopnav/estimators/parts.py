@@ -16,7 +16,7 @@ Each part validates itself on construction and raises a
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 from scipy.special import erfcinv
@@ -65,8 +65,8 @@ class OdometryNoise:
         validate.non_negative("report_sigma_m", self.report_sigma_m, "m")
 
 
-ScaleMode = Literal["off", "common", "link"]
-SCALE_MODES: tuple[ScaleMode, ...] = ("off", "common", "link")
+ScaleMode = Literal["auto", "off", "common", "link"]
+SCALE_MODES: tuple[ScaleMode, ...] = ("auto", "off", "common", "link")
 #: The separator of a link's two ends, ``"a~b"`` with the names sorted (as the graph spells a link).
 LINK_SEPARATOR = "~"
 
@@ -90,8 +90,10 @@ class RangeModel:
         bias_sigma_m: Zero-mean prior one-sigma of each link's bias.
         scale: Estimate a scale error ``s`` (measured ``(1 + s)`` times the true range: a
             sound-speed or radio time-base error): ``"off"``, ``"common"`` (one for every
-            link) or ``"link"`` (one per link). ``True`` and ``False`` (the old spelling)
-            read as ``"common"`` and ``"off"``.
+            link) or ``"link"`` (one per link). ``"auto"`` (the default) is ``"off"`` unless
+            the view that builds the graph resolves it (:meth:`resolved`): the fleet view
+            with fixed beacons, whose known positions make a scale observable, makes it
+            ``"common"``. ``True`` and ``False`` (the old spelling) read as ``"common"`` and ``"off"``.
         scale_sigma: Zero-mean prior one-sigma of each ``s``.
         bias_links: Links (``"a~b"``, names sorted) with a bias of their own even without ``bias``.
         scale_links: Links with a scale of their own (others take the common one, if any).
@@ -100,7 +102,7 @@ class RangeModel:
     sigma_m: float | None = None
     bias: bool = False
     bias_sigma_m: float = 5.0
-    scale: ScaleMode | bool = "off"
+    scale: ScaleMode | bool = "auto"
     scale_sigma: float = 0.1
     bias_links: tuple[str, ...] = ()
     scale_links: tuple[str, ...] = ()
@@ -124,7 +126,17 @@ class RangeModel:
     @property
     def has_unknowns(self) -> bool:
         """Whether any range bias or scale is estimated."""
-        return self.bias or self.scale != "off" or bool(self.bias_links or self.scale_links)
+        return self.bias or self.scale in ("common", "link") or bool(self.bias_links or self.scale_links)
+
+    def resolved(self, observable: bool) -> RangeModel:
+        """This model with ``scale="auto"`` decided: ``"common"`` where a view makes a scale observable, else ``"off"``.
+
+        Args:
+            observable: Whether the graph makes a common range scale observable (fixed beacons).
+        """
+        if self.scale != "auto":
+            return self
+        return replace(self, scale="common" if observable else "off")
 
     def biased(self, link: str) -> bool:
         """Whether a link (``"a~b"``, sorted) has a bias unknown."""

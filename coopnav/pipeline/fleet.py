@@ -30,6 +30,7 @@ from dataclasses import dataclass, field, replace
 from coopnav.align import Se2
 from coopnav.errors import ConfigError, CoopnavError
 from coopnav.estimators.graph import FleetGraph, GraphConfig
+from coopnav.estimators.graph.calibrate import Calibration
 from coopnav.eval import ErrorStats, Truth, score_aligned, score_position
 from coopnav.messages import Message, NavSample, RangeMeasurement
 from coopnav.pipeline.fleet_pairs import PairTrack, pair_tracks
@@ -52,7 +53,7 @@ def fleet_config(
             the ones ``base`` names.
 
     Returns:
-        The settings.
+        The settings; ``ranges.scale="auto"`` (the default) resolved: ``"common"`` with beacons, else ``"off"``.
 
     Raises:
         ConfigError: If ``base`` places a beacon the log places too.
@@ -65,6 +66,10 @@ def fleet_config(
     bias, scale = link_unknowns
     ranges = replace(cfg.ranges, bias_links=tuple(dict.fromkeys([*cfg.ranges.bias_links, *bias])),
                      scale_links=tuple(dict.fromkeys([*cfg.ranges.scale_links, *scale])))  # fmt: skip
+    # Surveyed beacons are a length standard, so ranges to them see a sound-speed or time-base scale
+    # error (Plaza's read 6.5 % long). Between vehicles alone, with each one's odometry scale an unknown
+    # too, scaling the whole scene is left to the priors: there the default holds the range scale.
+    ranges = ranges.resolved(observable=bool(cfg.beacons or given))
     return replace(cfg, beacons={**cfg.beacons, **given}, ranges=ranges,
                    beacon_sigma_by_name={**cfg.beacon_sigma_by_name, **(beacon_sigmas or {})})  # fmt: skip
 
@@ -121,6 +126,8 @@ class FleetResult:
         odometry_scales: Each vehicle's odometry scale error the graph estimated ->
             ``(value, one-sigma)`` (:meth:`~coopnav.estimators.graph.FleetGraph.odometry_scales`;
             empty with ``scale_unknown="off"``).
+        calibration: The batch's calibration of its noise models on the log (``calibrate="auto"``),
+            else ``None``.
     """
 
     trajectories: Mapping[str, Trajectory]
@@ -137,6 +144,7 @@ class FleetResult:
     score_s: float = 0.0
     unknowns: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     odometry_scales: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+    calibration: Calibration | None = None
 
 
 def score_fleet(trajectories: Mapping[str, Trajectory], truth: Truth) -> tuple[dict[str, VehicleScore], Se2 | None]:
@@ -201,7 +209,7 @@ def smooth_fleet(
     if graph.ranges_used == 0:
         raise CoopnavError(f"no usable range between the vehicles {sorted(keep)}; check the log and the names")
     built = time.perf_counter()
-    graph.finalize()  # the minimum; a batch frees the odometry scales here
+    graph.finalize()  # the minimum; a batch calibrates here, or frees the odometry scales
     solved = time.perf_counter()
     ranged = [v for v in graph.vehicles if graph.has_keyframes(v)]
     trajectories = {v: graph.trajectory(v, [p.t for p in graph.tracks[v].poses]) for v in ranged}
@@ -215,4 +223,4 @@ def smooth_fleet(
     relative = pair_tracks(graph, records, truth, trajectories) if pairs else {}
     return FleetResult(trajectories, scores, fit, ranges, graph.ranges_used, graph.keyframes, built - started,
                        solved - built, done - started, relative, time.perf_counter() - done,
-                       done - tracked, unknowns, scales)  # fmt: skip
+                       done - tracked, unknowns, scales, graph.calibration)  # fmt: skip

@@ -81,7 +81,7 @@ def test_fleet_on_a_pair_log_gives_both_tracks(tmp_path: Path) -> None:
     assert sorted(json.loads((out / "fleet.json").read_text())["vehicles"]) == ["fv", "lv"]
 
 
-@pytest.mark.parametrize("flag", [["--estimator", "ekf"], ["--calibrate", "off"], ["--bag", "full"]])
+@pytest.mark.parametrize("flag", [["--estimator", "ekf"], ["--bag", "full"]])
 def test_pair_view_flags_are_refused_in_the_fleet_view(
     flag: list[str], fleet_log: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -91,6 +91,19 @@ def test_pair_view_flags_are_refused_in_the_fleet_view(
     assert len(err) == 1
     assert f"{flag[0]} applies to the pair view, but this run smooths the whole fleet" in err[0]
     assert not out.exists()
+
+
+def test_without_beacons_the_fleet_keeps_the_stated_noise_and_says_why(
+    fleet_log: Path, smoothed: Path, tmp_path: Path
+) -> None:
+    summary = json.loads((smoothed / "fleet.json").read_text())
+    assert summary["calibration"] is None
+    assert summary["calibration_note"].startswith("not calibrated: no fixed beacon")
+    out = tmp_path / "off"
+    assert main(["smooth", str(fleet_log), "--calibrate", "off", "--out", str(out)]) == 0
+    held = json.loads((out / "fleet.json").read_text())
+    assert held["calibration"] is None
+    assert held["config"]["calibrate"] == "off"
 
 
 def test_naming_a_pair_keeps_the_pair_view(fleet_log: Path, tmp_path: Path) -> None:

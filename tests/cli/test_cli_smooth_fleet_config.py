@@ -56,8 +56,9 @@ k = 1.345
     assert cfg["solver"]["mode"] == "isam2"  # the name fixes it
     assert (cfg["solver"]["update_every"], cfg["solver"]["start_ranges"]) == (25, 150)
     assert cfg["odometry"]["along_sigma_frac"] == 0.02
-    assert cfg["ranges"] == {"sigma_m": 2.0, "bias": True, "bias_sigma_m": 5.0, "scale": "off", "scale_sigma": 0.1,
-                             "bias_links": [], "scale_links": []}  # fmt: skip
+    # The file leaves ranges.scale at "auto": with the log's beacons a common scale is estimated too.
+    assert cfg["ranges"] == {"sigma_m": 2.0, "bias": True, "bias_sigma_m": 5.0, "scale": "common",
+                             "scale_sigma": 0.1, "bias_links": [], "scale_links": []}  # fmt: skip
     assert cfg["robust"] == {"kind": "huber", "k": 1.345}
     # The log's beacons joined the file's settings, at their priors' sigma.
     assert sorted(cfg["beacons"]) == ["L0", "L1", "L2", "L3"]
@@ -67,8 +68,10 @@ k = 1.345
     assert score["raw_rmse_m"] < score["dr_rmse_m"]
     # Each link's bias, estimated, is reported with its sigma: the ranges narrow the prior's.
     unknowns = summary["unknowns"]
-    ends = sorted(tuple(set(name.split("~")) & set(cfg["beacons"])) for name in unknowns)
+    ends = sorted(tuple(set(name.split("~")) & set(cfg["beacons"])) for name in unknowns if "~" in name)
     assert ends == [("L0",), ("L1",), ("L2",), ("L3",)], unknowns
+    # The common range scale the beacons make observable, narrowed well inside its prior.
+    assert unknowns["range_scale"]["sigma"] < cfg["ranges"]["scale_sigma"] / 2.0
     for name, u in unknowns.items():
         assert 0.0 < u["sigma"] < cfg["ranges"]["bias_sigma_m"], (name, u)
         assert math.isfinite(u["value"])

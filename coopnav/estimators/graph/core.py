@@ -330,6 +330,11 @@ class PoseGraph:
             return last
         raise EstimatorError(f"node {gtsam.DefaultKeyFormatter(key)} has no estimate; ask after a range")
 
+    @property
+    def static_names(self) -> tuple[str, ...]:
+        """The beacons, link biases and scales in the graph (each made by its first range)."""
+        return tuple(self._static)
+
     def static_values(self) -> dict[str, tuple[int, float | None]]:
         """Each range unknown's key and value (``None`` if it left the window)."""
         values = self.solution()

@@ -12,14 +12,16 @@ As an :class:`~coopnav.estimators.protocol.Estimator` it gives the
 correction of ``config.pair`` (the LV's error minus the FV's); its own
 outputs are every vehicle's track (:meth:`FleetGraph.trajectory`), the
 range unknowns (:meth:`FleetGraph.result`) and each vehicle's odometry scale
-error (:meth:`FleetGraph.odometry_scales`). The fleet never calibrates its batch
-(:mod:`~coopnav.estimators.graph.calibrate` is the pair view's), so with
-``scale_unknown="auto"`` its incremental modes carry each vehicle's scale as an
-unknown (:mod:`~coopnav.estimators.graph.scaled_odometry`) and its batch finds
-them at its end in one joint solve and takes them as its own
-(:meth:`FleetGraph.finalize`, :mod:`~coopnav.estimators.graph.batch_scales`):
-every mode solves one problem, not the batch one with the scales held at
-``odometry_scale``.
+error (:meth:`FleetGraph.odometry_scales`). With ``calibrate="auto"`` (the default)
+and fixed beacons its batch calibrates the noise models and the odometry scales on the
+log at its end, as the pair batch does (:mod:`~coopnav.estimators.graph.calibrate`,
+:attr:`FleetGraph.calibration`; why only with beacons: :attr:`FleetGraph.calibrates`).
+Otherwise, with ``scale_unknown="auto"``, its
+incremental modes carry each vehicle's scale as an unknown
+(:mod:`~coopnav.estimators.graph.scaled_odometry`) and its batch finds them at its
+end in one joint solve and takes them as its own (:meth:`FleetGraph.finalize`,
+:mod:`~coopnav.estimators.graph.batch_scales`): every mode solves one problem, not
+the batch one with the scales held at ``odometry_scale``.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ import numpy as np
 
 from coopnav.errors import EstimatorError
 from coopnav.estimators.graph.batch_scales import joint_scales
+from coopnav.estimators.graph.calibrate import Calibration, calibrate
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.core import PoseGraph
 from coopnav.estimators.graph.indeterminate import indeterminate_is_estimator_error
@@ -46,6 +49,9 @@ from coopnav.frames import FloatArray, wrap_angle
 from coopnav.messages import Message, NavSample, RangeMeasurement, RelativeEstimate, StatusReport
 from coopnav.models import horizontal_range
 from coopnav.trajectory import Trajectory
+
+#: A calibration's odometry scale estimates are named ``odometry_scale.<vehicle>``.
+_SCALE_ESTIMATE = "odometry_scale."
 
 
 @dataclass(frozen=True, slots=True)
@@ -89,6 +95,8 @@ class FleetGraph:
         #: The config as given (the batch's scale priors are about its scales) and the batch's found scales.
         self._stated = self.config
         self._batch_scales: dict[str, tuple[float, float]] = {}
+        #: The batch's calibration (``calibrate="auto"``), once finalised.
+        self.calibration: Calibration | None = None
         self.smoothed = self._core.solver.smoothed
 
     @property
@@ -248,15 +256,25 @@ class FleetGraph:
     def finalize(self) -> None:
         """Bring the solution to its graph's minimum (the end of a log).
 
-        A batch with ``scale_unknown="auto"`` then finds every vehicle's odometry scale in one
-        joint solve (:func:`~coopnav.estimators.graph.batch_scales.joint_scales`) and takes them
-        as its ``odometry_scale``, its poses at that solve's minimum.
+        A batch that :attr:`calibrates` then calibrates its noise models and odometry
+        scales once (:func:`~coopnav.estimators.graph.calibrate.calibrate`), takes them
+        (:attr:`config`) and solves again. Another with
+        ``scale_unknown="auto"`` finds every vehicle's odometry scale in one joint solve
+        (:func:`~coopnav.estimators.graph.batch_scales.joint_scales`) and takes them as its
+        ``odometry_scale``, its poses at that solve's minimum.
         """
         core = self._core
         if not core.chains:
             return
         core.finalize()
-        if not (isinstance(core.solver, BatchSolver) and self.config.scale_unknown == "auto"):
+        if not isinstance(core.solver, BatchSolver):
+            return
+        if self.calibration is not None:
+            return  # calibrated once: its noise and scales are held from then on
+        if self.calibrates:
+            self._calibrate()
+            return
+        if self.config.scale_unknown != "auto":
             return
         chains = {v: c.label for v, c in core.chains.items()}
         start = {v: self.config.scale_of(v) for v in chains}
@@ -266,6 +284,28 @@ class FleetGraph:
         self.renoise(dataclasses.replace(self.config, odometry_scale=held))
         core.solver.reseed(got.poses)
         core.finalize()
+
+    @property
+    def calibrates(self) -> bool:
+        """Whether :meth:`finalize` calibrates: a batch with ``calibrate="auto"`` and ranges to fixed beacons.
+
+        Without beacons nothing in a fleet log is a length standard: ranges between vehicles
+        whose starts are unknown leave each one's odometry scale to its prior, and freed by the
+        calibration the scales fit the noise (a 20 min, four-AUV fleet-8 log: scales of
+        +-1.3 to 3.5 % at 2.6 % standard errors, aligned RMSE 0.5 -> 5.5 m). There the batch keeps the
+        stated noise and finds the scales under their prior (:func:`joint_scales`).
+        """
+        ranged = set(self._core.static_names) & set(self.config.beacons)  # beacons with a range in the graph
+        return isinstance(self._core.solver, BatchSolver) and self._stated.calibrate == "auto" and bool(ranged)
+
+    def _calibrate(self) -> None:
+        """The batch's noise models and odometry scales from its own residuals (as the pair batch's)."""
+        got = calibrate(self._core)
+        self.renoise(got.config)
+        self._core.finalize()
+        self.calibration = got
+        self._batch_scales = {n.removeprefix(_SCALE_ESTIMATE): (e.value, e.sigma)
+                              for n, e in got.estimates.items() if n.startswith(_SCALE_ESTIMATE)}  # fmt: skip
 
     def solution(self) -> gtsam.Values:
         """The current estimate of every variable in the solver."""

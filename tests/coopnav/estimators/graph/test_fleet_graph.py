@@ -20,7 +20,7 @@ from tolerances import LIBM_ULPS, forward_difference_tolerance, solver_tolerance
 
 from coopnav.errors import ConfigError, EstimatorError
 from coopnav.estimators.graph import FleetGraph, GraphConfig
-from coopnav.estimators.graph.config import ScaleUnknown
+from coopnav.estimators.graph.config import Calibrate, ScaleUnknown
 from coopnav.estimators.graph.factors import custom_range_factor, link_name
 from coopnav.estimators.graph.polish import tight_lm
 from coopnav.estimators.parts import Mode, RangeModel, RobustKernel, SolverConfig
@@ -94,9 +94,15 @@ def stream(fleet: Fleet) -> tuple[list[Message], dict[str, FloatArray]]:
 
 
 def solve(
-    msgs: list[Message], solver: SolverConfig, ranges: RangeModel | None = None, scale_unknown: ScaleUnknown = "off"
+    msgs: list[Message],
+    solver: SolverConfig,
+    ranges: RangeModel | None = None,
+    scale_unknown: ScaleUnknown = "off",
+    calibrate: Calibrate = "off",
 ) -> FleetGraph:
+    # Calibration off unless asked: these tests compare the solvers on the one stated problem.
     cfg = GraphConfig(
+        calibrate=calibrate,
         solver=solver,
         beacons=BEACONS,
         robust=RobustKernel("none"),

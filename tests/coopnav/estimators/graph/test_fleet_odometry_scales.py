@@ -92,3 +92,24 @@ def test_with_a_range_scale_too_batch_and_isam2_solve_one_problem() -> None:
     for vehicle, (s, s_sigma) in batch.odometry_scales().items():
         assert abs(s - SCALES[vehicle]) <= Z_MONTE_CARLO * s_sigma
         assert abs(s - isam2.odometry_scales()[vehicle][0]) <= 0.01 * s_sigma
+
+
+def test_the_batch_calibrates_with_beacons_and_keeps_the_stated_noise_without() -> None:
+    # Beacons are a length standard: the batch calibrates its noise on the log (as the pair batch does).
+    msgs, _ = stream(FLEET)
+    graph = solve(msgs, SolverConfig(mode="batch"), scale_unknown="auto", calibrate="auto")
+    assert graph.calibrates
+    cal = graph.calibration
+    assert cal is not None
+    ranges = {n: e for n, e in cal.estimates.items() if n.startswith("range_sigma.")}
+    assert ranges
+    for name, e in ranges.items():
+        # The ranges' white noise is the stated NOISE_M: each link's sigma comes back within its own SE.
+        assert abs(e.value - NOISE_M) <= Z_MONTE_CARLO * e.sigma, name
+    for vehicle, (s, sigma) in graph.odometry_scales().items():
+        assert abs(s - SCALES[vehicle]) <= Z_MONTE_CARLO * sigma
+    # Without beacons nothing is a length standard: the stated noise is kept (FleetGraph.calibrates).
+    alone, _ = stream(Fleet(dr_scale=SCALES, noise_m=NOISE_M, seed=11, beacons=False))
+    held = solve(alone, SolverConfig(mode="batch"), scale_unknown="auto", calibrate="auto")
+    assert not held.calibrates
+    assert held.calibration is None

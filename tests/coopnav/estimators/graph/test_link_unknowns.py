@@ -61,11 +61,18 @@ def test_incremental_agrees_with_batch(fleets: tuple[FleetGraph, FleetGraph]) ->
 def test_scale_spellings() -> None:
     assert RangeModel(scale=True).scale == "common"
     assert RangeModel(scale=False).scale == "off"
+    # "auto" holds the scale until a view resolves it (the fleet view: "common" with beacons).
+    assert RangeModel().scale == "auto"
+    assert RangeModel().scale_of("a~b") is None
+    assert not RangeModel().has_unknowns
+    assert RangeModel().resolved(observable=True).scale == "common"
+    assert RangeModel().resolved(observable=False).scale == "off"
+    assert RangeModel(scale="off").resolved(observable=True).scale == "off"
     assert RangeModel(scale="link").scale_of("a~b") == "link"
     assert RangeModel(scale="common", scale_links=("a~b",)).scale_of("a~c") == "common"
     assert RangeModel(bias_links=("a~b",)).biased("a~b")
     assert not RangeModel(bias_links=("a~b",)).biased("a~c")
-    with pytest.raises(ConfigError, match=r"scale='per-link': choose one of 'off', 'common', 'link'"):
+    with pytest.raises(ConfigError, match=r"scale='per-link': choose one of 'auto', 'off', 'common', 'link'"):
         RangeModel(scale="per-link")  # type: ignore[arg-type]
     with pytest.raises(ConfigError, match=r"bias_links: 'b~a' is not a link; name it 'a~b'"):
         RangeModel(bias_links=("b~a",))
