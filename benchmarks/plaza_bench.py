@@ -97,8 +97,9 @@ def graph_config(mode: Mode, variant: str) -> GraphConfig:
     solver = SolverConfig(mode=mode, update_every=UPDATE_EVERY, start_ranges=START_RANGES, factorization="CHOLESKY")
     # One model in both modes, the odometry scales held (``scale_unknown="off"``; with "auto" the
     # fleet batch would find them at its end and iSAM2 carry them): the benchmark's committed model.
+    # The tuned rows hold their noise (calibrate="off"); ``fg-batch-defaults`` is the untuned, calibrated run.
     return GraphConfig(solver=solver, prior=prior, odometry=odometry, ranges=ranges,
-                       robust=RobustKernel(ROBUST, ROBUST_K), scale_unknown="off")  # fmt: skip
+                       robust=RobustKernel(ROBUST, ROBUST_K), scale_unknown="off", calibrate="off")  # fmt: skip
 
 
 def config_toml(mode: Mode, variant: str) -> str:
@@ -137,18 +138,22 @@ def run_graph(data: PlazaData, log: Path, mode: Mode, variant: str) -> Trajector
         data: The dataset (for the vehicle's name).
         log: Its PyFG export.
         mode: The solver.
-        variant: The range model.
+        variant: The range model; ``"defaults"``: no ``--config`` at all (every default, the
+            calibration and the beacons' range scale included), as a new user runs it.
 
     Returns:
         The smoothed track, at every DR sample (the GT times).
     """
     name = f"fg-{mode}-{variant}"
     config, out = log.with_name(f"{name}.toml"), log.with_name(f"smooth-{log.stem}-{name}")
-    config.write_text(config_toml(mode, variant))
+    settings: list[str] = []
+    if variant != "defaults":
+        config.write_text(config_toml(mode, variant))
+        settings = ["--config", str(config)]
     with contextlib.redirect_stdout(io.StringIO()):  # its score table: this bench prints its own
-        code = main(["smooth", str(log), "--config", str(config), "--out", str(out), "--overwrite"])
+        code = main(["smooth", str(log), *settings, "--out", str(out), "--overwrite"])
     if code != 0:
-        raise CoopnavError(f"coopnav smooth {log} --config {config} failed (exit {code}); see its message above")
+        raise CoopnavError(f"coopnav smooth {log} {' '.join(settings)} failed (exit {code}); see its message above")
     with (out / "tracks" / f"{ROBOT}.csv").open(newline="") as fh:
         rows = list(csv.DictReader(fh))
     column = {k: np.array([float(r[k]) for r in rows]) for k in ("t", "north", "east", "heading")}
@@ -163,6 +168,7 @@ def estimators() -> dict[str, Callable[[PlazaData, Path], Trajectory]]:
         modes: tuple[Mode, ...] = ("batch", "isam2")
         for mode in modes:
             out[f"fg-{mode}{suffix}"] = lambda d, p, m=mode, v=variant: run_graph(d, p, m, v)  # type: ignore[misc]
+    out["fg-batch-defaults"] = lambda d, p: run_graph(d, p, "batch", "defaults")
     return out
 
 

@@ -40,8 +40,10 @@ def markdown(results: Results, extras: dict[str, Any]) -> str:
              "`coopnav bench plaza`. Position error against GT at every GT time, unaligned. `-bias`: a range bias "
              "per beacon; `-scale`: one range scale error for all beacons. Numbers in `plaza.json`. The graphs run "
              "as a user would run them: `coopnav convert plaza1 plaza1.pyfg`, then `coopnav smooth plaza1.pyfg "
-             "--config fg-batch.toml` (the tuning below as the config); DR and the EKF (the CLI has no "
-             "fixed-beacon EKF view) take the loader's stream.", "",
+             "--config fg-batch.toml` (the tuning below as the config, its noise held); DR and the EKF (the CLI has "
+             "no fixed-beacon EKF view) take the loader's stream. `fg-batch-defaults` is `coopnav smooth plaza1.pyfg` "
+             "with no settings at all: the default noise models calibrated on the log and, with the beacons as a "
+             "length standard, a common range scale estimated (issue 12: within 10 % of the tuned best).", "",
              "```", format_table(rows).rstrip(), "```", ""]  # fmt: skip
     lines += _NOTES
     for name, ex in extras.items():

@@ -11,7 +11,7 @@ from benchmarks import plaza_bench
 from benchmarks.cli import load_runner
 
 ROWS = 1500  # Plaza1's first 300 s, Plaza2's first 150 s: over the 150-range warm-up on both
-ONLY = ("dr", "ekf-bias", "fg-batch-bias", "fg-isam2-bias")
+ONLY = ("dr", "ekf-bias", "fg-batch-bias", "fg-isam2-bias", "fg-batch-defaults")
 
 
 @pytest.fixture(scope="module")
@@ -29,6 +29,8 @@ def test_structure_and_fg_beats_dr(measured: tuple[dict[str, dict[str, dict[str,
             assert 0.0 <= numbers["rmse_m"] <= numbers["max_m"]
         assert per["fg-batch-bias"]["rmse_m"] < per["dr"]["rmse_m"]
         assert per["fg-isam2-bias"]["rmse_m"] <= 1.1 * per["fg-batch-bias"]["rmse_m"]
+        # No settings at all (calibrated, with a range scale): still better than DR on the short stretch.
+        assert per["fg-batch-defaults"]["rmse_m"] < per["dr"]["rmse_m"]
 
 
 def test_write(measured: tuple[dict[str, dict[str, dict[str, float]]], dict[str, object]], tmp_path: Path) -> None:
@@ -43,4 +45,12 @@ def test_write(measured: tuple[dict[str, dict[str, dict[str, float]]], dict[str,
 
 def test_registered() -> None:
     assert load_runner("plaza") is plaza_bench.run
-    assert set(plaza_bench.estimators()) >= {"dr", "ekf", "fg-batch", "fg-isam2", "fg-batch-bias", "fg-isam2-bias"}
+    assert set(plaza_bench.estimators()) >= {
+        "dr",
+        "ekf",
+        "fg-batch",
+        "fg-isam2",
+        "fg-batch-bias",
+        "fg-isam2-bias",
+        "fg-batch-defaults",
+    }
