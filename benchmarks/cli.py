@@ -76,6 +76,10 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
                         "its own lengths)")  # fmt: skip
     p.add_argument("--missions", type=int, metavar="N",
                    help="ftl: also fly a Monte Carlo of N randomised 2 h drift missions (default: none)")  # fmt: skip
+    p.add_argument("--groups", metavar="G,G",
+                   help="robustness: only these case groups, comma-separated (default: all)")  # fmt: skip
+    p.add_argument("--stride", type=int, metavar="N",
+                   help="robustness: every N-th case of each group, the same every run (default: all)")  # fmt: skip
     parallel.add_arguments(p)
     p.set_defaults(handler=run)
 
@@ -93,7 +97,9 @@ def run(args: argparse.Namespace) -> int:
     unknown = [n for n in names if n not in BENCHMARKS]
     if unknown:
         raise ConfigError(f"unknown benchmark {unknown[0]!r}; choose from {list(BENCHMARKS)}")
-    options = BenchOptions(parallel=parallel.from_args(args), hours=args.hours, missions=args.missions)
+    groups = None if args.groups is None else tuple(g.strip() for g in args.groups.split(",") if g.strip())
+    options = BenchOptions(parallel=parallel.from_args(args), hours=args.hours, missions=args.missions,
+                           groups=groups, stride=args.stride)  # fmt: skip
     # Every benchmark runs: one that misses a goal must not leave the others' results stale.
     codes = [load_runner(name)(args.out, options) for name in names]
     return next((c for c in codes if c), 0)

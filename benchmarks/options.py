@@ -22,14 +22,21 @@ class BenchOptions:
             quick run while developing; ``None``: the benchmark's own lengths.
         missions: ``--missions``: ``ftl`` also flies a Monte Carlo of this many randomised
             missions (``None``: none).
+        groups: ``--groups``: ``robustness`` runs only these case groups (``None``: all).
+        stride: ``--stride``: ``robustness`` runs every ``stride``-th case of each group
+            (``None``: all; :mod:`benchmarks.robustness_selection`).
     """
 
     parallel: ParallelConfig = field(default_factory=ParallelConfig)
     hours: float | None = None
     missions: int | None = None
+    groups: tuple[str, ...] | None = None
+    stride: int | None = None
 
     def __post_init__(self) -> None:
         if self.hours is not None:
             validate.positive("hours", self.hours, "h")
         if self.missions is not None:
             validate.int_at_least("missions", self.missions, 1)
+        if self.stride is not None:
+            validate.int_at_least("stride", self.stride, 1)

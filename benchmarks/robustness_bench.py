@@ -19,7 +19,9 @@ group it prints pass or fail for four goals:
   lies inside its chi-square 95 % interval (:mod:`coopnav.consistency`).
 
 Writes ``robustness.json`` (every case's numbers, the groups' summaries and
-goals) and ``robustness.md``; returns 1 while any goal is missed.
+goals) and ``robustness.md``; returns 1 while any goal is missed. ``--groups``
+and ``--stride`` run a reproducible part (:mod:`benchmarks.robustness_selection`),
+which both files name at their top.
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ import numpy as np
 from benchmarks import robustness_cases as rc
 from benchmarks.estimators_bench import score
 from benchmarks.options import BenchOptions
+from benchmarks.robustness_selection import Selection
 from coopnav.consistency import Consistency, ellipse_quantile
 from coopnav.estimators import registry
 from coopnav.eval import ErrorStats
@@ -127,12 +130,15 @@ def summarise(cases: Sequence[dict[str, Any]]) -> dict[str, dict[str, Any]]:
     return out
 
 
-def measure(specs: Sequence[rc.Spec], options: BenchOptions | None = None) -> dict[str, Any]:
+def measure(
+    specs: Sequence[rc.Spec], options: BenchOptions | None = None, selection: Selection | None = None
+) -> dict[str, Any]:
     """Run every case on the options' executor and summarise.
 
     Args:
-        specs: The cases (:func:`benchmarks.robustness_cases.specs`).
+        specs: The cases (:func:`benchmarks.robustness_cases.specs`, or a selection's pick of them).
         options: Where the cases run (default: a local process pool).
+        selection: What picked them, recorded in the settings (default: the groups they are from).
 
     Returns:
         ``robustness.json``'s content.
@@ -143,6 +149,8 @@ def measure(specs: Sequence[rc.Spec], options: BenchOptions | None = None) -> di
                 "range_sigma_m": rc.RANGE_SIGMA_M, "offsets_m": sorted({s.offset_m for s in specs}),
                 "spurious_first_m": rc.SPURIOUS_FIRST_M, "spurious_rate": rc.SPURIOUS_RATE,
                 "spurious_max_m": rc.SPURIOUS_MAX_M, "crlb_sigmas": CRLB_SIGMAS, "honest_p": HONEST_P}  # fmt: skip
+    chosen = selection or Selection(tuple(g for g in rc.GROUPS if any(s.group == g for s in specs)))
+    settings["selection"] = chosen.describe(len(specs), len(rc.specs()))
     return {"settings": settings, "groups": summarise(cases), "cases": cases, "wall_s": time.perf_counter() - started}
 
 
@@ -180,11 +188,22 @@ def offset_rows(cases: Sequence[dict[str, Any]]) -> list[dict[str, object]]:
     return rows
 
 
+def selection_line(settings: dict[str, Any]) -> str:
+    """The Markdown's line naming the cases run: the whole benchmark, or which part of it."""
+    sel = settings.get("selection")
+    if sel is None or sel["whole"]:
+        return "The whole benchmark: every case."
+    return (f"**A part of the benchmark, not its whole result**: {sel['cases']} of its {sel['of']} cases "
+            f"(groups {', '.join(sel['groups'])}; every {sel['stride']}-th case of each group, "
+            f"`--groups {','.join(sel['groups'])} --stride {sel['stride']}`).")  # fmt: skip
+
+
 def markdown(measured: dict[str, Any]) -> str:
-    """``robustness.md``: the goals table and the final errors by offset."""
+    """``robustness.md``: which cases ran, the goals table and the final errors by offset."""
     s = measured["settings"]
     return "\n".join([
         "# Estimators against an unknown start, spurious ranges and a mirror ambiguity", "",
+        selection_line(s), "",
         f"`coopnav bench robustness` (see `benchmarks/robustness_bench.py`, cases in `robustness_cases.py`): "
         f"{len(measured['cases'])} logs of {s['duration_s'] / 60:.0f} min, a {s['range_sigma_m']} m range every "
         f"{s['range_every_s']} s. Goals: `crlb` ends within {s['crlb_sigmas']:g} x the CRLB-scale error (`crlb_m`: "
@@ -228,14 +247,18 @@ def run(out_dir: Path, options: BenchOptions | None = None) -> int:
 
     Args:
         out_dir: The results directory.
-        options: ``coopnav bench``'s options (default: a local process pool).
+        options: ``coopnav bench``'s options (default: a local process pool; ``groups`` and
+            ``stride``: which cases, default all).
 
     Returns:
         0 when every goal is met, else 1.
     """
-    measured = measure(rc.specs(), options)
+    opts = options or BenchOptions()
+    selection = Selection.of(opts.groups, opts.stride)
+    measured = measure(selection.pick(rc.specs()), opts, selection)
     write(measured, out_dir)
     print(format_table(goal_rows(measured["groups"])), end="")
+    print(selection_line(measured["settings"]))
     misses = missed(measured["groups"])
     print(f"robustness: {measured['wall_s']:.0f} s; {len(misses)} goals missed; wrote {out_dir}/{RESULT_JSON}")
     return 1 if misses else 0
