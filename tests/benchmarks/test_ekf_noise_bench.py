@@ -7,7 +7,6 @@ import json
 import pytest
 
 from benchmarks import ekf_noise_bench
-from coopnav.estimators.ekf import EkfConfig
 from coopnav.parallel import ParallelConfig
 
 
@@ -20,11 +19,9 @@ def measured() -> dict[str, object]:
 def test_ranges_ten_times_noisier_than_stated_are_used_once_the_sigma_adapts(measured: dict[str, object]) -> None:
     x10 = measured["results"]["noise-x10"]  # type: ignore[index]
     assert x10["stated"]["factor_max"] == 1.0  # adaptation off: the stated sigma throughout
-    # At the stated sigma most of them fail the gate; adapted, all but those the gate meets before a
-    # check has raised the factor to the ranges' spread, fewer than one check interval's (16 of 239).
+    # At the stated sigma most of them fail the gate; adapted, nearly all pass (a 0.1 % gate).
     assert x10["stated"]["used_fraction"] < 0.5
-    ranges = ekf_noise_bench.build("noise-x10", 1, None).times.size
-    assert x10["adapted"]["used_fraction"] > 1.0 - EkfConfig().init.recheck_every / ranges
+    assert x10["adapted"]["used_fraction"] > 0.95
     assert x10["adapted"]["factor_median"] > 3.0
 
 
