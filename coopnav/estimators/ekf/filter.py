@@ -91,7 +91,7 @@ class EkfEstimator:
         self._horizon = Horizon(max(self.config.horizon_ranges, 1))
         self._radii = RingRadii()
         self._check: Check | None = None
-        self._prior_information = np.linalg.inv(self._ekf.P)
+        self._gauge: FloatArray | None = None  # the drift model's unobservable direction, fixed at each start
         self._since_check = 0
         self.accepted = self.rejected = self.reinflated = self.reinitialised = 0
         self.rechecks = self.checks_passed = self.nonfinite = self.late_ranges = 0
@@ -221,12 +221,10 @@ class EkfEstimator:
             # The window's ranges relinearised together at the newest estimate (:mod:`.horizon`).
             self._ekf.x, self._ekf.P = self._horizon.update(seen, x, self._noise, self._gauge_at)
         else:
-            # Iterated, and observability-constrained: linearised at changing states, the EKF would gain
-            # information along the gauge no range sees (:func:`.model.without_gauge_information`).
-            self._ekf.x, self._ekf.P = model.iterated_update(x, p, obs.range_m, seen.sigma**2, hx, jacobian)
-            gauge = self._gauge_at(self._ekf.x)
-            if gauge is not None and np.all(np.isfinite(self._ekf.x)) and np.all(np.isfinite(self._ekf.P)):
-                self._ekf.P = model.without_gauge_information(self._ekf.P, gauge, self._prior_information)
+            # Iterated, and observability-constrained: the update never moves the state along the gauge it
+            # cannot see (linearised at changing states, the EKF would otherwise gain information there).
+            self._ekf.x, self._ekf.P = model.iterated_update(x, p, obs.range_m, seen.sigma**2, hx, jacobian,
+                                                             self._gauge)  # fmt: skip
         if not (np.all(np.isfinite(self._ekf.x)) and np.all(np.isfinite(self._ekf.P))):
             self._ekf.x, self._ekf.P = x, p
             self.nonfinite += 1
@@ -350,6 +348,7 @@ class EkfEstimator:
         self._t_last = max(s.obs.t for s in items)
         self._consecutive_rejections = 0
         self._nis.clear()
+        self._gauge = self._gauge_at(fitted)
         for s, r in zip(items, res, strict=True):
             self._nis.add(float(r * r))
             if r * r <= self._gate:

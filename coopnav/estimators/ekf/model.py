@@ -107,8 +107,9 @@ def measurement_model(config: EkfConfig, m: FloatArray, obs: RangeObs) -> tuple[
 
 
 def iterated_update(
-    x0: FloatArray, p0: FloatArray, z: float, r: float, hx: HxFunction, jacobian: HxFunction
-) -> tuple[FloatArray, FloatArray]:
+    x0: FloatArray, p0: FloatArray, z: float, r: float, hx: HxFunction, jacobian: HxFunction,
+    gauge: FloatArray | None,
+) -> tuple[FloatArray, FloatArray]:  # fmt: skip
     """One range's iterated EKF update: Gauss-Newton on the prior-plus-range MAP, each step lowering it.
 
     A plain EKF update moves the state by ``K y`` along the tangent of the range
@@ -116,11 +117,9 @@ def iterated_update(
     start) that lands hundreds of metres off the circle. Relinearising at the
     new state (at most :data:`_IEKF_STEPS` times, halving a step that raises
     ``|x - x0|^2_P + (z - h(x))^2 / r``) keeps the state on it. The covariance is
-    the Joseph form at the final linearisation. The Jacobian is left as it is:
-    taken at ``x`` it is already orthogonal to the gauge there (the ranges are
-    exactly invariant along it); what the drift model's covariance gains along
-    the gauge from older linearisation points :func:`without_gauge_information`
-    takes out.
+    the Joseph form at the final linearisation. With a ``gauge`` direction the
+    Jacobian is projected off it (the update never moves the state along the
+    direction the ranges cannot see).
 
     Returns:
         The state and its covariance.
@@ -132,6 +131,8 @@ def iterated_update(
 
     def gain(x: FloatArray) -> tuple[FloatArray, FloatArray]:
         h = jacobian(x).reshape(1, -1)
+        if gauge is not None:
+            h = h - np.outer(h @ gauge, gauge)
         return h, (p0 @ h.T) / (float((h @ p0 @ h.T)[0, 0]) + r)
 
     x, c = x0.copy(), cost(x0)
@@ -152,43 +153,3 @@ def iterated_update(
     h, k = gain(x)
     a = np.eye(x0.size) - k @ h
     return x, np.asarray(a @ p0 @ a.T + r * (k @ k.T), dtype=np.float64)
-
-
-def without_gauge_information(p: FloatArray, gauge: FloatArray, prior_information: FloatArray) -> FloatArray:
-    """The covariance with the ranges' information along the gauge taken out: only the prior decides it.
-
-    Why. Every range's Jacobian is orthogonal to the gauge at its own linearisation
-    point, but the gauge's direction turns with the state (:func:`~coopnav.models.drift.gauge_direction`
-    depends on ``o`` and ``theta``). Ranges linearised at the early states, metres
-    from the final one, so add information along the final state's gauge, which no
-    range carries; a few degrees of turn on a prior of a few degrees' compass bias
-    is all it takes once the ranges are precise. Measured on ``test_ekf``'s case of
-    5 cm ranges with the biases 2-3 sigma out in the prior: the correction's
-    ``G P G^T`` NEES grew to 240 by the end (the ambiguity spread hid part: 21.5 reported),
-    every range fitting within 5 cm and the error 1.1 m along the ring, where the
-    state's error lay along the gauge (1.07 of its unit direction) while ``P`` claimed
-    a 0.2 m spread there. Projecting each Jacobian off the gauge fixed at the
-    (re)start, as before, cannot stop it: at any later state that direction is not
-    the gauge.
-
-    What. The information ``Y = P^-1`` is the prior's plus the ranges'; the
-    ranges' part is projected off the unit ``gauge`` on both sides (no information
-    along it, none coupling it to the rest), ``Y' = Pi (Y - Y0) Pi + Y0``, with its
-    eigenvalues clipped at zero: the process noise has taken a little of the
-    prior's information away, which the difference would otherwise count as
-    negative. ``Y0`` is the prior's at the start; the small compass walks of the
-    drift model leave it nearly so.
-
-    Args:
-        p: The state covariance ``(n, n)``.
-        gauge: The unit gauge at the state (:func:`unit_gauge`).
-        prior_information: The prior covariance's inverse.
-
-    Returns:
-        The covariance ``(n, n)``, symmetric.
-    """
-    pi = np.eye(gauge.size) - np.outer(gauge, gauge)
-    data = pi @ (np.linalg.inv(p) - prior_information) @ pi
-    w, v = np.linalg.eigh(0.5 * (data + data.T))
-    out = np.linalg.inv((v * np.maximum(w, 0.0)) @ v.T + prior_information)
-    return np.asarray(0.5 * (out + out.T), dtype=np.float64)
