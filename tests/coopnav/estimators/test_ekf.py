@@ -402,8 +402,13 @@ def test_pair_and_prior_validate_themselves() -> None:
 @pytest.mark.xfail(
     strict=True,
     reason="known overconfidence: every range used and 1.1 m off a 654 m correction, but NEES 21.5 > 13.8 "
-    "(5 cm ranges, biases 2-3 sigma out in the prior; an adapted range sigma would stay at the stated one: "
-    "the window's residuals at their best placement show 5 cm); open in issue 12's note",
+    "(5 cm ranges, biases 2-3 sigma out in the prior). The error lies along the drift model's gauge (the "
+    "common turn of both tracks, which no range sees: radial error 4 mm, along the ring 1.1 m) and the "
+    "correction's own G P G^T NEES is 240 (the ambiguity spread hides part): the Jacobians are projected "
+    "off the gauge fixed at the (re)start while the gauge turns with the state, so the early linearisation "
+    "points put information along the final one. Taking the ranges' information along the current gauge "
+    "out passes this test (NEES 0.07) but raised sim-correction's RMSE (seed 0: 1.96 -> 28.7 m); open in "
+    "issue 12",
 )
 def test_a_global_start_does_not_lock_out_where_a_prior_start_did() -> None:
     # Ranges claimed at 5 cm while the biases sit 2-3 sigma out in the prior: started at the prior, the
