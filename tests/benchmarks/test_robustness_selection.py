@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
+from benchmarks import cli as bench_cli
 from benchmarks import robustness_bench, robustness_cases
+from benchmarks.options import BenchOptions
 from benchmarks.robustness_selection import Selection
+from coopnav.cli.main import main
 from coopnav.errors import ConfigError
 
 
@@ -43,3 +48,20 @@ def test_the_default_selection_is_the_whole_benchmark() -> None:
 def test_a_bad_selection_names_the_value(groups: list[str] | None, stride: int, match: str) -> None:
     with pytest.raises(ConfigError, match=match):
         Selection.of(groups, stride)
+
+
+def test_the_command_line_hands_the_groups_and_the_stride_to_the_runner(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    seen: list[BenchOptions] = []
+
+    def runner(out_dir: Path, options: BenchOptions) -> int:
+        seen.append(options)
+        return 0
+
+    monkeypatch.setattr(bench_cli, "load_runner", lambda name: runner)
+    argv = ["bench", "robustness", "--out", str(tmp_path), "--groups", "turning, raster", "--stride", "7"]
+    assert main(argv) == 0
+    assert (seen[0].groups, seen[0].stride) == (("turning", "raster"), 7)
+    assert main(["bench", "robustness", "--out", str(tmp_path)]) == 0
+    assert (seen[1].groups, seen[1].stride) == (None, None)
