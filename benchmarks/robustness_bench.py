@@ -194,7 +194,7 @@ def selection_line(settings: dict[str, Any]) -> str:
     if sel is None or sel["whole"]:
         return "The whole benchmark: every case."
     return (f"**A part of the benchmark, not its whole result**: {sel['cases']} of its {sel['of']} cases "
-            f"(groups {', '.join(sel['groups'])}; every {sel['stride']}-th case of each group, "
+            f"(groups {', '.join(sel['groups'])}; one case in {sel['stride']} of each group, "
             f"`--groups {','.join(sel['groups'])} --stride {sel['stride']}`).")  # fmt: skip
 
 
