@@ -63,7 +63,7 @@ def inspect_child(bag: str) -> None:
     """Child process entry: ``coopnav inspect BAG`` (its printout discarded), timed, printed as JSON."""
     started = time.perf_counter()
     with contextlib.redirect_stdout(io.StringIO()):
-        inspect_run(argparse.Namespace(log=Path(bag), topics=None, suggest=None))
+        inspect_run(argparse.Namespace(log=Path(bag), topics=None, suggest=None, screen=False))
     print(json.dumps({"wall_s": time.perf_counter() - started}))
 
 

@@ -2,9 +2,10 @@
 
 For a bag: every topic with its type, message count and time span, the role
 coopnav gives it (from ``--topics``, the map a coopnav bag embeds, or a guess),
-then either what reading it with that map repaired and rejected, or a suggested
-topic map to save, check and pass with ``--topics`` (``--suggest MAP.toml``
-writes it to a new file). For a JSONL mission log:
+then either how many messages the map's topics hold (from the bag's index;
+``--screen`` decodes them all and reports what reading with that map repairs
+and rejects), or a suggested topic map to save, check and pass with
+``--topics`` (``--suggest MAP.toml`` writes it to a new file). For a JSONL mission log:
 the records by type (a ``--topics`` map is read, so a bad one is reported, and
 then refused: such a log carries its own record types).
 """
@@ -39,6 +40,12 @@ def register(subparsers: argparse._SubParsersAction[Any]) -> None:
         type=Path,
         metavar="MAP.toml",
         help="write the topic map guessed from the bag's topics to this new file (check it, then pass --topics)",
+    )
+    p.add_argument(
+        "--screen",
+        action="store_true",
+        help="decode every message of the mapped topics and report what reading will sort, repair or reject "
+        "(default: counts from the bag's index only)",
     )
     p.set_defaults(handler=run)
 

@@ -9,11 +9,13 @@ from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
 
+from rosbags.highlevel import AnyReader
+
 from coopnav.errors import ConfigError, OutputError
 from coopnav.io.atomic import atomic_write_text
 from coopnav.io.bags import TopicMap, load_topic_map
 from coopnav.io.bags.bagfile import open_bag
-from coopnav.io.bags.reader import OWN_TOPICS, rows_from
+from coopnav.io.bags.reader import OWN_TOPICS, check_topics, rows_from
 from coopnav.io.bags.stamps import from_ns
 from coopnav.io.bags.suggest import Suggestion, suggest_topic_map
 from coopnav.io.bags.survey import BagSurvey, survey_of
@@ -21,6 +23,10 @@ from coopnav.io.bags.topicmap import Role
 from coopnav.io.log import JSONL_SUFFIX, read_log, record_time
 
 _SAVE_IT = "Save it (--suggest MAP.toml writes it), check it, then pass --topics MAP.toml"
+_UNSCREENED = (
+    "stamps, values, modem ids and copies are checked when the log is read; "
+    "--screen decodes every message now and reports what reading will sort, repair or reject"
+)
 
 
 def _columns(rows: Sequence[Sequence[str]]) -> list[str]:
@@ -64,6 +70,24 @@ def _bag_lines(survey: BagSurvey, tmap: TopicMap | None, source: str) -> list[st
     return out
 
 
+def _indexed(survey: BagSurvey, tmap: TopicMap) -> list[str]:
+    """What the index says of the mapped topics, and what was not checked (no message decoded)."""
+    roles = tmap.roles()
+    n = sum(s.count for s in survey.topics if s.topic in roles)
+    return [
+        f"the map's {len(roles)} topics hold {n} messages (the bag's index; none decoded)",
+        f"not screened: {_UNSCREENED}",
+    ]
+
+
+def _screened(reader: AnyReader, path: Path, given: TopicMap | None) -> list[str]:
+    """Every mapped message decoded and screened as reading screens it (as columns: no record is made)."""
+    rows = rows_from(reader, path, given)
+    counts = rows.counts()
+    lines = [f"read {len(rows)} records: " + ", ".join(f"{n} {k}" for k, n in sorted(counts.items()))]
+    return lines + (rows.report.lines() or ["nothing sorted, rejected or ignored"])
+
+
 def _jsonl_lines(path: Path, given: TopicMap | None) -> list[str]:
     log = read_log(path, given)  # which refuses a map: a JSONL log names its record types itself
     counts = Counter(type(r).__name__ for r in log.records)
@@ -103,7 +127,10 @@ def run(args: argparse.Namespace) -> int:
         sys.stdout.write("\n".join(_jsonl_lines(path, given)).rstrip("\n") + "\n")
         return 0
     with open_bag(path) as reader:  # opened once: the survey and the read share its index
-        survey = survey_of(reader, path)
+        # Modem ids only for a guess (they are read from every range message, all through the bag).
+        survey = survey_of(
+            reader, path, modem_ids=True if args.suggest is not None else (None if given is None else False)
+        )
         tmap, source = (given, str(args.topics)) if given is not None else (survey.embedded_map, "embedded map")
         suggestion = suggest_topic_map(survey.types, survey.modem_ids) if tmap is None or args.suggest else None
         shown = tmap is None  # the guess is what the table shows only when there is no map
@@ -115,10 +142,8 @@ def run(args: argparse.Namespace) -> int:
             lines += ["", f"No topic map: here is a guess. {_SAVE_IT}", ""]
             lines += text.splitlines() if text else ["(no topic has a type coopnav reads)"]
         elif tmap is not None and not [t for t in tmap.roles() if t not in survey.types]:
-            rows = rows_from(reader, path, given)  # counted and screened as columns: no record is made
-            counts = rows.counts()
-            lines += ["", f"read {len(rows)} records: " + ", ".join(f"{n} {k}" for k, n in sorted(counts.items()))]
-            lines += rows.report.lines() or ["nothing sorted, rejected or ignored"]
+            check_topics(path, tmap, tmap.roles(), survey.types)  # a mistyped topic is refused either way
+            lines += ["", *(_screened(reader, path, given) if args.screen else _indexed(survey, tmap))]
     if args.suggest is not None and suggestion is not None:
         _write_suggestion(args.suggest, suggestion)
         lines += ["", f"wrote the guessed topic map to {args.suggest}: check it, then pass --topics {args.suggest}"]

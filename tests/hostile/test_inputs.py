@@ -426,7 +426,14 @@ def test_a_bag_with_flipped_bytes_is_one_line_in_inspect_and_smooth(
     bag = flipped(tmp_path, seed)
     before = digest(bag)
     damaged = f"{bag}: cannot read the bag ("
-    assert damaged in one_error(capsys, ["inspect", str(bag)])
+    # Without --screen inspect reads the index and a few messages: a flip elsewhere is not its to see.
+    if main(["inspect", str(bag)]) == 0:
+        assert capsys.readouterr().out.splitlines()[-1].startswith("not screened: ")
+    else:
+        err = capsys.readouterr().err
+        assert "Traceback" not in err
+        assert damaged in err
+    assert damaged in one_error(capsys, ["inspect", str(bag), "--screen"])
     assert damaged in one_error(capsys, ["smooth", str(bag), "--out", str(tmp_path / "out")])
     assert not (tmp_path / "out").exists()
     assert digest(bag) == before

@@ -64,7 +64,7 @@ def test_inspect_reads_a_navsts_dr_topic(marine_bag: Path, tmp_path: Path, capsy
     topics = tmp_path / "map.toml"
     topics.write_text('[vehicles.nessie]\ndr = "/nessie/nav/nav_sts"\n', encoding="utf-8")
     before = digest(marine_bag)
-    assert main(["inspect", str(marine_bag), "--topics", str(topics)]) == 0
+    assert main(["inspect", str(marine_bag), "--topics", str(topics), "--screen"]) == 0
     out, err = capsys.readouterr()
     assert "Traceback" not in err
     assert "NavSample" in out

@@ -26,6 +26,7 @@ from rosbags.interfaces import Connection
 from rosbags.typesys.store import Typestore
 
 from coopnav.errors import LogFormatError
+from coopnav.io.bags.lazytypes import bag_typestore
 from coopnav.io.bags.msgdefs import typestore
 from coopnav.io.bags.ros1index import IndexedReader
 from coopnav.io.inputs import os_error_message, stat_input
@@ -139,6 +140,9 @@ def damaged(path: str | Path, exc: BaseException) -> BagError:
 class _Reader(AnyReader):
     """rosbags' reader, its fallback typestore (coopnav's types) built only if rosbags asks for it.
 
+    Its typestore is built as rosbags builds it, each distinct type definition parsed once and
+    each function generated when first used (:mod:`coopnav.io.bags.lazytypes`).
+
     rosbags reads the fallback only for a bag that carries no type definitions of its own (an
     old ROS2 bag); every ROS1 bag and every bag coopnav writes carries them. Building the
     fallback imports rosbags' whole ROS distribution store (about 200 types, 0.6 s), which
@@ -157,6 +161,15 @@ class _Reader(AnyReader):
     @default_typestore.setter
     def default_typestore(self, value: Typestore | None) -> None:
         """Ignore rosbags' ``None``: the fallback is always coopnav's types."""
+
+    def _open(self) -> None:
+        """Rosbags' opening, its typestore built by :func:`~coopnav.io.bags.lazytypes.bag_typestore`."""
+        assert self.stack
+        for reader in self.readers:
+            self.stack.enter_context(reader)
+        connections = [c for reader in self.readers for c in reader.connections]
+        self.typestore = bag_typestore(connections, self.is2, lambda: self.default_typestore)
+        self.connections = connections
 
 
 def _opened(where: Path, ros1: bool, *, indexed: bool) -> AnyReader:

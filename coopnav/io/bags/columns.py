@@ -250,7 +250,8 @@ def range_rows(store: Typestore, source: Source, ros1: bool, entry: RangeTopic, 
     value = cols["range_m"].astype(np.float64)
     pairs = np.stack([cols["src"].astype(np.int64), cols["dest"].astype(np.int64)], axis=1)
     ends: dict[tuple[int, int], tuple[str, str, float]] = {}
-    for a, b in {(int(a), int(b)) for a, b in np.unique(pairs, axis=0)}:
+    # A set, not np.unique: its first call imports numpy.ma (60 ms) to find a few links.
+    for a, b in set(zip(pairs[:, 0].tolist(), pairs[:, 1].tolist(), strict=True)):
         src, dst = entry.names.get(a), entry.names.get(b)
         if range_rejection(0.0, src, dst) is not None or src is None or dst is None:
             return None

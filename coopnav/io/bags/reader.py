@@ -100,7 +100,18 @@ def read_embedded(
         raise BagError(f"{path}: {TOPIC_MAP_TOPIC} is not a valid topic map ({exc}); pass one instead") from None
 
 
-def _check_topics(path: Path, tmap: TopicMap, roles: dict[str, Role], topics: dict[str, str]) -> None:
+def check_topics(path: Path, tmap: TopicMap, roles: dict[str, Role], topics: dict[str, str]) -> None:
+    """Refuse a map whose topic is missing from the bag or of a type its role does not read.
+
+    Args:
+        path: The bag, for messages.
+        tmap: The map.
+        roles: Its roles (:meth:`TopicMap.roles`).
+        topics: The bag's topics and their types.
+
+    Raises:
+        BagError: Naming the topic, its type and what the role needs.
+    """
     listed = ", ".join(f"{t} ({ty})" for t, ty in sorted(topics.items())) or "no topics"
     for topic, role in roles.items():
         if topic not in topics:
@@ -259,7 +270,7 @@ def rows_from(reader: AnyReader, p: Path, topic_map: TopicMap | None = None) -> 
             f"{p}: the bag holds no coopnav topic map; pass one (--topics MAP.toml), 'coopnav inspect {p}' suggests one"
         )
     roles = tmap.roles()
-    _check_topics(p, tmap, roles, topics)
+    check_topics(p, tmap, roles, topics)
     wanted = [c for c in reader.connections if c.topic in roles]
     # Header.seq is the write order only in ROS1 bags coopnav wrote (it carries its map).
     use_seq = embedded is not None and not reader.is2

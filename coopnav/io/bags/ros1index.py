@@ -80,6 +80,8 @@ class IndexedReader(Reader1):
 
     Attributes:
         tables: Connection id to its ``(n, 3)`` table of ``(time ns, chunk position, offset)``.
+        joined: The bag's chunks decompressed, once something has read them all
+            (:mod:`coopnav.io.bags.ros1raw` keeps them here until the bag is closed).
     """
 
     def __init__(self, path: str | Path) -> None:
@@ -90,7 +92,13 @@ class IndexedReader(Reader1):
         """
         super().__init__(path)
         self.tables: dict[int, np.ndarray] = {}
+        self.joined: object | None = None
         self._blocks: list[tuple[int, int, np.ndarray]] = []
+
+    def close(self) -> None:
+        """Close the bag, letting go of its chunks."""
+        self.joined = None
+        super().close()
 
     def read_index_data(self, pos: int, indexes: dict[int, list[IndexData]]) -> None:
         """Read one index data record as an array, kept aside (``indexes`` stays empty; see :meth:`open`).
@@ -126,6 +134,7 @@ class IndexedReader(Reader1):
             ReaderError: If the index is damaged or disagrees with the chunk infos.
         """
         self._blocks = []
+        self.joined = None
         super().open()
         by_conn: dict[int, list[np.ndarray]] = {}
         listed: dict[int, int] = {}

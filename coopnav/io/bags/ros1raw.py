@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import itertools
 import struct
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from io import BufferedIOBase
 
@@ -37,6 +37,9 @@ _U32 = struct.Struct("<I")
 _OP_MSGDATA = _U32.pack(4) + b"op=\x02"
 #: rosbags' decompressor of an uncompressed chunk (the identity): such a chunk is read straight into the buffer.
 _PLAIN = decompressors["none"]
+#: Bytes read from a message's offset when a few messages are read without their chunks
+#: (:func:`_windows`): a coopnav range record is about 200 bytes, an Odometry's about 750.
+_WINDOW = 4096
 
 
 @dataclass(frozen=True, slots=True)
@@ -156,8 +159,13 @@ def ros1_raw(reader: AnyReader, wanted: Sequence[Connection], *, first_only: boo
         by_chunk = np.argsort(table[:, 1], kind="stable")
         bounds = np.flatnonzero(np.diff(table[by_chunk, 1], prepend=-1))
         groups = np.split(by_chunk, bounds[1:]) if len(by_chunk) else []
-        buffer = _chunks(bio, [chunks[int(table[rows[0], 1])] for rows in groups])
-        for rows, (base, end) in zip(groups, buffer.spans, strict=True):
+        needed = [int(table[rows[0], 1]) for rows in groups]
+        few = _windows(bag, bio, chunks, needed, table)
+        if few is not None:
+            return RawMessages(conn, table[:, 0].copy(), few)
+        buffer = _bag_chunks(bag, bio, chunks, needed, keep=not first_only)
+        for rows, pos in zip(groups, needed, strict=True):
+            base, end = buffer.at[pos]
             cut = _cut(buffer.data[base:end], table[rows, 2])
             if cut is None:
                 return None
@@ -168,26 +176,80 @@ def ros1_raw(reader: AnyReader, wanted: Sequence[Connection], *, first_only: boo
     return RawMessages(conn, table[:, 0].copy(), Payloads(buffer.data, start, size))
 
 
+def _windows(
+    bag: object, bio: BufferedIOBase, chunks: Mapping[int, Chunk], needed: Sequence[int], table: np.ndarray
+) -> Payloads | None:
+    """A few messages read each on its own from uncompressed chunks, or ``None`` to read their chunks.
+
+    ``inspect``'s modem ids and first poses want a range topic (spread through every chunk) or
+    one message per topic: a few kilobytes of a bag of tens of megabytes. Each message's record
+    is read in a window of :data:`_WINDOW` bytes from its offset, and cut as in a chunk. A read
+    costs a seek and a call (about 2 us, the time to copy about 4 KiB), so a window costs about
+    twice its bytes: the windows are read only if that is less than the chunks' bytes, no kept
+    buffer has the chunks already, and every chunk is uncompressed (a compressed one must be
+    decompressed whole). A record longer than its window gives ``None`` too.
+    """
+    kept = getattr(bag, "joined", None)
+    if isinstance(kept, Joined) and all(pos in kept.at for pos in needed):
+        return None
+    if any(chunks[pos].decompressor is not _PLAIN for pos in needed):
+        return None
+    if 2 * len(table) * _WINDOW >= sum(chunks[pos].datasize for pos in needed):
+        return None
+    data = np.zeros(len(table) * _WINDOW, dtype=np.uint8)
+    view = data.data
+    got = np.zeros(len(table), dtype=np.int64)
+    for k, (pos, offset) in enumerate(zip(table[:, 1].tolist(), table[:, 2].tolist(), strict=True)):
+        chunk = chunks[pos]
+        bio.seek(chunk.datapos + offset)
+        got[k] = bio.readinto(view[k * _WINDOW : k * _WINDOW + max(0, min(_WINDOW, chunk.datasize - offset))])
+    at = np.arange(len(table), dtype=np.int64) * _WINDOW
+    cut = _cut(data, at)
+    if cut is None or (cut[1] > at + got).any():
+        return None
+    return Payloads(data, cut[0], cut[1] - cut[0])
+
+
 @dataclass(frozen=True, slots=True)
-class _Joined:
+class Joined:
     """Some chunks decompressed end to end in one buffer.
 
     Attributes:
         data: The buffer (``uint8``).
-        spans: ``(start, end)`` of each chunk in it.
+        at: ``(start, end)`` in it of each chunk, by the chunk's position in the file.
     """
 
     data: np.ndarray
-    spans: list[tuple[int, int]]
+    at: dict[int, tuple[int, int]]
 
 
-def _chunks(bio: BufferedIOBase, headers: Sequence[Chunk]) -> _Joined:
+def _bag_chunks(bag: object, bio: BufferedIOBase, chunks: Mapping[int, Chunk], needed: Sequence[int], *,
+                keep: bool) -> Joined:  # fmt: skip
+    """The chunks at ``needed``: from the bag's kept buffer if it has them, else read.
+
+    With ``keep``, every chunk of the bag is read and the buffer kept on the reader
+    (:attr:`~coopnav.io.bags.ros1index.IndexedReader.joined`), so ``inspect``'s survey and
+    its screening, which both want the whole bag, read each chunk once. Without it (one
+    message of a connection) only the needed chunks are read, and nothing is kept.
+    """
+    kept = getattr(bag, "joined", None)
+    if isinstance(kept, Joined) and all(pos in kept.at for pos in needed):
+        return kept
+    if not keep or not hasattr(bag, "joined"):
+        return _chunks(bio, needed, chunks)
+    whole = _chunks(bio, sorted(chunks), chunks)
+    bag.joined = whole
+    return whole
+
+
+def _chunks(bio: BufferedIOBase, positions: Sequence[int], chunks: Mapping[int, Chunk]) -> Joined:
     """Chunks decompressed into one buffer: an uncompressed one read straight into its place.
 
     The buffer is every chunk's bytes once: a compressed chunk is decompressed and copied in,
     an uncompressed one (what coopnav writes) is read from the file into the buffer with no
     copy in between (joining ``bytes`` read one by one copied a log's every byte once more).
     """
+    headers = [chunks[pos] for pos in positions]
     sizes: list[int] = []
     decompressed: dict[int, bytes] = {}
     for k, header in enumerate(headers):
@@ -208,4 +270,4 @@ def _chunks(bio: BufferedIOBase, headers: Sequence[Chunk]) -> _Joined:
         bio.seek(header.datapos)
         if bio.readinto(view[a:b]) != b - a:
             raise ValueError("the bag ends inside a chunk")
-    return _Joined(data, spans)
+    return Joined(data, dict(zip(positions, spans, strict=True)))

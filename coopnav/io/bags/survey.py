@@ -52,7 +52,8 @@ class BagSurvey:
         ros1: ROS1 (``True``) or ROS2.
         topics: Every topic, by name.
         embedded_map: The topic map a coopnav bag carries, if any.
-        modem_ids: Range topic to the modem ids seen in its ``src`` and ``dest``.
+        modem_ids: Range topic to the modem ids seen in its ``src`` and ``dest`` (empty when not
+            asked for: :func:`survey_of`).
         frame_ids: Odometry topic to the ``header.frame_id`` of its first message.
     """
 
@@ -96,12 +97,17 @@ def survey_bag(path: str | Path) -> BagSurvey:
         return survey_of(reader, p)
 
 
-def survey_of(reader: AnyReader, p: Path) -> BagSurvey:
+def survey_of(reader: AnyReader, p: Path, *, modem_ids: bool | None = True) -> BagSurvey:
     """:func:`survey_bag` of a bag already open (to read it once for several purposes).
+
+    The modem ids are what a guessed topic map needs, and the one part of a ROS1 or MCAP
+    survey that reads messages on every chunk (a bag's ranges lie all through it).
 
     Args:
         reader: The open reader (:func:`~coopnav.io.bags.bagfile.open_bag`).
         p: The bag, for messages.
+        modem_ids: Read the range topics' modem ids (``None``: only if the bag carries no
+            topic map, the one case a map is guessed without being asked for).
 
     Returns:
         The survey.
@@ -118,8 +124,10 @@ def survey_of(reader: AnyReader, p: Path) -> BagSurvey:
         times: dict[str, list[int]] = defaultdict(list)
         ids = _modem_ids(_timed_ranges(reader, p, times))
         spans = {t: (len(ts), min(ts), max(ts)) for t, ts in times.items()}
-    else:
+    elif modem_ids or (modem_ids is None and embedded is None):
         ids = _range_ids(reader, p, [c for c in reader.connections if c.msgtype == msgdefs.ACOUSTIC_RANGE])
+    else:
+        ids = {}
     frames: dict[str, str] = {}
     for conn, msg in _first_messages(reader, p, [c for c in reader.connections if c.msgtype == msgdefs.ODOMETRY]):
         frames.setdefault(conn.topic, str(msg.header.frame_id))
@@ -209,7 +217,8 @@ def _range_ids(reader: AnyReader, p: Path, ranges: list[Connection]) -> dict[str
         if cols is None:
             slow.append(conn)
             continue
-        ids[conn.topic] |= set(np.unique(np.concatenate([cols[f] for f in _ENDS])).tolist())
+        # A set, not np.unique: its first call imports numpy.ma (60 ms) to find a few ids.
+        ids[conn.topic] |= {*cols["src"].tolist(), *cols["dest"].tolist()}
     for topic, seen in _modem_ids((conn, msg) for conn, _, msg in iter_messages(reader, p, slow)).items():
         ids[topic] |= set(seen)
     return {t: tuple(sorted(v)) for t, v in sorted(ids.items())}

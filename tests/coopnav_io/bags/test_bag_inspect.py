@@ -42,8 +42,13 @@ def test_inspect_a_simulated_bag(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert " ".join(rows["/coopnav/metadata"]).endswith("coopnav's own (metadata / topic map)")
     assert "use (embedded map)" in lines[2]
     assert "coopnav ignores 0 topics: none" in lines
-    assert lines[-2].startswith(f"read {len(log.records)} records: ")
-    assert lines[-1] == "nothing sorted, rejected or ignored"
+    assert lines[-2] == f"the map's 9 topics hold {len(log.records)} messages (the bag's index; none decoded)"
+    assert lines[-1].startswith("not screened: ")
+    assert "--screen" in lines[-1]
+    screened = inspect(capsys, str(out / "mission.bag"), "--screen")
+    assert screened[:-2] == lines[:-2]
+    assert screened[-2].startswith(f"read {len(log.records)} records: ")
+    assert screened[-1] == "nothing sorted, rejected or ignored"
 
 
 def test_inspect_a_foreign_bag_suggests_a_map_that_reads_it(
@@ -82,7 +87,7 @@ def test_inspect_with_a_map_reports_what_reading_repaired(
     foreign_bag: Make, foreign_map: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     bag = foreign_bag("mcap")
-    lines = inspect(capsys, str(bag.path), "--topics", str(foreign_map))
+    lines = inspect(capsys, str(bag.path), "--topics", str(foreign_map), "--screen")
     assert f"use ({foreign_map})" in lines[2]
     assert lines[-4:] == [
         "read 8 records: 1 GroundTruth, 5 NavSample, 2 RangeMeasurement",

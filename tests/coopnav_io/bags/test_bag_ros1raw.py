@@ -6,10 +6,12 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+from rosbags.interfaces import Connection
 from rosbags.rosbag1 import Writer as Writer1
 
-from coopnav.io.bags import BagWriter
+from coopnav.io.bags import BagWriter, ros1raw
 from coopnav.io.bags.bagfile import open_bag
+from coopnav.io.bags.ros1index import IndexedReader
 from coopnav.io.bags.ros1raw import ros1_raw
 from coopnav.messages import NavSample, RangeMeasurement
 
@@ -78,3 +80,28 @@ def test_an_offset_that_holds_no_message_record_is_left_to_rosbags(tmp_path: Pat
         conn = reader.connections[0]
         bag.tables[conn.id][0, 2] += 1  # type: ignore[union-attr]  # the first message's offset, in the index
         assert ros1_raw(reader, [conn]) is None
+
+
+WINDOW = ros1raw._WINDOW
+
+
+@pytest.mark.parametrize("window", [WINDOW, 64])
+def test_a_few_messages_are_read_alone_or_else_with_their_chunks(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, window: int
+) -> None:
+    # 64 bytes hold no range record (about 200), so every window falls short and the chunks are read instead.
+    monkeypatch.setattr(ros1raw, "_WINDOW", window)
+    path = _coopnav_bag(tmp_path / "ties.bag")
+
+    def ranges(conns: list[Connection]) -> list[Connection]:
+        return [c for c in conns if c.topic == "/coopnav/ranges"]
+
+    with open_bag(path) as reader:
+        bag = reader.readers[0]
+        assert isinstance(bag, IndexedReader)
+        assert _same_as_rosbags(path, ranges) == N // 25
+        got = ros1_raw(reader, ranges(list(reader.connections)))
+        assert got is not None
+        alone = len(got.raws.buffer) == N // 25 * window
+        assert alone == (window == WINDOW)
+        assert (bag.joined is None) == alone  # read whole, the chunks are kept
