@@ -136,22 +136,17 @@ class IndexedReader(Reader1):
         self._blocks = []
         self.joined = None
         super().open()
-        by_conn: dict[int, list[np.ndarray]] = {}
+        by_conn: dict[int, list[tuple[int, np.ndarray]]] = {}
         listed: dict[int, int] = {}
         for info in self.chunk_infos:
             for conn, n in info.connection_counts.items():
                 listed[conn] = listed.get(conn, 0) + n
         for conn, pos, entries in self._blocks:
-            table = np.empty((len(entries), 3), dtype=np.int64)
-            table[:, 0] = entries["sec"].astype(np.int64) * _NS_PER_S + entries["nsec"]
-            table[:, 1] = pos
-            table[:, 2] = entries["offset"]
-            by_conn.setdefault(conn, []).append(table)
+            by_conn.setdefault(conn, []).append((pos, entries))
         self._blocks = []
         tables: dict[int, np.ndarray] = {}
         for c in self.connections:
-            parts = by_conn.get(c.id, [])
-            table = np.concatenate(parts) if parts else np.zeros((0, 3), dtype=np.int64)
+            table = _table(by_conn.get(c.id, []))
             listing = listed.get(c.id, 0)
             if len(table) != listing:
                 raise ReaderError(f"the index holds {len(table)} messages of connection {c.id}, the chunks {listing}")
@@ -160,6 +155,22 @@ class IndexedReader(Reader1):
         self.tables = tables
         self.indexes = _IndexLists(tables)
         self.connections = [Connection(*c[0:5], len(tables[c.id]), *c[6:]) for c in self.connections]
+
+
+def _table(blocks: list[tuple[int, np.ndarray]]) -> np.ndarray:
+    """One connection's index data records (each its chunk's position and entries) as one table.
+
+    Joined first, then converted once: a bag's index has a record per connection per chunk,
+    hundreds of them, each only tens of entries.
+    """
+    if not blocks:
+        return np.zeros((0, 3), dtype=np.int64)
+    entries = np.concatenate([e for _, e in blocks])
+    table = np.empty((len(entries), 3), dtype=np.int64)
+    table[:, 0] = entries["sec"].astype(np.int64) * _NS_PER_S + entries["nsec"]
+    table[:, 1] = np.repeat([pos for pos, _ in blocks], [len(e) for _, e in blocks])
+    table[:, 2] = entries["offset"]
+    return table
 
 
 def index_tables(reader: object) -> dict[int, np.ndarray] | None:
