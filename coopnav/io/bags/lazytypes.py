@@ -4,9 +4,10 @@ Opening a bag, rosbags parses every connection's message definition (a PEG
 parser, a few milliseconds each), even when four connections carry the same
 ``Odometry`` text, and the first message it decodes of a type compiles fifteen
 functions for it and for each type it nests (CDR and ROS1 serialisers,
-deserialisers, converters: about 0.1 s for the ``Odometry``, ``AcousticRange``
-and ``String`` of a coopnav bag), of which a read calls one. Both are fixed
-costs of every open, a fifth of reading a 6 h log.
+deserialisers, converters), of which a read calls one. Measured on a coopnav
+bag (its ``Odometry``, ``AcousticRange`` and ``String``), on a loaded machine:
+0.03-0.05 s of parsing and 0.06-0.1 s of compiling, paid at every open
+whatever the log's length.
 
 :func:`bag_typestore` is rosbags' own store-building step (``AnyReader._open``)
 with each distinct definition text parsed once; :class:`LazyTypestore` is
