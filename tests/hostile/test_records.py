@@ -178,7 +178,9 @@ def test_every_dr_sample_copied_50_m_north_in_a_bag_is_refused_naming_the_vehicl
     assert main(["smooth", str(path), "--out", str(out)]) == 1
     assert expected in one_error_line(capsys, "smooth")
     assert not out.exists()
-    assert main(["inspect", str(path)]) == 1
+    assert main(["inspect", str(path)]) == 0  # the index alone: the copies are for --screen to find
+    assert capsys.readouterr().out.splitlines()[-1].startswith("not screened: ")
+    assert main(["inspect", str(path), "--screen"]) == 1
     assert expected in one_error_line(capsys, "inspect")
     assert digest(path) == before
     jsonl = write_jsonl(tmp_path / "twice.jsonl", hostile)
