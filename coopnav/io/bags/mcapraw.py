@@ -84,12 +84,29 @@ def _cut(buf: np.ndarray, channel: int, entries: np.ndarray) -> tuple[np.ndarray
     return body + _BODY_HEAD, length - _BODY_HEAD
 
 
-def mcap_raw(reader: AnyReader, wanted: Sequence[Connection]) -> RawMessages | None:
+def _firsts(found: list[tuple[ChunkInfo, dict[int, np.ndarray]]]) -> list[tuple[ChunkInfo, dict[int, np.ndarray]]]:
+    """Only each channel's first message (least log time, then chunk, then place: rosbags' order)."""
+    best: dict[int, tuple[tuple[int, int, int], int, int]] = {}
+    for k, (chunk, mine) in enumerate(found):
+        for cid, entries in mine.items():
+            j = int(np.lexsort((entries["offset"], entries["log_time"]))[0])
+            key = (int(entries["log_time"][j]), chunk.chunk_start_offset, int(entries["offset"][j]))
+            if cid not in best or key < best[cid][0]:
+                best[cid] = (key, k, j)
+    out: dict[int, dict[int, np.ndarray]] = {}
+    for cid, (_, k, j) in best.items():
+        out.setdefault(k, {})[cid] = found[k][1][cid][j : j + 1]
+    return [(found[k][0], out[k]) for k in sorted(out)]
+
+
+def mcap_raw(reader: AnyReader, wanted: Sequence[Connection], *, first_only: bool = False) -> RawMessages | None:
     """Every message of some connections of an open MCAP bag, in the order rosbags yields them.
 
     Args:
         reader: The open reader (one ROS2 bag).
         wanted: The connections (``AnyReader.connections``), in the order asked for.
+        first_only: Only each connection's first message (found from the chunks' message
+            indexes: only the chunks holding one are decompressed).
 
     Returns:
         The messages, or ``None`` if the bag is not one this reads (read it with rosbags).
@@ -104,13 +121,15 @@ def mcap_raw(reader: AnyReader, wanted: Sequence[Connection]) -> RawMessages | N
     datas: list[bytes] = []
     base = 0
     try:
+        found: list[tuple[ChunkInfo, dict[int, np.ndarray]]] = []
         for chunk in storage.chunks:
             index = mcap_chunk_index(storage.bio, chunk)
             if index is None:
                 return None
             mine = {cid: e for cid, e in index.items() if channel_of.get(cid) is not None and len(e)}
-            if not mine:
-                continue
+            if mine:
+                found.append((chunk, mine))
+        for chunk, mine in _firsts(found) if first_only else found:
             data = _chunk_data(storage.bio, chunk)
             buf = np.frombuffer(data, dtype=np.uint8)
             for cid, entries in mine.items():

@@ -15,6 +15,7 @@ from rosbags.interfaces import Connection
 from coopnav.io.bags import msgdefs
 from coopnav.io.bags.bagfile import decode, iter_messages, iter_raw, open_bag
 from coopnav.io.bags.layout import fixed_columns
+from coopnav.io.bags.mcapraw import mcap_raw
 from coopnav.io.bags.reader import raw_messages, read_embedded
 from coopnav.io.bags.ros1index import index_tables
 from coopnav.io.bags.ros1raw import ros1_raw
@@ -139,9 +140,9 @@ def survey_of(reader: AnyReader, p: Path, *, modem_ids: bool | None = True) -> B
 
 
 def _first_messages(reader: AnyReader, p: Path, conns: list[Connection]) -> Iterator[tuple[Connection, Any]]:
-    """Each connection's first message (by time), decoded: cut from a ROS1 bag's chunk, else through rosbags."""
+    """Each connection's first message (by time), decoded: cut from a ROS1 or MCAP bag's chunk, else through rosbags."""
     for conn in conns:
-        direct = ros1_raw(reader, [conn], first_only=True)
+        direct = mcap_raw(reader, [conn], first_only=True) if reader.is2 else ros1_raw(reader, [conn], first_only=True)
         if direct is not None:
             yield from ((conn, decode(reader, p, conn, raw)) for raw in direct.raws)
             continue

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import struct
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 from chunked_bag import N_SAMPLES, RANGE_EVERY, mcap_index, write_chunked
 
-from coopnav.io.bags import reader
+from coopnav.io.bags import mcapraw, reader
 from coopnav.io.bags.bagfile import open_bag
 from coopnav.io.bags.mcapraw import mcap_raw
 from coopnav.io.bags.reader import raw_messages, read_bag
@@ -54,3 +55,27 @@ def test_an_index_that_disagrees_with_its_records_is_left_to_rosbags(
     _through_rosbags(monkeypatch)
     assert read_bag(path).records == log.records
     assert len(log.records) == N_SAMPLES + N_SAMPLES // RANGE_EVERY
+
+
+def test_each_connections_first_message_decompresses_only_its_chunk(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    path = write_chunked(tmp_path / "run.mcap")
+    chunks = mcap_index(path)[1]
+    decompressed: list[int] = []
+    real = mcapraw._chunk_data
+
+    def counted(bio: Any, chunk: Any) -> bytes:
+        decompressed.append(chunk.chunk_start_offset)
+        return real(bio, chunk)
+
+    monkeypatch.setattr(mcapraw, "_chunk_data", counted)
+    with open_bag(path) as r:
+        for conn in r.connections:
+            decompressed.clear()
+            first = mcap_raw(r, [conn], first_only=True)
+            assert first is not None
+            _, ns, raw = next(iter(r.messages(connections=[conn])))
+            assert first.ns.tolist() == [ns]
+            assert list(first.raws) == [bytes(raw)]
+            assert len(decompressed) == 1 < chunks
