@@ -4,7 +4,7 @@ Each log is written once as a ROS1 bag (not timed); then, each in a fresh
 child process (so neither side finds the other's caches warm, and the imports
 are not timed): coopnav's smoothing and the plain GTSAM script
 (:mod:`benchmarks.speed_plain`, :mod:`benchmarks.plain_gtsam`), ``coopnav
-inspect`` on the bag, and the output writing (:mod:`benchmarks.speed_outputs`).
+inspect`` on the bag (and ``inspect --screen``), and the output writing (:mod:`benchmarks.speed_outputs`).
 The logs: the two-vehicle log of :mod:`benchmarks.speed_logs` (24 h, DR and
 truth at 1 Hz, a range every 15 s), the fleet log of
 :mod:`benchmarks.speed_fleet_logs` (6 h, 5 vehicles, ~590 000 messages) and,
@@ -59,11 +59,11 @@ def plain_child(bag: str, fleet: bool) -> None:
     print(json.dumps({**result.seconds, "messages": result.messages, "factors": result.graph.factors.size()}))
 
 
-def inspect_child(bag: str) -> None:
-    """Child process entry: ``coopnav inspect BAG`` (its printout discarded), timed, printed as JSON."""
+def inspect_child(bag: str, screen: bool = False) -> None:
+    """Child process entry: ``coopnav inspect BAG [--screen]`` (its printout discarded), timed, printed as JSON."""
     started = time.perf_counter()
     with contextlib.redirect_stdout(io.StringIO()):
-        inspect_run(argparse.Namespace(log=Path(bag), topics=None, suggest=None, screen=False))
+        inspect_run(argparse.Namespace(log=Path(bag), topics=None, suggest=None, screen=screen))
     print(json.dumps({"wall_s": time.perf_counter() - started}))
 
 
@@ -76,10 +76,12 @@ def _sides(bag: Path, fleet: bool, messages: int) -> dict[str, Any]:
     ours = run_child(f"from benchmarks.speed_compare import *; coopnav_child({str(bag)!r}, {fleet!r})")
     plain = run_child(f"from benchmarks.speed_compare import *; plain_child({str(bag)!r}, {fleet!r})")
     inspect = run_child(f"from benchmarks.speed_compare import *; inspect_child({str(bag)!r})")
+    screen = run_child(f"from benchmarks.speed_compare import *; inspect_child({str(bag)!r}, True)")
     return {"messages": messages, "coopnav": ours, "plain": plain, "ratio": same_job_s(ours) / plain["wall_s"],
             "ratio_with_scoring": ours["wall_s"] / plain["wall_s"],
             "read_msg_s": messages / ours["read_s"], "plain_read_msg_s": messages / plain["read_s"],
-            "inspect_s": inspect["wall_s"], "inspect_msg_s": messages / inspect["wall_s"]}  # fmt: skip
+            "inspect_s": inspect["wall_s"], "inspect_msg_s": messages / inspect["wall_s"],
+            "screen_s": screen["wall_s"], "screen_msg_s": messages / screen["wall_s"]}  # fmt: skip
 
 
 def measure_compare(pair_hours: float, fleet_hours: float, outputs_spec: LogSpec = OUTPUTS_SPEC) -> dict[str, Any]:
@@ -138,7 +140,8 @@ def compare_target_lines(r: dict[str, Any]) -> list[str]:
         f"- Reading >= {TARGET_READ_MSG_S:,.0f} messages/s: {p['read_msg_s']:,.0f} (two vehicles), "
         f"{f['read_msg_s']:,.0f} (fleet), {met('read_msg_s')}.",
         f"- `inspect` >= {TARGET_INSPECT_MSG_S:,.0f} messages/s: {p['inspect_msg_s']:,.0f} (two vehicles), "
-        f"{f['inspect_msg_s']:,.0f} (fleet), {met('inspect_msg_s')}.",
+        f"{f['inspect_msg_s']:,.0f} (fleet), {met('inspect_msg_s')} (counts from the index; `inspect --screen`, "
+        f"which decodes and screens every mapped message: {p['screen_msg_s']:,.0f} and {f['screen_msg_s']:,.0f}).",
         f"- Writing the outputs of a {out['hours'] * 60:g}-minute log <= {TARGET_WRITE_S:g} s (one estimator, "
         f"default `--bag compact`): {out['write_outputs']['compact']:.2f} s ({out['cpu_s']['compact']:.2f} s CPU), "
         f"{met('write_outputs_s')}.",

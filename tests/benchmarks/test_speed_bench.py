@@ -144,6 +144,7 @@ def test_speed_json_has_the_issue_format(tiny_results: dict[str, Any]) -> None:
         assert s["ratio_with_scoring"] == pytest.approx(s["coopnav"]["wall_s"] / s["plain"]["wall_s"])
         assert (s["coopnav"].get("score_s", 0.0) > 0.0) == (name == "fleet")
         assert s["read_msg_s"] == pytest.approx(s["messages"] / s["coopnav"]["read_s"])
+        assert s["screen_msg_s"] == pytest.approx(s["messages"] / s["screen_s"])
         # The plain script reads the DR and ranges, not the truth: every message but the truth's (half the rest).
         assert s["plain"]["messages"] < s["messages"]
     # 6 minutes: 361 samples of DR and truth of 2 vehicles, and 24 ranges.
