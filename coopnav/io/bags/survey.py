@@ -15,6 +15,7 @@ from rosbags.interfaces import Connection
 from coopnav.io.bags import msgdefs
 from coopnav.io.bags.bagfile import decode, iter_messages, iter_raw, open_bag
 from coopnav.io.bags.layout import fixed_columns
+from coopnav.io.bags.mcapraw import mcap_raw
 from coopnav.io.bags.reader import raw_messages, read_embedded
 from coopnav.io.bags.ros1index import index_tables
 from coopnav.io.bags.ros1raw import ros1_raw
@@ -52,7 +53,8 @@ class BagSurvey:
         ros1: ROS1 (``True``) or ROS2.
         topics: Every topic, by name.
         embedded_map: The topic map a coopnav bag carries, if any.
-        modem_ids: Range topic to the modem ids seen in its ``src`` and ``dest``.
+        modem_ids: Range topic to the modem ids seen in its ``src`` and ``dest`` (empty when not
+            asked for: :func:`survey_of`).
         frame_ids: Odometry topic to the ``header.frame_id`` of its first message.
     """
 
@@ -96,12 +98,17 @@ def survey_bag(path: str | Path) -> BagSurvey:
         return survey_of(reader, p)
 
 
-def survey_of(reader: AnyReader, p: Path) -> BagSurvey:
+def survey_of(reader: AnyReader, p: Path, *, modem_ids: bool | None = True) -> BagSurvey:
     """:func:`survey_bag` of a bag already open (to read it once for several purposes).
+
+    The modem ids are what a guessed topic map needs, and the one part of a ROS1 or MCAP
+    survey that reads messages on every chunk (a bag's ranges lie all through it).
 
     Args:
         reader: The open reader (:func:`~coopnav.io.bags.bagfile.open_bag`).
         p: The bag, for messages.
+        modem_ids: Read the range topics' modem ids (``None``: only if the bag carries no
+            topic map, the one case a map is guessed without being asked for).
 
     Returns:
         The survey.
@@ -118,8 +125,10 @@ def survey_of(reader: AnyReader, p: Path) -> BagSurvey:
         times: dict[str, list[int]] = defaultdict(list)
         ids = _modem_ids(_timed_ranges(reader, p, times))
         spans = {t: (len(ts), min(ts), max(ts)) for t, ts in times.items()}
-    else:
+    elif modem_ids or (modem_ids is None and embedded is None):
         ids = _range_ids(reader, p, [c for c in reader.connections if c.msgtype == msgdefs.ACOUSTIC_RANGE])
+    else:
+        ids = {}
     frames: dict[str, str] = {}
     for conn, msg in _first_messages(reader, p, [c for c in reader.connections if c.msgtype == msgdefs.ODOMETRY]):
         frames.setdefault(conn.topic, str(msg.header.frame_id))
@@ -131,9 +140,9 @@ def survey_of(reader: AnyReader, p: Path) -> BagSurvey:
 
 
 def _first_messages(reader: AnyReader, p: Path, conns: list[Connection]) -> Iterator[tuple[Connection, Any]]:
-    """Each connection's first message (by time), decoded: cut from a ROS1 bag's chunk, else through rosbags."""
+    """Each connection's first message (by time), decoded: cut from a ROS1 or MCAP bag's chunk, else through rosbags."""
     for conn in conns:
-        direct = ros1_raw(reader, [conn], first_only=True)
+        direct = mcap_raw(reader, [conn], first_only=True) if reader.is2 else ros1_raw(reader, [conn], first_only=True)
         if direct is not None:
             yield from ((conn, decode(reader, p, conn, raw)) for raw in direct.raws)
             continue
@@ -209,7 +218,8 @@ def _range_ids(reader: AnyReader, p: Path, ranges: list[Connection]) -> dict[str
         if cols is None:
             slow.append(conn)
             continue
-        ids[conn.topic] |= set(np.unique(np.concatenate([cols[f] for f in _ENDS])).tolist())
+        # A set, not np.unique: its first call imports numpy.ma (60 ms) to find a few ids.
+        ids[conn.topic] |= {*cols["src"].tolist(), *cols["dest"].tolist()}
     for topic, seen in _modem_ids((conn, msg) for conn, _, msg in iter_messages(reader, p, slow)).items():
         ids[topic] |= set(seen)
     return {t: tuple(sorted(v)) for t, v in sorted(ids.items())}
