@@ -9,9 +9,9 @@
   range instead cost 2.7 s of a 6 h log's 3.9 s (``coopnav bench speed``).
 * :class:`Isam2Solver` (``isam2``): one iSAM2 update per batch of ranges.
 * :class:`FixedLagSolver` (``fixed-lag``): iSAM2 in a window; older nodes are
-  marginalised in batches (:data:`MARGINAL_BATCHES`), and the keys the graph
-  names "kept" (origins, chain ends, beacons, range unknowns) are re-stamped to
-  stay in it.
+  marginalised in batches (:data:`MARGINAL_BATCHES`) as leaves of its Bayes tree,
+  and the keys the graph names "kept" (origins, chain ends, beacons, range
+  unknowns) are re-stamped to stay in it.
 
 Every mode ends (:meth:`finalize`, or any solution the batch gives) with
 :func:`polish`: tight Levenberg-Marquardt, then Gauss-Newton steps.
@@ -288,7 +288,24 @@ class Isam2Solver:
 
 
 class FixedLagSolver(Isam2Solver):
-    """``fixed-lag``: iSAM2 in a window of ``lag_s``; keeps the last estimate of what it marginalises."""
+    """``fixed-lag``: iSAM2 in a window of ``lag_s``; keeps the last estimate of what it marginalises.
+
+    GTSAM's ``IncrementalFixedLagSmoother`` re-eliminated the whole window at every
+    marginalisation: it marks every key below the leaving ones and orders all the
+    window's keys again, and its ordering (COLAMD within "staying") then left the
+    newest nodes deep in the tree, so the update after re-eliminated it all once more
+    (``coopnav bench speed``, 1.5 h log: ~10 ms and ~7 ms against ~0.5 ms for an
+    update that marginalises nothing). Here the window is a plain ``ISAM2`` and every
+    update orders whatever it re-eliminates by the variables' stamp batches, oldest
+    first, with the keys the graph keeps (origins, range unknowns, scales, chain
+    ends) last, so along every path of the Bayes tree older batches lie below newer
+    ones and the leaving batch is the tree's bottom: ``ISAM2.marginalizeLeaves``
+    cuts it off and keeps its marginal on what it touched without re-eliminating the
+    rest. (GTSAM checks that the keys are leaves only in debug builds, so the order
+    must hold in every update, :meth:`_solve`.) Same window, same stamps, so the
+    same estimates up to the relinearisation threshold (1.5 h log: the correction at
+    every range within 1.2e-6 m of the smoother's).
+    """
 
     def __init__(self, config: SolverConfig) -> None:
         """Create the solver.
@@ -298,15 +315,12 @@ class FixedLagSolver(Isam2Solver):
         """
         self._window: deque[tuple[float, int]] = deque()
         self._stamp_of: dict[int, float] = {}
+        self._kept: set[int] = set()
         self._now = -math.inf
         self.retired: dict[int, Any] = {}
+        #: Variables re-eliminated, summed over the updates (what a marginalisation must not make whole-window).
+        self.reeliminated = 0
         super().__init__(config)
-
-    def _make(self, params: Any) -> Any:
-        return gtsam.IncrementalFixedLagSmoother(self.config.lag_s, params)
-
-    def _isam2(self) -> Any:
-        return self._isam.getISAM2()
 
     def _update(
         self, factors: gtsam.NonlinearFactorGraph, values: gtsam.Values, *,
@@ -315,33 +329,66 @@ class FixedLagSolver(Isam2Solver):
         # "now" is the newest stamp ever, not this update's: a range between existing nodes brings none.
         stamped = {key: self._batch_stamp(t) for key, t in (stamps or {}).items()}
         self._now = max(self._now, *stamped.values()) if stamped else self._now
-        stamped |= dict.fromkeys(keep, self._now)
+        self._kept = set(keep)
+        stamped |= dict.fromkeys(self._kept, self._now)
         for key, t in stamped.items():
             self._stamp_of[key] = t
             self._window.append((t, key))
-        self._retire(self._now - self.config.lag_s, values)
-        self._isam.update(factors, values, stamped)
-        self.relinearized += self._isam.getISAM2Result().getVariablesRelinearized()
+        leaving = self._leaving(self._now - self.config.lag_s, values)
+        if leaving and self._updates:
+            estimate = self._isam.calculateEstimate()
+            self.retired.update((k, estimate.atPose2(k)) for k in leaving if estimate.exists(k))
+        self._solve(factors, values)
+        if leaving:
+            self._isam.marginalizeLeaves(_key_list(leaving))
+            for key in leaving:
+                del self._stamp_of[key]
+
+    def _solve(self, factors: gtsam.NonlinearFactorGraph, values: gtsam.Values) -> None:
+        """One iSAM2 update, its re-eliminated keys grouped by their batch, the oldest first and the kept keys last.
+
+        CCOLAMD takes a group label below the number of variables it orders, so the labels
+        are the batches' ranks (a window holds at most ``MARGINAL_BATCHES + 2``), capped
+        below the number of keys this update surely re-eliminates: the new factors' and
+        the kept ones, which sit at the root and are handed over as extra keys to
+        re-eliminate. Those extra keys are left out of :attr:`relinearized` (GTSAM counts
+        every key it marks).
+        """
+        involved = {*values.keys(), *factors.keys()}
+        extra = self._kept - involved
+        params = gtsam.ISAM2UpdateParams()
+        params.extraReelimKeys = _key_list(extra)
+        batch = self.config.lag_s / MARGINAL_BATCHES
+        oldest = min(self._stamp_of.values())
+        ranks = {key: round((t - oldest) / batch) for key, t in self._stamp_of.items() if key not in self._kept}
+        top = max(0, min(max(ranks.values(), default=0) + 1, len(involved | extra) - 1))
+        groups = gtsam.KeyGroupMap()
+        for key, rank in ranks.items():
+            groups.insert2(key, min(rank, top))
+        for key in self._kept:
+            groups.insert2(key, top)
+        params.constrainedKeys = groups
+        result = self._isam.update(factors, values, params)
+        self.relinearized += result.getVariablesRelinearized() - len(extra)
+        self.reeliminated += result.getVariablesReeliminated()
 
     def _batch_stamp(self, t: float) -> float:
         """A key's stamp: its time rounded up to the next batch boundary (:data:`MARGINAL_BATCHES`)."""
         batch = self.config.lag_s / MARGINAL_BATCHES
         return math.ceil(t / batch) * batch
 
-    def _retire(self, oldest: float, new: gtsam.Values) -> None:
-        """Keep the last estimate of every node the smoother is about to marginalise."""
+    def _leaving(self, oldest: float, new: gtsam.Values) -> list[int]:
+        """The keys whose newest stamp is older than ``oldest`` (none just handed over)."""
         leaving = []
         while self._window and self._window[0][0] < oldest:
             stamp, key = self._window.popleft()
             # Only a key's newest stamp counts: kept keys are re-stamped every update.
             if self._stamp_of.get(key) == stamp and not new.exists(key):
                 leaving.append(key)
-        if leaving and self._updates:
-            values = self._isam.calculateEstimate()
-            self.retired.update((k, values.atPose2(k)) for k in leaving if values.exists(k))
+        return list(dict.fromkeys(leaving))  # a key re-stamped alike twice is in the window twice
 
     def _iterate(self) -> None:
-        self._isam.update()
+        self._solve(gtsam.NonlinearFactorGraph(), gtsam.Values())
 
     def current(self, key: int) -> Any:
         """A node's current estimate, or its last one if marginalised."""
@@ -357,11 +404,6 @@ class FixedLagSolver(Isam2Solver):
         """Every marginalised node's last estimate."""
         return dict(self.retired)
 
-    def factors(self) -> gtsam.NonlinearFactorGraph:
-        """The window's factors with the marginal factors on its oldest variables."""
-        factors: gtsam.NonlinearFactorGraph = self._isam.getFactors()
-        return factors
-
     def joint_covariance(self, keys: Sequence[int]) -> FloatArray:
         """As :class:`Isam2Solver`'s, refused for a variable that left the window."""
         solution = self.solution()
@@ -369,6 +411,13 @@ class FixedLagSolver(Isam2Solver):
         if gone:
             raise EstimatorError(f"{gtsam.DefaultKeyFormatter(gone[0])} left the fixed-lag window; use mode='batch'")
         return super().joint_covariance(keys)
+
+
+def _key_list(keys: Iterable[int]) -> Any:
+    out = gtsam.KeyList()
+    for key in keys:
+        out.push_back(key)
+    return out
 
 
 Solver = BatchSolver | Isam2Solver | FixedLagSolver
