@@ -33,6 +33,8 @@ that judge a state against a window, are :mod:`coopnav.estimators.placement`'s.
 from __future__ import annotations
 
 import math
+from collections.abc import Generator
+from typing import TypeVar
 
 import numpy as np
 
@@ -61,6 +63,19 @@ COST_TOL = 1e-10
 _MAX_DAMPING = 1e8
 #: The refinement steps after which starts that reached a cheaper one's basin stop (early merge).
 _MERGE_AT = frozenset({0, 1, 2, 4, 8, 16})
+
+_T = TypeVar("_T")
+#: A computation that pauses (yields ``None``) between pieces of work and returns a ``_T``.
+Steps = Generator[None, None, _T]
+
+
+def run_steps(steps: Steps[_T]) -> _T:
+    """Run a stepped computation (:data:`Steps`) to its end; its result."""
+    while True:
+        try:
+            next(steps)
+        except StopIteration as done:
+            return done.value  # type: ignore[no-any-return]
 
 
 def _prior_sigmas(prior: DriftPrior) -> FloatArray:
@@ -106,12 +121,14 @@ def _information(window: RangeWindow, p: FloatArray, sig: FloatArray, k: float) 
 
 def _refine(
     window: RangeWindow, starts: FloatArray, prior: DriftPrior, k: float
-) -> tuple[FloatArray, FloatArray, FloatArray]:
+) -> Steps[tuple[FloatArray, FloatArray, FloatArray]]:
     """Levenberg-Marquardt with Cauchy reweighting from every start at once: minima, costs, information.
 
     Damped, with a step kept only if it lowers the cost: undamped Gauss-Newton on a
     window of a few ranges overshoots along the poorly determined direction. Each
     start runs its own damping and stops on its own; they only share the arrays.
+    Stepped: it pauses after each piece of work over all the starts (the information, each
+    damping trial, the early merge's information), each bounded by the starts times the ranges.
     """
     sig = _prior_sigmas(prior)
     p = starts.copy()
@@ -125,6 +142,7 @@ def _refine(
         if not idx.size:
             break
         info, grad = _information(window, p[idx], sig, k)
+        yield
         # The quadratic model's best decrease g^T H^-1 g: once below the tolerance no step can
         # lower the cost by more, and the damping need not climb to its limit to find that out.
         predicted = np.einsum("mi,mi->m", grad, np.linalg.solve(info, grad[..., None])[..., 0])
@@ -151,13 +169,14 @@ def _refine(
             trial[todo[ok]], trial_cost[todo[ok]] = t[ok], tc[ok]
             pending[todo[ok]] = False
             lam_i[todo[~ok]] *= 10.0
+            yield
         moved = ~pending  # the others found no step lowering the cost: at a minimum
         converged = base_cost - trial_cost <= COST_TOL * np.maximum(base_cost, 1.0)
         p[idx[moved]], cost[idx[moved]] = trial[moved], trial_cost[moved]
         lam[idx[moved]] = np.maximum(lam_i[moved] / 10.0, 1e-9)
         active[idx[pending | (moved & converged)]] = False
         if step_no in _MERGE_AT:
-            _merge_early(window, p, cost, active, alive, sig, k)
+            yield from _merge_early(window, p, cost, active, alive, sig, k)
     info, _ = _information(window, p, sig, k)
     return p[alive], cost[alive], info[alive]
 
@@ -165,7 +184,7 @@ def _refine(
 def _merge_early(
     window: RangeWindow, p: FloatArray, cost: FloatArray, active: FloatArray, alive: FloatArray, sig: FloatArray,
     k: float,
-) -> None:  # fmt: skip
+) -> Steps[None]:  # fmt: skip
     """Stop every start that has come within one minimum's reach of a cheaper one (``alive``/``active`` in place).
 
     Two starts closer than :data:`SAME_MINIMUM` are in one basin: the final merge
@@ -178,6 +197,7 @@ def _merge_early(
     order = idx[np.argsort(cost[idx], kind="stable")]
     pos = {int(j): i for i, j in enumerate(idx)}
     kept: list[int] = []
+    yield  # their information
     for j in order:
         if kept and active[j]:
             diff = p[j] - p[kept]
@@ -244,6 +264,18 @@ def _headings(prior: DriftPrior, step: float) -> FloatArray:
 def initialise(window: RangeWindow, prior: DriftPrior, config: InitConfig, k: float = CAUCHY_K) -> Initialisation:
     """Every distinct rigid placement of the LV's DR the window's ranges allow (module docstring).
 
+    :func:`initialise_steps` run whole; its arguments, result and errors.
+    """
+    return run_steps(initialise_steps(window, prior, config, k))
+
+
+def initialise_steps(
+    window: RangeWindow, prior: DriftPrior, config: InitConfig, k: float = CAUCHY_K
+) -> Steps[Initialisation]:
+    """:func:`initialise` in pieces: it pauses after the closed-form starts and after each refinement step.
+
+    An onboard graph spreads a re-check over several updates this way; the result is the same.
+
     Args:
         window: The ranges.
         prior: The unknown offset's prior (``offset_sigma_m``, ``heading_offset_sigma``).
@@ -263,7 +295,8 @@ def initialise(window: RangeWindow, prior: DriftPrior, config: InitConfig, k: fl
     )
     # A closed-form shift already off the principal line is its own mirror image: refine each start once.
     _, first = np.unique(starts, axis=0, return_index=True)
-    minima, costs, infos = _refine(window, starts[np.sort(first)], prior, k)
+    yield
+    minima, costs, infos = yield from _refine(window, starts[np.sort(first)], prior, k)
     finite = np.all(np.isfinite(minima), axis=1) & np.all(np.isfinite(infos), axis=(1, 2))
     minima, costs, infos = minima[finite], costs[finite], infos[finite]
     covs = np.linalg.inv(infos)

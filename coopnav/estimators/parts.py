@@ -152,6 +152,11 @@ class InitConfig:
         heading_step_deg: The rotation grid's step: within it Gauss-Newton reaches the minimum
             (the cost's basin in rotation is about a radian wide for ranges near the
             track's span; 5 deg is a tenth of that).
+        recheck_steps: Incremental graphs spread each re-check over the updates after it falls
+            due, this many of its pieces an update (one pass of the search over all its
+            starts, or one placement compared: each about a millisecond), so no update pays
+            for a whole search (tens of milliseconds); 0 runs each re-check whole in the
+            update it falls due.
     """
 
     min_ranges: int = 6
@@ -159,6 +164,7 @@ class InitConfig:
     recheck_every: int = 20
     window_ranges: int = 40
     heading_step_deg: float = 5.0
+    recheck_steps: int = 8
 
     def __post_init__(self) -> None:
         validate.int_at_least("min_ranges", self.min_ranges, 3)
@@ -166,6 +172,7 @@ class InitConfig:
         validate.int_at_least("recheck_every", self.recheck_every, 1)
         validate.int_at_least("window_ranges", self.window_ranges, self.min_ranges)
         validate.in_range("heading_step_deg", self.heading_step_deg, 0.01, 90.0, "deg")
+        validate.int_at_least("recheck_steps", self.recheck_steps, 0)
 
 
 @dataclass(frozen=True, slots=True)

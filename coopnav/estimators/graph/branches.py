@@ -40,8 +40,9 @@ import numpy as np
 
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.core import PoseGraph
+from coopnav.estimators.graph.rigid import moved_part
 from coopnav.estimators.graph.solvers import BatchSolver
-from coopnav.estimators.hypotheses import initialise
+from coopnav.estimators.hypotheses import Steps, initialise_steps, run_steps
 from coopnav.estimators.inputs import RangeObs
 from coopnav.estimators.placement import Initialisation, RangeWindow, variance_factor_bound
 from coopnav.estimators.placement import fits as window_fits
@@ -84,6 +85,7 @@ class _Sample:
     range_m: float
     sigma_m: float
     stated_m: float
+    factor: Any = None  # the range's factor in the graph (what a stepped re-check compares on)
 
 
 class _Newest(NamedTuple):
@@ -130,12 +132,12 @@ class BranchGuard:
     _since_check: int = 0
     radii: RingRadii = field(default_factory=RingRadii)
 
-    def record(self, obs: RangeObs, lv_key: int, fv_key: int) -> None:
-        """Note a range that joined the graph."""
+    def record(self, obs: RangeObs, lv_key: int, fv_key: int, factor: Any = None) -> None:
+        """Note a range that joined the graph (``factor``: its factor there, for :meth:`check_steps`)."""
         pair = self.config.pair
         sigma = self.config.range_sigma((pair.lv, pair.fv), obs.sigma_m)
         self.samples.append(_Sample(lv_key, fv_key, (obs.lv.north, obs.lv.east), (obs.fv.north, obs.fv.east),
-                                    obs.horizontal_m, sigma, obs.sigma_m))  # fmt: skip
+                                    obs.horizontal_m, sigma, obs.sigma_m, factor))  # fmt: skip
         self.radii.add(obs.t, obs.horizontal_m)
         self._since_check += 1
 
@@ -169,10 +171,15 @@ class BranchGuard:
     def _search(
         self, fv: FloatArray, lv: FloatArray, origin: FloatArray, chosen: list[_Sample]
     ) -> tuple[Initialisation, RangeWindow]:
+        return run_steps(self._search_steps(fv, lv, origin, chosen))
+
+    def _search_steps(
+        self, fv: FloatArray, lv: FloatArray, origin: FloatArray, chosen: list[_Sample]
+    ) -> Steps[tuple[Initialisation, RangeWindow]]:
         window = _window(fv, lv, origin, chosen)
         self.checks += 1
         self._since_check = 0
-        init = initialise(window, self.config.prior, self.config.init, self.config.robust.k)
+        init = yield from initialise_steps(window, self.config.prior, self.config.init, self.config.robust.k)
         self.variance_factor = init.variance_factor
         return init, window
 
@@ -258,7 +265,54 @@ class BranchGuard:
                 moved = core.solver.minimum(moved)
                 delta = 2.0 * (float(graph.error(moved)) - base)
             found.append((delta, move, moved))
+        won = self._decide(found, fits, init, current)
+        return None if won is None else won[2]
+
+    def check_steps(self, core: PoseGraph, lv: str, values: gtsam.Values) -> Steps[Any | None]:
+        """:meth:`check` (not ``resolve``) in pieces: the search a step at a time, then one placement at a time.
+
+        Each placement is compared on the factors a rigid move of the LV's chain changes
+        (:func:`~coopnav.estimators.graph.rigid.moved_part`): every other factor keeps its
+        error, so the difference is the whole graph's without evaluating all of it.
+
+        Args:
+            core: The graph.
+            lv: The LV's name.
+            values: The current values of every variable the newest window and the compared
+                factors hold (a snapshot: the graph moves on while the steps run).
+
+        Returns:
+            The rigid move (a ``Pose2``) of the LV's chain onto a better branch, or ``None``.
+        """
+        newest = self._newest(values)
+        if newest is None:
+            return None
+        chosen, l_sol, f_sol, fv, lv_now = newest
+        # The compared factors as the solver holds them now, before the graph moves on.
+        part = moved_part(core, lv, ((s.lv_key, s.factor) for s in reversed(self.samples)), core.solver.solution(),
+                          values)  # fmt: skip
+        init, window = yield from self._search_steps(fv, lv_now, lv_now[0].copy(), chosen)
+        fits = window_fits(window, 1.0 - _CONSISTENT, self.variance_factor, self.config.robust.k)
+        self.fits = fits
+        current = init.unmoved()
+        found: list[tuple[float, Any, Any]] = []
+        p_min = self.config.init.ambiguity_probability
+        for i, (h, w) in enumerate(zip(init.hypotheses, init.weights, strict=True)):
+            if i == current or (fits and w <= p_min):
+                continue  # as in check
+            placed = np.array([h.correction(p) + p for p in lv_now])
+            move = rigid_fit(l_sol, f_sol + (placed - fv))
+            found.append((part.delta(move), move, None))
+            yield
+        won = self._decide(found, fits, init, current)
+        return None if won is None else won[1]
+
+    def _decide(
+        self, found: list[tuple[float, Any, Any]], fits: bool, init: Initialisation, current: int | None
+    ) -> tuple[float, Any, Any] | None:
+        """The winning ``(delta, move, moved values)`` of a check's placements, or ``None`` (the alternatives kept)."""
         found.sort(key=lambda f: f[0])
+        p_min = self.config.init.ambiguity_probability
         # Rejected by its window: it does not fit the ranges, or (when no rigid placement fits
         # them at the stated noise, so the variance factor is inflated and every placement
         # "fits" at it) another placement is so much better that the current one is implausible.
@@ -268,11 +322,10 @@ class BranchGuard:
         if found and found[0][0] < -self._threshold and rejected:
             self.switched += 1
             self.alternatives = ()
-            return found[0][2]
+            return found[0]
         odds = [(math.exp(-max(d, 0.0) / (2.0 * self.variance_factor)), m) for d, m, _ in found]
         total = 1.0 + sum(o for o, _ in odds)
-        p = self.config.init.ambiguity_probability
-        self.alternatives = tuple(Alternative(m, o / total) for o, m in odds if o / total > p)
+        self.alternatives = tuple(Alternative(m, o / total) for o, m in odds if o / total > p_min)
         return None
 
     def widen(self, cov: FloatArray, lv_position: FloatArray, t: float) -> tuple[FloatArray, EstimateStatus]:

@@ -93,6 +93,7 @@ class PoseGraph:
         self.reseeded = 0
         self.gauge = config.pair.fv
         self.terms: list[Term] = []
+        self.origin_priors: dict[str, Any] = {}  # each vehicle's origin prior (what a rigid move of its chain changes)
 
     # --- construction -----------------------------------------------------------------------
     def _insert(self, key: int, value: Any, t: float) -> None:
@@ -196,7 +197,8 @@ class PoseGraph:
         pinned = vehicle == self.gauge or bool(self.config.beacons)
         sigmas = prior.origin_sigmas() if pinned else prior.offset_origin_sigmas()
         noise = gtsam.noiseModel.Diagonal.Sigmas(np.array(sigmas))
-        self._add_factor(gtsam.PriorFactorPose2(key, pose_of(origin), noise))
+        self.origin_priors[vehicle] = gtsam.PriorFactorPose2(key, pose_of(origin), noise)
+        self._add_factor(self.origin_priors[vehicle])
         if self.config.scale_in_state:
             scale_key = self._scales[vehicle] = odometry_scale_key(chain.label)
             start = self.config.scale_of(vehicle)
@@ -227,7 +229,7 @@ class PoseGraph:
 
     def add_range(
         self, ends: tuple[str, str], keys: tuple[int, int], t: float, horizontal_m: float, sigma_m: float
-    ) -> None:
+    ) -> Any:
         """A range factor between a vehicle's node and another vehicle's node or a beacon.
 
         Args:
@@ -237,6 +239,9 @@ class PoseGraph:
             horizontal_m: The range projected to the horizontal.
             sigma_m: The range's own one-sigma (the link's ``range_sigma_by_link``, then
                 ``ranges.sigma_m``, win).
+
+        Returns:
+            The range factor.
         """
         cfg = self.config
         link = link_name(*ends)
@@ -245,9 +250,11 @@ class PoseGraph:
         scale = None if which is None else self.static(SCALE if which == "common" else scale_name(link), t)
         term = RangeTerm(ends, keys, ends[1] not in cfg.beacons, horizontal_m, sigma_m, bias, scale)
         self._range_sigma_min = min(self._range_sigma_min, cfg.range_sigma(ends, sigma_m))
-        self._add_factor(term.factor(cfg), term)
+        factor = term.factor(cfg)
+        self._add_factor(factor, term)
         self.ranges_used += 1
         self._gathered += 1
+        return factor
 
     # --- solving ----------------------------------------------------------------------------
     def flush(self, *, force: bool = False) -> None:

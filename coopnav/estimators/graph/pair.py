@@ -19,7 +19,8 @@ from __future__ import annotations
 import dataclasses
 import logging
 from collections import Counter
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
+from functools import partial
 from typing import Any
 
 import gtsam
@@ -32,6 +33,7 @@ from coopnav.estimators.graph.core import PoseGraph
 from coopnav.estimators.graph.indeterminate import indeterminate_is_estimator_error, is_indeterminate
 from coopnav.estimators.graph.relative import relative_estimate_and_lv
 from coopnav.estimators.graph.solvers import Solver
+from coopnav.estimators.hypotheses import Steps
 from coopnav.estimators.inputs import RangeObs, RelativeInputs, prior_estimate
 from coopnav.estimators.track import DrTrack
 from coopnav.messages import Message, RelativeEstimate
@@ -63,6 +65,7 @@ class PairGraph:
         self.unused: Counter[str] = Counter()
         self.branches = BranchGuard(self.config)
         self.calibration: Calibration | None = None
+        self._pending: Steps[Any | None] | None = None  # a re-check under way (InitConfig.recheck_steps)
 
     @property
     def core(self) -> PoseGraph:
@@ -130,12 +133,17 @@ class PairGraph:
             self._core.flush(force=True)
             return
         self._core.flush()
+        if self._pending is not None:
+            self._step_recheck()
         # The batch re-checks only where it has just solved: between its checkpoints the newest
         # nodes are dead reckoning from the last solve, which no window of ranges fits, and a
         # placement compared with them wins for the wrong reason (a Cauchy graph moved that way
         # stayed 20 m off).
-        if guard.due and self._core.solver.settled:
-            self._recheck(resolve=False)
+        elif guard.due and self._core.solver.settled:
+            if self.smoothed or not self.config.init.recheck_steps:
+                self._recheck(resolve=False)
+            else:
+                self._start_recheck()
 
     def _lv_origin(self) -> tuple[float, float]:
         origin = self._core.chains[self.config.pair.lv].dr[0]
@@ -153,15 +161,61 @@ class PairGraph:
             current = core.minimum()
             core.reseed(current)
         better = self.branches.check(core, self.config.pair.lv, current, resolve=resolve)
-        if better is None:
-            return
+        if better is not None:
+            self._take_branch(lambda: better)
+
+    def _start_recheck(self) -> None:
+        """Begin a re-check spread over this and the next updates (:meth:`BranchGuard.check_steps`).
+
+        It works on a snapshot: the solver's values now, with the last estimates of the
+        newest window's nodes that already left a fixed-lag window.
+        """
+        core = self._core
+        core.flush(force=True)
+        view = self._snapshot()
+        if core.can_reseed and not self.branches.fit_now(view):
+            _LOG.info("the incremental solution no longer fits the newest ranges; restarting it from its minimum")
+            core.reseed(core.minimum())
+            view = self._snapshot()
+        self._pending = self.branches.check_steps(core, self.config.pair.lv, view)
+        self._step_recheck()
+
+    def _snapshot(self) -> gtsam.Values:
+        core = self._core
+        view = gtsam.Values(core.solver.solution())
+        for s in self.branches.samples[-self.config.init.window_ranges :]:
+            for key in (s.lv_key, s.fv_key):
+                last = None if view.exists(key) else core.solver.marginalised(key)
+                if last is not None:
+                    view.insert(key, last)
+        return view
+
+    def _step_recheck(self) -> None:
+        """Run the re-check under way for ``init.recheck_steps`` more pieces; take its answer when it ends."""
+        assert self._pending is not None
+        for _ in range(self.config.init.recheck_steps):
+            try:
+                next(self._pending)
+            except StopIteration as done:
+                self._pending = None
+                if done.value is not None:  # moved from the values now: the check's snapshot is some updates old
+                    self._take_branch(partial(self._moved, done.value))
+                return
+
+    def _moved(self, move: Any) -> gtsam.Values:
+        """The current values with the LV's chain moved rigidly by ``move``."""
+        return self._core.turned(self._core.current_values(), self.config.pair.lv, move)
+
+    def _take_branch(self, better: Callable[[], gtsam.Values]) -> None:
+        """Move to a better branch (its values, made if needed), or flag the estimates if the graph cannot restart."""
+        core = self._core
         if not core.can_reseed:
             _LOG.warning("a better branch fits the newest ranges, but this graph cannot restart on it "
                          "(fixed-lag, or keep_history=False); estimates are flagged inconsistent")  # fmt: skip
             self.branches.variance_factor = max(self.branches.variance_factor, 1e6)
             return
         _LOG.warning("the ranges fit another placement of the LV's track better; the solution moved to it")
-        core.reseed(better)
+        core.reseed(better())
 
     def _tracks(self) -> dict[str, DrTrack]:
         return {self.config.pair.lv: self._inputs.lv, self.config.pair.fv: self._inputs.fv}
@@ -179,8 +233,8 @@ class PairGraph:
         # The LV's chain first, as the pair's keys have always been made.
         key_lv = core.node(pair.lv, tracks[pair.lv], obs.t, extra)
         key_fv = core.node(pair.fv, tracks[pair.fv], obs.t)
-        core.add_range((pair.lv, pair.fv), (key_lv, key_fv), obs.t, obs.horizontal_m, obs.sigma_m)
-        self.branches.record(obs, key_lv, key_fv)
+        factor = core.add_range((pair.lv, pair.fv), (key_lv, key_fv), obs.t, obs.horizontal_m, obs.sigma_m)
+        self.branches.record(obs, key_lv, key_fv, factor)
         return True
 
     @indeterminate_is_estimator_error
@@ -210,6 +264,7 @@ class PairGraph:
             self._finalize_once()
 
     def _finalize_once(self) -> None:
+        self._pending = None  # the end's own re-check below supersedes one under way
         if not self._core.chains:
             return
         guard = self.branches
