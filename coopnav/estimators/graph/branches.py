@@ -291,6 +291,11 @@ class BranchGuard:
         # The compared factors as the solver holds them now, before the graph moves on.
         part = moved_part(core, lv, ((s.lv_key, s.factor) for s in reversed(self.samples)), core.solver.solution(),
                           values)  # fmt: skip
+        # The ranges that left a fixed-lag window are never compared again: let their factors go.
+        for i in range(len(self.samples) - part.ranges - 1, -1, -1):
+            if self.samples[i].factor is None:
+                break
+            self.samples[i].factor = None
         init, window = yield from self._search_steps(fv, lv_now, lv_now[0].copy(), chosen)
         fits = window_fits(window, 1.0 - _CONSISTENT, self.variance_factor, self.config.robust.k)
         self.fits = fits

@@ -29,12 +29,14 @@ class MovedPart:
         values: The values (a copy: every variable of ``graph``).
         keys: The chain's nodes among their variables.
         base: ``graph``'s error at ``values``.
+        ranges: How many of the ranges given are in it (the newest).
     """
 
     graph: gtsam.NonlinearFactorGraph
     values: gtsam.Values
     keys: tuple[int, ...]
     base: float
+    ranges: int
 
     def delta(self, move: Any) -> float:
         """Twice the error's rise (the robust chi-square's) when the chain is moved by ``move`` (a ``Pose2``)."""
@@ -52,9 +54,10 @@ def moved_part(
     Args:
         core: The graph (its origin prior of the vehicle).
         vehicle: The vehicle whose chain moves.
-        ranges: ``(node key, range factor)`` of every range from one of its nodes, newest
-            first; those whose variables are all in ``in_graph`` are the part (a fixed-lag
-            window's own ranges: the older ones left it with their nodes).
+        ranges: ``(node key, range factor or None)`` of every range from one of its nodes,
+            newest first; those up to the first whose variables are not all in ``in_graph``
+            are the part (a fixed-lag window's own ranges: the older ones left it with their
+            nodes).
         in_graph: The variables the solver holds.
         values: The values to evaluate at (holding every variable of the part).
 
@@ -63,12 +66,14 @@ def moved_part(
     """
     graph = gtsam.NonlinearFactorGraph()
     keys: list[int] = []
+    used = 0
     for key, factor in ranges:
-        variables = factor.keys()  # a KeyVector
-        if not all(in_graph.exists(k) for k in variables):
+        # None: a range whose factor was let go when it left the window (and every older one did).
+        if factor is None or not all(in_graph.exists(k) for k in factor.keys()):  # noqa: SIM118 (a KeyVector)
             break  # older ranges left the window before this one
         graph.add(factor)
         keys.append(key)
+        used += 1
     prior = core.origin_priors[vehicle]
     origin = prior.keys()[0]
     if in_graph.exists(origin):
@@ -76,4 +81,4 @@ def moved_part(
         keys.append(origin)
     copy = gtsam.Values(values)
     # Ranges at one time share a node: each node moves once.
-    return MovedPart(graph, copy, tuple(dict.fromkeys(keys)), float(graph.error(copy)))
+    return MovedPart(graph, copy, tuple(dict.fromkeys(keys)), float(graph.error(copy)), used)
