@@ -316,6 +316,8 @@ class FixedLagSolver(Isam2Solver):
         self._window: deque[tuple[float, int]] = deque()
         self._stamp_of: dict[int, float] = {}
         self._kept: set[int] = set()
+        self._labels: dict[int, int] = {}  # each window key's elimination group, as ``_groups`` holds it
+        self._groups = gtsam.KeyGroupMap()
         self._now = -math.inf
         self.retired: dict[int, Any] = {}
         #: Variables re-eliminated, summed over the updates (what a marginalisation must not make whole-window).
@@ -362,12 +364,16 @@ class FixedLagSolver(Isam2Solver):
         oldest = min(self._stamp_of.values())
         ranks = {key: round((t - oldest) / batch) for key, t in self._stamp_of.items() if key not in self._kept}
         top = max(0, min(max(ranks.values(), default=0) + 1, len(involved | extra) - 1))
-        groups = gtsam.KeyGroupMap()
-        for key, rank in ranks.items():
-            groups.insert2(key, min(rank, top))
-        for key in self._kept:
-            groups.insert2(key, top)
-        params.constrainedKeys = groups
+        labels = {key: min(rank, top) for key, rank in ranks.items()} | dict.fromkeys(self._kept, top)
+        # Only the labels that changed go to GTSAM's map: a window's worth of inserts cost ~1 ms an update.
+        for key in self._labels.keys() - labels.keys():
+            self._groups.erase(key)
+        for key, label in labels.items():
+            if self._labels.get(key) != label:
+                self._groups.erase(key)
+                self._groups.insert2(key, label)
+        self._labels = labels
+        params.constrainedKeys = self._groups
         result = self._isam.update(factors, values, params)
         self.relinearized += result.getVariablesRelinearized() - len(extra)
         self.reeliminated += result.getVariablesReeliminated()
