@@ -203,25 +203,13 @@ NOTES = [
     "",
     "## Plaza1 / Plaza2",
     "",
-    "The fleet graph takes the calibration (its core is the same PoseGraph; FleetGraph.renoise). With no "
-    "per-dataset settings (the defaults, only the beacons given), batch, calibrated (measured by hand with "
-    "calibrate() on FleetGraph.core, not yet a bench variant):",
-    "",
-    "```",
-    "dataset  model   uncalibrated  calibrated  best committed  wall (uncal -> cal)",
-    "plaza1   plain      2.757 m      3.434 m      0.246 m       25 s -> 378 s (11 iterations)",
-    "plaza2   plain     16.177 m      2.169 m      0.205 m       24 s -> 336 s (18 iterations)",
-    "```",
-    "",
-    "Far from the 10 % goal, for two reasons. (1) The model: the committed best needs the range scale "
-    "unknown (the ranges read 6.5 % long). Without it the calibration turns the misfit into an odometry "
-    "scale of -6.2 % / -6.6 % and per-beacon sigmas of 0.6 to 3.8 m (their biases). With `ranges.scale` "
-    "the ranges are Python CustomFactors, and each calibration re-solve is a minutes-long "
-    "Levenberg-Marquardt: the uncalibrated Plaza2 run with the defaults had not finished after 25 min. That "
-    "needs a C++ range factor with a scale before calibration can run there. (2) The bound: Plaza2's gyro "
-    "walks about 120x the default heading walk (60 deg/sqrt(h) tuned), past the 100x bound, and it ends "
-    "at the bound (50 deg/sqrt(h)). The 11-18 iterations of 20-30 s each are the exact hat diagonal over "
-    "some 4,000 factors and the solve; the bench does not run these yet.",
+    "Measured by `coopnav bench plaza` (its `fg-batch-defaults` row, in `plaza.md`): `coopnav smooth "
+    "plaza1.pyfg` with no settings at all. The fleet batch calibrates there because its ranges reach fixed "
+    "beacons, a length standard, and with them it also estimates a common range scale "
+    '(`ranges.scale="auto"`): the ranges read 6.5 % long, and without that unknown the calibration '
+    "turns the misfit into odometry scales of -6.2 % / -6.6 % and per-beacon sigmas of 0.6-3.8 m. "
+    "Plaza2's gyro walks about 120 times the default heading walk, past the 100x bound, so its heading "
+    "walk ends at the bound (50 deg/sqrt(h)).",
 ]
 
 
