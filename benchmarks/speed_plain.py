@@ -53,9 +53,8 @@ def plain_settings(cfg: GraphConfig, gauge: str, pair: tuple[str, str] | None) -
     Raises:
         ValueError: If ``cfg`` has what the plain graph does not model.
     """
-    unmodelled = (cfg.ranges.bias, cfg.ranges.scale != "off", cfg.ranges.bias_links, cfg.ranges.scale_links,
-                  cfg.odometry_by_vehicle, cfg.odometry_scale, cfg.range_sigma_by_link, cfg.beacons,
-                  cfg.ranges.sigma_m is not None)  # fmt: skip
+    unmodelled = (cfg.ranges.has_unknowns, cfg.odometry_by_vehicle, cfg.odometry_scale, cfg.range_sigma_by_link,
+                  cfg.beacons, cfg.ranges.sigma_m is not None)  # fmt: skip
     if cfg.robust.kind != "cauchy" or any(unmodelled):
         raise ValueError("the plain graph models a Cauchy kernel, one DR noise and each range's own sigma only")
     prior, odo = cfg.prior, cfg.odometry
