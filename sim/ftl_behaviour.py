@@ -193,7 +193,8 @@ class FtlFollowerBehaviour:
             return  # until its leader has reported, it has no plan to give (the requests are retried)
         correction = self.controller.correction
         slotted = slotted_plan(belief, correction, self.slot)
-        plan = followers_plan((nav.north, nav.east), waypoint, speed, slotted, self.config.relay.tolerance_m)
+        plan = followers_plan((nav.north, nav.east), waypoint, speed, slotted, self.config.relay.tolerance_m,
+                              self.controller.follower.track)  # fmt: skip
         if self.relay is not None:
             requests = [m for m in inbox if isinstance(m, StatusRequest) and m.dst == self.name]
             for dst, report in self.relay.step(t, nav, plan, requests).reports:

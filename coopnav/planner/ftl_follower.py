@@ -24,6 +24,7 @@ import math
 from collections.abc import Sequence
 
 from coopnav.errors import ConfigError, MessageError
+from coopnav.frames import course_of
 from coopnav.messages import NavSample, Point2, RelativeEstimate, StatusReport
 from coopnav.planner.carrot import FtlCommand, plan
 from coopnav.planner.correction_procedure import range_check_error, tp_position, tp_speed
@@ -98,6 +99,7 @@ class FtlFollower:
         self._tp_asked: float | None = None
         self._heard = Heard(name, leader, followers)
         self._neighbours: tuple[Neighbour, ...] = ()
+        self._track: tuple[Point2, Point2 | None] | None = None
 
     @property
     def lv_estimate(self) -> Point2 | None:
@@ -108,6 +110,16 @@ class FtlFollower:
     def neighbours(self) -> tuple[Neighbour, ...]:
         """The other vehicles heard of, as predicted at the last step (in the FV's DR frame)."""
         return self._neighbours
+
+    @property
+    def track(self) -> tuple[Point2, Point2 | None] | None:
+        """The end of the LV's track the FV flies (and the LV's waypoint after it), in its own DR frame.
+
+        ``None`` unless it follows or completes a track. It flies through that end whatever
+        carrot it steers to on the way (the raster rule), so a follower of it that is told
+        this end turns where it turns (:func:`~coopnav.planner.relay.followers_plan`).
+        """
+        return self._track
 
     @property
     def belief(self) -> StatusReport | None:
@@ -159,6 +171,8 @@ class FtlFollower:
         if self._belief is not None:  # every state's safety rule works against the LV as predicted now
             self._lv_estimate = self._corrected(self._belief, correction)
         waypoint, speed, ask, act_reason = self._act(t, own_pos, correction, distances_m)
+        following = self.state in ("follow", "complete_track") and self._leg is not None
+        self._track = self._track_end(correction) if following else None
         speed = self._out_of_the_way(own_pos, waypoint, speed)
         self._neighbours = self._heard.now(t, correction)
         waypoint, speed, cleared = clear_of(self.config.ftl, waypoint, speed, own_pos, self._neighbours)
@@ -314,13 +328,7 @@ class FtlFollower:
         cmd = self._plan(t, correction, own_pos, distances_m)  # refreshes the LV estimate
         assert self._leg is not None
         assert self._belief is not None
-        # The end of the LV's track; in a formation, of its track moved abeam.
-        leg = self._leg_report()
-        assert leg.current_wp is not None
-        nxt = None if leg.next_wp is None else corrected_point(leg.next_wp, correction)
-        track_end = formation_waypoint(corrected_point(leg.current_wp, correction), leg.course, nxt,
-                                       self.config.ftl.starboard_m)  # fmt: skip
-        waypoint = self._safe(track_end, own_pos)
+        waypoint = self._safe(self._track_end(correction)[0], own_pos)
         if math.dist(own_pos, waypoint) > self.config.arrival_radius_m:
             # The arrival speed, still never closing on the LV inside the carrot's offset.
             speed = gap_limited_speed(self.config.ftl, self._track_speed, own_pos, cmd.lv_estimate,
@@ -357,6 +365,21 @@ class FtlFollower:
         return f"{why}: procedure done, following"
 
     # --- helpers --------------------------------------------------------------------------------
+    def _track_end(self, correction: RelativeEstimate | None) -> tuple[Point2, Point2 | None]:
+        """The end of the LV's track on the leg followed (in a formation, of its track moved abeam), and the next.
+
+        The next is the LV's waypoint after the leg's, moved abeam of the leg into it (no turn after it is known).
+        """
+        leg = self._leg_report()
+        assert leg.current_wp is not None
+        starboard = self.config.ftl.starboard_m
+        end = corrected_point(leg.current_wp, correction)
+        nxt = None if leg.next_wp is None else corrected_point(leg.next_wp, correction)
+        track_end = formation_waypoint(end, leg.course, nxt, starboard)
+        if nxt is None or math.dist(nxt, end) == 0.0:
+            return track_end, None
+        return track_end, formation_waypoint(nxt, float(course_of((nxt[0] - end[0], nxt[1] - end[1]))), None, starboard)
+
     def _corrected(self, belief: StatusReport, correction: RelativeEstimate | None) -> Point2:
         return corrected_point((belief.north, belief.east), correction)
 

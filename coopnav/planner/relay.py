@@ -41,10 +41,18 @@ __all__ = ["FollowerRelay", "RelayConfig", "followers_plan"]
 _PACKET_S = 2.0
 
 
-def followers_plan(here: Point2, waypoint: Point2, speed: float, slotted: LeaderPlan, tolerance_m: float) -> LeaderPlan:
+def followers_plan(
+    here: Point2, waypoint: Point2, speed: float, slotted: LeaderPlan, tolerance_m: float,
+    track: tuple[Point2, Point2 | None] | None = None,
+) -> LeaderPlan:  # fmt: skip
     """The plan a follower reports: from where it is, to the waypoint it steers to, then on along its slot.
 
-    The point after the commanded waypoint is the slotted plan's current waypoint,
+    A follower on its way to the end of the track it flies (its carrot, or the end itself,
+    within ``tolerance_m`` of the line from it to that end) reports that end and the
+    waypoint after it: it turns there (the raster rule), and a follower of it told only of
+    its carrot would turn toward the next carrot early and cut the corner, gaining on it by
+    as much as the leg between two turns. Otherwise (a waypoint the safety rules moved off
+    its way) the point after the commanded waypoint is the slotted plan's current waypoint,
     or its next one if the follower is already steering within ``tolerance_m`` of it.
 
     Args:
@@ -53,14 +61,28 @@ def followers_plan(here: Point2, waypoint: Point2, speed: float, slotted: Leader
         speed: The speed it is commanded (m/s).
         slotted: Its slotted plan (:func:`~coopnav.planner.convoy.slotted_plan`).
         tolerance_m: How near two points count as one (m).
+        track: The end of the track it flies and the waypoint after it
+            (:attr:`~coopnav.planner.ftl_follower.FtlFollower.track`), if it follows one.
 
     Returns:
         The plan to report.
     """
+    if track is not None and _off_line(waypoint, here, track[0]) <= tolerance_m:
+        return LeaderPlan(here, track[0], track[1], speed)
     after = slotted.current_wp
     if after is not None and math.dist(after, waypoint) <= tolerance_m:
         after = slotted.next_wp
     return LeaderPlan(here, waypoint, after, speed)
+
+
+def _off_line(point: Point2, start: Point2, end: Point2) -> float:
+    """The distance from a point to the segment from ``start`` to ``end`` (m)."""
+    leg = (end[0] - start[0], end[1] - start[1])
+    length2 = leg[0] * leg[0] + leg[1] * leg[1]
+    along = 0.0
+    if length2 > 0.0:
+        along = min(1.0, max(0.0, ((point[0] - start[0]) * leg[0] + (point[1] - start[1]) * leg[1]) / length2))
+    return math.dist(point, (start[0] + along * leg[0], start[1] + along * leg[1]))
 
 
 def _moved(a: Point2 | None, b: Point2 | None, tolerance_m: float) -> bool:
@@ -137,11 +159,30 @@ class FollowerRelay:
         Returns:
             The reports to send.
         """
+        plan = self._steady(plan)
         changed = self._off(t, nav, plan)
         action = self.logic.serve(t, nav, plan, requests, changed=changed)
         if changed:
             self._told = self.logic.report(t, nav, plan)
         return action
+
+    def _steady(self, plan: LeaderPlan) -> LeaderPlan:
+        """The plan with each waypoint within the tolerance of one told kept as told.
+
+        A follower's correction of its leader's frame moves every waypoint a little at each
+        range; told as moved, each would be a new plan to its followers
+        (:func:`~coopnav.planner.lv_belief.is_retask`), who would drop the track they complete.
+        """
+        told = self._told
+        if told is None:
+            return plan
+        known = [p for p in (told.current_wp, told.next_wp) if p is not None]
+
+        def kept(p: Point2 | None) -> Point2 | None:
+            near = None if p is None else next((k for k in known if math.dist(k, p) <= self.config.tolerance_m), None)
+            return p if near is None else near
+
+        return LeaderPlan(plan.previous_wp, kept(plan.current_wp), kept(plan.next_wp), plan.speed)
 
     def _off(self, t: float, nav: NavSample, plan: LeaderPlan) -> bool:
         told, cfg = self._told, self.config

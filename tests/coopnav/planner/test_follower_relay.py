@@ -8,8 +8,10 @@ import pytest
 from tolerances import float_tolerance
 
 from coopnav.errors import ConfigError, MessageError
-from coopnav.messages import NavSample, RelativeEstimate, StatusRequest
+from coopnav.messages import NavSample, RelativeEstimate, StatusReport, StatusRequest
+from coopnav.planner import FtlFollower, FtlFollowerConfig
 from coopnav.planner.convoy import in_leader_frame
+from coopnav.planner.ftl_config import FtlConfig
 from coopnav.planner.ftl_leader import LeaderPlan
 from coopnav.planner.relay import FollowerRelay, RelayConfig, followers_plan
 
@@ -31,6 +33,38 @@ def test_the_plan_reported_is_the_commanded_waypoint_then_the_slot() -> None:
     # Steering within the tolerance of the slot's waypoint: the slot's next one comes after it.
     near = followers_plan((10.0, 0.0), (82.0, 0.0), 1.5, SLOTTED, 5.0)
     assert near.next_wp == (100.0, 35.0)
+
+
+def test_on_its_way_to_the_end_of_its_track_it_reports_that_end_and_the_next() -> None:
+    # Steering to its carrot (70, 0) on the way to the track's end (100, 0), then east to (100, 50).
+    track = ((100.0, 0.0), (100.0, 50.0))
+    plan = followers_plan((10.0, 0.0), (70.0, 0.0), 1.8, SLOTTED, 5.0, track)
+    assert (plan.previous_wp, plan.current_wp, plan.next_wp, plan.speed) == ((10.0, 0.0), (100.0, 0.0),
+                                                                            (100.0, 50.0), 1.8)  # fmt: skip
+    # 4 m off the line to the end is on its way; 6 m off (a waypoint the safety rules moved) is not.
+    assert followers_plan((10.0, 0.0), (70.0, 4.0), 1.8, SLOTTED, 5.0, track).current_wp == (100.0, 0.0)
+    aside = followers_plan((10.0, 0.0), (70.0, 6.0), 1.8, SLOTTED, 5.0, track)
+    assert (aside.current_wp, aside.next_wp) == ((70.0, 6.0), (85.0, 0.0))
+    # Past the end by less than the tolerance is at it; by more is beyond its turn, no way to it.
+    assert followers_plan((10.0, 0.0), (104.0, 0.0), 1.8, SLOTTED, 5.0, track).current_wp == (100.0, 0.0)
+    assert followers_plan((10.0, 0.0), (106.0, 0.0), 1.8, SLOTTED, 5.0, track).current_wp == (106.0, 0.0)
+
+
+def test_waypoints_moved_within_the_tolerance_are_told_as_before() -> None:
+    # A new correction moves the track's end 3 m: its followers keep the plan they complete.
+    relay = FollowerRelay("fv1", ("fv2",), CFG)
+    relay.step(0.0, nav(0.0, 0.0), LeaderPlan((0.0, 0.0), (90.0, 0.0), (90.0, 60.0), 1.5), [])
+    moved = LeaderPlan((45.0, 3.0), (90.0, 3.0), (92.0, 62.0), 1.5)
+    told = relay.step(30.0, nav(30.0, 45.0, 3.0), moved, []).reports  # the refresh
+    assert [(r.current_wp, r.next_wp) for _, r in told] == [((90.0, 0.0), (90.0, 60.0))]
+    # Past the end, the next one told stays as told when it comes up as the current one.
+    on = LeaderPlan((90.0, 10.0), (91.0, 61.0), None, 1.5)
+    told = relay.step(60.0, nav(60.0, 90.0, 10.0), on, []).reports
+    assert [(r.current_wp, r.next_wp) for _, r in told] == [((90.0, 60.0), None)]
+    # Moved by more than the tolerance: told as it is.
+    far = LeaderPlan((90.0, 20.0), (97.0, 60.0), None, 1.5)
+    told = relay.step(90.0, nav(90.0, 90.0, 20.0), far, []).reports
+    assert [r.current_wp for _, r in told] == [(97.0, 60.0)]
 
 
 def test_a_relay_tells_at_the_start_and_again_only_when_the_prediction_is_off() -> None:
@@ -102,3 +136,22 @@ def test_a_plan_for_neighbours_is_moved_into_the_leaders_frame() -> None:
 def test_a_bad_relay_config_is_one_line(kwargs: dict[str, float], match: str) -> None:
     with pytest.raises(ConfigError, match=match):
         RelayConfig(**kwargs)
+
+
+def test_a_follower_tells_the_end_of_the_track_it_flies_and_the_waypoint_after() -> None:
+    fv = FtlFollower("fv1", "lv")
+    report = StatusReport(t_sent=0.0, t_received=0.0, vehicle="lv", north=50.0, east=0.0, depth=5.0, course=0.0,
+                          speed=1.5, current_wp=(200.0, 0.0), next_wp=(200.0, 60.0))  # fmt: skip
+    correction = RelativeEstimate(0.0, 2.0, -1.0, (1.0, 0.0, 0.0, 1.0))
+    assert fv.track is None
+    action = fv.step(0.0, nav(0.0, 0.0), report, correction)
+    assert action.state == "follow"
+    assert fv.track == ((202.0, -1.0), (202.0, 59.0))  # the LV's waypoints, corrected
+    # In a formation, the ends of its track moved abeam: 25 m to starboard of the northward leg,
+    # then of the eastward one (no turn after it known).
+    abeam = FtlFollower("fv1", "lv", FtlFollowerConfig(ftl=FtlConfig(starboard_m=25.0)))
+    abeam.step(0.0, nav(0.0, 0.0), report, None)
+    assert abeam.track is not None
+    end, after = abeam.track
+    assert end == pytest.approx((175.0, 25.0), abs=TOL)  # the mitre of the right turn
+    assert after == pytest.approx((175.0, 60.0), abs=TOL)
