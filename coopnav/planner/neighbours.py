@@ -129,7 +129,10 @@ def clear_of(
     """
     point, capped, changed = (float(waypoint[0]), float(waypoint[1])), speed, False
     for n in neighbours:
-        point, moved = safe_waypoint(cfg, point, own, n.position)
+        # No turning away from a neighbour inside its clearance: one abeam is flown past, and
+        # one of its own followers, astern, slows for it (turning away from several at once
+        # only trades one clearance for another).
+        point, moved = safe_waypoint(cfg, point, own, n.position, leave=False)
         to_wp = (point[0] - own[0], point[1] - own[1])
         to_n = (n.position[0] - own[0], n.position[1] - own[1])
         norm = math.hypot(*to_wp) * math.hypot(*to_n)

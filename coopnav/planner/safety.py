@@ -151,11 +151,16 @@ def safe_waypoint(
     *,
     lv_course: float | None = None,
     lv_wp: Point2 | None = None,
+    leave: bool = True,
 ) -> tuple[Point2, bool]:
     """The safety rule: no commanded point within ``d_min + margin`` of the LV estimate, nor, ahead, in its way.
 
     A point far enough away is returned unchanged. A point too close is moved
-    radially away from the LV estimate to exactly ``cfg.clearance_m``. When
+    radially away from the LV estimate to exactly ``cfg.clearance_m``. An FV
+    already inside the clearance whose way to the point would close on the LV
+    further (at its minimum speed it cannot fall back: the gap rule has nothing
+    left to give) steers straight away from the LV instead, to the clearance
+    plus the turn radius: the longer way round, opening the gap at once. When
     the point has no direction from the LV (it coincides with the estimate),
     the push goes toward the FV's side, along ``fv - lv``; if the FV coincides
     too, astern of the LV (``lv_course + pi``) or, with no course, due south.
@@ -163,11 +168,17 @@ def safe_waypoint(
     With the LV's course and waypoint, an FV ahead of the LV (short of its
     waypoint plus the clearance) must not cross the LV's track ahead of it: a
     point not on the FV's side of the track, at least the clearance from it,
-    is moved to the clearance on the FV's side (starboard if the FV is on the
-    track), so the FV lets the LV pass and falls in astern of it. An FV in the
-    LV's way (:func:`in_lv_way`) also goes at least the clearance ahead of where
-    it is: it leaves the track forward and sideways, running with the LV rather
-    than across its bow.
+    is moved to the clearance plus the turn radius (``safety_margin_m``) on the
+    FV's side (starboard if the FV is on the track), so the FV lets the LV pass
+    and falls in astern of it. The turn radius beyond the clearance takes the FV
+    out of the LV's way (:func:`in_lv_way`, ``clearance_m`` wide): guidance closes
+    on a line to a far point only asymptotically, so an FV sent to the way's edge
+    itself stays inside it, at :func:`way_speed`'s full speed, and runs ahead of
+    the LV for the whole leg instead of letting it pass. An FV in the LV's way
+    steers for a point the clearance ahead of where it is: it leaves the track
+    forward and sideways, running with the LV rather than across its bow, and
+    within about a clearance of its run, not over the whole way to a carrot far
+    ahead (which it would fly at full speed, still in the way).
 
     Args:
         cfg: Planner settings (``d_min_m``, ``safety_margin_m``).
@@ -176,11 +187,14 @@ def safe_waypoint(
         lv_estimate: The estimated LV position (m).
         lv_course: The LV's course (rad), for the last-resort push direction and the way test.
         lv_wp: The LV's waypoint (m), for the way test.
+        leave: Whether an FV inside the clearance, closing, steers straight away (the
+            vehicle it follows, ahead of it); ``False`` for a neighbour abeam, which it flies
+            past (:func:`~coopnav.planner.neighbours.clear_of`).
 
     Returns:
         The safe point and whether it was moved.
     """
-    point, moved = _clear_of_lv(cfg, proposed, fv_position, lv_estimate, lv_course)
+    point, moved = _clear_of_lv(cfg, proposed, fv_position, lv_estimate, lv_course, leave)
     if lv_course is None or lv_wp is None:
         return point, moved
     fv_ahead, fv_side = lv_frame(fv_position, lv_estimate, lv_course)
@@ -192,19 +206,27 @@ def safe_waypoint(
     own_side = -1.0 if fv_side < 0.0 else 1.0
     if side * own_side >= clearance:
         return point, moved  # on the FV's side of the LV's track, clear of it: no crossing ahead of the LV
-    if abs(fv_side) < clearance:  # in the LV's way itself: leave it forward and sideways
-        ahead = max(ahead, fv_ahead + clearance)
+    if abs(fv_side) < clearance:  # in the LV's way itself: leave it forward and sideways, at once
+        ahead = fv_ahead + clearance
     u, s = unit_vector(lv_course), unit_vector(lv_course + _STARBOARD_RAD)
-    side = own_side * clearance
+    side = own_side * (clearance + cfg.safety_margin_m)
     north, east = lv_estimate[0] + ahead * u[0] + side * s[0], lv_estimate[1] + ahead * u[1] + side * s[1]
     return (float(north), float(east)), True
 
 
 def _clear_of_lv(
-    cfg: FtlConfig, proposed: Point2, fv_position: Point2, lv_estimate: Point2, lv_course: float | None
+    cfg: FtlConfig, proposed: Point2, fv_position: Point2, lv_estimate: Point2, lv_course: float | None, leave: bool
 ) -> tuple[Point2, bool]:
     """The radial rule of :func:`safe_waypoint`."""
     clearance = cfg.clearance_m
+    own = (fv_position[0] - lv_estimate[0], fv_position[1] - lv_estimate[1])
+    out = _direction(own) if leave and math.hypot(*own) < clearance else None
+    to_point = (proposed[0] - fv_position[0], proposed[1] - fv_position[1])
+    if out is not None and to_point[0] * out[0] + to_point[1] * out[1] < 0.0:
+        # Inside the clearance, on a way that closes further: leave it straight away from the LV,
+        # to the turn radius beyond it (a point on the edge is only ever closed on, never crossed).
+        reach = clearance + cfg.safety_margin_m
+        return (float(lv_estimate[0] + reach * out[0]), float(lv_estimate[1] + reach * out[1])), True
     away = (proposed[0] - lv_estimate[0], proposed[1] - lv_estimate[1])
     if math.hypot(*away) >= clearance:
         return (float(proposed[0]), float(proposed[1])), False

@@ -214,7 +214,14 @@ def test_safety_rule_holds_for_any_points(
     point, adjusted = safe_waypoint(cfg, proposed, fv, lv, lv_course=course)
     assert all(math.isfinite(v) for v in point)
     assert dist(point, lv) >= cfg.clearance_m - TOL
-    if dist(proposed, lv) >= cfg.clearance_m:
+    out = (fv[0] - lv[0], fv[1] - lv[1])
+    closing = (proposed[0] - fv[0]) * out[0] + (proposed[1] - fv[1]) * out[1] < 0.0
+    if 1e-9 <= dist(fv, lv) < cfg.clearance_m and closing:
+        # Inside the clearance on a way that closes: straight away from the LV, a turn radius past it.
+        assert adjusted
+        assert dist(point, lv) == pytest.approx(cfg.clearance_m + margin, rel=1e-9)
+        assert (point[0] - lv[0]) * out[1] - (point[1] - lv[1]) * out[0] == pytest.approx(0.0, abs=1e-6)
+    elif dist(proposed, lv) >= cfg.clearance_m:
         assert (point, adjusted) == (proposed, False)
     else:
         assert adjusted

@@ -67,12 +67,18 @@ def test_neighbours_are_predicted_along_their_plan_and_corrected() -> None:
 
 def test_a_command_is_pushed_out_of_a_neighbours_clearance_and_slowed_behind_it() -> None:
     cfg = dataclasses.replace(CFG, starboard_m=0.0)
-    ahead = Neighbour("fv2", (10.0, 0.0), 1.0)
-    # Steering north at 2 m/s to (12, 0), 10 m behind a neighbour flying 1 m/s: the waypoint goes
-    # to its clearance (15.2 m) from it, the speed to its 1 m/s plus the gain times the gap's lack.
+    ahead = Neighbour("fv2", (17.0, 0.0), 1.0)
+    # Steering north at 2 m/s to (12, 0), 17 m behind a neighbour flying 1 m/s: the waypoint goes
+    # to its clearance (15.2 m) short of it, the speed to its 1 m/s plus the gain times the gap left.
     point, speed, changed = clear_of(cfg, (12.0, 0.0), 2.0, (0.0, 0.0), [ahead])
     assert changed
-    assert math.dist(point, ahead.position) == pytest.approx(cfg.clearance_m, abs=TOL)
+    assert point == pytest.approx((17.0 - cfg.clearance_m, 0.0), abs=TOL)
+    assert speed == pytest.approx(1.0 + cfg.gap_gain_per_s * (17.0 - cfg.clearance_m), abs=TOL)
+    # 10 m behind it, inside its clearance: pushed out radially (a neighbour is not turned away from).
+    close = Neighbour("fv2", (10.0, 0.0), 1.0)
+    point, speed, changed = clear_of(cfg, (12.0, 0.0), 2.0, (0.0, 0.0), [close])
+    assert changed
+    assert point == pytest.approx((10.0 + cfg.clearance_m, 0.0), abs=TOL)
     assert speed == cfg.fv_min_speed_mps  # 1 + 0.1 * (10 - 15.2) < 1: as slow as it can fly
     # The same neighbour abeam (90 degrees off the way to the waypoint) is flown past at speed.
     beside = Neighbour("fv2", (0.0, 20.0), 1.0)
@@ -81,7 +87,7 @@ def test_a_command_is_pushed_out_of_a_neighbours_clearance_and_slowed_behind_it(
 
 def test_the_follower_keeps_clear_of_a_neighbour_it_hears_of() -> None:
     fv = FtlFollower("fv1", "lv", FtlFollowerConfig(ftl=dataclasses.replace(CFG, starboard_m=0.0)))
-    own = NavSample(1.0, "fv1", -10.0, 0.0, 10.0, 0.0, 1.5)
+    own = NavSample(1.0, "fv1", -20.0, 0.0, 10.0, 0.0, 1.5)
     # fv2 sits on fv1's carrot (92, 0), holding there.
     fv2 = StatusReport(0.5, 1.0, "fv2", 92.0, 0.0, 10.0, 0.0, 0.0, None, None)
     act = fv.step(1.0, own, REPORT, None, heard=[fv2])

@@ -47,14 +47,39 @@ def test_in_lv_way(point: Point2, expected: bool) -> None:
 
 
 def test_fv_ahead_in_the_way_leaves_forward_to_its_own_side() -> None:
-    # The FV 20 m ahead, 2 m to starboard; the carrot on the track ahead goes 8 m to starboard.
+    # The FV 20 m ahead, 2 m to starboard; for the carrot on the track ahead it steers out at once:
+    # a clearance (8 m) ahead of itself and 8 m to starboard.
     point, moved = safe_waypoint(CFG, (92.0, 0.0), (20.0, 2.0), LV, lv_course=NORTH, lv_wp=LV_WP)
     assert moved
-    assert point == pytest.approx((92.0, 8.0), abs=TOL)
+    assert point == pytest.approx((28.0, 8.0), abs=TOL)
     # Holding where it is would stay in the way: the hold point goes forward and to starboard.
     point, moved = safe_waypoint(CFG, (20.0, 0.0), (20.0, 0.0), LV, lv_course=NORTH, lv_wp=LV_WP)
     assert moved
     assert point == pytest.approx((28.0, 8.0), abs=TOL)
+
+
+def test_fv_ahead_steps_aside_its_turn_radius_past_the_lvs_way() -> None:
+    # With a 7.2 m turn radius the clearance is 15.2 m; the FV in the way 2 m to starboard steers
+    # 15.2 + 7.2 m to starboard, so that it leaves the way rather than closing on its edge.
+    cfg = FtlConfig(safety_margin_m=7.2)
+    point, moved = safe_waypoint(cfg, (92.0, 0.0), (20.0, 2.0), LV, lv_course=NORTH, lv_wp=LV_WP)
+    assert moved
+    assert point == pytest.approx((20.0 + cfg.clearance_m, cfg.clearance_m + cfg.safety_margin_m), abs=TOL)
+    assert not in_lv_way(cfg, point, LV, NORTH, LV_WP)
+    # Out of the way on its own side, a carrot at least the clearance off the track is left alone.
+    assert safe_waypoint(cfg, (92.0, 16.0), (20.0, 18.0), LV, lv_course=NORTH, lv_wp=LV_WP) == ((92.0, 16.0), False)
+
+
+def test_fv_inside_the_clearance_and_closing_turns_straight_away() -> None:
+    # 10 m astern of the LV (clearance 15.2 m), its carrot beyond the LV: it would close further,
+    # so it steers straight astern to the clearance plus the turn radius, 22.4 m from the LV.
+    cfg = FtlConfig(safety_margin_m=7.2)
+    point, moved = safe_waypoint(cfg, (92.0, 0.0), (-10.0, 0.0), LV, lv_course=NORTH, lv_wp=LV_WP)
+    assert moved
+    assert point == pytest.approx((-cfg.clearance_m - cfg.safety_margin_m, 0.0), abs=TOL)
+    # A way that opens the gap (to a point astern and beside it) is kept; so is any way with leave=False.
+    assert safe_waypoint(cfg, (-30.0, -5.0), (-10.0, 0.0), LV) == ((-30.0, -5.0), False)
+    assert safe_waypoint(cfg, (92.0, 0.0), (-10.0, 0.0), LV, leave=False) == ((92.0, 0.0), False)
 
 
 def test_fv_ahead_does_not_cross_the_lv_track() -> None:
