@@ -129,7 +129,7 @@ def clear_of(
     """
     point, capped, changed = (float(waypoint[0]), float(waypoint[1])), speed, False
     for n in neighbours:
-        # No turning away from a neighbour inside its clearance: one abeam is flown past, and
+        # No turning away from a neighbour inside its d_min: one abeam is flown past, and
         # one of its own followers, astern, slows for it (turning away from several at once
         # only trades one clearance for another).
         point, moved = safe_waypoint(cfg, point, own, n.position, leave=False)

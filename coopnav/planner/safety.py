@@ -157,10 +157,12 @@ def safe_waypoint(
 
     A point far enough away is returned unchanged. A point too close is moved
     radially away from the LV estimate to exactly ``cfg.clearance_m``. An FV
-    already inside the clearance whose way to the point would close on the LV
-    further (at its minimum speed it cannot fall back: the gap rule has nothing
-    left to give) steers straight away from the LV instead, to the clearance
-    plus the turn radius: the longer way round, opening the gap at once. When
+    already inside ``d_min`` of the LV estimate whose way to the point would close
+    on it further (at its minimum speed it cannot fall back: the gap rule has
+    nothing left to give) steers straight away from the LV instead, to the
+    clearance plus the turn radius: the longer way round, opening the gap at once.
+    (Inside the clearance but beyond ``d_min`` is where a follower normally flies:
+    its carrot is ``d_offset >= d_min`` astern.) When
     the point has no direction from the LV (it coincides with the estimate),
     the push goes toward the FV's side, along ``fv - lv``; if the FV coincides
     too, astern of the LV (``lv_course + pi``) or, with no course, due south.
@@ -187,7 +189,7 @@ def safe_waypoint(
         lv_estimate: The estimated LV position (m).
         lv_course: The LV's course (rad), for the last-resort push direction and the way test.
         lv_wp: The LV's waypoint (m), for the way test.
-        leave: Whether an FV inside the clearance, closing, steers straight away (the
+        leave: Whether an FV inside ``d_min``, closing, steers straight away (the
             vehicle it follows, ahead of it); ``False`` for a neighbour abeam, which it flies
             past (:func:`~coopnav.planner.neighbours.clear_of`).
 
@@ -220,11 +222,11 @@ def _clear_of_lv(
     """The radial rule of :func:`safe_waypoint`."""
     clearance = cfg.clearance_m
     own = (fv_position[0] - lv_estimate[0], fv_position[1] - lv_estimate[1])
-    out = _direction(own) if leave and math.hypot(*own) < clearance else None
+    out = _direction(own) if leave and math.hypot(*own) < cfg.d_min_m else None
     to_point = (proposed[0] - fv_position[0], proposed[1] - fv_position[1])
     if out is not None and to_point[0] * out[0] + to_point[1] * out[1] < 0.0:
-        # Inside the clearance, on a way that closes further: leave it straight away from the LV,
-        # to the turn radius beyond it (a point on the edge is only ever closed on, never crossed).
+        # Inside d_min, on a way that closes further: leave straight away from the LV, to the
+        # turn radius beyond the clearance (a point on the edge is only ever closed on, never crossed).
         reach = clearance + cfg.safety_margin_m
         return (float(lv_estimate[0] + reach * out[0]), float(lv_estimate[1] + reach * out[1])), True
     away = (proposed[0] - lv_estimate[0], proposed[1] - lv_estimate[1])

@@ -216,8 +216,8 @@ def test_safety_rule_holds_for_any_points(
     assert dist(point, lv) >= cfg.clearance_m - TOL
     out = (fv[0] - lv[0], fv[1] - lv[1])
     closing = (proposed[0] - fv[0]) * out[0] + (proposed[1] - fv[1]) * out[1] < 0.0
-    if 1e-9 <= dist(fv, lv) < cfg.clearance_m and closing:
-        # Inside the clearance on a way that closes: straight away from the LV, a turn radius past it.
+    if 1e-9 <= dist(fv, lv) < cfg.d_min_m and closing:
+        # Inside d_min on a way that closes: straight away from the LV, a turn radius past the clearance.
         assert adjusted
         assert dist(point, lv) == pytest.approx(cfg.clearance_m + margin, rel=1e-9)
         assert (point[0] - lv[0]) * out[1] - (point[1] - lv[1]) * out[0] == pytest.approx(0.0, abs=1e-6)

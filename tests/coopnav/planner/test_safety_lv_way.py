@@ -70,16 +70,18 @@ def test_fv_ahead_steps_aside_its_turn_radius_past_the_lvs_way() -> None:
     assert safe_waypoint(cfg, (92.0, 16.0), (20.0, 18.0), LV, lv_course=NORTH, lv_wp=LV_WP) == ((92.0, 16.0), False)
 
 
-def test_fv_inside_the_clearance_and_closing_turns_straight_away() -> None:
-    # 10 m astern of the LV (clearance 15.2 m), its carrot beyond the LV: it would close further,
-    # so it steers straight astern to the clearance plus the turn radius, 22.4 m from the LV.
+def test_fv_inside_d_min_and_closing_turns_straight_away() -> None:
+    # 6 m astern of the LV (d_min 8 m), its carrot beyond the LV: it would close further, so it
+    # steers straight astern to the clearance (15.2 m) plus the turn radius, 22.4 m from the LV.
     cfg = FtlConfig(safety_margin_m=7.2)
-    point, moved = safe_waypoint(cfg, (92.0, 0.0), (-10.0, 0.0), LV, lv_course=NORTH, lv_wp=LV_WP)
+    point, moved = safe_waypoint(cfg, (92.0, 0.0), (-6.0, 0.0), LV, lv_course=NORTH, lv_wp=LV_WP)
     assert moved
     assert point == pytest.approx((-cfg.clearance_m - cfg.safety_margin_m, 0.0), abs=TOL)
-    # A way that opens the gap (to a point astern and beside it) is kept; so is any way with leave=False.
-    assert safe_waypoint(cfg, (-30.0, -5.0), (-10.0, 0.0), LV) == ((-30.0, -5.0), False)
-    assert safe_waypoint(cfg, (92.0, 0.0), (-10.0, 0.0), LV, leave=False) == ((92.0, 0.0), False)
+    # A way that opens the gap (to a point astern and beside it) is kept; so is any way with leave=False,
+    # and 10 m astern (inside the clearance, where a follower flies, but not d_min) the carrot stands.
+    assert safe_waypoint(cfg, (-30.0, -5.0), (-6.0, 0.0), LV) == ((-30.0, -5.0), False)
+    assert safe_waypoint(cfg, (92.0, 0.0), (-6.0, 0.0), LV, leave=False) == ((92.0, 0.0), False)
+    assert safe_waypoint(cfg, (92.0, 0.0), (-10.0, 0.0), LV) == ((92.0, 0.0), False)
 
 
 def test_fv_ahead_does_not_cross_the_lv_track() -> None:
