@@ -5,9 +5,11 @@ start tens of metres off, a straight run's mirror image, a ring of placements
 from a few ranges. :class:`BranchGuard` keeps it honest with the global search
 of :mod:`coopnav.estimators.hypotheses`:
 
-* **Delayed start.** The pair's first ``init.min_ranges`` ranges are held
-  back from the solver; the best rigid placement of the LV's DR track then
-  seeds the LV's chain (:meth:`BranchGuard.place`).
+* **Delayed start.** The pair's ranges are held back from the solver until
+  there are ``init.min_ranges`` and they settle the placement
+  (:mod:`coopnav.estimators.placement_gate`: not a straight run astern); the
+  best rigid placement of the LV's DR track then seeds the LV's chain
+  (:meth:`BranchGuard.place`).
 * **Re-checks.** Every ``init.recheck_every`` ranges and at the end, the
   newest ``init.window_ranges`` ranges are searched again around the current
   solution: each distinct placement moves the LV's whole chain rigidly onto
@@ -40,11 +42,13 @@ import numpy as np
 
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.core import PoseGraph
+from coopnav.estimators.graph.relinearize import FRACTION
 from coopnav.estimators.graph.solvers import BatchSolver
 from coopnav.estimators.hypotheses import initialise
 from coopnav.estimators.inputs import RangeObs
 from coopnav.estimators.placement import Initialisation, RangeWindow, variance_factor_bound
 from coopnav.estimators.placement import fits as window_fits
+from coopnav.estimators.placement_gate import settled
 from coopnav.estimators.ring import RingRadii, ring_widened
 from coopnav.frames import FloatArray
 from coopnav.messages import EstimateStatus
@@ -146,10 +150,22 @@ class BranchGuard:
         for s in self.samples:
             s.sigma_m = config.range_sigma((pair.lv, pair.fv), s.stated_m)
 
-    @property
-    def ready(self) -> bool:
-        """Whether enough ranges are in for the delayed start."""
-        return len(self.samples) >= self.config.init.min_ranges
+    def ready(self, lv_origin: tuple[float, float]) -> bool:
+        """Whether the ranges in settle the delayed start (:mod:`coopnav.estimators.placement_gate`).
+
+        At least ``init.min_ranges``, and the placement settled by them; a full window
+        (``init.window_ranges``) places from what it has, since more of a straight run
+        would not settle it either.
+        """
+        init = self.config.init
+        n = len(self.samples)
+        if n < init.min_ranges:
+            return False
+        if n >= init.window_ranges:
+            return True
+        fv = np.array([s.fv_dr for s in self.samples])
+        lv = np.array([s.lv_dr for s in self.samples])
+        return settled(_window(fv, lv, np.array(lv_origin), self.samples), self.config.prior, FRACTION)
 
     @property
     def due(self) -> bool:

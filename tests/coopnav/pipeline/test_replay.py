@@ -242,9 +242,12 @@ def test_incremental_graphs_converge_to_the_offset(name: str) -> None:
     r = result(name)
     err = errors(r)
     assert r.ranges_used == N_RANGES
-    # The delayed start: until its ranges are in, the estimate is the prior's, no correction.
-    held = InitConfig().min_ranges - 1
-    assert [e.status for e in r.estimates[:held]] == ["prior"] * held
+    # The delayed start: until its ranges are in and settle the placement (placement_gate: with
+    # 0.1 m ranges and the 100 m unknown-offset prior, the 17th, at t = 170 s), the estimate is
+    # the prior's, no correction.
+    init = InitConfig()
+    held = next(i for i, e in enumerate(r.estimates) if e.status != "prior")
+    assert init.min_ranges - 1 <= held == 16 < init.window_ranges
     np.testing.assert_allclose(err[:held], np.linalg.norm(C_TRUE))
     assert err[held:].max() < 0.5
     assert float(np.median(err)) < 0.05  # measured 27 mm

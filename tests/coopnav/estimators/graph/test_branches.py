@@ -104,9 +104,13 @@ def test_the_start_waits_for_its_ranges() -> None:
         graph.add(m)
         if isinstance(m, RangeMeasurement):
             seen.append(graph.estimate().status)
-    first = InitConfig().min_ranges
-    assert seen[: first - 1] == ["prior"] * (first - 1)
-    assert "prior" not in seen[first - 1 :]
+    init = InitConfig()
+    # The start waits for min_ranges, and then until the ranges settle the placement
+    # (placement_gate): here the 8th of the circling FV's ranges, well inside a window.
+    placed_at = next(i for i, status in enumerate(seen, 1) if status != "prior")
+    assert init.min_ranges <= placed_at == 8 < init.window_ranges
+    assert seen[: placed_at - 1] == ["prior"] * (placed_at - 1)
+    assert "prior" not in seen[placed_at - 1 :]
     assert graph.branches.placed
 
 
@@ -117,8 +121,10 @@ def test_a_straight_run_is_flagged_and_covered() -> None:
     est = graph.estimate()
     err = est.offset + np.array(offset)
     assert est.status == "ambiguous"
-    assert float(np.linalg.norm(err)) > 1.0  # the data cannot decide...
-    assert nees(err, est.cov) < NEES_999  # ...and the covariance says so
+    # The data cannot decide (the start waits for the whole window, which no range settles:
+    # placement_gate), so the covariance spans the ring's placements...
+    assert math.sqrt(float(np.linalg.eigvalsh(est.cov)[-1])) > 1.0
+    assert nees(err, est.cov) < NEES_999  # ...and covers the truth
 
 
 @pytest.mark.parametrize("mode", ["batch", "isam2"])
