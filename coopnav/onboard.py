@@ -17,7 +17,8 @@ The estimator is looked up by registry name (:mod:`coopnav.estimators.registry`)
 and used only through :class:`~coopnav.estimators.protocol.Estimator`, so any
 registered onboard estimator works here. The carrot's offset allows for DR drift
 by Eq. 27 over the distances both vehicles travelled since the estimate last took
-in a range, unless the estimator's covariance already grows with travel
+in a range (since the oldest range its correction rests on, for an estimator that
+says so: :class:`~coopnav.estimators.protocol.DatesItsFix`), unless the estimator's covariance already grows with travel
 (:attr:`~coopnav.estimators.registry.EstimatorSpec.drift_in_covariance`): then
 the planner's ``offset_sigmas`` of that covariance are the allowance, and Eq. 27's
 distances are zero. With no estimator they run from the start.
@@ -36,9 +37,10 @@ from coopnav.comms import FrameFormat, frame_format
 from coopnav.errors import CodecError, ConfigError, MessageError
 from coopnav.estimators import registry
 from coopnav.estimators.parts import OdometryNoise
-from coopnav.estimators.protocol import Estimator, Pair
+from coopnav.estimators.protocol import DatesItsFix, Estimator, Pair
 from coopnav.messages import Message, NavSample, RangeMeasurement, RelativeEstimate, StatusReport
 from coopnav.models.drift import DriftPrior
+from coopnav.odometer import Odometer
 from coopnav.planner import FollowerAction, FollowerState, FtlFollower, FtlFollowerConfig
 
 __all__ = [
@@ -215,7 +217,7 @@ class OnboardController:
         self.refreshed = False
         self._t: float | None = None
         self._refreshed_t = -math.inf
-        self._odometer = _Odometer()
+        self._odometer = Odometer()
         self._ranges_seen = 0
 
     @property
@@ -228,10 +230,17 @@ class OnboardController:
         """``(lv_m, fv_m)`` for Eq. 27: travelled since the estimate last took in a range.
 
         Zero when the estimator's covariance carries the drift itself; from the
-        start without an estimator.
+        start without an estimator. For an estimator that dates its correction
+        (:class:`~coopnav.estimators.protocol.DatesItsFix`), since the oldest range
+        that correction rests on: the drift since then is in it (the closed form
+        solves from the window's longest baseline, a range up to ``window_s`` old).
         """
         if self._drift_in_covariance:
             return (0.0, 0.0)
+        est = self.estimator
+        fixed = est.fix_time() if isinstance(est, DatesItsFix) else None
+        if fixed is not None:
+            return self._odometer.since(fixed)
         return self._odometer.since_mark()
 
     def step(self, t: float, nav: NavSample, inbox: Iterable[Message] = ()) -> FollowerAction:
@@ -266,7 +275,7 @@ class OnboardController:
         est = self.estimator
         if est is not None:
             est.add(nav)
-        self._odometer.move("fv", nav.north, nav.east)
+        self._odometer.move("fv", nav.t, nav.north, nav.east)
         me, lv = self.config.vehicle, self.config.leader
         report: StatusReport | None = None
         range_m: float | None = None
@@ -274,7 +283,7 @@ class OnboardController:
             if isinstance(msg, StatusReport) and msg.vehicle == lv:
                 # Reports can overtake each other in the channel: plan on the newest sent.
                 report = msg if report is None or msg.t_sent >= report.t_sent else report
-                self._odometer.move("lv", msg.north, msg.east)
+                self._odometer.move("lv", msg.t_sent, msg.north, msg.east)
             elif isinstance(msg, StatusReport) and msg.vehicle != me:
                 heard.append(msg)  # not the LV's track: the estimator never sees it
                 continue
@@ -298,25 +307,3 @@ class OnboardController:
         if est.ranges_used > self._ranges_seen:
             self._ranges_seen = est.ranges_used
             self._odometer.mark()
-
-
-class _Odometer:
-    """Distances each vehicle has moved (the FV on its DR, the LV on its reports), and a mark."""
-
-    def __init__(self) -> None:
-        self._total = {"lv": 0.0, "fv": 0.0}
-        self._marked = {"lv": 0.0, "fv": 0.0}
-        self._last: dict[str, tuple[float, float]] = {}
-
-    def move(self, who: str, north: float, east: float) -> None:
-        last = self._last.get(who)
-        if last is not None:
-            self._total[who] += math.hypot(north - last[0], east - last[1])
-        self._last[who] = (north, east)
-
-    def mark(self) -> None:
-        self._marked = dict(self._total)
-
-    def since_mark(self) -> tuple[float, float]:
-        """``(lv_m, fv_m)`` since the last mark."""
-        return (self._total["lv"] - self._marked["lv"], self._total["fv"] - self._marked["fv"])

@@ -69,6 +69,22 @@ class ExplainsIdle(Protocol):
         ...
 
 
+@runtime_checkable
+class DatesItsFix(Protocol):
+    """An estimator whose correction holds still between solves and can say since when (optional).
+
+    One whose covariance does not grow with travel (the closed form:
+    :attr:`~coopnav.estimators.registry.EstimatorSpec.drift_in_covariance` false) leaves
+    the drift to the planner, which must count it from the oldest range the correction
+    rests on: a correction solved now from a range taken ten minutes ago carries ten
+    minutes of DR drift, whatever its covariance says.
+    """
+
+    def fix_time(self) -> float | None:
+        """The time of the oldest range the newest correction rests on (``None``: no correction yet)."""
+        ...
+
+
 #: The reason given for an estimator that made no correction and does not say why.
 GENERIC_IDLE_REASON = "no range constrained any estimate (every estimate is the prior's)"
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Iterator, Sequence
 
 import pytest
-from toy_estimator import BUILT, OFFSET, ToyConfig, build
+from toy_estimator import BUILT, OFFSET, ToyConfig, ToyEstimator, build
 
 from coopnav.errors import ConfigError, MessageError
 from coopnav.estimators import registry
@@ -115,6 +115,36 @@ def test_eq27_distances_run_from_the_last_fix_unless_the_covariance_carries_the_
     assert (held.distances_m, drift.distances_m, none.distances_m) == ((3.0, 3.0), (0.0, 0.0), (7.0, 9.0))
     assert none.correction is None
     assert not none.refreshed
+
+
+class DatedToy(ToyEstimator):
+    """The toy, its correction resting on a range taken at :data:`DATED_FIX_T` (the closed form's oldest TP)."""
+
+    def fix_time(self) -> float | None:
+        return DATED_FIX_T if self.ranges_used else None
+
+
+DATED_FIX_T = 2.0
+
+
+def test_eq27_distances_of_a_dated_correction_run_from_its_oldest_range(toys: None) -> None:
+    def dated(config: ToyConfig) -> ToyEstimator:
+        BUILT.append(DatedToy(config))
+        return BUILT[-1]
+
+    registry.register(EstimatorSpec("toy-dated", "the toy dating its fix", ToyConfig, dated,
+                                    drift_in_covariance=False))  # fmt: skip
+    try:
+        ctl = OnboardController(OnboardConfig(estimator="toy-dated"))
+        fly(ctl, 5)
+        assert ctl.distances_m == (4.0, 5.0)  # no correction yet: from the start, as without dating
+        for t in (6.0, 7.0, 8.0, 9.0):
+            ctl.step(t, nav(t), INBOX.get(t, ()))
+    finally:
+        registry.unregister("toy-dated")
+    # The range at t = 6 solved a correction from a range of t = 2: since then the FV moved 7 m, and
+    # the LV's reports 7 m (its last report before t = 2 was at t = 1, 50 m north; now 57 m).
+    assert ctl.distances_m == (7.0, 7.0)
 
 
 def test_an_offline_estimator_is_refused(toys: None) -> None:

@@ -128,7 +128,10 @@ def test_window_forgets_old_ranges(window_s: float, tp1_time: float | None) -> N
     if tp1_time is None:
         # Only the newest range is left (40 s is 60 s old), and no baseline from it to itself.
         assert est.corrections == []
+        assert est.fix_time() is None
         return
+    # The planner counts the correction's drift from its oldest TP (DatesItsFix).
+    assert est.fix_time() == tp1_time
     k = [0.0, 40.0, 100.0].index(tp1_time)
     expected = two_point_correction(
         (100.0, tp1_time), (100.0, 100.0), r[k].range_m, r[2].range_m, depth1_m=DZ, depth2_m=DZ,
