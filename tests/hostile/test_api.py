@@ -117,15 +117,17 @@ def test_estimator_settings_above_the_limit(build: Any, message: str) -> None:
 
 
 def test_an_indeterminate_factor_graph_is_an_estimator_error() -> None:
-    # A 1,000 km gauge prior leaves fg-batch's graph indeterminate on this log (its information,
-    # 1e-12 per m^2, is below the rounding of a millimetre odometry factor's 1e6): GTSAM's
+    # A 10,000 km gauge prior leaves fg-batch's graph indeterminate on this log (its information,
+    # 1e-14 per m^2, is below the rounding of a millimetre odometry factor's 1e6): GTSAM's
     # many-line RuntimeError used to end `coopnav smooth` in a traceback. (300 m used to do it too,
-    # through the covariance's Cholesky elimination, which squared the condition; now QR.)
+    # through the covariance's Cholesky elimination, which squared the condition; now QR. 1,000 km,
+    # 1e-12 per m^2, did while the delayed start placed the LV's track at its sixth range; placed
+    # once the ranges settle it, as now, that graph is solved, only just.)
     scenario = load_scenario(paths.SCENARIOS_DIR / "thesis-correction-ranging.toml").with_overrides(duration_s=120.0)
     stream: list[Any] = []
     Simulation(scenario).run(stream.append)
     spec = registry.spec("fg-batch")
-    config = dataclasses.replace(spec.default_config(Pair()), prior=DriftPrior(origin_sigma_m=1e6), calibrate="off")
+    config = dataclasses.replace(spec.default_config(Pair()), prior=DriftPrior(origin_sigma_m=1e7), calibrate="off")
     est = spec.make(Pair(), config)
 
     def replay() -> None:

@@ -126,9 +126,12 @@ def test_the_ekf_keeps_the_lv_estimate_close_under_the_along_rule() -> None:
 @pytest.mark.parametrize(
     ("estimator", "max_error_m", "mean_error_m"),
     [
-        # The delayed global start holds the first six ranges (3 min at one per 30 s): until then
-        # the FV flies on the reports alone, so the maximum is DR's (measured 14.61 m, 'none' 15.52 m).
-        ("fg-isam2", 16.0, 6.0),
+        # The delayed global start holds the ranges until they settle the placement
+        # (placement_gate): on this straight-astern geometry the 18th, at t = 540 s, so for nine of
+        # these ten minutes the FV flies on the reports alone and the errors are DR's (measured
+        # max 14.61 m, mean 6.58 m; 'none' 15.52 / 6.75 m). Placed from the sixth range, it had
+        # been 4.0 m here, and the Monte Carlo's missions 8 and 20 met the LV (the gate's module).
+        ("fg-isam2", 16.0, 7.0),
         # With the scenario's known start (5 m) the EKF keeps d_min too (it came within 6.1 m of the
         # LV with the 100 m unknown-offset default).
         ("ekf", 18.0, 6.0),
@@ -138,7 +141,7 @@ def test_drift_onboard_estimator_keeps_the_lv_estimate_close(
     drift_errors: dict[str, Flown], estimator: str, max_error_m: float, mean_error_m: float
 ) -> None:
     run = drift_errors[estimator]
-    # Measured on seed 1 over 600 s: factor graph 14.6 / 4.0 m, EKF 14.6 / 4.6 m (max / mean).
+    # Measured on seed 1 over 600 s: factor graph 14.6 / 6.6 m, EKF 14.6 / 4.6 m (max / mean).
     assert float(run.error_m.max()) < max_error_m
     assert float(run.error_m.mean()) < mean_error_m
     assert run.behaviour.controller.follower.range_requests == 20  # one every 30 s
@@ -147,10 +150,11 @@ def test_drift_onboard_estimator_keeps_the_lv_estimate_close(
 
 
 def test_drift_without_an_estimator_is_worse(drift_errors: dict[str, Flown]) -> None:
-    none = float(drift_errors["none"].error_m.mean())  # measured 6.7 m
+    none = float(drift_errors["none"].error_m.mean())  # measured 6.75 m
     assert drift_errors["none"].behaviour.controller.correction is None
-    for est in ("fg-isam2", "ekf"):
-        assert none > 1.4 * float(drift_errors[est].error_m.mean())
+    assert none > 1.4 * float(drift_errors["ekf"].error_m.mean())
+    # The graph waits for its placement most of these ten minutes (the test above): never worse.
+    assert none > float(drift_errors["fg-isam2"].error_m.mean())
 
 
 def raster_table() -> dict[str, Any]:
