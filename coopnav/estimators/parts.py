@@ -143,7 +143,9 @@ class InitConfig:
 
     Attributes:
         min_ranges: Ranges gathered before the first placement of the LV's track: twice the
-            three unknowns (shift, rotation), so one bad range cannot decide it.
+            three unknowns (shift, rotation), so one bad range cannot decide it. The factor
+            graph also waits until they settle the placement
+            (:mod:`coopnav.estimators.placement_gate`), or a whole ``window_ranges``.
         ambiguity_probability: A distinct placement more probable than this (posterior, from
             the cost difference) makes the estimate ``"ambiguous"``.
         recheck_every: Incremental estimators re-run the global search after this many ranges.
