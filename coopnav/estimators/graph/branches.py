@@ -34,6 +34,7 @@ factor), so it is implausible once ``delta > 2 f ln(1 / p)`` with
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
@@ -150,12 +151,16 @@ class BranchGuard:
         for s in self.samples:
             s.sigma_m = config.range_sigma((pair.lv, pair.fv), s.stated_m)
 
-    def ready(self, lv_origin: tuple[float, float]) -> bool:
+    def ready(self, lv_origin: Callable[[], tuple[float, float]]) -> bool:
         """Whether the ranges in settle the delayed start (:mod:`coopnav.estimators.placement_gate`).
 
         At least ``init.min_ranges``, and the placement settled by them; a full window
         (``init.window_ranges``) places from what it has, since more of a straight run
         would not settle it either.
+
+        Args:
+            lv_origin: Gives the LV's DR origin; asked only once there are ranges (and so an
+                LV track) to judge.
         """
         init = self.config.init
         n = len(self.samples)
@@ -165,7 +170,7 @@ class BranchGuard:
             return True
         fv = np.array([s.fv_dr for s in self.samples])
         lv = np.array([s.lv_dr for s in self.samples])
-        return settled(_window(fv, lv, np.array(lv_origin), self.samples), self.config.prior, FRACTION)
+        return settled(_window(fv, lv, np.array(lv_origin()), self.samples), self.config.prior, FRACTION)
 
     @property
     def due(self) -> bool:

@@ -124,7 +124,7 @@ class PairGraph:
         """Hand new ranges to the solver: after the delayed start, and re-check the branch when due."""
         guard = self.branches
         if not guard.placed:
-            if not guard.ready(self._lv_origin()):
+            if not guard.ready(self._lv_origin):
                 return  # held back until the global search can place the LV's track
             guard.place(self._core, self.config.pair.lv, self._lv_origin())
             self._core.flush(force=True)

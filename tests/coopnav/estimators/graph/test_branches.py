@@ -183,3 +183,17 @@ def test_the_batch_checks_only_solved_states(monkeypatch: pytest.MonkeyPatch) ->
     run(stream((50.0, 0.0)))
     assert len(seen) >= 2
     assert all(seen)
+
+
+def test_a_range_before_any_lv_report_waits_without_error() -> None:
+    # The ftl bench's fixed drift runs can lose the LV's first reports: the first ranges then
+    # come before the LV's track, and the delayed start must not ask for the LV's DR origin
+    # before the graph has one (a KeyError did end those flights).
+    first_lv_t = 50.0
+    graph = PairGraph(GraphConfig(solver=SolverConfig(mode="isam2")))
+    for m in stream((30.0, -40.0)):
+        if not (isinstance(m, NavSample) and m.vehicle == "lv" and m.t < first_lv_t):
+            graph.add(m)
+    assert graph.branches.placed
+    # Every range from the LV track's start on (t = 50 s: 56 of the 60) joined the graph.
+    assert len(graph.branches.samples) == 56
