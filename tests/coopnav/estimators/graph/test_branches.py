@@ -104,9 +104,13 @@ def test_the_start_waits_for_its_ranges() -> None:
         graph.add(m)
         if isinstance(m, RangeMeasurement):
             seen.append(graph.estimate().status)
-    first = InitConfig().min_ranges
-    assert seen[: first - 1] == ["prior"] * (first - 1)
-    assert "prior" not in seen[first - 1 :]
+    init = InitConfig()
+    # The start waits for min_ranges, and then until the ranges settle the placement
+    # (placement_gate): here the 8th of the circling FV's ranges, well inside a window.
+    placed_at = next(i for i, status in enumerate(seen, 1) if status != "prior")
+    assert init.min_ranges <= placed_at == 8 < init.window_ranges
+    assert seen[: placed_at - 1] == ["prior"] * (placed_at - 1)
+    assert "prior" not in seen[placed_at - 1 :]
     assert graph.branches.placed
 
 
@@ -117,8 +121,10 @@ def test_a_straight_run_is_flagged_and_covered() -> None:
     est = graph.estimate()
     err = est.offset + np.array(offset)
     assert est.status == "ambiguous"
-    assert float(np.linalg.norm(err)) > 1.0  # the data cannot decide...
-    assert nees(err, est.cov) < NEES_999  # ...and the covariance says so
+    # The data cannot decide (the start waits for the whole window, which no range settles:
+    # placement_gate), so the covariance spans the ring's placements...
+    assert math.sqrt(float(np.linalg.eigvalsh(est.cov)[-1])) > 1.0
+    assert nees(err, est.cov) < NEES_999  # ...and covers the truth
 
 
 @pytest.mark.parametrize("mode", ["batch", "isam2"])
@@ -177,3 +183,17 @@ def test_the_batch_checks_only_solved_states(monkeypatch: pytest.MonkeyPatch) ->
     run(stream((50.0, 0.0)))
     assert len(seen) >= 2
     assert all(seen)
+
+
+def test_a_range_before_any_lv_report_waits_without_error() -> None:
+    # The ftl bench's fixed drift runs can lose the LV's first reports: the first ranges then
+    # come before the LV's track, and the delayed start must not ask for the LV's DR origin
+    # before the graph has one (a KeyError did end those flights).
+    first_lv_t = 50.0
+    graph = PairGraph(GraphConfig(solver=SolverConfig(mode="isam2")))
+    for m in stream((30.0, -40.0)):
+        if not (isinstance(m, NavSample) and m.vehicle == "lv" and m.t < first_lv_t):
+            graph.add(m)
+    assert graph.branches.placed
+    # Every range from the LV track's start on (t = 50 s: 56 of the 60) joined the graph.
+    assert len(graph.branches.samples) == 56
