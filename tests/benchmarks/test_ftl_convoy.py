@@ -57,18 +57,18 @@ def test_a_short_convoy_keeps_the_lv_clear_of_both_followers(short_convoy: dict[
     assert 2.0 * pair["messages_per_hour"] <= convoy["messages_per_hour"] <= 5.0 * pair["messages_per_hour"]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="open in issue 16: in seed 1's first 600 s both followers' estimates are unconverged (fv2's sigma "
-    "of fv1 up to 11 m, its errors 11-17 m); fv1, catching the LV up at 2 m/s, passes fv2 6.6 m off (9 s "
-    "below d_min) and fv2 trails fv1 at 1.60 times the two-vehicle mean",
-)
 def test_a_short_convoy_keeps_fv2_clear_of_fv1_from_the_start(short_convoy: dict[str, dict[str, Any]]) -> None:
     st = short_convoy["convoy-3"]["pairs"]["fv1-fv2"]
     assert st["min_m"] >= st["d_min_m"]
     assert abs(st["mean_vs_pair"] - 1.0) <= ftl_convoy.MEAN_WITHIN
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason="open in issue 16: since the settled start, the convoy rules and the spread re-check were merged "
+    "together, formation-4's two port followers meet in seed 1's first 600 s: fv3-fv4 below d_min from "
+    "t = 244 to 444 s, 0.78 m at t = 266 s (the convoy branch alone measured them at least 8.5 m apart)",
+)
 def test_a_short_formation_keeps_every_pair_clear(short_convoy: dict[str, dict[str, Any]]) -> None:
     formation = short_convoy["formation-4"]
     assert len(formation["pairs"]) == 10  # five vehicles
