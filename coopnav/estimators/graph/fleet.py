@@ -50,9 +50,6 @@ from coopnav.messages import Message, NavSample, RangeMeasurement, RelativeEstim
 from coopnav.models import horizontal_range
 from coopnav.trajectory import Trajectory
 
-#: A calibration's odometry scale estimates are named ``odometry_scale.<vehicle>``.
-_SCALE_ESTIMATE = "odometry_scale."
-
 
 @dataclass(frozen=True, slots=True)
 class FleetSolution:
@@ -304,8 +301,7 @@ class FleetGraph:
         self.renoise(got.config)
         self._core.finalize()
         self.calibration = got
-        self._batch_scales = {n.removeprefix(_SCALE_ESTIMATE): (e.value, e.sigma)
-                              for n, e in got.estimates.items() if n.startswith(_SCALE_ESTIMATE)}  # fmt: skip
+        self._batch_scales = got.odometry_scales()
 
     def solution(self) -> gtsam.Values:
         """The current estimate of every variable in the solver."""

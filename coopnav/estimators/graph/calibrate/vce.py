@@ -35,6 +35,8 @@ from coopnav.estimators.graph.core import PoseGraph
 from coopnav.estimators.graph.factors import link_name
 from coopnav.estimators.graph.terms import RangeTerm
 
+#: Each vehicle's odometry scale estimate is named this prefix and the vehicle.
+SCALE_ESTIMATE = "odometry_scale."
 #: The fixed point is linear; the factors come within 0.1 SE in 5-10 iterations on the benchmark logs.
 MAX_ITERATIONS = 20
 
@@ -91,6 +93,11 @@ class Calibration:
     redundancy: float
     method: Method
     graph: Any = field(default=None, compare=False)
+
+    def odometry_scales(self) -> dict[str, tuple[float, float]]:
+        """Vehicle -> its calibrated odometry scale error and one-sigma (the ``odometry_scale.*`` estimates)."""
+        return {n.removeprefix(SCALE_ESTIMATE): (e.value, e.sigma)
+                for n, e in self.estimates.items() if n.startswith(SCALE_ESTIMATE)}  # fmt: skip
 
     def as_dict(self) -> dict[str, Any]:
         """Plain numbers for a JSON report."""
@@ -176,8 +183,8 @@ def _estimates(
     for vehicle, (_, sigma_c, _) in steps.items():
         s = cfg.scale_of(vehicle)
         # s = 1/c - 1: ds = dc / c^2 = dc (1 + s)^2.
-        out[f"odometry_scale.{vehicle}"] = Estimate(s, sigma_c * (1.0 + s) ** 2, 1.0, 0.0, math.nan, True,
-                                                    f"odometry_scale.{vehicle}")  # fmt: skip
+        name = SCALE_ESTIMATE + vehicle
+        out[name] = Estimate(s, sigma_c * (1.0 + s) ** 2, 1.0, 0.0, math.nan, True, name)
     return out
 
 
