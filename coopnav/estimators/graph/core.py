@@ -43,6 +43,7 @@ from coopnav.estimators.graph.keys import LABELS, SCALE, Chain, is_scale, odomet
 from coopnav.estimators.graph.polish import polish
 from coopnav.estimators.graph.profile import UnknownRange, minimum
 from coopnav.estimators.graph.relinearize import Thresholds, thresholds
+from coopnav.estimators.graph.rigid import moved_rigidly
 from coopnav.estimators.graph.scaled_odometry import held_scales, scaled_odometry_factor
 from coopnav.estimators.graph.solvers import BatchSolver, Solver, make_solver
 from coopnav.estimators.graph.terms import OdometryTerm, RangeTerm, Term, remade, unknowns
@@ -389,11 +390,7 @@ class PoseGraph:
 
     def turned(self, values: gtsam.Values, vehicle: str, move: Any) -> gtsam.Values:
         """A copy of ``values`` with every pose of the vehicle's chain moved rigidly by ``move`` (a Pose2)."""
-        out = gtsam.Values(values)
-        for key in self.chains[vehicle].keys:
-            if out.exists(key):
-                out.update(key, move.compose(out.atPose2(key)))
-        return out
+        return moved_rigidly(values, self.chains[vehicle].keys, move)
 
     @property
     def can_reseed(self) -> bool:

@@ -13,11 +13,21 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gtsam
 
-from coopnav.estimators.graph.core import PoseGraph
+if TYPE_CHECKING:  # the core moves chains with moved_rigidly: imported for the annotation only
+    from coopnav.estimators.graph.core import PoseGraph
+
+
+def moved_rigidly(values: gtsam.Values, keys: Iterable[int], move: Any) -> gtsam.Values:
+    """A copy of ``values`` with each of ``keys`` held (a ``Pose2``) composed on the left by ``move``."""
+    out = gtsam.Values(values)
+    for key in keys:
+        if out.exists(key):
+            out.update(key, move.compose(out.atPose2(key)))
+    return out
 
 
 @dataclass(frozen=True)
@@ -40,10 +50,7 @@ class MovedPart:
 
     def delta(self, move: Any) -> float:
         """Twice the error's rise (the robust chi-square's) when the chain is moved by ``move`` (a ``Pose2``)."""
-        moved = gtsam.Values(self.values)
-        for key in self.keys:
-            moved.update(key, move.compose(moved.atPose2(key)))
-        return 2.0 * (float(self.graph.error(moved)) - self.base)
+        return 2.0 * (float(self.graph.error(moved_rigidly(self.values, self.keys, move))) - self.base)
 
 
 def moved_part(
