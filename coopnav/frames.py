@@ -137,3 +137,24 @@ def left_normal(vectors: ArrayLike) -> FloatArray:
     """
     v = np.asarray(vectors, dtype=np.float64)
     return np.stack([v[..., 1], -v[..., 0]], axis=-1)
+
+
+def carried(anchor: ArrayLike, anchor_dr: ArrayLike, dr: ArrayLike) -> FloatArray:
+    """Poses carried from anchors by dead reckoning: ``anchor (+) (anchor_dr (-) dr)``.
+
+    The DR step from each anchor's DR pose to the wanted DR pose, turned into the anchor's
+    body frame and out again by the anchor's (smoothed) heading: how a smoother's keyframe
+    estimate extends to the DR samples between keyframes.
+
+    Args:
+        anchor: ``(north, east, heading)`` anchor poses, shape ``(N, 3)``.
+        anchor_dr: The DR poses at the anchors' times, shape ``(N, 3)``.
+        dr: The DR poses to carry to, shape ``(N, 3)``.
+
+    Returns:
+        ``(north, east, heading)``, shape ``(N, 3)``, the heading wrapped as :func:`wrap_angle` wraps.
+    """
+    a, a_dr, d = (np.asarray(x, dtype=np.float64) for x in (anchor, anchor_dr, dr))
+    turn = a[:, 2] - a_dr[:, 2]
+    position = a[:, :2] + rotate(d[:, :2] - a_dr[:, :2], turn)
+    return np.column_stack([position, wrap_angle(turn + d[:, 2])])

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import gtsam
 import numpy as np
 import pytest
 from hypothesis import example, given, settings
@@ -11,7 +12,7 @@ from hypothesis import strategies as st
 from tolerances import LIBM_ULPS, float_tolerance
 
 from coopnav.errors import ConfigError
-from coopnav.frames import course_of, deg_to_rad, left_normal, rotate, unit_vector, wrap_angle
+from coopnav.frames import carried, course_of, deg_to_rad, left_normal, rotate, unit_vector, wrap_angle
 
 SETTINGS = settings(max_examples=200, deadline=None, derandomize=True, database=None)
 
@@ -230,3 +231,32 @@ def test_deg_to_rad_rejects_naming_the_option(value: float, pattern: str) -> Non
 def test_deg_to_rad_custom_bounds_in_message() -> None:
     with pytest.raises(ConfigError, match=r"heading=12\.5 deg is outside \[0, 10\]"):
         deg_to_rad(12.5, name="heading", low=0.0, high=10.0)
+
+
+# --- carried ----------------------------------------------------------------------
+
+#: Each pose's components pass through two rotations (``rotate``'s ROTATED_OPS each, in
+#: GTSAM's between-then-compose), their differences and sums, and the heading wrap.
+CARRIED_OPS = 2 * ROTATED_OPS + 6
+
+
+def test_carried_is_the_anchor_composed_with_the_dr_step() -> None:
+    rng = np.random.default_rng(7)
+    n = 64
+    scale = 1e3
+    anchor, anchor_dr, dr = (np.column_stack([rng.uniform(-scale, scale, (n, 2)), rng.uniform(-np.pi, np.pi, n)])
+                             for _ in range(3))  # fmt: skip
+    got = carried(anchor, anchor_dr, dr)
+    for a, a_dr, d, g in zip(anchor, anchor_dr, dr, got, strict=True):
+        want = gtsam.Pose2(*a).compose(gtsam.Pose2(*a_dr).between(gtsam.Pose2(*d)))
+        # The step's length reaches twice the span, and GTSAM rounds it as often as coopnav.
+        tol = float_tolerance(4.0 * scale, CARRIED_OPS)
+        np.testing.assert_allclose(g[:2], [want.x(), want.y()], atol=tol)
+        assert angular_distance(float(g[2]), want.theta()) <= float_tolerance(3.0 * np.pi, CARRIED_OPS)
+
+
+def test_carried_from_an_anchor_at_its_own_dr_pose_is_that_anchor() -> None:
+    anchor = np.array([[10.0, -5.0, 0.3], [0.0, 0.0, -2.0]])
+    dr = np.array([[1.0, 2.0, 1.0], [7.0, 8.0, 3.0]])
+    np.testing.assert_array_equal(carried(anchor, dr, dr)[:, :2], anchor[:, :2])
+    np.testing.assert_allclose(carried(anchor, dr, dr)[:, 2], wrap_angle(anchor[:, 2]), atol=float_tolerance(np.pi, 4))

@@ -41,11 +41,12 @@ from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.core import PoseGraph
 from coopnav.estimators.graph.indeterminate import indeterminate_is_estimator_error
 from coopnav.estimators.graph.keys import SCALE, Chain, is_scale
+from coopnav.estimators.graph.pending import PendingRanges
 from coopnav.estimators.graph.relative import relative_estimate
 from coopnav.estimators.graph.solvers import BatchSolver
 from coopnav.estimators.inputs import VehicleTracks
 from coopnav.estimators.protocol import Pair
-from coopnav.frames import FloatArray, wrap_angle
+from coopnav.frames import FloatArray, carried, wrap_angle
 from coopnav.messages import Message, NavSample, RangeMeasurement, RelativeEstimate, StatusReport
 from coopnav.models import horizontal_range
 from coopnav.trajectory import Trajectory
@@ -87,7 +88,7 @@ class FleetGraph:
         self.config = config or GraphConfig()
         self.tracks = VehicleTracks()
         self.unused: Counter[str] = Counter()
-        self._pending: list[RangeMeasurement] = []
+        self._pending = PendingRanges(self.config.beacons)
         self._core = PoseGraph(self.config)
         #: The config as given (the batch's scale priors are about its scales) and the batch's found scales.
         self._stated = self.config
@@ -173,21 +174,8 @@ class FleetGraph:
         if rng.src in self.config.beacons and rng.dst in self.config.beacons:
             self.unused["range beacon to beacon"] += 1
             return False
-        self._pending.append(rng)
+        self._pending.push(rng)
         return rng not in self._take_ready()
-
-    def _state(self, rng: RangeMeasurement) -> str:
-        """``ready``, ``wait`` (a vehicle's DR has not reached it) or ``unknown`` (a vehicle without DR)."""
-        state = "ready"
-        for end in (rng.src, rng.dst):
-            if end in self.config.beacons:
-                continue
-            track = self.tracks.get(end)
-            if track is None:
-                state = "unknown"
-            elif track.last_t < rng.t:
-                return "wait"
-        return state
 
     def _take_ready(self) -> list[RangeMeasurement]:
         """Add the pending ranges whose ends are covered, in time order, stopping at one that waits.
@@ -195,24 +183,9 @@ class FleetGraph:
         Returns:
             The ranges the graph refused (counted in ``unused``).
         """
-        self._pending.sort(key=lambda r: r.t)
-        keep: list[RangeMeasurement] = []
-        refused: list[RangeMeasurement] = []
-        added = False
-        for i, rng in enumerate(self._pending):
-            state = self._state(rng)
-            if state == "wait":
-                keep.extend(self._pending[i:])
-                break
-            if state == "unknown":
-                keep.append(rng)
-                continue
-            if self._add_range_factor(rng):
-                added = True
-            else:
-                refused.append(rng)
-        self._pending = keep
-        if added:
+        ready = self._pending.ready(self.tracks)
+        refused = [rng for rng in ready if not self._add_range_factor(rng)]
+        if len(refused) < len(ready):
             self._core.flush()
             if not self.config.solver.keep_history:
                 self._core.forget(self.tracks)
@@ -348,14 +321,9 @@ class FleetGraph:
         t = np.asarray(times, dtype=np.float64)
         idx = np.maximum(np.searchsorted(np.asarray(chain.times), t, side="right") - 1, 0)
         at = self.tracks[vehicle].poses_at(t)
-        key, key_dr = key[idx], np.array([(p.north, p.east, p.heading) for p in chain.dr])[idx]
-        # pose_k (+) (dr_k (-) dr(t)) for every time at once (a whole log's DR samples): the DR
-        # step turned into keyframe k's body frame, then out by its smoothed heading.
-        dn, de = at[:, 0] - key_dr[:, 0], at[:, 1] - key_dr[:, 1]
-        turn = key[:, 2] - key_dr[:, 2]
-        c, s = np.cos(turn), np.sin(turn)
-        north, east = key[:, 0] + c * dn - s * de, key[:, 1] + s * dn + c * de
-        return Trajectory(vehicle, t, north, east, wrap_angle(key[:, 2] + at[:, 2] - key_dr[:, 2]))
+        key_dr = np.array([(p.north, p.east, p.heading) for p in chain.dr])
+        pose = carried(key[idx], key_dr[idx], at)
+        return Trajectory(vehicle, t, pose[:, 0], pose[:, 1], pose[:, 2])
 
     def result(self) -> FleetSolution:
         """Every vehicle's track at its keyframes and the range unknowns."""
