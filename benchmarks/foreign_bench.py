@@ -16,9 +16,10 @@ DR is the truth's velocity with a speed scale error, a compass bias and a small
 heading random walk, integrated. Scores are the correction errors at the range
 times: smoothed estimators asked after the whole log, the others as the stream
 passes each time (:func:`benchmarks.estimators_bench.score`), with their NEES
-(2 for an honest covariance). These logs are the floor the next issues
-(initialisation, self-calibrated noise) are measured against; nothing here is a
-goal yet.
+(2 for an honest covariance). Beside coopnav's estimators, ``plain-gtsam`` is a
+hand-written GTSAM script solving the same pair graph at coopnav's default numbers
+(:mod:`benchmarks.plain_case`: Levenberg-Marquardt from DR, no global start, no
+calibration): the floor a coopnav graph must reach on every log.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ import numpy.typing as npt
 from benchmarks.estimator_cases import Case
 from benchmarks.estimators_bench import score
 from benchmarks.options import BenchOptions
+from benchmarks.plain_case import plain_score
 from benchmarks.published import publish_json_md
 from coopnav.estimators import registry
 from coopnav.eval import ErrorStats, distances
@@ -42,6 +44,8 @@ from coopnav.io.tables import format_table
 from coopnav.messages import Message, NavSample, RangeMeasurement
 
 RESULT_STEM = "foreign"
+#: The row of the hand-written GTSAM script (:mod:`benchmarks.plain_case`) on the same problem.
+PLAIN = "plain-gtsam"
 SEED = 7
 #: Heading random walk of every DR here (deg/sqrt(s)): 0.12 deg/sqrt(h), inside the graphs' default.
 WALK_DEG_PER_SQRT_S = 0.002
@@ -151,7 +155,8 @@ def measure() -> dict[str, Any]:
         # No correction at all is DR's error: the truth's own length.
         dr = ErrorStats.of(distances(np.zeros_like(c.truth), c.truth))
         row: dict[str, Any] = {"dr_rmse_m": dr.rmse, "ranges": int(c.times.size)}
-        for est, s in score(c).items():
+        scores = {**score(c), PLAIN: plain_score(c)}
+        for est, s in scores.items():
             nees = np.asarray(s["nees"])
             finite = nees[np.isfinite(nees)]
             stats = ErrorStats.of(s["errors"])
@@ -166,7 +171,7 @@ def table_rows(results: dict[str, Any]) -> list[dict[str, object]]:
     """One row per log and estimator: RMSE, final, max (m) and NEES, beside DR's RMSE."""
     return [{"log": log, "estimator": est, "dr_rmse_m": row["dr_rmse_m"], "rmse_m": row[est]["rmse_m"],
              "final_m": row[est]["final_m"], "max_m": row[est]["max_m"], "nees_mean": row[est]["nees_mean"]}
-            for log, row in results.items() for est in registry.names()]  # fmt: skip
+            for log, row in results.items() for est in (*registry.names(), PLAIN)]  # fmt: skip
 
 
 def run(out_dir: Path, options: BenchOptions | None = None) -> int:
