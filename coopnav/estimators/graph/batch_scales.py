@@ -21,17 +21,16 @@ joint minimum's and its covariances are conditional on the scales.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
-from typing import Any
 
 import gtsam
 import numpy as np
 
 from coopnav.estimators.graph.config import GraphConfig
+from coopnav.estimators.graph.folds import folded_ranges
 from coopnav.estimators.graph.keys import odometry_scale_key
 from coopnav.estimators.graph.polish import polish
-from coopnav.estimators.graph.profile import UnknownRange
 from coopnav.estimators.graph.scaled_odometry import held_scales, scaled_odometry_factor
 from coopnav.estimators.graph.terms import OdometryTerm, Term, remade, unknowns
 
@@ -99,32 +98,3 @@ def joint_scales(
         poses.erase(key)
     sigmas = dict(zip(keys, np.sqrt(np.diag(cov)), strict=True))
     return JointScales(poses, {v: (joint.atDouble(k), float(sigmas[v])) for v, k in keys.items()})
-
-
-def folded_ranges(graph: gtsam.NonlinearFactorGraph, values: gtsam.Values,
-                  ranges: Sequence[UnknownRange]) -> gtsam.NonlinearFactorGraph:  # fmt: skip
-    """``graph`` with each range of a bias or scale unknown made built-in at the unknowns ``values`` hold.
-
-    The same fold the batch's profile solve makes (:meth:`UnknownRange.folded`), in place: every
-    factor keeps its position and the unknowns keep their priors, so a Levenberg-Marquardt run on it
-    is C++ alone (a Plaza1 fleet batch with a range scale spent 292 of 360 s in one run on the custom
-    factors' graph) and Gauss-Newton on ``graph`` frees the unknowns from its end.
-
-    Args:
-        graph: The factors (those at the ranges' indices custom).
-        values: Values holding the unknowns.
-        ranges: The custom ranges, by their index into ``graph``.
-
-    Returns:
-        The proxy graph.
-    """
-    if not ranges:
-        return graph
-    theta = {k: values.atDouble(k) for u in ranges for k in (u.bias, u.scale) if k is not None}
-    at = {u.index: u for u in ranges}
-    noises: dict[tuple[float, str, float], Any] = {}
-    out = gtsam.NonlinearFactorGraph()
-    for i in range(graph.size()):
-        u = at.get(i)
-        out.add(graph.at(i) if u is None else u.folded(theta, noises))
-    return out

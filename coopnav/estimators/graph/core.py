@@ -39,8 +39,9 @@ from coopnav.errors import EstimatorError
 from coopnav.estimators.graph import keys as key_chars
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.factors import link_name, pose_of
+from coopnav.estimators.graph.folds import folded_matching
 from coopnav.estimators.graph.keys import LABELS, SCALE, Chain, is_scale, odometry_scale_key, scale_name
-from coopnav.estimators.graph.polish import polish
+from coopnav.estimators.graph.polish import Proxy, polish
 from coopnav.estimators.graph.profile import UnknownRange, minimum
 from coopnav.estimators.graph.relinearize import Thresholds, thresholds
 from coopnav.estimators.graph.rigid import moved_rigidly
@@ -84,6 +85,7 @@ class PoseGraph:
         self._scales: dict[str, int] = {}  # incremental: each vehicle's odometry scale error -> key
         self._scaled: dict[tuple[int, int], OdometryTerm] = {}  # their odometry factors' terms, by nodes
         self._record = gtsam.NonlinearFactorGraph()  # incremental modes: every factor, if kept
+        self._custom: list[UnknownRange] = []  # and, then, the custom ranges among them (the polish's proxy)
         self._new_graph = gtsam.NonlinearFactorGraph()
         self._new_values = gtsam.Values()
         self._new_stamps: dict[int, float] = {}
@@ -110,6 +112,9 @@ class PoseGraph:
                 self._new_unknowns.append(unknown)
         if self.config.solver.mode != "batch" and self.config.solver.keep_history:
             self._record.add(factor)
+            custom = term.unknown(self.config, self._record.size() - 1) if isinstance(term, RangeTerm) else None
+            if custom is not None:
+                self._custom.append(custom)
 
     def _current(self, key: int) -> Any:
         """A pose's newest value: not yet handed to the solver, or the solver's."""
@@ -306,15 +311,20 @@ class PoseGraph:
             # Start from the Cauchy minimum instead, whose influence never vanishes.
             cauchy = replace(self.config, robust=RobustKernel())
             self.solver.reseed(minimum(remade(self.terms, cauchy), unknowns(self.terms, cauchy), self.solver.guess()))
-        self.solver.finalize(self._held_scales if self._scales else None)
+        self.solver.finalize(self._polish_proxy())
 
-    def _held_scales(self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values) -> gtsam.NonlinearFactorGraph:
-        """Polish's proxy: ``graph`` with the scaled odometry built-in at the scales ``values`` hold."""
-        return held_scales(graph, values, self.config, self._scales, self._scaled)
+    def _polish_proxy(self) -> Proxy | None:
+        """The incremental polish's proxy, if it has Python factors to hold."""
+        return self._proxy if self._scales or self._custom else None
+
+    def _proxy(self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values) -> gtsam.NonlinearFactorGraph:
+        """Polish's proxy: ``graph`` with the scaled odometry and the custom ranges built-in at ``values``' unknowns."""
+        held = held_scales(graph, values, self.config, self._scales, self._scaled) if self._scales else graph
+        return folded_matching(held, values, self._custom)
 
     def minimum(self) -> gtsam.Values:
         """The incremental solver's own factors' minimum from its current solution (:func:`polish`, unchanged)."""
-        return polish(self.solver.factors(), self.solver.solution(), self._held_scales if self._scales else None)
+        return polish(self.solver.factors(), self.solver.solution(), self._polish_proxy())
 
     def factors(self) -> gtsam.NonlinearFactorGraph:
         """Every factor added (the fixed-lag solver itself keeps only its window).

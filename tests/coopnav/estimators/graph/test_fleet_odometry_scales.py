@@ -77,7 +77,7 @@ FLEET_BOTH = Fleet(dr_scale=SCALES, scale=RANGE_SCALE, noise_m=NOISE_M, seed=12)
 
 def test_with_a_range_scale_too_batch_and_isam2_solve_one_problem() -> None:
     # The batch's joint solve folds the range scale into built-in factors for its Levenberg-Marquardt
-    # stage (batch_scales.folded_ranges) and frees it again in the Gauss-Newton steps: it must reach
+    # stage (folds.folded_ranges) and frees it again in the Gauss-Newton steps: it must reach
     # the joint minimum iSAM2 polishes to, with the range scale a custom factor throughout.
     msgs, _ = stream(FLEET_BOTH)
     ranges = RangeModel(scale="common")
