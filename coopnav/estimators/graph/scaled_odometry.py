@@ -32,12 +32,10 @@ from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.terms import OdometryTerm
 from coopnav.frames import FloatArray
 
-_UNIT = gtsam.noiseModel.Unit.Create(3)
-
-
-def _between(keys: tuple[int, int], increment: tuple[float, float, float], c: float) -> Any:
-    x, y, theta = increment
-    return gtsam.BetweenFactorPose2(keys[0], keys[1], gtsam.Pose2(c * x, c * y, theta), _UNIT)
+#: Below this heading (rad) GTSAM's ``Pose2.Logmap`` returns the translation as it is (its own cut).
+_LOG_SMALL_RAD = 1e-10
+#: Below this heading (rad) GTSAM's ``Pose2.LogmapDerivative`` takes its first-order form (its own cut).
+_LOG_DERIVATIVE_SMALL_RAD = 1e-5
 
 
 def scale_direction(increment: tuple[float, float, float]) -> tuple[float, float]:
@@ -52,10 +50,51 @@ def scale_direction(increment: tuple[float, float, float]) -> tuple[float, float
     return -(ct * x + st * y), -(-st * x + ct * y)
 
 
+def _wrapped(angle: float) -> float:
+    """An angle in ``(-pi, pi]``, as a ``Rot2``'s ``theta()`` reads it."""
+    return math.atan2(math.sin(angle), math.cos(angle))
+
+
+def _log_translation(tx: float, ty: float, w: float, cw: float, sw: float) -> tuple[float, float]:
+    """The translation part of ``Pose2.Logmap`` of the pose ``(tx, ty, w)``, ``cw, sw`` its cosine and sine.
+
+    GTSAM's formula in its order of operations (so the two round alike where ``w`` is tiny and
+    ``R(w)^T t - t`` cancels): ``w / det * R(pi/2) (R(w)^T t - t)``, ``det = (cw - 1)^2 + sw^2``;
+    the translation itself below GTSAM's own cut.
+    """
+    if abs(w) < _LOG_SMALL_RAD:
+        return tx, ty
+    c1 = cw - 1.0
+    k = w / (c1 * c1 + sw * sw)
+    a, b = (cw * tx + sw * ty) - tx, (-sw * tx + cw * ty) - ty
+    return k * -b, k * a
+
+
+def _log_derivative(v: tuple[float, float, float]) -> tuple[tuple[float, float, float], ...]:
+    """``Pose2.LogmapDerivative`` at the tangent vector ``v`` (GTSAM's closed form), row by row."""
+    v1, v2, alpha = v
+    if abs(alpha) <= _LOG_DERIVATIVE_SMALL_RAD:
+        return (1.0, 0.0, 0.5 * v2), (0.0, 1.0, -0.5 * v1), (0.0, 0.0, 1.0)
+    half_cot = 0.5 * math.sin(alpha) / (1.0 - math.cos(alpha))
+    inv = 1.0 / alpha
+    return (
+        (alpha * half_cot, -0.5 * alpha, v1 * inv - v1 * half_cot + 0.5 * v2),
+        (0.5 * alpha, alpha * half_cot, v2 * inv - v2 * half_cot - 0.5 * v1),
+        (0.0, 0.0, 1.0),
+    )
+
+
 def scaled_odometry_factor(
     noise: Any, keys: tuple[int, int], scale_key: int, increment: tuple[float, float, float]
 ) -> Any:
     """The odometry factor of one DR increment with the vehicle's scale error ``s`` an unknown.
+
+    Its error is the built-in ``BetweenFactorPose2``'s of the measurement ``m(c) = (c x, c y, theta)``,
+    ``c = 1 / (1 + s)``: ``e = Logmap(m^-1 p1^-1 p2)``, with that factor's pose Jacobians
+    ``-J Ad((p1^-1 p2)^-1)`` and ``J`` (``J = LogmapDerivative(e)``). Written out in floats
+    rather than by making that factor at every call: iSAM2 calls this once per relinearised
+    factor, and the Python calls of a window's worth were most of a spiking update's time
+    (a call 24 us that way, a third of it now).
 
     Args:
         noise: The increment's (along, across, heading) noise model.
@@ -66,22 +105,41 @@ def scaled_odometry_factor(
     Returns:
         A ``CustomFactor`` on ``(keys[0], keys[1], scale_key)``.
     """
+    x, y, theta = increment
     u_x, u_y = scale_direction(increment)
+    cm, sm = math.cos(theta), math.sin(theta)
+    k1, k2 = keys
 
     def error(_: Any, values: Any, jacobians: Any) -> FloatArray:
         c = 1.0 / (1.0 + values.atDouble(scale_key))
-        between = _between(keys, increment, c)
-        err = np.asarray(between.unwhitenedError(values), dtype=np.float64)
+        p1, p2 = values.atPose2(k1), values.atPose2(k2)
+        t1 = p1.theta()
+        c1, s1 = math.cos(t1), math.sin(t1)
+        dx, dy = p2.x() - p1.x(), p2.y() - p1.y()
+        # h = p1^-1 p2, then d = m(c)^-1 h (its heading wrapped as a Rot2 reads it).
+        h_x, h_y, h_t = c1 * dx + s1 * dy, -s1 * dx + c1 * dy, _wrapped(p2.theta() - t1)
+        ex, ey = h_x - c * x, h_y - c * y
+        d_x, d_y, w = cm * ex + sm * ey, -sm * ex + cm * ey, _wrapped(h_t - theta)
+        cw, sw = math.cos(w), math.sin(w)
+        v_x, v_y = _log_translation(d_x, d_y, w, cw, sw)
         if jacobians is not None:
-            a, _ = between.linearize(values).jacobian()  # unit noise: the unwhitened Jacobian
-            jacobians[0] = np.ascontiguousarray(a[:, :3])
-            jacobians[1] = np.ascontiguousarray(a[:, 3:6])
-            # Logmap is linear in the translation at a fixed heading (err[2], which c leaves
-            # alone), so its derivative along c is Logmap of the moving direction at that heading.
-            along = gtsam.Pose2.Logmap(gtsam.Pose2(u_x, u_y, err[2]))
-            # dc/ds = -1 / (1 + s)^2 = -c^2.
-            jacobians[2] = np.array([[-c * c * along[0]], [-c * c * along[1]], [0.0]])
-        return err
+            (j11, j12, j13), (j21, j22, j23), _ = j = _log_derivative((v_x, v_y, w))
+            # Ad(h^-1) = [[ch, sh, i_y], [-sh, ch, -i_x], [0, 0, 1]], h^-1's translation (i_x, i_y).
+            ch, sh = math.cos(h_t), math.sin(h_t)
+            i_x, i_y = -(ch * h_x + sh * h_y), sh * h_x - ch * h_y
+            jacobians[0] = np.array(
+                [
+                    [sh * j12 - ch * j11, -(sh * j11 + ch * j12), j12 * i_x - j11 * i_y - j13],
+                    [sh * j22 - ch * j21, -(sh * j21 + ch * j22), j22 * i_x - j21 * i_y - j23],
+                    [0.0, 0.0, -1.0],
+                ]
+            )
+            jacobians[1] = np.array(j)
+            # Logmap is linear in the translation at a fixed heading (w, which c leaves alone),
+            # so its derivative along c is Logmap of the moving direction at that; dc/ds = -c^2.
+            a_x, a_y = _log_translation(u_x, u_y, w, cw, sw)
+            jacobians[2] = np.array([[-c * c * a_x], [-c * c * a_y], [0.0]])
+        return np.array([v_x, v_y, w])
 
     return gtsam.CustomFactor(noise, gtsam.KeyVector([keys[0], keys[1], scale_key]), error)
 

@@ -338,8 +338,9 @@ class FixedLagSolver(Isam2Solver):
             self._window.append((t, key))
         leaving = self._leaving(self._now - self.config.lag_s, values)
         if leaving and self._updates:
-            estimate = self._isam.calculateEstimate()
-            self.retired.update((k, estimate.atPose2(k)) for k in leaving if estimate.exists(k))
+            # Only the leaving nodes' estimates, not the whole window's (one back-substitution either way).
+            isam = self._isam
+            self.retired.update((k, isam.calculateEstimatePose2(k)) for k in leaving if isam.valueExists(k))
         self._solve(factors, values)
         if leaving:
             self._isam.marginalizeLeaves(_key_list(leaving))

@@ -46,6 +46,38 @@ def test_the_error_is_the_built_in_between_factor_of_the_scaled_increment() -> N
     assert np.allclose(_error(factor, values), np.asarray(want.unwhitenedError(values)), rtol=0.0, atol=tol)
 
 
+@pytest.mark.parametrize("heading", [0.4, 1e-3, 1e-7, 0.0])
+def test_the_error_and_pose_jacobians_are_the_built_in_between_factors(heading: float) -> None:
+    """Written out in floats (no factor made per call), the factor still answers as GTSAM's own.
+
+    Headings from a turn to none at all reach each of GTSAM's ``Logmap`` branches (its cuts at
+    1e-10 and, for the derivative, 1e-5 rad) through the residual heading.
+    """
+    s = 0.03
+    increment = (INCREMENT[0], INCREMENT[1], heading)
+    factor = scaled_odometry_factor(NOISE, KEYS, SCALE, increment)
+    x, y, _ = increment
+    want = gtsam.BetweenFactorPose2(*KEYS, gtsam.Pose2(x / (1 + s), y / (1 + s), heading), NOISE)
+    values = _values(s)
+    start = values.atPose2(KEYS[0])
+    # The second node where the increment ends, off by centimetres and the heading residual itself.
+    values.update(KEYS[1], start.compose(gtsam.Pose2(x / (1 + s) + 0.02, y / (1 + s) - 0.03, 2.0 * heading)))
+    # The same formulas on the same numbers, in another order of rounding: some 20 operations on
+    # values up to 20 m (the poses' size) each way, sines and cosines among them.
+    tol = 2 * 20 * LIBM_ULPS * EPS * 20.0
+    assert np.allclose(_error(factor, values), np.asarray(want.unwhitenedError(values)), rtol=0.0, atol=tol)
+    ours, _ = factor.linearize(values).jacobian()
+    theirs, _ = want.linearize(values).jacobian()
+    sigmas = np.array([0.05, 0.02, 0.01])
+    # LogmapDerivative's heading column is v / w - v cot(w / 2) / 2: two terms of |v| / w that
+    # cancel, so the errors' rounding (tol) comes back divided by the residual heading w, which
+    # here is the heading itself; at and below GTSAM's 1e-5 cut the form is linear in v.
+    w = abs(heading)
+    jacobian_tol = tol if w <= 1e-5 else tol * (1.0 + 1.0 / w)
+    # Unwhitened, so the bound is in metres and radians; the scale's column is the other test's.
+    assert np.allclose(ours[:, :6] * sigmas[:, None], theirs * sigmas[:, None], rtol=0.0, atol=jacobian_tol)
+
+
 @pytest.mark.parametrize("s", [0.0, 0.05, -0.2])
 def test_the_jacobians_are_the_errors_derivatives(s: float) -> None:
     factor = scaled_odometry_factor(NOISE, KEYS, SCALE, INCREMENT)
