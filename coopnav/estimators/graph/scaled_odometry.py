@@ -12,10 +12,11 @@ vehicles' relative drift, so ``s`` is found the way a compass bias is: from the
 ring of ranges bending away from the DR track.
 
 GTSAM has no built-in factor of two ``Pose2`` and a ``double`` of this form, so
-this is a Python ``CustomFactor``; its pose Jacobians are the built-in
-``BetweenFactorPose2``'s own (linearised with a unit noise), and its scale
-Jacobian is exact (:func:`scale_direction`). Only the
-incremental modes use it, where iSAM2 relinearises a few factors per update.
+this is a Python ``CustomFactor``: the built-in ``BetweenFactorPose2``'s error and
+pose Jacobians written out in floats (GTSAM's ``Logmap`` and ``LogmapDerivative``),
+and an exact scale Jacobian (:func:`scale_direction`). Only the incremental modes
+use it, where iSAM2 relinearises a few factors per update, and a window's worth
+when the scale or a whole chain moves past its threshold.
 """
 
 from __future__ import annotations
@@ -116,8 +117,9 @@ def scaled_odometry_factor(
         t1 = p1.theta()
         c1, s1 = math.cos(t1), math.sin(t1)
         dx, dy = p2.x() - p1.x(), p2.y() - p1.y()
-        # h = p1^-1 p2, then d = m(c)^-1 h (its heading wrapped as a Rot2 reads it).
-        h_x, h_y, h_t = c1 * dx + s1 * dy, -s1 * dx + c1 * dy, _wrapped(p2.theta() - t1)
+        # h = p1^-1 p2, then d = m(c)^-1 h; only d's heading is wrapped (as a Rot2 reads it):
+        # h's enters through its sine and cosine alone.
+        h_x, h_y, h_t = c1 * dx + s1 * dy, -s1 * dx + c1 * dy, p2.theta() - t1
         ex, ey = h_x - c * x, h_y - c * y
         d_x, d_y, w = cm * ex + sm * ey, -sm * ex + cm * ey, _wrapped(h_t - theta)
         cw, sw = math.cos(w), math.sin(w)
