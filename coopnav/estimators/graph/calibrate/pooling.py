@@ -74,6 +74,7 @@ class Pool:
         redundancy: Their summed redundancy.
         factor: ``sum (b^T b) / sum r``.
         stepped: Whether the factor is applied this iteration.
+        sums: Each member's ``b^T b`` (in ``members``' order).
     """
 
     name: str
@@ -81,6 +82,7 @@ class Pool:
     redundancy: float
     factor: float
     stepped: bool
+    sums: tuple[float, ...]
 
     @property
     def se(self) -> float:
@@ -98,7 +100,8 @@ def _pool(comps: Components, name: str, members: list[str], last: bool, engaged:
     f = sum(comps.sums[g] for g in members) / r if r > 0 else 1.0
     strong = r >= MIN_REDUNDANCY
     rejects = r > 0 and abs(f - 1.0) > REJECT_SE * math.sqrt(2.0 / r)
-    return Pool(name, tuple(members), r, f, strong or (last and (rejects or name in engaged)))
+    sums = tuple(comps.sums[g] for g in members)
+    return Pool(name, tuple(members), r, f, strong or (last and (rejects or name in engaged)), sums)
 
 
 def _vehicle_pools(comps: Components, vehicle: str, groups: list[str]) -> tuple[list[Pool], list[str]]:
@@ -192,11 +195,9 @@ def stepped(
         if not pool.stepped:
             continue
         held = True
-        for g in pool.members:
+        for g, target in _pool_targets(cfg, start, pool).items():
             old = group_value(cfg, g)
-            if old <= 0.0:  # a zero heading walk stays zero
-                continue
-            values[g], at_bound = bounded(old, pool.factor, start[g])
+            values[g], at_bound = bounded(old, (target / old) ** 2, start[g])
             held &= at_bound
         converged &= abs(pool.factor - 1.0) <= TOLERANCE_SE * pool.se or held
     new = with_values(cfg, values)
@@ -206,6 +207,23 @@ def stepped(
         scales[vehicle] = float(np.clip(1.0 / (c + dc) - 1.0, -MAX_ODOMETRY_SCALE, MAX_ODOMETRY_SCALE))
         converged &= length <= TOLERANCE_SE
     return dataclasses.replace(new, odometry_scale=scales), converged
+
+
+def _pool_targets(cfg: GraphConfig, start: Mapping[str, float], pool: Pool) -> dict[str, float]:
+    """Each member's value under the pool's one factor, taken against the members' starting values.
+
+    Each member's square sum is re-weighted from its current sigma to its starting one,
+    ``phi = sum_g (b^T b)_g (v_g / v0_g)^2 / sum r``, and every member goes to ``v0_g sqrt(phi)``:
+    the configured ratio between the members, whatever each did before. A group that stood
+    alone (or in another pool) in earlier iterations otherwise carried its own drift into the
+    pool, and the final values depended on the order pools formed in. A pool of one is the
+    plain step ``v sqrt(f)``. A zero value (a zero heading walk) stays zero.
+    """
+    moving = [(g, s) for g, s in zip(pool.members, pool.sums, strict=True) if group_value(cfg, g) > 0.0]
+    if pool.redundancy <= 0.0:
+        return {g: group_value(cfg, g) for g, _ in moving}
+    phi = sum(s * (group_value(cfg, g) / start[g]) ** 2 for g, s in moving) / pool.redundancy
+    return {g: start[g] * math.sqrt(phi) for g, _ in moving}
 
 
 def odometry_groups(vehicles: list[str]) -> list[str]:

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from tolerances import float_tolerance
 
 from coopnav.estimators.graph import GraphConfig
 from coopnav.estimators.graph.calibrate import pooling
@@ -96,3 +97,24 @@ def test_stepping_scales_each_member_and_converges_at_a_bound() -> None:
     held = dict(start) | {"range.a~b": 0.05 * math.sqrt(pooling.MAX_CHANGE)}  # range already at its floor
     _, converged = pooling.stepped(new, held, pooling.pools(near), {})
     assert converged
+
+
+def test_a_pool_brings_its_members_back_to_their_configured_ratio() -> None:
+    # The FV's along track stood alone before and doubled its sigma; pooled now with its cross
+    # track, both take the pool's one factor against their starting values.
+    cfg = GraphConfig(odometry=OdometryNoise(0.002, 0.001, 0.5))
+    start = {g: pooling.group_value(cfg, g) for g in _vehicle("a", 0, 0, 0)}
+    drifted = pooling.with_values(cfg, {"odometry.a.along": 0.004})
+    r = _vehicle("a", 4.0, 4.0, 20.0)  # together at the bound, each too weak alone
+    # Square sums at the current sigmas: the along track's residuals read a quarter as large,
+    # whitened by twice its start.
+    comps = _comps(r, {"odometry.a.along": 0.25 * 3.0, "odometry.a.cross": 3.0, "odometry.a.heading": 1.0})
+    pools = pooling.pools(comps)
+    assert _by_name(pools)["odometry.a.position"] == ("odometry.a.along", "odometry.a.cross")
+    new, _ = pooling.stepped(drifted, start, pools, {})
+    noise = new.odometry_of("a")
+    rel = float_tolerance(1.0, 12)  # phi's sums, ratios and square roots: a dozen roundings
+    # phi = (4 * 0.75 * 2^2 + 4 * 3 * 1) / 8 = 3 against the start: both at sqrt(3) times their start.
+    assert noise.along_sigma_frac == pytest.approx(0.002 * math.sqrt(3.0), rel=rel)
+    assert noise.cross_sigma_frac == pytest.approx(0.001 * math.sqrt(3.0), rel=rel)
+    assert noise.heading_walk_deg_per_sqrt_h == pytest.approx(0.5, rel=rel)  # alone, its factor 1
