@@ -10,26 +10,49 @@ rules as for the leader: no commanded point within ``d_min + margin`` of it
 (:func:`~coopnav.planner.safety.safe_waypoint`), and no closing on one ahead
 faster than the gap allows (:func:`~coopnav.planner.safety.gap_limited_speed`).
 
+Where a follower puts a neighbour is the neighbour's DR less its correction of the
+leader's frame, plus the follower's own: wrong by the difference of the two
+corrections' errors, which nothing but those corrections bounds (no range is taken
+between followers). While the corrections are priors (the leader's track not yet
+placed) the two followers' DR drift apart unseen, and a clearance kept from the
+neighbour as estimated is no clearance at all. So the clearance of a neighbour is
+widened by the relative estimate's uncertainty as the carrot's offset is by the
+leader's (:func:`~coopnav.planner.carrot.uncertainty_allowance` along the line
+between them), and of two followers within it the one astern gives way. The
+neighbour's covariance is not reported: a follower of the same leader estimating
+the same frame is taken to be as uncertain as the follower itself, its error
+independent (twice the follower's covariance).
+
 Pure functions; points are ``(north, east)`` metres.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 from coopnav.errors import MessageError
 from coopnav.messages import Point2, RelativeEstimate, StatusReport
+from coopnav.planner.carrot import uncertainty_allowance
 from coopnav.planner.ftl_config import FtlConfig
 from coopnav.planner.lv_belief import corrected_point, predict_report
 from coopnav.planner.safety import gap_limited_speed, safe_waypoint
 
-__all__ = ["Heard", "Neighbour", "clear_of", "neighbours_now"]
+__all__ = ["Heard", "Neighbour", "clear_of", "neighbour_allowance", "neighbours_now", "relative_covariance"]
 
 #: A vehicle counts as ahead within 60 degrees of the FV's way to its waypoint: one abeam,
 #: as in a formation, is flown past, not closed on (slowing for it would let one astern close).
 _AHEAD_COS = 0.5
+#: Within a neighbour's widened clearance one of the two must give way: the one with the
+#: other anywhere ahead of its beam. Flying one course, as a formation's followers do, each
+#: puts the other wrong by the same difference of corrections with the opposite sign, so
+#: exactly one of them finds the other ahead.
+_GIVE_WAY_COS = 0.0
+#: The neighbour's error is taken as large as the follower's own and independent of it.
+_BOTH_ERRORS = 2.0
+_NO_COVARIANCE = (0.0, 0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -40,11 +63,14 @@ class Neighbour:
         vehicle: Its name.
         position: Where it is predicted (m).
         speed: Its predicted speed (m/s).
+        covariance: Row-major 2x2 covariance of ``position`` relative to the FV (m^2; zero:
+            known exactly, as a follower's own followers are taken, whose reports are in its frame).
     """
 
     vehicle: str
     position: Point2
     speed: float
+    covariance: tuple[float, float, float, float] = _NO_COVARIANCE
 
 
 def neighbours_now(
@@ -58,13 +84,21 @@ def neighbours_now(
         correction: The FV's correction of the leader's frame, or ``None``.
 
     Returns:
-        One :class:`Neighbour` per report.
+        One :class:`Neighbour` per report, its covariance twice the correction's (see the module docstring).
     """
+    covariance = _NO_COVARIANCE if correction is None else relative_covariance(correction)
     out = []
     for report in reports:
         now = predict_report(report, max(t, report.t_sent))
-        out.append(Neighbour(report.vehicle, corrected_point((now.north, now.east), correction), now.speed))
+        position = corrected_point((now.north, now.east), correction)
+        out.append(Neighbour(report.vehicle, position, now.speed, covariance))
     return tuple(out)
+
+
+def relative_covariance(correction: RelativeEstimate) -> tuple[float, float, float, float]:
+    """The covariance of a neighbour relative to the FV: its correction's and the FV's, taken equal and independent."""
+    nn, ne, en, ee = correction.covariance
+    return (_BOTH_ERRORS * nn, _BOTH_ERRORS * ne, _BOTH_ERRORS * en, _BOTH_ERRORS * ee)
 
 
 class Heard:
@@ -114,8 +148,12 @@ def clear_of(
 
     Each neighbour in turn moves the waypoint out of its ``d_min + margin``
     (:func:`~coopnav.planner.safety.safe_waypoint`); one ahead caps the speed so the
-    FV closes on it no nearer than that clearance (``gap_limited_speed`` with
-    ``d_offset = d_min``).
+    FV closes on it no nearer than that clearance widened by the uncertainty of its
+    position along the line between the two (``gap_limited_speed`` with ``d_offset =
+    d_min`` plus :func:`neighbour_allowance`). Ahead is within 60 degrees of the FV's
+    way to its waypoint, or, once inside the clearance, anywhere forward of its beam:
+    of two followers side by side and too near for what they know of each other, the
+    one astern drops back.
 
     Args:
         cfg: Planner settings.
@@ -131,13 +169,33 @@ def clear_of(
     for n in neighbours:
         # No turning away from a neighbour inside its d_min: one abeam is flown past, and
         # one of its own followers, astern, slows for it (turning away from several at once
-        # only trades one clearance for another).
+        # only trades one clearance for another). Nor pushing the waypoint out of the widened
+        # clearance: pushed away from where the neighbour is only believed to be, it goes
+        # across the formation toward the others.
         point, moved = safe_waypoint(cfg, point, own, n.position, leave=False)
+        allowance = neighbour_allowance(cfg, own, n)
+        wide = dataclasses.replace(cfg, safety_margin_m=cfg.safety_margin_m + allowance) if allowance > 0.0 else cfg
         to_wp = (point[0] - own[0], point[1] - own[1])
         to_n = (n.position[0] - own[0], n.position[1] - own[1])
-        norm = math.hypot(*to_wp) * math.hypot(*to_n)
-        ahead = norm > 0.0 and (to_wp[0] * to_n[0] + to_wp[1] * to_n[1]) >= _AHEAD_COS * norm
-        slower = gap_limited_speed(cfg, capped, own, n.position, n.speed, cfg.d_min_m) if ahead else capped
+        distance = math.hypot(*to_n)
+        norm = math.hypot(*to_wp) * distance
+        least = _GIVE_WAY_COS if distance < wide.clearance_m else _AHEAD_COS
+        ahead = norm > 0.0 and (to_wp[0] * to_n[0] + to_wp[1] * to_n[1]) >= least * norm
+        slower = gap_limited_speed(wide, capped, own, n.position, n.speed, cfg.d_min_m) if ahead else capped
         changed = changed or moved or slower != capped
         capped = slower
     return point, capped, changed
+
+
+def neighbour_allowance(cfg: FtlConfig, own: Point2, neighbour: Neighbour) -> float:
+    """What the uncertainty of a neighbour's position adds to its clearance (m, >= 0).
+
+    The carrot's allowance for the leader (:func:`~coopnav.planner.carrot.uncertainty_allowance`,
+    ``cfg.offset_rule``) of the neighbour's covariance, along the line from it to the FV
+    (an exactly known neighbour, or one on the FV itself, adds nothing along no line).
+    """
+    dn, de = own[0] - neighbour.position[0], own[1] - neighbour.position[1]
+    distance = math.hypot(dn, de)
+    if neighbour.covariance == _NO_COVARIANCE or distance == 0.0:
+        return 0.0
+    return uncertainty_allowance(cfg, neighbour.covariance, (dn / distance, de / distance))

@@ -45,15 +45,15 @@ def test_a_short_convoy_keeps_the_lv_clear_of_both_followers(short_convoy: dict[
     assert set(convoy["pairs"]) == {"lv-fv1", "lv-fv2", "fv1-fv2"}
     for key in ("lv-fv1", "lv-fv2"):
         st = convoy["pairs"][key]
-        # Measured seed 1: mins 12.3 (lv-fv1), 37.2 m (lv-fv2).
+        # Measured seed 1: mins 17.7 (lv-fv1), 32.3 m (lv-fv2).
         assert st["min_m"] >= st["d_min_m"], key
         assert (st["below_d_min_s"], st["collisions"]) == (0.0, 0)
     followed = {k for k, st in convoy["pairs"].items() if st["followed"]}
     assert followed == {"lv-fv1", "fv1-fv2"}
-    # fv1's mean from the LV within 30 % of the two-vehicle case's (measured 33.9 against 30.7 m: 1.10).
+    # fv1's mean from the LV within 30 % of the two-vehicle case's (measured 46.2 against 45.1 m: 1.03).
     assert abs(convoy["pairs"]["lv-fv1"]["mean_vs_pair"] - 1.0) <= ftl_convoy.MEAN_WITHIN
     assert "mean_vs_pair" not in convoy["pairs"]["lv-fv2"]
-    # The chain's cost: fv1's and fv2's reports to each other (measured 786 against 210 packets per hour).
+    # The chain's cost: fv1's and fv2's reports to each other (measured 822 against 198 packets per hour).
     assert 2.0 * pair["messages_per_hour"] <= convoy["messages_per_hour"] <= 5.0 * pair["messages_per_hour"]
 
 
@@ -63,17 +63,13 @@ def test_a_short_convoy_keeps_fv2_clear_of_fv1_from_the_start(short_convoy: dict
     assert abs(st["mean_vs_pair"] - 1.0) <= ftl_convoy.MEAN_WITHIN
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="open in issue 16: since the settled start, the convoy rules and the spread re-check were merged "
-    "together, formation-4's two port followers meet in seed 1's first 600 s: fv3-fv4 below d_min from "
-    "t = 244 to 444 s, 0.78 m at t = 266 s (the convoy branch alone measured them at least 8.5 m apart)",
-)
 def test_a_short_formation_keeps_every_pair_clear(short_convoy: dict[str, dict[str, Any]]) -> None:
     formation = short_convoy["formation-4"]
     assert len(formation["pairs"]) == 10  # five vehicles
     for key, st in formation["pairs"].items():
-        assert st["min_m"] >= st["d_min_m"], key  # measured the least 8.5 m (fv3-fv4, starting up)
+        # Measured the least 20.3 m (fv3-fv4: 0.78 m before the one astern gave way to the one
+        # ahead by the two corrections' uncertainty, issue 16), then 29.2 m (fv1-fv2).
+        assert st["min_m"] >= st["d_min_m"], key
         assert st["collisions"] == 0
     # Its sides never cross: fv2 (50 m to starboard) and fv3 (25 m to port) stay the LV's width apart.
     assert formation["pairs"]["fv2-fv3"]["min_m"] >= 50.0  # measured 76.5 m

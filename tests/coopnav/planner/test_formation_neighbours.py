@@ -13,7 +13,7 @@ from coopnav.messages import NavSample, RelativeEstimate, StatusReport
 from coopnav.planner import FtlConfig, FtlFollower, FtlFollowerConfig, plan
 from coopnav.planner.carrot import carrot_waypoint
 from coopnav.planner.formation import formation_waypoint
-from coopnav.planner.neighbours import Neighbour, clear_of, neighbours_now
+from coopnav.planner.neighbours import Neighbour, clear_of, neighbour_allowance, neighbours_now
 
 TOL = float_tolerance(600.0, 16)
 #: The LV at the origin flying north to (100, 0), then east to (100, 50).
@@ -108,3 +108,60 @@ def test_a_followers_report_is_in_the_fvs_own_frame_a_neighbours_in_the_leaders(
     positions = {n.vehicle: n.position for n in fv.neighbours}
     assert positions["fv2"] == pytest.approx((-40.0, 30.0), abs=TOL)  # its follower: no correction
     assert positions["fv3"] == pytest.approx((-37.0, 28.0), abs=TOL)  # a neighbour: the LV frame's correction
+
+
+# --- the relative estimate's uncertainty: who gives way -----------------------------------------
+#: The "along" rule (as formation-4's followers), a neighbour 20 m off, 0.25 of it ahead of the FV's beam.
+ALONG = dataclasses.replace(CFG, starboard_m=0.0, offset_rule="along")
+BESIDE_AHEAD = (5.0, math.sqrt(20.0**2 - 5.0**2))
+#: A correction good to 1.5 m along every direction (2.25 m^2).
+SURE = RelativeEstimate(0.0, 0.0, 0.0, (2.25, 0.0, 0.0, 2.25))
+
+
+def test_a_neighbour_is_as_uncertain_as_the_two_corrections_together() -> None:
+    fv2 = StatusReport(0.0, 0.0, "fv2", 10.0, 20.0, 10.0, 0.0, 1.5, None, None)
+    tilted = RelativeEstimate(0.0, 1.0, 2.0, (4.0, 1.0, 1.0, 9.0))
+    (n,) = neighbours_now([fv2], 0.0, tilted)
+    # Its own correction's error is not reported: taken as the FV's, independent of it.
+    assert n.covariance == (8.0, 2.0, 2.0, 18.0)
+    # With no correction (a follower's own followers, in its frame): known as reported.
+    (own,) = neighbours_now([fv2], 0.0, None)
+    assert own.covariance == (0.0, 0.0, 0.0, 0.0)
+    # The allowance is the carrot's: the quantile of the sigma along the line from it to the FV,
+    # here north-south (the FV 30 m south of it, corrected to (11, 22)): z * sqrt(8).
+    south = neighbour_allowance(ALONG, (-19.0, 22.0), n)
+    assert south == pytest.approx(ALONG.separation_z * math.sqrt(8.0), abs=TOL)
+    assert neighbour_allowance(ALONG, (-19.0, 22.0), own) == 0.0
+    assert neighbour_allowance(ALONG, n.position, n) == 0.0  # on it: no line, nothing to add along it
+
+
+def test_of_two_followers_too_near_for_what_they_know_the_one_astern_gives_way() -> None:
+    own, waypoint, speed = (0.0, 0.0), (600.0, 0.0), 2.0
+    exact = Neighbour("fv2", BESIDE_AHEAD, 1.5)
+    # Known exactly, 20 m off and 76 degrees off the way north: beyond the clearance, flown past.
+    assert clear_of(ALONG, waypoint, speed, own, [exact]) == (waypoint, speed, False)
+    # As uncertain as two 1.5 m corrections, its clearance grows by z * 1.5 * sqrt(2) (7.9 m) to
+    # 23.1 m: the FV, which has it forward of its beam, slows to its speed plus the gain times the
+    # gap left (20 m less the widened clearance, < 0: it drops back).
+    (unsure,) = neighbours_now([StatusReport(0.0, 0.0, "fv2", *BESIDE_AHEAD, 10.0, 0.0, 1.5)], 0.0, SURE)
+    allowance = ALONG.separation_z * 1.5 * math.sqrt(2.0)
+    assert neighbour_allowance(ALONG, own, unsure) == pytest.approx(allowance, abs=TOL)
+    point, slower, changed = clear_of(ALONG, waypoint, speed, own, [unsure])
+    assert (point, changed) == (waypoint, True)
+    assert slower == pytest.approx(1.5 + ALONG.gap_gain_per_s * (20.0 - ALONG.clearance_m - allowance), abs=TOL)
+    assert slower < 1.5
+    # The neighbour sees the FV as the same difference of corrections the other way round: astern
+    # of its beam, so it runs on (exactly one of the two gives way).
+    mirrored = dataclasses.replace(unsure, position=(-BESIDE_AHEAD[0], -BESIDE_AHEAD[1]))
+    assert clear_of(ALONG, waypoint, speed, own, [mirrored]) == (waypoint, speed, False)
+
+
+def test_the_widened_clearance_only_slows_it_never_pushes_its_waypoint_across() -> None:
+    # The waypoint 10 m from the believed neighbour, 20 m from it widened: pushed out to the
+    # plain clearance only (pushed further from where the neighbour is only believed to be,
+    # it would go across the formation toward the others).
+    own = (0.0, 0.0)
+    fv2 = Neighbour("fv2", (30.0, 0.0), 1.5, (50.0, 0.0, 0.0, 50.0))
+    point, _, changed = clear_of(ALONG, (20.0, 0.0), 2.0, own, [fv2])
+    assert changed
+    assert point == pytest.approx((30.0 - ALONG.clearance_m, 0.0), abs=TOL)
