@@ -15,7 +15,12 @@ drifted more than a tolerance from where it is, or a waypoint of its plan has
 moved more than that: the dead-reckoning rule of distributed simulations. Their
 prediction of it is then good to the tolerance, but for lost packets: nothing
 acknowledges a report, so it tells them again after a while without telling them,
-which bounds how long a lost report leaves them predicting an old plan. The channel
+which bounds how long a lost report leaves them predicting an old plan. That while
+is long (a range check period) against a change of speed (a follower slowing from
+its top speed to its least is a metre a second off), so until it has passed it also
+judges their prediction by the report before the last, which a follower that lost
+the last one still predicts from: a lost report is made good at the next chance,
+not at the refresh. The channel
 is shared and slow (a report holds it for seconds), so it tells them no more often
 than a least interval (:class:`RelayConfig`).
 
@@ -146,6 +151,7 @@ class FollowerRelay:
         self.logic = FtlLeader(name, followers)
         self.config = RelayConfig() if config is None else config
         self._told: StatusReport | None = None
+        self._before: StatusReport | None = None
 
     def step(self, t: float, nav: NavSample, plan: LeaderPlan, requests: Sequence[StatusRequest]) -> LeaderAction:
         """Answer the requests, and tell every follower of the plan if their prediction of it is off.
@@ -163,7 +169,7 @@ class FollowerRelay:
         changed = self._off(t, nav, plan)
         action = self.logic.serve(t, nav, plan, requests, changed=changed)
         if changed:
-            self._told = self.logic.report(t, nav, plan)
+            self._before, self._told = self._told, self.logic.report(t, nav, plan)
         return action
 
     def _steady(self, plan: LeaderPlan) -> LeaderPlan:
@@ -191,7 +197,14 @@ class FollowerRelay:
         if t - told.t_sent < cfg.min_interval_s:
             return False
         tol = cfg.tolerance_m
-        predicted = predict_report(told, max(t, told.t_sent))
-        drifted = math.hypot(predicted.north - nav.north, predicted.east - nav.east) > tol
+        before = self._before
+        # The report before the last counts until a refresh would have made good its loss.
+        held = (told,) if before is None or t - before.t_sent >= cfg.refresh_s else (told, before)
+        drifted = any(self._drifted(r, t, nav) for r in held)
         # Against the plan as told, not as predicted: a waypoint the prediction has passed is no change.
         return drifted or _moved(told.current_wp, plan.current_wp, tol) or _moved(told.next_wp, plan.next_wp, tol)
+
+    def _drifted(self, told: StatusReport, t: float, nav: NavSample) -> bool:
+        """Whether a follower predicting the follower from ``told`` puts it more than the tolerance off."""
+        predicted = predict_report(told, max(t, told.t_sent))
+        return math.hypot(predicted.north - nav.north, predicted.east - nav.east) > self.config.tolerance_m

@@ -45,21 +45,21 @@ def test_a_short_convoy_keeps_the_lv_clear_of_both_followers(short_convoy: dict[
     assert set(convoy["pairs"]) == {"lv-fv1", "lv-fv2", "fv1-fv2"}
     for key in ("lv-fv1", "lv-fv2"):
         st = convoy["pairs"][key]
-        # Measured seed 1: mins 17.7 (lv-fv1), 30.6 m (lv-fv2).
+        # Measured seed 1: mins 14.5 (lv-fv1), 25.7 m (lv-fv2).
         assert st["min_m"] >= st["d_min_m"], key
         assert (st["below_d_min_s"], st["collisions"]) == (0.0, 0)
     followed = {k for k, st in convoy["pairs"].items() if st["followed"]}
     assert followed == {"lv-fv1", "fv1-fv2"}
-    # fv1's mean from the LV within 30 % of the two-vehicle case's (measured 45.8 against 41.5 m: 1.10).
+    # fv1's mean from the LV within 30 % of the two-vehicle case's (measured 40.9 against 41.5 m: 0.98).
     assert abs(convoy["pairs"]["lv-fv1"]["mean_vs_pair"] - 1.0) <= ftl_convoy.MEAN_WITHIN
     assert "mean_vs_pair" not in convoy["pairs"]["lv-fv2"]
-    # The chain's cost: fv1's and fv2's reports to each other (measured 822 against 198 packets per hour).
+    # The chain's cost: fv1's and fv2's reports to each other (measured 870 against 198 packets per hour).
     assert 2.0 * pair["messages_per_hour"] <= convoy["messages_per_hour"] <= 5.0 * pair["messages_per_hour"]
 
 
 def test_a_short_convoy_keeps_fv2_clear_of_fv1_from_the_start(short_convoy: dict[str, dict[str, Any]]) -> None:
     st = short_convoy["convoy-3"]["pairs"]["fv1-fv2"]
-    assert st["min_m"] >= st["d_min_m"]
+    assert st["min_m"] >= st["d_min_m"]  # measured 8.9 m (issue 16: the U-turns are still close)
     assert abs(st["mean_vs_pair"] - 1.0) <= ftl_convoy.MEAN_WITHIN
 
 
@@ -68,7 +68,7 @@ def test_a_short_formation_keeps_every_pair_clear(short_convoy: dict[str, dict[s
     assert len(formation["pairs"]) == 10  # five vehicles
     for key, st in formation["pairs"].items():
         # Measured the least 20.3 m (fv3-fv4: 0.78 m before the one astern gave way to the one
-        # ahead by the two corrections' uncertainty, issue 16), then 20.1 m (fv1-fv2).
+        # ahead by the two corrections' uncertainty, issue 16), then 18.4 m (fv1-fv2).
         assert st["min_m"] >= st["d_min_m"], key
         assert st["collisions"] == 0
     # Its sides never cross: fv2 (50 m to starboard) and fv3 (25 m to port) stay the LV's width apart.

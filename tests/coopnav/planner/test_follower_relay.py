@@ -102,6 +102,22 @@ def test_an_unchanged_plan_is_told_again_after_the_refresh() -> None:
     assert len(relay.step(30.0, nav(30.0, 0.0), plan, []).reports) == 1
 
 
+def test_a_report_that_may_have_been_lost_is_made_good_at_the_next_chance() -> None:
+    relay = FollowerRelay("fv1", ("fv2",), CFG)
+    ahead = (90.0, 0.0)
+    relay.step(0.0, nav(0.0, 0.0), LeaderPlan((0.0, 0.0), ahead, None, 2.0), [])  # told: 2 m/s
+    # It slowed to 1 m/s at t = 2 s: at 12 s it is 7 m short of the prediction, and tells it.
+    (told,) = relay.step(12.0, nav(12.0, 17.0), LeaderPlan((17.0, 0.0), ahead, None, 1.0), []).reports
+    assert (told[1].north, told[1].speed) == (17.0, 1.0)
+    # Nothing acknowledges it. 10 s on, fv2 is right if it got it (27 m), 17 m off if it lost it
+    # and still flies the first report (44 m): told again now, not at the 30 s refresh.
+    again = relay.step(22.0, nav(22.0, 27.0), LeaderPlan((27.0, 0.0), ahead, None, 1.0), []).reports
+    assert [(dst, r.north) for dst, r in again] == [("fv2", 27.0)]
+    # Both reports it may hold now predict it right: nothing more to tell.
+    assert relay.step(32.0, nav(32.0, 37.0), LeaderPlan((37.0, 0.0), ahead, None, 1.0), []).reports == ()
+    assert relay.logic.unasked == 3
+
+
 def test_a_request_is_answered_whenever_it_comes() -> None:
     relay = FollowerRelay("fv1", ("fv2",), CFG)
     plan = LeaderPlan((0.0, 0.0), (0.0, 0.0), None, 0.0)
