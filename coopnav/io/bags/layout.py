@@ -62,7 +62,7 @@ class Layout:
     strings: tuple[tuple[int, int], ...]
 
 
-#: Fields this close (bytes) are gathered as one block: one gather of a few bytes more beats two.
+#: Fields (and strings) this close (bytes) are gathered as one block: one gather of a few bytes more beats two.
 _GAP = 16
 
 
@@ -151,12 +151,20 @@ def _field(msg: Any, path: str) -> Any:
     return msg
 
 
-def _gathered(payloads: Payloads, fields: dict[str, tuple[int, str]]) -> dict[str, np.ndarray]:
-    """Each field of every message, the fields next to each other (a header's stamp, a pose) gathered at once."""
-    spans = sorted((offset, offset + np.dtype(fmt).itemsize, path) for path, (offset, fmt) in fields.items())
+def _gathered(
+    payloads: Payloads, fields: dict[str, tuple[int, str]], strings: Sequence[tuple[int, int]]
+) -> dict[str, np.ndarray] | None:
+    """Each field of every message, or ``None`` if a string differs from the first message's.
+
+    The fields and strings next to each other (a header's stamp and frame, a pose) are gathered
+    as one block: a gather's cost is mostly per message, not per byte, so an ``Odometry``'s
+    header, frame names and pose cost one gather, not four.
+    """
+    spans = [(offset, offset + np.dtype(fmt).itemsize, path) for path, (offset, fmt) in fields.items()]
+    spans += [(offset, offset + length, "") for offset, length in strings]  # "": a string, checked
     runs: list[list[tuple[int, int, str]]] = []
-    for span in spans:
-        if runs and span[0] <= runs[-1][-1][1] + _GAP:
+    for span in sorted(spans):
+        if runs and span[0] <= max(end for _, end, _ in runs[-1]) + _GAP:
             runs[-1].append(span)
         else:
             runs.append([span])
@@ -164,9 +172,19 @@ def _gathered(payloads: Payloads, fields: dict[str, tuple[int, str]]) -> dict[st
     for run in runs:
         first, last = run[0][0], max(end for _, end, _ in run)
         block = payloads.block(first, last - first)
-        for start, end, path in run:
-            column = np.ascontiguousarray(block[:, start - first : end - first])
-            out[path] = column.reshape(-1).view(np.dtype(fields[path][1]))
+        for start, end, _ in (span for span in run if not span[2]):
+            part = block[:, start - first : end - first]
+            if not (part == part[0]).all():  # every string (and its length) as in the first message
+                return None
+        named = [path for _, _, path in run if path]
+        if not named:
+            continue
+        record = np.dtype({"names": named, "formats": [fields[p][1] for p in named],
+                           "offsets": [fields[p][0] - first for p in named], "itemsize": last - first})  # fmt: skip
+        # The block's rows seen as records of the fields at their offsets: each column a view, not a copy.
+        rows = np.ascontiguousarray(block).view(record).reshape(-1)
+        for path in named:
+            out[path] = rows[path]
     return out
 
 
@@ -193,11 +211,9 @@ def fixed_columns(
         return None
     if not (payloads.size == found.size).all():
         return None
-    for offset, length in found.strings:  # every string (and its length) as in the first message
-        block = payloads.block(offset, length)
-        if not (block == block[0]).all():
-            return None
-    columns = _gathered(payloads, {p: found.fields[p] for p in wanted})
+    columns = _gathered(payloads, {p: found.fields[p] for p in wanted}, found.strings)
+    if columns is None:
+        return None
     for path, column in columns.items():  # the guard: the first row is what rosbags read, bit for bit
         if np.asarray(_field(first, path), dtype=column.dtype).tobytes() != column[:1].tobytes():
             return None

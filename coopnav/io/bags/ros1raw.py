@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from io import BufferedIOBase
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import Connection
 from rosbags.rosbag1.reader import Chunk, decompressors
@@ -67,8 +68,14 @@ def u32_at(buf: np.ndarray, at: np.ndarray) -> np.ndarray:
     Returns:
         The values, as ``int64``.
     """
-    b = buf[at[:, None] + np.arange(4)].astype(np.int64)
-    return np.asarray(b[:, 0] | b[:, 1] << 8 | b[:, 2] << 16 | b[:, 3] << 24, dtype=np.int64)
+    if len(buf) < 4:  # no 4 bytes to read anywhere: as an index past the end would
+        if len(at):
+            raise IndexError(f"a uint32 at {int(at[0])} of a {len(buf)}-byte buffer")
+        return np.zeros(0, dtype=np.int64)
+    # Each offset's 4 bytes as a row of a window view (no index per byte), read as one little-endian uint32.
+    rows = sliding_window_view(buf, 4)[at]
+    values: np.ndarray = rows.view("<u4").reshape(-1).astype(np.int64)
+    return values
 
 
 def _cut_each(chunk: np.ndarray, offsets: Sequence[int]) -> tuple[np.ndarray, np.ndarray] | None:
@@ -116,6 +123,33 @@ def _cut(buf: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray] 
     return starts + 4, ends
 
 
+def _cut_whole(buf: np.ndarray, offsets: np.ndarray, limit: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """:func:`_cut` of every chunk's records at once, or ``None`` to cut them chunk by chunk.
+
+    ``offsets`` are places in the whole buffer and ``limit`` each record's chunk end. When every
+    record's header has the first one's length and ``op=0x02`` where the first one's has it (one
+    writer's bag), this is what :func:`_cut` gives chunk by chunk, in one pass instead of one per
+    chunk (a 6 h log has ~60 chunks); otherwise the chunks are cut one at a time, as before.
+    """
+    if not len(offsets) or (offsets + 4 > limit).any():
+        return None
+    hlen = u32_at(buf, offsets)
+    starts = offsets + 4 + hlen
+    if (hlen != hlen[0]).any() or (starts + 4 > limit).any():
+        return None
+    first = int(offsets[0])
+    at = buf[first + 4 : int(starts[0])].tobytes().find(_OP_MSGDATA)
+    if at < 0:
+        return None
+    ops = sliding_window_view(buf, len(_OP_MSGDATA))[offsets + 4 + at]
+    if not (ops == np.frombuffer(_OP_MSGDATA, dtype=np.uint8)).all():
+        return None
+    ends = starts + 4 + u32_at(buf, starts)
+    if (ends > limit).any():
+        return None
+    return starts + 4, ends
+
+
 def _table(entries: Sequence[tuple[int, int, int]]) -> np.ndarray:
     """A connection's index entries ``(time, chunk position, offset)`` as an ``(n, 3)`` array."""
     flat = np.fromiter(itertools.chain.from_iterable(entries), dtype=np.int64, count=3 * len(entries))
@@ -153,8 +187,6 @@ def ros1_raw(reader: AnyReader, wanted: Sequence[Connection], *, first_only: boo
     within = np.concatenate([np.arange(len(t)) for t in tables]) if tables else table[:, 0]
     order = np.lexsort((within, conn, table[:, 0]))  # rosbags' heap merge: time, then connection, then index
     table, conn = table[order], conn[order]
-    start = np.zeros(len(table), dtype=np.int64)
-    size = np.zeros(len(table), dtype=np.int64)
     try:
         by_chunk = np.argsort(table[:, 1], kind="stable")
         bounds = np.flatnonzero(np.diff(table[by_chunk, 1], prepend=-1))
@@ -164,16 +196,36 @@ def ros1_raw(reader: AnyReader, wanted: Sequence[Connection], *, first_only: boo
         if few is not None:
             return RawMessages(conn, table[:, 0].copy(), few)
         buffer = _bag_chunks(bag, bio, chunks, needed, keep=not first_only)
-        for rows, pos in zip(groups, needed, strict=True):
-            base, end = buffer.at[pos]
-            cut = _cut(buffer.data[base:end], table[rows, 2])
-            if cut is None:
-                return None
-            start[rows], size[rows] = base + cut[0], cut[1] - cut[0]
+        cut = _cut_chunks(buffer, table, groups, needed)
     except Exception:  # any failure here is rosbags' to report, in its words
         return None
     # The chunks end to end: each message is a place in them (payloads), not bytes of its own.
-    return RawMessages(conn, table[:, 0].copy(), Payloads(buffer.data, start, size))
+    return None if cut is None else RawMessages(conn, table[:, 0].copy(), Payloads(buffer.data, *cut))
+
+
+def _cut_chunks(
+    buffer: Joined, table: np.ndarray, groups: Sequence[np.ndarray], needed: Sequence[int]
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """Each indexed message's start and size in the joined chunks, or ``None`` if one is not a message record.
+
+    All at once when the records allow (:func:`_cut_whole`), else chunk by chunk (:func:`_cut`).
+    ``groups`` are the rows of ``table`` in each chunk of ``needed`` (sorted by position).
+    """
+    if needed:
+        spans = np.array([buffer.at[pos] for pos in needed], dtype=np.int64).reshape(-1, 2)
+        of_row = np.searchsorted(np.array(needed, dtype=np.int64), table[:, 1])
+        whole = _cut_whole(buffer.data, spans[of_row, 0] + table[:, 2], spans[of_row, 1])
+        if whole is not None:
+            return whole[0], whole[1] - whole[0]
+    start = np.zeros(len(table), dtype=np.int64)
+    size = np.zeros(len(table), dtype=np.int64)
+    for rows, pos in zip(groups, needed, strict=True):
+        base, end = buffer.at[pos]
+        cut = _cut(buffer.data[base:end], table[rows, 2])
+        if cut is None:
+            return None
+        start[rows], size[rows] = base + cut[0], cut[1] - cut[0]
+    return start, size
 
 
 def _windows(
