@@ -75,12 +75,14 @@ def test_every_scalar_field_decodes_as_rosbags_does_bit_for_bit(msgtype: str, ro
 
 
 @pytest.mark.parametrize("ros1", [True, False], ids=["ros1", "cdr"])
-def test_messages_whose_strings_differ_are_left_to_rosbags(ros1: bool) -> None:
+# The pose lies next to the frame strings (one gathered block with them), the twist far from them (one of its own).
+@pytest.mark.parametrize("field", ["pose.pose.position.x", "twist.twist.linear.x"])
+def test_messages_whose_strings_differ_are_left_to_rosbags(ros1: bool, field: str) -> None:
     store = msgdefs.typestore(ros1)
     same_length, msgs = _serialised(store, msgdefs.ODOMETRY, ros1, "odom_ned")
     other, _ = _serialised(store, msgdefs.ODOMETRY, ros1, "odom_enu")  # same length, other bytes
     longer, _ = _serialised(store, msgdefs.ODOMETRY, ros1, "odom")
-    wanted = ["pose.pose.position.x"]
+    wanted = [field]
     assert fixed_columns(store, msgdefs.ODOMETRY, same_length, ros1, wanted, msgs[0]) is not None
     assert fixed_columns(store, msgdefs.ODOMETRY, [*same_length, other[0]], ros1, wanted, msgs[0]) is None
     assert fixed_columns(store, msgdefs.ODOMETRY, [*same_length, longer[0]], ros1, wanted, msgs[0]) is None

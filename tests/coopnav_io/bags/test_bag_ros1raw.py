@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
 import pytest
 from rosbags.interfaces import Connection
 from rosbags.rosbag1 import Writer as Writer1
@@ -105,3 +106,55 @@ def test_a_few_messages_are_read_alone_or_else_with_their_chunks(
         alone = len(got.raws.buffer) == N // 25 * window
         assert alone == (window == WINDOW)
         assert (bag.joined is None) == alone  # read whole, the chunks are kept
+
+
+def _record(data: bytes, *extra: bytes) -> bytes:
+    """A ROS1 message data record: its header (``op=0x02``, ``conn``, ``time``, any ``extra`` fields), its data."""
+    fields = [b"op=\x02", b"conn=\x00\x00\x00\x00", b"time=" + bytes(8), *extra]
+    header = b"".join(len(f).to_bytes(4, "little") + f for f in fields)
+    return len(header).to_bytes(4, "little") + header + len(data).to_bytes(4, "little") + data
+
+
+def _chunks(*records: list[bytes]) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[tuple[int, np.ndarray]]]:
+    """Chunks of records joined: the buffer, each record's offset and chunk end, each chunk's base and offsets."""
+    joined, offsets, limits, per_chunk = b"", [], [], []
+    for chunk in records:
+        base, at = len(joined), []
+        for rec in chunk:
+            at.append(len(joined) - base)
+            joined += rec
+        offsets += [base + a for a in at]
+        limits += [len(joined)] * len(chunk)
+        per_chunk.append((base, np.array(at, dtype=np.int64)))
+    return np.frombuffer(joined, dtype=np.uint8), np.array(offsets), np.array(limits), per_chunk
+
+
+def test_every_chunk_is_cut_at_once_exactly_as_chunk_by_chunk() -> None:
+    buf, offsets, limits, per_chunk = _chunks([_record(b"abc"), _record(b"")], [_record(b"defgh")])
+    whole = ros1raw._cut_whole(buf, offsets, limits)
+    assert whole is not None
+    start, end = whole
+    assert [buf[a:b].tobytes() for a, b in zip(start.tolist(), end.tolist(), strict=True)] == [b"abc", b"", b"defgh"]
+    ends = [base for base, _ in per_chunk[1:]] + [len(buf)]
+    by_chunk = []
+    for (base, at), stop in zip(per_chunk, ends, strict=True):
+        cut = ros1raw._cut(buf[base:stop], at)
+        assert cut is not None
+        by_chunk.append(cut)
+    assert start.tolist() == [base + a for (base, _), cut in zip(per_chunk, by_chunk, strict=True) for a in cut[0]]
+    assert end.tolist() == [base + b for (base, _), cut in zip(per_chunk, by_chunk, strict=True) for b in cut[1]]
+
+
+def test_records_of_two_header_layouts_or_past_their_chunk_are_left_to_the_chunk_by_chunk_cut() -> None:
+    # A header with one more field (another writer): not one layout, so each chunk is cut on its own.
+    buf, offsets, limits, per_chunk = _chunks([_record(b"abc")], [_record(b"de", b"x=1")])
+    assert ros1raw._cut_whole(buf, offsets, limits) is None
+    base, at = per_chunk[1]
+    cut = ros1raw._cut(buf[base:], at)
+    assert cut is not None
+    assert buf[base + int(cut[0][0]) : base + int(cut[1][0])].tobytes() == b"de"
+    # A record that runs past its chunk's end (into the next chunk) is refused, though the buffer holds it.
+    buf, offsets, limits, _ = _chunks([_record(b"abc")], [_record(b"xyz")])
+    assert ros1raw._cut_whole(buf, offsets, limits) is not None
+    assert ros1raw._cut_whole(buf, offsets, limits - np.array([1, 0])) is None
+    assert ros1raw._cut_whole(buf, offsets, limits - np.array([0, 1])) is None
