@@ -86,7 +86,7 @@ class BagRows:
         for k, r in enumerate(self.rows):
             if not kept[k]:
                 continue
-            if len(set(r.kinds)) == 1:  # one record type on the topic (set() runs in C): its kept rows
+            if r.kinds.count(r.kinds[0]) == len(r.kinds):  # one record type on the topic: its kept rows
                 found[r.kinds[0]] += int(kept[k])
             else:
                 found.update(r.kinds[i] for i in row[topic == k].tolist())
@@ -123,7 +123,9 @@ def _has_copies(rows: Sequence[TopicRows]) -> bool:
     ids: dict[tuple[str, str, str], int] = {}
 
     def numbers(groups: Sequence[tuple[str, str, str] | None]) -> np.ndarray:
-        if len(set(groups)) == 1:  # a DR or truth topic: one vehicle's one type (set() runs in C)
+        # A DR or truth topic: one vehicle's one type. count() runs in C and finds each row the first's
+        # object at once (set() would hash every row's tuple: 100x slower on a 6 h DR topic).
+        if groups.count(groups[0]) == len(groups):
             g = groups[0]
             return np.full(len(groups), -1 if g is None else ids.setdefault(g, len(ids)), dtype=np.int64)
         return np.array([-1 if g is None else ids.setdefault(g, len(ids)) for g in groups], dtype=np.int64)
