@@ -18,7 +18,9 @@ through rosbags, which reports the damage in its own words.
 
 from __future__ import annotations
 
+import io
 import itertools
+import mmap
 import struct
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -294,14 +296,43 @@ def _bag_chunks(bag: object, bio: BufferedIOBase, chunks: Mapping[int, Chunk], n
     return whole
 
 
-def _chunks(bio: BufferedIOBase, positions: Sequence[int], chunks: Mapping[int, Chunk]) -> Joined:
-    """Chunks decompressed into one buffer: an uncompressed one read straight into its place.
+def _mapped(bio: BufferedIOBase, headers: Sequence[Chunk]) -> np.ndarray | None:
+    """The whole bag file mapped read-only, if every chunk in ``headers`` is uncompressed and inside it.
 
-    The buffer is every chunk's bytes once: a compressed chunk is decompressed and copied in,
-    an uncompressed one (what coopnav writes) is read from the file into the buffer with no
-    copy in between (joining ``bytes`` read one by one copied a log's every byte once more).
+    Reading a bag's chunks into a new buffer first touches every page of that buffer (the
+    kernel zero-fills each 4 KiB page on its first write): measured in a fresh process on the
+    6 h speed-bench bag (68 MB), 0.09-0.15 s, a fifth of the whole read. A mapping of the file
+    reads its pages from the page cache as the columns are gathered, several pages per fault,
+    and copies nothing. ``None`` (read the chunks instead) for a compressed chunk, a chunk past
+    the file's end (a truncated bag: the read reports it) or a file that cannot be mapped.
+    """
+    if not headers or any(h.decompressor is not _PLAIN for h in headers):
+        return None
+    try:
+        mapping = mmap.mmap(bio.fileno(), 0, access=mmap.ACCESS_READ)
+    except (OSError, ValueError, io.UnsupportedOperation):  # no descriptor, an empty file, a filesystem without mmap
+        return None
+    if any(h.datapos + h.datasize > len(mapping) for h in headers):
+        mapping.close()
+        return None
+    # The array holds the mapping: it is unmapped when the last view of it goes.
+    return np.frombuffer(mapping, dtype=np.uint8)
+
+
+def _chunks(bio: BufferedIOBase, positions: Sequence[int], chunks: Mapping[int, Chunk]) -> Joined:
+    """Chunks decompressed into one buffer: the file mapped if none is compressed, else read.
+
+    Uncompressed chunks (what coopnav writes) are the bag file mapped (:func:`_mapped`), each
+    chunk where it lies in the file. Otherwise the buffer is every chunk's bytes once: a
+    compressed chunk is decompressed and copied in, an uncompressed one read from the file
+    straight into its place (joining ``bytes`` read one by one copied a log's every byte once more).
     """
     headers = [chunks[pos] for pos in positions]
+    mapped = _mapped(bio, headers)
+    if mapped is not None:
+        return Joined(
+            mapped, {pos: (h.datapos, h.datapos + h.datasize) for pos, h in zip(positions, headers, strict=True)}
+        )
     sizes: list[int] = []
     decompressed: dict[int, bytes] = {}
     for k, header in enumerate(headers):

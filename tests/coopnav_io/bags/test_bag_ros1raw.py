@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from io import BufferedIOBase
 from pathlib import Path
 
 import numpy as np
@@ -158,3 +159,21 @@ def test_records_of_two_header_layouts_or_past_their_chunk_are_left_to_the_chunk
     assert ros1raw._cut_whole(buf, offsets, limits) is not None
     assert ros1raw._cut_whole(buf, offsets, limits - np.array([1, 0])) is None
     assert ros1raw._cut_whole(buf, offsets, limits - np.array([0, 1])) is None
+
+
+def test_uncompressed_chunks_are_the_file_mapped_and_a_chunk_past_its_end_is_read_instead(tmp_path: Path) -> None:
+    path = _coopnav_bag(tmp_path / "ties.bag")
+    with open_bag(path) as reader:
+        got = ros1_raw(reader, list(reader.connections))
+        assert got is not None
+        # The messages lie in the file itself: a read-only buffer of the file's size, no copy of it.
+        assert got.raws.buffer.size == path.stat().st_size
+        assert not got.raws.buffer.flags.writeable
+        bag = reader.readers[0]
+        assert isinstance(bag, IndexedReader)
+        assert isinstance(bag.bio, BufferedIOBase)
+        headers = list(bag.chunks.values())
+        assert ros1raw._mapped(bag.bio, headers) is not None
+        past = headers[-1]._replace(datasize=path.stat().st_size)  # ends past the file's end
+        assert ros1raw._mapped(bag.bio, [*headers[:-1], past]) is None
+    assert _same_as_rosbags(path, lambda c: c) == N + N // 25 + 2
