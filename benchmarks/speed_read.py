@@ -18,13 +18,11 @@ two-vehicle log, the 1.5 h 5-vehicle log) as bags into ``DIR``.
 from __future__ import annotations
 
 import argparse
-import importlib
 import json
 import os
 import statistics
 import subprocess
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
@@ -34,21 +32,23 @@ PAIR_HOURS, FLEET_HOURS = 6.0, 1.5
 BENCH_IMPORTS = "benchmarks.speed_compare"
 
 
-def read_child(bag: str, preload: str = BENCH_IMPORTS) -> None:
-    """Child process entry: ``read_log`` of one bag after importing ``preload``, timed, printed as JSON."""
-    importlib.import_module(preload)
-    from coopnav.io.log import read_log  # noqa: PLC0415
-
-    started, cpu = time.perf_counter(), time.process_time()
-    log = read_log(bag)
-    wall_s, cpu_s = time.perf_counter() - started, time.process_time() - cpu
-    print(json.dumps({"wall_s": wall_s, "cpu_s": cpu_s, "messages": len(log.records)}))
+#: The child: ``read_log`` of one bag after importing ``preload``, timed, printed as JSON. Inline code, not an
+#: import of this module: the tree compared against may predate it.
+_CHILD = """
+import importlib, json, sys, time
+importlib.import_module(sys.argv[2])
+from coopnav.io.log import read_log
+started, cpu = time.perf_counter(), time.process_time()
+log = read_log(sys.argv[1])
+wall_s, cpu_s = time.perf_counter() - started, time.process_time() - cpu
+print(json.dumps({"wall_s": wall_s, "cpu_s": cpu_s, "messages": len(log.records)}))
+"""
 
 
 def _read(tree: Path, bag: Path, preload: str) -> dict[str, Any]:
     env = dict(os.environ, PYTHONPATH=str(tree))
-    code = f"from benchmarks.speed_read import read_child; read_child({str(bag)!r}, {preload!r})"
-    out = subprocess.run([sys.executable, "-c", code], env=env, cwd=tree, check=True, capture_output=True, text=True)
+    command = [sys.executable, "-c", _CHILD, str(bag), preload]
+    out = subprocess.run(command, env=env, cwd=tree, check=True, capture_output=True, text=True)
     got: dict[str, Any] = json.loads(out.stdout.strip().splitlines()[-1])
     return got
 
