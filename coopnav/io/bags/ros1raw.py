@@ -305,6 +305,9 @@ def _mapped(bio: BufferedIOBase, headers: Sequence[Chunk]) -> np.ndarray | None:
     reads its pages from the page cache as the columns are gathered, several pages per fault,
     and copies nothing. ``None`` (read the chunks instead) for a compressed chunk, a chunk past
     the file's end (a truncated bag: the read reports it) or a file that cannot be mapped.
+    The one thing a read did better: a file cut shorter by another process *while* it is read
+    ends the process with ``SIGBUS`` at the first missing page, where a read would get a short
+    count and report a damaged bag; bags are not truncated in place while being read.
     """
     if not headers or any(h.decompressor is not _PLAIN for h in headers):
         return None
