@@ -92,6 +92,8 @@ class EkfEstimator:
         self._radii = RingRadii()
         self._check: Check | None = None
         self._gauge: FloatArray | None = None  # the drift model's unobservable direction, fixed at each start
+        # The prior alone, with the process noise since the (re)start: what may be known along the gauge.
+        self._prior_p = prior_covariance(self.config)
         self._since_check = 0
         self.accepted = self.rejected = self.reinflated = self.reinitialised = 0
         self.rechecks = self.checks_passed = self.nonfinite = self.late_ranges = 0
@@ -206,6 +208,7 @@ class EkfEstimator:
             if obs.t > t0:
                 self._ekf.Q = model.process_noise(self.config, self.inputs, t0, obs.t)
                 self._ekf.predict()
+                self._prior_p = self._prior_p + self._ekf.Q
             self._t_last = obs.t
         hx, jacobian = self.measurement_model(obs)
         x, p = self._ekf.x.copy(), self._ekf.P.copy()
@@ -345,6 +348,7 @@ class EkfEstimator:
         self.rejected -= len(dropped)
         self.rejected_ranges = [r for r in self.rejected_ranges if id(r) not in dropped]
         self._ekf.x, self._ekf.P = fitted, 0.5 * (cov + cov.T)
+        self._prior_p = prior_covariance(self.config)
         self._t_last = max(s.obs.t for s in items)
         self._consecutive_rejections = 0
         self._nis.clear()
@@ -392,7 +396,14 @@ class EkfEstimator:
         this is the prior (``status="prior"``): ``c = 0`` and a covariance that
         grows with the distance. While the placement is ambiguous the spread of
         the plausible ones is added; when the innovations are inconsistent the
-        covariance is scaled by the noise they show; a covariance too long for
+        covariance is scaled by the noise they show. The drift model's state
+        covariance first loses what it claims along the state's own gauge beyond
+        the prior's information there (:func:`.model.gauge_floored`): the filter's
+        updates are projected off the gauge of its (re)start, which has turned
+        since, so older linearisations had put information along the current one
+        (on the robustness subset the final NEES was 12-301 per group, the error
+        along the ring). The state, and so every gain, is the filter's own; only the
+        reported covariance is floored. A covariance too long for
         the range ring is widened across it and the estimate is ambiguous
         (:mod:`.consistency`).
 
@@ -406,9 +417,14 @@ class EkfEstimator:
         if t is None:
             t = self._t_last if self._t_last is not None else (self.inputs.fv.last_t if len(self.inputs.fv) else t_ref)
         g = self._correction_map(t)
-        p = self._ekf.P + model.process_noise(self.config, self.inputs, t_ref, t)
+        q = model.process_noise(self.config, self.inputs, t_ref, t)
+        p = self._ekf.P + q
         c = g @ self._ekf.x
         status, scale = self._status()
+        gauge = self._gauge_at(self._ekf.x) if status != "prior" else None
+        if gauge is not None:
+            # No more known along the state's own gauge than the prior says (:func:`.model.gauge_floored`).
+            p = model.gauge_floored(p, gauge, self._prior_p + q)
         cov = scale * (g @ p @ g.T)
         if status == "ambiguous":
             cov = cov + self._spread(t)

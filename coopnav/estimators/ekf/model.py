@@ -9,6 +9,8 @@ Pure functions of the settings and the DR tracks received: ``c(t) = G(t) x``
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from coopnav.estimators.ekf.config import EkfConfig, HxFunction
@@ -153,3 +155,35 @@ def iterated_update(
     h, k = gain(x)
     a = np.eye(x0.size) - k @ h
     return x, np.asarray(a @ p0 @ a.T + r * (k @ k.T), dtype=np.float64)
+
+
+def gauge_floored(p: FloatArray, gauge: FloatArray, prior_p: FloatArray) -> FloatArray:
+    """The covariance with no more information along the gauge than the prior's: only the prior decides it.
+
+    Why. A range's Jacobian is orthogonal to the gauge at its own linearisation point, but the
+    gauge turns with the state (:func:`~coopnav.models.drift.gauge_direction` depends on ``o`` and
+    ``theta``), so ranges linearised at earlier states add information along the current one,
+    which no range carries. The error then lies along it (the common turn of both tracks, along
+    the range ring) while ``P`` claims metres less there.
+
+    What. Along ``n`` the state's conditional information is ``q = n^T P^-1 n``, the prior's
+    ``q0 = n^T P0^-1 n``; when ``q > q0`` the information ``Y = P^-1`` loses the rank-one part
+    ``g (Y n)(Y n)^T`` that brings ``q`` down to ``q0``, which by Sherman-Morrison is
+    ``P' = P + (1/q0 - 1/q) n n^T``. The covariance only grows, and only along ``n``; the gain of
+    a range whose Jacobian is orthogonal to ``n`` is unchanged (``P' H^T = P H^T``), so the
+    state's path is that of the filter as it was, and the compass-bias prior still holds the
+    gauge (taking all of the information along it out, prior's included, had it drift).
+
+    Args:
+        p: The state covariance ``(n, n)``.
+        gauge: The gauge at the state (any scale; :func:`unit_gauge`).
+        prior_p: The prior covariance with the process noise since the (re)start added.
+
+    Returns:
+        The covariance (``p`` itself when it is within the prior's information along ``gauge``).
+    """
+    q = float(gauge @ np.linalg.solve(p, gauge))
+    q0 = float(gauge @ np.linalg.solve(prior_p, gauge))
+    if not (math.isfinite(q) and math.isfinite(q0)) or q0 <= 0.0 or q <= q0:
+        return p
+    return np.asarray(p + (1.0 / q0 - 1.0 / q) * np.outer(gauge, gauge), dtype=np.float64)

@@ -399,21 +399,12 @@ def test_pair_and_prior_validate_themselves() -> None:
         EkfConfig(prior=DriftPrior(origin_sigma_m=0.0))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known overconfidence: every range used and 1.1 m off a 654 m correction, but NEES 21.5 > 13.8 "
-    "(5 cm ranges, biases 2-3 sigma out in the prior). The error lies along the drift model's gauge (the "
-    "common turn of both tracks, which no range sees: radial error 4 mm, along the ring 1.1 m) and the "
-    "correction's own G P G^T NEES is 240 (the ambiguity spread hides part): the Jacobians are projected "
-    "off the gauge fixed at the (re)start while the gauge turns with the state, so the early linearisation "
-    "points put information along the final one. Taking the ranges' information along the current gauge "
-    "out passes this test (NEES 0.07) but raised sim-correction's RMSE (seed 0: 1.96 -> 28.7 m); open in "
-    "issue 12",
-)
 def test_a_global_start_does_not_lock_out_where_a_prior_start_did() -> None:
     # Ranges claimed at 5 cm while the biases sit 2-3 sigma out in the prior: started at the prior, the
     # filter locked out (172 of 180 rejected, 72-75 m off). Started from the placement search, it is
-    # in the right basin from the first update.
+    # in the right basin from the first update. Its error (1.1 m, along the ring) lies along the drift
+    # model's gauge, which the early linearisation points had claimed known: G P G^T NEES 240, reported
+    # 21.5 until the estimate knew no more along the state's gauge than the prior (0.09 now).
     sc = Scenario(lv_bias_deg=6.0, fv_bias_deg=-8.0, sigma_m=0.05)
     ekf, mission, err = run(sc)
     est = ekf.estimate()
