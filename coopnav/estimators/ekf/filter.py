@@ -92,8 +92,6 @@ class EkfEstimator:
         self._radii = RingRadii()
         self._check: Check | None = None
         self._gauge: FloatArray | None = None  # the drift model's unobservable direction, fixed at each start
-        # The prior alone, with the process noise since the (re)start: what may be known along the gauge.
-        self._prior_p = prior_covariance(self.config)
         self._since_check = 0
         self.accepted = self.rejected = self.reinflated = self.reinitialised = 0
         self.rechecks = self.checks_passed = self.nonfinite = self.late_ranges = 0
@@ -208,7 +206,6 @@ class EkfEstimator:
             if obs.t > t0:
                 self._ekf.Q = model.process_noise(self.config, self.inputs, t0, obs.t)
                 self._ekf.predict()
-                self._prior_p = self._prior_p + self._ekf.Q
             self._t_last = obs.t
         hx, jacobian = self.measurement_model(obs)
         x, p = self._ekf.x.copy(), self._ekf.P.copy()
@@ -348,7 +345,6 @@ class EkfEstimator:
         self.rejected -= len(dropped)
         self.rejected_ranges = [r for r in self.rejected_ranges if id(r) not in dropped]
         self._ekf.x, self._ekf.P = fitted, 0.5 * (cov + cov.T)
-        self._prior_p = prior_covariance(self.config)
         self._t_last = max(s.obs.t for s in items)
         self._consecutive_rejections = 0
         self._nis.clear()
@@ -417,14 +413,13 @@ class EkfEstimator:
         if t is None:
             t = self._t_last if self._t_last is not None else (self.inputs.fv.last_t if len(self.inputs.fv) else t_ref)
         g = self._correction_map(t)
-        q = model.process_noise(self.config, self.inputs, t_ref, t)
-        p = self._ekf.P + q
+        p = self._ekf.P + model.process_noise(self.config, self.inputs, t_ref, t)
         c = g @ self._ekf.x
         status, scale = self._status()
         gauge = self._gauge_at(self._ekf.x) if status != "prior" else None
         if gauge is not None:
             # No more known along the state's own gauge than the prior says (:func:`.model.gauge_floored`).
-            p = model.gauge_floored(p, gauge, self._prior_p + q)
+            p = model.gauge_floored(p, gauge, model.gauge_information(self.config, self.inputs, self._ekf.x, t))
         cov = scale * (g @ p @ g.T)
         if status == "ambiguous":
             cov = cov + self._spread(t)

@@ -76,6 +76,40 @@ def unit_gauge(config: EkfConfig, inputs: RelativeInputs, x: FloatArray) -> Floa
     return np.asarray(n / float(np.linalg.norm(n)), dtype=np.float64)
 
 
+def gauge_information(config: EkfConfig, inputs: RelativeInputs, x: FloatArray, t: float) -> float:
+    """What the prior knows along the state's unit gauge (:func:`unit_gauge`) at ``t``: ``n^T Y0 n``.
+
+    Taken in the drift's own coordinates, not in the state's linear ``(a, b)``: turning a
+    vehicle's track by ``psi`` multiplies its ``1 + a + i b`` by ``e^{i psi}``, so its compass
+    bias moves by ``psi`` and its speed scale not at all. The state's prior on ``a`` (a
+    0.2 % scale) would instead count a bias ``b`` as ``b^2 / sigma_a^2`` of information along
+    the gauge: one 7 deg bias adds 5.1 times the two 3 deg compass priors' (3713 against 730
+    per rad^2), which would floor the ring's sigma 2.5 times too tight. Per radian of the common turn the
+    prior knows ``1 / sigma_b^2`` of each vehicle's compass bias (widened by its walk since
+    the start) and the origin offsets' ``|z|^2 / sigma_o^2`` (``z`` the LV's origin seen from
+    the FV's).
+
+    Args:
+        config: The settings (the drift model).
+        inputs: The DR tracks received (their origins).
+        x: The state.
+        t: When.
+
+    Returns:
+        The information along the unit gauge (0 for the offset model, which has none).
+    """
+    if config.model != "drift":
+        return 0.0
+    fo, lo = inputs.fv.origin, inputs.lv.origin
+    n = gauge_direction(x, np.array([lo.north, lo.east]), np.array([fo.north, fo.east]))
+    elapsed = max(t - start_time(inputs), 0.0)
+    sigma_b = np.array(config.prior.theta_sigma)[[1, 3]]
+    walk_b = config.theta_walk[[1, 3]]
+    per_turn = float(n[:2] @ n[:2]) / config.prior.origin_correction_variance
+    per_turn += float(np.sum(1.0 / (sigma_b**2 + walk_b**2 * elapsed)))
+    return per_turn / float(n @ n)
+
+
 def measurement_model(config: EkfConfig, m: FloatArray, obs: RangeObs) -> tuple[HxFunction, HxFunction]:
     """The range function ``h(x)`` (shape ``(1,)``) and its Jacobian (``(1, n)``) for one range.
 
@@ -157,7 +191,7 @@ def iterated_update(
     return x, np.asarray(a @ p0 @ a.T + r * (k @ k.T), dtype=np.float64)
 
 
-def gauge_floored(p: FloatArray, gauge: FloatArray, prior_p: FloatArray) -> FloatArray:
+def gauge_floored(p: FloatArray, gauge: FloatArray, prior_information: float) -> FloatArray:
     """The covariance with no more information along the gauge than the prior's: only the prior decides it.
 
     Why. A range's Jacobian is orthogonal to the gauge at its own linearisation point, but the
@@ -167,23 +201,26 @@ def gauge_floored(p: FloatArray, gauge: FloatArray, prior_p: FloatArray) -> Floa
     the range ring) while ``P`` claims metres less there.
 
     What. Along ``n`` the state's conditional information is ``q = n^T P^-1 n``, the prior's
-    ``q0 = n^T P0^-1 n``; when ``q > q0`` the information ``Y = P^-1`` loses the rank-one part
+    ``q0`` (:func:`gauge_information`); when ``q > q0`` the information ``Y = P^-1`` loses the rank-one part
     ``g (Y n)(Y n)^T`` that brings ``q`` down to ``q0``, which by Sherman-Morrison is
-    ``P' = P + (1/q0 - 1/q) n n^T``. The covariance only grows, and only along ``n``; the gain of
-    a range whose Jacobian is orthogonal to ``n`` is unchanged (``P' H^T = P H^T``), so the
-    state's path is that of the filter as it was, and the compass-bias prior still holds the
-    gauge (taking all of the information along it out, prior's included, had it drift).
+    ``P' = P + (1/q0 - 1/q) n n^T``. The covariance only grows, and only along ``n``.
+
+    The filter floors the covariance it reports, not its own ``P``: its state and gains stay
+    as they were. Floored inside the filter, ``P' H^T = P H^T`` would hold only for a Jacobian
+    orthogonal to ``n``, which the restart-projected ones are not: on the robustness subset
+    (``--stride 3``) the turning group's final median went 6.6 -> 18.6 m, and with unprojected
+    Jacobians 14.4 m (the earlier attempt, the ranges' information along the gauge taken out of
+    ``P`` itself, let sim-correction's shared compass bias drift 5 deg).
 
     Args:
         p: The state covariance ``(n, n)``.
-        gauge: The gauge at the state (any scale; :func:`unit_gauge`).
-        prior_p: The prior covariance with the process noise since the (re)start added.
+        gauge: The unit gauge at the state (:func:`unit_gauge`).
+        prior_information: The prior's information along it, ``q0`` (:func:`gauge_information`).
 
     Returns:
         The covariance (``p`` itself when it is within the prior's information along ``gauge``).
     """
-    q = float(gauge @ np.linalg.solve(p, gauge))
-    q0 = float(gauge @ np.linalg.solve(prior_p, gauge))
+    q, q0 = float(gauge @ np.linalg.solve(p, gauge)), prior_information
     if not (math.isfinite(q) and math.isfinite(q0)) or q0 <= 0.0 or q <= q0:
         return p
     return np.asarray(p + (1.0 / q0 - 1.0 / q) * np.outer(gauge, gauge), dtype=np.float64)
