@@ -19,8 +19,10 @@ Two state models, chosen by :attr:`EkfConfig.model`:
 One concept per module:
 
 * :mod:`.config`: :class:`EkfConfig` and the prior covariance;
-* :mod:`.model`: the correction map ``G(t)``, the process noise and the range
-  function with its Jacobian (pure functions of the inputs);
+* :mod:`.model`: the correction map ``G(t)``, the process noise, the range
+  function with its Jacobian, and the gauge floor of the reported covariance
+  (no more known along the common turn of both tracks than the prior says;
+  pure functions of the inputs);
 * :mod:`.window`: the global start and the re-checks, the window's MAP fit a
   (re)start begins from (:mod:`coopnav.estimators.hypotheses` finds the placements);
 * :mod:`.consistency`: the NIS monitor behind the ``"inconsistent"`` status;
