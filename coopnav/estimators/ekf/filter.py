@@ -413,18 +413,22 @@ class EkfEstimator:
         if t is None:
             t = self._t_last if self._t_last is not None else (self.inputs.fv.last_t if len(self.inputs.fv) else t_ref)
         g = self._correction_map(t)
-        p = self._ekf.P + model.process_noise(self.config, self.inputs, t_ref, t)
+        own = self._ekf.P + model.process_noise(self.config, self.inputs, t_ref, t)
         c = g @ self._ekf.x
         status, scale = self._status()
-        gauge = self._gauge_at(self._ekf.x) if status != "prior" else None
+        p, gauge = own, (self._gauge_at(self._ekf.x) if status != "prior" else None)
         if gauge is not None:
             # No more known along the state's own gauge than the prior says (:func:`.model.gauge_floored`).
-            p = model.gauge_floored(p, gauge, model.gauge_information(self.config, self.inputs, self._ekf.x, t))
-        cov = scale * (g @ p @ g.T)
-        if status == "ambiguous":
-            cov = cov + self._spread(t)
+            p = model.gauge_floored(own, gauge, model.gauge_information(self.config, self.inputs, self._ekf.x, t))
+        spread = self._spread(t) if status == "ambiguous" else np.zeros((2, 2))
+        cov = scale * (g @ p @ g.T) + spread
         if status != "prior":
             cov, bent = ring_widened(cov, self._radii.at(t))
+            if not bent and p is not own:
+                # The floor adds along the ring's tangent, but the filter's own covariance lies along its
+                # (re)start's, a few degrees off: the sum is wider across the ring than either, which must
+                # not clear the flag the filter's own earns (a straight run's mirror, NEES 22 unflagged).
+                bent = ring_widened(scale * (g @ own @ g.T) + spread, self._radii.at(t))[1]
             status = "ambiguous" if bent and status == "ok" else status
         cov = 0.5 * (cov + cov.T)
         return RelativeEstimate(
