@@ -293,9 +293,36 @@ def initialise_steps(
     starts = np.vstack(
         [np.zeros(3), _closed_form_starts(window, _headings(prior, math.radians(config.heading_step_deg)), k)]
     )
+    yield
+    return (yield from _minima(window, starts, prior, k))
+
+
+def refined(window: RangeWindow, prior: DriftPrior, found: Initialisation, k: float = CAUCHY_K) -> Initialisation:
+    """The minima of ``window`` reached from an earlier search's placements (and no shift, no turn).
+
+    No grid: a window grown by a range or two from the one ``found`` searched keeps its
+    minima near the old ones, so refining those few costs a fraction of a search (the
+    held start's estimate takes one a range: :mod:`coopnav.estimators.graph.held`).
+
+    Args:
+        window: The ranges (three or more), with the origin ``found`` placed about.
+        prior: The placement's prior.
+        found: The earlier search.
+        k: The Cauchy width in sigmas.
+
+    Returns:
+        The initialisation.
+    """
+    if len(window) < 3:
+        raise EstimatorError(f"refined: {len(window)} ranges cannot place a track (3 unknowns); wait for more")
+    starts = np.array([np.zeros(3), *([h.shift[0], h.shift[1], h.rotation] for h in found.hypotheses)])
+    return run_steps(_minima(window, starts, prior, k))
+
+
+def _minima(window: RangeWindow, starts: FloatArray, prior: DriftPrior, k: float) -> Steps[Initialisation]:
+    """The distinct minima reached from ``starts`` ``(m, 3)``, merged, weighted, scaled (as initialise_steps)."""
     # A closed-form shift already off the principal line is its own mirror image: refine each start once.
     _, first = np.unique(starts, axis=0, return_index=True)
-    yield
     minima, costs, infos = yield from _refine(window, starts[np.sort(first)], prior, k)
     finite = np.all(np.isfinite(minima), axis=1) & np.all(np.isfinite(infos), axis=(1, 2))
     minima, costs, infos = minima[finite], costs[finite], infos[finite]

@@ -67,13 +67,24 @@ def largest_sigmas(window: RangeWindow, prior: DriftPrior) -> FloatArray:
     Returns:
         Shape ``(n,)`` (:func:`placement_covariance` carried to each LV position).
     """
-    cov = placement_covariance(window, prior)
-    arm = window.lv - window.origin
-    lever = np.zeros((len(window), 2, 3))
+    position = position_covariances(placement_covariance(window, prior), window.lv - window.origin)
+    return np.asarray(np.sqrt(np.maximum(np.linalg.eigvalsh(position)[:, -1], 0.0)))
+
+
+def position_covariances(cov: FloatArray, arm: FloatArray) -> FloatArray:
+    """A placement covariance of ``(u_n, u_e, phi)`` carried to LV DR positions ``arm`` from the origin.
+
+    Args:
+        cov: Shape ``(3, 3)`` (:func:`placement_covariance`).
+        arm: The positions minus the LV's DR origin, ``(n, 2)``.
+
+    Returns:
+        The 2x2 covariance of the LV position at each, ``(n, 2, 2)``.
+    """
+    lever = np.zeros((len(arm), 2, 3))
     lever[:, 0, 0] = lever[:, 1, 1] = 1.0
     lever[:, 0, 2], lever[:, 1, 2] = -arm[:, 1], arm[:, 0]
-    position = np.einsum("nij,jk,nlk->nil", lever, cov, lever)
-    return np.asarray(np.sqrt(np.maximum(np.linalg.eigvalsh(position)[:, -1], 0.0)))
+    return np.asarray(np.einsum("nij,jk,nlk->nil", lever, cov, lever))
 
 
 def settled(window: RangeWindow, prior: DriftPrior, fraction: float) -> bool:

@@ -43,6 +43,7 @@ import numpy as np
 
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.core import PoseGraph
+from coopnav.estimators.graph.held import HeldPlacement, grown_placement, held_placement
 from coopnav.estimators.graph.relinearize import FRACTION
 from coopnav.estimators.graph.rigid import moved_part
 from coopnav.estimators.graph.solvers import BatchSolver
@@ -124,6 +125,8 @@ class BranchGuard:
         switched: Times a re-check moved the solution to a better branch.
         checks: Searches run.
         fits: Whether the current solution fitted the last re-check's window.
+        held: While the delayed start holds the ranges back, the newest search of them
+            (:mod:`~coopnav.estimators.graph.held`), what the estimate is meanwhile.
     """
 
     config: GraphConfig
@@ -136,6 +139,7 @@ class BranchGuard:
     fits: bool = True
     _since_check: int = 0
     radii: RingRadii = field(default_factory=RingRadii)
+    held: HeldPlacement | None = None
 
     def record(self, obs: RangeObs, lv_key: int, fv_key: int, factor: Any = None) -> None:
         """Note a range that joined the graph (``factor``: its factor there, for :meth:`check_steps`)."""
@@ -173,6 +177,26 @@ class BranchGuard:
         fv = np.array([s.fv_dr for s in self.samples])
         lv = np.array([s.lv_dr for s in self.samples])
         return settled(_window(fv, lv, np.array(lv_origin()), self.samples), self.config.prior, FRACTION)
+
+    def hold_steps(self, lv_origin: tuple[float, float]) -> Steps[HeldPlacement]:
+        """Search the held ranges (stepped) for the estimate while the start holds (graph.held).
+
+        Args:
+            lv_origin: The LV's DR origin.
+        """
+        return held_placement(self._held_window(lv_origin), self.config.prior, self.config.init, self.config.robust.k)
+
+    def grow_held(self, held: HeldPlacement, lv_origin: tuple[float, float]) -> None:
+        """Make :attr:`held` ``held`` (a search's) refined on the held ranges now, on the branch reported so far."""
+        cfg = self.config
+        was = None if self.held is None else self.held.placement
+        self.held = grown_placement(held, self._held_window(lv_origin), cfg.prior, cfg.init, cfg.robust.k, was)
+
+    def _held_window(self, lv_origin: tuple[float, float]) -> RangeWindow:
+        chosen = self.samples[: self.config.init.window_ranges]
+        fv = np.array([s.fv_dr for s in chosen])
+        lv = np.array([s.lv_dr for s in chosen])
+        return _window(fv, lv, np.array(lv_origin), chosen)
 
     @property
     def due(self) -> bool:
@@ -222,6 +246,7 @@ class BranchGuard:
                 alts.append(Alternative(rigid_fit(best, np.array([h.correction(p) + p for p in lv_dr])), w))
         self.alternatives = tuple(alts)
         self.placed = True
+        self.held = None
 
     def _newest(self, values: gtsam.Values) -> _Newest | None:
         """The newest window's samples with both nodes in ``values``, and where ``values`` put them."""
@@ -344,7 +369,11 @@ class BranchGuard:
         # "fits" at it) another placement is so much better that the current one is implausible.
         # The latter: a wrong branch whose odometry scale unknowns bent it onto its newest
         # ranges (variance factor 49; the right branch 1,900 better on the whole graph).
-        rejected = not fits or (current is not None and init.weights[current] <= p_min)
+        # And the current one is no minimum of its window at all (``current`` None: every minimum
+        # lies beyond one minimum's reach of it): a state the search cannot even place as it is
+        # (the latency test's wrong branch forced a quarter in: variance factor 41-118, so it
+        # "fitted" at it, the right branch 1,976-3,161 better on the graph, never taken).
+        rejected = not fits or current is None or init.weights[current] <= p_min
         if found and found[0][0] < -self._threshold and rejected:
             self.switched += 1
             self.alternatives = ()

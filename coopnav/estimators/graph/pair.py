@@ -24,16 +24,18 @@ from functools import partial
 from typing import Any
 
 import gtsam
+import numpy as np
 
 from coopnav.errors import EstimatorError
 from coopnav.estimators.graph.branches import BranchGuard
 from coopnav.estimators.graph.calibrate import Calibration, calibrate
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.core import PoseGraph
+from coopnav.estimators.graph.held import HeldPlacement
 from coopnav.estimators.graph.indeterminate import indeterminate_is_estimator_error, is_indeterminate
 from coopnav.estimators.graph.relative import relative_estimate_and_lv
 from coopnav.estimators.graph.solvers import Solver
-from coopnav.estimators.hypotheses import Steps
+from coopnav.estimators.hypotheses import Steps, run_steps
 from coopnav.estimators.inputs import RangeObs, RelativeInputs, prior_estimate
 from coopnav.estimators.track import DrTrack
 from coopnav.messages import Message, RelativeEstimate
@@ -66,6 +68,7 @@ class PairGraph:
         self.branches = BranchGuard(self.config)
         self.calibration: Calibration | None = None
         self._pending: Steps[Any | None] | None = None  # a re-check under way (InitConfig.recheck_steps)
+        self._holding: Steps[HeldPlacement] | None = None  # a search of the held ranges under way
 
     @property
     def core(self) -> PoseGraph:
@@ -128,7 +131,9 @@ class PairGraph:
         guard = self.branches
         if not guard.placed:
             if not guard.ready(self._lv_origin):
-                return  # held back until the global search can place the LV's track
+                self._hold()  # held back until the global search can place the LV's track
+                return
+            self._holding = None
             guard.place(self._core, self.config.pair.lv, self._lv_origin())
             self._core.flush(force=True)
             return
@@ -144,6 +149,25 @@ class PairGraph:
                 self._recheck(resolve=False)
             else:
                 self._start_recheck()
+
+    def _hold(self) -> None:
+        """Search the held ranges, spread over updates as a re-check is, for the estimate meanwhile (graph.held)."""
+        guard, steps = self.branches, self.config.init.recheck_steps
+        if len(guard.samples) < self.config.init.min_ranges:
+            return
+        origin = self._lv_origin()
+        if guard.held is None or not steps:  # the first search (or every one, unstepped) runs whole
+            guard.held = run_steps(guard.hold_steps(origin))
+            return
+        # A search under way finishes on the ranges it began with; the next one takes the new ones.
+        self._holding = self._holding or guard.hold_steps(origin)
+        found = guard.held
+        try:
+            for _ in range(steps):
+                next(self._holding)
+        except StopIteration as done:
+            found, self._holding = done.value, None
+        guard.grow_held(found, origin)
 
     def _lv_origin(self) -> tuple[float, float]:
         origin = self._core.chains[self.config.pair.lv].dr[0]
@@ -264,7 +288,7 @@ class PairGraph:
             self._finalize_once()
 
     def _finalize_once(self) -> None:
-        self._pending = None  # the end's own re-check below supersedes one under way
+        self._pending = self._holding = None  # the end's own re-check below supersedes one under way
         if not self._core.chains:
             return
         guard = self.branches
@@ -334,7 +358,12 @@ class PairGraph:
         pair, core = self.config.pair, self._core
         chains = core.chains
         if pair.fv not in chains or not self.branches.placed:
-            return prior_estimate(self._inputs, self.config.prior, t)
+            held = self.branches.held
+            if held is None or pair.fv not in chains:
+                return prior_estimate(self._inputs, self.config.prior, t)
+            when = self._inputs.fv.last_t if t is None else t
+            here = self._inputs.lv.at(when)
+            return held.estimate(when, np.array([here.north, here.east]))
         values = core.solution()
         fv_chain = chains[pair.fv]
         i = fv_chain.index(fv_chain.times[-1] if t is None else t)

@@ -243,13 +243,17 @@ def test_incremental_graphs_converge_to_the_offset(name: str) -> None:
     err = errors(r)
     assert r.ranges_used == N_RANGES
     # The delayed start: until its ranges are in and settle the placement (placement_gate: with
-    # 0.1 m ranges and the 100 m unknown-offset prior, the 17th, at t = 170 s), the estimate is
-    # the prior's, no correction.
+    # 0.1 m ranges and the 100 m unknown-offset prior, the 17th, at t = 170 s) the solver waits.
+    # Before min_ranges the estimate is the prior's, no correction; from it the held ranges' best
+    # placement (graph.held), "ambiguous" since they have not settled it.
     init = InitConfig()
-    held = next(i for i, e in enumerate(r.estimates) if e.status != "prior")
-    assert init.min_ranges - 1 <= held == 16 < init.window_ranges
-    np.testing.assert_allclose(err[:held], np.linalg.norm(C_TRUE))
-    assert err[held:].max() < 0.5
+    first = next(i for i, e in enumerate(r.estimates) if e.status != "prior")
+    placed = next(i for i, e in enumerate(r.estimates) if e.status not in ("prior", "ambiguous"))
+    assert first == init.min_ranges - 1
+    assert placed == 16 < init.window_ranges
+    assert [e.status for e in r.estimates[first:placed]] == ["ambiguous"] * (placed - first)
+    np.testing.assert_allclose(err[:first], np.linalg.norm(C_TRUE))
+    assert err[first:].max() < 0.5
     assert float(np.median(err)) < 0.05  # measured 27 mm
     assert err[-1] < 1e-4  # measured 19 um
 

@@ -99,19 +99,27 @@ def test_incremental_modes_find_a_112_m_offset(mode: Mode, bearing: float) -> No
 def test_the_start_waits_for_its_ranges() -> None:
     msgs = stream((30.0, -40.0))
     graph = PairGraph(GraphConfig(solver=SolverConfig(mode="isam2")))
-    seen = []
+    seen, placed, held_nees = [], [], []
     for m in msgs:
         graph.add(m)
         if isinstance(m, RangeMeasurement):
-            seen.append(graph.estimate().status)
+            est = graph.estimate()
+            seen.append(est.status)
+            placed.append(graph.branches.placed)
+            if not graph.branches.placed and est.status != "prior":
+                held_nees.append(nees(est.offset + np.array((30.0, -40.0)), est.cov))
     init = InitConfig()
     # The start waits for min_ranges, and then until the ranges settle the placement
     # (placement_gate): here the 8th of the circling FV's ranges, well inside a window.
-    placed_at = next(i for i, status in enumerate(seen, 1) if status != "prior")
-    assert init.min_ranges <= placed_at == 8 < init.window_ranges
-    assert seen[: placed_at - 1] == ["prior"] * (placed_at - 1)
+    placed_at = placed.index(True) + 1
+    assert init.min_ranges < placed_at == 8 < init.window_ranges
+    # Before min_ranges no correction; from it until the start, the held ranges' best placement,
+    # "ambiguous" since they have not settled it (graph.held), its covariance covering the truth.
+    assert seen[: init.min_ranges - 1] == ["prior"] * (init.min_ranges - 1)
+    assert seen[init.min_ranges - 1 : placed_at - 1] == ["ambiguous"] * (placed_at - init.min_ranges)
+    assert len(held_nees) == placed_at - init.min_ranges
+    assert max(held_nees) < NEES_999
     assert "prior" not in seen[placed_at - 1 :]
-    assert graph.branches.placed
 
 
 def test_a_straight_run_is_flagged_and_covered() -> None:

@@ -150,14 +150,19 @@ def test_the_stepped_check_decides_as_the_whole_one(mode: Mode, circling: bool) 
         assert a.move.equals(b.move, 1e-12)
 
 
-def test_a_wrong_branch_is_left_by_the_spread_recheck() -> None:
-    """The mid-run wrong branch of the branches tests: left before the end, as the whole re-check leaves it."""
+@pytest.mark.parametrize("when", [1 / 6, 1 / 4, 1 / 3])
+def test_a_wrong_branch_is_left_by_the_spread_recheck(when: float) -> None:
+    """The mid-run wrong branch of the branches tests: left before the end, as the whole re-check leaves it.
+
+    Forced soon after the settled start placed (placement_gate places at the 8th range; a
+    sixth in is the 20th), its chain is bent onto the wrong side before the next check, so no rigid
+    placement of it fits (variance factor 41-118) and the current state is no minimum of its
+    window: such a state is rejected. (It was kept, since it "fitted" at that inflated factor:
+    a quarter in ended "ambiguous", sigma 240-290 m over a 333 m error.)
+    """
     offset = (40.0, 30.0)
     msgs = stream(offset, duration_s=2 * DURATION_S)
-    # A third in: mid-run, with time after it for a check spread over ranges. (At a quarter the
-    # settled start, placement_gate, has placed only just before, and neither check leaves the
-    # moved branch: it ends "ambiguous", its sigma 240-290 m over a 333 m error; open in issue 12.)
-    half = len(msgs) // 3
+    half = int(len(msgs) * when)
     errors, switched = {}, {}
     for steps in (0, InitConfig().recheck_steps):
         graph = PairGraph(GraphConfig(solver=SolverConfig(mode="isam2"), init=InitConfig(recheck_steps=steps)))
