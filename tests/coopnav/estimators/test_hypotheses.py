@@ -14,7 +14,7 @@ import pytest
 from tolerances import solver_tolerance
 
 from coopnav.errors import EstimatorError
-from coopnav.estimators.hypotheses import COST_TOL, initialise
+from coopnav.estimators.hypotheses import COST_TOL, initialise, refined
 from coopnav.estimators.parts import InitConfig
 from coopnav.estimators.placement import Initialisation, RangeWindow, range_cost
 from coopnav.frames import FloatArray
@@ -98,6 +98,27 @@ def test_a_straight_relative_run_finds_the_mirror_pair() -> None:
     assert init.weights[0] == pytest.approx(0.5, abs=0.05)
     spread = init.spread(origin, CONFIG.ambiguity_probability)
     assert float(np.max(np.linalg.eigvalsh(spread))) > 30.0**2  # the pair's 80 m apart: an honest spread
+
+
+def test_refining_a_search_on_a_grown_window_reaches_the_grown_windows_minimum() -> None:
+    """The held start's per-range update: the last search's placements refined, no grid, find the new best."""
+    shift, rotation = np.array([30.0, -20.0]), math.radians(3.0)
+    sigma = 0.5  # noisy ranges: two more move the minimum by centimetres, far beyond the stop
+    noise = sigma * np.random.default_rng(5).standard_normal(12)
+    full = circling_window(shift, rotation, n=12, sigma_m=sigma)
+    grown = RangeWindow(full.fv, full.lv, full.origin, full.range_m + noise, full.sigma_m)
+    small = RangeWindow(grown.fv[:10], grown.lv[:10], grown.origin, grown.range_m[:10], grown.sigma_m[:10])
+    searched = initialise(grown, PRIOR, CONFIG)
+    assert np.linalg.norm(initialise(small, PRIOR, CONFIG).best.shift - searched.best.shift) > 1e-3
+    got = refined(grown, PRIOR, initialise(small, PRIOR, CONFIG))
+    # Two runs of the same stopping rule from different starts: each within its stop of the minimum.
+    sig = np.sqrt(np.diag(searched.best.covariance))
+    tol = [solver_tolerance(x, max(searched.best.cost, 1.0) / 2.0, COST_TOL, solutions=2) for x in sig]
+    np.testing.assert_allclose(got.best.shift, searched.best.shift, rtol=0.0, atol=max(tol[:2]))
+    assert got.best.rotation == pytest.approx(searched.best.rotation, abs=tol[2])
+    assert got.ranges == 12
+    with pytest.raises(EstimatorError, match="wait for more"):
+        refined(circling_window(shift, rotation, n=2), PRIOR, got)
 
 
 def test_a_15_km_outlier_is_tolerated() -> None:
