@@ -101,3 +101,24 @@ def settled(window: RangeWindow, prior: DriftPrior, fraction: float) -> bool:
     f = validate.in_range("fraction", fraction, 1e-6, 1.0)
     sigma = largest_sigmas(window, prior)
     return bool(np.all(sigma**2 <= 2.0 * f * window.sigma_m * window.range_m))
+
+
+def at_least(cov: FloatArray, floor: FloatArray) -> FloatArray:
+    """The smallest-growth 2x2 covariance at least ``cov`` and at least ``floor`` along every direction.
+
+    Whitened by ``cov`` (its Cholesky factor ``L``), ``floor`` is ``L M L^T`` with ``M``'s
+    eigenvalues ``lambda``; raising each below 1 to 1 gives ``L V max(lambda, 1) V^T L^T``,
+    which equals ``cov`` along every direction ``floor`` does not exceed it.
+
+    Args:
+        cov: Shape ``(2, 2)``, positive definite.
+        floor: Shape ``(2, 2)``, positive semi-definite.
+
+    Returns:
+        Shape ``(2, 2)``.
+    """
+    low = np.linalg.cholesky((cov + cov.T) / 2.0)
+    inv = np.linalg.inv(low)
+    lam, vec = np.linalg.eigh(inv @ ((floor + floor.T) / 2.0) @ inv.T)
+    out = low @ vec @ np.diag(np.maximum(lam, 1.0)) @ vec.T @ low.T
+    return np.asarray((out + out.T) / 2.0)

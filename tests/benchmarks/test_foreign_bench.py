@@ -7,6 +7,9 @@ import math
 import numpy as np
 
 from benchmarks import foreign_bench
+from benchmarks.estimators_bench import PAIR, run_estimator
+from coopnav.consistency import nees
+from coopnav.estimators import registry
 from coopnav.messages import NavSample, RangeMeasurement
 
 
@@ -35,3 +38,18 @@ def test_the_ground_robots_range_at_1_hz_with_5_cm_sigma_and_the_stream_is_time_
     stamps = [m.t for m in c.stream if isinstance(m, NavSample | RangeMeasurement)]
     assert stamps == sorted(stamps)
     assert np.isnan(c.crlb).all()  # no bound claimed for these logs
+
+
+def test_the_fixed_lag_graph_is_honest_on_the_straight_run() -> None:
+    """Issue 12: the straight run's ring of placements is flagged and covered by the onboard fixed-lag graph.
+
+    Its window's marginals, each linearised where the estimate then sat on the ring, claimed a
+    10 m sigma along it for a 35 m error (mean NEES 17.6); the unsettled re-check window floors
+    the covariance there (branches.BranchGuard.unsettled): mean NEES 0.46.
+    """
+    c = foreign_bench.case("straight-run")
+    estimates = run_estimator(registry.make_estimator("fg-fixed-lag", PAIR), c)
+    values = np.array([nees(e, t) for e, t in zip(estimates, c.truth, strict=True)])
+    # A chi-square(2) mean is 2; the ring's covariance is wider than a Gaussian's (it spans the arc).
+    assert float(np.mean(values)) < 2.0
+    assert all(e.status != "ok" for e in estimates)  # nothing on this geometry is settled

@@ -51,7 +51,7 @@ from coopnav.estimators.hypotheses import Steps, initialise_steps, run_steps
 from coopnav.estimators.inputs import RangeObs
 from coopnav.estimators.placement import Initialisation, RangeWindow, variance_factor_bound
 from coopnav.estimators.placement import fits as window_fits
-from coopnav.estimators.placement_gate import settled
+from coopnav.estimators.placement_gate import at_least, placement_covariance, position_covariances, settled
 from coopnav.estimators.ring import RingRadii, ring_widened
 from coopnav.frames import FloatArray
 from coopnav.messages import EstimateStatus
@@ -127,6 +127,10 @@ class BranchGuard:
         fits: Whether the current solution fitted the last re-check's window.
         held: While the delayed start holds the ranges back, the newest search of them
             (:mod:`~coopnav.estimators.graph.held`), what the estimate is meanwhile.
+        unsettled: When the last re-check's window did not settle the placement
+            (:mod:`~coopnav.estimators.placement_gate`): the ``(u_n, u_e, phi)`` covariance
+            that window and the prior leave about the current solution, and its origin; the
+            estimate claims no less (:meth:`widen`).
     """
 
     config: GraphConfig
@@ -140,6 +144,7 @@ class BranchGuard:
     _since_check: int = 0
     radii: RingRadii = field(default_factory=RingRadii)
     held: HeldPlacement | None = None
+    unsettled: tuple[FloatArray, FloatArray] | None = None
 
     def record(self, obs: RangeObs, lv_key: int, fv_key: int, factor: Any = None) -> None:
         """Note a range that joined the graph (``factor``: its factor there, for :meth:`check_steps`)."""
@@ -291,6 +296,7 @@ class BranchGuard:
         # straight run's ring, say) is a branch as good as any the window can offer.
         fits = window_fits(window, 1.0 - _CONSISTENT, self.variance_factor, self.config.robust.k)
         self.fits = fits
+        self._settle(window)
         graph = core.comparable()  # built once: a fixed-lag window's is filtered from its factors
         base = float(graph.error(values))
         current = init.unmoved()
@@ -345,6 +351,7 @@ class BranchGuard:
         init, window = yield from self._search_steps(fv, lv_now, lv_now[0].copy(), chosen)
         fits = window_fits(window, 1.0 - _CONSISTENT, self.variance_factor, self.config.robust.k)
         self.fits = fits
+        self._settle(window)
         current = init.unmoved()
         found: list[tuple[float, Any, Any]] = []
         p_min = self.config.init.ambiguity_probability
@@ -357,6 +364,19 @@ class BranchGuard:
             yield
         won = self._decide(found, fits, init, current)
         return None if won is None else won[1]
+
+    def _settle(self, window: RangeWindow) -> None:
+        """Note whether a re-check's window (about the current solution) settles the placement (:attr:`unsettled`).
+
+        Where it does not (a straight run: the position along the range ring is the prior's), no
+        graph knows more along that direction than the window and the prior: older ranges saw
+        the same ring. A fixed-lag window's marginals, linearised where the estimate sat on
+        the ring earlier, claimed otherwise (straight-run: a 10 m sigma for a 35 m error).
+        """
+        if settled(window, self.config.prior, FRACTION):
+            self.unsettled = None
+            return
+        self.unsettled = (placement_covariance(window, self.config.prior) * self.variance_factor, window.origin)
 
     def _decide(
         self, found: list[tuple[float, Any, Any]], fits: bool, init: Initialisation, current: int | None
@@ -395,6 +415,11 @@ class BranchGuard:
             ``(covariance, status)``.
         """
         status: EstimateStatus = "ok"
+        if self.unsettled is not None:  # before the ring's bend: it is along this floor that the ring bends
+            floor, origin = self.unsettled
+            arm = np.asarray(lv_position, dtype=np.float64) - origin
+            cov = at_least(cov, position_covariances(floor, arm[None])[0])
+            status = "ambiguous"
         out, bent = ring_widened(cov, self.radii.at(t))
         if bent:
             status = "ambiguous"

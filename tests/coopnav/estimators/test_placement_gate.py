@@ -17,7 +17,7 @@ from tolerances import float_tolerance
 
 from coopnav.errors import ConfigError
 from coopnav.estimators.placement import RangeWindow
-from coopnav.estimators.placement_gate import largest_sigmas, placement_covariance, settled
+from coopnav.estimators.placement_gate import at_least, largest_sigmas, placement_covariance, settled
 from coopnav.models.drift import DriftPrior
 
 PRIOR = DriftPrior(offset_sigma_m=5.0)
@@ -68,3 +68,18 @@ def test_ranges_across_the_first_leg_settle_it() -> None:
 def test_the_fraction_is_checked() -> None:
     with pytest.raises(ConfigError, match="fraction"):
         settled(window(None, 3), PRIOR, 0.0)
+
+
+def test_at_least_covers_both_and_adds_nothing_where_the_floor_is_below() -> None:
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        a, b = rng.standard_normal((2, 2, 2))
+        cov, floor = a @ a.T + 1e-3 * np.eye(2), b @ b.T
+        out = at_least(cov, floor)
+        rounding = float_tolerance(float(np.max(np.abs(out))), 20, float(np.linalg.cond(cov)))
+        assert np.linalg.eigvalsh(out - cov)[0] >= -rounding
+        assert np.linalg.eigvalsh(out - floor)[0] >= -rounding
+    # A floor inside the covariance leaves it as it is; one long across it raises only that axis.
+    cov = np.diag([4.0, 1.0])
+    np.testing.assert_allclose(at_least(cov, 0.5 * cov), cov, rtol=1e-12)
+    np.testing.assert_allclose(at_least(cov, np.diag([0.0, 9.0])), np.diag([4.0, 9.0]), rtol=1e-12, atol=1e-12)
