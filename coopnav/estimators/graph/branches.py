@@ -127,10 +127,10 @@ class BranchGuard:
         fits: Whether the current solution fitted the last re-check's window.
         held: While the delayed start holds the ranges back, the newest search of them
             (:mod:`~coopnav.estimators.graph.held`), what the estimate is meanwhile.
-        unsettled: When the last re-check's window did not settle the placement
-            (:mod:`~coopnav.estimators.placement_gate`): the ``(u_n, u_e, phi)`` covariance
-            that window and the prior leave about the current solution, and its origin; the
-            estimate claims no less (:meth:`widen`).
+        unsettled: When no range so far has settled the placement
+            (:mod:`~coopnav.estimators.placement_gate` on every range in, about the solution
+            at the last re-check): the ``(u_n, u_e, phi)`` covariance they and the prior
+            leave, and the pivot; the estimate claims no less (:meth:`widen`).
     """
 
     config: GraphConfig
@@ -296,7 +296,7 @@ class BranchGuard:
         # straight run's ring, say) is a branch as good as any the window can offer.
         fits = window_fits(window, 1.0 - _CONSISTENT, self.variance_factor, self.config.robust.k)
         self.fits = fits
-        self._settle(window)
+        self._settle(core, values)
         graph = core.comparable()  # built once: a fixed-lag window's is filtered from its factors
         base = float(graph.error(values))
         current = init.unmoved()
@@ -351,7 +351,7 @@ class BranchGuard:
         init, window = yield from self._search_steps(fv, lv_now, lv_now[0].copy(), chosen)
         fits = window_fits(window, 1.0 - _CONSISTENT, self.variance_factor, self.config.robust.k)
         self.fits = fits
-        self._settle(window)
+        self._settle(core, values)
         current = init.unmoved()
         found: list[tuple[float, Any, Any]] = []
         p_min = self.config.init.ambiguity_probability
@@ -365,18 +365,36 @@ class BranchGuard:
         won = self._decide(found, fits, init, current)
         return None if won is None else won[1]
 
-    def _settle(self, window: RangeWindow) -> None:
-        """Note whether a re-check's window (about the current solution) settles the placement (:attr:`unsettled`).
+    def _settle(self, core: PoseGraph, values: gtsam.Values) -> None:
+        """Note whether the ranges so far settle the placement about the current solution (:attr:`unsettled`).
 
-        Where it does not (a straight run: the position along the range ring is the prior's), no
-        graph knows more along that direction than the window and the prior: older ranges saw
-        the same ring. A fixed-lag window's marginals, linearised where the estimate sat on
-        the ring earlier, claimed otherwise (straight-run: a 10 m sigma for a 35 m error).
+        While none has (a straight run: the position along the range ring is the prior's), no
+        graph knows more along that direction than all its ranges and the prior. A fixed-lag
+        window's marginals, each linearised where the estimate then sat on the ring, claimed
+        more (straight-run: a 10 m sigma for a 35 m error). Every range, not the re-check's
+        window: a window of a turning log may not settle it while its history has
+        (ugv-low-noise: 40 s of ranges in a 40 m yard). Linearised at the solution (each
+        node's last estimate), not at the DR: DR tracks that drift apart turn their lines
+        of sight where the true ones hold still.
         """
-        if settled(window, self.config.prior, FRACTION):
+        lv_pos, fv_pos, kept = [], [], []
+        for s in self.samples:
+            ends = [
+                values.atPose2(k) if values.exists(k) else core.solver.marginalised(k) for k in (s.lv_key, s.fv_key)
+            ]
+            if ends[0] is not None and ends[1] is not None:
+                lv_pos.append((ends[0].x(), ends[0].y()))
+                fv_pos.append((ends[1].x(), ends[1].y()))
+                kept.append(s)
+        if len(kept) < self.config.init.min_ranges:
+            return
+        fv = np.array([s.fv_dr for s in kept])
+        lv = fv + (np.array(lv_pos) - np.array(fv_pos))
+        every = _window(fv, lv, lv[0].copy(), kept)
+        if settled(every, self.config.prior, FRACTION):
             self.unsettled = None
             return
-        self.unsettled = (placement_covariance(window, self.config.prior) * self.variance_factor, window.origin)
+        self.unsettled = (placement_covariance(every, self.config.prior) * self.variance_factor, every.origin)
 
     def _decide(
         self, found: list[tuple[float, Any, Any]], fits: bool, init: Initialisation, current: int | None
