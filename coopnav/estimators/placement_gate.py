@@ -67,13 +67,24 @@ def largest_sigmas(window: RangeWindow, prior: DriftPrior) -> FloatArray:
     Returns:
         Shape ``(n,)`` (:func:`placement_covariance` carried to each LV position).
     """
-    cov = placement_covariance(window, prior)
-    arm = window.lv - window.origin
-    lever = np.zeros((len(window), 2, 3))
+    position = position_covariances(placement_covariance(window, prior), window.lv - window.origin)
+    return np.asarray(np.sqrt(np.maximum(np.linalg.eigvalsh(position)[:, -1], 0.0)))
+
+
+def position_covariances(cov: FloatArray, arm: FloatArray) -> FloatArray:
+    """A placement covariance of ``(u_n, u_e, phi)`` carried to LV DR positions ``arm`` from the origin.
+
+    Args:
+        cov: Shape ``(3, 3)`` (:func:`placement_covariance`).
+        arm: The positions minus the LV's DR origin, ``(n, 2)``.
+
+    Returns:
+        The 2x2 covariance of the LV position at each, ``(n, 2, 2)``.
+    """
+    lever = np.zeros((len(arm), 2, 3))
     lever[:, 0, 0] = lever[:, 1, 1] = 1.0
     lever[:, 0, 2], lever[:, 1, 2] = -arm[:, 1], arm[:, 0]
-    position = np.einsum("nij,jk,nlk->nil", lever, cov, lever)
-    return np.asarray(np.sqrt(np.maximum(np.linalg.eigvalsh(position)[:, -1], 0.0)))
+    return np.asarray(np.einsum("nij,jk,nlk->nil", lever, cov, lever))
 
 
 def settled(window: RangeWindow, prior: DriftPrior, fraction: float) -> bool:
@@ -90,3 +101,24 @@ def settled(window: RangeWindow, prior: DriftPrior, fraction: float) -> bool:
     f = validate.in_range("fraction", fraction, 1e-6, 1.0)
     sigma = largest_sigmas(window, prior)
     return bool(np.all(sigma**2 <= 2.0 * f * window.sigma_m * window.range_m))
+
+
+def at_least(cov: FloatArray, floor: FloatArray) -> FloatArray:
+    """The smallest-growth 2x2 covariance at least ``cov`` and at least ``floor`` along every direction.
+
+    Whitened by ``cov`` (its Cholesky factor ``L``), ``floor`` is ``L M L^T`` with ``M``'s
+    eigenvalues ``lambda``; raising each below 1 to 1 gives ``L V max(lambda, 1) V^T L^T``,
+    which equals ``cov`` along every direction ``floor`` does not exceed it.
+
+    Args:
+        cov: Shape ``(2, 2)``, positive definite.
+        floor: Shape ``(2, 2)``, positive semi-definite.
+
+    Returns:
+        Shape ``(2, 2)``.
+    """
+    low = np.linalg.cholesky((cov + cov.T) / 2.0)
+    inv = np.linalg.inv(low)
+    lam, vec = np.linalg.eigh(inv @ ((floor + floor.T) / 2.0) @ inv.T)
+    out = low @ vec @ np.diag(np.maximum(lam, 1.0)) @ vec.T @ low.T
+    return np.asarray((out + out.T) / 2.0)

@@ -43,6 +43,7 @@ import numpy as np
 
 from coopnav.estimators.graph.config import GraphConfig
 from coopnav.estimators.graph.core import PoseGraph
+from coopnav.estimators.graph.held import HeldPlacement, grown_placement, held_placement
 from coopnav.estimators.graph.relinearize import FRACTION
 from coopnav.estimators.graph.rigid import moved_part
 from coopnav.estimators.graph.solvers import BatchSolver
@@ -50,7 +51,7 @@ from coopnav.estimators.hypotheses import Steps, initialise_steps, run_steps
 from coopnav.estimators.inputs import RangeObs
 from coopnav.estimators.placement import Initialisation, RangeWindow, variance_factor_bound
 from coopnav.estimators.placement import fits as window_fits
-from coopnav.estimators.placement_gate import settled
+from coopnav.estimators.placement_gate import at_least, placement_covariance, position_covariances, settled
 from coopnav.estimators.ring import RingRadii, ring_widened
 from coopnav.frames import FloatArray
 from coopnav.messages import EstimateStatus
@@ -124,6 +125,12 @@ class BranchGuard:
         switched: Times a re-check moved the solution to a better branch.
         checks: Searches run.
         fits: Whether the current solution fitted the last re-check's window.
+        held: While the delayed start holds the ranges back, the newest search of them
+            (:mod:`~coopnav.estimators.graph.held`), what the estimate is meanwhile.
+        unsettled: When no range so far has settled the placement
+            (:mod:`~coopnav.estimators.placement_gate` on every range in, about the solution
+            at the last re-check): the ``(u_n, u_e, phi)`` covariance they and the prior
+            leave, and the pivot; the estimate claims no less (:meth:`widen`).
     """
 
     config: GraphConfig
@@ -136,6 +143,8 @@ class BranchGuard:
     fits: bool = True
     _since_check: int = 0
     radii: RingRadii = field(default_factory=RingRadii)
+    held: HeldPlacement | None = None
+    unsettled: tuple[FloatArray, FloatArray] | None = None
 
     def record(self, obs: RangeObs, lv_key: int, fv_key: int, factor: Any = None) -> None:
         """Note a range that joined the graph (``factor``: its factor there, for :meth:`check_steps`)."""
@@ -173,6 +182,26 @@ class BranchGuard:
         fv = np.array([s.fv_dr for s in self.samples])
         lv = np.array([s.lv_dr for s in self.samples])
         return settled(_window(fv, lv, np.array(lv_origin()), self.samples), self.config.prior, FRACTION)
+
+    def hold_steps(self, lv_origin: tuple[float, float]) -> Steps[HeldPlacement]:
+        """Search the held ranges (stepped) for the estimate while the start holds (graph.held).
+
+        Args:
+            lv_origin: The LV's DR origin.
+        """
+        return held_placement(self._held_window(lv_origin), self.config.prior, self.config.init, self.config.robust.k)
+
+    def grow_held(self, held: HeldPlacement, lv_origin: tuple[float, float]) -> None:
+        """Make :attr:`held` ``held`` (a search's) refined on the held ranges now, on the branch reported so far."""
+        cfg = self.config
+        was = None if self.held is None else self.held.placement
+        self.held = grown_placement(held, self._held_window(lv_origin), cfg.prior, cfg.init, cfg.robust.k, was)
+
+    def _held_window(self, lv_origin: tuple[float, float]) -> RangeWindow:
+        chosen = self.samples[: self.config.init.window_ranges]
+        fv = np.array([s.fv_dr for s in chosen])
+        lv = np.array([s.lv_dr for s in chosen])
+        return _window(fv, lv, np.array(lv_origin), chosen)
 
     @property
     def due(self) -> bool:
@@ -222,6 +251,7 @@ class BranchGuard:
                 alts.append(Alternative(rigid_fit(best, np.array([h.correction(p) + p for p in lv_dr])), w))
         self.alternatives = tuple(alts)
         self.placed = True
+        self.held = None
 
     def _newest(self, values: gtsam.Values) -> _Newest | None:
         """The newest window's samples with both nodes in ``values``, and where ``values`` put them."""
@@ -266,6 +296,7 @@ class BranchGuard:
         # straight run's ring, say) is a branch as good as any the window can offer.
         fits = window_fits(window, 1.0 - _CONSISTENT, self.variance_factor, self.config.robust.k)
         self.fits = fits
+        self._settle(core, values)
         graph = core.comparable()  # built once: a fixed-lag window's is filtered from its factors
         base = float(graph.error(values))
         current = init.unmoved()
@@ -320,6 +351,7 @@ class BranchGuard:
         init, window = yield from self._search_steps(fv, lv_now, lv_now[0].copy(), chosen)
         fits = window_fits(window, 1.0 - _CONSISTENT, self.variance_factor, self.config.robust.k)
         self.fits = fits
+        self._settle(core, values)
         current = init.unmoved()
         found: list[tuple[float, Any, Any]] = []
         p_min = self.config.init.ambiguity_probability
@@ -333,6 +365,37 @@ class BranchGuard:
         won = self._decide(found, fits, init, current)
         return None if won is None else won[1]
 
+    def _settle(self, core: PoseGraph, values: gtsam.Values) -> None:
+        """Note whether the ranges so far settle the placement about the current solution (:attr:`unsettled`).
+
+        While none has (a straight run: the position along the range ring is the prior's), no
+        graph knows more along that direction than all its ranges and the prior. A fixed-lag
+        window's marginals, each linearised where the estimate then sat on the ring, claimed
+        more (straight-run: a 10 m sigma for a 35 m error). Every range, not the re-check's
+        window: a window of a turning log may not settle it while its history has
+        (ugv-low-noise: 40 s of ranges in a 40 m yard). Linearised at the solution (each
+        node's last estimate), not at the DR: DR tracks that drift apart turn their lines
+        of sight where the true ones hold still.
+        """
+        lv_pos, fv_pos, kept = [], [], []
+        for s in self.samples:
+            ends = [
+                values.atPose2(k) if values.exists(k) else core.solver.marginalised(k) for k in (s.lv_key, s.fv_key)
+            ]
+            if ends[0] is not None and ends[1] is not None:
+                lv_pos.append((ends[0].x(), ends[0].y()))
+                fv_pos.append((ends[1].x(), ends[1].y()))
+                kept.append(s)
+        if len(kept) < self.config.init.min_ranges:
+            return
+        fv = np.array([s.fv_dr for s in kept])
+        lv = fv + (np.array(lv_pos) - np.array(fv_pos))
+        every = _window(fv, lv, lv[0].copy(), kept)
+        if settled(every, self.config.prior, FRACTION):
+            self.unsettled = None
+            return
+        self.unsettled = (placement_covariance(every, self.config.prior) * self.variance_factor, every.origin)
+
     def _decide(
         self, found: list[tuple[float, Any, Any]], fits: bool, init: Initialisation, current: int | None
     ) -> tuple[float, Any, Any] | None:
@@ -344,7 +407,11 @@ class BranchGuard:
         # "fits" at it) another placement is so much better that the current one is implausible.
         # The latter: a wrong branch whose odometry scale unknowns bent it onto its newest
         # ranges (variance factor 49; the right branch 1,900 better on the whole graph).
-        rejected = not fits or (current is not None and init.weights[current] <= p_min)
+        # And the current one is no minimum of its window at all (``current`` None: every minimum
+        # lies beyond one minimum's reach of it): a state the search cannot even place as it is
+        # (the latency test's wrong branch forced a quarter in: variance factor 41-118, so it
+        # "fitted" at it, the right branch 1,976-3,161 better on the graph, never taken).
+        rejected = not fits or current is None or init.weights[current] <= p_min
         if found and found[0][0] < -self._threshold and rejected:
             self.switched += 1
             self.alternatives = ()
@@ -366,6 +433,11 @@ class BranchGuard:
             ``(covariance, status)``.
         """
         status: EstimateStatus = "ok"
+        if self.unsettled is not None:  # before the ring's bend: it is along this floor that the ring bends
+            floor, origin = self.unsettled
+            arm = np.asarray(lv_position, dtype=np.float64) - origin
+            cov = at_least(cov, position_covariances(floor, arm[None])[0])
+            status = "ambiguous"
         out, bent = ring_widened(cov, self.radii.at(t))
         if bent:
             status = "ambiguous"
