@@ -28,6 +28,8 @@ from coopnav.messages import NavSample, StatusReport
 from coopnav.models.motion import dead_reckon, fly_reported_plan
 
 _LOG = logging.getLogger(__name__)
+#: Answers :meth:`DrTrack.at` remembers: a node's time and the node before's (both asked again at a node).
+_MEMO_SIZE = 2
 
 
 @dataclass(frozen=True, slots=True)
@@ -96,6 +98,10 @@ class DrTrack:
         self._t: list[float] = []
         self._poses: list[DrPose] = []
         self._origin: DrPose | None = None  # set once older samples are forgotten
+        # The last answers of at(): a range's time is asked again by its node and by its odometry's
+        # distance (and the node before's by that distance), each interpolated afresh before.
+        self._memo: dict[float, DrPose] = {}
+        self._memo_latest = -math.inf  # at least the newest time in _memo
         self.out_of_order = 0
         self.duplicates = 0
         self.forgotten = 0
@@ -131,6 +137,7 @@ class DrTrack:
             self._origin = self._poses[0]
         del self._t[:i]
         del self._poses[:i]
+        self._memo.clear()
         self.forgotten += i
 
     @property
@@ -145,9 +152,15 @@ class DrTrack:
             pose: The pose.
         """
         if not self._t or pose.t > self._t[-1]:
+            if self._t and self._memo_latest >= self._t[-1]:
+                # Only answers at or after the old newest sample were dead reckoned: they change now.
+                last = self._t[-1]
+                self._memo = {t: p for t, p in self._memo.items() if t < last}
+                self._memo_latest = max(self._memo, default=-math.inf)
             self._t.append(pose.t)
             self._poses.append(pose)
             return
+        self._memo.clear()
         i = bisect.bisect_left(self._t, pose.t)
         if i < len(self._t) and self._t[i] == pose.t:
             self._poses[i] = pose
@@ -175,6 +188,17 @@ class DrTrack:
         Raises:
             ValueError: If the track is empty.
         """
+        known = self._memo.get(t)
+        if known is not None:
+            return known
+        pose = self._at(t)
+        if len(self._memo) >= _MEMO_SIZE:
+            del self._memo[next(iter(self._memo))]  # the oldest asked
+        self._memo[t] = pose
+        self._memo_latest = max(self._memo_latest, t)
+        return pose
+
+    def _at(self, t: float) -> DrPose:
         if not self._poses:
             raise ValueError(f"{self.vehicle}: no DR samples yet")
         i = bisect.bisect_right(self._t, t)
