@@ -11,6 +11,7 @@ for covariances and calibration.
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any
 
@@ -27,6 +28,9 @@ _SECONDS_PER_HOUR = 3600.0
 #: zero-length increment keeps a well-conditioned (not infinite) information.
 MIN_SIGMA_M = 1e-3
 MIN_SIGMA_RAD = math.radians(1e-3)
+#: Range noise models kept for sharing: one per link's sigma in a graph, with room for a
+#: calibration's trial sigmas (beyond it the least recently used is made again when asked).
+_SHARED_RANGE_NOISES = 64
 _KERNELS: dict[str, Any] = {
     "huber": gtsam.noiseModel.mEstimator.Huber,
     "cauchy": gtsam.noiseModel.mEstimator.Cauchy,
@@ -39,8 +43,12 @@ def pose_of(p: DrPose) -> gtsam.Pose2:
     return gtsam.Pose2(p.north, p.east, p.heading)
 
 
+@functools.lru_cache(maxsize=_SHARED_RANGE_NOISES)
 def range_noise(sigma: float, robust: RobustKernel) -> Any:
     """The range factor's noise model, robust if asked (the kernel acts on the whitened error).
+
+    One model per ``(sigma, robust)``, shared by every factor that takes it (GTSAM's noise
+    models are immutable): made anew, it was half of each range factor's making.
 
     Args:
         sigma: One-sigma range noise (m).

@@ -61,23 +61,14 @@ def relative_estimate_and_lv(
     core: PoseGraph, values: gtsam.Values, ends: tuple[tuple[str, DrTrack], tuple[str, DrTrack]], when: float
 ) -> tuple[RelativeEstimate, FloatArray]:
     """:func:`relative_estimate`, and the LV's estimated position then (its DR plus its estimated error)."""
-    keys: list[int] = []
-    lv_position = np.zeros(2)
-    # Scalar arithmetic, not 2x2 numpy products: a batch log asks this once per range (24 h: 5760 times).
-    jac_rows: tuple[list[float], list[float]] = ([], [])
-    c_north = c_east = 0.0
-    for (name, track), sign in zip(ends, (1.0, -1.0), strict=True):
-        e_north, e_east, key, row_n, row_e = _error(core, values, name, track, when)
-        if not keys:
-            here = track.at(when)
-            lv_position = np.array([here.north + e_north, here.east + e_east])
-        keys.append(key)
-        c_north += sign * e_north
-        c_east += sign * e_east
-        jac_rows[0].extend(sign * v for v in row_n)
-        jac_rows[1].extend(sign * v for v in row_e)
-    jac = np.array(jac_rows)
-    cov = jac @ core.solver.joint_covariance(keys) @ jac.T
-    cov = (cov + cov.T) / 2.0
-    flat = (float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 0]), float(cov[1, 1]))
-    return RelativeEstimate(float(when), c_north, c_east, flat), lv_position
+    (lv_name, lv_track), (fv_name, fv_track) = ends
+    # Scalar arithmetic and one 2x6 Jacobian written out, not 2x2 numpy products or rows gathered in
+    # loops: a batch log asks this once per range (24 h: 5760 times). The FV's rows enter negated.
+    ln, le, lv_key, (la, lb, lc), (ld, lf, lg) = _error(core, values, lv_name, lv_track, when)
+    fn, fe, fv_key, (fa, fb, fc), (fd, ff, fg) = _error(core, values, fv_name, fv_track, when)
+    here = lv_track.at(when)
+    jac = np.array(((la, lb, lc, -fa, -fb, -fc), (ld, lf, lg, -fd, -ff, -fg)))
+    nn, ne, en, ee = (jac @ core.solver.joint_covariance([lv_key, fv_key]) @ jac.T).ravel().tolist()
+    off = (ne + en) / 2.0  # the symmetric part: the diagonal is its own
+    estimate = RelativeEstimate(float(when), ln - fn, le - fe, (nn, off, off, ee))
+    return estimate, np.array([here.north + ln, here.east + le])
