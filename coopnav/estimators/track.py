@@ -15,7 +15,6 @@ prediction is blended into that pose, which is exact at its own time.
 from __future__ import annotations
 
 import bisect
-import itertools
 import logging
 import math
 from dataclasses import dataclass
@@ -271,6 +270,12 @@ class DrTrack:
         if t1 <= t0:
             return 0.0
         lo, hi = bisect.bisect_right(self._t, t0), bisect.bisect_left(self._t, t1)
-        inside = self._poses[lo:hi]
-        points = [self.at(t0), *inside, self.at(t1)]
-        return sum(math.hypot(b.north - a.north, b.east - a.east) for a, b in itertools.pairwise(points))
+        # Leg by leg in time order, as a sum over pairs had it (the same floats), without the pairs:
+        # a batch node's odometry sums its ~15 legs here, twice per range.
+        a = self.at(t0)
+        total = 0.0
+        for b in self._poses[lo:hi]:
+            total += math.hypot(b.north - a.north, b.east - a.east)
+            a = b
+        b = self.at(t1)
+        return total + math.hypot(b.north - a.north, b.east - a.east)
