@@ -15,7 +15,6 @@ prediction is blended into that pose, which is exact at its own time.
 from __future__ import annotations
 
 import bisect
-import itertools
 import logging
 import math
 from dataclasses import dataclass
@@ -28,6 +27,8 @@ from coopnav.messages import NavSample, StatusReport
 from coopnav.models.motion import dead_reckon, fly_reported_plan
 
 _LOG = logging.getLogger(__name__)
+#: Answers :meth:`DrTrack.at` remembers: a node's time and the node before's (both asked again at a node).
+_MEMO_SIZE = 2
 
 
 @dataclass(frozen=True, slots=True)
@@ -96,6 +97,10 @@ class DrTrack:
         self._t: list[float] = []
         self._poses: list[DrPose] = []
         self._origin: DrPose | None = None  # set once older samples are forgotten
+        # The last answers of at(): a range's time is asked again by its node and by its odometry's
+        # distance (and the node before's by that distance), each interpolated afresh before.
+        self._memo: dict[float, DrPose] = {}
+        self._memo_latest = -math.inf  # at least the newest time in _memo
         self.out_of_order = 0
         self.duplicates = 0
         self.forgotten = 0
@@ -131,6 +136,7 @@ class DrTrack:
             self._origin = self._poses[0]
         del self._t[:i]
         del self._poses[:i]
+        self._memo.clear()
         self.forgotten += i
 
     @property
@@ -145,9 +151,15 @@ class DrTrack:
             pose: The pose.
         """
         if not self._t or pose.t > self._t[-1]:
+            if self._t and self._memo_latest >= self._t[-1]:
+                # Only answers at or after the old newest sample were dead reckoned: they change now.
+                last = self._t[-1]
+                self._memo = {t: p for t, p in self._memo.items() if t < last}
+                self._memo_latest = max(self._memo, default=-math.inf)
             self._t.append(pose.t)
             self._poses.append(pose)
             return
+        self._memo.clear()
         i = bisect.bisect_left(self._t, pose.t)
         if i < len(self._t) and self._t[i] == pose.t:
             self._poses[i] = pose
@@ -175,6 +187,17 @@ class DrTrack:
         Raises:
             ValueError: If the track is empty.
         """
+        known = self._memo.get(t)
+        if known is not None:
+            return known
+        pose = self._at(t)
+        if len(self._memo) >= _MEMO_SIZE:
+            del self._memo[next(iter(self._memo))]  # the oldest asked
+        self._memo[t] = pose
+        self._memo_latest = max(self._memo_latest, t)
+        return pose
+
+    def _at(self, t: float) -> DrPose:
         if not self._poses:
             raise ValueError(f"{self.vehicle}: no DR samples yet")
         i = bisect.bisect_right(self._t, t)
@@ -247,6 +270,12 @@ class DrTrack:
         if t1 <= t0:
             return 0.0
         lo, hi = bisect.bisect_right(self._t, t0), bisect.bisect_left(self._t, t1)
-        inside = self._poses[lo:hi]
-        points = [self.at(t0), *inside, self.at(t1)]
-        return sum(math.hypot(b.north - a.north, b.east - a.east) for a, b in itertools.pairwise(points))
+        # Leg by leg in time order, as a sum over pairs had it (the same floats), without the pairs:
+        # a batch node's odometry sums its ~15 legs here, twice per range.
+        a = self.at(t0)
+        total = 0.0
+        for b in self._poses[lo:hi]:
+            total += math.hypot(b.north - a.north, b.east - a.east)
+            a = b
+        b = self.at(t1)
+        return total + math.hypot(b.north - a.north, b.east - a.east)
