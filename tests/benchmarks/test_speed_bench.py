@@ -81,7 +81,7 @@ def test_batch_run_reports_its_parts() -> None:
     assert out["wall_s"] == pytest.approx(out["build_s"] + out["solve_s"] + out["covariance_s"], rel=1e-6)
     assert out["wall_s"] == pytest.approx(out["gtsam_s"] + out["python_s"])
     assert 0.0 < out["gtsam_s"] < out["wall_s"]
-    # 24 ranges: a checkpoint solve after each of the first 10, then at 20 (solvers.EARLY, growth 2).
+    # 24 ranges: a checkpoint solve after each of the first 10, then at 20 (isam2.EARLY, growth 2).
     assert 0.0 < out["checkpoint_s"] < out["gtsam_s"] - out["solve_s"]
     assert out["python_share"] == pytest.approx(out["python_s"] / (out["wall_s"] - out["checkpoint_s"]))
     assert 0.0 < out["rmse_m"] < 10.0

@@ -1,7 +1,9 @@
 """The factor graph of odometry and range factors: one core, a two-vehicle view and a fleet view.
 
 :mod:`~coopnav.estimators.graph.core` holds the chains, priors, factors and
-range unknowns; :mod:`~coopnav.estimators.graph.solvers` one solver per mode;
+range unknowns; :mod:`~coopnav.estimators.graph.solvers` the batch solver and
+the choice of one solver per mode, whose incremental ones are
+:mod:`~coopnav.estimators.graph.isam2` and :mod:`~coopnav.estimators.graph.fixed_lag`;
 :class:`PairGraph` and :class:`FleetGraph` decide which messages make which
 factors and what comes out.
 """

@@ -1,7 +1,7 @@
 """Tests for the onboard graph's bounded per-range work: leaf marginalisation and the spread re-check.
 
 The fixed-lag solver keeps its window's oldest batch at the bottom of the Bayes tree and cuts it off
-there (:class:`~coopnav.estimators.graph.solvers.FixedLagSolver`); the branch re-check runs a piece
+there (:class:`~coopnav.estimators.graph.fixed_lag.FixedLagSolver`); the branch re-check runs a piece
 an update (:meth:`~coopnav.estimators.graph.branches.BranchGuard.check_steps`). Both must answer
 as what they replace does.
 """
@@ -19,7 +19,8 @@ from test_branches import DURATION_S, SIGMA_M, stream
 from tolerances import float_tolerance
 
 from coopnav.estimators.graph import GraphConfig, PairGraph
-from coopnav.estimators.graph.solvers import MARGINAL_BATCHES, FixedLagSolver, make_solver
+from coopnav.estimators.graph.fixed_lag import MARGINAL_BATCHES, FixedLagSolver
+from coopnav.estimators.graph.solvers import make_solver
 from coopnav.estimators.hypotheses import run_steps
 from coopnav.estimators.parts import InitConfig, Mode, SolverConfig
 

@@ -12,6 +12,7 @@ from tolerances import EPS
 from coopnav.errors import ConfigError
 from coopnav.estimators.graph import GraphConfig, PairGraph
 from coopnav.estimators.graph import core as core_module
+from coopnav.estimators.graph.isam2 import RELINEARIZE_THRESHOLD, Isam2Solver
 from coopnav.estimators.graph.relinearize import (
     FRACTION,
     MIN_RANGE_M,
@@ -20,7 +21,6 @@ from coopnav.estimators.graph.relinearize import (
     Thresholds,
     thresholds,
 )
-from coopnav.estimators.graph.solvers import RELINEARIZE_THRESHOLD, Isam2Solver
 from coopnav.estimators.parts import Kernel, OdometryNoise, RobustKernel, SolverConfig
 from coopnav.estimators.protocol import Pair
 from coopnav.messages import Message, NavSample, RangeMeasurement

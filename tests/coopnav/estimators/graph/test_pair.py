@@ -27,9 +27,9 @@ from coopnav.errors import ConfigError
 from coopnav.estimators.graph import GraphConfig, PairGraph
 from coopnav.estimators.graph.core import PoseGraph
 from coopnav.estimators.graph.factors import MIN_SIGMA_M
+from coopnav.estimators.graph.fixed_lag import MARGINAL_BATCHES
 from coopnav.estimators.graph.polish import tight_lm as polish_lm_params
 from coopnav.estimators.graph.relative import relative_estimate
-from coopnav.estimators.graph.solvers import MARGINAL_BATCHES
 from coopnav.estimators.inputs import RelativeInputs
 from coopnav.estimators.parts import InitConfig, Kernel, Mode, RangeModel, RobustKernel, SolverConfig
 from coopnav.estimators.protocol import Pair
@@ -39,7 +39,7 @@ from coopnav.messages import Message, NavSample, RangeMeasurement, RelativeEstim
 from coopnav.models.drift import DriftPrior
 
 MODES: list[Mode] = ["batch", "isam2", "fixed-lag"]
-#: The relative and absolute cost-decrease stopping rule of every mode's final solve (``solvers.polish``).
+#: The relative and absolute cost-decrease stopping rule of every mode's final solve (``polish.polish``).
 REL_TOL: float = polish_lm_params().getRelativeErrorTol()
 ABS_TOL: float = polish_lm_params().getAbsoluteErrorTol()
 #: :func:`tight_lm`'s stopping rule: as tight as the cost's rounding allows (``tolerances``).

@@ -1,11 +1,13 @@
-"""Tests for coopnav.estimators.graph.solvers: the batch's checkpoint schedule and what "settled" means."""
+"""Tests for coopnav.estimators.graph.solvers and .fixed_lag: the batch's checkpoints, "settled", the window."""
 
 from __future__ import annotations
 
 import gtsam
 import numpy as np
 
-from coopnav.estimators.graph.solvers import EARLY, MARGINAL_BATCHES, BatchSolver, FixedLagSolver, make_solver
+from coopnav.estimators.graph.fixed_lag import MARGINAL_BATCHES, FixedLagSolver
+from coopnav.estimators.graph.isam2 import EARLY
+from coopnav.estimators.graph.solvers import BatchSolver, make_solver
 from coopnav.estimators.parts import SolverConfig
 
 NOISE = gtsam.noiseModel.Isotropic.Sigma(1, 1.0)
