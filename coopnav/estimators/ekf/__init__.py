@@ -27,7 +27,9 @@ One concept per module:
   (re)start begins from (:mod:`coopnav.estimators.hypotheses` finds the placements);
 * :mod:`.consistency`: the NIS monitor behind the ``"inconsistent"`` status;
 * :mod:`.adaptive`: the range sigma the checks' windows show, when the stated one is too small;
-* :mod:`.filter`: :class:`EkfEstimator`, the stream, the gated update and the estimate.
+* :mod:`.restarts`: the filter's global start, re-checks and restarts (the base of :class:`EkfEstimator`);
+* :mod:`.report`: the reported estimate, from the filter's state: propagated, floored, widened, its status;
+* :mod:`.filter`: :class:`EkfEstimator`, the stream and the gated update.
 """
 
 from __future__ import annotations
