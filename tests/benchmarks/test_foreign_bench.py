@@ -43,11 +43,11 @@ def test_the_ground_robots_range_at_1_hz_with_5_cm_sigma_and_the_stream_is_time_
 
 @pytest.mark.xfail(
     strict=True,
-    reason="open in issue 12: mean NEES 5.97 (was 17.6). The fixed-lag window's marginals claim a 10 m sigma "
-    "along the range ring for a 35 m error; the floor (BranchGuard.unsettled) holds until t = 1520 s, when the "
-    "ranges' lines of sight at the solution's own history (where the estimate wandered along the ring) read as "
-    "settled geometry. A floor from the re-check window alone gave 0.46 but also floored the batch on other logs "
-    "(noise-x10 NEES 1.97 -> 0.001)",
+    reason="open in issue 12: at the merged main the mean NEES is 0.51 (helper A's branch alone: 5.97; the "
+    "straight run's branch decisions move with last-digit changes), but 1 of 180 estimates (t = 1450 s, 0.99 m "
+    "off) says 'ok' where no range on a straight run can settle the mirror. The fixed-lag window's marginals "
+    "can claim a 10 m sigma along the range ring for a 35 m error; the floor (BranchGuard.unsettled) holds while "
+    "the ranges' lines of sight at the solution's own history read as unsettled",
 )
 def test_the_fixed_lag_graph_is_honest_on_the_straight_run() -> None:
     """Issue 12: the straight run's ring of placements is flagged and covered by the onboard fixed-lag graph."""
