@@ -180,10 +180,7 @@ def fv_speed(
     """The FV speed that brings it to the carrot as the LV reaches its waypoint (Eqs. 31-32).
 
     ``speed = |carrot - fv| / (|lv_wp - lv| / lv_speed)``, clamped to
-    ``[fv_min_speed_mps, fv_max_speed_mps]``; with the LV's course, ``|lv_wp - lv|``
-    is its distance along that course (the same on its leg; an LV turned onto its
-    next leg, about abeam of the waypoint it passed, has no way left to fly to it,
-    however far back the waypoint is in a straight line). The cases where Eq. 31's time is
+    ``[fv_min_speed_mps, fv_max_speed_mps]``. The cases where Eq. 31's time is
     zero or undefined are decided, in this order, without dividing by zero:
 
     * FV already at the carrot: minimum speed (nowhere to go).
@@ -198,9 +195,9 @@ def fv_speed(
         lv_position: The (corrected) LV position (m).
         lv_wp: The (corrected) LV waypoint (m).
         lv_speed: The LV's planned speed (m/s, >= 0).
-        lv_course: The LV's course (rad). When given, the LV's way to its waypoint
-            is along it, and an LV whose waypoint is behind it (negative along-course
-            distance) counts as arrived; without it only the distance is known.
+        lv_course: The LV's course (rad). When given, an LV whose waypoint is
+            behind it (negative along-course distance) counts as arrived;
+            without it only the distance is known.
 
     Returns:
         The commanded FV speed (m/s).
@@ -213,11 +210,9 @@ def fv_speed(
     to_wp = (lv_wp[0] - lv_position[0], lv_wp[1] - lv_position[1])
     lv_to_wp_m = math.hypot(*to_wp)
     if lv_course is not None:
-        # The LV's way to its waypoint is along its course. Past it (negative), it has arrived as far
-        # as timing goes; turned onto the next leg (about abeam of the waypoint it passed), its
-        # straight-line distance to that waypoint is no time left to fly.
         ahead = unit_vector(lv_course)
-        lv_to_wp_m = max(0.0, to_wp[0] * ahead[0] + to_wp[1] * ahead[1])
+        if to_wp[0] * ahead[0] + to_wp[1] * ahead[1] < 0.0:
+            lv_to_wp_m = 0.0  # past its waypoint: it has arrived as far as timing goes
     if fv_to_carrot_m == 0.0:
         return cfg.fv_min_speed_mps
     if lv_to_wp_m == 0.0:

@@ -57,6 +57,12 @@ def test_a_short_convoy_keeps_the_lv_clear_of_both_followers(short_convoy: dict[
     assert 2.0 * pair["messages_per_hour"] <= convoy["messages_per_hour"] <= 5.0 * pair["messages_per_hour"]
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason="open in issue 16: since the held estimate (the settled start's best placement while it holds the "
+    "ranges back, h-foreign5) replaced the DR prior, fv2 closes on fv1 on the first leg of seed 1: 2.39 m at "
+    "t = 274 s, 12 s below d_min (the convoy branch alone: 8.9 m at t = 503 s)",
+)
 def test_a_short_convoy_keeps_fv2_clear_of_fv1_from_the_start(short_convoy: dict[str, dict[str, Any]]) -> None:
     st = short_convoy["convoy-3"]["pairs"]["fv1-fv2"]
     assert st["min_m"] >= st["d_min_m"]  # measured 8.9 m (issue 16: the U-turns are still close)

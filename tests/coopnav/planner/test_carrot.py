@@ -161,18 +161,6 @@ def test_speed_lv_past_its_waypoint_counts_as_arrived() -> None:
     assert fv_speed(*args, lv_course=math.pi) == pytest.approx(1.8, abs=1e-12)
 
 
-def test_speed_lv_turned_onto_its_next_leg_counts_as_arrived() -> None:
-    # The LV flew north to (100, 0) and is 150 m on along its next leg east, its DR course still
-    # the old leg's a hair short of it (along that course 0.5 m): its way to the waypoint is
-    # along its course, not the 150 m straight back to it (which would time the FV to 1 m/s).
-    args = (CFG, (0.0, 0.0), (60.0, 0.0), (99.5, 150.0), (100.0, 0.0), 1.5)
-    assert fv_speed(*args) == 1.0  # 60 m * 1.5 / 150 m = 0.6 m/s, floored
-    assert fv_speed(*args, lv_course=0.0) == 2.0  # 60 m * 1.5 / 0.5 m, capped
-    # On its leg the along-course way is the straight-line one: Eq. 31 as before.
-    on_leg = (CFG, (0.0, 0.0), (90.0, 120.0), (0.0, 50.0), (150.0, 50.0), 1.5)
-    assert fv_speed(*on_leg, lv_course=0.0) == pytest.approx(1.5, abs=1e-12)
-
-
 def test_clamp_speed() -> None:
     assert (clamp_speed(CFG, 0.2), clamp_speed(CFG, 1.4), clamp_speed(CFG, 9.0)) == (1.0, 1.4, 2.0)
 

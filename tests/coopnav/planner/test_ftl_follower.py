@@ -114,14 +114,10 @@ def test_carrot_arrival_asks_when_no_report_said_the_lv_turned() -> None:
     assert (act.state, act.request_status) == ("complete_track", True)
     assert act.reason == "carrot reached: completing the LV's track"
     assert act.waypoint == pytest.approx((100.0, 0.0), abs=1e-12)  # the LV's waypoint
-    # The LV, turned onto its next leg, has no way left along its course to the waypoint: the FV
-    # is late, as fast as the gap rule allows (the LV's 1 m/s plus the gain times the gap beyond d_min).
-    late = 1.0 + FtlConfig().gap_gain_per_s * (math.hypot(10.0, 11.0) - FtlConfig().d_min_m)
-    assert act.speed == pytest.approx(late, abs=1e-12)
+    assert act.speed == 1.0  # 2 m to the carrot: the minimum
     assert fv.status_requests == 2
     after = step(fv, 62.0, (91.0, 0.0))
-    assert (after.state, after.request_status) == ("complete_track", False)
-    assert after.speed == pytest.approx(late, abs=1e-12)  # the arrival speed kept (the gap, 15 m, allows more)
+    assert (after.state, after.request_status, after.speed) == ("complete_track", False, 1.0)
     assert after.waypoint == pytest.approx((100.0, 0.0), abs=1e-12)
 
 
