@@ -100,7 +100,6 @@ class DrTrack:
         # The last answers of at(): a range's time is asked again by its node and by its odometry's
         # distance (and the node before's by that distance), each interpolated afresh before.
         self._memo: dict[float, DrPose] = {}
-        self._memo_latest = -math.inf  # at least the newest time in _memo
         self.out_of_order = 0
         self.duplicates = 0
         self.forgotten = 0
@@ -151,11 +150,10 @@ class DrTrack:
             pose: The pose.
         """
         if not self._t or pose.t > self._t[-1]:
-            if self._t and self._memo_latest >= self._t[-1]:
+            if self._t:
                 # Only answers at or after the old newest sample were dead reckoned: they change now.
                 last = self._t[-1]
                 self._memo = {t: p for t, p in self._memo.items() if t < last}
-                self._memo_latest = max(self._memo, default=-math.inf)
             self._t.append(pose.t)
             self._poses.append(pose)
             return
@@ -194,7 +192,6 @@ class DrTrack:
         if len(self._memo) >= _MEMO_SIZE:
             del self._memo[next(iter(self._memo))]  # the oldest asked
         self._memo[t] = pose
-        self._memo_latest = max(self._memo_latest, t)
         return pose
 
     def _at(self, t: float) -> DrPose:

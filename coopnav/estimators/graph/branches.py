@@ -112,6 +112,12 @@ def _window(fv: FloatArray, lv: FloatArray, origin: FloatArray, chosen: list[_Sa
     return RangeWindow(fv, lv, origin, np.array([s.range_m for s in chosen]), np.array([s.sigma_m for s in chosen]))
 
 
+def _dr_window(chosen: list[_Sample], lv_origin: tuple[float, float]) -> RangeWindow:
+    """The samples' window at their DR positions (the held ranges, before any placement)."""
+    fv, lv = np.array([s.fv_dr for s in chosen]), np.array([s.lv_dr for s in chosen])
+    return _window(fv, lv, np.array(lv_origin), chosen)
+
+
 @dataclass(slots=True)
 class BranchGuard:
     """The pair graph's branch keeper (module docstring).
@@ -179,9 +185,7 @@ class BranchGuard:
             return False
         if n >= init.window_ranges:
             return True
-        fv = np.array([s.fv_dr for s in self.samples])
-        lv = np.array([s.lv_dr for s in self.samples])
-        return settled(_window(fv, lv, np.array(lv_origin()), self.samples), self.config.prior, FRACTION)
+        return settled(_dr_window(self.samples, lv_origin()), self.config.prior, FRACTION)
 
     def hold_steps(self, lv_origin: tuple[float, float]) -> Steps[HeldPlacement]:
         """Search the held ranges (stepped) for the estimate while the start holds (graph.held).
@@ -198,10 +202,7 @@ class BranchGuard:
         self.held = grown_placement(held, self._held_window(lv_origin), cfg.prior, cfg.init, cfg.robust.k, was)
 
     def _held_window(self, lv_origin: tuple[float, float]) -> RangeWindow:
-        chosen = self.samples[: self.config.init.window_ranges]
-        fv = np.array([s.fv_dr for s in chosen])
-        lv = np.array([s.lv_dr for s in chosen])
-        return _window(fv, lv, np.array(lv_origin), chosen)
+        return _dr_window(self.samples[: self.config.init.window_ranges], lv_origin)
 
     @property
     def due(self) -> bool:

@@ -15,7 +15,7 @@ the custom factors' graph).
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 import gtsam
@@ -25,6 +25,21 @@ from coopnav.estimators.graph.profile import UnknownRange
 
 def _theta(values: gtsam.Values, ranges: Iterable[UnknownRange]) -> dict[int, float]:
     return {k: values.atDouble(k) for u in ranges for k in (u.bias, u.scale) if k is not None and values.exists(k)}
+
+
+def _folded(graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, ranges: list[UnknownRange],
+            pick: Callable[[int, Any], UnknownRange | None]) -> gtsam.NonlinearFactorGraph:  # fmt: skip
+    """``graph`` with every factor ``pick`` names a custom range of made built-in; empty slots dropped."""
+    theta = _theta(values, ranges)
+    noises: dict[tuple[float, str, float], Any] = {}
+    out = gtsam.NonlinearFactorGraph()
+    for i in range(graph.size()):
+        f = graph.at(i)
+        if f is None:
+            continue
+        u = pick(i, f)
+        out.add(f if u is None else u.folded(theta, noises))
+    return out
 
 
 def folded_ranges(graph: gtsam.NonlinearFactorGraph, values: gtsam.Values,
@@ -41,14 +56,8 @@ def folded_ranges(graph: gtsam.NonlinearFactorGraph, values: gtsam.Values,
     """
     if not ranges:
         return graph
-    theta = _theta(values, ranges)
     at = {u.index: u for u in ranges}
-    noises: dict[tuple[float, str, float], Any] = {}
-    out = gtsam.NonlinearFactorGraph()
-    for i in range(graph.size()):
-        u = at.get(i)
-        out.add(graph.at(i) if u is None else u.folded(theta, noises))
-    return out
+    return _folded(graph, values, list(ranges), lambda i, _: at.get(i))
 
 
 def unknown_keys(u: UnknownRange) -> tuple[int, ...]:
@@ -78,13 +87,10 @@ def folded_matching(graph: gtsam.NonlinearFactorGraph, values: gtsam.Values,
         queues.setdefault(unknown_keys(u), deque()).append(u)
     if not queues:
         return graph
-    theta = _theta(values, (u for q in queues.values() for u in q))
-    noises: dict[tuple[float, str, float], Any] = {}
-    out = gtsam.NonlinearFactorGraph()
-    for i in range(graph.size()):
-        f = graph.at(i)
-        if f is None:
-            continue
+    every = [u for q in queues.values() for u in q]
+
+    def pick(_: int, f: Any) -> UnknownRange | None:
         queue = queues.get(tuple(f.keys()))
-        out.add(queue.popleft().folded(theta, noises) if queue else f)
-    return out
+        return queue.popleft() if queue else None
+
+    return _folded(graph, values, every, pick)
