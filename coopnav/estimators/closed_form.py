@@ -84,7 +84,7 @@ class ClosedFormEstimator:
         self.poor_geometry = 0
         self._window: deque[RangeObs] = deque()
         self._solved_with: set[float] = set()  # times of the ranges in a solved correction
-        self._fix_times: list[float] = []  # each correction's oldest range time
+        self._fix_time: float | None = None  # the newest correction's oldest range time
         # What the geometry offered, so that an estimator that never solved can say why.
         self._ranges_seen = 0
         self._longest_baseline_m = 0.0
@@ -97,7 +97,7 @@ class ClosedFormEstimator:
 
     def fix_time(self) -> float | None:
         """The time of the oldest range (TP) the newest correction used (``None`` before one)."""
-        return self._fix_times[-1] if self._fix_times else None
+        return self._fix_time
 
     def add(self, msg: Message) -> bool:
         """Take one message; a range is solved once the FV's DR covers its time.
@@ -152,7 +152,7 @@ class ClosedFormEstimator:
         if solved is not None:
             used, correction = solved
             self._solved_with.update(used)
-            self._fix_times.append(min(used))
+            self._fix_time = min(used)
             self.corrections.append((obs.t, correction))
             if correction.observability is not None and not correction.observability.optimal:
                 self.poor_geometry += 1
